@@ -1,0 +1,49 @@
+"""motionbase: kinematics and dynamics of a 3-DOF (heave, roll, pitch) flight-simulator motion base.
+
+The machine and its analysis follow the paper in ``shared/seeds`` (a moving
+platform on three UPS legs and a central leg); conventions and defaults follow
+``shared/spec/model.md``. Modules, one concept each:
+
+- :mod:`motionbase.params` - geometric and inertial parameters, TOML loading;
+- :mod:`motionbase.trajectory` - the paper's manoeuvres and user trajectories;
+- :mod:`motionbase.kinematics` - closed-form IK and the two FK routes;
+- :mod:`motionbase.noc` - Newton-Euler + natural orthogonal complement dynamics;
+- :mod:`motionbase.pinocchio_model` - URDF + loop closures in Pinocchio;
+- :mod:`motionbase.cli` - the ``motionbase`` command.
+"""
+
+from .kinematics import (
+    KinematicsError,
+    NoAssemblyError,
+    NotConvergedError,
+    OutsideWorkspaceError,
+    SingularityError,
+    forward_kinematics,
+    forward_kinematics_paper,
+    inverse_kinematics,
+    jacobian_condition,
+    task_jacobian,
+)
+from .params import ParameterError, Parameters, load_params
+from .trajectory import Trajectory, TrajectoryError, manoeuvre
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Parameters",
+    "ParameterError",
+    "load_params",
+    "Trajectory",
+    "TrajectoryError",
+    "manoeuvre",
+    "inverse_kinematics",
+    "forward_kinematics",
+    "forward_kinematics_paper",
+    "task_jacobian",
+    "jacobian_condition",
+    "KinematicsError",
+    "NoAssemblyError",
+    "NotConvergedError",
+    "OutsideWorkspaceError",
+    "SingularityError",
+]
