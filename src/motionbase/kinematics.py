@@ -24,6 +24,7 @@ __all__ = [
     "OutsideWorkspaceError",
     "SingularityError",
     "NotConvergedError",
+    "AmbiguousAssemblyError",
     "PlatformMotion",
     "LegKinematics",
     "PassiveAngles",
@@ -297,8 +298,10 @@ def jacobian_condition(params: Parameters, x: np.ndarray) -> np.ndarray:
 
 
 def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = None,
-                    tol: float = 1e-9) -> None:
+                    tol: float = 1e-9, label: str = "sample", first: int = 0) -> None:
     """Raise :class:`OutsideWorkspaceError` naming the first sample outside the workspace.
+
+    Samples are named ``f"{label} {index + first}"`` (e.g. ``label="row", first=1``).
 
     The workspace is the heave range ``geometry.heave_range``, roll and pitch in
     ``(-90, 90)`` degrees, and the leg strokes ``legs.length_range`` when given.
@@ -310,13 +313,13 @@ def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = No
     if bad.any():
         i = int(np.argmax(bad))
         raise OutsideWorkspaceError(
-            f"sample {i}: heave h = {h[i]:.6g} m is outside the heave range [{lo:g}, {hi:g}] m"
+            f"{label} {i + first}: heave h = {h[i]:.6g} m is outside the heave range [{lo:g}, {hi:g}] m"
         )
     ang = np.abs(x[:, 1:]) >= np.pi / 2
     if ang.any():
         i = int(np.argmax(ang.any(axis=1)))
         raise OutsideWorkspaceError(
-            f"sample {i}: roll/pitch ({x[i, 1]:.6g}, {x[i, 2]:.6g}) rad is outside (-pi/2, pi/2)"
+            f"{label} {i + first}: roll/pitch ({x[i, 1]:.6g}, {x[i, 2]:.6g}) rad is outside (-pi/2, pi/2)"
         )
     if params.length_range is not None:
         if q is None:
@@ -327,7 +330,7 @@ def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = No
         if bad.any():
             i, leg = np.argwhere(bad)[0]
             raise OutsideWorkspaceError(
-                f"sample {i}: leg {leg + 1} length {q[i, leg]:.6g} m is outside "
+                f"{label} {i + first}: leg {leg + 1} length {q[i, leg]:.6g} m is outside "
                 f"legs.length_range [{lo:g}, {hi:g}] m"
             )
 
@@ -424,7 +427,7 @@ def passive_jacobian(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta:
     gam, (e_a, e_b, e_aa, e_ab, e_bb) = _gamma(alpha, beta)
     phi_s = _phi_s(s)
     phi_q, phi_b = _split(phi_s, e, q, gam)
-    J = -_solve(phi_b, phi_q)
+    J = -_linsolve(phi_b, phi_q)
     if dq is None:
         return PassiveAngles(J, None)
     dq = np.atleast_2d(np.asarray(dq, float))
@@ -439,11 +442,11 @@ def passive_jacobian(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta:
     dS2 = dq[..., None, None] * gam + q[..., None, None] * dgam
     dphi_b = (np.einsum("nrlk,nlkj->nrlj", dphi_s, q[..., None, None] * gam)
               + np.einsum("nrlk,nlkj->nrlj", phi_s, dS2)).reshape(-1, 6, 6)
-    dJ = -_solve(phi_b, dphi_b @ J + dphi_q)
+    dJ = -_linsolve(phi_b, dphi_b @ J + dphi_q)
     return PassiveAngles(J, dJ)
 
 
-def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _linsolve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     try:
         return np.linalg.solve(a, b)
     except np.linalg.LinAlgError:
@@ -511,81 +514,218 @@ def _check_lengths(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def _newton(residual_and_jacobian, z0: np.ndarray, tol: float, max_iter: int, what: str):
-    """Batched damped Newton; returns the solution, iterations, final residual norms."""
+class AmbiguousAssemblyError(KinematicsError):
+    """Several poses inside the workspace have these leg lengths; give a warm start ``x0``."""
+
+
+def _newton(fun, z0: np.ndarray, tol: float, max_iter: int, what: str):
+    """Batched damped Newton on ``fun(z, idx) -> (residual, jacobian)`` for samples ``idx``.
+
+    Each accepted step decreases ``|r|`` (backtracking). Returns the iterates, the
+    number of steps and the final residual norms.
+    """
     z = z0.copy()
-    r, J = residual_and_jacobian(z)
+    idx = np.arange(z.shape[0])
+    r, J = fun(z, idx)
     norm = np.linalg.norm(r, axis=-1)
     it = 0
-    while np.any(norm > tol) and it < max_iter:
+    active = np.flatnonzero(norm > tol)
+    while active.size and it < max_iter:
         it += 1
-        active = norm > tol
+        ra, Ja = fun(z[active], active)
         try:
-            step = np.linalg.solve(J[active], r[active][..., None])[..., 0]
+            step = np.linalg.solve(Ja, ra[..., None])[..., 0]
         except np.linalg.LinAlgError:
-            raise SingularityError(f"{what}: Jacobian is singular during the Newton iteration") \
-                from None
-        lam = np.ones(step.shape[0])
-        z_act, n_act = z[active], norm[active]
-        for _ in range(30):  # backtracking keeps each accepted step decreasing |r|
-            trial = z_act - lam[:, None] * step
-            full = z.copy()
-            full[active] = trial
-            r_t, J_t = residual_and_jacobian(full)
-            n_t = np.linalg.norm(r_t[active], axis=-1)
-            worse = ~(n_t < n_act) & (n_t > tol)
-            if not worse.any():
+            # a singular seed: take a least-squares step for each sample instead
+            step = np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(Ja, ra,
+                                                                                   strict=True)])
+        lam = np.ones(active.size)
+        n_old = norm[active]
+        trial = z[active] - step
+        pending = np.arange(active.size)
+        new_norm = n_old.copy()
+        for _ in range(30):  # backtracking
+            rt, _ = fun(trial[pending], active[pending])
+            nt = np.linalg.norm(rt, axis=-1)
+            ok = (nt < n_old[pending]) | (nt <= tol)
+            new_norm[pending[ok]] = nt[ok]
+            pending = pending[~ok]
+            if not pending.size:
                 break
-            lam = np.where(worse, lam * 0.5, lam)
-        z, r, J = full, r_t, J_t
-        norm = np.linalg.norm(r, axis=-1)
-    return z, it, norm, J, r
+            lam[pending] *= 0.5
+            trial[pending] = z[active[pending]] - lam[pending, None] * step[pending]
+        accepted = np.setdiff1d(np.arange(active.size), pending)
+        z[active[accepted]] = trial[accepted]
+        norm[active[accepted]] = new_norm[accepted]
+        stuck = active[pending]
+        norm_stuck = norm[stuck]
+        active = np.flatnonzero(norm > tol)
+        if stuck.size:  # no decrease found: stop iterating these samples
+            active = np.setdiff1d(active, stuck)
+            norm[stuck] = norm_stuck
+    done = np.flatnonzero(norm <= tol)
+    if done.size:  # one polishing step: quadratic convergence takes it to round-off
+        r, J = fun(z[done], done)
+        try:
+            trial = z[done] - np.linalg.solve(J, r[..., None])[..., 0]
+            nt = np.linalg.norm(fun(trial, done)[0], axis=-1)
+            better = nt <= norm[done]
+            z[done[better]], norm[done[better]] = trial[better], nt[better]
+        except np.linalg.LinAlgError:
+            pass
+    return z, it, norm
 
 
-def _fail(norm: np.ndarray, J: np.ndarray, r: np.ndarray, tol: float, what: str) -> None:
+def _fail(fun, z: np.ndarray, norm: np.ndarray, tol: float, what: str) -> None:
+    """Explain a failed Newton solve: no assembly (least-squares minimum is not zero) or not converged."""
     bad = norm > tol
     if not bad.any():
         return
+    from scipy.optimize import least_squares
+
     i = int(np.argmax(bad))
-    grad = np.linalg.norm(np.einsum("ji,j->i", J[i], r[i]))
-    if grad < 1e-6 * norm[i] * np.linalg.norm(J[i]):
+    idx = np.array([i])
+
+    def res(zi):
+        return fun(zi[None], idx)[0][0]
+
+    def jac(zi):
+        return fun(zi[None], idx)[1][0]
+
+    best = least_squares(res, z[i], jac=jac, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    miss = float(np.linalg.norm(best.fun))
+    if miss > 1e-8:
         raise NoAssemblyError(
-            f"sample {i}: no assembly for these leg lengths ({what} stalls at a residual "
-            f"of {norm[i]:.3g})"
+            f"sample {i}: no assembly for these leg lengths (the closest configuration misses "
+            f"the {what} by {miss:.3g})"
         )
     raise NotConvergedError(
         f"sample {i}: {what} did not converge (residual {norm[i]:.3g} > tolerance {tol:g})"
     )
 
 
+def _pose_seeds(params: Parameters, q: np.ndarray) -> np.ndarray:
+    """Starting poses (n, S, 3): the level platform at ``h0``, then a 3x3x3 grid of the workspace."""
+    lo, hi = params.heave_range
+    grid = np.array([(h, a, b) for h in (lo, 0.5 * (lo + hi), hi) for a in (-0.6, 0.0, 0.6)
+                     for b in (-0.6, 0.0, 0.6)])
+    level = np.zeros((q.shape[0], 1, 3))
+    level[:, 0, 0] = _initial_heave(params, q)
+    return np.concatenate([level, np.broadcast_to(grid, (q.shape[0], *grid.shape))], axis=1)
+
+
+def _select_assembly(params: Parameters, cand: np.ndarray, ok: np.ndarray,
+                     tilt_limit: float) -> np.ndarray:
+    """Index of the one converged candidate inside the workspace, per sample (n,).
+
+    Raises :class:`AmbiguousAssemblyError` when several distinct poses qualify and
+    :class:`OutsideWorkspaceError` when the only assemblies lie outside it.
+    """
+    lo, hi = params.heave_range
+    inside = (ok & (cand[..., 0] >= lo - 1e-9) & (cand[..., 0] <= hi + 1e-9)
+              & (np.abs(cand[..., 1:]) <= tilt_limit).all(-1))
+    n = cand.shape[0]
+    first = np.argmax(inside, axis=1)
+    ref = cand[np.arange(n), first]
+    distinct = inside & (np.abs(cand - ref[:, None]).max(-1) > 1e-7)
+    if distinct.any():
+        i = int(np.argmax(distinct.any(axis=1)))
+        other = cand[i, int(np.argmax(distinct[i]))]
+        raise AmbiguousAssemblyError(
+            f"sample {i}: several poses have these leg lengths, e.g. (h, phi, psi) = "
+            f"{np.round(ref[i], 6).tolist()} and {np.round(other, 6).tolist()}; "
+            "pass a warm start x0 to choose the assembly"
+        )
+    none = ~inside.any(axis=1)
+    if none.any():
+        i = int(np.argmax(none))
+        if ok[i].any():
+            c = cand[i, int(np.argmax(ok[i]))]
+            raise OutsideWorkspaceError(
+                f"sample {i}: the leg lengths assemble only outside the workspace "
+                f"(e.g. (h, phi, psi) = {np.round(c, 6).tolist()}; heave range "
+                f"[{lo:g}, {hi:g}] m, tilt limit {tilt_limit:.4g} rad)"
+            )
+    return first
+
+
+def _solve(params: Parameters, fun, z0: np.ndarray, tol: float, max_iter: int, what: str,
+           to_pose, tilt_limit: float):
+    """Shared driver of both FK routes.
+
+    ``z0`` (n, dim) is one start per sample (warm start); ``z0`` (n, S, dim) is a
+    multi-start, after which the one assembly inside the workspace is selected.
+    ``to_pose(z, idx)`` maps unknowns of samples ``idx`` to ``(h, phi, psi)``.
+    """
+    n = z0.shape[0]
+    if z0.ndim == 2:
+        z, it, norm = _newton(fun, z0, tol, max_iter, what)
+        _fail(fun, z, norm, tol, what)
+        return z, it, norm
+    S = z0.shape[1]
+    owner = np.repeat(np.arange(n), S)
+    z, it, norm = _newton(lambda zz, idx: fun(zz, owner[idx]), z0.reshape(n * S, -1), tol,
+                          max_iter, what)
+    ok = (norm <= tol).reshape(n, S)
+    lost = ~ok.any(axis=1)
+    if lost.any():
+        _fail(fun, z0[:, 0], np.where(lost, np.inf, 0.0), tol, what)
+    poses = to_pose(z, owner).reshape(n, S, 3)
+    pick = _select_assembly(params, poses, ok, tilt_limit)
+    rows = np.arange(n)
+    return z.reshape(n, S, -1)[rows, pick], it, norm.reshape(n, S)[rows, pick]
+
+
+def _check_solution(params: Parameters, x: np.ndarray, J: np.ndarray, check_range: bool) -> None:
+    cond = np.linalg.cond(J)
+    bad = ~np.isfinite(cond) | (cond > 1e10)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise SingularityError(f"sample {i}: singular pose (condition number {cond[i]:.3g})")
+    if check_range:
+        check_workspace(params, x)
+
+
+_FK_DOC = """
+    Without ``x0`` the solver starts from the level platform and from a 3x3x3 grid
+    of the workspace, and returns the one solution inside it (heave range,
+    ``|phi|, |psi| <= tilt_limit``); where several distinct poses have the same leg
+    lengths it raises :class:`AmbiguousAssemblyError` instead of guessing. With
+    ``x0`` (a warm start, e.g. the previous sample of a trajectory) a single Newton
+    solve follows the assembly branch of ``x0``. Converged means a residual below
+    ``tol``; otherwise :class:`NoAssemblyError` (the least-squares minimum is not
+    zero), :class:`NotConvergedError`, :class:`SingularityError` or
+    :class:`OutsideWorkspaceError` (solution outside the heave range; skip with
+    ``check_range=False``, which also skips the multi-start).
+"""
+
+
 def forward_kinematics(params: Parameters, q: np.ndarray, dq: np.ndarray | None = None,
                        ddq: np.ndarray | None = None, x0: np.ndarray | None = None,
-                       tol: float = 1e-12, max_iter: int = 50,
-                       check_range: bool = True) -> ForwardResult:
+                       tol: float = 1e-12, max_iter: int = 50, check_range: bool = True,
+                       tilt_limit: float = np.pi / 4) -> ForwardResult:
     """Direct forward kinematics: Newton on ``(h, phi, psi)`` with the closed-form IK.
 
-    Solves ``q(x) = q_target`` with ``J_x`` of :func:`task_jacobian` (exact
-    derivative), from ``x0`` (warm start) or from ``h0 = sqrt(mean q^2 - d^2)``,
-    ``phi = psi = 0``. Then ``dx = J_x^-1 dq`` and ``ddx = J_x^-1 (ddq - dJ_x dx)``,
-    where ``dJ_x dx`` is the IK leg acceleration at ``ddx = 0``. Converges to
-    ``tol`` (metres of leg length) or raises :class:`NoAssemblyError`,
-    :class:`SingularityError`, :class:`NotConvergedError`, or
-    :class:`OutsideWorkspaceError` (solution outside the heave range; skip with
-    ``check_range=False``).
+    Solves ``q(x) = q_target`` with ``J_x`` of :func:`task_jacobian` (the exact
+    derivative). Then ``dx = J_x^-1 dq`` and ``ddx = J_x^-1 (ddq - dJ_x dx)``, where
+    ``dJ_x dx`` is the IK leg acceleration at ``ddx = 0``.
     """
     q = _check_lengths(q)
-    if x0 is None:
-        x = np.zeros((q.shape[0], 3))
-        x[:, 0] = _initial_heave(params, q)
-    else:
-        x = np.array(np.broadcast_to(np.atleast_2d(np.asarray(x0, float)), q.shape))
+    n = q.shape[0]
 
-    def fun(z):
+    def fun(z, idx):
         k = inverse_kinematics(params, z)
-        return k.q - q, _task_jacobian(k, z[:, 1])
+        return k.q - q[idx], _task_jacobian(k, z[:, 1])
 
-    x, it, norm, J, r = _newton(fun, x, tol, max_iter, "forward kinematics (h, phi, psi)")
-    _fail(norm, J, r, tol, "forward kinematics (h, phi, psi)")
+    if x0 is not None:
+        z0 = np.array(np.broadcast_to(np.atleast_2d(np.asarray(x0, float)), (n, 3)))
+    elif not check_range:
+        z0 = _pose_seeds(params, q)[:, 0]
+    else:
+        z0 = _pose_seeds(params, q)
+    x, it, norm = _solve(params, fun, z0, tol, max_iter, "leg lengths", lambda z, idx: z,
+                         tilt_limit)
+    J = task_jacobian(params, x)
     _check_solution(params, x, J, check_range)
     dx = ddx = None
     if dq is not None:
@@ -597,23 +737,28 @@ def forward_kinematics(params: Parameters, q: np.ndarray, dq: np.ndarray | None 
     return ForwardResult(x, dx, ddx, it, norm)
 
 
-def _check_solution(params: Parameters, x: np.ndarray, J: np.ndarray, check_range: bool) -> None:
-    cond = np.linalg.cond(J)
-    if np.any(~np.isfinite(cond) | (cond > 1e10)):
-        i = int(np.argmax(~np.isfinite(cond) | (cond > 1e10)))
-        raise SingularityError(f"sample {i}: singular pose (condition number {cond[i]:.3g})")
-    if check_range:
-        check_workspace(params, x)
+forward_kinematics.__doc__ += _FK_DOC
+
+
+def _pose_of_points(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``p`` (eq. 16), ``R = [e_x e_y e_z]`` (eq. 17-18) and ``x = (h, phi, psi)`` from ``s_i``."""
+    p = s.mean(axis=1)
+    ex = _unit(s[:, 2] - s[:, 1])
+    ez = _unit(np.cross(ex, _unit(s[:, 0] - s[:, 1])))
+    ey = np.cross(ez, ex)
+    R = np.stack([ex, ey, ez], -1)
+    phi, psi = pose_from_rotation(R)
+    return p, R, np.stack([p[:, 2], phi, psi], -1)
 
 
 def forward_kinematics_paper(params: Parameters, q: np.ndarray, dq: np.ndarray | None = None,
-                             ddq: np.ndarray | None = None, passive0: np.ndarray | None = None,
-                             tol: float = 1e-12, max_iter: int = 50,
-                             check_range: bool = True) -> ForwardResult:
+                             ddq: np.ndarray | None = None, x0: np.ndarray | None = None,
+                             tol: float = 1e-12, max_iter: int = 50, check_range: bool = True,
+                             tilt_limit: float = np.pi / 4) -> ForwardResult:
     """Forward kinematics by the paper's route (section 2.2).
 
     1. Newton on the six passive angles ``[a1, b1, a2, b2, a3, b3]`` with the six
-       constraints (12)-(13), from ``passive0`` or the angles of a level platform.
+       constraints (12)-(13), started from the leg angles of the seed poses.
     2. ``p`` from eq. (16); ``R = [e_x e_y e_z]`` from eq. (17)-(18); roll and pitch
        read from ``R``.
     3. Velocity: ``dbeta = J dq`` (eq. 19), ``ds_i = e_i dq_i + q_i de_i``,
@@ -623,36 +768,36 @@ def forward_kinematics_paper(params: Parameters, q: np.ndarray, dq: np.ndarray |
     """
     q = _check_lengths(q)
     n = q.shape[0]
-    if passive0 is None:
-        x_guess = np.zeros((n, 3))
-        x_guess[:, 0] = _initial_heave(params, q)
-        z = inverse_kinematics(params, x_guess).passive
-    else:
-        z = np.array(np.broadcast_to(np.atleast_2d(np.asarray(passive0, float)), (n, 6)))
 
-    def fun(zz):
+    def fun(zz, idx):
         a, b = zz[:, 0::2], zz[:, 1::2]
-        s = _points(params, q, a, b)
+        s = _points(params, q[idx], a, b)
         gam, _ = _gamma(a, b)
-        _, phi_b = _split(_phi_s(s), leg_direction(a, b), q, gam)
+        _, phi_b = _split(_phi_s(s), leg_direction(a, b), q[idx], gam)
         return _residual(params, s), phi_b
 
-    z, it, norm, Jc, r = _newton(fun, z, tol, max_iter, "passive-angle constraints (12)-(13)")
-    _fail(norm, Jc, r, tol, "passive-angle constraints (12)-(13)")
+    def to_pose(zz, idx):
+        return _pose_of_points(_points(params, q[idx], zz[:, 0::2], zz[:, 1::2]))[2]
+
+    if x0 is not None:
+        z0 = inverse_kinematics(params, np.broadcast_to(np.atleast_2d(x0), (n, 3))).passive
+    else:
+        seeds = _pose_seeds(params, q)
+        if not check_range:
+            seeds = seeds[:, :1]
+        z0 = inverse_kinematics(params, seeds.reshape(-1, 3)).passive.reshape(n, -1, 6)
+        if not check_range:
+            z0 = z0[:, 0]
+    z, it, norm = _solve(params, fun, z0, tol, max_iter, "constraints (12)-(13)", to_pose,
+                         tilt_limit)
     alpha, beta = z[:, 0::2], z[:, 1::2]
     e = leg_direction(alpha, beta)
     s = params.base_points[None] + q[..., None] * e
-    p = s.mean(axis=1)
-    ex = _unit(s[:, 2] - s[:, 1])
-    ez = _unit(np.cross(ex, _unit(s[:, 0] - s[:, 1])))
-    ey = np.cross(ez, ex)
-    R = np.stack([ex, ey, ez], -1)
-    phi, psi = pose_from_rotation(R)
-    x = np.stack([p[:, 2], phi, psi], -1)
+    p, R, x = _pose_of_points(s)
+    phi = x[:, 1]
     if np.abs(p[:, :2]).max() > 1e-9:
         raise NotConvergedError("paper's forward kinematics: p left the Z0 axis")
-    Jx = task_jacobian(params, x)
-    _check_solution(params, x, Jx, check_range)
+    _check_solution(params, x, task_jacobian(params, x), check_range)
     dx = ddx = None
     if dq is not None:
         dq = _as_batch(dq, "dq", q)
@@ -682,6 +827,9 @@ def forward_kinematics_paper(params: Parameters, q: np.ndarray, dq: np.ndarray |
             ddpsi = np.cos(phi) * domega[:, 1] + np.sin(phi) * domega[:, 2]
             ddx = np.stack([ddp[:, 2], ddphi, ddpsi], -1)
     return ForwardResult(x, dx, ddx, it, norm)
+
+
+forward_kinematics_paper.__doc__ += _FK_DOC
 
 
 def _angle_rates(phi: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -83,7 +83,8 @@ class Trajectory:
         penalised cubic smoothing spline, for noisy data; ``smoothing`` is its
         ``lam``, ``None`` picks it by generalised cross-validation). Rates given
         by the caller are used as they are. Times must be finite and strictly
-        increasing; the error names the first bad row (0-based).
+        increasing; the error names the first bad row, counted from 1 (in a CSV file
+        with a header, row ``k`` is line ``k + 1``).
         """
         t = np.asarray(t, dtype=float)
         x = np.asarray(x, dtype=float)
@@ -95,14 +96,14 @@ class Trajectory:
             a = np.asarray(a, dtype=float)
             bad = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
             if bad.any():
-                raise TrajectoryError(f"row {int(np.argmax(bad))}: {name} is NaN or infinite")
+                raise TrajectoryError(f"row {int(np.argmax(bad)) + 1}: {name} is NaN or infinite")
         if t.size < 6:
             raise TrajectoryError(f"need at least 6 samples, got {t.size}")
         step = np.diff(t)
         if np.any(step <= 0):
-            row = int(np.argmax(step <= 0)) + 1
+            i = int(np.argmax(step <= 0)) + 1
             raise TrajectoryError(
-                f"row {row}: time {t[row]!r} is not after the previous time {t[row - 1]!r}"
+                f"row {i + 1}: time {t[i]!r} is not after the previous time {t[i - 1]!r}"
             )
         if (dx is None or ddx is None):
             dx_s, ddx_s = _spline_rates(t, x, spline, smoothing)
@@ -132,6 +133,35 @@ def _spline_rates(
     raise TrajectoryError(f"spline must be one of {', '.join(SPLINES)}, got {spline!r}")
 
 
+TRAJECTORY_COLUMNS = ("t", "h", "phi", "psi")
+RATE_COLUMNS = ("dh", "dphi", "dpsi", "ddh", "ddphi", "ddpsi")
+
+
+def load_trajectory_csv(path: str, spline: str = "quintic",
+                        smoothing: float | None = None) -> Trajectory:
+    """A trajectory from a CSV file with columns ``t,h,phi,psi`` (SI, radians).
+
+    If the file also has all of ``dh,dphi,dpsi,ddh,ddphi,ddpsi`` they are used;
+    otherwise the rates come from the spline (see :meth:`Trajectory.from_samples`).
+    Errors (:class:`TrajectoryError`) name the file and the data row (from 1).
+    """
+    from .tables import read_csv_columns
+
+    try:
+        cols = read_csv_columns(path, TRAJECTORY_COLUMNS)
+    except ValueError as exc:
+        raise TrajectoryError(str(exc)) from None
+    x = np.stack([cols[c] for c in TRAJECTORY_COLUMNS[1:]], -1)
+    dx = ddx = None
+    if all(c in cols for c in RATE_COLUMNS):
+        dx = np.stack([cols[c] for c in RATE_COLUMNS[:3]], -1)
+        ddx = np.stack([cols[c] for c in RATE_COLUMNS[3:]], -1)
+    try:
+        return Trajectory.from_samples(cols["t"], x, dx, ddx, spline=spline, smoothing=smoothing)
+    except TrajectoryError as exc:
+        raise TrajectoryError(f"{path}: {exc}") from None
+
+
 def cycloid(t: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cycloidal rise ``c(t) = t/T - sin(2 pi t/T)/(2 pi)`` and its two derivatives."""
     w = 2.0 * np.pi / period
@@ -148,8 +178,11 @@ def manoeuvre(
     heave: float = 1.2,
     heave_range: tuple[float, float] = (1.0, 1.4),
     amplitude: float = np.pi / 6,
+    times: np.ndarray | None = None,
 ) -> Trajectory:
     """One of the paper's cycloidal manoeuvres (eq. 46, 48) on ``t = linspace(0, T, samples)``.
+
+    ``times`` evaluates it at other instants instead (any shape-(N,) array in ``[0, T]``).
 
     - ``heave``: ``h = h_min + (h_max - h_min) c(t)``, ``phi = psi = 0``;
     - ``roll``: ``phi = amplitude (2 c(t) - 1)``, ``psi = 0``, ``h = heave``;
@@ -166,7 +199,8 @@ def manoeuvre(
         raise TrajectoryError(f"samples must be an integer >= 2, got {samples}")
     if not np.isfinite(heave):
         raise TrajectoryError(f"heave must be finite, got {heave}")
-    t = np.linspace(0.0, period, int(samples))
+    t = np.linspace(0.0, period, int(samples)) if times is None else np.atleast_1d(
+        np.asarray(times, dtype=float))
     c, dc, ddc = cycloid(t, period)
     lo, hi = heave_range
     x = np.zeros((t.size, 3))

@@ -1,0 +1,209 @@
+"""The ``motionbase`` command: a thin layer over the library.
+
+User mistakes (bad options, bad files, poses outside the workspace, solvers that
+do not converge) end with exit status 2 and one line on stderr; output files are
+written whole or not at all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from . import kinematics as kin
+from .params import ParameterError, Parameters, load_params
+from .tables import format_table, write_table
+from .trajectory import (
+    MANOEUVRES,
+    SPLINES,
+    Trajectory,
+    TrajectoryError,
+    load_trajectory_csv,
+    manoeuvre,
+)
+
+__all__ = ["main", "UsageError"]
+
+
+class UsageError(Exception):
+    """A user mistake reported as one line on stderr with exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        raise UsageError(f"{self.prog}: {message}")
+
+
+KINEMATICS_COLUMNS = ("t", "h", "phi", "psi", "q1", "q2", "q3", "dq1", "dq2", "dq3",
+                      "ddq1", "ddq2", "ddq3", "alpha1", "alpha2", "alpha3", "dalpha1", "dalpha2",
+                      "dalpha3", "ddalpha1", "ddalpha2", "ddalpha3", "beta1", "beta2", "beta3",
+                      "dbeta1", "dbeta2", "dbeta3", "ddbeta1", "ddbeta2", "ddbeta3")
+
+
+def _motion_args(p: argparse.ArgumentParser, trajectory: bool = True) -> None:
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--manoeuvre", choices=MANOEUVRES, help="one of the paper's manoeuvres")
+    if trajectory:
+        src.add_argument("--trajectory", metavar="FILE.csv",
+                         help="own motion: CSV with columns t,h,phi,psi "
+                              "[,dh,dphi,dpsi,ddh,ddphi,ddpsi]")
+        p.add_argument("--spline", choices=SPLINES, default="quintic",
+                       help="how rates are obtained from --trajectory samples (default quintic)")
+    p.add_argument("--period", type=float, default=3.0, help="manoeuvre period T in s (default 3)")
+    p.add_argument("--samples", type=int, default=301, help="samples over [0, T] (default 301)")
+    p.add_argument("--heave", type=float, default=1.2,
+                   help="heave h in m held during roll and pitch (default 1.2)")
+    p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
+
+
+def _output_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--output", metavar="FILE.csv|FILE.json",
+                   help="write the table to a file instead of stdout")
+
+
+def _params(args: argparse.Namespace) -> Parameters:
+    return load_params(args.params)
+
+
+def _trajectory(args: argparse.Namespace, params: Parameters) -> Trajectory:
+    if getattr(args, "trajectory", None):
+        traj = load_trajectory_csv(args.trajectory, spline=args.spline)
+        kin.check_workspace(params, traj.x, label=f"{args.trajectory}: row", first=1)
+        return traj
+    if args.samples < 2:
+        raise UsageError(f"--samples must be >= 2, got {args.samples}")
+    if not args.period > 0:
+        raise UsageError(f"--period must be > 0, got {args.period}")
+    traj = manoeuvre(args.manoeuvre, period=args.period, samples=args.samples, heave=args.heave,
+                     heave_range=tuple(params.heave_range))
+    kin.check_workspace(params, traj.x)
+    return traj
+
+
+def _emit(columns: dict[str, np.ndarray], output: str | None) -> None:
+    if output:
+        try:
+            write_table(output, columns)
+        except (ValueError, OSError) as exc:
+            raise UsageError(str(exc)) from None
+    else:
+        print(format_table(columns))
+
+
+# ---------------------------------------------------------------------------
+def cmd_kinematics(args: argparse.Namespace) -> None:
+    params = _params(args)
+    traj = _trajectory(args, params)
+    k = kin.inverse_kinematics(params, traj.x, traj.dx, traj.ddx)
+    cols: dict[str, np.ndarray] = {"t": traj.t, "h": traj.h, "phi": traj.phi, "psi": traj.psi}
+    for name in ("q", "dq", "ddq", "alpha", "dalpha", "ddalpha", "beta", "dbeta", "ddbeta"):
+        values = getattr(k, name)
+        for leg in range(3):
+            cols[f"{name}{leg + 1}"] = values[:, leg]
+    _emit(cols, args.output)
+
+
+def cmd_fk(args: argparse.Namespace) -> None:
+    params = _params(args)
+    q = np.array(args.legs, float)
+    dq = None if args.rates is None else np.array(args.rates, float)
+    res = kin.forward_kinematics(params, q, dq)
+    out = dict(zip(("h", "phi", "psi"), res.x[0].tolist(), strict=True))
+    if res.dx is not None:
+        out.update(zip(("dh", "dphi", "dpsi"), res.dx[0].tolist(), strict=True))
+    print(json.dumps(out))
+
+
+def leg_forces_columns(method: str, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:
+    """Columns ``t,f1,f2,f3`` (or both methods and their difference) for a trajectory."""
+    from . import noc
+
+    cols: dict[str, np.ndarray] = {"t": traj.t}
+    results = {}
+    if method in ("noc", "both"):
+        results["noc"] = noc.leg_forces(params, traj)
+    if method in ("pinocchio", "both"):
+        from . import pinocchio_model
+
+        results["pinocchio"] = pinocchio_model.leg_forces(params, traj)
+    if method == "both":
+        for leg in range(3):
+            cols[f"f{leg + 1}_noc"] = results["noc"][:, leg]
+        for leg in range(3):
+            cols[f"f{leg + 1}_pinocchio"] = results["pinocchio"][:, leg]
+        for leg in range(3):
+            cols[f"df{leg + 1}"] = results["noc"][:, leg] - results["pinocchio"][:, leg]
+    else:
+        for leg in range(3):
+            cols[f"f{leg + 1}"] = results[method][:, leg]
+    return cols
+
+
+def cmd_forces(args: argparse.Namespace) -> None:
+    params = _params(args)
+    if args.massless_legs:
+        params = params.with_massless_legs()
+    traj = _trajectory(args, params)
+    _emit(leg_forces_columns(args.method, params, traj), args.output)
+
+
+# ---------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="motionbase", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("kinematics", help="inverse kinematics of a manoeuvre (legs, angles, rates)")
+    _motion_args(p)
+    _output_arg(p)
+    p.set_defaults(func=cmd_kinematics)
+
+    p = sub.add_parser("fk", help="forward kinematics: platform pose from leg lengths")
+    p.add_argument("--legs", nargs=3, type=float, required=True, metavar=("Q1", "Q2", "Q3"))
+    p.add_argument("--rates", nargs=3, type=float, metavar=("DQ1", "DQ2", "DQ3"))
+    p.add_argument("--params", metavar="FILE.toml")
+    p.set_defaults(func=cmd_fk)
+
+    p = sub.add_parser("forces", help="actuator forces of the legs along a motion")
+    _motion_args(p)
+    p.add_argument("--massless-legs", action="store_true", help="legs of zero mass (figure 7)")
+    p.add_argument("--method", choices=("noc", "pinocchio", "both"), default="noc")
+    _output_arg(p)
+    p.set_defaults(func=cmd_forces)
+
+    for extra in _EXTRA_COMMANDS:
+        extra(sub)
+    return parser
+
+
+#: Subcommand registrars added by other modules of the CLI (kept in this list).
+_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        args.func(args)
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except (ParameterError, TrajectoryError, kin.KinematicsError, ValueError, OSError) as exc:
+        print(f"motionbase: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("motionbase: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
+

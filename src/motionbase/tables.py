@@ -1,0 +1,92 @@
+"""Column tables: write CSV/JSON whole or not at all, print readable text tables."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_table", "format_table", "write_text_atomic", "read_csv_columns"]
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _table_text(columns: Mapping[str, np.ndarray], fmt: str) -> str:
+    names = list(columns)
+    data = [np.asarray(columns[n], float) for n in names]
+    if fmt == "json":
+        return json.dumps({n: d.tolist() for n, d in zip(names, data, strict=True)}) + "\n"
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    for row in zip(*data, strict=True):
+        w.writerow([repr(float(v)) for v in row])
+    return buf.getvalue()
+
+
+def write_table(path: str | Path, columns: Mapping[str, np.ndarray]) -> None:
+    """Write columns to ``FILE.csv`` (one header row) or ``FILE.json`` (name -> list)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".csv", ".json"):
+        raise ValueError(f"{path}: output must end in .csv or .json")
+    if not path.parent.exists():
+        raise ValueError(f"{path}: folder {path.parent} does not exist")
+    write_text_atomic(path, _table_text(columns, suffix[1:]))
+
+
+def format_table(columns: Mapping[str, np.ndarray], width: int = 12, digits: int = 6) -> str:
+    """A fixed-width text table with a header row."""
+    names = list(columns)
+    data = [np.asarray(columns[n], float) for n in names]
+    lines = ["".join(f"{n:>{width}}" for n in names)]
+    for row in zip(*data, strict=True):
+        lines.append("".join(f"{v:>{width}.{digits}g}" for v in row))
+    return "\n".join(lines)
+
+
+def read_csv_columns(path: str | Path, required: Sequence[str] = ()) -> dict[str, np.ndarray]:
+    """Read a numeric CSV with a header row; raise ``ValueError`` naming the row or column."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read ({exc})") from None
+    rows = list(csv.reader(io.StringIO(text)))
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise ValueError(f"{path}: empty file")
+    header = [c.strip() for c in rows[0]]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {', '.join(missing)} (header: {','.join(header)})")
+    values = np.empty((len(rows) - 1, len(header)))
+    for i, row in enumerate(rows[1:], start=1):
+        if len(row) != len(header):
+            raise ValueError(f"{path}: row {i}: expected {len(header)} values, got {len(row)}")
+        for j, cell in enumerate(row):
+            try:
+                values[i - 1, j] = float(cell)
+            except ValueError:
+                raise ValueError(f"{path}: row {i}, column {header[j]}: not a number: {cell!r}") \
+                    from None
+    return {name: values[:, j] for j, name in enumerate(header)}

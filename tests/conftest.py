@@ -1,0 +1,34 @@
+import numpy as np
+import pytest
+
+from motionbase.params import Parameters
+
+
+@pytest.fixture(scope="session")
+def params() -> Parameters:
+    return Parameters()
+
+
+@pytest.fixture(scope="session")
+def other_params() -> Parameters:
+    """A deliberately different machine: other sizes, masses, inertias, centres of mass."""
+    return Parameters(
+        gravity=9.7,
+        base_side=2.6,
+        platform_side=1.3,
+        heave_range=np.array([1.1, 1.6]),
+        platform_mass=730.0,
+        platform_com=np.array([0.05, -0.12, 0.25]),
+        platform_inertia=np.array([[600.0, 12.0, -8.0], [12.0, 900.0, 5.0], [-8.0, 5.0, 1100.0]]),
+        lower_mass=7.5,
+        lower_com=0.35,
+        lower_inertia=np.array([[2.0, 0.01, 0.0], [0.01, 2.2, 0.03], [0.0, 0.03, 0.4]]),
+        upper_mass=3.0,
+        upper_com=0.25,
+        upper_inertia=np.array([[1.2, 0.0, 0.02], [0.0, 1.1, 0.0], [0.02, 0.0, 0.2]]),
+    )
+
+
+def random_poses(rng: np.random.Generator, n: int, params: Parameters, angle: float = 0.6):
+    lo, hi = params.heave_range
+    return np.column_stack([rng.uniform(lo, hi, n), rng.uniform(-angle, angle, (n, 2))])
