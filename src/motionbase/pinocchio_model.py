@@ -1,0 +1,396 @@
+"""Closed-chain dynamics in Pinocchio 4.1: URDF of the opened tree + loop closures.
+
+Generic part (any URDF + closure file): :func:`load_closed_chain`, loop residual
+and Jacobian, Gauss-Newton assembly, velocity/acceleration projection,
+constrained inverse dynamics (tree RNEA + ``S^T f + J^T lambda``) and
+constrained forward dynamics (``pin.constraintDynamics`` with Baumgarte
+stabilisation). Motion-base part: :class:`MotionBaseModel` maps platform motions
+to tree motions in closed form and returns the leg forces, the spherical-joint
+reactions and the wrench carried by the central leg.
+
+Constraint convention: closure ``k`` glues point ``frame1`` to point ``frame2``;
+``J = J_1 - J_2`` (linear rows, world axes) and ``lambda_k`` is the force applied
+to ``frame1``'s body in world axes (``-lambda_k`` acts on ``frame2``'s body), so
+``M a + h = S^T f + J^T lambda``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .kinematics import inverse_kinematics
+from .params import Parameters
+from .trajectory import Trajectory
+from .urdf import urdf_text
+
+__all__ = [
+    "ClosedChain",
+    "ClosureError",
+    "load_closed_chain",
+    "closed_chain_from_strings",
+    "loop_residual",
+    "loop_jacobian",
+    "loop_drift",
+    "assemble",
+    "project_velocity",
+    "project_acceleration",
+    "constrained_inverse_dynamics",
+    "constrained_forward_dynamics",
+    "simulate",
+    "MotionBaseModel",
+    "leg_forces",
+]
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class ClosureError(ValueError):
+    """A closure file is invalid or an assembly / projection failed."""
+
+
+@dataclass
+class ClosedChain:
+    """A Pinocchio tree model with its loop closures (3D point constraints) and actuators.
+
+    ``frames`` holds ``(frame1_id, frame2_id)`` per closure; ``actuated_v`` the
+    velocity indices of the actuated joints; ``constraint_models`` the
+    ``pin.RigidConstraintModel`` list used by ``pin.constraintDynamics``.
+    """
+
+    model: pin.Model
+    names: list[str]
+    frames: list[tuple[int, int]]
+    actuated_joints: list[str]
+    actuated_v: np.ndarray
+    constraint_models: list
+    data: pin.Data = field(init=False)
+    constraint_datas: list = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.data = self.model.createData()
+        self.constraint_datas = [cm.createData() for cm in self.constraint_models]
+        pin.initConstraintDynamics(self.model, self.data, self.constraint_models, self.constraint_datas)
+        self.passive_v = np.setdiff1d(np.arange(self.model.nv), self.actuated_v)
+        self.selection = np.zeros((len(self.actuated_v), self.model.nv))
+        self.selection[np.arange(len(self.actuated_v)), self.actuated_v] = 1.0
+
+    @property
+    def n_constraints(self) -> int:
+        return 3 * len(self.frames)
+
+
+def closed_chain_from_strings(urdf: str, closures: str, baumgarte: tuple[float, float] = (0.0, 0.0)
+                              ) -> ClosedChain:
+    """Build a :class:`ClosedChain` from URDF text and closure-file (TOML) text."""
+    model = pin.buildModelFromXML(urdf)
+    try:
+        spec = tomllib.loads(closures)
+    except tomllib.TOMLDecodeError as exc:
+        raise ClosureError(f"closure file is not valid TOML ({exc})") from None
+    frames, names, cms = [], [], []
+    for k, c in enumerate(spec.get("closure", [])):
+        for key in ("name", "type", "frame1", "frame2"):
+            if key not in c:
+                raise ClosureError(f"closure {k + 1}: missing key {key!r}")
+        if c["type"] != "point3d":
+            raise ClosureError(f"closure {c['name']}: unsupported type {c['type']!r} (only point3d)")
+        ids = []
+        for key in ("frame1", "frame2"):
+            if not model.existFrame(c[key]):
+                raise ClosureError(f"closure {c['name']}: no frame {c[key]!r} in the URDF")
+            ids.append(model.getFrameId(c[key]))
+        f1, f2 = (model.frames[i] for i in ids)
+        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, f1.parentJoint, f1.placement,
+                                      f2.parentJoint, f2.placement, pin.ReferenceFrame.LOCAL)
+        cm.name = c["name"]
+        cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*map(float, baumgarte)))
+        frames.append((ids[0], ids[1]))
+        names.append(c["name"])
+        cms.append(cm)
+    if not frames:
+        raise ClosureError("closure file lists no [[closure]]")
+    actuated = spec.get("actuated", {}).get("joints", [])
+    idx = []
+    for name in actuated:
+        if not model.existJointName(name):
+            raise ClosureError(f"actuated joint {name!r} is not in the URDF")
+        j = model.joints[model.getJointId(name)]
+        idx.extend(range(j.idx_v, j.idx_v + j.nv))
+    return ClosedChain(model, names, frames, list(actuated), np.array(idx, dtype=int), cms)
+
+
+def load_closed_chain(urdf: str | Path, closures: str | Path,
+                      baumgarte: tuple[float, float] = (0.0, 0.0)) -> ClosedChain:
+    """Load a URDF and its closure sidecar (``[[closure]]`` tables and ``[actuated] joints``).
+
+    Works for any mechanism whose loops are cut at spherical joints (``point3d``).
+    ``baumgarte = (Kp, Kd)`` sets the stabilisation gains of every closure.
+    """
+    return closed_chain_from_strings(Path(urdf).read_text(encoding="utf-8"),
+                                     Path(closures).read_text(encoding="utf-8"), baumgarte)
+
+
+def loop_residual(chain: ClosedChain, q: np.ndarray) -> np.ndarray:
+    """Stacked position errors ``p(frame1) - p(frame2)`` in world axes (3 per closure)."""
+    m, d = chain.model, chain.data
+    pin.framesForwardKinematics(m, d, q)
+    return np.concatenate([d.oMf[a].translation - d.oMf[b].translation for a, b in chain.frames])
+
+
+def loop_jacobian(chain: ClosedChain, q: np.ndarray, computed: bool = False) -> np.ndarray:
+    """``J = J_1 - J_2`` (3 per closure x nv): linear frame Jacobians in world axes."""
+    m, d = chain.model, chain.data
+    if not computed:
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+    return np.vstack([pin.getFrameJacobian(m, d, a, LWA)[:3] - pin.getFrameJacobian(m, d, b, LWA)[:3]
+                      for a, b in chain.frames])
+
+
+def loop_drift(chain: ClosedChain, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``gamma = dJ v``: the relative classical acceleration of the closure points at ``a = 0``."""
+    m, d = chain.model, chain.data
+    pin.forwardKinematics(m, d, q, v, np.zeros(m.nv))
+    pin.updateFramePlacements(m, d)
+    return np.concatenate([pin.getFrameClassicalAcceleration(m, d, a, LWA).linear
+                           - pin.getFrameClassicalAcceleration(m, d, b, LWA).linear
+                           for a, b in chain.frames])
+
+
+def _passive_solve(chain: ClosedChain, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    sol, *_ = np.linalg.lstsq(J[:, chain.passive_v], rhs, rcond=None)
+    return sol
+
+
+def assemble(chain: ClosedChain, q: np.ndarray, tol: float = 1e-12, max_iter: int = 50,
+             fix_actuated: bool = True) -> np.ndarray:
+    """Project ``q`` onto the loop manifold by Gauss-Newton with ``pin.integrate``.
+
+    With ``fix_actuated`` the actuated joints keep their values (forward
+    kinematics); otherwise all joints move (minimum-norm steps). Raises
+    :class:`ClosureError` if the residual does not fall below ``tol``.
+    """
+    q = np.array(q, dtype=float)
+    for _ in range(max_iter):
+        r = loop_residual(chain, q)
+        if np.linalg.norm(r) < tol:
+            return q
+        J = loop_jacobian(chain, q)
+        dv = np.zeros(chain.model.nv)
+        if fix_actuated:
+            dv[chain.passive_v] = -_passive_solve(chain, J, r)
+        else:
+            dv = -np.linalg.lstsq(J, r, rcond=None)[0]
+        q = pin.integrate(chain.model, q, dv)
+    raise ClosureError(f"assembly did not converge (loop residual {np.linalg.norm(r):.3g} m)")
+
+
+def project_velocity(chain: ClosedChain, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Passive joint rates with ``J v = 0``, actuated rates of ``v`` kept."""
+    v = np.array(v, dtype=float)
+    J = loop_jacobian(chain, q)
+    v[chain.passive_v] = _passive_solve(chain, J, -J[:, chain.actuated_v] @ v[chain.actuated_v])
+    return v
+
+
+def project_acceleration(chain: ClosedChain, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Passive joint accelerations with ``J a + dJ v = 0``, actuated ones of ``a`` kept."""
+    a = np.array(a, dtype=float)
+    gamma = loop_drift(chain, q, v)
+    J = loop_jacobian(chain, q)
+    a[chain.passive_v] = _passive_solve(chain, J, -gamma - J[:, chain.actuated_v] @ a[chain.actuated_v])
+    return a
+
+
+@dataclass(frozen=True)
+class InverseDynamicsResult:
+    """Actuator forces ``f``, closure forces ``lam`` (3 per closure, on frame1's body, world
+    axes), and the residual of ``tau_tree = S^T f + J^T lam``."""
+
+    f: np.ndarray
+    lam: np.ndarray
+    residual: float
+
+
+def constrained_inverse_dynamics(chain: ClosedChain, q: np.ndarray, v: np.ndarray,
+                                 a: np.ndarray) -> InverseDynamicsResult:
+    """Solve ``rnea(q, v, a) = S^T f + J^T lambda`` for ``f`` and ``lambda``.
+
+    ``(q, v, a)`` must satisfy the loops. Least squares (minimum norm in
+    ``lambda``) where the closures are redundant, e.g. a planar loop.
+    """
+    m, d = chain.model, chain.data
+    tau = pin.rnea(m, d, q, v, a)
+    J = loop_jacobian(chain, q)
+    A = np.hstack([chain.selection.T, J.T])
+    sol, *_ = np.linalg.lstsq(A, tau, rcond=None)
+    na = len(chain.actuated_v)
+    return InverseDynamicsResult(sol[:na], sol[na:], float(np.linalg.norm(A @ sol - tau)))
+
+
+def constrained_forward_dynamics(chain: ClosedChain, q: np.ndarray, v: np.ndarray, f: np.ndarray,
+                                 mu: float = 0.0, accuracy: float = 1e-12, max_iter: int = 20
+                                 ) -> np.ndarray:
+    """Joint accelerations from ``pin.constraintDynamics`` with ``tau = S^T f``.
+
+    Solves ``M a + h = tau + J_c^T lambda_c``, ``J_c a + gamma = -(Kp e + Kd de)``
+    (Baumgarte gains of the closures). ``mu > 0`` regularises redundant loops.
+    """
+    m, d = chain.model, chain.data
+    tau = chain.selection.T @ np.asarray(f, float)
+    settings = pin.ProximalSettings(accuracy, mu, max_iter)
+    return pin.constraintDynamics(m, d, q, v, tau, chain.constraint_models, chain.constraint_datas,
+                                  settings)
+
+
+def simulate(chain: ClosedChain, forces, t: np.ndarray, q0: np.ndarray, v0: np.ndarray,
+             dt: float = 1e-3, mu: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate constrained forward dynamics with classical RK4 at step ``dt``.
+
+    ``forces(t) -> (n_actuated,)``. Returns ``q, v`` sampled at ``t`` (which should
+    be multiples of ``dt`` from ``t[0]``). ``pin.integrate`` keeps ``q`` on the
+    configuration manifold; the Baumgarte terms keep it on the loops.
+    """
+    m = chain.model
+    t = np.asarray(t, float)
+
+    def deriv(time, q, v):
+        return v, constrained_forward_dynamics(chain, q, v, forces(time), mu=mu)
+
+    qs, vs = np.empty((t.size, m.nq)), np.empty((t.size, m.nv))
+    q, v = np.array(q0, float), np.array(v0, float)
+    qs[0], vs[0] = q, v
+    time = t[0]
+    for i in range(1, t.size):
+        steps = max(1, int(round((t[i] - t[i - 1]) / dt)))
+        h = (t[i] - t[i - 1]) / steps
+        for _ in range(steps):
+            k1q, k1v = deriv(time, q, v)
+            q2, v2 = pin.integrate(m, q, k1q * h / 2), v + k1v * h / 2
+            k2q, k2v = deriv(time + h / 2, q2, v2)
+            q3, v3 = pin.integrate(m, q, k2q * h / 2), v + k2v * h / 2
+            k3q, k3v = deriv(time + h / 2, q3, v3)
+            q4, v4 = pin.integrate(m, q, k3q * h), v + k3v * h
+            k4q, k4v = deriv(time + h, q4, v4)
+            q = pin.integrate(m, q, (k1q + 2 * k2q + 2 * k3q + k4q) * h / 6)
+            v = v + (k1v + 2 * k2v + 2 * k3v + k4v) * h / 6
+            time += h
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise ClosureError(f"simulation diverged at t = {time:.6g} s")
+        qs[i], vs[i] = q, v
+    return qs, vs
+
+
+# ---------------------------------------------------------------------------
+# the motion base
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Reactions:
+    """Per sample: leg forces ``f`` (N, 3); spherical-joint forces on the platform
+    ``spherical`` (N, 3, 3) (leg, xyz; world axes); the wrench the base exerts on the
+    central leg at ``O``, ``central_force`` and ``central_moment`` (N, 3, world axes)."""
+
+    f: np.ndarray
+    spherical: np.ndarray
+    central_force: np.ndarray
+    central_moment: np.ndarray
+
+
+class MotionBaseModel:
+    """The motion base as a Pinocchio closed chain, built from :class:`Parameters`.
+
+    Holds the model and its workspace (data) so that per-sample calls allocate
+    little. ``tree_state(x, dx, ddx)`` gives consistent tree ``(q, v, a)`` in closed
+    form from the IK; :meth:`inverse_dynamics` the forces.
+    """
+
+    def __init__(self, params: Parameters, baumgarte: tuple[float, float] = (0.0, 0.0)) -> None:
+        from .urdf import closures_text
+
+        self.params = params
+        self.chain = closed_chain_from_strings(urdf_text(params), closures_text(), baumgarte)
+        m = self.chain.model
+        m.gravity = pin.Motion(params.gravity_vector, np.zeros(3))
+        self.model = m
+
+        def vi(name: str) -> int:
+            return m.joints[m.getJointId(name)].idx_v
+
+        self.iv_task = np.array([vi("central_heave"), vi("central_roll"), vi("central_pitch")])
+        self.iv_alpha = np.array([vi(f"leg{i}_alpha") for i in (1, 2, 3)])
+        self.iv_beta = np.array([vi(f"leg{i}_beta") for i in (1, 2, 3)])
+        self.iv_q = np.array([vi(f"leg{i}_actuator") for i in (1, 2, 3)])
+        self.central_joint = m.getJointId("central_heave")
+        # joint of each closure body, to apply constraint forces as external forces
+        self._closure_joints = [(m.frames[a].parentJoint, m.frames[b].parentJoint)
+                                for a, b in self.chain.frames]
+        self._closure_frames = self.chain.frames
+
+    def tree_state(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tree ``q, v, a`` (N, nq) consistent with the loops, from platform motion (closed form)."""
+        k = inverse_kinematics(self.params, x, dx, ddx)
+        xs = np.atleast_2d(np.asarray(x, float))
+        dxs = np.zeros_like(xs) if dx is None else np.atleast_2d(dx)
+        ddxs = np.zeros_like(xs) if ddx is None else np.atleast_2d(ddx)
+        out = []
+        for task, alpha, beta, q in ((xs, k.alpha, k.beta, k.q), (dxs, k.dalpha, k.dbeta, k.dq),
+                                     (ddxs, k.ddalpha, k.ddbeta, k.ddq)):
+            z = np.zeros((xs.shape[0], self.model.nv))
+            z[:, self.iv_task], z[:, self.iv_alpha], z[:, self.iv_beta], z[:, self.iv_q] = task, alpha, beta, q
+            out.append(z)
+        return out[0], out[1], out[2]
+
+    def task_of(self, q: np.ndarray) -> np.ndarray:
+        """``(h, phi, psi)`` from tree configurations (N, nq)."""
+        return np.atleast_2d(q)[:, self.iv_task]
+
+    def inverse_dynamics(self, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
+                         reactions: bool = False) -> np.ndarray | Reactions:
+        """Leg forces (N, 3) along a platform motion: tree RNEA + ``S^T f + J^T lambda``.
+
+        With ``reactions=True`` also the spherical-joint forces and the central-leg wrench.
+        """
+        Q, V, A = self.tree_state(x, dx, ddx)
+        n = Q.shape[0]
+        f = np.empty((n, 3))
+        sph = np.empty((n, 3, 3))
+        cf, cmom = np.empty((n, 3)), np.empty((n, 3))
+        for i in range(n):
+            res = constrained_inverse_dynamics(self.chain, Q[i], V[i], A[i])
+            f[i] = res.f
+            if reactions:
+                lam = res.lam.reshape(-1, 3)
+                sph[i] = -lam  # the force of leg i on the platform is -lambda_i
+                cf[i], cmom[i] = self._central_wrench(Q[i], V[i], A[i], res.f, lam)
+        if reactions:
+            return Reactions(f, sph, cf, cmom)
+        return f
+
+    def _central_wrench(self, q, v, a, f, lam):
+        m, d = self.model, self.chain.data
+        pin.framesForwardKinematics(m, d, q)
+        fext = [pin.Force.Zero() for _ in range(m.njoints)]
+        for (j1, j2), (a_id, b_id), force in zip(self._closure_joints, self._closure_frames, lam,
+                                                 strict=True):
+            for j, fid, sgn in ((j1, a_id, 1.0), (j2, b_id, -1.0)):
+                oMj = d.oMi[j]
+                point = d.oMf[fid].translation
+                # world force at point -> spatial force at joint origin, local axes
+                wf = pin.Force(sgn * force, np.cross(point - oMj.translation, sgn * force))
+                fext[j] = fext[j] + pin.Force(oMj.rotation.T @ wf.linear, oMj.rotation.T @ wf.angular)
+        pin.rnea(m, d, q, v, a, fext)
+        fj = d.f[self.central_joint]  # base -> central subtree, local axes, about the joint origin
+        oMj = d.oMi[self.central_joint]
+        force = oMj.rotation @ fj.linear
+        return force, oMj.rotation @ fj.angular + np.cross(oMj.translation, force)
+
+
+def leg_forces(params: Parameters, traj: Trajectory) -> np.ndarray:
+    """Leg forces (N, 3) along a trajectory by the Pinocchio route."""
+    return MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx)
