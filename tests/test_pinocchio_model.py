@@ -212,6 +212,7 @@ def test_closure_file_errors(tmp_path):
     with pytest.raises(pm.ClosureError, match="no frame"):
         pm.closed_chain_from_strings(urdf_text(P), closures_text().replace("leg1_tip", "leg9_tip"))
     with pytest.raises(pm.ClosureError, match="unsupported type"):
-        pm.closed_chain_from_strings(urdf_text(P), closures_text().replace('type = "point3d"', 'type = "hinge"', 1))
+        hinge = closures_text().replace('type = "point3d"', 'type = "hinge"', 1)
+        pm.closed_chain_from_strings(urdf_text(P), hinge)
     with pytest.raises(pm.ClosureError, match="actuated joint"):
         pm.closed_chain_from_strings(urdf_text(P), closures_text().replace('"leg1_actuator"', '"x"'))

@@ -342,7 +342,8 @@ class MotionBaseModel:
         for task, alpha, beta, q in ((xs, k.alpha, k.beta, k.q), (dxs, k.dalpha, k.dbeta, k.dq),
                                      (ddxs, k.ddalpha, k.ddbeta, k.ddq)):
             z = np.zeros((xs.shape[0], self.model.nv))
-            z[:, self.iv_task], z[:, self.iv_alpha], z[:, self.iv_beta], z[:, self.iv_q] = task, alpha, beta, q
+            z[:, self.iv_task], z[:, self.iv_alpha] = task, alpha
+            z[:, self.iv_beta], z[:, self.iv_q] = beta, q
             out.append(z)
         return out[0], out[1], out[2]
 

@@ -105,7 +105,7 @@ def urdf_text(params: Parameters) -> str:
                    _inertial(params.platform_mass, params.platform_com, params.platform_inertia)
                    + _both((0, 0, 0.03), f'<cylinder radius="{_f(plat_r * 1.05)}" length="0.06"/>',
                            "platform_orange")))
-    for i, (u, Mr) in enumerate(zip(params.base_points, params.platform_points, strict=True), start=1):
+    for i, Mr in enumerate(params.platform_points, start=1):
         s.append(_joint(f"platform_A{i}_fixed", "fixed", "platform", f"platform_A{i}", Mr))
         s.append(_link(f"platform_A{i}", _both((0, 0, 0), f'<sphere radius="{_f(_JOINT_SPHERE)}"/>',
                                                "joint_red")))
