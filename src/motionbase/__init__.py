@@ -12,6 +12,7 @@ platform on three UPS legs and a central leg); conventions and defaults follow
 - :mod:`motionbase.cli` - the ``motionbase`` command.
 """
 
+from . import noc
 from .kinematics import (
     KinematicsError,
     NoAssemblyError,
@@ -29,7 +30,18 @@ from .trajectory import Trajectory, TrajectoryError, manoeuvre
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    # Pinocchio is imported only when its module is used, so that the NOC route
+    # (motionbase.noc) runs without it.
+    if name in ("pinocchio_model", "urdf", "viz"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'motionbase' has no attribute {name!r}")
+
 __all__ = [
+    "noc",
     "Parameters",
     "ParameterError",
     "load_params",

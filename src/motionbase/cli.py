@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -151,6 +152,51 @@ def cmd_forces(args: argparse.Namespace) -> None:
     _emit(leg_forces_columns(args.method, params, traj), args.output)
 
 
+def compare_rows(params: Parameters, samples: int = 301, period: float = 3.0,
+                 heave: float = 1.2) -> list[dict[str, object]]:
+    """Largest NOC-Pinocchio leg-force difference per manoeuvre, with and without leg masses."""
+    from . import noc, pinocchio_model
+
+    rows = []
+    for legs, p in (("with", params), ("massless", params.with_massless_legs())):
+        model = pinocchio_model.MotionBaseModel(p)
+        for name in MANOEUVRES:
+            traj = manoeuvre(name, period=period, samples=samples, heave=heave,
+                             heave_range=tuple(p.heave_range))
+            f_noc = noc.leg_forces(p, traj)
+            f_pin = model.inverse_dynamics(traj.x, traj.dx, traj.ddx)
+            diff = float(np.abs(f_noc - f_pin).max())
+            peak = float(np.abs(f_noc).max())
+            rows.append({"manoeuvre": name, "legs": legs, "max_diff_N": diff, "peak_N": peak,
+                         "relative": diff / peak})
+    return rows
+
+
+def cmd_compare(args: argparse.Namespace) -> None:
+    rows = compare_rows(_params(args), samples=args.samples, period=args.period, heave=args.heave)
+    if args.output:
+        from .tables import write_text_atomic
+
+        if not args.output.endswith(".json"):
+            raise UsageError(f"{args.output}: compare writes JSON; name the file *.json")
+        write_text_atomic(args.output, json.dumps(rows, indent=2) + "\n")
+        return
+    print(f"{'manoeuvre':>10} {'legs':>9} {'max |NOC - Pinocchio| N':>25} {'peak N':>10} {'relative':>10}")
+    for r in rows:
+        print(f"{r['manoeuvre']:>10} {r['legs']:>9} {r['max_diff_N']:>25.3e} {r['peak_N']:>10.1f} "
+              f"{r['relative']:>10.2e}")
+
+
+def cmd_urdf(args: argparse.Namespace) -> None:
+    from .urdf import write_model_files
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out}: not a folder")
+    urdf, closures = write_model_files(_params(args), out)
+    print(f"wrote {urdf} and {closures}")
+
+
 # ---------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="motionbase", description=__doc__.splitlines()[0])
@@ -173,6 +219,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=("noc", "pinocchio", "both"), default="noc")
     _output_arg(p)
     p.set_defaults(func=cmd_forces)
+
+    p = sub.add_parser("compare", help="NOC against Pinocchio leg forces for every manoeuvre")
+    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--samples", type=int, default=301)
+    p.add_argument("--period", type=float, default=3.0)
+    p.add_argument("--heave", type=float, default=1.2)
+    p.add_argument("--output", metavar="FILE.json")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("urdf", help="write the URDF and loop-closure file for a parameter set")
+    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_urdf)
 
     for extra in _EXTRA_COMMANDS:
         extra(sub)

@@ -56,9 +56,10 @@ def format_table(columns: Mapping[str, np.ndarray], width: int = 12, digits: int
     """A fixed-width text table with a header row."""
     names = list(columns)
     data = [np.asarray(columns[n], float) for n in names]
-    lines = ["".join(f"{n:>{width}}" for n in names)]
+    widths = [max(width, len(n) + 2) for n in names]
+    lines = ["".join(f"{n:>{w}}" for n, w in zip(names, widths, strict=True))]
     for row in zip(*data, strict=True):
-        lines.append("".join(f"{v:>{width}.{digits}g}" for v in row))
+        lines.append("".join(f"{v:>{w}.{digits}g}" for v, w in zip(row, widths, strict=True)))
     return "\n".join(lines)
 
 

@@ -1,0 +1,125 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from motionbase import noc
+from motionbase.cli import KINEMATICS_COLUMNS, main
+from motionbase.kinematics import inverse_kinematics
+from motionbase.params import Parameters
+from motionbase.tables import read_csv_columns
+from motionbase.trajectory import manoeuvre
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_kinematics_csv_and_json(tmp_path, capsys):
+    f = tmp_path / "k.csv"
+    assert run(capsys, "kinematics", "--manoeuvre", "rph", "--samples", "11", "--output", str(f))[0] == 0
+    cols = read_csv_columns(f)
+    assert tuple(cols) == KINEMATICS_COLUMNS
+    ref = inverse_kinematics(Parameters(), manoeuvre("rph", samples=11).x)
+    np.testing.assert_array_equal(cols["q2"], ref.q[:, 1])
+    g = tmp_path / "k.json"
+    assert run(capsys, "kinematics", "--manoeuvre", "roll", "--samples", "5", "--output", str(g))[0] == 0
+    data = json.loads(g.read_text())
+    assert list(data) == list(KINEMATICS_COLUMNS) and len(data["t"]) == 5
+    code, out, _ = run(capsys, "kinematics", "--manoeuvre", "pitch", "--samples", "3")
+    assert code == 0 and out.splitlines()[0].split()[:3] == ["t", "h", "phi"]
+
+
+def test_fk_prints_the_pose(capsys):
+    x = np.array([1.25, 0.1, -0.2])
+    k = inverse_kinematics(Parameters(), x, np.array([0.1, 0.2, 0.3]))
+    legs, rates = map(repr, k.q[0].tolist()), map(repr, k.dq[0].tolist())
+    code, out, _ = run(capsys, "fk", "--legs", *legs, "--rates", *rates)
+    assert code == 0
+    got = json.loads(out)
+    np.testing.assert_allclose([got["h"], got["phi"], got["psi"]], x, atol=1e-12)
+    np.testing.assert_allclose([got["dh"], got["dphi"], got["dpsi"]], [0.1, 0.2, 0.3], atol=1e-10)
+
+
+@pytest.mark.parametrize("method", ["noc", "pinocchio", "both"])
+def test_forces_methods(tmp_path, capsys, method):
+    f = tmp_path / "f.csv"
+    code, _, _ = run(capsys, "forces", "--manoeuvre", "rph", "--samples", "21", "--method", method,
+                     "--output", str(f))
+    assert code == 0
+    cols = read_csv_columns(f)
+    ref = noc.leg_forces(Parameters(), manoeuvre("rph", samples=21))
+    key = "f1" if method != "both" else "f1_noc"
+    np.testing.assert_allclose(cols[key], ref[:, 0], rtol=1e-12)
+    if method == "both":
+        assert np.abs(cols["df3"]).max() < 1e-6
+
+
+def test_massless_legs_option(tmp_path, capsys):
+    f = tmp_path / "f.csv"
+    assert run(capsys, "forces", "--manoeuvre", "heave", "--samples", "5", "--massless-legs",
+               "--output", str(f))[0] == 0
+    ref = noc.leg_forces(Parameters().with_massless_legs(), manoeuvre("heave", samples=5))
+    np.testing.assert_allclose(read_csv_columns(f)["f2"], ref[:, 1], rtol=1e-12)
+
+
+BAD_CALLS = [
+    (["forces", "--manoeuvre", "yaw"], "invalid choice"),
+    (["forces", "--manoeuvre", "roll", "--heave", "2.0"], "outside the heave range"),
+    (["forces", "--manoeuvre", "roll", "--samples", "1"], "--samples"),
+    (["forces", "--manoeuvre", "roll", "--params", "/nonexistent.toml"], "not found"),
+    (["fk", "--legs", "0.1", "0.1", "0.1"], "no assembly"),
+    (["fk", "--legs", "1", "2"], "expected 3 arguments"),
+    (["kinematics", "--manoeuvre", "rph", "--output", "/nonexistent/dir/k.csv"], "does not exist"),
+    (["kinematics", "--manoeuvre", "rph", "--output", "k.txt"], ".csv or .json"),
+    (["nonsense"], "invalid choice"),
+]
+
+
+@pytest.mark.parametrize(("argv", "message"), BAD_CALLS)
+def test_user_mistakes_exit_2_with_one_line(capsys, argv, message):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_bad_params_file_names_the_key(tmp_path, capsys):
+    f = tmp_path / "p.toml"
+    f.write_text("[platform]\nmass = -3.0\n")
+    code, _, err = run(capsys, "forces", "--manoeuvre", "rph", "--params", str(f))
+    assert code == 2 and "platform.mass" in err
+
+
+def test_failed_run_writes_no_file(tmp_path, capsys):
+    f = tmp_path / "f.csv"
+    assert run(capsys, "forces", "--manoeuvre", "roll", "--heave", "3", "--output", str(f))[0] == 2
+    assert not f.exists() and not list(tmp_path.iterdir())
+
+
+def test_console_script_and_noc_without_pinocchio():
+    r = subprocess.run([sys.executable, "-m", "motionbase.cli", "fk", "--legs", "1.3", "1.3", "1.3"],
+                       capture_output=True, text=True, check=True)
+    assert json.loads(r.stdout)["phi"] == pytest.approx(0.0, abs=1e-12)
+    code = "import sys, motionbase.noc; assert 'pinocchio' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_compare_reports_agreement(capsys, tmp_path):
+    f = tmp_path / "c.json"
+    assert run(capsys, "compare", "--samples", "31", "--output", str(f))[0] == 0
+    rows = json.loads(f.read_text())
+    assert len(rows) == 8 and max(r["max_diff_N"] for r in rows) < 1e-6
+
+
+def test_urdf_command_writes_the_checked_in_files(tmp_path, capsys):
+    from pathlib import Path
+
+    assert run(capsys, "urdf", "--out", str(tmp_path))[0] == 0
+    repo = Path(__file__).resolve().parents[1] / "urdf"
+    for name in ("motionbase.urdf", "motionbase.closures.toml"):
+        assert (tmp_path / name).read_bytes() == (repo / name).read_bytes()
