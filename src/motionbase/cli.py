@@ -187,6 +187,32 @@ def cmd_compare(args: argparse.Namespace) -> None:
               f"{r['relative']:>10.2e}")
 
 
+def cmd_paper(args: argparse.Namespace) -> None:
+    import time
+
+    from tqdm import tqdm
+
+    from .study import run_study, write_study
+
+    params = _params(args)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out}: not a folder")
+    start = time.perf_counter()
+    with tqdm(total=8, desc="motionbase paper", unit="step", file=sys.stderr,
+              disable=args.quiet) as bar:
+        def step(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update(1)
+
+        res = run_study(params, period=args.period, samples=args.samples, progress=step)
+        step("figures and report")
+        files = write_study(res, out)
+        bar.update(bar.total - bar.n)
+    print(f"wrote {len(files)} files to {out} in {time.perf_counter() - start:.1f} s "
+          f"(report: {out / 'report.md'})")
+
+
 def cmd_urdf(args: argparse.Namespace) -> None:
     from .urdf import write_model_files
 
@@ -227,6 +253,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--heave", type=float, default=1.2)
     p.add_argument("--output", metavar="FILE.json")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("paper", help="reproduce the paper's figures 3-8 with CSVs and a report")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--period", type=float, default=3.0)
+    p.add_argument("--samples", type=int, default=301)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("urdf", help="write the URDF and loop-closure file for a parameter set")
     p.add_argument("--params", metavar="FILE.toml")
