@@ -213,6 +213,21 @@ def cmd_paper(args: argparse.Namespace) -> None:
           f"(report: {out / 'report.md'})")
 
 
+def cmd_size(args: argparse.Namespace) -> None:
+    from .sizing import format_sizing, sizing_table
+
+    params = _params(args)
+    table = sizing_table(params, _trajectory(args, params))
+    if args.output:
+        from .tables import write_text_atomic
+
+        if not args.output.endswith(".json"):
+            raise UsageError(f"{args.output}: size writes JSON; name the file *.json")
+        write_text_atomic(args.output, json.dumps(table, indent=2) + "\n")
+    else:
+        print(format_sizing(table))
+
+
 def cmd_urdf(args: argparse.Namespace) -> None:
     from .urdf import write_model_files
 
@@ -253,6 +268,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--heave", type=float, default=1.2)
     p.add_argument("--output", metavar="FILE.json")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("size", help="actuator and joint sizing table along a motion")
+    _motion_args(p)
+    p.add_argument("--output", metavar="FILE.json")
+    p.set_defaults(func=cmd_size)
 
     p = sub.add_parser("paper", help="reproduce the paper's figures 3-8 with CSVs and a report")
     p.add_argument("--out", required=True, metavar="DIR")
