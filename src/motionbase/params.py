@@ -271,13 +271,13 @@ def load_params(path: str | Path | None) -> Parameters:
     """
     if path is None:
         return Parameters()
+    from .tables import read_text
+
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ParameterError(f"{path}: parameter file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{path}: cannot read parameter file ({exc})") from None
+        text = read_text(path, "parameter file")
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

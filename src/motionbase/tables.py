@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_table", "format_table", "write_text_atomic", "read_csv_columns"]
+__all__ = ["write_table", "format_table", "write_text_atomic", "read_csv_columns", "read_text"]
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
@@ -63,15 +63,21 @@ def format_table(columns: Mapping[str, np.ndarray], width: int = 12, digits: int
     return "\n".join(lines)
 
 
+def read_text(path: str | Path, what: str = "file") -> str:
+    """UTF-8 text of ``path``; ``ValueError`` saying "<path>: <what> not found" or "cannot read"."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"{path}: {what} not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read {what} ({exc})") from None
+
+
 def read_csv_columns(path: str | Path, required: Sequence[str] = ()) -> dict[str, np.ndarray]:
     """Read a numeric CSV with a header row; raise ``ValueError`` naming the row or column."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ValueError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read ({exc})") from None
+    text = read_text(path)
     rows = list(csv.reader(io.StringIO(text)))
     rows = [r for r in rows if r and any(c.strip() for c in r)]
     if not rows:
