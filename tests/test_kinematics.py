@@ -17,20 +17,12 @@ pose_batches = arrays(np.float64, (50, 3), elements=unit).map(
 )
 
 
+@pytest.mark.parametrize("route", [K.forward_kinematics, K.forward_kinematics_paper])
 @settings(max_examples=60, deadline=None)
-@given(pose_batches)
-def test_ik_then_direct_fk_returns_the_pose(x):
+@given(x=pose_batches)
+def test_ik_then_fk_returns_the_pose(route, x):
     q = K.inverse_kinematics(P, x).q
-    fk = K.forward_kinematics(P, q)
-    assert np.abs(fk.x - x).max() < 1e-12
-
-
-@settings(max_examples=60, deadline=None)
-@given(pose_batches)
-def test_ik_then_paper_fk_returns_the_pose(x):
-    q = K.inverse_kinematics(P, x).q
-    fk = K.forward_kinematics_paper(P, q)
-    assert np.abs(fk.x - x).max() < 1e-12
+    assert np.abs(route(P, q).x - x).max() < 1e-12
 
 
 @pytest.mark.parametrize("route", [K.forward_kinematics, K.forward_kinematics_paper])

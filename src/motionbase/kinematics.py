@@ -518,7 +518,7 @@ class AmbiguousAssemblyError(KinematicsError):
     """Several poses inside the workspace have these leg lengths; give a warm start ``x0``."""
 
 
-def _newton(fun, z0: np.ndarray, tol: float, max_iter: int, what: str):
+def _newton(fun, z0: np.ndarray, tol: float, max_iter: int):
     """Batched damped Newton on ``fun(z, idx) -> (residual, jacobian)`` for samples ``idx``.
 
     Each accepted step decreases ``|r|`` (backtracking). Returns the iterates, the
@@ -659,13 +659,12 @@ def _solve(params: Parameters, fun, z0: np.ndarray, tol: float, max_iter: int, w
     """
     n = z0.shape[0]
     if z0.ndim == 2:
-        z, it, norm = _newton(fun, z0, tol, max_iter, what)
+        z, it, norm = _newton(fun, z0, tol, max_iter)
         _fail(fun, z, norm, tol, what)
         return z, it, norm
     S = z0.shape[1]
     owner = np.repeat(np.arange(n), S)
-    z, it, norm = _newton(lambda zz, idx: fun(zz, owner[idx]), z0.reshape(n * S, -1), tol,
-                          max_iter, what)
+    z, it, norm = _newton(lambda zz, idx: fun(zz, owner[idx]), z0.reshape(n * S, -1), tol, max_iter)
     ok = (norm <= tol).reshape(n, S)
     lost = ~ok.any(axis=1)
     if lost.any():

@@ -329,7 +329,6 @@ class MotionBaseModel:
         # joint of each closure body, to apply constraint forces as external forces
         self._closure_joints = [(m.frames[a].parentJoint, m.frames[b].parentJoint)
                                 for a, b in self.chain.frames]
-        self._closure_frames = self.chain.frames
 
     def tree_state(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -377,7 +376,7 @@ class MotionBaseModel:
         m, d = self.model, self.chain.data
         pin.framesForwardKinematics(m, d, q)
         fext = [pin.Force.Zero() for _ in range(m.njoints)]
-        for (j1, j2), (a_id, b_id), force in zip(self._closure_joints, self._closure_frames, lam,
+        for (j1, j2), (a_id, b_id), force in zip(self._closure_joints, self.chain.frames, lam,
                                                  strict=True):
             for j, fid, sgn in ((j1, a_id, 1.0), (j2, b_id, -1.0)):
                 oMj = d.oMi[j]
