@@ -5,7 +5,7 @@
   <material name="base_grey"><color rgba="0.45 0.45 0.5 1"/></material>
   <material name="leg_blue"><color rgba="0.2 0.4 0.8 1"/></material>
   <material name="rod_silver"><color rgba="0.8 0.8 0.85 1"/></material>
-  <material name="platform_orange"><color rgba="0.95 0.55 0.15 1"/></material>
+  <material name="platform_orange"><color rgba="0.95 0.55 0.15 0.8"/></material>
   <material name="joint_red"><color rgba="0.85 0.15 0.15 1"/></material>
   <link name="base">
     <visual>
@@ -157,13 +157,13 @@
       <inertia ixx="4.0" ixy="0" ixz="0" iyy="4.0" iyz="0.02" izz="4.0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.8"/></geometry>
+      <origin xyz="0 0 0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="1.050659461139587"/></geometry>
       <material name="leg_blue"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.8"/></geometry>
+      <origin xyz="0 0 0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="1.050659461139587"/></geometry>
     </collision>
   </link>
   <joint name="leg1_actuator" type="prismatic">
@@ -180,13 +180,13 @@
       <inertia ixx="4.0" ixy="0" ixz="0" iyy="4.0" iyz="0.02" izz="4.0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.035" length="0.8"/></geometry>
+      <origin xyz="0 0 -0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="1.050659461139587"/></geometry>
       <material name="rod_silver"/>
     </visual>
     <collision>
-      <origin xyz="0 0 -0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.035" length="0.8"/></geometry>
+      <origin xyz="0 0 -0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="1.050659461139587"/></geometry>
     </collision>
   </link>
   <joint name="leg1_tip_fixed" type="fixed">
@@ -228,13 +228,13 @@
       <inertia ixx="4.0" ixy="0" ixz="0" iyy="4.0" iyz="0.02" izz="4.0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.8"/></geometry>
+      <origin xyz="0 0 0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="1.050659461139587"/></geometry>
       <material name="leg_blue"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.8"/></geometry>
+      <origin xyz="0 0 0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="1.050659461139587"/></geometry>
     </collision>
   </link>
   <joint name="leg2_actuator" type="prismatic">
@@ -251,13 +251,13 @@
       <inertia ixx="4.0" ixy="0" ixz="0" iyy="4.0" iyz="0.02" izz="4.0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.035" length="0.8"/></geometry>
+      <origin xyz="0 0 -0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="1.050659461139587"/></geometry>
       <material name="rod_silver"/>
     </visual>
     <collision>
-      <origin xyz="0 0 -0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.035" length="0.8"/></geometry>
+      <origin xyz="0 0 -0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="1.050659461139587"/></geometry>
     </collision>
   </link>
   <joint name="leg2_tip_fixed" type="fixed">
@@ -299,13 +299,13 @@
       <inertia ixx="4.0" ixy="0" ixz="0" iyy="4.0" iyz="0.02" izz="4.0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.8"/></geometry>
+      <origin xyz="0 0 0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="1.050659461139587"/></geometry>
       <material name="leg_blue"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.8"/></geometry>
+      <origin xyz="0 0 0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="1.050659461139587"/></geometry>
     </collision>
   </link>
   <joint name="leg3_actuator" type="prismatic">
@@ -322,13 +322,13 @@
       <inertia ixx="4.0" ixy="0" ixz="0" iyy="4.0" iyz="0.02" izz="4.0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.035" length="0.8"/></geometry>
+      <origin xyz="0 0 -0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="1.050659461139587"/></geometry>
       <material name="rod_silver"/>
     </visual>
     <collision>
-      <origin xyz="0 0 -0.4" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.035" length="0.8"/></geometry>
+      <origin xyz="0 0 -0.5253297305697935" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="1.050659461139587"/></geometry>
     </collision>
   </link>
   <joint name="leg3_tip_fixed" type="fixed">

@@ -238,6 +238,49 @@ def cmd_urdf(args: argparse.Namespace) -> None:
     print(f"wrote {urdf} and {closures}")
 
 
+def cmd_view(args: argparse.Namespace) -> None:
+    import signal
+
+    params = _params(args)
+    if args.massless_legs:
+        params = params.with_massless_legs()
+    if not args.speed > 0:
+        raise UsageError(f"--speed must be > 0, got {args.speed}")
+    if args.loops < 0:
+        raise UsageError(f"--loops must be >= 0, got {args.loops}")
+    if args.html and not args.html.endswith((".html", ".htm")):
+        raise UsageError(f"{args.html}: --html writes a web page; name the file *.html")
+    traj = _trajectory(args, params)
+    forces = leg_forces_columns(args.method, params, traj)
+    f = np.stack([forces[f"f{leg}"] for leg in (1, 2, 3)], -1)
+    from . import viz
+
+    if args.html:
+        viz.write_html(args.html, params, traj.t, traj.x, f)
+        print(f"wrote {args.html}: {len(traj.t)} frames over {traj.t[-1] - traj.t[0]:g} s, "
+              f"forces by {args.method} (red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m)")
+        return
+
+    def stop(signum, frame):  # SIGTERM ends like Ctrl-C: through the finally below
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    vis = None
+    try:
+        vis = viz.MotionBaseVisualizer(params)
+        print(f"meshcat viewer: {vis.url}", flush=True)
+        print(f"playing {args.manoeuvre or args.trajectory} "
+              f"({'until Ctrl-C' if args.loops == 0 else f'{args.loops} time(s)'}); forces by "
+              f"{args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m", flush=True)
+        vis.play(traj.t, traj.x, f, speed=args.speed, loops=args.loops)
+    except KeyboardInterrupt:
+        print("stopped", flush=True)
+    finally:
+        if vis is not None:
+            vis.close()
+        signal.signal(signal.SIGTERM, previous)
+
+
 # ---------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="motionbase", description=__doc__.splitlines()[0])
@@ -286,6 +329,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="FILE.toml")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_urdf)
+
+    p = sub.add_parser("view", help="watch a motion in the browser (meshcat), or write it as HTML")
+    _motion_args(p)
+    p.add_argument("--method", choices=("noc", "pinocchio"), default="noc",
+                   help="how the drawn leg forces are computed (default noc)")
+    p.add_argument("--massless-legs", action="store_true", help="legs of zero mass")
+    p.add_argument("--html", metavar="FILE.html",
+                   help="write a self-contained animated page instead of serving live")
+    p.add_argument("--loops", type=int, default=0, help="times to play live; 0 = until Ctrl-C (default)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.set_defaults(func=cmd_view)
 
     for extra in _EXTRA_COMMANDS:
         extra(sub)

@@ -72,6 +72,22 @@ def _joint(name: str, kind: str, parent: str, child: str, xyz, axis=None, limit=
     return s + "  </joint>\n"
 
 
+def visual_leg_length(params: Parameters) -> float:
+    """Drawn length of each leg's cylinder and rod: half the longest leg, plus 2 %, so the
+    two overlap (the loop looks closed) at every pose with ``|phi|, |psi| <= 45 deg`` over
+    the heave range (or up to ``length_range``'s maximum when it is set)."""
+    if params.length_range is not None:
+        longest = float(params.length_range[1])
+    else:
+        from .kinematics import inverse_kinematics
+
+        h = np.linspace(*params.heave_range, 5)
+        tilt = np.linspace(-np.pi / 4, np.pi / 4, 9)
+        x = np.stack(np.meshgrid(h, tilt, tilt, indexing="ij"), -1).reshape(-1, 3)
+        longest = float(inverse_kinematics(params, x).q.max())
+    return 0.51 * longest
+
+
 def urdf_text(params: Parameters) -> str:
     """The URDF of the opened tree for ``params`` (deterministic text)."""
     lo_h, hi_h = params.heave_range
@@ -85,7 +101,7 @@ def urdf_text(params: Parameters) -> str:
          '  <material name="base_grey"><color rgba="0.45 0.45 0.5 1"/></material>\n',
          '  <material name="leg_blue"><color rgba="0.2 0.4 0.8 1"/></material>\n',
          '  <material name="rod_silver"><color rgba="0.8 0.8 0.85 1"/></material>\n',
-         '  <material name="platform_orange"><color rgba="0.95 0.55 0.15 1"/></material>\n',
+         '  <material name="platform_orange"><color rgba="0.95 0.55 0.15 0.8"/></material>\n',
          '  <material name="joint_red"><color rgba="0.85 0.15 0.15 1"/></material>\n']
     s.append(_link("base", _both((0, 0, -0.02), f'<cylinder radius="{_f(base_r * 1.1)}" length="0.04"/>',
                                  "base_grey")))
@@ -109,6 +125,7 @@ def urdf_text(params: Parameters) -> str:
         s.append(_joint(f"platform_A{i}_fixed", "fixed", "platform", f"platform_A{i}", Mr))
         s.append(_link(f"platform_A{i}", _both((0, 0, 0), f'<sphere radius="{_f(_JOINT_SPHERE)}"/>',
                                                "joint_red")))
+    lower_len = upper_len = visual_leg_length(params)
     for i, u in enumerate(params.base_points, start=1):
         s.append(_joint(f"leg{i}_alpha", "revolute", "base", f"leg{i}_yoke", u, (0, 0, 1),
                         (-2 * np.pi, 2 * np.pi, 1e5, 5.0)))
@@ -116,7 +133,6 @@ def urdf_text(params: Parameters) -> str:
                                              "joint_red")))
         s.append(_joint(f"leg{i}_beta", "revolute", f"leg{i}_yoke", f"leg{i}_lower", (0, 0, 0), (0, 1, 0),
                         (-np.pi / 2, np.pi / 2, 1e5, 5.0)))
-        lower_len = 2 * params.lower_com if params.lower_com > 0 else 0.8
         s.append(_link(f"leg{i}_lower",
                        _inertial(params.lower_mass, (0, 0, params.lower_com), params.lower_inertia)
                        + _both((0, 0, 0.5 * lower_len),
@@ -124,7 +140,6 @@ def urdf_text(params: Parameters) -> str:
                                "leg_blue")))
         s.append(_joint(f"leg{i}_actuator", "prismatic", f"leg{i}_lower", f"leg{i}_upper", (0, 0, 0),
                         (0, 0, 1), (leg_lo, leg_hi, 1e5, 2.0)))
-        upper_len = 2 * params.upper_com if params.upper_com > 0 else 0.8
         s.append(_link(f"leg{i}_upper",
                        _inertial(params.upper_mass, (0, 0, -params.upper_com), params.upper_inertia)
                        + _both((0, 0, -0.5 * upper_len),

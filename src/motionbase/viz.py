@@ -1,0 +1,276 @@
+"""Meshcat view of the motion base: live in the browser, or a self-contained HTML animation.
+
+The scene is the Pinocchio tree of :mod:`motionbase.urdf` drawn by
+``pinocchio.visualize.MeshcatVisualizer`` from the URDF's own visual geometry
+(base, central leg, both links of every leg, platform, joints as spheres). The
+tree configuration comes from the closed-form inverse kinematics, so the three
+loops are closed in every frame: each leg's tip sits on its platform sphere.
+
+Leg forces are drawn as arrows beside each leg, parallel to its axis ``e_i``: the
+actuator force ``f_i e_i`` the leg exerts on the platform, red and pointing away
+from the base when the leg pushes (``f_i > 0``), blue and pointing to the base
+when it pulls; ``force_scale`` metres per newton.
+
+Example (from a notebook or a script)::
+
+    from motionbase import Parameters, manoeuvre, noc
+    from motionbase.viz import MotionBaseVisualizer
+
+    params, traj = Parameters(), manoeuvre("rph")
+    with MotionBaseVisualizer(params) as vis:          # starts a local meshcat server
+        print(vis.url)
+        vis.display(traj.x[0])                          # one pose
+        vis.play(traj.t, traj.x, noc.leg_forces(params, traj))   # real time
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import time
+from collections.abc import Callable
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from pinocchio.visualize import MeshcatVisualizer
+
+from .kinematics import inverse_kinematics
+from .params import Parameters
+from .pinocchio_model import MotionBaseModel
+from .urdf import urdf_text
+
+__all__ = ["MotionBaseVisualizer", "arrow_pose", "default_force_scale", "write_html"]
+
+PUSH_COLOUR = 0xD62728
+PULL_COLOUR = 0x1F77B4
+_SHAFT_RADIUS = 0.03
+_HEAD = (0.14, 0.07)  # cone height, radius
+_ARROW_OFFSET = 0.15  # arrows run beside their leg, this far off its axis [m]
+_TINY = 1e-6  # a zero scale would make three.js matrices singular
+
+
+def default_force_scale(forces: np.ndarray | None, length: float = 0.6) -> float:
+    """Metres per newton so that the largest ``|f_i|`` is drawn ``length`` metres long."""
+    if forces is None:
+        return 0.0
+    peak = float(np.max(np.abs(forces))) if np.size(forces) else 0.0
+    return length / peak if peak > 0 else 0.0
+
+
+def arrow_pose(origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """Homogeneous 4x4 placing an arrow's ``+y`` axis (meshcat's cylinder axis) along ``direction``."""
+    y = np.asarray(direction, float)
+    y = y / np.linalg.norm(y)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(y[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    x = np.cross(y, helper)
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, np.cross(x, y), origin
+    return T
+
+
+def _translation(v) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = v
+    return T
+
+
+class MotionBaseVisualizer:
+    """The motion base in a meshcat viewer.
+
+    ``viewer``: an existing ``meshcat.Visualizer`` to draw into; by default a local
+    meshcat server is started (it serves its own files on ``127.0.0.1``; no
+    internet) and stopped by :meth:`close` or at the end of a ``with`` block.
+    ``force_scale``: metres per newton of the force arrows (default: the largest
+    force of the first call with forces is drawn 0.6 m long).
+    """
+
+    def __init__(self, params: Parameters | None = None, viewer: meshcat.Visualizer | None = None,
+                 force_scale: float | None = None, root: str = "motionbase") -> None:
+        self.params = Parameters() if params is None else params
+        self._mb = MotionBaseModel(self.params)
+        urdf = urdf_text(self.params)
+        self.visual_model = pin.buildGeomFromUrdfString(self._mb.model, urdf, pin.GeometryType.VISUAL)
+        self._base = np.asarray(self.params.base_points, float)
+        self._owns_server = viewer is None
+        if viewer is None:
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
+                viewer = meshcat.Visualizer()
+        self.viewer = viewer
+        self.force_scale = force_scale
+        self.root = root
+        try:
+            self._viz = MeshcatVisualizer(self._mb.model, None, self.visual_model)
+            self._viz.initViewer(viewer=viewer)
+            self._viz.loadViewerModel(rootNodeName=root)
+            self.set_camera(target=(0.0, 0.0, 0.7), offset=(1.7, -1.5, 0.8))
+            self._load_arrows()
+        except BaseException:
+            self.close()
+            raise
+
+    # -- lifetime -----------------------------------------------------------
+    @property
+    def url(self) -> str:
+        """The address of the viewer page (``http://127.0.0.1:PORT/static/``)."""
+        return self.viewer.url()
+
+    @property
+    def server_process(self):
+        """The meshcat server subprocess this object started (``None`` if it was given a viewer)."""
+        return self.viewer.window.server_proc if self._owns_server else None
+
+    def close(self) -> None:
+        """Stop the meshcat server this object started; waits until the process is gone."""
+        proc = self.server_process
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except Exception:  # noqa: BLE001 - a server that ignores SIGTERM is killed
+                proc.kill()
+                proc.wait()
+
+    def __enter__(self) -> MotionBaseVisualizer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- drawing ------------------------------------------------------------
+    def set_camera(self, target=(0.0, 0.0, 0.7), offset=(1.7, -1.5, 0.8)) -> None:
+        """Orbit the camera about ``target`` [m, world], placed at ``target + offset``."""
+        self.viewer["/Cameras/default"].set_transform(_translation(target))
+        ox, oy, oz = map(float, offset)  # meshcat's camera node is y-up: (x, z, -y)
+        self.viewer["/Cameras/default/rotated/<object>"].set_property("position", [ox, oz, -oy])
+
+    def _load_arrows(self) -> None:
+        shaft = mg.Cylinder(1.0, _SHAFT_RADIUS)
+        head = mg.Cylinder(_HEAD[0], radiusTop=0.0, radiusBottom=_HEAD[1])
+        for leg in (1, 2, 3):
+            for kind, colour in (("push", PUSH_COLOUR), ("pull", PULL_COLOUR)):
+                node = self.viewer[f"{self.root}/forces/leg{leg}/{kind}"]
+                material = mg.MeshLambertMaterial(color=colour)
+                node["shaft/geometry"].set_object(shaft, material)
+                node["shaft/geometry"].set_transform(_translation([0.0, 0.5, 0.0]))
+                node["head/geometry"].set_object(head, material)
+                node["head/geometry"].set_transform(_translation([0.0, _HEAD[0] / 2, 0.0]))
+
+    def _tree_configuration(self, x: np.ndarray) -> np.ndarray:
+        q, _, _ = self._mb.tree_state(np.atleast_2d(x))
+        return q
+
+    def _draw(self, target, q: np.ndarray, x: np.ndarray, forces: np.ndarray | None,
+              set_property: Callable) -> None:
+        self._viz.viewer = target
+        try:
+            self._viz.display(q)
+        finally:
+            self._viz.viewer = self.viewer
+        k = inverse_kinematics(self.params, x)
+        scale = 0.0 if self.force_scale is None else self.force_scale
+        for leg in range(3):
+            f = 0.0 if forces is None else float(forces[leg])
+            e, a = k.e[0][leg], k.alpha[0][leg]
+            side = np.array([-np.sin(a), np.cos(a), 0.0])  # horizontal, normal to the leg's plane
+            start = self._base[leg] + 0.35 * k.q[0][leg] * e + _ARROW_OFFSET * side
+            for kind, sign in (("push", 1.0), ("pull", -1.0)):
+                node = target[f"{self.root}/forces/leg{leg + 1}/{kind}"]
+                length = max(sign * f, 0.0) * scale
+                node.set_transform(arrow_pose(start, sign * e))
+                shown = length > 0
+                set_property(node["shaft"], "scale", [1.0, length if shown else _TINY, 1.0])
+                node["head"].set_transform(_translation([0.0, length, 0.0]))
+                set_property(node["head"], "scale", [1.0, 1.0, 1.0] if shown else [_TINY] * 3)
+
+    @staticmethod
+    def _live_property(node, name, value) -> None:
+        node.set_property(name, value)
+
+    @staticmethod
+    def _frame_property(node, name, value) -> None:
+        node.set_property(name, "vector3", value)
+
+    def _prepare(self, x: np.ndarray, forces: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        xs = np.atleast_2d(np.asarray(x, float))
+        if xs.shape[-1] != 3:
+            raise ValueError(f"poses must have 3 columns (h, phi, psi), got shape {xs.shape}")
+        fs = None
+        if forces is not None:
+            fs = np.atleast_2d(np.asarray(forces, float))
+            if fs.shape != xs.shape:
+                raise ValueError(f"forces must have the shape of the poses {xs.shape}, got {fs.shape}")
+            if self.force_scale is None:
+                self.force_scale = default_force_scale(fs)
+        return xs, fs
+
+    def display(self, x: np.ndarray, forces: np.ndarray | None = None) -> None:
+        """Show one pose ``x = (h, phi, psi)`` and, optionally, its three leg forces [N]."""
+        xs, fs = self._prepare(x, forces)
+        q = self._tree_configuration(xs[:1])[0]
+        self._draw(self.viewer, q, xs[0], None if fs is None else fs[0], self._live_property)
+
+    def play(self, t: np.ndarray, x: np.ndarray, forces: np.ndarray | None = None,
+             speed: float = 1.0, loops: int = 1, clock: Callable[[], float] = time.monotonic,
+             sleep: Callable[[float], None] = time.sleep) -> int:
+        """Play poses ``x`` (N, 3) at times ``t`` (N,) in real time (``speed`` x), ``loops`` times
+        (0: until interrupted). Samples are skipped when drawing falls behind the clock;
+        returns the number of frames drawn."""
+        xs, fs = self._prepare(x, forces)
+        t = np.asarray(t, float)
+        if t.shape != (xs.shape[0],) or np.any(np.diff(t) <= 0):
+            raise ValueError("times must be increasing and one per pose")
+        if not speed > 0:
+            raise ValueError(f"speed must be > 0, got {speed}")
+        qs = self._tree_configuration(xs)
+        drawn, loop = 0, 0
+        while loops == 0 or loop < loops:
+            start = clock()
+            i = 0
+            while i < len(t):
+                self._draw(self.viewer, qs[i], xs[i], None if fs is None else fs[i], self._live_property)
+                drawn += 1
+                elapsed = (clock() - start) * speed + t[0]
+                i = max(i + 1, int(np.searchsorted(t, elapsed)))  # catch up if behind
+                if i < len(t):
+                    sleep(max(0.0, (t[i] - t[0]) / speed - (clock() - start)))
+            loop += 1
+        return drawn
+
+    def animate(self, t: np.ndarray, x: np.ndarray, forces: np.ndarray | None = None,
+                play: bool = True, repetitions: int = 1_000_000) -> Animation:
+        """Send the whole motion as a meshcat animation (key times = ``t`` in seconds), which the
+        browser plays by itself and :meth:`static_html` embeds."""
+        xs, fs = self._prepare(x, forces)
+        t = np.asarray(t, float)
+        if t.shape != (xs.shape[0],):
+            raise ValueError("times must be one per pose")
+        qs = self._tree_configuration(xs)
+        anim = Animation(default_framerate=1)  # frame "numbers" are then seconds
+        for i in range(len(t)):
+            with anim.at_frame(self.viewer, float(t[i] - t[0])) as frame:
+                self._draw(frame, qs[i], xs[i], None if fs is None else fs[i], self._frame_property)
+        self.viewer.set_animation(anim, play=play, repetitions=repetitions)
+        return anim
+
+    def static_html(self) -> str:
+        """The current scene (and animation) as one self-contained HTML page (no server, no internet)."""
+        return self.viewer.static_html()
+
+
+def write_html(path, params: Parameters, t: np.ndarray, x: np.ndarray,
+               forces: np.ndarray | None = None) -> str:
+    """Write the motion as a self-contained HTML animation to ``path``; returns the page.
+
+    A meshcat server runs only while the page is built and is stopped before returning.
+    """
+    from .tables import write_text_atomic
+
+    with MotionBaseVisualizer(params) as vis:
+        vis.animate(t, x, forces)
+        html = vis.static_html()
+    write_text_atomic(path, html)
+    return html

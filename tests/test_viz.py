@@ -1,0 +1,250 @@
+"""The meshcat view: the HTML animation in a real headless Chromium, the live server's lifetime,
+and the arrow geometry against hand calculations."""
+
+from __future__ import annotations
+
+import base64
+import io
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionbase import inverse_kinematics, manoeuvre, noc
+from motionbase.cli import main
+from motionbase.viz import MotionBaseVisualizer, arrow_pose, default_force_scale
+
+CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync", "--no-first-run",
+                "--enable-unsafe-swiftshader", "--window-size=900,650")
+DOCS_SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "view_rph.png"
+
+
+def test_arrow_pose_puts_y_along_the_direction():
+    for d in ([0.0, 0.0, 1.0], [1.0, -2.0, 0.5], [0.0, 0.0, -3.0], [0.3, 0.1, 2.0]):
+        T = arrow_pose(np.array([1.0, 2.0, 3.0]), np.array(d))
+        R = T[:3, :3]
+        assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.isclose(np.linalg.det(R), 1.0)
+        assert np.allclose(R[:, 1], np.array(d) / np.linalg.norm(d))
+        assert np.allclose(T[:3, 3], [1.0, 2.0, 3.0])
+
+
+def test_default_force_scale():
+    assert default_force_scale(np.array([[100.0, -400.0, 50.0]]), length=0.8) == pytest.approx(0.002)
+    assert default_force_scale(np.zeros((2, 3))) == 0.0
+    assert default_force_scale(None) == 0.0
+
+
+def test_urdf_legs_overlap_at_every_manoeuvre_pose(params):
+    """The drawn cylinder and rod of a leg together reach further than the leg is long."""
+    from motionbase.urdf import visual_leg_length
+
+    c = visual_leg_length(params)
+    for name in ("heave", "roll", "pitch", "rph"):
+        q = inverse_kinematics(params, manoeuvre(name).x).q
+        assert 2 * c > q.max()
+
+
+# -- live server -------------------------------------------------------------
+def _children(pid: int) -> list[int]:
+    kids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(entry.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGTERM])
+def test_live_server_serves_the_viewer_and_stops_cleanly(how):
+    proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
+                             "--samples", "31", "--loops", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        m = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
+        assert m, f"no viewer URL in {line!r} (stderr: {proc.stderr.read() if proc.poll() else ''})"
+        url = m.group(1)
+        page = urllib.request.urlopen(url, timeout=10).read().decode()
+        assert "MeshCat.Viewer" in page
+        script = urllib.request.urlopen(url + "main.min.js", timeout=10).read()
+        assert len(script) > 100_000  # the viewer's own code, served locally
+        servers = _children(proc.pid)
+        assert servers and all(_alive(s) for s in servers)
+        time.sleep(0.5)  # let it play a little
+        proc.send_signal(how)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "stopped" in out
+    assert not any(_alive(s) for s in servers)
+    with pytest.raises(urllib.error.URLError):
+        urllib.request.urlopen(url, timeout=5)
+
+
+def test_play_keeps_real_time_and_skips_frames_when_behind(params):
+    """A fake clock: drawing takes no time -> every frame; drawing takes 2.5 frame periods
+    -> about every third frame, and the last one still shown at the end."""
+    traj = manoeuvre("heave", samples=31)
+    with MotionBaseVisualizer(params) as vis:
+        now = [0.0]
+
+        def sleep(dt):
+            assert dt >= 0
+            now[0] += dt
+
+        assert vis.play(traj.t, traj.x, clock=lambda: now[0], sleep=sleep) == 31
+        assert now[0] == pytest.approx(traj.t[-1])
+
+        period = traj.t[1] - traj.t[0]
+        ticks = [0.0]
+
+        def slow_clock():  # every reading after a draw has cost 2.5 periods
+            ticks[0] += 1.25 * period
+            return ticks[0]
+
+        drawn = vis.play(traj.t, traj.x, clock=slow_clock, sleep=lambda dt: None)
+        assert 8 <= drawn <= 14
+        with pytest.raises(ValueError, match="increasing"):
+            vis.play(traj.t[::-1], traj.x)
+        with pytest.raises(ValueError, match="shape"):
+            vis.display(traj.x[0], forces=np.ones(2))
+    assert vis.server_process.poll() is not None
+
+
+def test_cli_view_rejects_bad_options(capsys):
+    assert main(["view", "--manoeuvre", "roll", "--html", "out.txt"]) == 2
+    assert main(["view", "--manoeuvre", "roll", "--speed", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "*.html" in err[0] and "--speed" in err[1]
+
+
+# -- the HTML page in a real browser -----------------------------------------
+def _chrome():
+    webdriver = pytest.importorskip("selenium.webdriver")
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+
+    binary = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    if (binary is None or driver is None) and os.environ.get("MOTIONBASE_SKIP_BROWSER"):
+        pytest.skip("no chromium / chromedriver and MOTIONBASE_SKIP_BROWSER is set")
+    assert binary and driver, "chromium and chromium-driver are needed (apt-get install them)"
+    opts = Options()
+    for flag in CHROME_FLAGS:
+        opts.add_argument(flag)
+    opts.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='mb-chrome-')}")
+    opts.binary_location = binary
+    return webdriver.Chrome(options=opts, service=Service(driver))
+
+
+def _frame(browser, t: float) -> np.ndarray:
+    """The WebGL canvas as RGB pixels with the animation paused at time ``t``."""
+    import matplotlib.image as mpimg
+
+    url = browser.execute_script(
+        f"viewer.animator.pause(); viewer.animator.seek({t}); return viewer.capture_image();")
+    png = base64.b64decode(url.split(",", 1)[1])
+    return mpimg.imread(io.BytesIO(png), format="png")[..., :3]
+
+
+def _orange(img: np.ndarray) -> np.ndarray:
+    """Pixels of the platform's orange (0.95, 0.55, 0.15), however lit."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 0.35) & (r > 1.4 * g) & (g > 1.5 * b) & (g > 0.15)
+
+
+@pytest.mark.browser
+@pytest.mark.parametrize("name", ["heave", "rph"])
+def test_html_animation_in_headless_chromium(tmp_path, name):
+    page = tmp_path / f"{name}.html"
+    assert main(["view", "--manoeuvre", name, "--samples", "61", "--html", str(page)]) == 0
+    html = page.read_text()
+    assert "http://" not in html.split("<script>", 1)[0]  # nothing fetched from a network
+    browser = _chrome()
+    try:
+        browser.get(page.as_uri())
+        for _ in range(100):  # wait until the animation is loaded
+            if browser.execute_script("return viewer.animator.actions.length") > 0:
+                break
+            time.sleep(0.1)
+        duration = browser.execute_script("return viewer.animator.duration")
+        assert duration == pytest.approx(3.0)
+        start, middle, end = (_frame(browser, t) for t in (0.0, 1.5, 3.0))
+        if name == "rph":
+            browser.save_screenshot(str(tmp_path / "page.png"))
+    finally:
+        browser.quit()
+    for img in (start, middle, end):
+        assert img.std() > 0.05 and len(np.unique((img * 255).astype(int).reshape(-1, 3), axis=0)) > 200
+        assert _orange(img).sum() > 2000  # the platform is drawn
+    changed = np.abs(start - end).max(-1) > 0.1
+    assert changed.mean() > 0.01  # the two animation times differ
+    rows_start, rows_end = np.nonzero(_orange(start))[0], np.nonzero(_orange(end))[0]
+    if name == "heave":  # the platform rises 0.4 m: its image moves up the screen
+        assert rows_end.mean() < rows_start.mean() - 10
+    if name == "rph" and os.environ.get("MOTIONBASE_UPDATE_DOCS"):
+        import matplotlib.image as mpimg
+
+        mpimg.imsave(DOCS_SCREENSHOT, middle)
+
+
+def _commands(html: str) -> list[dict]:
+    import umsgpack
+
+    blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', html)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def test_html_animation_moves_the_platform_as_the_kinematics_say(params, tmp_path):
+    """The platform plate's keyframes in the page, against p + R (0, 0, 0.03) by hand."""
+    from motionbase.viz import write_html
+
+    traj = manoeuvre("rph", samples=11)
+    html = write_html(tmp_path / "p.html", params, traj.t, traj.x, noc.leg_forces(params, traj))
+    assert (tmp_path / "p.html").read_text() == html
+    (anim,) = [c for c in _commands(html) if c["type"] == "set_animation"]
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    assert sum("/forces/" in p for p in clips) >= 6 * 3  # push/pull arrows of three legs
+    plate = next(c for p, c in clips.items() if p.endswith("visuals/platform_0"))
+    track = next(t for t in plate["tracks"] if t["name"] == ".position")
+    times = [k["time"] for k in track["keys"]]
+    assert times == pytest.approx(traj.t - traj.t[0])
+    for key, (h, phi, psi) in zip(track["keys"], traj.x, strict=True):
+        cx, sx, cy, sy = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
+        R = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]]) @ np.array([[cy, 0, sy], [0, 1, 0],
+                                                                           [-sy, 0, cy]])
+        assert np.allclose(key["value"], np.array([0, 0, h]) + R @ [0, 0, 0.03], atol=1e-9)
+
+
+def test_other_parameters_draw_their_own_machine(other_params):
+    traj = manoeuvre("roll", samples=5, heave=float(np.mean(other_params.heave_range)),
+                     heave_range=tuple(other_params.heave_range))
+    with MotionBaseVisualizer(other_params) as vis:
+        vis.display(traj.x[2], noc.leg_forces(other_params, traj)[2])
+        assert vis.force_scale > 0
