@@ -281,6 +281,27 @@ def cmd_view(args: argparse.Namespace) -> None:
         signal.signal(signal.SIGTERM, previous)
 
 
+def cmd_bench(args: argparse.Namespace) -> None:
+    from .bench import BenchmarkError, format_benchmark, run_benchmark
+    from .tables import write_text_atomic
+
+    if args.samples < 2 or args.repeats < 1:
+        raise UsageError(f"need --samples >= 2 and --repeats >= 1, got {args.samples} and {args.repeats}")
+    if args.output and not args.output.endswith(".json"):
+        raise UsageError(f"{args.output}: bench writes JSON; name the file *.json")
+    try:
+        result = run_benchmark(_params(args), samples=args.samples, repeats=args.repeats,
+                               paper=not args.no_paper,
+                               progress=None if args.quiet else
+                               (lambda name: print(f"  timing {name} ...", file=sys.stderr, flush=True)))
+    except BenchmarkError as exc:
+        print(f"motionbase bench: contenders disagree: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    print(format_benchmark(result))
+    if args.output:
+        write_text_atomic(args.output, json.dumps(result, indent=2) + "\n")
+
+
 # ---------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="motionbase", description=__doc__.splitlines()[0])
@@ -340,6 +361,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loops", type=int, default=0, help="times to play live; 0 = until Ctrl-C (default)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
     p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("bench", help="time our routes against bare Pinocchio and MuJoCo, check agreement")
+    p.add_argument("--samples", type=int, default=2000, help="RPH samples per run (default 2000)")
+    p.add_argument("--repeats", type=int, default=7, help="timed runs per contender (default 7)")
+    p.add_argument("--no-paper", action="store_true", help="skip timing 'motionbase paper'")
+    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--output", metavar="FILE.json", help="also write the results as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=cmd_bench)
 
     for extra in _EXTRA_COMMANDS:
         extra(sub)

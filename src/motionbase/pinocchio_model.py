@@ -326,6 +326,17 @@ class MotionBaseModel:
         self.iv_beta = np.array([vi(f"leg{i}_beta") for i in (1, 2, 3)])
         self.iv_q = np.array([vi(f"leg{i}_actuator") for i in (1, 2, 3)])
         self.central_joint = m.getJointId("central_heave")
+        # single-sample path: closed-form tree state + rnea + projection, all preallocated
+        from . import fast
+
+        if m.nq != m.nv:
+            raise ClosureError("the motion-base tree must have one coordinate per joint (nq == nv)")
+        self._fast_model = fast.build_model(params)
+        self._fast_data = self._fast_model.create_data()
+        self._order = np.concatenate([self.iv_task] + [
+            [self.iv_alpha[i], self.iv_beta[i], self.iv_q[i]] for i in range(3)]).astype(np.int64)
+        self._sample_data = m.createData()
+        self._q, self._v, self._a = np.zeros(m.nq), np.zeros(m.nv), np.zeros(m.nv)
         # joint of each closure body, to apply constraint forces as external forces
         self._closure_joints = [(m.frames[a].parentJoint, m.frames[b].parentJoint)
                                 for a, b in self.chain.frames]
@@ -345,6 +356,22 @@ class MotionBaseModel:
             z[:, self.iv_beta], z[:, self.iv_q] = beta, q
             out.append(z)
         return out[0], out[1], out[2]
+
+    def leg_forces_sample(self, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
+        """Leg forces (3,) at one sample, for control loops: ``f = J_x^-T N_tree^T rnea(q, v, a)``.
+
+        The tree motion ``(q, v, a)`` comes from the closed-form IK
+        (:func:`motionbase.fast.tree_state`), ``pin.rnea`` gives the joint forces of the
+        opened tree, and the closed-chain velocity map ``N_tree`` (columns
+        ``d(tree)/dx``) removes the loop-closure forces (eq. 34 applied to Pinocchio's
+        tree) - no constraint Jacobian or 12 x 12 solve. Buffers are preallocated; the
+        returned array is reused by the next call. ``x, dx, ddx``: float64 (3,).
+        """
+        from . import fast
+
+        fast.tree_state(self._fast_model, x, dx, ddx, self._order, self._q, self._v, self._a)
+        tau = pin.rnea(self.model, self._sample_data, self._q, self._v, self._a)
+        return fast.forces_from_tree(self._fast_model, self._fast_data, x, tau, self._order)
 
     def task_of(self, q: np.ndarray) -> np.ndarray:
         """``(h, phi, psi)`` from tree configurations (N, nq)."""

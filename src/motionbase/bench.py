@@ -1,0 +1,359 @@
+"""Benchmark: our routes against the engines a user would pick instead, on the same samples.
+
+One process, one sample set (the RPH manoeuvre), every contender timed over
+``repeats`` runs of all ``samples`` (minimum, median and spread of the time per
+sample), then checked against the others: leg forces must agree to
+``1e-6`` of the peak (N), poses to ``1e-9``, so that a fast wrong answer cannot win.
+
+Contenders (``ours`` / ``peer``):
+
+- ``ik_batch``: closed-form inverse kinematics, positions + rates (numpy);
+- ``fk_single`` / ``fk_batch``: compiled warm-started forward kinematics with rates;
+  ``fk_numpy``: the numpy Newton route of :mod:`motionbase.kinematics`;
+- ``noc_batch`` / ``noc_single``: compiled body-by-body NOC leg forces;
+  ``noc_matrix``: the paper's explicit ``N = N1 + N2 J`` in numpy;
+- ``pinocchio_single``: ``pin.rnea`` + closed-form tree map (per sample);
+  ``pinocchio_constraint``: ``pin.rnea`` + loop Jacobian + least squares (per sample);
+- peers: ``peer_pinocchio`` - a per-sample loop of ``pin.rnea`` + the loop-closure
+  Jacobian (``computeJointJacobians``, ``getFrameJacobian``) + ``numpy.linalg.solve``
+  of ``[S^T J^T] [f; lambda] = tau`` on the URDF model; ``peer_mujoco`` - the same
+  tree in MJCF (:mod:`motionbase.mjcf`) with ``connect`` constraints, ``mj_inverse``
+  (constraints disabled) + ``mj_jacSite`` + the same solve. Both are given the tree
+  states ``(q, v, a)`` ready-made; ours start from the platform motion.
+- forward dynamics: ``fd_accel`` (compiled ``ddx`` from forces), ``fd_step_rk4``
+  (one RK4 step = 4 of those) and ``fd_accel_pinocchio`` (``pin.constraintDynamics``).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fast, noc
+from .kinematics import forward_kinematics, inverse_kinematics
+from .params import Parameters
+from .trajectory import manoeuvre
+
+__all__ = ["run_benchmark", "format_benchmark", "BenchmarkError", "TARGETS"]
+
+#: The targets of the benchmark issue: key -> (description, goal, "min" | "max" the value must reach).
+TARGETS = {
+    "noc_batch_samples_per_s": ("NOC batch >= 1,000,000 samples/s (one core)", 1e6, "min"),
+    "noc_batch_vs_mujoco": ("NOC batch >= 20x faster per sample than MuJoCo", 20.0, "min"),
+    "noc_single_us": ("single-sample NOC <= 10 us per call", 10.0, "max"),
+    "pinocchio_single_vs_peer": ("Pinocchio route within 1.5x of the bare rnea+Jacobian+solve loop",
+                                 1.5, "max"),
+    "fk_single_us": ("FK single sample (warm) <= 10 us", 10.0, "max"),
+    "paper_wall_s": ("motionbase paper < 10 s wall", 10.0, "max"),
+}
+
+
+class BenchmarkError(RuntimeError):
+    """The contenders disagree: a timing of a wrong answer is worthless."""
+
+
+@dataclass
+class _Entry:
+    name: str
+    kind: str  # "ours" or "peer"
+    what: str
+    per_sample: np.ndarray  # seconds per sample, one per repeat
+
+    def row(self) -> dict:
+        t = self.per_sample
+        med = float(np.median(t))
+        return {"name": self.name, "kind": self.kind, "what": self.what,
+                "min_us": float(t.min()) * 1e6, "median_us": med * 1e6,
+                "spread_pct": float((t.max() - t.min()) / med * 100.0),
+                "samples_per_s": 1.0 / float(t.min()), "repeats": int(t.size)}
+
+
+def _time(fn: Callable[[], object], n: int, repeats: int) -> np.ndarray:
+    fn()  # warm-up: compilation, caches
+    out = np.empty(repeats)
+    for r in range(repeats):
+        start = time.perf_counter()
+        fn()
+        out[r] = (time.perf_counter() - start) / n
+    return out
+
+
+def _peer_pinocchio(params: Parameters):
+    """What a user writes with Pinocchio alone: rnea + loop Jacobian + solve, per sample."""
+    import pinocchio as pin
+
+    from .urdf import closures_text, urdf_text
+
+    model = pin.buildModelFromXML(urdf_text(params))
+    model.gravity = pin.Motion(params.gravity_vector, np.zeros(3))
+    data = model.createData()
+    import tomllib
+
+    spec = tomllib.loads(closures_text())
+    pairs = [(model.getFrameId(c["frame1"]), model.getFrameId(c["frame2"])) for c in spec["closure"]]
+    act = [model.joints[model.getJointId(j)].idx_v for j in spec["actuated"]["joints"]]
+    S = np.zeros((3, model.nv))
+    S[range(3), act] = 1.0
+    A = np.zeros((model.nv, model.nv))
+    A[:, :3] = S.T
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    def forces(q, v, a):
+        tau = pin.rnea(model, data, q, v, a)
+        pin.computeJointJacobians(model, data, q)
+        for k, (f1, f2) in enumerate(pairs):
+            A[:, 3 + 3 * k:6 + 3 * k] = (pin.getFrameJacobian(model, data, f1, lwa)[:3]
+                                         - pin.getFrameJacobian(model, data, f2, lwa)[:3]).T
+        return np.linalg.solve(A, tau)[:3]
+
+    return forces
+
+
+def _peer_mujoco(params: Parameters):
+    """The same with MuJoCo: mj_inverse of the opened tree + site Jacobians + solve."""
+    import mujoco
+
+    from .mjcf import mjcf_text
+
+    m = mujoco.MjModel.from_xml_string(mjcf_text(params))
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT  # tree inverse dynamics only
+    d = mujoco.MjData(m)
+    tips = [m.site(f"leg{i}_tip").id for i in (1, 2, 3)]
+    plats = [m.site(f"platform_A{i}").id for i in (1, 2, 3)]
+    act = [m.joint(f"leg{i}_actuator").dofadr[0] for i in (1, 2, 3)]
+    A = np.zeros((m.nv, m.nv))
+    A[act, [0, 1, 2]] = 1.0
+    j1, j2 = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+
+    def forces(q, v, a):
+        d.qpos[:], d.qvel[:], d.qacc[:] = q, v, a
+        mujoco.mj_inverse(m, d)
+        for k in range(3):
+            mujoco.mj_jacSite(m, d, j1, None, tips[k])
+            mujoco.mj_jacSite(m, d, j2, None, plats[k])
+            A[:, 3 + 3 * k:6 + 3 * k] = (j1 - j2).T
+        return np.linalg.solve(A, d.qfrc_inverse)[:3]
+
+    return forces
+
+
+def _one_core() -> Callable[[], None]:
+    """Pin the process to one CPU while timing (where the OS allows); returns the undo."""
+    if not hasattr(os, "sched_getaffinity"):
+        return lambda: None
+    before = os.sched_getaffinity(0)
+    try:
+        os.sched_setaffinity(0, {min(before)})
+    except OSError:
+        return lambda: None
+    return lambda: os.sched_setaffinity(0, before)
+
+
+def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats: int = 7,
+                  paper: bool = True, progress: Callable[[str], None] | None = None) -> dict:
+    """Time every contender on the same ``samples`` RPH samples; check they agree.
+
+    Returns a JSON-ready dict: ``entries`` (per contender), ``ratios`` (peer time /
+    our time, > 1 means ours is faster), ``agreement`` (max differences and
+    tolerances), ``targets`` (value, target, reached). Raises :class:`BenchmarkError`
+    when a contender's answer disagrees.
+    """
+    from .pinocchio_model import MotionBaseModel, constrained_forward_dynamics
+
+    if samples < 2 or repeats < 1:
+        raise ValueError(f"need samples >= 2 and repeats >= 1, got {samples} and {repeats}")
+    params = Parameters() if params is None else params
+    say = progress or (lambda name: None)
+    traj = manoeuvre("rph", samples=samples, heave_range=tuple(params.heave_range))
+    X, DX, DDX = (np.ascontiguousarray(a) for a in (traj.x, traj.dx, traj.ddx))
+    k = inverse_kinematics(params, X, DX, DDX)
+    Q, DQ, DDQ = (np.ascontiguousarray(a) for a in (k.q, k.dq, k.ddq))
+    model, data = fast.build_model(params), fast.Data()
+    mb = MotionBaseModel(params)
+    tq, tv, ta = mb.tree_state(X, DX, DDX)
+    n = samples
+    entries: list[_Entry] = []
+    results: dict[str, np.ndarray] = {}
+
+    def add(name: str, kind: str, what: str, fn: Callable[[], object]) -> None:
+        say(name)
+        entries.append(_Entry(name, kind, what, _time(fn, n, repeats)))
+
+    def loop(fn, *arrays, store: str | None = None):
+        out = np.empty((n, 3))
+
+        def run():
+            for i in range(n):
+                out[i] = fn(*(a[i] for a in arrays))
+            return out
+
+        if store:
+            results[store] = out
+        return run
+
+    undo = _one_core()
+    try:
+        add("ik_batch", "ours", "IK pose+rates, numpy batch", lambda: inverse_kinematics(params, X, DX, DDX))
+        fk_out = {}
+
+        def fk_batch():
+            fk_out["batch"] = fast.forward_kinematics_batch(model, Q, DQ, DDQ, x0=X[0])
+
+        add("fk_batch", "ours", "FK pose+rates, compiled, warm chain", fk_batch)
+
+        def fk_single_run():
+            data.x[:], data.valid = X[0], True
+            return loop(lambda q, dq, ddq: fast.forward_kinematics_sample(model, data, q, dq, ddq),
+                        Q, DQ, DDQ, store="fk_single")()
+
+        add("fk_single", "ours", "FK pose+rates, compiled, one call per sample", fk_single_run)
+        fk_np = {}
+        previous = np.vstack([X[:1], X[:-1]])  # each sample warm-started from the one before
+
+        def fk_numpy():
+            fk_np["x"] = forward_kinematics(params, Q, DQ, x0=previous).x
+
+        add("fk_numpy", "ours", "FK pose+rates, numpy Newton (kinematics module)", fk_numpy)
+        out = np.empty((n, 3))
+        add("noc_batch", "ours", "NOC leg forces, compiled batch",
+            lambda: fast.leg_forces_batch(model, X, DX, DDX, out=out))
+        results["noc_batch"] = out
+        add("noc_single", "ours", "NOC leg forces, compiled, one call per sample",
+            loop(lambda x, dx, ddx: fast.leg_forces(model, data, x, dx, ddx), X, DX, DDX,
+                 store="noc_single"))
+        mat = {}
+        add("noc_matrix", "ours", "NOC leg forces, paper's N = N1 + N2 J, numpy batch",
+            lambda: mat.setdefault("f", noc.leg_forces(params, X, DX, DDX)))
+        results["noc_matrix"] = mat["f"]
+        add("pinocchio_single", "ours", "pin.rnea + closed-form tree map, per sample",
+            loop(mb.leg_forces_sample, X, DX, DDX, store="pinocchio_single"))
+        pc = {}
+        add("pinocchio_constraint", "ours", "pin.rnea + loop Jacobian + lstsq, per sample",
+            lambda: pc.__setitem__("f", mb.inverse_dynamics(X, DX, DDX)))
+        results["pinocchio_constraint"] = pc["f"]
+        add("peer_pinocchio", "peer", "bare loop: pin.rnea + Jacobian + 12x12 solve",
+            loop(_peer_pinocchio(params), tq, tv, ta, store="peer_pinocchio"))
+        mujoco_note = None
+        try:
+            peer_mj = _peer_mujoco(params)
+        except ImportError:
+            mujoco_note = "mujoco is not installed (pip install 'motionbase[bench]')"
+        else:
+            add("peer_mujoco", "peer", "MuJoCo: mj_inverse + site Jacobians + 12x12 solve",
+                loop(peer_mj, tq, tv, ta, store="peer_mujoco"))
+        F = results["noc_batch"].copy()
+        add("fd_accel", "ours", "forward dynamics ddx(x, dx, f), compiled, per sample",
+            loop(lambda x, dx, f: fast.task_acceleration(model, data, x, dx, f), X, DX, F,
+                 store="fd_accel"))
+        dt = float(traj.t[1] - traj.t[0])
+        add("fd_step_rk4", "ours", "one RK4 step of the task dynamics, compiled, per sample",
+            loop(lambda x, dx, f: fast.rk4_step(model, data, x, dx, f, dt)[0], X, DX, F))
+        chain = mb.chain
+        add("fd_accel_pinocchio", "ours", "pin.constraintDynamics acceleration, per sample",
+            loop(lambda q, v, f: constrained_forward_dynamics(chain, q, v, f)[mb.iv_task], tq, tv, F,
+                 store="fd_accel_pinocchio"))
+    finally:
+        undo()
+
+    paper_wall = None
+    if paper:
+        say("paper")
+        from .study import run_study, write_study
+
+        start = time.perf_counter()
+        with tempfile.TemporaryDirectory() as folder:
+            write_study(run_study(params), folder)
+        paper_wall = time.perf_counter() - start
+
+    # -- agreement -------------------------------------------------------------
+    ref = results["peer_pinocchio"]
+    peak = float(np.abs(ref).max())
+    force_tol = 1e-6 * peak
+    agreement = {"reference": "peer_pinocchio", "peak_N": peak, "force_tol_N": force_tol}
+    failures = []
+    for name in ("noc_batch", "noc_single", "noc_matrix", "pinocchio_single", "pinocchio_constraint",
+                 "peer_mujoco"):
+        if name in results:
+            diff = float(np.abs(results[name] - ref).max())
+            agreement[f"{name}_max_diff_N"] = diff
+            if not diff <= force_tol:
+                failures.append(f"{name} leg forces differ from peer_pinocchio by {diff:.3g} N")
+    xb, dxb, ddxb = fk_out["batch"]
+    fk_diffs = {"fk_batch": float(np.abs(xb - X).max()),
+                "fk_single": float(np.abs(results["fk_single"] - X).max()),
+                "fk_numpy": float(np.abs(fk_np["x"] - X).max()),
+                "fk_batch_rates": float(max(np.abs(dxb - DX).max(), np.abs(ddxb - DDX).max() / 10))}
+    for name, diff in fk_diffs.items():
+        agreement[f"{name}_max_diff"] = diff
+        if not diff <= 1e-9:
+            failures.append(f"{name} poses differ from the IK's by {diff:.3g}")
+    acc_diff = float(np.abs(results["fd_accel"] - DDX).max())
+    acc_pin = float(np.abs(results["fd_accel_pinocchio"] - DDX).max())
+    agreement["fd_accel_max_diff"] = acc_diff
+    agreement["fd_accel_pinocchio_max_diff"] = acc_pin
+    for name, diff in (("fd_accel", acc_diff), ("fd_accel_pinocchio", acc_pin)):
+        if not diff <= 1e-6 * max(1.0, float(np.abs(DDX).max())):
+            failures.append(f"{name}: accelerations from the forces differ from the motion's by {diff:.3g}")
+    agreement["passed"] = not failures
+
+    rows = {e.name: e.row() for e in entries}
+    med = {name: r["median_us"] for name, r in rows.items()}
+    ratios = {}
+    for ours in ("noc_batch", "noc_single", "noc_matrix", "pinocchio_single", "pinocchio_constraint"):
+        for peer in ("peer_pinocchio", "peer_mujoco"):
+            if peer in med:
+                ratios[f"{peer} / {ours}"] = med[peer] / med[ours]
+    values = {
+        "noc_batch_samples_per_s": 1e6 / med["noc_batch"],
+        "noc_batch_vs_mujoco": ratios.get("peer_mujoco / noc_batch"),
+        "noc_single_us": med["noc_single"],
+        "pinocchio_single_vs_peer": med["pinocchio_single"] / med["peer_pinocchio"],
+        "fk_single_us": med["fk_single"],
+        "paper_wall_s": paper_wall,
+    }
+    targets = {}
+    for key, (text, goal, bound) in TARGETS.items():
+        value = values[key]
+        reached = None if value is None else (value <= goal if bound == "max" else value >= goal)
+        targets[key] = {"target": text, "value": value, "goal": goal, "reached": reached}
+    result = {
+        "samples": n, "repeats": repeats, "manoeuvre": "rph",
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "processor": platform.machine(), "pinned_to_one_core": hasattr(os, "sched_setaffinity")},
+        "entries": [rows[e.name] for e in entries], "ratios": ratios, "agreement": agreement,
+        "targets": targets, "notes": [mujoco_note] if mujoco_note else [],
+    }
+    if failures:
+        raise BenchmarkError("; ".join(failures))
+    return result
+
+
+def format_benchmark(result: dict) -> str:
+    """The result as text tables: timings, ratios, agreement, targets."""
+    lines = [f"motionbase bench: {result['samples']} RPH samples x {result['repeats']} repeats "
+             f"({result['machine']['cpus']} CPUs, timed on one)", "",
+             f"{'contender':<22} {'kind':<5} {'min us':>9} {'median us':>10} {'spread %':>9} "
+             f"{'samples/s':>11}  what"]
+    for r in result["entries"]:
+        lines.append(f"{r['name']:<22} {r['kind']:<5} {r['min_us']:>9.3f} {r['median_us']:>10.3f} "
+                     f"{r['spread_pct']:>9.1f} {r['samples_per_s']:>11.3g}  {r['what']}")
+    lines += ["", "speed-up (peer median / our median):"]
+    lines += [f"  {k:<40} {v:>8.1f}x" for k, v in result["ratios"].items()]
+    a = result["agreement"]
+    lines += ["", f"agreement ({'passed' if a['passed'] else 'FAILED'}; forces vs {a['reference']}, "
+                  f"tolerance {a['force_tol_N']:.2g} N of peak {a['peak_N']:.0f} N):"]
+    lines += [f"  {k:<36} {v:.3g}" for k, v in a.items()
+              if k.endswith(("_diff_N", "_diff"))]
+    lines += ["", "targets:"]
+    for t in result["targets"].values():
+        state = "n/a" if t["reached"] is None else ("reached" if t["reached"] else "MISSED")
+        value = "-" if t["value"] is None else f"{t['value']:.4g}"
+        lines.append(f"  {t['target']:<66} {value:>12}  {state}")
+    lines += [f"note: {n}" for n in result["notes"]]
+    return "\n".join(lines)
