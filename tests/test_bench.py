@@ -18,7 +18,7 @@ def test_short_benchmark_runs_and_agrees():
     assert result["agreement"]["passed"]
     assert result["agreement"]["peer_mujoco_max_diff_N"] < 1e-6 * result["agreement"]["peak_N"]
     for e in result["entries"]:
-        assert e["min_us"] <= e["median_us"] and e["repeats"] == 2
+        assert e["min_us"] <= e["median_us"] <= e["max_us"] and e["repeats"] == 2
     assert set(result["targets"]) == set(TARGETS)
     assert result["targets"]["paper_wall_s"]["reached"] is None  # not measured in short mode
     json.dumps(result)  # JSON-ready

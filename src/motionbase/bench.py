@@ -1,9 +1,10 @@
 """Benchmark: our routes against the engines a user would pick instead, on the same samples.
 
 One process, one sample set (the RPH manoeuvre), every contender timed over
-``repeats`` runs of all ``samples`` (minimum, median and spread of the time per
-sample), then checked against the others: leg forces must agree to
-``1e-6`` of the peak (N), poses to ``1e-9``, so that a fast wrong answer cannot win.
+``repeats`` runs of all ``samples`` (minimum, median, maximum and interquartile
+spread of the time per sample; throughput and ratios from the medians), then
+checked against the others: leg forces must agree to ``1e-6`` of the peak (N),
+poses to ``1e-9``, so that a fast wrong answer cannot win.
 
 Contenders (``ours`` / ``peer``):
 
@@ -68,10 +69,11 @@ class _Entry:
     def row(self) -> dict:
         t = self.per_sample
         med = float(np.median(t))
+        q25, q75 = np.percentile(t, [25, 75])
         return {"name": self.name, "kind": self.kind, "what": self.what,
-                "min_us": float(t.min()) * 1e6, "median_us": med * 1e6,
-                "spread_pct": float((t.max() - t.min()) / med * 100.0),
-                "samples_per_s": 1.0 / float(t.min()), "repeats": int(t.size)}
+                "min_us": float(t.min()) * 1e6, "median_us": med * 1e6, "max_us": float(t.max()) * 1e6,
+                "iqr_pct": float((q75 - q25) / med * 100.0),
+                "samples_per_s": 1.0 / med, "repeats": int(t.size)}
 
 
 def _time(fn: Callable[[], object], n: int, repeats: int) -> np.ndarray:
@@ -338,11 +340,11 @@ def format_benchmark(result: dict) -> str:
     """The result as text tables: timings, ratios, agreement, targets."""
     lines = [f"motionbase bench: {result['samples']} RPH samples x {result['repeats']} repeats "
              f"({result['machine']['cpus']} CPUs, timed on one)", "",
-             f"{'contender':<22} {'kind':<5} {'min us':>9} {'median us':>10} {'spread %':>9} "
-             f"{'samples/s':>11}  what"]
+             f"{'contender':<22} {'kind':<5} {'min us':>8} {'median us':>9} {'max us':>8} {'IQR %':>6} "
+             f"{'samples/s':>10}  what"]
     for r in result["entries"]:
-        lines.append(f"{r['name']:<22} {r['kind']:<5} {r['min_us']:>9.3f} {r['median_us']:>10.3f} "
-                     f"{r['spread_pct']:>9.1f} {r['samples_per_s']:>11.3g}  {r['what']}")
+        lines.append(f"{r['name']:<22} {r['kind']:<5} {r['min_us']:>8.3f} {r['median_us']:>9.3f} "
+                     f"{r['max_us']:>8.3f} {r['iqr_pct']:>6.1f} {r['samples_per_s']:>10.3g}  {r['what']}")
     lines += ["", "speed-up (peer median / our median):"]
     lines += [f"  {k:<40} {v:>8.1f}x" for k, v in result["ratios"].items()]
     a = result["agreement"]
