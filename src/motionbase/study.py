@@ -127,12 +127,24 @@ def _figures(res: StudyResult, out: Path) -> list[Path]:
     for key, sym, num in (("fig4_alpha", "alpha", 4), ("fig5_beta", "beta", 5)):
         c = res.tables[key]
         fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
-        for ax, (pre, label) in zip(axes, ((sym, f"$\\{sym}_i$ [deg]"),
+        # the three alpha_i sit 120 deg apart and swing a few degrees: plot each leg's
+        # change from t = 0 (start values in the legend) so the swings are readable
+        offset = sym == "alpha"
+        first = (f"$\\{sym}_i - \\{sym}_i(0)$ [deg]" if offset else f"$\\{sym}_i$ [deg]")
+        for ax, (pre, label) in zip(axes, ((sym, first),
                                            ("d" + sym, f"$\\dot\\{sym}_i$ [deg/s]"),
                                            ("dd" + sym, f"$\\ddot\\{sym}_i$ [deg/s$^2$]")), strict=True):
-            _plot_legs(ax, c["t"], c, pre, scale=180 / np.pi)
+            shown = dict(c)
+            if offset and pre == sym:
+                for i in range(3):
+                    shown[f"{sym}{i + 1}"] = c[f"{sym}{i + 1}"] - c[f"{sym}{i + 1}"][0]
+            _plot_legs(ax, c["t"], shown, pre, scale=180 / np.pi)
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
+        if offset:
+            for i, line in enumerate(axes[0].get_lines()):
+                line.set_label(f"leg {i + 1} ($\\{sym}_{i + 1}(0)$ = "
+                               f"{np.degrees(c[f'{sym}{i + 1}'][0]):.1f}°)")
         axes[0].legend(loc="best")
         axes[-1].set_xlabel("time t [s]")
         fig.suptitle(f"Figure {num}: leg angle $\\{sym}_i$ and its rates, RPH manoeuvre")
