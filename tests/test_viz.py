@@ -165,12 +165,8 @@ def _chrome():
 
 def _frame(browser, t: float) -> np.ndarray:
     """The WebGL canvas as RGB pixels with the animation paused at time ``t``."""
-    import matplotlib.image as mpimg
-
-    url = browser.execute_script(
-        f"viewer.animator.pause(); viewer.animator.seek({t}); return viewer.capture_image();")
-    png = base64.b64decode(url.split(",", 1)[1])
-    return mpimg.imread(io.BytesIO(png), format="png")[..., :3]
+    browser.execute_script(f"viewer.animator.pause(); viewer.animator.seek({t});")
+    return _frame_now(browser)
 
 
 def _orange(img: np.ndarray) -> np.ndarray:
@@ -219,6 +215,44 @@ def _commands(html: str) -> list[dict]:
 
     blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', html)
     return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+@pytest.mark.browser
+def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
+    """The live page, fed over the websocket while the CLI plays the heave manoeuvre."""
+    proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
+                             "--samples", "61", "--loops", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    browser = None
+    try:
+        url = re.search(r"(http://\S+)", proc.stdout.readline()).group(1)
+        browser = _chrome()
+        browser.get(url)
+        frames = []
+        for _ in range(100):
+            time.sleep(0.1)
+            img = _frame_now(browser)
+            if _orange(img).sum() > 2000:
+                frames.append(img)
+                if len(frames) == 1:
+                    time.sleep(0.7)  # the platform moves between the two pictures
+                elif len(frames) == 2:
+                    break
+        assert len(frames) == 2, "the live page never showed the platform"
+        assert (np.abs(frames[0] - frames[1]).max(-1) > 0.1).mean() > 0.002
+    finally:
+        if browser is not None:
+            browser.quit()
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=20)
+    assert proc.returncode == 0
+
+
+def _frame_now(browser) -> np.ndarray:
+    import matplotlib.image as mpimg
+
+    url = browser.execute_script("return viewer.capture_image();")
+    return mpimg.imread(io.BytesIO(base64.b64decode(url.split(",", 1)[1])), format="png")[..., :3]
 
 
 def test_html_animation_moves_the_platform_as_the_kinematics_say(params, tmp_path):
