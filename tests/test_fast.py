@@ -180,3 +180,13 @@ def test_model_is_immutable_and_inputs_are_checked(params):
         fast.leg_forces_batch(model, np.ones((5, 4)))
     with pytest.raises(ValueError, match="out"):
         fast.leg_forces_batch(model, np.ones((5, 3)) * [1.2, 0, 0], out=np.empty((4, 3)))
+    data = model.create_data()
+    x = np.array([1.2, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"dx has shape \(2,\)"):
+        fast.leg_forces(model, data, x, np.zeros(2), np.zeros(3))
+    with pytest.raises(ValueError, match="x is a list"):
+        fast.leg_forces(model, data, [1.2, 0.0, 0.0], np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match=r"f has shape \(4,\)"):
+        fast.task_acceleration(model, data, x, np.zeros(3), np.zeros(4))
+    with pytest.raises(ValueError, match=r"q has shape \(3, 1\)"):
+        fast.forward_kinematics_sample(model, data, np.ones((3, 1)))

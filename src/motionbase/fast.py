@@ -562,6 +562,27 @@ def _project(th, x, tau, order, J, work, out):
 # ---------------------------------------------------------------------------
 # Python API
 # ---------------------------------------------------------------------------
+_S3 = (3,)
+
+
+def _shape_error(**arrays) -> ValueError:
+    parts = [f"{k} is a {type(v).__name__}, not a numpy array" if not isinstance(v, np.ndarray)
+             else f"{k} has shape {v.shape}" for k, v in arrays.items()
+             if not isinstance(v, np.ndarray) or v.shape != _S3]
+    return ValueError("expected float64 arrays of shape (3,): " + ", ".join(parts))
+
+
+def _three(*arrays) -> bool:
+    """Cheap guard of the single-sample calls: every argument an array of shape (3,)."""
+    try:
+        for a in arrays:
+            if a.shape != _S3:
+                return False
+    except AttributeError:
+        return False
+    return True
+
+
 def _vec3(v, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=np.float64)
     if a.shape != (3,):
@@ -574,8 +595,11 @@ def leg_forces(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, ddx: np.
 
     ``x, dx, ddx``: float64 arrays (3,) of ``(h, phi, psi)`` and rates. Nothing is
     allocated; shapes are the caller's promise (use :func:`leg_forces_batch` for
-    checked, batched input). Also leaves the task Jacobian ``dq/dx`` in ``data.J``.
+    allocated; the arrays' shapes are checked (a few tenths of a microsecond; use
+    :func:`leg_forces_batch` for lists and batches). Also leaves the task Jacobian ``dq/dx`` in ``data.J``.
     """
+    if not _three(x, dx, ddx):
+        raise _shape_error(x=x, dx=dx, ddx=ddx)
     det = _forces_one(model.theta, x, dx, ddx, data.J, data._work, data.f)
     if not abs(det) > 1e-12:
         raise SingularityError(f"task Jacobian is singular at x = {np.asarray(x).tolist()}")
@@ -619,6 +643,8 @@ def forward_kinematics_sample(model: Model, data: Data, q: np.ndarray, dq: np.nd
     ``dq, ddq`` give ``data.dx, data.ddx``. Raises ``NotConvergedError`` or
     ``SingularityError`` instead of returning a wrong pose; then ``data.valid`` is false.
     """
+    if not _three(q, *(a for a in (dq, ddq) if a is not None)):
+        raise _shape_error(q=q, **{k: v for k, v in (("dq", dq), ("ddq", ddq)) if v is not None})
     if not data.valid:
         data.x[:] = forward_kinematics(model.params, np.asarray(q, float)).x[0]
         data.valid = True
@@ -661,6 +687,8 @@ def forward_kinematics_batch(model: Model, q: np.ndarray, dq: np.ndarray | None 
 def task_acceleration(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f: np.ndarray
                       ) -> np.ndarray:
     """Forward dynamics: ``ddx`` (3,) under leg forces ``f`` (3,), in ``data.ddx``."""
+    if not _three(x, dx, f):
+        raise _shape_error(x=x, dx=dx, f=f)
     det = _task_acc(model.theta, x, dx, f, data.J, data._work, data.ddx)
     if not abs(det) > 0:
         raise SingularityError(f"mass matrix singular at x = {np.asarray(x).tolist()}")
@@ -673,6 +701,8 @@ def rk4_step(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f: np.ndar
 
     Returns ``(x, dx)`` after ``dt``, written to ``data.x, data.dx``.
     """
+    if not _three(x, dx, f):
+        raise _shape_error(x=x, dx=dx, f=f)
     if not _rk4(model.theta, x, dx, f, float(dt), data.J, data._work, data.x, data.dx) > 0:
         raise SingularityError(f"mass matrix singular near x = {np.asarray(x).tolist()}")
     data.valid = False  # data.x is a dynamics state now, not an FK warm start
@@ -685,6 +715,8 @@ def forces_from_tree(model: Model, data: Data, x: np.ndarray, tau: np.ndarray, o
     needs along a motion the loops allow: ``f = J_x^-T N_tree^T tau`` (eq. 34 with the tree's
     ``N``; the constraint forces drop out because ``N_tree`` spans the closed-chain
     motions). ``order`` as in :func:`tree_state`; result in ``data.f``."""
+    if not _three(x) or np.shape(tau) != (12,):
+        raise ValueError(f"need x of shape (3,) and tau of shape (12,), got {np.shape(x)}, {np.shape(tau)}")
     det = _project(model.theta, x, tau, order, data.J, data._work, data.f)
     if not abs(det) > 1e-12:
         raise SingularityError(f"task Jacobian is singular at x = {np.asarray(x).tolist()}")
@@ -698,4 +730,6 @@ def tree_state(model: Model, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, ord
     ``order`` (12,) int64: indices of ``h, phi, psi`` and of ``alpha_i, beta_i, q_i``
     (legs 1-3) in the tree vectors (the URDF tree of :mod:`motionbase.urdf`).
     """
+    if not _three(x, dx, ddx) or not all(np.shape(z) == (12,) for z in (q, v, a, order)):
+        raise ValueError("need x, dx, ddx of shape (3,) and q, v, a, order of shape (12,)")
     _tree(model.theta, x, dx, ddx, q, v, a, order)
