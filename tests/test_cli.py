@@ -45,7 +45,7 @@ def test_fk_prints_the_pose(capsys):
     np.testing.assert_allclose([got["dh"], got["dphi"], got["dpsi"]], [0.1, 0.2, 0.3], atol=1e-10)
 
 
-@pytest.mark.parametrize("method", ["noc", "pinocchio", "both"])
+@pytest.mark.parametrize("method", ["noc", "pinocchio", "both", "fast"])
 def test_forces_methods(tmp_path, capsys, method):
     f = tmp_path / "f.csv"
     code, _, _ = run(capsys, "forces", "--manoeuvre", "rph", "--samples", "21", "--method", method,

@@ -131,6 +131,10 @@ def leg_forces_columns(method: str, params: Parameters, traj: Trajectory) -> dic
         from . import pinocchio_model
 
         results["pinocchio"] = pinocchio_model.leg_forces(params, traj)
+    if method == "fast":
+        from . import fast
+
+        results["fast"] = fast.leg_forces_batch(fast.build_model(params), traj.x, traj.dx, traj.ddx)
     if method == "both":
         for leg in range(3):
             cols[f"f{leg + 1}_noc"] = results["noc"][:, leg]
@@ -321,7 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("forces", help="actuator forces of the legs along a motion")
     _motion_args(p)
     p.add_argument("--massless-legs", action="store_true", help="legs of zero mass (figure 7)")
-    p.add_argument("--method", choices=("noc", "pinocchio", "both"), default="noc")
+    p.add_argument("--method", choices=("noc", "pinocchio", "both", "fast"), default="noc",
+                   help="noc: the paper's N matrices; pinocchio: URDF + loop closures; both: the two "
+                        "and their difference; fast: compiled body-by-body NOC (default noc)")
     _output_arg(p)
     p.set_defaults(func=cmd_forces)
 

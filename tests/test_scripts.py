@@ -1,0 +1,52 @@
+"""Every script in scripts/ runs and prints what its docstring promises."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionbase import Parameters, manoeuvre, noc
+from motionbase.trajectory import MANOEUVRES
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def run(name, *args, cwd=None):
+    res = subprocess.run([sys.executable, str(SCRIPTS / name), *map(str, args)], capture_output=True,
+                         text=True, timeout=600, cwd=cwd)
+    assert res.returncode == 0, res.stderr
+    return res.stdout
+
+
+def test_leg_forces_script():
+    out = run("leg_forces.py")
+    assert "t = 0.00 s" in out and "largest |NOC - Pinocchio|" in out
+
+
+def test_compare_script():
+    out = run("compare.py")
+    assert out.count("max diff") == 8  # four manoeuvres, with and without leg masses
+
+
+def test_paper_figures_script(tmp_path):
+    run("paper_figures.py", tmp_path / "paper")
+    assert (tmp_path / "paper" / "report.md").exists()
+    assert len(list((tmp_path / "paper").glob("fig*.png"))) == 6
+
+
+def test_benchmark_script(tmp_path):
+    out = run("benchmark.py", 20, 1, tmp_path / "b.json")
+    assert "agreement (passed" in out and (tmp_path / "b.json").exists()
+
+
+def test_design_sweep_script_peaks_match_the_papers_route():
+    out = run("design_sweep.py", 3).splitlines()
+    row = out[2].split()  # r*_z = 0: peaks for base sides 1.6, 2.0, 2.4
+    assert float(row[0]) == 0.0
+    motions = [manoeuvre(name, samples=301) for name in MANOEUVRES]
+    for side, shown in zip((1.6, 2.0, 2.4), row[1:], strict=True):
+        params = Parameters(base_side=side, platform_com=[0.0, 0.3, 0.0])
+        peak = max(np.abs(noc.leg_forces(params, m)).max() for m in motions)  # the paper's route
+        assert float(shown) == pytest.approx(peak / 1e3, abs=0.006)
