@@ -181,7 +181,8 @@ def test_html_animation_in_headless_chromium(tmp_path, name):
     page = tmp_path / f"{name}.html"
     assert main(["view", "--manoeuvre", name, "--samples", "61", "--html", str(page)]) == 0
     html = page.read_text()
-    assert "http://" not in html.split("<script>", 1)[0]  # nothing fetched from a network
+    # self-contained: no external script, style sheet or image to fetch
+    assert not re.search(r"<(script|link|img)[^>]+(src|href)=", html)
     browser = _chrome()
     try:
         browser.get(page.as_uri())
