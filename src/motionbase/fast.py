@@ -155,148 +155,175 @@ def _solve3t(J, b, out):
 
 
 @nb.njit(**_JIT)
+def _rotation(phi, psi):
+    """``R = Rx(phi) Ry(psi)`` (eq. 47), row by row as a 9-tuple."""
+    cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
+    return cp, 0.0, sp, sf * sp, cf, -sf * cp, -cf * sp, sf, cf * cp
+
+
+@nb.njit(**_JIT)
+def _apply(R, v0, v1, v2):
+    return (R[0] * v0 + R[1] * v1 + R[2] * v2, R[3] * v0 + R[4] * v1 + R[5] * v2,
+            R[6] * v0 + R[7] * v1 + R[8] * v2)
+
+
+@nb.njit(**_JIT)
+def _apply_t(R, v0, v1, v2):
+    return (R[0] * v0 + R[3] * v1 + R[6] * v2, R[1] * v0 + R[4] * v1 + R[7] * v2,
+            R[2] * v0 + R[5] * v1 + R[8] * v2)
+
+
+@nb.njit(**_JIT)
+def _leg_axis(th, i, h, R):
+    """``rho_i = R Mr_i``, the leg length ``q_i = |p + rho_i - a_i|`` and unit axis ``e_i``
+    (eq. 1-2)."""
+    rho0, rho1, rho2 = _apply(R, th[_MR + 3 * i], th[_MR + 3 * i + 1], th[_MR + 3 * i + 2])
+    d0 = rho0 - th[_U + 3 * i]
+    d1 = rho1 - th[_U + 3 * i + 1]
+    d2 = h + rho2 - th[_U + 3 * i + 2]
+    q = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    return rho0, rho1, rho2, q, d0 / q, d1 / q, d2 / q
+
+
+@nb.njit(**_JIT)
+def _task_partials(R, rho0, rho1, rho2):
+    """Columns 2 and 3 of ``G_i = dA_i/dx``: ``X0 x rho`` and ``y' x rho``, ``y' = [0, cf, sf]``
+    (column 1 is ``Z0``)."""
+    cf, sf = R[4], R[7]
+    return 0.0, -rho2, rho1, cf * rho2 - sf * rho1, sf * rho0, -cf * rho0
+
+
+@nb.njit(**_JIT)
+def _platform_rates(R, dx1, dx2, ddx1, ddx2):
+    """Platform angular velocity and acceleration in ``X0Y0Z0``: ``omega = dphi X0 + dpsi y'``."""
+    cf, sf = R[4], R[7]
+    return (dx1, dx2 * cf, dx2 * sf,
+            ddx1, ddx2 * cf - dx2 * dx1 * sf, ddx2 * sf + dx2 * dx1 * cf)
+
+
+@nb.njit(**_JIT)
+def _leg_joint_rates(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2):
+    """Joint rates of a UP leg from the velocity and acceleration of its tip ``A_i``.
+
+    ``v_A = K [dalpha, dbeta, dq]``, ``K = [q sin(beta) u_alpha, q u_beta, e]`` (orthogonal
+    columns of the leg frame ``Rz(alpha) Ry(beta)``); ``a_A = K [ddalpha, ddbeta, ddq] + c``
+    with ``c = 2 dq de + q (d(u_alpha)/dt dbeta x e + omega_L x de)``. Returns the frame
+    columns, the rates, ``de``, ``omega_L x de`` and the joint accelerations."""
+    sb = np.sqrt(ex * ex + ey * ey)
+    ca, sa = ex / sb, ey / sb
+    ua0, ua1 = -sa, ca
+    ub0, ub1, ub2 = ca * ez, sa * ez, -sb
+    qd = ex * va0 + ey * va1 + ez * va2
+    bd = (ub0 * va0 + ub1 * va1 + ub2 * va2) / q
+    ad = (ua0 * va0 + ua1 * va1) / (q * sb)
+    # omega_L = ad Z0 + bd u_alpha ; de = omega_L x e = ad sb u_alpha + bd u_beta
+    de0 = ad * sb * ua0 + bd * ub0
+    de1 = ad * sb * ua1 + bd * ub1
+    de2 = bd * ub2
+    z0, z1 = -ad * bd * ca, -ad * bd * sa  # dbeta d(u_alpha)/dt, along (ca, sa, 0)
+    y0, y1, y2 = _cross(z0, z1, 0.0, ex, ey, ez)
+    v0, v1, v2 = _cross(bd * ua0, bd * ua1, ad, de0, de1, de2)
+    r0 = aa0 - 2.0 * qd * de0 - q * (y0 + v0)
+    r1 = aa1 - 2.0 * qd * de1 - q * (y1 + v1)
+    r2 = aa2 - 2.0 * qd * de2 - q * (y2 + v2)
+    qdd = ex * r0 + ey * r1 + ez * r2
+    bdd = (ub0 * r0 + ub1 * r1 + ub2 * r2) / q
+    add = (ua0 * r0 + ua1 * r1) / (q * sb)
+    return (sb, ca, sa, ub0, ub1, ub2, ad, bd, qd, de0, de1, de2, z0, z1, v0, v1, v2,
+            add, bdd, qdd)
+
+
+@nb.njit(**_JIT)
+def _tip_motion(R, rho0, rho1, rho2, dh, ddh, w0, w1, w2, dw0, dw1, dw2):
+    """Velocity and acceleration of ``A_i = p + rho_i``: ``v_M + w x rho``,
+    ``a_M + dw x rho + w x (w x rho)``."""
+    t0, t1, t2 = _cross(w0, w1, w2, rho0, rho1, rho2)
+    u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+    k0, k1, k2 = _cross(dw0, dw1, dw2, rho0, rho1, rho2)
+    return t0, t1, dh + t2, k0 + u0, k1 + u1, ddh + k2 + u2
+
+
+@nb.njit(**_JIT)
+def _inertial_moment(I, w0, w1, w2, a0, a1, a2):
+    """``I dw + w x I w`` in the body's own axes (``I`` row-major, 9 entries)."""
+    Iw0 = I[0] * w0 + I[1] * w1 + I[2] * w2
+    Iw1 = I[3] * w0 + I[4] * w1 + I[5] * w2
+    Iw2 = I[6] * w0 + I[7] * w1 + I[8] * w2
+    x0, x1, x2 = _cross(w0, w1, w2, Iw0, Iw1, Iw2)
+    return (I[0] * a0 + I[1] * a1 + I[2] * a2 + x0, I[3] * a0 + I[4] * a1 + I[5] * a2 + x1,
+            I[6] * a0 + I[7] * a1 + I[8] * a2 + x2)
+
+
+@nb.njit(**_JIT)
 def _forces(th, h, phi, psi, dh, dphi, dpsi, ddh, ddphi, ddpsi, J, tau, out):
     """Leg forces ``out`` (3,) at one sample; fills the task Jacobian ``J``; returns det J."""
-    cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
-    # R = Rx(phi) Ry(psi)
-    r00, r01, r02 = cp, 0.0, sp
-    r10, r11, r12 = sf * sp, cf, -sf * cp
-    r20, r21, r22 = -cf * sp, sf, cf * cp
-    w0, w1, w2 = dphi, dpsi * cf, dpsi * sf
-    dw0, dw1, dw2 = ddphi, ddpsi * cf - dpsi * dphi * sf, ddpsi * sf + dpsi * dphi * cf
+    R = _rotation(phi, psi)
+    w0, w1, w2, dw0, dw1, dw2 = _platform_rates(R, dphi, dpsi, ddphi, ddpsi)
     g0, g1, g2 = th[_G], th[_G + 1], th[_G + 2]
 
-    # platform
+    # platform: F = m (a_c - g), n_M = R (I dw_l + w_l x I w_l) + c x F, c = R r*
     m = th[_MP]
-    s0, s1, s2 = th[_RS], th[_RS + 1], th[_RS + 2]
-    c0 = r00 * s0 + r01 * s1 + r02 * s2
-    c1 = r10 * s0 + r11 * s1 + r12 * s2
-    c2 = r20 * s0 + r21 * s1 + r22 * s2
-    t0, t1, t2 = _cross(w0, w1, w2, c0, c1, c2)
-    u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-    k0, k1, k2 = _cross(dw0, dw1, dw2, c0, c1, c2)
-    F0 = m * (k0 + u0 - g0)
-    F1 = m * (k1 + u1 - g1)
-    F2 = m * (ddh + k2 + u2 - g2)
-    # I_c = R I R^T: work in platform axes, wl = R^T w
-    wl0 = r00 * w0 + r10 * w1 + r20 * w2
-    wl1 = r01 * w0 + r11 * w1 + r21 * w2
-    wl2 = r02 * w0 + r12 * w1 + r22 * w2
-    al0 = r00 * dw0 + r10 * dw1 + r20 * dw2
-    al1 = r01 * dw0 + r11 * dw1 + r21 * dw2
-    al2 = r02 * dw0 + r12 * dw1 + r22 * dw2
-    I = th[_IP:_IP + 9]
-    Iw0 = I[0] * wl0 + I[1] * wl1 + I[2] * wl2
-    Iw1 = I[3] * wl0 + I[4] * wl1 + I[5] * wl2
-    Iw2 = I[6] * wl0 + I[7] * wl1 + I[8] * wl2
-    x0, x1, x2 = _cross(wl0, wl1, wl2, Iw0, Iw1, Iw2)
-    nl0 = I[0] * al0 + I[1] * al1 + I[2] * al2 + x0
-    nl1 = I[3] * al0 + I[4] * al1 + I[5] * al2 + x1
-    nl2 = I[6] * al0 + I[7] * al1 + I[8] * al2 + x2
+    c0, c1, c2 = _apply(R, th[_RS], th[_RS + 1], th[_RS + 2])
+    _, _, _, k0, k1, k2 = _tip_motion(R, c0, c1, c2, 0.0, ddh, w0, w1, w2, dw0, dw1, dw2)
+    F0, F1, F2 = m * (k0 - g0), m * (k1 - g1), m * (k2 - g2)
+    wl0, wl1, wl2 = _apply_t(R, w0, w1, w2)
+    al0, al1, al2 = _apply_t(R, dw0, dw1, dw2)
+    nl0, nl1, nl2 = _inertial_moment(th[_IP:_IP + 9], wl0, wl1, wl2, al0, al1, al2)
+    n0, n1, n2 = _apply(R, nl0, nl1, nl2)
     e0, e1, e2 = _cross(c0, c1, c2, F0, F1, F2)
-    n0 = r00 * nl0 + r01 * nl1 + r02 * nl2 + e0
-    n1 = r10 * nl0 + r11 * nl1 + r12 * nl2 + e1
-    n2 = r20 * nl0 + r21 * nl1 + r22 * nl2 + e2
     tau[0] = F2
-    tau[1] = n0
-    tau[2] = cf * n1 + sf * n2
+    tau[1] = n0 + e0
+    tau[2] = R[4] * (n1 + e1) + R[7] * (n2 + e2)
 
     m1, l1, m2, l2 = th[_M1], th[_L1], th[_M2], th[_L2]
     Ic = th[_I12:_I12 + 9]
     legs_have_mass = m1 != 0.0 or m2 != 0.0 or Ic[0] != 0.0 or Ic[4] != 0.0 or Ic[8] != 0.0
     for i in range(3):
-        p0, p1, p2 = th[_MR + 3 * i], th[_MR + 3 * i + 1], th[_MR + 3 * i + 2]
-        rho0 = r00 * p0 + r01 * p1 + r02 * p2
-        rho1 = r10 * p0 + r11 * p1 + r12 * p2
-        rho2 = r20 * p0 + r21 * p1 + r22 * p2
-        d0 = rho0 - th[_U + 3 * i]
-        d1 = rho1 - th[_U + 3 * i + 1]
-        d2 = h + rho2 - th[_U + 3 * i + 2]
-        q = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ex, ey, ez = d0 / q, d1 / q, d2 / q
-        # G = dA/dx: columns Z0, X0 x rho, y' x rho with y' = [0, cf, sf]
-        ga0, ga1, ga2 = 0.0, -rho2, rho1
-        gb0, gb1, gb2 = cf * rho2 - sf * rho1, sf * rho0, -cf * rho0
+        rho0, rho1, rho2, q, ex, ey, ez = _leg_axis(th, i, h, R)
+        ga0, ga1, ga2, gb0, gb1, gb2 = _task_partials(R, rho0, rho1, rho2)
         J[i, 0] = ez
         J[i, 1] = ex * ga0 + ey * ga1 + ez * ga2
         J[i, 2] = ex * gb0 + ey * gb1 + ez * gb2
         if not legs_have_mass:
             continue
-        # velocity and acceleration of A_i
-        t0, t1, t2 = _cross(w0, w1, w2, rho0, rho1, rho2)
-        va0, va1, va2 = t0, t1, dh + t2
-        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-        k0, k1, k2 = _cross(dw0, dw1, dw2, rho0, rho1, rho2)
-        aa0, aa1, aa2 = k0 + u0, k1 + u1, ddh + k2 + u2
-        # leg frame Rz(alpha) Ry(beta): columns u_beta, u_alpha, e
-        sb = np.sqrt(ex * ex + ey * ey)
-        cb = ez
-        ca, sa = ex / sb, ey / sb
+        va0, va1, va2, aa0, aa1, aa2 = _tip_motion(R, rho0, rho1, rho2, dh, ddh,
+                                                   w0, w1, w2, dw0, dw1, dw2)
+        (sb, ca, sa, ub0, ub1, ub2, ad, bd, qd, de0, de1, de2, z0, z1, v0, v1, v2,
+         add, bdd, qdd) = _leg_joint_rates(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2)
         ua0, ua1 = -sa, ca
-        ub0, ub1, ub2 = ca * cb, sa * cb, -sb
-        qd = ex * va0 + ey * va1 + ez * va2
-        bd = (ub0 * va0 + ub1 * va1 + ub2 * va2) / q
-        ad = (ua0 * va0 + ua1 * va1) / (q * sb)
-        # omega_L = ad Z0 + bd u_alpha ; de = omega_L x e = ad sb u_alpha + bd u_beta
-        oL0, oL1, oL2 = bd * ua0, bd * ua1, ad
-        de0 = ad * sb * ua0 + bd * ub0
-        de1 = ad * sb * ua1 + bd * ub1
-        de2 = bd * ub2
-        # zero-joint-acceleration part of a_A: 2 qd de + q (dw0 x e + omega_L x de)
-        z0, z1 = -ad * bd * ca, -ad * bd * sa  # d(u_alpha)/dt * bd, along (ca, sa, 0)
-        y0, y1, y2 = _cross(z0, z1, 0.0, ex, ey, ez)
-        v0, v1, v2 = _cross(oL0, oL1, oL2, de0, de1, de2)
-        rr0 = aa0 - 2.0 * qd * de0 - q * (y0 + v0)
-        rr1 = aa1 - 2.0 * qd * de1 - q * (y1 + v1)
-        rr2 = aa2 - 2.0 * qd * de2 - q * (y2 + v2)
-        qdd = ex * rr0 + ey * rr1 + ez * rr2
-        bdd = (ub0 * rr0 + ub1 * rr1 + ub2 * rr2) / q
-        add = (ua0 * rr0 + ua1 * rr1) / (q * sb)
-        aL0 = bdd * ua0 + z0
-        aL1 = bdd * ua1 + z1
-        aL2 = add
-        # e'' = aL x e + oL x de
+        # leg angular acceleration and e'' = aL x e + omega_L x de
+        aL0, aL1, aL2 = bdd * ua0 + z0, bdd * ua1 + z1, add
         y0, y1, y2 = _cross(aL0, aL1, aL2, ex, ey, ez)
         edd0, edd1, edd2 = y0 + v0, y1 + v1, y2 + v2
-        # link accelerations: c1 = a + l1 e ; c2 = a + (q - l2) e
+        # link centres of mass: c1 = a + l1 e ; c2 = a + (q - l2) e
         s2 = q - l2
-        Fa0 = m1 * (l1 * edd0 - g0)
-        Fa1 = m1 * (l1 * edd1 - g1)
-        Fa2 = m1 * (l1 * edd2 - g2)
+        Fa0, Fa1, Fa2 = m1 * (l1 * edd0 - g0), m1 * (l1 * edd1 - g1), m1 * (l1 * edd2 - g2)
         Fb0 = m2 * (qdd * ex + 2.0 * qd * de0 + s2 * edd0 - g0)
         Fb1 = m2 * (qdd * ey + 2.0 * qd * de1 + s2 * edd1 - g1)
         Fb2 = m2 * (qdd * ez + 2.0 * qd * de2 + s2 * edd2 - g2)
-        # rotational part in leg axes: omega_local = (-ad sb, bd, ad cb)
-        ol0, ol1, ol2 = -ad * sb, bd, ad * cb
-        al0 = ub0 * aL0 + ub1 * aL1 + ub2 * aL2
-        al1 = ua0 * aL0 + ua1 * aL1
-        al2 = ex * aL0 + ey * aL1 + ez * aL2
-        Iw0 = Ic[0] * ol0 + Ic[1] * ol1 + Ic[2] * ol2
-        Iw1 = Ic[3] * ol0 + Ic[4] * ol1 + Ic[5] * ol2
-        Iw2 = Ic[6] * ol0 + Ic[7] * ol1 + Ic[8] * ol2
-        x0, x1, x2 = _cross(ol0, ol1, ol2, Iw0, Iw1, Iw2)
-        nl0 = Ic[0] * al0 + Ic[1] * al1 + Ic[2] * al2 + x0
-        nl1 = Ic[3] * al0 + Ic[4] * al1 + Ic[5] * al2 + x1
-        nl2 = Ic[6] * al0 + Ic[7] * al1 + Ic[8] * al2 + x2
+        # both links turn together: inertial moment in leg axes, omega_local = (-ad sb, bd, ad cb)
+        nl0, nl1, nl2 = _inertial_moment(Ic, -ad * sb, bd, ad * ez,
+                                         ub0 * aL0 + ub1 * aL1 + ub2 * aL2, ua0 * aL0 + ua1 * aL1,
+                                         ex * aL0 + ey * aL1 + ez * aL2)
         # moment about a_i: R_L n_local + e x (l1 F_lower + (q - l2) F_upper)
-        S0, S1, S2 = l1 * Fa0 + s2 * Fb0, l1 * Fa1 + s2 * Fb1, l1 * Fa2 + s2 * Fb2
-        y0, y1, y2 = _cross(ex, ey, ez, S0, S1, S2)
+        y0, y1, y2 = _cross(ex, ey, ez, l1 * Fa0 + s2 * Fb0, l1 * Fa1 + s2 * Fb1, l1 * Fa2 + s2 * Fb2)
         Na0 = ub0 * nl0 + ua0 * nl1 + ex * nl2 + y0
         Na1 = ub1 * nl0 + ua1 * nl1 + ey * nl2 + y1
         Na2 = ub2 * nl0 + ez * nl2 + y2
-        Qa = Na2
-        Qb = ua0 * Na0 + ua1 * Na1
-        Qq = Fb0 * ex + Fb1 * ey + Fb2 * ez
-        # force at A_i: K^-T Q
-        ca_ = Qa / (q * sb)
-        cb_ = Qb / q
-        FA0 = ca_ * ua0 + cb_ * ub0 + Qq * ex
-        FA1 = ca_ * ua1 + cb_ * ub1 + Qq * ey
-        FA2 = cb_ * ub2 + Qq * ez
+        # generalised forces (Z0 . N_a, u_alpha . N_a, F_upper . e) act at A_i as K^-T Q
+        FA0, FA1, FA2 = _tip_force(ex, ey, ez, q, sb, ca, sa, Na2, ua0 * Na0 + ua1 * Na1,
+                                   Fb0 * ex + Fb1 * ey + Fb2 * ez)
         tau[0] += FA2
         tau[1] += FA0 * ga0 + FA1 * ga1 + FA2 * ga2
         tau[2] += FA0 * gb0 + FA1 * gb1 + FA2 * gb2
     return _solve3t(J, tau, out)
+
+
+@nb.njit(**_JIT)
+def _tip_force(ex, ey, ez, q, sb, ca, sa, Qa, Qb, Qq):
+    """``K^-T [Qa, Qb, Qq]``: the force at ``A_i`` equivalent to a leg's joint forces."""
+    fa, fb = Qa / (q * sb), Qb / q
+    return (-fa * sa + fb * ca * ez + Qq * ex, fa * ca + fb * sa * ez + Qq * ey, -fb * sb + Qq * ez)
 
 
 @nb.njit(**_JIT)
@@ -320,24 +347,14 @@ def _forces_many(th, X, DX, DDX, out):
 @nb.njit(**_JIT)
 def _residual(th, h, phi, psi, legs, r, J):
     """``r_i = |A_i - a_i| - q_i`` and the task Jacobian ``J`` (rows ``e_i^T G_i``)."""
-    cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
-    r00, r01, r02 = cp, 0.0, sp
-    r10, r11, r12 = sf * sp, cf, -sf * cp
-    r20, r21, r22 = -cf * sp, sf, cf * cp
+    R = _rotation(phi, psi)
     for i in range(3):
-        p0, p1, p2 = th[_MR + 3 * i], th[_MR + 3 * i + 1], th[_MR + 3 * i + 2]
-        rho0 = r00 * p0 + r01 * p1 + r02 * p2
-        rho1 = r10 * p0 + r11 * p1 + r12 * p2
-        rho2 = r20 * p0 + r21 * p1 + r22 * p2
-        d0 = rho0 - th[_U + 3 * i]
-        d1 = rho1 - th[_U + 3 * i + 1]
-        d2 = h + rho2 - th[_U + 3 * i + 2]
-        q = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ex, ey, ez = d0 / q, d1 / q, d2 / q
+        rho0, rho1, rho2, q, ex, ey, ez = _leg_axis(th, i, h, R)
+        ga0, ga1, ga2, gb0, gb1, gb2 = _task_partials(R, rho0, rho1, rho2)
         r[i] = q - legs[i]
         J[i, 0] = ez
-        J[i, 1] = -ey * rho2 + ez * rho1
-        J[i, 2] = ex * (cf * rho2 - sf * rho1) + ey * sf * rho0 - ez * cf * rho0
+        J[i, 1] = ex * ga0 + ey * ga1 + ez * ga2
+        J[i, 2] = ex * gb0 + ey * gb1 + ez * gb2
 
 
 @nb.njit(**_JIT)
@@ -365,32 +382,17 @@ def _fk(th, legs, dlegs, ddlegs, x, dx, ddx, J, work, tol, max_iter, rates):
         if not abs(_solve3(J, dlegs, dx)) > 1e-12:
             return -2
     if rates >= 2:
-        h, phi, psi = x[0], x[1], x[2]
-        dphi, dpsi = dx[1], dx[2]
-        cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
-        r00, r01, r02 = cp, 0.0, sp
-        r10, r11, r12 = sf * sp, cf, -sf * cp
-        r20, r21, r22 = -cf * sp, sf, cf * cp
-        w0, w1, w2 = dphi, dpsi * cf, dpsi * sf
-        dw1, dw2 = -dpsi * dphi * sf, dpsi * dphi * cf  # the part not multiplying ddx
+        # ddq_i = e_i . a_A + (|v_A|^2 - dq_i^2) / q_i, a_A = G_i ddx + a_A0 (ddx = 0 part)
+        R = _rotation(x[1], x[2])
+        w0, w1, w2, dw0, dw1, dw2 = _platform_rates(R, dx[1], dx[2], 0.0, 0.0)
         b = work[6:9]
         for i in range(3):
-            p0, p1, p2 = th[_MR + 3 * i], th[_MR + 3 * i + 1], th[_MR + 3 * i + 2]
-            rho0 = r00 * p0 + r01 * p1 + r02 * p2
-            rho1 = r10 * p0 + r11 * p1 + r12 * p2
-            rho2 = r20 * p0 + r21 * p1 + r22 * p2
-            d0 = rho0 - th[_U + 3 * i]
-            d1 = rho1 - th[_U + 3 * i + 1]
-            d2 = h + rho2 - th[_U + 3 * i + 2]
-            q = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            ex, ey, ez = d0 / q, d1 / q, d2 / q
-            t0, t1, t2 = _cross(w0, w1, w2, rho0, rho1, rho2)
-            va0, va1, va2 = t0, t1, dx[0] + t2
-            u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-            k0, k1, k2 = _cross(0.0, dw1, dw2, rho0, rho1, rho2)
+            rho0, rho1, rho2, q, ex, ey, ez = _leg_axis(th, i, x[0], R)
+            va0, va1, va2, a0, a1, a2 = _tip_motion(R, rho0, rho1, rho2, dx[0], 0.0,
+                                                    w0, w1, w2, dw0, dw1, dw2)
             qd = ex * va0 + ey * va1 + ez * va2
             vv = va0 * va0 + va1 * va1 + va2 * va2
-            b[i] = ddlegs[i] - (ex * (k0 + u0) + ey * (k1 + u1) + ez * (k2 + u2)) - (vv - qd * qd) / q
+            b[i] = ddlegs[i] - (ex * a0 + ey * a1 + ez * a2) - (vv - qd * qd) / q
         _solve3(J, b, ddx)
     return it
 
@@ -464,56 +466,19 @@ def _rk4(th, x, dx, f, dt, J, work, xo, dxo):
 @nb.njit(**_JIT)
 def _tree(th, x, dx, ddx, q, v, a, order):
     """Tree joint values (h, phi, psi, then alpha, beta, q of each leg) and their rates."""
-    h, phi, psi = x[0], x[1], x[2]
-    cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
-    r00, r01, r02 = cp, 0.0, sp
-    r10, r11, r12 = sf * sp, cf, -sf * cp
-    r20, r21, r22 = -cf * sp, sf, cf * cp
-    w0, w1, w2 = dx[1], dx[2] * cf, dx[2] * sf
-    dw0 = ddx[1]
-    dw1 = ddx[2] * cf - dx[2] * dx[1] * sf
-    dw2 = ddx[2] * sf + dx[2] * dx[1] * cf
+    R = _rotation(x[1], x[2])
+    w0, w1, w2, dw0, dw1, dw2 = _platform_rates(R, dx[1], dx[2], ddx[1], ddx[2])
     for j in range(3):
         q[order[j]], v[order[j]], a[order[j]] = x[j], dx[j], ddx[j]
     for i in range(3):
-        p0, p1, p2 = th[_MR + 3 * i], th[_MR + 3 * i + 1], th[_MR + 3 * i + 2]
-        rho0 = r00 * p0 + r01 * p1 + r02 * p2
-        rho1 = r10 * p0 + r11 * p1 + r12 * p2
-        rho2 = r20 * p0 + r21 * p1 + r22 * p2
-        d0 = rho0 - th[_U + 3 * i]
-        d1 = rho1 - th[_U + 3 * i + 1]
-        d2 = h + rho2 - th[_U + 3 * i + 2]
-        ql = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ex, ey, ez = d0 / ql, d1 / ql, d2 / ql
-        t0, t1, t2 = _cross(w0, w1, w2, rho0, rho1, rho2)
-        va0, va1, va2 = t0, t1, dx[0] + t2
-        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-        k0, k1, k2 = _cross(dw0, dw1, dw2, rho0, rho1, rho2)
-        aa0, aa1, aa2 = k0 + u0, k1 + u1, ddx[0] + k2 + u2
-        sb = np.sqrt(ex * ex + ey * ey)
-        cb = ez
-        ca, sa = ex / sb, ey / sb
-        ua0, ua1 = -sa, ca
-        ub0, ub1, ub2 = ca * cb, sa * cb, -sb
-        qd = ex * va0 + ey * va1 + ez * va2
-        bd = (ub0 * va0 + ub1 * va1 + ub2 * va2) / ql
-        ad = (ua0 * va0 + ua1 * va1) / (ql * sb)
-        oL0, oL1, oL2 = bd * ua0, bd * ua1, ad
-        de0 = ad * sb * ua0 + bd * ub0
-        de1 = ad * sb * ua1 + bd * ub1
-        de2 = bd * ub2
-        z0, z1 = -ad * bd * ca, -ad * bd * sa
-        y0, y1, y2 = _cross(z0, z1, 0.0, ex, ey, ez)
-        c0, c1, c2 = _cross(oL0, oL1, oL2, de0, de1, de2)
-        rr0 = aa0 - 2.0 * qd * de0 - ql * (y0 + c0)
-        rr1 = aa1 - 2.0 * qd * de1 - ql * (y1 + c1)
-        rr2 = aa2 - 2.0 * qd * de2 - ql * (y2 + c2)
+        rho0, rho1, rho2, ql, ex, ey, ez = _leg_axis(th, i, x[0], R)
+        va0, va1, va2, aa0, aa1, aa2 = _tip_motion(R, rho0, rho1, rho2, dx[0], ddx[0],
+                                                   w0, w1, w2, dw0, dw1, dw2)
+        rates = _leg_joint_rates(ql, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2)
         ia, ib, iq = order[3 + 3 * i], order[4 + 3 * i], order[5 + 3 * i]
         q[ia], q[ib], q[iq] = np.arctan2(ey, ex), np.arccos(min(1.0, max(-1.0, ez))), ql
-        v[ia], v[ib], v[iq] = ad, bd, qd
-        a[ia] = (ua0 * rr0 + ua1 * rr1) / (ql * sb)
-        a[ib] = (ub0 * rr0 + ub1 * rr1 + ub2 * rr2) / ql
-        a[iq] = ex * rr0 + ey * rr1 + ez * rr2
+        v[ia], v[ib], v[iq] = rates[6], rates[7], rates[8]
+        a[ia], a[ib], a[iq] = rates[17], rates[18], rates[19]
 
 
 @nb.njit(**_JIT)
@@ -523,38 +488,20 @@ def _project(th, x, tau, order, J, work, out):
     Leg ``i``'s joint forces ``(tau_alpha, tau_beta, tau_q)`` act on the platform as
     ``K^-T tau`` at ``A_i`` (the same map as the Newton-Euler leg share in
     :func:`_forces`); returns ``det J_x``."""
-    h, phi, psi = x[0], x[1], x[2]
-    cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
-    r00, r01, r02 = cp, 0.0, sp
-    r10, r11, r12 = sf * sp, cf, -sf * cp
-    r20, r21, r22 = -cf * sp, sf, cf * cp
+    R = _rotation(x[1], x[2])
     t = work[0:3]
     t[0], t[1], t[2] = tau[order[0]], tau[order[1]], tau[order[2]]
     for i in range(3):
-        p0, p1, p2 = th[_MR + 3 * i], th[_MR + 3 * i + 1], th[_MR + 3 * i + 2]
-        rho0 = r00 * p0 + r01 * p1 + r02 * p2
-        rho1 = r10 * p0 + r11 * p1 + r12 * p2
-        rho2 = r20 * p0 + r21 * p1 + r22 * p2
-        d0 = rho0 - th[_U + 3 * i]
-        d1 = rho1 - th[_U + 3 * i + 1]
-        d2 = h + rho2 - th[_U + 3 * i + 2]
-        q = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ex, ey, ez = d0 / q, d1 / q, d2 / q
-        ga1, ga2 = -rho2, rho1
-        gb0, gb1, gb2 = cf * rho2 - sf * rho1, sf * rho0, -cf * rho0
+        rho0, rho1, rho2, q, ex, ey, ez = _leg_axis(th, i, x[0], R)
+        ga0, ga1, ga2, gb0, gb1, gb2 = _task_partials(R, rho0, rho1, rho2)
         J[i, 0] = ez
-        J[i, 1] = ey * ga1 + ez * ga2
+        J[i, 1] = ex * ga0 + ey * ga1 + ez * ga2
         J[i, 2] = ex * gb0 + ey * gb1 + ez * gb2
         sb = np.sqrt(ex * ex + ey * ey)
-        ca, sa = ex / sb, ey / sb
-        ca_ = tau[order[3 + 3 * i]] / (q * sb)
-        cb_ = tau[order[4 + 3 * i]] / q
-        tq = tau[order[5 + 3 * i]]
-        FA0 = -ca_ * sa + cb_ * ca * ez + tq * ex
-        FA1 = ca_ * ca + cb_ * sa * ez + tq * ey
-        FA2 = -cb_ * sb + tq * ez
+        FA0, FA1, FA2 = _tip_force(ex, ey, ez, q, sb, ex / sb, ey / sb, tau[order[3 + 3 * i]],
+                                   tau[order[4 + 3 * i]], tau[order[5 + 3 * i]])
         t[0] += FA2
-        t[1] += FA1 * ga1 + FA2 * ga2
+        t[1] += FA0 * ga0 + FA1 * ga1 + FA2 * ga2
         t[2] += FA0 * gb0 + FA1 * gb1 + FA2 * gb2
     return _solve3t(J, t, out)
 
@@ -562,7 +509,7 @@ def _project(th, x, tau, order, J, work, out):
 # ---------------------------------------------------------------------------
 # Python API
 # ---------------------------------------------------------------------------
-_S3 = (3,)
+_S3, _S12 = (3,), (12,)
 
 
 def _shape_error(**arrays) -> ValueError:
@@ -715,7 +662,7 @@ def forces_from_tree(model: Model, data: Data, x: np.ndarray, tau: np.ndarray, o
     needs along a motion the loops allow: ``f = J_x^-T N_tree^T tau`` (eq. 34 with the tree's
     ``N``; the constraint forces drop out because ``N_tree`` spans the closed-chain
     motions). ``order`` as in :func:`tree_state`; result in ``data.f``."""
-    if not _three(x) or np.shape(tau) != (12,):
+    if not _three(x) or getattr(tau, "shape", None) != _S12:
         raise ValueError(f"need x of shape (3,) and tau of shape (12,), got {np.shape(x)}, {np.shape(tau)}")
     det = _project(model.theta, x, tau, order, data.J, data._work, data.f)
     if not abs(det) > 1e-12:
@@ -730,6 +677,7 @@ def tree_state(model: Model, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, ord
     ``order`` (12,) int64: indices of ``h, phi, psi`` and of ``alpha_i, beta_i, q_i``
     (legs 1-3) in the tree vectors (the URDF tree of :mod:`motionbase.urdf`).
     """
-    if not _three(x, dx, ddx) or not all(np.shape(z) == (12,) for z in (q, v, a, order)):
+    if not (_three(x, dx, ddx) and getattr(q, "shape", None) == _S12 and getattr(v, "shape", None) == _S12
+            and getattr(a, "shape", None) == _S12 and getattr(order, "shape", None) == _S12):
         raise ValueError("need x, dx, ddx of shape (3,) and q, v, a, order of shape (12,)")
     _tree(model.theta, x, dx, ddx, q, v, a, order)

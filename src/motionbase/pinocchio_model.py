@@ -369,9 +369,15 @@ class MotionBaseModel:
         """
         from . import fast
 
-        fast.tree_state(self._fast_model, x, dx, ddx, self._order, self._q, self._v, self._a)
+        if not fast._three(x, dx, ddx):  # the buffers below are ours; only the inputs need a check
+            raise fast._shape_error(x=x, dx=dx, ddx=ddx)
+        th = self._fast_model.theta
+        fast._tree(th, x, dx, ddx, self._q, self._v, self._a, self._order)
         tau = pin.rnea(self.model, self._sample_data, self._q, self._v, self._a)
-        return fast.forces_from_tree(self._fast_model, self._fast_data, x, tau, self._order)
+        d = self._fast_data
+        if not abs(fast._project(th, x, tau, self._order, d.J, d._work, d.f)) > 1e-12:
+            raise fast.SingularityError(f"task Jacobian is singular at x = {np.asarray(x).tolist()}")
+        return d.f
 
     def task_of(self, q: np.ndarray) -> np.ndarray:
         """``(h, phi, psi)`` from tree configurations (N, nq)."""
