@@ -359,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("view", help="watch a motion in the browser (meshcat), or write it as HTML")
     _motion_args(p)
-    p.add_argument("--method", choices=("noc", "pinocchio"), default="noc",
+    p.add_argument("--method", choices=("noc", "pinocchio", "fast"), default="noc",
                    help="how the drawn leg forces are computed (default noc)")
     p.add_argument("--massless-legs", action="store_true", help="legs of zero mass")
     p.add_argument("--html", metavar="FILE.html",
