@@ -8,7 +8,13 @@ platform on three UPS legs and a central leg); conventions and defaults follow
 - :mod:`motionbase.trajectory` - the paper's manoeuvres and user trajectories;
 - :mod:`motionbase.kinematics` - closed-form IK and the two FK routes;
 - :mod:`motionbase.noc` - Newton-Euler + natural orthogonal complement dynamics;
+- :mod:`motionbase.fast` - the same leg forces, FK and forward dynamics compiled (numba),
+  batched or one sample per call (model/data split);
+- :mod:`motionbase.urdf` / :mod:`motionbase.mjcf` - the opened tree as URDF / MuJoCo MJCF;
 - :mod:`motionbase.pinocchio_model` - URDF + loop closures in Pinocchio;
+- :mod:`motionbase.study` / :mod:`motionbase.sizing` - the paper's study, actuator sizing;
+- :mod:`motionbase.viz` - meshcat view, live or as an HTML animation;
+- :mod:`motionbase.bench` - timings against bare Pinocchio and MuJoCo;
 - :mod:`motionbase.cli` - the ``motionbase`` command.
 """
 
@@ -32,9 +38,9 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str):
-    # Pinocchio is imported only when its module is used, so that the NOC route
-    # (motionbase.noc) runs without it.
-    if name in ("pinocchio_model", "urdf", "viz"):
+    # Pinocchio (and numba, meshcat) are imported only when their module is used, so
+    # that the NOC route (motionbase.noc) runs without them.
+    if name in ("pinocchio_model", "urdf", "viz", "fast", "mjcf", "bench", "study", "sizing"):
         import importlib
 
         return importlib.import_module(f".{name}", __name__)
