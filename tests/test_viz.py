@@ -283,3 +283,24 @@ def test_other_parameters_draw_their_own_machine(other_params):
     with MotionBaseVisualizer(other_params) as vis:
         vis.display(traj.x[2], noc.leg_forces(other_params, traj)[2])
         assert vis.force_scale > 0
+
+
+def test_a_given_viewer_is_drawn_into_and_left_running(params):
+    import contextlib
+
+    import meshcat
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        viewer = meshcat.Visualizer()
+    try:
+        with MotionBaseVisualizer(params, viewer=viewer) as vis:
+            assert vis.server_process is None and vis.url == viewer.url()
+            vis.display(np.array([1.2, 0.1, -0.1]), np.array([3000.0, -500.0, 800.0]))
+        assert viewer.window.server_proc.poll() is None  # not ours to stop
+        html = viewer.static_html()
+        paths = {c.get("path") for c in _commands(html)}
+        assert any(p and p.endswith("visuals/platform_0") for p in paths)
+        assert any(p and "/forces/leg2/pull" in p for p in paths)
+    finally:
+        viewer.window.server_proc.kill()
+        viewer.window.server_proc.wait()
