@@ -608,7 +608,8 @@ def forward_kinematics_sample(model: Model, data: Data, q: np.ndarray, dq: np.nd
 
 def forward_kinematics_batch(model: Model, q: np.ndarray, dq: np.ndarray | None = None,
                              ddq: np.ndarray | None = None, x0: np.ndarray | None = None,
-                             tol: float = 1e-12, max_iter: int = 30):
+                             tol: float = 1e-12, max_iter: int = 30
+                             ) -> np.ndarray | tuple[np.ndarray, ...]:
     """Poses (N, 3) (and rates, when ``dq``/``ddq`` are given) along a sequence of leg lengths.
 
     Sample ``n`` starts from sample ``n - 1``'s pose; sample 0 from ``x0`` or, without

@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import contextlib
 import io
+import subprocess
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import meshcat
 import meshcat.geometry as mg
@@ -119,7 +121,7 @@ class MotionBaseVisualizer:
         return self.viewer.url()
 
     @property
-    def server_process(self):
+    def server_process(self) -> subprocess.Popen | None:
         """The meshcat server subprocess this object started (``None`` if it was given a viewer)."""
         return self.viewer.window.server_proc if self._owns_server else None
 
@@ -141,7 +143,8 @@ class MotionBaseVisualizer:
         self.close()
 
     # -- drawing ------------------------------------------------------------
-    def set_camera(self, target=(0.0, 0.0, 0.7), offset=(1.7, -1.5, 0.8)) -> None:
+    def set_camera(self, target: tuple[float, float, float] = (0.0, 0.0, 0.7),
+                   offset: tuple[float, float, float] = (1.7, -1.5, 0.8)) -> None:
         """Orbit the camera about ``target`` [m, world], placed at ``target + offset``."""
         self.viewer["/Cameras/default"].set_transform(_translation(target))
         ox, oy, oz = map(float, offset)  # meshcat's camera node is y-up: (x, z, -y)
@@ -261,7 +264,7 @@ class MotionBaseVisualizer:
         return self.viewer.static_html()
 
 
-def write_html(path, params: Parameters, t: np.ndarray, x: np.ndarray,
+def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarray,
                forces: np.ndarray | None = None) -> str:
     """Write the motion as a self-contained HTML animation to ``path``; returns the page.
 
