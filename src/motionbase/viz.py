@@ -39,7 +39,7 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
-from .kinematics import inverse_kinematics
+from .kinematics import leg_direction
 from .params import Parameters
 from .pinocchio_model import MotionBaseModel
 from .urdf import urdf_text
@@ -166,27 +166,29 @@ class MotionBaseVisualizer:
         q, _, _ = self._mb.tree_state(np.atleast_2d(x))
         return q
 
-    def _draw(self, target, q: np.ndarray, x: np.ndarray, forces: np.ndarray | None,
-              set_property: Callable) -> None:
+    def _draw(self, target, q: np.ndarray, forces: np.ndarray | None, set_property: Callable) -> None:
+        """Place the bodies and the force arrows for tree configuration ``q`` (the legs' angles
+        and lengths are read from it)."""
         self._viz.viewer = target
         try:
             self._viz.display(q)
         finally:
             self._viz.viewer = self.viewer
-        k = inverse_kinematics(self.params, x)
+        alpha, beta, length = q[self._mb.iv_alpha], q[self._mb.iv_beta], q[self._mb.iv_q]
+        axes = leg_direction(alpha, beta)
         scale = 0.0 if self.force_scale is None else self.force_scale
         for leg in range(3):
             f = 0.0 if forces is None else float(forces[leg])
-            e, a = k.e[0][leg], k.alpha[0][leg]
+            e, a = axes[leg], alpha[leg]
             side = np.array([-np.sin(a), np.cos(a), 0.0])  # horizontal, normal to the leg's plane
-            start = self._base[leg] + 0.35 * k.q[0][leg] * e + _ARROW_OFFSET * side
+            start = self._base[leg] + 0.35 * length[leg] * e + _ARROW_OFFSET * side
             for kind, sign in (("push", 1.0), ("pull", -1.0)):
                 node = target[f"{self.root}/forces/leg{leg + 1}/{kind}"]
-                length = max(sign * f, 0.0) * scale
+                drawn = max(sign * f, 0.0) * scale
                 node.set_transform(arrow_pose(start, sign * e))
-                shown = length > 0
-                set_property(node["shaft"], "scale", [1.0, length if shown else _TINY, 1.0])
-                node["head"].set_transform(_translation([0.0, length, 0.0]))
+                shown = drawn > 0
+                set_property(node["shaft"], "scale", [1.0, drawn if shown else _TINY, 1.0])
+                node["head"].set_transform(_translation([0.0, drawn, 0.0]))
                 set_property(node["head"], "scale", [1.0, 1.0, 1.0] if shown else [_TINY] * 3)
 
     @staticmethod
@@ -214,7 +216,7 @@ class MotionBaseVisualizer:
         """Show one pose ``x = (h, phi, psi)`` and, optionally, its three leg forces [N]."""
         xs, fs = self._prepare(x, forces)
         q = self._tree_configuration(xs[:1])[0]
-        self._draw(self.viewer, q, xs[0], None if fs is None else fs[0], self._live_property)
+        self._draw(self.viewer, q, None if fs is None else fs[0], self._live_property)
 
     def play(self, t: np.ndarray, x: np.ndarray, forces: np.ndarray | None = None,
              speed: float = 1.0, loops: int = 1, clock: Callable[[], float] = time.monotonic,
@@ -234,7 +236,7 @@ class MotionBaseVisualizer:
             start = clock()
             i = 0
             while i < len(t):
-                self._draw(self.viewer, qs[i], xs[i], None if fs is None else fs[i], self._live_property)
+                self._draw(self.viewer, qs[i], None if fs is None else fs[i], self._live_property)
                 drawn += 1
                 elapsed = (clock() - start) * speed + t[0]
                 i = max(i + 1, int(np.searchsorted(t, elapsed)))  # catch up if behind
@@ -255,7 +257,7 @@ class MotionBaseVisualizer:
         anim = Animation(default_framerate=1)  # frame "numbers" are then seconds
         for i in range(len(t)):
             with anim.at_frame(self.viewer, float(t[i] - t[0])) as frame:
-                self._draw(frame, qs[i], xs[i], None if fs is None else fs[i], self._frame_property)
+                self._draw(frame, qs[i], None if fs is None else fs[i], self._frame_property)
         self.viewer.set_animation(anim, play=play, repetitions=repetitions)
         return anim
 
