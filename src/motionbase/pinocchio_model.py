@@ -16,6 +16,7 @@ to ``frame1``'s body in world axes (``-lambda_k`` acts on ``frame2``'s body), so
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -326,13 +327,10 @@ class MotionBaseModel:
         self.iv_beta = np.array([vi(f"leg{i}_beta") for i in (1, 2, 3)])
         self.iv_q = np.array([vi(f"leg{i}_actuator") for i in (1, 2, 3)])
         self.central_joint = m.getJointId("central_heave")
-        # single-sample path: closed-form tree state + rnea + projection, all preallocated
-        from . import fast
-
+        # single-sample path: closed-form tree state + rnea + projection, all preallocated (the
+        # compiled model itself on first use, so that numba is imported only by those who call it)
         if m.nq != m.nv:
             raise ClosureError("the motion-base tree must have one coordinate per joint (nq == nv)")
-        self._fast_model = fast.build_model(params)
-        self._fast_data = self._fast_model.create_data()
         self._order = np.concatenate([self.iv_task] + [
             [self.iv_alpha[i], self.iv_beta[i], self.iv_q[i]] for i in range(3)]).astype(np.int64)
         self._sample_data = m.createData()
@@ -356,6 +354,16 @@ class MotionBaseModel:
             z[:, self.iv_beta], z[:, self.iv_q] = beta, q
             out.append(z)
         return out[0], out[1], out[2]
+
+    @functools.cached_property
+    def _fast_model(self):
+        from . import fast
+
+        return fast.build_model(self.params)
+
+    @functools.cached_property
+    def _fast_data(self):
+        return self._fast_model.create_data()
 
     def leg_forces_sample(self, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
         """Leg forces (3,) at one sample, for control loops: ``f = J_x^-T N_tree^T rnea(q, v, a)``.
