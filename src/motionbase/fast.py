@@ -186,11 +186,16 @@ def _leg_axis(th, i, h, R):
 
 
 @nb.njit(**_JIT)
-def _task_partials(R, rho0, rho1, rho2):
-    """Columns 2 and 3 of ``G_i = dA_i/dx``: ``X0 x rho`` and ``y' x rho``, ``y' = [0, cf, sf]``
-    (column 1 is ``Z0``)."""
+def _jacobian_row(J, i, R, rho0, rho1, rho2, ex, ey, ez):
+    """Row ``i`` of the task Jacobian, ``J_i = e_i^T G_i`` with ``G_i = dA_i/dx = [Z0, X0 x rho,
+    y' x rho]``, ``y' = [0, cf, sf]``; returns columns 2 and 3 of ``G_i``."""
     cf, sf = R[4], R[7]
-    return 0.0, -rho2, rho1, cf * rho2 - sf * rho1, sf * rho0, -cf * rho0
+    ga0, ga1, ga2 = 0.0, -rho2, rho1
+    gb0, gb1, gb2 = cf * rho2 - sf * rho1, sf * rho0, -cf * rho0
+    J[i, 0] = ez
+    J[i, 1] = ex * ga0 + ey * ga1 + ez * ga2
+    J[i, 2] = ex * gb0 + ey * gb1 + ez * gb2
+    return ga0, ga1, ga2, gb0, gb1, gb2
 
 
 @nb.njit(**_JIT)
@@ -280,10 +285,7 @@ def _forces(th, h, phi, psi, dh, dphi, dpsi, ddh, ddphi, ddpsi, J, tau, out):
     legs_have_mass = m1 != 0.0 or m2 != 0.0 or Ic[0] != 0.0 or Ic[4] != 0.0 or Ic[8] != 0.0
     for i in range(3):
         rho0, rho1, rho2, q, ex, ey, ez = _leg_axis(th, i, h, R)
-        ga0, ga1, ga2, gb0, gb1, gb2 = _task_partials(R, rho0, rho1, rho2)
-        J[i, 0] = ez
-        J[i, 1] = ex * ga0 + ey * ga1 + ez * ga2
-        J[i, 2] = ex * gb0 + ey * gb1 + ez * gb2
+        ga0, ga1, ga2, gb0, gb1, gb2 = _jacobian_row(J, i, R, rho0, rho1, rho2, ex, ey, ez)
         if not legs_have_mass:
             continue
         va0, va1, va2, aa0, aa1, aa2 = _tip_motion(R, rho0, rho1, rho2, dh, ddh,
@@ -350,11 +352,8 @@ def _residual(th, h, phi, psi, legs, r, J):
     R = _rotation(phi, psi)
     for i in range(3):
         rho0, rho1, rho2, q, ex, ey, ez = _leg_axis(th, i, h, R)
-        ga0, ga1, ga2, gb0, gb1, gb2 = _task_partials(R, rho0, rho1, rho2)
+        _jacobian_row(J, i, R, rho0, rho1, rho2, ex, ey, ez)
         r[i] = q - legs[i]
-        J[i, 0] = ez
-        J[i, 1] = ex * ga0 + ey * ga1 + ez * ga2
-        J[i, 2] = ex * gb0 + ey * gb1 + ez * gb2
 
 
 @nb.njit(**_JIT)
@@ -493,10 +492,7 @@ def _project(th, x, tau, order, J, work, out):
     t[0], t[1], t[2] = tau[order[0]], tau[order[1]], tau[order[2]]
     for i in range(3):
         rho0, rho1, rho2, q, ex, ey, ez = _leg_axis(th, i, x[0], R)
-        ga0, ga1, ga2, gb0, gb1, gb2 = _task_partials(R, rho0, rho1, rho2)
-        J[i, 0] = ez
-        J[i, 1] = ex * ga0 + ey * ga1 + ez * ga2
-        J[i, 2] = ex * gb0 + ey * gb1 + ez * gb2
+        ga0, ga1, ga2, gb0, gb1, gb2 = _jacobian_row(J, i, R, rho0, rho1, rho2, ex, ey, ez)
         sb = np.sqrt(ex * ex + ey * ey)
         FA0, FA1, FA2 = _tip_force(ex, ey, ez, q, sb, ex / sb, ey / sb, tau[order[3 + 3 * i]],
                                    tau[order[4 + 3 * i]], tau[order[5 + 3 * i]])
