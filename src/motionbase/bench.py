@@ -31,6 +31,7 @@ import os
 import platform
 import tempfile
 import time
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -76,14 +77,15 @@ class _Entry:
                 "samples_per_s": 1.0 / med, "repeats": int(t.size)}
 
 
-def _time(fn: Callable[[], object], n: int, repeats: int) -> np.ndarray:
-    fn()  # warm-up: compilation, caches
+def _time(fn: Callable[[], object], n: int, repeats: int) -> tuple[np.ndarray, object]:
+    """Seconds per sample of each timed run of ``fn`` (after one warm-up), and its last result."""
+    result = fn()  # warm-up: compilation, caches
     out = np.empty(repeats)
     for r in range(repeats):
         start = time.perf_counter()
-        fn()
+        result = fn()
         out[r] = (time.perf_counter() - start) / n
-    return out
+    return out, result
 
 
 def _peer_pinocchio(params: Parameters):
@@ -95,8 +97,6 @@ def _peer_pinocchio(params: Parameters):
     model = pin.buildModelFromXML(urdf_text(params))
     model.gravity = pin.Motion(params.gravity_vector, np.zeros(3))
     data = model.createData()
-    import tomllib
-
     spec = tomllib.loads(closures_text())
     pairs = [(model.getFrameId(c["frame1"]), model.getFrameId(c["frame2"])) for c in spec["closure"]]
     act = [model.joints[model.getJointId(j)].idx_v for j in spec["actuated"]["joints"]]
@@ -181,13 +181,14 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
     tq, tv, ta = mb.tree_state(X, DX, DDX)
     n = samples
     entries: list[_Entry] = []
-    results: dict[str, np.ndarray] = {}
+    results: dict[str, object] = {}  # each contender's answer, for the agreement check
 
     def add(name: str, kind: str, what: str, fn: Callable[[], object]) -> None:
         say(name)
-        entries.append(_Entry(name, kind, what, _time(fn, n, repeats)))
+        times, results[name] = _time(fn, n, repeats)
+        entries.append(_Entry(name, kind, what, times))
 
-    def loop(fn, *arrays, store: str | None = None):
+    def loop(fn, *arrays):
         out = np.empty((n, 3))
 
         def run():
@@ -195,52 +196,36 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
                 out[i] = fn(*(a[i] for a in arrays))
             return out
 
-        if store:
-            results[store] = out
         return run
 
     undo = _one_core()
     try:
         add("ik_batch", "ours", "IK pose+rates, numpy batch", lambda: inverse_kinematics(params, X, DX, DDX))
-        fk_out = {}
-
-        def fk_batch():
-            fk_out["batch"] = fast.forward_kinematics_batch(model, Q, DQ, DDQ, x0=X[0])
-
-        add("fk_batch", "ours", "FK pose+rates, compiled, warm chain", fk_batch)
+        add("fk_batch", "ours", "FK pose+rates, compiled, warm chain",
+            lambda: fast.forward_kinematics_batch(model, Q, DQ, DDQ, x0=X[0]))
 
         def fk_single_run():
             data.x[:], data.valid = X[0], True
             return loop(lambda q, dq, ddq: fast.forward_kinematics_sample(model, data, q, dq, ddq),
-                        Q, DQ, DDQ, store="fk_single")()
+                        Q, DQ, DDQ)()
 
         add("fk_single", "ours", "FK pose+rates, compiled, one call per sample", fk_single_run)
-        fk_np = {}
         previous = np.vstack([X[:1], X[:-1]])  # each sample warm-started from the one before
-
-        def fk_numpy():
-            fk_np["x"] = forward_kinematics(params, Q, DQ, x0=previous).x
-
-        add("fk_numpy", "ours", "FK pose+rates, numpy Newton (kinematics module)", fk_numpy)
+        add("fk_numpy", "ours", "FK pose+rates, numpy Newton (kinematics module)",
+            lambda: forward_kinematics(params, Q, DQ, x0=previous).x)
         out = np.empty((n, 3))
         add("noc_batch", "ours", "NOC leg forces, compiled batch",
             lambda: fast.leg_forces_batch(model, X, DX, DDX, out=out))
-        results["noc_batch"] = out
         add("noc_single", "ours", "NOC leg forces, compiled, one call per sample",
-            loop(lambda x, dx, ddx: fast.leg_forces(model, data, x, dx, ddx), X, DX, DDX,
-                 store="noc_single"))
-        mat = {}
+            loop(lambda x, dx, ddx: fast.leg_forces(model, data, x, dx, ddx), X, DX, DDX))
         add("noc_matrix", "ours", "NOC leg forces, paper's N = N1 + N2 J, numpy batch",
-            lambda: mat.setdefault("f", noc.leg_forces(params, X, DX, DDX)))
-        results["noc_matrix"] = mat["f"]
+            lambda: noc.leg_forces(params, X, DX, DDX))
         add("pinocchio_single", "ours", "pin.rnea + closed-form tree map, per sample",
-            loop(mb.leg_forces_sample, X, DX, DDX, store="pinocchio_single"))
-        pc = {}
+            loop(mb.leg_forces_sample, X, DX, DDX))
         add("pinocchio_constraint", "ours", "pin.rnea + loop Jacobian + lstsq, per sample",
-            lambda: pc.__setitem__("f", mb.inverse_dynamics(X, DX, DDX)))
-        results["pinocchio_constraint"] = pc["f"]
+            lambda: mb.inverse_dynamics(X, DX, DDX))
         add("peer_pinocchio", "peer", "bare loop: pin.rnea + Jacobian + 12x12 solve",
-            loop(_peer_pinocchio(params), tq, tv, ta, store="peer_pinocchio"))
+            loop(_peer_pinocchio(params), tq, tv, ta))
         mujoco_note = None
         try:
             peer_mj = _peer_mujoco(params)
@@ -248,18 +233,16 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
             mujoco_note = "mujoco is not installed (pip install 'motionbase[bench]')"
         else:
             add("peer_mujoco", "peer", "MuJoCo: mj_inverse + site Jacobians + 12x12 solve",
-                loop(peer_mj, tq, tv, ta, store="peer_mujoco"))
+                loop(peer_mj, tq, tv, ta))
         F = results["noc_batch"].copy()
         add("fd_accel", "ours", "forward dynamics ddx(x, dx, f), compiled, per sample",
-            loop(lambda x, dx, f: fast.task_acceleration(model, data, x, dx, f), X, DX, F,
-                 store="fd_accel"))
+            loop(lambda x, dx, f: fast.task_acceleration(model, data, x, dx, f), X, DX, F))
         dt = float(traj.t[1] - traj.t[0])
         add("fd_step_rk4", "ours", "one RK4 step of the task dynamics, compiled, per sample",
             loop(lambda x, dx, f: fast.rk4_step(model, data, x, dx, f, dt)[0], X, DX, F))
         chain = mb.chain
         add("fd_accel_pinocchio", "ours", "pin.constraintDynamics acceleration, per sample",
-            loop(lambda q, v, f: constrained_forward_dynamics(chain, q, v, f)[mb.iv_task], tq, tv, F,
-                 store="fd_accel_pinocchio"))
+            loop(lambda q, v, f: constrained_forward_dynamics(chain, q, v, f)[mb.iv_task], tq, tv, F))
     finally:
         undo()
 
@@ -286,10 +269,10 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
             agreement[f"{name}_max_diff_N"] = diff
             if not diff <= force_tol:
                 failures.append(f"{name} leg forces differ from peer_pinocchio by {diff:.3g} N")
-    xb, dxb, ddxb = fk_out["batch"]
+    xb, dxb, ddxb = results["fk_batch"]
     fk_diffs = {"fk_batch": float(np.abs(xb - X).max()),
                 "fk_single": float(np.abs(results["fk_single"] - X).max()),
-                "fk_numpy": float(np.abs(fk_np["x"] - X).max()),
+                "fk_numpy": float(np.abs(results["fk_numpy"] - X).max()),
                 "fk_batch_rates": float(max(np.abs(dxb - DX).max(), np.abs(ddxb - DDX).max() / 10))}
     for name, diff in fk_diffs.items():
         agreement[f"{name}_max_diff"] = diff
