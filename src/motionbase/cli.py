@@ -95,6 +95,19 @@ def _emit(columns: dict[str, np.ndarray], output: str | None) -> None:
         print(format_table(columns))
 
 
+def _json_output(args: argparse.Namespace) -> str | None:
+    """``--output`` of the commands that write JSON, checked before any work is done."""
+    if args.output and not args.output.endswith(".json"):
+        raise UsageError(f"{args.output}: {args.command} writes JSON; name the file *.json")
+    return args.output
+
+
+def _write_json(path: str, obj: object) -> None:
+    from .tables import write_text_atomic
+
+    write_text_atomic(path, json.dumps(obj, indent=2) + "\n")
+
+
 # ---------------------------------------------------------------------------
 def cmd_kinematics(args: argparse.Namespace) -> None:
     params = _params(args)
@@ -119,22 +132,28 @@ def cmd_fk(args: argparse.Namespace) -> None:
     print(json.dumps(out))
 
 
-def leg_forces_columns(method: str, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:
-    """Columns ``t,f1,f2,f3`` (or both methods and their difference) for a trajectory."""
-    from . import noc
+def leg_forces_by(method: str, params: Parameters, traj: Trajectory) -> np.ndarray:
+    """Leg forces (N, 3) along a trajectory by ``noc``, ``pinocchio`` or ``fast``."""
+    if method == "noc":
+        from . import noc
 
-    cols: dict[str, np.ndarray] = {"t": traj.t}
-    results = {}
-    if method in ("noc", "both"):
-        results["noc"] = noc.leg_forces(params, traj)
-    if method in ("pinocchio", "both"):
+        return noc.leg_forces(params, traj)
+    if method == "pinocchio":
         from . import pinocchio_model
 
-        results["pinocchio"] = pinocchio_model.leg_forces(params, traj)
+        return pinocchio_model.leg_forces(params, traj)
     if method == "fast":
         from . import fast
 
-        results["fast"] = fast.leg_forces_batch(fast.build_model(params), traj.x, traj.dx, traj.ddx)
+        return fast.leg_forces_batch(fast.build_model(params), traj.x, traj.dx, traj.ddx)
+    raise ValueError(f"unknown leg-force method {method!r}")
+
+
+def leg_forces_columns(method: str, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:
+    """Columns ``t,f1,f2,f3`` (or both methods and their difference) for a trajectory."""
+    cols: dict[str, np.ndarray] = {"t": traj.t}
+    results = {m: leg_forces_by(m, params, traj)
+               for m in (("noc", "pinocchio") if method == "both" else (method,))}
     if method == "both":
         for leg in range(3):
             cols[f"f{leg + 1}_noc"] = results["noc"][:, leg]
@@ -177,13 +196,10 @@ def compare_rows(params: Parameters, samples: int = 301, period: float = 3.0,
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
+    output = _json_output(args)
     rows = compare_rows(_params(args), samples=args.samples, period=args.period, heave=args.heave)
-    if args.output:
-        from .tables import write_text_atomic
-
-        if not args.output.endswith(".json"):
-            raise UsageError(f"{args.output}: compare writes JSON; name the file *.json")
-        write_text_atomic(args.output, json.dumps(rows, indent=2) + "\n")
+    if output:
+        _write_json(output, rows)
         return
     print(f"{'manoeuvre':>10} {'legs':>9} {'max |NOC - Pinocchio| N':>25} {'peak N':>10} {'relative':>10}")
     for r in rows:
@@ -220,14 +236,11 @@ def cmd_paper(args: argparse.Namespace) -> None:
 def cmd_size(args: argparse.Namespace) -> None:
     from .sizing import format_sizing, sizing_table
 
+    output = _json_output(args)
     params = _params(args)
     table = sizing_table(params, _trajectory(args, params))
-    if args.output:
-        from .tables import write_text_atomic
-
-        if not args.output.endswith(".json"):
-            raise UsageError(f"{args.output}: size writes JSON; name the file *.json")
-        write_text_atomic(args.output, json.dumps(table, indent=2) + "\n")
+    if output:
+        _write_json(output, table)
     else:
         print(format_sizing(table))
 
@@ -255,14 +268,13 @@ def cmd_view(args: argparse.Namespace) -> None:
     if args.html and not args.html.endswith((".html", ".htm")):
         raise UsageError(f"{args.html}: --html writes a web page; name the file *.html")
     traj = _trajectory(args, params)
-    forces = leg_forces_columns(args.method, params, traj)
-    f = np.stack([forces[f"f{leg}"] for leg in (1, 2, 3)], -1)
+    f = leg_forces_by(args.method, params, traj)
+    legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
     from . import viz
 
     if args.html:
         viz.write_html(args.html, params, traj.t, traj.x, f)
-        print(f"wrote {args.html}: {len(traj.t)} frames over {traj.t[-1] - traj.t[0]:g} s, "
-              f"forces by {args.method} (red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m)")
+        print(f"wrote {args.html}: {len(traj.t)} frames over {traj.t[-1] - traj.t[0]:g} s, {legend}")
         return
 
     def stop(signum, frame):  # SIGTERM ends like Ctrl-C: through the finally below
@@ -274,8 +286,7 @@ def cmd_view(args: argparse.Namespace) -> None:
         vis = viz.MotionBaseVisualizer(params)
         print(f"meshcat viewer: {vis.url}", flush=True)
         print(f"playing {args.manoeuvre or args.trajectory} "
-              f"({'until Ctrl-C' if args.loops == 0 else f'{args.loops} time(s)'}); forces by "
-              f"{args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m", flush=True)
+              f"({'until Ctrl-C' if args.loops == 0 else f'{args.loops} time(s)'}); {legend}", flush=True)
         vis.play(traj.t, traj.x, f, speed=args.speed, loops=args.loops)
     except KeyboardInterrupt:
         print("stopped", flush=True)
@@ -287,12 +298,10 @@ def cmd_view(args: argparse.Namespace) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> None:
     from .bench import BenchmarkError, format_benchmark, run_benchmark
-    from .tables import write_text_atomic
 
     if args.samples < 2 or args.repeats < 1:
         raise UsageError(f"need --samples >= 2 and --repeats >= 1, got {args.samples} and {args.repeats}")
-    if args.output and not args.output.endswith(".json"):
-        raise UsageError(f"{args.output}: bench writes JSON; name the file *.json")
+    output = _json_output(args)
     try:
         result = run_benchmark(_params(args), samples=args.samples, repeats=args.repeats,
                                paper=not args.no_paper,
@@ -302,8 +311,8 @@ def cmd_bench(args: argparse.Namespace) -> None:
         print(f"motionbase bench: contenders disagree: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
     print(format_benchmark(result))
-    if args.output:
-        write_text_atomic(args.output, json.dumps(result, indent=2) + "\n")
+    if output:
+        _write_json(output, result)
 
 
 # ---------------------------------------------------------------------------
