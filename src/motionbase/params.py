@@ -1,10 +1,17 @@
 """Geometric and inertial parameters of the motion base.
 
 One immutable :class:`Parameters` value describes the whole machine. Its defaults
-are those of ``shared/spec/model.md`` (the paper's numerical example, section 4,
+are those of ``docs/model.md`` (the paper's numerical example, section 4,
 eq. 44-45, with the project's choices where the paper is silent). Parameters are
 loaded from a TOML file in which any key may be left out; every key that is
 given is checked and a bad one raises :class:`ParameterError` naming the key.
+
+Besides geometry and inertia the file may give the optional limits of the spec
+(``legs.length_range``, ``legs.force_range``, ``legs.speed_max``, ``legs.diameter``,
+``joints.base_cone_deg``, ``joints.platform_cone_deg``; a limit that is not given
+is not checked), the neutral pose ``geometry.neutral``, the condition number above
+which the task Jacobian counts as singular ``geometry.singular_cond``, the pilot's
+head ``cockpit.head`` and an ``[actuator]`` table for :mod:`motionbase.control`.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Parameters", "ParameterError", "load_params", "LEG_ANGLES"]
+__all__ = ["Parameters", "ParameterError", "load_params", "params_from_dict", "dict_to_toml", "LEG_ANGLES"]
 
 #: Angles ``theta_i`` of legs 1, 2, 3 about ``Z0`` (spec: 90, 210, 330 degrees).
 LEG_ANGLES = np.deg2rad([90.0, 210.0, 330.0])
@@ -71,21 +78,36 @@ class Parameters:
     upper_com: float = 0.4
     upper_inertia: np.ndarray = _mat(_DEFAULT_LINK_INERTIA)
     length_range: np.ndarray | None = None
+    # optional limits (spec, "Limits"): None means "not given, not checked"
+    force_range: np.ndarray | None = None
+    speed_max: float | None = None
+    diameter: float | None = None
+    base_cone_deg: float | None = None
+    platform_cone_deg: float | None = None
+    neutral: np.ndarray | None = None
+    singular_cond: float = 100.0
+    # the cockpit (spec, "The cockpit"): the pilot's head in the platform frame, from M
+    head: np.ndarray = _vec((0.0, 0.0, 0.9))
+    # actuator models of motionbase.control (``[actuator]``): kept as given, checked there
+    actuator: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name, shape in _ARRAY_SHAPES.items():
             value = getattr(self, name)
-            if value is None and name == "length_range":
+            if value is None and name in _OPTIONAL:
                 continue
             try:
                 object.__setattr__(self, name, _frozen(value, shape))
             except (TypeError, ValueError) as exc:
-                raise ParameterError(f"{_KEY_OF[name]}: {exc}") from None
+                raise ParameterError(f"{_KEY_OF[name]}: {_plain(exc)}") from None
         for name in _SCALARS:
             value = getattr(self, name)
+            if value is None and name in _OPTIONAL:
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-                raise ParameterError(f"{_KEY_OF[name]}: expected a number, got {value!r}")
+                raise ParameterError(f"{_KEY_OF[name]}: expected a number, got {_show(value)}")
             object.__setattr__(self, name, float(value))
+        object.__setattr__(self, "actuator", _actuator_table(self.actuator))
         _validate(self)
 
     # ----- derived values -------------------------------------------------
@@ -108,6 +130,24 @@ class Parameters:
     def gravity_vector(self) -> np.ndarray:
         """Gravity acceleration in ``X0Y0Z0``: ``[0, 0, -g]``."""
         return np.array([0.0, 0.0, -self.gravity])
+
+    @property
+    def neutral_pose(self) -> np.ndarray:
+        """The neutral pose ``(h, phi, psi)``: ``geometry.neutral`` when given, else mid heave, level."""
+        if self.neutral is not None:
+            return np.array(self.neutral, dtype=float)
+        return np.array([0.5 * (self.heave_range[0] + self.heave_range[1]), 0.0, 0.0])
+
+    @property
+    def characteristic_length(self) -> float:
+        """Length that makes the task Jacobian dimensionally homogeneous: the platform's
+        circumradius ``s_p / sqrt 3`` (an angle of 1 rad counts as this many metres)."""
+        return self.platform_side / math.sqrt(3.0)
+
+    def limits_given(self) -> dict[str, Any]:
+        """The optional limits that are set, by TOML key, as plain numbers and lists."""
+        return {_KEY_OF[name]: _plain_value(getattr(self, name)) for name in _LIMIT_FIELDS
+                if getattr(self, name) is not None}
 
     # ----- variants used by the paper's studies ---------------------------
     def replace(self, **changes: Any) -> Parameters:
@@ -132,8 +172,17 @@ class Parameters:
                 continue
             section, _, leaf = key.rpartition(".")
             target = out.setdefault(section, {}) if section else out
-            target[leaf] = value.tolist() if isinstance(value, np.ndarray) else value
+            target[leaf] = _plain_value(value)
+        if self.actuator:
+            out["actuator"] = _thaw(self.actuator)
         return out
+
+    def to_toml(self, header: str = "") -> str:
+        """The complete parameter file (every key, so that it does not depend on defaults).
+
+        ``load_params`` reads it back to an equal :class:`Parameters`; ``header`` lines are
+        written first as TOML comments."""
+        return dict_to_toml(self.to_dict(), header)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Parameters):
@@ -167,8 +216,18 @@ _KEY_OF = {
     "upper_com": "legs.upper_com",
     "upper_inertia": "legs.upper_inertia",
     "length_range": "legs.length_range",
+    "force_range": "legs.force_range",
+    "speed_max": "legs.speed_max",
+    "diameter": "legs.diameter",
+    "base_cone_deg": "joints.base_cone_deg",
+    "platform_cone_deg": "joints.platform_cone_deg",
+    "neutral": "geometry.neutral",
+    "singular_cond": "geometry.singular_cond",
+    "head": "cockpit.head",
 }
 _FIELD_OF = {key: name for name, key in _KEY_OF.items()}
+#: TOML sections with fixed keys; ``actuator`` is a free table checked by motionbase.control.
+SECTIONS = ("geometry", "platform", "legs", "joints", "cockpit")
 _ARRAY_SHAPES = {
     "heave_range": (2,),
     "platform_com": (3,),
@@ -176,9 +235,83 @@ _ARRAY_SHAPES = {
     "lower_inertia": (3, 3),
     "upper_inertia": (3, 3),
     "length_range": (2,),
+    "force_range": (2,),
+    "neutral": (3,),
+    "head": (3,),
 }
 _SCALARS = ("gravity", "base_side", "platform_side", "platform_mass", "lower_mass",
-            "lower_com", "upper_mass", "upper_com")
+            "lower_com", "upper_mass", "upper_com", "speed_max", "diameter", "base_cone_deg",
+            "platform_cone_deg", "singular_cond")
+_OPTIONAL = ("length_range", "force_range", "speed_max", "diameter", "base_cone_deg",
+             "platform_cone_deg", "neutral")
+#: The optional limits of the spec (a limit that is not given is not checked).
+_LIMIT_FIELDS = ("length_range", "force_range", "speed_max", "diameter", "base_cone_deg",
+                 "platform_cone_deg")
+
+
+def _plain_value(value: Any) -> Any:
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
+def _show(value: Any) -> str:
+    """A value as the user wrote it: plain numbers, never NumPy reprs."""
+    if isinstance(value, np.ndarray):
+        return str(value.tolist())
+    if isinstance(value, np.generic):
+        return repr(value.item())
+    return repr(value)
+
+
+def _plain(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+def _actuator_table(table: Any) -> Mapping[str, Any]:
+    """``[actuator]`` as a read-only mapping of numbers, strings and number lists."""
+    from types import MappingProxyType
+
+    if not isinstance(table, Mapping):
+        raise ParameterError(f"actuator: must be a table, got {_show(table)}")
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, Mapping):
+            raise ParameterError(f"actuator.{key}: unknown section")
+        if isinstance(value, (list, tuple, np.ndarray)):
+            try:
+                value = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                raise ParameterError(f"actuator.{key}: expected numbers, got {_show(value)}") from None
+        elif isinstance(value, bool) or not isinstance(value, (int, float, str, np.floating)):
+            raise ParameterError(f"actuator.{key}: expected a number or a name, got {_show(value)}")
+        out[str(key)] = float(value) if isinstance(value, (int, float, np.floating)) else value
+    return MappingProxyType(out)
+
+
+def _thaw(table: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in table.items()}
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(float(value))
+
+
+def dict_to_toml(data: Mapping[str, Any], header: str = "") -> str:
+    """A nested dict of numbers, strings, lists and one level of tables as TOML text."""
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
+    for key, value in data.items():
+        if key not in tables:
+            lines.append(f"{key} = {_toml_value(value)}")
+    for name, table in tables.items():
+        lines += ["", f"[{name}]"]
+        lines += [f"{key} = {_toml_value(value)}" for key, value in table.items()]
+    return "\n".join(lines) + "\n"
 
 
 def _validate(p: Parameters) -> None:
@@ -190,27 +323,27 @@ def _validate(p: Parameters) -> None:
         if value is not None and not np.all(np.isfinite(value)):
             fail(name, "must be finite (got NaN or inf)")
     if p.gravity < 0:
-        fail("gravity", f"must be >= 0, got {p.gravity}")
+        fail("gravity", f"must be >= 0, got {p.gravity:g}")
     for name in ("base_side", "platform_side"):
         if getattr(p, name) <= 0:
-            fail(name, f"must be > 0, got {getattr(p, name)}")
+            fail(name, f"must be > 0, got {getattr(p, name):g}")
     if p.platform_side >= p.base_side:
         fail(
             "platform_side",
-            f"must be smaller than geometry.base_side ({p.base_side}); got {p.platform_side}"
+            f"must be smaller than geometry.base_side ({p.base_side:g}); got {p.platform_side:g}"
             " (legs would be vertical or lean outwards, a singular layout)",
         )
     lo, hi = p.heave_range
     if not 0 < lo < hi:
-        fail("heave_range", f"needs 0 < minimum < maximum, got [{lo}, {hi}]")
+        fail("heave_range", f"needs 0 < minimum < maximum, got [{lo:g}, {hi:g}]")
     for name in ("platform_mass", "lower_mass", "upper_mass"):
         if getattr(p, name) < 0:
-            fail(name, f"must be >= 0, got {getattr(p, name)}")
+            fail(name, f"must be >= 0, got {getattr(p, name):g}")
     if p.platform_mass <= 0:
         fail("platform_mass", "must be > 0 (the platform carries the motion)")
     for name in ("lower_com", "upper_com"):
         if getattr(p, name) < 0:
-            fail(name, f"must be >= 0 (a distance along the leg), got {getattr(p, name)}")
+            fail(name, f"must be >= 0 (a distance along the leg), got {getattr(p, name):g}")
     for name, mass in (("platform_inertia", p.platform_mass), ("lower_inertia", p.lower_mass),
                        ("upper_inertia", p.upper_mass)):
         why = _inertia_problem(getattr(p, name), allow_zero=mass == 0 and name != "platform_inertia")
@@ -219,7 +352,28 @@ def _validate(p: Parameters) -> None:
     if p.length_range is not None:
         lo, hi = p.length_range
         if not 0 < lo < hi:
-            fail("length_range", f"needs 0 < minimum < maximum, got [{lo}, {hi}]")
+            fail("length_range", f"needs 0 < minimum < maximum, got [{lo:g}, {hi:g}]")
+    if p.force_range is not None:
+        lo, hi = p.force_range
+        if not lo < hi:
+            fail("force_range", f"needs minimum (pull) < maximum (push), got [{lo:g}, {hi:g}]")
+    for name in ("speed_max", "diameter"):
+        value = getattr(p, name)
+        if value is not None and not value > 0:
+            fail(name, f"must be > 0, got {value:g}")
+    for name in ("base_cone_deg", "platform_cone_deg"):
+        value = getattr(p, name)
+        if value is not None and not 0 < value < 90:
+            fail(name, f"must be between 0 and 90 degrees (exclusive), got {value:g}")
+    if not p.singular_cond > 1:
+        fail("singular_cond", f"must be > 1 (a condition number), got {p.singular_cond:g}")
+    if p.neutral is not None:
+        h, phi, psi = p.neutral
+        lo, hi = p.heave_range
+        if not lo <= h <= hi:
+            fail("neutral", f"heave {h:g} m is outside geometry.heave_range [{lo:g}, {hi:g}] m")
+        if not (abs(phi) < math.pi / 2 and abs(psi) < math.pi / 2):
+            fail("neutral", f"roll and pitch must be within (-pi/2, pi/2) rad, got {phi:g}, {psi:g}")
 
 
 def _inertia_problem(inertia: np.ndarray, allow_zero: bool) -> str | None:
@@ -230,7 +384,7 @@ def _inertia_problem(inertia: np.ndarray, allow_zero: bool) -> str | None:
         return None
     eig = np.linalg.eigvalsh(inertia)
     if eig[0] <= 0:
-        return f"must be positive definite (eigenvalues {np.round(eig, 6).tolist()})"
+        return f"must be positive definite (eigenvalues {', '.join(f'{v:.6g}' for v in eig)})"
     if eig[0] + eig[1] < eig[2] * (1 - 1e-12):
         return (
             "violates the triangle inequality of principal moments "
@@ -246,13 +400,15 @@ def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None) ->
     def walk(node: Mapping[str, Any], prefix: str) -> None:
         for key, value in node.items():
             full = f"{prefix}{key}"
-            if isinstance(value, Mapping):
-                if full not in {"geometry", "platform", "legs"}:
+            if full == "actuator":
+                changes["actuator"] = value
+            elif isinstance(value, Mapping):
+                if full not in SECTIONS:
                     raise ParameterError(f"{full}: unknown section")
                 walk(value, f"{full}.")
             elif full in _FIELD_OF:
                 changes[_FIELD_OF[full]] = value
-            elif full in {"geometry", "platform", "legs"}:
+            elif full in SECTIONS:
                 raise ParameterError(f"{full}: must be a table")
             else:
                 raise ParameterError(f"{full}: unknown key")

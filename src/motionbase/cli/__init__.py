@@ -1,0 +1,58 @@
+"""The ``motionbase`` command: a thin layer over the library, one module per command group.
+
+User mistakes (bad options, bad files, poses outside the workspace, solvers that
+do not converge) end with exit status 2 and one line on stderr, always prefixed
+``motionbase: error:``; output files are written whole or not at all.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from .. import __version__
+from .. import kinematics as kin
+from ..params import ParameterError
+from ..trajectory import TrajectoryError
+from . import motion, study, view
+from ._common import Parser, UsageError
+from .motion import KINEMATICS_COLUMNS, compare_rows, leg_forces_by, leg_forces_columns
+
+__all__ = ["main", "build_parser", "UsageError", "KINEMATICS_COLUMNS", "compare_rows", "leg_forces_by",
+           "leg_forces_columns"]
+
+#: The command groups, in the order ``motionbase --help`` lists them.
+GROUPS = (motion, study, view)
+
+
+def build_parser() -> Parser:
+    parser = Parser(prog="motionbase", description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"motionbase {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for group in GROUPS:
+        group.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        args.func(args)
+    except UsageError as exc:
+        return _fail(exc)
+    except (ParameterError, TrajectoryError, kin.KinematicsError, ValueError, OSError) as exc:
+        return _fail(exc)
+    except KeyboardInterrupt:
+        print("motionbase: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _fail(exc: BaseException) -> int:
+    print(f"motionbase: error: {_one_line(exc)}", file=sys.stderr)
+    return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())

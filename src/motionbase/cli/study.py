@@ -1,0 +1,82 @@
+"""Commands about the model itself: ``paper``, ``urdf``, ``bench``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from ._common import UsageError, check_folder, json_output, params_of, write_json
+
+
+def cmd_paper(args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from ..study import run_study, write_study
+
+    params = params_of(args)
+    out = check_folder(args.out)
+    start = time.perf_counter()
+    with tqdm(total=8, desc="motionbase paper", unit="step", file=sys.stderr,
+              disable=args.quiet) as bar:
+        def step(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update(1)
+
+        res = run_study(params, period=args.period, samples=args.samples, progress=step)
+        step("figures and report")
+        files = write_study(res, out)
+        bar.update(bar.total - bar.n)
+    print(f"wrote {len(files)} files to {out} in {time.perf_counter() - start:.1f} s "
+          f"(report: {out / 'report.md'})")
+
+
+def cmd_urdf(args: argparse.Namespace) -> None:
+    from ..urdf import write_model_files
+
+    out = check_folder(args.out)
+    urdf, closures = write_model_files(params_of(args), out)
+    print(f"wrote {urdf} and {closures}")
+
+
+def cmd_bench(args: argparse.Namespace) -> None:
+    from ..bench import BenchmarkError, format_benchmark, run_benchmark
+
+    if args.samples < 2 or args.repeats < 1:
+        raise UsageError(f"need --samples >= 2 and --repeats >= 1, got {args.samples} and {args.repeats}")
+    output = json_output(args)
+    try:
+        result = run_benchmark(params_of(args), samples=args.samples, repeats=args.repeats,
+                               paper=not args.no_paper,
+                               progress=None if args.quiet else
+                               (lambda name: print(f"  timing {name} ...", file=sys.stderr, flush=True)))
+    except BenchmarkError as exc:
+        print(f"motionbase bench: contenders disagree: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    print(format_benchmark(result))
+    if output:
+        write_json(output, result)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("paper", help="reproduce the paper's figures 3-8 with CSVs and a report")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--period", type=float, default=3.0)
+    p.add_argument("--samples", type=int, default=301)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser("urdf", help="write the URDF and loop-closure file for a parameter set")
+    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_urdf)
+
+    p = sub.add_parser("bench", help="time our routes against bare Pinocchio and MuJoCo, check agreement")
+    p.add_argument("--samples", type=int, default=2000, help="RPH samples per run (default 2000)")
+    p.add_argument("--repeats", type=int, default=7, help="timed runs per contender (default 7)")
+    p.add_argument("--no-paper", action="store_true", help="skip timing 'motionbase paper'")
+    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--output", metavar="FILE.json", help="also write the results as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=cmd_bench)

@@ -1,0 +1,64 @@
+"""``motionbase view``: the machine in the browser (meshcat), live or as one HTML page."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ._common import UsageError, motion_args, motion_name, params_of, trajectory_of
+from .motion import leg_forces_by
+
+
+def cmd_view(args: argparse.Namespace) -> None:
+    import signal
+
+    params = params_of(args)
+    if args.massless_legs:
+        params = params.with_massless_legs()
+    if not args.speed > 0:
+        raise UsageError(f"--speed must be > 0, got {args.speed:g}")
+    if args.loops < 0:
+        raise UsageError(f"--loops must be >= 0, got {args.loops}")
+    if args.html and not args.html.endswith((".html", ".htm")):
+        raise UsageError(f"{args.html}: --html writes a web page; name the file *.html")
+    traj = trajectory_of(args, params)
+    f = leg_forces_by(args.method, params, traj)
+    legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
+    from .. import viz
+
+    if args.html:
+        viz.write_html(args.html, params, traj.t, traj.x, f)
+        print(f"wrote {args.html}: {len(traj.t)} frames over {traj.t[-1] - traj.t[0]:g} s, {legend}")
+        return
+
+    def stop(signum, frame):  # SIGTERM ends like Ctrl-C: through the finally below
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    vis = None
+    try:
+        vis = viz.MotionBaseVisualizer(params)
+        print(f"meshcat viewer: {vis.url}", flush=True)
+        print(f"playing {motion_name(args)} "
+              f"({'until Ctrl-C' if args.loops == 0 else f'{args.loops} time(s)'}); {legend}", flush=True)
+        vis.play(traj.t, traj.x, f, speed=args.speed, loops=args.loops)
+    except KeyboardInterrupt:
+        print("stopped", flush=True)
+    finally:
+        if vis is not None:
+            vis.close()
+        signal.signal(signal.SIGTERM, previous)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("view", help="watch a motion in the browser (meshcat), or write it as HTML")
+    motion_args(p)
+    p.add_argument("--method", choices=("noc", "pinocchio", "fast"), default="noc",
+                   help="how the drawn leg forces are computed (default noc)")
+    p.add_argument("--massless-legs", action="store_true", help="legs of zero mass")
+    p.add_argument("--html", metavar="FILE.html",
+                   help="write a self-contained animated page instead of serving live")
+    p.add_argument("--loops", type=int, default=0, help="times to play live; 0 = until Ctrl-C (default)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.set_defaults(func=cmd_view)
