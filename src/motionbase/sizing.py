@@ -12,14 +12,38 @@ from .trajectory import Trajectory
 __all__ = ["sizing_table", "format_sizing"]
 
 
+#: The limits a leg has, as named in the spec (``N`` is the leg); interference pairs are added.
+_LEG_LIMITS = ("length_range leg {n}", "base_cone leg {n}", "platform_cone leg {n}", "speed_max leg {n}",
+               "force_range leg {n}")
+
+
+def limit_margins_per_leg(params: Parameters, traj: Trajectory) -> list[dict[str, float]]:
+    """For each leg, the smallest margin over the motion to every limit that is given (the
+    limit's unit: m, rad, m/s, N; negative = violated), by :func:`motionbase.workspace.motion_margins`."""
+    from .workspace import LIMIT_NAMES, build_workspace, motion_margins
+
+    model = build_workspace(params, check_neutral=False)
+    M, _ = motion_margins(model, traj.x, traj.dx, traj.ddx)
+    worst = dict(zip(LIMIT_NAMES, np.min(M, axis=0).tolist(), strict=True))
+    out = []
+    for n in (1, 2, 3):
+        names = [t.format(n=n) for t in _LEG_LIMITS]
+        names += [k for k in LIMIT_NAMES if k.startswith("interference") and
+                  (f" {n}-" in k or f"-{n}" in k)]
+        out.append({k: worst[k] for k in names if np.isfinite(worst[k])})
+    return out
+
+
 def sizing_table(params: Parameters, traj: Trajectory) -> dict:
     """Per leg: peak push and pull force, peak speed, acceleration and mechanical power
-    ``|f dq|``, stroke used (and its share of ``legs.length_range``); and the peak
-    reactions of the spherical joints and the central leg (Pinocchio route)."""
+    ``|f dq|``, stroke used (and its share of ``legs.length_range``), the margin to every
+    given limit (``margins``, see :func:`limit_margins_per_leg`); and the peak reactions of
+    the spherical joints and the central leg (Pinocchio route)."""
     from .pinocchio_model import MotionBaseModel
 
     k = inverse_kinematics(params, traj.x, traj.dx, traj.ddx)
     f = noc.leg_forces(params, traj)
+    leg_margins = limit_margins_per_leg(params, traj)
     power = f * k.dq
     legs = []
     for i in range(3):
@@ -34,6 +58,8 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
             row["stroke_share"] = row["stroke_m"] / float(hi - lo)
             row["within_limits"] = bool(row["length_min_m"] >= lo and row["length_max_m"] <= hi)
         legs.append(row)
+    for i, row in enumerate(legs):
+        row["margins"] = leg_margins[i]
     r = MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx, reactions=True)
     sph = np.linalg.norm(r.spherical, axis=-1)
     joints = {"spherical_N": [float(v) for v in sph.max(axis=0)],
@@ -42,12 +68,26 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
     return {"legs": legs, "joints": joints}
 
 
+def _unit(name: str) -> str:
+    return {"length_range": "m", "base_cone": "rad", "platform_cone": "rad", "speed_max": "m/s",
+            "force_range": "N", "interference": "m"}[name.split()[0]]
+
+
 def format_sizing(table: dict) -> str:
     cols = ("push_N", "pull_N", "speed_m_s", "acceleration_m_s2", "power_W", "length_min_m",
             "length_max_m", "stroke_m")
     lines = ["leg " + "".join(f"{c:>19}" for c in cols)]
     for row in table["legs"]:
         lines.append(f"{row['leg']:>3} " + "".join(f"{row[c]:>19.4g}" for c in cols))
+    margins = [row["margins"] for row in table["legs"]]
+    if any(margins):
+        lines += ["", "smallest margin to each given limit over the motion (negative = violated):"]
+        for i, m in enumerate(margins):
+            parts = [f"{k}: {v:.4g} {_unit(k)}" for k, v in m.items()]
+            lines.append(f"  leg {i + 1}: " + "; ".join(parts))
+    else:
+        lines += ["", "no optional limit given (legs.length_range, force_range, speed_max, diameter, "
+                      "joints.*)"]
     j = table["joints"]
     lines += ["", "peak spherical-joint force [N]: "
               + ", ".join(f"leg {i + 1}: {v:.1f}" for i, v in enumerate(j["spherical_N"])),

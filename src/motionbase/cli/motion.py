@@ -121,7 +121,8 @@ def cmd_size(args: argparse.Namespace) -> None:
 
     output = json_output(args)
     params = params_of(args)
-    table = sizing_table(params, trajectory_of(args, params))
+    # a motion beyond a limit is sized all the same: its margins come out negative
+    table = sizing_table(params, trajectory_of(args, params, check=False))
     if output:
         write_json(output, table)
     else:

@@ -1,0 +1,107 @@
+"""Commands about the workspace: ``workspace`` (envelope, maps, singularities) and ``check``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from ..params import ParameterError
+from ._common import (
+    UsageError,
+    check_folder,
+    json_output,
+    motion_args,
+    motion_name,
+    params_of,
+    trajectory_of,
+    write_json,
+)
+
+
+def workspace_params(args: argparse.Namespace):
+    """The parameters with ``--neutral`` applied (checked like ``geometry.neutral``)."""
+    params = params_of(args)
+    if getattr(args, "neutral", None) is not None:
+        try:
+            params = params.replace(neutral=np.array(args.neutral, dtype=float))
+        except ParameterError as exc:
+            raise UsageError(f"--neutral: {str(exc).removeprefix('geometry.neutral: ')}") from None
+    return params
+
+
+def cmd_workspace(args: argparse.Namespace) -> None:
+    from .. import workspace as ws
+
+    output = json_output(args)
+    plots = check_folder(args.plots, "--plots") if args.plots else None
+    if not 4 <= args.grid <= 201:
+        raise UsageError(f"--grid must be between 4 and 201 points per axis, got {args.grid}")
+    model = ws.build_workspace(workspace_params(args))
+    report = ws.workspace_report(model, grid=args.grid)
+    print(ws.format_report(report))
+    if plots is not None:
+        from ..workspace.plots import write_plots
+
+        files = write_plots(model, plots)
+        print(f"wrote {len(files)} figures to {plots}")
+    if output:
+        write_json(output, report)
+
+
+def cmd_check(args: argparse.Namespace) -> None:
+    from .. import workspace as ws
+
+    output = json_output(args)
+    params = params_of(args)
+    traj = trajectory_of(args, params, check=False)
+    model = ws.build_workspace(params, check_neutral=False)
+    violations, worst = ws.check_motion(model, traj.x, traj.dx, traj.ddx)
+    offset = 1  # rows counted from 1, as in the CSV's data rows and the other commands' messages
+    rows = [v.as_dict(traj.t, offset) for v in violations]
+    limits = model.limits_used()
+    if output:
+        write_json(output, {"motion": motion_name(args), "samples": len(traj), "within_limits": not rows,
+                            "violations": rows, "limits": limits,
+                            "smallest_margin": {name: (float(m) if math.isfinite(m) else None)
+                                                for name, m in zip(ws.LIMIT_NAMES, worst, strict=True)}})
+    checked = ", ".join(limits["given"]) or "no optional limit given"
+    if not rows:
+        print(f"within limits: {len(traj)} samples of {motion_name(args)} "
+              f"(checked heave_range, attitude_range, singular and {checked})")
+        return
+    print(f"{len(rows)} limit(s) violated along {motion_name(args)} ({len(traj)} samples):")
+    for r in rows:
+        print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), worst "
+              f"{_quantity(r['worst_value'], r['unit'])} at row {r['worst_row']} (t = {r['worst_t']:g} s); "
+              f"allowed {_quantity(r['allowed'], r['unit'])}")
+    raise SystemExit(1)
+
+
+def _quantity(value: float | list[float], unit: str) -> str:
+    """A value or an interval with its unit; angles also in degrees."""
+    if isinstance(value, list):
+        text = f"[{value[0]:.6g}, {value[1]:.6g}] {unit}"
+        return text + (f" ([{math.degrees(value[0]):.4g}, {math.degrees(value[1]):.4g}] deg)"
+                       if unit == "rad" else "")
+    text = f"{value:.6g} {unit}" if unit != "condition number" else f"condition number {value:.4g}"
+    return text + (f" ({math.degrees(value):.4g} deg)" if unit == "rad" else "")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("workspace", help="where the machine can go: excursions, speed and acceleration "
+                                         "envelope, workspace maps and singularities")
+    p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
+    p.add_argument("--neutral", nargs=3, type=float, metavar=("H", "PHI", "PSI"),
+                   help="neutral pose (m, rad, rad); default geometry.neutral or mid heave, level")
+    p.add_argument("--grid", type=int, default=41, help="grid points per axis of the maps (default 41)")
+    p.add_argument("--output", metavar="FILE.json", help="write the report as JSON")
+    p.add_argument("--plots", metavar="DIR", help="write the workspace figures (PNG) into DIR")
+    p.set_defaults(func=cmd_workspace)
+
+    p = sub.add_parser("check", help="every limit along a motion: exit 0 'within limits', or exit 1 and "
+                                     "the violated limits")
+    motion_args(p)
+    p.add_argument("--output", metavar="FILE.json", help="also write the result as JSON")
+    p.set_defaults(func=cmd_check)
