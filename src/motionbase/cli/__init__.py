@@ -38,7 +38,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     try:
         args = build_parser().parse_args(argv)
-        args.func(args)
+        status = args.func(args)  # None for success, or an exit status (1: "found problems")
     except UsageError as exc:
         return _fail(exc)
     except (ParameterError, TrajectoryError, kin.KinematicsError, ValueError, OSError) as exc:
@@ -46,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("motionbase: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return 0 if status is None else int(status)
 
 
 def _fail(exc: BaseException) -> int:

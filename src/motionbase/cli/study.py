@@ -39,7 +39,7 @@ def cmd_urdf(args: argparse.Namespace) -> None:
     print(f"wrote {urdf} and {closures}")
 
 
-def cmd_bench(args: argparse.Namespace) -> None:
+def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench import BenchmarkError, format_benchmark, run_benchmark
 
     if args.samples < 2 or args.repeats < 1:
@@ -51,11 +51,12 @@ def cmd_bench(args: argparse.Namespace) -> None:
                                progress=None if args.quiet else
                                (lambda name: print(f"  timing {name} ...", file=sys.stderr, flush=True)))
     except BenchmarkError as exc:
-        print(f"motionbase bench: contenders disagree: {exc}", file=sys.stderr)
-        raise SystemExit(1) from None
+        print(f"motionbase: bench: contenders disagree: {exc}", file=sys.stderr)
+        return 1
     print(format_benchmark(result))
     if output:
         write_json(output, result)
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:

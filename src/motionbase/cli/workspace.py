@@ -50,7 +50,7 @@ def cmd_workspace(args: argparse.Namespace) -> None:
         write_json(output, report)
 
 
-def cmd_check(args: argparse.Namespace) -> None:
+def cmd_check(args: argparse.Namespace) -> int:
     from .. import workspace as ws
 
     output = json_output(args)
@@ -70,13 +70,13 @@ def cmd_check(args: argparse.Namespace) -> None:
     if not rows:
         print(f"within limits: {len(traj)} samples of {motion_name(args)} "
               f"(checked heave_range, attitude_range, singular and {checked})")
-        return
+        return 0
     print(f"{len(rows)} limit(s) violated along {motion_name(args)} ({len(traj)} samples):")
     for r in rows:
         print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), worst "
               f"{_quantity(r['worst_value'], r['unit'])} at row {r['worst_row']} (t = {r['worst_t']:g} s); "
               f"allowed {_quantity(r['allowed'], r['unit'])}")
-    raise SystemExit(1)
+    return 1
 
 
 def _quantity(value: float | list[float], unit: str) -> str:
