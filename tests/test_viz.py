@@ -304,3 +304,60 @@ def test_a_given_viewer_is_drawn_into_and_left_running(params):
     finally:
         viewer.window.server_proc.kill()
         viewer.window.server_proc.wait()
+
+
+def _open_animation(browser, page: Path) -> None:
+    browser.get(page.as_uri())
+    for _ in range(100):  # wait until the animation is loaded
+        if browser.execute_script("return viewer.animator.actions.length") > 0:
+            return
+        time.sleep(0.1)
+
+
+def test_workspace_box_maps_poses_and_draws_the_boundary(params, tmp_path):
+    from motionbase.viz import WorkspaceBox
+    from motionbase.workspace import build_workspace, workspace_grid
+
+    box = WorkspaceBox(params, roll=(-1.0, 1.0), pitch=(-0.5, 0.5), origin=(2.0, 0.0, 0.1), width=1.0,
+                       height=1.0)  # 0.5 m per rad, 2.5 m per m of heave
+    np.testing.assert_allclose(box.place([1.2, 0.2, -0.4])[0], [2.1, -0.2, 0.6], atol=1e-15)
+    assert box.corners().shape == (24, 3)
+    with MotionBaseVisualizer(params) as vis:
+        drawn = vis.show_workspace(n=15)
+    g = workspace_grid(build_workspace(params), 15, capability=False)
+    assert drawn == g.boundary.sum() > 0
+
+
+@pytest.mark.browser
+def test_view_workspace_in_headless_chromium(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[legs]\nlength_range = [0.7, 1.9]\n[joints]\nplatform_cone_deg = 80.0\n")
+    pages = {}
+    for flag in ((), ("--workspace",)):
+        page = tmp_path / f"w{len(flag)}.html"
+        assert main(["view", "--manoeuvre", "rph", "--samples", "31", "--params", str(f), "--html", str(page),
+                     *flag]) == 0
+        pages[bool(flag)] = page
+    browser = _chrome()
+    try:
+        _open_animation(browser, pages[True])
+        start, end = _frame(browser, 0.0), _frame(browser, 3.0)
+        if os.environ.get("MOTIONBASE_UPDATE_DOCS"):
+            import matplotlib.image as mpimg
+
+            mpimg.imsave(DOCS_SCREENSHOT.with_name("view_workspace.png"), _frame(browser, 1.5))
+        _open_animation(browser, pages[False])
+        plain = _frame(browser, 0.0)
+    finally:
+        browser.quit()
+    def cloud(img):  # warm or green pixels: the boundary points (the sky and floor are blue)
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        return ((r > b + 0.08) | (g > b + 0.08)) & ~_orange(img)
+
+    right = slice(int(0.6 * start.shape[1]), None)
+    assert cloud(start[:, right]).sum() > 800 and cloud(plain[:, right]).sum() < 100
+    red = (end[..., 0] > 0.5) & (end[..., 1] < 0.25) & (end[..., 2] < 0.25)
+    red0 = (start[..., 0] > 0.5) & (start[..., 1] < 0.25) & (start[..., 2] < 0.25)
+    cols0, cols1 = np.nonzero(red0[:, right])[1], np.nonzero(red[:, right])[1]
+    assert cols0.size > 20 and cols1.size > 20  # the pose marker, at the start and at the end of RPH
+    assert abs(cols1.mean() - cols0.mean()) > 5  # it moves with the motion (roll -30 -> +30 deg)

@@ -53,7 +53,13 @@ TARGETS = {
                                  1.5, "max"),
     "fk_single_us": ("FK single sample (warm) <= 10 us", 10.0, "max"),
     "paper_wall_s": ("motionbase paper < 10 s wall", 10.0, "max"),
+    "workspace_grid_poses_per_s": ("workspace: 101^3 grid, IK + every limit + cond >= 1,000,000 poses/s",
+                                   1e6, "min"),
 }
+
+#: The spec's example limits, used by the workspace section where the parameters give none.
+SPEC_LIMITS = {"length_range": (0.7, 1.7), "force_range": (-12000.0, 15000.0), "speed_max": 0.6,
+               "diameter": 0.12, "base_cone_deg": 45.0, "platform_cone_deg": 55.0}
 
 
 class BenchmarkError(RuntimeError):
@@ -157,9 +163,52 @@ def _one_core() -> Callable[[], None]:
     return lambda: os.sched_setaffinity(0, before)
 
 
+def _section_workspace(params: Parameters, repeats: int, grid: int, add_entry, say) -> dict:
+    """Workspace: the grid check (IK + every limit + cond per pose) and excursions + envelope.
+
+    Limits the parameters do not give are taken from :data:`SPEC_LIMITS` (every check runs).
+    Agreement: the cheap feasibility test of the excursions (cosines, early exit) against the
+    full margins on the grid's poses."""
+    from . import workspace as ws
+    from .workspace.limits import _feasible
+
+    given = {k: (np.array(v) if isinstance(v, tuple) else v) for k, v in SPEC_LIMITS.items()
+             if getattr(params, k) is None}
+    p = params.replace(**given)
+    model = ws.build_workspace(p)
+    lo, hi = p.heave_range
+    H = np.linspace(lo, hi, grid)
+    A = np.linspace(-np.pi / 2, np.pi / 2, grid + 2)[1:-1]
+    X = np.ascontiguousarray(np.stack(np.meshgrid(H, A, A, indexing="ij"), -1).reshape(-1, 3))
+    say("workspace_grid")
+    t_grid, _ = _time(lambda: ws.check_poses(model, X), X.shape[0], repeats)
+    add_entry(_Entry("workspace_grid", "ours",
+                     f"workspace check, {grid}^3 grid: IK + every limit + cond, per pose", t_grid))
+    say("workspace_envelope")
+    t_env, _ = _time(lambda: (ws.excursions(model), ws.envelope(model)), 1, repeats)
+    add_entry(_Entry("workspace_envelope", "ours",
+                     "excursions (6 ends, to 1e-12) + envelope at neutral, per machine", t_env))
+    P, E, Qs = np.empty(9), np.empty(9), np.empty(3)
+    sample = X[:: max(1, X.shape[0] // 20000)]
+    cheap = np.array([_feasible(model.theta, model.lim, *x, P, E, Qs) for x in sample])
+    full = np.all(ws.limit_margins(model, sample) >= 0, axis=1)
+    mismatch = int(np.sum(cheap != full))
+    failures = ([f"workspace: the excursions' feasibility test disagrees with the margins at {mismatch} "
+                 "poses"] if mismatch else [])
+    return {"values": {"workspace_grid_poses_per_s": 1.0 / float(np.median(t_grid)),
+                       "workspace_envelope_ms": 1e3 * float(np.median(t_env))},
+            "agreement": {"workspace_feasible_mismatches": mismatch,
+                          "workspace_poses_compared": int(sample.shape[0]),
+                          "workspace_limits_taken_from_spec": sorted(given)},
+            "failures": failures}
+
+
 def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats: int = 7,
-                  paper: bool = True, progress: Callable[[str], None] | None = None) -> dict:
+                  paper: bool = True, progress: Callable[[str], None] | None = None,
+                  grid: int = 101) -> dict:
     """Time every contender on the same ``samples`` RPH samples; check they agree.
+
+    The workspace section times the limit checks on a ``grid``-cubed pose grid.
 
     Returns a JSON-ready dict: ``entries`` (per contender), ``ratios`` (peer time /
     our time, > 1 means ours is faster), ``agreement`` (max differences and
@@ -243,6 +292,7 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
         chain = mb.chain
         add("fd_accel_pinocchio", "ours", "pin.constraintDynamics acceleration, per sample",
             loop(lambda q, v, f: constrained_forward_dynamics(chain, q, v, f)[mb.iv_task], tq, tv, F))
+        sections = [_section_workspace(params, repeats, grid, entries.append, say)]
     finally:
         undo()
 
@@ -285,6 +335,9 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
     for name, diff in (("fd_accel", acc_diff), ("fd_accel_pinocchio", acc_pin)):
         if not diff <= 1e-6 * max(1.0, float(np.abs(DDX).max())):
             failures.append(f"{name}: accelerations from the forces differ from the motion's by {diff:.3g}")
+    for section in sections:
+        agreement.update(section["agreement"])
+        failures += section["failures"]
     agreement["passed"] = not failures
 
     rows = {e.name: e.row() for e in entries}
@@ -302,17 +355,20 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
         "fk_single_us": med["fk_single"],
         "paper_wall_s": paper_wall,
     }
+    for section in sections:
+        values.update(section["values"])
     targets = {}
     for key, (text, goal, bound) in TARGETS.items():
         value = values[key]
         reached = None if value is None else (value <= goal if bound == "max" else value >= goal)
         targets[key] = {"target": text, "value": value, "goal": goal, "reached": reached}
+    extra = {k: v for k, v in values.items() if k not in TARGETS}
     result = {
         "samples": n, "repeats": repeats, "manoeuvre": "rph",
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                     "processor": platform.machine(), "pinned_to_one_core": hasattr(os, "sched_setaffinity")},
         "entries": [rows[e.name] for e in entries], "ratios": ratios, "agreement": agreement,
-        "targets": targets, "notes": [mujoco_note] if mujoco_note else [],
+        "targets": targets, "measures": extra, "notes": [mujoco_note] if mujoco_note else [],
     }
     if failures:
         raise BenchmarkError("; ".join(failures))
@@ -334,7 +390,10 @@ def format_benchmark(result: dict) -> str:
     lines += ["", f"agreement ({'passed' if a['passed'] else 'FAILED'}; forces vs {a['reference']}, "
                   f"tolerance {a['force_tol_N']:.2g} N of peak {a['peak_N']:.0f} N):"]
     lines += [f"  {k:<36} {v:.3g}" for k, v in a.items()
-              if k.endswith(("_diff_N", "_diff"))]
+              if k.endswith(("_diff_N", "_diff", "_mismatches"))]
+    if result.get("measures"):
+        lines += ["", "other measures:"]
+        lines += [f"  {k:<36} {v:.4g}" for k, v in result["measures"].items() if v is not None]
     lines += ["", "targets:"]
     for t in result["targets"].values():
         state = "n/a" if t["reached"] is None else ("reached" if t["reached"] else "MISSED")

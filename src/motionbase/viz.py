@@ -43,8 +43,9 @@ from .kinematics import leg_direction
 from .params import Parameters
 from .pinocchio_model import MotionBaseModel
 from .urdf import urdf_text
+from .workspace.limits import POSE_LIMITS as POSE_LIMITS_NAMES
 
-__all__ = ["MotionBaseVisualizer", "arrow_pose", "default_force_scale", "write_html"]
+__all__ = ["MotionBaseVisualizer", "arrow_pose", "default_force_scale", "write_html", "WorkspaceBox"]
 
 PUSH_COLOUR = 0xD62728
 PULL_COLOUR = 0x1F77B4
@@ -80,6 +81,39 @@ def _translation(v) -> np.ndarray:
     return T
 
 
+class WorkspaceBox:
+    """Where the workspace is drawn beside the machine: task space ``(h, phi, psi)`` mapped to
+    world points ``origin + (s (phi - phi_c), s (psi - psi_c), (h - h_min) height / heave range)``.
+
+    Roll runs along world ``x``, pitch along ``y``, heave up. The box spans the heave range
+    and ``roll``, ``pitch`` (intervals in rad, default +-90 deg); ``width`` is its size in
+    metres along the wider of the two angles (``s = width / span``).
+    """
+
+    def __init__(self, params: Parameters, roll=(-0.5 * np.pi, 0.5 * np.pi),
+                 pitch=(-0.5 * np.pi, 0.5 * np.pi), origin=(2.4, 0.0, 0.1), width: float = 1.5,
+                 height: float = 1.2) -> None:
+        self.roll, self.pitch = tuple(map(float, roll)), tuple(map(float, pitch))
+        self.origin = np.asarray(origin, float)
+        self.angle_scale = float(width) / max(self.roll[1] - self.roll[0], self.pitch[1] - self.pitch[0])
+        self.centre = (0.5 * sum(self.roll), 0.5 * sum(self.pitch))
+        self.h0, self.h1 = map(float, params.heave_range)
+        self.heave_scale = float(height) / (self.h1 - self.h0)
+
+    def place(self, x: np.ndarray) -> np.ndarray:
+        """World points (N, 3) of task poses ``x`` (N, 3)."""
+        x = np.atleast_2d(x)
+        return self.origin + np.stack([self.angle_scale * (x[:, 1] - self.centre[0]),
+                                       self.angle_scale * (x[:, 2] - self.centre[1]),
+                                       self.heave_scale * (x[:, 0] - self.h0)], -1)
+
+    def corners(self) -> np.ndarray:
+        """The 12 edges of the box as 24 points (pairs) in world coordinates."""
+        c = np.array([[h, r, p] for h in (self.h0, self.h1) for r in self.roll for p in self.pitch])
+        edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
+        return self.place(c[np.array(edges).ravel()])
+
+
 class MotionBaseVisualizer:
     """The motion base in a meshcat viewer.
 
@@ -104,6 +138,7 @@ class MotionBaseVisualizer:
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
+        self.workspace_box: WorkspaceBox | None = None
         try:
             self._viz = MeshcatVisualizer(self._mb.model, None, self.visual_model)
             self._viz.initViewer(viewer=viewer)
@@ -162,6 +197,53 @@ class MotionBaseVisualizer:
                 node["head/geometry"].set_object(head, material)
                 node["head/geometry"].set_transform(_translation([0.0, _HEAD[0] / 2, 0.0]))
 
+    def show_workspace(self, n: int = 41, box: WorkspaceBox | None = None) -> int:
+        """Draw the workspace boundary beside the machine (see :class:`WorkspaceBox`).
+
+        The boundary cells of :func:`motionbase.workspace.workspace_grid` (``n`` per axis)
+        become a point cloud coloured by their binding limit (the colours of the workspace
+        figures), inside a grey box: the heave range x the reachable roll and pitch with a
+        fifth more on each side (or ``box``); a black sphere marks the
+        neutral pose and a red one follows the current pose in :meth:`display`, :meth:`play`
+        and :meth:`animate`. Returns the number of boundary points drawn.
+        """
+        from matplotlib.colors import to_rgb
+
+        from .workspace import build_workspace, workspace_grid
+        from .workspace.plots import _limit_colours
+
+        model = build_workspace(self.params)
+        g = workspace_grid(model, n, capability=False)
+        H, P, S = np.meshgrid(g.h, g.phi, g.psi, indexing="ij")
+        if box is None:  # the reachable set's angles, a fifth wider on each side, within +-90 deg
+            r = g.reachable
+            half = 0.5 * np.pi
+            spans = []
+            for values in (P[r], S[r]):
+                lo, hi = (values.min(), values.max()) if values.size else (-half, half)
+                pad = 0.2 * (hi - lo) + 0.05
+                spans.append((max(-half, lo - pad), min(half, hi + pad)))
+            box = WorkspaceBox(self.params, roll=spans[0], pitch=spans[1])
+        self.workspace_box = box
+        sel = g.boundary
+        pts = box.place(np.stack([H[sel], P[sel], S[sel]], -1))
+        names = np.array([POSE_LIMITS_NAMES[k] for k in g.binding[sel]])
+        colours = _limit_colours()
+        rgb = np.array([to_rgb(colours[k]) for k in names]) if names.size else np.zeros((0, 3))
+        node = self.viewer[f"{self.root}_workspace"]
+        node["boundary"].set_object(mg.Points(
+            mg.PointsGeometry(pts.T.astype(np.float32), color=rgb.T.astype(np.float32)),
+            mg.PointsMaterial(size=0.022)))  # meshcat always uses the vertex colours
+        edges = box.corners()
+        node["box"].set_object(mg.LineSegments(mg.PointsGeometry(edges.T.astype(np.float32)),
+                                               mg.LineBasicMaterial(color=0x555555)))
+        node["neutral"].set_object(mg.Sphere(0.03), mg.MeshLambertMaterial(color=0x111111))
+        node["neutral"].set_transform(_translation(box.place(model.neutral)[0]))
+        node["pose"].set_object(mg.Sphere(0.07), mg.MeshLambertMaterial(color=PUSH_COLOUR))
+        node["pose"].set_transform(_translation(box.place(model.neutral)[0]))
+        self.set_camera(target=(1.3, 0.0, 0.6), offset=(0.9, -3.7, 1.6))
+        return int(sel.sum())
+
     def _tree_configuration(self, x: np.ndarray) -> np.ndarray:
         q, _, _ = self._mb.tree_state(np.atleast_2d(x))
         return q
@@ -175,6 +257,9 @@ class MotionBaseVisualizer:
         finally:
             self._viz.viewer = self.viewer
         alpha, beta, length = q[self._mb.iv_alpha], q[self._mb.iv_beta], q[self._mb.iv_q]
+        if self.workspace_box is not None:
+            where = self.workspace_box.place(q[self._mb.iv_task])[0]
+            target[f"{self.root}_workspace/pose"].set_transform(_translation(where))
         axes = leg_direction(alpha, beta)
         scale = 0.0 if self.force_scale is None else self.force_scale
         for leg in range(3):
@@ -267,14 +352,18 @@ class MotionBaseVisualizer:
 
 
 def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarray,
-               forces: np.ndarray | None = None) -> str:
+               forces: np.ndarray | None = None, workspace: bool = False) -> str:
     """Write the motion as a self-contained HTML animation to ``path``; returns the page.
 
-    A meshcat server runs only while the page is built and is stopped before returning.
+    ``workspace``: also draw the workspace boundary beside the machine
+    (:meth:`MotionBaseVisualizer.show_workspace`). A meshcat server runs only while the
+    page is built and is stopped before returning.
     """
     from .tables import write_text_atomic
 
     with MotionBaseVisualizer(params) as vis:
+        if workspace:
+            vis.show_workspace()
         vis.animate(t, x, forces)
         html = vis.static_html()
     write_text_atomic(path, html)

@@ -27,8 +27,14 @@ def cmd_view(args: argparse.Namespace) -> None:
     legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
     from .. import viz
 
+    if args.workspace:
+        from ..workspace import build_workspace
+
+        build_workspace(params)  # a neutral pose outside the workspace is refused before drawing
+        legend += ("; workspace boundary beside the machine (roll along x, pitch along y, heave up; "
+                   "colours = binding limit, red sphere = current pose)")
     if args.html:
-        viz.write_html(args.html, params, traj.t, traj.x, f)
+        viz.write_html(args.html, params, traj.t, traj.x, f, workspace=args.workspace)
         print(f"wrote {args.html}: {len(traj.t)} frames over {traj.t[-1] - traj.t[0]:g} s, {legend}")
         return
 
@@ -39,6 +45,8 @@ def cmd_view(args: argparse.Namespace) -> None:
     vis = None
     try:
         vis = viz.MotionBaseVisualizer(params)
+        if args.workspace:
+            vis.show_workspace()
         print(f"meshcat viewer: {vis.url}", flush=True)
         print(f"playing {motion_name(args)} "
               f"({'until Ctrl-C' if args.loops == 0 else f'{args.loops} time(s)'}); {legend}", flush=True)
@@ -61,4 +69,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write a self-contained animated page instead of serving live")
     p.add_argument("--loops", type=int, default=0, help="times to play live; 0 = until Ctrl-C (default)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.add_argument("--workspace", action="store_true",
+                   help="also draw the workspace boundary beside the machine, with the current pose")
     p.set_defaults(func=cmd_view)
