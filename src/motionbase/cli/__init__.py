@@ -14,7 +14,7 @@ from .. import __version__
 from .. import kinematics as kin
 from ..params import ParameterError
 from ..trajectory import TrajectoryError
-from . import motion, study, view, workspace
+from . import cueing, motion, study, view, workspace
 from ._common import Parser, UsageError
 from .motion import KINEMATICS_COLUMNS, compare_rows, leg_forces_by, leg_forces_columns
 
@@ -22,7 +22,7 @@ __all__ = ["main", "build_parser", "UsageError", "KINEMATICS_COLUMNS", "compare_
            "leg_forces_columns"]
 
 #: The command groups, in the order ``motionbase --help`` lists them.
-GROUPS = (motion, workspace, study, view)
+GROUPS = (motion, workspace, cueing, study, view)
 
 
 def build_parser() -> Parser:
@@ -42,6 +42,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         return _fail(exc)
     except (ParameterError, TrajectoryError, kin.KinematicsError, ValueError, OSError) as exc:
+        # FlightError, CueingError, WorkspaceError and the other specific errors are ValueErrors
         return _fail(exc)
     except KeyboardInterrupt:
         print("motionbase: interrupted", file=sys.stderr)

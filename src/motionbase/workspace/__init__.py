@@ -43,6 +43,7 @@ from .envelope import (
     capability_arrays,
     envelope,
     excursions,
+    reach_along,
     static_forces,
 )
 from .limits import (
@@ -73,7 +74,7 @@ __all__ = [
     "WorkspaceModel", "WorkspaceError", "build_workspace",
     "limit_margins", "check_poses", "PoseCheck", "homogeneous_jacobian", "jacobian_condition",
     "wrench_matrix", "trace_h",
-    "excursions", "envelope", "static_forces", "capability_arrays", "acceleration_capability",
+    "excursions", "envelope", "reach_along", "static_forces", "capability_arrays", "acceleration_capability",
     "motion_margins", "check_motion", "Violation",
     "workspace_grid", "WorkspaceGrid", "singularities", "workspace_report", "format_report",
 ]

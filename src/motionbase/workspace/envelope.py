@@ -26,9 +26,9 @@ from .limits import (
 
 
 @nb.njit(**_JIT)
-def _excursion(th, lim, x0, axis, sign, step, reach, tol, out):
-    """Largest ``s`` in ``[0, reach]`` with ``x0 + sign s e_axis`` in the workspace on the whole
-    segment from ``x0``: a scan in ``step`` then bisection to ``tol``. ``out`` gets the pose just
+def _excursion(th, lim, x0, d, step, reach, tol, out):
+    """Largest ``s`` in ``[0, reach]`` with ``x0 + s d`` in the workspace on the whole segment
+    from ``x0``: a scan in ``step`` then bisection to ``tol``. ``out`` gets the pose just
     outside; returns ``s`` (``reach`` when nothing stops it)."""
     P, E, Q = np.empty(9), np.empty(9), np.empty(3)
     x = x0.copy()
@@ -36,7 +36,8 @@ def _excursion(th, lim, x0, axis, sign, step, reach, tol, out):
     s = 0.0
     while s < reach:
         s_next = min(reach, s + step)
-        x[axis] = x0[axis] + sign * s_next
+        for j in range(3):
+            x[j] = x0[j] + s_next * d[j]
         if not _feasible(th, lim, x[0], x[1], x[2], P, E, Q):
             lo, hi = s, s_next
             break
@@ -46,14 +47,23 @@ def _excursion(th, lim, x0, axis, sign, step, reach, tol, out):
         return reach
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        x[axis] = x0[axis] + sign * mid
+        for j in range(3):
+            x[j] = x0[j] + mid * d[j]
         if _feasible(th, lim, x[0], x[1], x[2], P, E, Q):
             lo = mid
         else:
             hi = mid
-    x[axis] = x0[axis] + sign * hi
+    for j in range(3):
+        x[j] = x0[j] + hi * d[j]
     out[:] = x
     return lo
+
+
+@nb.njit(**_JIT)
+def _reach_many(th, lim, x0, D, step, reach, tol, S):
+    out = np.empty(3)
+    for k in range(D.shape[0]):
+        S[k] = _excursion(th, lim, x0, D[k], step, reach, tol, out)
 
 
 @nb.njit(**_JIT)
@@ -126,12 +136,26 @@ def excursions(model: WorkspaceModel, neutral: np.ndarray | None = None, tol: fl
     for axis, name in enumerate(AXES):
         ends, names = [], []
         for sign in (-1.0, 1.0):
-            s = _excursion(model.theta, model.lim, x0, axis, sign, EXCURSION_STEP[axis],
+            d = np.zeros(3)
+            d[axis] = sign
+            s = _excursion(model.theta, model.lim, x0, d, EXCURSION_STEP[axis],
                            _reach(model, axis, sign, x0), tol, beyond)
             ends.append(float(x0[axis] + sign * s))
             names.append(_violated_name(model, beyond))
         out[name] = {"excursion": ends, "excursion_limited_by": names}
     return out
+
+
+def reach_along(model: WorkspaceModel, directions: np.ndarray, step: float, x0: np.ndarray | None = None,
+                reach: float = 1e3, tol: float = 1e-12) -> np.ndarray:
+    """For each direction ``d`` (K, 3) in task coordinates, the largest ``s`` with the segment
+    from ``x0`` (default neutral) to ``x0 + s d`` inside the workspace (scan in ``step``, then
+    bisection to ``tol``); the heave range and +-90 deg always stop it."""
+    x = _start(model, x0)
+    D = np.ascontiguousarray(np.atleast_2d(np.asarray(directions, dtype=np.float64)))
+    S = np.empty(D.shape[0])
+    _reach_many(model.theta, model.lim, x, D, float(step), float(reach), float(tol), S)
+    return S
 
 
 def _violated_name(model: WorkspaceModel, x: np.ndarray) -> str:

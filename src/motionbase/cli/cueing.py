@@ -1,0 +1,108 @@
+"""Commands of motion cueing: ``flight`` (JSBSim to CSV) and ``cue`` (flight to platform motion)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from ._common import UsageError, check_folder, params_of, positive
+
+
+def _output_csv(path: str | None) -> str:
+    if not path:
+        raise UsageError("--output FILE.csv is required")
+    if not path.endswith(".csv"):
+        raise UsageError(f"{path}: the output is a CSV table; name the file *.csv")
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise UsageError(f"{path}: folder {folder} does not exist")
+    return path
+
+
+def _flight(args: argparse.Namespace):
+    from ..cueing.flight import load_flight_csv, run_jsbsim
+
+    if getattr(args, "input", None):
+        return load_flight_csv(args.input)
+    positive(args, rate=args.rate)
+    if args.end is not None:
+        positive(args, end=args.end)
+    return run_jsbsim(args.jsbsim, rate=args.rate, end=args.end)
+
+
+def cmd_flight(args: argparse.Namespace) -> None:
+    from ..cueing.flight import SHIPPED_FLIGHTS, write_flight_csv
+
+    if args.list:
+        for name, what in SHIPPED_FLIGHTS.items():
+            print(f"{name}: {what}")
+        print("(any script JSBSim ships works too, e.g. c1723, or a path to your own)")
+        return
+    if not args.jsbsim:
+        raise UsageError("flight needs --jsbsim SCRIPT (or --list)")
+    output = _output_csv(args.output)
+    flight = _flight(args)
+    write_flight_csv(output, flight)
+    print(f"wrote {output}: {len(flight)} samples over {flight.duration:g} s at {args.rate:g} Hz "
+          f"({flight.source})")
+
+
+def cmd_cue(args: argparse.Namespace) -> None:
+    from ..cueing.report import platform_columns, write_report
+    from ..cueing.washout import cue_flight, load_settings
+    from ..tables import write_table
+    from ..workspace import build_workspace
+
+    output = _output_csv(args.output)
+    report = check_folder(args.report, "--report") if args.report else None
+    params = params_of(args)
+    settings = load_settings(args.cueing)
+    build_workspace(params)  # a neutral pose outside the workspace is refused before any work
+    flight = _flight(args)
+    start = time.perf_counter()
+    res = cue_flight(params, flight, settings)
+    elapsed = time.perf_counter() - start
+    write_table(output, platform_columns(params, res))
+    print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
+          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued in {elapsed:.2f} s")
+    if report is not None:
+        metrics, files = write_report(params, res, report, settings, title=flight.source or "flight")
+        ch = metrics["channels"]
+        print("perceived error RMS: " + ", ".join(
+            f"{k} {v['rms_perceived_error']:.3g} {v['unit']}" for k, v in ch.items()))
+        share = metrics["limit_share_used"]
+        top = sorted(share.items(), key=lambda kv: -kv[1])[:3]
+        print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
+              + f"; peak leg force {max(metrics['leg_forces']['peak_N']):.0f} N")
+        print(f"wrote {len(files)} files to {report}")
+
+
+def _source_args(p: argparse.ArgumentParser, with_input: bool) -> None:
+    src = p.add_mutually_exclusive_group(required=with_input)
+    if with_input:
+        src.add_argument("--input", metavar="FLIGHT.csv", help="flight data: columns t,fx,fy,fz,p,q,r (SI)")
+    src.add_argument("--jsbsim", metavar="SCRIPT",
+                     help="fly a JSBSim script: a path, a flight shipped with motionbase (flight --list) "
+                          "or a script JSBSim ships (e.g. c1723)")
+    p.add_argument("--rate", type=float, default=100.0,
+                   help="samples per second of a JSBSim run (default 100)")
+    p.add_argument("--end", type=float, help="stop a JSBSim run after this many seconds")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("flight",
+                       help="fly a JSBSim script and write the pilot's specific force and rates (CSV)")
+    _source_args(p, with_input=False)
+    p.add_argument("--list", action="store_true", help="list the flights shipped with motionbase")
+    p.add_argument("--output", metavar="FLIGHT.csv")
+    p.set_defaults(func=cmd_flight)
+
+    p = sub.add_parser("cue", help="motion cueing: a flight's specific force and rates to platform motion")
+    _source_args(p, with_input=True)
+    p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
+    p.add_argument("--cueing", metavar="FILE.toml", help="washout settings (default: the literature's)")
+    p.add_argument("--output", metavar="PLATFORM.csv", required=True,
+                   help="the platform motion (the --trajectory format) and the cues at the head")
+    p.add_argument("--report", metavar="DIR", help="write metrics.json and figures into DIR")
+    p.set_defaults(func=cmd_cue)

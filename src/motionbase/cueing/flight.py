@@ -1,0 +1,238 @@
+"""Flight data in: a CSV of specific force and body rates at the pilot's head, or a JSBSim run.
+
+A :class:`Flight` holds samples ``t`` (N,), the specific force ``f = a - g`` at the
+pilot's head in aircraft body axes (x forward, y right, z down; level flight
+``f = (0, 0, -9.81)``) ``f`` (N, 3) in m/s^2, and the body rates ``omega = (p, q, r)``
+(N, 3) in rad/s. Any sample rate; times strictly increasing.
+
+JSBSim (https://jsbsim.sourceforge.net, pip ``jsbsim``) provides the flights: it
+flies a script and :func:`run_jsbsim` records the pilot-station properties
+``accelerations/a-pilot-{x,y,z}-ft_sec2`` (the specific force at the eye point, body
+axes) and ``velocities/{p,q,r}-rad_sec``, converted to SI and resampled to a uniform
+rate. Two flights ship with motionbase (:data:`SHIPPED_FLIGHTS`); any script JSBSim
+ships (e.g. ``c1723``) or a path works too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Flight", "FlightError", "FLIGHT_COLUMNS", "SHIPPED_FLIGHTS", "load_flight_csv",
+           "write_flight_csv", "run_jsbsim", "find_script", "level_flight"]
+
+FLIGHT_COLUMNS = ("t", "fx", "fy", "fz", "p", "q", "r")
+FT = 0.3048  # m per ft
+#: Flights that come with motionbase (package data, JSBSim scripts for the c172x model).
+SHIPPED_FLIGHTS = {
+    "c172_takeoff_climb_turn": "Cessna 172 take-off from rest, climb to 1200 ft, a right turn and back "
+                               "(200 s)",
+    "c172_cruise_turbulence": "Cessna 172 in cruise at 4000 ft in moderate turbulence, a left turn and a "
+                              "descent (120 s)",
+}
+
+
+class FlightError(ValueError):
+    """Flight data are unusable (the message names the row, the column or the reason)."""
+
+
+@dataclass(frozen=True)
+class Flight:
+    """Samples of the specific force ``f`` (N, 3) and body rates ``omega`` (N, 3) at times ``t``."""
+
+    t: np.ndarray
+    f: np.ndarray
+    omega: np.ndarray
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, float)
+        f, w = np.asarray(self.f, float), np.asarray(self.omega, float)
+        if t.ndim != 1 or f.shape != (t.size, 3) or w.shape != (t.size, 3):
+            raise FlightError(f"need t (N,), f (N, 3) and omega (N, 3), got {t.shape}, {f.shape}, {w.shape}")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "f", f)
+        object.__setattr__(self, "omega", w)
+
+    def __len__(self) -> int:
+        return self.t.size
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {"t": self.t, "fx": self.f[:, 0], "fy": self.f[:, 1], "fz": self.f[:, 2],
+                "p": self.omega[:, 0], "q": self.omega[:, 1], "r": self.omega[:, 2]}
+
+    def validated(self, label: str = "") -> Flight:
+        """``self`` after the checks of :func:`load_flight_csv` (raises :class:`FlightError`)."""
+        _validate(self.t, self.f, self.omega, label)
+        return self
+
+
+def level_flight(duration: float, rate: float = 100.0, g: float = 9.81) -> Flight:
+    """Straight and level: ``f = (0, 0, -g)``, no rotation."""
+    t = np.arange(int(round(duration * rate)) + 1) / rate
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -g
+    return Flight(t, f, np.zeros((t.size, 3)), "level flight")
+
+
+def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str) -> None:
+    pre = f"{label}: " if label else ""
+    if t.size < 2:
+        raise FlightError(f"{pre}need at least 2 samples, got {t.size}")
+    for name, a in (("t", t[:, None]), ("fx/fy/fz", f), ("p/q/r", w)):
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            raise FlightError(f"{pre}row {int(np.argmax(bad)) + 1}: {name} is NaN or infinite")
+    step = np.diff(t)
+    if np.any(step <= 0):
+        i = int(np.argmax(step <= 0)) + 1
+        raise FlightError(f"{pre}row {i + 1}: time {t[i]:.6g} s is not after the previous time "
+                          f"{t[i - 1]:.6g} s")
+    fz = float(np.median(f[:, 2]))
+    if -40.0 < fz < -25.0:
+        raise FlightError(f"{pre}fz is {fz:.4g} in the median, which looks like ft/s^2: the specific force "
+                          "must be in m/s^2 (level flight has fz = -9.81)")
+    if fz > 5.0:
+        raise FlightError(f"{pre}fz is {fz:+.4g} m/s^2 in the median: body z points down, so level flight "
+                          "has fz = -9.81 (is the sign flipped?)")
+    mag = np.linalg.norm(f, axis=1)
+    if not 3.0 < float(np.median(mag)) < 25.0:
+        raise FlightError(f"{pre}the specific force is {float(np.median(mag)):.4g} m/s^2 in the median; in "
+                          "flight it stays near 9.81 m/s^2 (1 g): check the unit")
+    big = mag > 150.0
+    if big.any():
+        i = int(np.argmax(big))
+        raise FlightError(f"{pre}row {i + 1}: a specific force of {mag[i]:.4g} m/s^2 "
+                          f"({mag[i] / 9.81:.1f} g) is beyond any aircraft; check the unit (m/s^2)")
+    fast = np.abs(w).max(axis=1) > 10.0
+    if fast.any():
+        i = int(np.argmax(fast))
+        peak = float(np.abs(w[i]).max())
+        raise FlightError(f"{pre}row {i + 1}: a body rate of {peak:.4g} rad/s "
+                          f"({math.degrees(peak):.0f} deg/s) looks like deg/s: rates must be in rad/s")
+
+
+def load_flight_csv(path: str | Path) -> Flight:
+    """Flight data from a CSV with columns ``t, fx, fy, fz, p, q, r`` (SI; other columns ignored).
+
+    Raises :class:`FlightError` naming the file and the data row (from 1) for missing
+    columns, non-numbers, NaN, times that do not increase, or values whose unit is
+    obviously wrong (``fz`` near -32: ft/s^2; rates above 10 rad/s: deg/s; a flipped z).
+    """
+    from ..tables import read_csv_columns
+
+    try:
+        cols = read_csv_columns(path, FLIGHT_COLUMNS)
+    except ValueError as exc:
+        raise FlightError(str(exc)) from None
+    t = cols["t"]
+    f = np.stack([cols["fx"], cols["fy"], cols["fz"]], -1)
+    w = np.stack([cols["p"], cols["q"], cols["r"]], -1)
+    _validate(t, f, w, str(path))
+    return Flight(t, f, w, str(path))
+
+
+def write_flight_csv(path: str | Path, flight: Flight) -> None:
+    """Write the flight's columns ``t, fx, fy, fz, p, q, r`` (whole or not at all)."""
+    from ..tables import write_table
+
+    write_table(path, flight.columns())
+
+
+# ---------------------------------------------------------------------------
+# JSBSim
+# ---------------------------------------------------------------------------
+def _shipped_dir() -> Path:
+    return Path(str(resources.files("motionbase") / "data" / "flights"))
+
+
+def find_script(script: str | Path) -> Path:
+    """A JSBSim script from a path, a flight shipped with motionbase, or a script JSBSim ships."""
+    import jsbsim
+
+    p = Path(script)
+    if p.is_file():
+        return p.resolve()
+    name = p.name.removesuffix(".xml")
+    for folder in (_shipped_dir(), Path(jsbsim.get_default_root_dir()) / "scripts"):
+        cand = folder / f"{name}.xml"
+        if cand.is_file():
+            return cand
+    shipped = ", ".join(SHIPPED_FLIGHTS)
+    raise FlightError(f"{script}: no such JSBSim script (give a path, one of motionbase's flights: "
+                      f"{shipped}, or the name of a script JSBSim ships, e.g. c1723)")
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """JSBSim prints from C++ to file descriptor 1; keep it off the command's output."""
+    try:
+        fd = os.dup(1)
+    except OSError:
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(fd, 1)
+        os.close(fd)
+
+
+_PROPS = ("accelerations/a-pilot-x-ft_sec2", "accelerations/a-pilot-y-ft_sec2",
+          "accelerations/a-pilot-z-ft_sec2", "velocities/p-rad_sec", "velocities/q-rad_sec",
+          "velocities/r-rad_sec")
+
+
+def run_jsbsim(script: str | Path, rate: float = 100.0, end: float | None = None) -> Flight:
+    """Fly a JSBSim script and return the pilot-station specific force and body rates.
+
+    ``rate`` (Hz): the output samples, ``t = 0, 1/rate, ...``, linearly interpolated from
+    JSBSim's own steps (the script's ``dt``, typically 1/120 s). ``end`` stops early (s).
+    The specific force is JSBSim's ``a-pilot`` (ft/s^2, body axes, at the eye point)
+    times 0.3048.
+    """
+    import jsbsim
+
+    if not (np.isfinite(rate) and rate > 0):
+        raise FlightError(f"the output rate must be > 0 Hz, got {rate:g}")
+    path = find_script(script)
+    jsbsim.FGJSBBase().debug_lvl = 0
+    with _quiet_stdout():
+        fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+        fdm.set_debug_level(0)
+        try:
+            loaded = fdm.load_script(str(path))
+        except Exception as exc:  # noqa: BLE001 - JSBSim raises its own types for XML and model errors
+            why = " ".join(str(exc).split())
+            raise FlightError(f"{script}: JSBSim cannot load the script ({why})") from None
+        if not loaded or not fdm.run_ic():
+            raise FlightError(f"{script}: JSBSim cannot load the script or its initial conditions")
+        rows = [[fdm.get_sim_time()] + [fdm[p] for p in _PROPS]]
+        while fdm.run():
+            rows.append([fdm.get_sim_time()] + [fdm[p] for p in _PROPS])
+            if end is not None and rows[-1][0] >= end:
+                break
+    a = np.array(rows)
+    keep = np.concatenate([[True], np.diff(a[:, 0]) > 0])
+    a = a[keep]
+    if a.shape[0] < 2:
+        raise FlightError(f"{script}: JSBSim produced fewer than 2 samples")
+    t_end = a[-1, 0] if end is None else min(a[-1, 0], end)
+    t = np.arange(int(np.floor((t_end - a[0, 0]) * rate + 1e-9)) + 1) / rate + a[0, 0]
+    cols = [np.interp(t, a[:, 0], a[:, k]) for k in range(1, 7)]
+    f = np.stack(cols[:3], -1) * FT
+    w = np.stack(cols[3:], -1)
+    flight = Flight(t - t[0], f, w, f"JSBSim {path.name}")
+    return flight.validated(f"{script} (JSBSim)")

@@ -1,0 +1,512 @@
+"""Classical washout for heave, roll and pitch (Reid & Nahon), compiled, streaming or offline.
+
+Channels (aircraft inputs turned into platform axes first: ``f_P = (fx, -fy, -fz)``,
+``omega_P = (p, -q, -r)``, see :mod:`motionbase.cueing.cockpit`):
+
+0. **Input smoothing**: every channel through a second-order Butterworth low-pass
+   (``input.smoothing_hz``). Not part of the classical scheme: it makes every output
+   pose, rate and acceleration a function of the filter state, so the accelerations are
+   continuous and exactly the derivatives of the rates.
+1. **Heave** (Reid & Nahon 1985, translational channel): the deviation of the specific
+   force from 1 g level is scaled by ``specific_force.gain`` and soft-limited to
+   ``specific_force.limit``; turned to the inertial frame with the simulator attitude,
+   ``a_z = (R f_s)_z - g``; then the third-order high-pass
+   ``s^3 / ((s^2 + 2 zeta w s + w^2)(s + w_b))`` (``heave.*``) so that a sustained
+   step returns to neutral; integrated twice.
+2. **Roll and pitch onsets** (rotational channel): rates scaled by ``rate.gain`` and
+   soft-limited to ``rate.limit``, turned to Euler rates of ``R = Rx(phi) Ry(psi)``
+   (``dphi = w_x cos psi + w_z sin psi``, ``dpsi = w_y``; yaw has no degree of freedom),
+   second-order high-pass ``s^2/(s^2 + 2 zeta w s + w^2)`` (``rotation.*``), integrated.
+3. **Tilt coordination**: ``f_x, f_y`` times ``tilt.gain`` through the second-order
+   low-pass (``tilt.omega``, ``tilt.zeta``); the tilt that renders them with gravity,
+   ``phi_t = asin(F_y/g)``, ``psi_t = -asin(F_x/g)`` (``F`` soft-limited to
+   ``g sin(tilt.max_deg)``), approached at a rate smoothly limited to
+   ``tilt.rate_limit_deg``: ``d beta/dt = r tanh(k (beta_t - beta)/r)``. At steady state the
+   head then feels exactly the sustained ``f_x, f_y`` (unit gain by default).
+4. The sum about the neutral pose goes through the workspace limiter
+   (:mod:`motionbase.cueing.limiter`).
+
+Soft limits are the identity up to 70 % of the limit and ``C^2`` saturations beyond.
+The ODE is integrated by classical RK4 with the input held over each step (substeps
+so that ``w dt <= 0.5`` for the fastest filter).
+
+Defaults and their sources (:class:`CueingSettings`): the structure and the
+specific-force thresholds follow Reid & Nahon (1985), *Flight simulation motion-base
+drive algorithms, part 1*, UTIAS Report 296; the filter constants are within the
+ranges tuned there and in Reid & Nahon (1986), part 2, UTIAS Report 307, for a small
+synergistic base, scaled to this machine's +-0.2 m of heave; the 3 deg/s tilt-rate
+limit is the rotation threshold used for tilt coordination by Reid & Nahon and
+Groen & Bles (2004), *How to use body tilt for the simulation of linear self motion*,
+J. Vestibular Research 14.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+
+from ..fast import _JIT
+from ..params import Parameters
+from .limiter import WorkspaceLimiter, _limit, build_limiter
+
+__all__ = ["CueingSettings", "CueingError", "MotionCueing", "CueResult", "cue_flight", "load_settings",
+           "SETTINGS_KEYS"]
+
+
+class CueingError(ValueError):
+    """Cueing settings or inputs are unusable (the message names the key)."""
+
+
+@dataclass(frozen=True)
+class CueingSettings:
+    """Every constant of the washout, by TOML key (``section.key``). Units: Hz, rad/s, m/s^2, deg."""
+
+    input_smoothing_hz: float = 5.0
+    specific_force_gain: float = 0.5
+    specific_force_limit: float = 9.81
+    rate_gain: float = 0.5
+    rate_limit: float = 0.5
+    heave_omega: float = 4.0
+    heave_zeta: float = 1.0
+    heave_omega_b: float = 1.0
+    rotation_omega: float = 1.0
+    rotation_zeta: float = 1.0
+    tilt_gain: float = 1.0
+    tilt_omega: float = 5.0
+    tilt_zeta: float = 1.0
+    tilt_rate_limit_deg: float = 3.0
+    tilt_max_deg: float = 25.0
+    tilt_tracking: float = 3.0
+    limits_margin: float = 0.05
+    limits_knee: float = 0.7
+    end_washout_s: float = 20.0
+    end_fade_s: float = 3.0
+    perception_threshold_p_deg: float = 3.0
+    perception_threshold_q_deg: float = 3.6
+    perception_threshold_r_deg: float = 2.6
+    perception_threshold_fx: float = 0.17
+    perception_threshold_fy: float = 0.17
+    perception_threshold_fz: float = 0.28
+    limiter_degree: int = field(default=8)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise CueingError(f"{_key(f.name)}: expected a finite number, got {v!r}")
+        positive = [f.name for f in fields(self) if f.name not in ("limits_margin", "limits_knee")]
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise CueingError(f"{_key(name)}: must be > 0, got {getattr(self, name):g}")
+        if not 0 < self.limits_margin < 1:
+            raise CueingError(f"limits.margin: must be between 0 and 1, got {self.limits_margin:g}")
+        if not 0 < self.limits_knee < 1 - self.limits_margin:
+            raise CueingError(f"limits.knee: must be between 0 and 1 - limits.margin, "
+                              f"got {self.limits_knee:g}")
+        if not self.tilt_max_deg < 90:
+            raise CueingError(f"tilt.max_deg: must be < 90, got {self.tilt_max_deg:g}")
+        if int(self.limiter_degree) != self.limiter_degree or not 2 <= self.limiter_degree <= 12:
+            raise CueingError(f"limiter.degree: must be an integer from 2 to 12, got {self.limiter_degree}")
+
+    @property
+    def thresholds(self) -> np.ndarray:
+        """Perception thresholds (6,): fx, fy, fz (m/s^2), p, q, r (rad/s)."""
+        return np.array([self.perception_threshold_fx, self.perception_threshold_fy,
+                         self.perception_threshold_fz, math.radians(self.perception_threshold_p_deg),
+                         math.radians(self.perception_threshold_q_deg),
+                         math.radians(self.perception_threshold_r_deg)])
+
+    def to_dict(self) -> dict:
+        out: dict = {}
+        for f in fields(self):
+            section, _, key = _key(f.name).partition(".")
+            out.setdefault(section, {})[key] = getattr(self, f.name)
+        return out
+
+
+_SECTIONS = ("input", "specific_force", "rate", "heave", "rotation", "tilt", "limits", "end", "perception",
+             "limiter")
+
+
+def _key(name: str) -> str:
+    for s in sorted(_SECTIONS, key=len, reverse=True):
+        if name.startswith(s + "_"):
+            return f"{s}.{name[len(s) + 1:]}"
+    return name
+
+
+#: TOML keys of the settings.
+SETTINGS_KEYS = tuple(_key(f.name) for f in fields(CueingSettings))
+
+
+def load_settings(path: str | Path | None) -> CueingSettings:
+    """Settings from a TOML file (``[heave] omega = 3.0`` ...); missing keys keep the defaults."""
+    if path is None:
+        return CueingSettings()
+    from ..tables import read_text
+
+    try:
+        data = tomllib.loads(read_text(path, "cueing file"))
+    except ValueError as exc:
+        raise CueingError(str(exc)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CueingError(f"{path}: not valid TOML ({exc})") from None
+    changes = {}
+    for section, table in data.items():
+        if not isinstance(table, dict):
+            raise CueingError(f"{path}: {section}: expected a [section] of keys")
+        for key, value in table.items():
+            name = f"{section}_{key}"
+            if f"{section}.{key}" not in SETTINGS_KEYS:
+                raise CueingError(f"{path}: {section}.{key}: unknown key")
+            changes[name] = value
+    try:
+        return CueingSettings(**changes)
+    except CueingError as exc:
+        raise CueingError(f"{path}: {exc}") from None
+
+
+# ---------------------------------------------------------------------------
+# compiled washout
+# ---------------------------------------------------------------------------
+NSTATE = 29
+_CPSIZE = 20
+
+
+def _pack(s: CueingSettings, g: float) -> np.ndarray:
+    cp = np.empty(_CPSIZE)
+    cp[0], cp[1] = 2.0 * math.pi * s.input_smoothing_hz, math.sqrt(0.5)
+    cp[2], cp[3], cp[4], cp[5] = s.specific_force_gain, s.specific_force_limit, s.rate_gain, s.rate_limit
+    cp[6], cp[7], cp[8] = s.heave_omega, s.heave_zeta, s.heave_omega_b
+    cp[9], cp[10] = s.rotation_omega, s.rotation_zeta
+    cp[11], cp[12], cp[13] = s.tilt_gain, s.tilt_omega, s.tilt_zeta
+    cp[14], cp[15] = math.radians(s.tilt_rate_limit_deg), math.radians(s.tilt_max_deg)
+    cp[16] = s.tilt_tracking
+    cp[17] = g
+    cp[18] = 0.7  # knee of the soft limits
+    # the fastest mode sets the RK4 substeps
+    cp[19] = max(cp[0], s.heave_omega * (1 + s.heave_zeta), s.heave_omega_b, s.rotation_omega * 2,
+                 s.tilt_omega * 2, s.tilt_tracking)
+    cp.flags.writeable = False
+    return cp
+
+
+@nb.njit(**_JIT)
+def _soft(v, L, k):
+    """Soft limit ``|out| < L``, identity for ``|v| <= k L``; returns value, first, second derivative."""
+    a = abs(v)
+    if a <= k * L:
+        return v, 1.0, 0.0
+    w = L - k * L
+    t = math.tanh((a - k * L) / w)
+    d = 1.0 - t * t
+    sg = 1.0 if v >= 0 else -1.0
+    return sg * (k * L + w * t), d, -sg * 2.0 * t * d / w
+
+
+@nb.njit(**_JIT)
+def _channels(cp, s):
+    """Intermediate signals from the state: Euler-rate inputs, heave input and tilt targets
+    with the first derivatives needed for the accelerations."""
+    g, k = cp[17], cp[18]
+    # commanded attitude (about neutral; the neutral offset is added by the caller)
+    phi = s[21] + s[27]
+    psi = s[22] + s[28]
+    # rotational inputs, scaled and soft-limited; their rates from the smoothing states
+    wx, dwx1, _ = _soft(s[6], cp[5], k)
+    wy, dwy1, _ = _soft(s[8], cp[5], k)
+    wz, dwz1, _ = _soft(s[10], cp[5], k)
+    wx, wy, wz = cp[4] * wx, cp[4] * wy, cp[4] * wz
+    dwx, dwy, dwz = cp[4] * dwx1 * s[7], cp[4] * dwy1 * s[9], cp[4] * dwz1 * s[11]
+    e_phi = wx * math.cos(psi) + wz * math.sin(psi)
+    e_psi = wy
+    # heave input: scaled deviation from 1 g level, to the inertial frame with R = Rx(phi) Ry(psi)
+    fx, _, _ = _soft(s[0], cp[3], k)
+    fy, _, _ = _soft(s[2], cp[3], k)
+    fz, _, _ = _soft(s[4] - g, cp[3], k)
+    fx, fy, fz = cp[2] * fx, cp[2] * fy, cp[2] * fz + g
+    cf, sf, cpsi, spsi = math.cos(phi), math.sin(phi), math.cos(psi), math.sin(psi)
+    a_z = -cf * spsi * fx + sf * fy + cf * cpsi * fz - g
+    # tilt targets from the low-passed f_x, f_y
+    L = g * math.sin(cp[15])
+    Fy, dFy1, _ = _soft(s[25], L, k)
+    Fx, dFx1, _ = _soft(s[23], L, k)
+    phi_t = math.asin(Fy / g)
+    psi_t = -math.asin(Fx / g)
+    dphi_t = dFy1 * s[26] / (g * math.sqrt(1.0 - (Fy / g) ** 2))
+    dpsi_t = -dFx1 * s[24] / (g * math.sqrt(1.0 - (Fx / g) ** 2))
+    return e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, phi_t, psi_t, dphi_t, dpsi_t
+
+
+@nb.njit(**_JIT)
+def _tilt_rate(cp, target, beta):
+    r = cp[14]
+    return r * math.tanh(cp[16] * (target - beta) / r)
+
+
+@nb.njit(**_JIT)
+def _rhs(cp, s, u, ds):
+    """``ds/dt`` for raw platform-axis input ``u`` (6,): smoothing, heave, rotation, tilt."""
+    wp, zp = cp[0], cp[1]
+    for c in range(6):
+        y, dy = s[2 * c], s[2 * c + 1]
+        ds[2 * c] = dy
+        ds[2 * c + 1] = wp * wp * (u[c] - y) - 2.0 * zp * wp * dy
+    e_phi, e_psi, _, _, _, _, _, _, a_z, phi_t, psi_t, _, _ = _channels(cp, s)
+    # heave: s^3 / ((s^2 + 2 z w s + w^2)(s + wb)), controllable canonical form
+    w, z, wb = cp[6], cp[7], cp[8]
+    a1, a0 = 2.0 * z * w, w * w
+    c2, c1, c0 = a1 + wb, a0 + a1 * wb, a0 * wb
+    ds[12], ds[13] = s[13], s[14]
+    ds[14] = -c0 * s[12] - c1 * s[13] - c2 * s[14] + a_z
+    y_h = a_z - (c0 * s[12] + c1 * s[13] + c2 * s[14])
+    ds[15], ds[16] = s[16], y_h
+    # roll and pitch onsets: s^2 / (s^2 + 2 z w s + w^2) on the Euler rates
+    w, z = cp[9], cp[10]
+    b1, b0 = 2.0 * z * w, w * w
+    ds[17], ds[18] = s[18], -b0 * s[17] - b1 * s[18] + e_phi
+    ds[19], ds[20] = s[20], -b0 * s[19] - b1 * s[20] + e_psi
+    ds[21] = e_phi - (b0 * s[17] + b1 * s[18])
+    ds[22] = e_psi - (b0 * s[19] + b1 * s[20])
+    # tilt coordination: low-pass of the platform-axis f_x, f_y, then rate-limited tilt
+    w, z = cp[12], cp[13]
+    ds[23], ds[24] = s[24], w * w * (cp[11] * s[0] - s[23]) - 2.0 * z * w * s[24]
+    ds[25], ds[26] = s[26], w * w * (cp[11] * s[2] - s[25]) - 2.0 * z * w * s[26]
+    ds[27] = _tilt_rate(cp, phi_t, s[27])
+    ds[28] = _tilt_rate(cp, psi_t, s[28])
+
+
+@nb.njit(**_JIT)
+def _command(cp, xn, s, out):
+    """Commanded ``x, dx, ddx`` (9,) about the neutral pose ``xn``, from the state only."""
+    e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, phi_t, psi_t, dphi_t, dpsi_t = _channels(cp, s)
+    w, z, wb = cp[6], cp[7], cp[8]
+    a1, a0 = 2.0 * z * w, w * w
+    c2, c1, c0 = a1 + wb, a0 + a1 * wb, a0 * wb
+    y_h = a_z - (c0 * s[12] + c1 * s[13] + c2 * s[14])
+    w, z = cp[9], cp[10]
+    b1, b0 = 2.0 * z * w, w * w
+    y_phi = e_phi - (b0 * s[17] + b1 * s[18])
+    y_psi = e_psi - (b0 * s[19] + b1 * s[20])
+    r, kt = cp[14], cp[16]
+    t_phi = math.tanh(kt * (phi_t - s[27]) / r)
+    t_psi = math.tanh(kt * (psi_t - s[28]) / r)
+    dphi_tc, dpsi_tc = r * t_phi, r * t_psi
+    dpsi = y_psi + dpsi_tc
+    # derivatives of the high-pass outputs: y' = e' - (b0 z2 + b1 z2'), z2' = -b0 z1 - b1 z2 + e
+    de_phi = (dwx * math.cos(psi) - wx * math.sin(psi) * dpsi + dwz * math.sin(psi)
+              + wz * math.cos(psi) * dpsi)
+    de_psi = dwy
+    dy_phi = de_phi - (b0 * s[18] + b1 * (-b0 * s[17] - b1 * s[18] + e_phi))
+    dy_psi = de_psi - (b0 * s[20] + b1 * (-b0 * s[19] - b1 * s[20] + e_psi))
+    ddphi_tc = kt * (1.0 - t_phi * t_phi) * (dphi_t - dphi_tc)
+    ddpsi_tc = kt * (1.0 - t_psi * t_psi) * (dpsi_t - dpsi_tc)
+    out[0], out[1], out[2] = xn[0] + s[15], xn[1] + s[21] + s[27], xn[2] + s[22] + s[28]
+    out[3], out[4], out[5] = s[16], y_phi + dphi_tc, dpsi
+    out[6], out[7], out[8] = y_h, dy_phi + ddphi_tc, dy_psi + ddpsi_tc
+
+
+@nb.njit(**_JIT)
+def _advance(cp, s, u, dt, work):
+    """RK4 over ``dt`` with the input held; substeps keep ``w dt <= 0.5`` for the fastest mode."""
+    nsub = max(1, int(math.ceil(dt * cp[19] / 0.5)))
+    h = dt / nsub
+    k1, k2, k3, k4, st = work[0], work[1], work[2], work[3], work[4]
+    n = s.shape[0]
+    for _ in range(nsub):
+        _rhs(cp, s, u, k1)
+        for i in range(n):
+            st[i] = s[i] + 0.5 * h * k1[i]
+        _rhs(cp, st, u, k2)
+        for i in range(n):
+            st[i] = s[i] + 0.5 * h * k2[i]
+        _rhs(cp, st, u, k3)
+        for i in range(n):
+            st[i] = s[i] + h * k3[i]
+        _rhs(cp, st, u, k4)
+        for i in range(n):
+            s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@nb.njit(**_JIT)
+def _to_platform(f, w, u):
+    u[0], u[1], u[2] = f[0], -f[1], -f[2]
+    u[3], u[4], u[5] = w[0], -w[1], -w[2]
+
+
+@nb.njit(**_JIT)
+def _init(cp, s, u):
+    """Steady state for a constant input ``u``: smoothing at ``u``, high-pass filters settled (no
+    output), tilt low-pass and tilt at zero (the platform starts at neutral and at rest)."""
+    for i in range(NSTATE):
+        s[i] = 0.0
+    for c in range(6):
+        s[2 * c] = u[c]
+    e_phi, e_psi, _, _, _, _, _, _, a_z, _, _, _, _ = _channels(cp, s)
+    w, wb = cp[6], cp[8]
+    s[12] = a_z / (w * w * wb)
+    b0 = cp[9] * cp[9]
+    s[17] = e_phi / b0
+    s[19] = e_psi / b0
+
+
+@nb.njit(**_JIT)
+def _step(cp, xn, lp, powers, s, f, w, dt, u, work, cmd, out):
+    """One streaming step: advance the state over ``dt`` under input ``(f, w)`` (aircraft axes),
+    then the limited pose and rates at the new time into ``out`` (9,)."""
+    _to_platform(f, w, u)
+    _advance(cp, s, u, dt, work)
+    _command(cp, xn, s, cmd)
+    return _limit(lp, powers, cmd[0:3], cmd[3:6], cmd[6:9], out)
+
+
+@nb.njit(**_JIT)
+def _run(cp, xn, lp, powers, s, T, F, W, OUT, CMD, NRM):
+    """Offline: sample ``n`` is the output at ``T[n]``; the input of sample ``n`` is held to ``T[n+1]``."""
+    u = np.empty(6)
+    work = np.empty((5, s.shape[0]))
+    cmd = np.empty(9)
+    out = np.empty(9)
+    for n in range(T.shape[0]):
+        _command(cp, xn, s, cmd)
+        NRM[n] = _limit(lp, powers, cmd[0:3], cmd[3:6], cmd[6:9], out)
+        OUT[n, :] = out
+        CMD[n, :] = cmd
+        if n + 1 < T.shape[0]:
+            _to_platform(F[n], W[n], u)
+            _advance(cp, s, u, T[n + 1] - T[n], work)
+
+
+# ---------------------------------------------------------------------------
+# Python API
+# ---------------------------------------------------------------------------
+def _workspace_limiter(params: Parameters, settings: CueingSettings) -> WorkspaceLimiter:
+    from ..workspace import build_workspace
+
+    return build_limiter(build_workspace(params), margin=settings.limits_margin, knee=settings.limits_knee,
+                         degree=int(settings.limiter_degree))
+
+
+class MotionCueing:
+    """Streaming motion cueing for a live loop (60-1000 Hz): ``step(f, omega, dt)`` -> pose, rates.
+
+    ``f`` (3,) the specific force at the pilot's head and ``omega`` (3,) the body rates, in
+    aircraft body axes (m/s^2, rad/s), as float64 arrays; ``dt`` the time since the last
+    call. Returns ``(x, dx, ddx)``, views of one buffer that the next call overwrites. The
+    limiter is fitted once at construction (about 0.5 s); nothing is allocated per step.
+    """
+
+    def __init__(self, params: Parameters | None = None, settings: CueingSettings | None = None,
+                 limiter: WorkspaceLimiter | None = None) -> None:
+        self.params = Parameters() if params is None else params
+        self.settings = CueingSettings() if settings is None else settings
+        self.limiter = limiter if limiter is not None else _workspace_limiter(self.params, self.settings)
+        self._cp = _pack(self.settings, self.params.gravity)
+        self._xn = np.array(self.params.neutral_pose, dtype=np.float64)
+        self._state = np.zeros(NSTATE)
+        self._u = np.zeros(6)
+        self._work = np.empty((5, NSTATE))
+        self._cmd = np.empty(9)
+        self._out = np.empty(9)
+        self.x, self.dx, self.ddx = self._out[0:3], self._out[3:6], self._out[6:9]
+        self.radius = 0.0  # normalised radius of the last command (> knee: the limiter acted)
+        self.reset()
+
+    def reset(self, f: np.ndarray | None = None, omega: np.ndarray | None = None) -> None:
+        """Start at neutral and at rest, settled for a constant input (default: level flight)."""
+        f = np.array([0.0, 0.0, -self.params.gravity]) if f is None else np.asarray(f, float)
+        omega = np.zeros(3) if omega is None else np.asarray(omega, float)
+        _to_platform(f, omega, self._u)
+        _init(self._cp, self._state, self._u)
+        _command(self._cp, self._xn, self._state, self._cmd)
+        self.radius = _limit(self.limiter.lp, self.limiter.powers, self._cmd[0:3], self._cmd[3:6],
+                             self._cmd[6:9], self._out)
+
+    def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        try:
+            ok = f.shape == (3,) and omega.shape == (3,) and dt > 0
+        except AttributeError:
+            ok = False
+        if not ok:
+            raise CueingError(f"step needs f and omega as float arrays of shape (3,) and dt > 0, got "
+                              f"{np.shape(f)}, {np.shape(omega)}, {dt!r}")
+        self.radius = _step(self._cp, self._xn, self.limiter.lp, self.limiter.powers, self._state, f, omega,
+                            float(dt), self._u, self._work, self._cmd, self._out)
+        return self.x, self.dx, self.ddx
+
+
+@dataclass(frozen=True)
+class CueResult:
+    """Offline cueing of a flight: platform motion ``x, dx, ddx`` (N, 3) at times ``t`` (N,);
+    ``command`` (N, 9) before the limiter, ``radius`` (N,) its normalised radius (the limiter
+    acts above the knee); ``tail_from`` the first sample after the flight (wash-out tail);
+    ``f_in``, ``omega_in`` (N, 3) the input held at each sample (level flight in the tail)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    dx: np.ndarray
+    ddx: np.ndarray
+    command: np.ndarray
+    radius: np.ndarray
+    tail_from: int
+    f_in: np.ndarray
+    omega_in: np.ndarray
+
+
+def _smoothstep(t: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``w`` going 1 -> 0 on ``[t0, t1]`` as a quintic (zero rate and acceleration at both ends)."""
+    T = t1 - t0
+    z = np.clip((t - t0) / T, 0.0, 1.0)
+    w = 1.0 - (10 * z**3 - 15 * z**4 + 6 * z**5)
+    inside = (t > t0) & (t < t1)
+    dw = np.where(inside, -(30 * z**2 - 60 * z**3 + 30 * z**4) / T, 0.0)
+    ddw = np.where(inside, -(60 * z - 180 * z**2 + 120 * z**3) / T**2, 0.0)
+    return w, dw, ddw
+
+
+def cue_flight(params: Parameters, flight, settings: CueingSettings | None = None,
+               limiter: WorkspaceLimiter | None = None) -> CueResult:
+    """The platform motion for a whole flight (:class:`~motionbase.cueing.flight.Flight`).
+
+    Starts settled for the first sample's input at neutral and at rest; after the last
+    sample the input is level flight until the platform has washed out (or
+    ``end.washout_s``), then a quintic fade over ``end.fade_s`` brings it exactly to
+    neutral and rest. Compiled; the tail's samples use the flight's median time step.
+    """
+    settings = CueingSettings() if settings is None else settings
+    limiter = limiter if limiter is not None else _workspace_limiter(params, settings)
+    cp = _pack(settings, params.gravity)
+    xn = np.array(params.neutral_pose, dtype=np.float64)
+    dt = float(np.median(np.diff(flight.t)))
+    n_tail = int(math.ceil((settings.end_washout_s + settings.end_fade_s) / dt)) + 1
+    t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
+    level_f = np.array([0.0, 0.0, -params.gravity])
+    F = np.concatenate([flight.f, np.broadcast_to(level_f, (n_tail, 3))])
+    W = np.concatenate([flight.omega, np.zeros((n_tail, 3))])
+    s = np.zeros(NSTATE)
+    u = np.empty(6)
+    _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
+    _init(cp, s, u)
+    OUT, CMD, NRM = np.empty((t.size, 9)), np.empty((t.size, 9)), np.empty(t.size)
+    _run(cp, xn, limiter.lp, limiter.powers, s, np.ascontiguousarray(t), np.ascontiguousarray(F),
+         np.ascontiguousarray(W), OUT, CMD, NRM)
+    # cut the tail once washed out, keeping end.fade_s for the fade
+    n0 = flight.t.size
+    dev = np.abs(OUT[n0:, :3] - xn).max(axis=1) + np.abs(OUT[n0:, 3:]).max(axis=1)
+    settled = np.flatnonzero(dev < 1e-6)
+    n_fade = int(math.ceil(settings.end_fade_s / dt))
+    end_wash = n0 + (int(settled[0]) if settled.size else n_tail - n_fade - 1)
+    last = min(t.size - 1, end_wash + n_fade)
+    keep = slice(0, last + 1)
+    t, OUT, CMD, NRM, F, W = t[keep], OUT[keep], CMD[keep], NRM[keep], F[keep], W[keep]
+    w, dw, ddw = _smoothstep(t, t[end_wash], t[last])
+    x, dx, ddx = OUT[:, :3] - xn, OUT[:, 3:6], OUT[:, 6:]
+    X = xn + w[:, None] * x
+    DX = dw[:, None] * x + w[:, None] * dx
+    DDX = ddw[:, None] * x + 2.0 * dw[:, None] * dx + w[:, None] * ddx
+    return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W)
