@@ -11,12 +11,14 @@ from motionbase.cli import main
 
 
 def test_short_benchmark_runs_and_agrees():
-    result = run_benchmark(samples=30, repeats=2, paper=False, grid=15)
+    result = run_benchmark(samples=30, repeats=2, paper=False, grid=15, cue_hours=0.01)
     names = {e["name"] for e in result["entries"]}
     assert {"ik_batch", "fk_single", "fk_batch", "noc_batch", "noc_single", "pinocchio_single",
             "peer_pinocchio", "peer_mujoco", "fd_step_rk4", "workspace_grid", "workspace_envelope"} <= names
     assert result["agreement"]["workspace_feasible_mismatches"] == 0
     assert result["measures"]["workspace_envelope_ms"] > 0
+    assert result["agreement"]["cueing_stream_vs_offline_max_diff"] < 1e-12
+    assert {"cueing_step", "cueing_offline"} <= names
     assert result["agreement"]["passed"]
     assert result["agreement"]["peer_mujoco_max_diff_N"] < 1e-6 * result["agreement"]["peak_N"]
     for e in result["entries"]:
@@ -38,12 +40,13 @@ def test_a_fast_wrong_answer_is_caught(monkeypatch):
 
     monkeypatch.setattr(fast, "leg_forces_batch", off_by_a_newton)
     with pytest.raises(BenchmarkError, match="noc_batch"):
-        run_benchmark(samples=10, repeats=1, paper=False, grid=5)
+        run_benchmark(samples=10, repeats=1, paper=False, grid=5, cue_hours=0.01)
 
 
 def test_cli_bench_writes_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--samples", "20", "--repeats", "1", "--no-paper", "--quiet", "--grid", "9",
+                 "--cue-hours", "0.005",
                  "--output", str(out)]) == 0
     result = json.loads(out.read_text())
     assert result["samples"] == 20 and result["agreement"]["passed"]

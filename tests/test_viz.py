@@ -7,11 +7,9 @@ import base64
 import io
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 import urllib.error
 import urllib.request
@@ -24,9 +22,6 @@ from motionbase import inverse_kinematics, manoeuvre, noc
 from motionbase.cli import main
 from motionbase.viz import MotionBaseVisualizer, arrow_pose, default_force_scale
 
-CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                "--disable-component-update", "--disable-sync", "--no-first-run",
-                "--enable-unsafe-swiftshader", "--window-size=900,650")
 DOCS_SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "view_rph.png"
 
 
@@ -145,28 +140,7 @@ def test_cli_view_rejects_bad_options(capsys):
 
 
 # -- the HTML page in a real browser -----------------------------------------
-def _chrome():
-    webdriver = pytest.importorskip("selenium.webdriver")
-    from selenium.webdriver.chrome.options import Options
-    from selenium.webdriver.chrome.service import Service
-
-    binary = shutil.which("chromium") or shutil.which("chromium-browser")
-    driver = shutil.which("chromedriver")
-    if (binary is None or driver is None) and os.environ.get("MOTIONBASE_SKIP_BROWSER"):
-        pytest.skip("no chromium / chromedriver and MOTIONBASE_SKIP_BROWSER is set")
-    assert binary and driver, "chromium and chromium-driver are needed (apt-get install them)"
-    opts = Options()
-    for flag in CHROME_FLAGS:
-        opts.add_argument(flag)
-    opts.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='mb-chrome-')}")
-    opts.binary_location = binary
-    return webdriver.Chrome(options=opts, service=Service(driver))
-
-
-def _frame(browser, t: float) -> np.ndarray:
-    """The WebGL canvas as RGB pixels with the animation paused at time ``t``."""
-    browser.execute_script(f"viewer.animator.pause(); viewer.animator.seek({t});")
-    return _frame_now(browser)
+from browser import _chrome, _frame, _frame_now, _open_animation  # noqa: E402
 
 
 def _orange(img: np.ndarray) -> np.ndarray:
@@ -249,13 +223,6 @@ def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
     assert proc.returncode == 0
 
 
-def _frame_now(browser) -> np.ndarray:
-    import matplotlib.image as mpimg
-
-    url = browser.execute_script("return viewer.capture_image();")
-    return mpimg.imread(io.BytesIO(base64.b64decode(url.split(",", 1)[1])), format="png")[..., :3]
-
-
 def test_html_animation_moves_the_platform_as_the_kinematics_say(params, tmp_path):
     """The platform plate's keyframes in the page, against p + R (0, 0, 0.03) by hand."""
     from motionbase.viz import write_html
@@ -304,14 +271,6 @@ def test_a_given_viewer_is_drawn_into_and_left_running(params):
     finally:
         viewer.window.server_proc.kill()
         viewer.window.server_proc.wait()
-
-
-def _open_animation(browser, page: Path) -> None:
-    browser.get(page.as_uri())
-    for _ in range(100):  # wait until the animation is loaded
-        if browser.execute_script("return viewer.animator.actions.length") > 0:
-            return
-        time.sleep(0.1)
 
 
 def test_workspace_box_maps_poses_and_draws_the_boundary(params, tmp_path):

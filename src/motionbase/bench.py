@@ -55,6 +55,9 @@ TARGETS = {
     "paper_wall_s": ("motionbase paper < 10 s wall", 10.0, "max"),
     "workspace_grid_poses_per_s": ("workspace: 101^3 grid, IK + every limit + cond >= 1,000,000 poses/s",
                                    1e6, "min"),
+    "cueing_step_us": ("cueing: streaming step(f, omega, dt) <= 20 us per call", 20.0, "max"),
+    "cueing_offline_x_realtime": ("cueing: an hour of 100 Hz flight, cue + IK + limits >= 1000x real time",
+                                  1000.0, "min"),
 }
 
 #: The spec's example limits, used by the workspace section where the parameters give none.
@@ -203,9 +206,69 @@ def _section_workspace(params: Parameters, repeats: int, grid: int, add_entry, s
             "failures": failures}
 
 
+def _section_cueing(params: Parameters, repeats: int, say, add_entry, hours: float = 1.0) -> dict:
+    """Cueing: the streaming step, and an hour of 100 Hz flight offline (cue + IK + limits).
+
+    The flight is broadband and seeded (sums of sines in every channel, +-0.5 g, +-20 deg/s).
+    Agreement: every offline pose inside the workspace, and the streaming step's poses equal
+    the offline path's at the same samples (two compiled loops)."""
+    from .cueing import Flight, MotionCueing, cue_flight
+    from .workspace import build_workspace, check_poses
+
+    rate = 100.0
+    n = int(hours * 3600 * rate)
+    t = np.arange(n) / rate
+    rng = np.random.default_rng(7)
+    freq = rng.uniform(0.05, 3.0, (6, 8))
+    phase = rng.uniform(0, 2 * np.pi, (6, 8))
+    amp = np.array([4.9, 4.9, 4.9, 0.35, 0.35, 0.35])[:, None] / 8
+    sig = np.stack([np.sum(amp[c] * np.sin(2 * np.pi * freq[c] * t[:, None] + phase[c]), axis=1)
+                    for c in range(6)], -1)
+    sig[:, 2] -= params.gravity
+    flight = Flight(t, sig[:, :3], sig[:, 3:])
+    cue = MotionCueing(params)
+    model = build_workspace(params)
+    from .kinematics import inverse_kinematics
+
+    def offline():
+        res = cue_flight(params, flight, limiter=cue.limiter)
+        inverse_kinematics(params, res.x, res.dx)
+        return res, check_poses(model, res.x)
+
+    say("cueing_offline")
+    t_off, (res, check) = _time(offline, 1, max(1, min(repeats, 3)))
+    add_entry(_Entry("cueing_offline", "ours", f"cue {hours:g} h of 100 Hz flight + IK + limits, per run",
+                     t_off))
+    m = min(2000, n)
+    F, W = np.ascontiguousarray(sig[:m, :3]), np.ascontiguousarray(sig[:m, 3:])
+    X = np.empty((m, 3))
+
+    def stream():
+        cue.reset(F[0], W[0])
+        for i in range(1, m):
+            X[i] = cue.step(F[i - 1], W[i - 1], 0.01)[0]
+        return X
+
+    say("cueing_step")
+    t_step, xs = _time(stream, m - 1, repeats)
+    add_entry(_Entry("cueing_step", "ours", "MotionCueing.step(f, omega, dt), one call per sample", t_step))
+    diff = float(np.abs(xs[1:] - res.x[1:m]).max())
+    failures = []
+    if not check.feasible.all():
+        failures.append(f"cueing: {int((~check.feasible).sum())} offline poses outside the workspace")
+    if not diff <= 1e-12:
+        failures.append(f"cueing: the streaming and offline poses differ by {diff:.3g}")
+    return {"values": {"cueing_step_us": 1e6 * float(np.median(t_step)),
+                       "cueing_offline_x_realtime": hours * 3600 / float(np.median(t_off)),
+                       "cueing_offline_s": float(np.median(t_off))},
+            "agreement": {"cueing_stream_vs_offline_max_diff": diff,
+                          "cueing_poses_outside_workspace_mismatches": int((~check.feasible).sum())},
+            "failures": failures}
+
+
 def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats: int = 7,
                   paper: bool = True, progress: Callable[[str], None] | None = None,
-                  grid: int = 101) -> dict:
+                  grid: int = 101, cue_hours: float = 1.0) -> dict:
     """Time every contender on the same ``samples`` RPH samples; check they agree.
 
     The workspace section times the limit checks on a ``grid``-cubed pose grid.
@@ -292,7 +355,8 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
         chain = mb.chain
         add("fd_accel_pinocchio", "ours", "pin.constraintDynamics acceleration, per sample",
             loop(lambda q, v, f: constrained_forward_dynamics(chain, q, v, f)[mb.iv_task], tq, tv, F))
-        sections = [_section_workspace(params, repeats, grid, entries.append, say)]
+        sections = [_section_workspace(params, repeats, grid, entries.append, say),
+                    _section_cueing(params, repeats, say, entries.append, cue_hours)]
     finally:
         undo()
 

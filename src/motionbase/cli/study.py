@@ -42,13 +42,13 @@ def cmd_urdf(args: argparse.Namespace) -> None:
 def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench import BenchmarkError, format_benchmark, run_benchmark
 
-    if args.samples < 2 or args.repeats < 1 or args.grid < 2:
-        raise UsageError(f"need --samples >= 2, --repeats >= 1 and --grid >= 2, got {args.samples}, "
-                         f"{args.repeats} and {args.grid}")
+    if args.samples < 2 or args.repeats < 1 or args.grid < 2 or not args.cue_hours > 0:
+        raise UsageError(f"need --samples >= 2, --repeats >= 1, --grid >= 2 and --cue-hours > 0, got "
+                         f"{args.samples}, {args.repeats}, {args.grid} and {args.cue_hours:g}")
     output = json_output(args)
     try:
         result = run_benchmark(params_of(args), samples=args.samples, repeats=args.repeats,
-                               paper=not args.no_paper, grid=args.grid,
+                               paper=not args.no_paper, grid=args.grid, cue_hours=args.cue_hours,
                                progress=None if args.quiet else
                                (lambda name: print(f"  timing {name} ...", file=sys.stderr, flush=True)))
     except BenchmarkError as exc:
@@ -80,6 +80,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-paper", action="store_true", help="skip timing 'motionbase paper'")
     p.add_argument("--grid", type=int, default=101,
                    help="points per axis of the timed workspace grid (default 101)")
+    p.add_argument("--cue-hours", type=float, default=1.0,
+                   help="hours of 100 Hz flight the offline cueing is timed on (default 1)")
     p.add_argument("--params", metavar="FILE.toml")
     p.add_argument("--output", metavar="FILE.json", help="also write the results as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

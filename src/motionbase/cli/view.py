@@ -10,6 +10,16 @@ from ._common import UsageError, motion_args, motion_name, params_of, trajectory
 from .motion import leg_forces_by
 
 
+def _frames(t: np.ndarray, fps: float) -> np.ndarray:
+    """Indices of the samples an animation at most ``fps`` frames per second shows (first and last
+    always), so that a long flight does not become a page of hundreds of megabytes."""
+    slots = np.floor((t - t[0]) * fps + 1e-9)
+    keep = np.flatnonzero(np.concatenate([[True], np.diff(slots) > 0]))
+    if keep[-1] != t.size - 1:
+        keep = np.append(keep, t.size - 1)
+    return keep
+
+
 def cmd_view(args: argparse.Namespace) -> None:
     import signal
 
@@ -34,8 +44,11 @@ def cmd_view(args: argparse.Namespace) -> None:
         legend += ("; workspace boundary beside the machine (roll along x, pitch along y, heave up; "
                    "colours = binding limit, red sphere = current pose)")
     if args.html:
-        viz.write_html(args.html, params, traj.t, traj.x, f, workspace=args.workspace)
-        print(f"wrote {args.html}: {len(traj.t)} frames over {traj.t[-1] - traj.t[0]:g} s, {legend}")
+        if not args.fps > 0:
+            raise UsageError(f"--fps must be > 0, got {args.fps:g}")
+        keep = _frames(traj.t, args.fps)
+        viz.write_html(args.html, params, traj.t[keep], traj.x[keep], f[keep], workspace=args.workspace)
+        print(f"wrote {args.html}: {keep.size} frames over {traj.t[-1] - traj.t[0]:g} s, {legend}")
         return
 
     def stop(signum, frame):  # SIGTERM ends like Ctrl-C: through the finally below
@@ -69,6 +82,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write a self-contained animated page instead of serving live")
     p.add_argument("--loops", type=int, default=0, help="times to play live; 0 = until Ctrl-C (default)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.add_argument("--fps", type=float, default=30.0,
+                   help="at most this many frames per second of motion in an --html page (default 30)")
     p.add_argument("--workspace", action="store_true",
                    help="also draw the workspace boundary beside the machine, with the current pose")
     p.set_defaults(func=cmd_view)

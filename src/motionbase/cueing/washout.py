@@ -474,9 +474,10 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     """The platform motion for a whole flight (:class:`~motionbase.cueing.flight.Flight`).
 
     Starts settled for the first sample's input at neutral and at rest; after the last
-    sample the input is level flight until the platform has washed out (or
-    ``end.washout_s``), then a quintic fade over ``end.fade_s`` brings it exactly to
-    neutral and rest. Compiled; the tail's samples use the flight's median time step.
+    sample the input eases to level flight within 1 s and stays there until the platform
+    has washed out (or ``end.washout_s``), then a quintic fade over ``end.fade_s`` brings
+    it exactly to neutral and rest. Compiled; the tail's samples use the flight's median
+    time step.
     """
     settings = CueingSettings() if settings is None else settings
     limiter = limiter if limiter is not None else _workspace_limiter(params, settings)
@@ -485,9 +486,11 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     dt = float(np.median(np.diff(flight.t)))
     n_tail = int(math.ceil((settings.end_washout_s + settings.end_fade_s) / dt)) + 1
     t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
+    # the tail's input eases from the last sample to level flight over 1 s (no onset at the end)
     level_f = np.array([0.0, 0.0, -params.gravity])
-    F = np.concatenate([flight.f, np.broadcast_to(level_f, (n_tail, 3))])
-    W = np.concatenate([flight.omega, np.zeros((n_tail, 3))])
+    ease = _smoothstep(t[flight.t.size:], flight.t[-1], flight.t[-1] + 1.0)[0][:, None]
+    F = np.concatenate([flight.f, level_f + ease * (flight.f[-1] - level_f)])
+    W = np.concatenate([flight.omega, ease * flight.omega[-1]])
     s = np.zeros(NSTATE)
     u = np.empty(6)
     _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
