@@ -41,6 +41,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         status = args.func(args)  # None for success, or an exit status (1: "found problems")
     except UsageError as exc:
         return _fail(exc)
+    except BrokenPipeError:  # the reader went away (| head): stop quietly, as other tools do
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except (ParameterError, TrajectoryError, kin.KinematicsError, ValueError, OSError) as exc:
         # FlightError, CueingError, WorkspaceError and the other specific errors are ValueErrors
         return _fail(exc)

@@ -74,7 +74,7 @@ def cmd_cue(args: argparse.Namespace) -> None:
         share = metrics["limit_share_used"]
         top = sorted(share.items(), key=lambda kv: -kv[1])[:3]
         print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
-              + f"; peak leg force {max(metrics['leg_forces']['peak_N']):.0f} N")
+              + f"; peak leg force {max(metrics['leg_forces']['peak_abs_N']):.0f} N")
         print(f"wrote {len(files)} files to {report}")
 
 

@@ -84,9 +84,9 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
         "limiter": {"knee": settings.limits_knee, "max_radius": 1.0 - settings.limits_margin,
                     "active_share": float(np.mean(res.radius[flight] > settings.limits_knee)),
                     "peak_command_radius": float(res.radius.max())},
-        "leg_forces": {"peak_N": [float(v) for v in np.nanmax(np.abs(f), axis=0)],
-                       "push_N": [float(v) for v in np.nanmax(f, axis=0)],
-                       "pull_N": [float(v) for v in np.nanmin(f, axis=0)],
+        "leg_forces": {"peak_abs_N": [float(v) for v in np.nanmax(np.abs(f), axis=0)],
+                       "max_N": [float(v) for v in np.nanmax(f, axis=0)],
+                       "min_N": [float(v) for v in np.nanmin(f, axis=0)],
                        "force_range": None if params.force_range is None else params.force_range.tolist()},
     }
     return out, (P_air, P_sim, f_sim, w_sim, f, raw["q"])
