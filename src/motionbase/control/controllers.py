@@ -1,0 +1,484 @@
+"""Reference controllers, the hydraulic force loop, and the sensor model.
+
+Every controller is a small object with ``reset()``, ``update(t, measurement, reference)``
+returning the command (3,), a ``rate`` (Hz) at which it runs (the loop holds its command
+between updates) and an optional ``state`` array (its internal states, so that the
+closed loop can be linearised, :func:`motionbase.control.linear.closed_loop`). A user's
+own controller only needs ``update`` and ``rate``.
+
+``reference`` is a :class:`Reference` (task pose, rate and acceleration at ``t``);
+``measurement`` a :class:`~motionbase.control.plant.Measurement` (leg lengths and rates,
+leg forces, chamber pressures). The rigid-body controllers below return leg forces (N);
+:func:`actuator_driver` turns them into the actuator's command.
+
+Feedback gains are given once, as a natural frequency ``omega`` (rad/s) and damping
+``zeta`` of the error dynamics, ``Kp = omega^2``, ``Kd = 2 zeta omega`` (and ``Ki``):
+
+- :class:`PID` per leg on the leg length (the industrial baseline): ``f_i = m_i (Kp e_i +
+  Ki int e_i + Kd de_i + ddq_ref,i)`` with ``e = q_ref - q``; ``m_i`` the leg's diagonal
+  entry of the joint-space mass matrix at the neutral pose (a constant, so the gains are
+  the same as the model-based controllers'); the kinematic feed-forward is the reference's
+  leg rate and acceleration from the inverse kinematics.
+- :class:`ComputedTorque` in leg space: ``f = M_q(q) (ddq_ref + Kd de + Kp e) + n_q(q, dq)``
+  with the library's inverse dynamics (:func:`motionbase.fast.leg_forces`) of the nominal
+  machine as the model, at the pose from the forward kinematics of the measured legs.
+- :class:`ComputedTorqueTask`: the same with the error in task space,
+  ``ddx_cmd = ddx_ref + Kd (dx_ref - dx) + Kp (x_ref - x)``, ``f = ID(x, dx, ddx_cmd)``.
+- :class:`ForceLoop` (hydraulic legs are not force sources): valve command
+  ``u = K_f (f_cmd - f_meas) / (p_s A_a) + A q_dot / Q_max`` (force feedback from the
+  chamber pressures plus the flow the motion needs, Jelali & Kroll 2003, ch. 7).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+from .. import fast
+from ..fast import _JIT, _fk, _forces
+from ..params import Parameters
+from .plant import Measurement, Plant, _legs, _solve3
+
+__all__ = ["Reference", "PID", "ComputedTorque", "ComputedTorqueTask", "ForceLoop", "TorqueMap", "Sensor",
+           "CONTROLLERS", "ControllerError", "make_controller", "actuator_driver", "leg_masses",
+           "force_limits"]
+
+CONTROLLERS = ("pid", "ctc", "ctc-task")
+
+
+class ControllerError(ValueError):
+    """A controller name or gain is invalid (the message names it)."""
+
+
+@dataclass
+class Reference:
+    """The task reference at one instant: pose, rate and acceleration (3,) each."""
+
+    x: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    dx: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    ddx: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+def _gains(omega: float, zeta: float, ki: float) -> tuple[float, float, float]:
+    for name, v in (("omega", omega), ("zeta", zeta)):
+        if not (math.isfinite(v) and v > 0):
+            raise ControllerError(f"controller.{name}: must be > 0, got {v:g}")
+    if not (math.isfinite(ki) and ki >= 0):
+        raise ControllerError(f"controller.ki: must be >= 0, got {ki:g}")
+    return omega * omega, 2.0 * zeta * omega, ki
+
+
+def _rate(rate: float) -> float:
+    if not (math.isfinite(rate) and rate > 0):
+        raise ControllerError(f"controller.rate: must be > 0 Hz, got {rate:g}")
+    return float(rate)
+
+
+def leg_masses(params: Parameters, x: np.ndarray | None = None) -> np.ndarray:
+    """Diagonal of the joint-space mass matrix ``M_q = J_x^-T A J_x^-1`` at pose ``x`` (default
+    neutral), kg: the mass each leg moves on its own (from the library's inverse dynamics)."""
+    from ..kinematics import task_jacobian
+
+    x0 = params.neutral_pose if x is None else np.asarray(x, float)
+    m = fast.build_model(params)
+    zero = np.zeros((1, 3))
+    A = np.stack([fast.leg_forces_batch(m, x0[None], zero, np.eye(3)[j][None])[0]
+                  - fast.leg_forces_batch(m, x0[None])[0] for j in range(3)], -1)
+    Jinv = np.linalg.inv(task_jacobian(params, x0)[0])
+    return np.diag(A @ Jinv).copy()
+
+
+# ---------------------------------------------------------------------------
+# compiled controller kernels
+# ---------------------------------------------------------------------------
+@nb.njit(**_JIT)
+def _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w):
+    """Leg length, rate and acceleration of the task reference (inverse kinematics, eq. 1-11)."""
+    J = w[0:9].reshape((3, 3))
+    bias = w[9:12]
+    _legs(th, xr, dxr, qr, dqr, bias, J)
+    for i in range(3):
+        ddqr[i] = bias[i] + J[i, 0] * ddxr[0] + J[i, 1] * ddxr[1] + J[i, 2] * ddxr[2]
+
+
+@nb.njit(**_JIT)
+def _pid(th, gains, mass, xr, dxr, ddxr, q, dq, integ, dt, out, w):
+    kp, kd, ki = gains[0], gains[1], gains[2]
+    qr, dqr, ddqr = w[12:15], w[15:18], w[18:21]
+    _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w)
+    for i in range(3):
+        e = qr[i] - q[i]
+        w[82 + i] = e * dt  # the integrator's increment, applied by _finish unless saturated
+        out[i] = mass[i] * (kp * e + ki * integ[i] + kd * (dqr[i] - dq[i]) + ddqr[i])
+
+
+@nb.njit(**_JIT)
+def _finish(out, bias, lo, hi, integ, w):
+    """Add the start-up bias; integrate the error unless the output is beyond its limits in
+    the direction the error pushes (conditional integration, the usual anti-windup)."""
+    sat = False
+    for i in range(3):
+        out[i] += bias[i]
+        if out[i] > hi[i] or out[i] < lo[i]:
+            sat = True
+    if not sat:
+        for i in range(3):
+            integ[i] += w[82 + i]
+
+
+@nb.njit(**_JIT)
+def _estimate(th, q, dq, x, dx, w):
+    """Pose and rate from the measured legs: warm-started forward kinematics (``x`` in/out),
+    ``dx = J_x^-1 dq``; returns the FK status (< 0: failed)."""
+    J = w[24:33].reshape((3, 3))
+    work = w[33:49]
+    zero = w[49:52]
+    zero[:] = 0.0
+    return _fk(th, q, dq, zero, x, dx, w[52:55], J, work, 1e-12, 30, 1)
+
+
+@nb.njit(**_JIT)
+def _ctc_leg(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w):
+    kp, kd, ki = gains[0], gains[1], gains[2]
+    qr, dqr, ddqr = w[12:15], w[15:18], w[18:21]
+    _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w)
+    status = _estimate(th, q, dq, x, dx, w)
+    if status < 0:
+        return status
+    J = w[0:9].reshape((3, 3))
+    bias = w[9:12]
+    qq, dqq = w[55:58], w[58:61]
+    _legs(th, x, dx, qq, dqq, bias, J)
+    aq, rhs, ddx = w[61:64], w[64:67], w[67:70]
+    for i in range(3):
+        e = qr[i] - q[i]
+        w[82 + i] = e * dt
+        aq[i] = ddqr[i] + kd * (dqr[i] - dq[i]) + kp * e + ki * integ[i]
+        rhs[i] = aq[i] - bias[i]
+    _solve3(J, rhs, ddx)
+    Jw, tau = w[70:79].reshape((3, 3)), w[79:82]
+    _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], Jw, tau, out)
+    for i in range(3):
+        out[i] += extra_mass * aq[i]
+    return status
+
+
+@nb.njit(**_JIT)
+def _ctc_task(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w):
+    kp, kd, ki = gains[0], gains[1], gains[2]
+    status = _estimate(th, q, dq, x, dx, w)
+    if status < 0:
+        return status
+    ddx = w[67:70]
+    for j in range(3):
+        e = xr[j] - x[j]
+        w[82 + j] = e * dt
+        ddx[j] = ddxr[j] + kd * (dxr[j] - dx[j]) + kp * e + ki * integ[j]
+    Jw, tau = w[70:79].reshape((3, 3)), w[79:82]
+    _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], Jw, tau, out)
+    if extra_mass != 0.0:
+        J, bias, qq, dqq = w[0:9].reshape((3, 3)), w[9:12], w[55:58], w[58:61]
+        _legs(th, x, dx, qq, dqq, bias, J)
+        for i in range(3):
+            out[i] += extra_mass * (bias[i] + J[i, 0] * ddx[0] + J[i, 1] * ddx[1] + J[i, 2] * ddx[2])
+    return status
+
+
+# ---------------------------------------------------------------------------
+# controllers
+# ---------------------------------------------------------------------------
+class _Base:
+    """Shared parts: the nominal model, gains, rate, integrator state."""
+
+    def __init__(self, params: Parameters, omega: float, zeta: float, ki: float, rate: float) -> None:
+        self.params = params
+        self.gains = np.array(_gains(omega, zeta, ki))
+        self.omega, self.zeta = float(omega), float(zeta)
+        self.rate = _rate(rate)
+        self._th = fast.build_model(params).theta
+        self._w = np.zeros(96)
+        self.state = np.zeros(3)  # integral of the error (leg or task)
+        self.out = np.zeros(3)
+        self.bias = np.zeros(3)  # force offset set by start() for a bumpless start
+        self.lower, self.upper = np.full(3, -np.inf), np.full(3, np.inf)  # force limits (anti-windup)
+        self._hold: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.state[:] = 0.0
+        self.bias[:] = 0.0
+        self._hold = None
+
+    def start(self, holding_force: np.ndarray) -> None:
+        """Bumpless start: the first update's output equals ``holding_force`` (the forces that
+        hold the machine when the loop closes); the difference is kept as a constant offset."""
+        self._hold = np.array(holding_force, dtype=np.float64)
+
+    def set_limits(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Leg-force limits of the actuators: beyond them the integrator stops (anti-windup)."""
+        self.lower[:], self.upper[:] = lower, upper
+
+    def _done(self) -> np.ndarray:
+        if self._hold is not None:
+            self.bias[:] = self._hold - self.out
+            self._hold = None
+        _finish(self.out, self.bias, self.lower, self.upper, self.state, self._w)
+        return self.out
+
+
+class PID(_Base):
+    """Per-leg PID on leg length with the reference's kinematic feed-forward (module docstring)."""
+
+    name = "pid"
+
+    def __init__(self, params: Parameters, omega: float = 2 * math.pi * 4.0, zeta: float = 1.0,
+                 ki: float | None = None, rate: float = 1000.0, masses: np.ndarray | None = None) -> None:
+        super().__init__(params, omega, zeta, omega**3 / 8.0 if ki is None else ki, rate)
+        self.mass = np.ascontiguousarray(leg_masses(params) if masses is None else masses, dtype=np.float64)
+
+    def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
+        _pid(self._th, self.gains, self.mass, r.x, r.dx, r.ddx, m.q, m.dq, self.state, 1.0 / self.rate,
+             self.out, self._w)
+        return self._done()
+
+
+class _ModelBased(_Base):
+    def __init__(self, params, omega, zeta, ki, rate, extra_leg_mass):
+        super().__init__(params, omega, zeta, omega**3 / 8.0 if ki is None else ki, rate)
+        self.extra_leg_mass = float(extra_leg_mass)
+        self.x = np.array(params.neutral_pose, dtype=np.float64)  # the estimate, FK warm start
+        self.dx = np.zeros(3)
+
+    def reset(self) -> None:
+        super().reset()
+        self.x[:] = self.params.neutral_pose
+        self.dx[:] = 0.0
+
+    def _check(self, status: int, m: Measurement) -> None:
+        if status < 0:
+            from ..kinematics import NotConvergedError
+
+            raise NotConvergedError(f"{self.name}: forward kinematics of the measured legs "
+                                    f"{m.q.tolist()} did not converge from the last pose")
+
+
+class ComputedTorque(_ModelBased):
+    """Computed torque in leg space: the library's inverse dynamics as feed-forward plus PD."""
+
+    name = "ctc"
+
+    def __init__(self, params: Parameters, omega: float = 2 * math.pi * 4.0, zeta: float = 1.0,
+                 ki: float | None = None, rate: float = 1000.0, extra_leg_mass: float = 0.0) -> None:
+        super().__init__(params, omega, zeta, ki, rate, extra_leg_mass)
+
+    def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
+        status = _ctc_leg(self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq, self.x,
+                          self.dx, self.state, 1.0 / self.rate, self.out, self._w)
+        if status < 0:
+            self._check(status, m)
+        return self._done()
+
+
+class ComputedTorqueTask(_ModelBased):
+    """Computed torque in task space: error on ``(h, phi, psi)`` from the forward kinematics."""
+
+    name = "ctc-task"
+
+    def __init__(self, params: Parameters, omega: float = 2 * math.pi * 4.0, zeta: float = 1.0,
+                 ki: float | None = None, rate: float = 1000.0, extra_leg_mass: float = 0.0) -> None:
+        super().__init__(params, omega, zeta, ki, rate, extra_leg_mass)
+
+    def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
+        status = _ctc_task(self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq, self.x,
+                           self.dx, self.state, 1.0 / self.rate, self.out, self._w)
+        if status < 0:
+            self._check(status, m)
+        return self._done()
+
+
+def _seal_friction(a, v: float) -> float:
+    """The actuator's own friction model at leg rate ``v`` (compensated by the drivers)."""
+    return a.viscous_friction * v + a.coulomb_friction * math.tanh(v / a.friction_velocity)
+
+
+class ForceLoop:
+    """Hydraulic force loop around a force controller: ``update`` returns valve commands.
+
+    ``u = gain (f_cmd + f_friction(dq) - f_meas) / (p_s A_a) + flow feed-forward``, with the
+    pressure force ``f_meas = p_a A_a - p_b A_b`` measured and the feed-forward the spool
+    opening whose flow into the filling chamber moves the piston at the measured rate
+    (``A_a dq / (K_v sqrt(p_s - p_a))`` extending, ``A_b dq / (K_v sqrt(p_s - p_b))``
+    retracting: the load-compensated flow of Merritt's valve equation). It runs at the rate
+    of the controller it wraps."""
+
+    name = "force-loop"
+
+    def __init__(self, inner, actuator, gain: float = 1.0) -> None:
+        if not (math.isfinite(gain) and gain > 0):
+            raise ControllerError(f"controller.force_gain: must be > 0, got {gain:g}")
+        self.inner = inner
+        self.a = actuator
+        self.gain = float(gain)
+        self.rate = inner.rate
+        self.scale = actuator.supply_pressure * actuator.area_a
+        self.out = np.zeros(3)
+        self.force_command = np.zeros(3)
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.inner.state
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def start(self, holding_force: np.ndarray) -> None:
+        if hasattr(self.inner, "start"):
+            self.inner.start(holding_force)
+
+    def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
+        f = self.inner.update(t, m, r)
+        self.force_command[:] = f
+        a = self.a
+        ps, floor = a.supply_pressure, a.delta_p
+        for i in range(3):
+            target = f[i] + _seal_friction(a, m.dq[i])  # the chambers also push the seals along
+            # the spool opening whose flow into the filling chamber, at its measured pressure
+            # drop from the supply, moves the piston at the measured rate
+            if m.dq[i] >= 0:
+                drop = ps - (m.pa[i] if m.pa is not None else 0.5 * ps)
+                flow = a.area_a * m.dq[i]
+            else:
+                drop = ps - (m.pb[i] if m.pb is not None else 0.5 * ps)
+                flow = a.area_b * m.dq[i]
+            ff = flow / (a.valve_flow_gain * math.sqrt(max(drop, floor)))
+            self.out[i] = self.gain * (target - m.f[i]) / self.scale + ff
+        return self.out
+
+
+class TorqueMap:
+    """Electric legs: the motor torque for a force command, ``tau = (f + f_friction(dq)) / (eta 2 pi / lead)``
+    (the screw's friction model at the measured rate is compensated)."""
+
+    name = "torque-map"
+
+    def __init__(self, inner, actuator) -> None:
+        self.inner = inner
+        self.a = actuator
+        self.k = actuator.force_per_torque
+        self.rate = inner.rate
+        self.out = np.zeros(3)
+        self.force_command = np.zeros(3)
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.inner.state
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def start(self, holding_force: np.ndarray) -> None:
+        if hasattr(self.inner, "start"):
+            self.inner.start(holding_force)
+
+    def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
+        f = self.inner.update(t, m, r)
+        self.force_command[:] = f
+        for i in range(3):
+            self.out[i] = (f[i] + _seal_friction(self.a, m.dq[i])) / self.k
+        return self.out
+
+
+def actuator_driver(inner, plant: Plant, force_gain: float = 1.0):
+    """Wrap a force controller for the plant's actuator (hydraulic: :class:`ForceLoop`; electric:
+    :class:`TorqueMap`; ideal: the controller itself)."""
+    if plant.kind == "hydraulic":
+        return ForceLoop(inner, plant.actuator, force_gain)
+    if plant.kind == "electric":
+        return TorqueMap(inner, plant.actuator)
+    return inner
+
+
+def make_controller(name: str, params: Parameters, plant: Plant | None = None,
+                    omega: float = 2 * math.pi * 4.0, zeta: float = 1.0, rate: float = 1000.0,
+                    force_gain: float = 1.0):
+    """A controller by name (:data:`CONTROLLERS`), wrapped for the plant's actuator. For electric
+    legs the computed-torque controllers add the rotor's reflected mass to their model."""
+    if name not in CONTROLLERS:
+        raise ControllerError(f"controller: must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    extra = plant.actuator.reflected_mass if plant is not None and plant.kind == "electric" else 0.0
+    if name == "pid":
+        inner = PID(params, omega, zeta, rate=rate)
+    elif name == "ctc":
+        inner = ComputedTorque(params, omega, zeta, rate=rate, extra_leg_mass=extra)
+    else:
+        inner = ComputedTorqueTask(params, omega, zeta, rate=rate, extra_leg_mass=extra)
+    if plant is None:
+        return inner
+    lo, hi = force_limits(plant)
+    inner.set_limits(lo, hi)
+    return actuator_driver(inner, plant, force_gain)
+
+
+def force_limits(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
+    """The leg forces the actuators can apply at stall (N): hydraulic ``-p_s A_b .. p_s A_a``,
+    electric ``+-eta 2 pi tau_max / lead``, ideal unbounded."""
+    a = plant.actuator
+    if plant.kind == "hydraulic":
+        return np.full(3, -a.supply_pressure * a.area_b), np.full(3, a.supply_pressure * a.area_a)
+    if plant.kind == "electric":
+        return np.full(3, -a.torque_max * a.force_per_torque), np.full(3, a.torque_max * a.force_per_torque)
+    return np.full(3, -np.inf), np.full(3, np.inf)
+
+
+# ---------------------------------------------------------------------------
+# sensors
+# ---------------------------------------------------------------------------
+class Sensor:
+    """What the controller sees: leg lengths with white noise ``noise`` (m, standard deviation)
+    and quantisation ``resolution`` (m), rates from a first-order filtered difference of the
+    measured lengths (cut-off ``velocity_cutoff_hz``) when there is noise, pressures with
+    noise ``pressure_noise`` (Pa). Without noise and quantisation the exact values pass."""
+
+    def __init__(self, noise: float = 0.0, resolution: float = 0.0, velocity_cutoff_hz: float = 150.0,
+                 pressure_noise: float = 0.0, seed: int = 0) -> None:
+        for name, v in (("noise", noise), ("resolution", resolution), ("pressure_noise", pressure_noise)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ControllerError(f"sensor.{name}: must be >= 0, got {v:g}")
+        self.noise, self.resolution = float(noise), float(resolution)
+        self.pressure_noise = float(pressure_noise)
+        self.cutoff = float(velocity_cutoff_hz)
+        self.rng = np.random.default_rng(seed)
+        self.exact = noise == 0 and resolution == 0 and pressure_noise == 0
+        self._last_q: np.ndarray | None = None
+        self._dq = np.zeros(3)
+
+    @classmethod
+    def realistic(cls, seed: int = 0) -> Sensor:
+        """10 um noise, 1 um encoder resolution, 0.2 bar pressure noise."""
+        return cls(noise=10e-6, resolution=1e-6, pressure_noise=2e4, seed=seed)
+
+    def reset(self) -> None:
+        self._last_q = None
+
+    def measure(self, plant: Plant, s: np.ndarray, dt: float) -> Measurement:
+        m = plant.measure(s)
+        if self.exact:
+            return m
+        q = m.q + self.noise * self.rng.standard_normal(3)
+        if self.resolution > 0:
+            q = np.round(q / self.resolution) * self.resolution
+        if self._last_q is None:
+            self._dq[:] = m.dq
+        else:
+            a = 1.0 - math.exp(-2 * math.pi * self.cutoff * dt)
+            self._dq += a * ((q - self._last_q) / dt - self._dq)
+        self._last_q = q
+        m.q, m.dq = q, self._dq.copy()
+        if m.pa is not None and self.pressure_noise > 0:
+            a = plant.actuator
+            m.pa = m.pa + self.pressure_noise * self.rng.standard_normal(3)
+            m.pb = m.pb + self.pressure_noise * self.rng.standard_normal(3)
+            m.f = m.pa * a.area_a - m.pb * a.area_b
+        return m

@@ -1,0 +1,171 @@
+"""Linear models: the plant at any operating point, the closed loop, its bandwidth, an LQR.
+
+:func:`linearize` differentiates the compiled right-hand side
+``ds/dt = F(s, u)`` and the outputs ``y = G(s, u)`` at any ``(s, u)`` (not only an
+equilibrium: then ``A, B`` describe the deviations along the trajectory through that
+point) by central differences with one Richardson extrapolation,
+``D = (4 D(h/2) - D(h)) / 3`` (truncation error ``O(h^4)``), each state perturbed on its
+own scale (metres and radians, their rates, spool strokes, pascals). It returns a
+python-control ``StateSpace`` with the plant's signal names, sampled with a zero-order
+hold on request.
+
+:func:`closed_loop` linearises one control period of a closed loop - sensor, controller
+update, held command, plant step - as a discrete map ``z+ = Phi z + Gamma r`` of the
+plant's and the controller's states ``z`` and the reference ``r = (x, dx, ddx)``;
+:func:`bandwidth` evaluates its frequency response from each axis's reference (a
+sinusoid with its exact rate and acceleration) to the same axis of the pose.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .controllers import Reference
+from .plant import Plant
+
+__all__ = ["linearize", "closed_loop", "ClosedLoop", "bandwidth", "lqr"]
+
+
+def _scales(plant: Plant) -> np.ndarray:
+    """A typical size per state, for the perturbations."""
+    sc = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    per = {"hydraulic": [1.0, 100.0, 1e6, 1e6], "electric": [10.0], "ideal": []}[plant.kind]
+    return np.array(sc + per * 3, dtype=float)
+
+
+def _jacobian(fun, z: np.ndarray, scale: np.ndarray, rel: float = 1e-4) -> np.ndarray:
+    """``d fun / d z`` by Richardson-extrapolated central differences."""
+    z = np.asarray(z, float)
+    y0 = np.asarray(fun(z))
+    J = np.empty((y0.size, z.size))
+    def central(j, step):
+        zp, zm = z.copy(), z.copy()
+        zp[j] += step
+        zm[j] -= step
+        return (np.asarray(fun(zp)) - np.asarray(fun(zm))) / (2 * step)
+
+    for j in range(z.size):
+        h = rel * max(scale[j], abs(z[j]))
+        J[:, j] = (4.0 * central(j, h / 2) - central(j, h)) / 3.0
+    return J
+
+
+def linearize(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | None = None):
+    """``StateSpace`` of the plant at ``(state, input)`` (continuous; ``dt``: ZOH-sampled).
+
+    Its matrices describe small deviations: ``d(ds)/dt = A ds + B du``, ``dy = C ds + D du``.
+    """
+    import control
+
+    s0 = np.array(state, dtype=float)
+    u0 = np.array(input, dtype=float)
+    sc = _scales(plant)
+    usc = {"ideal": 1e3, "hydraulic": 1.0, "electric": 10.0}[plant.kind] * np.ones(3)
+    A = _jacobian(lambda s: plant.derivative(s, u0), s0, sc)
+    B = _jacobian(lambda u: plant.derivative(s0, u), u0, usc)
+    C = _jacobian(lambda s: plant.outputs(s, u0), s0, sc)
+    D = _jacobian(lambda u: plant.outputs(s0, u), u0, usc)
+    sys = control.ss(A, B, C, D, states=plant.state_names, inputs=plant.input_names,
+                     outputs=plant.output_names, name=f"{plant.kind} plant, linearised")
+    if dt is not None:
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"the sampling time must be > 0 s, got {dt:g}")
+        sys = control.c2d(sys, float(dt), method="zoh")
+    return sys
+
+
+class ClosedLoop:
+    """One control period of ``controller`` on ``plant`` as a map of ``z = (plant state,
+    controller state)`` and the reference ``r`` (9,) (exact sensor)."""
+
+    def __init__(self, plant: Plant, controller, rate: float | None = None) -> None:
+        self.plant, self.controller = plant, controller
+        self.rate = float(controller.rate if rate is None else rate)
+        self.n_plant = plant.n_states
+        st = getattr(controller, "state", None)
+        self.n_ctrl = 0 if st is None else int(np.size(st))
+
+    def step(self, z: np.ndarray, r: np.ndarray) -> np.ndarray:
+        s = np.array(z[: self.n_plant], dtype=float)
+        if self.n_ctrl:
+            self.controller.state[:] = z[self.n_plant:]
+        est = getattr(getattr(self.controller, "inner", self.controller), "x", None)
+        if est is not None:  # the forward kinematics starts from the true pose (it converges to it)
+            est[:] = s[:3]
+        ref = Reference(r[0:3], r[3:6], r[6:9])
+        u = np.array(self.controller.update(0.0, self.plant.measure(s), ref), dtype=float)
+        self.plant.step(s, u, 1.0 / self.rate)
+        out = [s]
+        if self.n_ctrl:
+            out.append(np.array(self.controller.state, dtype=float))
+        return np.concatenate(out)
+
+
+def closed_loop(plant: Plant, controller, x0: np.ndarray | None = None, rate: float | None = None
+                ) -> tuple[np.ndarray, np.ndarray, ClosedLoop]:
+    """``Phi, Gamma`` of the closed loop at rest at pose ``x0`` (default neutral), the controller
+    started bumplessly there. Stable when every eigenvalue of ``Phi`` is inside the unit circle."""
+    cl = ClosedLoop(plant, controller, rate)
+    s0, _ = plant.rest_state(x0)
+    if hasattr(controller, "reset"):
+        controller.reset()
+    if hasattr(controller, "start"):
+        controller.start(plant.forces(s0, plant.rest_state(s0[:3])[1]))
+    r0 = np.concatenate([s0[:3], np.zeros(6)])
+    # the first update fixes the bumpless offset; the operating point is what it settles to
+    z0 = cl.step(np.concatenate([s0, np.zeros(cl.n_ctrl)]), r0)
+    z0[: cl.n_plant] = s0
+    scale = np.concatenate([_scales(plant), np.ones(cl.n_ctrl) * 1e-3])
+    Phi = _jacobian(lambda z: cl.step(z, r0), z0, scale, rel=1e-5)
+    Gam = _jacobian(lambda r: cl.step(z0, r), r0, np.ones(9), rel=1e-5)
+    return Phi, Gam, cl
+
+
+def bandwidth(plant: Plant, controller, x0: np.ndarray | None = None, rate: float | None = None,
+              frequencies: np.ndarray | None = None) -> dict:
+    """Closed-loop -3 dB bandwidth per axis (Hz) of reference -> pose, from :func:`closed_loop`.
+
+    Returns ``{"stable": bool, "spectral_radius": .., "frequencies_hz": (K,), "gain": {axis: (K,)},
+    "phase_deg": {axis: (K,)}, "bandwidth_hz": {axis: f | None}}`` (``None``: above the
+    frequencies examined, which end at the Nyquist frequency)."""
+    Phi, Gam, cl = closed_loop(plant, controller, x0, rate)
+    h = 1.0 / cl.rate
+    f = np.logspace(-1, math.log10(0.5 * cl.rate), 300) if frequencies is None else np.asarray(frequencies)
+    radius = float(np.max(np.abs(np.linalg.eigvals(Phi))))
+    n = Phi.shape[0]
+    out = {"stable": radius < 1.0, "spectral_radius": radius, "frequencies_hz": f, "gain": {},
+           "phase_deg": {}, "bandwidth_hz": {}}
+    for j, axis in enumerate(("heave", "roll", "pitch")):
+        H = np.empty(f.size, complex)
+        for k, fk in enumerate(f):
+            w = 2 * math.pi * fk
+            zk = np.exp(1j * w * h)
+            drive = Gam[:, j] + 1j * w * Gam[:, 3 + j] - w * w * Gam[:, 6 + j]
+            H[k] = np.linalg.solve(zk * np.eye(n) - Phi, drive)[j]
+        g = np.abs(H)
+        out["gain"][axis] = g
+        out["phase_deg"][axis] = np.degrees(np.unwrap(np.angle(H)))
+        below = np.flatnonzero(g < 1 / math.sqrt(2))
+        out["bandwidth_hz"][axis] = float(f[below[0]]) if below.size else None
+    return out
+
+
+def lqr(plant: Plant, state: np.ndarray, input: np.ndarray, Q: np.ndarray | None = None,
+        R: np.ndarray | None = None) -> np.ndarray:
+    """State-feedback gain ``K`` (3, n) of the LQR on :func:`linearize` at ``(state, input)``:
+    ``u = input - K (s - state)``. Default weights: 1 per metre / radian of pose error and
+    0.1 per unit of rate; ``R`` scaled to the input's unit."""
+    import control
+
+    sys = linearize(plant, state, input)
+    n = plant.n_states
+    if Q is None:
+        q = np.zeros(n)
+        q[:3], q[3:6] = 1.0, 0.1
+        Q = np.diag(q)
+    if R is None:
+        R = np.eye(3) * {"ideal": 1e-8, "hydraulic": 1e-3, "electric": 1e-5}[plant.kind]
+    K, _, _ = control.lqr(sys.A, sys.B, Q, R)
+    return np.asarray(K)
