@@ -105,7 +105,7 @@ def _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w):
 
 
 @nb.njit(**_JIT)
-def _pid(th, gains, mass, xr, dxr, ddxr, q, dq, integ, dt, out, w):
+def _pid(th, gains, mass, xr, dxr, ddxr, q, dq, integ, dt, out, w, bias, lo, hi):
     kp, kd, ki = gains[0], gains[1], gains[2]
     qr, dqr, ddqr = w[12:15], w[15:18], w[18:21]
     _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w)
@@ -113,6 +113,7 @@ def _pid(th, gains, mass, xr, dxr, ddxr, q, dq, integ, dt, out, w):
         e = qr[i] - q[i]
         w[82 + i] = e * dt  # the integrator's increment, applied by _finish unless saturated
         out[i] = mass[i] * (kp * e + ki * integ[i] + kd * (dqr[i] - dq[i]) + ddqr[i])
+    _finish(out, bias, lo, hi, integ, w)
 
 
 @nb.njit(**_JIT)
@@ -141,7 +142,7 @@ def _estimate(th, q, dq, x, dx, w):
 
 
 @nb.njit(**_JIT)
-def _ctc_leg(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w):
+def _ctc_leg(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w, bias0, lo, hi):
     kp, kd, ki = gains[0], gains[1], gains[2]
     qr, dqr, ddqr = w[12:15], w[15:18], w[18:21]
     _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w)
@@ -163,11 +164,12 @@ def _ctc_leg(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out,
     _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], Jw, tau, out)
     for i in range(3):
         out[i] += extra_mass * aq[i]
+    _finish(out, bias0, lo, hi, integ, w)
     return status
 
 
 @nb.njit(**_JIT)
-def _ctc_task(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w):
+def _ctc_task(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w, bias0, lo, hi):
     kp, kd, ki = gains[0], gains[1], gains[2]
     status = _estimate(th, q, dq, x, dx, w)
     if status < 0:
@@ -184,12 +186,16 @@ def _ctc_task(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out
         _legs(th, x, dx, qq, dqq, bias, J)
         for i in range(3):
             out[i] += extra_mass * (bias[i] + J[i, 0] * ddx[0] + J[i, 1] * ddx[1] + J[i, 2] * ddx[2])
+    _finish(out, bias0, lo, hi, integ, w)
     return status
 
 
 # ---------------------------------------------------------------------------
 # controllers
 # ---------------------------------------------------------------------------
+_ZERO3, _NEG3, _POS3 = np.zeros(3), np.full(3, -np.inf), np.full(3, np.inf)
+
+
 class _Base:
     """Shared parts: the nominal model, gains, rate, integrator state."""
 
@@ -198,6 +204,7 @@ class _Base:
         self.gains = np.array(_gains(omega, zeta, ki))
         self.omega, self.zeta = float(omega), float(zeta)
         self.rate = _rate(rate)
+        self._dt = 1.0 / self.rate
         self._th = fast.build_model(params).theta
         self._w = np.zeros(96)
         self.state = np.zeros(3)  # integral of the error (leg or task)
@@ -220,11 +227,18 @@ class _Base:
         """Leg-force limits of the actuators: beyond them the integrator stops (anti-windup)."""
         self.lower[:], self.upper[:] = lower, upper
 
+    def _limits(self):
+        """Bias and limits for the kernel: on the first update after :meth:`start` none, so that
+        the raw output is seen; :meth:`_done` then fixes the bias."""
+        if self._hold is not None:
+            return _ZERO3, _NEG3, _POS3
+        return self.bias, self.lower, self.upper
+
     def _done(self) -> np.ndarray:
         if self._hold is not None:
             self.bias[:] = self._hold - self.out
+            self.out[:] = self._hold
             self._hold = None
-        _finish(self.out, self.bias, self.lower, self.upper, self.state, self._w)
         return self.out
 
 
@@ -239,8 +253,8 @@ class PID(_Base):
         self.mass = np.ascontiguousarray(leg_masses(params) if masses is None else masses, dtype=np.float64)
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
-        _pid(self._th, self.gains, self.mass, r.x, r.dx, r.ddx, m.q, m.dq, self.state, 1.0 / self.rate,
-             self.out, self._w)
+        _pid(self._th, self.gains, self.mass, r.x, r.dx, r.ddx, m.q, m.dq, self.state, self._dt,
+             self.out, self._w, *self._limits())
         return self._done()
 
 
@@ -275,7 +289,7 @@ class ComputedTorque(_ModelBased):
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
         status = _ctc_leg(self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq, self.x,
-                          self.dx, self.state, 1.0 / self.rate, self.out, self._w)
+                          self.dx, self.state, self._dt, self.out, self._w, *self._limits())
         if status < 0:
             self._check(status, m)
         return self._done()
@@ -292,7 +306,7 @@ class ComputedTorqueTask(_ModelBased):
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
         status = _ctc_task(self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq, self.x,
-                           self.dx, self.state, 1.0 / self.rate, self.out, self._w)
+                           self.dx, self.state, self._dt, self.out, self._w, *self._limits())
         if status < 0:
             self._check(status, m)
         return self._done()
@@ -453,6 +467,8 @@ class Sensor:
         self.exact = noise == 0 and resolution == 0 and pressure_noise == 0
         self._last_q: np.ndarray | None = None
         self._dq = np.zeros(3)
+        self._m: Measurement | None = None
+        self._plant = None
 
     @classmethod
     def realistic(cls, seed: int = 0) -> Sensor:
@@ -463,7 +479,10 @@ class Sensor:
         self._last_q = None
 
     def measure(self, plant: Plant, s: np.ndarray, dt: float) -> Measurement:
-        m = plant.measure(s)
+        """The measurement at state ``s`` (one object, refilled at every call)."""
+        if self._plant is not plant:
+            self._plant, self._m = plant, plant.new_measurement()
+        m = plant.measure(s, self._m)
         if self.exact:
             return m
         q = m.q + self.noise * self.rng.standard_normal(3)
@@ -475,10 +494,10 @@ class Sensor:
             a = 1.0 - math.exp(-2 * math.pi * self.cutoff * dt)
             self._dq += a * ((q - self._last_q) / dt - self._dq)
         self._last_q = q
-        m.q, m.dq = q, self._dq.copy()
+        m.q[:], m.dq[:] = q, self._dq
         if m.pa is not None and self.pressure_noise > 0:
             a = plant.actuator
-            m.pa = m.pa + self.pressure_noise * self.rng.standard_normal(3)
-            m.pb = m.pb + self.pressure_noise * self.rng.standard_normal(3)
-            m.f = m.pa * a.area_a - m.pb * a.area_b
+            m.pa += self.pressure_noise * self.rng.standard_normal(3)
+            m.pb += self.pressure_noise * self.rng.standard_normal(3)
+            m.f[:] = m.pa * a.area_a - m.pb * a.area_b
         return m

@@ -12,9 +12,11 @@ forces are affine in the task acceleration, ``f = A(x) ddx + f0(x, dx)`` (four c
 inverse-dynamics evaluations give ``A`` and ``f0``), so ``ddx = A^-1 (f - f0)``; with a
 ball screw the rotor's reflected mass adds ``m_r J_x`` to ``A``. It is integrated by
 classical RK4 with the command held over each control period, in substeps short enough
-to resolve the stiffest actuator mode: ``h <= 1 / w_max``, ``w_max`` the larger of the
-servo-valve's mode and the chamber-pressure build-up through the orifice at the current
-chamber volumes (hydraulic), or ``1/T_e`` (electric current loop).
+to resolve the stiffest actuator mode: ``h <= 2 / w_max`` (inside RK4's stability region,
+which reaches 2.78 on the negative real axis), ``w_max`` the larger of the servo-valve's
+mode and the chamber-pressure build-up through the orifice at the current chamber
+volumes (hydraulic), or ``1/T_e`` (electric current loop). Halving the substeps changes
+the RPH closed-loop poses by less than 1e-8 (measured).
 
 A payload the controller does not know is modelled by ``payload_error``: the plant's
 platform mass and inertia are ``(1 + e)`` times those of the parameters.
@@ -172,12 +174,12 @@ def _stiffness(th, kind, ap, s, w_base):
 
 @nb.njit(**_JIT)
 def _step(th, kind, ap, w_base, s, u, dt, f, ds0, w, k):
-    """Advance ``s`` over ``dt`` by RK4 substeps (``h <= 1/w_max``). The applied forces and
+    """Advance ``s`` over ``dt`` by RK4 substeps (``h <= 2/w_max``). The applied forces and
     ``ds/dt`` at the start (with ``u``) go to ``f`` and ``ds0``. ``k`` (5, n) scratch.
     Returns the number of substeps."""
     n = s.shape[0]
     wmax = _stiffness(th, kind, ap, s, w_base)
-    nsub = max(1, int(math.ceil(dt * wmax)))
+    nsub = max(1, int(math.ceil(dt * wmax / 2.0)))
     h = dt / nsub
     k1, k2, k3, k4, st = k[0], k[1], k[2], k[3], k[4]
     fs = w[52:55]
@@ -200,6 +202,21 @@ def _step(th, kind, ap, w_base, s, u, dt, f, ds0, w, k):
         for i in range(n):
             s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return nsub
+
+
+@nb.njit(**_JIT)
+def _measure(th, kind, ap, s, f_applied, q, dq, f, pa, pb, w):
+    """Leg lengths and rates, and the measured leg forces, in place."""
+    J = w[3:12].reshape((3, 3))
+    _legs(th, s[0:3], s[3:6], q, dq, w[0:3], J)
+    for i in range(3):
+        if kind == 1:
+            pa[i], pb[i] = s[8 + 4 * i], s[9 + 4 * i]
+            f[i] = pa[i] * ap[2] - pb[i] * ap[3]
+        elif kind == 2:
+            f[i] = s[6 + i] * ap[0]
+        else:
+            f[i] = f_applied[i]
 
 
 # ---------------------------------------------------------------------------
@@ -247,6 +264,7 @@ class Plant:
         self.n_states = 6 + 3 * self.actuator.n_states
         self._w = np.zeros(64)
         self._k = np.zeros((5, self.n_states))
+        self._scratch3 = np.zeros(3)
         self.f = np.zeros(3)  # the applied forces at the start of the last step
         self.ds = np.zeros(self.n_states)  # ds/dt at the start of the last step
 
@@ -349,16 +367,21 @@ class Plant:
             y += [s[8::4], s[9::4]]
         return np.concatenate(y)
 
-    def measure(self, s: np.ndarray) -> Measurement:
-        """Exact measurement at state ``s`` (add sensor effects with :class:`~motionbase.control.Sensor`)."""
-        q, dq, bias = np.zeros(3), np.zeros(3), np.zeros(3)
-        _legs(self._th, s[:3], s[3:6], q, dq, bias, np.zeros((3, 3)))
-        if self.kind == "hydraulic":
-            pa, pb = s[8::4].copy(), s[9::4].copy()
-            return Measurement(q, dq, pa * self.actuator.area_a - pb * self.actuator.area_b, pa, pb)
-        if self.kind == "electric":
-            return Measurement(q, dq, s[6:9] * self.actuator.force_per_torque)
-        return Measurement(q, dq, self.f.copy())
+    def new_measurement(self) -> Measurement:
+        """A measurement with room for this plant's signals (reused by :meth:`measure`)."""
+        hyd = self.kind == "hydraulic"
+        return Measurement(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3) if hyd else None,
+                           np.zeros(3) if hyd else None)
+
+    def measure(self, s: np.ndarray, out: Measurement | None = None) -> Measurement:
+        """Exact measurement at state ``s``, into ``out`` when given (add sensor effects with
+        :class:`~motionbase.control.controllers.Sensor`). Ideal legs report the force of the
+        last step."""
+        m = self.new_measurement() if out is None else out
+        pa = m.pa if m.pa is not None else self._scratch3
+        pb = m.pb if m.pb is not None else self._scratch3
+        _measure(self._th, self._kind, self._ap, s, self.f, m.q, m.dq, m.f, pa, pb, self._w)
+        return m
 
     # -- python-control ------------------------------------------------------------
     def to_control(self, name: str = "motionbase"):

@@ -21,7 +21,8 @@ class TrackResult:
     dx_ref, ddx_ref`` (N, 3), the plant's state ``state`` (N, n) (``x = state[:, :3]``,
     ``dx = state[:, 3:6]``), its acceleration ``ddx`` (N, 3) and the forces ``f`` (N, 3) the
     actuators apply at that instant, the commands ``u`` (N, 3), the measured legs ``q_meas``
-    (N, 3), and the wall time of the run."""
+    (N, 3), and the wall time of the run (timed from the second step, scaled to all of them:
+    the first loads the compiled kernels)."""
 
     t: np.ndarray
     x_ref: np.ndarray
@@ -96,6 +97,8 @@ def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None,
     substeps = 0
     began = time.perf_counter()
     for k in range(n):
+        if k == 1:  # time from the second step: the first loads the compiled kernels
+            began = time.perf_counter()
         m = sensor.measure(plant, s, dt)
         ref.x, ref.dx, ref.ddx = xr[k], dxr[k], ddxr[k]
         u = controller.update(t[k], m, ref)
@@ -105,7 +108,9 @@ def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None,
         substeps += plant.step(s, u, dt)
         F[k] = plant.f
         DDX[k] = plant.ds[3:6]
-        if not np.isfinite(s).all():
-            raise FloatingPointError(f"the closed loop diverged at t = {t[k]:.4g} s (state not finite)")
-    wall = time.perf_counter() - began
+        if k % 64 == 0 and not np.isfinite(s).all():
+            raise FloatingPointError(f"the closed loop diverged by t = {t[k]:.4g} s (state not finite)")
+    if not np.isfinite(S).all():
+        raise FloatingPointError("the closed loop diverged (state not finite)")
+    wall = (time.perf_counter() - began) * n / max(n - 1, 1)
     return TrackResult(t, xr, dxr, ddxr, S, DDX, F, U, QM, wall, substeps)

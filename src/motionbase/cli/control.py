@@ -1,0 +1,120 @@
+"""``motionbase track``: close the loop on the plant along a motion."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ._common import UsageError, check_folder, motion_args, motion_name, params_of, positive, trajectory_of
+
+
+def cmd_track(args: argparse.Namespace) -> None:
+    from ..control import Plant
+    from ..control.controllers import Sensor, make_controller
+    from ..control.linear import bandwidth
+    from ..control.report import track_columns, write_track_report
+    from ..control.simulate import track
+    from ..tables import write_table
+
+    if not args.output.endswith((".csv", ".json")):
+        raise UsageError(f"{args.output}: the output is a table; name the file *.csv or *.json")
+    report = check_folder(args.report, "--report") if args.report else None
+    positive(args, rate=args.rate, bandwidth_hz=args.bandwidth_hz, zeta=args.zeta, force_gain=args.force_gain)
+    if not (math.isfinite(args.settle) and args.settle >= 0):
+        raise UsageError(f"--settle must be >= 0, got {args.settle:g}")
+    if not (math.isfinite(args.payload_error) and args.payload_error > -1):
+        raise UsageError(f"--payload-error must be a number > -1, got {args.payload_error:g}")
+    params = params_of(args)
+    plant = Plant(params, args.actuator, payload_error=args.payload_error)
+    traj = trajectory_of(args, params)
+    controller = make_controller(
+        args.controller,
+        params,
+        plant,
+        omega=2 * math.pi * args.bandwidth_hz,
+        zeta=args.zeta,
+        rate=args.rate,
+        force_gain=args.force_gain,
+    )
+    sensor = Sensor.realistic(seed=args.seed) if args.noise else Sensor()
+    res = track(plant, controller, traj, sensor=sensor, settle=args.settle)
+    write_table(args.output, track_columns(plant, res))
+    err = abs(res.error).max(axis=0)
+    print(
+        f"{args.controller} on {plant.kind} legs (payload error {args.payload_error:+g}) along "
+        f"{motion_name(args)}: max error heave {1e3 * err[0]:.4g} mm, roll {math.degrees(err[1]):.4g} deg, "
+        f"pitch {math.degrees(err[2]):.4g} deg; {res.t.size} steps at {args.rate:g} Hz in {res.wall_s:.2f} s "
+        f"({(res.t[-1] - res.t[0]) / res.wall_s:.0f}x real time); wrote {args.output}"
+    )
+    if report is not None:
+        bode = bandwidth(
+            plant,
+            make_controller(
+                args.controller,
+                params,
+                plant,
+                omega=2 * math.pi * args.bandwidth_hz,
+                zeta=args.zeta,
+                rate=args.rate,
+                force_gain=args.force_gain,
+            ),
+        )
+        metrics, files = write_track_report(
+            plant, res, report, bode, title=f"{args.controller}, {plant.kind} legs, {motion_name(args)}"
+        )
+        bw = ", ".join(
+            f"{k} {'> Nyquist' if v is None else f'{v:.3g} Hz'}" for k, v in bode["bandwidth_hz"].items()
+        )
+        print(
+            f"closed loop {'stable' if bode['stable'] else 'UNSTABLE'}, -3 dB bandwidth: {bw}; "
+            f"wrote {len(files)} files to {report}"
+        )
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from ..control.actuators import ACTUATORS
+    from ..control.controllers import CONTROLLERS
+
+    p = sub.add_parser(
+        "track", help="closed-loop tracking of a motion: plant with real actuators + a controller"
+    )
+    motion_args(p)
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default="ctc",
+        help="pid: per-leg PID with kinematic feed-forward; ctc: computed torque in leg space; "
+        "ctc-task: computed torque in task space (default ctc)",
+    )
+    p.add_argument(
+        "--actuator",
+        choices=ACTUATORS,
+        help="ideal force sources, hydraulic (servo-valve + cylinder, with the force loop) or "
+        "electric (ball screw); default: the parameter file's actuator.model, else ideal",
+    )
+    p.add_argument(
+        "--payload-error",
+        type=float,
+        default=0.0,
+        metavar="E",
+        help="the plant's platform mass and inertia are (1 + E) times the controller's (default 0)",
+    )
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate in Hz (default 1000)")
+    p.add_argument(
+        "--bandwidth-hz",
+        type=float,
+        default=4.0,
+        help="natural frequency of the feedback (Kp = w^2, Kd = 2 zeta w), Hz (default 4)",
+    )
+    p.add_argument("--zeta", type=float, default=1.0, help="damping of the feedback (default 1)")
+    p.add_argument("--force-gain", type=float, default=1.0, help="hydraulic force-loop gain (default 1)")
+    p.add_argument("--settle", type=float, default=0.5, help="seconds at the first pose before the motion")
+    p.add_argument(
+        "--noise",
+        action="store_true",
+        help="10 um noise and 1 um quantisation on the leg lengths, 0.2 bar on the pressures",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--output", required=True, metavar="FILE.csv")
+    p.add_argument("--report", metavar="DIR", help="write metrics.json and the figures into DIR")
+    p.set_defaults(func=cmd_track)

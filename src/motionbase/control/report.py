@@ -1,0 +1,180 @@
+"""What a closed-loop run did: its table, its metrics and its figures."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .plant import Plant
+from .simulate import TrackResult
+
+__all__ = ["track_columns", "track_metrics", "write_track_report"]
+
+_AXES = ("h", "phi", "psi")
+
+
+def track_columns(plant: Plant, res: TrackResult) -> dict[str, np.ndarray]:
+    """``t``, the reference, the actual motion, leg lengths, applied forces, actuator states and
+    commands, one row per control period."""
+    from ..kinematics import inverse_kinematics
+
+    cols: dict[str, np.ndarray] = {"t": res.t}
+    for j, a in enumerate(_AXES):
+        cols[f"{a}_ref"] = res.x_ref[:, j]
+    for j, a in enumerate(_AXES):
+        cols[a] = res.x[:, j]
+    for j, a in enumerate(_AXES):
+        cols[f"d{a}"] = res.dx[:, j]
+    for j, a in enumerate(_AXES):
+        cols[f"dd{a}"] = res.ddx[:, j]
+    q = inverse_kinematics(plant.true_params, res.x).q
+    for i in range(3):
+        cols[f"q{i + 1}"] = q[:, i]
+    for i in range(3):
+        cols[f"f{i + 1}"] = res.f[:, i]
+    for k, name in enumerate(plant.state_names[6:]):
+        cols[name] = res.state[:, 6 + k]
+    for i in range(3):
+        cols[f"u{i + 1}"] = res.u[:, i]
+    return cols
+
+
+def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> dict:
+    """RMS and max tracking error per axis (m, rad), peak forces, pressures and valve openings,
+    wall time and the real-time factor, and (given :func:`~motionbase.control.linear.bandwidth`'s
+    result) the closed-loop bandwidth per axis."""
+    err = res.error
+    out = {
+        "actuator": plant.kind,
+        "payload_error": plant.payload_error,
+        "samples": int(res.t.size),
+        "duration_s": float(res.t[-1] - res.t[0]),
+        "error": {
+            a: {
+                "rms": float(np.sqrt(np.mean(err[:, j] ** 2))),
+                "max": float(np.abs(err[:, j]).max()),
+                "unit": "m" if j == 0 else "rad",
+            }
+            for j, a in enumerate(("heave", "roll", "pitch"))
+        },
+        "peak_force_N": [float(v) for v in np.abs(res.f).max(axis=0)],
+        "wall_s": res.wall_s,
+        "real_time_factor": float((res.t[-1] - res.t[0]) / res.wall_s),
+        "us_per_control_step": 1e6 * res.wall_s / res.t.size,
+        "plant_substeps_per_step": res.substeps / res.t.size,
+    }
+    if plant.kind == "hydraulic":
+        out["peak_pressure_Pa"] = {
+            "a": float(res.state[:, 8::4].max()),
+            "b": float(res.state[:, 9::4].max()),
+            "min": float(min(res.state[:, 8::4].min(), res.state[:, 9::4].min())),
+        }
+        out["peak_valve_opening"] = [float(v) for v in np.abs(res.state[:, 6::4]).max(axis=0)]
+    if plant.kind == "electric":
+        out["peak_torque_Nm"] = [float(v) for v in np.abs(res.state[:, 6:9]).max(axis=0)]
+    if bode is not None:
+        out["closed_loop"] = {
+            "stable": bool(bode["stable"]),
+            "spectral_radius": bode["spectral_radius"],
+            "bandwidth_hz": bode["bandwidth_hz"],
+            "note": "-3 dB of reference -> pose per axis, linearised at rest at neutral; "
+            "None: above the Nyquist frequency",
+        }
+    return out
+
+
+def write_track_report(
+    plant: Plant, res: TrackResult, folder: str | Path, bode: dict | None = None, title: str = ""
+) -> tuple[dict, list[Path]]:
+    """``metrics.json``, ``tracking.png`` (reference, actual, error per axis), ``actuators.png``
+    (forces, and pressures and valve openings or torques) and ``bode.png`` into ``folder``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..tables import write_text_atomic
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    metrics = track_metrics(plant, res, bode)
+    files: list[Path] = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files.append(path)
+
+    deg = 180 / math.pi
+    fig, axes = plt.subplots(3, 2, figsize=(13, 8.5), sharex=True)
+    for j, (a, unit, s, eu, es) in enumerate(
+        (("heave", "m", 1.0, "mm", 1e3), ("roll", "deg", deg, "deg", deg), ("pitch", "deg", deg, "deg", deg))
+    ):
+        axes[j, 0].plot(res.t, res.x_ref[:, j] * s, color="0.4", lw=1.0, label="reference")
+        axes[j, 0].plot(res.t, res.x[:, j] * s, color="C0", lw=1.0, ls="--", label="actual")
+        axes[j, 0].set_ylabel(f"{a} [{unit}]")
+        axes[j, 1].plot(res.t, res.error[:, j] * es, color="C3", lw=1.0)
+        axes[j, 1].set_ylabel(f"{a} error [{eu}]")
+    axes[0, 0].legend(loc="best", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"{title}: tracking (error = reference - actual)")
+    save(fig, "tracking")
+
+    rows = 2 if plant.kind != "ideal" else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(12, 3.8 * rows), sharex=True, squeeze=False)
+    for i in range(3):
+        axes[0, 0].plot(res.t, res.f[:, i] / 1e3, lw=1.0, label=f"leg {i + 1}")
+    axes[0, 0].set_ylabel("applied leg force [kN]")
+    axes[0, 0].legend(loc="best", fontsize=8)
+    if plant.kind == "hydraulic":
+        ax = axes[1, 0]
+        for i in range(3):
+            ax.plot(res.t, res.state[:, 8 + 4 * i] / 1e5, lw=1.0, color=f"C{i}", label=f"p_a leg {i + 1}")
+            ax.plot(
+                res.t, res.state[:, 9 + 4 * i] / 1e5, lw=1.0, color=f"C{i}", ls="--", label=f"p_b leg {i + 1}"
+            )
+        ax.set_ylabel("chamber pressure [bar]")
+        ax2 = ax.twinx()
+        for i in range(3):
+            ax2.plot(res.t, res.state[:, 6 + 4 * i], lw=0.8, color=f"C{i}", alpha=0.4)
+        ax2.set_ylabel("valve opening (thin, -1..1)")
+        ax.legend(loc="best", fontsize=7, ncol=3)
+    elif plant.kind == "electric":
+        for i in range(3):
+            axes[1, 0].plot(res.t, res.state[:, 6 + i], lw=1.0, label=f"leg {i + 1}")
+        axes[1, 0].set_ylabel("motor torque [N m]")
+        axes[1, 0].legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(f"{title}: actuators")
+    save(fig, "actuators")
+
+    if bode is not None:
+        fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+        for j, axis in enumerate(("heave", "roll", "pitch")):
+            axes[0].semilogx(
+                bode["frequencies_hz"], 20 * np.log10(bode["gain"][axis]), color=f"C{j}", label=axis
+            )
+            axes[1].semilogx(bode["frequencies_hz"], bode["phase_deg"][axis], color=f"C{j}")
+            bw = bode["bandwidth_hz"][axis]
+            if bw is not None:
+                axes[0].axvline(bw, color=f"C{j}", ls=":", lw=1.0)
+        axes[0].axhline(-3.0, color="k", ls="--", lw=0.8, label="-3 dB")
+        axes[0].set_ylabel("gain [dB]")
+        axes[0].legend(loc="best", fontsize=8)
+        axes[1].set_ylabel("phase [deg]")
+        axes[1].set_xlabel("frequency [Hz]")
+        fig.suptitle(
+            f"{title}: closed loop, reference -> pose, linearised at neutral "
+            f"({'stable' if bode['stable'] else 'UNSTABLE'})"
+        )
+        save(fig, "bode")
+    path = folder / "metrics.json"
+    write_text_atomic(path, json.dumps(metrics, indent=2, allow_nan=False) + "\n")
+    files.append(path)
+    return metrics, files
