@@ -50,3 +50,13 @@ def test_design_sweep_script_peaks_match_the_papers_route():
         params = Parameters(base_side=side, platform_com=[0.0, 0.3, 0.0])
         peak = max(np.abs(noc.leg_forces(params, m)).max() for m in motions)  # the paper's route
         assert float(shown) == pytest.approx(peak / 1e3, abs=0.006)
+
+
+def test_identify_payload_script_meets_the_targets():
+    import re
+
+    out = run("identify_payload.py")
+    mass = float(re.search(r"identified [\d.]+ kg \(([-+\d.]+) %\)", out).group(1))
+    com = float(re.search(r"centre of mass error: ([\d.]+) mm", out).group(1))
+    pred = float(re.search(r"identified vs truth: max ([\d.]+) %", out).group(1))
+    assert abs(mass) < 0.5 and com < 5.0 and pred < 1.0  # the targets

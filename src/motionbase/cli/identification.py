@@ -1,0 +1,140 @@
+"""Commands of identification: ``excite`` (design the motion) and ``identify`` (fit the payload)."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+from pathlib import Path
+
+from ._common import UsageError, json_output, params_of, write_json
+
+
+def cmd_excite(args: argparse.Namespace) -> None:
+    from ..identification.excitation import design_excitation
+    from ..tables import write_table
+    from ..workspace import build_workspace
+
+    if not args.output.endswith(".csv"):
+        raise UsageError(f"{args.output}: the output is a trajectory CSV; name the file *.csv")
+    if not Path(args.output).parent.is_dir():
+        raise UsageError(f"{args.output}: folder {Path(args.output).parent} does not exist")
+    params = params_of(args)
+    build_workspace(params)  # a neutral pose outside the workspace is refused first
+    e = design_excitation(
+        params, duration=args.duration, harmonics=args.harmonics, seed=args.seed, rate=args.rate
+    )
+    tr = e.trajectory
+    cols = {"t": tr.t}
+    for j, n in enumerate(("h", "phi", "psi")):
+        cols[n] = tr.x[:, j]
+    for j, n in enumerate(("dh", "dphi", "dpsi")):
+        cols[n] = tr.dx[:, j]
+    for j, n in enumerate(("ddh", "ddphi", "ddpsi")):
+        cols[n] = tr.ddx[:, j]
+    write_table(args.output, cols)
+    top = max(e.limit_share_used.items(), key=lambda kv: kv[1])
+    print(f"condition number of the platform's scaled regressor: {e.condition_number:.4g}")
+    print(
+        f"wrote {args.output}: {tr.t.size} samples over {args.duration:g} s ({args.harmonics} harmonics of "
+        f"{1 / e.period:.3g} Hz, {e.ramp:g} s ramps); largest share of a limit used: {top[0]} "
+        f"{100 * top[1]:.0f} %"
+    )
+
+
+def cmd_identify(args: argparse.Namespace) -> None:
+    from ..identification.data import load_measurements
+    from ..identification.fit import identify
+    from ..tables import write_text_atomic
+
+    if not args.output.endswith(".toml"):
+        raise UsageError(f"{args.output}: the output is a parameter file; name it *.toml")
+    if not Path(args.output).parent.is_dir():
+        raise UsageError(f"{args.output}: folder {Path(args.output).parent} does not exist")
+    report = json_output(args, "report")
+    if not 0 <= args.holdout < 0.9:
+        raise UsageError(f"--holdout must be in [0, 0.9), got {args.holdout:g}")
+    prior = params_of(args)
+    data = load_measurements(args.data, cutoff_hz=args.cutoff)
+    res = identify(prior, data.t, data.x, data.dx, data.ddx, data.f, known=args.known, holdout=args.holdout)
+    header = (
+        f"Identified by motionbase identify from {args.data} ({data.t.size} samples, "
+        f"{datetime.date.today().isoformat()}).\n"
+        f"Identified: {', '.join(res.unknown)}.\n"
+        f"From {args.params or 'the default machine'}: {', '.join(res.from_prior) or 'nothing'}.\n"
+        f"Rates: {data.rates}."
+    )
+    write_text_atomic(args.output, res.params.to_toml(header))
+    p = res.params
+    com = ", ".join(f"{v:.4f}" for v in p.platform_com)
+    rms = ", ".join(f"{v:.3g}" for v in res.residual_rms)
+    print(
+        f"platform: mass {p.platform_mass:.5g} kg, centre of mass [{com}] m; condition number "
+        f"{res.cond:.3g}; residual RMS {rms} N"
+    )
+    if res.heldout:
+        share = 100 * res.heldout["rms_share_of_peak"]
+        print(f"held-out {res.heldout['samples']} samples: RMS {share:.2f} % of the peak force")
+    for note in res.notes:
+        print(f"note: {note}")
+    print(f"wrote {args.output}")
+    if report:
+        rep = res.report()
+        rep["data"] = {"file": args.data, "rates": data.rates}
+        write_json(report, _finite(rep))
+
+
+def _finite(obj):
+    """JSON without NaN or inf (None instead)."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "excite", help="design an exciting motion to identify the payload on (a --trajectory CSV)"
+    )
+    p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
+    p.add_argument("--duration", type=float, default=30.0, help="seconds (default 30)")
+    p.add_argument("--harmonics", type=int, default=5, help="harmonics per axis (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+    p.add_argument("--rate", type=float, default=1000.0, help="samples per second (default 1000)")
+    p.add_argument("--output", required=True, metavar="FILE.csv")
+    p.set_defaults(func=cmd_excite)
+
+    p = sub.add_parser(
+        "identify", help="identify the platform's inertial parameters from measured motion and forces"
+    )
+    p.add_argument(
+        "--data",
+        required=True,
+        metavar="FILE.csv",
+        help="columns t,h,phi,psi,f1,f2,f3 [,dh,dphi,dpsi,ddh,ddphi,ddpsi]",
+    )
+    p.add_argument(
+        "--params", metavar="PRIOR.toml", help="the geometry and the known values (default: the spec's)"
+    )
+    p.add_argument(
+        "--known",
+        choices=("legs", "none"),
+        default="legs",
+        help="legs: the links' values come from --params and the platform is identified (default); "
+        "none: every base parameter is identified, groups split by --params",
+    )
+    p.add_argument(
+        "--cutoff",
+        type=float,
+        default=5.0,
+        help="cut-off of the smoothing spline for missing rates, Hz (default 5)",
+    )
+    p.add_argument(
+        "--holdout", type=float, default=0.2, help="share of the samples kept out to predict (default 0.2)"
+    )
+    p.add_argument("--output", required=True, metavar="IDENTIFIED.toml")
+    p.add_argument("--report", metavar="FILE.json")
+    p.set_defaults(func=cmd_identify)

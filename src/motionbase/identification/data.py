@@ -1,0 +1,68 @@
+"""Measured data for identification: poses and leg forces (CSV), rates from a smoothing spline."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .fit import IdentificationError, rates_from_samples
+
+__all__ = ["MeasuredData", "load_measurements", "DATA_COLUMNS", "RATE_COLUMNS"]
+
+DATA_COLUMNS = ("t", "h", "phi", "psi", "f1", "f2", "f3")
+RATE_COLUMNS = ("dh", "dphi", "dpsi", "ddh", "ddphi", "ddpsi")
+
+
+@dataclass(frozen=True)
+class MeasuredData:
+    """``t`` (N,), pose ``x`` and its rates (N, 3), measured leg forces ``f`` (N, 3); ``rates`` says
+    where the rates came from (the file, or the smoothing spline and its cut-off)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    dx: np.ndarray
+    ddx: np.ndarray
+    f: np.ndarray
+    rates: str
+
+
+def load_measurements(path: str | Path, cutoff_hz: float = 5.0) -> MeasuredData:
+    """Columns ``t, h, phi, psi, f1, f2, f3`` (SI), optionally ``dh ... ddpsi``; without them the
+    rates come from :func:`~motionbase.identification.fit.rates_from_samples` at ``cutoff_hz``.
+    Errors name the file and the row (from 1)."""
+    from ..tables import read_csv_columns
+
+    try:
+        cols = read_csv_columns(path, DATA_COLUMNS)
+    except ValueError as exc:
+        raise IdentificationError(str(exc)) from None
+    t = cols["t"]
+    x = np.stack([cols[c] for c in ("h", "phi", "psi")], -1)
+    f = np.stack([cols[c] for c in ("f1", "f2", "f3")], -1)
+    if t.size < 20:
+        raise IdentificationError(f"{path}: need at least 20 rows to identify anything, got {t.size}")
+    for name, a in (("t", t[:, None]), ("h/phi/psi", x), ("f1/f2/f3", f)):
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            raise IdentificationError(f"{path}: row {int(np.argmax(bad)) + 1}: {name} is NaN or infinite")
+    step = np.diff(t)
+    if np.any(step <= 0):
+        i = int(np.argmax(step <= 0)) + 1
+        raise IdentificationError(
+            f"{path}: row {i + 1}: time {t[i]:.6g} s is not after the previous time {t[i - 1]:.6g} s"
+        )
+    if all(c in cols for c in RATE_COLUMNS):
+        dx = np.stack([cols[c] for c in RATE_COLUMNS[:3]], -1)
+        ddx = np.stack([cols[c] for c in RATE_COLUMNS[3:]], -1)
+        bad = ~(np.isfinite(dx).all(axis=1) & np.isfinite(ddx).all(axis=1))
+        if bad.any():
+            raise IdentificationError(f"{path}: row {int(np.argmax(bad)) + 1}: a rate is NaN or infinite")
+        how = "from the file"
+    else:
+        if not (np.isfinite(cutoff_hz) and cutoff_hz > 0):
+            raise IdentificationError(f"the smoothing cut-off must be > 0 Hz, got {cutoff_hz:g}")
+        dx, ddx = rates_from_samples(t, x, cutoff_hz)
+        how = f"penalised cubic smoothing spline, half amplitude at {cutoff_hz:g} Hz"
+    return MeasuredData(t, x, dx, ddx, f, how)

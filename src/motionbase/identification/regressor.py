@@ -1,0 +1,225 @@
+"""The leg forces are linear in the inertial parameters: ``f = Y(x, dx, ddx) pi``.
+
+``pi`` stacks, per moving body, the ten inertial parameters in Pinocchio's order,
+``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``, with the first moment
+``m c`` and the inertia ``I`` about the body frame's origin, in the body frame: the
+platform (frame ``xyz`` at ``M``), the lower link (cylinder, frame ``Rz(alpha) Ry(beta)``
+at ``a_i``) and the upper link (rod, the same axes at ``A_i``) of each leg. With
+identical legs (the default) the three legs share their link parameters: 30 columns;
+otherwise 70.
+
+Two independent routes build ``Y``:
+
+- :func:`regressor` (the natural orthogonal complement's way, numpy, batched): each
+  body's Newton-Euler wrench about its frame origin is linear in its parameters,
+  ``F = m (a_O - g) + alpha x R h + omega x (omega x R h)``,
+  ``N_O = R I R^T alpha + omega x (R I R^T omega) + R h x (a_O - g)``; the virtual power
+  of the wrenches, ``Q = sum_k G_k^T F_k + Omega_k^T N_k`` (``G_k``, ``Omega_k`` the
+  task-velocity Jacobians of the origin and of the angular velocity), are the task
+  forces, and ``f = J_x^-T Q`` (eq. 34 with ``N`` at the frame origins);
+- :func:`regressor_pinocchio`: ``pin.computeJointTorqueRegressor`` on the opened tree
+  (10 columns per joint) along the closed-chain motion, each column mapped to leg forces
+  the way the forces are, ``f = J_x^-T N_tree^T tau`` (the loop forces drop out;
+  :func:`motionbase.fast.forces_from_tree`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kinematics import _task_jacobian, inverse_kinematics
+from ..params import Parameters
+
+__all__ = [
+    "BODIES",
+    "PARAMETER_NAMES",
+    "parameter_names",
+    "parameters_of",
+    "regressor",
+    "regressor_pinocchio",
+    "N_BODY",
+]
+
+N_BODY = 10
+BODIES = ("platform", "lower", "upper")
+PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+
+def parameter_names(identical_legs: bool = True) -> list[str]:
+    """``platform.m``, ``lower.mx``, ... (with separate legs: ``lower1.m``, ``upper3.Izz``)."""
+    bodies = (
+        ["platform", "lower", "upper"]
+        if identical_legs
+        else (["platform"] + [f"{b}{i}" for i in (1, 2, 3) for b in ("lower", "upper")])
+    )
+    return [f"{b}.{n}" for b in bodies for n in PARAMETER_NAMES]
+
+
+def _ten(mass: float, com: np.ndarray, inertia_com: np.ndarray) -> np.ndarray:
+    """Pinocchio's ten parameters from mass, centre of mass and inertia about it (body frame)."""
+    c = np.asarray(com, float)
+    I = np.asarray(inertia_com, float) + mass * (c @ c * np.eye(3) - np.outer(c, c))  # about the origin
+    return np.array([mass, *(mass * c), I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
+
+
+def parameters_of(params: Parameters, identical_legs: bool = True) -> np.ndarray:
+    """``pi`` of a parameter set (30,) or (70,), the order of :func:`parameter_names`."""
+    plat = _ten(params.platform_mass, params.platform_com, params.platform_inertia)
+    lower = _ten(params.lower_mass, [0.0, 0.0, params.lower_com], params.lower_inertia)
+    upper = _ten(params.upper_mass, [0.0, 0.0, -params.upper_com], params.upper_inertia)
+    if identical_legs:
+        return np.concatenate([plat, lower, upper])
+    return np.concatenate([plat] + [np.concatenate([lower, upper])] * 3)
+
+
+_E = [np.zeros((3, 3)) for _ in range(6)]
+for _k, (_a, _b) in enumerate(((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))):
+    _E[_k][_a, _b] = _E[_k][_b, _a] = 1.0
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` for (N, 3) arrays (what ``np.cross`` does, without its per-call overhead)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
+def _body_columns(R, w, dw, a0, g, G, W) -> np.ndarray:
+    """Task forces ``Q`` (N, 3, 10) of a body for each unit parameter.
+
+    ``R`` (N, 3, 3) body axes, ``w, dw`` (N, 3) angular velocity and acceleration, ``a0``
+    (N, 3) origin acceleration (all world), ``G, W`` (N, 3, 3) task Jacobians of the origin
+    velocity and the angular velocity (columns per task rate; ``None`` for zero)."""
+    n = R.shape[0]
+    F = np.zeros((n, 10, 3))
+    N = np.zeros((n, 10, 3))
+    acc = a0 - g
+    F[:, 0] = acc
+    for k in range(3):
+        hk = R[:, :, k]
+        F[:, 1 + k] = _cross(dw, hk) + _cross(w, _cross(w, hk))
+        N[:, 1 + k] = _cross(hk, acc)
+    Rt = np.swapaxes(R, 1, 2)
+    wb = (Rt @ w[..., None])[..., 0]
+    ab = (Rt @ dw[..., None])[..., 0]
+    for k, E in enumerate(_E):
+        Ew = wb @ E.T
+        Nb = ab @ E.T + _cross(wb, Ew)
+        N[:, 4 + k] = (R @ Nb[..., None])[..., 0]
+    Q = np.zeros((n, 3, 10))
+    if G is not None:
+        Q += np.swapaxes(G, 1, 2) @ np.swapaxes(F, 1, 2)
+    if W is not None:
+        Q += np.swapaxes(W, 1, 2) @ np.swapaxes(N, 1, 2)
+    return Q
+
+
+def _leg_frames(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    z = np.zeros_like(ca)
+    Rz = np.stack([np.stack([ca, -sa, z], -1), np.stack([sa, ca, z], -1), np.stack([z, z, z + 1], -1)], -2)
+    Ry = np.stack([np.stack([cb, z, sb], -1), np.stack([z, z + 1, z], -1), np.stack([-sb, z, cb], -1)], -2)
+    return Rz @ Ry
+
+
+def regressor(
+    params: Parameters,
+    x: np.ndarray,
+    dx: np.ndarray,
+    ddx: np.ndarray,
+    identical_legs: bool = True,
+    platform_only: bool = False,
+) -> np.ndarray:
+    """``Y`` (N, 3, 30) (or (N, 3, 70)) with ``f = Y pi`` (NOC route, module docstring). Only the
+    geometry and gravity of ``params`` are used, never its inertial values. ``platform_only``:
+    the platform's ten columns alone (N, 3, 10)."""
+    x, dx, ddx = (np.atleast_2d(np.asarray(a, float)) for a in (x, dx, ddx))
+    n = x.shape[0]
+    k = inverse_kinematics(params, x, dx, ddx)
+    m = k.platform
+    g = params.gravity_vector
+    phi = x[:, 1]
+    cf, sf = np.cos(phi), np.sin(phi)
+    z = np.zeros(n)
+    # task Jacobians: columns are d/d(dh), d/d(dphi), d/d(dpsi)
+    W_p = np.zeros((n, 3, 3))
+    W_p[:, 0, 1] = 1.0
+    W_p[:, 1, 2], W_p[:, 2, 2] = cf, sf
+    G_p = np.zeros((n, 3, 3))
+    G_p[:, 2, 0] = 1.0
+    cols = [_body_columns(m.R, m.omega, m.domega, m.ddp, g, G_p, W_p)]
+    if platform_only:
+        return np.linalg.solve(np.swapaxes(_task_jacobian(k, phi), 1, 2), cols[0])
+    # each unit task rate gives the legs' joint rates and tip velocity (they are linear in dx)
+    unit = [inverse_kinematics(params, x, np.broadcast_to(np.eye(3)[j], x.shape)) for j in range(3)]
+    legs = []
+    for i in range(3):
+        a, b = k.alpha[:, i], k.beta[:, i]
+        da, db, dda, ddb = k.dalpha[:, i], k.dbeta[:, i], k.ddalpha[:, i], k.ddbeta[:, i]
+        R = _leg_frames(a, b)
+        ua = np.stack([-np.sin(a), np.cos(a), z], -1)
+        Z0 = np.broadcast_to([0.0, 0.0, 1.0], (n, 3))
+        w = da[:, None] * Z0 + db[:, None] * ua
+        dua = da[:, None] * _cross(Z0, ua)
+        dw = dda[:, None] * Z0 + ddb[:, None] * ua + db[:, None] * dua
+        W = np.stack([u.dalpha[:, i, None] * Z0 + u.dbeta[:, i, None] * ua for u in unit], -1)
+        r = k.r[:, i]
+        aA = m.ddp + _cross(m.domega, r) + _cross(m.omega, _cross(m.omega, r))
+        GA = np.stack([u.dq[:, i, None] * u.e[:, i] + u.q[:, i, None] * u.de[:, i] for u in unit], -1)
+        lower = _body_columns(R, w, dw, np.zeros((n, 3)), g, None, W)
+        upper = _body_columns(R, w, dw, aA, g, GA, W)
+        legs.append((lower, upper))
+    if identical_legs:
+        cols += [sum(l for l, _ in legs), sum(u for _, u in legs)]
+    else:
+        for lower, upper in legs:
+            cols += [lower, upper]
+    Q = np.concatenate(cols, axis=-1)  # (N, 3, P) task forces
+    J = _task_jacobian(k, phi)
+    return np.linalg.solve(np.swapaxes(J, 1, 2), Q)
+
+
+def regressor_pinocchio(
+    params: Parameters, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, identical_legs: bool = True
+) -> np.ndarray:
+    """``Y`` (N, 3, 30|70) from ``pin.computeJointTorqueRegressor`` on the opened tree (a
+    per-sample loop; module docstring)."""
+    import pinocchio as pin
+
+    from .. import fast
+    from ..pinocchio_model import MotionBaseModel
+
+    mb = MotionBaseModel(params)
+    model = mb.model
+    data = model.createData()
+    fm = fast.build_model(params)
+    fd = fm.create_data()
+    jid = {
+        name: model.getJointId(name)
+        for name in ["central_pitch"] + [f"leg{i}_{j}" for i in (1, 2, 3) for j in ("beta", "actuator")]
+    }
+    X, DX, DDX = (np.ascontiguousarray(np.atleast_2d(np.asarray(a, float))) for a in (x, dx, ddx))
+    Q, V, A = mb.tree_state(X, DX, DDX)
+    P = 30 if identical_legs else 70
+    out = np.zeros((X.shape[0], 3, P))
+    order = mb._order
+    for s in range(X.shape[0]):
+        Yt = pin.computeJointTorqueRegressor(model, data, Q[s], V[s], A[s])
+
+        def block(name, Yt=Yt):
+            j = jid[name]
+            return Yt[:, 10 * (j - 1) : 10 * j]
+
+        blocks = [block("central_pitch")]
+        if identical_legs:
+            blocks += [
+                sum(block(f"leg{i}_beta") for i in (1, 2, 3)),
+                sum(block(f"leg{i}_actuator") for i in (1, 2, 3)),
+            ]
+        else:
+            for i in (1, 2, 3):
+                blocks += [block(f"leg{i}_beta"), block(f"leg{i}_actuator")]
+        T = np.ascontiguousarray(np.concatenate(blocks, axis=1))
+        for c in range(P):
+            out[s, :, c] = fast.forces_from_tree(fm, fd, X[s], np.ascontiguousarray(T[:, c]), order)
+    return out
