@@ -480,8 +480,8 @@ def motion_margins(model: WorkspaceModel, x: np.ndarray, dx: np.ndarray, ddx: np
     _margins_many(model.theta, model.lim, X, M[:, :_NPOSE], cond, det)
     k = inverse_kinematics(model.params, X, DX)
     M[:, _NPOSE:_NPOSE + 3] = model.lim[_VMAX] - np.abs(k.dq)
-    f = np.empty((n, 3))
-    fast._forces_many(model.theta, X, DX, DDX, f)
+    F, _ = fast.forces_soa(model.fast_model, X, DX, DDX)
+    f = np.ascontiguousarray(F.T)
     f[~(cond < 1e12)] = np.nan
     flo, fhi = model.lim[_FLO], model.lim[_FHI]
     if np.isfinite(flo) or np.isfinite(fhi):
