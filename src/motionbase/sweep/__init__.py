@@ -1,0 +1,1 @@
+"""Design at scale: sweeps over a design space and constrained optimisation, on Dask."""
