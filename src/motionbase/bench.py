@@ -64,6 +64,12 @@ TARGETS = {
     "control_ctc_vs_pid": ("control: RPH, ideal legs, ctc max error >= 10x smaller than pid", 10.0, "min"),
     "control_ctc_vs_pid_payload": ("control: the same with --payload-error 0.3 >= 3x", 3.0, "min"),
     "identify_30s_1khz_s": ("identification: 30 s at 1 kHz (rates from the spline) < 2 s", 2.0, "max"),
+    "sweep_designs_per_s": ("sweep: 4 manoeuvres x 301 samples + excursions + envelope >= 2,000 designs/s",
+                            2000.0, "min"),
+    "batch_forces_samples_per_s": ("batch leg forces >= 8,000,000 samples/s (one core)", 8e6, "min"),
+    "batch_forces_vs_bare_mj_inverse": ("batch leg forces >= 50x a bare mj_inverse call per sample",
+                                        50.0, "min"),
+    "sweep_scaling_2_workers": ("sweep: 2 local workers >= 1.7x one worker", 1.7, "min"),
 }
 
 #: The spec's example limits, used by the workspace section where the parameters give none.
@@ -353,6 +359,91 @@ def _section_identification(params: Parameters, repeats: int, say, add_entry, se
             "failures": [] if err < 5e-3 else [f"identification: the mass is off by {100 * err:.2f} %"]}
 
 
+def _peer_mj_inverse(params: Parameters):
+    """A bare ``mj_inverse`` of the opened tree per sample (no Jacobians, no loop closure)."""
+    import mujoco
+
+    from .mjcf import mjcf_text
+
+    m = mujoco.MjModel.from_xml_string(mjcf_text(params))
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    d = mujoco.MjData(m)
+
+    def run(q, v, a):
+        for i in range(q.shape[0]):
+            d.qpos[:], d.qvel[:], d.qacc[:] = q[i], v[i], a[i]
+            mujoco.mj_inverse(m, d)
+        return None
+
+    return run
+
+
+def _sweep_space(params: Parameters, n_side: int = 40, n_com: int = 25):
+    from .sweep.space import space_from_dict
+
+    given = {k: (np.array(v) if isinstance(v, tuple) else v) for k, v in SPEC_LIMITS.items()
+             if getattr(params, k) is None}
+    base = params.replace(**given)
+    return space_from_dict({"sweep": {"geometry.base_side": {"min": 1.7, "max": 2.4, "count": n_side},
+                                      "platform.com[2]": {"min": 0.0, "max": 0.6, "count": n_com}}}, base)
+
+
+def _section_sweep(params: Parameters, repeats: int, say, add_entry, designs: int) -> dict:
+    """Designs per second of the sweep kernel on one core (the spec's example limits, so every
+    check runs), what bounds it (the motion pass against the excursions), and the agreement
+    of one row with the single-design calls."""
+    from .sweep.kernels import _motion_soa, evaluate
+    from .sweep.table import build_job, evaluate_range
+    from .workspace import build_workspace, excursions
+    from .workspace.envelope import EXCURSION_STEP
+
+    space = _sweep_space(params)
+    job = build_job(space)
+    values = space.values(0, designs)
+    base, slots = space.base_flat, space.slots
+    evaluate(base, slots, values[:2], job.motions, EXCURSION_STEP)  # compile / load
+    say("sweep")
+    times, _ = _time(lambda: evaluate(base, slots, values, job.motions, EXCURSION_STEP), designs, repeats)
+    add_entry(_Entry("sweep_design", "ours", f"one design: {job.motions.shape[1]} samples, every limit, "
+                     "excursions + envelope", times))
+    per_design = float(np.median(times))
+    ws = build_workspace(space.parameters(values[0]))
+    W = np.empty((25, job.motions.shape[1]))
+    lim = ws.lim.copy()
+    t_motion, _ = _time(lambda: _motion_soa(ws.theta, lim, job.motions, W), 1, repeats)
+    t_exc, ex = _time(lambda: excursions(ws), 1, repeats)
+    row = evaluate_range(job, 0, 1).to_pylist()[0]
+    diff = max(abs(row[f"{a}_excursion_{s}"] - ex[a]["excursion"][k]) for a in ("heave", "roll", "pitch")
+               for k, s in enumerate(("min", "max")))
+    return {"values": {"sweep_designs_per_s": 1.0 / per_design,
+                       "sweep_motion_pass_us": float(np.median(t_motion)) * 1e6,
+                       "sweep_excursions_us": float(np.median(t_exc)) * 1e6},
+            "agreement": {"sweep_excursion_max_diff": diff},
+            "failures": [] if diff <= 1e-9 else
+            [f"sweep: excursions differ from the library's by {diff:.3g}"]}
+
+
+def _sweep_scaling(params: Parameters, say) -> dict:
+    """A sweep of 8,000 designs on an in-process cluster of one and of two workers (not pinned),
+    from end to end: tasks, the rows as tables, the Parquet parts."""
+    import tempfile
+
+    from .sweep.engine import cluster, run_sweep
+    from .sweep.table import build_job
+
+    job = build_job(_sweep_space(params, 80, 100))
+    rate = {}
+    for n in (1, 2):
+        say(f"sweep on {n} worker(s)")
+        with tempfile.TemporaryDirectory() as folder, cluster(workers=n) as client:
+            warm = build_job(_sweep_space(params, 4, 5))
+            run_sweep(warm, f"{folder}/warm", client, chunk=1)  # every worker loads the kernels
+            s = run_sweep(job, f"{folder}/r", client, chunk=1000)
+        rate[n] = s.designs_per_s
+    return {"sweep_local_1_worker_designs_per_s": rate[1], "sweep_local_2_workers_designs_per_s": rate[2],
+            "sweep_scaling_2_workers": rate[2] / rate[1]}
+
+
 def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats: int = 7,
                   paper: bool = True, progress: Callable[[str], None] | None = None,
                   grid: int = 101, cue_hours: float = 1.0) -> dict:
@@ -433,6 +524,9 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
         else:
             add("peer_mujoco", "peer", "MuJoCo: mj_inverse + site Jacobians + 12x12 solve",
                 loop(peer_mj, tq, tv, ta))
+            bare = _peer_mj_inverse(params)
+            add("peer_mj_inverse", "peer", "MuJoCo: a bare mj_inverse call per sample (no forces)",
+                lambda: bare(tq, tv, ta))
         F = results["noc_batch"].copy()
         add("fd_accel", "ours", "forward dynamics ddx(x, dx, f), compiled, per sample",
             loop(lambda x, dx, f: fast.task_acceleration(model, data, x, dx, f), X, DX, F))
@@ -446,9 +540,12 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
                     _section_cueing(params, repeats, say, entries.append, cue_hours),
                     _section_control(params, min(repeats, 3), say, entries.append, short=samples < 100),
                     _section_identification(params, repeats, say, entries.append,
-                                            seconds=3.0 if samples < 100 else 30.0)]
+                                            seconds=3.0 if samples < 100 else 30.0),
+                    _section_sweep(params, repeats, say, entries.append,
+                                   designs=100 if samples < 100 else 1000)]
     finally:
         undo()
+    scaling = _sweep_scaling(params, say)
 
     paper_wall = None
     if paper:
@@ -508,6 +605,10 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
         "pinocchio_single_vs_peer": med["pinocchio_single"] / med["peer_pinocchio"],
         "fk_single_us": med["fk_single"],
         "paper_wall_s": paper_wall,
+        "batch_forces_samples_per_s": 1e6 / med["noc_batch"],
+        "batch_forces_vs_bare_mj_inverse": (med["peer_mj_inverse"] / med["noc_batch"]
+                                            if "peer_mj_inverse" in med else None),
+        **scaling,
     }
     for section in sections:
         values.update(section["values"])

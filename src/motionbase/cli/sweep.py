@@ -1,0 +1,257 @@
+"""Commands of design at scale: ``sweep`` (every design of a space) and ``optimize`` (the best one)."""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..trajectory import MANOEUVRES, SPLINES, load_trajectory_csv
+from ._common import UsageError, params_of, refuse_if_too_large
+
+#: Bytes per motion sample a worker holds while evaluating a design (inputs and the
+#: 25 rows of per-sample results, float64).
+_BYTES_PER_SAMPLE = (9 + 25) * 8
+
+
+def _engine_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--space", required=True, metavar="SPACE.toml", help="the design space ([sweep], [sampling])"
+    )
+    p.add_argument(
+        "--params", metavar="BASE.toml", help="everything the space does not sweep (default: the spec's)"
+    )
+    p.add_argument(
+        "--manoeuvres",
+        metavar="LIST",
+        help=f"comma-separated manoeuvres every design flies (default {','.join(MANOEUVRES)} "
+        "unless --trajectory is given)",
+    )
+    p.add_argument("--samples", type=int, default=301, help="samples per manoeuvre (default 301)")
+    p.add_argument(
+        "--trajectory",
+        action="append",
+        default=[],
+        metavar="FILE.csv",
+        help="a motion every design flies too (t,h,phi,psi[,...]; e.g. a cued flight); repeatable",
+    )
+    p.add_argument("--spline", choices=SPLINES, default="quintic", help="rates of --trajectory samples")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster")
+    where.add_argument("--workers", type=int, help="workers of the local cluster (default: one per core)")
+
+
+def _job(args: argparse.Namespace, search: bool):
+    from ..sweep.space import load_space
+    from ..sweep.table import build_job
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise UsageError("--scheduler needs an address, e.g. tcp://127.0.0.1:8786")
+    if args.samples < 2:
+        raise UsageError(f"--samples must be >= 2, got {args.samples}")
+    if args.manoeuvres is None:
+        names = [] if args.trajectory else list(MANOEUVRES)
+    else:
+        names = [n.strip() for n in args.manoeuvres.split(",") if n.strip()]
+        bad = [n for n in names if n not in MANOEUVRES]
+        if bad:
+            raise UsageError(
+                f"--manoeuvres: unknown manoeuvre {bad[0]!r} (choose from {', '.join(MANOEUVRES)})"
+            )
+        if not names and not args.trajectory:
+            raise UsageError("--manoeuvres is empty and no --trajectory is given: a sweep needs a motion")
+    base = params_of(args)
+    space = load_space(args.space, base, search=search)
+    trajectories = [(path, load_trajectory_csv(path, spline=args.spline)) for path in args.trajectory]
+    samples = len(names) * args.samples + sum(len(t) for _, t in trajectories)
+    workers = args.workers or 1
+    refuse_if_too_large(samples, _BYTES_PER_SAMPLE * workers, f"{args.command}: the motions")
+    return build_job(space, names, args.samples, trajectories)
+
+
+def _client(args: argparse.Namespace):
+    from ..sweep.engine import cluster
+
+    return cluster(scheduler=args.scheduler, workers=args.workers, timeout=args.timeout)
+
+
+def _output_folder(path: str) -> Path:
+    out = Path(path)
+    if not out.parent.is_dir():
+        raise UsageError(f"{path}: folder {out.parent} does not exist")
+    return out
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from ..sweep.engine import SweepError, read_results, run_sweep
+
+    out = _output_folder(args.output)
+    if args.chunk is not None and args.chunk < 1:
+        raise UsageError(f"--chunk must be >= 1, got {args.chunk}")
+    if args.plots and Path(args.plots).exists() and not Path(args.plots).is_dir():
+        raise UsageError(f"{args.plots}: --plots must be a folder, and this is a file")
+    job = _job(args, search=False)
+    try:
+        with _client(args) as client:
+            summary = run_sweep(
+                job, out, client, chunk=args.chunk, resume=args.resume, progress=args.progress
+            )
+        table = read_results(out)
+    except SweepError as exc:
+        raise UsageError(str(exc)) from None
+    space = job.space
+    rate = f"{summary.designs_per_s:,.0f} designs/s" if summary.computed else "nothing left to compute"
+    print(
+        f"swept {summary.designs} designs ({len(space.keys)} keys; {len(job.motion_names)} motions, "
+        f"{job.motions.shape[1]} samples per design) on {summary.workers} workers in "
+        f"{summary.seconds:.2f} s: {rate}"
+    )
+    if summary.skipped:
+        print(f"resumed: {summary.skipped} designs were already done, {summary.computed} computed now")
+    _print_findings(table, space.keys)
+    print(f"wrote {out} ({summary.chunks} parts)")
+    if args.plots:
+        from ..sweep.plots import write_plots
+
+        for path in write_plots(table, list(space.keys), args.plots):
+            print(f"wrote {path}")
+
+
+def _print_findings(table, keys) -> None:
+    feasible = np.asarray(table["feasible"].to_numpy(zero_copy_only=False), dtype=bool)
+    n = table.num_rows
+    binding = collections.Counter(v for v in table["binding"].to_pylist() if v)
+    top = ", ".join(f"{name} ({count})" for name, count in binding.most_common(3))
+    print(
+        f"feasible: {int(feasible.sum())} of {n} ({100 * feasible.mean():.1f} %); binding most often: {top}"
+    )
+    force = np.asarray(table["peak_force_N"].to_numpy(zero_copy_only=False), dtype=float)
+    ok = feasible & np.isfinite(force)
+    if ok.any():
+        i = int(np.flatnonzero(ok)[np.argmin(force[ok])])
+        row = {k: table[k][i].as_py() for k in keys}
+        at = ", ".join(f"{k} = {v:.6g}" for k, v in row.items())
+        print(
+            f"smallest peak force of a feasible design: {force[i] / 1e3:.3f} kN "
+            f"(design {table['design'][i].as_py()}: {at})"
+        )
+
+
+def cmd_optimize(args: argparse.Namespace) -> int:
+    from ..sweep.engine import SweepError
+    from ..sweep.optimize import objective_column, optimize, parse_requirement
+    from ..tables import write_text_atomic
+
+    if not args.output.endswith(".toml"):
+        raise UsageError(f"{args.output}: the best design is a parameter file; name it *.toml")
+    _output_folder(args.output)
+    history = args.history or str(Path(args.output).with_suffix("")) + "_trials.parquet"
+    if not history.endswith((".parquet", ".csv")):
+        raise UsageError(f"{history}: the trial history is a table; name it *.parquet or *.csv")
+    _output_folder(history)
+    if args.trials < 1:
+        raise UsageError(f"--trials must be >= 1, got {args.trials}")
+    job = _job(args, search=True)
+    try:
+        objective_column(args.objective, job.space)
+        reqs = [parse_requirement(r, job.space) for r in args.require]
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        with _client(args) as client:
+            res = optimize(
+                job, args.objective, reqs, client, trials=args.trials, seed=args.seed, maximize=args.maximize
+            )
+    except SweepError as exc:
+        raise UsageError(str(exc)) from None
+    _write_history(res.history, history)
+    met = int(np.asarray(res.history["meets_requirements"].to_numpy(zero_copy_only=False)).sum())
+    needs = "; ".join(r.text for r in reqs) or "none"
+    print(
+        f"{res.trials} trials in {res.seconds:.2f} s ({res.trials / max(res.seconds, 1e-9):.0f} trials/s); "
+        f"{met} meet the requirements ({needs})"
+    )
+    print(f"wrote {history}")
+    if res.best_parameters is None:
+        print(f"no trial met the requirements; {args.output} is not written")
+        return 1
+    values = ", ".join(f"{k} = {v:.6g}" for k, v in res.best_values.items())
+    print(
+        f"best: trial {res.best_trial}, {res.objective} = {res.best_value:.6g} ({res.direction}d) at {values}"
+    )
+    header = (
+        f"The best design found by motionbase optimize over {args.space} ({res.trials} trials):\n"
+        f"{res.direction} {res.objective} = {res.best_value:.9g} at {values}.\n"
+        f"Requirements: {needs}. Motions: {', '.join(job.motion_names)}."
+    )
+    write_text_atomic(args.output, res.best_parameters.to_toml(header))
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _write_history(table, path: str) -> None:
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    tmp = Path(path).with_name(f".{Path(path).name}.tmp")
+    try:
+        if path.endswith(".csv"):
+            pacsv.write_csv(table, tmp)
+        else:
+            pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sweep", help="evaluate every design of a space (forces, speeds, excursions, limits) into Parquet"
+    )
+    _engine_args(p)
+    p.add_argument(
+        "--output", required=True, metavar="RESULTS.parquet", help="the dataset (a folder of parts)"
+    )
+    p.add_argument("--resume", action="store_true", help="finish an interrupted sweep into the same --output")
+    p.add_argument("--chunk", type=int, help="designs per task (default: about 8 tasks per worker, <= 2000)")
+    p.add_argument("--plots", metavar="DIR", help="Pareto front and heatmaps (PNG) into this folder")
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar with designs/s on stderr (default: when stderr is a terminal)",
+    )
+    p.add_argument("--timeout", type=float, default=10.0, help="seconds to reach --scheduler (default 10)")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser(
+        "optimize", help="the design of a space that minimises an objective under requirements"
+    )
+    _engine_args(p)
+    p.add_argument(
+        "--objective",
+        required=True,
+        help="a result column to minimise: peak_force, peak_speed, peak_power, roll_excursion, ...",
+    )
+    p.add_argument("--maximize", action="store_true", help="maximise the objective instead")
+    p.add_argument(
+        "--require",
+        action="append",
+        default=[],
+        metavar="'COLUMN >= VALUE'",
+        help="a requirement, e.g. 'roll_excursion >= 0.35' or feasible; repeatable",
+    )
+    p.add_argument("--trials", type=int, default=200, help="designs to evaluate (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampler (default 0)")
+    p.add_argument("--output", required=True, metavar="BEST.toml", help="the best design's parameter file")
+    p.add_argument(
+        "--history", metavar="TRIALS.parquet", help="every trial's row (default BEST_trials.parquet)"
+    )
+    p.add_argument("--timeout", type=float, default=10.0, help="seconds to reach --scheduler (default 10)")
+    p.set_defaults(func=cmd_optimize)
