@@ -7,12 +7,14 @@ import io
 import json
 import os
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_table", "format_table", "write_text_atomic", "read_csv_columns", "read_text"]
+__all__ = ["write_table", "format_table", "write_text_atomic", "atomic_output", "read_csv_columns",
+           "read_text"]
 
 
 def _umask() -> int:
@@ -21,18 +23,34 @@ def _umask() -> int:
     return mask
 
 
-def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
+@contextmanager
+def atomic_output(path: str | Path) -> Iterator[Path]:
+    """A hidden temporary file beside ``path`` to write; renamed to ``path`` when the block
+    ends, removed if it fails, so ``path`` is never half-written. Errors name ``path``, the
+    user's file, never the temporary one."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as exc:
+        raise OSError(f"{path}: cannot write here ({exc.strerror or exc})") from None
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets the usual mode
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OSError(f"{path}: cannot write ({exc.strerror or exc})") from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8", newline="")
 
 
 def _table_text(columns: Mapping[str, np.ndarray], fmt: str) -> str:
@@ -93,6 +111,11 @@ def read_csv_columns(path: str | Path, required: Sequence[str] = ()) -> dict[str
     missing = [c for c in required if c not in header]
     if missing:
         raise ValueError(f"{path}: missing column(s) {', '.join(missing)} (header: {','.join(header)})")
+    if len(rows) == 1:
+        raise ValueError(f"{path}: no data rows after the header")
+    duplicated = sorted({c for c in header if header.count(c) > 1})
+    if duplicated:
+        raise ValueError(f"{path}: column {duplicated[0]!r} appears more than once in the header")
     values = np.empty((len(rows) - 1, len(header)))
     for i, row in enumerate(rows[1:], start=1):
         if len(row) != len(header):

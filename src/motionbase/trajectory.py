@@ -103,7 +103,8 @@ class Trajectory:
         if np.any(step <= 0):
             i = int(np.argmax(step <= 0)) + 1
             raise TrajectoryError(
-                f"row {i + 1}: time {t[i]!r} is not after the previous time {t[i - 1]!r}"
+                f"row {i + 1}: time {float(t[i]):.10g} s is not after the previous time "
+                f"{float(t[i - 1]):.10g} s"
             )
         if (dx is None or ddx is None):
             dx_s, ddx_s = _spline_rates(t, x, spline, smoothing)

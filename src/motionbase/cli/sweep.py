@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import os
 from pathlib import Path
 
 import numpy as np
@@ -198,16 +197,13 @@ def _write_history(table, path: str) -> None:
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
-    tmp = Path(path).with_name(f".{Path(path).name}.tmp")
-    try:
+    from ..tables import atomic_output
+
+    with atomic_output(path) as tmp:
         if path.endswith(".csv"):
             pacsv.write_csv(table, tmp)
         else:
             pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def register(sub: argparse._SubParsersAction) -> None:

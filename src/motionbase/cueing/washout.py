@@ -51,7 +51,7 @@ import numba as nb
 import numpy as np
 
 from ..fast import _JIT
-from ..params import Parameters
+from ..params import Parameters, _show
 from .limiter import WorkspaceLimiter, _limit, build_limiter
 
 __all__ = ["CueingSettings", "CueingError", "MotionCueing", "CueResult", "cue_flight", "load_settings",
@@ -434,7 +434,7 @@ class MotionCueing:
             ok = False
         if not ok:
             raise CueingError(f"step needs f and omega as float arrays of shape (3,) and dt > 0, got "
-                              f"{np.shape(f)}, {np.shape(omega)}, {dt!r}")
+                              f"{np.shape(f)}, {np.shape(omega)}, {_show(dt)}")
         self.radius = _step(self._cp, self._xn, self.limiter.lp, self.limiter.powers, self._state, f, omega,
                             float(dt), self._u, self._work, self._cmd, self._out)
         return self.x, self.dx, self.ddx

@@ -155,9 +155,10 @@ def _read_manifest(folder: Path) -> dict | None:
 
 
 def _write_atomic(path: Path, write: Callable[[Path], None]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
+    from ..tables import atomic_output
+
+    with atomic_output(path) as tmp:
+        write(tmp)
 
 
 def _part(folder: Path, index: int) -> Path:
