@@ -630,9 +630,10 @@ def leg_forces(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, ddx: np.
     """Leg forces ``f`` (3,) at one sample, eq. (34) body by body; result in ``data.f``.
 
     ``x, dx, ddx``: float64 arrays (3,) of ``(h, phi, psi)`` and rates. Nothing is
-    allocated; shapes are the caller's promise (use :func:`leg_forces_batch` for
     allocated; the arrays' shapes are checked (a few tenths of a microsecond; use
-    :func:`leg_forces_batch` for lists and batches). Also leaves the task Jacobian ``dq/dx`` in ``data.J``.
+    :func:`leg_forces_batch` for lists and batches). Also leaves the task Jacobian ``dq/dx``
+    in ``data.J``. The compiled kernel releases the GIL: threads with a ``Data`` each run
+    in parallel.
     """
     if not _three(x, dx, ddx):
         raise _shape_error(x=x, dx=dx, ddx=ddx)

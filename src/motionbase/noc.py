@@ -16,6 +16,8 @@ independent coordinates. This module does not import Pinocchio.
 
 from __future__ import annotations
 
+import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -140,6 +142,7 @@ def natural_orthogonal_complement(params: Parameters, k: LegKinematics) -> Natur
 
     # platform: t_MP = W ds, ds = S1 dq + S2 dbeta
     H = np.swapaxes(k.r, 1, 2)
+    _warn_near_trace_zero(H, k.platform)
     dH = np.swapaxes(np.cross(k.platform.omega[:, None, :], k.r), 1, 2)
     Ti = _t_inverse(H)
     tr_dH = np.trace(dH, axis1=1, axis2=2)
@@ -170,6 +173,37 @@ def natural_orthogonal_complement(params: Parameters, k: LegKinematics) -> Natur
     N = N1 + N2 @ pj.J
     dN = dN1 + dN2 @ pj.J + N2 @ pj.dJ
     return NaturalComplement(N, dN, N1, N2, pj.J, pj.dJ)
+
+
+class NOCAccuracyWarning(UserWarning):
+    """The paper's route loses digits near ``tr H = 0`` (eq. 23; ``docs/errata.md``)."""
+
+
+#: ``cond(T)`` above which :func:`natural_orthogonal_complement` warns (5 with the platform
+#: level; at 1e3 about two and a half digits of the level pose's accuracy are gone).
+TRACE_WARNING_COND = 1e3
+
+
+def _warn_near_trace_zero(H: np.ndarray, platform) -> None:
+    """Warn, naming the worst pose, where ``T = (tr H 1 - H)/2`` of eq. (23) is ill-conditioned."""
+    tr = np.trace(H, axis1=1, axis2=2)
+    T = 0.5 * (tr[:, None, None] * np.eye(3) - H)
+    cond = np.linalg.cond(T)
+    bad = cond > TRACE_WARNING_COND
+    if not bad.any():
+        return
+    i = int(np.argmax(cond))
+    R = platform.R[i]
+    h, phi, psi = platform.p[i, 2], math.atan2(-R[1, 2], R[2, 2]), math.asin(max(-1.0, min(1.0, R[0, 2])))
+    digits = math.log10(cond[i] / 5.0)
+    warnings.warn(
+        f"the paper's NOC route (eq. 23 divides by tr H) loses about {digits:.0f} digits near tr H = 0: "
+        f"{int(bad.sum())} sample(s) with cond(T) > {TRACE_WARNING_COND:g}, the worst at sample {i} "
+        f"(h = {h:.4f} m, phi = {math.degrees(phi):.2f} deg, psi = {math.degrees(psi):.2f} deg; "
+        f"tr H = {tr[i]:.3g}, cond(T) = {cond[i]:.3g}); motionbase.fast.leg_forces has no such loss",
+        NOCAccuracyWarning,
+        stacklevel=4,
+    )
 
 
 def _leg_frames(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -242,11 +276,25 @@ def leg_forces(params: Parameters, x: np.ndarray | Trajectory, dx: np.ndarray | 
     """
     if isinstance(x, Trajectory):
         x, dx, ddx = x.x, x.dx, x.ddx
+    x = np.asarray(x, float)
+    if x.ndim == 2 and x.shape[0] > _BLOCK:  # blocks: the intermediates (~14 kB a sample) stay small
+        n = x.shape[0]
+        dx = np.zeros_like(x) if dx is None else np.broadcast_to(np.asarray(dx, float), x.shape)
+        ddx = np.zeros_like(x) if ddx is None else np.broadcast_to(np.asarray(ddx, float), x.shape)
+        out = np.empty((n, 3))
+        for a in range(0, n, _BLOCK):
+            b = min(n, a + _BLOCK)
+            out[a:b] = leg_forces(params, x[a:b], dx[a:b], ddx[a:b])
+        return out
     k, single = _kinematics(params, x, dx, ddx)
     nc = natural_orthogonal_complement(params, k)
     masses, inertia = body_inertias(params, k)
     f = generalized_forces(masses, inertia, nc.N, nc.dN, k.dq, k.ddq, params.gravity_vector)
     return f[0] if single else f
+
+
+#: Samples per block of :func:`leg_forces` (its arrays of a block take about 60 MB).
+_BLOCK = 4096
 
 
 @dataclass(frozen=True)

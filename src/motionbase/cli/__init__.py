@@ -35,7 +35,23 @@ def build_parser() -> Parser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit status."""
+    """Entry point of the console script; returns the exit status.
+
+    The library's own warnings (e.g. :class:`~motionbase.noc.NOCAccuracyWarning`) are printed
+    as ``motionbase: warning: ...`` lines; other libraries' warnings are not the user's
+    business and are dropped."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        status = _run(argv)
+    for w in caught:
+        if w.category.__module__.startswith("motionbase"):
+            print(f"motionbase: warning: {_one_line(w.message)}", file=sys.stderr)
+    return status
+
+
+def _run(argv: Sequence[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
         status = args.func(args)  # None for success, or an exit status (1: "found problems")

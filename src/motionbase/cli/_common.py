@@ -86,7 +86,8 @@ def trajectory_of(args: argparse.Namespace, params: Parameters, check: bool = Tr
     (``check=False`` leaves that to the caller, e.g. ``motionbase check``).
 
     A manoeuvre whose samples would need more memory than is available (the command's
-    ``bytes_per_sample``, measured) is refused before anything is allocated."""
+    ``bytes_per_sample``, measured with ``/usr/bin/time -v`` on 10^6 samples) is refused
+    before anything is allocated."""
     if getattr(args, "trajectory", None):
         traj = load_trajectory_csv(args.trajectory, spline=args.spline)
         if check:
