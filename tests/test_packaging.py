@@ -1,0 +1,104 @@
+"""The package as a user gets it: ``python -m build`` makes a wheel and an sdist; the wheel,
+installed with its dependencies into a fresh virtual environment (not editable, no source
+tree on the path, run from an empty folder), runs the command line."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import tarfile
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import motionbase
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_one_version_in_one_place():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert "version" not in project and "version" in project["dynamic"]
+    hits = [p for p in (ROOT / "src").rglob("*.py") if re.search(r"__version__\s*=", p.read_text())]
+    assert hits == [ROOT / "src" / "motionbase" / "__init__.py"]
+    assert re.fullmatch(r"\d+\.\d+\.\d+", motionbase.__version__)
+
+
+@pytest.fixture(scope="module")
+def dist(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dist")
+    res = subprocess.run(
+        [sys.executable, "-m", "build", "--outdir", str(out), str(ROOT)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    return out
+
+
+def test_build_gives_a_wheel_and_an_sdist_with_the_data(dist):
+    v = motionbase.__version__
+    wheel, sdist = dist / f"motionbase-{v}-py3-none-any.whl", dist / f"motionbase-{v}.tar.gz"
+    assert wheel.exists() and sdist.exists()
+    names = zipfile.ZipFile(wheel).namelist()
+    for need in (
+        "motionbase/data/flights/c172_takeoff_climb_turn.xml",
+        "motionbase/sweep/engine.py",
+        "motionbase/cli/__main__.py",
+        "motionbase/__main__.py",
+    ):
+        assert need in names, need
+    assert not [n for n in names if n.startswith(("tests/", "docs/"))]
+    meta = zipfile.ZipFile(wheel).read(f"motionbase-{v}.dist-info/METADATA").decode()
+    for dep in ("dask[distributed]", "pyarrow", "optuna", "numba", "pin", "jsbsim", "control"):
+        assert re.search(rf"^Requires-Dist: {re.escape(dep)}(?![\w-])", meta, re.M), dep
+    with tarfile.open(sdist) as tar:
+        members = tar.getnames()
+    assert f"motionbase-{v}/pyproject.toml" in members and f"motionbase-{v}/tests/test_cli.py" in members
+
+
+def test_the_wheel_in_a_fresh_environment_runs_the_cli(dist, tmp_path):
+    v = motionbase.__version__
+    env_dir = tmp_path / "fresh"
+    subprocess.run([sys.executable, "-m", "venv", str(env_dir)], check=True, timeout=300)
+    py, cli = env_dir / "bin" / "python", env_dir / "bin" / "motionbase"
+    res = subprocess.run(
+        [str(py), "-m", "pip", "install", "-q", str(dist / f"motionbase-{v}-py3-none-any.whl")],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    work = tmp_path / "work"
+    work.mkdir()
+
+    def run(*args):
+        r = subprocess.run(
+            [*args],
+            cwd=work,
+            capture_output=True,
+            text=True,
+            timeout=900,
+            env={"PATH": f"{env_dir / 'bin'}:/usr/bin:/bin", "HOME": str(tmp_path)},
+        )
+        assert r.returncode == 0, f"{args}: {r.stderr[-3000:]}"
+        return r.stdout
+
+    where = run(str(py), "-c", "import motionbase, sys; print(motionbase.__file__); print(sys.path)")
+    assert where.splitlines()[0].startswith(str(env_dir))  # the installed copy, not the source tree
+    assert str(ROOT) not in where
+    assert run(str(cli), "--version").strip() == f"motionbase {v}"
+    assert run(str(py), "-m", "motionbase", "--version").strip() == f"motionbase {v}"
+    run(str(cli), "urdf", "--out", "model")
+    assert (work / "model" / "motionbase.urdf").stat().st_size > 1000
+    run(str(cli), "paper", "--out", "paper")
+    figures = {p.stem for p in (work / "paper").glob("fig*.png")}
+    assert figures >= {"fig3_legs", "fig4_alpha", "fig5_beta", "fig6_forces", "fig7_leg_mass", "fig8_com"}
+    assert "conclusion" in (work / "paper" / "report.md").read_text().lower()
+    run(str(cli), "view", "--manoeuvre", "rph", "--samples", "31", "--html", "rph.html")
+    page = (work / "rph.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") or "<html" in page[:500]
