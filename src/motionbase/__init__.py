@@ -1,8 +1,9 @@
 """motionbase: kinematics and dynamics of a 3-DOF (heave, roll, pitch) flight-simulator motion base.
 
-The machine and its analysis follow the paper in ``shared/seeds`` (a moving
-platform on three UPS legs and a central leg); conventions and defaults follow
-``shared/spec/model.md``. Modules, one concept each:
+The machine and its analysis follow the paper *Kinematics and dynamics of a parallel
+manipulator with a new architecture* (Robotica, 2000; a moving platform on three UPS legs
+and a central leg); conventions and defaults follow ``docs/model.md``. Modules, one
+concept each:
 
 - :mod:`motionbase.params` - geometric and inertial parameters, TOML loading;
 - :mod:`motionbase.trajectory` - the paper's manoeuvres and user trajectories;
@@ -15,7 +16,16 @@ platform on three UPS legs and a central leg); conventions and defaults follow
 - :mod:`motionbase.study` / :mod:`motionbase.sizing` - the paper's study, actuator sizing;
 - :mod:`motionbase.viz` - meshcat view, live or as an HTML animation;
 - :mod:`motionbase.bench` - timings against bare Pinocchio and MuJoCo;
-- :mod:`motionbase.cli` - the ``motionbase`` command.
+- :mod:`motionbase.tables` - CSV/JSON tables and files written whole or not at all.
+
+Capabilities built on that core (each a package; imports run from them to the core):
+
+- :mod:`motionbase.workspace` - limits, excursions, envelope, maps, singular poses;
+- :mod:`motionbase.cueing` - flight data, washout, workspace limiter, vestibular models;
+- :mod:`motionbase.control` - plant with actuators, controllers, closed loops, linear models;
+- :mod:`motionbase.identification` - regressor, base parameters, fits, excitation;
+- :mod:`motionbase.sweep` - design spaces, compiled per-design evaluation, Dask, Optuna;
+- :mod:`motionbase.cli` - the ``motionbase`` command, one module per command group.
 """
 
 from . import noc

@@ -58,7 +58,7 @@ def _mat(default: tuple[tuple[float, ...], ...]) -> Any:
 class Parameters:
     """Every geometric and inertial parameter of the machine (SI units).
 
-    Frames and conventions follow ``shared/spec/model.md``: base points
+    Frames and conventions follow ``docs/model.md``: base points
     ``u_i = (s_b/sqrt 3)[cos theta_i, sin theta_i, 0]``, platform points
     ``Mr_i = (s_p/sqrt 3)[cos theta_i, sin theta_i, 0]`` in the platform frame,
     link centres of mass on the leg axis ``e_i``.

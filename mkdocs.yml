@@ -1,0 +1,62 @@
+site_name: motionbase
+site_description: Kinematics, dynamics and engineering of a 3-DOF flight-simulator motion base
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - Conventions: model.md
+  - Kinematics: kinematics.md
+  - Dynamics: dynamics.md
+  - The paper's study: paper.md
+  - Viewer: viewer.md
+  - Workspace: workspace.md
+  - Motion cueing: cueing.md
+  - Control: control.md
+  - Identification: identification.md
+  - Design at scale: sweep.md
+  - Speed: speed.md
+  - Errata: errata.md
+  - Robustness: robustness.md
+  - API reference:
+      - reference/index.md
+      - Parameters and trajectories: reference/core.md
+      - Kinematics: reference/kinematics.md
+      - Dynamics: reference/dynamics.md
+      - Workspace: reference/workspace.md
+      - Motion cueing: reference/cueing.md
+      - Control: reference/control.md
+      - Identification: reference/identification.md
+      - Sweeps: reference/sweep.md
+      - Study, sizing, viewer, benchmark: reference/tools.md
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+exclude_docs: |
+  benchmark.json
