@@ -533,3 +533,27 @@ def test_noc_warns_near_trace_zero_naming_the_pose_and_its_error_is_real():
     assert errs[1] > 1e3 * errs[0]  # the digits it warns about are really lost
     code, _, err = run_cli(["forces", "--manoeuvre", "rph", "--samples", "5"])
     assert code == 0 and "warning" not in err  # the paper's manoeuvres stay far from it
+
+
+@pytest.mark.parametrize("method", ["noc", "fast", "pinocchio", "both"])
+def test_a_degenerate_machine_is_refused_by_every_force_route(tmp_path, method):
+    """Found by the long fuzz run: a platform of 1e-121 m passed as a machine and the NOC route
+    wrote non-finite forces, the Pinocchio route least-squares forces that balance nothing."""
+    (tmp_path / "p.toml").write_text("[geometry]\nplatform_side = 8.948461575352072e-122\n")
+    out = tmp_path / "f.csv"
+    code, _, err = run_cli(
+        [
+            "forces",
+            "--manoeuvre",
+            "rph",
+            "--samples",
+            "7",
+            "--method",
+            method,
+            "--params",
+            str(tmp_path / "p.toml"),
+            "--output",
+            str(out),
+        ]
+    )
+    assert code == 2 and "singular" in err and not out.exists()

@@ -446,6 +446,20 @@ def passive_jacobian(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta:
     return PassiveAngles(J, dJ)
 
 
+def require_finite_forces(f: np.ndarray, x: np.ndarray, what: str = "leg forces") -> np.ndarray:
+    """``f`` (N, 3) unchanged if finite; else :class:`SingularityError` naming the first
+    sample and its pose (a degenerate machine or a pose at a singularity)."""
+    bad = ~np.isfinite(f).reshape(len(f), -1).all(axis=1) if np.ndim(f) > 1 else ~np.isfinite(f)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        h, phi, psi = np.atleast_2d(x)[i]
+        raise SingularityError(
+            f"{what} are not finite at sample {i} (h = {h:.6g} m, phi = {np.degrees(phi):.6g} deg, "
+            f"psi = {np.degrees(psi):.6g} deg): the machine is singular there"
+        )
+    return f
+
+
 def _linsolve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     try:
         return np.linalg.solve(a, b)

@@ -31,6 +31,7 @@ from .kinematics import (
     _task_jacobian,
     inverse_kinematics,
     passive_jacobian,
+    require_finite_forces,
 )
 from .params import Parameters
 from .trajectory import Trajectory
@@ -290,6 +291,7 @@ def leg_forces(params: Parameters, x: np.ndarray | Trajectory, dx: np.ndarray | 
     nc = natural_orthogonal_complement(params, k)
     masses, inertia = body_inertias(params, k)
     f = generalized_forces(masses, inertia, nc.N, nc.dN, k.dq, k.ddq, params.gravity_vector)
+    require_finite_forces(np.atleast_2d(f), np.atleast_2d(x))
     return f[0] if single else f
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .kinematics import inverse_kinematics
+from .kinematics import SingularityError, inverse_kinematics
 from .params import Parameters
 from .trajectory import Trajectory
 from .urdf import urdf_text
@@ -211,11 +211,13 @@ def project_acceleration(chain: ClosedChain, q: np.ndarray, v: np.ndarray, a: np
 @dataclass(frozen=True)
 class InverseDynamicsResult:
     """Actuator forces ``f``, closure forces ``lam`` (3 per closure, on frame1's body, world
-    axes), and the residual of ``tau_tree = S^T f + J^T lam``."""
+    axes), and the residual of ``tau_tree = S^T f + J^T lam`` (absolute, and relative to
+    ``max(|tau_tree|, 1)``: not small where no forces balance the tree, at a singularity)."""
 
     f: np.ndarray
     lam: np.ndarray
     residual: float
+    relative_residual: float = 0.0
 
 
 def constrained_inverse_dynamics(chain: ClosedChain, q: np.ndarray, v: np.ndarray,
@@ -231,7 +233,9 @@ def constrained_inverse_dynamics(chain: ClosedChain, q: np.ndarray, v: np.ndarra
     A = np.hstack([chain.selection.T, J.T])
     sol, *_ = np.linalg.lstsq(A, tau, rcond=None)
     na = len(chain.actuated_v)
-    return InverseDynamicsResult(sol[:na], sol[na:], float(np.linalg.norm(A @ sol - tau)))
+    residual = float(np.linalg.norm(A @ sol - tau))
+    relative = residual / max(float(np.linalg.norm(tau)), 1.0)
+    return InverseDynamicsResult(sol[:na], sol[na:], residual, relative)
 
 
 def constrained_forward_dynamics(chain: ClosedChain, q: np.ndarray, v: np.ndarray, f: np.ndarray,
@@ -404,6 +408,13 @@ class MotionBaseModel:
         cf, cmom = np.empty((n, 3)), np.empty((n, 3))
         for i in range(n):
             res = constrained_inverse_dynamics(self.chain, Q[i], V[i], A[i])
+            if not res.relative_residual <= 1e-8:
+                h, phi, psi = np.atleast_2d(x)[i]
+                raise SingularityError(
+                    f"no leg forces balance the motion at sample {i} (h = {h:.6g} m, phi = "
+                    f"{np.degrees(phi):.6g} deg, psi = {np.degrees(psi):.6g} deg; relative residual "
+                    f"{res.relative_residual:.2g}): the machine is singular there"
+                )
             f[i] = res.f
             if reactions:
                 lam = res.lam.reshape(-1, 3)
@@ -434,4 +445,6 @@ class MotionBaseModel:
 
 def leg_forces(params: Parameters, traj: Trajectory) -> np.ndarray:
     """Leg forces (N, 3) along a trajectory by the Pinocchio route."""
-    return MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx)
+    from .kinematics import require_finite_forces
+
+    return require_finite_forces(MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx), traj.x)
