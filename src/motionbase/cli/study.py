@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from ._common import UsageError, check_folder, json_output, params_of, write_json
+from ._common import UsageError, check_folder, json_output, params_of, positive, write_json
 
 
 def cmd_paper(args: argparse.Namespace) -> None:
@@ -16,9 +16,12 @@ def cmd_paper(args: argparse.Namespace) -> None:
 
     params = params_of(args)
     out = check_folder(args.out)
+    if args.samples < 2:
+        raise UsageError(f"--samples must be >= 2, got {args.samples}")
+    positive(args, period=args.period)
     start = time.perf_counter()
     with tqdm(total=8, desc="motionbase paper", unit="step", file=sys.stderr,
-              disable=args.quiet) as bar:
+              disable=args.quiet or None) as bar:  # None: no bar unless stderr is a terminal
         def step(name: str) -> None:
             bar.set_postfix_str(name)
             bar.update(1)
