@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from .kinematics import NotConvergedError, SingularityError, forward_kinematics
+from .kinematics import NotConvergedError, SingularityError, forward_kinematics, legs_text, pose_text
 from .params import Parameters
 
 __all__ = [
@@ -639,7 +639,7 @@ def leg_forces(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, ddx: np.
         raise _shape_error(x=x, dx=dx, ddx=ddx)
     det = _forces_one(model.theta, x, dx, ddx, data.J, data._work, data.f)
     if not abs(det) > 1e-12:
-        raise SingularityError(f"task Jacobian is singular at x = {np.asarray(x).tolist()}")
+        raise SingularityError(f"task Jacobian is singular at {pose_text(x)}")
     return data.f
 
 
@@ -655,7 +655,7 @@ def leg_forces_batch(model: Model, x: np.ndarray, dx: np.ndarray | None = None,
     F, det = forces_soa(model, X, dx, ddx)
     bad = np.flatnonzero(~(np.abs(det) > 1e-12))
     if bad.size:
-        raise SingularityError(f"task Jacobian is singular at sample {bad[0]} (x = {X[bad[0]].tolist()})")
+        raise SingularityError(f"task Jacobian is singular at sample {bad[0]} ({pose_text(X[bad[0]])})")
     if out is None:
         return np.ascontiguousarray(F.T)
     if out.shape != X.shape or out.dtype != np.float64 or not out.flags.c_contiguous:
@@ -690,9 +690,9 @@ def forces_soa(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: n
 
 def _raise_fk(status: int, legs, where: str = "") -> None:
     if status == -1:
-        raise NotConvergedError(f"forward kinematics did not converge{where} for legs "
-                                f"{np.asarray(legs).tolist()} from the warm start")
-    raise SingularityError(f"task Jacobian singular{where} for legs {np.asarray(legs).tolist()}")
+        raise NotConvergedError(f"forward kinematics did not converge{where} for the legs "
+                                f"{legs_text(legs)} from the warm start")
+    raise SingularityError(f"task Jacobian is singular{where} for legs {legs_text(legs)}")
 
 
 def forward_kinematics_sample(model: Model, data: Data, q: np.ndarray, dq: np.ndarray | None = None,
@@ -755,7 +755,7 @@ def task_acceleration(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f
         raise _shape_error(x=x, dx=dx, f=f)
     det = _task_acc(model.theta, x, dx, f, data.J, data._work, data.ddx)
     if not abs(det) > 0:
-        raise SingularityError(f"mass matrix singular at x = {np.asarray(x).tolist()}")
+        raise SingularityError(f"mass matrix singular at {pose_text(x)}")
     return data.ddx
 
 
@@ -768,7 +768,7 @@ def rk4_step(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f: np.ndar
     if not _three(x, dx, f):
         raise _shape_error(x=x, dx=dx, f=f)
     if not _rk4(model.theta, x, dx, f, float(dt), data.J, data._work, data.x, data.dx) > 0:
-        raise SingularityError(f"mass matrix singular near x = {np.asarray(x).tolist()}")
+        raise SingularityError(f"mass matrix singular near {pose_text(x)}")
     data.valid = False  # data.x is a dynamics state now, not an FK warm start
     return data.x, data.dx
 
@@ -783,7 +783,7 @@ def forces_from_tree(model: Model, data: Data, x: np.ndarray, tau: np.ndarray, o
         raise ValueError(f"need x of shape (3,) and tau of shape (12,), got {np.shape(x)}, {np.shape(tau)}")
     det = _project(model.theta, x, tau, order, data.J, data._work, data.f)
     if not abs(det) > 1e-12:
-        raise SingularityError(f"task Jacobian is singular at x = {np.asarray(x).tolist()}")
+        raise SingularityError(f"task Jacobian is singular at {pose_text(x)}")
     return data.f
 
 

@@ -446,16 +446,26 @@ def passive_jacobian(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta:
     return PassiveAngles(J, dJ)
 
 
+def pose_text(x: np.ndarray) -> str:
+    """A pose ``(h, phi, psi)`` as a user reads it: ``h = 1.2 m, phi = 10 deg, psi = -5 deg``."""
+    h, phi, psi = np.asarray(x, float).reshape(3)
+    return f"h = {h:.6g} m, phi = {np.degrees(phi):.6g} deg, psi = {np.degrees(psi):.6g} deg"
+
+
+def legs_text(q: np.ndarray) -> str:
+    """Leg lengths as a user reads them: ``q = 1.2, 1.3, 1.25 m``."""
+    return "q = " + ", ".join(f"{v:.6g}" for v in np.asarray(q, float).reshape(-1)) + " m"
+
+
 def require_finite_forces(f: np.ndarray, x: np.ndarray, what: str = "leg forces") -> np.ndarray:
     """``f`` (N, 3) unchanged if finite; else :class:`SingularityError` naming the first
     sample and its pose (a degenerate machine or a pose at a singularity)."""
     bad = ~np.isfinite(f).reshape(len(f), -1).all(axis=1) if np.ndim(f) > 1 else ~np.isfinite(f)
     if np.any(bad):
         i = int(np.argmax(bad))
-        h, phi, psi = np.atleast_2d(x)[i]
         raise SingularityError(
-            f"{what} are not finite at sample {i} (h = {h:.6g} m, phi = {np.degrees(phi):.6g} deg, "
-            f"psi = {np.degrees(psi):.6g} deg): the machine is singular there"
+            f"{what} are not finite at sample {i} ({pose_text(np.atleast_2d(x)[i])}): the machine is "
+            "singular there"
         )
     return f
 
@@ -524,7 +534,7 @@ def _check_lengths(q: np.ndarray) -> np.ndarray:
     bad = ~np.isfinite(q).all(axis=1) | (q <= 0).any(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
-        raise NoAssemblyError(f"sample {i}: leg lengths {q[i].tolist()} must be finite and > 0")
+        raise NoAssemblyError(f"sample {i}: leg lengths must be finite and > 0, got {legs_text(q[i])}")
     return q
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .kinematics import SingularityError, inverse_kinematics
+from .kinematics import SingularityError, inverse_kinematics, pose_text
 from .params import Parameters
 from .trajectory import Trajectory
 from .urdf import urdf_text
@@ -409,11 +409,9 @@ class MotionBaseModel:
         for i in range(n):
             res = constrained_inverse_dynamics(self.chain, Q[i], V[i], A[i])
             if not res.relative_residual <= 1e-8:
-                h, phi, psi = np.atleast_2d(x)[i]
                 raise SingularityError(
-                    f"no leg forces balance the motion at sample {i} (h = {h:.6g} m, phi = "
-                    f"{np.degrees(phi):.6g} deg, psi = {np.degrees(psi):.6g} deg; relative residual "
-                    f"{res.relative_residual:.2g}): the machine is singular there"
+                    f"no leg forces balance the motion at sample {i} ({pose_text(np.atleast_2d(x)[i])}; "
+                    f"relative residual {res.relative_residual:.2g}): the machine is singular there"
                 )
             f[i] = res.f
             if reactions:
