@@ -601,6 +601,93 @@ def test_optimize_finds_the_optimum_known_by_construction(tmp_path, capsys):
     assert not best.exists()
 
 
+def test_killed_optimize_resumes_from_its_study_journal(tmp_path):
+    """SIGKILL an optimisation keeping its trials in a journal, then --resume: the trials done
+    are read back, not evaluated again (their rows are the stored ones, each equal to the
+    single-design evaluation), the total is --trials, and the known optimum is still found."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    from motionbase.sweep.table import evaluate_values
+
+    m_star, trials = 430.0, 70
+    space = space_from_dict({"sweep": {"platform.mass": {"min": 200.0, "max": 800.0}}}, search=True)
+    job = build_job(space)
+    X = job.motions
+    F_star = np.abs(
+        fast.leg_forces_batch(
+            fast.build_model(Parameters().replace(platform_mass=m_star)), X[0:3].T, X[3:6].T, X[6:9].T
+        )
+    ).max()
+    (tmp_path / "s.toml").write_text('[sweep]\n"platform.mass" = { min = 200.0, max = 800.0 }\n')
+    journal = tmp_path / "study.journal"
+    args = [
+        sys.executable,
+        "-m",
+        "motionbase",
+        "optimize",
+        "--space",
+        str(tmp_path / "s.toml"),
+        "--objective",
+        "peak_force",
+        "--require",
+        f"peak_force >= {float(F_star)!r}",
+        "--trials",
+        str(trials),
+        "--workers",
+        "1",
+        "--study",
+        str(journal),
+        "--output",
+        str(tmp_path / "best.toml"),
+    ]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    end = time.monotonic() + 120
+    while time.monotonic() < end and proc.poll() is None:
+        if journal.exists() and journal.read_text(errors="replace").count('"row"') >= 12:
+            break
+        time.sleep(0.005)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (tmp_path / "best.toml").exists()
+    study = optuna.load_study(
+        study_name="motionbase-optimize", storage=JournalStorage(JournalFileBackend(str(journal)))
+    )
+    stored = {t.number: t.user_attrs["row"] for t in study.get_trials() if "row" in t.user_attrs}
+    assert 12 <= len(stored) < trials, len(stored)  # killed part-way
+    # the journal is not overwritten by accident, nor resumed into another optimisation
+    res = subprocess.run(args, capture_output=True, text=True)
+    assert res.returncode == 2 and "pass --resume" in res.stderr
+    other = [a if a != "peak_force" else "peak_speed" for a in args]
+    res = subprocess.run([*other, "--resume"], capture_output=True, text=True)
+    assert res.returncode == 2 and "holds another optimisation" in res.stderr
+    res = subprocess.run([*args, "--resume"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert f"resumed: {len(stored)} trials were already done" in res.stdout
+    history = pq.read_table(tmp_path / "best_trials.parquet").to_pylist()
+    assert len(history) == trials
+    by_trial = {r["trial"]: r for r in history}
+    for number, row in stored.items():  # read back, not recomputed under another number
+        kept = {k: v for k, v in by_trial[number].items() if k not in ("trial", "meets_requirements")}
+        assert kept == {k: v for k, v in row.items() if k != "design"}
+    masses = np.array([r["platform.mass"] for r in history])
+    again = evaluate_values(job, masses[:, None]).to_pylist()
+    for r, ref in zip(history, again, strict=True):
+        for key in ("peak_force_N", "peak_force_leg1_N", "roll_excursion", "peak_speed_m_s"):
+            assert r[key] == pytest.approx(ref[key], rel=1e-12), key
+    study = optuna.load_study(
+        study_name="motionbase-optimize", storage=JournalStorage(JournalFileBackend(str(journal)))
+    )
+    evaluated = [t for t in study.get_trials() if "row" in t.user_attrs]
+    assert len(evaluated) == trials and all(t.state.is_finished() for t in study.get_trials())
+    from motionbase.params import load_params
+
+    assert load_params(tmp_path / "best.toml").platform_mass == pytest.approx(m_star, rel=2e-3)
+
+
 @pytest.mark.parametrize(
     "args,message",
     [
@@ -608,6 +695,8 @@ def test_optimize_finds_the_optimum_known_by_construction(tmp_path, capsys):
         (["--objective", "peak_force", "--require", "roll_excursion > 0.3"], "write COLUMN >= VALUE"),
         (["--objective", "peak_force", "--require", "rol_excursion >= 0.3"], "no column 'rol_excursion'"),
         (["--objective", "peak_force", "--trials", "0"], "--trials must be >= 1"),
+        (["--objective", "peak_force", "--resume"], "--resume continues the journal of --study"),
+        (["--objective", "peak_force", "--study", "/no/such/dir/s.journal"], "folder /no/such/dir does not"),
     ],
 )
 def test_optimize_refuses_bad_objectives_and_requirements(tmp_path, capsys, args, message):

@@ -155,6 +155,10 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     _output_folder(history)
     if args.trials < 1:
         raise UsageError(f"--trials must be >= 1, got {args.trials}")
+    if args.resume and not args.study:
+        raise UsageError("--resume continues the journal of --study FILE; give --study")
+    if args.study:
+        _output_folder(args.study)
     job = _job(args, search=True)
     try:
         objective_column(args.objective, job.space)
@@ -164,16 +168,27 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     try:
         with _client(args) as client:
             res = optimize(
-                job, args.objective, reqs, client, trials=args.trials, seed=args.seed, maximize=args.maximize
+                job,
+                args.objective,
+                reqs,
+                client,
+                trials=args.trials,
+                seed=args.seed,
+                maximize=args.maximize,
+                study=args.study,
+                resume=args.resume,
             )
     except SweepError as exc:
         raise UsageError(str(exc)) from None
     _write_history(res.history, history)
+    if res.resumed:
+        print(f"resumed: {res.resumed} trials were already done ({args.study})")
     met = int(np.asarray(res.history["meets_requirements"].to_numpy(zero_copy_only=False)).sum())
     needs = "; ".join(r.text for r in reqs) or "none"
+    new = res.trials - res.resumed
     print(
-        f"{res.trials} trials in {res.seconds:.2f} s ({res.trials / max(res.seconds, 1e-9):.0f} trials/s); "
-        f"{met} meet the requirements ({needs})"
+        f"{new} {'new ' if res.resumed else ''}trials in {res.seconds:.2f} s "
+        f"({new / max(res.seconds, 1e-9):.0f} trials/s); {met} of {res.trials} meet the requirements ({needs})"
     )
     print(f"wrote {history}")
     if res.best_parameters is None:
@@ -248,6 +263,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--output", required=True, metavar="BEST.toml", help="the best design's parameter file")
     p.add_argument(
         "--history", metavar="TRIALS.parquet", help="every trial's row (default BEST_trials.parquet)"
+    )
+    p.add_argument(
+        "--study",
+        metavar="STUDY.journal",
+        help="keep every trial in this Optuna journal as it finishes, so a killed run can --resume",
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="continue the optimisation the --study journal holds"
     )
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to reach --scheduler (default 10)")
     p.set_defaults(func=cmd_optimize)

@@ -12,14 +12,26 @@ The space's ranges (``{min, max}``) are searched continuously, ``{min, max, coun
 its steps, listed values as categories. Trials run in parallel, as many as the cluster
 has workers, with the ``constant liar`` strategy so that parallel trials do not all go
 to the same place.
+
+With ``study=FILE`` every trial is kept in an Optuna journal file (``JournalFileBackend``)
+the moment it finishes: its parameters, its constraints, its value and its whole row. A
+run that is killed continues with ``resume=True``: the finished trials are read back (not
+evaluated again), trials that were running when it died are marked failed and asked again,
+and the search goes on until ``trials`` designs have been evaluated in all. The journal
+records a fingerprint of the job, the objective and the requirements; another optimisation
+is refused. The resumed sampler learns from every stored trial, but its random stream is
+not the one the uninterrupted run would have drawn, so a resumed search is as good, not
+identical.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -106,6 +118,7 @@ class OptimizeResult:
     best_parameters: Parameters | None
     history: pa.Table
     seconds: float
+    resumed: int = 0
 
     @property
     def trials(self) -> int:
@@ -131,6 +144,81 @@ def _suggest(trial: Any, space: DesignSpace) -> np.ndarray:
     return out
 
 
+STUDY_NAME = "motionbase-optimize"
+
+
+def _study_fingerprint(job: SweepJob, column: str, maximize: bool, reqs: tuple[Requirement, ...]) -> str:
+    h = hashlib.sha256(job.fingerprint().encode())
+    h.update(repr((column, maximize, [(r.column, r.op, r.bound) for r in reqs])).encode())
+    return h.hexdigest()[:16]
+
+
+def _open_study(
+    path: Path | None, fingerprint: str, direction: str, sampler: Any, resume: bool
+) -> tuple[Any, bool]:
+    """The study (in memory, or in the journal at ``path``) and whether it was resumed."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    if path is None:
+        return optuna.create_study(direction=direction, sampler=sampler), False
+    if path.is_dir():
+        raise SweepError(f"{path}: is a folder; the study is a journal file")
+    exists = path.exists() and path.stat().st_size > 0
+    if exists and not resume:
+        raise SweepError(
+            f"{path}: already holds an optimisation; pass --resume to continue it, or choose another --study"
+        )
+    try:
+        storage = JournalStorage(JournalFileBackend(str(path)))
+        names = [s.study_name for s in storage.get_all_studies()]
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot be used as a study journal ({exc.strerror or exc})") from None
+    except Exception as exc:  # a file that is not an Optuna journal
+        raise SweepError(f"{path}: is not an Optuna study journal ({_reason(exc)})") from None
+    if exists:
+        if STUDY_NAME not in names:
+            raise SweepError(f"{path}: is not a motionbase optimisation journal")
+        study = optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
+        if study.user_attrs.get("fingerprint") != fingerprint:
+            raise SweepError(
+                f"{path}: holds another optimisation (its space, base parameters, motions, objective "
+                "or requirements differ); resume it with the same inputs, or choose another --study"
+            )
+        return study, True
+    study = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction=direction, sampler=sampler)
+    study.set_user_attr("fingerprint", fingerprint)
+    return study, False
+
+
+def _restore(study: Any, column: str) -> list[dict]:
+    """The rows of the trials a journal holds; trials cut short by a kill are closed."""
+    import optuna
+
+    State = optuna.trial.TrialState
+    rows = []
+    for t in study.get_trials(deepcopy=False):
+        row = t.user_attrs.get("row")
+        if row is not None:
+            rows.append(row)
+            if t.state == State.RUNNING:  # killed between storing the row and telling the value
+                _tell(study, t.number, row, column)
+        elif t.state in (State.RUNNING, State.WAITING):
+            study.tell(t.number, state=State.FAIL)
+    return rows
+
+
+def _tell(study: Any, number: int, row: dict, column: str) -> None:
+    import optuna
+
+    value = row[column]
+    if value is None or not math.isfinite(value):  # the neutral pose itself is outside
+        study.tell(number, state=optuna.trial.TrialState.FAIL)
+    else:
+        study.tell(number, float(value))
+
+
 def optimize(
     job: SweepJob,
     objective: str,
@@ -139,9 +227,14 @@ def optimize(
     trials: int = 200,
     seed: int | None = 0,
     maximize: bool = False,
+    study: str | Path | None = None,
+    resume: bool = False,
 ) -> OptimizeResult:
     """Search ``job.space`` for the design with the smallest (``maximize``: largest)
-    ``objective`` meeting every requirement, ``trials`` designs evaluated on ``client``."""
+    ``objective`` meeting every requirement, ``trials`` designs evaluated on ``client``.
+
+    ``study``: a journal file keeping every trial as it finishes; ``resume`` continues the
+    one it holds (module docstring). :class:`SweepError` names a journal that cannot be used."""
     import time
 
     import optuna
@@ -152,6 +245,7 @@ def optimize(
     space = job.space
     column = objective_column(objective, space)
     reqs = tuple(requirements)
+    direction = "maximize" if maximize else "minimize"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(
         seed=seed,
@@ -159,17 +253,21 @@ def optimize(
         constant_liar=True,
         n_startup_trials=min(10, max(2, trials // 5)),
     )
-    study = optuna.create_study(direction="maximize" if maximize else "minimize", sampler=sampler)
+    path = None if study is None else Path(study)
+    opt, resumed = _open_study(
+        path, _study_fingerprint(job, column, maximize, reqs), direction, sampler, resume
+    )
+    restored = _restore(opt, column) if resumed else []
     _check_workers(client)
     parallel = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
     job_f = client.scatter(job, broadcast=True, hash=False)
     start = time.perf_counter()
     running: dict[Any, Any] = {}
     rows: list[pa.Table] = []
-    asked = 0
+    asked = len(restored)
     while asked < trials or running:
         while asked < trials and len(running) < parallel:
-            trial = study.ask()
+            trial = opt.ask()
             values = _suggest(trial, space)
             running[client.submit(_evaluate_trial, job_f, trial.number, values, pure=False, retries=2)] = (
                 trial
@@ -183,21 +281,22 @@ def optimize(
             except Exception as exc:
                 raise SweepError(f"trial {trial.number} failed: {_reason(exc)}") from None
             row = table.to_pylist()[0]
-            value = row[column]
             for r in reqs:
                 trial.set_constraint(r.text, r.violation(_number(row[r.column])))
-            if value is None or not math.isfinite(value):  # the neutral pose itself is outside
-                study.tell(trial, state=optuna.trial.TrialState.FAIL)
-            else:
-                study.tell(trial, float(value))
+            if path is not None:
+                trial.set_user_attr("row", row)
+            _tell(opt, trial.number, row, column)
             rows.append(table)
     seconds = time.perf_counter() - start
+    if restored:
+        schema = (rows[0] if rows else evaluate_values(job, [[restored[0][k] for k in space.keys]])).schema
+        rows.insert(0, pa.Table.from_pylist(restored, schema=schema))
     history = _history(rows, column, reqs)
     best = _best(history, column, maximize)
     best_values = None if best is None else {k: float(history[k][best].as_py()) for k in space.keys}
     return OptimizeResult(
         objective=column,
-        direction="maximize" if maximize else "minimize",
+        direction=direction,
         requirements=reqs,
         best_trial=None if best is None else int(history["trial"][best].as_py()),
         best_value=None if best is None else float(history[column][best].as_py()),
@@ -205,6 +304,7 @@ def optimize(
         best_parameters=None if best is None else space.parameters([best_values[k] for k in space.keys]),
         history=history,
         seconds=seconds,
+        resumed=len(restored),
     )
 
 
