@@ -601,6 +601,98 @@ def test_optimize_finds_the_optimum_known_by_construction(tmp_path, capsys):
     assert not best.exists()
 
 
+def test_multi_objective_optimize_writes_the_pareto_set(tmp_path, capsys):
+    """Lightest force against heaviest platform over platform mass x base size: the Pareto
+    set written is exactly the non-dominated trials (brute force), it is monotone in the way
+    the directions say, its files are complete parameter sets whose peak force the compiled
+    single-design route gives again, and it lies near the true front (a scan of the base size
+    at each point's mass: median within 3 %, every point within 20 %; measured 1.0-1.2 % and
+    7-10 % over runs at 90 trials)."""
+    from motionbase.params import load_params
+
+    (tmp_path / "s.toml").write_text(
+        '[sweep]\n"platform.mass" = { min = 200.0, max = 800.0 }\n'
+        '"geometry.base_side" = { min = 1.4, max = 2.6 }\n'
+    )
+    out = tmp_path / "front"
+    code = main(
+        [
+            "optimize",
+            "--space",
+            str(tmp_path / "s.toml"),
+            "--objective",
+            "peak_force",
+            "--objective",
+            "max:platform.mass",
+            "--require",
+            "peak_force <= 9000",
+            "--trials",
+            "90",
+            "--workers",
+            "2",
+            "--output",
+            str(out),
+        ]
+    )
+    assert code == 0
+    assert "Pareto set:" in capsys.readouterr().out
+    history = pq.read_table(out / "trials.parquet").to_pylist()
+    assert len(history) == 90
+    met = [r for r in history if r["peak_force_N"] <= 9000]
+    assert [r["trial"] for r in history if r["meets_requirements"]] == [r["trial"] for r in met]
+    brute = {
+        a["trial"]
+        for a in met
+        if not any(
+            b["peak_force_N"] <= a["peak_force_N"]
+            and b["platform.mass"] >= a["platform.mass"]
+            and (b["peak_force_N"] < a["peak_force_N"] or b["platform.mass"] > a["platform.mass"])
+            for b in met
+        )
+    }
+    assert {r["trial"] for r in history if r["pareto"]} == brute and len(brute) >= 5
+    listed = (out / "pareto.csv").read_text().splitlines()
+    assert listed[0] == "file,trial,peak_force_N,platform.mass,geometry.base_side"
+    front = [line.split(",") for line in listed[1:]]
+    assert {int(f[1]) for f in front} == brute
+    force, mass = np.array([[float(f[2]), float(f[3])] for f in front]).T
+    assert np.all(np.diff(force) > 0) and np.all(np.diff(mass) > 0)  # min force, max mass
+    X = build_job(space_from_dict({"sweep": {"platform.mass": [300.0]}})).motions
+    ratio = []
+    for f in front:
+        params = load_params(out / f[0])
+        assert params.platform_mass == float(f[3]) and params.base_side == float(f[4])
+        peak = np.abs(fast.leg_forces_batch(fast.build_model(params), X[0:3].T, X[3:6].T, X[6:9].T)).max()
+        assert peak == pytest.approx(float(f[2]), rel=1e-9)
+        sides = np.linspace(1.4, 2.6, 121)
+        true = min(
+            np.abs(
+                fast.leg_forces_batch(
+                    fast.build_model(params.replace(base_side=b)), X[0:3].T, X[3:6].T, X[6:9].T
+                )
+            ).max()
+            for b in sides
+        )
+        assert peak >= true * (1 - 1e-12)
+        ratio.append(peak / true)
+    assert np.median(ratio) <= 1.03 and max(ratio) <= 1.2, ratio
+    # nothing may be written into a folder that holds something
+    code = main(
+        [
+            "optimize",
+            "--space",
+            str(tmp_path / "s.toml"),
+            "--objective",
+            "peak_force",
+            "--objective",
+            "max:platform.mass",
+            "--output",
+            str(out),
+        ]
+    )
+    assert code == 2 and "new or empty folder" in capsys.readouterr().err
+
+
 def test_killed_optimize_resumes_from_its_study_journal(tmp_path):
     """SIGKILL an optimisation keeping its trials in a journal, then --resume: the trials done
     are read back, not evaluated again (their rows are the stored ones, each equal to the
@@ -671,7 +763,9 @@ def test_killed_optimize_resumes_from_its_study_journal(tmp_path):
     assert len(history) == trials
     by_trial = {r["trial"]: r for r in history}
     for number, row in stored.items():  # read back, not recomputed under another number
-        kept = {k: v for k, v in by_trial[number].items() if k not in ("trial", "meets_requirements")}
+        kept = {
+            k: v for k, v in by_trial[number].items() if k not in ("trial", "meets_requirements", "pareto")
+        }
         assert kept == {k: v for k, v in row.items() if k != "design"}
     masses = np.array([r["platform.mass"] for r in history])
     again = evaluate_values(job, masses[:, None]).to_pylist()
@@ -696,13 +790,23 @@ def test_killed_optimize_resumes_from_its_study_journal(tmp_path):
         (["--objective", "peak_force", "--require", "rol_excursion >= 0.3"], "no column 'rol_excursion'"),
         (["--objective", "peak_force", "--trials", "0"], "--trials must be >= 1"),
         (["--objective", "peak_force", "--resume"], "--resume continues the journal of --study"),
+        (["--objective", "peak_force", "--objective", "max:roll_excursion", "--maximize"], "write max:NAME"),
+        (["--objective", "peak_force", "--objective", "min:peak_force_N"], "an objective is given twice"),
+        (["--objective", "max:peak_forse"], "unknown objective 'peak_forse'"),
         (["--objective", "peak_force", "--study", "/no/such/dir/s.journal"], "folder /no/such/dir does not"),
     ],
 )
 def test_optimize_refuses_bad_objectives_and_requirements(tmp_path, capsys, args, message):
     (tmp_path / "s.toml").write_text('[sweep]\n"platform.mass" = { min = 200.0, max = 800.0 }\n')
     code = main(
-        ["optimize", "--space", str(tmp_path / "s.toml"), *args, "--output", str(tmp_path / "b.toml")]
+        [
+            "optimize",
+            "--space",
+            str(tmp_path / "s.toml"),
+            *args,
+            "--output",
+            str(tmp_path / ("b.toml" if args.count("--objective") == 1 else "front")),
+        ]
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0]

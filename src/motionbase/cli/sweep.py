@@ -143,16 +143,31 @@ def _print_findings(table, keys) -> None:
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     from ..sweep.engine import SweepError
-    from ..sweep.optimize import objective_column, optimize, parse_requirement
+    from ..sweep.optimize import optimize, parse_objective, parse_requirement
     from ..tables import write_text_atomic
 
-    if not args.output.endswith(".toml"):
-        raise UsageError(f"{args.output}: the best design is a parameter file; name it *.toml")
-    _output_folder(args.output)
-    history = args.history or str(Path(args.output).with_suffix("")) + "_trials.parquet"
+    several = len(args.objective) > 1
+    if several and args.maximize:
+        raise UsageError("--maximize applies to a single --objective; with several write max:NAME")
+    if several:
+        out = Path(args.output)
+        if args.output.endswith(".toml"):
+            raise UsageError(
+                f"{args.output}: with several objectives --output is a folder for the Pareto designs"
+            )
+        if out.exists() and (not out.is_dir() or any(out.iterdir())):
+            raise UsageError(f"{args.output}: exists; the Pareto designs go into a new or empty folder")
+        _output_folder(args.output)
+        history = args.history or str(out / "trials.parquet")
+    else:
+        if not args.output.endswith(".toml"):
+            raise UsageError(f"{args.output}: the best design is a parameter file; name it *.toml")
+        _output_folder(args.output)
+        history = args.history or str(Path(args.output).with_suffix("")) + "_trials.parquet"
     if not history.endswith((".parquet", ".csv")):
         raise UsageError(f"{history}: the trial history is a table; name it *.parquet or *.csv")
-    _output_folder(history)
+    if not (several and Path(history).parent == Path(args.output)):
+        _output_folder(history)
     if args.trials < 1:
         raise UsageError(f"--trials must be >= 1, got {args.trials}")
     if args.resume and not args.study:
@@ -161,25 +176,30 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         _output_folder(args.study)
     job = _job(args, search=True)
     try:
-        objective_column(args.objective, job.space)
+        objectives = [parse_objective(o, job.space) for o in args.objective]
+        if len({c for c, _ in objectives}) != len(objectives):
+            raise ValueError(f"an objective is given twice ({', '.join(args.objective)})")
         reqs = [parse_requirement(r, job.space) for r in args.require]
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    maximize = [m or bool(args.maximize) for _, m in objectives]
     try:
         with _client(args) as client:
             res = optimize(
                 job,
-                args.objective,
+                [c for c, _ in objectives],
                 reqs,
                 client,
                 trials=args.trials,
                 seed=args.seed,
-                maximize=args.maximize,
+                maximize=maximize,
                 study=args.study,
                 resume=args.resume,
             )
     except SweepError as exc:
         raise UsageError(str(exc)) from None
+    if several:
+        Path(args.output).mkdir(exist_ok=True)
     _write_history(res.history, history)
     if res.resumed:
         print(f"resumed: {res.resumed} trials were already done ({args.study})")
@@ -188,24 +208,70 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     new = res.trials - res.resumed
     print(
         f"{new} {'new ' if res.resumed else ''}trials in {res.seconds:.2f} s "
-        f"({new / max(res.seconds, 1e-9):.0f} trials/s); {met} of {res.trials} meet the requirements ({needs})"
+        f"({new / max(res.seconds, 1e-9):.0f} trials/s); {met} of {res.trials} meet the requirements "
+        f"({needs})"
     )
     print(f"wrote {history}")
-    if res.best_parameters is None:
-        print(f"no trial met the requirements; {args.output} is not written")
+    if not res.pareto:
+        what = "no Pareto design is written" if several else f"{args.output} is not written"
+        print(f"no trial met the requirements; {what}")
         return 1
-    values = ", ".join(f"{k} = {v:.6g}" for k, v in res.best_values.items())
-    print(
-        f"best: trial {res.best_trial}, {res.objective} = {res.best_value:.6g} ({res.direction}d) at {values}"
-    )
-    header = (
-        f"The best design found by motionbase optimize over {args.space} ({res.trials} trials):\n"
-        f"{res.direction} {res.objective} = {res.best_value:.9g} at {values}.\n"
-        f"Requirements: {needs}. Motions: {', '.join(job.motion_names)}."
-    )
-    write_text_atomic(args.output, res.best_parameters.to_toml(header))
-    print(f"wrote {args.output}")
+    goals = ", ".join(f"{d[:3]} {c}" for c, d in zip(res.objectives, res.directions, strict=True))
+    source = f"motionbase optimize over {args.space} ({res.trials} trials; {goals})"
+    tail = f"Requirements: {needs}. Motions: {', '.join(job.motion_names)}."
+    if not several:
+        values = _values_text(res.values(res.best_trial))
+        print(
+            f"best: trial {res.best_trial}, {res.objective} = {res.best_value:.6g} ({res.direction}d) "
+            f"at {values}"
+        )
+        header = (
+            f"The best design found by {source}:\n"
+            f"{res.direction} {res.objective} = {res.best_value:.9g} at {values}.\n{tail}"
+        )
+        write_text_atomic(args.output, res.parameters(res.best_trial).to_toml(header))
+        print(f"wrote {args.output}")
+        return 0
+    _write_pareto(res, Path(args.output), source, tail)
     return 0
+
+
+def _values_text(values: dict[str, float]) -> str:
+    return ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
+
+
+def _write_pareto(res, out: Path, source: str, tail: str) -> None:
+    """One parameter file per Pareto design, ``pareto.csv`` listing them, and a table."""
+    import csv
+    import io
+
+    from ..tables import write_text_atomic
+
+    keys = [k for k in res.space.keys if k not in res.objectives]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["file", "trial", *res.objectives, *keys])
+    n = len(res.pareto)
+    print(f"Pareto set: {n} design{'s' if n != 1 else ''} ({', '.join(res.objectives)})")
+    width = max(12, *(len(c) for c in res.objectives))
+    print(f"  {'trial':>6}  " + "  ".join(f"{c:>{width}}" for c in res.objectives))
+    for k, trial in enumerate(res.pareto):
+        row = res.row(trial)
+        name = f"pareto-{k:03d}.toml"
+        objectives = [float(row[c]) for c in res.objectives]
+        at = ", ".join(f"{c} = {v:.9g}" for c, v in zip(res.objectives, objectives, strict=True))
+        header = (
+            f"Pareto design {k} (trial {trial}) found by {source}:\n"
+            f"{at} at {_values_text(res.values(trial))}.\n{tail}"
+        )
+        write_text_atomic(out / name, res.parameters(trial).to_toml(header))
+        w.writerow([name, trial, *(repr(v) for v in objectives), *(repr(float(row[c])) for c in keys)])
+        if k < 20:
+            print(f"  {trial:>6}  " + "  ".join(f"{v:>{width}.6g}" for v in objectives))
+    if len(res.pareto) > 20:
+        print(f"  ... and {len(res.pareto) - 20} more (pareto.csv)")
+    write_text_atomic(out / "pareto.csv", buf.getvalue())
+    print(f"wrote {n} parameter file{'s' if n != 1 else ''} and pareto.csv into {out}")
 
 
 def _write_history(table, path: str) -> None:
@@ -248,9 +314,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--objective",
         required=True,
-        help="a result column to minimise: peak_force, peak_speed, peak_power, roll_excursion, ...",
+        action="append",
+        metavar="[min:|max:]COLUMN",
+        help="a result column to minimise (peak_force, peak_speed, peak_power, roll_excursion, ...), "
+        "max:COLUMN to maximise; repeat it for a Pareto set",
     )
-    p.add_argument("--maximize", action="store_true", help="maximise the objective instead")
+    p.add_argument("--maximize", action="store_true", help="maximise the (single) objective instead")
     p.add_argument(
         "--require",
         action="append",
@@ -260,9 +329,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--trials", type=int, default=200, help="designs to evaluate (default 200)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampler (default 0)")
-    p.add_argument("--output", required=True, metavar="BEST.toml", help="the best design's parameter file")
     p.add_argument(
-        "--history", metavar="TRIALS.parquet", help="every trial's row (default BEST_trials.parquet)"
+        "--output",
+        required=True,
+        metavar="BEST.toml|DIR",
+        help="the best design's parameter file; with several objectives a new folder for the Pareto designs",
+    )
+    p.add_argument(
+        "--history",
+        metavar="TRIALS.parquet",
+        help="every trial's row (default BEST_trials.parquet, or DIR/trials.parquet)",
     )
     p.add_argument(
         "--study",

@@ -13,6 +13,12 @@ its steps, listed values as categories. Trials run in parallel, as many as the c
 has workers, with the ``constant liar`` strategy so that parallel trials do not all go
 to the same place.
 
+Several objectives (``objective=["peak_force", "roll_excursion"]``, ``maximize=[False,
+True]``) make a multi-objective search (the same TPE, Ozaki et al. 2020/2022): the result is
+the Pareto set of the trials meeting every requirement, the designs no other such trial
+beats in one objective without losing in another. With one objective the Pareto set is the
+best design.
+
 With ``study=FILE`` every trial is kept in an Optuna journal file (``JournalFileBackend``)
 the moment it finishes: its parameters, its constraints, its value and its whole row. A
 run that is killed continues with ``resume=True``: the finished trials are read back (not
@@ -36,13 +42,22 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 
 from ..params import Parameters
 from .engine import SweepError, _check_workers, _reason
 from .space import DesignSpace
 from .table import SweepJob, evaluate_values, result_names
 
-__all__ = ["Requirement", "parse_requirement", "objective_column", "OptimizeResult", "optimize"]
+__all__ = [
+    "Requirement",
+    "parse_requirement",
+    "objective_column",
+    "parse_objective",
+    "nondominated",
+    "OptimizeResult",
+    "optimize",
+]
 
 ALIASES = {"peak_force": "peak_force_N", "peak_speed": "peak_speed_m_s", "peak_power": "peak_power_W"}
 _TEXT = {"binding"} | {c for c in result_names() if c.endswith("limited_by")}
@@ -61,6 +76,29 @@ def objective_column(name: str, space: DesignSpace) -> str:
             "peak_power, roll_excursion, ...) or a swept key"
         )
     return column
+
+
+def parse_objective(text: str, space: DesignSpace) -> tuple[str, bool]:
+    """``'peak_force'`` or ``'min:peak_force'`` (minimise), ``'max:roll_excursion'``
+    (maximise): the column and whether it is maximised."""
+    name, maximize = text.strip(), False
+    if name.startswith(("min:", "max:")):
+        maximize, name = name.startswith("max:"), name[4:].strip()
+    return objective_column(name, space), maximize
+
+
+def nondominated(values: np.ndarray) -> np.ndarray:
+    """Rows of ``values`` (n, k), every column minimised, that no other row dominates (no
+    worse in every column and better in one); rows with a NaN are never on the front."""
+    values = np.asarray(values, float)
+    ok = np.isfinite(values).all(axis=1)
+    v = values[ok]
+    no_worse = (v[:, None, :] <= v[None, :, :]).all(axis=2)  # [j, i]: j no worse than i
+    better = (v[:, None, :] < v[None, :, :]).any(axis=2)
+    dominated = (no_worse & better).any(axis=0)
+    out = np.zeros(values.shape[0], dtype=bool)
+    out[np.flatnonzero(ok)[~dominated]] = True
+    return out
 
 
 @dataclass(frozen=True)
@@ -107,22 +145,63 @@ def parse_requirement(text: str, space: DesignSpace) -> Requirement:
 
 @dataclass(frozen=True)
 class OptimizeResult:
-    """The best design meeting every requirement (``None`` when no trial met them)."""
+    """The outcome of :func:`optimize`. ``pareto``: the trial numbers of the Pareto set of
+    the trials meeting every requirement, ordered by the first objective (one trial, the
+    best, for a single objective; empty when no trial met them). ``best_*`` describe the
+    first of them (``None`` when there is none)."""
 
-    objective: str
-    direction: str
+    objectives: tuple[str, ...]
+    directions: tuple[str, ...]
     requirements: tuple[Requirement, ...]
-    best_trial: int | None
-    best_value: float | None
-    best_values: dict[str, float] | None
-    best_parameters: Parameters | None
+    pareto: tuple[int, ...]
     history: pa.Table
     seconds: float
+    space: DesignSpace
     resumed: int = 0
 
     @property
     def trials(self) -> int:
         return self.history.num_rows
+
+    @property
+    def objective(self) -> str:
+        return self.objectives[0]
+
+    @property
+    def direction(self) -> str:
+        return self.directions[0]
+
+    def row(self, trial: int) -> dict[str, Any]:
+        """The history row of trial number ``trial``."""
+        rows = self.history.filter(pc.equal(self.history["trial"], trial)).to_pylist()
+        if not rows:
+            raise KeyError(f"no trial {trial}")
+        return rows[0]
+
+    def values(self, trial: int) -> dict[str, float]:
+        """The swept values of trial ``trial``."""
+        row = self.row(trial)
+        return {k: float(row[k]) for k in self.space.keys}
+
+    def parameters(self, trial: int) -> Parameters:
+        """The complete parameter set of trial ``trial``."""
+        return self.space.parameters(list(self.values(trial).values()))
+
+    @property
+    def best_trial(self) -> int | None:
+        return self.pareto[0] if self.pareto else None
+
+    @property
+    def best_value(self) -> float | None:
+        return None if not self.pareto else float(self.row(self.pareto[0])[self.objectives[0]])
+
+    @property
+    def best_values(self) -> dict[str, float] | None:
+        return None if not self.pareto else self.values(self.pareto[0])
+
+    @property
+    def best_parameters(self) -> Parameters | None:
+        return None if not self.pareto else self.parameters(self.pareto[0])
 
 
 def _evaluate_trial(job: SweepJob, number: int, values: np.ndarray) -> pa.Table:
@@ -147,14 +226,16 @@ def _suggest(trial: Any, space: DesignSpace) -> np.ndarray:
 STUDY_NAME = "motionbase-optimize"
 
 
-def _study_fingerprint(job: SweepJob, column: str, maximize: bool, reqs: tuple[Requirement, ...]) -> str:
+def _study_fingerprint(
+    job: SweepJob, columns: tuple[str, ...], directions: tuple[str, ...], reqs: tuple[Requirement, ...]
+) -> str:
     h = hashlib.sha256(job.fingerprint().encode())
-    h.update(repr((column, maximize, [(r.column, r.op, r.bound) for r in reqs])).encode())
+    h.update(repr((columns, directions, [(r.column, r.op, r.bound) for r in reqs])).encode())
     return h.hexdigest()[:16]
 
 
 def _open_study(
-    path: Path | None, fingerprint: str, direction: str, sampler: Any, resume: bool
+    path: Path | None, fingerprint: str, directions: tuple[str, ...], sampler: Any, resume: bool
 ) -> tuple[Any, bool]:
     """The study (in memory, or in the journal at ``path``) and whether it was resumed."""
     import optuna
@@ -162,7 +243,7 @@ def _open_study(
     from optuna.storages.journal import JournalFileBackend
 
     if path is None:
-        return optuna.create_study(direction=direction, sampler=sampler), False
+        return optuna.create_study(directions=list(directions), sampler=sampler), False
     if path.is_dir():
         raise SweepError(f"{path}: is a folder; the study is a journal file")
     exists = path.exists() and path.stat().st_size > 0
@@ -187,12 +268,14 @@ def _open_study(
                 "or requirements differ); resume it with the same inputs, or choose another --study"
             )
         return study, True
-    study = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction=direction, sampler=sampler)
+    study = optuna.create_study(
+        study_name=STUDY_NAME, storage=storage, directions=list(directions), sampler=sampler
+    )
     study.set_user_attr("fingerprint", fingerprint)
     return study, False
 
 
-def _restore(study: Any, column: str) -> list[dict]:
+def _restore(study: Any, columns: tuple[str, ...]) -> list[dict]:
     """The rows of the trials a journal holds; trials cut short by a kill are closed."""
     import optuna
 
@@ -203,35 +286,36 @@ def _restore(study: Any, column: str) -> list[dict]:
         if row is not None:
             rows.append(row)
             if t.state == State.RUNNING:  # killed between storing the row and telling the value
-                _tell(study, t.number, row, column)
+                _tell(study, t.number, row, columns)
         elif t.state in (State.RUNNING, State.WAITING):
             study.tell(t.number, state=State.FAIL)
     return rows
 
 
-def _tell(study: Any, number: int, row: dict, column: str) -> None:
+def _tell(study: Any, number: int, row: dict, columns: tuple[str, ...]) -> None:
     import optuna
 
-    value = row[column]
-    if value is None or not math.isfinite(value):  # the neutral pose itself is outside
+    values = [_number(row[c]) for c in columns]
+    if not all(math.isfinite(v) for v in values):  # e.g. the neutral pose itself is outside
         study.tell(number, state=optuna.trial.TrialState.FAIL)
     else:
-        study.tell(number, float(value))
+        study.tell(number, values if len(values) > 1 else values[0])
 
 
 def optimize(
     job: SweepJob,
-    objective: str,
+    objective: str | Sequence[str],
     requirements: Sequence[Requirement],
     client: Any,
     trials: int = 200,
     seed: int | None = 0,
-    maximize: bool = False,
+    maximize: bool | Sequence[bool] = False,
     study: str | Path | None = None,
     resume: bool = False,
 ) -> OptimizeResult:
-    """Search ``job.space`` for the design with the smallest (``maximize``: largest)
-    ``objective`` meeting every requirement, ``trials`` designs evaluated on ``client``.
+    """Search ``job.space`` for the designs with the smallest (``maximize``: largest)
+    ``objective`` (one column, or several for a Pareto set) meeting every requirement,
+    ``trials`` designs evaluated on ``client``.
 
     ``study``: a journal file keeping every trial as it finishes; ``resume`` continues the
     one it holds (module docstring). :class:`SweepError` names a journal that cannot be used."""
@@ -243,9 +327,15 @@ def optimize(
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
     space = job.space
-    column = objective_column(objective, space)
+    names = (objective,) if isinstance(objective, str) else tuple(objective)
+    flags = (maximize,) * len(names) if isinstance(maximize, bool) else tuple(maximize)
+    if not names or len(flags) != len(names):
+        raise ValueError(f"{len(names)} objectives and {len(flags)} directions: give one direction each")
+    columns = tuple(objective_column(n, space) for n in names)
+    if len(set(columns)) != len(columns):
+        raise ValueError(f"an objective is given twice ({', '.join(names)})")
+    directions = tuple("maximize" if f else "minimize" for f in flags)
     reqs = tuple(requirements)
-    direction = "maximize" if maximize else "minimize"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(
         seed=seed,
@@ -254,10 +344,9 @@ def optimize(
         n_startup_trials=min(10, max(2, trials // 5)),
     )
     path = None if study is None else Path(study)
-    opt, resumed = _open_study(
-        path, _study_fingerprint(job, column, maximize, reqs), direction, sampler, resume
-    )
-    restored = _restore(opt, column) if resumed else []
+    fingerprint = _study_fingerprint(job, columns, directions, reqs)
+    opt, resumed = _open_study(path, fingerprint, directions, sampler, resume)
+    restored = _restore(opt, columns) if resumed else []
     _check_workers(client)
     parallel = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
     job_f = client.scatter(job, broadcast=True, hash=False)
@@ -285,25 +374,24 @@ def optimize(
                 trial.set_constraint(r.text, r.violation(_number(row[r.column])))
             if path is not None:
                 trial.set_user_attr("row", row)
-            _tell(opt, trial.number, row, column)
+            _tell(opt, trial.number, row, columns)
             rows.append(table)
     seconds = time.perf_counter() - start
     if restored:
         schema = (rows[0] if rows else evaluate_values(job, [[restored[0][k] for k in space.keys]])).schema
         rows.insert(0, pa.Table.from_pylist(restored, schema=schema))
-    history = _history(rows, column, reqs)
-    best = _best(history, column, maximize)
-    best_values = None if best is None else {k: float(history[k][best].as_py()) for k in space.keys}
+    history = _history(rows, columns, directions, reqs)
+    front = np.flatnonzero(np.asarray(history["pareto"].to_numpy(zero_copy_only=False), dtype=bool))
+    first = _signed(history, columns[:1], directions[:1])[front, 0]
+    order = front[np.lexsort((history["trial"].to_numpy()[front], first))]
     return OptimizeResult(
-        objective=column,
-        direction=direction,
+        objectives=columns,
+        directions=directions,
         requirements=reqs,
-        best_trial=None if best is None else int(history["trial"][best].as_py()),
-        best_value=None if best is None else float(history[column][best].as_py()),
-        best_values=best_values,
-        best_parameters=None if best is None else space.parameters([best_values[k] for k in space.keys]),
+        pareto=tuple(int(history["trial"][int(i)].as_py()) for i in order),
         history=history,
         seconds=seconds,
+        space=space,
         resumed=len(restored),
     )
 
@@ -314,25 +402,26 @@ def _number(value: Any) -> float:
     return math.nan if value is None else float(value)
 
 
-def _history(rows: list[pa.Table], column: str, reqs: tuple[Requirement, ...]) -> pa.Table:
-    table = (
-        pa.concat_tables(rows)
-        .sort_by("design")
-        .rename_columns(["trial" if c == "design" else c for c in pa.concat_tables(rows).column_names])
+def _signed(history: pa.Table, columns: Sequence[str], directions: Sequence[str]) -> np.ndarray:
+    """The objectives (n, k) as minimised quantities (a maximised column negated)."""
+    out = np.array([[_number(v) for v in history[c].to_pylist()] for c in columns]).T.reshape(
+        -1, len(columns)
     )
+    return out * np.array([-1.0 if d == "maximize" else 1.0 for d in directions])
+
+
+def _history(
+    rows: list[pa.Table], columns: tuple[str, ...], directions: tuple[str, ...], reqs: tuple[Requirement, ...]
+) -> pa.Table:
+    table = pa.concat_tables(rows).sort_by("design")
+    table = table.rename_columns(["trial" if c == "design" else c for c in table.column_names])
     met = np.ones(table.num_rows, dtype=bool)
     for r in reqs:
         values = np.array([_number(v) for v in table[r.column].to_pylist()])
         met &= np.array([r.met(v) for v in values], dtype=bool)
-    objective = np.array([_number(v) for v in table[column].to_pylist()])
-    met &= np.isfinite(objective)
-    return table.add_column(1, "meets_requirements", pa.array(met))
-
-
-def _best(history: pa.Table, column: str, maximize: bool) -> int | None:
-    met = np.asarray(history["meets_requirements"].to_numpy(zero_copy_only=False), dtype=bool)
-    if not met.any():
-        return None
-    values = np.array([_number(v) for v in history[column].to_pylist()])
-    values = np.where(met, values if not maximize else -values, np.inf)
-    return int(np.argmin(values))
+    signed = _signed(table, columns, directions)
+    met &= np.isfinite(signed).all(axis=1)
+    front = np.zeros(table.num_rows, dtype=bool)
+    front[np.flatnonzero(met)[nondominated(signed[met])]] = True
+    table = table.add_column(1, "meets_requirements", pa.array(met))
+    return table.add_column(2, "pareto", pa.array(front))
