@@ -423,23 +423,25 @@ def _section_sweep(params: Parameters, repeats: int, say, add_entry, designs: in
             [f"sweep: excursions differ from the library's by {diff:.3g}"]}
 
 
-def _sweep_scaling(params: Parameters, say) -> dict:
-    """A sweep of 8,000 designs on an in-process cluster of one and of two workers (not pinned),
-    from end to end: tasks, the rows as tables, the Parquet parts."""
+def _sweep_scaling(params: Parameters, say, repeats: int = 3) -> dict:
+    """A sweep of 16,000 designs on an in-process cluster of one and of two workers (not
+    pinned), from end to end: tasks, the rows as tables, the Parquet parts; the median rate of
+    ``repeats`` runs each (one run moves by 10-15 % with the machine's load)."""
     import tempfile
 
     from .sweep.engine import cluster, run_sweep
     from .sweep.table import build_job
 
-    job = build_job(_sweep_space(params, 80, 100))
+    job = build_job(_sweep_space(params, 160, 100))
     rate = {}
     for n in (1, 2):
         say(f"sweep on {n} worker(s)")
         with tempfile.TemporaryDirectory() as folder, cluster(workers=n) as client:
             warm = build_job(_sweep_space(params, 4, 5))
             run_sweep(warm, f"{folder}/warm", client, chunk=1)  # every worker loads the kernels
-            s = run_sweep(job, f"{folder}/r", client, chunk=1000)
-        rate[n] = s.designs_per_s
+            runs = [run_sweep(job, f"{folder}/r{k}", client, chunk=1000).designs_per_s
+                    for k in range(repeats)]
+        rate[n] = float(np.median(runs))
     return {"sweep_local_1_worker_designs_per_s": rate[1], "sweep_local_2_workers_designs_per_s": rate[2],
             "sweep_scaling_2_workers": rate[2] / rate[1]}
 

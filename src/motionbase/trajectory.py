@@ -125,12 +125,8 @@ def _spline_rates(
         f = interpolate.CubicSpline(t, x, axis=0, bc_type="not-a-knot")
         return f(t, 1), f(t, 2)
     if spline == "smoothing":
-        d1 = np.empty_like(x)
-        d2 = np.empty_like(x)
-        for j in range(3):
-            f = interpolate.make_smoothing_spline(t, x[:, j], lam=smoothing)
-            d1[:, j], d2[:, j] = f(t, 1), f(t, 2)
-        return d1, d2
+        f = interpolate.make_smoothing_spline(t, x, lam=smoothing, axis=0)
+        return f(t, 1), f(t, 2)
     raise TrajectoryError(f"spline must be one of {', '.join(SPLINES)}, got {spline!r}")
 
 

@@ -160,11 +160,8 @@ def rates_from_samples(t: np.ndarray, x: np.ndarray, cutoff_hz: float) -> tuple[
 
     h = float(np.mean(np.diff(t)))
     lam = 1.0 / (h * (2 * math.pi * cutoff_hz) ** 4)
-    d1, d2 = np.empty_like(x), np.empty_like(x)
-    for j in range(x.shape[1]):
-        s = make_smoothing_spline(t, x[:, j], lam=lam)
-        d1[:, j], d2[:, j] = s(t, 1), s(t, 2)
-    return d1, d2
+    s = make_smoothing_spline(t, x, lam=lam, axis=0)  # every channel in one fit (SciPy >= 1.16)
+    return s(t, 1), s(t, 2)
 
 
 # ---------------------------------------------------------------------------
