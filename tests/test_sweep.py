@@ -693,6 +693,18 @@ def test_multi_objective_optimize_writes_the_pareto_set(tmp_path, capsys):
     assert code == 2 and "new or empty folder" in capsys.readouterr().err
 
 
+def test_optimize_progress_bar_counts_trials(tmp_path, capsys):
+    (tmp_path / "s.toml").write_text('[sweep]\n"platform.mass" = { min = 200.0, max = 800.0 }\n')
+    args = ["optimize", "--space", str(tmp_path / "s.toml"), "--objective", "peak_force", "--trials", "7"]
+    args += ["--workers", "1", "--output", str(tmp_path / "b.toml")]
+    assert main([*args, "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "optimize" in err and "7/7" in err and "trials/s" in err
+    (tmp_path / "b.toml").unlink()
+    assert main([*args, "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_killed_optimize_resumes_from_its_study_journal(tmp_path):
     """SIGKILL an optimisation keeping its trials in a journal, then --resume: the trials done
     are read back, not evaluated again (their rows are the stored ones, each equal to the

@@ -195,6 +195,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                 maximize=maximize,
                 study=args.study,
                 resume=args.resume,
+                progress=args.progress,
             )
     except SweepError as exc:
         raise UsageError(str(exc)) from None
@@ -347,6 +348,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--resume", action="store_true", help="continue the optimisation the --study journal holds"
+    )
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar with trials/s on stderr (default: when stderr is a terminal)",
     )
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to reach --scheduler (default 10)")
     p.set_defaults(func=cmd_optimize)

@@ -292,7 +292,14 @@ def _check_workers(client: Any, timeout: float = 30.0) -> None:
         )
 
 
-def _bar(progress: bool | None, total: int, initial: int) -> Callable[[int | None], None]:
+def _bar(
+    progress: bool | None,
+    total: int,
+    initial: int,
+    unit: str = " designs",
+    desc: str = "sweep",
+    scale: bool = True,
+) -> Callable[[int | None], None]:
     if progress is None:
         progress = sys.stderr.isatty()
     if not progress:
@@ -302,10 +309,10 @@ def _bar(progress: bool | None, total: int, initial: int) -> Callable[[int | Non
     bar = tqdm(
         total=total,
         initial=initial,
-        unit=" designs",
-        unit_scale=True,
+        unit=unit,
+        unit_scale=scale,
         dynamic_ncols=True,
-        desc="sweep",
+        desc=desc,
         smoothing=0.1,
     )
 

@@ -45,7 +45,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from ..params import Parameters
-from .engine import SweepError, _check_workers, _reason
+from .engine import SweepError, _bar, _check_workers, _reason
 from .space import DesignSpace
 from .table import SweepJob, evaluate_values, result_names
 
@@ -312,13 +312,15 @@ def optimize(
     maximize: bool | Sequence[bool] = False,
     study: str | Path | None = None,
     resume: bool = False,
+    progress: bool | None = None,
 ) -> OptimizeResult:
     """Search ``job.space`` for the designs with the smallest (``maximize``: largest)
     ``objective`` (one column, or several for a Pareto set) meeting every requirement,
     ``trials`` designs evaluated on ``client``.
 
     ``study``: a journal file keeping every trial as it finishes; ``resume`` continues the
-    one it holds (module docstring). :class:`SweepError` names a journal that cannot be used."""
+    one it holds (module docstring). :class:`SweepError` names a journal that cannot be used.
+    ``progress`` shows a bar with trials/s on stderr (default: when stderr is a terminal)."""
     import time
 
     import optuna
@@ -354,6 +356,7 @@ def optimize(
     running: dict[Any, Any] = {}
     rows: list[pa.Table] = []
     asked = len(restored)
+    bar = _bar(progress, trials, min(asked, trials), unit=" trials", desc="optimize", scale=False)
     while asked < trials or running:
         while asked < trials and len(running) < parallel:
             trial = opt.ask()
@@ -376,6 +379,8 @@ def optimize(
                 trial.set_user_attr("row", row)
             _tell(opt, trial.number, row, columns)
             rows.append(table)
+            bar(1)
+    bar(None)
     seconds = time.perf_counter() - start
     if restored:
         schema = (rows[0] if rows else evaluate_values(job, [[restored[0][k] for k in space.keys]])).schema
