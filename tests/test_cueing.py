@@ -306,6 +306,9 @@ def test_cueing_settings_are_validated(tmp_path, capsys):
     f.write_text("[heave]\nomegaa = 1.0\n")
     assert main(["cue", "--input", str(flight), "--cueing", str(f), "--output", str(tmp_path / "o.csv")]) == 2
     assert "heave.omegaa: unknown key" in capsys.readouterr().err
+    f.write_text("[heave\nomega = 1.0\n")
+    assert main(["cue", "--input", str(flight), "--cueing", str(f), "--output", str(tmp_path / "o.csv")]) == 2
+    assert f"{f}: not valid TOML" in capsys.readouterr().err
     with pytest.raises(ValueError, match="tilt.rate_limit_deg"):
         CueingSettings(tilt_rate_limit_deg=0.0)
 

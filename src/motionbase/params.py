@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -427,17 +426,13 @@ def load_params(path: str | Path | None) -> Parameters:
     """
     if path is None:
         return Parameters()
-    from .tables import read_text
+    from .tables import read_toml
 
     path = Path(path)
     try:
-        text = read_text(path, "parameter file")
+        data = read_toml(path, "parameter file")
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
     try:
         return params_from_dict(data)
     except ParameterError as exc:

@@ -99,6 +99,18 @@ def read_text(path: str | Path, what: str = "file") -> str:
         raise ValueError(f"{path}: cannot read {what} ({exc})") from None
 
 
+def read_toml(path: str | Path, what: str = "file") -> dict:
+    """The TOML document at ``path``; ``ValueError`` naming ``path`` when it is missing,
+    unreadable or not valid TOML."""
+    import tomllib
+
+    text = read_text(path, what)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+
+
 def read_csv_columns(path: str | Path, required: Sequence[str] = ()) -> dict[str, np.ndarray]:
     """Read a numeric CSV with a header row; raise ``ValueError`` naming the row or column."""
     path = Path(path)

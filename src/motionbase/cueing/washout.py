@@ -43,7 +43,6 @@ J. Vestibular Research 14.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -148,14 +147,12 @@ def load_settings(path: str | Path | None) -> CueingSettings:
     """Settings from a TOML file (``[heave] omega = 3.0`` ...); missing keys keep the defaults."""
     if path is None:
         return CueingSettings()
-    from ..tables import read_text
+    from ..tables import read_toml
 
     try:
-        data = tomllib.loads(read_text(path, "cueing file"))
-    except ValueError as exc:
+        data = read_toml(path, "cueing file")
+    except ValueError as exc:  # missing, unreadable or not TOML; the message names the file
         raise CueingError(str(exc)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CueingError(f"{path}: not valid TOML ({exc})") from None
     changes = {}
     for section, table in data.items():
         if not isinstance(table, dict):

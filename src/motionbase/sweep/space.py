@@ -33,7 +33,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -371,15 +370,11 @@ def _check_schema(space: DesignSpace) -> None:
 
 def load_space(path: str | Path, base: Parameters | None = None, search: bool = False) -> DesignSpace:
     """Read and validate ``SPACE.toml`` (see the module docstring)."""
-    from ..tables import read_text
+    from ..tables import read_toml
 
     path = Path(path)
     try:
-        text = read_text(path, "design space")
+        data = read_toml(path, "design space")
     except ValueError as exc:
         raise SpaceError(str(exc)) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpaceError(f"{path}: not valid TOML ({exc})") from None
     return space_from_dict(data, base, where=str(path), search=search)
