@@ -317,7 +317,31 @@ def _seal_friction(a, v: float) -> float:
     return a.viscous_friction * v + a.coulomb_friction * math.tanh(v / a.friction_velocity)
 
 
-class ForceLoop:
+class _ActuatorDriver:
+    """What a driver around a force controller shares: it runs at the inner controller's
+    rate, keeps the inner controller's state and start-up, and records the force command it
+    turned into actuator commands (``force_command``)."""
+
+    def __init__(self, inner, actuator) -> None:
+        self.inner = inner
+        self.a = actuator
+        self.rate = inner.rate
+        self.out = np.zeros(3)
+        self.force_command = np.zeros(3)
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.inner.state
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def start(self, holding_force: np.ndarray) -> None:
+        if hasattr(self.inner, "start"):
+            self.inner.start(holding_force)
+
+
+class ForceLoop(_ActuatorDriver):
     """Hydraulic force loop around a force controller: ``update`` returns valve commands.
 
     ``u = gain (f_cmd + f_friction(dq) - f_meas) / (p_s A_a) + flow feed-forward``, with the
@@ -332,24 +356,9 @@ class ForceLoop:
     def __init__(self, inner, actuator, gain: float = 1.0) -> None:
         if not (math.isfinite(gain) and gain > 0):
             raise ControllerError(f"controller.force_gain: must be > 0, got {gain:g}")
-        self.inner = inner
-        self.a = actuator
+        super().__init__(inner, actuator)
         self.gain = float(gain)
-        self.rate = inner.rate
         self.scale = actuator.supply_pressure * actuator.area_a
-        self.out = np.zeros(3)
-        self.force_command = np.zeros(3)
-
-    @property
-    def state(self) -> np.ndarray:
-        return self.inner.state
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-    def start(self, holding_force: np.ndarray) -> None:
-        if hasattr(self.inner, "start"):
-            self.inner.start(holding_force)
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
         f = self.inner.update(t, m, r)
@@ -371,30 +380,15 @@ class ForceLoop:
         return self.out
 
 
-class TorqueMap:
+class TorqueMap(_ActuatorDriver):
     """Electric legs: the motor torque for a force command, ``tau = (f + f_friction(dq)) / (eta 2 pi / lead)``
     (the screw's friction model at the measured rate is compensated)."""
 
     name = "torque-map"
 
     def __init__(self, inner, actuator) -> None:
-        self.inner = inner
-        self.a = actuator
+        super().__init__(inner, actuator)
         self.k = actuator.force_per_torque
-        self.rate = inner.rate
-        self.out = np.zeros(3)
-        self.force_command = np.zeros(3)
-
-    @property
-    def state(self) -> np.ndarray:
-        return self.inner.state
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-    def start(self, holding_force: np.ndarray) -> None:
-        if hasattr(self.inner, "start"):
-            self.inner.start(holding_force)
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
         f = self.inner.update(t, m, r)
