@@ -27,15 +27,19 @@ def cmd_track(args: argparse.Namespace) -> None:
     params = params_of(args)
     plant = Plant(params, args.actuator, payload_error=args.payload_error)
     traj = trajectory_of(args, params)
-    controller = make_controller(
-        args.controller,
-        params,
-        plant,
-        omega=2 * math.pi * args.bandwidth_hz,
-        zeta=args.zeta,
-        rate=args.rate,
-        force_gain=args.force_gain,
-    )
+
+    def new_controller():  # the run and the linearised loop each get a fresh one (controllers keep state)
+        return make_controller(
+            args.controller,
+            params,
+            plant,
+            omega=2 * math.pi * args.bandwidth_hz,
+            zeta=args.zeta,
+            rate=args.rate,
+            force_gain=args.force_gain,
+        )
+
+    controller = new_controller()
     sensor = Sensor.realistic(seed=args.seed) if args.noise else Sensor()
     res = track(plant, controller, traj, sensor=sensor, settle=args.settle)
     write_table(args.output, track_columns(plant, res))
@@ -47,18 +51,7 @@ def cmd_track(args: argparse.Namespace) -> None:
         f"({(res.t[-1] - res.t[0]) / res.wall_s:.0f}x real time); wrote {args.output}"
     )
     if report is not None:
-        bode = bandwidth(
-            plant,
-            make_controller(
-                args.controller,
-                params,
-                plant,
-                omega=2 * math.pi * args.bandwidth_hz,
-                zeta=args.zeta,
-                rate=args.rate,
-                force_gain=args.force_gain,
-            ),
-        )
+        bode = bandwidth(plant, new_controller())
         metrics, files = write_track_report(
             plant, res, report, bode, title=f"{args.controller}, {plant.kind} legs, {motion_name(args)}"
         )
