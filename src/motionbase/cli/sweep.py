@@ -16,7 +16,8 @@ from ._common import UsageError, params_of, refuse_if_too_large
 _BYTES_PER_SAMPLE = (9 + 25) * 8
 
 
-def _engine_args(p: argparse.ArgumentParser) -> None:
+def _engine_args(p: argparse.ArgumentParser, unit: str) -> None:
+    """The arguments sweep and optimize share (``unit``: what the progress bar counts)."""
     p.add_argument(
         "--space", required=True, metavar="SPACE.toml", help="the design space ([sweep], [sampling])"
     )
@@ -41,6 +42,13 @@ def _engine_args(p: argparse.ArgumentParser) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster")
     where.add_argument("--workers", type=int, help="workers of the local cluster (default: one per core)")
+    p.add_argument("--timeout", type=float, default=10.0, help="seconds to reach --scheduler (default 10)")
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help=f"progress bar with {unit}/s on stderr (default: when stderr is a terminal)",
+    )
 
 
 def _job(args: argparse.Namespace, search: bool):
@@ -292,26 +300,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sweep", help="evaluate every design of a space (forces, speeds, excursions, limits) into Parquet"
     )
-    _engine_args(p)
+    _engine_args(p, "designs")
     p.add_argument(
         "--output", required=True, metavar="RESULTS.parquet", help="the dataset (a folder of parts)"
     )
     p.add_argument("--resume", action="store_true", help="finish an interrupted sweep into the same --output")
     p.add_argument("--chunk", type=int, help="designs per task (default: about 8 tasks per worker, <= 2000)")
     p.add_argument("--plots", metavar="DIR", help="Pareto front and heatmaps (PNG) into this folder")
-    p.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress bar with designs/s on stderr (default: when stderr is a terminal)",
-    )
-    p.add_argument("--timeout", type=float, default=10.0, help="seconds to reach --scheduler (default 10)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(
         "optimize", help="the design of a space that minimises an objective under requirements"
     )
-    _engine_args(p)
+    _engine_args(p, "trials")
     p.add_argument(
         "--objective",
         required=True,
@@ -349,11 +350,4 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--resume", action="store_true", help="continue the optimisation the --study journal holds"
     )
-    p.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress bar with trials/s on stderr (default: when stderr is a terminal)",
-    )
-    p.add_argument("--timeout", type=float, default=10.0, help="seconds to reach --scheduler (default 10)")
     p.set_defaults(func=cmd_optimize)
