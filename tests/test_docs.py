@@ -101,7 +101,7 @@ def test_model_page_limits_example_is_a_valid_parameter_file_and_names_every_lim
         np.testing.assert_array_equal(getattr(p, key), value)
     names = re.search(r"Names of limits in messages and reports:(.*?)\n- |\n## ", MODEL, re.S)
     text = MODEL[MODEL.index("Names of limits") :]
-    for generic in (
+    generics = (
         "heave_range",
         "attitude_range",
         "length_range leg N",
@@ -111,23 +111,11 @@ def test_model_page_limits_example_is_a_valid_parameter_file_and_names_every_lim
         "singular",
         "speed_max leg N",
         "force_range leg N",
-    ):
+    )
+    for generic in generics:
         assert f"`{generic}`" in text, generic
     assert names is not None
-    patterns = [
-        re.escape(g).replace("N\\-M", r"\d-(\d|central)").replace("N", r"\d")
-        for g in (
-            "heave_range",
-            "attitude_range",
-            "length_range leg N",
-            "base_cone leg N",
-            "platform_cone leg N",
-            "interference legs N-M",
-            "singular",
-            "speed_max leg N",
-            "force_range leg N",
-        )
-    ]
+    patterns = [re.escape(g).replace("N\\-M", r"\d-(\d|central)").replace("N", r"\d") for g in generics]
     for name in LIMIT_NAMES:  # every name the code uses is one the page defines
         assert any(re.fullmatch(pat, name) for pat in patterns), name
 
