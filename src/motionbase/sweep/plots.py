@@ -147,15 +147,16 @@ def _heatmap(plt, table: pa.Table, a: str, b: str, path: Path) -> Path:
     extent = [bx[0], bx[-1], by[0], by[-1]]
     im = axes[0].imshow(best.T, origin="lower", extent=extent, aspect="auto", cmap="viridis")
     fig.colorbar(im, ax=axes[0], label="smallest peak |leg force| in the cell [kN]")
-    none = np.where(share == 0.0, 1.0, np.nan).T
-    if np.isfinite(none).any():
-        axes[0].contourf(
-            0.5 * (bx[1:] + bx[:-1]),
-            0.5 * (by[1:] + by[:-1]),
-            none,
-            levels=[0.5, 1.5],
-            colors="none",
-            hatches=["//"],
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    empty = [  # whole cells (a contour through the cell centres hatched only their inner parts)
+        Rectangle((bx[i], by[j]), bx[i + 1] - bx[i], by[j + 1] - by[j])
+        for i, j in zip(*np.nonzero(share == 0.0), strict=True)
+    ]
+    if empty:
+        axes[0].add_collection(
+            PatchCollection(empty, facecolor="none", edgecolor="k", linewidth=0, hatch="//")
         )
     axes[0].set_title("peak force (hatched: no feasible design in the cell)")
     im = axes[1].imshow(
