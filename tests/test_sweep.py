@@ -599,6 +599,7 @@ def test_optimize_finds_the_optimum_known_by_construction(tmp_path, capsys):
         == 1
     )
     assert not best.exists()
+    assert "peak_force <= 10: met by 0 of 5 trials" in capsys.readouterr().out
 
 
 def test_multi_objective_optimize_writes_the_pareto_set(tmp_path, capsys):

@@ -129,11 +129,15 @@ def cmd_sweep(args: argparse.Namespace) -> None:
             print(f"wrote {path}")
 
 
+def _binding_most_often(table) -> str:
+    binding = collections.Counter(v for v in table["binding"].to_pylist() if v)
+    return ", ".join(f"{name} ({count})" for name, count in binding.most_common(3))
+
+
 def _print_findings(table, keys) -> None:
     feasible = np.asarray(table["feasible"].to_numpy(zero_copy_only=False), dtype=bool)
     n = table.num_rows
-    binding = collections.Counter(v for v in table["binding"].to_pylist() if v)
-    top = ", ".join(f"{name} ({count})" for name, count in binding.most_common(3))
+    top = _binding_most_often(table)
     print(
         f"feasible: {int(feasible.sum())} of {n} ({100 * feasible.mean():.1f} %); binding most often: {top}"
     )
@@ -224,6 +228,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     if not res.pareto:
         what = "no Pareto design is written" if several else f"{args.output} is not written"
         print(f"no trial met the requirements; {what}")
+        _print_shortfall(res.history, reqs)
         return 1
     goals = ", ".join(f"{d[:3]} {c}" for c, d in zip(res.objectives, res.directions, strict=True))
     source = f"motionbase optimize over {args.space} ({res.trials} trials; {goals})"
@@ -243,6 +248,18 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         return 0
     _write_pareto(res, Path(args.output), source, tail)
     return 0
+
+
+def _print_shortfall(history, reqs) -> None:
+    """How many trials met each requirement, and for ``feasible`` the limits that bound."""
+    from ..sweep.optimize import _number
+
+    for r in reqs:
+        met = sum(r.met(_number(v)) for v in history[r.column].to_pylist())
+        line = f"  {r.text}: met by {met} of {history.num_rows} trials"
+        if r.column == "feasible":
+            line += f"; binding most often: {_binding_most_often(history)}"
+        print(line)
 
 
 def _values_text(values: dict[str, float]) -> str:
