@@ -14,7 +14,7 @@ from .. import __version__
 from .. import kinematics as kin
 from ..params import ParameterError
 from ..trajectory import TrajectoryError
-from . import control, cueing, identification, motion, study, sweep, view, workspace
+from . import control, cueing, identification, live, motion, study, sweep, view, workspace
 from ._common import Parser, UsageError
 from .motion import KINEMATICS_COLUMNS, compare_rows, leg_forces_by, leg_forces_columns
 
@@ -22,7 +22,7 @@ __all__ = ["main", "build_parser", "UsageError", "KINEMATICS_COLUMNS", "compare_
            "leg_forces_columns"]
 
 #: The command groups, in the order ``motionbase --help`` lists them.
-GROUPS = (motion, workspace, cueing, control, identification, sweep, study, view)
+GROUPS = (motion, workspace, cueing, live, control, identification, sweep, study, view)
 
 
 def build_parser() -> Parser:

@@ -1,0 +1,176 @@
+"""Commands that drive a machine: ``live`` (telemetry in, commands out) and ``live-control``."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from ._common import UsageError, params_of, positive
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "live",
+        help="drive a machine from a running flight simulator (fixed-rate commands, safety supervisor)",
+        description="Telemetry from a flight simulator in, one command per tick out, every command inside "
+                    "every pose, leg-speed and leg-force limit. Ports bind to 127.0.0.1 unless you name "
+                    "another address.")
+    p.add_argument("--source", required=True, metavar="SRC",
+                   help="fgnetfdm:[HOST:]PORT (FlightGear/JSBSim native FDM), xplane:[HOST:]PORT, "
+                        "udp-json:[HOST:]PORT, replay:FLIGHT.csv or jsbsim:SCRIPT "
+                        "(HOST defaults to 127.0.0.1)")
+    p.add_argument("--output", action="append", default=[], metavar="SINK",
+                   help="udp:HOST:PORT or serial:DEVICE[:BAUD] (repeatable)")
+    p.add_argument("--format", default="json", metavar="json|binary|TEMPLATE",
+                   help="datagram format: json, binary (little-endian struct) or a byte template such as "
+                        "'<255><255><L1:u16><L2:u16><L3:u16>' (default json)")
+    p.add_argument("--params", metavar="FILE.toml",
+                   help="parameter file of the machine (default: the spec's)")
+    p.add_argument("--cueing", metavar="FILE.toml", help="cueing settings (default: the classical washout's)")
+    p.add_argument("--rate", type=float, default=500.0, help="command rate in Hz (default 500)")
+    p.add_argument("--timeout", type=float, default=0.5,
+                   help="s without a valid packet before fading to level flight (default 0.5)")
+    p.add_argument("--park-after", type=float, default=5.0,
+                   help="s without a valid packet before parking (default 5)")
+    p.add_argument("--engage", type=float, default=3.0,
+                   help="s of the ramp from the park pose to neutral, and back (default 3)")
+    p.add_argument("--margin", type=float, default=0.02,
+                   help="share of each limit kept free by the guard (default 0.02 = 2 %%)")
+    p.add_argument("--allow", metavar="HOST[,HOST...]",
+                   help="take telemetry and control only from these senders (default: any sender that "
+                        "can reach the bound address)")
+    p.add_argument("--control", metavar="[HOST:]PORT",
+                   help="operator's control port for engage, park and stop (HOST defaults to 127.0.0.1; "
+                        "another address needs --control-key)")
+    p.add_argument("--control-key", metavar="FILE",
+                   help="key file for HMAC-signed control datagrams (readable by its owner only)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="playback speed of replay: and jsbsim: sources (default 1 = real time)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="park and stop after S s (default: run until SIGINT/SIGTERM or a stop command)")
+    p.add_argument("--log", metavar="FILE.csv|FILE.parquet",
+                   help="per-tick log: t, state, the inputs the cueing used, pose, rates, accelerations, "
+                        "legs, leg rates, forces, packet age, what the guard did")
+    p.set_defaults(func=run_live)
+
+    c = sub.add_parser("live-control", help="send engage, park or stop to a running 'motionbase live'",
+                       description="Send one control datagram to 'motionbase live --control'.")
+    c.add_argument("cmd", choices=("engage", "park", "stop"), help="what the machine should do")
+    c.add_argument("--to", required=True, metavar="HOST:PORT", help="the control port of motionbase live")
+    c.add_argument("--control-key", metavar="FILE", help="key file (the same as the live driver's)")
+    c.set_defaults(func=run_control)
+
+
+def _log_path(path: str | None) -> str | None:
+    if path is None:
+        return None
+    if Path(path).suffix.lower() not in (".csv", ".parquet"):
+        raise UsageError(f"{path}: --log writes CSV or Parquet; name the file *.csv or *.parquet")
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise UsageError(f"{path}: folder {folder} does not exist")
+    if Path(path).is_dir():
+        raise UsageError(f"{path}: --log must be a file, and this is a folder")
+    return path
+
+
+def write_log(path: str, columns: tuple[str, ...], rows) -> None:
+    from ..live.driver import STATES
+    from ..live.guard import CODE_NAMES
+    from ..tables import atomic_output
+
+    cols = {name: rows[:, k] for k, name in enumerate(columns)}
+    if path.lower().endswith(".parquet"):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = {k: v for k, v in cols.items()}
+        table["state"] = [STATES[int(s)] for s in cols["state"]]
+        table["guard"] = [CODE_NAMES[int(s)] for s in cols["guard"]]
+        with atomic_output(path) as tmp:
+            pq.write_table(pa.table(table), tmp)
+        return
+    with atomic_output(path) as tmp, open(tmp, "w") as fh:
+        fh.write(",".join(columns) + "\n")
+        for r in rows:
+            fh.write(f"{float(r[0])!r},{STATES[int(r[1])]}," + ",".join(repr(float(v)) for v in r[2:-1])
+                     + f",{CODE_NAMES[int(r[-1])]}\n")
+
+
+def run_live(args: argparse.Namespace) -> int | None:
+    from ..cueing import load_settings
+    from ..live.control import ControlPort, read_key
+    from ..live.driver import Driver
+    from ..live.loop import LiveLoop
+    from ..live.sinks import Formatter, open_sink
+    from ..live.sources import open_source, parse_endpoint, resolve_hosts
+    from ..machines import machine_for
+
+    positive(args, rate=args.rate, timeout=args.timeout, park_after=args.park_after, engage=args.engage,
+             speed=args.speed)
+    if args.duration is not None:
+        positive(args, duration=args.duration)
+    if args.rate > 5000:
+        raise UsageError(f"--rate {args.rate:g} Hz is above what a Python loop can hold (5000 Hz at most)")
+    log = _log_path(args.log)
+    if args.control_key and not args.control:
+        raise UsageError("--control-key needs --control [HOST:]PORT")
+    params = params_of(args)
+    settings = load_settings(args.cueing)
+    machine = machine_for(params, args.margin)
+    Formatter(machine, args.format)  # a bad template is refused before anything opens
+    allow = resolve_hosts(args.allow)
+    key = read_key(args.control_key) if args.control_key else None
+    opened = []
+    try:
+        source = open_source(args.source, allow, args.speed)
+        opened.append(source)
+        control = None
+        if args.control:
+            host, port = parse_endpoint(args.control, "--control")
+            control = ControlPort(host, port, key, allow, log=lambda m: print(f"motionbase: {m}",
+                                                                               file=sys.stderr, flush=True))
+            opened.append(control)
+            if key is None:
+                print("motionbase: warning: the control port takes unkeyed commands from this machine; "
+                      "give --control-key FILE to require signed ones", file=sys.stderr)
+        sinks = [open_sink(s, machine, args.format) for s in args.output]
+        opened.extend(sinks)
+        driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin)
+        loop = LiveLoop(driver, [source], sinks, control, args.duration)
+        print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
+              + (", ".join(s.describe() for s in sinks) or "no output")
+              + (f"; {control.describe()}" if control else "")
+              + f"; parked at h = {machine.park[0]:.3f} m; Ctrl-C parks and stops",
+              file=sys.stderr, flush=True)
+
+        def on_signal(signum, frame):  # noqa: ARG001
+            loop.interrupt()
+            if loop.interrupts > 1:
+                print("motionbase: second interrupt: stopping now", file=sys.stderr, flush=True)
+
+        old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            loop.run()
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+    finally:
+        for o in opened:
+            o.close()
+    for line in loop.summary():
+        print(f"motionbase: {line}", file=sys.stderr)
+    if log:
+        write_log(log, loop.columns, loop.log())
+    return 130 if loop.interrupts > 1 else None
+
+
+def run_control(args: argparse.Namespace) -> None:
+    from ..live.control import read_key, send_command
+    from ..live.sources import parse_endpoint
+
+    host, port = parse_endpoint(args.to, "--to")
+    key = read_key(args.control_key) if args.control_key else None
+    send_command(host, port, args.cmd, key)

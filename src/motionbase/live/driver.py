@@ -1,0 +1,251 @@
+"""The motion computer's core: telemetry in, one safe command per tick out.
+
+:class:`Driver` is what a control engineer embeds in a loop of their own: ``feed`` it each
+telemetry sample as it arrives, call ``tick`` once per period, send the command it returns.
+It composes what exists: the cueing (:class:`~motionbase.cueing.MotionCueing`, stepped at
+the tick rate with the latest valid inputs), the supervisor's states, and the guard
+(:mod:`motionbase.live.guard`), which every command passes last.
+
+States (the names of the datagrams and the log):
+
+``parked``
+    at rest at the machine's park pose (level, lowest heave inside every limit with the
+    guard's margin). The first valid telemetry starts ``engaging`` (unless an operator's
+    ``park`` holds the machine).
+``engaging``
+    a quintic ramp (zero rate and acceleration at both ends) from where the machine is to the
+    neutral pose over ``engage`` s; then the cueing starts settled for the latest input
+    (neutral, at rest) and the state is ``running``.
+``running``
+    the cueing's output for the latest valid inputs.
+``fading``
+    no valid packet for ``timeout`` s: the inputs ease to level 1 g flight over one second (a
+    quintic) and the washout brings the platform back to neutral; valid telemetry again:
+    ``running``. Still nothing ``park_after`` s after the last packet: ``parking``.
+``parking``
+    a quintic ramp from where the machine is to the park pose over ``engage`` s, then
+    ``parked``. SIGINT, SIGTERM, an operator's ``park`` or ``stop`` lead here from any state.
+
+A packet is dropped and counted by reason, and never reaches the cueing, when it is not
+finite ("non-finite"), physically absurd (``|f| > 10 g``: "specific force > 10 g"; a rate
+above 10 rad/s: "rate > 10 rad/s"), or carries a simulator time that is not after the last
+one ("out of order") or more than ``max_time_jump`` s after it ("time jump"; the next packet
+is accepted from the new time on).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+from ..cueing import CueingSettings, MotionCueing
+from ..machines import Machine
+from .guard import Guard
+
+__all__ = ["Driver", "STATES", "PARKED", "ENGAGING", "RUNNING", "FADING", "PARKING"]
+
+STATES = ("parked", "engaging", "running", "fading", "parking")
+PARKED, ENGAGING, RUNNING, FADING, PARKING = range(5)
+G0 = 9.81
+_FMAX = 10.0 * G0
+_WMAX = 10.0
+
+
+def _quintic(z: float) -> tuple[float, float, float]:
+    """``s(z) = 10 z^3 - 15 z^4 + 6 z^5`` and its first two derivatives, ``z`` clipped to [0, 1]."""
+    if z <= 0.0:
+        return 0.0, 0.0, 0.0
+    if z >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (z ** 3 * (10 - 15 * z + 6 * z * z), 30 * z * z * (1 - z) ** 2, 60 * z * (1 - z) * (1 - 2 * z))
+
+
+class Driver:
+    """Telemetry -> cueing -> supervisor -> guard, at a fixed tick ``1/rate`` (module docstring).
+
+    ``machine`` from :func:`motionbase.machines.machine_for`; ``cueing`` settings of the classical
+    washout; times in s. After :meth:`tick`, ``state``, ``command`` (the guard's buffer
+    ``x, dx, ddx, q, dq, f``), ``inputs`` (the ``f, omega`` the cueing used, aircraft axes) and
+    ``age`` (s since the last valid packet) describe the tick; ``drops`` counts dropped packets
+    by reason; ``finished`` is true once a ``stop`` has parked the machine."""
+
+    def __init__(self, machine: Machine, rate: float = 500.0, cueing: CueingSettings | None = None,
+                 timeout: float = 0.5, park_after: float = 5.0, engage: float = 3.0, margin: float = 0.02,
+                 max_time_jump: float = 2.0, hold: bool = False) -> None:
+        for name, v in (("rate", rate), ("timeout", timeout), ("park_after", park_after), ("engage", engage)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {v:g}")
+        if park_after < timeout:
+            raise ValueError(f"park_after ({park_after:g} s) must be at least timeout ({timeout:g} s)")
+        self.machine = machine
+        self.rate = float(rate)
+        self.dt = 1.0 / self.rate
+        self.timeout, self.park_after, self.engage_s = float(timeout), float(park_after), float(engage)
+        self.max_time_jump = float(max_time_jump)
+        self.cueing = MotionCueing(machine.params, cueing)
+        self.guard = Guard(machine, self.dt, margin)
+        n = machine.n_dof
+        self._target = np.zeros(3 * n)
+        self._level = np.array([0.0, 0.0, -machine.params.gravity])
+        self._f = self._level.copy()
+        self._w = np.zeros(3)
+        self._f_last = self._level.copy()   # the latest valid packet
+        self._w_last = np.zeros(3)
+        self._f_fade = self._level.copy()   # inputs when the fade began
+        self._w_fade = np.zeros(3)
+        self.inputs = np.zeros(6)
+        self.drops: Counter[str] = Counter()
+        self.accepted = 0
+        self.last_packet = -math.inf    # local time of the last valid packet
+        self.last_arrival = -math.inf
+        self._t_sim = math.nan
+        self.state = PARKED
+        self.hold = bool(hold)
+        self.stop_requested = False
+        self.finished = False
+        self._ramp_from = np.array(machine.park)
+        self._ramp_to = np.array(machine.park)
+        self._ramp_t0 = 0.0
+        self._fade_t0 = 0.0
+        self.command = self.guard.out
+        self.age = math.inf
+        self.transitions: list[tuple[float, str]] = []
+        self.guard.reset(machine.park)
+        self._target[:n] = machine.park
+
+    # ------------------------------------------------------------------ inputs
+    def drop(self, reason: str) -> None:
+        self.drops[reason] += 1
+
+    def feed(self, t: float, f: tuple[float, float, float], omega: tuple[float, float, float],
+             arrived: float) -> bool:
+        """One telemetry sample (aircraft axes, SI; ``t`` the simulator's time or ``nan``) that
+        arrived at local time ``arrived`` (``time.perf_counter``). Returns whether it was taken."""
+        fx, fy, fz = f
+        p, q, r = omega
+        vals = (fx, fy, fz, p, q, r)
+        if not all(math.isfinite(v) for v in vals) or (t == t and not math.isfinite(t)):
+            self.drop("non-finite")
+            return False
+        if fx * fx + fy * fy + fz * fz > _FMAX * _FMAX:
+            self.drop("specific force > 10 g")
+            return False
+        if max(abs(p), abs(q), abs(r)) > _WMAX:
+            self.drop("rate > 10 rad/s")
+            return False
+        if t == t:
+            last = self._t_sim
+            if last == last:
+                if t <= last:
+                    self.drop("out of order")
+                    return False
+                if t - last > self.max_time_jump:
+                    self._t_sim = t
+                    self.drop("time jump")
+                    return False
+            self._t_sim = t
+        self._f_last[0], self._f_last[1], self._f_last[2] = fx, fy, fz
+        self._w_last[0], self._w_last[1], self._w_last[2] = p, q, r
+        self.last_packet = arrived
+        self.last_arrival = arrived
+        self.accepted += 1
+        return True
+
+    def request(self, cmd: str) -> None:
+        """An operator's ``engage``, ``park`` or ``stop`` (``stop``: park, then finish)."""
+        if cmd == "stop":
+            self.stop_requested = True
+            self.hold = True
+        elif cmd == "park":
+            self.hold = True
+        elif cmd == "engage":
+            self.hold = False
+            self.stop_requested = False
+        else:
+            raise ValueError(f"unknown command {cmd!r}: expected engage, park or stop")
+
+    # ------------------------------------------------------------------ the tick
+    def _enter(self, state: int, now: float) -> None:
+        self.state = state
+        self.transitions.append((now, STATES[state]))
+        n = self.machine.n_dof
+        if state in (ENGAGING, PARKING):
+            self._ramp_from[:] = self.guard.x
+            self._ramp_to[:] = self.machine.neutral if state == ENGAGING else self.machine.park
+            self._ramp_t0 = now
+            self.guard.unsync()
+        elif state == RUNNING:
+            self.cueing.reset(self._f_last, self._w_last)
+            self.guard.unsync()
+        elif state == FADING:
+            self._f_fade[:] = self._f_last
+            self._w_fade[:] = self._w_last
+            self._fade_t0 = now
+        elif state == PARKED:
+            self._target[:n] = self.machine.park
+            self._target[n:] = 0.0
+
+    def _ramp(self, now: float) -> bool:
+        n = self.machine.n_dof
+        T = self.engage_s
+        s, ds, dds = _quintic((now - self._ramp_t0) / T)
+        d = self._ramp_to - self._ramp_from
+        self._target[:n] = self._ramp_from + s * d
+        self._target[n:2 * n] = ds / T * d
+        self._target[2 * n:] = dds / (T * T) * d
+        return s >= 1.0
+
+    def _cue(self, f: np.ndarray, w: np.ndarray) -> None:
+        x, dx, ddx = self.cueing.step(f, w, self.dt)
+        n = self.machine.n_dof
+        self._target[:n], self._target[n:2 * n], self._target[2 * n:] = x, dx, ddx
+        self.inputs[:3], self.inputs[3:] = f, w
+
+    def tick(self, now: float) -> np.ndarray:
+        """Advance one period at local time ``now``; returns the command buffer."""
+        self.age = now - self.last_packet
+        fresh = self.age <= self.timeout
+        st = self.state
+        if self.stop_requested or (self.hold and st not in (PARKED, PARKING)):
+            if st not in (PARKED, PARKING):
+                self._enter(PARKING, now)
+        elif st == PARKED and fresh and not self.hold:
+            self._enter(ENGAGING, now)
+        elif st == ENGAGING and not fresh:
+            self._enter(PARKING, now)
+        elif st == RUNNING and not fresh:
+            self._enter(FADING, now)
+        elif st == FADING:
+            if fresh:
+                self._resume(now)
+            elif self.age > self.park_after:
+                self._enter(PARKING, now)
+        elif st == PARKING and fresh and not self.hold and not self.stop_requested:
+            self._enter(ENGAGING, now)
+        st = self.state
+        self.inputs[:] = 0.0
+        if st == ENGAGING:
+            if self._ramp(now) and self.guard.in_sync:
+                self._enter(RUNNING, now)
+                self._cue(self._f_last, self._w_last)
+        elif st == RUNNING:
+            self._cue(self._f_last, self._w_last)
+        elif st == FADING:
+            s, _, _ = _quintic(now - self._fade_t0)
+            self._f[:] = self._f_fade + s * (self._level - self._f_fade)
+            self._w[:] = (1.0 - s) * self._w_fade
+            self._cue(self._f, self._w)
+        elif st == PARKING:
+            if self._ramp(now) and self.guard.in_sync:
+                self._enter(PARKED, now)
+                if self.stop_requested:
+                    self.finished = True
+        self.guard.step(self._target)
+        return self.command
+
+    def _resume(self, now: float) -> None:
+        # back from fading: the washout keeps its state, so the motion stays continuous
+        self.state = RUNNING
+        self.transitions.append((now, STATES[RUNNING]))

@@ -1,0 +1,221 @@
+"""Where commands go: a UDP peer or a serial line, in one of three formats, or a virtual machine.
+
+A sink has one job: :meth:`send` one tick's command. ``--output`` strings:
+
+- ``udp:HOST:PORT`` — one datagram per tick;
+- ``serial:DEVICE[:BAUD]`` — the same bytes on a serial line (pyserial; default 115200 baud;
+  JSON lines end with ``\\n``); writes never block: bytes the line cannot take are counted
+  as dropped.
+
+Formats (``--format``):
+
+``json``
+    one object per tick with exactly the keys ``seq, t, state`` then the machine's pose by
+    its DOF names (``h, phi, psi`` for the paper's machine), ``q1..``, ``dq1..``, ``f1..``:
+    SI units, radians, leg lengths in m, leg speeds in m/s, predicted leg forces in N; ``seq``
+    counts ticks from 0, ``t`` is s since start.
+``binary``
+    little-endian: ``uint32 seq, float64 t, uint8 state`` (0 parked, 1 engaging, 2 running,
+    3 fading, 4 parking), 3 pad bytes, then ``float64`` pose (n), ``q`` (m), ``dq`` (m), ``f``
+    (m): 112 bytes for the paper's machine.
+TEMPLATE
+    literal bytes and placeholders, e.g. ``<255><255><L1:u16><L2:u16><L3:u16>``: ``<N>`` is the
+    byte N (0-255), ``<Li:TYPE>`` leg i's length scaled from the stroke ``[q_min, q_max]`` to
+    the integer range of TYPE (``u8``, ``u16``, ``u32`` little-endian, ``u16be``, ``u32be``
+    big-endian; clamped), any other character is itself (ASCII). For hobby motor controllers.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import socket
+import struct
+
+import numpy as np
+
+from ..machines import Machine
+from .driver import STATES
+
+__all__ = ["SinkError", "Formatter", "UdpSink", "SerialSink", "open_sink", "parse_template"]
+
+
+class SinkError(ValueError):
+    """A sink cannot be opened or a format is not understood."""
+
+
+_TYPES = {"u8": ("<B", 0xFF), "u16": ("<H", 0xFFFF), "u32": ("<I", 0xFFFFFFFF),
+          "u16be": (">H", 0xFFFF), "u32be": (">I", 0xFFFFFFFF)}
+_TOKEN = re.compile(r"<([^<>]*)>")
+
+
+def parse_template(text: str, n_legs: int) -> list:
+    """Template -> list of ``bytes`` literals and ``(leg, struct, max)`` fields."""
+    if not text:
+        raise SinkError("--format: the template is empty")
+    parts: list = []
+    pos = 0
+    for m in _TOKEN.finditer(text):
+        if m.start() > pos:
+            parts.append(_ascii(text[pos:m.start()]))
+        tok = m.group(1)
+        if tok.isdigit():
+            v = int(tok)
+            if v > 255:
+                raise SinkError(f"--format: <{tok}> is not a byte (0-255)")
+            parts.append(bytes([v]))
+        else:
+            leg = re.fullmatch(r"L(\d+):(\w+)", tok)
+            if not leg:
+                raise SinkError(f"--format: <{tok}> is neither a byte <N> nor a leg field <Li:TYPE>")
+            i, typ = int(leg.group(1)), leg.group(2)
+            if not 1 <= i <= n_legs:
+                raise SinkError(f"--format: <{tok}>: this machine has legs 1 to {n_legs}")
+            if typ not in _TYPES:
+                raise SinkError(f"--format: <{tok}>: type must be one of {', '.join(_TYPES)}")
+            fmt, top = _TYPES[typ]
+            parts.append((i - 1, struct.Struct(fmt), top))
+        pos = m.end()
+    if pos < len(text):
+        parts.append(_ascii(text[pos:]))
+    if "<" in "".join(p.decode("latin-1") for p in parts if isinstance(p, bytes) and len(p) > 1):
+        raise SinkError("--format: an unmatched '<' in the template")
+    return parts
+
+
+def _ascii(s: str) -> bytes:
+    try:
+        return s.encode("ascii")
+    except UnicodeEncodeError:
+        raise SinkError(f"--format: {s!r} is not ASCII; write other bytes as <N>") from None
+
+
+class Formatter:
+    """One tick's command as bytes in ``fmt`` (``json``, ``binary`` or a template)."""
+
+    def __init__(self, machine: Machine, fmt: str = "json") -> None:
+        self.machine = machine
+        self.fmt = fmt
+        n, m = machine.n_dof, machine.n_legs
+        self.keys = (("seq", "t", "state") + machine.dof_names + tuple(f"q{i}" for i in machine.leg_names)
+                     + tuple(f"dq{i}" for i in machine.leg_names) + tuple(f"f{i}" for i in machine.leg_names))
+        if fmt == "json":
+            self.template = None
+        elif fmt == "binary":
+            self._bin = struct.Struct(f"<IdB3x{n + 3 * m}d")
+        else:
+            self.template = parse_template(fmt, m)
+        lo, hi = machine.stroke
+        self._q0, self._span = float(lo), float(hi - lo)
+
+    @property
+    def size(self) -> int | None:
+        return self._bin.size if self.fmt == "binary" else None
+
+    def format(self, seq: int, t: float, state: int, cmd: np.ndarray) -> bytes:
+        n, m = self.machine.n_dof, self.machine.n_legs
+        if self.fmt == "json":
+            vals = [float(v) for v in cmd[:n]] + [float(v) for v in cmd[3 * n:3 * n + 3 * m]]
+            body = ", ".join(f'"{k}": {v!r}' for k, v in zip(self.keys[3:], vals, strict=True))
+            return f'{{"seq": {seq}, "t": {t!r}, "state": "{STATES[state]}", {body}}}'.encode()
+        if self.fmt == "binary":
+            return self._bin.pack(seq, t, state, *cmd[:n], *cmd[3 * n:3 * n + 3 * m])
+        out = bytearray()
+        for p in self.template:
+            if isinstance(p, bytes):
+                out += p
+            else:
+                leg, st, top = p
+                z = (cmd[3 * n + leg] - self._q0) / self._span
+                z = 0.0 if not z > 0.0 else (1.0 if z > 1.0 else z)
+                out += st.pack(int(round(z * top)))
+        return bytes(out)
+
+
+class UdpSink:
+    def __init__(self, host: str, port: int, formatter: Formatter) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setblocking(False)
+        self.addr = (host, port)
+        self.fmt = formatter
+        self.dropped = 0
+        try:
+            self.sock.connect(self.addr)
+        except OSError as exc:
+            raise SinkError(f"--output udp:{host}:{port}: {exc.strerror or exc}") from None
+
+    def describe(self) -> str:
+        return f"udp {self.addr[0]}:{self.addr[1]} ({self.fmt.fmt if len(self.fmt.fmt) < 20 else 'template'})"
+
+    def send(self, seq: int, t: float, state: int, cmd: np.ndarray) -> None:
+        try:
+            self.sock.send(self.fmt.format(seq, t, state, cmd))
+        except OSError:  # no listener (ICMP refused) or a full buffer: the next tick sends again
+            self.dropped += 1
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class SerialSink:
+    def __init__(self, device: str, baud: int, formatter: Formatter) -> None:
+        import serial
+
+        self.fmt = formatter
+        self.device = device
+        self.dropped = 0
+        self.newline = b"\n" if formatter.fmt == "json" else b""
+        try:
+            self.port = serial.Serial(device, baud, timeout=0, write_timeout=0)
+        except (serial.SerialException, ValueError, OSError) as exc:
+            raise SinkError(f"--output serial:{device}: cannot open ({_first_line(exc)})") from None
+
+    def describe(self) -> str:
+        return f"serial {self.device} at {self.port.baudrate} baud"
+
+    def send(self, seq: int, t: float, state: int, cmd: np.ndarray) -> None:
+        import serial
+
+        try:
+            self.port.write(self.fmt.format(seq, t, state, cmd) + self.newline)
+        except serial.SerialTimeoutException:
+            self.dropped += 1
+        except (serial.SerialException, OSError):
+            self.dropped += 1
+
+    def close(self) -> None:
+        self.port.close()
+
+
+def _first_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())[:200]
+
+
+def open_sink(spec: str, machine: Machine, fmt: str = "json"):
+    """A sink from its ``--output`` string (module docstring); ``sim`` is built by the caller."""
+    kind, sep, rest = spec.partition(":")
+    formatter = Formatter(machine, fmt)
+    if kind == "udp" and sep:
+        from .sources import SourceError, parse_endpoint
+
+        try:
+            host, port = parse_endpoint(rest, "--output udp")
+        except SourceError as exc:
+            raise SinkError(str(exc)) from None
+        if ":" not in rest:
+            raise SinkError(f"--output {spec}: expected udp:HOST:PORT")
+        return UdpSink(host, port, formatter)
+    if kind == "serial" and sep and rest:
+        device, sep2, baud = rest.rpartition(":")
+        if not sep2 or not baud.isdigit():
+            device, baud = rest, "115200"
+        if not math.isfinite(int(baud)) or int(baud) <= 0:
+            raise SinkError(f"--output {spec}: the baud rate must be > 0")
+        return SerialSink(device, int(baud), formatter)
+    raise SinkError(f"--output {spec!r}: expected udp:HOST:PORT, serial:DEVICE[:BAUD] or sim")
+
+
+def json_keys(machine: Machine) -> tuple[str, ...]:
+    return Formatter(machine, "json").keys
+
+

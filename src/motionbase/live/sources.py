@@ -1,0 +1,212 @@
+"""Where telemetry comes from: a UDP port speaking one protocol, or a flight played in real time.
+
+A source has one job: each tick, :meth:`poll` hands every packet that arrived since the last
+tick to the driver (:meth:`motionbase.live.driver.Driver.feed`), or counts why it dropped
+it. Sources never block. ``--source`` strings:
+
+- ``fgnetfdm:[HOST:]PORT``, ``xplane:[HOST:]PORT``, ``udp-json:[HOST:]PORT``: a UDP port bound
+  to ``HOST`` (default ``127.0.0.1``: only this machine can reach it; name an interface
+  address or ``0.0.0.0`` to listen on the network) decoding the protocol of
+  :mod:`motionbase.live.telemetry`. Packets from senders not in ``allow`` are dropped as
+  "sender not allowed". The arrival time of each datagram is the kernel's receive stamp
+  (``SO_TIMESTAMPNS``) where the system gives it, so the packet-to-command latency counts the
+  time a packet waited in the socket.
+- ``replay:FLIGHT.csv``: a flight CSV (``t, fx, fy, fz, p, q, r``) played at wall-clock speed
+  times ``speed``; ``jsbsim:SCRIPT``: a JSBSim script flown first, then played the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+import time
+from collections import Counter
+
+import numpy as np
+
+from .telemetry import DECODERS, PacketError
+
+__all__ = ["SourceError", "UdpSource", "FlightSource", "parse_endpoint", "open_source", "resolve_hosts",
+           "SOURCE_KINDS"]
+
+SOURCE_KINDS = ("fgnetfdm", "xplane", "udp-json", "replay", "jsbsim")
+_BUF = 65536
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+
+
+class SourceError(ValueError):
+    """A source cannot be opened (bad address, busy port, unreadable file)."""
+
+
+def parse_endpoint(text: str, what: str, default_host: str = "127.0.0.1") -> tuple[str, int]:
+    """``[HOST:]PORT`` -> ``(host, port)``."""
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host = default_host
+    try:
+        p = int(port)
+    except ValueError:
+        raise SourceError(f"{what} {text!r}: expected [HOST:]PORT with a port number") from None
+    if not 0 < p < 65536:
+        raise SourceError(f"{what} {text!r}: the port must be from 1 to 65535")
+    return host or default_host, p
+
+
+def resolve_hosts(names: str | None) -> frozenset[str] | None:
+    """``--allow`` ``HOST[,HOST...]`` (addresses or names) as a set of IPv4 addresses."""
+    if names is None:
+        return None
+    out = set()
+    for name in (n.strip() for n in names.split(",")):
+        if not name:
+            continue
+        try:
+            out.update(info[4][0] for info in socket.getaddrinfo(name, None, socket.AF_INET))
+        except socket.gaierror:
+            raise SourceError(f"--allow: cannot resolve {name!r}") from None
+    if not out:
+        raise SourceError("--allow: no host given")
+    return frozenset(out)
+
+
+def bind_udp(host: str, port: int, what: str) -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        why = "the port is busy" if exc.errno == 98 else (exc.strerror or str(exc))
+        raise SourceError(f"{what} {host}:{port}: cannot listen ({why})") from None
+    sock.setblocking(False)
+    return sock
+
+
+def _stamp(sock: socket.socket) -> bool:
+    """Ask the kernel for receive time stamps; whether it gives them."""
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+        return True
+    except OSError:
+        return False
+
+
+class _Clock:
+    """Maps the kernel's realtime receive stamps onto ``time.perf_counter``."""
+
+    def __init__(self) -> None:
+        self.offset = time.time() - time.perf_counter()
+
+    def to_local(self, sec: int, nsec: int) -> float:
+        return sec + 1e-9 * nsec - self.offset
+
+
+class UdpSource:
+    """A UDP port decoding one protocol (``kind`` of :data:`SOURCE_KINDS`)."""
+
+    def __init__(self, kind: str, host: str, port: int, allow: frozenset[str] | None = None) -> None:
+        self.kind = kind
+        self.decode = DECODERS[kind]
+        self.sock = bind_udp(host, port, f"--source {kind}")
+        self.stamped = _stamp(self.sock)
+        self.address = self.sock.getsockname()
+        self.allow = allow
+        self.strangers: Counter[str] = Counter()
+        self._clock = _Clock()
+        self._anc = socket.CMSG_SPACE(16)
+
+    def describe(self) -> str:
+        return f"{self.kind} on udp {self.address[0]}:{self.address[1]}"
+
+    def _recv(self):
+        if self.stamped:
+            data, anc, _, addr = self.sock.recvmsg(_BUF, self._anc)
+            for level, typ, raw in anc:
+                if level == socket.SOL_SOCKET and typ == _SO_TIMESTAMPNS and len(raw) >= 16:
+                    sec, nsec = struct.unpack("qq", raw[:16])
+                    return data, addr, self._clock.to_local(sec, nsec)
+            return data, addr, time.perf_counter()
+        data, addr = self.sock.recvfrom(_BUF)
+        return data, addr, time.perf_counter()
+
+    def poll(self, now: float, driver) -> None:
+        while True:
+            try:
+                data, addr, arrived = self._recv()
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                driver.drop("receive error")
+                return
+            if self.allow is not None and addr[0] not in self.allow:
+                self.strangers[addr[0]] += 1
+                driver.drop("sender not allowed")
+                continue
+            try:
+                t, f, w = self.decode(data)
+            except PacketError as exc:
+                driver.drop(exc.reason)
+                continue
+            except Exception:  # noqa: BLE001 - a decoder must never stop the loop
+                driver.drop("malformed")
+                continue
+            driver.feed(t, f, w, min(arrived, now))
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class FlightSource:
+    """A :class:`~motionbase.cueing.flight.Flight` played at wall-clock speed times ``speed``:
+    at each tick the samples whose flight time has come are fed (their flight time as ``t``)."""
+
+    def __init__(self, flight, speed: float = 1.0, label: str = "") -> None:
+        if not (math.isfinite(speed) and speed > 0):
+            raise SourceError(f"--speed must be > 0, got {speed:g}")
+        self.flight = flight
+        self.speed = float(speed)
+        self.label = label or flight.source
+        self.start: float | None = None
+        self.next = 0
+        self.f = np.ascontiguousarray(flight.f)
+        self.w = np.ascontiguousarray(flight.omega)
+        self.t = np.ascontiguousarray(flight.t - flight.t[0])
+
+    def describe(self) -> str:
+        return f"{self.label} played at {self.speed:g}x ({self.flight.duration:.1f} s)"
+
+    @property
+    def finished(self) -> bool:
+        return self.next >= self.t.size
+
+    def poll(self, now: float, driver) -> None:
+        if self.start is None:
+            self.start = now
+        tf = (now - self.start) * self.speed
+        n = self.t.size
+        while self.next < n and self.t[self.next] <= tf:
+            k = self.next
+            self.next += 1
+            f, w = self.f[k], self.w[k]
+            driver.feed(float(self.t[k]), (float(f[0]), float(f[1]), float(f[2])),
+                        (float(w[0]), float(w[1]), float(w[2])), self.start + self.t[k] / self.speed)
+
+    def close(self) -> None:
+        pass
+
+
+def open_source(spec: str, allow: frozenset[str] | None = None, speed: float = 1.0, rate: float = 100.0):
+    """A source from its ``--source`` string (module docstring)."""
+    kind, sep, rest = spec.partition(":")
+    if kind not in SOURCE_KINDS or not sep or not rest:
+        raise SourceError(f"--source {spec!r}: expected one of {', '.join(k + ':...' for k in SOURCE_KINDS)}")
+    if kind in DECODERS:
+        host, port = parse_endpoint(rest, f"--source {kind}")
+        return UdpSource(kind, host, port, allow)
+    from ..cueing.flight import FlightError, load_flight_csv, run_jsbsim
+
+    try:
+        flight = load_flight_csv(rest) if kind == "replay" else run_jsbsim(rest, rate=rate)
+    except (FlightError, OSError) as exc:
+        raise SourceError(f"--source {spec}: {exc}") from None
+    return FlightSource(flight, speed, f"{kind} {rest}")

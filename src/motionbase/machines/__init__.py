@@ -1,0 +1,75 @@
+"""What every machine declares, so that capabilities above can be generic over the machine.
+
+A :class:`Machine` is the boundary between a mechanism and what the library does with it:
+its degrees of freedom by name, its legs, its neutral and park poses, and the compiled
+*evaluation kernel* the live path's guard (:mod:`motionbase.live.guard`) calls every tick:
+
+``evaluate(th, lim, x, dx, ddx, J, work, out) -> int``
+    at the pose ``x`` (n,) moving with ``dx, ddx``: leg lengths, leg rates and the predicted
+    leg forces into ``out`` (3 m,) as ``q_1..q_m, dq_1..dq_m, f_1..f_m``, and a bit mask of
+    what is violated: :data:`POSE` (a pose limit of ``lim``), :data:`SPEED` (``|dq_i|`` above
+    ``lim``'s speed limit), :data:`FORCE` (a force outside ``lim``'s force range),
+    :data:`SINGULAR` (no finite force). ``th`` is the machine's packed model and ``lim`` its
+    packed limits (tightened by the caller's margin); ``J`` (m, n) and ``work`` are scratch.
+
+Only the paper's machine (:mod:`motionbase.machines.rph3`) is declared so far; it is the
+default of every parameter file. A second machine is one new module that fills the same
+fields and provides the same kernel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..params import Parameters
+
+__all__ = ["Machine", "machine_for", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
+
+#: bits of the evaluation kernel's answer
+POSE, SPEED, FORCE, SINGULAR = 1, 2, 4, 8
+
+
+class MachineError(ValueError):
+    """A machine question has no answer (e.g. no park pose inside the limits)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Machine:
+    """A machine as the capabilities see it (immutable).
+
+    ``dof_names`` (n,) name the pose coordinates in order (their units in ``dof_units``);
+    ``n_legs`` actuators; ``neutral`` and ``park`` poses (n,); ``stroke`` the actuator
+    length range ``[q_min, q_max]`` (m) that integer output formats scale over;
+    ``theta`` the packed model and ``evaluate`` the compiled kernel (module docstring);
+    ``limits(margin)`` packs the limits tightened by ``margin`` (a share of each range)."""
+
+    name: str
+    params: Parameters
+    dof_names: tuple[str, ...]
+    dof_units: tuple[str, ...]
+    n_legs: int
+    neutral: np.ndarray
+    park: np.ndarray
+    stroke: np.ndarray
+    theta: np.ndarray
+    evaluate: Any
+    limits: Any
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.dof_names)
+
+    @property
+    def leg_names(self) -> tuple[str, ...]:
+        return tuple(str(i + 1) for i in range(self.n_legs))
+
+
+def machine_for(params: Parameters, margin: float = 0.02) -> Machine:
+    """The :class:`Machine` a parameter set describes (its park pose inside every limit
+    tightened by ``margin``)."""
+    from . import rph3
+
+    return rph3.machine(params, margin)

@@ -1,0 +1,142 @@
+"""The paper's machine, ``rph3``: heave ``h``, roll ``phi``, pitch ``psi`` on three UPS legs.
+
+Declares the machine for the capabilities that are generic over it (see
+:mod:`motionbase.machines`) on top of the modules that hold its equations:
+:mod:`motionbase.kinematics`, :mod:`motionbase.noc`, :mod:`motionbase.fast` and the
+compiled limit margins of :mod:`motionbase.workspace.limits`.
+
+The evaluation kernel :func:`evaluate` is the pose test of
+:func:`motionbase.workspace.limits._feasible` (every pose limit of ``docs/model.md``),
+the leg lengths of the closed-form IK (eq. 1-4), the leg rates ``dq = J_x dx`` (eq. 6-9)
+and the leg forces of :func:`motionbase.fast._forces` (eq. 34, body by body).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..fast import _JIT, _forces
+from ..params import Parameters
+from ..workspace.limits import (
+    _BASE,
+    _CBASE,
+    _CPLAT,
+    _DIAM,
+    _FHI,
+    _FLO,
+    _HHI,
+    _HLO,
+    _LOGC,
+    _PLAT,
+    _QHI,
+    _QLO,
+    _VMAX,
+    _feasible,
+    _geometry,
+    build_workspace,
+)
+from . import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError
+
+__all__ = ["machine", "evaluate", "DOF_NAMES"]
+
+DOF_NAMES = ("h", "phi", "psi")
+_W_P, _W_E, _W_Q, _W_T = 0, 9, 18, 21  # offsets in the scratch vector: A_i (9), e_i (9), q (3), tau (3)
+_WORK = 24
+
+
+@nb.njit(**_JIT)
+def evaluate(th, lim, x, dx, ddx, J, work, out):
+    """Leg lengths, rates and forces at ``(x, dx, ddx)`` into ``out`` (9,); the violated limits
+    as a bit mask (:mod:`motionbase.machines`)."""
+    P, E, Q, tau = work[_W_P:_W_E], work[_W_E:_W_Q], work[_W_Q:_W_T], work[_W_T:_WORK]
+    bad = 0
+    if not _feasible(th, lim, x[0], x[1], x[2], P, E, Q):
+        bad |= POSE
+    _geometry(th, x[0], x[1], x[2], P, E, Q)
+    f = out[6:9]
+    det = _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], J, tau, f)
+    for i in range(3):
+        out[i] = Q[i]
+        dq = J[i, 0] * dx[0] + J[i, 1] * dx[1] + J[i, 2] * dx[2]
+        out[3 + i] = dq
+        if not abs(dq) <= lim[_VMAX]:
+            bad |= SPEED
+        if not (lim[_FLO] <= f[i] <= lim[_FHI]):
+            bad |= FORCE
+    if not abs(det) > 1e-12:
+        bad |= SINGULAR
+    return bad
+
+
+def _shrink(lo: float, hi: float, margin: float) -> tuple[float, float]:
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return lo, hi
+    w = margin * (hi - lo)
+    return lo + w, hi - w
+
+
+def limits(params: Parameters, margin: float) -> np.ndarray:
+    """The packed limit vector of :mod:`motionbase.workspace.limits` with every limit tightened by
+    ``margin``: ranges (heave, length, force) lose ``margin`` of their width at each end, the cones
+    and ``singular_cond`` a share ``margin`` of their value, ``diameter`` grows by it, ``speed_max``
+    shrinks by it."""
+    if not 0.0 <= margin < 0.5:
+        raise MachineError(f"the safety margin must be from 0 to 0.5, got {margin:g}")
+    lim = np.array(build_workspace(params, check_neutral=False).lim)
+    lim[_HLO], lim[_HHI] = _shrink(lim[_HLO], lim[_HHI], margin)
+    lim[_QLO], lim[_QHI] = _shrink(lim[_QLO], lim[_QHI], margin)
+    lim[_FLO], lim[_FHI] = _shrink(lim[_FLO], lim[_FHI], margin)
+    for ic, ia in ((_CBASE, _BASE), (_CPLAT, _PLAT)):
+        if math.isfinite(lim[ia]):
+            lim[ia] *= 1.0 - margin
+            lim[ic] = math.cos(lim[ia])
+    if math.isfinite(lim[_DIAM]):
+        lim[_DIAM] *= 1.0 + margin
+    lim[_LOGC] = math.log(max(1.0 + 1e-9, params.singular_cond * (1.0 - margin)))
+    lim[_VMAX] *= 1.0 - margin
+    lim.flags.writeable = False
+    return lim
+
+
+def _static_ok(th: np.ndarray, lim: np.ndarray, x: np.ndarray) -> int:
+    z = np.zeros(3)
+    return int(evaluate(th, lim, np.asarray(x, np.float64), z, z, np.empty((3, 3)), np.empty(_WORK),
+                        np.empty(9)))
+
+
+def machine(params: Parameters, margin: float = 0.02) -> Machine:
+    """The paper's machine; park pose: level at the lowest heave (1 mm steps) where every limit
+    tightened by ``margin`` holds at rest (static leg forces included)."""
+    th = np.asarray(build_workspace(params, check_neutral=False).theta)
+    lim = limits(params, margin)
+    neutral = np.array(params.neutral_pose, np.float64)
+    if _static_ok(th, lim, neutral):
+        raise MachineError(f"the neutral pose (h = {neutral[0]:.4f} m, phi = {math.degrees(neutral[1]):.2f} "
+                           f"deg, psi = {math.degrees(neutral[2]):.2f} deg) is not inside every limit with "
+                           f"a {100 * margin:g} % margin")
+    lo = params.heave_range[0]
+    park = None
+    for h in np.arange(lo, neutral[0] + 5e-4, 1e-3):
+        if not _static_ok(th, lim, np.array([h, 0.0, 0.0])):
+            park = np.array([h, 0.0, 0.0])
+            break
+    if park is None:
+        park = neutral.copy()
+    q = params.length_range if params.length_range is not None else None
+    if q is None:  # the stroke the legs use over the heave range x +-45 deg (for integer formats)
+        from ..kinematics import inverse_kinematics
+
+        hs = np.linspace(*params.heave_range, 9)
+        a = np.radians(np.linspace(-45, 45, 9))
+        X = np.array([[h, p, s] for h in hs for p in a for s in a])
+        Q = inverse_kinematics(params, X).q
+        q = np.array([float(Q.min()), float(Q.max())])
+    for a in (neutral, park, th):
+        a.flags.writeable = False
+    stroke = np.array(q, np.float64)
+    stroke.flags.writeable = False
+    return Machine("rph3", params, DOF_NAMES, ("m", "rad", "rad"), 3, neutral, park, stroke, th, evaluate,
+                   lambda m: limits(params, m))

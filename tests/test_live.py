@@ -1,0 +1,426 @@
+"""The live driver: packets against JSBSim's own UDP output, the guard against every limit under
+hostile targets (checked by the workspace's independent motion check), the supervisor's states,
+hostile packets, signals, the formats by hand, a serial line on a pseudo-terminal, and JSBSim
+driving ``motionbase live`` end to end over UDP."""
+
+import json
+import math
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionbase.cueing import MotionCueing
+from motionbase.live.driver import Driver
+from motionbase.live.guard import Guard
+from motionbase.live.sinks import Formatter, SinkError
+from motionbase.live.telemetry import (
+    FGNETFDM_SIZE,
+    PacketError,
+    decode_fgnetfdm,
+    decode_json,
+    decode_xplane,
+    encode_fgnetfdm,
+    encode_xplane,
+)
+from motionbase.machines import machine_for
+from motionbase.params import load_params
+from motionbase.workspace import build_workspace, check_motion
+
+ROOT = Path(__file__).resolve().parents[1]
+LIMITS = ROOT / "examples" / "limits.toml"
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _check_commands(params, x, dx, ddx):
+    """Every limit of the parameters along the commands, by the workspace's own motion check
+    (numpy IK for the leg rates, the batch force kernel): no violation."""
+    violations, _ = check_motion(build_workspace(params), x, dx, ddx)
+    assert not violations, [v.name for v in violations]
+
+
+# ---------------------------------------------------------------------------- packets
+def test_fgnetfdm_against_jsbsim_udp_output(tmp_path):
+    """JSBSim's own FLIGHTGEAR output decoded: specific force and body rates equal JSBSim's
+    a-pilot and p, q, r properties (float32 in the packet: 1e-5 relative)."""
+    import jsbsim
+
+    port = _free_port()
+    directive = tmp_path / "out.xml"
+    directive.write_text(f'<?xml version="1.0"?>\n<output type="FLIGHTGEAR" protocol="UDP" name="127.0.0.1" '
+                         f'port="{port}" rate="120"/>\n')
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", port))
+    rx.settimeout(2.0)
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    fdm.load_script("scripts/c1723.xml")
+    fdm.set_output_directive(str(directive))
+    fdm.run_ic()
+    compared = 0
+    history = []
+    for k in range(1200):
+        fdm.run()
+        history.append([fdm[f"accelerations/a-pilot-{a}-ft_sec2"] * 0.3048 for a in "xyz"]
+                       + [fdm[f"velocities/{a}-rad_sec"] for a in "pqr"])
+        data = None
+        rx.setblocking(False)
+        try:
+            while True:  # the newest packet (drained every step: a full socket drops the newest)
+                data = rx.recv(2048)
+        except BlockingIOError:
+            pass
+        if data is None or k < 200:
+            continue
+        t, f, w = decode_fgnetfdm(data)
+        assert math.isnan(t) and len(data) == FGNETFDM_SIZE
+        # JSBSim writes its output during a step: the packet is one of the last two steps' states
+        got = np.r_[f, w]
+        err = min(np.abs(got - np.array(h)).max() for h in history[-3:])
+        assert err < 2e-5, (k, got, history[-3:])
+        compared += 1
+    rx.close()
+    assert compared > 50
+
+
+def test_packet_errors_by_reason():
+    good = encode_fgnetfdm(0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, -32.17))
+    assert decode_fgnetfdm(good)[1][2] == pytest.approx(-9.805, abs=1e-3)
+    with pytest.raises(PacketError) as e:
+        decode_fgnetfdm(good[:200])
+    assert e.value.reason == "wrong version" or e.value.reason == "wrong size"
+    with pytest.raises(PacketError) as e:
+        decode_fgnetfdm(encode_fgnetfdm(0, 0, 0, 0, 0, (0, 0, -32.17), version=25))
+    assert e.value.reason == "wrong version"
+    with pytest.raises(PacketError) as e:
+        decode_fgnetfdm(struct.pack("!I", 24) + bytes(100))
+    assert e.value.reason == "wrong size"
+    # X-Plane: level flight 1 g normal, rates in row 16 as Q, P, R
+    t, f, w = decode_xplane(encode_xplane(1.0, 0.0, 0.0, 0.1, 0.2, 0.3))
+    assert f == pytest.approx((0.0, 0.0, -9.80665)) and w == pytest.approx((0.1, 0.2, 0.3))
+    with pytest.raises(PacketError, match="missing rows"):
+        decode_xplane(b"DATA\x00" + struct.pack("<i8f", 3, *range(8)))
+    for bad in (b"{", b"[1, 2]", b'{"t": 1, "fx": "a"}', b"x" * 5000):
+        with pytest.raises(PacketError):
+            decode_json(bad)
+    assert decode_json(b'{"t": 1.5, "fx": 1, "fy": 2, "fz": -9.81, "p": 0.1, "q": 0, "r": 0}')[0] == 1.5
+
+
+def test_euler_rates_to_body_rates_by_finite_differences():
+    """p, q, r from the packet's Euler rates: against R^T dR/dt of a rotation built by hand."""
+    rng = np.random.default_rng(3)
+
+    def R(phi, th, psi):
+        cz, sz, cy, sy, cx, sx = np.cos(psi), np.sin(psi), np.cos(th), np.sin(th), np.cos(phi), np.sin(phi)
+        Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        return Rz @ Ry @ Rx
+
+    for _ in range(20):
+        e = rng.uniform(-1.2, 1.2, 3)
+        de = rng.uniform(-1, 1, 3)
+        h = 1e-6
+        W = R(*e).T @ (R(*(e + h * de)) - R(*(e - h * de))) / (2 * h)
+        want = (W[2, 1], W[0, 2], W[1, 0])
+        _, _, w = decode_fgnetfdm(encode_fgnetfdm(e[0], e[1], de[0], de[1], de[2], (0, 0, -32.17)))
+        np.testing.assert_allclose(w, want, atol=2e-6)
+
+
+# ---------------------------------------------------------------------------- the guard
+@pytest.mark.parametrize("rate", [100.0, 500.0])
+def test_guard_keeps_every_limit_under_random_targets(rate):
+    """Random targets (3 sigma: poses, rates and accelerations far outside the machine): every
+    command is inside every limit, by the workspace's independent motion check."""
+    params = load_params(LIMITS)
+    guard = Guard(machine_for(params), 1.0 / rate)
+    rng = np.random.default_rng(1)
+    X = np.empty((6000, 9))
+    for k in range(X.shape[0]):
+        T = rng.normal(0.0, 3.0 if k % 2 else 0.3, 9)
+        T[0] += 1.2
+        X[k] = guard.step(T)[:9]
+    _check_commands(params, X[:, :3], X[:, 3:6], X[:, 6:9])
+    # the commands are a motion: positions integrate the rates exactly tick to tick
+    dt = 1.0 / rate
+    np.testing.assert_allclose(X[1:, :3], X[:-1, :3] + X[:-1, 3:6] * dt + 0.5 * X[1:, 6:9] * dt * dt,
+                               atol=1e-12)
+
+
+def test_guard_passes_a_feasible_motion_bit_for_bit():
+    params = load_params(None)
+    g = Guard(machine_for(params), 0.002)
+    t = np.arange(0, 6, 0.002)
+    x = np.stack([1.2 + 0.05 * np.sin(t), 0.1 * np.sin(2 * t), 0.05 * np.cos(t) - 0.05], -1)
+    dx = np.stack([0.05 * np.cos(t), 0.2 * np.cos(2 * t), -0.05 * np.sin(t)], -1)
+    ddx = np.stack([-0.05 * np.sin(t), -0.4 * np.sin(2 * t), -0.05 * np.cos(t)], -1)
+    g.reset(x[0])
+    out = np.array([g.step(np.concatenate([x[k], dx[k], ddx[k]]))[:9].copy() for k in range(t.size)])
+    joined = int(np.argmax(g.counts[0] > 0))
+    assert g.counts[0] > 0.9 * t.size  # passed through once joined (after 0.25 s of join)
+    k = t.size // 2
+    np.testing.assert_array_equal(out[k:, :3], x[k:])
+    assert joined == 0
+
+
+def test_guard_leg_speed_limit_binding_exactly():
+    """A fast roll demand (1.5 rad/s) against speed_max = 0.3 m/s: the legs run up to the limit
+    less the margin, never beyond."""
+    from dataclasses import replace
+
+    params = replace(load_params(None), speed_max=0.3)
+    m = machine_for(params)
+    g = Guard(m, 0.002)
+    g.reset(m.neutral)
+    dq = []
+    for k in range(1500):
+        t = k * 0.002
+        T = np.array([1.2, 0.4 * math.sin(3.75 * t), 0.0, 0.0, 1.5 * math.cos(3.75 * t), 0.0,
+                      0.0, -5.6 * math.sin(3.75 * t), 0.0])
+        dq.append(np.abs(g.step(T)[12:15]).max())
+    peak = max(dq)
+    assert 0.3 * 0.98 * 0.97 < peak <= 0.3 * 0.98 + 1e-12
+
+
+# ---------------------------------------------------------------------------- the driver
+def _run_driver(driver, seconds, feed_until, rate_in=60.0, packet=None):
+    out, states = [], []
+    n = int(seconds * driver.rate)
+    k_in = 0
+    for i in range(n):
+        now = i * driver.dt
+        while k_in / rate_in <= min(now, feed_until):
+            f, w = packet(k_in / rate_in) if packet else ((0.0, 0.0, -9.81), (0.0, 0.0, 0.0))
+            driver.feed(math.nan, f, w, k_in / rate_in)
+            k_in += 1
+        out.append(driver.tick(now)[:18].copy())
+        states.append(driver.state)
+    return np.array(out), np.array(states)
+
+
+def test_states_engage_run_fade_park():
+    params = load_params(LIMITS)
+    m = machine_for(params)
+    d = Driver(m, rate=200.0)
+
+    def packet(t):  # a 0.3 g surge pulse and a roll rate doublet
+        return (2.9 if 5 < t < 8 else 0.0, 0.0, -9.81), (0.3 if 6 < t < 7 else 0.0, 0.0, 0.0)
+
+    out, states = _run_driver(d, 30.0, 12.0, packet=packet)
+    names = [s for _, s in d.transitions]
+    assert names == ["engaging", "running", "fading", "parking", "parked"]
+    t_of = dict((s, t) for t, s in d.transitions)
+    assert t_of["engaging"] == 0.0 and 3.0 <= t_of["running"] < 3.2
+    assert 12.5 <= t_of["fading"] < 12.5 + 0.01 and 17.0 <= t_of["parking"] < 17.01
+    np.testing.assert_allclose(out[-1, :3], m.park, atol=1e-9)
+    np.testing.assert_allclose(out[-1, 3:6], 0.0, atol=1e-9)
+    _check_commands(params, out[:, :3], out[:, 3:6], out[:, 6:9])
+    assert np.min(out[(states == 2), 2]) < -0.02  # the surge pulse pitches nose-up (-psi)
+
+
+def test_hostile_packets_never_reach_the_filter():
+    params = load_params(None)
+    d = Driver(machine_for(params), rate=200.0)
+    rng = np.random.default_rng(7)
+    clean = Driver(machine_for(params), rate=200.0)
+    for i in range(2000):
+        now = i * d.dt
+        if i % 3 == 0:
+            t = now
+            for drv in (d, clean):
+                drv.feed(t, (0.5 * math.sin(t), 0.0, -9.81), (0.0, 0.1 * math.sin(t), 0.0), now)
+            bad = [(t, (math.nan, 0, -9.81), (0, 0, 0)), (t + 0.001, (0, 0, -9.81), (0, math.inf, 0)),
+                   (t + 0.002, (200.0, 0, -9.81), (0, 0, 0)), (t + 0.003, (0, 0, -9.81), (12.0, 0, 0)),
+                   (t - 1.0, (0, 0, -9.81), (0, 0, 0)), (math.inf, (0, 0, -9.81), (0, 0, 0))]
+            for b in bad:
+                d.feed(*b, now)
+            d._t_sim = t  # the out-of-order and jump checks measure from the last good packet
+        a, b = d.tick(now), clean.tick(now)
+        np.testing.assert_array_equal(a, b)
+    assert set(d.drops) == {"non-finite", "specific force > 10 g", "rate > 10 rad/s", "out of order"}
+    assert rng is not None
+
+
+def test_formats_by_hand():
+    m = machine_for(load_params(None))
+    cmd = np.arange(18, dtype=float) / 10
+    cmd[9:12] = [m.stroke[0] - 1, m.stroke[0] + 0.25 * (m.stroke[1] - m.stroke[0]), m.stroke[1] + 1]
+    obj = json.loads(Formatter(m, "json").format(7, 0.25, 2, cmd))
+    assert list(obj) == ["seq", "t", "state", "h", "phi", "psi", "q1", "q2", "q3", "dq1", "dq2", "dq3",
+                         "f1", "f2", "f3"]
+    assert obj["seq"] == 7 and obj["state"] == "running" and obj["q2"] == cmd[10] and obj["f3"] == cmd[17]
+    b = Formatter(m, "binary").format(7, 0.25, 2, cmd)
+    assert len(b) == 112
+    seq, t, st = struct.unpack_from("<IdB", b)
+    assert (seq, t, st) == (7, 0.25, 2)
+    np.testing.assert_array_equal(struct.unpack_from("<12d", b, 16), np.r_[cmd[:3], cmd[9:18]])
+    tb = Formatter(m, "<255><255><L1:u16><L2:u16><L3:u16be>X").format(0, 0, 2, cmd)
+    assert tb == (b"\xff\xff" + struct.pack("<H", 0) + struct.pack("<H", 16384) + struct.pack(">H", 65535)
+                  + b"X")
+    for bad in ("<256>", "<L4:u16>", "<L1:i9>", "<oops>", "é"):
+        with pytest.raises(SinkError):
+            Formatter(m, bad)
+
+
+def test_serial_sink_on_a_pseudo_terminal():
+    import tty
+
+    from motionbase.live.sinks import SerialSink
+
+    master, slave = os.openpty()
+    tty.setraw(master)
+    m = machine_for(load_params(None))
+    sink = SerialSink(os.ttyname(slave), 115200, Formatter(m, "json"))
+    cmd = np.zeros(18)
+    cmd[0] = 1.2
+    for k in range(3):
+        sink.send(k, k * 0.002, 0, cmd)
+    time.sleep(0.1)
+    data = os.read(master, 65536).decode()
+    sink.close()
+    os.close(master)
+    os.close(slave)
+    lines = [json.loads(x) for x in data.strip().split("\n")]
+    assert [x["seq"] for x in lines] == [0, 1, 2] and lines[0]["h"] == 1.2
+
+
+# ---------------------------------------------------------------------------- the command, end to end
+def _live(args, **kw):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-m", "motionbase", "live", *args], stderr=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True, env=env, **kw)
+
+
+class _Receiver(threading.Thread):
+    def __init__(self, port):
+        super().__init__(daemon=True)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.settimeout(0.5)
+        self.rows, self.stop = [], False
+
+    def run(self):
+        while not self.stop:
+            try:
+                data = self.sock.recv(4096)
+            except TimeoutError:
+                continue
+            self.rows.append((time.perf_counter(), json.loads(data)))
+        self.sock.close()
+
+
+def _jsbsim_sender(port, seconds, stop, script="scripts/c172_elevator_doublet.xml" ):
+    """JSBSim flying a script paced at real time, its FLIGHTGEAR output to ``port``."""
+    import tempfile
+
+    import jsbsim
+
+    with tempfile.NamedTemporaryFile("w", suffix=".xml", delete=False) as fh:
+        fh.write(f'<?xml version="1.0"?>\n<output type="FLIGHTGEAR" protocol="UDP" name="127.0.0.1" '
+                 f'port="{port}" rate="60"/>\n')
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    fdm.load_script(script)
+    fdm.set_output_directive(fh.name)
+    fdm.run_ic()
+    t0 = time.perf_counter()
+    while fdm.get_sim_time() < seconds and not stop.is_set():
+        fdm.run()
+        lag = fdm.get_sim_time() - (time.perf_counter() - t0)
+        if lag > 0:
+            time.sleep(lag)
+    os.unlink(fh.name)
+
+
+def _wait_ready(proc, timeout=60):
+    t0 = time.time()
+    line = ""
+    while time.time() - t0 < timeout:
+        line = proc.stderr.readline()
+        if "live at" in line or not line:
+            return line
+    return line
+
+
+def test_jsbsim_drives_live_end_to_end(tmp_path):
+    """JSBSim's FGNetFDM stream, paced at real time, into motionbase live; the JSON commands are
+    received here: rate, states in order, every limit, nose-up under the take-off roll, and the
+    same poses as the washout fed the logged inputs."""
+    src, out = _free_port(), _free_port()
+    rx = _Receiver(out)
+    rx.start()
+    log = tmp_path / "live.csv"
+    proc = _live(["--source", f"fgnetfdm:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
+                  "--params", str(LIMITS), "--duration", "14", "--park-after", "1", "--log", str(log)])
+    assert "live at 500 Hz" in _wait_ready(proc)
+    stop = threading.Event()
+    time.sleep(1.0)  # parked first
+    sender = threading.Thread(target=_jsbsim_sender, args=(src, 9.0, stop))
+    sender.start()
+    _, err = proc.communicate(timeout=90)
+    stop.set()
+    sender.join()
+    rx.stop = True
+    rx.join()
+    assert proc.returncode == 0, err
+    rows = [r for _, r in rx.rows]
+    assert len(rows) > 0.95 * 500 * 14
+    assert [r["seq"] for r in rows[:50]] == list(range(50))
+    seen = [r["state"] for r in rows]
+    order = [s for i, s in enumerate(seen) if i == 0 or s != seen[i - 1]]
+    assert order[:3] == ["parked", "engaging", "running"] and order[-1] == "parked"
+    t = np.array([r["t"] for r in rows])
+    assert 480 < (len(t) - 1) / (t[-1] - t[0]) < 520
+    x = np.array([[r["h"], r["phi"], r["psi"]] for r in rows])
+    params = load_params(LIMITS)
+    L = _read_log(log)
+    X = np.stack([L["h"], L["phi"], L["psi"]], -1)
+    np.testing.assert_array_equal(X[:len(x)], x[:len(X)])  # the log is what was sent
+    dq = np.array([[r["dq1"], r["dq2"], r["dq3"]] for r in rows])
+    assert np.abs(dq).max() <= 0.8
+    f = np.array([[r["f1"], r["f2"], r["f3"]] for r in rows])
+    assert f.min() >= -12000 and f.max() <= 15000
+    running = np.array([s == "running" for s in seen])
+    assert running.sum() > 500 * 4
+    assert x[running, 2].min() < -0.005  # nose-up (-psi) as the aircraft accelerates
+    assert "0 dropped" in err and "jitter" in err
+    # every limit along the commands (the workspace's motion check: numpy IK, batch forces)
+    DX = np.stack([L["dh"], L["dphi"], L["dpsi"]], -1)
+    DDX = np.stack([L["ddh"], L["ddphi"], L["ddpsi"]], -1)
+    _check_commands(params, X, DX, DDX)
+    # once running and joined, the poses are the washout's for the inputs the log says it used,
+    # to the last bit where the guard passed them through (the log writes exact reprs); where it
+    # limited them (this doublet asks for 0.85 m/s of leg speed against 0.8), the guard's own
+    st = L["state"]
+    k0 = int(np.argmax(st == "running"))
+    k1 = k0 + int(np.argmax(st[k0:] != "running"))
+    mc = MotionCueing(params)
+    F, W = np.stack([L["fx"], L["fy"], L["fz"]], -1), np.stack([L["p"], L["q"], L["r"]], -1)
+    mc.reset(F[k0], W[k0])
+    ref = np.array([mc.step(F[k], W[k], 1 / 500)[0].copy() for k in range(k0, k1)])
+    passed = L["guard"][k0:k1] == "passed"
+    passed[:250] = False  # the 0.25 s join
+    assert passed.sum() > 1000
+    np.testing.assert_array_equal(X[k0:k1][passed], ref[passed])
+    assert (L["guard"] != "override").all()
+
+
+def _read_log(path):
+    import csv
+
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    cols = {name: [r[k] for r in rows[1:]] for k, name in enumerate(rows[0])}
+    return {k: (np.array(v) if k in ("state", "guard") else np.array(v, float)) for k, v in cols.items()}
