@@ -25,6 +25,10 @@ def test_short_benchmark_runs_and_agrees():
         assert e["min_us"] <= e["median_us"] <= e["max_us"] and e["repeats"] == 2
     assert set(result["targets"]) == set(TARGETS)
     assert result["targets"]["paper_wall_s"]["reached"] is None  # not measured in short mode
+    for rate in ("500", "1000"):  # the live loop ran at both rates with a sender process
+        live = result["live"][rate]
+        assert live["ticks"] > 0.9 * int(rate) * 2 and live["latency_ms"]["p50"] > 0
+        assert result["targets"][f"live_{rate}_work_p99_us"]["value"] == live["work_us"]["p99"]
     json.dumps(result)  # JSON-ready
     text = format_benchmark(result)
     assert "peer_mujoco / noc_batch" in text and "agreement (passed" in text

@@ -70,7 +70,75 @@ TARGETS = {
     "batch_forces_vs_bare_mj_inverse": ("batch leg forces >= 50x a bare mj_inverse call per sample",
                                         50.0, "min"),
     "sweep_scaling_2_workers": ("sweep: 2 local workers >= 1.7x one worker", 1.7, "min"),
+    "live_500_jitter_p99_ms": ("live at 500 Hz: output-interval jitter p99 <= 0.5 ms", 0.5, "max"),
+    "live_500_jitter_max_ms": ("live at 500 Hz: output-interval jitter max <= 2 ms", 2.0, "max"),
+    "live_500_latency_p99_ms": ("live at 500 Hz: packet-to-command latency p99 <= 2.5 ms (a tick + 0.5)",
+                                2.5, "max"),
+    "live_500_work_p99_us": ("live at 500 Hz: loop work per tick p99 <= 100 us", 100.0, "max"),
+    "live_1000_jitter_p99_ms": ("live at 1 kHz: output-interval jitter p99 <= 0.5 ms", 0.5, "max"),
+    "live_1000_jitter_max_ms": ("live at 1 kHz: output-interval jitter max <= 2 ms", 2.0, "max"),
+    "live_1000_latency_p99_ms": ("live at 1 kHz: packet-to-command latency p99 <= 1.5 ms (a tick + 0.5)",
+                                 1.5, "max"),
+    "live_1000_work_p99_us": ("live at 1 kHz: loop work per tick p99 <= 100 us", 100.0, "max"),
 }
+
+_SENDER = """
+import json, socket, sys, time, math
+port, seconds = int(sys.argv[1]), float(sys.argv[2])
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+t0 = time.perf_counter(); k = 0
+while time.perf_counter() - t0 < seconds:
+    t = k / 60.0
+    s.sendto(json.dumps({"t": t, "fx": 2.0 * math.sin(0.7 * t), "fy": 1.0 * math.sin(0.4 * t), "fz": -9.81,
+                         "p": 0.1 * math.sin(1.1 * t), "q": 0.1 * math.sin(0.9 * t), "r": 0.0}).encode(),
+             ("127.0.0.1", port))
+    k += 1
+    time.sleep(max(0.0, t0 + k / 60.0 - time.perf_counter()))
+"""
+
+
+def _section_live(params: Parameters, say, seconds: float = 10.0) -> dict:
+    """The live loop at 500 Hz and 1 kHz: a 60 Hz udp-json sender in another process, a JSON UDP
+    sink, ``seconds`` per rate after a 3 s engage. Not pinned: the sender has the other core."""
+    import socket
+    import subprocess
+    import sys
+
+    from .live.driver import Driver
+    from .live.loop import LiveLoop
+    from .live.sinks import Formatter, UdpSink
+    from .live.sources import UdpSource
+    from .machines import machine_for
+
+    machine = machine_for(params)
+    values: dict = {}
+    rows = {}
+    for rate in (500, 1000):
+        say(f"live_{rate}")
+        src = UdpSource("udp-json", "127.0.0.1", 0)
+        sink_rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sink_rx.bind(("127.0.0.1", 0))
+        sink = UdpSink("127.0.0.1", sink_rx.getsockname()[1], Formatter(machine, "json"))
+        driver = Driver(machine, float(rate), engage=1.0)
+        loop = LiveLoop(driver, [src], [sink], duration=seconds)
+        load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        sender = subprocess.Popen([sys.executable, "-c", _SENDER, str(src.address[1]), str(seconds + 5)])
+        try:
+            st = loop.run().as_dict()
+        finally:
+            sender.kill()
+            sender.wait()
+            src.close()
+            sink.close()
+            sink_rx.close()
+        st["load_avg_1min_before"] = load0
+        rows[str(rate)] = st
+        values[f"live_{rate}_jitter_p99_ms"] = st["jitter_ms"]["p99"]
+        values[f"live_{rate}_jitter_max_ms"] = st["jitter_ms"]["max"]
+        values[f"live_{rate}_latency_p99_ms"] = st["latency_ms"]["p99"]
+        values[f"live_{rate}_work_p99_us"] = st["work_us"]["p99"]
+        values[f"live_{rate}_overruns"] = st["overruns"]
+    return {"values": values, "live": rows}
 
 #: The spec's example limits, used by the workspace section where the parameters give none.
 SPEC_LIMITS = {"length_range": (0.7, 1.7), "force_range": (-12000.0, 15000.0), "speed_max": 0.6,
@@ -448,7 +516,7 @@ def _sweep_scaling(params: Parameters, say, repeats: int = 3) -> dict:
 
 def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats: int = 7,
                   paper: bool = True, progress: Callable[[str], None] | None = None,
-                  grid: int = 101, cue_hours: float = 1.0) -> dict:
+                  grid: int = 101, cue_hours: float = 1.0, live_seconds: float = 10.0) -> dict:
     """Time every contender on the same ``samples`` RPH samples; check they agree.
 
     The workspace section times the limit checks on a ``grid``-cubed pose grid.
@@ -548,6 +616,7 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
     finally:
         undo()
     scaling = _sweep_scaling(params, say)
+    live = _section_live(params, say, seconds=2.0 if samples < 100 else live_seconds)
 
     paper_wall = None
     if paper:
@@ -611,6 +680,7 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
         "batch_forces_vs_bare_mj_inverse": (med["peer_mj_inverse"] / med["noc_batch"]
                                             if "peer_mj_inverse" in med else None),
         **scaling,
+        **live["values"],
     }
     for section in sections:
         values.update(section["values"])
@@ -626,6 +696,7 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
                     "processor": platform.machine(), "pinned_to_one_core": hasattr(os, "sched_setaffinity")},
         "entries": [rows[e.name] for e in entries], "ratios": ratios, "agreement": agreement,
         "targets": targets, "measures": extra, "notes": [mujoco_note] if mujoco_note else [],
+        "live": live["live"],
     }
     if failures:
         raise BenchmarkError("; ".join(failures))

@@ -50,6 +50,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="playback speed of replay: and jsbsim: sources (default 1 = real time)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="park and stop after S s (default: run until SIGINT/SIGTERM or a stop command)")
+    p.add_argument("--spin", type=float, metavar="MS",
+                   help="busy-wait the last MS ms before each tick and sleep before that (default: busy-wait "
+                        "the whole period, one core at 100 %%, the steadiest timing)")
     p.add_argument("--log", metavar="FILE.csv|FILE.parquet",
                    help="per-tick log: t, state, the inputs the cueing used, pose, rates, accelerations, "
                         "legs, leg rates, forces, packet age, what the guard did")
@@ -112,6 +115,8 @@ def run_live(args: argparse.Namespace) -> int | None:
              speed=args.speed)
     if args.duration is not None:
         positive(args, duration=args.duration)
+    if args.spin is not None and not (args.spin >= 0):
+        raise UsageError(f"--spin must be >= 0 ms, got {args.spin:g}")
     if args.rate > 5000:
         raise UsageError(f"--rate {args.rate:g} Hz is above what a Python loop can hold (5000 Hz at most)")
     log = _log_path(args.log)
@@ -139,7 +144,8 @@ def run_live(args: argparse.Namespace) -> int | None:
         sinks = [open_sink(s, machine, args.format) for s in args.output]
         opened.extend(sinks)
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin)
-        loop = LiveLoop(driver, [source], sinks, control, args.duration)
+        spin = {} if args.spin is None else {"spin": args.spin / 1e3}
+        loop = LiveLoop(driver, [source], sinks, control, args.duration, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
               + (", ".join(s.describe() for s in sinks) or "no output")
               + (f"; {control.describe()}" if control else "")

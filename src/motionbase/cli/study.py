@@ -45,6 +45,7 @@ def cmd_urdf(args: argparse.Namespace) -> None:
 def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench import BenchmarkError, format_benchmark, run_benchmark
 
+    positive(args, live_seconds=args.live_seconds)
     if args.samples < 2 or args.repeats < 1 or args.grid < 2 or not args.cue_hours > 0:
         raise UsageError(f"need --samples >= 2, --repeats >= 1, --grid >= 2 and --cue-hours > 0, got "
                          f"{args.samples}, {args.repeats}, {args.grid} and {args.cue_hours:g}")
@@ -52,6 +53,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     try:
         result = run_benchmark(params_of(args), samples=args.samples, repeats=args.repeats,
                                paper=not args.no_paper, grid=args.grid, cue_hours=args.cue_hours,
+                               live_seconds=args.live_seconds,
                                progress=None if args.quiet else
                                (lambda name: print(f"  timing {name} ...", file=sys.stderr, flush=True)))
     except BenchmarkError as exc:
@@ -85,6 +87,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="points per axis of the timed workspace grid (default 101)")
     p.add_argument("--cue-hours", type=float, default=1.0,
                    help="hours of 100 Hz flight the offline cueing is timed on (default 1)")
+    p.add_argument("--live-seconds", type=float, default=10.0,
+                   help="seconds the live loop runs at each of 500 Hz and 1 kHz (default 10)")
     p.add_argument("--params", metavar="FILE.toml")
     p.add_argument("--output", metavar="FILE.json", help="also write the results as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

@@ -30,7 +30,8 @@ A packet is dropped and counted by reason, and never reaches the cueing, when it
 finite ("non-finite"), physically absurd (``|f| > 10 g``: "specific force > 10 g"; a rate
 above 10 rad/s: "rate > 10 rad/s"), or carries a simulator time that is not after the last
 one ("out of order") or more than ``max_time_jump`` s after it ("time jump"; the next packet
-is accepted from the new time on).
+is accepted from the new time on). After ``timeout`` s without a valid packet any time is taken
+(a simulator restarted, or reset its clock).
 """
 
 from __future__ import annotations
@@ -114,6 +115,8 @@ class Driver:
         self.transitions: list[tuple[float, str]] = []
         self.guard.reset(machine.park)
         self._target[:n] = machine.park
+        self.cueing.step(self._f, self._w, self.dt)  # load the compiled step now, not at the first tick
+        self.cueing.reset()
 
     # ------------------------------------------------------------------ inputs
     def drop(self, reason: str) -> None:
@@ -137,7 +140,7 @@ class Driver:
             return False
         if t == t:
             last = self._t_sim
-            if last == last:
+            if last == last and arrived - self.last_packet <= self.timeout:
                 if t <= last:
                     self.drop("out of order")
                     return False
@@ -225,6 +228,8 @@ class Driver:
         elif st == PARKING and fresh and not self.hold and not self.stop_requested:
             self._enter(ENGAGING, now)
         st = self.state
+        if st == PARKED and self.stop_requested:
+            self.finished = True
         self.inputs[:] = 0.0
         if st == ENGAGING:
             if self._ramp(now) and self.guard.in_sync:

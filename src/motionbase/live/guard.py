@@ -216,6 +216,22 @@ def _guard_step(evaluate, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out)
     return code
 
 
+_KERNELS: dict = {}
+
+
+def _kernel_for(evaluate):
+    """``_guard_step`` with the machine's kernel bound at compile time: a call then dispatches on
+    arrays only (passing the kernel as an argument costs about 25 us of typing per call)."""
+    k = _KERNELS.get(evaluate)
+    if k is None:
+        @nb.njit(**_JIT_ARG)
+        def k(th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
+            return _guard_step(evaluate, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out)
+
+        _KERNELS[evaluate] = k
+    return k
+
+
 class Guard:
     """The guard of one machine at a fixed tick ``dt`` (see the module docstring).
 
@@ -251,6 +267,7 @@ class Guard:
         self._sc = np.zeros(11 * n + 3 * m)
         self._work = np.zeros(64)
         self.counts = np.zeros(len(CODE_NAMES), np.int64)
+        self._kernel = _kernel_for(machine.evaluate)
         self.x, self.dx, self.ddx = self.out[0:n], self.out[n:2 * n], self.out[2 * n:3 * n]
         o = 3 * n
         self.q, self.dq, self.f = self.out[o:o + m], self.out[o + m:o + 2 * m], self.out[o + 2 * m:]
@@ -276,8 +293,8 @@ class Guard:
         return self._S[2 * self.machine.n_dof] == 2.0
 
     def step(self, target: np.ndarray) -> np.ndarray:
-        code = _guard_step(self.machine.evaluate, self.machine.theta, self.lim, self.lim_fallback,
-                           self.lim_true, self.gp, self._S, target,
+        code = self._kernel(self.machine.theta, self.lim, self.lim_fallback,
+                            self.lim_true, self.gp, self._S, target,
                            self._J, self._work, self._sc, self.out)
         self.counts[code] += 1
         self.last_code = code

@@ -2,16 +2,23 @@
 
 Each tick: poll every source and the control port (non-blocking), :meth:`Driver.tick`, send
 the command to every sink, record the tick in a preallocated log. The next tick is due one
-period after the last one was *due* (no drift); the loop sleeps until 0.4 ms before it and
-spins the rest, so the interval between outputs stays within tens of microseconds on an idle
-core. A tick that starts more than one period late is an *overrun*: it is counted and the
-schedule restarts from now (ticks are never bunched to catch up). The garbage collector is
-frozen and disabled for the run (what exists before the loop is never scanned again; the
-loop's own objects are freed by reference counting).
+period after the last one was *due* (no drift). The loop sleeps until ``spin`` s before it
+(default: never, it spins the whole period) and spins the rest, so the interval between
+outputs stays within tens of microseconds. Spinning keeps the core awake: after a longer
+sleep the first microseconds of work run on cold caches at a low clock (measured: loop work
+p99 185 us after 1.6 ms of sleep, 61 us spinning); spinning all the time is what a motion
+computer with a core of its own does. The garbage collector is frozen and disabled for the
+run (what exists before the loop is never scanned again; the loop's own objects are freed by
+reference counting).
 
 Statistics (:class:`LoopStats`): output-interval jitter (the interval between two commands
 minus the period), packet-to-command latency (a packet's arrival stamp to the first command
 sent after it), the work per tick (poll + tick + send), overruns.
+
+A tick that cannot start within half a period of its due time is an *overrun*: it is counted
+and the schedule restarts one period after now, so commands are never bunched (the guard
+integrates each tick over one period: two commands a few microseconds apart would ask the
+machine for a tick's motion in no time).
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ from .driver import Driver
 
 __all__ = ["LiveLoop", "LoopStats", "log_columns"]
 
-_SPIN = 0.0004
+_SPIN = math.inf
 _CHUNK = 65536
 
 
@@ -67,7 +74,7 @@ class LiveLoop:
     control port, and ``sinks`` (each with ``send(seq, t, state, command)``)."""
 
     def __init__(self, driver: Driver, sources: list, sinks: list, control=None,
-                 duration: float | None = None,
+                 duration: float | None = None, spin: float = _SPIN,
                  clock=time.perf_counter, sleep=time.sleep) -> None:
         self.driver = driver
         self.sources = sources
@@ -75,11 +82,15 @@ class LiveLoop:
         self.control = control
         self.duration = duration
         self.clock, self.sleep = clock, sleep
+        self.spin = float(spin)
         self.interrupts = 0
         self.columns = log_columns(driver)
         self._log = [np.empty((_CHUNK, len(self.columns)))]
         self._rows = 0
         self.stats: LoopStats | None = None
+        self.t_start = 0.0
+        gc.collect()  # here, not at the first tick: a full collection takes a few hundred ms
+        gc.freeze()
 
     def interrupt(self) -> None:
         """SIGINT/SIGTERM: the first parks the machine and then ends the run."""
@@ -114,12 +125,11 @@ class LiveLoop:
         n_lat = 0
         overruns = 0
         seq = 0
-        gc.collect()
         gc.freeze()
         was_enabled = gc.isenabled()
         gc.disable()
         try:
-            t0 = clock()
+            t0 = self.t_start = clock()
             due = t0
             last_sent = math.nan
             seen_packet = -math.inf
@@ -153,11 +163,10 @@ class LiveLoop:
                     d.request("stop")
                 due += period
                 late = clock() - due
-                if late > period:
-                    overruns += 1
-                    due = clock()
-                    continue
-                wait = due - clock() - _SPIN
+                if late > 0.5 * period:  # restart the schedule a whole period from now: never two
+                    overruns += 1         # commands closer than half a period
+                    due = clock() + period
+                wait = due - clock() - self.spin
                 if wait > 0:
                     self.sleep(wait)
                 while clock() < due:
@@ -206,13 +215,10 @@ class LiveLoop:
         if shares:
             lines.append("largest share of each limit used while running: " + ", ".join(
                 f"{k} {v:.0%}" for k, v in shares.items()))
-        lines.append("states: " + " -> ".join(f"{name} ({t - self._t_first():.2f} s)"
-                                              for t, name in d.transitions[:12])
-                     + (" ..." if len(d.transitions) > 12 else ""))
+        lines.append("states: parked (0.00 s) -> " + " -> ".join(
+            f"{name} ({t - self.t_start:.2f} s)" for t, name in d.transitions[:12])
+            + (" ..." if len(d.transitions) > 12 else ""))
         return lines
-
-    def _t_first(self) -> float:
-        return self.driver.transitions[0][0] if self.driver.transitions else 0.0
 
     def limit_shares(self) -> dict[str, float]:
         """The largest share of each given motion limit used over the run (1 = at the limit)."""

@@ -101,6 +101,8 @@ class Formatter:
                      + tuple(f"dq{i}" for i in machine.leg_names) + tuple(f"f{i}" for i in machine.leg_names))
         if fmt == "json":
             self.template = None
+            self._json = ('{"seq": %d, "t": %r, "state": "%s", '
+                          + ", ".join(f'"{k}": %r' for k in self.keys[3:]) + "}")
         elif fmt == "binary":
             self._bin = struct.Struct(f"<IdB3x{n + 3 * m}d")
         else:
@@ -115,9 +117,8 @@ class Formatter:
     def format(self, seq: int, t: float, state: int, cmd: np.ndarray) -> bytes:
         n, m = self.machine.n_dof, self.machine.n_legs
         if self.fmt == "json":
-            vals = [float(v) for v in cmd[:n]] + [float(v) for v in cmd[3 * n:3 * n + 3 * m]]
-            body = ", ".join(f'"{k}": {v!r}' for k, v in zip(self.keys[3:], vals, strict=True))
-            return f'{{"seq": {seq}, "t": {t!r}, "state": "{STATES[state]}", {body}}}'.encode()
+            return (self._json % (seq, t, STATES[state], *cmd[:n].tolist(),
+                                  *cmd[3 * n:3 * n + 3 * m].tolist())).encode()
         if self.fmt == "binary":
             return self._bin.pack(seq, t, state, *cmd[:n], *cmd[3 * n:3 * n + 3 * m])
         out = bytearray()
