@@ -349,3 +349,29 @@ def test_a_cued_flight_plays_in_the_viewer(tmp_path):
         mpimg.imsave(docs / "cue_c172_view.png", tilted)
         for name in ("leg_forces", "specific_force"):
             shutil.copy(report / f"{name}.png", docs / f"cue_c172_{name}.png")
+
+
+def test_cue_keeps_leg_speed_and_force_limits():
+    """JSBSim's elevator doublet asks the washout for 0.85 m/s of leg speed against speed_max = 0.8:
+    with the limits given, the cued motion keeps them (the workspace's motion check, and the leg
+    forces by the Pinocchio route), and the washout alone would not."""
+    from dataclasses import replace
+
+    from motionbase.params import load_params
+    from motionbase.pinocchio_model import MotionBaseModel
+    from motionbase.workspace import check_motion
+
+    params = load_params("examples/limits.toml")
+    flight = run_jsbsim("c172_elevator_doublet", rate=100)
+    bare = cue_flight(replace(params, speed_max=None, force_range=None), flight)
+    assert bare.guarded is None
+    names = [v.name for v in check_motion(build_workspace(params), bare.x, bare.dx, bare.ddx)[0]]
+    assert any(n.startswith("speed_max") for n in names)
+    res = cue_flight(params, flight)
+    assert check_motion(build_workspace(params), res.x, res.dx, res.ddx)[0] == []
+    assert 0 < (res.guarded != 0).sum() < 0.1 * res.t.size and (res.guarded != 4).all()
+    passed = res.guarded == 0
+    np.testing.assert_array_equal(res.x[passed], bare.x[passed])  # untouched where it could
+    f = MotionBaseModel(params).inverse_dynamics(res.x, res.dx, res.ddx)
+    lo, hi = params.force_range
+    assert lo <= f.min() and f.max() <= hi

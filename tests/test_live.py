@@ -19,7 +19,7 @@ import pytest
 
 from motionbase.cueing import MotionCueing
 from motionbase.live.driver import Driver
-from motionbase.live.guard import Guard
+from motionbase.guard import Guard
 from motionbase.live.sinks import Formatter, SinkError
 from motionbase.live.telemetry import (
     FGNETFDM_SIZE,

@@ -66,6 +66,10 @@ def cmd_cue(args: argparse.Namespace) -> None:
     write_table(output, platform_columns(params, res))
     print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
           f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued in {elapsed:.2f} s")
+    if res.guarded is not None:
+        acted = int((res.guarded != 0).sum())
+        print(f"leg speed and force limits kept by the guard: {acted} of {len(res.t)} samples changed"
+              + (" (the washout alone would exceed them)" if acted else ""))
     if report is not None:
         metrics, files = write_report(params, res, report, settings, title=flight.source or "flight")
         ch = metrics["channels"]

@@ -442,7 +442,9 @@ class CueResult:
     """Offline cueing of a flight: platform motion ``x, dx, ddx`` (N, 3) at times ``t`` (N,);
     ``command`` (N, 9) before the limiter, ``radius`` (N,) its normalised radius (the limiter
     acts above the knee); ``tail_from`` the first sample after the flight (wash-out tail);
-    ``f_in``, ``omega_in`` (N, 3) the input held at each sample (level flight in the tail)."""
+    ``f_in``, ``omega_in`` (N, 3) the input held at each sample (level flight in the tail);
+    ``guarded`` (N,) what :mod:`motionbase.guard` did per sample (0 passed, 1 tracked, 2 limited,
+    3 braked, 4 override) when the parameters give leg speed or force limits, else ``None``."""
 
     t: np.ndarray
     x: np.ndarray
@@ -453,6 +455,7 @@ class CueResult:
     tail_from: int
     f_in: np.ndarray
     omega_in: np.ndarray
+    guarded: np.ndarray | None = None
 
 
 def _smoothstep(t: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -474,7 +477,9 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     sample the input eases to level flight within 1 s and stays there until the platform
     has washed out (or ``end.washout_s``), then a quintic fade over ``end.fade_s`` brings
     it exactly to neutral and rest. Compiled; the tail's samples use the flight's median
-    time step.
+    time step. When the parameters give ``legs.speed_max`` or ``legs.force_range``, the motion
+    then goes through the guard (:mod:`motionbase.guard`), which keeps every pose, leg speed and
+    leg force limit with a 2 % margin and passes every sample it can through untouched.
     """
     settings = CueingSettings() if settings is None else settings
     limiter = limiter if limiter is not None else _workspace_limiter(params, settings)
@@ -509,4 +514,12 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     X = xn + w[:, None] * x
     DX = dw[:, None] * x + w[:, None] * dx
     DDX = ddw[:, None] * x + 2.0 * dw[:, None] * dx + w[:, None] * ddx
-    return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W)
+    codes = None
+    if params.speed_max is not None or params.force_range is not None:
+        # the washout knows the pose limits only (through the limiter): the guard keeps the leg
+        # speeds and forces too, and passes the motion through untouched where it can
+        from ..guard import guard_motion
+        from ..machines import machine_for
+
+        X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
+    return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W, codes)

@@ -6,13 +6,13 @@ source -> cueing -> supervisor -> guard -> sinks.
 - :mod:`~motionbase.live.telemetry` - packet decoders: FGNetFDM v24, X-Plane DATA, JSON;
 - :mod:`~motionbase.live.sources` - UDP ports (bound to 127.0.0.1 by default, with an allow
   list) and flights replayed at wall-clock speed;
-- :mod:`~motionbase.live.guard` - the last stage: every command inside every pose, leg speed
-  and leg force limit, with a margin, and always able to stop;
 - :mod:`~motionbase.live.driver` - the supervisor's states around the cueing and the guard,
   for a loop of the caller's own (``feed``, ``tick``);
 - :mod:`~motionbase.live.sinks` - UDP and serial outputs in JSON, binary or a byte template;
 - :mod:`~motionbase.live.control` - the operator's control port, keyed with HMAC-SHA256;
-- :mod:`~motionbase.live.loop` - the fixed-rate loop, its log and statistics.
+- :mod:`~motionbase.live.loop` - the fixed-rate loop, its log and statistics;
+- the last stage is :mod:`motionbase.guard` (shared with the offline cueing): every command
+  inside every pose, leg speed and leg force limit, with a margin, and always able to stop.
 
 Example (a loop of one's own)::
 
@@ -27,6 +27,6 @@ Example (a loop of one's own)::
 """
 
 from .driver import STATES, Driver
-from .guard import Guard
+from ..guard import Guard
 
 __all__ = ["Driver", "Guard", "STATES"]

@@ -4,7 +4,7 @@
 telemetry sample as it arrives, call ``tick`` once per period, send the command it returns.
 It composes what exists: the cueing (:class:`~motionbase.cueing.MotionCueing`, stepped at
 the tick rate with the latest valid inputs), the supervisor's states, and the guard
-(:mod:`motionbase.live.guard`), which every command passes last.
+(:mod:`motionbase.guard`), which every command passes last.
 
 States (the names of the datagrams and the log):
 
@@ -43,7 +43,7 @@ import numpy as np
 
 from ..cueing import CueingSettings, MotionCueing
 from ..machines import Machine
-from .guard import Guard
+from ..guard import Guard
 
 __all__ = ["Driver", "STATES", "PARKED", "ENGAGING", "RUNNING", "FADING", "PARKING"]
 

@@ -2,7 +2,7 @@
 
 A :class:`Machine` is the boundary between a mechanism and what the library does with it:
 its degrees of freedom by name, its legs, its neutral and park poses, and the compiled
-*evaluation kernel* the live path's guard (:mod:`motionbase.live.guard`) calls every tick:
+*evaluation kernel* the live path's guard (:mod:`motionbase.guard`) calls every tick:
 
 ``evaluate(th, lim, x, dx, ddx, J, work, out) -> int``
     at the pose ``x`` (n,) moving with ``dx, ddx``: leg lengths, leg rates and the predicted

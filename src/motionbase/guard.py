@@ -43,10 +43,10 @@ import math
 import numba as nb
 import numpy as np
 
-from ..fast import _JIT
-from ..machines import Machine
+from .fast import _JIT
+from .machines import Machine
 
-__all__ = ["Guard", "PASS", "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]
+__all__ = ["Guard", "guard_motion", "PASS", "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]
 
 #: what the guard did with a tick's target
 PASS, TRACK, LIMIT, BRAKE, OVERRIDE = 0, 1, 2, 3, 4
@@ -273,15 +273,17 @@ class Guard:
         self.q, self.dq, self.f = self.out[o:o + m], self.out[o + m:o + 2 * m], self.out[o + 2 * m:]
         self.reset(machine.park)
 
-    def reset(self, x: np.ndarray) -> None:
-        """At rest at ``x``, out of sync (the next targets are tracked until joined)."""
+    def reset(self, x: np.ndarray, synced: bool = False) -> None:
+        """At rest at ``x``; out of sync (the next targets are tracked until joined) unless
+        ``synced`` (the next target starts at ``x`` at rest: passed through from the start)."""
         n = self.machine.n_dof
         self._S[:] = 0.0
         self._S[:n] = x
         self.target[:] = 0.0
         self.target[:n] = x
         self.step(self.target)
-        self._S[2 * n] = 0.0
+        self._S[2 * n] = 2.0 if synced else 0.0
+        self.counts[:] = 0
 
     def unsync(self) -> None:
         """The target jumps (a new source): track it instead of passing it through."""
@@ -299,3 +301,27 @@ class Guard:
         self.counts[code] += 1
         self.last_code = code
         return self.out
+
+
+def guard_motion(machine: Machine, t: np.ndarray, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
+                 margin: float = 0.02) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """An offline motion (N, n) at times ``t`` (N,) through the guard, sample by sample (each step
+    over its own interval); starts in sync at rest at ``x[0]`` (where a cued flight starts).
+    Returns the guarded ``x, dx, ddx`` and the guard's code per sample (N,)."""
+    t = np.asarray(t, np.float64)
+    n = machine.n_dof
+    dt = np.diff(t)
+    g = Guard(machine, float(np.median(dt)) if dt.size else 0.01, margin)
+    g.reset(np.asarray(x[0], np.float64), synced=True)
+    N = t.size
+    X, DX, DDX = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+    codes = np.zeros(N, np.int8)
+    X[0], DX[0], DDX[0] = g.x, g.dx, g.ddx
+    T = np.empty(3 * n)
+    for k in range(1, N):
+        g.gp[_DT] = dt[k - 1]
+        T[:n], T[n:2 * n], T[2 * n:] = x[k], dx[k], ddx[k]
+        g.step(T)
+        X[k], DX[k], DDX[k] = g.x, g.dx, g.ddx
+        codes[k] = g.last_code
+    return X, DX, DDX, codes
