@@ -255,7 +255,6 @@ BAD_FLIGHTS = [
     ("t,fx,fy,fz,p,q,r\n0,0,0,-9.81,0,0,0\n0.1,nan,0,-9.81,0,0,0\n0.2,0,0,-9.81,0,0,0\n", "row 2"),
     ("t,fx,fy,fz,p,q,r\n0,0,0,-9.81,0,0,0\n0.1,0,0,-9.81,0,0,0\n0.1,0,0,-9.81,0,0,0\n", "row 3"),
     ("t,fx,fy,fz,p,q,r\n0,0,0,-32.2,0,0,0\n0.1,0,0,-32.1,0,0,0\n0.2,0,0,-32.2,0,0,0\n", "ft/s"),
-    ("t,fx,fy,fz,p,q,r\n0,0,0,9.81,0,0,0\n0.1,0,0,9.81,0,0,0\n", "sign"),
     ("t,fx,fy,fz,p,q,r\n0,0,0,-9.81,0,0,0\n0.1,0,0,-9.81,30,0,0\n", "deg/s"),
     ("t,fx,fy,fz,p,q,r\n0,0,0,-9.81,0,0,0\n", "at least 2"),
 ]
@@ -375,3 +374,82 @@ def test_cue_keeps_leg_speed_and_force_limits():
     f = MotionBaseModel(params).inverse_dynamics(res.x, res.dx, res.ddx)
     lo, hi = params.force_range
     assert lo <= f.min() and f.max() <= hi
+
+
+
+def _inverted_flight(rate=100.0):
+    """Level, a 2 s roll through 180 deg at 90 deg/s, 20 s inverted at +1 g (fz = +g: the pilot
+    hangs in the straps), rolled back, level: what a real aerobatic sortie records."""
+    t = np.arange(0, 40, 1 / rate)
+    phi = np.interp(t, [0, 5, 7, 27, 29, 40], [0, 0, math.pi, math.pi, 0, 0])
+    p = np.gradient(phi, t)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -G * np.cos(phi)
+    f[:, 1] = 0.0
+    return Flight(t, f, np.stack([p, 0 * t, 0 * t], -1), "inverted")
+
+
+def _pull(rate=100.0):
+    """A 6 g pull: fz from -1 g to -6 g in 1 s, held 3 s, back; pitch rate 20 deg/s."""
+    t = np.arange(0, 30, 1 / rate)
+    n = np.interp(t, [0, 5, 6, 9, 10, 30], [1, 1, 6, 6, 1, 1])
+    q = math.radians(20.0) * (n - 1) / 5
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -G * n
+    return Flight(t, f, np.stack([0 * t, q, 0 * t], -1), "6 g pull")
+
+
+@pytest.mark.filterwarnings("ignore::motionbase.cueing.flight.FlightWarning")  # inverted: fz > 0
+@pytest.mark.parametrize("flight", [_inverted_flight(), _pull()], ids=["inverted", "6g"])
+def test_inverted_and_high_g_flight_cued_inside_every_limit(flight):
+    from motionbase.params import load_params
+    from motionbase.workspace import check_motion
+
+    params = load_params("examples/limits.toml")
+    res = cue_flight(params, flight.validated("test"))
+    assert np.isfinite(res.x).all() and np.isfinite(res.ddx).all()
+    assert check_motion(build_workspace(params), res.x, res.dx, res.ddx)[0] == []
+    # no jumps: the pose moves by its rate, and the rates by the accelerations, sample to sample
+    dt = np.diff(res.t)[:, None]
+    assert np.abs(np.diff(res.x, axis=0) - 0.5 * (res.dx[1:] + res.dx[:-1]) * dt).max() < 1e-3
+    assert np.abs(np.diff(res.dx, axis=0)).max() < 0.1
+    if flight.source == "inverted":
+        # the sustained inverted part cannot be rendered: the washout holds neutral through it
+        mid = (res.t > 20) & (res.t < 26)
+        assert np.abs(res.x[mid] - params.neutral_pose).max() < 0.01
+
+
+def test_a_negated_fz_warns_and_is_cued(tmp_path, capsys):
+    from motionbase.cueing.flight import write_flight_csv
+
+    fl = run_jsbsim("c172_takeoff_climb_turn", rate=50, end=30)
+    bad = tmp_path / "flipped.csv"
+    write_flight_csv(bad, Flight(fl.t, fl.f * [1, 1, -1], fl.omega))
+    out = tmp_path / "p.csv"
+    assert main(["cue", "--input", str(bad), "--output", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("motionbase: warning:") and "column fz" in err and "flipped.csv" in err
+    assert out.exists()
+    assert main(["cue", "--input", str(bad), "--output", str(out), "--no-sign-check"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    # with the attitude in the file the sign is checked against it: flipped is an error
+    import csv
+
+    rows = list(csv.reader(bad.open()))
+    with (tmp_path / "att.csv").open("w") as fh:
+        fh.write(",".join(rows[0] + ["phi", "theta"]) + "\n")
+        for r in rows[1:]:
+            fh.write(",".join(r + ["0.0", "0.05"]) + "\n")
+    assert main(["cue", "--input", str(tmp_path / "att.csv"), "--output", str(out)]) == 2
+    assert "cos(phi) cos(theta)" in capsys.readouterr().err
+
+
+def test_f16_test_script_cues_and_checks(tmp_path, capsys):
+    """JSBSim's f16_test rolls inverted and hits the ground at 128 s (1000 g for a few samples):
+    cued as it is, with a warning, and the output passes check."""
+    out = tmp_path / "f16.csv"
+    argv = ["cue", "--jsbsim", "f16_test", "--params", "examples/limits.toml", "--output", str(out)]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "crash or ground impact" in err
+    assert main(["check", "--trajectory", str(out), "--params", "examples/limits.toml"]) == 0

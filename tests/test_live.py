@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from motionbase.cueing import MotionCueing
-from motionbase.live.driver import Driver
 from motionbase.guard import Guard
+from motionbase.live.driver import Driver
 from motionbase.live.sinks import Formatter, SinkError
 from motionbase.live.telemetry import (
     FGNETFDM_SIZE,

@@ -24,7 +24,7 @@ def _flight(args: argparse.Namespace):
     from ..cueing.flight import load_flight_csv, run_jsbsim
 
     if getattr(args, "input", None):
-        return load_flight_csv(args.input)
+        return load_flight_csv(args.input, sign_check=not args.no_sign_check)
     positive(args, rate=args.rate)
     if args.end is not None:
         positive(args, end=args.end)
@@ -86,6 +86,8 @@ def _source_args(p: argparse.ArgumentParser, with_input: bool) -> None:
     src = p.add_mutually_exclusive_group(required=with_input)
     if with_input:
         src.add_argument("--input", metavar="FLIGHT.csv", help="flight data: columns t,fx,fy,fz,p,q,r (SI)")
+        p.add_argument("--no-sign-check", action="store_true",
+                       help="no warning when --input's fz is positive in the median (inverted flight)")
     src.add_argument("--jsbsim", metavar="SCRIPT",
                      help="fly a JSBSim script: a path, a flight shipped with motionbase (flight --list) "
                           "or a script JSBSim ships (e.g. c1723)")

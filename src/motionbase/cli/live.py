@@ -80,8 +80,8 @@ def _log_path(path: str | None) -> str | None:
 
 
 def write_log(path: str, columns: tuple[str, ...], rows) -> None:
-    from ..live.driver import STATES
     from ..guard import CODE_NAMES
+    from ..live.driver import STATES
     from ..tables import atomic_output
 
     cols = {name: rows[:, k] for k, name in enumerate(columns)}

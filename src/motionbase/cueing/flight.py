@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Flight", "FlightError", "FLIGHT_COLUMNS", "SHIPPED_FLIGHTS", "load_flight_csv",
+__all__ = ["Flight", "FlightError", "FlightWarning", "FLIGHT_COLUMNS", "SHIPPED_FLIGHTS", "load_flight_csv",
            "write_flight_csv", "run_jsbsim", "find_script", "level_flight"]
 
 FLIGHT_COLUMNS = ("t", "fx", "fy", "fz", "p", "q", "r")
@@ -40,6 +40,11 @@ SHIPPED_FLIGHTS = {
 
 class FlightError(ValueError):
     """Flight data are unusable (the message names the row, the column or the reason)."""
+
+
+class FlightWarning(UserWarning):
+    """Flight data that look suspicious but may be right (e.g. a median ``fz`` of the wrong sign:
+    inverted flight, or a sign flipped by mistake); the data are used as they are."""
 
 
 @dataclass(frozen=True)
@@ -85,7 +90,24 @@ def level_flight(duration: float, rate: float = 100.0, g: float = 9.81) -> Fligh
     return Flight(t, f, np.zeros((t.size, 3)), "level flight")
 
 
-def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str) -> None:
+def _sign_by_attitude(f: np.ndarray, phi: np.ndarray, theta: np.ndarray, pre: str) -> None:
+    """The specific force against the aircraft's own attitude: in unaccelerated flight
+    ``f = -g_body``, ``g_body = g (-sin theta, sin phi cos theta, cos phi cos theta)``, so ``fz``
+    has the sign of ``-cos phi cos theta`` wherever the attitude makes it large (inverted flight
+    included: there ``fz > 0``). Where most such samples disagree, z is flipped."""
+    c = np.cos(phi) * np.cos(theta)
+    use = (np.abs(c) > 0.5) & (np.abs(f[:, 2]) > 2.0)
+    if use.sum() < 10:
+        return
+    agree = float(np.mean(np.sign(f[use, 2]) == -np.sign(c[use])))
+    if agree < 0.5:
+        raise FlightError(f"{pre}fz has the sign of +cos(phi) cos(theta) in {100 * (1 - agree):.0f} % of the "
+                          "samples where the attitude sets it: body z points down, so fz = -g cos(phi) "
+                          "cos(theta) in steady flight (is the sign flipped?)")
+
+
+def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str, sign_check: bool = True,
+              attitude: tuple[np.ndarray, np.ndarray] | None = None) -> None:
     pre = f"{label}: " if label else ""
     if t.size < 2:
         raise FlightError(f"{pre}need at least 2 samples, got {t.size}")
@@ -102,32 +124,53 @@ def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str) -> None:
     if -40.0 < fz < -25.0:
         raise FlightError(f"{pre}fz is {fz:.4g} in the median, which looks like ft/s^2: the specific force "
                           "must be in m/s^2 (level flight has fz = -9.81)")
-    if fz > 5.0:
-        raise FlightError(f"{pre}fz is {fz:+.4g} m/s^2 in the median: body z points down, so level flight "
-                          "has fz = -9.81 (is the sign flipped?)")
+    if attitude is not None:
+        _sign_by_attitude(f, attitude[0], attitude[1], pre)
+    elif fz > 5.0 and sign_check:
+        import warnings
+
+        up = float(np.mean(f[:, 2] > 0))
+        warnings.warn(FlightWarning(
+            f"{pre}column fz is {fz:+.4g} m/s^2 in the median and positive in {100 * up:.0f} % of the rows: "
+            "body z points down, so upright flight has fz near -9.81; right for inverted flight, "
+            "otherwise the sign is flipped (cued as it is; --no-sign-check silences this)"), stacklevel=3)
     mag = np.linalg.norm(f, axis=1)
     if not 3.0 < float(np.median(mag)) < 25.0:
         raise FlightError(f"{pre}the specific force is {float(np.median(mag)):.4g} m/s^2 in the median; in "
                           "flight it stays near 9.81 m/s^2 (1 g): check the unit")
     big = mag > 150.0
-    if big.any():
-        i = int(np.argmax(big))
-        raise FlightError(f"{pre}row {i + 1}: a specific force of {mag[i]:.4g} m/s^2 "
-                          f"({mag[i] / 9.81:.1f} g) is beyond any aircraft; check the unit (m/s^2)")
     fast = np.abs(w).max(axis=1) > 10.0
-    if fast.any():
-        i = int(np.argmax(fast))
-        peak = float(np.abs(w[i]).max())
-        raise FlightError(f"{pre}row {i + 1}: a body rate of {peak:.4g} rad/s "
-                          f"({math.degrees(peak):.0f} deg/s) looks like deg/s: rates must be in rad/s")
+    for bad, what, unit in ((big, "a specific force", "m/s^2"), (fast, "a body rate", "rad/s")):
+        if not bad.any():
+            continue
+        rows = np.flatnonzero(bad)
+        peak = float(mag[rows].max()) if unit == "m/s^2" else float(np.abs(w[rows]).max())
+        if bad.mean() > 0.05:  # most of the data: a unit, not an event
+            i = int(rows[0])
+            if unit == "m/s^2":
+                raise FlightError(f"{pre}row {i + 1}: a specific force of {mag[i]:.4g} m/s^2 "
+                                  f"({mag[i] / 9.81:.1f} g) is beyond any aircraft; check the unit (m/s^2)")
+            raise FlightError(f"{pre}row {i + 1}: a body rate of {float(np.abs(w[i]).max()):.4g} rad/s "
+                              f"({math.degrees(float(np.abs(w[i]).max())):.0f} deg/s) looks like deg/s: "
+                              "rates must be in rad/s")
+        import warnings
+
+        size = f"{peak / 9.81:.0f} g" if unit == "m/s^2" else f"{math.degrees(peak):.0f} deg/s"
+        warnings.warn(FlightWarning(
+            f"{pre}rows {rows[0] + 1}-{rows[-1] + 1} ({rows.size} rows): {what} up to {peak:.4g} {unit} "
+            f"({size}), beyond flight (a crash or ground impact?); cued as they are, the washout's soft "
+            "limits and the guard bound the motion"), stacklevel=3)
 
 
-def load_flight_csv(path: str | Path) -> Flight:
+def load_flight_csv(path: str | Path, sign_check: bool = True) -> Flight:
     """Flight data from a CSV with columns ``t, fx, fy, fz, p, q, r`` (SI; other columns ignored).
 
     Raises :class:`FlightError` naming the file and the data row (from 1) for missing
     columns, non-numbers, NaN, times that do not increase, or values whose unit is
-    obviously wrong (``fz`` near -32: ft/s^2; rates above 10 rad/s: deg/s; a flipped z).
+    obviously wrong (``fz`` near -32: ft/s^2; rates above 10 rad/s: deg/s). A median ``fz``
+    above +5 m/s^2 (inverted flight, or a flipped sign) gives a :class:`FlightWarning`, unless
+    ``sign_check`` is false; the data are used as they are. With columns ``phi`` and ``theta``
+    (rad) the sign is checked against the attitude instead (see :func:`run_jsbsim`).
     """
     from ..tables import read_csv_columns
 
@@ -138,7 +181,8 @@ def load_flight_csv(path: str | Path) -> Flight:
     t = cols["t"]
     f = np.stack([cols["fx"], cols["fy"], cols["fz"]], -1)
     w = np.stack([cols["p"], cols["q"], cols["r"]], -1)
-    _validate(t, f, w, str(path))
+    att = (cols["phi"], cols["theta"]) if sign_check and "phi" in cols and "theta" in cols else None
+    _validate(t, f, w, str(path), sign_check, att)
     return Flight(t, f, w, str(path))
 
 
@@ -192,7 +236,7 @@ def _quiet_stdout():
 
 _PROPS = ("accelerations/a-pilot-x-ft_sec2", "accelerations/a-pilot-y-ft_sec2",
           "accelerations/a-pilot-z-ft_sec2", "velocities/p-rad_sec", "velocities/q-rad_sec",
-          "velocities/r-rad_sec")
+          "velocities/r-rad_sec", "attitude/phi-rad", "attitude/theta-rad")
 
 
 def run_jsbsim(script: str | Path, rate: float = 100.0, end: float | None = None) -> Flight:
@@ -201,7 +245,8 @@ def run_jsbsim(script: str | Path, rate: float = 100.0, end: float | None = None
     ``rate`` (Hz): the output samples, ``t = 0, 1/rate, ...``, linearly interpolated from
     JSBSim's own steps (the script's ``dt``, typically 1/120 s). ``end`` stops early (s).
     The specific force is JSBSim's ``a-pilot`` (ft/s^2, body axes, at the eye point)
-    times 0.3048.
+    times 0.3048. Its sign is checked against the aircraft's attitude (``attitude/phi-rad``,
+    ``theta-rad``), not a median, so inverted and aerobatic flight pass as they are.
     """
     import jsbsim
 
@@ -233,6 +278,9 @@ def run_jsbsim(script: str | Path, rate: float = 100.0, end: float | None = None
     t = np.arange(int(np.floor((t_end - a[0, 0]) * rate + 1e-9)) + 1) / rate + a[0, 0]
     cols = [np.interp(t, a[:, 0], a[:, k]) for k in range(1, 7)]
     f = np.stack(cols[:3], -1) * FT
-    w = np.stack(cols[3:], -1)
+    w = np.stack(cols[3:6], -1)
     flight = Flight(t - t[0], f, w, f"JSBSim {path.name}")
-    return flight.validated(f"{script} (JSBSim)")
+    # the sign of z against the aircraft's own attitude (inverted flight has fz > 0)
+    phi, theta = (np.interp(t, a[:, 0], a[:, k]) for k in (7, 8))
+    _validate(flight.t, flight.f, flight.omega, f"{script} (JSBSim)", attitude=(phi, theta))
+    return flight

@@ -26,7 +26,7 @@ Example (a loop of one's own)::
     command = driver.tick(time.perf_counter())   # h, phi, psi, rates, accelerations, q, dq, f
 """
 
-from .driver import STATES, Driver
 from ..guard import Guard
+from .driver import STATES, Driver
 
 __all__ = ["Driver", "Guard", "STATES"]

@@ -42,8 +42,8 @@ from collections import Counter
 import numpy as np
 
 from ..cueing import CueingSettings, MotionCueing
-from ..machines import Machine
 from ..guard import Guard
+from ..machines import Machine
 
 __all__ = ["Driver", "STATES", "PARKED", "ENGAGING", "RUNNING", "FADING", "PARKING"]
 
