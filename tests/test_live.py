@@ -381,8 +381,9 @@ def test_jsbsim_drives_live_end_to_end(tmp_path):
     seen = [r["state"] for r in rows]
     order = [s for i, s in enumerate(seen) if i == 0 or s != seen[i - 1]]
     assert order[:3] == ["parked", "engaging", "running"] and order[-1] == "parked"
-    t = np.array([r["t"] for r in rows])
-    assert 480 < (len(t) - 1) / (t[-1] - t[0]) < 520
+    arrived = np.array([a for a, _ in rx.rows])
+    assert 490 < (len(arrived) - 1) / (arrived[-1] - arrived[0]) < 510  # the wall-clock rate
+    np.testing.assert_allclose([r["t"] for r in rows], np.array([r["seq"] for r in rows]) / 500, atol=1e-12)
     x = np.array([[r["h"], r["phi"], r["psi"]] for r in rows])
     params = load_params(LIMITS)
     L = _read_log(log)
@@ -424,3 +425,47 @@ def _read_log(path):
         rows = list(csv.reader(fh))
     cols = {name: [r[k] for r in rows[1:]] for k, name in enumerate(rows[0])}
     return {k: (np.array(v) if k in ("state", "guard") else np.array(v, float)) for k, v in cols.items()}
+
+
+def test_guard_tracks_a_target_that_jumps_while_in_sync():
+    """A feasible target that jumps 2 cm in heave (a late tick of a wall-clock ramp, a new source):
+    the guard does not pass the jump through; the legs never move faster than speed_max."""
+    from dataclasses import replace
+
+    params = replace(load_params(None), speed_max=0.5)
+    m = machine_for(params)
+    g = Guard(m, 0.002)
+    g.reset(m.neutral, synced=True)
+    T = np.r_[m.neutral, np.zeros(6)]
+    assert g.step(T)[0] == m.neutral[0] and g.last_code == 0
+    T[0] += 0.02
+    q0 = g.q.copy()
+    out = g.step(T)
+    assert g.last_code != 0 and abs(out[0] - m.neutral[0]) < 5.0 * 0.002 ** 2
+    assert np.abs(g.q - q0).max() <= 0.5 * 0.002
+    for _ in range(2000):
+        g.step(T)
+    assert g.in_sync and g.x[0] == T[0]  # joined again, then passed through
+
+
+def test_sim_sink_follows_the_stream(tmp_path):
+    """--output sim: the hydraulic plant under computed torque, in its own process, tracks the
+    commands of a replayed flight (its log: reference and pose) to a millimetre while running."""
+    from motionbase.cueing import run_jsbsim
+    from motionbase.cueing.flight import write_flight_csv
+
+    flight = tmp_path / "f.csv"
+    write_flight_csv(flight, run_jsbsim("c172_takeoff_climb_turn", rate=60, end=12))
+    log = tmp_path / "sim.csv"
+    p = subprocess.run([sys.executable, "-m", "motionbase", "live", "--source", f"replay:{flight}",
+                        "--output", "sim", "--sim-log", str(log), "--duration", "8", "--engage", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "sim: hydraulic legs under computed torque followed" in p.stderr
+    L = np.genfromtxt(log, delimiter=",", names=True)
+    assert L.size > 0.9 * 500 * 9
+    err = np.abs(np.stack([L["h_ref"] - L["h"], L["phi_ref"] - L["phi"], L["psi_ref"] - L["psi"]], -1))
+    running = L["state"] == 2
+    assert err[running, 0].max() < 1e-3 and err[running, 1:].max() < 1e-3
+    assert err.max() < 5e-3  # the 1 s ramps to neutral and back (about 1 m/s^2) lag more: 2.5 mm seen
+    assert np.nanmax(L["pa1"]) < 210e5  # below the supply pressure

@@ -108,7 +108,8 @@ def _motion_ok(rows):
     # no jump: the legs move at most what the leg speed limit allows between two datagrams
     q = np.array([[r["q1"], r["q2"], r["q3"]] for r in rows])
     step = np.abs(np.diff(q, axis=0)).max(axis=1)
-    assert (step <= p.speed_max * dt * 1.01 + 1e-9).all(), float(np.max(step / dt))
+    k = int(np.argmax(step / dt))
+    assert (step <= p.speed_max * dt * 1.01 + 1e-9).all(), (float(np.max(step / dt)), rows[k - 1:k + 2])
     from motionbase.workspace import check_poses
 
     assert check_poses(build_workspace(p), x).feasible.all()

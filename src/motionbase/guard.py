@@ -9,8 +9,10 @@ still stop from it inside the pose limits (the *stopping pose*, below). It is a 
 filter in the sense of the safety filters of robotics (a fallback that is always feasible
 and a search for the command nearest the desired one that keeps it so):
 
-1. **Pass through**: when the guard is *in sync* and the target itself passes, the command is
-   the target, bit for bit. While *joining* (the 0.25 s after the tracker came within 2 mm
+1. **Pass through**: when the guard is *in sync* and the target itself passes and is continuous
+   with the last command (its pose and rate change by the trapezoid rule of the rates and
+   accelerations to within one tick of the acceleration box), the command is the target, bit
+   for bit. While *joining* (the 0.25 s after the tracker came within 2 mm
    (or 2 mrad) and 20 mm/s of the target) the command is the target plus the offset it had at
    the join, faded out by ``d(tau) = (d_0 + (v_0 + 3 d_0/T_j) tau)(1 - tau/T_j)^3``: pose, rate
    and acceleration stay continuous and the offset is gone with two derivatives at ``T_j``.
@@ -147,7 +149,16 @@ def _guard_step(evaluate, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out)
                     cand[j] += lin * z ** 3
                     cand[n + j] += dlin * z ** 3 - 3.0 * lin * z * z / Tj
                     cand[2 * n + j] += -6.0 * dlin * z * z / Tj + 6.0 * lin * z / (Tj * Tj)
-        if _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
+        # continuous with the last command (trapezoid rule on the rates and accelerations, to a
+        # tick of the acceleration box): a target that jumps is tracked, not passed
+        dt = gp[_DT]
+        smooth = True
+        for j in range(n):
+            ex = cand[j] - S[j] - 0.5 * (S[n + j] + cand[n + j]) * dt
+            ev_ = cand[n + j] - S[n + j] - 0.5 * (out[2 * n + j] + cand[2 * n + j]) * dt
+            if abs(ex) > gp[_AMAX + j] * dt * dt or abs(ev_) > gp[_AMAX + j] * dt:
+                smooth = False
+        if smooth and _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
             for j in range(3 * n):
                 out[j] = cand[j]
             evaluate(th, lim, out[0:n], out[n:2 * n], out[2 * n:3 * n], J, work, out[3 * n:])

@@ -22,7 +22,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "udp-json:[HOST:]PORT, replay:FLIGHT.csv or jsbsim:SCRIPT "
                         "(HOST defaults to 127.0.0.1)")
     p.add_argument("--output", action="append", default=[], metavar="SINK",
-                   help="udp:HOST:PORT or serial:DEVICE[:BAUD] (repeatable)")
+                   help="udp:HOST:PORT, serial:DEVICE[:BAUD], or sim (a virtual machine: the closed-loop "
+                        "plant with hydraulic legs in a process of its own) (repeatable)")
+    p.add_argument("--sim-actuator", choices=("hydraulic", "electric", "ideal"), default="hydraulic",
+                   help="the legs of --output sim (default hydraulic)")
+    p.add_argument("--sim-log", metavar="FILE.csv",
+                   help="what --output sim did per command: reference, pose, applied forces, pressures")
+    p.add_argument("--view", action="store_true",
+                   help="follow the machine in the browser (meshcat, about 30 frames/s, in a process of "
+                        "its own)")
     p.add_argument("--format", default="json", metavar="json|binary|TEMPLATE",
                    help="datagram format: json, binary (little-endian struct) or a byte template such as "
                         "'<255><255><L1:u16><L2:u16><L3:u16>' (default json)")
@@ -120,6 +128,11 @@ def run_live(args: argparse.Namespace) -> int | None:
     if args.rate > 5000:
         raise UsageError(f"--rate {args.rate:g} Hz is above what a Python loop can hold (5000 Hz at most)")
     log = _log_path(args.log)
+    if args.sim_log:
+        if "sim" not in args.output:
+            raise UsageError("--sim-log needs --output sim")
+        if not args.sim_log.endswith(".csv") or not Path(args.sim_log).parent.is_dir():
+            raise UsageError(f"{args.sim_log}: --sim-log writes a CSV into an existing folder; name it *.csv")
     if args.control_key and not args.control:
         raise UsageError("--control-key needs --control [HOST:]PORT")
     params = params_of(args)
@@ -141,8 +154,18 @@ def run_live(args: argparse.Namespace) -> int | None:
             if key is None:
                 print("motionbase: warning: the control port takes unkeyed commands from this machine; "
                       "give --control-key FILE to require signed ones", file=sys.stderr)
-        sinks = [open_sink(s, machine, args.format) for s in args.output]
-        opened.extend(sinks)
+        from ..live.children import SimSink, ViewSink
+
+        sinks = []
+        for spec in args.output:
+            if spec == "sim":
+                sinks.append(SimSink(args.params, args.sim_actuator, args.sim_log))
+            else:
+                sinks.append(open_sink(spec, machine, args.format))
+            opened.append(sinks[-1])
+        if args.view:
+            sinks.append(ViewSink(args.params, args.rate))
+            opened.append(sinks[-1])
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin)
         spin = {} if args.spin is None else {"spin": args.spin / 1e3}
         loop = LiveLoop(driver, [source], sinks, control, args.duration, **spin)

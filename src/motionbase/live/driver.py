@@ -110,6 +110,7 @@ class Driver:
         self._ramp_to = np.array(machine.park)
         self._ramp_t0 = 0.0
         self._fade_t0 = 0.0
+        self.ticks = 0  # the tick clock (ticks * dt): ramps and fades run on it, not on the wall clock
         self.command = self.guard.out
         self.age = math.inf
         self.transitions: list[tuple[float, str]] = []
@@ -173,11 +174,12 @@ class Driver:
     def _enter(self, state: int, now: float) -> None:
         self.state = state
         self.transitions.append((now, STATES[state]))
+        tick = self.ticks * self.dt
         n = self.machine.n_dof
         if state in (ENGAGING, PARKING):
             self._ramp_from[:] = self.guard.x
             self._ramp_to[:] = self.machine.neutral if state == ENGAGING else self.machine.park
-            self._ramp_t0 = now
+            self._ramp_t0 = tick
             self.guard.unsync()
         elif state == RUNNING:
             self.cueing.reset(self._f_last, self._w_last)
@@ -185,15 +187,15 @@ class Driver:
         elif state == FADING:
             self._f_fade[:] = self._f_last
             self._w_fade[:] = self._w_last
-            self._fade_t0 = now
+            self._fade_t0 = tick
         elif state == PARKED:
             self._target[:n] = self.machine.park
             self._target[n:] = 0.0
 
-    def _ramp(self, now: float) -> bool:
+    def _ramp(self) -> bool:
         n = self.machine.n_dof
         T = self.engage_s
-        s, ds, dds = _quintic((now - self._ramp_t0) / T)
+        s, ds, dds = _quintic((self.ticks * self.dt - self._ramp_t0) / T)
         d = self._ramp_to - self._ramp_from
         self._target[:n] = self._ramp_from + s * d
         self._target[n:2 * n] = ds / T * d
@@ -232,22 +234,23 @@ class Driver:
             self.finished = True
         self.inputs[:] = 0.0
         if st == ENGAGING:
-            if self._ramp(now) and self.guard.in_sync:
+            if self._ramp() and self.guard.in_sync:
                 self._enter(RUNNING, now)
                 self._cue(self._f_last, self._w_last)
         elif st == RUNNING:
             self._cue(self._f_last, self._w_last)
         elif st == FADING:
-            s, _, _ = _quintic(now - self._fade_t0)
+            s, _, _ = _quintic(self.ticks * self.dt - self._fade_t0)
             self._f[:] = self._f_fade + s * (self._level - self._f_fade)
             self._w[:] = (1.0 - s) * self._w_fade
             self._cue(self._f, self._w)
         elif st == PARKING:
-            if self._ramp(now) and self.guard.in_sync:
+            if self._ramp() and self.guard.in_sync:
                 self._enter(PARKED, now)
                 if self.stop_requested:
                     self.finished = True
         self.guard.step(self._target)
+        self.ticks += 1
         return self.command
 
     def _resume(self, now: float) -> None:

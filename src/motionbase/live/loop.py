@@ -15,10 +15,11 @@ Statistics (:class:`LoopStats`): output-interval jitter (the interval between tw
 minus the period), packet-to-command latency (a packet's arrival stamp to the first command
 sent after it), the work per tick (poll + tick + send), overruns.
 
-A tick that cannot start within half a period of its due time is an *overrun*: it is counted
-and the schedule restarts one period after now, so commands are never bunched (the guard
-integrates each tick over one period: two commands a few microseconds apart would ask the
-machine for a tick's motion in no time).
+A tick that starts more than half a period after its due time is an *overrun*: it is counted,
+it runs at once and the schedule restarts from it, so two commands are never less than half a
+period apart (the guard moves the machine one period per tick: bunched commands would ask for
+a tick's motion in no time). The commands' time ``t`` is the tick's, ``seq / rate``: after an
+overrun the stream runs that much behind the wall clock.
 """
 
 from __future__ import annotations
@@ -135,12 +136,15 @@ class LiveLoop:
             seen_packet = -math.inf
             while True:
                 now = clock()
+                if now - due > 0.5 * period:  # late: this tick now, the next a whole period on
+                    overruns += 1
+                    due = now
                 for s in self.sources:
                     s.poll(now, d)
                 if self.control is not None:
                     self.control.poll(now, d)
                 cmd = d.tick(now)
-                t = now - t0
+                t = seq * period  # the tick's time: the guard moves the machine one period per tick
                 for s in self.sinks:
                     s.send(seq, t, d.state, cmd)
                 sent = clock()
@@ -162,10 +166,6 @@ class LiveLoop:
                 if self.duration is not None and t >= self.duration and not d.stop_requested:
                     d.request("stop")
                 due += period
-                late = clock() - due
-                if late > 0.5 * period:  # restart the schedule a whole period from now: never two
-                    overruns += 1         # commands closer than half a period
-                    due = clock() + period
                 wait = due - clock() - self.spin
                 if wait > 0:
                     self.sleep(wait)

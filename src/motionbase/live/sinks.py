@@ -13,7 +13,7 @@ Formats (``--format``):
     one object per tick with exactly the keys ``seq, t, state`` then the machine's pose by
     its DOF names (``h, phi, psi`` for the paper's machine), ``q1..``, ``dq1..``, ``f1..``:
     SI units, radians, leg lengths in m, leg speeds in m/s, predicted leg forces in N; ``seq``
-    counts ticks from 0, ``t`` is s since start.
+    counts ticks from 0, ``t = seq / rate`` is the tick's time in s since start.
 ``binary``
     little-endian: ``uint32 seq, float64 t, uint8 state`` (0 parked, 1 engaging, 2 running,
     3 fading, 4 parking), 3 pad bytes, then ``float64`` pose (n), ``q`` (m), ``dq`` (m), ``f``

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The whole test suite on a fresh machine, exactly as CI runs it (.ci/run calls this script):
+# Chromium for the browser tests from Debian when missing (needs root; without root, install
+# chromium and chromium-driver yourself or set MOTIONBASE_SKIP_BROWSER=1 to skip those tests),
+# a fresh virtual environment .venv with the test and docs extras, ruff, the docs site built
+# strictly, then pytest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
+    if [ -n "${MOTIONBASE_SKIP_BROWSER:-}" ]; then
+        echo "test.sh: no chromium/chromedriver; MOTIONBASE_SKIP_BROWSER is set, the browser tests skip"
+    elif [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "test.sh: installing chromium and chromium-driver from Debian (log: /tmp/motionbase-apt.log)"
+        (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver) \
+            >/tmp/motionbase-apt.log 2>&1 || { echo "test.sh: apt-get failed, see /tmp/motionbase-apt.log" >&2; exit 1; }
+    else
+        echo "test.sh: the browser tests need chromium and chromium-driver: install them (as root:" \
+             "apt-get install chromium chromium-driver) or set MOTIONBASE_SKIP_BROWSER=1" >&2
+        exit 1
+    fi
+fi
+python3 -m venv .venv
+. .venv/bin/activate
+python -m pip install -q --upgrade pip
+python -m pip install -q -e ".[test,docs]"
+ruff check src tests scripts
+NO_MKDOCS_2_WARNING=1 mkdocs build --strict --quiet --site-dir "${TMPDIR:-/tmp}/motionbase-site"
+python -m pytest -q "$@"

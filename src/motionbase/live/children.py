@@ -1,0 +1,214 @@
+"""Sinks that run in a process of their own, off the real-time path: the virtual machine and the viewer.
+
+The loop sends each a small datagram on loopback (``<I d B 3x 9d``: seq, t, state, then the
+command's pose, rate and acceleration); the child does its slow work (a stiff hydraulic plant,
+a browser scene) on the other core and never delays a tick. A datagram with ``seq =
+0xFFFFFFFF`` ends the child, which then reports.
+
+- :class:`SimSink` (``--output sim``): the closed-loop plant of :mod:`motionbase.control`
+  (hydraulic legs, computed torque with the hydraulic force loop, by default) fed with the
+  commands as its reference, stepped over each command's interval: tracking error, chamber
+  pressures and the forces the actuators really apply are logged (``--sim-log``) and
+  summarised, so a command stream is judged against actuator dynamics before it meets a
+  machine.
+- :class:`ViewSink` (``--view``): the meshcat viewer following the machine at about 30 frames/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["SimSink", "ViewSink", "PACKET"]
+
+PACKET = struct.Struct("<IdB3x9d")
+_END = 0xFFFFFFFF
+
+
+class _ChildSink:
+    module = ""
+
+    def __init__(self, args: list[str], every: int = 1) -> None:
+        self.rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.rx.bind(("127.0.0.1", 0))
+        port = self.rx.getsockname()[1]
+        self.rx.close()  # the child binds it; a race with another program is reported by the child
+        self.proc = subprocess.Popen([sys.executable, "-m", "motionbase.live.children", self.module,
+                                      "--port", str(port), *args], stdin=subprocess.DEVNULL)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setblocking(False)
+        self.sock.connect(("127.0.0.1", port))
+        self.every = max(1, int(every))
+        self.dropped = 0
+        self._buf = bytearray(PACKET.size)
+
+    def send(self, seq: int, t: float, state: int, cmd: np.ndarray) -> None:
+        if seq % self.every:
+            return
+        PACKET.pack_into(self._buf, 0, seq, t, state, *cmd[:9])
+        try:
+            self.sock.send(self._buf)
+        except OSError:
+            self.dropped += 1
+
+    def close(self, timeout: float = 30.0) -> None:
+        try:
+            self.sock.send(PACKET.pack(_END, 0.0, 0, *np.zeros(9)))
+        except OSError:
+            pass
+        try:
+            self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self.sock.close()
+
+
+class SimSink(_ChildSink):
+    """``--output sim``: the virtual machine (module docstring)."""
+
+    module = "sim"
+
+    def __init__(self, params_path: str | None, actuator: str = "hydraulic", log: str | None = None) -> None:
+        args = ["--actuator", actuator] + (["--params", params_path] if params_path else []) \
+            + (["--log", log] if log else [])
+        super().__init__(args)
+        self.actuator = actuator
+
+    def describe(self) -> str:
+        return f"sim ({self.actuator} legs, computed torque, in process {self.proc.pid})"
+
+
+class ViewSink(_ChildSink):
+    """``--view``: the machine in the browser (module docstring)."""
+
+    module = "view"
+
+    def __init__(self, params_path: str | None, rate: float) -> None:
+        super().__init__(["--params", params_path] if params_path else [], every=int(round(rate / 30.0)))
+
+    def describe(self) -> str:
+        return "viewer (meshcat, 30 frames/s)"
+
+
+# ---------------------------------------------------------------------------- the children
+def _receive(port: int):
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", port))
+    sock.settimeout(1.0)
+    while True:
+        try:
+            data = sock.recv(1024)
+        except TimeoutError:
+            continue
+        if len(data) != PACKET.size:
+            continue
+        v = PACKET.unpack(data)
+        if v[0] == _END:
+            return
+        yield v
+
+
+def _run_sim(args: argparse.Namespace) -> None:
+    from ..control.controllers import Reference, Sensor, make_controller
+    from ..control.plant import build_plant
+    from ..params import load_params
+
+    params = load_params(args.params)
+    plant = build_plant(params, args.actuator)
+    ctrl = make_controller("ctc", params, plant, rate=500.0)
+    sensor = Sensor()
+    ref = Reference()
+    s = None
+    rows = []
+    t_prev = None
+    for _, t, state, *c in _receive(args.port):
+        x = np.array(c[0:3])
+        if s is None:
+            s, _ = plant.rest_state(x)
+            if hasattr(ctrl, "start"):
+                ctrl.start(plant.forces(s, plant.rest_state(s[:3])[1]))
+            t_prev = t
+            continue
+        dt = t - t_prev
+        if not dt > 0:
+            continue
+        t_prev = t
+        ref.x, ref.dx, ref.ddx = x, np.array(c[3:6]), np.array(c[6:9])
+        m = sensor.measure(plant, s, dt)
+        u = ctrl.update(t, m, ref)
+        plant.step(s, u, dt)
+        if not np.isfinite(s).all():
+            print("motionbase: sim: the virtual machine's closed loop diverged", file=sys.stderr, flush=True)
+            return
+        mm = plant.measure(s)
+        pa = mm.pa if mm.pa is not None else np.full(3, np.nan)
+        pb = mm.pb if mm.pb is not None else np.full(3, np.nan)
+        rows.append([t, state, *x, *s[:3], *plant.f, *pa, *pb])
+    if not rows:
+        print("motionbase: sim: no commands received", file=sys.stderr, flush=True)
+        return
+    R = np.array(rows)
+    err = R[:, 2:5] - R[:, 5:8]
+    mmerr = 1e3 * np.abs(err[:, 0]).max()
+    mrad = 1e3 * np.abs(err[:, 1:]).max()
+    hydraulic = args.actuator == "hydraulic"
+    pmax = np.nanmax(np.r_[R[:, 11:14].ravel(), R[:, 14:17].ravel()]) if hydraulic else math.nan
+    msg = (f"sim: {args.actuator} legs under computed torque followed {len(R)} commands: tracking error max "
+           f"{mmerr:.3f} mm in heave, {mrad:.3f} mrad in roll/pitch; applied leg forces "
+           f"{R[:, 8:11].min() / 1e3:.2f} to {R[:, 8:11].max() / 1e3:.2f} kN")
+    if math.isfinite(pmax):
+        msg += f"; chamber pressure max {pmax / 1e5:.1f} bar"
+    print(f"motionbase: {msg}", file=sys.stderr, flush=True)
+    if args.log:
+        from ..tables import write_table
+
+        names = ["t", "state", "h_ref", "phi_ref", "psi_ref", "h", "phi", "psi", "f1", "f2", "f3",
+                 "pa1", "pa2", "pa3", "pb1", "pb2", "pb3"]
+        write_table(args.log, {n: R[:, k] for k, n in enumerate(names)})
+
+
+def _run_view(args: argparse.Namespace) -> None:
+    from ..params import load_params
+    from ..viz import MotionBaseVisualizer
+
+    params = load_params(args.params)
+    with MotionBaseVisualizer(params) as viz:
+        print(f"motionbase: viewer at {viz.url}", file=sys.stderr, flush=True)
+        last = 0.0
+        for _, _, _, *c in _receive(args.port):
+            now = time.perf_counter()
+            if now - last < 0.025:
+                continue
+            last = now
+            viz.display(np.array(c[0:3]))
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m motionbase.live.children")
+    p.add_argument("kind", choices=("sim", "view"))
+    p.add_argument("--port", type=int, required=True)
+    p.add_argument("--params")
+    p.add_argument("--actuator", default="hydraulic")
+    p.add_argument("--log")
+    args = p.parse_args(argv)
+    try:
+        os.nice(10)  # the loop's process comes first when both cores are busy
+    except OSError:
+        pass
+    try:
+        (_run_sim if args.kind == "sim" else _run_view)(args)
+    except KeyboardInterrupt:
+        pass
+
+
+if __name__ == "__main__":
+    main()
