@@ -16,6 +16,7 @@ nav:
   - Viewer: viewer.md
   - Workspace: workspace.md
   - Motion cueing: cueing.md
+  - Run it live: live.md
   - Control: control.md
   - Identification: identification.md
   - Design at scale: sweep.md
@@ -29,6 +30,7 @@ nav:
       - Dynamics: reference/dynamics.md
       - Workspace: reference/workspace.md
       - Motion cueing: reference/cueing.md
+      - Live driver and guard: reference/live.md
       - Control: reference/control.md
       - Identification: reference/identification.md
       - Sweeps: reference/sweep.md

@@ -60,3 +60,26 @@ def test_identify_payload_script_meets_the_targets():
     com = float(re.search(r"centre of mass error: ([\d.]+) mm", out).group(1))
     pred = float(re.search(r"identified vs truth: max ([\d.]+) %", out).group(1))
     assert abs(mass) < 0.5 and com < 5.0 and pred < 1.0  # the targets
+
+
+def test_jsbsim_live_script_streams_fgnetfdm_at_real_time():
+    import socket
+    import time
+
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(10)
+    proc = subprocess.Popen([sys.executable, str(SCRIPTS / "jsbsim_live.py"), "c1723", "--port",
+                             str(rx.getsockname()[1]), "--duration", "3"], stdout=subprocess.PIPE, text=True)
+    sizes, times = [], []
+    try:
+        while True:
+            sizes.append(len(rx.recv(4096)))
+            times.append(time.perf_counter())
+            rx.settimeout(2)
+    except TimeoutError:
+        pass
+    proc.wait(30)
+    rx.close()
+    assert proc.returncode == 0 and set(sizes) == {408}
+    assert 2.5 < times[-1] - times[0] < 3.5 and 150 < len(sizes) < 200  # 60 Hz, paced at real time
