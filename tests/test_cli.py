@@ -31,7 +31,7 @@ def test_kinematics_csv_and_json(tmp_path, capsys):
     data = json.loads(g.read_text())
     assert list(data) == list(KINEMATICS_COLUMNS) and len(data["t"]) == 5
     code, out, _ = run(capsys, "kinematics", "--manoeuvre", "pitch", "--samples", "3")
-    assert code == 0 and out.splitlines()[0].split()[:3] == ["t", "h", "phi"]
+    assert code == 0 and out.splitlines()[0].split()[:3] == ["t[s]", "h[m]", "phi[rad]"]
 
 
 def test_fk_prints_the_pose(capsys):
@@ -123,3 +123,50 @@ def test_urdf_command_writes_the_checked_in_files(tmp_path, capsys):
     repo = Path(__file__).resolve().parents[1] / "urdf"
     for name in ("motionbase.urdf", "motionbase.closures.toml"):
         assert (tmp_path / name).read_bytes() == (repo / name).read_bytes()
+
+
+def _subparsers():
+    import argparse
+
+    from motionbase.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return parser, sub.choices
+
+
+def test_every_option_of_every_command_has_help():
+    parser, commands = _subparsers()
+    assert not (parser.description or "").lower().startswith("the motionbase command: a thin layer")
+    missing = []
+    for name, p in commands.items():
+        for a in p._actions:
+            if a.help is None and a.dest != "help":
+                missing.append(f"{name} {'/'.join(a.option_strings) or a.dest}")
+    assert not missing, missing
+
+
+def test_american_spelling_and_a_misspelt_option(capsys):
+    code, out, _ = run(capsys, "kinematics", "--maneuver", "heave", "--samples", "3")
+    assert code == 0 and len(out.splitlines()) == 4
+    code, _, err = run(capsys, "kinematics", "--manoeuver", "heave")
+    assert code == 2 and ("did you mean --manoeuvre" in err or "did you mean --maneuver" in err)
+    assert err.count("\n") == 1
+
+
+@pytest.mark.parametrize("argv", [
+    ["kinematics", "--manoeuvre", "rph", "--samples", "41"],
+    ["forces", "--manoeuvre", "rph", "--method", "both", "--samples", "41"],
+    ["forces", "--manoeuvre", "roll", "--method", "fast", "--samples", "41"],
+    ["forces", "--manoeuvre", "pitch", "--method", "pinocchio", "--samples", "41"],
+    ["compare", "--samples", "21"],
+    ["size", "--manoeuvre", "rph", "--samples", "41"],
+])
+def test_stdout_tables_split_into_their_header_fields(capsys, argv):
+    """Every row of every stdout table splits by white space into as many fields as its header
+    (tables are blocks of lines up to a blank line; prose lines after a blank are not tables)."""
+    code, out, _ = run(capsys, *argv)
+    assert code == 0
+    block = out.split("\n\n")[0].strip("\n").splitlines()
+    n = len(block[0].split())
+    assert len(block) > 3 and all(len(line.split()) == n for line in block), block[:3]

@@ -297,10 +297,26 @@ def test_serial_sink_on_a_pseudo_terminal():
 
 
 # ---------------------------------------------------------------------------- the command, end to end
+_PROCS: list = []
+
+
+@pytest.fixture(autouse=True)
+def _no_leftover_processes():
+    """A failed test never leaves a live driver spinning a core."""
+    yield
+    while _PROCS:
+        p = _PROCS.pop()
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
 def _live(args, **kw):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "motionbase", "live", *args], stderr=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-m", "motionbase", "live", *args], stderr=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True, env=env, **kw)
+    _PROCS.append(proc)
+    return proc
 
 
 class _Receiver(threading.Thread):

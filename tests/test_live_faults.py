@@ -56,9 +56,24 @@ class Receiver(threading.Thread):
         self.join()
 
 
+_PROCS: list = []
+
+
+@pytest.fixture(autouse=True)
+def _no_leftover_processes():
+    """A failed test never leaves a live driver spinning a core."""
+    yield
+    while _PROCS:
+        p = _PROCS.pop()
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
 def start_live(*args):
     proc = subprocess.Popen([sys.executable, "-m", "motionbase", "live", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    _PROCS.append(proc)
     line = ""
     t0 = time.time()
     while time.time() - t0 < 60:

@@ -77,14 +77,42 @@ def write_table(path: str | Path, columns: Mapping[str, np.ndarray]) -> None:
     write_text_atomic(path, _table_text(columns, suffix[1:]))
 
 
-def format_table(columns: Mapping[str, np.ndarray], width: int = 12, digits: int = 6) -> str:
-    """A fixed-width text table with a header row."""
+_LENGTHS = ("h", "q", "surge", "sway", "heave", "x", "y", "z")
+_ANGLES = ("phi", "psi", "alpha", "beta", "roll", "pitch", "yaw")
+
+
+def column_unit(name: str) -> str:
+    """The unit of a table column by its name: ``t`` s; poses and legs (``h``, ``q1``: m;
+    ``phi``, ``alpha1``: rad) with ``d``/``dd`` prefixes per s and per s^2; forces (``f1``,
+    ``f1_noc``, the differences ``df1``) N; other columns: no unit."""
+    base = name.split("_")[0]
+    if base == "t":
+        return "s"
+    if base.lstrip("d").startswith("f") and base.lstrip("d")[1:].isdigit():
+        return "N"
+    k = 0
+    while base.startswith("d") and not any(base == a or (base.startswith(a) and base[len(a):].isdigit())
+                                           for a in _LENGTHS + _ANGLES):
+        base, k = base[1:], k + 1
+    stem = base.rstrip("0123456789")
+    unit = "m" if stem in _LENGTHS else ("rad" if stem in _ANGLES else "")
+    if not unit:
+        return ""
+    return unit + ("" if k == 0 else ("/s" if k == 1 else "/s^2"))
+
+
+def format_table(columns: Mapping[str, np.ndarray], digits: int = 6, units: bool = True) -> str:
+    """A text table with a header row: columns right-aligned, at least two spaces apart, the unit
+    in brackets after each name (:func:`column_unit`), so every row splits by white space into
+    as many fields as the header."""
     names = list(columns)
     data = [np.asarray(columns[n], float) for n in names]
-    widths = [max(width, len(n) + 2) for n in names]
-    lines = ["".join(f"{n:>{w}}" for n, w in zip(names, widths, strict=True))]
-    for row in zip(*data, strict=True):
-        lines.append("".join(f"{v:>{w}.{digits}g}" for v, w in zip(row, widths, strict=True)))
+    heads = [f"{n}[{column_unit(n)}]" if units and column_unit(n) else n for n in names]
+    cells = [[f"{v:.{digits}g}" for v in col] for col in data]
+    widths = [max([len(h)] + [len(c) for c in col]) for h, col in zip(heads, cells, strict=True)]
+    lines = ["  ".join(f"{h:>{w}}" for h, w in zip(heads, widths, strict=True))]
+    for row in zip(*cells, strict=True):
+        lines.append("  ".join(f"{c:>{w}}" for c, w in zip(row, widths, strict=True)))
     return "\n".join(lines)
 
 

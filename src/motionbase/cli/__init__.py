@@ -21,12 +21,17 @@ from .motion import KINEMATICS_COLUMNS, compare_rows, leg_forces_by, leg_forces_
 __all__ = ["main", "build_parser", "UsageError", "KINEMATICS_COLUMNS", "compare_rows", "leg_forces_by",
            "leg_forces_columns"]
 
+#: What ``motionbase --help`` says first.
+DESCRIPTION = ("Kinematics, dynamics and engineering of a flight-simulator motion base: leg forces, "
+               "workspace and limits, motion cueing, control, identification, design sweeps, and "
+               "driving a machine live from a flight simulator.")
 #: The command groups, in the order ``motionbase --help`` lists them.
 GROUPS = (motion, workspace, cueing, live, control, identification, sweep, study, view)
 
 
 def build_parser() -> Parser:
-    parser = Parser(prog="motionbase", description=(__doc__ or "").splitlines()[0])
+    parser = Parser(prog="motionbase", description=DESCRIPTION,
+                    epilog="Each command has --help. Conventions, limits and units: docs/model.md.")
     parser.add_argument("--version", action="version", version=f"motionbase {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in GROUPS:

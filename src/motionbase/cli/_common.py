@@ -13,8 +13,13 @@ from ..params import Parameters, load_params
 from ..tables import format_table, write_table, write_text_atomic
 from ..trajectory import MANOEUVRES, SPLINES, Trajectory, load_trajectory_csv, manoeuvre
 
-__all__ = ["UsageError", "Parser", "motion_args", "output_arg", "params_of", "trajectory_of", "emit",
-           "json_output", "write_json", "check_folder", "positive", "refuse_if_too_large", "motion_name"]
+__all__ = ["PARAMS_HELP", "UsageError", "Parser", "motion_args", "output_arg", "params_of", "trajectory_of",
+           "emit", "json_output", "write_json", "check_folder", "positive", "refuse_if_too_large",
+           "motion_name"]
+
+
+#: the help text of every --params option
+PARAMS_HELP = "the machine's parameter file (TOML; default: the spec's machine)"
 
 
 class UsageError(Exception):
@@ -22,15 +27,37 @@ class UsageError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
+    def parse_known_args(self, args=None, namespace=None):
+        # an unknown option is reported as such (with the closest one) before argparse's "one of
+        # the arguments ... is required" hides it
+        if args is not None and not any(isinstance(a, argparse._SubParsersAction) for a in self._actions):
+            known = [o for a in self._actions for o in a.option_strings]
+            for token in args:
+                if token == "--":
+                    break
+                name = str(token).split("=")[0]
+                if name.startswith("--") and name not in known and not any(k.startswith(name) for k in known):
+                    self.error(f"unrecognized arguments: {token}")
+        return super().parse_known_args(args, namespace)
+
+    def error(self, message: str) -> None:  # one line, exit 2, the closest option suggested
         command = self.prog.removeprefix("motionbase").strip()
+        if message.startswith("unrecognized arguments:"):
+            import difflib
+
+            known = [o for a in self._actions for o in a.option_strings if o.startswith("--")]
+            for word in message.split(":", 1)[1].split():
+                close = difflib.get_close_matches(word.split("=")[0], known, n=1, cutoff=0.6)
+                if word.startswith("--") and close:
+                    message += f" (did you mean {close[0]}?)"
+                    break
         raise UsageError(f"{command}: {message}" if command else message)
 
 
 def motion_args(p: argparse.ArgumentParser, trajectory: bool = True, required: bool = True) -> None:
     """``--manoeuvre`` | ``--trajectory`` and the manoeuvre's options, ``--params``."""
     src = p.add_mutually_exclusive_group(required=required)
-    src.add_argument("--manoeuvre", choices=MANOEUVRES, help="one of the paper's manoeuvres")
+    src.add_argument("--manoeuvre", "--maneuver", choices=MANOEUVRES, help="one of the paper's manoeuvres")
     if trajectory:
         src.add_argument("--trajectory", metavar="FILE.csv",
                          help="own motion: CSV with columns t,h,phi,psi "
@@ -41,7 +68,7 @@ def motion_args(p: argparse.ArgumentParser, trajectory: bool = True, required: b
     p.add_argument("--samples", type=int, default=301, help="samples over [0, T] (default 301)")
     p.add_argument("--heave", type=float, default=1.2,
                    help="heave h in m held during roll and pitch (default 1.2)")
-    p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
+    p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
 
 
 def output_arg(p: argparse.ArgumentParser) -> None:

@@ -108,6 +108,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="10 um noise and 1 um quantisation on the leg lengths, 0.2 bar on the pressures",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
-    p.add_argument("--output", required=True, metavar="FILE.csv")
+    p.add_argument("--output", required=True, metavar="FILE.csv",
+                   help="the closed-loop run: reference, pose, errors, forces and commands per control "
+                        "period")
     p.add_argument("--report", metavar="DIR", help="write metrics.json and the figures into DIR")
     p.set_defaults(func=cmd_track)

@@ -101,7 +101,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="fly a JSBSim script and write the pilot's specific force and rates (CSV)")
     _source_args(p, with_input=False)
     p.add_argument("--list", action="store_true", help="list the flights shipped with motionbase")
-    p.add_argument("--output", metavar="FLIGHT.csv")
+    p.add_argument("--output", metavar="FLIGHT.csv",
+                   help="the flight: columns t, fx, fy, fz (m/s^2), p, q, r (rad/s) at the pilot's head")
     p.set_defaults(func=cmd_flight)
 
     p = sub.add_parser("cue", help="motion cueing: a flight's specific force and rates to platform motion")

@@ -104,7 +104,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--harmonics", type=int, default=5, help="harmonics per axis (default 5)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
     p.add_argument("--rate", type=float, default=1000.0, help="samples per second (default 1000)")
-    p.add_argument("--output", required=True, metavar="FILE.csv")
+    p.add_argument("--output", required=True, metavar="FILE.csv",
+                   help="the excitation: a motion (t, h, phi, psi and rates) to run on the machine and "
+                        "measure")
     p.set_defaults(func=cmd_excite)
 
     p = sub.add_parser(
@@ -135,6 +137,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--holdout", type=float, default=0.2, help="share of the samples kept out to predict (default 0.2)"
     )
-    p.add_argument("--output", required=True, metavar="IDENTIFIED.toml")
-    p.add_argument("--report", metavar="FILE.json")
+    p.add_argument("--output", required=True, metavar="IDENTIFIED.toml",
+                   help="the parameter file with the identified inertial parameters")
+    p.add_argument("--report", metavar="FILE.json",
+                   help="also the fit: base parameters, standard deviations, residuals")
     p.set_defaults(func=cmd_identify)

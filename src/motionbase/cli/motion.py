@@ -10,7 +10,16 @@ import numpy as np
 from .. import kinematics as kin
 from ..params import Parameters
 from ..trajectory import MANOEUVRES, Trajectory, manoeuvre
-from ._common import emit, json_output, motion_args, output_arg, params_of, trajectory_of, write_json
+from ._common import (
+    PARAMS_HELP,
+    emit,
+    json_output,
+    motion_args,
+    output_arg,
+    params_of,
+    trajectory_of,
+    write_json,
+)
 
 KINEMATICS_COLUMNS = ("t", "h", "phi", "psi", "q1", "q2", "q3", "dq1", "dq2", "dq3",
                       "ddq1", "ddq2", "ddq3", "alpha1", "alpha2", "alpha3", "dalpha1", "dalpha2",
@@ -110,9 +119,10 @@ def cmd_compare(args: argparse.Namespace) -> None:
     if output:
         write_json(output, rows)
         return
-    print(f"{'manoeuvre':>10} {'legs':>9} {'max |NOC - Pinocchio| N':>25} {'peak N':>10} {'relative':>10}")
+    print(f"{'manoeuvre':>10} {'legs':>9} {'max_abs_NOC_minus_Pinocchio_N':>30} {'peak_N':>10} "
+          f"{'relative':>10}")
     for r in rows:
-        print(f"{r['manoeuvre']:>10} {r['legs']:>9} {r['max_diff_N']:>25.3e} {r['peak_N']:>10.1f} "
+        print(f"{r['manoeuvre']:>10} {r['legs']:>9} {r['max_diff_N']:>30.3e} {r['peak_N']:>10.1f} "
               f"{r['relative']:>10.2e}")
 
 
@@ -136,9 +146,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_kinematics)
 
     p = sub.add_parser("fk", help="forward kinematics: platform pose from leg lengths")
-    p.add_argument("--legs", nargs=3, type=float, required=True, metavar=("Q1", "Q2", "Q3"))
-    p.add_argument("--rates", nargs=3, type=float, metavar=("DQ1", "DQ2", "DQ3"))
-    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--legs", nargs=3, type=float, required=True, metavar=("Q1", "Q2", "Q3"),
+                   help="the three actuator lengths q1 q2 q3 in m")
+    p.add_argument("--rates", nargs=3, type=float, metavar=("DQ1", "DQ2", "DQ3"),
+                   help="their rates in m/s: also solve for the pose rates (default: pose only)")
+    p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
     p.set_defaults(func=cmd_fk)
 
     p = sub.add_parser("forces", help="actuator forces of the legs along a motion")
@@ -151,15 +163,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_forces)
 
     p = sub.add_parser("compare", help="NOC against Pinocchio leg forces for every manoeuvre")
-    p.add_argument("--params", metavar="FILE.toml")
-    p.add_argument("--samples", type=int, default=301)
-    p.add_argument("--period", type=float, default=3.0)
-    p.add_argument("--heave", type=float, default=1.2)
-    p.add_argument("--output", metavar="FILE.json")
+    p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
+    p.add_argument("--samples", type=int, default=301, help="samples per manoeuvre (default 301)")
+    p.add_argument("--period", type=float, default=3.0, help="manoeuvre period T in s (default 3)")
+    p.add_argument("--heave", type=float, default=1.2,
+                   help="heave h in m held during roll and pitch (default 1.2)")
+    p.add_argument("--output", metavar="FILE.json", help="write the comparison as JSON instead of a table")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("size", help="actuator and joint sizing table along a motion, with the "
                                     "margin to every given limit")
     motion_args(p)
-    p.add_argument("--output", metavar="FILE.json")
+    p.add_argument("--output", metavar="FILE.json", help="write the sizing as JSON instead of a table")
     p.set_defaults(func=cmd_size)

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from ._common import UsageError, check_folder, json_output, params_of, positive, write_json
+from ._common import PARAMS_HELP, UsageError, check_folder, json_output, params_of, positive, write_json
 
 
 def cmd_paper(args: argparse.Namespace) -> None:
@@ -67,16 +67,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("paper", help="reproduce the paper's figures 3-8 with CSVs and a report")
-    p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--params", metavar="FILE.toml")
-    p.add_argument("--period", type=float, default=3.0)
-    p.add_argument("--samples", type=int, default=301)
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for the figures, their CSVs and report.md (created when missing)")
+    p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
+    p.add_argument("--period", type=float, default=3.0, help="manoeuvre period T in s (default 3)")
+    p.add_argument("--samples", type=int, default=301, help="samples per manoeuvre (default 301)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("urdf", help="write the URDF and loop-closure file for a parameter set")
-    p.add_argument("--params", metavar="FILE.toml")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for motionbase.urdf and motionbase.closures.toml (created when missing)")
     p.set_defaults(func=cmd_urdf)
 
     p = sub.add_parser("bench", help="time our routes against bare Pinocchio and MuJoCo, check agreement")
@@ -89,7 +91,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="hours of 100 Hz flight the offline cueing is timed on (default 1)")
     p.add_argument("--live-seconds", type=float, default=10.0,
                    help="seconds the live loop runs at each of 500 Hz and 1 kHz (default 10)")
-    p.add_argument("--params", metavar="FILE.toml")
+    p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
     p.add_argument("--output", metavar="FILE.json", help="also write the results as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_bench)
