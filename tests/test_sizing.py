@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from motionbase import noc
 from motionbase.cli import main
@@ -56,3 +57,48 @@ def test_bad_trajectory_files_name_the_row(tmp_path, capsys):
     f.write_text("t,h,phi,psi\n" + "".join(f"{0.1 * i},1.2,{'nan' if i == 2 else 0},0\n" for i in range(8)))
     assert main(["forces", "--trajectory", str(f)]) == 2
     assert "row 3: x is NaN" in capsys.readouterr().err
+
+
+LIMIT_CASES = {  # one limit of the spec made binding on the rph manoeuvre, the others loose
+    "length_range": {"legs": {"length_range": [0.9, 1.7]}},
+    "base_cone": {"joints": {"base_cone_deg": 30.0}},
+    "platform_cone": {"joints": {"platform_cone_deg": 60.0}},
+    "speed_max": {"legs": {"speed_max": 0.4}},
+    "force_range": {"legs": {"force_range": [-2000.0, 9000.0]}},
+    "interference": {"legs": {"diameter": 0.5}},
+    "none": {"legs": {"length_range": [0.5, 2.5], "speed_max": 2.0, "force_range": [-5e4, 5e4],
+                      "diameter": 0.05}, "joints": {"base_cone_deg": 80.0, "platform_cone_deg": 85.0}},
+}
+
+
+@pytest.mark.parametrize("case", list(LIMIT_CASES))
+def test_size_and_check_agree_on_every_limit(tmp_path, capsys, case):
+    """size's within_limits flags (per leg and overall) and check's exit status and violations
+    answer the same question from every limit."""
+    import json
+    import tomllib
+
+    from motionbase.cli import main
+
+    text = ""
+    for section, keys in LIMIT_CASES[case].items():
+        text += f"[{section}]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in keys.items())
+    p = tmp_path / "p.toml"
+    p.write_text(text)
+    tomllib.loads(text)
+    out = tmp_path / "size.json"
+    assert main(["size", "--params", str(p), "--manoeuvre", "rph", "--output", str(out)]) == 0
+    size = json.loads(out.read_text())
+    chk = tmp_path / "check.json"
+    code = main(["check", "--params", str(p), "--manoeuvre", "rph", "--output", str(chk)])
+    capsys.readouterr()
+    check = json.loads(chk.read_text())
+    names = {v["limit"] for v in check["violations"]}
+    assert (code == 0) == size["within_limits"] == check["within_limits"] == (case == "none")
+    assert set(size["violated"]) == names
+    if case != "none":
+        assert any(n.startswith(case) for n in names), names
+    for leg in size["legs"]:
+        mine = {n for n in names if f"leg {leg['leg']}" in n or (n.startswith("interference")
+                                                                   and str(leg["leg"]) in n.split()[-1])}
+        assert leg["within_limits"] == (not mine), (leg["leg"], mine)

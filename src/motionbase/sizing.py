@@ -17,14 +17,21 @@ _LEG_LIMITS = ("length_range leg {n}", "base_cone leg {n}", "platform_cone leg {
                "force_range leg {n}")
 
 
-def limit_margins_per_leg(params: Parameters, traj: Trajectory) -> list[dict[str, float]]:
-    """For each leg, the smallest margin over the motion to every limit that is given (the
-    limit's unit: m, rad, m/s, N; negative = violated), by :func:`motionbase.workspace.motion_margins`."""
+def _worst_margins(params: Parameters, traj: Trajectory) -> dict[str, float]:
     from .workspace import LIMIT_NAMES, build_workspace, motion_margins
 
     model = build_workspace(params, check_neutral=False)
     M, _ = motion_margins(model, traj.x, traj.dx, traj.ddx)
-    worst = dict(zip(LIMIT_NAMES, np.min(M, axis=0).tolist(), strict=True))
+    return dict(zip(LIMIT_NAMES, np.min(M, axis=0).tolist(), strict=True))
+
+
+def limit_margins_per_leg(params: Parameters, traj: Trajectory,
+                          worst: dict[str, float] | None = None) -> list[dict[str, float]]:
+    """For each leg, the smallest margin over the motion to every limit that is given (the
+    limit's unit: m, rad, m/s, N; negative = violated), by :func:`motionbase.workspace.motion_margins`."""
+    from .workspace import LIMIT_NAMES
+
+    worst = _worst_margins(params, traj) if worst is None else worst
     out = []
     for n in (1, 2, 3):
         names = [t.format(n=n) for t in _LEG_LIMITS]
@@ -38,12 +45,18 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
     """Per leg: peak push and pull force, peak speed, acceleration and mechanical power
     ``|f dq|``, stroke used (and its share of ``legs.length_range``), the margin to every
     given limit (``margins``, see :func:`limit_margins_per_leg`); and the peak reactions of
-    the spherical joints and the central leg (Pinocchio route)."""
+    the spherical joints and the central leg (Pinocchio route).
+
+    ``within_limits`` means what ``motionbase check`` means, from the same margins: per leg,
+    every limit of that leg (length, cones, speed, force, its interference pairs) holds over the
+    whole motion; at the top, every limit of the parameters does (``violated`` names those that
+    do not). ``stroke_within_length_range`` is the narrower question of the stroke alone."""
     from .pinocchio_model import MotionBaseModel
 
     k = inverse_kinematics(params, traj.x, traj.dx, traj.ddx)
     f = noc.leg_forces(params, traj)
-    leg_margins = limit_margins_per_leg(params, traj)
+    worst = _worst_margins(params, traj)
+    leg_margins = limit_margins_per_leg(params, traj, worst)
     power = f * k.dq
     legs = []
     for i in range(3):
@@ -56,16 +69,18 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
         if params.length_range is not None:
             lo, hi = params.length_range
             row["stroke_share"] = row["stroke_m"] / float(hi - lo)
-            row["within_limits"] = bool(row["length_min_m"] >= lo and row["length_max_m"] <= hi)
+            row["stroke_within_length_range"] = bool(row["length_min_m"] >= lo and row["length_max_m"] <= hi)
         legs.append(row)
     for i, row in enumerate(legs):
         row["margins"] = leg_margins[i]
+        row["within_limits"] = all(v >= 0 for v in leg_margins[i].values())
     r = MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx, reactions=True)
     sph = np.linalg.norm(r.spherical, axis=-1)
     joints = {"spherical_N": [float(v) for v in sph.max(axis=0)],
               "central_force_N": float(np.linalg.norm(r.central_force, axis=-1).max()),
               "central_moment_at_O_Nm": float(np.linalg.norm(r.central_moment, axis=-1).max())}
-    return {"legs": legs, "joints": joints}
+    violated = [name for name, v in worst.items() if not v >= 0]
+    return {"within_limits": not violated, "violated": violated, "legs": legs, "joints": joints}
 
 
 def _unit(name: str) -> str:
@@ -88,6 +103,8 @@ def format_sizing(table: dict) -> str:
     else:
         lines += ["", "no optional limit given (legs.length_range, force_range, speed_max, diameter, "
                       "joints.*)"]
+    lines += ["", "within every limit: yes" if table["within_limits"] else
+              "within every limit: no (" + ", ".join(table["violated"]) + ")"]
     j = table["joints"]
     lines += ["", "peak spherical-joint force [N]: "
               + ", ".join(f"leg {i + 1}: {v:.1f}" for i, v in enumerate(j["spherical_N"])),
