@@ -170,3 +170,54 @@ def test_stdout_tables_split_into_their_header_fields(capsys, argv):
     block = out.split("\n\n")[0].strip("\n").splitlines()
     n = len(block[0].split())
     assert len(block) > 3 and all(len(line.split()) == n for line in block), block[:3]
+
+
+FILE_OUTPUTS = [  # (argv with {out}, the output name): every command that writes a file
+    (["kinematics", "--manoeuvre", "rph", "--output", "{out}"], "k.csv"),
+    (["forces", "--manoeuvre", "rph", "--method", "both", "--output", "{out}"], "f.csv"),
+    (["size", "--manoeuvre", "rph", "--output", "{out}"], "s.json"),
+    (["compare", "--output", "{out}"], "c.json"),
+    (["check", "--manoeuvre", "rph", "--output", "{out}"], "c.json"),
+    (["workspace", "--output", "{out}"], "w.json"),
+    (["flight", "--jsbsim", "c172_takeoff_climb_turn", "--output", "{out}"], "fl.csv"),
+    (["cue", "--jsbsim", "c172_takeoff_climb_turn", "--output", "{out}"], "p.csv"),
+    (["track", "--manoeuvre", "rph", "--output", "{out}"], "t.csv"),
+    (["excite", "--output", "{out}"], "e.csv"),
+    (["identify", "--data", "missing.csv", "--output", "{out}"], "i.toml"),
+    (["optimize", "--space", "examples/space.toml", "--objective", "peak_force", "--output", "{out}"],
+     "best.toml"),
+    (["live", "--source", "udp-json:5990", "--duration", "1", "--log", "{out}"], "l.csv"),
+    (["bench", "--output", "{out}"], "b.json"),
+]
+
+
+@pytest.mark.parametrize(("argv", "name"), FILE_OUTPUTS, ids=[a[0] for a, _ in FILE_OUTPUTS])
+def test_an_output_that_is_a_folder_fails_before_any_work(tmp_path, capsys, monkeypatch, argv, name):
+    """A folder given as the output file: exit 2 with the up-front check's message (the only place
+    it is written: the command did not compute first), nothing else written."""
+    import shutil
+    from pathlib import Path
+
+    shutil.copytree(Path(__file__).resolve().parents[1] / "examples", tmp_path / "examples")
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / name).mkdir()
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main([a.replace("{out}", name) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2 and "must be a file, and this is a folder" in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_paper_interrupted_leaves_nothing(tmp_path, monkeypatch):
+    import motionbase.study as study
+
+    real = study._figures
+
+    def interrupted(res, out):
+        real(res, out)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(study, "_figures", interrupted)
+    out = tmp_path / "paper"
+    assert main(["paper", "--out", str(out), "--quiet"]) == 130
+    assert not out.exists() and list(tmp_path.iterdir()) == []

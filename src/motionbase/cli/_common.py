@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +15,8 @@ from ..tables import format_table, write_table, write_text_atomic
 from ..trajectory import MANOEUVRES, SPLINES, Trajectory, load_trajectory_csv, manoeuvre
 
 __all__ = ["PARAMS_HELP", "UsageError", "Parser", "motion_args", "output_arg", "params_of", "trajectory_of",
-           "emit", "json_output", "write_json", "check_folder", "positive", "refuse_if_too_large",
-           "motion_name"]
+           "emit", "json_output", "output_file", "table_output", "write_json", "check_folder", "positive",
+           "refuse_if_too_large", "motion_name"]
 
 
 #: the help text of every --params option
@@ -135,6 +136,11 @@ def motion_name(args: argparse.Namespace) -> str:
     return args.manoeuvre or args.trajectory
 
 
+def table_output(args: argparse.Namespace) -> str | None:
+    """A table ``--output`` (CSV or JSON), checked before any work is done."""
+    return output_file(args.output, (".csv", ".json"), "a table (CSV or JSON)")
+
+
 def emit(columns: dict[str, np.ndarray], output: str | None) -> None:
     if output:
         try:
@@ -145,16 +151,29 @@ def emit(columns: dict[str, np.ndarray], output: str | None) -> None:
         print(format_table(columns))
 
 
-def json_output(args: argparse.Namespace, attr: str = "output") -> str | None:
-    """A JSON ``--output``, checked before any work is done (suffix and folder)."""
-    path = getattr(args, attr)
-    if path:
-        if not path.endswith(".json"):
-            raise UsageError(f"{path}: {args.command} writes JSON; name the file *.json")
-        folder = Path(path).parent
-        if not folder.is_dir():
-            raise UsageError(f"{path}: folder {folder} does not exist")
+def output_file(path: str | None, suffixes: tuple[str, ...], what: str,
+                option: str = "--output") -> str | None:
+    """An output file, checked before any work is done: its suffix (one of ``suffixes``), an
+    existing folder we may write into, not a folder itself. One wording for every command."""
+    if not path:
+        return path
+    p = Path(path)
+    if not path.lower().endswith(suffixes):
+        names = " or ".join(f"*{s}" for s in suffixes)
+        raise UsageError(f"{path}: {option} writes {what}; name the file {names}")
+    if p.is_dir():
+        raise UsageError(f"{path}: {option} must be a file, and this is a folder")
+    folder = p.parent
+    if not folder.is_dir():
+        raise UsageError(f"{path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UsageError(f"{path}: cannot write into folder {folder} (permission denied)")
     return path
+
+
+def json_output(args: argparse.Namespace, attr: str = "output") -> str | None:
+    """A JSON ``--output`` (or ``--<attr>``), checked before any work is done."""
+    return output_file(getattr(args, attr), (".json",), "JSON", f"--{attr}")
 
 
 def write_json(path: str, obj: object) -> None:

@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 import math
 
-from ._common import UsageError, check_folder, motion_args, motion_name, params_of, positive, trajectory_of
+from ._common import (
+    UsageError,
+    check_folder,
+    motion_args,
+    motion_name,
+    params_of,
+    positive,
+    table_output,
+    trajectory_of,
+)
 
 
 def cmd_track(args: argparse.Namespace) -> None:
@@ -16,8 +25,7 @@ def cmd_track(args: argparse.Namespace) -> None:
     from ..control.simulate import track
     from ..tables import write_table
 
-    if not args.output.endswith((".csv", ".json")):
-        raise UsageError(f"{args.output}: the output is a table; name the file *.csv or *.json")
+    table_output(args)
     report = check_folder(args.report, "--report") if args.report else None
     positive(args, rate=args.rate, bandwidth_hz=args.bandwidth_hz, zeta=args.zeta, force_gain=args.force_gain)
     if not (math.isfinite(args.settle) and args.settle >= 0):

@@ -4,20 +4,14 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
-from ._common import UsageError, check_folder, params_of, positive
+from ._common import UsageError, check_folder, output_file, params_of, positive
 
 
 def _output_csv(path: str | None) -> str:
     if not path:
         raise UsageError("--output FILE.csv is required")
-    if not path.endswith(".csv"):
-        raise UsageError(f"{path}: the output is a CSV table; name the file *.csv")
-    folder = Path(path).parent
-    if not folder.is_dir():
-        raise UsageError(f"{path}: folder {folder} does not exist")
-    return path
+    return output_file(path, (".csv",), "a CSV table")
 
 
 def _flight(args: argparse.Namespace):

@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import datetime
 import math
-from pathlib import Path
 
-from ._common import UsageError, json_output, params_of, write_json
+from ._common import UsageError, json_output, output_file, params_of, write_json
 
 
 def cmd_excite(args: argparse.Namespace) -> None:
@@ -15,10 +14,7 @@ def cmd_excite(args: argparse.Namespace) -> None:
     from ..tables import write_table
     from ..workspace import build_workspace
 
-    if not args.output.endswith(".csv"):
-        raise UsageError(f"{args.output}: the output is a trajectory CSV; name the file *.csv")
-    if not Path(args.output).parent.is_dir():
-        raise UsageError(f"{args.output}: folder {Path(args.output).parent} does not exist")
+    output_file(args.output, (".csv",), "a trajectory CSV")
     params = params_of(args)
     build_workspace(params)  # a neutral pose outside the workspace is refused first
     e = design_excitation(
@@ -47,10 +43,7 @@ def cmd_identify(args: argparse.Namespace) -> None:
     from ..identification.fit import identify
     from ..tables import write_text_atomic
 
-    if not args.output.endswith(".toml"):
-        raise UsageError(f"{args.output}: the output is a parameter file; name it *.toml")
-    if not Path(args.output).parent.is_dir():
-        raise UsageError(f"{args.output}: folder {Path(args.output).parent} does not exist")
+    output_file(args.output, (".toml",), "a parameter file")
     report = json_output(args, "report")
     if not 0 <= args.holdout < 0.9:
         raise UsageError(f"--holdout must be in [0, 0.9), got {args.holdout:g}")

@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from pathlib import Path
 
-from ._common import UsageError, params_of, positive
+from ._common import UsageError, output_file, params_of, positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -75,16 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _log_path(path: str | None) -> str | None:
-    if path is None:
-        return None
-    if Path(path).suffix.lower() not in (".csv", ".parquet"):
-        raise UsageError(f"{path}: --log writes CSV or Parquet; name the file *.csv or *.parquet")
-    folder = Path(path).parent
-    if not folder.is_dir():
-        raise UsageError(f"{path}: folder {folder} does not exist")
-    if Path(path).is_dir():
-        raise UsageError(f"{path}: --log must be a file, and this is a folder")
-    return path
+    return output_file(path, (".csv", ".parquet"), "CSV or Parquet", "--log")
 
 
 def write_log(path: str, columns: tuple[str, ...], rows) -> None:
@@ -131,8 +121,7 @@ def run_live(args: argparse.Namespace) -> int | None:
     if args.sim_log:
         if "sim" not in args.output:
             raise UsageError("--sim-log needs --output sim")
-        if not args.sim_log.endswith(".csv") or not Path(args.sim_log).parent.is_dir():
-            raise UsageError(f"{args.sim_log}: --sim-log writes a CSV into an existing folder; name it *.csv")
+        output_file(args.sim_log, (".csv",), "a CSV table", "--sim-log")
     if args.control_key and not args.control:
         raise UsageError("--control-key needs --control [HOST:]PORT")
     params = params_of(args)

@@ -17,6 +17,7 @@ from ._common import (
     motion_args,
     output_arg,
     params_of,
+    table_output,
     trajectory_of,
     write_json,
 )
@@ -28,6 +29,7 @@ KINEMATICS_COLUMNS = ("t", "h", "phi", "psi", "q1", "q2", "q3", "dq1", "dq2", "d
 
 
 def cmd_kinematics(args: argparse.Namespace) -> None:
+    table_output(args)
     params = params_of(args)
     traj = trajectory_of(args, params, bytes_per_sample=2400)  # measured: 2.1 kB a sample
     k = kin.inverse_kinematics(params, traj.x, traj.dx, traj.ddx)
@@ -86,6 +88,7 @@ def leg_forces_columns(method: str, params: Parameters, traj: Trajectory) -> dic
 
 
 def cmd_forces(args: argparse.Namespace) -> None:
+    table_output(args)
     params = params_of(args)
     if args.massless_legs:
         params = params.with_massless_legs()

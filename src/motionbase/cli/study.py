@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 from ._common import PARAMS_HELP, UsageError, check_folder, json_output, params_of, positive, write_json
 
@@ -28,10 +29,35 @@ def cmd_paper(args: argparse.Namespace) -> None:
 
         res = run_study(params, period=args.period, samples=args.samples, progress=step)
         step("figures and report")
-        files = write_study(res, out)
+        files = _write_whole(lambda folder: write_study(res, folder), out)
         bar.update(bar.total - bar.n)
     print(f"wrote {len(files)} files to {out} in {time.perf_counter() - start:.1f} s "
           f"(report: {out / 'report.md'})")
+
+
+def _write_whole(write, out: Path) -> list[Path]:
+    """``write(folder)`` into a hidden folder beside ``out``, then its files moved into ``out``:
+    an interrupted or failed run leaves nothing of its own in ``out``."""
+    import shutil
+    import tempfile
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        written = write(tmp)
+        if not out.exists():
+            tmp.rename(out)
+            return [out / p.relative_to(tmp) for p in written]
+        moved = []
+        for p in written:
+            dest = out / p.relative_to(tmp)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            p.replace(dest)
+            moved.append(dest)
+        return moved
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def cmd_urdf(args: argparse.Namespace) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..trajectory import MANOEUVRES, SPLINES, load_trajectory_csv
-from ._common import UsageError, params_of, refuse_if_too_large
+from ._common import UsageError, output_file, params_of, refuse_if_too_large
 
 #: Bytes per motion sample a worker holds while evaluating a design (inputs and the
 #: 25 rows of per-sample results, float64).
@@ -172,9 +172,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         _output_folder(args.output)
         history = args.history or str(out / "trials.parquet")
     else:
-        if not args.output.endswith(".toml"):
-            raise UsageError(f"{args.output}: the best design is a parameter file; name it *.toml")
-        _output_folder(args.output)
+        output_file(args.output, (".toml",), "the best design as a parameter file")
         history = args.history or str(Path(args.output).with_suffix("")) + "_trials.parquet"
     if not history.endswith((".parquet", ".csv")):
         raise UsageError(f"{history}: the trial history is a table; name it *.parquet or *.csv")
