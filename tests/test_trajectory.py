@@ -59,3 +59,11 @@ def test_bad_samples_name_the_row(tmp_path):
     f.write_text("t,h,phi\n0,1.2,0\n")
     with pytest.raises(TrajectoryError, match="missing column"):
         load_trajectory_csv(str(f))
+
+
+def test_a_nan_cell_is_named_by_its_column(tmp_path):
+    f = tmp_path / "t.csv"
+    rows = "".join(f"{k / 10},1.2,{'nan' if k == 3 else 0},0\n" for k in range(8))
+    f.write_text("t,h,phi,psi\n" + rows)
+    with pytest.raises(TrajectoryError, match="row 4: phi is NaN or infinite"):
+        load_trajectory_csv(f)

@@ -621,7 +621,7 @@ def _fail(fun, z: np.ndarray, norm: np.ndarray, tol: float, what: str) -> None:
     if miss > 1e-8:
         raise NoAssemblyError(
             f"sample {i}: no assembly for these leg lengths (the closest configuration misses "
-            f"the {what} by {miss:.3g})"
+            f"the {what} by {miss:.3g} m)"
         )
     raise NotConvergedError(
         f"sample {i}: {what} did not converge (residual {norm[i]:.3g} > tolerance {tol:g})"
@@ -656,8 +656,8 @@ def _select_assembly(params: Parameters, cand: np.ndarray, ok: np.ndarray,
         i = int(np.argmax(distinct.any(axis=1)))
         other = cand[i, int(np.argmax(distinct[i]))]
         raise AmbiguousAssemblyError(
-            f"sample {i}: several poses have these leg lengths, e.g. (h, phi, psi) = "
-            f"{np.round(ref[i], 6).tolist()} and {np.round(other, 6).tolist()}; "
+            f"sample {i}: several poses have these leg lengths, e.g. {pose_text(ref[i])} and "
+            f"{pose_text(other)}; "
             "pass a warm start x0 to choose the assembly"
         )
     none = ~inside.any(axis=1)
@@ -667,8 +667,9 @@ def _select_assembly(params: Parameters, cand: np.ndarray, ok: np.ndarray,
             c = cand[i, int(np.argmax(ok[i]))]
             raise OutsideWorkspaceError(
                 f"sample {i}: the leg lengths assemble only outside the workspace "
-                f"(e.g. (h, phi, psi) = {np.round(c, 6).tolist()}; heave range "
-                f"[{lo:g}, {hi:g}] m, tilt limit {tilt_limit:.4g} rad)"
+                f"(e.g. h = {c[0]:.10g} m, phi = {np.degrees(c[1]):.6g} deg, "
+                f"psi = {np.degrees(c[2]):.6g} deg; "
+                f"heave range [{lo:g}, {hi:g}] m, tilt limit {np.degrees(tilt_limit):.4g} deg)"
             )
     return first
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_table", "format_table", "write_text_atomic", "atomic_output", "read_csv_columns",
-           "read_text"]
+__all__ = ["first_nonfinite", "column_unit", "write_table", "format_table", "write_text_atomic",
+           "atomic_output", "read_csv_columns", "read_text"]
 
 
 def _umask() -> int:
@@ -114,6 +114,21 @@ def format_table(columns: Mapping[str, np.ndarray], digits: int = 6, units: bool
     for row in zip(*cells, strict=True):
         lines.append("  ".join(f"{c:>{w}}" for c, w in zip(row, widths, strict=True)))
     return "\n".join(lines)
+
+
+def first_nonfinite(columns: Sequence[tuple[Sequence[str], np.ndarray]]) -> tuple[int, str] | None:
+    """The first NaN or infinite cell (row from 1, column name) of column groups ``(names, array
+    (N, len(names)))`` taken row by row, or ``None``: messages name the column, not the group."""
+    best = None
+    for names, a in columns:
+        a = np.asarray(a, float).reshape(np.shape(a)[0], -1)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            r = int(np.argmax(bad.any(axis=1)))
+            c = int(np.argmax(bad[r]))
+            if best is None or r + 1 < best[0]:
+                best = (r + 1, names[c])
+    return best
 
 
 def read_text(path: str | Path, what: str = "file") -> str:

@@ -90,13 +90,14 @@ class Trajectory:
         x = np.asarray(x, dtype=float)
         if t.ndim != 1 or x.shape != (t.size, 3):
             raise TrajectoryError(f"need t (N,) and x (N, 3), got {t.shape} and {x.shape}")
-        for name, a in (("t", t), ("x", x), ("dx", dx), ("ddx", ddx)):
-            if a is None:
-                continue
-            a = np.asarray(a, dtype=float)
-            bad = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
-            if bad.any():
-                raise TrajectoryError(f"row {int(np.argmax(bad)) + 1}: {name} is NaN or infinite")
+        from .tables import first_nonfinite
+
+        groups = [(names, a) for names, a in ((("t",), t[:, None]), (("h", "phi", "psi"), x),
+                                              (("dh", "dphi", "dpsi"), dx), (("ddh", "ddphi", "ddpsi"), ddx))
+                  if a is not None]
+        bad = first_nonfinite(groups)
+        if bad:
+            raise TrajectoryError(f"row {bad[0]}: {bad[1]} is NaN or infinite")
         if t.size < 6:
             raise TrajectoryError(f"need at least 6 samples, got {t.size}")
         step = np.diff(t)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from .. import kinematics as kin
 from ._common import (
     UsageError,
     check_folder,
@@ -49,7 +50,21 @@ def cmd_track(args: argparse.Namespace) -> None:
 
     controller = new_controller()
     sensor = Sensor.realistic(seed=args.seed) if args.noise else Sensor()
-    res = track(plant, controller, traj, sensor=sensor, settle=args.settle)
+    try:
+        res = track(plant, controller, traj, sensor=sensor, settle=args.settle)
+    except (kin.KinematicsError, FloatingPointError) as exc:
+        # the loop went unstable: say so in the options' terms (a discrete loop wants a rate of
+        # about 20 times its bandwidth)
+        need = 20.0 * args.bandwidth_hz
+        if args.rate < need:
+            hint = (f"--rate {args.rate:g} Hz is too slow for --bandwidth-hz {args.bandwidth_hz:g}: "
+                    "use a rate "
+                    f"of at least {need:g} Hz or a bandwidth of at most {args.rate / 20:g} Hz")
+        else:
+            hint = "lower --bandwidth-hz or use --controller pid"
+        why = " ".join(str(exc).split())
+        raise UsageError(f"the closed loop went unstable ({args.controller}, {plant.kind} legs, "
+                         f"{args.rate:g} Hz, {args.bandwidth_hz:g} Hz bandwidth): {hint} ({why})") from None
     write_table(args.output, track_columns(plant, res))
     err = abs(res.error).max(axis=0)
     print(

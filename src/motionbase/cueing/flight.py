@@ -111,10 +111,11 @@ def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str, sign_chec
     pre = f"{label}: " if label else ""
     if t.size < 2:
         raise FlightError(f"{pre}need at least 2 samples, got {t.size}")
-    for name, a in (("t", t[:, None]), ("fx/fy/fz", f), ("p/q/r", w)):
-        bad = ~np.isfinite(a).all(axis=1)
-        if bad.any():
-            raise FlightError(f"{pre}row {int(np.argmax(bad)) + 1}: {name} is NaN or infinite")
+    from ..tables import first_nonfinite
+
+    bad = first_nonfinite([(("t",), t[:, None]), (("fx", "fy", "fz"), f), (("p", "q", "r"), w)])
+    if bad:
+        raise FlightError(f"{pre}row {bad[0]}: {bad[1]} is NaN or infinite")
     step = np.diff(t)
     if np.any(step <= 0):
         i = int(np.argmax(step <= 0)) + 1

@@ -43,10 +43,11 @@ def load_measurements(path: str | Path, cutoff_hz: float = 5.0) -> MeasuredData:
     f = np.stack([cols[c] for c in ("f1", "f2", "f3")], -1)
     if t.size < 20:
         raise IdentificationError(f"{path}: need at least 20 rows to identify anything, got {t.size}")
-    for name, a in (("t", t[:, None]), ("h/phi/psi", x), ("f1/f2/f3", f)):
-        bad = ~np.isfinite(a).all(axis=1)
-        if bad.any():
-            raise IdentificationError(f"{path}: row {int(np.argmax(bad)) + 1}: {name} is NaN or infinite")
+    from ..tables import first_nonfinite
+
+    bad = first_nonfinite([(("t",), t[:, None]), (("h", "phi", "psi"), x), (("f1", "f2", "f3"), f)])
+    if bad:
+        raise IdentificationError(f"{path}: row {bad[0]}: {bad[1]} is NaN or infinite")
     step = np.diff(t)
     if np.any(step <= 0):
         i = int(np.argmax(step <= 0)) + 1
@@ -56,9 +57,9 @@ def load_measurements(path: str | Path, cutoff_hz: float = 5.0) -> MeasuredData:
     if all(c in cols for c in RATE_COLUMNS):
         dx = np.stack([cols[c] for c in RATE_COLUMNS[:3]], -1)
         ddx = np.stack([cols[c] for c in RATE_COLUMNS[3:]], -1)
-        bad = ~(np.isfinite(dx).all(axis=1) & np.isfinite(ddx).all(axis=1))
-        if bad.any():
-            raise IdentificationError(f"{path}: row {int(np.argmax(bad)) + 1}: a rate is NaN or infinite")
+        bad = first_nonfinite([(RATE_COLUMNS[:3], dx), (RATE_COLUMNS[3:], ddx)])
+        if bad:
+            raise IdentificationError(f"{path}: row {bad[0]}: {bad[1]} is NaN or infinite")
         how = "from the file"
     else:
         if not (np.isfinite(cutoff_hz) and cutoff_hz > 0):
