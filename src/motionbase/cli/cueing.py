@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 from ._common import UsageError, check_folder, output_file, params_of, positive
 
@@ -65,7 +66,8 @@ def cmd_cue(args: argparse.Namespace) -> None:
         print(f"leg speed and force limits kept by the guard: {acted} of {len(res.t)} samples changed"
               + (" (the washout alone would exceed them)" if acted else ""))
     if report is not None:
-        metrics, files = write_report(params, res, report, settings, title=flight.source or "flight")
+        title = Path(flight.source).name if args.input else (flight.source or "flight")  # not the whole path
+        metrics, files = write_report(params, res, report, settings, title=title)
         ch = metrics["channels"]
         print("perceived error RMS: " + ", ".join(
             f"{k} {v['rms_perceived_error']:.3g} {v['unit']}" for k, v in ch.items()))

@@ -159,9 +159,10 @@ def write_report(params: Parameters, res: CueResult, folder: str | Path,
         ax = axes[j]
         ax.plot(t, res.x[:, j] * s, color="C0", lw=1.0)
         lo, hi = exc[axis]["excursion"]
-        for v, lab in zip((lo, hi), exc[axis]["excursion_limited_by"], strict=True):
-            ax.axhline(v * s, color="C3", ls="--", lw=1.0)
-            ax.text(t[0], v * s, f" {lab} (this axis alone)", color="C3", fontsize=8, va="bottom")
+        for v, lab, va in zip((lo, hi), exc[axis]["excursion_limited_by"], ("bottom", "top"), strict=True):
+            ax.axhline(v * s, color="C3", ls="--", lw=1.0)  # label inside the frame, beside its line
+            ax.text(t[0], v * s, f" {lab} (this axis alone)", color="C3", fontsize=8, va=va)
+        ax.margins(y=0.06)
         ax.set_ylabel(f"{axis} [{unit}]")
         mark_tail(ax)
     ax = axes[3]
