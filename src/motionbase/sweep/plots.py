@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-__all__ = ["write_plots", "pareto_mask", "MAX_HEATMAPS"]
+__all__ = ["write_plots", "pareto_mask", "axis_label", "MAX_HEATMAPS"]
 
 #: Heatmaps drawn at most (pairs of the first swept keys, in file order).
 MAX_HEATMAPS = 15
@@ -112,14 +112,46 @@ def _pareto(plt, table: pa.Table, path: Path) -> Path:
     return path
 
 
-def _bins(values: np.ndarray, most: int = 40) -> np.ndarray:
+def _axis(values: np.ndarray, most: int = 40):
+    """Where each design sits on a heatmap axis: ``(coord, edges, ticks, labels)``. Up to ``most``
+    distinct values (a grid sweep) are categories, one cell each labelled by its value, so a
+    2-level sweep over [300, 500] shows two cells marked 300 and 500, not a 200-600 axis;
+    more values share ``most`` equal bins of their range."""
     u = np.unique(values[np.isfinite(values)])
     if u.size <= most:
-        if u.size == 1:
-            return np.array([u[0] - 0.5, u[0] + 0.5])
-        mid = 0.5 * (u[1:] + u[:-1])
-        return np.concatenate([[u[0] - (mid[0] - u[0])], mid, [u[-1] + (u[-1] - mid[-1])]])
-    return np.linspace(u[0], u[-1], most + 1)
+        coord = np.searchsorted(u, values).astype(float)
+        coord[~np.isfinite(values)] = np.nan
+        step = max(1, int(math.ceil(u.size / 10)))
+        ticks = np.arange(0, u.size, step)
+        return coord, np.arange(u.size + 1) - 0.5, ticks, [f"{u[k]:.4g}" for k in ticks]
+    edges = np.linspace(u[0], u[-1], most + 1)
+    return values, edges, None, None
+
+
+#: plain names and units of the schema's keys (heatmap and line axes)
+_KEY_NAMES = {"gravity": ("gravity", "m/s²"), "base_side": ("base side s_b", "m"),
+              "platform_side": ("platform side s_p", "m"), "heave_range": ("heave range", "m"),
+              "mass": ("mass", "kg"), "com": ("centre of mass", "m"), "inertia": ("inertia", "kg m²"),
+              "lower_mass": ("lower-link mass", "kg"), "upper_mass": ("upper-link mass", "kg"),
+              "lower_com": ("lower-link centre of mass", "m"),
+              "upper_com": ("upper-link centre of mass", "m"),
+              "length_range": ("leg length range", "m"), "force_range": ("leg force range", "N"),
+              "speed_max": ("leg speed limit", "m/s"), "diameter": ("leg diameter", "m"),
+              "base_cone_deg": ("base cone", "deg"), "platform_cone_deg": ("platform cone", "deg"),
+              "singular_cond": ("singular condition number", ""), "head": ("pilot's head", "m")}
+
+
+def axis_label(key: str) -> str:
+    """``platform.mass`` -> ``platform mass [kg]``; ``geometry.base_side`` -> ``base side s_b [m]``;
+    an element of a vector key (``platform.com[1]``) keeps its index."""
+    m = re.fullmatch(r"(?:(\w+)\.)?(\w+?)(\[[\d, ]+\])?", key)
+    if not m:
+        return key
+    section, name, index = m.group(1), m.group(2), m.group(3) or ""
+    plain, unit = _KEY_NAMES.get(name, (name.replace("_", " "), ""))
+    if section == "platform" and name in ("mass", "com", "inertia"):
+        plain = f"platform {plain}"
+    return f"{plain}{index} [{unit}]" if unit else f"{plain}{index}"
 
 
 def _cells(x, y, bx, by, value, flag):
@@ -138,10 +170,10 @@ def _cells(x, y, bx, by, value, flag):
 
 
 def _heatmap(plt, table: pa.Table, a: str, b: str, path: Path) -> Path:
-    x, y = _numpy(table, a), _numpy(table, b)
+    x, bx, tx, lx = _axis(_numpy(table, a))
+    y, by, ty, ly = _axis(_numpy(table, b))
     force = _numpy(table, "peak_force_N") / 1e3
     feasible = np.asarray(table["feasible"].to_numpy(zero_copy_only=False), dtype=float)
-    bx, by = _bins(x), _bins(y)
     best, share = _cells(x, y, bx, by, force, feasible)
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
     extent = [bx[0], bx[-1], by[0], by[-1]]
@@ -165,9 +197,14 @@ def _heatmap(plt, table: pa.Table, a: str, b: str, path: Path) -> Path:
     fig.colorbar(im, ax=axes[1], label="feasible designs [%]")
     axes[1].set_title("share of the designs that are feasible")
     for ax in axes:
-        ax.set_xlabel(a)
-        ax.set_ylabel(b)
-    fig.suptitle(f"{a} against {b} ({table.num_rows} designs; each cell over the other swept keys)")
+        ax.set_xlabel(axis_label(a))
+        ax.set_ylabel(axis_label(b))
+        if tx is not None:
+            ax.set_xticks(tx, lx)
+        if ty is not None:
+            ax.set_yticks(ty, ly)
+    fig.suptitle(f"{axis_label(a)} against {axis_label(b)} ({table.num_rows} designs; each cell over the "
+                 "other swept keys)")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -182,7 +219,7 @@ def _line(plt, table: pa.Table, key: str, path: Path) -> Path:
     ax.plot(x[order], force, "-", c="#1f77b4", lw=1)
     ax.scatter(x[order][feasible], force[feasible], s=12, c="#1f77b4", label="feasible")
     ax.scatter(x[order][~feasible], force[~feasible], s=12, c="#c8c8c8", label="infeasible")
-    ax.set_xlabel(key)
+    ax.set_xlabel(axis_label(key))
     ax.set_ylabel("peak |leg force| over the motions [kN]")
     ax.grid(alpha=0.3)
     ax.legend()
