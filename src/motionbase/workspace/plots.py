@@ -152,7 +152,7 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
     ax.set_xlabel("roll $\\phi$ [deg]")
     ax.set_ylabel("heave h [m]")
     ax.set_title(f"Heave-roll slice at pitch $\\psi$ = {x0[2] * _DEG:.1f} deg")
-    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    fig.tight_layout(rect=(0, 0.07, 1, 1))  # room for the two legend rows, no more
     legend(fig, present)
     save(fig, "heave_roll_binding")
 
