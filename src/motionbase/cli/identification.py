@@ -17,9 +17,16 @@ def cmd_excite(args: argparse.Namespace) -> None:
     output_file(args.output, (".csv",), "a trajectory CSV")
     params = params_of(args)
     build_workspace(params)  # a neutral pose outside the workspace is refused first
-    e = design_excitation(
-        params, duration=args.duration, harmonics=args.harmonics, seed=args.seed, rate=args.rate
-    )
+    try:
+        e = design_excitation(
+            params, duration=args.duration, harmonics=args.harmonics, seed=args.seed, rate=args.rate
+        )
+    except ValueError as exc:  # the library names its arguments; the command names its options
+        msg = str(exc)
+        for name in ("duration", "rate", "harmonics"):
+            if msg.startswith(name + " "):
+                msg = f"--{msg}"
+        raise UsageError(msg) from None
     tr = e.trajectory
     cols = {"t": tr.t}
     for j, n in enumerate(("h", "phi", "psi")):

@@ -45,7 +45,10 @@ def cmd_fk(args: argparse.Namespace) -> None:
     params = params_of(args)
     q = np.array(args.legs, float)
     dq = None if args.rates is None else np.array(args.rates, float)
-    res = kin.forward_kinematics(params, q, dq)
+    try:
+        res = kin.forward_kinematics(params, q, dq)
+    except kin.KinematicsError as exc:  # one pose: the library's "sample 0: " says nothing here
+        raise type(exc)(str(exc).removeprefix("sample 0: ")) from None
     out = dict(zip(("h", "phi", "psi"), res.x[0].tolist(), strict=True))
     if res.dx is not None:
         out.update(zip(("dh", "dphi", "dpsi"), res.dx[0].tolist(), strict=True))
