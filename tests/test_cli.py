@@ -75,7 +75,7 @@ BAD_CALLS = [
     (["fk", "--legs", "0.1", "0.1", "0.1"], "no assembly"),
     (["fk", "--legs", "1", "2"], "expected 3 arguments"),
     (["kinematics", "--manoeuvre", "rph", "--output", "/nonexistent/dir/k.csv"], "does not exist"),
-    (["kinematics", "--manoeuvre", "rph", "--output", "k.txt"], ".csv or .json"),
+    (["kinematics", "--manoeuvre", "rph", "--output", "k.txt"], "*.csv or *.json"),
     (["nonsense"], "invalid choice"),
 ]
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from livetools import Receiver, free_port, no_leftover_processes, start_live  # noqa: F401 (fixture)
 
 from motionbase.cueing import MotionCueing
 from motionbase.guard import Guard
@@ -38,12 +39,6 @@ ROOT = Path(__file__).resolve().parents[1]
 LIMITS = ROOT / "examples" / "limits.toml"
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _check_commands(params, x, dx, ddx):
     """Every limit of the parameters along the commands, by the workspace's own motion check
     (numpy IK for the leg rates, the batch force kernel): no violation."""
@@ -57,7 +52,7 @@ def test_fgnetfdm_against_jsbsim_udp_output(tmp_path):
     a-pilot and p, q, r properties (float32 in the packet: 1e-5 relative)."""
     import jsbsim
 
-    port = _free_port()
+    port = free_port()
     directive = tmp_path / "out.xml"
     directive.write_text(f'<?xml version="1.0"?>\n<output type="FLIGHTGEAR" protocol="UDP" name="127.0.0.1" '
                          f'port="{port}" rate="120"/>\n')
@@ -297,46 +292,6 @@ def test_serial_sink_on_a_pseudo_terminal():
 
 
 # ---------------------------------------------------------------------------- the command, end to end
-_PROCS: list = []
-
-
-@pytest.fixture(autouse=True)
-def _no_leftover_processes():
-    """A failed test never leaves a live driver spinning a core."""
-    yield
-    while _PROCS:
-        p = _PROCS.pop()
-        if p.poll() is None:
-            p.kill()
-            p.wait()
-
-
-def _live(args, **kw):
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "motionbase", "live", *args], stderr=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True, env=env, **kw)
-    _PROCS.append(proc)
-    return proc
-
-
-class _Receiver(threading.Thread):
-    def __init__(self, port):
-        super().__init__(daemon=True)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", port))
-        self.sock.settimeout(0.5)
-        self.rows, self.stop = [], False
-
-    def run(self):
-        while not self.stop:
-            try:
-                data = self.sock.recv(4096)
-            except TimeoutError:
-                continue
-            self.rows.append((time.perf_counter(), json.loads(data)))
-        self.sock.close()
-
-
 def _jsbsim_sender(port, seconds, stop, script="scripts/c172_elevator_doublet.xml" ):
     """JSBSim flying a script paced at real time, its FLIGHTGEAR output to ``port``."""
     import tempfile
@@ -360,27 +315,15 @@ def _jsbsim_sender(port, seconds, stop, script="scripts/c172_elevator_doublet.xm
     os.unlink(fh.name)
 
 
-def _wait_ready(proc, timeout=60):
-    t0 = time.time()
-    line = ""
-    while time.time() - t0 < timeout:
-        line = proc.stderr.readline()
-        if "live at" in line or not line:
-            return line
-    return line
-
-
 def test_jsbsim_drives_live_end_to_end(tmp_path):
     """JSBSim's FGNetFDM stream, paced at real time, into motionbase live; the JSON commands are
     received here: rate, states in order, every limit, nose-up under the take-off roll, and the
     same poses as the washout fed the logged inputs."""
-    src, out = _free_port(), _free_port()
-    rx = _Receiver(out)
-    rx.start()
+    src, out = free_port(), free_port()
+    rx = Receiver(out)
     log = tmp_path / "live.csv"
-    proc = _live(["--source", f"fgnetfdm:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
-                  "--params", str(LIMITS), "--duration", "14", "--park-after", "1", "--log", str(log)])
-    assert "live at 500 Hz" in _wait_ready(proc)
+    proc = start_live("--source", f"fgnetfdm:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
+                      "--params", str(LIMITS), "--duration", "14", "--park-after", "1", "--log", str(log))
     stop = threading.Event()
     time.sleep(1.0)  # parked first
     sender = threading.Thread(target=_jsbsim_sender, args=(src, 9.0, stop))
@@ -388,16 +331,15 @@ def test_jsbsim_drives_live_end_to_end(tmp_path):
     _, err = proc.communicate(timeout=90)
     stop.set()
     sender.join()
-    rx.stop = True
-    rx.join()
+    rx.close()
     assert proc.returncode == 0, err
-    rows = [r for _, r in rx.rows]
+    rows = rx.rows
     assert len(rows) > 0.95 * 500 * 14
     assert [r["seq"] for r in rows[:50]] == list(range(50))
     seen = [r["state"] for r in rows]
     order = [s for i, s in enumerate(seen) if i == 0 or s != seen[i - 1]]
     assert order[:3] == ["parked", "engaging", "running"] and order[-1] == "parked"
-    arrived = np.array([a for a, _ in rx.rows])
+    arrived = np.array(rx.arrived)
     assert 490 < (len(arrived) - 1) / (arrived[-1] - arrived[0]) < 510  # the wall-clock rate
     np.testing.assert_allclose([r["t"] for r in rows], np.array([r["seq"] for r in rows]) / 500, atol=1e-12)
     x = np.array([[r["h"], r["phi"], r["psi"]] for r in rows])

@@ -3,7 +3,6 @@ telemetry, signals, a loaded machine, senders not allowed, forged/unsigned/repla
 datagrams, a fuzzed control port, a key file others can read."""
 
 import json
-import os
 import signal
 import socket
 import subprocess
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from livetools import Receiver, free_port, no_leftover_processes, start_live  # noqa: F401 (fixture)
 
 from motionbase.live.control import sign
 from motionbase.live.telemetry import encode_fgnetfdm
@@ -22,66 +22,6 @@ from motionbase.workspace import build_workspace
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMITS = ROOT / "examples" / "limits.toml"
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Receiver(threading.Thread):
-    def __init__(self, port):
-        super().__init__(daemon=True)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", port))
-        self.sock.settimeout(0.2)
-        self.rows, self.stop = [], False
-        self.start()
-
-    def run(self):
-        while not self.stop:
-            try:
-                self.rows.append(json.loads(self.sock.recv(4096)))
-            except TimeoutError:
-                continue
-        self.sock.close()
-
-    def states(self):
-        seen = [r["state"] for r in self.rows]
-        return [s for i, s in enumerate(seen) if i == 0 or s != seen[i - 1]]
-
-    def close(self):
-        self.stop = True
-        self.join()
-
-
-_PROCS: list = []
-
-
-@pytest.fixture(autouse=True)
-def _no_leftover_processes():
-    """A failed test never leaves a live driver spinning a core."""
-    yield
-    while _PROCS:
-        p = _PROCS.pop()
-        if p.poll() is None:
-            p.kill()
-            p.wait()
-
-
-def start_live(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "motionbase", "live", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    _PROCS.append(proc)
-    line = ""
-    t0 = time.time()
-    while time.time() - t0 < 60:
-        line = proc.stderr.readline()
-        if "live at" in line or not line:
-            break
-    assert "live at" in line, line + proc.stderr.read()
-    return proc
 
 
 def packet(t, fx=0.0, q=0.0):
@@ -132,7 +72,7 @@ def _motion_ok(rows):
 
 
 def test_hostile_packets_lost_telemetry_and_sigint(tmp_path):
-    src, out = _free_port(), _free_port()
+    src, out = free_port(), free_port()
     rx = Receiver(out)
     proc = start_live("--source", f"udp-json:{src}", "--output", f"udp:127.0.0.1:{out}",
                       "--params", str(LIMITS), "--park-after", "2", "--engage", "1.5", "--rate", "400",
@@ -162,7 +102,7 @@ def test_hostile_packets_lost_telemetry_and_sigint(tmp_path):
 
 
 def test_second_sigint_exits_at_once():
-    src = _free_port()
+    src = free_port()
     proc = start_live("--source", f"udp-json:{src}", "--engage", "5")
     send_flight(src, 1.0)
     proc.send_signal(signal.SIGINT)
@@ -175,7 +115,7 @@ def test_second_sigint_exits_at_once():
 
 def test_loaded_machine_keeps_every_limit():
     """Two busy processes on the two cores: ticks are late (overruns counted), commands stay inside."""
-    src, out = _free_port(), _free_port()
+    src, out = free_port(), free_port()
     rx = Receiver(out)
     proc = start_live("--source", f"udp-json:{src}", "--output", f"udp:127.0.0.1:{out}",
                       "--params", str(LIMITS), "--engage", "1", "--duration", "6")
@@ -193,7 +133,7 @@ def test_loaded_machine_keeps_every_limit():
 
 # ---------------------------------------------------------------------------- the network surface
 def test_only_the_allowed_sender_engages():
-    src, out = _free_port(), _free_port()
+    src, out = free_port(), free_port()
     rx = Receiver(out)
     proc = start_live("--source", f"udp-json:0.0.0.0:{src}", "--allow", "127.0.0.3", "--output",
                       f"udp:127.0.0.1:{out}", "--engage", "0.5")
@@ -217,7 +157,7 @@ def _key(tmp_path, mode=0o600):
 
 def test_keyed_control(tmp_path):
     key = _key(tmp_path)
-    src, out, ctl = _free_port(), _free_port(), _free_port()
+    src, out, ctl = free_port(), free_port(), free_port()
     rx = Receiver(out)
     proc = start_live("--source", f"udp-json:{src}", "--output", f"udp:127.0.0.1:{out}", "--engage", "0.5",
                       "--control", f"127.0.0.1:{ctl}", "--control-key", str(key))

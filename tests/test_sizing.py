@@ -56,7 +56,7 @@ def test_bad_trajectory_files_name_the_row(tmp_path, capsys):
     assert "row 5: heave" in capsys.readouterr().err
     f.write_text("t,h,phi,psi\n" + "".join(f"{0.1 * i},1.2,{'nan' if i == 2 else 0},0\n" for i in range(8)))
     assert main(["forces", "--trajectory", str(f)]) == 2
-    assert "row 3: x is NaN" in capsys.readouterr().err
+    assert "row 3: phi is NaN" in capsys.readouterr().err
 
 
 LIMIT_CASES = {  # one limit of the spec made binding on the rph manoeuvre, the others loose

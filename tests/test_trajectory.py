@@ -50,7 +50,7 @@ def test_bad_samples_name_the_row(tmp_path):
         Trajectory.from_samples(t_bad, x)
     x_bad = x.copy()
     x_bad[6, 2] = np.nan
-    with pytest.raises(TrajectoryError, match="row 7: x is NaN"):
+    with pytest.raises(TrajectoryError, match="row 7: psi is NaN"):
         Trajectory.from_samples(t, x_bad)
     f = tmp_path / "tr.csv"
     f.write_text("t,h,phi,psi\n0,1.2,0,0\n0.1,1.2,zero,0\n")

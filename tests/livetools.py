@@ -1,0 +1,83 @@
+"""What the tests of ``motionbase live`` share: free ports, a receiver of the JSON commands, and
+the live driver started as a subprocess that a failed test never leaves spinning a core."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+_PROCS: list[subprocess.Popen] = []
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Receiver(threading.Thread):
+    """Receives the JSON commands on ``port``: ``rows`` (the objects), ``arrived`` (their
+    ``time.perf_counter`` arrival times)."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__(daemon=True)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.settimeout(0.2)
+        self.rows: list[dict] = []
+        self.arrived: list[float] = []
+        self.stop = False
+        self.start()
+
+    def run(self) -> None:
+        while not self.stop:
+            try:
+                data = self.sock.recv(4096)
+            except TimeoutError:
+                continue
+            self.arrived.append(time.perf_counter())
+            self.rows.append(json.loads(data))
+        self.sock.close()
+
+    def states(self) -> list[str]:
+        """The states in the order they were seen, each once per stretch."""
+        seen = [r["state"] for r in self.rows]
+        return [s for i, s in enumerate(seen) if i == 0 or s != seen[i - 1]]
+
+    def close(self) -> None:
+        self.stop = True
+        self.join()
+
+
+def start_live(*args: str, wait: bool = True) -> subprocess.Popen:
+    """``motionbase live ARGS`` in a subprocess, after its ready line when ``wait``."""
+    proc = subprocess.Popen([sys.executable, "-m", "motionbase", "live", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    _PROCS.append(proc)
+    if wait:
+        line = ""
+        t0 = time.time()
+        while time.time() - t0 < 60:
+            line = proc.stderr.readline()
+            if "live at" in line or not line:
+                break
+        assert "live at" in line, line + proc.stderr.read()
+    return proc
+
+
+@pytest.fixture(autouse=True)
+def no_leftover_processes():
+    """A failed test never leaves a live driver spinning a core."""
+    yield
+    while _PROCS:
+        p = _PROCS.pop()
+        if p.poll() is None:
+            p.kill()
+            p.wait()
