@@ -111,6 +111,10 @@ def _section_live(params: Parameters, say, seconds: float = 10.0) -> dict:
     machine = machine_for(params)
     values: dict = {}
     rows = {}
+    import gc
+
+    gc.collect()
+    time.sleep(3.0)  # the sweep's Dask worker processes are still exiting: let the machine settle
     for rate in (500, 1000):
         say(f"live_{rate}")
         src = UdpSource("udp-json", "127.0.0.1", 0)
