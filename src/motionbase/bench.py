@@ -728,8 +728,9 @@ def format_benchmark(result: dict) -> str:
         lines += [f"  {k:<36} {v:.4g}" for k, v in result["measures"].items() if v is not None]
     load = result["machine"].get("load_avg_1min")
     load_note = load is not None and load > 1.5  # the bench itself keeps one core busy
-    lines += ["", "targets" + (f" (load average {load:.2f} during the run: timings of a loaded machine)"
-                               if load_note else "") + ":"]
+    lines += ["", "targets:"]
+    if load_note:
+        lines.append(f"  (load average {load:.2f} during the run: timings of a loaded machine)")
     for t in result["targets"].values():
         state = "n/a" if t["reached"] is None else ("reached" if t["reached"] else "MISSED")
         if t["reached"] is False and load_note:

@@ -42,7 +42,15 @@ class _ChildSink:
         port = self.rx.getsockname()[1]
         self.rx.close()  # the child binds it; a race with another program is reported by the child
         self.proc = subprocess.Popen([sys.executable, "-m", "motionbase.live.children", self.module,
-                                      "--port", str(port), *args], stdin=subprocess.DEVNULL)
+                                      "--port", str(port), *args], stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.PIPE, text=True)
+        # wait until the child has bound its port and compiled what it runs (a cold numba cache
+        # takes tens of seconds): commands sent before would be lost
+        line = self.proc.stdout.readline()
+        if line.strip() != "ready":
+            self.proc.kill()
+            self.proc.wait()
+            raise OSError(f"the {self.module} process did not start")
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
         self.sock.connect(("127.0.0.1", port))
@@ -100,10 +108,19 @@ class ViewSink(_ChildSink):
 
 
 # ---------------------------------------------------------------------------- the children
-def _receive(port: int):
+def _bind(port: int) -> socket.socket:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", port))
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
     sock.settimeout(1.0)
+    return sock
+
+
+def _ready() -> None:
+    print("ready", flush=True)
+
+
+def _receive(sock: socket.socket):
     while True:
         try:
             data = sock.recv(1024)
@@ -122,15 +139,19 @@ def _run_sim(args: argparse.Namespace) -> None:
     from ..control.plant import build_plant
     from ..params import load_params
 
+    sock = _bind(args.port)
     params = load_params(args.params)
     plant = build_plant(params, args.actuator)
     ctrl = make_controller("ctc", params, plant, rate=500.0)
     sensor = Sensor()
     ref = Reference()
+    s0, _ = plant.rest_state(np.asarray(params.neutral_pose))  # compile the plant's kernels now
+    plant.step(s0.copy(), plant.rest_state(s0[:3])[1], 0.002)
+    _ready()
     s = None
     rows = []
     t_prev = None
-    for _, t, state, *c in _receive(args.port):
+    for _, t, state, *c in _receive(sock):
         x = np.array(c[0:3])
         if s is None:
             s, _ = plant.rest_state(x)
@@ -180,11 +201,13 @@ def _run_view(args: argparse.Namespace) -> None:
     from ..params import load_params
     from ..viz import MotionBaseVisualizer
 
+    sock = _bind(args.port)
     params = load_params(args.params)
     with MotionBaseVisualizer(params) as viz:
         print(f"motionbase: viewer at {viz.url}", file=sys.stderr, flush=True)
+        _ready()
         last = 0.0
-        for _, _, _, *c in _receive(args.port):
+        for _, _, _, *c in _receive(sock):
             now = time.perf_counter()
             if now - last < 0.025:
                 continue
