@@ -25,6 +25,9 @@ Capabilities built on that core (each a package; imports run from them to the co
 - :mod:`motionbase.control` - plant with actuators, controllers, closed loops, linear models;
 - :mod:`motionbase.identification` - regressor, base parameters, fits, excitation;
 - :mod:`motionbase.sweep` - design spaces, compiled per-design evaluation, Dask, Optuna;
+- :mod:`motionbase.machines` - what every machine declares (the paper's is ``rph3``);
+- :mod:`motionbase.guard` - every command inside every pose, leg-speed and leg-force limit;
+- :mod:`motionbase.live` - telemetry in, commands out at a fixed rate (``motionbase live``);
 - :mod:`motionbase.cli` - the ``motionbase`` command, one module per command group.
 """
 
