@@ -276,7 +276,6 @@ class Guard:
         self._J = np.zeros((m, n))
         self._work = np.zeros(64)
         self._sc = np.zeros(11 * n + 3 * m)
-        self._work = np.zeros(64)
         self.counts = np.zeros(len(CODE_NAMES), np.int64)
         self._kernel = _kernel_for(machine.evaluate)
         self.x, self.dx, self.ddx = self.out[0:n], self.out[n:2 * n], self.out[2 * n:3 * n]

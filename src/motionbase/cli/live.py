@@ -87,7 +87,7 @@ def write_log(path: str, columns: tuple[str, ...], rows) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = {k: v for k, v in cols.items()}
+        table = dict(cols)
         table["state"] = [STATES[int(s)] for s in cols["state"]]
         table["guard"] = [CODE_NAMES[int(s)] for s in cols["guard"]]
         with atomic_output(path) as tmp:

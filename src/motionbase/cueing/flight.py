@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import warnings
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -128,8 +129,6 @@ def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str, sign_chec
     if attitude is not None:
         _sign_by_attitude(f, attitude[0], attitude[1], pre)
     elif fz > 5.0 and sign_check:
-        import warnings
-
         up = float(np.mean(f[:, 2] > 0))
         warnings.warn(FlightWarning(
             f"{pre}column fz is {fz:+.4g} m/s^2 in the median and positive in {100 * up:.0f} % of the rows: "
@@ -154,8 +153,6 @@ def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str, sign_chec
             raise FlightError(f"{pre}row {i + 1}: a body rate of {float(np.abs(w[i]).max()):.4g} rad/s "
                               f"({math.degrees(float(np.abs(w[i]).max())):.0f} deg/s) looks like deg/s: "
                               "rates must be in rad/s")
-        import warnings
-
         size = f"{peak / 9.81:.0f} g" if unit == "m/s^2" else f"{math.degrees(peak):.0f} deg/s"
         warnings.warn(FlightWarning(
             f"{pre}rows {rows[0] + 1}-{rows[-1] + 1} ({rows.size} rows): {what} up to {peak:.4g} {unit} "

@@ -100,7 +100,6 @@ class Driver:
         self.drops: Counter[str] = Counter()
         self.accepted = 0
         self.last_packet = -math.inf    # local time of the last valid packet
-        self.last_arrival = -math.inf
         self._t_sim = math.nan
         self.state = PARKED
         self.hold = bool(hold)
@@ -153,7 +152,6 @@ class Driver:
         self._f_last[0], self._f_last[1], self._f_last[2] = fx, fy, fz
         self._w_last[0], self._w_last[1], self._w_last[2] = p, q, r
         self.last_packet = arrived
-        self.last_arrival = arrived
         self.accepted += 1
         return True
 

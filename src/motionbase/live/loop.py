@@ -148,10 +148,10 @@ class LiveLoop:
                 for s in self.sinks:
                     s.send(seq, t, d.state, cmd)
                 sent = clock()
-                if d.last_arrival > seen_packet:
-                    seen_packet = d.last_arrival
+                if d.last_packet > seen_packet:
+                    seen_packet = d.last_packet
                     if n_lat < lat.size:
-                        lat[n_lat] = sent - d.last_arrival
+                        lat[n_lat] = sent - d.last_packet
                         n_lat += 1
                 if seq < gaps.size:
                     gaps[seq] = sent - last_sent

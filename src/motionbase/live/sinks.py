@@ -27,7 +27,6 @@ TEMPLATE
 
 from __future__ import annotations
 
-import math
 import re
 import socket
 import struct
@@ -109,10 +108,6 @@ class Formatter:
             self.template = parse_template(fmt, m)
         lo, hi = machine.stroke
         self._q0, self._span = float(lo), float(hi - lo)
-
-    @property
-    def size(self) -> int | None:
-        return self._bin.size if self.fmt == "binary" else None
 
     def format(self, seq: int, t: float, state: int, cmd: np.ndarray) -> bytes:
         n, m = self.machine.n_dof, self.machine.n_legs
@@ -210,13 +205,7 @@ def open_sink(spec: str, machine: Machine, fmt: str = "json"):
         device, sep2, baud = rest.rpartition(":")
         if not sep2 or not baud.isdigit():
             device, baud = rest, "115200"
-        if not math.isfinite(int(baud)) or int(baud) <= 0:
+        if int(baud) <= 0:
             raise SinkError(f"--output {spec}: the baud rate must be > 0")
         return SerialSink(device, int(baud), formatter)
     raise SinkError(f"--output {spec!r}: expected udp:HOST:PORT, serial:DEVICE[:BAUD] or sim")
-
-
-def json_keys(machine: Machine) -> tuple[str, ...]:
-    return Formatter(machine, "json").keys
-
-

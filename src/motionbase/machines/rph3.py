@@ -125,7 +125,7 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
             break
     if park is None:
         park = neutral.copy()
-    q = params.length_range if params.length_range is not None else None
+    q = params.length_range
     if q is None:  # the stroke the legs use over the heave range x +-45 deg (for integer formats)
         from ..kinematics import inverse_kinematics
 
