@@ -1,0 +1,535 @@
+"""Optimal motion cueing: model-predictive control of the perceived motion, inside the machine's limits.
+
+At every output sample a quadratic program plans the platform's accelerations over a receding
+horizon (``mpc.horizon`` s in model steps of ``mpc.step`` s, the moves blocked by
+``mpc.blocks``) so that what the pilot would *perceive* on the platform follows what they would
+perceive in the aircraft (Dagdelen et al. 2009, *Model-based predictive motion cueing strategy
+for vehicle driving simulators*, Control Eng. Practice 17; Katliar et al. 2017 on the MPI
+CyberMotion simulator); the first planned acceleration is applied until the next sample and the
+plan is made again (receding horizon).
+
+- **Platform**: a double integrator per pose coordinate about neutral, ``x~' = v``, ``v' = u``
+  (``u = ddx``), exact over a step with ``u`` held.
+- **What it gives the pilot**: the specific force at the head and the body rates in aircraft
+  axes, ``y = y_0 + C_x x~ + C_v v + C_a u``, the linearisation at neutral of
+  :func:`motionbase.cueing.cockpit.simulated_cues` (central differences; tilt coordination
+  appears by itself through gravity: ``d f_x / d psi = -g``).
+- **Perception**: the otolith (Young & Meiry 1968) and semicircular-canal (Young & Oman 1969;
+  Telban & Cardullo 2005) models of :mod:`motionbase.cueing.perception` as one linear state
+  space, discretised exactly (zero-order hold) at the model step and driven by the error
+  ``e = y_platform - y_aircraft`` (the models are linear, so the perceived error is the
+  perception of the error); its state ``xi`` is carried between samples by the same
+  realisation discretised at the sample time, so each plan starts from what the pilot has felt.
+- **Cost** over the horizon, every term dimensionless:
+  ``sum_k |pi_k / thr|^2 + |w_x x~_k / b|^2 + |w_v v_k|^2 + |w_u u_k|^2 + sum_j (w_s s_j^2 + w_l s_j)``
+  with ``pi`` the perceived error, ``thr`` the perception thresholds
+  (:class:`~motionbase.cueing.washout.CueingSettings`), ``b`` the half-widths of the pose box,
+  and ``s`` the slacks of the softened constraints.
+- **Constraints**: the pose inside a box about neutral certified inside the workspace (every
+  point of an 11^3 grid of the box, corners included, passes every pose limit of the
+  parameters: a convex inner approximation); leg speeds ``|J(x) v_k| <= speed_max`` and leg
+  forces ``f(x, dx) + A_f(x) u_k`` inside ``force_range`` over the first
+  ``mpc.constrained_steps`` steps, with ``J`` and the affine force map ``f = A_f ddx + b`` of the
+  machine's compiled kernel (:mod:`motionbase.machines`) at the current state. The tilt-rate
+  perception threshold bounds the *false* rotation, the platform's roll and pitch rates as the
+  pilot gets them minus the aircraft's (tilt coordination must stay below it; a rotation the
+  aircraft makes may be followed), with a quadratic penalty only (``weight_false_rotation``):
+  a soft constraint. Each limit group has its own slack with an exact
+  (linear) and a quadratic penalty, so the QP is always feasible; the rows are scaled so a
+  slack of 0.01 is 1 % of the limit. The guard (:mod:`motionbase.guard`) stands after the
+  cueing in every path and keeps the true limits by construction.
+- **Solver**: DAQP (Arnstrom, Bemporad & Axehill 2022, *A dual active-set solver for embedded
+  quadratic programming using recursive LDL updates*, IEEE TAC 67(8)), warm-started from the
+  last solution's active set (its multipliers). The condensed problem is small and dense
+  (``3 x len(blocks)`` moves plus 5 slacks, about a hundred two-sided rows): an active-set
+  solver made for embedded MPC solves it exactly in ~0.1 ms. Measured while building this on
+  the same problems: OSQP 1.1 (sparse ADMM) needed ~3.6 ms and mostly hit its time budget;
+  ProxQP's dense backend was fast but declared feasible problems (slacks make every one
+  feasible) primal infeasible on 13 % of the steps of a doublet. A solve that does not report
+  success, or returns a non-finite plan, applies the previous plan shifted in time (then a
+  critically damped return to neutral once it runs out), counted in ``failures``.
+- **Prediction**: ``constant`` (the aircraft's latest specific force and rates held over the
+  horizon: what a live simulator gives) or ``oracle`` (the whole flight known: the yardstick;
+  Bruschetta et al. 2019).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..params import Parameters
+
+__all__ = ["MPCSettings", "MPCCueing", "mpc_cue_flight", "certified_box", "MPCError", "load_mpc_settings",
+           "perception_model"]
+
+
+class MPCError(ValueError):
+    """MPC settings that cannot work (the message names the TOML key)."""
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """The ``[mpc]`` table of the cueing TOML. Horizon and step in s; ``blocks`` the model steps
+    each planned move is held for (they sum to ``horizon / step``); weights as in the module's
+    cost: excursion per heave, roll, pitch (over the box half-width), rate (per m/s or rad/s),
+    effort (per m/s^2 or rad/s^2); slack weights; tilt-rate threshold in deg/s; the pose box
+    as a share of the axes' excursions."""
+
+    horizon: float = 1.5
+    step: float = 0.1
+    blocks: tuple[int, ...] = (1, 1, 1, 1, 2, 2, 2, 2, 3)
+    constrained_steps: int = 4
+    weight_excursion: tuple[float, float, float] = (0.3, 0.3, 0.3)
+    weight_rate: tuple[float, float, float] = (0.3, 0.3, 0.3)
+    weight_effort: tuple[float, float, float] = (0.03, 0.03, 0.03)
+    weight_slack: float = 1e4
+    weight_slack_linear: float = 1e3
+    weight_false_rotation: float = 3.0
+    tilt_rate_deg: float = 3.0
+    box_share: float = 0.95
+    max_iter: int = 200
+    prediction: str = "constant"
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, tuple) else (v,)
+            if f.name == "prediction":
+                continue
+            for x in vals:
+                if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                    raise MPCError(f"mpc.{f.name}: expected finite numbers, got {v!r}")
+        if self.prediction not in ("constant", "oracle"):
+            raise MPCError(f"mpc.prediction: must be constant or oracle, got {self.prediction!r}")
+        if not (self.step > 0 and self.horizon >= 2 * self.step):
+            raise MPCError(f"mpc.horizon: must be at least two steps of mpc.step = {self.step:g} s, "
+                           f"got {self.horizon:g} s")
+        n = int(round(self.horizon / self.step))
+        if abs(n * self.step - self.horizon) > 1e-9 * self.horizon:
+            raise MPCError(f"mpc.horizon: must be a whole number of mpc.step = {self.step:g} s, "
+                           f"got {self.horizon:g} s")
+        if any(int(b) != b or b < 1 for b in self.blocks) or sum(self.blocks) != n:
+            raise MPCError(f"mpc.blocks: whole numbers >= 1 summing to the horizon's {n} steps, got "
+                           f"{list(self.blocks)} (sum {sum(self.blocks)})")
+        if not 1 <= self.constrained_steps <= n:
+            raise MPCError(f"mpc.constrained_steps: must be from 1 to the horizon's {n} steps, "
+                           f"got {self.constrained_steps}")
+        for name in ("weight_excursion", "weight_rate", "weight_effort"):
+            v = getattr(self, name)
+            if len(v) != 3 or min(v) < 0:
+                raise MPCError(f"mpc.{name}: three weights >= 0 (heave, roll, pitch), got {list(v)}")
+        if min(self.weight_effort) <= 0:
+            raise MPCError(f"mpc.weight_effort: must be > 0 (the QP needs it), "
+                           f"got {list(self.weight_effort)}")
+        for name in ("weight_slack", "weight_slack_linear", "weight_false_rotation", "tilt_rate_deg",
+                     "max_iter"):
+            if not getattr(self, name) > 0:
+                raise MPCError(f"mpc.{name}: must be > 0, got {getattr(self, name):g}")
+        if not 0 < self.box_share <= 1:
+            raise MPCError(f"mpc.box_share: must be in (0, 1], got {self.box_share:g}")
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.horizon / self.step))
+
+    def to_dict(self) -> dict:
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+                for f in fields(self)}
+
+
+def load_mpc_settings(path: str | Path | None, **override) -> MPCSettings:
+    """The ``[mpc]`` table of a cueing TOML (every key optional), then ``override``."""
+    import tomllib
+
+    data: dict = {}
+    if path is not None:
+        with open(path, "rb") as fh:
+            data = dict(tomllib.load(fh).get("mpc", {}))
+    known = {f.name for f in fields(MPCSettings)}
+    bad = sorted(set(data) - known)
+    if bad:
+        raise MPCError(f"{path}: unknown key mpc.{bad[0]} (known: {', '.join(sorted(known))})")
+    data.update(override)
+    for k, v in list(data.items()):
+        if isinstance(v, list):
+            data[k] = tuple(v)
+    return MPCSettings(**data)
+
+
+def certified_box(params: Parameters, share: float = 0.95, n: int = 11) -> tuple[np.ndarray, np.ndarray]:
+    """A box ``[lo, hi]`` (3,) of absolute poses about neutral: each axis' excursion alone scaled by
+    ``share``, then shrunk until all ``n^3`` points of a grid over it (corners included) pass every
+    pose limit of the parameters. The convex set the QP keeps the pose in."""
+    from ..workspace import build_workspace, check_poses, excursions
+
+    model = build_workspace(params)
+    exc = excursions(model)
+    x0 = np.asarray(params.neutral_pose, float)
+    lo0 = (np.array([exc[a]["excursion"][0] for a in ("heave", "roll", "pitch")]) - x0) * share
+    hi0 = (np.array([exc[a]["excursion"][1] for a in ("heave", "roll", "pitch")]) - x0) * share
+    for lam in np.linspace(1.0, 0.05, 96):
+        lo, hi = x0 + lam * lo0, x0 + lam * hi0
+        g = np.stack(np.meshgrid(*[np.linspace(lo[j], hi[j], n) for j in range(3)], indexing="ij"), -1)
+        if check_poses(model, g.reshape(-1, 3)).feasible.all():
+            return lo, hi
+    raise MPCError("no box about the neutral pose is inside the workspace")
+
+
+def cue_jacobians(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``y_0`` (6,) and ``C_x, C_v, C_a`` (6, 3) of the head's specific force and body rates (aircraft
+    axes) about neutral and rest: central differences of :func:`~motionbase.cueing.cockpit.simulated_cues`."""
+    from .cockpit import simulated_cues
+
+    x0 = np.asarray(params.neutral_pose, float)
+    z = np.zeros(3)
+
+    def y(x, v, a):
+        f, w = simulated_cues(params, x[None], v[None], a[None])
+        return np.r_[f[0], w[0]]
+
+    h = 1e-6
+    C = []
+    for which in range(3):
+        M = np.empty((6, 3))
+        for j in range(3):
+            d = np.zeros(3)
+            d[j] = h
+            plus = [x0 + d * (which == 0), z + d * (which == 1), z + d * (which == 2)]
+            minus = [x0 - d * (which == 0), z - d * (which == 1), z - d * (which == 2)]
+            M[:, j] = (y(*plus) - y(*minus)) / (2 * h)
+        C.append(M)
+    return y(x0, z, z), C[0], C[1], C[2]
+
+
+def perception_model() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``A, B, C, D`` of the six channels (otoliths on ``f``, canals on ``omega``) as one continuous
+    state space, the python-control realisations of :mod:`~motionbase.cueing.perception`."""
+    import control
+    from scipy.linalg import block_diag
+
+    from .perception import otolith, semicircular_canal
+
+    blocks = [control.ss(otolith())] * 3 + [control.ss(semicircular_canal())] * 3
+    return tuple(block_diag(*[np.asarray(getattr(b, m), float) for b in blocks]) for m in "ABCD")
+
+
+def _c2d(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation: ``expm([[A, B], [0, 0]] dt)``."""
+    from scipy.linalg import expm
+
+    n, m = A.shape[0], B.shape[1]
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A * dt, B * dt
+    E = expm(M)
+    return E[:n, :n], E[:n, n:]
+
+
+#: DAQP's exit flags (https://darnstrom.github.io/daqp/parameters)
+_DAQP_EXIT = {1: "solved", 2: "solved (soft)", -1: "infeasible", -2: "cycling", -3: "unbounded",
+              -4: "iteration limit", -5: "nonconvex", -6: "infeasible start"}
+
+# slack variables, after the moves
+_S_BOX, _S_SPEED, _S_FORCE, _S_ROLL, _S_PITCH = range(5)
+_NS = 5
+
+
+class MPCCueing:
+    """The MPC cueing of one machine at output period ``dt`` (module docstring).
+
+    ``step(f, omega, dt)`` as :class:`~motionbase.cueing.washout.MotionCueing` (aircraft axes in,
+    ``(x, dx, ddx)`` views of one buffer out). For the oracle, set ``future`` (N, 6) to the
+    aircraft's ``f, omega`` at the model steps ahead before each step. ``solve_times`` (s),
+    ``failures`` and ``statuses`` count what the solver did.
+    """
+
+    def __init__(self, params: Parameters, settings: MPCSettings | None = None, dt: float = 0.01,
+                 cueing=None) -> None:
+        from ..machines import machine_for
+        from ..workspace.limits import _FHI, _FLO, _VMAX
+        from .washout import CueingSettings
+
+        self.params = params
+        self.settings = s = MPCSettings() if settings is None else settings
+        if not dt > 0:
+            raise MPCError(f"the output period must be > 0 s, got {dt!r}")
+        self.dt = float(dt)
+        self.machine = machine_for(params)
+        N, D = s.steps, s.step
+        self.N = N
+        self.xn = np.asarray(params.neutral_pose, float)
+        self.y0, Cx, Cv, Ca = cue_jacobians(params)
+        self._C = (Cx, Cv, Ca)
+        Ap, Bp, Cp, Dp = perception_model()
+        Apd, Bpd = _c2d(Ap, Bp, D)
+        self.Aps, self.Bps = _c2d(Ap, Bp, self.dt)
+        npz = Ap.shape[0]
+        self.npz = npz
+        thr = (CueingSettings() if cueing is None else cueing).thresholds
+        # move blocking: the full input sequence U (3N) = T M (3 n_moves)
+        nm = len(s.blocks)
+        T = np.zeros((3 * N, 3 * nm))
+        k = 0
+        for j, b in enumerate(s.blocks):
+            for _ in range(int(b)):
+                T[3 * k:3 * k + 3, 3 * j:3 * j + 3] = np.eye(3)
+                k += 1
+        self._T = T
+        nu = 3 * N
+        # pose and rate at the end of step k (k = 1..N) from z0 = (x~, v) and U
+        Px = np.zeros((N, 3, 6))
+        Gx = np.zeros((N, 3, nu))
+        Pv = np.zeros((N, 3, 6))
+        Gv = np.zeros((N, 3, nu))
+        for k in range(1, N + 1):
+            Px[k - 1, :, :3] = np.eye(3)
+            Px[k - 1, :, 3:] = k * D * np.eye(3)
+            Pv[k - 1, :, 3:] = np.eye(3)
+            for j in range(k):
+                Gx[k - 1, :, 3 * j:3 * j + 3] = (k - j - 0.5) * D * D * np.eye(3)
+                Gv[k - 1, :, 3 * j:3 * j + 3] = D * np.eye(3)
+        # the cue y_k of step k (k = 0..N-1) from the state at its start and u_k
+        Sx = np.concatenate([np.eye(3, 6)[None], Px[:-1]], 0)
+        Sv = np.concatenate([np.eye(6)[3:][None], Pv[:-1]], 0)
+        SGx = np.concatenate([np.zeros((1, 3, nu)), Gx[:-1]], 0)
+        SGv = np.concatenate([np.zeros((1, 3, nu)), Gv[:-1]], 0)
+        Ey_z = np.einsum("ij,kjl->kil", Cx, Sx) + np.einsum("ij,kjl->kil", Cv, Sv)
+        Ey_u = np.einsum("ij,kjl->kil", Cx, SGx) + np.einsum("ij,kjl->kil", Cv, SGv)
+        for k in range(N):
+            Ey_u[k, :, 3 * k:3 * k + 3] += Ca
+        # perceived error after step k (k = 1..N): xi_k = Apd xi_{k-1} + Bpd e_{k-1}, pi_k = Cp xi_k + Dp e_k
+        # (Dp = 0: both models are strictly proper), so pi_k = Cp (Apd^k xi_0 + sum_j Apd^(k-1-j) Bpd e_j)
+        Pi_xi = np.zeros((N, 6, npz))
+        Pi_e = np.zeros((N, 6, 6 * N))
+        powers = [np.eye(npz)]
+        for _ in range(N):
+            powers.append(Apd @ powers[-1])
+        for k in range(1, N + 1):
+            Pi_xi[k - 1] = Cp @ powers[k]
+            for j in range(k):
+                Pi_e[k - 1, :, 6 * j:6 * j + 6] = Cp @ powers[k - 1 - j] @ Bpd
+        assert np.allclose(Dp, 0.0)
+        Wbig = np.kron(np.eye(N), np.diag(1.0 / thr))
+        PE = Wbig @ Pi_e.reshape(6 * N, 6 * N)
+        self._L_m = PE @ Ey_u.reshape(6 * N, nu) @ T      # weighted perceived error = L_m M + L_z z0 + ...
+        self._L_z = PE @ Ey_z.reshape(6 * N, 6)
+        self._L_xi = Wbig @ Pi_xi.reshape(6 * N, npz)
+        self._L_w = PE                                      # times (y0 - Y_aircraft), stacked
+        self.box_lo, self.box_hi = certified_box(params, s.box_share)
+        half = 0.5 * (self.box_hi - self.box_lo)
+        wx = np.tile(np.asarray(s.weight_excursion, float) / half, N)
+        wv = np.tile(np.asarray(s.weight_rate, float), N)
+        wu = np.tile(np.asarray(s.weight_effort, float), N)
+        GX, GV = Gx.reshape(3 * N, nu) @ T, Gv.reshape(3 * N, nu) @ T
+        self._PX, self._PV, self._GX, self._GV = Px.reshape(3 * N, 6), Pv.reshape(3 * N, 6), GX, GV
+        self._wx2, self._wv2 = wx**2, wv**2
+        Tu = (wu[:, None] * T)
+        H_m = (self._L_m.T @ self._L_m + GX.T @ (self._wx2[:, None] * GX) + GV.T @ (self._wv2[:, None] * GV)
+               + Tu.T @ Tu)
+        n = 3 * nm + _NS
+        self.nm, self.n = nm, n
+        H = np.zeros((n, n))
+        H[:3 * nm, :3 * nm] = H_m
+        # the limits' slacks: an exact (linear) and a quadratic penalty; the false rotation's: quadratic
+        H[3 * nm:, 3 * nm:] = np.diag([s.weight_slack] * 3 + [s.weight_false_rotation] * 2)
+        self._H = 2.0 * H
+        self._g = np.zeros(n)
+        self._g[3 * nm:3 * nm + 3] = s.weight_slack_linear
+        # soft constraints lo <= a M <= hi, each as two rows a M - s_g <= hi and a M + s_g >= lo with
+        # the slack s_g >= 0 of its group: pose box (3N rows, scaled by the half-widths), leg speeds
+        # (3 Kc, by speed_max), leg forces (3 Kc, by half the force range), false roll and pitch
+        # rates (2N, by the threshold)
+        self.Kc = Kc = s.constrained_steps
+        self.lim = self.machine.limits(0.02)
+        self._vmax, self._flo, self._fhi = self.lim[_VMAX], self.lim[_FLO], self.lim[_FHI]
+        self._has_speed = bool(np.isfinite(self._vmax))
+        self._has_force = bool(np.isfinite(self._flo) and np.isfinite(self._fhi))
+        self._fmid = 0.5 * (self._fhi + self._flo) if self._has_force else 0.0
+        self._fhalf = 0.5 * (self._fhi - self._flo) if self._has_force else 1.0
+        self._r_speed, self._r_force, self._r_tilt = 3 * N, 3 * N + 3 * Kc, 3 * N + 6 * Kc
+        S = 3 * N + 6 * Kc + 2 * N
+        self.S = S
+        group = np.empty(S, int)
+        group[:3 * N], group[3 * N:3 * N + 3 * Kc] = _S_BOX, _S_SPEED
+        group[3 * N + 3 * Kc:3 * N + 6 * Kc] = _S_FORCE
+        group[3 * N + 6 * Kc::2], group[3 * N + 6 * Kc + 1::2] = _S_ROLL, _S_PITCH
+        Am = np.zeros((S, 3 * nm))
+        self._half = np.tile(half, N)
+        Am[:3 * N] = GX / self._half[:, None]
+        self.tilt_thr = math.radians(s.tilt_rate_deg)
+        # false rotation: the platform's roll and pitch rates as the pilot gets them (rows of C_v for
+        # p and q) minus the aircraft's, within the tilt-rate threshold
+        self._Cw = Cv[3:5]
+        for k in range(N):
+            for c in range(2):
+                Am[self._r_tilt + 2 * k + c] = (self._Cw[c] @ GV[3 * k:3 * k + 3]) / self.tilt_thr
+        self._A = np.zeros((2 * S, n))
+        self._A[:S, :3 * nm] = Am
+        self._A[S:, :3 * nm] = Am
+        self._A[np.arange(S), 3 * nm + group] = -1.0
+        self._A[S + np.arange(S), 3 * nm + group] = 1.0
+        big = 1e30
+        # DAQP: the first n entries of the bounds are simple bounds on the variables
+        self._bu = np.full(n + 2 * S, big)
+        self._bl = np.full(n + 2 * S, -big)
+        self._bl[3 * nm:n] = 0.0                     # slacks >= 0
+        self._hi = self._bu[n:n + S]                 # views: a M - s <= hi
+        self._lo = self._bl[n + S:]                  #        a M + s >= lo
+        self._sense = np.zeros(n + 2 * S, dtype=np.int32)
+        self._lam: np.ndarray | None = None
+        self._J = np.zeros((3, 3))
+        self._work = np.zeros(64)
+        self._ev = np.zeros(9)
+        self._eye = np.eye(3)
+        self.solve_times: list[float] = []
+        self.failures = 0
+        self.statuses: dict[str, int] = {}
+        self.future: np.ndarray | None = None
+        self.out = np.zeros(9)
+        self.reset()
+
+    def reset(self, f: np.ndarray | None = None, omega: np.ndarray | None = None) -> None:
+        """Neutral, at rest, nothing perceived yet; the previous plan forgotten."""
+        self.x = self.xn.copy()
+        self.v = np.zeros(3)
+        self.xi = np.zeros(self.npz)
+        self.plan = np.zeros(3 * self.N)   # the last solved full-step accelerations
+        self.plan_age = 0.0
+        self.out[:3], self.out[3:] = self.x, 0.0
+
+    def _legs(self, x, v, a) -> tuple[int, np.ndarray, np.ndarray]:
+        bad = self.machine.evaluate(self.machine.theta, self.lim, x, v, a, self._J, self._work, self._ev)
+        return bad, self._J, self._ev[6:9]
+
+    def _update(self, f_air: np.ndarray, w_air: np.ndarray) -> None:
+        """The QP's linear term, rows and bounds for the current state and prediction."""
+        s, N, nm, Kc, S = self.settings, self.N, self.nm, self.Kc, self.S
+        z0 = np.r_[self.x - self.xn, self.v]
+        if s.prediction == "oracle" and self.future is not None:
+            Yair = np.asarray(self.future[:N], float).reshape(-1)
+        else:
+            Yair = np.tile(np.r_[f_air, w_air], N)
+        c = self._L_z @ z0 + self._L_xi @ self.xi + self._L_w @ (np.tile(self.y0, N) - Yair)
+        cx = self._PX @ z0
+        cv = self._PV @ z0
+        g = self._g
+        g[:3 * nm] = 2.0 * (self._L_m.T @ c + self._GX.T @ (self._wx2 * cx) + self._GV.T @ (self._wv2 * cv))
+        hi, lo, A = self._hi, self._lo, self._A
+        hi[:3 * N] = (np.tile(self.box_hi - self.xn, N) - cx) / self._half
+        lo[:3 * N] = (np.tile(self.box_lo - self.xn, N) - cx) / self._half
+        # leg speeds and forces, linearised at the current state through the machine's kernel
+        _, J, f0 = self._legs(self.x, self.v, np.zeros(3))
+        J, f0 = J.copy(), f0.copy()
+        Af = np.empty((3, 3))
+        for j in range(3):
+            Af[:, j] = self._legs(self.x, self.v, self._eye[j])[2] - f0
+        if self._has_speed:
+            for k in range(Kc):
+                r = self._r_speed + 3 * k
+                row = (J @ self._GV[3 * k:3 * k + 3]) / self._vmax
+                A[r:r + 3, :3 * nm] = A[S + r:S + r + 3, :3 * nm] = row
+                jv = J @ cv[3 * k:3 * k + 3] / self._vmax
+                hi[r:r + 3], lo[r:r + 3] = 1.0 - jv, -1.0 - jv
+        if self._has_force:
+            d = (f0 - self._fmid) / self._fhalf
+            for k in range(Kc):
+                r = self._r_force + 3 * k
+                row = (Af @ self._T[3 * k:3 * k + 3]) / self._fhalf
+                A[r:r + 3, :3 * nm] = A[S + r:S + r + 3, :3 * nm] = row
+                hi[r:r + 3], lo[r:r + 3] = 1.0 - d, -1.0 - d
+        r = self._r_tilt
+        wp = (self._Cw @ cv.reshape(N, 3).T).T - Yair.reshape(N, 6)[:, 3:5]   # (N, 2) false rate, held moves
+        hi[r:r + 2 * N] = 1.0 - wp.reshape(-1) / self.tilt_thr
+        lo[r:r + 2 * N] = -1.0 - wp.reshape(-1) / self.tilt_thr
+
+    def _solve(self, f_air: np.ndarray, w_air: np.ndarray) -> np.ndarray:
+        import daqp
+
+        self._update(f_air, w_air)
+        t0 = time.perf_counter()
+        kw = {} if self._lam is None else {"dual_start": self._lam}
+        x, _, flag, info = daqp.solve(self._H, self._g, self._A, self._bu, self._bl, self._sense,
+                                      iter_limit=int(self.settings.max_iter), **kw)
+        self.solve_times.append(time.perf_counter() - t0)
+        name = _DAQP_EXIT.get(int(flag), f"exit {int(flag)}")
+        self.statuses[name] = self.statuses.get(name, 0) + 1
+        mv = np.asarray(x)[:3 * self.nm]
+        if flag in (1, 2) and np.all(np.isfinite(mv)):
+            self._lam = np.asarray(info["lam"], float).copy()
+            self.plan = self._T @ mv
+            self.plan_age = 0.0
+            return self.plan[:3]
+        self._lam = None
+        return self._fallback()
+
+    def _fallback(self) -> np.ndarray:
+        """The last plan shifted in time; past its end, a critically damped return to neutral."""
+        self.failures += 1
+        k = int(self.plan_age / self.settings.step)
+        if k < self.N:
+            return self.plan[3 * k:3 * k + 3]
+        w = 2.0 * math.pi * 0.5
+        return -w * w * (self.x - self.xn) - 2.0 * w * self.v
+
+    def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advance one output sample: plan from the current state and inputs (aircraft axes), apply
+        the first acceleration over ``dt``; returns ``(x, dx, ddx)`` views of one buffer."""
+        f = np.asarray(f, float)
+        omega = np.asarray(omega, float)
+        if f.shape != (3,) or omega.shape != (3,) or not dt > 0:
+            raise MPCError(f"step needs f and omega of shape (3,) and dt > 0, got {f.shape}, {omega.shape}, "
+                           f"{dt!r}")
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(omega))):
+            u = self._fallback()
+        else:
+            u = self._solve(f, omega)
+        Cx, Cv, Ca = self._C
+        e = self.y0 + Cx @ (self.x - self.xn) + Cv @ self.v + Ca @ u - np.r_[f, omega]
+        if np.all(np.isfinite(e)):
+            self.xi = self.Aps @ self.xi + self.Bps @ e
+        self.x = self.x + self.v * dt + 0.5 * u * dt * dt
+        self.v = self.v + u * dt
+        self.plan_age += dt
+        self.out[:3], self.out[3:6], self.out[6:] = self.x, self.v, u
+        return self.out[:3], self.out[3:6], self.out[6:]
+
+
+def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = None, tail_s: float = 10.0,
+                   cueing=None) -> tuple:
+    """A whole flight through :class:`MPCCueing` (the ``oracle`` is shown the flight ahead at the
+    model steps), then ``tail_s`` of level flight to wash out; then the guard
+    (:mod:`motionbase.guard`), which keeps every pose, leg-speed and leg-force limit with its 2 %
+    margin and passes every sample it can through untouched. Returns a
+    :class:`~motionbase.cueing.washout.CueResult` and the MPC object (solve times, failures)."""
+    from ..guard import guard_motion
+    from ..machines import machine_for
+    from .washout import CueResult, _smoothstep
+
+    settings = MPCSettings() if settings is None else settings
+    dt = float(np.median(np.diff(flight.t)))
+    n_tail = int(round(tail_s / dt))
+    t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
+    level = np.array([0.0, 0.0, -params.gravity])
+    ease = _smoothstep(t[flight.t.size:], flight.t[-1], flight.t[-1] + 1.0)[0][:, None]
+    F = np.concatenate([flight.f, level + ease * (flight.f[-1] - level)])
+    W = np.concatenate([flight.omega, ease * flight.omega[-1]])
+    mpc = MPCCueing(params, settings, dt, cueing)
+    X, DX, DDX = np.empty((t.size, 3)), np.empty((t.size, 3)), np.zeros((t.size, 3))
+    X[0], DX[0] = mpc.x, mpc.v
+    stride = max(1, int(round(settings.step / dt)))
+    ahead = np.arange(settings.steps) * stride
+    for n in range(1, t.size):
+        if settings.prediction == "oracle":
+            k = np.minimum(n - 1 + ahead, t.size - 1)
+            mpc.future = np.concatenate([F[k], W[k]], 1)
+        x, dx, ddx = mpc.step(F[n - 1], W[n - 1], float(t[n] - t[n - 1]))
+        X[n], DX[n], DDX[n - 1] = x, dx, ddx
+    # sample n holds the pose and rate at t[n] and the acceleration applied from t[n] on
+    X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
+    res = CueResult(t, X, DX, DDX, np.concatenate([X, DX, DDX], 1), np.zeros(t.size), flight.t.size, F, W,
+                    codes)
+    return res, mpc
