@@ -104,11 +104,16 @@ def column_unit(name: str) -> str:
 def format_table(columns: Mapping[str, np.ndarray], digits: int = 6, units: bool = True) -> str:
     """A text table with a header row: columns right-aligned, at least two spaces apart, the unit
     in brackets after each name (:func:`column_unit`), so every row splits by white space into
-    as many fields as the header."""
+    as many fields as the header (text cells, e.g. names, are written as they are)."""
     names = list(columns)
-    data = [np.asarray(columns[n], float) for n in names]
     heads = [f"{n}[{column_unit(n)}]" if units and column_unit(n) else n for n in names]
-    cells = [[f"{v:.{digits}g}" for v in col] for col in data]
+
+    def cell(v) -> str:
+        number = isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
+        return f"{v:.{digits}g}" if number else str(v)
+
+    cells = [[cell(v) for v in (columns[n].tolist() if isinstance(columns[n], np.ndarray) else columns[n])]
+             for n in names]
     widths = [max([len(h)] + [len(c) for c in col]) for h, col in zip(heads, cells, strict=True)]
     lines = ["  ".join(f"{h:>{w}}" for h, w in zip(heads, widths, strict=True))]
     for row in zip(*cells, strict=True):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 from ._common import UsageError, check_folder, output_file, params_of, positive
@@ -43,28 +42,80 @@ def cmd_flight(args: argparse.Namespace) -> None:
           f"({flight.source})")
 
 
+def _mpc_settings(args: argparse.Namespace):
+    from ..cueing.mpc import MPCError, load_mpc_settings
+
+    try:
+        return load_mpc_settings(args.cueing)
+    except MPCError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"{args.cueing}: {exc.strerror}") from None
+
+
+def _compare(args: argparse.Namespace, params, settings, report) -> None:
+    from ..cueing.compare import ALGORITHMS, comparison_rows, write_comparison
+    from ..tables import format_table
+
+    names = [n.strip() for n in args.compare.split(",") if n.strip()]
+    bad = [n for n in names if n not in ALGORITHMS]
+    if bad or not names:
+        raise UsageError(f"--compare: unknown algorithm {bad[0] if bad else '(none)'!r} "
+                         f"(known: {', '.join(ALGORITHMS)})")
+    if report is None:
+        raise UsageError("--compare needs --report DIR (the table, the metrics and the plots go there)")
+    if args.output:
+        raise UsageError("--compare writes a report, not a motion: drop --output (or cue one algorithm)")
+    mpc = _mpc_settings(args)
+    flight = _flight(args)
+    title = Path(flight.source).name if args.input else (flight.source or "flight")
+    metrics, files = write_comparison(params, flight, report, names, settings, mpc, title=title)
+    rows = comparison_rows(title, metrics)
+    cols = ["algorithm", "total", "fx", "fy", "fz", "p", "q", "r", "vs classical", "peak force kN",
+            "peak leg speed m/s", "within limits", "solve p99 ms"]
+    print(f"{title}: RMS perceived error in thresholds per channel over the {flight.duration:g} s of "
+          "flight (total: their sum; none: the platform held still)")
+    print(format_table({c: [r[c] for r in rows] for c in cols}, digits=3, units=False))
+    print(f"wrote {len(files)} files to {report}")
+
+
 def cmd_cue(args: argparse.Namespace) -> None:
     from ..cueing.report import platform_columns, write_report
-    from ..cueing.washout import cue_flight, load_settings
+    from ..cueing.washout import load_settings
     from ..tables import write_table
     from ..workspace import build_workspace
 
-    output = _output_csv(args.output)
     report = check_folder(args.report, "--report") if args.report else None
+    if args.prediction is not None and args.algorithm != "mpc":
+        raise UsageError("--prediction is for --algorithm mpc (the classical washout predicts nothing)")
     params = params_of(args)
     settings = load_settings(args.cueing)
     build_workspace(params)  # a neutral pose outside the workspace is refused before any work
+    if args.compare is not None:
+        return _compare(args, params, settings, report)
+    output = _output_csv(args.output)
+    algorithm = args.algorithm
+    mpc = None
+    if algorithm == "mpc":
+        mpc = _mpc_settings(args)
+        if args.prediction == "oracle":
+            algorithm = "mpc-oracle"
     flight = _flight(args)
-    start = time.perf_counter()
-    res = cue_flight(params, flight, settings)
-    elapsed = time.perf_counter() - start
+    from ..cueing.compare import cue_with
+
+    res, info = cue_with(algorithm, params, flight, settings, mpc)
     write_table(output, platform_columns(params, res))
     print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
-          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued in {elapsed:.2f} s")
+          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued ({algorithm}) in "
+          f"{info['seconds']:.2f} s")
+    if "solve_ms" in info:
+        ms = info["solve_ms"]
+        print(f"MPC: {info['solves']} solves, p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms, "
+              f"max {ms['max']:.3f} ms; {info['failures']} failed (the shifted previous plan applied)")
     if res.guarded is not None:
         acted = int((res.guarded != 0).sum())
         print(f"leg speed and force limits kept by the guard: {acted} of {len(res.t)} samples changed"
-              + (" (the washout alone would exceed them)" if acted else ""))
+              + (f" (the {algorithm} cueing alone would exceed them)" if acted else ""))
     if report is not None:
         title = Path(flight.source).name if args.input else (flight.source or "flight")  # not the whole path
         metrics, files = write_report(params, res, report, settings, title=title)
@@ -104,8 +155,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("cue", help="motion cueing: a flight's specific force and rates to platform motion")
     _source_args(p, with_input=True)
     p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
-    p.add_argument("--cueing", metavar="FILE.toml", help="washout settings (default: the literature's)")
-    p.add_argument("--output", metavar="PLATFORM.csv", required=True,
-                   help="the platform motion (the --trajectory format) and the cues at the head")
+    p.add_argument("--cueing", metavar="FILE.toml",
+                   help="cueing settings: the washout's sections and the optimal cueing's [mpc] table "
+                        "(default: the literature's and docs/mpc.md's)")
+    p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
+                   help="classical washout (default) or optimal model-predictive cueing")
+    p.add_argument("--prediction", choices=("constant", "oracle"),
+                   help="for --algorithm mpc: the inputs held over the horizon (constant, the default: what "
+                        "a live simulator gives) or the whole flight known (oracle)")
+    p.add_argument("--compare", metavar="ALGS",
+                   help="compare algorithms on the flight, e.g. classical,mpc,mpc-oracle (needs --report)")
+    p.add_argument("--output", metavar="PLATFORM.csv",
+                   help="the platform motion (the --trajectory format) and the cues at the head "
+                        "(required unless --compare)")
     p.add_argument("--report", metavar="DIR", help="write metrics.json and figures into DIR")
     p.set_defaults(func=cmd_cue)

@@ -498,26 +498,29 @@ class MPCCueing:
         return self.out[:3], self.out[3:6], self.out[6:]
 
 
-def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = None, tail_s: float = 10.0,
+def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = None, tail_s: float = 8.0,
                    cueing=None) -> tuple:
     """A whole flight through :class:`MPCCueing` (the ``oracle`` is shown the flight ahead at the
-    model steps), then ``tail_s`` of level flight to wash out; then the guard
-    (:mod:`motionbase.guard`), which keeps every pose, leg-speed and leg-force limit with its 2 %
-    margin and passes every sample it can through untouched. Returns a
-    :class:`~motionbase.cueing.washout.CueResult` and the MPC object (solve times, failures)."""
+    model steps), then ``tail_s`` of level flight to wash out (the input eased to level over 1 s),
+    the last ``end.fade_s`` of it a quintic fade to exactly neutral and rest (as the classical
+    washout ends); then the guard (:mod:`motionbase.guard`), which keeps every pose, leg-speed and
+    leg-force limit with its 2 % margin and passes every sample it can through untouched. Returns
+    a :class:`~motionbase.cueing.washout.CueResult` (``command`` the MPC's output before the
+    guard, ``radius`` zero: no limiter) and the MPC object (solve times, failures)."""
     from ..guard import guard_motion
     from ..machines import machine_for
-    from .washout import CueResult, _smoothstep
+    from .washout import CueingSettings, CueResult, _smoothstep
 
     settings = MPCSettings() if settings is None else settings
+    cs = CueingSettings() if cueing is None else cueing
     dt = float(np.median(np.diff(flight.t)))
-    n_tail = int(round(tail_s / dt))
+    n_tail = int(round(max(tail_s, cs.end_fade_s + 1.0) / dt))
     t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
     level = np.array([0.0, 0.0, -params.gravity])
     ease = _smoothstep(t[flight.t.size:], flight.t[-1], flight.t[-1] + 1.0)[0][:, None]
     F = np.concatenate([flight.f, level + ease * (flight.f[-1] - level)])
     W = np.concatenate([flight.omega, ease * flight.omega[-1]])
-    mpc = MPCCueing(params, settings, dt, cueing)
+    mpc = MPCCueing(params, settings, dt, cs)
     X, DX, DDX = np.empty((t.size, 3)), np.empty((t.size, 3)), np.zeros((t.size, 3))
     X[0], DX[0] = mpc.x, mpc.v
     stride = max(1, int(round(settings.step / dt)))
@@ -528,8 +531,13 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
             mpc.future = np.concatenate([F[k], W[k]], 1)
         x, dx, ddx = mpc.step(F[n - 1], W[n - 1], float(t[n] - t[n - 1]))
         X[n], DX[n], DDX[n - 1] = x, dx, ddx
-    # sample n holds the pose and rate at t[n] and the acceleration applied from t[n] on
+    # sample n: the pose and rate at t[n] and the acceleration applied from t[n] on
+    command = np.concatenate([X, DX, DDX], 1)
+    xn = mpc.xn
+    w, dw, ddw = _smoothstep(t, t[-1] - cs.end_fade_s, t[-1])
+    x = X - xn
+    X = xn + w[:, None] * x
+    DX, DDX = dw[:, None] * x + w[:, None] * DX, ddw[:, None] * x + 2.0 * dw[:, None] * DX + w[:, None] * DDX
     X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
-    res = CueResult(t, X, DX, DDX, np.concatenate([X, DX, DDX], 1), np.zeros(t.size), flight.t.size, F, W,
-                    codes)
+    res = CueResult(t, X, DX, DDX, command, np.zeros(t.size), flight.t.size, F, W, codes)
     return res, mpc

@@ -1,0 +1,235 @@
+"""One flight through several cueing algorithms, compared on what the pilot perceives and what it costs.
+
+Algorithms by name: ``classical`` (:func:`~motionbase.cueing.washout.cue_flight`), ``mpc`` (the
+optimal cueing with constant prediction, :mod:`~motionbase.cueing.mpc`) and ``mpc-oracle`` (the
+whole flight known). Every metric is taken over the flight itself (``t < t_end``), not the
+wash-out tail, whose length differs between algorithms.
+
+**Perceived error** of channel ``c`` (:data:`~motionbase.cueing.perception.CHANNELS`): the RMS over
+the flight of ``pi_sim - pi_air``, the perceived platform cue minus the perceived aircraft cue
+(:func:`~motionbase.cueing.perception.perceive`), divided by the channel's perception threshold;
+the **total** is the sum over the six channels (dimensionless: thresholds). ``none`` (the platform
+held at neutral) is the yardstick every cueing should beat: its error is the aircraft's own
+perceived motion.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..params import Parameters
+from .perception import CHANNELS, perceive
+from .washout import CueingSettings, CueResult
+
+__all__ = ["ALGORITHMS", "cue_with", "perceived_error", "delay", "compare_cueing", "comparison_rows",
+           "write_comparison"]
+
+#: The algorithms ``--compare`` and ``--algorithm`` know.
+ALGORITHMS = ("classical", "mpc", "mpc-oracle")
+
+
+def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSettings | None = None,
+             mpc=None) -> tuple[CueResult, dict]:
+    """The flight cued by ``algorithm`` (:data:`ALGORITHMS`); ``mpc`` the
+    :class:`~motionbase.cueing.mpc.MPCSettings` (its ``prediction`` is set by the name). Returns the
+    result and what it took: ``seconds``, and for the MPC ``solve_ms`` (p50, p99, max), ``failures``."""
+    from dataclasses import replace
+
+    from .mpc import MPCSettings, mpc_cue_flight
+    from .washout import cue_flight
+
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"unknown cueing algorithm {algorithm!r} (known: {', '.join(ALGORITHMS)})")
+    t0 = time.perf_counter()
+    if algorithm == "classical":
+        res = cue_flight(params, flight, settings)
+        return res, {"seconds": time.perf_counter() - t0}
+    mpc = MPCSettings() if mpc is None else mpc
+    mpc = replace(mpc, prediction="oracle" if algorithm == "mpc-oracle" else "constant")
+    res, obj = mpc_cue_flight(params, flight, mpc, cueing=settings)
+    st = np.asarray(obj.solve_times) * 1e3
+    return res, {"seconds": time.perf_counter() - t0,
+                 "solve_ms": {"p50": float(np.percentile(st, 50)), "p99": float(np.percentile(st, 99)),
+                              "max": float(st.max())},
+                 "solves": int(st.size), "failures": int(obj.failures), "statuses": dict(obj.statuses)}
+
+
+def perceived_error(t: np.ndarray, f_air: np.ndarray, w_air: np.ndarray, f_sim: np.ndarray,
+                    w_sim: np.ndarray, thresholds: np.ndarray, n: int | None = None,
+                    g: float = 9.81) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per channel (6,): RMS of ``pi_sim - pi_air`` over the first ``n`` samples over the threshold;
+    and the perceived cues ``P_air, P_sim`` (N, 6) they come from."""
+    P_air = perceive(t, f_air, w_air, g)
+    P_sim = perceive(t, f_sim, w_sim, g)
+    n = t.size if n is None else n
+    err = np.sqrt(np.mean((P_sim[:n] - P_air[:n]) ** 2, axis=0)) / np.asarray(thresholds, float)
+    return err, P_air, P_sim
+
+
+def delay(a: np.ndarray, b: np.ndarray, dt: float, max_s: float = 2.0) -> float | None:
+    """The lag (s, > 0: ``b`` behind ``a``) that maximises the cross-correlation of ``a`` and ``b``
+    within ``max_s``; ``None`` when either is flat."""
+    a = a - a.mean()
+    b = b - b.mean()
+    if a.std() == 0 or b.std() == 0:
+        return None
+    m = int(max_s / dt)
+    lags = np.arange(-m, m + 1)
+    c = [np.dot(a[max(0, -k):a.size - max(0, k)], b[max(0, k):b.size - max(0, -k)]) for k in lags]
+    return float(lags[int(np.argmax(c))] * dt)
+
+
+def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
+    from ..workspace import LIMIT_NAMES, motion_margins
+    from .cockpit import simulated_cues
+
+    n = res.tail_from
+    f_sim, w_sim = simulated_cues(params, res.x, res.dx, res.ddx)
+    thr = settings.thresholds
+    err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
+    dt = float(np.median(np.diff(res.t)))
+    channels = {}
+    for j, c in enumerate(CHANNELS):
+        a, s = P_air[:n, j], P_sim[:n, j]
+        corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
+        channels[c] = {"error": float(err[j]), "correlation": corr, "delay_s": delay(a, s, dt)}
+    M, raw = motion_margins(model, res.x, res.dx, res.ddx)
+    x0 = params.neutral_pose[None]
+    M0, _ = motion_margins(model, x0, np.zeros_like(x0), np.zeros_like(x0))
+    shares = {}
+    for k, name in enumerate(LIMIT_NAMES):
+        if np.isfinite(M0[0, k]) and M0[0, k] > 0:
+            shares[name] = float(np.max(1.0 - M[:, k] / M0[0, k]))
+    return {"total_error": float(err.sum()), "channels": channels, "limit_share_used": shares,
+            "within_limits": bool(np.all(M >= -1e-9)),
+            "peak_leg_force_N": float(np.abs(raw["f"]).max()),
+            "peak_leg_speed_m_s": float(np.abs(raw["dq"]).max()),
+            "_P": (P_air, P_sim, f_sim, w_sim)}
+
+
+def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,
+                   settings: CueingSettings | None = None, mpc=None) -> tuple[dict, dict]:
+    """Each algorithm on ``flight`` (module docstring): ``{name: metrics}`` (``none`` first, the platform
+    held at neutral), and ``{name: CueResult}``."""
+    from ..workspace import build_workspace
+    from .washout import cue_flight
+
+    settings = CueingSettings() if settings is None else settings
+    model = build_workspace(params)
+    results, out = {}, {}
+    ref = cue_flight(params, flight, settings)
+    still = CueResult(ref.t, np.broadcast_to(params.neutral_pose, ref.x.shape).copy(),
+                      np.zeros_like(ref.dx), np.zeros_like(ref.ddx), ref.command, ref.radius, ref.tail_from,
+                      ref.f_in, ref.omega_in)
+    out["none"] = _metrics(params, still, settings, model)
+    results["none"] = still
+    for name in algorithms:
+        res, info = cue_with(name, params, flight, settings, mpc)
+        m = _metrics(params, res, settings, model)
+        m.update(info)
+        out[name] = m
+        results[name] = res
+    return out, results
+
+
+def _pct(a: float, b: float) -> str:
+    return f"{100.0 * (a - b) / b:+.0f} %"
+
+
+def comparison_rows(name: str, metrics: dict) -> list[dict]:
+    """One table row per algorithm: the total and per-channel error, limits and time."""
+    rows = []
+    base = metrics.get("classical", {}).get("total_error")
+    for alg, m in metrics.items():
+        row = {"flight": name, "algorithm": alg, "total": m["total_error"]}
+        for c in CHANNELS:
+            row[c] = m["channels"][c]["error"]
+        row["vs classical"] = _pct(m["total_error"], base) if base else ""
+        row["peak force kN"] = m["peak_leg_force_N"] / 1e3
+        row["peak leg speed m/s"] = m["peak_leg_speed_m_s"]
+        row["within limits"] = "yes" if m["within_limits"] else "NO"
+        row["solve p99 ms"] = m["solve_ms"]["p99"] if "solve_ms" in m else float("nan")
+        rows.append(row)
+    return rows
+
+
+def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=ALGORITHMS,
+                     settings: CueingSettings | None = None, mpc=None,
+                     title: str = "") -> tuple[dict, list[Path]]:
+    """:func:`compare_cueing` into ``folder``: ``comparison.json``, ``comparison.csv`` (one row per
+    algorithm) and side-by-side plots of perceived ``fx, fy, fz, p, q`` (``perceived.png``) and of the
+    platform poses (``poses.png``)."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..tables import write_text_atomic
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    settings = CueingSettings() if settings is None else settings
+    metrics, results = compare_cueing(params, flight, algorithms, settings, mpc)
+    files = []
+    clean = {k: {kk: vv for kk, vv in v.items() if not kk.startswith("_")} for k, v in metrics.items()}
+    path = folder / "comparison.json"
+    write_text_atomic(path, json.dumps({"flight": title, "metric": "RMS perceived error over the threshold, "
+                                        "per channel, over the flight; total = sum of the six",
+                                        "algorithms": clean}, indent=2) + "\n")
+    files.append(path)
+    rows = comparison_rows(title, metrics)
+    path = folder / "comparison.csv"
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_text_atomic(path, buf.getvalue())
+    files.append(path)
+    t = results["none"].t
+    n = results["none"].tail_from
+    deg = 180.0 / math.pi
+    fig, axes = plt.subplots(5, 1, figsize=(12, 12), sharex=True)
+    P_air = metrics["none"]["_P"][0]
+    for j, (c, unit, s) in enumerate((("fx", "m/s$^2$", 1), ("fy", "m/s$^2$", 1), ("fz", "m/s$^2$", 1),
+                                      ("p", "deg/s", deg), ("q", "deg/s", deg))):
+        ax = axes[j]
+        ax.plot(t[:n], P_air[:n, j] * s, color="0.3", lw=1.2, label="aircraft")
+        for k, alg in enumerate(algorithms):
+            P_sim = metrics[alg]["_P"][1]
+            tt = results[alg].t
+            m = results[alg].tail_from
+            ax.plot(tt[:m], P_sim[:m, j] * s, lw=0.9, color=f"C{k}",
+                    label=f"{alg} (error {metrics[alg]['channels'][c]['error']:.2f})")
+        ax.set_ylabel(f"perceived {c} [{unit}]" + (" (from 1 g)" if j < 3 else ""))
+        ax.legend(loc="upper right", fontsize=8, ncol=2)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{title}: what the pilot perceives (error: RMS over the threshold)")
+    fig.tight_layout()
+    path = folder / "perceived.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    files.append(path)
+    fig, axes = plt.subplots(3, 1, figsize=(12, 8), sharex=True)
+    for k, alg in enumerate(algorithms):
+        r = results[alg]
+        for j, (lab, s) in enumerate((("heave [m]", 1.0), ("roll [deg]", deg), ("pitch [deg]", deg))):
+            axes[j].plot(r.t, (r.x[:, j] - params.neutral_pose[j]) * s, lw=0.9, color=f"C{k}", label=alg)
+            axes[j].set_ylabel(lab + " from neutral")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{title}: the platform's motion")
+    fig.tight_layout()
+    path = folder / "poses.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    files.append(path)
+    return clean, files
