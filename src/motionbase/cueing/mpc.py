@@ -87,8 +87,8 @@ class MPCSettings:
     weight_excursion: tuple[float, float, float] = (0.3, 0.3, 0.3)
     weight_rate: tuple[float, float, float] = (0.3, 0.3, 0.3)
     weight_effort: tuple[float, float, float] = (0.03, 0.03, 0.03)
-    weight_slack: float = 1e4
-    weight_slack_linear: float = 1e3
+    weight_slack: float = 1e6
+    weight_slack_linear: float = 1e5
     weight_false_rotation: float = 3.0
     tilt_rate_deg: float = 3.0
     box_share: float = 0.95
@@ -351,15 +351,22 @@ class MPCCueing:
         self._fmid = 0.5 * (self._fhi + self._flo) if self._has_force else 0.0
         self._fhalf = 0.5 * (self._fhi - self._flo) if self._has_force else 1.0
         self._r_speed, self._r_force, self._r_tilt = 3 * N, 3 * N + 3 * Kc, 3 * N + 6 * Kc
-        S = 3 * N + 6 * Kc + 2 * N
+        # the pose at the next output sample (dt) too, as a hard constraint (always feasible: the first
+        # move is free and the pose is inside now): the grid points alone let a parabola that turns
+        # back between them overshoot the box; a slack would need a penalty above a multiplier that
+        # grows as 1/dt^2
+        self._r_next = 3 * N + 6 * Kc + 2 * N
+        S = self._r_next + 3
         self.S = S
         group = np.empty(S, int)
         group[:3 * N], group[3 * N:3 * N + 3 * Kc] = _S_BOX, _S_SPEED
         group[3 * N + 3 * Kc:3 * N + 6 * Kc] = _S_FORCE
-        group[3 * N + 6 * Kc::2], group[3 * N + 6 * Kc + 1::2] = _S_ROLL, _S_PITCH
+        group[3 * N + 6 * Kc:self._r_next:2], group[3 * N + 6 * Kc + 1:self._r_next:2] = _S_ROLL, _S_PITCH
+        group[self._r_next:] = _S_BOX
         Am = np.zeros((S, 3 * nm))
         self._half = np.tile(half, N)
         Am[:3 * N] = GX / self._half[:, None]
+        Am[self._r_next:] = 0.5 * self.dt**2 * T[:3] / half[:, None]
         self.tilt_thr = math.radians(s.tilt_rate_deg)
         # false rotation: the platform's roll and pitch rates as the pilot gets them (rows of C_v for
         # p and q) minus the aircraft's, within the tilt-rate threshold
@@ -372,6 +379,7 @@ class MPCCueing:
         self._A[S:, :3 * nm] = Am
         self._A[np.arange(S), 3 * nm + group] = -1.0
         self._A[S + np.arange(S), 3 * nm + group] = 1.0
+        self._A[self._r_next:S, 3 * nm:] = self._A[S + self._r_next:, 3 * nm:] = 0.0
         big = 1e30
         # DAQP: the first n entries of the bounds are simple bounds on the variables
         self._bu = np.full(n + 2 * S, big)
@@ -421,6 +429,9 @@ class MPCCueing:
         hi, lo, A = self._hi, self._lo, self._A
         hi[:3 * N] = (np.tile(self.box_hi - self.xn, N) - cx) / self._half
         lo[:3 * N] = (np.tile(self.box_lo - self.xn, N) - cx) / self._half
+        nxt = z0[:3] + self.dt * z0[3:]
+        hi[self._r_next:] = (self.box_hi - self.xn - nxt) / self._half[:3]
+        lo[self._r_next:] = (self.box_lo - self.xn - nxt) / self._half[:3]
         # leg speeds and forces, linearised at the current state through the machine's kernel
         _, J, f0 = self._legs(self.x, self.v, np.zeros(3))
         J, f0 = J.copy(), f0.copy()

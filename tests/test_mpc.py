@@ -1,0 +1,241 @@
+"""The optimal (MPC) cueing: its QP against a second solver and the KKT conditions, limits it must
+keep (pose, leg speed), the perceived-error metric against a hand computation, the fallback."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from motionbase.cli import main
+from motionbase.cueing import Flight
+from motionbase.cueing.compare import perceived_error
+from motionbase.cueing.flight import level_flight, write_flight_csv
+from motionbase.cueing.mpc import MPCCueing, MPCError, MPCSettings, load_mpc_settings, mpc_cue_flight
+from motionbase.cueing.perception import OTOLITH
+from motionbase.kinematics import inverse_kinematics
+from motionbase.params import Parameters, load_params
+from motionbase.workspace import build_workspace, check_motion, check_poses
+
+LIMITS = "examples/limits.toml"
+G = 9.81
+
+
+def _flight(duration=20.0, rate=100.0, **channels):
+    fl = level_flight(duration, rate)
+    f, w = fl.f.copy(), fl.omega.copy()
+    for j, name in enumerate(("fx", "fy", "fz")):
+        if name in channels:
+            f[:, j] = channels[name](fl.t)
+    for j, name in enumerate(("p", "q", "r")):
+        if name in channels:
+            w[:, j] = channels[name](fl.t)
+    return Flight(fl.t, f, w, "test")
+
+
+def _qp(m: MPCCueing):
+    """The QP of the last update as dense arrays: min 1/2 x'Hx + g'x, bl <= [I; A] x <= bu."""
+    n = m.n
+    M = np.vstack([np.eye(n), m._A])
+    return m._H.copy(), m._g.copy(), M, m._bl.copy(), m._bu.copy()
+
+
+@pytest.fixture(scope="module")
+def limited():
+    return load_params(LIMITS)
+
+
+def test_qp_solution_matches_osqp_and_satisfies_kkt(limited):
+    """From random states and inputs the DAQP solution equals OSQP's on the same QP (a different
+    algorithm: ADMM) and meets the KKT conditions with DAQP's multipliers."""
+    import daqp
+    import osqp
+    from scipy import sparse
+
+    rng = np.random.default_rng(3)
+    s = MPCSettings(horizon=0.6, step=0.1, blocks=(1, 1, 2, 2), constrained_steps=3)
+    m = MPCCueing(limited, s, dt=0.01)
+    for trial in range(6):
+        m.reset()
+        m.x = m.xn + rng.uniform(-1, 1, 3) * np.array([0.08, 0.15, 0.15])
+        m.v = rng.uniform(-1, 1, 3) * np.array([0.2, 0.3, 0.3])
+        m.xi = rng.normal(0, 0.5, m.npz)
+        f = np.array([rng.normal(0, 3), rng.normal(0, 3), -G + rng.normal(0, 2)])
+        w = rng.normal(0, 0.3, 3)
+        m._update(f, w)
+        H, g, M, bl, bu = _qp(m)
+        x, _, flag, info = daqp.solve(m._H, m._g, m._A, m._bu, m._bl, m._sense)
+        assert flag in (1, 2)
+        big = np.abs(bu) >= 1e29
+        lo = np.where(np.abs(bl) >= 1e29, -np.inf, bl)
+        hi = np.where(big, np.inf, bu)
+        solver = osqp.OSQP()
+        solver.setup(P=sparse.csc_matrix(np.triu(H)), q=g, A=sparse.csc_matrix(M), l=lo, u=hi, verbose=False,
+                     eps_abs=1e-10, eps_rel=1e-10, max_iter=200000, polishing=True)
+        ref = solver.solve()
+        assert ref.info.status == "solved", ref.info.status
+        scale = 1.0 + np.abs(ref.x).max()
+        assert np.allclose(x, ref.x, atol=1e-5 * scale), (trial, np.abs(x - ref.x).max())
+        # KKT: H x + g + M' lam = 0, lam > 0 only on upper-active rows, < 0 only on lower-active rows
+        lam = np.asarray(info["lam"])
+        assert np.abs(H @ x + g + M.T @ lam).max() < 1e-6 * (1 + np.abs(g).max())
+        r = M @ x
+        assert np.all(r <= hi + 1e-7) and np.all(r >= lo - 1e-7)
+        assert np.all((lam <= 1e-9) | (np.abs(r - hi) < 1e-6))
+        assert np.all((lam >= -1e-9) | (np.abs(r - lo) < 1e-6))
+
+
+def test_sustained_half_g_surge_drives_pitch_to_its_limit_and_holds_it(limited):
+    """0.5 g of sustained surge would need 30 deg of tilt: more than the pose box of examples/limits.toml
+    gives (about 19 deg). The MPC pitches nose up (psi < 0, docs/model.md) to the box limit, holds it
+    while the demand lasts, never beyond it, every pose inside the workspace."""
+    params = limited
+    fl = _flight(30.0, fx=lambda t: np.where(t > 1.0, 0.5 * G, 0.0))
+    res, m = mpc_cue_flight(params, fl)
+    lo = m.box_lo[2]
+    psi = res.x[:, 2]
+    held = (res.t > 12.0) & (res.t < 30.0)
+    assert -0.5 < lo < -0.1                                  # a real pitch range, less than 30 deg
+    assert psi.min() >= lo - 1e-6                            # never beyond it (DAQP primal_tol)
+    assert np.all(psi[held] < lo + 0.05 * abs(lo))           # at the limit and held there
+    assert check_poses(build_workspace(params), res.x).feasible.all()
+    assert m.failures == 0
+
+
+def test_fast_roll_demand_meets_the_leg_speed_limit_exactly():
+    """A 60 deg/s roll-rate demand: unlimited, the MPC's answer moves a leg at ~0.12 m/s; with
+    speed_max = 0.08 m/s its own output (before any guard) keeps every leg at or below it, by IK leg
+    rates computed separately, and uses the limit (it binds, within the 2 % margin)."""
+    vmax = 0.08
+    params = dataclasses.replace(Parameters(), speed_max=vmax)
+    fl = _flight(6.0, p=lambda t: np.where((t > 1.0) & (t < 1.6), math.radians(60.0), 0.0))
+    m = MPCCueing(params, dt=0.01)
+    X, DX = [], []
+    for n in range(fl.t.size):
+        x, dx, _ = m.step(fl.f[n], fl.omega[n], 0.01)
+        X.append(x.copy())
+        DX.append(dx.copy())
+    k = inverse_kinematics(params, np.array(X), np.array(DX))
+    peak = np.abs(k.dq).max()
+    assert peak <= vmax * (1 + 1e-6), peak
+    assert peak >= 0.95 * vmax * 0.98, peak
+    assert m.failures == 0
+
+
+def test_perceived_error_of_a_surge_step_matches_the_hand_computation():
+    """A 1 m/s^2 surge step from t = 0 that the platform does not render: the error is the otolith's
+    step response, ``K (1 - (tau_L - tau_a)/(tau_L - tau_s) e^(-t/tau_L) - (tau_s - tau_a)/(tau_s -
+    tau_L) e^(-t/tau_s))``, whose RMS over 20 s over the 0.17 m/s^2 threshold is computed here."""
+    t = np.arange(0, 20.0, 0.01)
+    f_air = np.tile([0.0, 0.0, -G], (t.size, 1))
+    f_air[:, 0] = 1.0
+    f_sim = np.tile([0.0, 0.0, -G], (t.size, 1))
+    w = np.zeros((t.size, 3))
+    thr = np.array([0.17, 0.17, 0.28, 0.05, 0.06, 0.045])
+    err, _, _ = perceived_error(t, f_air, w, f_sim, w, thr, g=G)
+    K, ta, tL, ts = OTOLITH["K"], OTOLITH["tau_a"], OTOLITH["tau_L"], OTOLITH["tau_s"]
+    y = K * (1 - (tL - ta) / (tL - ts) * np.exp(-t / tL) - (ts - ta) / (ts - tL) * np.exp(-t / ts))
+    hand = math.sqrt(np.mean(y**2)) / 0.17
+    assert err[0] == pytest.approx(hand, rel=1e-9)
+    assert np.all(err[1:] == 0)
+
+
+def test_a_failing_solver_applies_the_shifted_previous_plan_then_returns_to_neutral(monkeypatch, limited):
+    import daqp
+
+    fl = _flight(12.0, fx=lambda t: np.where(t > 0.5, 2.0, 0.0))
+    m = MPCCueing(limited, dt=0.01)
+    for n in range(150):
+        m.step(fl.f[n], fl.omega[n], 0.01)
+    plan = m.plan.copy()
+    real = daqp.solve
+
+    def broken(*a, **k):
+        x, fval, _, info = real(*a, **k)
+        return np.full_like(np.asarray(x), np.nan), fval, -4, info
+
+    monkeypatch.setattr(daqp, "solve", broken)
+    out = []
+    for n in range(150, 1100):
+        x, dx, ddx = m.step(fl.f[n], fl.omega[n], 0.01)
+        out.append((x.copy(), dx.copy(), ddx.copy()))
+        if n == 150:
+            assert np.array_equal(ddx, plan[0:3])                # the plan as it was made
+        if n == 165:
+            assert np.array_equal(ddx, plan[3:6])                # shifted by its age (0.16 s: step 1)
+    assert m.failures == 950 and m.statuses["iteration limit"] == 950
+    X = np.array([o[0] for o in out])
+    assert np.all(np.isfinite(X))
+    assert np.abs(X[-1] - m.xn).max() < 1e-3                     # back at neutral once the plan ran out
+    assert check_poses(build_workspace(limited), X).feasible.all()
+
+
+def test_hostile_inputs_never_leave_the_limits(limited):
+    """NaN, infinite and absurd inputs through the MPC and the guard: every output inside every
+    limit of examples/limits.toml by the workspace's motion check."""
+    rng = np.random.default_rng(7)
+    fl = level_flight(20.0, 100.0)
+    f = fl.f + rng.normal(0, 30, fl.f.shape)
+    w = fl.omega + rng.normal(0, 3, fl.omega.shape)
+    f[200:210] = np.nan
+    w[400:405] = np.inf
+    f[600:700, 0] = 1e6
+    res, m = mpc_cue_flight(limited, Flight(fl.t, f, w, "hostile"))
+    assert np.all(np.isfinite(res.x))
+    viol, _ = check_motion(build_workspace(limited), res.x, res.dx, res.ddx)
+    assert viol == []
+
+
+def test_settings_are_checked_and_read_from_the_cueing_toml(tmp_path):
+    with pytest.raises(MPCError, match="mpc.blocks"):
+        MPCSettings(blocks=(1, 2))
+    with pytest.raises(MPCError, match="mpc.horizon"):
+        MPCSettings(horizon=0.05)
+    with pytest.raises(MPCError, match="mpc.prediction"):
+        MPCSettings(prediction="psychic")
+    p = tmp_path / "c.toml"
+    p.write_text("[heave]\nomega = 3.0\n[mpc]\nhorizon = 1.0\nblocks = [2, 2, 2, 4]\n")
+    s = load_mpc_settings(p)
+    assert s.horizon == 1.0 and s.blocks == (2, 2, 2, 4) and s.steps == 10
+    p.write_text("[mpc]\nhorizont = 1.0\n")
+    with pytest.raises(MPCError, match="unknown key mpc.horizont"):
+        load_mpc_settings(p)
+
+
+def test_cli_compare_and_mpc_output_that_check_accepts(tmp_path, capsys):
+    fl = _flight(8.0, fx=lambda t: np.where(t > 1.0, 2.0, 0.0), p=lambda t: 0.2 * np.sin(2 * t))
+    src = tmp_path / "f.csv"
+    write_flight_csv(src, fl)
+    out = tmp_path / "m.csv"
+    assert main(["cue", "--input", str(src), "--params", LIMITS, "--algorithm", "mpc",
+                 "--output", str(out)]) in (0, None)
+    assert "MPC:" in capsys.readouterr().out
+    assert main(["check", "--trajectory", str(out), "--params", LIMITS]) in (0, None)
+    rep = tmp_path / "rep"
+    assert main(["cue", "--input", str(src), "--params", LIMITS, "--compare", "classical,mpc,mpc-oracle",
+                 "--report", str(rep)]) in (0, None)
+    text = capsys.readouterr().out
+    assert "mpc-oracle" in text and "vs classical" in text
+    data = json.loads((rep / "comparison.json").read_text())["algorithms"]
+    assert set(data) == {"none", "classical", "mpc", "mpc-oracle"}
+    for name in ("classical", "mpc", "mpc-oracle"):
+        assert data[name]["within_limits"]
+        assert data[name]["total_error"] < data["none"]["total_error"]   # better than standing still
+    assert (rep / "perceived.png").stat().st_size > 10000
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["--compare", "classical,magic", "--report", "{d}"], "unknown algorithm 'magic'"),
+    (["--compare", "classical,mpc"], "--compare needs --report"),
+    (["--prediction", "oracle", "--output", "{d}/o.csv"], "--prediction is for --algorithm mpc"),
+])
+def test_cli_refuses_bad_cueing_options_in_one_line(tmp_path, capsys, argv, what):
+    src = tmp_path / "f.csv"
+    write_flight_csv(src, level_flight(2.0, 50.0))
+    argv = [a.replace("{d}", str(tmp_path)) for a in argv]
+    assert main(["cue", "--input", str(src)] + argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and what in err[0]
