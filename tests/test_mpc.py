@@ -239,3 +239,30 @@ def test_cli_refuses_bad_cueing_options_in_one_line(tmp_path, capsys, argv, what
     assert main(["cue", "--input", str(src)] + argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and what in err[0]
+
+
+def test_the_live_driver_runs_the_mpc_through_its_states(limited):
+    """``motionbase live --algorithm mpc``'s driver: engage, run, fade and park as with the washout;
+    every command inside every limit by the workspace's motion check; a surge pulse pitches nose up."""
+    from motionbase.live.driver import Driver
+    from motionbase.machines import machine_for
+
+    m = machine_for(limited)
+    d = Driver(m, rate=100.0, mpc=MPCSettings())
+    out, states = [], []
+    k_in = 0
+    for i in range(int(25.0 * d.rate)):
+        now = i * d.dt
+        while k_in / 60.0 <= min(now, 12.0):
+            t = k_in / 60.0
+            d.feed(math.nan, (2.9 if 5 < t < 8 else 0.0, 0.0, -G), (0.3 if 6 < t < 7 else 0.0, 0.0, 0.0), t)
+            k_in += 1
+        out.append(d.tick(now)[:9].copy())
+        states.append(d.state)
+    out = np.array(out)
+    assert [s for _, s in d.transitions] == ["engaging", "running", "fading", "parking", "parked"]
+    np.testing.assert_allclose(out[-1, :3], m.park, atol=1e-9)
+    viol, _ = check_motion(build_workspace(limited), out[:, :3], out[:, 3:6], out[:, 6:9])
+    assert viol == []
+    assert np.min(out[np.array(states) == 2, 2]) < -0.02
+    assert d.cueing.failures == 0

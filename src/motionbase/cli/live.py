@@ -35,7 +35,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "'<255><255><L1:u16><L2:u16><L3:u16>' (default json)")
     p.add_argument("--params", metavar="FILE.toml",
                    help="parameter file of the machine (default: the spec's)")
-    p.add_argument("--cueing", metavar="FILE.toml", help="cueing settings (default: the classical washout's)")
+    p.add_argument("--cueing", metavar="FILE.toml",
+                   help="cueing settings, the [mpc] table too (default: the classical washout's)")
+    p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
+                   help="classical washout (default) or optimal model-predictive cueing (constant "
+                        "prediction; about 0.3 ms per tick, so --rate up to ~500)")
     p.add_argument("--rate", type=float, default=500.0, help="command rate in Hz (default 500)")
     p.add_argument("--timeout", type=float, default=0.5,
                    help="s without a valid packet before fading to level flight (default 0.5)")
@@ -126,6 +130,14 @@ def run_live(args: argparse.Namespace) -> int | None:
         raise UsageError("--control-key needs --control [HOST:]PORT")
     params = params_of(args)
     settings = load_settings(args.cueing)
+    mpc = None
+    if args.algorithm == "mpc":
+        from ..cueing.mpc import MPCError, load_mpc_settings
+
+        try:
+            mpc = load_mpc_settings(args.cueing, prediction="constant")
+        except MPCError as exc:
+            raise UsageError(str(exc)) from None
     machine = machine_for(params, args.margin)
     Formatter(machine, args.format)  # a bad template is refused before anything opens
     allow = resolve_hosts(args.allow)
@@ -155,7 +167,8 @@ def run_live(args: argparse.Namespace) -> int | None:
         if args.view:
             sinks.append(ViewSink(args.params, args.rate))
             opened.append(sinks[-1])
-        driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin)
+        driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
+                        mpc=mpc)
         spin = {} if args.spin is None else {"spin": args.spin / 1e3}
         loop = LiveLoop(driver, [source], sinks, control, args.duration, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "

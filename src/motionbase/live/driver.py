@@ -67,14 +67,16 @@ class Driver:
     """Telemetry -> cueing -> supervisor -> guard, at a fixed tick ``1/rate`` (module docstring).
 
     ``machine`` from :func:`motionbase.machines.machine_for`; ``cueing`` settings of the classical
-    washout; times in s. After :meth:`tick`, ``state``, ``command`` (the guard's buffer
+    washout (its perception thresholds for the MPC); ``mpc`` an
+    :class:`~motionbase.cueing.mpc.MPCSettings` to run the optimal cueing instead; times in s.
+    After :meth:`tick`, ``state``, ``command`` (the guard's buffer
     ``x, dx, ddx, q, dq, f``), ``inputs`` (the ``f, omega`` the cueing used, aircraft axes) and
     ``age`` (s since the last valid packet) describe the tick; ``drops`` counts dropped packets
     by reason; ``finished`` is true once a ``stop`` has parked the machine."""
 
     def __init__(self, machine: Machine, rate: float = 500.0, cueing: CueingSettings | None = None,
                  timeout: float = 0.5, park_after: float = 5.0, engage: float = 3.0, margin: float = 0.02,
-                 max_time_jump: float = 2.0, hold: bool = False) -> None:
+                 max_time_jump: float = 2.0, hold: bool = False, mpc=None) -> None:
         for name, v in (("rate", rate), ("timeout", timeout), ("park_after", park_after), ("engage", engage)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {v:g}")
@@ -85,7 +87,12 @@ class Driver:
         self.dt = 1.0 / self.rate
         self.timeout, self.park_after, self.engage_s = float(timeout), float(park_after), float(engage)
         self.max_time_jump = float(max_time_jump)
-        self.cueing = MotionCueing(machine.params, cueing)
+        if mpc is None:
+            self.cueing = MotionCueing(machine.params, cueing)
+        else:  # the optimal cueing (constant prediction: what a live simulator gives), same step()
+            from ..cueing.mpc import MPCCueing
+
+            self.cueing = MPCCueing(machine.params, mpc, dt=self.dt, cueing=cueing)
         self.guard = Guard(machine, self.dt, margin)
         n = machine.n_dof
         self._target = np.zeros(3 * n)
