@@ -56,6 +56,8 @@ TARGETS = {
     "cueing_step_us": ("cueing: streaming step(f, omega, dt) <= 20 us per call", 20.0, "max"),
     "cueing_offline_x_realtime": ("cueing: an hour of 100 Hz flight, cue + IK + limits >= 1000x real time",
                                   1000.0, "min"),
+    "mpc_step_p99_ms": ("cueing: one MPC step (default horizon, 100 Hz) p99 <= 2 ms", 2.0, "max"),
+    "mpc_hour_s": ("cueing: an hour of 100 Hz flight by the MPC offline <= 600 s", 600.0, "max"),
     "control_step_us": ("control: ctc update + ideal plant step <= 20 us", 20.0, "max"),
     "control_hydraulic_x_realtime": ("control: hydraulic closed loop (ctc + force loop) >= 20x real time",
                                      20.0, "min"),
@@ -335,12 +337,33 @@ def _section_cueing(params: Parameters, repeats: int, say, add_entry, hours: flo
     t_step, xs = _time(stream, m - 1, repeats)
     add_entry(_Entry("cueing_step", "ours", "MotionCueing.step(f, omega, dt), one call per sample", t_step))
     diff = float(np.abs(xs[1:] - res.x[1:m]).max())
+    # the optimal cueing: every step of 60 s of the same flight timed (not a mean: its p99 is the
+    # target), the hour by the MPC offline from the mean step (the loop is the same per sample)
+    from .cueing.mpc import MPCCueing
+
+    say("mpc_step")
+    mpc = MPCCueing(params, dt=0.01)
+    k = max(repeats, min(6000, n) // repeats * repeats)
+    steps = np.empty(k)
+    for i in range(k):
+        t0 = time.perf_counter()
+        mpc.step(F[i % m], W[i % m], 0.01)
+        steps[i] = time.perf_counter() - t0
+    add_entry(_Entry("mpc_step", "ours", "MPCCueing.step(f, omega, dt): plan (DAQP) + apply, per sample",
+                     steps.reshape(repeats, -1).mean(axis=1)))
     failures = []
+    if mpc.failures:
+        failures.append(f"mpc: {mpc.failures} of {k} solves failed")
     if not check.feasible.all():
         failures.append(f"cueing: {int((~check.feasible).sum())} offline poses outside the workspace")
     if not diff <= 1e-12:
         failures.append(f"cueing: the streaming and offline poses differ by {diff:.3g}")
     return {"values": {"cueing_step_us": 1e6 * float(np.median(t_step)),
+                       "mpc_step_p50_ms": 1e3 * float(np.percentile(steps, 50)),
+                       "mpc_step_p99_ms": 1e3 * float(np.percentile(steps, 99)),
+                       "mpc_step_max_ms": 1e3 * float(steps.max()),
+                       "mpc_solve_p99_ms": 1e3 * float(np.percentile(mpc.solve_times, 99)),
+                       "mpc_hour_s": 3600 * 100 * float(steps.mean()),
                        "cueing_offline_x_realtime": hours * 3600 / float(np.median(t_off)),
                        "cueing_offline_s": float(np.median(t_off))},
             "agreement": {"cueing_stream_vs_offline_max_diff": diff,
