@@ -88,17 +88,18 @@ def test_qp_solution_matches_osqp_and_satisfies_kkt(limited):
         assert np.all((lam >= -1e-9) | (np.abs(r - lo) < 1e-6))
 
 
-def test_sustained_half_g_surge_drives_pitch_to_its_limit_and_holds_it(limited):
-    """0.5 g of sustained surge would need 30 deg of tilt: more than the pose box of examples/limits.toml
-    gives (about 19 deg). The MPC pitches nose up (psi < 0, docs/model.md) to the box limit, holds it
-    while the demand lasts, never beyond it, every pose inside the workspace."""
-    params = limited
+def test_sustained_half_g_surge_drives_pitch_to_its_limit_and_holds_it():
+    """0.5 g of sustained surge would need 30 deg of tilt: more than the certified pose region of
+    examples/limits.toml with legs of 0.9-1.7 m gives (26 deg). The MPC pitches nose up (psi < 0,
+    docs/model.md) to the region's limit, holds it while the demand lasts, never beyond it, every
+    pose inside the workspace."""
+    params = dataclasses.replace(load_params(LIMITS), length_range=np.array([0.9, 1.7]))
     fl = _flight(30.0, fx=lambda t: np.where(t > 1.0, 0.5 * G, 0.0))
     res, m = mpc_cue_flight(params, fl)
     lo = m.box_lo[2]
     psi = res.x[:, 2]
     held = (res.t > 12.0) & (res.t < 30.0)
-    assert -0.5 < lo < -0.1                                  # a real pitch range, less than 30 deg
+    assert -math.asin(0.5) < lo < -0.1                       # a real pitch range, less than 30 deg
     assert psi.min() >= lo - 1e-6                            # never beyond it (DAQP primal_tol)
     assert np.all(psi[held] < lo + 0.05 * abs(lo))           # at the limit and held there
     assert check_poses(build_workspace(params), res.x).feasible.all()

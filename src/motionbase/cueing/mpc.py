@@ -64,7 +64,8 @@ import numpy as np
 
 from ..params import Parameters
 
-__all__ = ["MPCSettings", "MPCCueing", "mpc_cue_flight", "certified_box", "MPCError", "load_mpc_settings",
+__all__ = ["MPCSettings", "MPCCueing", "mpc_cue_flight", "certified_region", "PoseRegion", "MPCError",
+           "load_mpc_settings",
            "perception_model"]
 
 
@@ -161,10 +162,44 @@ def load_mpc_settings(path: str | Path | None, **override) -> MPCSettings:
     return MPCSettings(**data)
 
 
-def certified_box(params: Parameters, share: float = 0.95, n: int = 11) -> tuple[np.ndarray, np.ndarray]:
-    """A box ``[lo, hi]`` (3,) of absolute poses about neutral: each axis' excursion alone scaled by
-    ``share``, then shrunk until all ``n^3`` points of a grid over it (corners included) pass every
-    pose limit of the parameters. The convex set the QP keeps the pose in."""
+@dataclass(frozen=True)
+class PoseRegion:
+    """A convex set of poses about neutral, ``lo <= P (x - x_n) <= hi`` (rows normalised): a box
+    ``[box_lo, box_hi]`` (absolute poses) cut by the octahedron through the axis excursions scaled by
+    ``corner`` (``sum_j (x - x_n)_j / v_j <= corner`` in each octant, ``v_j`` the box's bound on that
+    side). ``corner >= 3`` leaves the box whole; ``corner = 1`` is the octahedron."""
+
+    P: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    corner: float
+
+    def contains(self, x: np.ndarray, x_n: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        r = (np.atleast_2d(x) - x_n) @ self.P.T
+        return np.all((r >= self.lo - tol) & (r <= self.hi + tol), axis=1)
+
+
+def _region(x_n: np.ndarray, lo: np.ndarray, hi: np.ndarray, corner: float) -> PoseRegion:
+    half = 0.5 * (hi - lo)
+    rows, rlo, rhi = [np.diag(1.0 / half)], [(lo - x_n) / half], [(hi - x_n) / half]
+    if corner < 3.0:
+        for signs in np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T:
+            v = np.where(signs > 0, hi - x_n, lo - x_n)
+            rows.append((1.0 / v)[None])
+            rlo.append(np.array([-1e30]))
+            rhi.append(np.array([corner]))
+    return PoseRegion(np.vstack(rows), np.concatenate(rlo), np.concatenate(rhi), lo, hi, float(corner))
+
+
+def certified_region(params: Parameters, share: float = 0.95, n: int = 13) -> PoseRegion:
+    """The largest (by volume) :class:`PoseRegion` found inside the workspace: box scales ``lam`` of
+    each axis' excursion alone (times ``share``) and octahedron cuts ``corner`` tried, each certified
+    when every point of an ``n^3`` grid of its box (faces and corners included) that lies in the
+    region passes every pose limit of the parameters. The convex set the QP keeps the pose in: the
+    box alone reaches the corners but not the axis ends, the octahedron the axis ends but not the
+    corners (the workspace of a parallel machine is rounder than a box)."""
     from ..workspace import build_workspace, check_poses, excursions
 
     model = build_workspace(params)
@@ -172,12 +207,23 @@ def certified_box(params: Parameters, share: float = 0.95, n: int = 11) -> tuple
     x0 = np.asarray(params.neutral_pose, float)
     lo0 = (np.array([exc[a]["excursion"][0] for a in ("heave", "roll", "pitch")]) - x0) * share
     hi0 = (np.array([exc[a]["excursion"][1] for a in ("heave", "roll", "pitch")]) - x0) * share
-    for lam in np.linspace(1.0, 0.05, 96):
+    u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    best, best_vol = None, -1.0
+    for lam in np.linspace(1.0, 0.3, 15):
         lo, hi = x0 + lam * lo0, x0 + lam * hi0
-        g = np.stack(np.meshgrid(*[np.linspace(lo[j], hi[j], n) for j in range(3)], indexing="ij"), -1)
-        if check_poses(model, g.reshape(-1, 3)).feasible.all():
-            return lo, hi
-    raise MPCError("no box about the neutral pose is inside the workspace")
+        pts = lo + u * (hi - lo)
+        ok = check_poses(model, pts).feasible
+        for corner in (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0):
+            reg = _region(x0, lo, hi, corner)
+            inside = reg.contains(pts, x0)
+            if ok[inside].all():
+                vol = float(np.prod(hi - lo)) * float(inside.mean())
+                if vol > best_vol:
+                    best, best_vol = reg, vol
+                break
+    if best is None:
+        raise MPCError("no convex region about the neutral pose is inside the workspace")
+    return best
 
 
 def cue_jacobians(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -319,8 +365,12 @@ class MPCCueing:
         self._L_z = PE @ Ey_z.reshape(6 * N, 6)
         self._L_xi = Wbig @ Pi_xi.reshape(6 * N, npz)
         self._L_w = PE                                      # times (y0 - Y_aircraft), stacked
-        self.box_lo, self.box_hi = certified_box(params, s.box_share)
+        self.region = certified_region(params, s.box_share)
+        self.box_lo, self.box_hi = self.region.box_lo, self.region.box_hi
         half = 0.5 * (self.box_hi - self.box_lo)
+        Preg = self.region.P
+        nP = Preg.shape[0]
+        self._nP = nP
         wx = np.tile(np.asarray(s.weight_excursion, float) / half, N)
         wv = np.tile(np.asarray(s.weight_rate, float), N)
         wu = np.tile(np.asarray(s.weight_effort, float), N)
@@ -350,23 +400,23 @@ class MPCCueing:
         self._has_force = bool(np.isfinite(self._flo) and np.isfinite(self._fhi))
         self._fmid = 0.5 * (self._fhi + self._flo) if self._has_force else 0.0
         self._fhalf = 0.5 * (self._fhi - self._flo) if self._has_force else 1.0
-        self._r_speed, self._r_force, self._r_tilt = 3 * N, 3 * N + 3 * Kc, 3 * N + 6 * Kc
+        self._r_speed, self._r_force, self._r_tilt = nP * N, nP * N + 3 * Kc, nP * N + 6 * Kc
         # the pose at the next output sample (dt) too, as a hard constraint (always feasible: the first
         # move is free and the pose is inside now): the grid points alone let a parabola that turns
         # back between them overshoot the box; a slack would need a penalty above a multiplier that
         # grows as 1/dt^2
-        self._r_next = 3 * N + 6 * Kc + 2 * N
-        S = self._r_next + 3
+        self._r_next = self._r_tilt + 2 * N
+        S = self._r_next + nP
         self.S = S
         group = np.empty(S, int)
-        group[:3 * N], group[3 * N:3 * N + 3 * Kc] = _S_BOX, _S_SPEED
-        group[3 * N + 3 * Kc:3 * N + 6 * Kc] = _S_FORCE
-        group[3 * N + 6 * Kc:self._r_next:2], group[3 * N + 6 * Kc + 1:self._r_next:2] = _S_ROLL, _S_PITCH
+        group[:self._r_speed], group[self._r_speed:self._r_force] = _S_BOX, _S_SPEED
+        group[self._r_force:self._r_tilt] = _S_FORCE
+        group[self._r_tilt:self._r_next:2], group[self._r_tilt + 1:self._r_next:2] = _S_ROLL, _S_PITCH
         group[self._r_next:] = _S_BOX
         Am = np.zeros((S, 3 * nm))
-        self._half = np.tile(half, N)
-        Am[:3 * N] = GX / self._half[:, None]
-        Am[self._r_next:] = 0.5 * self.dt**2 * T[:3] / half[:, None]
+        for k in range(N):
+            Am[nP * k:nP * (k + 1)] = Preg @ GX[3 * k:3 * k + 3]
+        Am[self._r_next:] = 0.5 * self.dt**2 * Preg @ T[:3]
         self.tilt_thr = math.radians(s.tilt_rate_deg)
         # false rotation: the platform's roll and pitch rates as the pilot gets them (rows of C_v for
         # p and q) minus the aircraft's, within the tilt-rate threshold
@@ -427,11 +477,13 @@ class MPCCueing:
         g = self._g
         g[:3 * nm] = 2.0 * (self._L_m.T @ c + self._GX.T @ (self._wx2 * cx) + self._GV.T @ (self._wv2 * cv))
         hi, lo, A = self._hi, self._lo, self._A
-        hi[:3 * N] = (np.tile(self.box_hi - self.xn, N) - cx) / self._half
-        lo[:3 * N] = (np.tile(self.box_lo - self.xn, N) - cx) / self._half
-        nxt = z0[:3] + self.dt * z0[3:]
-        hi[self._r_next:] = (self.box_hi - self.xn - nxt) / self._half[:3]
-        lo[self._r_next:] = (self.box_lo - self.xn - nxt) / self._half[:3]
+        reg = self.region
+        pc = (cx.reshape(N, 3) @ reg.P.T).reshape(-1)
+        hi[:self._r_speed] = np.tile(reg.hi, N) - pc
+        lo[:self._r_speed] = np.tile(reg.lo, N) - pc
+        nxt = reg.P @ (z0[:3] + self.dt * z0[3:])
+        hi[self._r_next:] = reg.hi - nxt
+        lo[self._r_next:] = reg.lo - nxt
         # leg speeds and forces, linearised at the current state through the machine's kernel
         _, J, f0 = self._legs(self.x, self.v, np.zeros(3))
         J, f0 = J.copy(), f0.copy()
