@@ -16,6 +16,7 @@ nav:
   - Viewer: viewer.md
   - Workspace: workspace.md
   - Motion cueing: cueing.md
+  - Optimal cueing (MPC): mpc.md
   - Run it live: live.md
   - Control: control.md
   - Identification: identification.md
