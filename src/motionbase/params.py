@@ -395,6 +395,14 @@ def _inertia_problem(inertia: np.ndarray, allow_zero: bool) -> str | None:
 def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None) -> Parameters:
     """Parameters from the nested TOML layout; missing keys keep ``base``'s values."""
     changes: dict[str, Any] = {}
+    data = dict(data)
+    machine = data.pop("machine", "rph3")
+    if machine == "stewart6":
+        raise ParameterError('machine = "stewart6": this command runs the paper\'s machine (rph3) only so '
+                             "far; the Stewart platform's kinematics and statics are in "
+                             "motionbase.machines.stewart6")
+    if machine != "rph3":
+        raise ParameterError(f"machine: unknown machine {machine!r} (known: rph3, stewart6)")
 
     def walk(node: Mapping[str, Any], prefix: str) -> None:
         for key, value in node.items():

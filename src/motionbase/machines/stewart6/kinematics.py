@@ -1,0 +1,141 @@
+"""Kinematics and massless-leg dynamics of the Stewart platform (``docs/model.md``).
+
+Pose ``x = (x, y, z, roll, pitch, yaw)`` with ``R = Rz(yaw) Rx(roll) Ry(pitch)``; leg ``i`` runs
+from the base point ``b_i`` to ``A_i = p + R Mp_i``.
+
+- **IK**: ``q_i = |A_i - b_i|``, ``u_i = (A_i - b_i) / q_i``; ``dq_i = u_i . v_Ai`` with
+  ``v_Ai = dp + omega x R Mp_i``; ``ddq_i = u_i . a_Ai + (|v_Ai|^2 - dq_i^2) / q_i`` with
+  ``a_Ai = ddp + domega x r_i + omega x (omega x r_i)`` (differentiating ``q_i^2 = |A_i - b_i|^2``
+  twice).
+- **Angular velocity** of ``Rz(c) Rx(a) Ry(b)``: ``omega = E(x) (da, db, dc)`` with columns
+  ``Rz e_x``, ``Rz Rx e_y``, ``e_z`` (:func:`omega_map`); ``domega = E ddtheta + dE dtheta``.
+- **Jacobian** ``dq = J dx``: row ``i`` is ``[u_i^T, (r_i x u_i)^T E]`` (the leg's unit wrench).
+- **FK**: Newton on ``q(x) = q*`` with ``J``, from ``x0`` (default neutral), to ``|dx| < 1e-13``.
+- **Massless legs** (a static or dynamic check): the platform's Newton-Euler equations
+  ``sum f_i u_i = m (a_G - g)``, ``sum r_i x f_i u_i = I_O domega + omega x I_O omega + m r_G x (a_P - g)``
+  about ``M`` (``I_O = R I R^T`` about ``M``), i.e. ``J^-T``-free: ``W f = w`` with ``W = [u; r x u]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .params import StewartParameters
+
+__all__ = ["rotation", "omega_map", "inverse_kinematics", "jacobian", "forward_kinematics", "FKError",
+           "leg_forces_massless"]
+
+
+class FKError(ValueError):
+    """Forward kinematics did not converge (the message says how far it got)."""
+
+
+def _rx(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _ry(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``R = Rz(yaw) Rx(roll) Ry(pitch)`` (3, 3)."""
+    return _rz(yaw) @ _rx(roll) @ _ry(pitch)
+
+
+def omega_map(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``E`` (3, 3) with ``omega = E (droll, dpitch, dyaw)`` in ``X0Y0Z0``."""
+    Rz = _rz(yaw)
+    return np.stack([Rz[:, 0], (Rz @ _rx(roll))[:, 1], np.array([0.0, 0.0, 1.0])], 1)
+
+
+def _omega_dot_map(roll, pitch, yaw, d):
+    """``dE/dt`` for Euler rates ``d`` = (droll, dpitch, dyaw)."""
+    Rz = _rz(yaw)
+    Rzx = Rz @ _rx(roll)
+    wz = np.array([0.0, 0.0, d[2]])
+    wzx = wz + d[0] * Rz[:, 0]
+    return np.stack([np.cross(wz, Rz[:, 0]), np.cross(wzx, Rzx[:, 1]), np.zeros(3)], 1)
+
+
+def _one(sp: StewartParameters, x, dx=None, ddx=None):
+    x = np.asarray(x, float)
+    R = rotation(x[3], x[4], x[5])
+    r = sp.platform_points @ R.T                       # r_i = R Mp_i (6, 3)
+    d = x[:3] + r - sp.base_points
+    q = np.linalg.norm(d, axis=1)
+    u = d / q[:, None]
+    out = {"q": q, "u": u, "r": r, "R": R}
+    if dx is not None:
+        dx = np.asarray(dx, float)
+        E = omega_map(*x[3:])
+        w = E @ dx[3:]
+        v = dx[:3] + np.cross(w, r)
+        dq = np.einsum("ij,ij->i", u, v)
+        out.update(dq=dq, omega=w, v=v)
+        if ddx is not None:
+            ddx = np.asarray(ddx, float)
+            dw = E @ ddx[3:] + _omega_dot_map(*x[3:], dx[3:]) @ dx[3:]
+            a = ddx[:3] + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+            ddq = np.einsum("ij,ij->i", u, a) + (np.einsum("ij,ij->i", v, v) - dq**2) / q
+            out.update(ddq=ddq, domega=dw)
+    return out
+
+
+def inverse_kinematics(sp: StewartParameters, x, dx=None, ddx=None) -> dict:
+    """Leg lengths ``q`` (6,), and with ``dx`` (``ddx``) their rates ``dq`` (``ddq``), for one pose
+    ``x`` (6,); also the unit leg vectors ``u`` (6, 3), ``r_i = R Mp_i`` and ``R``."""
+    return _one(sp, x, dx, ddx)
+
+
+def jacobian(sp: StewartParameters, x) -> np.ndarray:
+    """``J`` (6, 6), ``dq = J dx`` (module docstring)."""
+    k = _one(sp, x)
+    E = omega_map(*np.asarray(x, float)[3:])
+    return np.concatenate([k["u"], np.cross(k["r"], k["u"]) @ E], 1)
+
+
+def forward_kinematics(sp: StewartParameters, q, x0=None, tol: float = 1e-13,
+                       max_iter: int = 50) -> np.ndarray:
+    """The pose (6,) with leg lengths ``q`` (6,), by Newton from ``x0`` (default neutral)."""
+    q = np.asarray(q, float)
+    x = sp.neutral_pose if x0 is None else np.array(x0, float)
+    for _ in range(max_iter):
+        res = _one(sp, x)["q"] - q
+        J = jacobian(sp, x)
+        try:
+            step = np.linalg.solve(J, res)
+        except np.linalg.LinAlgError:
+            raise FKError("forward kinematics met a singular pose (the Jacobian is not invertible)") from None
+        x = x - step
+        if np.abs(step).max() < tol:
+            return x
+    raise FKError(f"forward kinematics did not converge in {max_iter} steps "
+                  f"(last step {np.abs(step).max():.3g})")
+
+
+def leg_forces_massless(sp: StewartParameters, x, dx=None, ddx=None) -> np.ndarray:
+    """Leg forces (6,) (N, + push) that move the platform along ``x, dx, ddx`` with massless legs:
+    the platform's Newton-Euler equations about ``M`` (module docstring), solved for ``f``."""
+    z = np.zeros(6)
+    dx = z if dx is None else dx
+    ddx = z if ddx is None else ddx
+    k = _one(sp, x, dx, ddx)
+    P = sp.shared
+    R, w, dw = k["R"], k["omega"], k["domega"]
+    rG = R @ P.platform_com
+    aP = np.asarray(ddx, float)[:3]
+    g = P.gravity_vector
+    aG = aP + np.cross(dw, rG) + np.cross(w, np.cross(w, rG))
+    IG = R @ P.platform_inertia @ R.T
+    force = P.platform_mass * (aG - g)
+    moment = IG @ dw + np.cross(w, IG @ w) + np.cross(rG, force)   # about M
+    W = np.concatenate([k["u"].T, np.cross(k["r"], k["u"]).T], 0)  # (6, 6): columns are unit wrenches
+    return np.linalg.solve(W, np.r_[force, moment])

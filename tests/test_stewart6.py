@@ -1,0 +1,190 @@
+"""The Stewart platform's kinematics and massless-leg dynamics against independent references:
+finite differences, a hand-computed static case, the power balance, the spec's layout."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from motionbase.cli import main
+from motionbase.machines.stewart6 import (
+    StewartParameters,
+    forward_kinematics,
+    inverse_kinematics,
+    jacobian,
+    leg_forces_massless,
+    load_stewart,
+    omega_map,
+    rotation,
+)
+from motionbase.params import ParameterError, load_params
+
+SP = StewartParameters()
+#: anisotropic inertia (the default's 800 I makes omega x I omega vanish) and an off-axis centre of mass
+SPA = StewartParameters(shared=load_params(None).replace(
+    platform_com=[0.1, 0.3, 0.4],
+    platform_inertia=[[600.0, 20.0, 0.0], [20.0, 800.0, 30.0], [0.0, 30.0, 1000.0]]))
+
+
+def _random_poses(n, seed=0):
+    rng = np.random.default_rng(seed)
+    x = SP.neutral_pose + rng.uniform(-1, 1, (n, 6)) * np.array([0.2, 0.2, 0.15, 0.3, 0.3, 0.3])
+    return x
+
+
+def _motion(t):
+    """A smooth motion in all six axes and its two derivatives (analytic)."""
+    a = np.array([0.15, 0.12, 0.1, 0.25, 0.2, 0.3])
+    w = np.array([1.1, 0.7, 1.9, 1.3, 0.9, 0.5])
+    x = SP.neutral_pose + a * np.sin(w * t)
+    return x, a * w * np.cos(w * t), -a * w * w * np.sin(w * t)
+
+
+def test_layout_and_rotation_follow_the_spec():
+    b, m = SP.base_points, SP.platform_points
+    ang_b = np.degrees(np.arctan2(b[:, 1], b[:, 0])) % 360
+    ang_p = np.degrees(np.arctan2(m[:, 1], m[:, 0])) % 360
+    np.testing.assert_allclose(ang_b, np.array([-10, 10, 110, 130, 230, 250]) % 360, atol=1e-12)
+    np.testing.assert_allclose(ang_p, np.array([-45, 45, 75, 165, 195, 285]) % 360, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(b, axis=1), 1.2)
+    np.testing.assert_allclose(np.linalg.norm(m, axis=1), 0.8)
+    # R = Rz(yaw) Rx(roll) Ry(pitch): at yaw 0 the paper's Rx(phi) Ry(psi); a small yaw turns x towards y
+    r, p = 0.3, -0.2
+    Rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    Ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    np.testing.assert_allclose(rotation(r, p, 0.0), Rx @ Ry, atol=1e-15)
+    assert rotation(0, 0, 0.1)[1, 0] > 0
+
+
+def test_neutral_leg_length_by_hand():
+    """Leg 1 at neutral: from r_b(cos -10, sin -10, 0) to (0, 0, 1.25) + r_p(cos -45, sin -45, 0)."""
+    b = 1.2 * np.array([math.cos(math.radians(-10)), math.sin(math.radians(-10)), 0.0])
+    c = math.radians(-45)
+    a = np.array([0.0, 0.0, 1.25]) + 0.8 * np.array([math.cos(c), math.sin(c), 0.0])
+    q = inverse_kinematics(SP, SP.neutral_pose)["q"]
+    assert q[0] == pytest.approx(float(np.linalg.norm(a - b)), rel=1e-15)
+    np.testing.assert_allclose(q, q[0], rtol=1e-14)   # the layout's symmetry: six equal legs
+
+
+def test_ik_fk_round_trip_to_1e12():
+    for x in _random_poses(200):
+        q = inverse_kinematics(SP, x)["q"]
+        back = forward_kinematics(SP, q)
+        assert np.abs(back - x).max() <= 1e-12
+        assert np.abs(inverse_kinematics(SP, back)["q"] - q).max() <= 1e-12
+
+
+def test_rates_accelerations_and_jacobian_by_finite_differences():
+    h = 1e-5
+    for t in np.linspace(0.0, 6.0, 13):
+        x, dx, ddx = _motion(t)
+        k = inverse_kinematics(SP, x, dx, ddx)
+        qp = inverse_kinematics(SP, _motion(t + h)[0])["q"]
+        qm = inverse_kinematics(SP, _motion(t - h)[0])["q"]
+        np.testing.assert_allclose(k["dq"], (qp - qm) / (2 * h), atol=1e-8)
+        np.testing.assert_allclose(k["ddq"], (qp - 2 * k["q"] + qm) / h**2, atol=2e-4)
+        dqp = inverse_kinematics(SP, *_motion(t + h)[:2])["dq"]
+        dqm = inverse_kinematics(SP, *_motion(t - h)[:2])["dq"]
+        np.testing.assert_allclose(k["ddq"], (dqp - dqm) / (2 * h), atol=1e-7)
+        J = jacobian(SP, x)
+        fd = np.empty((6, 6))
+        for j in range(6):
+            e = np.zeros(6)
+            e[j] = h
+            fd[:, j] = (inverse_kinematics(SP, x + e)["q"] - inverse_kinematics(SP, x - e)["q"]) / (2 * h)
+        np.testing.assert_allclose(J, fd, atol=1e-8)
+
+
+def test_angular_velocity_map_by_finite_differences_of_R():
+    h = 1e-6
+    for t in (0.3, 1.7, 4.1):
+        x, dx, _ = _motion(t)
+        dR = (rotation(*_motion(t + h)[0][3:]) - rotation(*_motion(t - h)[0][3:])) / (2 * h)
+        W = dR @ rotation(*x[3:]).T                          # skew(omega)
+        w = np.array([W[2, 1], W[0, 2], W[1, 0]])
+        np.testing.assert_allclose(omega_map(*x[3:]) @ dx[3:], w, atol=1e-8)
+
+
+def test_static_hand_case_six_equal_forces_carry_the_weight():
+    """Level at neutral, at rest, centre of mass on the axis, massless legs: by the layout's symmetry
+    the six forces are equal and their vertical parts carry the weight, f = m g q / (6 z)."""
+    sp = StewartParameters(shared=load_params(None).replace(platform_com=[0.0, 0.0, 0.4]))
+    f = leg_forces_massless(sp, sp.neutral_pose)
+    q = inverse_kinematics(sp, sp.neutral_pose)["q"][0]
+    hand = 500.0 * 9.81 * q / (6 * 1.25)
+    np.testing.assert_allclose(f, hand, rtol=1e-12)
+
+
+def test_massless_leg_forces_meet_the_power_balance():
+    """Along a motion, sum f_i dq_i = d/dt (kinetic + potential energy of the platform), the energy
+    computed here from the body's own velocity, not from the code under test."""
+    P = SPA.shared
+    h = 1e-5
+
+    def energy(t):
+        x, dx, _ = _motion(t)
+        R = rotation(*x[3:])
+        w = omega_map(*x[3:]) @ dx[3:]
+        rG = R @ P.platform_com
+        vG = dx[:3] + np.cross(w, rG)
+        IG = R @ P.platform_inertia @ R.T
+        kinetic = 0.5 * P.platform_mass * vG @ vG + 0.5 * w @ IG @ w
+        return kinetic + P.platform_mass * P.gravity * (x[2] + rG[2])
+
+    for t in np.linspace(0.2, 5.0, 9):
+        x, dx, ddx = _motion(t)
+        f = leg_forces_massless(SPA, x, dx, ddx)
+        power = f @ inverse_kinematics(SPA, x, dx)["dq"]
+        dE = (energy(t + h) - energy(t - h)) / (2 * h)
+        assert power == pytest.approx(dE, rel=1e-6, abs=1e-3)
+
+
+def test_stewart_files_load_and_the_rph3_commands_refuse_them_in_one_line(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text('machine = "stewart6"\n[geometry]\nbase_radius = 1.3\nheave_range = [1.0, 1.6]\n'
+                 '[platform]\nmass = 600.0\n[legs]\nspeed_max = 0.7\n')
+    sp = load_stewart(p)
+    assert sp.base_radius == 1.3 and sp.shared.platform_mass == 600.0 and sp.shared.speed_max == 0.7
+    np.testing.assert_allclose(sp.neutral_pose, [0, 0, 1.3, 0, 0, 0])
+    bad = tmp_path / "b.toml"
+    bad.write_text('machine = "stewart6"\n[geometry]\nbase_side = 2.0\n')
+    with pytest.raises(ParameterError, match="geometry.base_side: unknown key for a stewart6"):
+        load_stewart(bad)
+    with pytest.raises(ParameterError, match='machine = "stewart6"'):
+        load_params(p)
+    assert main(["forces", "--params", str(p), "--manoeuvre", "rph"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "stewart6" in err[0]
+    other = tmp_path / "o.toml"
+    other.write_text('machine = "hexapod9"\n')
+    with pytest.raises(ParameterError, match="unknown machine 'hexapod9'"):
+        load_params(other)
+
+
+def test_massless_leg_forces_meet_the_momentum_balance():
+    """The legs' resultant equals d/dt of the linear momentum plus the weight, and their moment about
+    the centre of mass equals d/dt of the angular momentum ``R I R^T omega`` (finite differences of
+    momenta computed here): catches what the power balance cannot (gyroscopic terms do no work)."""
+    P = SPA.shared
+    m = P.platform_mass
+    h = 1e-5
+
+    def momenta(t):
+        x, dx, _ = _motion(t)
+        R = rotation(*x[3:])
+        w = omega_map(*x[3:]) @ dx[3:]
+        rG = R @ P.platform_com
+        return m * (dx[:3] + np.cross(w, rG)), R @ P.platform_inertia @ R.T @ w
+
+    for t in np.linspace(0.2, 5.0, 9):
+        x, dx, ddx = _motion(t)
+        k = inverse_kinematics(SPA, x, dx)
+        f = leg_forces_massless(SPA, x, dx, ddx)
+        rG = k["R"] @ P.platform_com
+        resultant = (f[:, None] * k["u"]).sum(0)
+        moment_G = (np.cross(k["r"] - rG, k["u"]) * f[:, None]).sum(0)
+        (Lp, Hp), (Lm, Hm) = momenta(t + h), momenta(t - h)
+        np.testing.assert_allclose(resultant, (Lp - Lm) / (2 * h) - m * P.gravity_vector, atol=1e-4)
+        np.testing.assert_allclose(moment_G, (Hp - Hm) / (2 * h), atol=1e-4)
