@@ -183,3 +183,20 @@ def test_tutorial_notebook_runs_from_a_clean_kernel(tmp_path):
     assert "image/png" in kinds and "text/html" in kinds  # the figure and the viewer
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
     assert "NOC - Pinocchio" in text
+
+
+def test_model_page_carries_the_spec_stewart_section_and_its_defaults():
+    from motionbase.machines.stewart6 import StewartParameters
+
+    spec = (ROOT.parent / "shared" / "spec" / "model.md")
+    section = MODEL[MODEL.index("## The Stewart platform"):MODEL.index("What exists for it so far")].strip()
+    if spec.exists():  # the project's copy is the spec's section, word for word
+        text = spec.read_text()
+        assert section in text
+    sp = StewartParameters()
+    for key, value in (("base_radius", sp.base_radius), ("platform_radius", sp.platform_radius),
+                       ("base_half_angle_deg", sp.base_half_angle_deg),
+                       ("platform_half_angle_deg", sp.platform_half_angle_deg)):
+        assert float(re.search(rf"{key} = ([\d.]+)", section).group(1)) == value
+    assert _numbers(re.search(r"heave_range = \[([^\]]+)\]", section).group(1)) == list(sp.heave_range)
+    assert "R = Rz(yaw) @ Rx(roll) @ Ry(pitch)" in section
