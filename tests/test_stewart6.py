@@ -22,10 +22,13 @@ from motionbase.machines.stewart6 import (
 from motionbase.params import ParameterError, load_params
 
 SP = StewartParameters()
-#: anisotropic inertia (the default's 800 I makes omega x I omega vanish) and an off-axis centre of mass
+#: anisotropic inertias (the default's 800 I makes omega x I omega vanish, its links are nearly
+#: isotropic too), heavier links and an off-axis centre of mass: every term of the dynamics shows
+_LINK = [[10.0, 0.5, 0.0], [0.5, 12.0, 0.0], [0.0, 0.0, 4.0]]
 SPA = StewartParameters(shared=load_params(None).replace(
     platform_com=[0.1, 0.3, 0.4],
-    platform_inertia=[[600.0, 20.0, 0.0], [20.0, 800.0, 30.0], [0.0, 30.0, 1000.0]]))
+    platform_inertia=[[600.0, 20.0, 0.0], [20.0, 800.0, 30.0], [0.0, 30.0, 1000.0]],
+    lower_mass=20.0, upper_mass=15.0, lower_inertia=_LINK, upper_inertia=_LINK, upper_com=0.3))
 
 
 def _random_poses(n, seed=0):
@@ -188,3 +191,78 @@ def test_massless_leg_forces_meet_the_momentum_balance():
         (Lp, Hp), (Lm, Hm) = momenta(t + h), momenta(t - h)
         np.testing.assert_allclose(resultant, (Lp - Lm) / (2 * h) - m * P.gravity_vector, atol=1e-4)
         np.testing.assert_allclose(moment_G, (Hp - Hm) / (2 * h), atol=1e-4)
+
+
+def _bodies_by_position(sp, x):
+    """Masses, centres, rotations and inertias of the 13 bodies from the pose alone (no rates):
+    the reference for the energy route."""
+    from motionbase.machines.stewart6.kinematics import _ry, _rz
+
+    P = sp.shared
+    R = rotation(*x[3:])
+    A = x[:3] + sp.platform_points @ R.T
+    d = A - sp.base_points
+    u = d / np.linalg.norm(d, axis=1)[:, None]
+    out = [(P.platform_mass, x[:3] + R @ P.platform_com, R, P.platform_inertia)]
+    for i in range(6):
+        RL = _rz(math.atan2(u[i, 1], u[i, 0])) @ _ry(math.acos(u[i, 2]))
+        out.append((P.lower_mass, sp.base_points[i] + P.lower_com * u[i], RL, P.lower_inertia))
+        out.append((P.upper_mass, A[i] - P.upper_com * u[i], RL, P.upper_inertia))
+    return out
+
+
+def test_leg_forces_with_leg_masses_meet_the_power_balance():
+    """sum f_i dq_i = d/dt of the kinetic and potential energy of all 13 bodies, their velocities
+    taken by finite differences of their positions and rotations (nothing of the code's rates)."""
+    from motionbase.machines.stewart6 import leg_forces
+
+    h = 1e-5
+
+    def energy(t):
+        now = _bodies_by_position(SPA, _motion(t)[0])
+        ahead = _bodies_by_position(SPA, _motion(t + h)[0])
+        back = _bodies_by_position(SPA, _motion(t - h)[0])
+        e = 0.0
+        for (m, c, R, I), (_, cp, Rp, _), (_, cm, Rm, _) in zip(now, ahead, back, strict=True):
+            v = (cp - cm) / (2 * h)
+            W = (Rp - Rm) / (2 * h) @ R.T
+            w = np.array([W[2, 1], W[0, 2], W[1, 0]])
+            e += 0.5 * m * v @ v + 0.5 * w @ (R @ I @ R.T) @ w + m * 9.81 * c[2]
+        return e
+
+    H = 1e-3
+    for t in np.linspace(0.3, 5.0, 7):
+        x, dx, ddx = _motion(t)
+        power = leg_forces(SPA, x, dx, ddx) @ inverse_kinematics(SPA, x, dx)["dq"]
+        dE = (energy(t + H) - energy(t - H)) / (2 * H)
+        assert power == pytest.approx(dE, rel=2e-5, abs=0.05)
+
+
+def test_leg_forces_reduce_to_the_massless_newton_euler_route():
+    """With massless legs the virtual-power route equals the platform's Newton-Euler equations (two
+    formulations), along a motion in all six axes."""
+    from motionbase.machines.stewart6 import leg_forces
+
+    sm = StewartParameters(shared=SPA.shared.with_massless_legs())
+    for t in np.linspace(0.0, 6.0, 7):
+        x, dx, ddx = _motion(t)
+        np.testing.assert_allclose(leg_forces(sm, x, dx, ddx), leg_forces_massless(sm, x, dx, ddx),
+                                   rtol=1e-10, atol=1e-8)
+
+
+def test_static_hand_case_with_leg_masses_by_virtual_work():
+    """Level, at rest, centre of mass on the axis: six equal forces f with, for a virtual heave dz
+    (dq = u_z dz, du_z = (1 - u_z^2)/q dz), 6 f u_z = m_p g + 6 g (m_1 l_1 + m_2 (q / (1 - u_z^2) - l_2))
+    (1 - u_z^2)/q."""
+    from motionbase.machines.stewart6 import leg_forces
+
+    P = load_params(None).replace(platform_com=[0.0, 0.0, 0.4])
+    sp = StewartParameters(shared=P)
+    f = leg_forces(sp, sp.neutral_pose)
+    q = inverse_kinematics(sp, sp.neutral_pose)["q"][0]
+    uz = 1.25 / q
+    k = (1 - uz**2) / q
+    g = 9.81
+    hand = (P.platform_mass * g + 6 * g * (P.lower_mass * P.lower_com * k
+                                             + P.upper_mass * (1 - P.upper_com * k))) / (6 * uz)
+    np.testing.assert_allclose(f, hand, rtol=1e-12)

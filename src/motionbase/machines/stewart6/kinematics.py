@@ -23,7 +23,7 @@ import numpy as np
 from .params import StewartParameters
 
 __all__ = ["rotation", "omega_map", "inverse_kinematics", "jacobian", "forward_kinematics", "FKError",
-           "leg_forces_massless"]
+           "leg_forces_massless", "leg_forces", "body_motion"]
 
 
 class FKError(ValueError):
@@ -139,3 +139,96 @@ def leg_forces_massless(sp: StewartParameters, x, dx=None, ddx=None) -> np.ndarr
     moment = IG @ dw + np.cross(w, IG @ w) + np.cross(rG, force)   # about M
     W = np.concatenate([k["u"].T, np.cross(k["r"], k["u"]).T], 0)  # (6, 6): columns are unit wrenches
     return np.linalg.solve(W, np.r_[force, moment])
+
+
+# ---------------------------------------------------------------------------
+# legs with mass: every body's twist, and the virtual-power (NOC) route to the leg forces
+# ---------------------------------------------------------------------------
+def _leg_angles(u, du, ddu):
+    """``alpha, beta`` of ``u = Rz(alpha) Ry(beta) e_z = [s_b c_a, s_b s_a, c_b]`` and their first
+    and second rates from those of ``u`` (6,) each."""
+    ux, uy, uz = u.T
+    alpha, beta = np.arctan2(uy, ux), np.arccos(np.clip(uz, -1.0, 1.0))
+    sb, cb = np.sin(beta), np.cos(beta)
+    rho = ux**2 + uy**2
+    num = ux * du[:, 1] - uy * du[:, 0]
+    dalpha = num / rho
+    dbeta = -du[:, 2] / sb
+    dnum = ux * ddu[:, 1] - uy * ddu[:, 0]
+    drho = 2 * (ux * du[:, 0] + uy * du[:, 1])
+    ddalpha = (dnum * rho - num * drho) / rho**2
+    ddbeta = -ddu[:, 2] / sb + du[:, 2] * cb * dbeta / sb**2
+    return alpha, beta, dalpha, dbeta, ddalpha, ddbeta
+
+
+def body_motion(sp: StewartParameters, x, dx, ddx) -> dict:
+    """Centre-of-mass velocity and acceleration, angular velocity and acceleration, rotation (world)
+    of the platform and of each leg's lower and upper link (13 bodies: platform, then lower 1..6,
+    then upper 1..6). Each leg's links turn with its universal joint ``Rz(alpha) Ry(beta)``:
+    ``omega_L = dalpha e_z + dbeta Rz(alpha) e_y``; the lower link's centre is ``l_1`` from ``b_i``,
+    the upper link's ``l_2`` back from ``A_i`` (``docs/model.md``)."""
+    P = sp.shared
+    k = _one(sp, x, dx, ddx)
+    q, u, dq, ddq = k["q"], k["u"], k["dq"], k["ddq"]
+    R, w, dw, r = k["R"], k["omega"], k["domega"], k["r"]
+    ddx = np.asarray(ddx, float)
+    vA = k["v"]
+    aA = ddx[:3] + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+    du = (vA - dq[:, None] * u) / q[:, None]
+    ddu = (aA - ddq[:, None] * u - 2 * dq[:, None] * du) / q[:, None]
+    al, be, dal, dbe, ddal, ddbe = _leg_angles(u, du, ddu)
+    ez = np.array([0.0, 0.0, 1.0])
+    ey_a = np.stack([-np.sin(al), np.cos(al), np.zeros(6)], 1)      # Rz(alpha) e_y
+    ex_a = np.stack([np.cos(al), np.sin(al), np.zeros(6)], 1)
+    wL = dal[:, None] * ez + dbe[:, None] * ey_a
+    dwL = ddal[:, None] * ez + ddbe[:, None] * ey_a - (dbe * dal)[:, None] * ex_a
+    RL = np.stack([_rz(a) @ _ry(b) for a, b in zip(al, be, strict=True)])
+    rG = R @ P.platform_com
+    out = {
+        "v": [np.asarray(dx, float)[:3] + np.cross(w, rG)],
+        "a": [ddx[:3] + np.cross(dw, rG) + np.cross(w, np.cross(w, rG))],
+        "w": [w], "dw": [dw], "R": [R], "c": [np.asarray(x, float)[:3] + rG],
+        "m": [P.platform_mass], "I": [P.platform_inertia],
+    }
+    l1, l2 = P.lower_com, P.upper_com
+    b, A = sp.base_points, np.asarray(x, float)[:3] + r
+    for i in range(6):
+        out["v"].append(l1 * du[i])
+        out["a"].append(l1 * ddu[i])
+        out["c"].append(b[i] + l1 * u[i])
+        out["w"].append(wL[i])
+        out["dw"].append(dwL[i])
+        out["R"].append(RL[i])
+        out["m"].append(P.lower_mass)
+        out["I"].append(P.lower_inertia)
+    for i in range(6):
+        out["v"].append(vA[i] - l2 * du[i])
+        out["a"].append(aA[i] - l2 * ddu[i])
+        out["c"].append(A[i] - l2 * u[i])
+        out["w"].append(wL[i])
+        out["dw"].append(dwL[i])
+        out["R"].append(RL[i])
+        out["m"].append(P.upper_mass)
+        out["I"].append(P.upper_inertia)
+    return out
+
+
+def leg_forces(sp: StewartParameters, x, dx=None, ddx=None) -> np.ndarray:
+    """Leg forces (6,) (N, + push) along ``x, dx, ddx`` with the legs' links' masses and inertias:
+    by virtual power (the natural orthogonal complement), ``J^T f = sum_b N_b^T w_b`` with each body's
+    inertial-and-gravity wrench ``w_b = (m_b (a_b - g), I_b domega_b + omega_b x I_b omega_b)`` and its
+    twist map ``N_b = d(v_b, omega_b)/d(dx)`` (exact: the twists are linear in ``dx``)."""
+    z = np.zeros(6)
+    dx = z if dx is None else np.asarray(dx, float)
+    ddx = z if ddx is None else np.asarray(ddx, float)
+    bm = body_motion(sp, x, dx, ddx)
+    g = sp.shared.gravity_vector
+    tau = np.zeros(6)
+    cols = [body_motion(sp, x, e, z) for e in np.eye(6)]   # twists for unit rates (no acceleration)
+    for j in range(len(bm["m"])):
+        Iw = bm["R"][j] @ bm["I"][j] @ bm["R"][j].T
+        F = bm["m"][j] * (bm["a"][j] - g)
+        M = Iw @ bm["dw"][j] + np.cross(bm["w"][j], Iw @ bm["w"][j])
+        for c in range(6):
+            tau[c] += F @ cols[c]["v"][j] + M @ cols[c]["w"][j]
+    return np.linalg.solve(jacobian(sp, x).T, tau)
