@@ -266,3 +266,68 @@ def test_static_hand_case_with_leg_masses_by_virtual_work():
     hand = (P.platform_mass * g + 6 * g * (P.lower_mass * P.lower_com * k
                                              + P.upper_mass * (1 - P.upper_com * k))) / (6 * uz)
     np.testing.assert_allclose(f, hand, rtol=1e-12)
+
+
+# ---------------------------------------------------------------------------- workspace
+def _shipped():
+    return load_stewart("examples/stewart.toml")
+
+
+def test_heave_and_yaw_excursions_equal_their_closed_forms():
+    """Level, at neutral x = y = 0: every leg has the horizontal reach rho_i(yaw)^2 = r_p^2 + r_b^2 -
+    2 r_p r_b cos(pi_i + yaw - beta_i), and its length is sqrt(z^2 + rho_i^2); the heave ends are where
+    the stroke's ends meet sqrt(q^2 - rho^2), the yaw ends where some leg first meets a stroke end."""
+    from motionbase.machines.stewart6.workspace import excursions
+
+    sp = _shipped()
+    lo_q, hi_q = sp.shared.length_range
+    exc = excursions(sp)
+    rho = np.linalg.norm((sp.platform_points - sp.base_points)[0, :2])
+    assert exc["heave"]["excursion"][1] == pytest.approx(math.sqrt(hi_q**2 - rho**2), abs=1e-9)
+    assert exc["heave"]["excursion"][0] == pytest.approx(math.sqrt(lo_q**2 - rho**2), abs=1e-9)
+    z = sp.neutral_pose[2]
+    g_b, g_p = sp.base_half_angle_deg, sp.platform_half_angle_deg
+    beta = np.radians([-g_b, g_b, 120 - g_b, 120 + g_b, 240 - g_b, 240 + g_b])
+    pi_ = np.radians([-60 + g_p, 60 - g_p, 60 + g_p, 180 - g_p, 180 + g_p, 300 - g_p])
+    rb, rp = sp.base_radius, sp.platform_radius
+    ends = []
+    for sign in (1.0, -1.0):
+        best = math.inf
+        for i in range(6):
+            for q in (lo_q, hi_q):
+                c = (rp**2 + rb**2 + z**2 - q**2) / (2 * rp * rb)
+                if abs(c) <= 1:
+                    for root in (math.acos(c), -math.acos(c)):
+                        y = (root - (pi_[i] - beta[i])) % (2 * math.pi)   # the first yaw > 0 ...
+                        y = y if sign > 0 else 2 * math.pi - y            # ... or < 0 (as a size)
+                        best = min(best, y)
+        ends.append(sign * best)
+    assert exc["yaw"]["excursion"][1] == pytest.approx(ends[0], abs=1e-9)
+    assert exc["yaw"]["excursion"][0] == pytest.approx(ends[1], abs=1e-9)
+    assert all("length_range" in w for w in exc["yaw"]["limited_by"] + exc["heave"]["limited_by"])
+
+
+def test_the_shipped_stewart_machine_reaches_roughly_the_datasheet():
+    """examples/stewart.toml against the Moog 6DOF2000E excursions it was sized to: every end within
+    -10 % / +25 % of the datasheet's."""
+    from motionbase.machines.stewart6.workspace import excursions
+
+    sp = _shipped()
+    exc = excursions(sp)
+    target = {"surge": 0.259, "sway": 0.249, "heave": 0.178, "roll": math.radians(21),
+              "pitch": math.radians(22), "yaw": math.radians(22)}
+    for j, (name, t) in enumerate(target.items()):
+        lo, hi = (v - sp.neutral_pose[j] for v in exc[name]["excursion"])
+        assert 0.9 * t <= -lo <= 1.25 * t and 0.9 * t <= hi <= 1.25 * t, (name, lo, hi)
+
+
+def test_workspace_command_names_the_axes_by_the_dof_names(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "w.json"
+    assert main(["workspace", "--params", "examples/stewart.toml", "--output", str(out)]) in (0, None)
+    data = json.loads(out.read_text())
+    assert list(data["axes"]) == ["surge", "sway", "heave", "roll", "pitch", "yaw"]
+    assert "yaw" in capsys.readouterr().out
+    assert main(["workspace", "--params", "examples/stewart.toml", "--plots", str(tmp_path / "p")]) == 2
+    assert "not for the Stewart platform yet" in capsys.readouterr().err

@@ -81,6 +81,20 @@ def params_of(args: argparse.Namespace) -> Parameters:
     return load_params(args.params)
 
 
+def machine_of(path: str | None) -> str:
+    """The ``machine`` a parameter file names (``rph3`` when none, or when the file cannot be read:
+    the loader then says why in the user's terms)."""
+    if not path:
+        return "rph3"
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            return str(tomllib.load(fh).get("machine", "rph3"))
+    except (OSError, tomllib.TOMLDecodeError):
+        return "rph3"
+
+
 def positive(args: argparse.Namespace, **names: float) -> None:
     """Refuse options that must be > 0 (given as ``option=value``), naming the option."""
     for name, value in names.items():

@@ -12,6 +12,7 @@ from ._common import (
     UsageError,
     check_folder,
     json_output,
+    machine_of,
     motion_args,
     motion_name,
     params_of,
@@ -31,10 +32,43 @@ def workspace_params(args: argparse.Namespace):
     return params
 
 
+def _stewart_workspace(args: argparse.Namespace, output) -> None:
+    from ..machines.stewart6 import DOF_NAMES, load_stewart
+    from ..machines.stewart6.params import DOF_UNITS
+    from ..machines.stewart6.workspace import excursions
+    from ..params import ParameterError
+
+    for option, given in (("--plots", args.plots), ("--neutral", args.neutral)):
+        if given:
+            raise UsageError(f"{option}: not for the Stewart platform yet (machine = \"stewart6\")")
+    try:
+        sp = load_stewart(args.params)
+        exc = excursions(sp)
+    except (ParameterError, ValueError) as exc_:
+        raise UsageError(str(exc_)) from None
+    x0 = sp.neutral_pose
+    axes = {}
+    for j, name in enumerate(DOF_NAMES):
+        lo, hi = exc[name]["excursion"]
+        axes[name] = {"neutral": float(x0[j]), "excursion": [lo, hi], "unit": DOF_UNITS[j],
+                      "excursion_limited_by": exc[name]["limited_by"]}
+    print(f"stewart6 workspace of {args.params}: each axis alone from neutral (the other five held)")
+    for j, name in enumerate(DOF_NAMES):
+        s = 180.0 / math.pi if DOF_UNITS[j] == "rad" else 1.0
+        unit = "deg" if DOF_UNITS[j] == "rad" else "m"
+        lo, hi = ((v - x0[j]) * s for v in axes[name]["excursion"])
+        why = axes[name]["excursion_limited_by"]
+        print(f"  {name:>5}  {lo:+8.4g} .. {hi:+8.4g} {unit:<3}  (limited by {why[0]} / {why[1]})")
+    if output:
+        write_json(output, {"machine": "stewart6", "neutral": x0.tolist(), "axes": axes})
+
+
 def cmd_workspace(args: argparse.Namespace) -> None:
     from .. import workspace as ws
 
     output = json_output(args)
+    if machine_of(args.params) == "stewart6":
+        return _stewart_workspace(args, output)
     plots = check_folder(args.plots, "--plots") if args.plots else None
     if not 4 <= args.grid <= 201:
         raise UsageError(f"--grid must be between 4 and 201 points per axis, got {args.grid}")
