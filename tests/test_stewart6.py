@@ -331,3 +331,25 @@ def test_workspace_command_names_the_axes_by_the_dof_names(tmp_path, capsys):
     assert "yaw" in capsys.readouterr().out
     assert main(["workspace", "--params", "examples/stewart.toml", "--plots", str(tmp_path / "p")]) == 2
     assert "not for the Stewart platform yet" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- Pinocchio
+def test_pinocchio_closed_chain_agrees_with_the_virtual_power_route_to_1e6_newton(tmp_path):
+    """The URDF of the opened tree + six point closures through the generic constrained inverse
+    dynamics (tree RNEA, S^T f + J^T lambda) against leg_forces, along motions in all six axes, with
+    the anisotropic test inertias and heavy links; the joint values given to Pinocchio close its loops
+    (position, velocity and acceleration residuals from Pinocchio's own frames)."""
+    from motionbase.machines.stewart6 import leg_forces
+    from motionbase.machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
+
+    for sp in (SPA, _shipped()):
+        chain = closed_chain(sp)
+        for t in np.linspace(0.0, 6.0, 9):
+            x, dx, ddx = _motion(t)
+            f_pin, check = pinocchio_leg_forces(sp, x, dx, ddx, chain)
+            assert check["position"] < 1e-12 and check["velocity"] < 1e-12 and check["acceleration"] < 1e-11
+            assert check["relative_residual"] < 1e-12
+            np.testing.assert_allclose(f_pin, leg_forces(sp, x, dx, ddx), rtol=0, atol=1e-6)
+    assert main(["urdf", "--params", "examples/stewart.toml", "--out", str(tmp_path)]) in (0, None)
+    # joints: the virtual chain, the platform points, each leg's alpha, beta, actuator and tip
+    assert (tmp_path / "stewart6.urdf").read_text().count("<joint ") == 6 + 6 + 6 * 4

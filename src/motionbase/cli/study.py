@@ -7,7 +7,16 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import PARAMS_HELP, UsageError, check_folder, json_output, params_of, positive, write_json
+from ._common import (
+    PARAMS_HELP,
+    UsageError,
+    check_folder,
+    json_output,
+    machine_of,
+    params_of,
+    positive,
+    write_json,
+)
 
 
 def cmd_paper(args: argparse.Namespace) -> None:
@@ -64,6 +73,18 @@ def cmd_urdf(args: argparse.Namespace) -> None:
     from ..urdf import write_model_files
 
     out = check_folder(args.out)
+    if machine_of(args.params) == "stewart6":
+        from ..machines.stewart6 import load_stewart
+        from ..machines.stewart6.urdf import write_model_files as write_stewart
+        from ..params import ParameterError
+
+        try:
+            sp = load_stewart(args.params)
+        except ParameterError as exc:
+            raise UsageError(str(exc)) from None
+        urdf, closures = write_stewart(sp, out)
+        print(f"wrote {urdf} and {closures}")
+        return
     urdf, closures = write_model_files(params_of(args), out)
     print(f"wrote {urdf} and {closures}")
 
