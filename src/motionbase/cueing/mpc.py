@@ -59,6 +59,7 @@ import math
 import time
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -182,10 +183,11 @@ class PoseRegion:
 
 
 def _region(x_n: np.ndarray, lo: np.ndarray, hi: np.ndarray, corner: float) -> PoseRegion:
+    n = x_n.size
     half = 0.5 * (hi - lo)
     rows, rlo, rhi = [np.diag(1.0 / half)], [(lo - x_n) / half], [(hi - x_n) / half]
-    if corner < 3.0:
-        for signs in np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T:
+    if corner < n:
+        for signs in np.array(np.meshgrid(*[[-1.0, 1.0]] * n, indexing="ij")).reshape(n, -1).T:
             v = np.where(signs > 0, hi - x_n, lo - x_n)
             rows.append((1.0 / v)[None])
             rlo.append(np.array([-1e30]))
@@ -226,24 +228,24 @@ def certified_region(params: Parameters, share: float = 0.95, n: int = 13) -> Po
     return best
 
 
-def cue_jacobians(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``y_0`` (6,) and ``C_x, C_v, C_a`` (6, 3) of the head's specific force and body rates (aircraft
-    axes) about neutral and rest: central differences of :func:`~motionbase.cueing.cockpit.simulated_cues`."""
-    from .cockpit import simulated_cues
-
-    x0 = np.asarray(params.neutral_pose, float)
-    z = np.zeros(3)
+def cue_jacobians(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``y_0`` (6,) and ``C_x, C_v, C_a`` (6, n) of the head's specific force and body rates (aircraft
+    axes) about neutral and rest: central differences of the plant's cues (for the paper's machine
+    :func:`~motionbase.cueing.cockpit.simulated_cues`)."""
+    n = plant.n
+    x0 = np.asarray(plant.neutral, float)
+    z = np.zeros(n)
 
     def y(x, v, a):
-        f, w = simulated_cues(params, x[None], v[None], a[None])
-        return np.r_[f[0], w[0]]
+        f, w = plant.cues(x, v, a)
+        return np.r_[f, w]
 
     h = 1e-6
     C = []
     for which in range(3):
-        M = np.empty((6, 3))
-        for j in range(3):
-            d = np.zeros(3)
+        M = np.empty((6, n))
+        for j in range(n):
+            d = np.zeros(n)
             d[j] = h
             plus = [x0 + d * (which == 0), z + d * (which == 1), z + d * (which == 2)]
             minus = [x0 - d * (which == 0), z - d * (which == 1), z - d * (which == 2)]
@@ -275,6 +277,137 @@ def _c2d(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarra
     return E[:n, :n], E[:n, n:]
 
 
+@dataclass
+class Plant:
+    """What the MPC needs of a machine: ``n`` pose coordinates about ``neutral``; ``cues(x, v, a)`` the
+    specific force and body rates it gives the pilot (aircraft axes, (3,) each); the certified pose
+    ``region``; ``legs`` actuators with ``speed_jacobian(x)`` (legs, n) and their speed limit ``vmax``
+    (``inf``: none); ``force_map(x, v)`` the affine leg forces ``(f0, A_f)`` with ``f = f0 + A_f ddx``
+    and ``force_range`` (``None``: no force rows); ``guard`` the :class:`~motionbase.machines.Machine`
+    whose guard stands after the cueing offline (``None``: none)."""
+
+    n: int
+    neutral: np.ndarray
+    cues: Any
+    region: PoseRegion
+    legs: int
+    speed_jacobian: Any
+    vmax: float
+    force_map: Any = None
+    force_range: tuple[float, float] | None = None
+    guard: Any = None
+    weights_of: Any = None
+    lengths: Any = None
+    stroke: tuple[float, float] | None = None
+
+
+def _rph3_plant(params: Parameters, share: float) -> Plant:
+    from ..machines import machine_for
+    from ..workspace.limits import _FHI, _FLO, _VMAX
+    from .cockpit import simulated_cues
+
+    machine = machine_for(params)
+    lim = machine.limits(0.02)
+    J, work, ev, eye = np.zeros((3, 3)), np.zeros(64), np.zeros(9), np.eye(3)
+
+    def legs(x, v, a):
+        machine.evaluate(machine.theta, lim, x, v, a, J, work, ev)
+        return J, ev[6:9]
+
+    def speed_jacobian(x):
+        return legs(x, np.zeros(3), np.zeros(3))[0].copy()
+
+    def force_map(x, v):
+        f0 = legs(x, v, np.zeros(3))[1].copy()
+        Af = np.empty((3, 3))
+        for j in range(3):
+            Af[:, j] = legs(x, v, eye[j])[1] - f0
+        return f0, Af
+
+    def cues(x, v, a):
+        f, w = simulated_cues(params, x[None], v[None], a[None])
+        return f[0], w[0]
+
+    has_force = bool(np.isfinite(lim[_FLO]) and np.isfinite(lim[_FHI]))
+    return Plant(3, np.asarray(params.neutral_pose, float), cues, certified_region(params, share), 3,
+                 speed_jacobian, float(lim[_VMAX]), force_map if has_force else None,
+                 (float(lim[_FLO]), float(lim[_FHI])) if has_force else None, machine,
+                 lambda w: np.asarray(w, float))
+
+
+def _stewart_plant(sp, share: float) -> Plant:
+    """The Stewart platform: its cues, a box certified inside its workspace, leg speeds through its
+    Jacobian (limit tightened by 2 %); no force rows (its leg forces are not compiled: they are
+    checked on the output instead); the weights of heave, roll, pitch serve surge/sway/heave,
+    roll/yaw and pitch."""
+    from ..machines.stewart6 import jacobian
+    from ..machines.stewart6.cockpit import simulated_cues
+
+    def cues(x, v, a):
+        f, w = simulated_cues(sp, x, v, a)
+        return f[0], w[0]
+
+    from dataclasses import replace
+
+    from ..machines.stewart6 import inverse_kinematics
+
+    vmax = sp.shared.speed_max
+    stroke = None
+    if sp.shared.length_range is not None:   # the binding limit: linearised rows, 2 % inside each end
+        lo, hi = sp.shared.length_range
+        stroke = (lo + 0.02 * (hi - lo), hi - 0.02 * (hi - lo))
+    # the region keeps the other pose limits (certified without the stroke, which the rows keep)
+    free = replace(sp, shared=sp.shared.replace(length_range=None))
+    return Plant(6, sp.neutral_pose, cues, stewart_region(free, share), 6, lambda x: jacobian(sp, x),
+                 math.inf if vmax is None else 0.98 * vmax, None, None, None,
+                 lambda w: np.array([w[0], w[0], w[0], w[1], w[2], w[1]], float),
+                 lambda x: inverse_kinematics(sp, x)["q"], stroke)
+
+
+def stewart_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
+    """The largest (by volume) box cut by a cross-polytope about the Stewart platform's neutral pose
+    found inside its workspace (as :func:`certified_region`, in six dimensions): each candidate
+    certified on the points of an ``n^6`` grid of its box (faces and corners included) and 8192
+    Sobol' points of it that lie in the region
+    (:func:`motionbase.machines.stewart6.workspace.inside_batch`)."""
+    from scipy.stats import qmc
+
+    from ..machines.stewart6.params import DOF_NAMES
+    from ..machines.stewart6.workspace import excursions, inside_batch
+
+    exc = excursions(sp, tol=1e-9)
+    x0 = sp.neutral_pose
+    lo0 = (np.array([exc[a]["excursion"][0] for a in DOF_NAMES]) - x0) * share
+    hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
+    u = np.concatenate([np.stack(np.meshgrid(*[np.linspace(0, 1, n)] * 6, indexing="ij"), -1).reshape(-1, 6),
+                        qmc.Sobol(6, seed=1).random(8192)])
+    best, best_vol = None, -1.0
+    for lam in np.linspace(1.0, 0.2, 9):
+        lo, hi = x0 + lam * lo0, x0 + lam * hi0
+        pts = lo + u * (hi - lo)
+        ok = inside_batch(sp, pts)
+        for corner in (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0):
+            reg = _region(x0, lo, hi, corner)
+            inside = reg.contains(pts, x0)
+            if ok[inside].all():
+                vol = float(np.prod(hi - lo)) * float(inside.mean())
+                if vol > best_vol:
+                    best, best_vol = reg, vol
+                break
+    if best is None:
+        raise MPCError("no convex region about the neutral pose is inside the workspace")
+    return best
+
+
+def plant_for(params, share: float = 0.95) -> Plant:
+    """The :class:`Plant` of a parameter set: the paper's machine or the Stewart platform."""
+    from ..machines.stewart6 import StewartParameters
+
+    if isinstance(params, StewartParameters):
+        return _stewart_plant(params, share)
+    return _rph3_plant(params, share)
+
+
 #: DAQP's exit flags (https://darnstrom.github.io/daqp/parameters)
 _DAQP_EXIT = {1: "solved", 2: "solved (soft)", -1: "infeasible", -2: "cycling", -3: "unbounded",
               -4: "iteration limit", -5: "nonconvex", -6: "infeasible start"}
@@ -295,8 +428,6 @@ class MPCCueing:
 
     def __init__(self, params: Parameters, settings: MPCSettings | None = None, dt: float = 0.01,
                  cueing=None) -> None:
-        from ..machines import machine_for
-        from ..workspace.limits import _FHI, _FLO, _VMAX
         from .washout import CueingSettings
 
         self.params = params
@@ -304,11 +435,13 @@ class MPCCueing:
         if not dt > 0:
             raise MPCError(f"the output period must be > 0 s, got {dt!r}")
         self.dt = float(dt)
-        self.machine = machine_for(params)
+        self.plant = plant = plant_for(params, s.box_share)
+        self.machine = plant.guard
+        self.nd = nd = plant.n
         N, D = s.steps, s.step
         self.N = N
-        self.xn = np.asarray(params.neutral_pose, float)
-        self.y0, Cx, Cv, Ca = cue_jacobians(params)
+        self.xn = np.array(plant.neutral, float)
+        self.y0, Cx, Cv, Ca = cue_jacobians(plant)
         self._C = (Cx, Cv, Ca)
         Ap, Bp, Cp, Dp = perception_model()
         Apd, Bpd = _c2d(Ap, Bp, D)
@@ -318,35 +451,35 @@ class MPCCueing:
         thr = (CueingSettings() if cueing is None else cueing).thresholds
         # move blocking: the full input sequence U (3N) = T M (3 n_moves)
         nm = len(s.blocks)
-        T = np.zeros((3 * N, 3 * nm))
+        T = np.zeros((nd * N, nd * nm))
         k = 0
         for j, b in enumerate(s.blocks):
             for _ in range(int(b)):
-                T[3 * k:3 * k + 3, 3 * j:3 * j + 3] = np.eye(3)
+                T[nd * k:nd * k + nd, nd * j:nd * j + nd] = np.eye(nd)
                 k += 1
         self._T = T
-        nu = 3 * N
+        nu = nd * N
         # pose and rate at the end of step k (k = 1..N) from z0 = (x~, v) and U
-        Px = np.zeros((N, 3, 6))
-        Gx = np.zeros((N, 3, nu))
-        Pv = np.zeros((N, 3, 6))
-        Gv = np.zeros((N, 3, nu))
+        Px = np.zeros((N, nd, 2 * nd))
+        Gx = np.zeros((N, nd, nu))
+        Pv = np.zeros((N, nd, 2 * nd))
+        Gv = np.zeros((N, nd, nu))
         for k in range(1, N + 1):
-            Px[k - 1, :, :3] = np.eye(3)
-            Px[k - 1, :, 3:] = k * D * np.eye(3)
-            Pv[k - 1, :, 3:] = np.eye(3)
+            Px[k - 1, :, :nd] = np.eye(nd)
+            Px[k - 1, :, nd:] = k * D * np.eye(nd)
+            Pv[k - 1, :, nd:] = np.eye(nd)
             for j in range(k):
-                Gx[k - 1, :, 3 * j:3 * j + 3] = (k - j - 0.5) * D * D * np.eye(3)
-                Gv[k - 1, :, 3 * j:3 * j + 3] = D * np.eye(3)
+                Gx[k - 1, :, nd * j:nd * j + nd] = (k - j - 0.5) * D * D * np.eye(nd)
+                Gv[k - 1, :, nd * j:nd * j + nd] = D * np.eye(nd)
         # the cue y_k of step k (k = 0..N-1) from the state at its start and u_k
-        Sx = np.concatenate([np.eye(3, 6)[None], Px[:-1]], 0)
-        Sv = np.concatenate([np.eye(6)[3:][None], Pv[:-1]], 0)
-        SGx = np.concatenate([np.zeros((1, 3, nu)), Gx[:-1]], 0)
-        SGv = np.concatenate([np.zeros((1, 3, nu)), Gv[:-1]], 0)
+        Sx = np.concatenate([np.eye(nd, 2 * nd)[None], Px[:-1]], 0)
+        Sv = np.concatenate([np.eye(2 * nd)[nd:][None], Pv[:-1]], 0)
+        SGx = np.concatenate([np.zeros((1, nd, nu)), Gx[:-1]], 0)
+        SGv = np.concatenate([np.zeros((1, nd, nu)), Gv[:-1]], 0)
         Ey_z = np.einsum("ij,kjl->kil", Cx, Sx) + np.einsum("ij,kjl->kil", Cv, Sv)
         Ey_u = np.einsum("ij,kjl->kil", Cx, SGx) + np.einsum("ij,kjl->kil", Cv, SGv)
         for k in range(N):
-            Ey_u[k, :, 3 * k:3 * k + 3] += Ca
+            Ey_u[k, :, nd * k:nd * k + nd] += Ca
         # perceived error after step k (k = 1..N): xi_k = Apd xi_{k-1} + Bpd e_{k-1}, pi_k = Cp xi_k + Dp e_k
         # (Dp = 0: both models are strictly proper), so pi_k = Cp (Apd^k xi_0 + sum_j Apd^(k-1-j) Bpd e_j)
         Pi_xi = np.zeros((N, 6, npz))
@@ -362,110 +495,112 @@ class MPCCueing:
         Wbig = np.kron(np.eye(N), np.diag(1.0 / thr))
         PE = Wbig @ Pi_e.reshape(6 * N, 6 * N)
         self._L_m = PE @ Ey_u.reshape(6 * N, nu) @ T      # weighted perceived error = L_m M + L_z z0 + ...
-        self._L_z = PE @ Ey_z.reshape(6 * N, 6)
+        self._L_z = PE @ Ey_z.reshape(6 * N, 2 * nd)
         self._L_xi = Wbig @ Pi_xi.reshape(6 * N, npz)
         self._L_w = PE                                      # times (y0 - Y_aircraft), stacked
-        self.region = certified_region(params, s.box_share)
+        self.region = plant.region
         self.box_lo, self.box_hi = self.region.box_lo, self.region.box_hi
         half = 0.5 * (self.box_hi - self.box_lo)
         Preg = self.region.P
         nP = Preg.shape[0]
         self._nP = nP
-        wx = np.tile(np.asarray(s.weight_excursion, float) / half, N)
-        wv = np.tile(np.asarray(s.weight_rate, float), N)
-        wu = np.tile(np.asarray(s.weight_effort, float), N)
-        GX, GV = Gx.reshape(3 * N, nu) @ T, Gv.reshape(3 * N, nu) @ T
-        self._PX, self._PV, self._GX, self._GV = Px.reshape(3 * N, 6), Pv.reshape(3 * N, 6), GX, GV
+        wx = np.tile(plant.weights_of(s.weight_excursion) / half, N)
+        wv = np.tile(plant.weights_of(s.weight_rate), N)
+        wu = np.tile(plant.weights_of(s.weight_effort), N)
+        GX, GV = Gx.reshape(nd * N, nu) @ T, Gv.reshape(nd * N, nu) @ T
+        self._PX, self._PV = Px.reshape(nd * N, 2 * nd), Pv.reshape(nd * N, 2 * nd)
+        self._GX, self._GV = GX, GV
         self._wx2, self._wv2 = wx**2, wv**2
         Tu = (wu[:, None] * T)
         H_m = (self._L_m.T @ self._L_m + GX.T @ (self._wx2[:, None] * GX) + GV.T @ (self._wv2[:, None] * GV)
                + Tu.T @ Tu)
-        n = 3 * nm + _NS
+        n = nd * nm + _NS
         self.nm, self.n = nm, n
         H = np.zeros((n, n))
-        H[:3 * nm, :3 * nm] = H_m
+        H[:nd * nm, :nd * nm] = H_m
         # the limits' slacks: an exact (linear) and a quadratic penalty; the false rotation's: quadratic
-        H[3 * nm:, 3 * nm:] = np.diag([s.weight_slack] * 3 + [s.weight_false_rotation] * 2)
+        H[nd * nm:, nd * nm:] = np.diag([s.weight_slack] * 3 + [s.weight_false_rotation] * 2)
         self._H = 2.0 * H
         self._g = np.zeros(n)
-        self._g[3 * nm:3 * nm + 3] = s.weight_slack_linear
+        self._g[nd * nm:nd * nm + 3] = s.weight_slack_linear
         # soft constraints lo <= a M <= hi, each as two rows a M - s_g <= hi and a M + s_g >= lo with
         # the slack s_g >= 0 of its group: pose box (3N rows, scaled by the half-widths), leg speeds
         # (3 Kc, by speed_max), leg forces (3 Kc, by half the force range), false roll and pitch
         # rates (2N, by the threshold)
         self.Kc = Kc = s.constrained_steps
-        self.lim = self.machine.limits(0.02)
-        self._vmax, self._flo, self._fhi = self.lim[_VMAX], self.lim[_FLO], self.lim[_FHI]
+        self.ml = ml = plant.legs
+        self._vmax = plant.vmax
+        self._flo, self._fhi = plant.force_range if plant.force_range is not None else (-math.inf, math.inf)
         self._has_speed = bool(np.isfinite(self._vmax))
-        self._has_force = bool(np.isfinite(self._flo) and np.isfinite(self._fhi))
+        self._has_force = plant.force_map is not None
         self._fmid = 0.5 * (self._fhi + self._flo) if self._has_force else 0.0
         self._fhalf = 0.5 * (self._fhi - self._flo) if self._has_force else 1.0
-        self._r_speed, self._r_force, self._r_tilt = nP * N, nP * N + 3 * Kc, nP * N + 6 * Kc
+        self._r_speed, self._r_force, self._r_tilt = nP * N, nP * N + ml * Kc, nP * N + 2 * ml * Kc
         # the pose at the next output sample (dt) too, as a hard constraint (always feasible: the first
         # move is free and the pose is inside now): the grid points alone let a parabola that turns
         # back between them overshoot the box; a slack would need a penalty above a multiplier that
         # grows as 1/dt^2
-        self._r_next = self._r_tilt + 2 * N
-        S = self._r_next + nP
+        # leg strokes linearised through J over the horizon (machines whose region leaves them out)
+        self._has_stroke = plant.stroke is not None
+        ms = ml if self._has_stroke else 0
+        self._ms = ms
+        self._r_stroke = self._r_tilt + 2 * N
+        self._r_next = self._r_stroke + ms * N
+        S = self._r_next + nP + ms
         self.S = S
         group = np.empty(S, int)
         group[:self._r_speed], group[self._r_speed:self._r_force] = _S_BOX, _S_SPEED
         group[self._r_force:self._r_tilt] = _S_FORCE
-        group[self._r_tilt:self._r_next:2], group[self._r_tilt + 1:self._r_next:2] = _S_ROLL, _S_PITCH
-        group[self._r_next:] = _S_BOX
-        Am = np.zeros((S, 3 * nm))
+        group[self._r_tilt:self._r_stroke:2], group[self._r_tilt + 1:self._r_stroke:2] = _S_ROLL, _S_PITCH
+        group[self._r_stroke:] = _S_BOX
+        Am = np.zeros((S, nd * nm))
         for k in range(N):
-            Am[nP * k:nP * (k + 1)] = Preg @ GX[3 * k:3 * k + 3]
-        Am[self._r_next:] = 0.5 * self.dt**2 * Preg @ T[:3]
+            Am[nP * k:nP * (k + 1)] = Preg @ GX[nd * k:nd * k + nd]
+        Am[self._r_next:self._r_next + nP] = 0.5 * self.dt**2 * Preg @ T[:nd]
+        if self._has_stroke:
+            self._qc = 0.5 * (plant.stroke[0] + plant.stroke[1])
+            self._qh = 0.5 * (plant.stroke[1] - plant.stroke[0])
         self.tilt_thr = math.radians(s.tilt_rate_deg)
         # false rotation: the platform's roll and pitch rates as the pilot gets them (rows of C_v for
         # p and q) minus the aircraft's, within the tilt-rate threshold
         self._Cw = Cv[3:5]
         for k in range(N):
             for c in range(2):
-                Am[self._r_tilt + 2 * k + c] = (self._Cw[c] @ GV[3 * k:3 * k + 3]) / self.tilt_thr
+                Am[self._r_tilt + 2 * k + c] = (self._Cw[c] @ GV[nd * k:nd * k + nd]) / self.tilt_thr
         self._A = np.zeros((2 * S, n))
-        self._A[:S, :3 * nm] = Am
-        self._A[S:, :3 * nm] = Am
-        self._A[np.arange(S), 3 * nm + group] = -1.0
-        self._A[S + np.arange(S), 3 * nm + group] = 1.0
-        self._A[self._r_next:S, 3 * nm:] = self._A[S + self._r_next:, 3 * nm:] = 0.0
+        self._A[:S, :nd * nm] = Am
+        self._A[S:, :nd * nm] = Am
+        self._A[np.arange(S), nd * nm + group] = -1.0
+        self._A[S + np.arange(S), nd * nm + group] = 1.0
+        self._A[self._r_next:S, nd * nm:] = self._A[S + self._r_next:, nd * nm:] = 0.0
         big = 1e30
         # DAQP: the first n entries of the bounds are simple bounds on the variables
         self._bu = np.full(n + 2 * S, big)
         self._bl = np.full(n + 2 * S, -big)
-        self._bl[3 * nm:n] = 0.0                     # slacks >= 0
+        self._bl[nd * nm:n] = 0.0                     # slacks >= 0
         self._hi = self._bu[n:n + S]                 # views: a M - s <= hi
         self._lo = self._bl[n + S:]                  #        a M + s >= lo
         self._sense = np.zeros(n + 2 * S, dtype=np.int32)
         self._lam: np.ndarray | None = None
-        self._J = np.zeros((3, 3))
-        self._work = np.zeros(64)
-        self._ev = np.zeros(9)
-        self._eye = np.eye(3)
         self.solve_times: list[float] = []
         self.failures = 0
         self.statuses: dict[str, int] = {}
         self.future: np.ndarray | None = None
-        self.out = np.zeros(9)
+        self.out = np.zeros(3 * nd)
         self.reset()
 
     def reset(self, f: np.ndarray | None = None, omega: np.ndarray | None = None) -> None:
         """Neutral, at rest, nothing perceived yet; the previous plan forgotten."""
         self.x = self.xn.copy()
-        self.v = np.zeros(3)
+        self.v = np.zeros(self.nd)
         self.xi = np.zeros(self.npz)
-        self.plan = np.zeros(3 * self.N)   # the last solved full-step accelerations
+        self.plan = np.zeros(self.nd * self.N)   # the last solved full-step accelerations
         self.plan_age = 0.0
-        self.out[:3], self.out[3:] = self.x, 0.0
-
-    def _legs(self, x, v, a) -> tuple[int, np.ndarray, np.ndarray]:
-        bad = self.machine.evaluate(self.machine.theta, self.lim, x, v, a, self._J, self._work, self._ev)
-        return bad, self._J, self._ev[6:9]
+        self.out[:self.nd], self.out[self.nd:] = self.x, 0.0
 
     def _update(self, f_air: np.ndarray, w_air: np.ndarray) -> None:
         """The QP's linear term, rows and bounds for the current state and prediction."""
-        s, N, nm, Kc, S = self.settings, self.N, self.nm, self.Kc, self.S
+        s, N, nm, Kc, S, nd, ml = self.settings, self.N, self.nm, self.Kc, self.S, self.nd, self.ml
         z0 = np.r_[self.x - self.xn, self.v]
         if s.prediction == "oracle" and self.future is not None:
             Yair = np.asarray(self.future[:N], float).reshape(-1)
@@ -475,37 +610,49 @@ class MPCCueing:
         cx = self._PX @ z0
         cv = self._PV @ z0
         g = self._g
-        g[:3 * nm] = 2.0 * (self._L_m.T @ c + self._GX.T @ (self._wx2 * cx) + self._GV.T @ (self._wv2 * cv))
+        g[:nd * nm] = 2.0 * (self._L_m.T @ c + self._GX.T @ (self._wx2 * cx) + self._GV.T @ (self._wv2 * cv))
         hi, lo, A = self._hi, self._lo, self._A
         reg = self.region
-        pc = (cx.reshape(N, 3) @ reg.P.T).reshape(-1)
+        pc = (cx.reshape(N, nd) @ reg.P.T).reshape(-1)
         hi[:self._r_speed] = np.tile(reg.hi, N) - pc
         lo[:self._r_speed] = np.tile(reg.lo, N) - pc
-        nxt = reg.P @ (z0[:3] + self.dt * z0[3:])
-        hi[self._r_next:] = reg.hi - nxt
-        lo[self._r_next:] = reg.lo - nxt
-        # leg speeds and forces, linearised at the current state through the machine's kernel
-        _, J, f0 = self._legs(self.x, self.v, np.zeros(3))
-        J, f0 = J.copy(), f0.copy()
-        Af = np.empty((3, 3))
-        for j in range(3):
-            Af[:, j] = self._legs(self.x, self.v, self._eye[j])[2] - f0
+        nxt = reg.P @ (z0[:nd] + self.dt * z0[nd:])
+        hi[self._r_next:self._r_next + self._nP] = reg.hi - nxt
+        lo[self._r_next:self._r_next + self._nP] = reg.lo - nxt
+        if self._has_stroke:
+            Jq = self.plant.speed_jacobian(self.x)
+            q0 = self.plant.lengths(self.x)
+            xt = z0[:nd]
+            for k in range(N):
+                r = self._r_stroke + ml * k
+                row = (Jq @ self._GX[nd * k:nd * k + nd]) / self._qh
+                A[r:r + ml, :nd * nm] = A[S + r:S + r + ml, :nd * nm] = row
+                c = (q0 + Jq @ (cx[nd * k:nd * k + nd] - xt) - self._qc) / self._qh
+                hi[r:r + ml], lo[r:r + ml] = 1.0 - c, -1.0 - c
+            r = self._r_next + self._nP
+            A[r:r + ml, :nd * nm] = A[S + r:S + r + ml, :nd * nm] = (
+                0.5 * self.dt**2 * Jq @ self._T[:nd]) / self._qh
+            c = (q0 + Jq @ (self.dt * z0[nd:]) - self._qc) / self._qh
+            hi[r:r + ml], lo[r:r + ml] = 1.0 - c, -1.0 - c
+        # leg speeds and forces, linearised at the current state (the machine's kernel for rph3)
         if self._has_speed:
+            J = self.plant.speed_jacobian(self.x)
             for k in range(Kc):
-                r = self._r_speed + 3 * k
-                row = (J @ self._GV[3 * k:3 * k + 3]) / self._vmax
-                A[r:r + 3, :3 * nm] = A[S + r:S + r + 3, :3 * nm] = row
-                jv = J @ cv[3 * k:3 * k + 3] / self._vmax
-                hi[r:r + 3], lo[r:r + 3] = 1.0 - jv, -1.0 - jv
+                r = self._r_speed + ml * k
+                row = (J @ self._GV[nd * k:nd * k + nd]) / self._vmax
+                A[r:r + ml, :nd * nm] = A[S + r:S + r + ml, :nd * nm] = row
+                jv = J @ cv[nd * k:nd * k + nd] / self._vmax
+                hi[r:r + ml], lo[r:r + ml] = 1.0 - jv, -1.0 - jv
         if self._has_force:
+            f0, Af = self.plant.force_map(self.x, self.v)
             d = (f0 - self._fmid) / self._fhalf
             for k in range(Kc):
-                r = self._r_force + 3 * k
-                row = (Af @ self._T[3 * k:3 * k + 3]) / self._fhalf
-                A[r:r + 3, :3 * nm] = A[S + r:S + r + 3, :3 * nm] = row
-                hi[r:r + 3], lo[r:r + 3] = 1.0 - d, -1.0 - d
+                r = self._r_force + ml * k
+                row = (Af @ self._T[nd * k:nd * k + nd]) / self._fhalf
+                A[r:r + ml, :nd * nm] = A[S + r:S + r + ml, :nd * nm] = row
+                hi[r:r + ml], lo[r:r + ml] = 1.0 - d, -1.0 - d
         r = self._r_tilt
-        wp = (self._Cw @ cv.reshape(N, 3).T).T - Yair.reshape(N, 6)[:, 3:5]   # (N, 2) false rate, held moves
+        wp = (self._Cw @ cv.reshape(N, nd).T).T - Yair.reshape(N, 6)[:, 3:5]   # (N, 2) false rate, held moves
         hi[r:r + 2 * N] = 1.0 - wp.reshape(-1) / self.tilt_thr
         lo[r:r + 2 * N] = -1.0 - wp.reshape(-1) / self.tilt_thr
 
@@ -520,12 +667,12 @@ class MPCCueing:
         self.solve_times.append(time.perf_counter() - t0)
         name = _DAQP_EXIT.get(int(flag), f"exit {int(flag)}")
         self.statuses[name] = self.statuses.get(name, 0) + 1
-        mv = np.asarray(x)[:3 * self.nm]
+        mv = np.asarray(x)[:self.nd * self.nm]
         if flag in (1, 2) and np.all(np.isfinite(mv)):
             self._lam = np.asarray(info["lam"], float).copy()
             self.plan = self._T @ mv
             self.plan_age = 0.0
-            return self.plan[:3]
+            return self.plan[:self.nd]
         self._lam = None
         return self._fallback()
 
@@ -534,7 +681,7 @@ class MPCCueing:
         self.failures += 1
         k = int(self.plan_age / self.settings.step)
         if k < self.N:
-            return self.plan[3 * k:3 * k + 3]
+            return self.plan[self.nd * k:self.nd * k + self.nd]
         w = 2.0 * math.pi * 0.5
         return -w * w * (self.x - self.xn) - 2.0 * w * self.v
 
@@ -557,8 +704,9 @@ class MPCCueing:
         self.x = self.x + self.v * dt + 0.5 * u * dt * dt
         self.v = self.v + u * dt
         self.plan_age += dt
-        self.out[:3], self.out[3:6], self.out[6:] = self.x, self.v, u
-        return self.out[:3], self.out[3:6], self.out[6:]
+        nd = self.nd
+        self.out[:nd], self.out[nd:2 * nd], self.out[2 * nd:] = self.x, self.v, u
+        return self.out[:nd], self.out[nd:2 * nd], self.out[2 * nd:]
 
 
 def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = None, tail_s: float = 8.0,
@@ -571,7 +719,6 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     a :class:`~motionbase.cueing.washout.CueResult` (``command`` the MPC's output before the
     guard, ``radius`` zero: no limiter) and the MPC object (solve times, failures)."""
     from ..guard import guard_motion
-    from ..machines import machine_for
     from .washout import CueingSettings, CueResult, _smoothstep
 
     settings = MPCSettings() if settings is None else settings
@@ -584,7 +731,8 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     F = np.concatenate([flight.f, level + ease * (flight.f[-1] - level)])
     W = np.concatenate([flight.omega, ease * flight.omega[-1]])
     mpc = MPCCueing(params, settings, dt, cs)
-    X, DX, DDX = np.empty((t.size, 3)), np.empty((t.size, 3)), np.zeros((t.size, 3))
+    nd = mpc.nd
+    X, DX, DDX = np.empty((t.size, nd)), np.empty((t.size, nd)), np.zeros((t.size, nd))
     X[0], DX[0] = mpc.x, mpc.v
     stride = max(1, int(round(settings.step / dt)))
     ahead = np.arange(settings.steps) * stride
@@ -601,6 +749,8 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     x = X - xn
     X = xn + w[:, None] * x
     DX, DDX = dw[:, None] * x + w[:, None] * DX, ddw[:, None] * x + 2.0 * dw[:, None] * DX + w[:, None] * DDX
-    X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
+    codes = None
+    if mpc.machine is not None:   # the paper's machine: its guard (none compiled for stewart6 yet)
+        X, DX, DDX, codes = guard_motion(mpc.machine, t, X, DX, DDX)
     res = CueResult(t, X, DX, DDX, command, np.zeros(t.size), flight.t.size, F, W, codes)
     return res, mpc

@@ -21,7 +21,7 @@ import numpy as np
 from .kinematics import inverse_kinematics, jacobian
 from .params import DOF_NAMES, StewartParameters
 
-__all__ = ["pose_margins", "is_inside", "binding_limit", "excursions"]
+__all__ = ["pose_margins", "is_inside", "inside_batch", "binding_limit", "excursions"]
 
 
 def _segment_distance(p1, q1, p2, q2) -> float:
@@ -124,3 +124,70 @@ def excursions(sp: StewartParameters, tol: float = 1e-12) -> dict[str, dict]:
             why.append(binding_limit(sp, x))
         out[name] = {"excursion": ends, "limited_by": why}
     return out
+
+
+def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
+    """:func:`_segment_distance` over a batch (N, 3) of segment pairs."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a, e, f = (d1 * d1).sum(1), (d2 * d2).sum(1), (d2 * r).sum(1)
+    c, b = (d1 * r).sum(1), (d1 * d2).sum(1)
+    den = a * e - b * b
+    s = np.where(den > 1e-18, np.clip((b * f - c * e) / np.where(den > 1e-18, den, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + f) / e
+    s = np.where(t < 0.0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s))
+    t = np.clip(t, 0.0, 1.0)
+    return np.linalg.norm(p1 + d1 * s[:, None] - (p2 + d2 * t[:, None]), axis=1)
+
+
+def inside_batch(sp: StewartParameters, X: np.ndarray) -> np.ndarray:
+    """:func:`is_inside` for poses ``X`` (N, 6), vectorised (the same limits, the same formulas)."""
+    P = sp.shared
+    X = np.atleast_2d(np.asarray(X, float))
+    roll, pitch, yaw = X[:, 3], X[:, 4], X[:, 5]
+    cr, sr, cp, spi = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    # R = Rz Rx Ry, row by row
+    R = np.empty((X.shape[0], 3, 3))
+    R[:, 0, 0] = cy * cp - sy * sr * spi
+    R[:, 0, 1] = -sy * cr
+    R[:, 0, 2] = cy * spi + sy * sr * cp
+    R[:, 1, 0] = sy * cp + cy * sr * spi
+    R[:, 1, 1] = cy * cr
+    R[:, 1, 2] = sy * spi - cy * sr * cp
+    R[:, 2, 0] = -cr * spi
+    R[:, 2, 1] = sr
+    R[:, 2, 2] = cr * cp
+    r = np.einsum("nij,kj->nki", R, sp.platform_points)          # (N, 6, 3)
+    A = X[:, None, :3] + r
+    d = A - sp.base_points[None]
+    q = np.linalg.norm(d, axis=2)
+    u = d / q[..., None]
+    ok = (X[:, 2] >= sp.heave_range[0]) & (X[:, 2] <= sp.heave_range[1])
+    ok &= (np.abs(roll) < np.pi / 2) & (np.abs(pitch) < np.pi / 2)
+    if P.length_range is not None:
+        ok &= np.all((q >= P.length_range[0]) & (q <= P.length_range[1]), axis=1)
+    if P.base_cone_deg is not None:
+        ok &= np.all(np.arccos(np.clip(u[..., 2], -1, 1)) <= np.radians(P.base_cone_deg), axis=1)
+    if P.platform_cone_deg is not None:
+        cosang = np.einsum("nki,ni->nk", u, R[:, :, 2])
+        ok &= np.all(np.arccos(np.clip(cosang, -1, 1)) <= np.radians(P.platform_cone_deg), axis=1)
+    if P.diameter is not None:
+        b = sp.base_points
+        for i in range(6):
+            for j in range(i + 1, 6):
+                n = X.shape[0]
+                bi, bj = np.broadcast_to(b[i], (n, 3)), np.broadcast_to(b[j], (n, 3))
+                gap = _segment_distances(bi, A[:, i], bj, A[:, j])
+                ok &= gap >= P.diameter
+    # singular: the homogeneous Jacobian's condition number
+    E = np.zeros((X.shape[0], 3, 3))
+    E[:, 0, 0], E[:, 1, 0] = cy, sy
+    E[:, 0, 1], E[:, 1, 1], E[:, 2, 1] = -sy * cr, cy * cr, sr
+    E[:, 2, 2] = 1.0
+    J = np.concatenate([u, np.einsum("nki,nil->nkl", np.cross(r, u), E)], axis=2)
+    J[:, :, 3:] /= sp.platform_radius
+    sv = np.linalg.svd(J, compute_uv=False)
+    with np.errstate(divide="ignore"):
+        cond = np.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1], np.inf)
+    ok &= cond <= P.singular_cond
+    return ok
