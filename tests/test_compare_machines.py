@@ -1,0 +1,90 @@
+"""The two-machine comparison: its datasheet numbers against independent routes, the Stewart
+platform's MPC inside its limits, the command."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from motionbase.cli import main
+from motionbase.compare_machines import datasheet, load_machine
+from motionbase.cueing import Flight
+from motionbase.cueing.flight import level_flight, write_flight_csv
+from motionbase.machines.stewart6 import inverse_kinematics
+from motionbase.machines.stewart6.urdf import pinocchio_leg_forces
+from motionbase.machines.stewart6.workspace import inside_batch
+
+
+@pytest.fixture(scope="module")
+def stewart():
+    return load_machine("examples/stewart.toml")
+
+
+def test_stewart_datasheet_speed_and_acceleration_by_independent_routes(stewart):
+    """Along each axis: moving at the datasheet's speed the fastest leg (IK lengths, finite
+    differences) runs at exactly speed_max; accelerating at either end of the datasheet's interval,
+    the leg forces by Pinocchio's constrained inverse dynamics touch the force range."""
+    sp = stewart.params
+    sheet = datasheet(stewart)
+    x0 = sp.neutral_pose
+    h = 1e-6
+    lo_f, hi_f = sp.shared.force_range
+    for j, name in enumerate(stewart.dof_names):
+        row = sheet["axes"][name]
+        e = np.zeros(6)
+        e[j] = 1.0
+        v = row["speed_max"]
+        ahead, back = inverse_kinematics(sp, x0 + e * v * h)["q"], inverse_kinematics(sp, x0 - e * v * h)["q"]
+        dq = (ahead - back) / (2 * h)
+        assert np.abs(dq).max() == pytest.approx(sp.shared.speed_max, rel=1e-6)
+        for a in row["acceleration"]:
+            f, _ = pinocchio_leg_forces(sp, x0, np.zeros(6), e * a)
+            assert min(abs(f.min() - lo_f), abs(f.max() - hi_f)) < 1e-6 * hi_f
+            assert f.min() >= lo_f - 1e-6 * hi_f and f.max() <= hi_f * (1 + 1e-9)
+
+
+def test_stewart_mpc_keeps_the_strokes_poses_and_leg_speeds(stewart):
+    """A hard flight for six axes (a 0.4 g surge step, a lateral gust, a yaw rate, turbulence): every
+    output pose inside the workspace, every leg inside its stroke and below speed_max."""
+    from motionbase.cueing.mpc import MPCSettings, mpc_cue_flight
+    from motionbase.machines.stewart6 import jacobian
+
+    sp = stewart.params
+    fl = level_flight(12.0, 100.0)
+    rng = np.random.default_rng(5)
+    f, w = fl.f.copy(), fl.omega.copy()
+    f[fl.t > 1, 0] += 0.4 * 9.81
+    f[(fl.t > 3) & (fl.t < 4), 1] += 3.0
+    w[fl.t > 5, 2] += 0.3
+    f += rng.normal(0, 0.8, f.shape)
+    res, mpc = mpc_cue_flight(sp, Flight(fl.t, f, w, "hard"), MPCSettings())
+    assert mpc.failures == 0
+    assert inside_batch(sp, res.x).all()
+    dq = np.array([jacobian(sp, x) @ v for x, v in zip(res.x, res.dx, strict=True)])
+    assert np.abs(dq).max() <= sp.shared.speed_max
+    assert res.x[(res.t > 6) & (res.t < 12), 4].max() < -0.05   # the surge is rendered nose-up (-pitch)
+
+
+def test_machines_compare_command(tmp_path, capsys):
+    fl = level_flight(4.0, 50.0)
+    f = fl.f.copy()
+    f[fl.t > 1, 0] += 2.0
+    src = tmp_path / "f.csv"
+    write_flight_csv(src, Flight(fl.t, f, fl.omega, "t"))
+    out = tmp_path / "cmp"
+    assert main(["machines", "compare", "--params", "examples/limits.toml", "--params",
+                 "examples/stewart.toml", "--input", str(src), "--output", str(out)]) in (0, None)
+    text = capsys.readouterr().out
+    assert "| yaw: excursion" in text and "rph3" in text and "stewart6" in text
+    data = json.loads((out / "comparison.json").read_text())
+    kinds = [m["datasheet"]["machine"] for m in data["machines"]]
+    assert kinds == ["rph3", "stewart6"]
+    for m in data["machines"]:
+        assert m["flights"]["f"]["within_limits"]
+        assert math.isfinite(m["flights"]["f"]["total"])
+    assert (out / "excursions.png").stat().st_size > 10000
+    assert main(["machines", "compare", "--params", "examples/limits.toml", "--output", str(out)]) == 2
+    assert "two --params" in capsys.readouterr().err
