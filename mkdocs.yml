@@ -18,6 +18,7 @@ nav:
   - Motion cueing: cueing.md
   - Optimal cueing (MPC): mpc.md
   - Run it live: live.md
+  - Two machines (Stewart platform): machines.md
   - Control: control.md
   - Identification: identification.md
   - Design at scale: sweep.md
@@ -32,6 +33,7 @@ nav:
       - Workspace: reference/workspace.md
       - Motion cueing: reference/cueing.md
       - Live driver and guard: reference/live.md
+      - Machines and their comparison: reference/machines.md
       - Control: reference/control.md
       - Identification: reference/identification.md
       - Sweeps: reference/sweep.md

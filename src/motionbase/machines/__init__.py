@@ -12,9 +12,11 @@ its degrees of freedom by name, its legs, its neutral and park poses, and the co
     :data:`SINGULAR` (no finite force). ``th`` is the machine's packed model and ``lim`` its
     packed limits (tightened by the caller's margin); ``J`` (m, n) and ``work`` are scratch.
 
-Only the paper's machine (:mod:`motionbase.machines.rph3`) is declared so far; it is the
-default of every parameter file. A second machine is one new module that fills the same
-fields and provides the same kernel.
+The paper's machine (:mod:`motionbase.machines.rph3`) is declared with its kernel; it is the default
+of every parameter file. The Stewart platform (:mod:`motionbase.machines.stewart6`, one room of its
+own: parameters, kinematics, dynamics, workspace, Pinocchio model, cockpit) is not a
+:class:`Machine` yet: it has no compiled kernel, so no guard and no live path; the optimal cueing
+and the comparison (:mod:`motionbase.compare_machines`) use it through its Python functions.
 """
 
 from __future__ import annotations

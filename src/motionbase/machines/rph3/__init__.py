@@ -18,9 +18,9 @@ import math
 import numba as nb
 import numpy as np
 
-from ..fast import _JIT, _forces
-from ..params import Parameters
-from ..workspace.limits import (
+from ...fast import _JIT, _forces
+from ...params import Parameters
+from ...workspace.limits import (
     _BASE,
     _CBASE,
     _CPLAT,
@@ -38,7 +38,7 @@ from ..workspace.limits import (
     _geometry,
     build_workspace,
 )
-from . import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError
+from .. import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError
 
 __all__ = ["machine", "evaluate", "DOF_NAMES"]
 
@@ -127,7 +127,7 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
         park = neutral.copy()
     q = params.length_range
     if q is None:  # the stroke the legs use over the heave range x +-45 deg (for integer formats)
-        from ..kinematics import inverse_kinematics
+        from ...kinematics import inverse_kinematics
 
         hs = np.linspace(*params.heave_range, 9)
         a = np.radians(np.linspace(-45, 45, 9))
