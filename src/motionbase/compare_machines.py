@@ -357,6 +357,11 @@ def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path
             a.set_xticks(np.arange(len(axis_set)), axis_set)
             a.set_ylabel(f"excursion from neutral [{unit}]")
             a.axhline(0, color="0.5", lw=0.8)
+    for a in ax:   # bars drawn from a bottom are not autoscaled below it: set the range from the data
+        lows = [p.get_y() for p in a.patches] + [0.0]
+        highs = [p.get_y() + p.get_height() for p in a.patches] + [0.0]
+        span = max(highs) - min(lows)
+        a.set_ylim(min(lows) - 0.08 * span, max(highs) + 0.08 * span)
     ax[0].legend(fontsize=8)
     fig.suptitle("Each axis alone from the neutral pose (no bar: the machine has no such axis)")
     fig.tight_layout()
