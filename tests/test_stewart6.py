@@ -353,3 +353,17 @@ def test_pinocchio_closed_chain_agrees_with_the_virtual_power_route_to_1e6_newto
     assert main(["urdf", "--params", "examples/stewart.toml", "--out", str(tmp_path)]) in (0, None)
     # joints: the virtual chain, the platform points, each leg's alpha, beta, actuator and tip
     assert (tmp_path / "stewart6.urdf").read_text().count("<joint ") == 6 + 6 + 6 * 4
+
+
+def test_mujoco_on_the_mjcf_agrees_with_the_virtual_power_route():
+    """MuJoCo (another engine): mj_inverse of the same tree in MJCF, its own site Jacobians for the six
+    connect points, the 24 x 24 solve; against leg_forces to 1e-6 N (its massless bodies weigh 1e-9 kg)."""
+    pytest.importorskip("mujoco")
+    from motionbase.machines.stewart6 import leg_forces
+    from motionbase.machines.stewart6.mjcf import mujoco_leg_forces
+
+    for sp in (SPA, _shipped()):
+        for t in np.linspace(0.0, 6.0, 5):
+            x, dx, ddx = _motion(t)
+            np.testing.assert_allclose(mujoco_leg_forces(sp, x, dx, ddx), leg_forces(sp, x, dx, ddx),
+                                       rtol=0, atol=1e-6)
