@@ -41,7 +41,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("machines", help="machines side by side (compare)")
-    s = p.add_subparsers(dest="machines_command", required=True, metavar="compare")
+    s = p.add_subparsers(dest="machines_command", required=True, metavar="compare",
+                         help="compare: two machines on the same numbers")
     c = s.add_parser("compare", help="two machines on the same numbers: datasheet, manoeuvres, flights")
     c.add_argument("--params", action="append", metavar="FILE.toml",
                    help="a machine's parameter file (give two; machine = \"stewart6\" for the Stewart "
