@@ -157,7 +157,7 @@ def test_stewart_files_load_and_the_rph3_commands_refuse_them_in_one_line(tmp_pa
         load_stewart(bad)
     with pytest.raises(ParameterError, match='machine = "stewart6"'):
         load_params(p)
-    assert main(["forces", "--params", str(p), "--manoeuvre", "rph"]) == 2
+    assert main(["size", "--params", str(p), "--manoeuvre", "rph"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "stewart6" in err[0]
     other = tmp_path / "o.toml"
@@ -367,3 +367,51 @@ def test_mujoco_on_the_mjcf_agrees_with_the_virtual_power_route():
             x, dx, ddx = _motion(t)
             np.testing.assert_allclose(mujoco_leg_forces(sp, x, dx, ddx), leg_forces(sp, x, dx, ddx),
                                        rtol=0, atol=1e-6)
+
+
+# ---------------------------------------------------------------------------- commands
+def test_motion_commands_take_a_stewart_file(tmp_path, capsys):
+    """kinematics (against the library's IK), forces --method both (the two routes agree), fk (back to
+    the pose), check (the shipped machine flies roll but not rph), a CSV with the DOF names and its
+    spline rates (against the analytic rates of the motion)."""
+    import json
+
+    from motionbase.tables import read_csv_columns
+
+    sp = _shipped()
+    out = tmp_path / "k.csv"
+    assert main(["kinematics", "--params", "examples/stewart.toml", "--manoeuvre", "roll", "--samples", "7",
+                 "--output", str(out)]) in (0, None)
+    cols = read_csv_columns(out)
+    x = np.stack([cols[n] for n in ("surge", "sway", "heave", "roll", "pitch", "yaw")], 1)
+    np.testing.assert_allclose(cols["q4"], [inverse_kinematics(sp, p)["q"][3] for p in x], rtol=1e-12)
+    out = tmp_path / "f.csv"
+    assert main(["forces", "--params", "examples/stewart.toml", "--manoeuvre", "pitch", "--samples", "5",
+                 "--method", "both", "--output", str(out)]) in (0, None)
+    cols = read_csv_columns(out)
+    assert max(np.abs(cols[f"df{i}"]).max() for i in range(1, 7)) < 1e-6
+    q = inverse_kinematics(sp, x[3])["q"]
+    assert main(["fk", "--params", "examples/stewart.toml", "--legs", *map(str, q)]) in (0, None)
+    pose = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    np.testing.assert_allclose([pose[n] for n in ("surge", "sway", "heave", "roll", "pitch", "yaw")], x[3],
+                               atol=1e-9)
+    assert main(["check", "--params", "examples/stewart.toml", "--manoeuvre", "roll", "--samples", "31"]) == 0
+    assert main(["check", "--params", "examples/stewart.toml", "--manoeuvre", "rph", "--samples", "31"]) == 1
+    assert "length_range leg" in capsys.readouterr().out
+    # a trajectory CSV by the DOF names, rates from the spline
+    t = np.linspace(0.0, 6.0, 601)
+    X, DX, _ = zip(*(_motion(tt) for tt in t), strict=True)   # a third of _motion: inside this machine
+    X = sp.neutral_pose + (np.array(X) - SP.neutral_pose) / 3
+    DX = np.array(DX) / 3
+    names = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+    src = tmp_path / "traj.csv"
+    src.write_text("t," + ",".join(names) + "\n" + "\n".join(
+        ",".join(repr(float(v)) for v in (tt, *row)) for tt, row in zip(t, X, strict=True)) + "\n")
+    out = tmp_path / "k2.csv"
+    assert main(["kinematics", "--params", "examples/stewart.toml", "--trajectory", str(src), "--output",
+                 str(out)]) in (0, None)
+    cols = read_csv_columns(out)
+    dq_ref = np.array([inverse_kinematics(sp, a, b)["dq"] for a, b in zip(X, DX, strict=True)])
+    np.testing.assert_allclose(cols["dq2"][5:-5], dq_ref[5:-5, 1], atol=1e-7)
+    assert main(["fk", "--params", "examples/stewart.toml", "--legs", "1", "1", "1"]) == 2
+    assert "six legs" in capsys.readouterr().err

@@ -209,8 +209,17 @@ def manoeuvre_costs(spec: MachineSpec, samples: int = 301, period: float = 3.0) 
         f = _forces(spec, x, dx, ddx)
         dq = _leg_rates(spec, x, dx)
         p = (f * dq).sum(1)
+        if spec.kind == "stewart6":
+            from .machines.stewart6.workspace import inside_batch
+
+            inside = bool(inside_batch(spec.params, x).all())
+        else:
+            from .workspace import build_workspace, check_poses
+
+            inside = bool(check_poses(build_workspace(spec.params), x).feasible.all())
         out[name] = {"peak_force_N": float(np.abs(f).max()), "rms_force_N": float(np.sqrt((f**2).mean())),
-                     "peak_speed_m_s": float(np.abs(dq).max()), "peak_power_W": float(np.abs(p).max())}
+                     "peak_speed_m_s": float(np.abs(dq).max()), "peak_power_W": float(np.abs(p).max()),
+                     "inside_workspace": inside}
     return out
 
 
@@ -296,10 +305,14 @@ def summary(result: dict) -> list[str]:
                      f"{names[1]} {eb[0] * s:+.3g}/{eb[1] * s:+.3g} {unit}.")
     lines.append(f"heave-roll-pitch slice of the workspace: {da['hrp_slice_volume_m_rad2']:.4g} against "
                  f"{db['hrp_slice_volume_m_rad2']:.4g} m rad^2.")
-    fa, fb = a["manoeuvres"]["rph"], b["manoeuvres"]["rph"]
-    lines.append(f"on the combined manoeuvre the peak leg force is {fa['peak_force_N'] / 1e3:.2f} kN against "
-                 f"{fb['peak_force_N'] / 1e3:.2f} kN, the peak power {fa['peak_power_W'] / 1e3:.2f} against "
-                 f"{fb['peak_power_W'] / 1e3:.2f} kW.")
+    both = [n for n in ("rph", "roll", "pitch", "heave")
+            if a["manoeuvres"][n]["inside_workspace"] and b["manoeuvres"][n]["inside_workspace"]]
+    if both:
+        man = both[0]
+        fa, fb = a["manoeuvres"][man], b["manoeuvres"][man]
+        lines.append(f"on the {man} manoeuvre (the largest both machines can fly) the peak leg force is "
+                     f"{fa['peak_force_N'] / 1e3:.2f} kN against {fb['peak_force_N'] / 1e3:.2f} kN, the peak "
+                     f"power {fa['peak_power_W'] / 1e3:.2f} against {fb['peak_power_W'] / 1e3:.2f} kW.")
     for name in a["flights"]:
         ta, tb = a["flights"][name]["total"], b["flights"][name]["total"]
         ca, cb = a["flights"][name]["channels"], b["flights"][name]["channels"]
@@ -426,7 +439,8 @@ def markdown(result: dict) -> str:
         row(f"{man} manoeuvre: peak / RMS force, peak power",
             [f"{m['manoeuvres'][man]['peak_force_N'] / 1e3:.2f} / "
              f"{m['manoeuvres'][man]['rms_force_N'] / 1e3:.2f} kN, "
-             f"{m['manoeuvres'][man]['peak_power_W'] / 1e3:.2f} kW" for m in ms])
+             f"{m['manoeuvres'][man]['peak_power_W'] / 1e3:.2f} kW"
+             + ("" if m["manoeuvres"][man]["inside_workspace"] else " (leaves the workspace)") for m in ms])
     for name in ms[0]["flights"]:
         row(f"{name}: perceived error (total)", [f"{m['flights'][name]['total']:.2f}" for m in ms])
         row(f"{name}: per channel " + ", ".join(CHANNELS),

@@ -12,8 +12,10 @@ from ..params import Parameters
 from ..trajectory import MANOEUVRES, Trajectory, manoeuvre
 from ._common import (
     PARAMS_HELP,
+    UsageError,
     emit,
     json_output,
+    machine_of,
     motion_args,
     output_arg,
     params_of,
@@ -29,6 +31,10 @@ KINEMATICS_COLUMNS = ("t", "h", "phi", "psi", "q1", "q2", "q3", "dq1", "dq2", "d
 
 
 def cmd_kinematics(args: argparse.Namespace) -> None:
+    if machine_of(args.params) == "stewart6":
+        from . import stewart
+
+        return stewart.cmd_kinematics(args)
     table_output(args)
     params = params_of(args)
     traj = trajectory_of(args, params, bytes_per_sample=2400)  # measured: 2.1 kB a sample
@@ -42,7 +48,13 @@ def cmd_kinematics(args: argparse.Namespace) -> None:
 
 
 def cmd_fk(args: argparse.Namespace) -> None:
+    if machine_of(args.params) == "stewart6":
+        from . import stewart
+
+        return stewart.cmd_fk(args)
     params = params_of(args)
+    if len(args.legs) != 3 or (args.rates is not None and len(args.rates) != 3):
+        raise UsageError("the paper's machine has three legs: give --legs Q1 Q2 Q3 (and --rates DQ1 DQ2 DQ3)")
     q = np.array(args.legs, float)
     dq = None if args.rates is None else np.array(args.rates, float)
     try:
@@ -91,6 +103,10 @@ def leg_forces_columns(method: str, params: Parameters, traj: Trajectory) -> dic
 
 
 def cmd_forces(args: argparse.Namespace) -> None:
+    if machine_of(args.params) == "stewart6":
+        from . import stewart
+
+        return stewart.cmd_forces(args)
     table_output(args)
     params = params_of(args)
     if args.massless_legs:
@@ -152,9 +168,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_kinematics)
 
     p = sub.add_parser("fk", help="forward kinematics: platform pose from leg lengths")
-    p.add_argument("--legs", nargs=3, type=float, required=True, metavar=("Q1", "Q2", "Q3"),
-                   help="the three actuator lengths q1 q2 q3 in m")
-    p.add_argument("--rates", nargs=3, type=float, metavar=("DQ1", "DQ2", "DQ3"),
+    p.add_argument("--legs", nargs="+", type=float, required=True, metavar="Q",
+                   help="the actuator lengths in m: q1 q2 q3 (six for a stewart6 machine)")
+    p.add_argument("--rates", nargs="+", type=float, metavar="DQ",
                    help="their rates in m/s: also solve for the pose rates (default: pose only)")
     p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
     p.set_defaults(func=cmd_fk)

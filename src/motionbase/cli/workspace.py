@@ -87,6 +87,11 @@ def cmd_workspace(args: argparse.Namespace) -> None:
 def cmd_check(args: argparse.Namespace) -> int:
     from .. import workspace as ws
 
+    if machine_of(args.params) == "stewart6":
+        from . import stewart
+
+        return stewart.cmd_check(args)
+
     output = json_output(args)
     params = params_of(args)
     traj = trajectory_of(args, params, check=False)

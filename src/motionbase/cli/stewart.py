@@ -1,0 +1,213 @@
+"""The motion commands for a ``machine = "stewart6"`` parameter file: ``kinematics``, ``fk``, ``forces``
+and ``check`` dispatch here (:mod:`motionbase.machines.stewart6`).
+
+A trajectory CSV names its pose columns by the DOF names, ``t,surge,sway,heave,roll,pitch,yaw``, the
+rates ``d<name>`` and ``dd<name>`` optional (an interpolating quintic spline gives the missing ones).
+The manoeuvres are the paper's cycloids about the Stewart platform's neutral pose with the amplitudes
+of the machine comparison: heave ±0.1 m, roll and pitch ±15 deg, and all three at once (``rph``).
+Outputs number the legs ``q1..q6``, ``f1..f6``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+
+from ._common import UsageError, emit, json_output, table_output, write_json
+
+
+def _params(args):
+    from ..machines.stewart6 import load_stewart
+    from ..params import ParameterError
+
+    try:
+        sp = load_stewart(args.params)
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
+    if getattr(args, "massless_legs", False):
+        from dataclasses import replace
+
+        sp = replace(sp, shared=sp.shared.with_massless_legs())
+    return sp
+
+
+def _manoeuvre(sp, name: str, samples: int, period: float):
+    from ..compare_machines import _MANOEUVRES
+
+    if samples < 2:
+        raise UsageError(f"--samples must be >= 2, got {samples}")
+    if not (math.isfinite(period) and period > 0):
+        raise UsageError(f"--period must be > 0, got {period:g}")
+    t = np.linspace(0.0, period, samples)
+    c = t / period - np.sin(2 * np.pi * t / period) / (2 * np.pi)
+    dc = (1 - np.cos(2 * np.pi * t / period)) / period
+    ddc = 2 * np.pi * np.sin(2 * np.pi * t / period) / period**2
+    a = np.array(_MANOEUVRES[name])
+    x = np.tile(sp.neutral_pose, (samples, 1))
+    dx, ddx = np.zeros((samples, 6)), np.zeros((samples, 6))
+    x[:, 2:5] += (2 * c - 1)[:, None] * a
+    dx[:, 2:5], ddx[:, 2:5] = 2 * dc[:, None] * a, 2 * ddc[:, None] * a
+    return t, x, dx, ddx
+
+
+def _csv(path: str):
+    """``t, x, dx, ddx`` from a Stewart trajectory CSV (module docstring)."""
+    from scipy.interpolate import make_interp_spline
+
+    from ..machines.stewart6 import DOF_NAMES
+    from ..tables import read_csv_columns
+
+    try:
+        cols = read_csv_columns(path, required=("t",) + DOF_NAMES)
+    except ValueError as exc:
+        raise UsageError(f"{exc} (a stewart6 trajectory has columns t,{','.join(DOF_NAMES)})") from None
+    t = cols["t"]
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise UsageError(f"{path}: column t must increase strictly, with at least two rows")
+    x = np.stack([cols[n] for n in DOF_NAMES], 1)
+    have_d = all(f"d{n}" in cols for n in DOF_NAMES)
+    have_dd = all(f"dd{n}" in cols for n in DOF_NAMES)
+    if not (have_d and have_dd):
+        if t.size < 6:
+            raise UsageError(f"{path}: the rates are missing and 6 rows are needed for the quintic spline")
+        s = make_interp_spline(t, x, k=5)
+    dx = np.stack([cols[f"d{n}"] for n in DOF_NAMES], 1) if have_d else s.derivative(1)(t)
+    ddx = np.stack([cols[f"dd{n}"] for n in DOF_NAMES], 1) if have_dd else s.derivative(2)(t)
+    return t, x, dx, ddx
+
+
+def _motion(args, sp, check: bool = True):
+    from ..machines.stewart6.workspace import inside_batch, pose_margins
+
+    if getattr(args, "trajectory", None):
+        t, x, dx, ddx = _csv(args.trajectory)
+        where = f"{args.trajectory}: row"
+    else:
+        t, x, dx, ddx = _manoeuvre(sp, args.manoeuvre, args.samples, args.period)
+        where = f"{args.manoeuvre}: sample"
+    if check:
+        ok = inside_batch(sp, x)
+        if not ok.all():
+            i = int(np.argmin(ok))
+            m = pose_margins(sp, x[i])
+            raise UsageError(f"{where} {i + 1} (t = {t[i]:g} s) is outside the workspace: "
+                             f"{min(m, key=m.get)}")
+    return t, x, dx, ddx
+
+
+def cmd_kinematics(args: argparse.Namespace) -> None:
+    from ..machines.stewart6 import DOF_NAMES, inverse_kinematics
+
+    table_output(args)
+    sp = _params(args)
+    t, x, dx, ddx = _motion(args, sp)
+    ks = [inverse_kinematics(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)]
+    cols: dict[str, np.ndarray] = {"t": t}
+    for j, n in enumerate(DOF_NAMES):
+        cols[n] = x[:, j]
+    for name in ("q", "dq", "ddq"):
+        v = np.array([k[name] for k in ks])
+        for leg in range(6):
+            cols[f"{name}{leg + 1}"] = v[:, leg]
+    emit(cols, args.output)
+
+
+def cmd_fk(args: argparse.Namespace) -> None:
+    from ..machines.stewart6 import DOF_NAMES, FKError, forward_kinematics, jacobian
+
+    sp = _params(args)
+    if len(args.legs) != 6 or (args.rates is not None and len(args.rates) != 6):
+        raise UsageError("a stewart6 machine has six legs: give --legs Q1 .. Q6 (and --rates DQ1 .. DQ6)")
+    try:
+        x = forward_kinematics(sp, np.array(args.legs, float))
+    except FKError as exc:
+        raise UsageError(str(exc)) from None
+    out = dict(zip(DOF_NAMES, x.tolist(), strict=True))
+    if args.rates is not None:
+        dx = np.linalg.solve(jacobian(sp, x), np.array(args.rates, float))
+        out.update(zip((f"d{n}" for n in DOF_NAMES), dx.tolist(), strict=True))
+    print(json.dumps(out))
+
+
+def cmd_forces(args: argparse.Namespace) -> None:
+    from ..machines.stewart6 import leg_forces
+    from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
+
+    table_output(args)
+    if args.method == "fast":
+        raise UsageError("--method fast: no compiled kernel for the Stewart platform yet "
+                         "(use noc or pinocchio)")
+    sp = _params(args)
+    t, x, dx, ddx = _motion(args, sp)
+    res = {}
+    if args.method in ("noc", "both"):
+        res["noc"] = np.array([leg_forces(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
+    if args.method in ("pinocchio", "both"):
+        chain = closed_chain(sp)
+        res["pinocchio"] = np.array([pinocchio_leg_forces(sp, a, b, c, chain)[0]
+                                     for a, b, c in zip(x, dx, ddx, strict=True)])
+    cols: dict[str, np.ndarray] = {"t": t}
+    if args.method == "both":
+        for m in ("noc", "pinocchio"):
+            for leg in range(6):
+                cols[f"f{leg + 1}_{m}"] = res[m][:, leg]
+        for leg in range(6):
+            cols[f"df{leg + 1}"] = res["noc"][:, leg] - res["pinocchio"][:, leg]
+    else:
+        for leg in range(6):
+            cols[f"f{leg + 1}"] = res[args.method][:, leg]
+    emit(cols, args.output)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """Every pose limit per sample, ``speed_max`` per leg (through the Jacobian) and ``force_range``
+    per leg (virtual-power leg forces): exit 1 and one line per violated limit."""
+    from ..machines.stewart6 import jacobian, leg_forces
+    from ..machines.stewart6.workspace import pose_margins
+
+    output = json_output(args)
+    sp = _params(args)
+    t, x, dx, ddx = _motion(args, sp, check=False)
+    P = sp.shared
+    worst: dict[str, tuple[float, int]] = {}
+    first: dict[str, int] = {}
+
+    def note(name, margin, i):
+        if name not in worst or margin < worst[name][0]:
+            worst[name] = (margin, i)
+        if margin < 0 and name not in first:
+            first[name] = i
+
+    for i in range(t.size):
+        for name, m in pose_margins(sp, x[i]).items():
+            note(name, m, i)
+        if P.speed_max is not None:
+            dq = jacobian(sp, x[i]) @ dx[i]
+            for leg in range(6):
+                note(f"speed_max leg {leg + 1}", P.speed_max - abs(dq[leg]), i)
+        if P.force_range is not None:
+            f = leg_forces(sp, x[i], dx[i], ddx[i])
+            for leg in range(6):
+                margin = min(f[leg] - P.force_range[0], P.force_range[1] - f[leg])
+                note(f"force_range leg {leg + 1}", margin, i)
+    rows = [{"limit": n, "first_row": first[n] + 1, "first_t": float(t[first[n]]),
+             "worst_margin": worst[n][0], "worst_row": worst[n][1] + 1}
+            for n in sorted(first, key=lambda k: first[k])]
+    name = args.manoeuvre or args.trajectory
+    if output:
+        write_json(output, {"machine": "stewart6", "motion": name, "samples": int(t.size),
+                            "within_limits": not rows, "violations": rows,
+                            "smallest_margin": {k: v[0] for k, v in worst.items()}})
+    if not rows:
+        extra = (", speed_max" if P.speed_max is not None else "") + (
+            ", force_range" if P.force_range is not None else "")
+        print(f"within limits: {t.size} samples of {name} (stewart6: every pose limit per leg{extra})")
+        return 0
+    print(f"{len(rows)} limit(s) violated along {name} ({t.size} samples):")
+    for r in rows:
+        print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), worst margin "
+              f"{r['worst_margin']:.6g} at row {r['worst_row']}")
+    return 1
