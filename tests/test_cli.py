@@ -73,7 +73,7 @@ BAD_CALLS = [
     (["forces", "--manoeuvre", "roll", "--samples", "1"], "--samples"),
     (["forces", "--manoeuvre", "roll", "--params", "/nonexistent.toml"], "not found"),
     (["fk", "--legs", "0.1", "0.1", "0.1"], "no assembly"),
-    (["fk", "--legs", "1", "2"], "expected 3 arguments"),
+    (["fk", "--legs", "1", "2"], "three legs"),
     (["kinematics", "--manoeuvre", "rph", "--output", "/nonexistent/dir/k.csv"], "does not exist"),
     (["kinematics", "--manoeuvre", "rph", "--output", "k.txt"], "*.csv or *.json"),
     (["nonsense"], "invalid choice"),
