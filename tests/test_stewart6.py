@@ -415,3 +415,29 @@ def test_motion_commands_take_a_stewart_file(tmp_path, capsys):
     np.testing.assert_allclose(cols["dq2"][5:-5], dq_ref[5:-5, 1], atol=1e-7)
     assert main(["fk", "--params", "examples/stewart.toml", "--legs", "1", "1", "1"]) == 2
     assert "six legs" in capsys.readouterr().err
+
+
+def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
+    """cue --algorithm mpc on a stewart6 file: the motion by the DOF names with rates and the cues at
+    the head; motionbase check (the Stewart limits, independent of the MPC's own rows) accepts it;
+    the classical washout is refused in one line."""
+    from motionbase.cueing import Flight
+    from motionbase.cueing.flight import level_flight, write_flight_csv
+    from motionbase.tables import read_csv_columns
+
+    fl = level_flight(6.0, 100.0)
+    f, w = fl.f.copy(), fl.omega.copy()
+    f[fl.t > 1, 0] += 3.0
+    f[(fl.t > 2) & (fl.t < 3), 1] -= 2.0
+    w[fl.t > 3, 2] += 0.2
+    src = tmp_path / "f.csv"
+    write_flight_csv(src, Flight(fl.t, f, w, "t"))
+    out = tmp_path / "m.csv"
+    assert main(["cue", "--params", "examples/stewart.toml", "--algorithm", "mpc", "--input", str(src),
+                 "--output", str(out)]) in (0, None)
+    cols = read_csv_columns(out)
+    assert {"surge", "ddyaw", "fx_sim", "r_sim"} <= set(cols)
+    assert cols["pitch"][(cols["t"] > 3) & (cols["t"] < 6)].max() < -0.02     # surge rendered nose-up
+    assert main(["check", "--params", "examples/stewart.toml", "--trajectory", str(out)]) == 0
+    assert main(["cue", "--params", "examples/stewart.toml", "--input", str(src), "--output", str(out)]) == 2
+    assert "--algorithm mpc only" in capsys.readouterr().err

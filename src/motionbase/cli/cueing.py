@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 
-from ._common import UsageError, check_folder, output_file, params_of, positive
+from ._common import UsageError, check_folder, machine_of, output_file, params_of, positive
 
 
 def _output_csv(path: str | None) -> str:
@@ -79,6 +80,56 @@ def _compare(args: argparse.Namespace, params, settings, report) -> None:
     print(f"wrote {len(files)} files to {report}")
 
 
+def _cue_stewart(args: argparse.Namespace, report) -> None:
+    """``cue`` for a stewart6 file: the optimal cueing only (no 6-DOF washout yet); the motion by the
+    DOF names with rates and accelerations, and the cues at the head (``fx_sim .. r_sim``)."""
+    from ..cueing.washout import load_settings
+    from ..machines.stewart6 import DOF_NAMES, load_stewart
+    from ..machines.stewart6.cockpit import simulated_cues
+    from ..params import ParameterError
+    from ..tables import write_table
+
+    if args.algorithm != "mpc":
+        raise UsageError("a stewart6 machine is cued by --algorithm mpc only (no 6-DOF classical "
+                         "washout yet)")
+    for option, given in (("--compare", args.compare), ("--report", report)):
+        if given is not None:
+            raise UsageError(f"{option}: not for the Stewart platform yet (machines compare compares "
+                             "machines)")
+    output = _output_csv(args.output)
+    try:
+        sp = load_stewart(args.params)
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
+    settings = load_settings(args.cueing)
+    mpc = _mpc_settings(args)
+    if args.prediction == "oracle":
+        from dataclasses import replace
+
+        mpc = replace(mpc, prediction="oracle")
+    flight = _flight(args)
+    from ..cueing.mpc import mpc_cue_flight
+
+    start = time.perf_counter()
+    res, obj = mpc_cue_flight(sp, flight, mpc, cueing=settings)
+    elapsed = time.perf_counter() - start
+    f_sim, w_sim = simulated_cues(sp, res.x, res.dx, res.ddx)
+    cols = {"t": res.t}
+    for prefix, arr in (("", res.x), ("d", res.dx), ("dd", res.ddx)):
+        for j, n in enumerate(DOF_NAMES):
+            cols[f"{prefix}{n}"] = arr[:, j]
+    for j, n in enumerate(("fx_sim", "fy_sim", "fz_sim")):
+        cols[n] = f_sim[:, j]
+    for j, n in enumerate(("p_sim", "q_sim", "r_sim")):
+        cols[n] = w_sim[:, j]
+    write_table(output, cols)
+    st = sorted(obj.solve_times)
+    print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
+          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out, cued (stewart6, mpc "
+          f"{mpc.prediction}) in {elapsed:.1f} s; solve p99 {1e3 * st[int(0.99 * (len(st) - 1))]:.2f} ms, "
+          f"{obj.failures} failed; check it with motionbase check --trajectory")
+
+
 def cmd_cue(args: argparse.Namespace) -> None:
     from ..cueing.report import platform_columns, write_report
     from ..cueing.washout import load_settings
@@ -88,6 +139,8 @@ def cmd_cue(args: argparse.Namespace) -> None:
     report = check_folder(args.report, "--report") if args.report else None
     if args.prediction is not None and args.algorithm != "mpc":
         raise UsageError("--prediction is for --algorithm mpc (the classical washout predicts nothing)")
+    if machine_of(args.params) == "stewart6":
+        return _cue_stewart(args, report)
     params = params_of(args)
     settings = load_settings(args.cueing)
     build_workspace(params)  # a neutral pose outside the workspace is refused before any work
