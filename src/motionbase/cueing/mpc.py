@@ -210,12 +210,20 @@ def certified_region(params: Parameters, share: float = 0.95, n: int = 13) -> Po
     lo0 = (np.array([exc[a]["excursion"][0] for a in ("heave", "roll", "pitch")]) - x0) * share
     hi0 = (np.array([exc[a]["excursion"][1] for a in ("heave", "roll", "pitch")]) - x0) * share
     u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    return _largest_region(x0, lo0, hi0, u, lambda pts: check_poses(model, pts).feasible,
+                           np.linspace(1.0, 0.3, 15), (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
+
+
+def _largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:
+    """Over box scales ``lam`` (the box ``x0 + lam [lo0, hi0]``) and, for each, the largest octahedron
+    cut ``corner`` whose points of ``u`` (unit-box coordinates) inside the region are all
+    ``feasible``: the region of largest volume (box volume times the share of ``u`` inside)."""
     best, best_vol = None, -1.0
-    for lam in np.linspace(1.0, 0.3, 15):
+    for lam in scales:
         lo, hi = x0 + lam * lo0, x0 + lam * hi0
         pts = lo + u * (hi - lo)
-        ok = check_poses(model, pts).feasible
-        for corner in (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0):
+        ok = feasible(pts)
+        for corner in corners:
             reg = _region(x0, lo, hi, corner)
             inside = reg.contains(pts, x0)
             if ok[inside].all():
@@ -381,22 +389,8 @@ def stewart_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
     hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
     u = np.concatenate([np.stack(np.meshgrid(*[np.linspace(0, 1, n)] * 6, indexing="ij"), -1).reshape(-1, 6),
                         qmc.Sobol(6, seed=1).random(8192)])
-    best, best_vol = None, -1.0
-    for lam in np.linspace(1.0, 0.2, 9):
-        lo, hi = x0 + lam * lo0, x0 + lam * hi0
-        pts = lo + u * (hi - lo)
-        ok = inside_batch(sp, pts)
-        for corner in (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0):
-            reg = _region(x0, lo, hi, corner)
-            inside = reg.contains(pts, x0)
-            if ok[inside].all():
-                vol = float(np.prod(hi - lo)) * float(inside.mean())
-                if vol > best_vol:
-                    best, best_vol = reg, vol
-                break
-    if best is None:
-        raise MPCError("no convex region about the neutral pose is inside the workspace")
-    return best
+    return _largest_region(x0, lo0, hi0, u, lambda pts: inside_batch(sp, pts), np.linspace(1.0, 0.2, 9),
+                           (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0))
 
 
 def plant_for(params, share: float = 0.95) -> Plant:
