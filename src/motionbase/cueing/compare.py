@@ -123,14 +123,16 @@ def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,
     settings = CueingSettings() if settings is None else settings
     model = build_workspace(params)
     results, out = {}, {}
-    ref = cue_flight(params, flight, settings)
+    # the classical run is also the time grid of "none": cued once when it is compared
+    done = {"classical": cue_with("classical", params, flight, settings)} if "classical" in algorithms else {}
+    ref = done["classical"][0] if done else cue_flight(params, flight, settings)
     still = CueResult(ref.t, np.broadcast_to(params.neutral_pose, ref.x.shape).copy(),
                       np.zeros_like(ref.dx), np.zeros_like(ref.ddx), ref.command, ref.radius, ref.tail_from,
                       ref.f_in, ref.omega_in)
     out["none"] = _metrics(params, still, settings, model)
     results["none"] = still
     for name in algorithms:
-        res, info = cue_with(name, params, flight, settings, mpc)
+        res, info = done[name] if name in done else cue_with(name, params, flight, settings, mpc)
         m = _metrics(params, res, settings, model)
         m.update(info)
         out[name] = m
@@ -194,6 +196,14 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     write_text_atomic(path, buf.getvalue())
     files.append(path)
+
+    def save(fig, name):
+        fig.tight_layout()
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        files.append(path)
+
     t = results["none"].t
     n = results["none"].tail_from
     deg = 180.0 / math.pi
@@ -213,11 +223,7 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
         ax.legend(loc="upper right", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: what the pilot perceives (error: RMS over the threshold)")
-    fig.tight_layout()
-    path = folder / "perceived.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    files.append(path)
+    save(fig, "perceived")
     fig, axes = plt.subplots(3, 1, figsize=(12, 8), sharex=True)
     for k, alg in enumerate(algorithms):
         r = results[alg]
@@ -227,9 +233,5 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: the platform's motion")
-    fig.tight_layout()
-    path = folder / "poses.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    files.append(path)
+    save(fig, "poses")
     return clean, files
