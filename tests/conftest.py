@@ -32,3 +32,19 @@ def other_params() -> Parameters:
 def random_poses(rng: np.random.Generator, n: int, params: Parameters, angle: float = 0.6):
     lo, hi = params.heave_range
     return np.column_stack([rng.uniform(lo, hi, n), rng.uniform(-angle, angle, (n, 2))])
+
+
+def flight_with(duration: float = 40.0, rate: float = 100.0, **channels):
+    """Level flight with channels (``fx .. fz``, ``p .. r``) replaced by functions of time (aircraft axes)."""
+    from motionbase.cueing import Flight
+    from motionbase.cueing.flight import level_flight
+
+    fl = level_flight(duration, rate)
+    f, w = fl.f.copy(), fl.omega.copy()
+    for j, name in enumerate(("fx", "fy", "fz")):
+        if name in channels:
+            f[:, j] = channels[name](fl.t)
+    for j, name in enumerate(("p", "q", "r")):
+        if name in channels:
+            w[:, j] = channels[name](fl.t)
+    return Flight(fl.t, f, w, "test")

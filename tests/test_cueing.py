@@ -7,12 +7,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import flight_with
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from motionbase.cli import main
 from motionbase.cueing import Flight, MotionCueing, cue_flight, perceive, run_jsbsim
-from motionbase.cueing.flight import level_flight, load_flight_csv
+from motionbase.cueing.flight import load_flight_csv
 from motionbase.cueing.limiter import build_limiter
 from motionbase.cueing.washout import CueingSettings
 from motionbase.params import Parameters
@@ -28,19 +29,6 @@ LIMITED = Parameters(length_range=np.array([0.75, 1.65]), diameter=0.12, base_co
 def limiters():
     return {name: build_limiter(build_workspace(p), degree=8)
             for name, p in (("defaults", Parameters()), ("limited", LIMITED))}
-
-
-def _flight(duration=40.0, rate=100.0, **channels):
-    """Level flight with channels replaced by functions of time (aircraft axes)."""
-    fl = level_flight(duration, rate)
-    f, w = fl.f.copy(), fl.omega.copy()
-    for j, name in enumerate(("fx", "fy", "fz")):
-        if name in channels:
-            f[:, j] = channels[name](fl.t)
-    for j, name in enumerate(("p", "q", "r")):
-        if name in channels:
-            w[:, j] = channels[name](fl.t)
-    return Flight(fl.t, f, w, "test")
 
 
 def _ref_rotation(phi, psi):
@@ -65,7 +53,8 @@ def _head_force_by_differences(params, t, x):
 
 def test_sustained_fx_is_rendered_by_tilt_at_unit_gain(limiters):
     p = Parameters()
-    res = cue_flight(p, _flight(60.0, fx=lambda t: np.where(t > 1.0, 1.5, 0.0)), limiter=limiters["defaults"])
+    res = cue_flight(p, flight_with(60.0, fx=lambda t: np.where(t > 1.0, 1.5, 0.0)),
+                     limiter=limiters["defaults"])
     from motionbase.cueing.cockpit import simulated_cues
 
     f_sim, w_sim = simulated_cues(p, res.x, res.dx, res.ddx)
@@ -79,7 +68,8 @@ def test_sustained_fx_is_rendered_by_tilt_at_unit_gain(limiters):
 
 def test_sustained_fy_rolls_the_platform(limiters):
     p = Parameters()
-    res = cue_flight(p, _flight(60.0, fy=lambda t: np.where(t > 1.0, 1.0, 0.0)), limiter=limiters["defaults"])
+    res = cue_flight(p, flight_with(60.0, fy=lambda t: np.where(t > 1.0, 1.0, 0.0)),
+                     limiter=limiters["defaults"])
     from motionbase.cueing.cockpit import simulated_cues
 
     f_sim, _ = simulated_cues(p, res.x, res.dx, res.ddx)
@@ -91,7 +81,7 @@ def test_sustained_fy_rolls_the_platform(limiters):
 
 def test_heave_onset_moves_up_first_and_washes_out(limiters):
     p = Parameters()
-    step = _flight(30.0, fz=lambda t: np.where(t > 1.0, -G - 3.0, -G))
+    step = flight_with(30.0, fz=lambda t: np.where(t > 1.0, -G - 3.0, -G))
     res = cue_flight(p, step, limiter=limiters["defaults"])
     dh = res.x[:, 0] - p.neutral_pose[0]
     first = np.flatnonzero(np.abs(dh) > 1e-4)[0]
@@ -104,7 +94,7 @@ def test_heave_onset_moves_up_first_and_washes_out(limiters):
 def test_roll_rate_pulse_rolls_right_first_then_washes_out(limiters):
     p = Parameters()
     pulse = lambda t: np.where((t > 1.0) & (t < 2.0), math.radians(10.0), 0.0)  # noqa: E731
-    res = cue_flight(p, _flight(30.0, p=pulse), limiter=limiters["defaults"])
+    res = cue_flight(p, flight_with(30.0, p=pulse), limiter=limiters["defaults"])
     phi = res.x[:, 1]
     first = np.flatnonzero(np.abs(phi) > 1e-5)[0]
     assert phi[first] > 0  # an aircraft roll to the right is +phi

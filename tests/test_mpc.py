@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import flight_with
 
 from motionbase.cli import main
 from motionbase.cueing import Flight
@@ -22,18 +23,6 @@ from motionbase.workspace import build_workspace, check_motion, check_poses
 
 LIMITS = "examples/limits.toml"
 G = 9.81
-
-
-def _flight(duration=20.0, rate=100.0, **channels):
-    fl = level_flight(duration, rate)
-    f, w = fl.f.copy(), fl.omega.copy()
-    for j, name in enumerate(("fx", "fy", "fz")):
-        if name in channels:
-            f[:, j] = channels[name](fl.t)
-    for j, name in enumerate(("p", "q", "r")):
-        if name in channels:
-            w[:, j] = channels[name](fl.t)
-    return Flight(fl.t, f, w, "test")
 
 
 def _qp(m: MPCCueing):
@@ -94,7 +83,7 @@ def test_sustained_half_g_surge_drives_pitch_to_its_limit_and_holds_it():
     docs/model.md) to the region's limit, holds it while the demand lasts, never beyond it, every
     pose inside the workspace."""
     params = dataclasses.replace(load_params(LIMITS), length_range=np.array([0.9, 1.7]))
-    fl = _flight(30.0, fx=lambda t: np.where(t > 1.0, 0.5 * G, 0.0))
+    fl = flight_with(30.0, fx=lambda t: np.where(t > 1.0, 0.5 * G, 0.0))
     res, m = mpc_cue_flight(params, fl)
     lo = m.box_lo[2]
     psi = res.x[:, 2]
@@ -112,7 +101,7 @@ def test_fast_roll_demand_meets_the_leg_speed_limit_exactly():
     rates computed separately, and uses the limit (it binds, within the 2 % margin)."""
     vmax = 0.08
     params = dataclasses.replace(Parameters(), speed_max=vmax)
-    fl = _flight(6.0, p=lambda t: np.where((t > 1.0) & (t < 1.6), math.radians(60.0), 0.0))
+    fl = flight_with(6.0, p=lambda t: np.where((t > 1.0) & (t < 1.6), math.radians(60.0), 0.0))
     m = MPCCueing(params, dt=0.01)
     X, DX = [], []
     for n in range(fl.t.size):
@@ -147,7 +136,7 @@ def test_perceived_error_of_a_surge_step_matches_the_hand_computation():
 def test_a_failing_solver_applies_the_shifted_previous_plan_then_returns_to_neutral(monkeypatch, limited):
     import daqp
 
-    fl = _flight(12.0, fx=lambda t: np.where(t > 0.5, 2.0, 0.0))
+    fl = flight_with(12.0, fx=lambda t: np.where(t > 0.5, 2.0, 0.0))
     m = MPCCueing(limited, dt=0.01)
     for n in range(150):
         m.step(fl.f[n], fl.omega[n], 0.01)
@@ -207,7 +196,7 @@ def test_settings_are_checked_and_read_from_the_cueing_toml(tmp_path):
 
 
 def test_cli_compare_and_mpc_output_that_check_accepts(tmp_path, capsys):
-    fl = _flight(8.0, fx=lambda t: np.where(t > 1.0, 2.0, 0.0), p=lambda t: 0.2 * np.sin(2 * t))
+    fl = flight_with(8.0, fx=lambda t: np.where(t > 1.0, 2.0, 0.0), p=lambda t: 0.2 * np.sin(2 * t))
     src = tmp_path / "f.csv"
     write_flight_csv(src, fl)
     out = tmp_path / "m.csv"
