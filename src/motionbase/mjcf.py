@@ -36,25 +36,36 @@ def _inertial(mass: float, pos, inertia: np.ndarray) -> str:
     return f'<inertial pos="{_v(pos)}" mass="{float(mass)!r}" fullinertia="{_v(full)}"/>'
 
 
+def leg_bodies(params: Parameters, base_points, indent: str = "    ") -> str:
+    """The UPS legs as MJCF bodies, one per base point (the universal joint ``leg{i}_alpha``,
+    ``leg{i}_beta``, the actuator ``leg{i}_actuator``, the site ``leg{i}_tip`` at ``A_i``), the links'
+    masses and inertias of ``params``: the same legs for every machine built of them."""
+    import textwrap
+
+    tiny = _inertial(0.0, (0, 0, 0), np.zeros((3, 3)))
+    out = []
+    for i, u in enumerate(base_points, start=1):
+        body = f"""<body name="leg{i}_yoke" pos="{_v(u)}">
+  <joint name="leg{i}_alpha" type="hinge" axis="0 0 1"/>
+  {tiny}
+  <body name="leg{i}_lower">
+    <joint name="leg{i}_beta" type="hinge" axis="0 1 0"/>
+    {_inertial(params.lower_mass, (0, 0, params.lower_com), params.lower_inertia)}
+    <body name="leg{i}_upper">
+      <joint name="leg{i}_actuator" type="slide" axis="0 0 1"/>
+      {_inertial(params.upper_mass, (0, 0, -params.upper_com), params.upper_inertia)}
+      <site name="leg{i}_tip"/>
+    </body>
+  </body>
+</body>"""
+        out.append("\n" + textwrap.indent(body, indent))
+    return "".join(out)
+
+
 def mjcf_text(params: Parameters) -> str:
     """MJCF of the opened tree for ``params``; gravity from ``params``; no contacts."""
     tiny = _inertial(0.0, (0, 0, 0), np.zeros((3, 3)))
-    legs = []
-    for i, u in enumerate(params.base_points, start=1):
-        legs.append(f"""
-    <body name="leg{i}_yoke" pos="{_v(u)}">
-      <joint name="leg{i}_alpha" type="hinge" axis="0 0 1"/>
-      {tiny}
-      <body name="leg{i}_lower">
-        <joint name="leg{i}_beta" type="hinge" axis="0 1 0"/>
-        {_inertial(params.lower_mass, (0, 0, params.lower_com), params.lower_inertia)}
-        <body name="leg{i}_upper">
-          <joint name="leg{i}_actuator" type="slide" axis="0 0 1"/>
-          {_inertial(params.upper_mass, (0, 0, -params.upper_com), params.upper_inertia)}
-          <site name="leg{i}_tip"/>
-        </body>
-      </body>
-    </body>""")
+    legs = [leg_bodies(params, params.base_points)]
     sites = "".join(f'\n          <site name="platform_A{i}" pos="{_v(p)}"/>'
                     for i, p in enumerate(params.platform_points, start=1))
     connects = "".join(f'\n    <connect site1="leg{i}_tip" site2="platform_A{i}"/>' for i in (1, 2, 3))

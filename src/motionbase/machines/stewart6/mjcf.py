@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...mjcf import _inertial, _v
+from ...mjcf import _inertial, _v, leg_bodies
 from .params import StewartParameters
 
 __all__ = ["mjcf_text", "mujoco_leg_forces"]
@@ -33,22 +33,7 @@ def mjcf_text(sp: StewartParameters) -> str:
         chain_open += (f'\n      {"  " * k}<body name="{body}">\n      {"  " * k}  <joint name="{name}" '
                        f'type="{kind}" axis="{axis}"/>\n      {"  " * k}  {inertial}{sites}')
         chain_close = f"\n      {'  ' * k}</body>" + chain_close
-    legs = []
-    for i, b in enumerate(sp.base_points, start=1):
-        legs.append(f"""
-      <body name="leg{i}_yoke" pos="{_v(b)}">
-        <joint name="leg{i}_alpha" type="hinge" axis="0 0 1"/>
-        {tiny}
-        <body name="leg{i}_lower">
-          <joint name="leg{i}_beta" type="hinge" axis="0 1 0"/>
-          {_inertial(P.lower_mass, (0, 0, P.lower_com), P.lower_inertia)}
-          <body name="leg{i}_upper">
-            <joint name="leg{i}_actuator" type="slide" axis="0 0 1"/>
-            {_inertial(P.upper_mass, (0, 0, -P.upper_com), P.upper_inertia)}
-            <site name="leg{i}_tip"/>
-          </body>
-        </body>
-      </body>""")
+    legs = [leg_bodies(P, sp.base_points, indent="      ")]
     connects = "".join(f'\n    <connect site1="leg{i}_tip" site2="platform_A{i}"/>' for i in range(1, 7))
     return f"""<mujoco model="stewart6">
   <compiler angle="radian" inertiafromgeom="false"/>
