@@ -27,8 +27,8 @@ import numpy as np
 
 from .cueing.perception import CHANNELS
 
-__all__ = ["MachineSpec", "load_machine", "datasheet", "manoeuvre_costs", "flight_fidelity", "compare",
-           "write_comparison"]
+__all__ = ["MachineSpec", "load_machine", "datasheet", "standard_manoeuvre", "manoeuvre_costs",
+           "flight_fidelity", "compare", "write_comparison"]
 
 _MANOEUVRES = {"heave": (0.1, 0.0, 0.0), "roll": (0.0, math.radians(15), 0.0),
                "pitch": (0.0, 0.0, math.radians(15)), "rph": (0.1, math.radians(15), math.radians(15))}
@@ -75,18 +75,6 @@ def load_machine(path: str | None) -> MachineSpec:
 
 
 # ---------------------------------------------------------------------------- per-machine numbers
-def _pose_full(spec: MachineSpec, h: float, roll: float, pitch: float) -> np.ndarray:
-    """A pose of the machine from the common heave-roll-pitch offsets about its neutral pose."""
-    x = np.array(spec.params.neutral_pose, float)
-    if spec.kind == "stewart6":
-        x[2] += h
-        x[3] += roll
-        x[4] += pitch
-    else:
-        x += (h, roll, pitch)
-    return x
-
-
 def _forces(spec: MachineSpec, x, dx, ddx) -> np.ndarray:
     if spec.kind == "stewart6":
         from .machines.stewart6 import leg_forces
@@ -185,27 +173,29 @@ def datasheet(spec: MachineSpec) -> dict:
     return out
 
 
+def standard_manoeuvre(spec: MachineSpec, name: str, samples: int = 301, period: float = 3.0):
+    """``t, x, dx, ddx`` of a standard manoeuvre (module docstring) about the machine's neutral pose:
+    heave, roll and pitch offsets on the paper's cycloid from ``-A`` to ``+A``."""
+    from .trajectory import cycloid
+
+    t = np.linspace(0.0, period, samples)
+    c, dc, ddc = cycloid(t, period)
+    a = np.array(_MANOEUVRES[name])
+    axes = [2, 3, 4] if spec.kind == "stewart6" else [0, 1, 2]
+    n = len(spec.dof_names)
+    x = np.tile(np.asarray(spec.params.neutral_pose, float), (samples, 1))
+    dx, ddx = np.zeros((samples, n)), np.zeros((samples, n))
+    x[:, axes] += (2 * c - 1)[:, None] * a
+    dx[:, axes], ddx[:, axes] = 2 * dc[:, None] * a, 2 * ddc[:, None] * a
+    return t, x, dx, ddx
+
+
 def manoeuvre_costs(spec: MachineSpec, samples: int = 301, period: float = 3.0) -> dict:
     """Per standard manoeuvre: peak and RMS leg force (N), peak leg speed (m/s) and peak total power
     (W, sum of f_i dq_i, positive out of the actuators)."""
-    t = np.linspace(0.0, period, samples)
-    c = t / period - np.sin(2 * np.pi * t / period) / (2 * np.pi)
-    dc = (1 - np.cos(2 * np.pi * t / period)) / period
-    ddc = 2 * np.pi * np.sin(2 * np.pi * t / period) / period**2
     out = {}
-    for name, amp in _MANOEUVRES.items():
-        a = np.array(amp)
-        off = (2 * c - 1)[:, None] * a
-        doff, ddoff = 2 * dc[:, None] * a, 2 * ddc[:, None] * a
-        if spec.kind == "stewart6":
-            n = 6
-            x = np.tile(spec.params.neutral_pose, (samples, 1))
-            dx, ddx = np.zeros((samples, n)), np.zeros((samples, n))
-            x[:, [2, 3, 4]] += off
-            dx[:, [2, 3, 4]], ddx[:, [2, 3, 4]] = doff, ddoff
-        else:
-            x = spec.params.neutral_pose + off
-            dx, ddx = doff, ddoff
+    for name in _MANOEUVRES:
+        _, x, dx, ddx = standard_manoeuvre(spec, name, samples, period)
         f = _forces(spec, x, dx, ddx)
         dq = _leg_rates(spec, x, dx)
         p = (f * dq).sum(1)

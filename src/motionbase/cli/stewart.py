@@ -35,22 +35,13 @@ def _params(args):
 
 
 def _manoeuvre(sp, name: str, samples: int, period: float):
-    from ..compare_machines import _MANOEUVRES
+    from ..compare_machines import MachineSpec, standard_manoeuvre
 
     if samples < 2:
         raise UsageError(f"--samples must be >= 2, got {samples}")
     if not (math.isfinite(period) and period > 0):
         raise UsageError(f"--period must be > 0, got {period:g}")
-    t = np.linspace(0.0, period, samples)
-    c = t / period - np.sin(2 * np.pi * t / period) / (2 * np.pi)
-    dc = (1 - np.cos(2 * np.pi * t / period)) / period
-    ddc = 2 * np.pi * np.sin(2 * np.pi * t / period) / period**2
-    a = np.array(_MANOEUVRES[name])
-    x = np.tile(sp.neutral_pose, (samples, 1))
-    dx, ddx = np.zeros((samples, 6)), np.zeros((samples, 6))
-    x[:, 2:5] += (2 * c - 1)[:, None] * a
-    dx[:, 2:5], ddx[:, 2:5] = 2 * dc[:, None] * a, 2 * ddc[:, None] * a
-    return t, x, dx, ddx
+    return standard_manoeuvre(MachineSpec("stewart6", sp, ""), name, samples, period)
 
 
 def _csv(path: str):
