@@ -1,0 +1,125 @@
+"""The UPS leg, shared by every machine built of them: a universal joint at the base point, a
+prismatic actuator, a spherical joint at the platform point (``docs/model.md``, *legs*).
+
+Compiled scalar helpers (numba) that the machines' kernels inline: vector algebra on scalar
+triples, the leg's joint rates from the motion of its tip, and the force at the tip equivalent to
+the inertia and weight of its two links (:func:`_leg_tip_force`). Both machines' leg forces are
+``J^T f = (platform's share) + sum_i G_i^T F_Ai`` (the natural orthogonal complement, the paper's
+eq. 34, body by body): only ``G_i = dA_i/dx`` and the platform's share are machine-specific.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+_JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
+
+
+@nb.njit(**_JIT, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@nb.njit(**_JIT, inline="always")
+def _leg_joint_rates(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2):
+    """Joint rates of a UP leg from the velocity and acceleration of its tip ``A_i``.
+
+    ``v_A = K [dalpha, dbeta, dq]``, ``K = [q sin(beta) u_alpha, q u_beta, e]`` (orthogonal
+    columns of the leg frame ``Rz(alpha) Ry(beta)``); ``a_A = K [ddalpha, ddbeta, ddq] + c``
+    with ``c = 2 dq de + q (d(u_alpha)/dt dbeta x e + omega_L x de)``. Returns the frame
+    columns, the rates, ``de``, ``omega_L x de`` and the joint accelerations."""
+    sb = np.sqrt(ex * ex + ey * ey)
+    ca, sa = ex / sb, ey / sb
+    ua0, ua1 = -sa, ca
+    ub0, ub1, ub2 = ca * ez, sa * ez, -sb
+    qd = ex * va0 + ey * va1 + ez * va2
+    bd = (ub0 * va0 + ub1 * va1 + ub2 * va2) / q
+    ad = (ua0 * va0 + ua1 * va1) / (q * sb)
+    # omega_L = ad Z0 + bd u_alpha ; de = omega_L x e = ad sb u_alpha + bd u_beta
+    de0 = ad * sb * ua0 + bd * ub0
+    de1 = ad * sb * ua1 + bd * ub1
+    de2 = bd * ub2
+    z0, z1 = -ad * bd * ca, -ad * bd * sa  # dbeta d(u_alpha)/dt, along (ca, sa, 0)
+    y0, y1, y2 = _cross(z0, z1, 0.0, ex, ey, ez)
+    v0, v1, v2 = _cross(bd * ua0, bd * ua1, ad, de0, de1, de2)
+    r0 = aa0 - 2.0 * qd * de0 - q * (y0 + v0)
+    r1 = aa1 - 2.0 * qd * de1 - q * (y1 + v1)
+    r2 = aa2 - 2.0 * qd * de2 - q * (y2 + v2)
+    qdd = ex * r0 + ey * r1 + ez * r2
+    bdd = (ub0 * r0 + ub1 * r1 + ub2 * r2) / q
+    add = (ua0 * r0 + ua1 * r1) / (q * sb)
+    return (sb, ca, sa, ub0, ub1, ub2, ad, bd, qd, de0, de1, de2, z0, z1, v0, v1, v2,
+            add, bdd, qdd)
+
+
+@nb.njit(**_JIT, inline="always")
+def _tip_force(ex, ey, ez, q, sb, ca, sa, Qa, Qb, Qq):
+    """``K^-T [Qa, Qb, Qq]``: the force at ``A_i`` equivalent to a leg's joint forces."""
+    fa, fb = Qa / (q * sb), Qb / q
+    return (-fa * sa + fb * ca * ez + Qq * ex, fa * ca + fb * sa * ez + Qq * ey, -fb * sb + Qq * ez)
+
+
+@nb.njit(**_JIT, inline="always")
+def _sincos(x):
+    """``(sin x, cos x)`` in plain arithmetic, so that loops over samples vectorise (libm's calls
+    do not, and numba's SVML path is not available): Cody-Waite reduction by ``pi/2`` (two-term
+    constant) and Taylor polynomials on ``|r| <= pi/4`` (error below 2e-16 for ``|x| < 1e4``)."""
+    k = math.floor(x * 0.6366197723675814 + 0.5)
+    r = (x - k * 1.5707963267341256) - k * 6.077100506506192e-11
+    r2 = r * r
+    s = r * (1.0 + r2 * (-1.0 / 6 + r2 * (1.0 / 120 + r2 * (-1.0 / 5040 + r2 * (1.0 / 362880 + r2 * (
+        -1.0 / 39916800 + r2 * (1.0 / 6227020800 + r2 * (-1.0 / 1307674368000))))))))
+    c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24 + r2 * (-1.0 / 720 + r2 * (1.0 / 40320 + r2 * (
+        -1.0 / 3628800 + r2 * (1.0 / 479001600 + r2 * (-1.0 / 87178291200 + r2 * (1.0 / 20922789888000))))))))
+    q = k - 4.0 * math.floor(k * 0.25)  # the quadrant, 0..3
+    sn = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+    cs = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+    return sn, cs
+
+
+@nb.njit(**_JIT, inline="always")
+def _sym_moment(I, w0, w1, w2, a0, a1, a2):
+    """``I a + w x I w`` for a symmetric ``I = (i00, i01, i02, i11, i12, i22)``."""
+    i00, i01, i02, i11, i12, i22 = I
+    Iw0 = i00 * w0 + i01 * w1 + i02 * w2
+    Iw1 = i01 * w0 + i11 * w1 + i12 * w2
+    Iw2 = i02 * w0 + i12 * w1 + i22 * w2
+    x0, x1, x2 = _cross(w0, w1, w2, Iw0, Iw1, Iw2)
+    return (i00 * a0 + i01 * a1 + i02 * a2 + x0, i01 * a0 + i11 * a1 + i12 * a2 + x1,
+            i02 * a0 + i12 * a1 + i22 * a2 + x2)
+
+
+@nb.njit(**_JIT, inline="always")
+def _leg_tip_force(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2, P):
+    """The force at the tip ``A_i`` equivalent to the inertial and gravity wrenches of a leg's two
+    links, for the tip moving with ``v_A, a_A`` (the base point fixed): the links' wrenches give the
+    generalised forces ``Q = (Z0 . N_a, u_alpha . N_a, F_upper . e)`` (``N_a`` their moment about the
+    base point), acting at ``A_i`` as ``K^-T Q`` (:func:`_tip_force`). ``P`` = ``(m1, l1, m2, l2,
+    I_lower + I_upper (6, symmetric, leg axes), g (3))``."""
+    m1, l1, m2, l2, c00, c01, c02, c11, c12, c22, g0, g1, g2 = P
+    (sb, ca, sa, ub0, ub1, ub2, ad, bd, qd, de0, de1, de2, z0, z1, v0, v1, v2,
+     add, bdd, qdd) = _leg_joint_rates(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2)
+    ua0, ua1 = -sa, ca
+    # leg angular acceleration and e'' = aL x e + omega_L x de
+    aL0, aL1, aL2 = bdd * ua0 + z0, bdd * ua1 + z1, add
+    y0, y1, y2 = _cross(aL0, aL1, aL2, ex, ey, ez)
+    edd0, edd1, edd2 = y0 + v0, y1 + v1, y2 + v2
+    # link centres of mass: c1 = a + l1 e ; c2 = a + (q - l2) e
+    s2 = q - l2
+    Fa0, Fa1, Fa2 = m1 * (l1 * edd0 - g0), m1 * (l1 * edd1 - g1), m1 * (l1 * edd2 - g2)
+    Fb0 = m2 * (qdd * ex + 2.0 * qd * de0 + s2 * edd0 - g0)
+    Fb1 = m2 * (qdd * ey + 2.0 * qd * de1 + s2 * edd1 - g1)
+    Fb2 = m2 * (qdd * ez + 2.0 * qd * de2 + s2 * edd2 - g2)
+    # both links turn together: inertial moment in leg axes, omega_local = (-ad sb, bd, ad cb)
+    nl0, nl1, nl2 = _sym_moment((c00, c01, c02, c11, c12, c22), -ad * sb, bd, ad * ez,
+                                ub0 * aL0 + ub1 * aL1 + ub2 * aL2, ua0 * aL0 + ua1 * aL1,
+                                ex * aL0 + ey * aL1 + ez * aL2)
+    # moment about a_i: R_L n_local + e x (l1 F_lower + (q - l2) F_upper)
+    y0, y1, y2 = _cross(ex, ey, ez, l1 * Fa0 + s2 * Fb0, l1 * Fa1 + s2 * Fb1, l1 * Fa2 + s2 * Fb2)
+    Na0 = ub0 * nl0 + ua0 * nl1 + ex * nl2 + y0
+    Na1 = ub1 * nl0 + ua1 * nl1 + ey * nl2 + y1
+    Na2 = ub2 * nl0 + ez * nl2 + y2
+    return _tip_force(ex, ey, ez, q, sb, ca, sa, Na2, ua0 * Na0 + ua1 * Na1, Fb0 * ex + Fb1 * ey + Fb2 * ez)
