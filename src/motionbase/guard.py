@@ -175,7 +175,7 @@ def _guard_step(evaluate, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out)
         ap[j] = min(lim_a, max(-lim_a, v)) if v == v else 0.0
     ab = sc[9 * n:10 * n]  # the braking from the last command (scratch row reused below: keep a copy)
     _braking(gp, n, S[n:2 * n], ab)
-    brake = work[40:40 + n]
+    brake = work[work.shape[0] - n:]   # the guard's own tail of the scratch: the kernel uses the head
     for j in range(n):
         brake[j] = ab[j]
     code = -1
@@ -274,7 +274,7 @@ class Guard:
         self.target = np.zeros(3 * n)
         self.out = np.zeros(3 * n + 3 * m)
         self._J = np.zeros((m, n))
-        self._work = np.zeros(64)
+        self._work = np.zeros(machine.work_size + n)   # the kernel's scratch, then the guard's braking
         self._sc = np.zeros(11 * n + 3 * m)
         self.counts = np.zeros(len(CODE_NAMES), np.int64)
         self._kernel = _kernel_for(machine.evaluate)

@@ -12,11 +12,11 @@ its degrees of freedom by name, its legs, its neutral and park poses, and the co
     :data:`SINGULAR` (no finite force). ``th`` is the machine's packed model and ``lim`` its
     packed limits (tightened by the caller's margin); ``J`` (m, n) and ``work`` are scratch.
 
-The paper's machine (:mod:`motionbase.machines.rph3`) is declared with its kernel; it is the default
-of every parameter file. The Stewart platform (:mod:`motionbase.machines.stewart6`, one room of its
-own: parameters, kinematics, dynamics, workspace, Pinocchio model, cockpit) is not a
-:class:`Machine` yet: it has no compiled kernel, so no guard and no live path; the optimal cueing
-and the comparison (:mod:`motionbase.compare_machines`) use it through its Python functions.
+The paper's machine (:mod:`motionbase.machines.rph3`) is the default of every parameter file; the
+Stewart platform (:mod:`motionbase.machines.stewart6`, ``machine = "stewart6"``) is declared with
+its compiled kernel too (:mod:`motionbase.machines.stewart6.fast`). Both are built of the same UPS
+legs (:mod:`motionbase.machines.ups`). A third machine is one more folder: its parameters, IK/FK,
+its kernel, and a ``machine(params, margin)`` declaring it; :func:`machine_for` picks it by type.
 """
 
 from __future__ import annotations
@@ -46,10 +46,11 @@ class Machine:
     ``n_legs`` actuators; ``neutral`` and ``park`` poses (n,); ``stroke`` the actuator
     length range ``[q_min, q_max]`` (m) that integer output formats scale over;
     ``theta`` the packed model and ``evaluate`` the compiled kernel (module docstring);
-    ``limits(margin)`` packs the limits tightened by ``margin`` (a share of each range)."""
+    ``limits(margin)`` packs the limits tightened by ``margin`` (a share of each range);
+    ``work_size`` the length of the scratch vector the kernel needs."""
 
     name: str
-    params: Parameters
+    params: Any
     dof_names: tuple[str, ...]
     dof_units: tuple[str, ...]
     n_legs: int
@@ -59,6 +60,7 @@ class Machine:
     theta: np.ndarray
     evaluate: Any
     limits: Any
+    work_size: int = 64
 
     @property
     def n_dof(self) -> int:
@@ -69,9 +71,14 @@ class Machine:
         return tuple(str(i + 1) for i in range(self.n_legs))
 
 
-def machine_for(params: Parameters, margin: float = 0.02) -> Machine:
+def machine_for(params: Parameters | Any, margin: float = 0.02) -> Machine:
     """The :class:`Machine` a parameter set describes (its park pose inside every limit
     tightened by ``margin``)."""
     from . import rph3
+    from .stewart6.params import StewartParameters
 
+    if isinstance(params, StewartParameters):
+        from .stewart6 import machine
+
+        return machine(params, margin)
     return rph3.machine(params, margin)

@@ -123,3 +123,37 @@ def _leg_tip_force(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2, P):
     Na1 = ub1 * nl0 + ua1 * nl1 + ey * nl2 + y1
     Na2 = ub2 * nl0 + ez * nl2 + y2
     return _tip_force(ex, ey, ez, q, sb, ca, sa, Na2, ua0 * Na0 + ua1 * Na1, Fb0 * ex + Fb1 * ey + Fb2 * ez)
+
+
+@nb.njit(**_JIT)
+def _segment_distance(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
+    """Distance between the segments ``p -> q`` and ``r -> s`` (Ericson 2005, 5.1.9): two
+    legs' axes, for the interference limit."""
+    d10, d11, d12 = q0 - p0, q1 - p1, q2 - p2
+    d20, d21, d22 = s0 - r0, s1 - r1, s2 - r2
+    w0, w1, w2 = p0 - r0, p1 - r1, p2 - r2
+    a = d10 * d10 + d11 * d11 + d12 * d12
+    e = d20 * d20 + d21 * d21 + d22 * d22
+    f = d20 * w0 + d21 * w1 + d22 * w2
+    eps = 1e-300
+    if a <= eps and e <= eps:
+        s, t = 0.0, 0.0
+    elif a <= eps:
+        s, t = 0.0, min(1.0, max(0.0, f / e))
+    else:
+        c = d10 * w0 + d11 * w1 + d12 * w2
+        if e <= eps:
+            s, t = min(1.0, max(0.0, -c / a)), 0.0
+        else:
+            b = d10 * d20 + d11 * d21 + d12 * d22
+            den = a * e - b * b
+            s = min(1.0, max(0.0, (b * f - c * e) / den)) if den > 0.0 else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t, s = 0.0, min(1.0, max(0.0, -c / a))
+            elif t > 1.0:
+                t, s = 1.0, min(1.0, max(0.0, (b - c) / a))
+    x0 = w0 + d10 * s - d20 * t
+    x1 = w1 + d11 * s - d21 * t
+    x2 = w2 + d12 * s - d22 * t
+    return math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)

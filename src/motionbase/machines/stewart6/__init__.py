@@ -1,12 +1,19 @@
 """The 6-UPS Stewart-Gough platform (``machine = "stewart6"``, ``docs/model.md``, *The Stewart platform*).
 
-So far: its parameters (:mod:`.params`), closed-form inverse kinematics of position, velocity and
+Its parameters (:mod:`.params`), closed-form inverse kinematics of position, velocity and
 acceleration, the Jacobian, forward kinematics by Newton (:mod:`.kinematics`), the leg forces with
 the legs' masses by virtual power (:func:`.kinematics.leg_forces`) and the platform's Newton-Euler
-equations with massless legs (:func:`.kinematics.leg_forces_massless`). The capabilities
-above (``forces``, ``workspace``, ``cue``, ...) do not take a Stewart parameter file yet: they refuse
-it in one line.
+equations with massless legs (:func:`.kinematics.leg_forces_massless`); every pose limit
+(:mod:`.workspace`); the opened tree and closures for Pinocchio (:mod:`.urdf`) and MuJoCo
+(:mod:`.mjcf`); the compiled kernel (:mod:`.fast`) and, from it, the :class:`~motionbase.machines.Machine`
+that the guard and the live path drive (:func:`machine`).
 """
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
 
 from .kinematics import (
     FKError,
@@ -19,7 +26,47 @@ from .kinematics import (
     omega_map,
     rotation,
 )
-from .params import DOF_NAMES, StewartParameters, load_stewart
+from .params import DOF_NAMES, DOF_UNITS, StewartParameters, load_stewart
 
 __all__ = ["StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
-           "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces", "body_motion"]
+           "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces", "body_motion",
+           "machine"]
+
+
+def machine(sp: StewartParameters, margin: float = 0.02):
+    """The Stewart platform as a :class:`~motionbase.machines.Machine`; park pose: level, centred, at
+    the lowest heave (1 mm steps) where every limit tightened by ``margin`` holds at rest (static leg
+    forces included); ``stroke`` the file's ``legs.length_range`` (else the legs' range over the
+    heave range)."""
+    from .. import Machine, MachineError
+    from . import fast
+
+    th = fast.build_model(sp).theta
+    lim = fast.build_limits(sp, margin)
+    z = np.zeros(6)
+    work, out, J = np.empty(fast.WORK_SIZE), np.empty(18), np.empty((6, 6))
+
+    def bad(x) -> int:
+        return int(fast.evaluate(th, lim, np.asarray(x, np.float64), z, z, J, work, out))
+
+    neutral = sp.neutral_pose
+    if bad(neutral):
+        raise MachineError(f"the neutral pose (heave {neutral[2]:.4f} m) is not inside every limit with a "
+                           f"{100 * margin:g} % margin")
+    park = neutral.copy()
+    for h in np.arange(sp.heave_range[0], neutral[2] + 5e-4, 1e-3):
+        x = np.array([0.0, 0.0, h, 0.0, 0.0, 0.0])
+        if not bad(x):
+            park = x
+            break
+    q = sp.shared.length_range
+    if q is None:
+        Q = [inverse_kinematics(sp, [0, 0, h, 0, 0, 0])["q"] for h in sp.heave_range]
+        q = (float(np.min(Q)), float(np.max(Q)))
+    stroke = np.array(q, np.float64)
+    for a in (neutral, park, stroke):
+        a.flags.writeable = False
+    if not math.isfinite(float(stroke[1] - stroke[0])):
+        raise MachineError("the legs' stroke is not finite")
+    return Machine("stewart6", sp, DOF_NAMES, DOF_UNITS, 6, neutral, park, stroke, th, fast.evaluate,
+                   lambda m: fast.build_limits(sp, m), work_size=fast.WORK_SIZE)

@@ -1,0 +1,426 @@
+"""Compiled leg forces and pose limits of the Stewart platform, for loops, guards and sweeps.
+
+Same machine and equations as :func:`.kinematics.leg_forces` (virtual power over the 13 bodies),
+evaluated body by body in closed form and compiled with numba, in the Pinocchio style: an
+immutable :class:`Model` (the packed vector ``theta``, offsets named below) built once from
+:class:`~.params.StewartParameters`, and plain functions that allocate nothing per sample.
+
+**Leg forces.** With ``G_i = dA_i/dx = [I, -[r_i]x E]`` (``E`` the Euler-rate map,
+:func:`.kinematics.omega_map`) and ``J`` rows ``[e_i^T, (r_i x e_i)^T E]``, the virtual-power balance
+``J^T f = N_x^T w`` (the paper's eq. 34 for this machine) reads, after cancelling ``E^T``,
+
+    ``sum_i f_i e_i = F_P + sum_i F_Ai``,  ``sum_i f_i r_i x e_i = n_P + sum_i r_i x F_Ai``,
+
+a 6 x 6 system ``W f = w`` (columns of ``W`` the legs' unit wrenches about ``M``). ``F_P = m (a_G - g)``
+and ``n_P = R (I a_l + w_l x I w_l) + r_G x F_P`` are the platform's Newton-Euler wrench about ``M``;
+``F_Ai`` is the force at the tip equivalent to leg ``i``'s two links
+(:func:`motionbase.machines.ups._leg_tip_force`, shared with the paper's machine). ``W f = w`` is
+solved by Gaussian elimination with partial pivoting.
+
+**Pose limits** (:func:`_pose_ok`): those of :mod:`.workspace` (``docs/model.md``): heave range,
+attitude, per leg stroke and the two joint cones, the 15 pairs of leg axes at least ``legs.diameter``
+apart, and the homogeneous Jacobian's condition number ``sqrt(lambda_max / lambda_min)`` of ``J~^T J~``
+(cyclic Jacobi on the 6 x 6 Gram matrix) below ``geometry.singular_cond``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..ups import _JIT, _cross, _leg_tip_force, _segment_distance, _sincos, _sym_moment
+from .params import StewartParameters
+
+__all__ = ["Model", "build_model", "build_limits", "leg_forces_batch", "forces_soa", "leg_forces_sample",
+           "inside_batch", "evaluate", "WORK_SIZE"]
+
+# layout of the flat model vector
+_B, _MPT = 0, 18                # base points b_i (6 x 3), platform points Mp_i (6 x 3), rows = legs
+_MP, _RS, _IP = 36, 37, 40      # platform mass, centre of mass r* (3), inertia about it (3 x 3)
+_M1, _L1, _M2, _L2, _I12 = 49, 50, 51, 52, 53   # link masses, com distances, I_lower + I_upper (3 x 3)
+_G = 62                         # gravity vector (3)
+_SIZE = 65
+
+# layout of the flat limit vector
+_HLO, _HHI, _ATT, _QLO, _QHI, _CBASE, _CPLAT, _DIAM, _COND, _L, _VMAX, _FLO, _FHI = range(13)
+_LIMSIZE = 13
+
+# layout of the scratch vector
+_W_W = 0         # the augmented system [W | w] (6 x 7, row-major)
+_W_Q = 42        # leg lengths (6)
+_W_DQ = 48       # leg rates (6)
+_W_A = 54        # tips A_i (6 x 3)
+_W_E = 72        # unit leg axes e_i (6 x 3)
+_W_H = 90        # the homogeneous Jacobian J~ (6 x 6), then its Gram matrix
+_W_G = 126       # Gram matrix J~^T J~ (6 x 6), diagonalised in place
+WORK_SIZE = 162
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """The Stewart platform as a flat float vector for the compiled kernels (immutable)."""
+
+    params: StewartParameters
+    theta: np.ndarray
+
+
+def build_model(sp: StewartParameters) -> Model:
+    """Pack ``sp`` for the compiled kernels (done once; the kernels never read ``sp``)."""
+    P = sp.shared
+    th = np.zeros(_SIZE)
+    th[_B:_B + 18] = sp.base_points.ravel()
+    th[_MPT:_MPT + 18] = sp.platform_points.ravel()
+    th[_MP] = P.platform_mass
+    th[_RS:_RS + 3] = P.platform_com
+    th[_IP:_IP + 9] = np.asarray(P.platform_inertia, float).ravel()
+    th[_M1], th[_L1], th[_M2], th[_L2] = P.lower_mass, P.lower_com, P.upper_mass, P.upper_com
+    th[_I12:_I12 + 9] = (np.asarray(P.lower_inertia, float) + np.asarray(P.upper_inertia, float)).ravel()
+    th[_G:_G + 3] = P.gravity_vector
+    th.flags.writeable = False
+    return Model(sp, th)
+
+
+def _shrink(lo: float, hi: float, margin: float) -> tuple[float, float]:
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return lo, hi
+    w = margin * (hi - lo)
+    return lo + w, hi - w
+
+
+def build_limits(sp: StewartParameters, margin: float = 0.0) -> np.ndarray:
+    """The packed limit vector, every limit tightened by ``margin``: ranges (heave, stroke, force)
+    lose ``margin`` of their width at each end, the cones, the attitude range and ``singular_cond``
+    a share ``margin`` of their value, ``diameter`` grows by it, ``speed_max`` shrinks by it. A limit
+    the file does not give is open (infinite)."""
+    if not 0.0 <= margin < 0.5:
+        raise ValueError(f"the safety margin must be from 0 to 0.5, got {margin:g}")
+    P = sp.shared
+    lim = np.empty(_LIMSIZE)
+    lim[_HLO], lim[_HHI] = _shrink(*sp.heave_range, margin)
+    lim[_ATT] = 0.5 * math.pi * (1.0 - margin)
+    lim[_QLO], lim[_QHI] = _shrink(*(P.length_range if P.length_range is not None else (-np.inf, np.inf)),
+                                   margin)
+    lim[_CBASE] = (math.cos(math.radians(P.base_cone_deg) * (1 - margin))
+                   if P.base_cone_deg is not None else -2.0)
+    lim[_CPLAT] = (math.cos(math.radians(P.platform_cone_deg) * (1 - margin))
+                   if P.platform_cone_deg is not None else -2.0)
+    lim[_DIAM] = P.diameter * (1.0 + margin) if P.diameter is not None else -1.0
+    lim[_COND] = max(1.0 + 1e-9, P.singular_cond * (1.0 - margin))
+    lim[_L] = sp.platform_radius
+    lim[_VMAX] = P.speed_max * (1.0 - margin) if P.speed_max is not None else np.inf
+    lim[_FLO], lim[_FHI] = _shrink(*(P.force_range if P.force_range is not None else (-np.inf, np.inf)),
+                                   margin)
+    lim.flags.writeable = False
+    return lim
+
+
+# ---------------------------------------------------------------------------
+# compiled kernels
+# ---------------------------------------------------------------------------
+@nb.njit(**_JIT, inline="always")
+def _rotation6(sr, cr, sp, cp, sy, cy):
+    """``R = Rz(yaw) Rx(roll) Ry(pitch)``, row by row as a 9-tuple."""
+    return (cy * cp - sy * sr * sp, -sy * cr, cy * sp + sy * sr * cp,
+            sy * cp + cy * sr * sp, cy * cr, sy * sp - cy * sr * cp,
+            -cr * sp, sr, cr * cp)
+
+
+@nb.njit(**_JIT, inline="always")
+def _apply(R, v0, v1, v2):
+    return (R[0] * v0 + R[1] * v1 + R[2] * v2, R[3] * v0 + R[4] * v1 + R[5] * v2,
+            R[6] * v0 + R[7] * v1 + R[8] * v2)
+
+
+@nb.njit(**_JIT)
+def _solve6(A, f):
+    """Solve the augmented system ``A = [W | w]`` (6 x 7, row-major, overwritten) for ``f`` (6,) by
+    Gaussian elimination with partial pivoting; returns ``det W`` (0 when singular)."""
+    det = 1.0
+    for k in range(6):
+        p, big = k, abs(A[7 * k + k])
+        for i in range(k + 1, 6):
+            v = abs(A[7 * i + k])
+            if v > big:
+                p, big = i, v
+        if not big > 0.0:
+            for i in range(6):
+                f[i] = np.nan
+            return 0.0
+        if p != k:
+            det = -det
+            for j in range(k, 7):
+                A[7 * k + j], A[7 * p + j] = A[7 * p + j], A[7 * k + j]
+        piv = A[7 * k + k]
+        det *= piv
+        for i in range(k + 1, 6):
+            c = A[7 * i + k] / piv
+            for j in range(k + 1, 7):
+                A[7 * i + j] -= c * A[7 * k + j]
+    for i in range(5, -1, -1):
+        s = A[7 * i + 6]
+        for j in range(i + 1, 6):
+            s -= A[7 * i + j] * f[j]
+        f[i] = s / A[7 * i + i]
+    return det
+
+
+@nb.njit(**_JIT)
+def _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f):
+    """Leg forces ``f`` (6,) at ``x, dx, ddx`` (6,) each, given the sines and cosines of roll, pitch
+    and yaw (module docstring); leaves the leg lengths, rates, tips and axes in ``work``; returns
+    ``det W``."""
+    R = _rotation6(sr, cr, sp, cp, sy, cy)
+    dr, dp, dy = dx[3], dx[4], dx[5]
+    # omega = E dtheta, domega = E ddtheta + dE dtheta (E's columns (cy, sy, 0), (-sy cr, cy cr, sr), Z0)
+    e10, e11, e12 = -sy * cr, cy * cr, sr
+    w0, w1, w2 = dr * cy + dp * e10, dr * sy + dp * e11, dp * e12 + dy
+    c0, c1, c2 = _cross(dr * cy, dr * sy, dy, e10, e11, e12)
+    a0 = ddx[3] * cy + ddx[4] * e10 - dr * dy * sy + dp * c0
+    a1 = ddx[3] * sy + ddx[4] * e11 + dr * dy * cy + dp * c1
+    a2 = ddx[4] * e12 + ddx[5] + dp * c2
+    g0, g1, g2 = th[_G], th[_G + 1], th[_G + 2]
+    # platform: Newton-Euler wrench about M
+    m = th[_MP]
+    rg0, rg1, rg2 = _apply(R, th[_RS], th[_RS + 1], th[_RS + 2])
+    t0, t1, t2 = _cross(w0, w1, w2, rg0, rg1, rg2)
+    u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+    k0, k1, k2 = _cross(a0, a1, a2, rg0, rg1, rg2)
+    F0, F1, F2 = m * (ddx[0] + k0 + u0 - g0), m * (ddx[1] + k1 + u1 - g1), m * (ddx[2] + k2 + u2 - g2)
+    wl0, wl1, wl2 = R[0] * w0 + R[3] * w1 + R[6] * w2, R[1] * w0 + R[4] * w1 + R[7] * w2, \
+        R[2] * w0 + R[5] * w1 + R[8] * w2
+    al0, al1, al2 = R[0] * a0 + R[3] * a1 + R[6] * a2, R[1] * a0 + R[4] * a1 + R[7] * a2, \
+        R[2] * a0 + R[5] * a1 + R[8] * a2
+    nl0, nl1, nl2 = _sym_moment((th[_IP], th[_IP + 1], th[_IP + 2], th[_IP + 4], th[_IP + 5], th[_IP + 8]),
+                                wl0, wl1, wl2, al0, al1, al2)
+    n0, n1, n2 = _apply(R, nl0, nl1, nl2)
+    y0, y1, y2 = _cross(rg0, rg1, rg2, F0, F1, F2)
+    n0, n1, n2 = n0 + y0, n1 + y1, n2 + y2
+    P = (th[_M1], th[_L1], th[_M2], th[_L2], th[_I12], th[_I12 + 1], th[_I12 + 2], th[_I12 + 4],
+         th[_I12 + 5], th[_I12 + 8], g0, g1, g2)
+    A = work
+    for i in range(6):
+        r0, r1, r2 = _apply(R, th[_MPT + 3 * i], th[_MPT + 3 * i + 1], th[_MPT + 3 * i + 2])
+        p0, p1, p2 = x[0] + r0, x[1] + r1, x[2] + r2
+        d0, d1, d2 = p0 - th[_B + 3 * i], p1 - th[_B + 3 * i + 1], p2 - th[_B + 3 * i + 2]
+        q = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        ex, ey, ez = d0 / q, d1 / q, d2 / q
+        t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
+        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+        k0, k1, k2 = _cross(a0, a1, a2, r0, r1, r2)
+        va0, va1, va2 = dx[0] + t0, dx[1] + t1, dx[2] + t2
+        aa0, aa1, aa2 = ddx[0] + k0 + u0, ddx[1] + k1 + u1, ddx[2] + k2 + u2
+        FA0, FA1, FA2 = _leg_tip_force(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2, P)
+        F0, F1, F2 = F0 + FA0, F1 + FA1, F2 + FA2
+        y0, y1, y2 = _cross(r0, r1, r2, FA0, FA1, FA2)
+        n0, n1, n2 = n0 + y0, n1 + y1, n2 + y2
+        m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
+        A[_W_W + i], A[_W_W + 7 + i], A[_W_W + 14 + i] = ex, ey, ez
+        A[_W_W + 21 + i], A[_W_W + 28 + i], A[_W_W + 35 + i] = m0, m1, m2
+        work[_W_Q + i] = q
+        work[_W_DQ + i] = ex * va0 + ey * va1 + ez * va2
+        work[_W_A + 3 * i], work[_W_A + 3 * i + 1], work[_W_A + 3 * i + 2] = p0, p1, p2
+        work[_W_E + 3 * i], work[_W_E + 3 * i + 1], work[_W_E + 3 * i + 2] = ex, ey, ez
+    A[_W_W + 6], A[_W_W + 13], A[_W_W + 20] = F0, F1, F2
+    A[_W_W + 27], A[_W_W + 34], A[_W_W + 41] = n0, n1, n2
+    return _solve6(A[_W_W:_W_W + 42], f)
+
+
+@nb.njit(**_JIT)
+def _forces_soa(th, IN, OUT, work):
+    """Leg forces of N samples in structure-of-arrays layout: ``IN`` (18, N) rows ``x`` (6), ``dx``
+    (6), ``ddx`` (6); ``OUT`` (7, N) rows ``f1..f6, det W``; sample by sample (:func:`_forces6`).
+    Scalar code: 1.6-1.7 M samples/s on this machine's one core (AVX-512). A chunked variant (every
+    stage one loop over a chunk's samples, ``W f = w`` by Cholesky on the normal equations) ran
+    1.79 M/s: LLVM vectorised little of it (one scratch array read and written at many rows), so it
+    was not kept. Vector speed needs the whole sample, the 6 x 6 solve included, as straight-line
+    code over scalars, as the paper's machine's kernel is (:func:`motionbase.fast._forces_soa`)."""
+    x, dx, ddx, f = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    for k in range(IN.shape[1]):
+        for j in range(6):
+            x[j], dx[j], ddx[j] = IN[j, k], IN[6 + j, k], IN[12 + j, k]
+        sr, cr = _sincos(x[3])
+        sp, cp = _sincos(x[4])
+        sy, cy = _sincos(x[5])
+        det = _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f)
+        for j in range(6):
+            OUT[j, k] = f[j]
+        OUT[6, k] = det
+
+
+@nb.njit(**_JIT)
+def _cond(th, lim, x, sr, cr, sy, cy, work):
+    """``cond_2(J~)`` from the leg axes and tips in ``work``: ``J~`` rows ``[e_i^T, (r_i x e_i)^T E / L]``,
+    the square root of the extreme eigenvalues' ratio of ``J~^T J~`` by cyclic Jacobi."""
+    H, G = work[_W_H:_W_H + 36], work[_W_G:_W_G + 36]
+    inv_l = 1.0 / lim[_L]
+    for i in range(6):
+        ex, ey, ez = work[_W_E + 3 * i], work[_W_E + 3 * i + 1], work[_W_E + 3 * i + 2]
+        r0, r1, r2 = work[_W_A + 3 * i] - x[0], work[_W_A + 3 * i + 1] - x[1], work[_W_A + 3 * i + 2] - x[2]
+        m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
+        H[6 * i], H[6 * i + 1], H[6 * i + 2] = ex, ey, ez
+        H[6 * i + 3] = (m0 * cy + m1 * sy) * inv_l
+        H[6 * i + 4] = (-m0 * sy * cr + m1 * cy * cr + m2 * sr) * inv_l
+        H[6 * i + 5] = m2 * inv_l
+    for a in range(6):
+        for b in range(a, 6):
+            s = 0.0
+            for i in range(6):
+                s += H[6 * i + a] * H[6 * i + b]
+            G[6 * a + b] = s
+            G[6 * b + a] = s
+    for _ in range(30):
+        off = 0.0
+        for p in range(6):
+            for q in range(p + 1, 6):
+                off += G[6 * p + q] * G[6 * p + q]
+        if off < 1e-30:
+            break
+        for p in range(6):
+            for q in range(p + 1, 6):
+                apq = G[6 * p + q]
+                if apq == 0.0:
+                    continue
+                tau = (G[6 * q + q] - G[6 * p + p]) / (2.0 * apq)
+                t = (1.0 if tau >= 0.0 else -1.0) / (abs(tau) + math.sqrt(1.0 + tau * tau))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = t * c
+                for k in range(6):
+                    gkp, gkq = G[6 * k + p], G[6 * k + q]
+                    G[6 * k + p] = c * gkp - s * gkq
+                    G[6 * k + q] = s * gkp + c * gkq
+                for k in range(6):
+                    gpk, gqk = G[6 * p + k], G[6 * q + k]
+                    G[6 * p + k] = c * gpk - s * gqk
+                    G[6 * q + k] = s * gpk + c * gqk
+    lo, hi = G[0], G[0]
+    for i in range(1, 6):
+        lo, hi = min(lo, G[7 * i]), max(hi, G[7 * i])
+    if not lo > 0.0:
+        return np.inf
+    return math.sqrt(hi / lo)
+
+
+@nb.njit(**_JIT)
+def _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work):
+    """Whether the pose ``x`` is inside every pose limit of ``lim`` (module docstring), from the leg
+    lengths, tips and axes that :func:`_forces6` left in ``work``."""
+    if not (lim[_HLO] <= x[2] <= lim[_HHI]) or not (abs(x[3]) < lim[_ATT] and abs(x[4]) < lim[_ATT]):
+        return False
+    R = _rotation6(sr, cr, sp, cp, sy, cy)
+    nz0, nz1, nz2 = R[2], R[5], R[8]     # the platform normal R e_z
+    for i in range(6):
+        q = work[_W_Q + i]
+        if not (lim[_QLO] <= q <= lim[_QHI]):
+            return False
+        ex, ey, ez = work[_W_E + 3 * i], work[_W_E + 3 * i + 1], work[_W_E + 3 * i + 2]
+        if not ez >= lim[_CBASE] or not ex * nz0 + ey * nz1 + ez * nz2 >= lim[_CPLAT]:
+            return False
+    if lim[_DIAM] > 0.0:
+        for i in range(6):
+            for j in range(i + 1, 6):
+                gap = _segment_distance(th[_B + 3 * i], th[_B + 3 * i + 1], th[_B + 3 * i + 2],
+                                        work[_W_A + 3 * i], work[_W_A + 3 * i + 1], work[_W_A + 3 * i + 2],
+                                        th[_B + 3 * j], th[_B + 3 * j + 1], th[_B + 3 * j + 2],
+                                        work[_W_A + 3 * j], work[_W_A + 3 * j + 1], work[_W_A + 3 * j + 2])
+                if not gap >= lim[_DIAM]:
+                    return False
+    return _cond(th, lim, x, sr, cr, sy, cy, work) <= lim[_COND]
+
+
+@nb.njit(**_JIT)
+def evaluate(th, lim, x, dx, ddx, J, work, out):
+    """The machine's evaluation kernel (:mod:`motionbase.machines`): leg lengths, rates and forces at
+    ``(x, dx, ddx)`` into ``out`` (18,), and the violated limits as a bit mask. ``J`` is unused
+    (the kernel works on the legs' wrenches, ``work``, of :data:`WORK_SIZE`)."""
+    sr, cr = math.sin(x[3]), math.cos(x[3])
+    sp, cp = math.sin(x[4]), math.cos(x[4])
+    sy, cy = math.sin(x[5]), math.cos(x[5])
+    f = out[12:18]
+    det = _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f)
+    bad = 0
+    if not _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work):
+        bad |= 1
+    for i in range(6):
+        out[i] = work[_W_Q + i]
+        dq = work[_W_DQ + i]
+        out[6 + i] = dq
+        if not abs(dq) <= lim[_VMAX]:
+            bad |= 2
+        if not (lim[_FLO] <= f[i] <= lim[_FHI]):
+            bad |= 4
+    if not abs(det) > 1e-12:
+        bad |= 8
+    return bad
+
+
+@nb.njit(**_JIT)
+def _inside_many(th, lim, X, work, ok):
+    z = np.zeros(6)
+    f = np.empty(6)
+    for k in range(X.shape[0]):
+        x = X[k]
+        sr, cr = math.sin(x[3]), math.cos(x[3])
+        sp, cp = math.sin(x[4]), math.cos(x[4])
+        sy, cy = math.sin(x[5]), math.cos(x[5])
+        _forces6(th, x, z, z, sr, cr, sp, cp, sy, cy, work, f)
+        ok[k] = _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work)
+
+
+# ---------------------------------------------------------------------------
+# public functions
+# ---------------------------------------------------------------------------
+def _rows(a, n: int, name: str) -> np.ndarray:
+    a = np.atleast_2d(np.asarray(a, np.float64))
+    if a.shape != (n, 6):
+        raise ValueError(f"{name}: expected ({n}, 6) (surge, sway, heave, roll, pitch, yaw), got {a.shape}")
+    return a
+
+
+def forces_soa(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Leg forces (6, N) and ``det W`` (N,) of samples (N, 6), without checks for singular samples
+    (their forces are not finite or meaningless): for sweeps and limit checks. Angles beyond
+    ``|1e4| rad`` lose the plain-arithmetic sine's accuracy (:func:`motionbase.machines.ups._sincos`)."""
+    X = np.atleast_2d(np.asarray(x, np.float64))
+    n = X.shape[0]
+    IN = np.zeros((18, n))
+    IN[0:6] = _rows(X, n, "x").T
+    if dx is not None:
+        IN[6:12] = _rows(dx, n, "dx").T
+    if ddx is not None:
+        IN[12:18] = _rows(ddx, n, "ddx").T
+    OUT = np.empty((7, n))
+    _forces_soa(model.theta, IN, OUT, np.empty(WORK_SIZE))
+    return OUT[:6], OUT[6]
+
+
+def leg_forces_batch(model: Model, x: np.ndarray, dx: np.ndarray | None = None,
+                     ddx: np.ndarray | None = None) -> np.ndarray:
+    """Leg forces (N, 6) (N, + push) of samples (N, 6); a singular sample raises ``ValueError``
+    naming it."""
+    f, det = forces_soa(model, x, dx, ddx)
+    bad = np.flatnonzero(~(np.abs(det) > 1e-12))
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"sample {k}: the legs' wrenches are singular at pose "
+                         f"{np.round(np.atleast_2d(x)[k], 6).tolist()}")
+    return np.ascontiguousarray(f.T)
+
+
+def leg_forces_sample(model: Model, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
+                      work: np.ndarray, out: np.ndarray) -> float:
+    """Leg forces of one sample into ``out`` (6,), with a caller's scratch ``work`` (:data:`WORK_SIZE`):
+    nothing allocated; returns ``det W``."""
+    return _forces6(model.theta, x, dx, ddx, math.sin(x[3]), math.cos(x[3]), math.sin(x[4]), math.cos(x[4]),
+                    math.sin(x[5]), math.cos(x[5]), work, out)
+
+
+def inside_batch(model: Model, lim: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Whether each pose of ``X`` (N, 6) is inside every pose limit of ``lim`` (:func:`build_limits`)."""
+    X = np.ascontiguousarray(np.atleast_2d(np.asarray(X, np.float64)))
+    ok = np.empty(X.shape[0], np.bool_)
+    _inside_many(model.theta, lim, X, np.empty(WORK_SIZE), ok)
+    return ok

@@ -1,0 +1,155 @@
+"""The Stewart platform's compiled kernel, its Machine and the guard on it, against independent
+references: the NumPy virtual-power forces over 13 bodies (:func:`stewart6.kinematics.leg_forces`),
+Pinocchio's closed chain, the NumPy pose margins (:mod:`stewart6.workspace`), the closed-form IK."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionbase.guard import Guard
+from motionbase.machines import MachineError, machine_for
+from motionbase.machines.stewart6 import fast as SF
+from motionbase.machines.stewart6 import inverse_kinematics, leg_forces, load_stewart
+from motionbase.machines.stewart6.workspace import inside_batch as np_inside
+from motionbase.machines.stewart6.workspace import margins_batch
+
+STEWART = Path(__file__).resolve().parents[1] / "examples" / "stewart.toml"
+SPAN = np.array([0.25, 0.25, 0.2, 0.35, 0.35, 0.45])
+
+
+@pytest.fixture(scope="module")
+def sp():
+    return load_stewart(STEWART)
+
+
+def _samples(sp, n, seed=0):
+    r = np.random.default_rng(seed)
+    X = sp.neutral_pose + r.uniform(-1, 1, (n, 6)) * SPAN
+    return X, r.normal(0, 0.5, (n, 6)), r.normal(0, 3.0, (n, 6))
+
+
+def test_fast_forces_match_virtual_power_over_13_bodies(sp):
+    X, D, A = _samples(sp, 300)
+    f = SF.leg_forces_batch(SF.build_model(sp), X, D, A)
+    ref = np.array([leg_forces(sp, X[k], D[k], A[k]) for k in range(len(X))])
+    assert np.abs(f - ref).max() < 1e-6 * max(1.0, np.abs(ref).max() / 1e4)
+    # the single-sample path (pivoted LU, libm sines) agrees with the batch (Cody-Waite sines)
+    m, w, out = SF.build_model(sp), np.empty(SF.WORK_SIZE), np.empty(6)
+    for k in range(0, 300, 37):
+        SF.leg_forces_sample(m, X[k], D[k], A[k], w, out)
+        assert np.abs(out - f[k]).max() < 1e-8
+
+
+def test_fast_forces_match_pinocchio(sp):
+    from motionbase.machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
+
+    X, D, A = _samples(sp, 6, seed=3)
+    f = SF.leg_forces_batch(SF.build_model(sp), X, D, A)
+    chain = closed_chain(sp)
+    for k in range(len(X)):
+        ref, check = pinocchio_leg_forces(sp, X[k], D[k], A[k], chain)
+        assert check["acceleration"] < 1e-9
+        assert np.abs(ref - f[k]).max() < 1e-6
+
+
+@pytest.mark.parametrize("kind, extra", [("length_range", {}), ("base_cone", {"base_cone_deg": 42.0}),
+                                         ("platform_cone", {"platform_cone_deg": 45.0}),
+                                         ("interference", {"diameter": 0.0906}),
+                                         ("singular", {"singular_cond": 2.4})])
+def test_fast_pose_limits_match_numpy_margins(kind, extra):
+    """Each limit kind made to bind on part of 4000 random poses: the compiled verdict equals the
+    NumPy margins' (poses within 1e-9 of a boundary excluded)."""
+    sp = load_stewart(STEWART)
+    geometry = {}
+    if kind == "interference":   # pairs of legs that come close between their ends
+        geometry = {"base_half_angle_deg": 40.0, "platform_half_angle_deg": 5.0}
+        extra = {**extra, "length_range": None}
+    sp = dataclasses.replace(sp, **geometry, shared=dataclasses.replace(sp.shared, **extra))
+    r = np.random.default_rng(7)
+    X = sp.neutral_pose + r.uniform(-1, 1, (4000, 6)) * SPAN * 0.4
+    got = SF.inside_batch(SF.build_model(sp), SF.build_limits(sp), X)
+    margins = margins_batch(sp, X)
+    want = np.logical_and.reduce([v >= 0 for v in margins.values()])
+    near = np.logical_or.reduce([np.abs(v) < 1e-9 for v in margins.values()])
+    binds = np.logical_or.reduce([v < 0 for k, v in margins.items() if k.startswith(kind)])
+    assert 0.01 < binds.mean() and 0.05 < want.mean() < 0.99
+    assert (got == want)[~near].all()
+
+
+def test_evaluate_legs_rates_and_bits(sp):
+    m = SF.build_model(sp)
+    lim = SF.build_limits(sp)
+    X, D, A = _samples(sp, 50, seed=5)
+    w, J, out = np.empty(SF.WORK_SIZE), np.empty((6, 6)), np.empty(18)
+    for k in range(len(X)):
+        bad = SF.evaluate(m.theta, lim, X[k], D[k], A[k], J, w, out)
+        ik = inverse_kinematics(sp, X[k], D[k])
+        np.testing.assert_allclose(out[:6], ik["q"], atol=1e-12)
+        np.testing.assert_allclose(out[6:12], ik["dq"], atol=1e-12)
+        f = leg_forces(sp, X[k], D[k], A[k])
+        assert bool(bad & 1) == (not np_inside(sp, X[k][None])[0])
+        assert bool(bad & 2) == bool(np.abs(ik["dq"]).max() > sp.shared.speed_max)
+        lo, hi = sp.shared.force_range
+        assert bool(bad & 4) == bool(((f < lo) | (f > hi)).any())
+
+
+def test_machine_park_and_errors(sp):
+    M = machine_for(sp)
+    assert M.name == "stewart6" and M.n_dof == 6 and M.n_legs == 6
+    assert M.park[2] < M.neutral[2] and np.all(M.park[[0, 1, 3, 4, 5]] == 0)
+    # the park pose is the lowest level pose inside the limits tightened by 2 %, to a millimetre
+    lim = SF.build_limits(sp, 0.02)
+    mdl = SF.build_model(sp)
+    assert SF.inside_batch(mdl, lim, M.park[None])[0]
+    below = M.park.copy()
+    below[2] -= 1e-3
+    w, J, out = np.empty(SF.WORK_SIZE), np.empty((6, 6)), np.empty(18)
+    assert SF.evaluate(mdl.theta, lim, below, np.zeros(6), np.zeros(6), J, w, out) != 0
+    with pytest.raises(ValueError, match="margin"):
+        machine_for(sp, 0.7)
+    bad = dataclasses.replace(sp, neutral=(0, 0, 1.39, 0, 0, 0))
+    with pytest.raises(MachineError, match="neutral"):
+        machine_for(bad)
+
+
+def _check_commands(sp, C):
+    """Every command inside every limit, by the NumPy margins, the closed-form IK's leg rates and the
+    13-body forces."""
+    X, D, A = C[:, :6], C[:, 6:12], C[:, 12:18]
+    worst = min(float(v.min()) for v in margins_batch(sp, X).values())
+    assert worst >= 0.0, worst
+    lo, hi = sp.shared.force_range
+    for k in range(0, len(C), 7):
+        dq = inverse_kinematics(sp, X[k], D[k])["dq"]
+        assert np.abs(dq).max() <= sp.shared.speed_max + 1e-12
+        f = leg_forces(sp, X[k], D[k], A[k])
+        assert lo - 1e-6 <= f.min() and f.max() <= hi + 1e-6
+
+
+@pytest.mark.parametrize("accel", [1.0, 5.0])
+def test_guard_keeps_every_limit_of_the_stewart_platform_under_hostile_targets(sp, accel):
+    """Random targets far outside the machine, then NaN, inf and 1e6: every command inside every
+    limit. (Before the guard kept its braking in its own scratch, the Stewart kernel overwrote it
+    and 46 % of these ticks left the limits.)"""
+    M = machine_for(sp)
+    g = Guard(M, 1 / 500, accel_max=np.full(6, accel))
+    r = np.random.default_rng(11)
+    C = np.empty((4000, 18))
+    for k in range(len(C)):
+        T = np.zeros(18)
+        T[:6] = M.neutral + r.uniform(-1, 1, 6) * np.r_[0.5, 0.5, 0.5, 1.0, 1.0, 1.0]
+        if k % 3 == 0:
+            T[6:] = r.normal(0, 5.0, 12)
+        if k > 3000:
+            T[(k % 18)] = (math.nan, math.inf, -math.inf, 1e6)[k % 4]
+        C[k] = g.step(T)[:18]
+    assert np.isfinite(C).all()
+    _check_commands(sp, C)
+    dt = 1 / 500
+    np.testing.assert_allclose(C[1:, :6], C[:-1, :6] + C[:-1, 6:12] * dt + 0.5 * C[1:, 12:18] * dt * dt,
+                               atol=1e-12)
