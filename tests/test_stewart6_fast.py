@@ -153,3 +153,27 @@ def test_guard_keeps_every_limit_of_the_stewart_platform_under_hostile_targets(s
     dt = 1 / 500
     np.testing.assert_allclose(C[1:, :6], C[:-1, :6] + C[:-1, 6:12] * dt + 0.5 * C[1:, 12:18] * dt * dt,
                                atol=1e-12)
+
+
+def test_cli_forces_fast_and_compare(tmp_path):
+    import json
+
+    from motionbase.cli import main
+    from motionbase.tables import read_csv_columns
+
+    out = tmp_path / "f.csv"
+    assert main(["forces", "--params", str(STEWART), "--manoeuvre", "roll", "--samples", "9",
+                 "--method", "fast", "--output", str(out)]) in (0, None)
+    cols = read_csv_columns(out)
+    sp = load_stewart(STEWART)
+    from motionbase.cli.stewart import _manoeuvre
+
+    t, x, dx, ddx = _manoeuvre(sp, "roll", 9, 3.0)
+    ref = np.array([leg_forces(sp, *s) for s in zip(x, dx, ddx, strict=True)])
+    np.testing.assert_allclose(np.stack([cols[f"f{i}"] for i in range(1, 7)], 1), ref, atol=1e-6)
+    js = tmp_path / "c.json"
+    assert main(["compare", "--params", str(STEWART), "--samples", "5", "--output", str(js)]) in (0, None)
+    rows = json.loads(js.read_text())
+    assert {r["manoeuvre"] for r in rows} == {"heave", "roll", "pitch", "rph"} and len(rows) == 8
+    assert all(r["max_diff_N"] < 1e-6 and r["max_diff_fast_N"] < 1e-6 and r["peak_N"] > 1000 for r in rows)
+    assert main(["compare", "--params", str(STEWART), "--heave", "1.0"]) == 2

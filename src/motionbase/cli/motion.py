@@ -136,6 +136,12 @@ def compare_rows(params: Parameters, samples: int = 301, period: float = 3.0,
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
+    if machine_of(args.params) == "stewart6":
+        from . import stewart
+
+        if args.heave != 1.2:
+            raise UsageError("--heave: the Stewart platform's manoeuvres run about its neutral pose")
+        return stewart.cmd_compare(args)
     output = json_output(args)
     rows = compare_rows(params_of(args), samples=args.samples, period=args.period, heave=args.heave)
     if output:

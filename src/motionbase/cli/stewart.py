@@ -124,16 +124,18 @@ def cmd_fk(args: argparse.Namespace) -> None:
 
 
 def cmd_forces(args: argparse.Namespace) -> None:
-    from ..machines.stewart6 import leg_forces
+    from ..machines.stewart6 import fast, leg_forces
     from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
 
     table_output(args)
-    if args.method == "fast":
-        raise UsageError("--method fast: no compiled kernel for the Stewart platform yet "
-                         "(use noc or pinocchio)")
     sp = _params(args)
     t, x, dx, ddx = _motion(args, sp)
     res = {}
+    if args.method == "fast":
+        try:
+            res["fast"] = fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
     if args.method in ("noc", "both"):
         res["noc"] = np.array([leg_forces(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
     if args.method in ("pinocchio", "both"):
@@ -151,6 +153,48 @@ def cmd_forces(args: argparse.Namespace) -> None:
         for leg in range(6):
             cols[f"f{leg + 1}"] = res[args.method][:, leg]
     emit(cols, args.output)
+
+
+def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, object]]:
+    """Largest difference per standard manoeuvre between the virtual-power leg forces (NOC, 13 bodies),
+    Pinocchio's closed chain and the compiled kernel, with and without leg masses."""
+    from dataclasses import replace
+
+    from ..compare_machines import _MANOEUVRES
+    from ..machines.stewart6 import fast, leg_forces
+    from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
+
+    rows = []
+    for legs, p in (("with", sp), ("massless", replace(sp, shared=sp.shared.with_massless_legs()))):
+        chain = closed_chain(p)
+        model = fast.build_model(p)
+        for name in _MANOEUVRES:
+            t, x, dx, ddx = _manoeuvre(p, name, samples, period)
+            f_noc = np.array([leg_forces(p, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
+            f_pin = np.array([pinocchio_leg_forces(p, a, b, c, chain)[0]
+                              for a, b, c in zip(x, dx, ddx, strict=True)])
+            f_fast = fast.leg_forces_batch(model, x, dx, ddx)
+            peak = float(np.abs(f_noc).max())
+            diff = float(np.abs(f_noc - f_pin).max())
+            rows.append({"manoeuvre": name, "legs": legs, "max_diff_N": diff, "peak_N": peak,
+                         "relative": diff / peak, "max_diff_fast_N": float(np.abs(f_fast - f_noc).max())})
+    return rows
+
+
+def cmd_compare(args: argparse.Namespace) -> None:
+    from ._common import json_output
+
+    output = json_output(args)
+    sp = _params(args)
+    rows = compare_rows(sp, samples=args.samples, period=args.period)
+    if output:
+        write_json(output, rows)
+        return
+    print(f"{'manoeuvre':>10} {'legs':>9} {'max_abs_NOC_minus_Pinocchio_N':>30} {'peak_N':>10} "
+          f"{'relative':>10} {'max_abs_fast_minus_NOC_N':>25}")
+    for r in rows:
+        print(f"{r['manoeuvre']:>10} {r['legs']:>9} {r['max_diff_N']:>30.3e} {r['peak_N']:>10.1f} "
+              f"{r['relative']:>10.2e} {r['max_diff_fast_N']:>25.3e}")
 
 
 def cmd_check(args: argparse.Namespace) -> int:
