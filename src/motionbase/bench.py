@@ -34,6 +34,7 @@ import time
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -67,6 +68,8 @@ TARGETS = {
     "sweep_designs_per_s": ("sweep: 4 manoeuvres x 301 samples + excursions + envelope >= 2,000 designs/s",
                             2000.0, "min"),
     "batch_forces_samples_per_s": ("batch leg forces >= 8,000,000 samples/s (one core)", 8e6, "min"),
+    "stewart6_batch_forces_samples_per_s": ("stewart6: batch leg forces >= 5,000,000 samples/s (one core)",
+                                            5e6, "min"),
     "batch_forces_vs_bare_mj_inverse": ("batch leg forces >= 50x a bare mj_inverse call per sample",
                                         50.0, "min"),
     "sweep_scaling_2_workers": ("sweep: 2 local workers >= 1.7x one worker", 1.7, "min"),
@@ -516,6 +519,61 @@ def _section_sweep(params: Parameters, repeats: int, say, add_entry, designs: in
             [f"sweep: excursions differ from the library's by {diff:.3g}"]}
 
 
+def _section_stewart(repeats: int, say, add_entry, samples: int) -> dict:
+    """The Stewart platform (``examples/stewart.toml``) beside the paper's machine: its compiled leg
+    forces (batch and one call per sample), the 13-body NumPy forces, one guard tick; agreement of
+    the compiled forces with Pinocchio's closed chain."""
+    from .compare_machines import MachineSpec, standard_manoeuvre
+    from .guard import Guard
+    from .machines import machine_for
+    from .machines.stewart6 import StewartParameters, leg_forces, load_stewart
+    from .machines.stewart6 import fast as sfast
+    from .machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
+
+    shipped = Path(__file__).resolve().parents[2] / "examples" / "stewart.toml"   # a source checkout
+    sp = load_stewart(shipped) if shipped.is_file() else StewartParameters()
+    t, X, DX, DDX = standard_manoeuvre(MachineSpec("stewart6", sp, ""), "roll", samples, 3.0)
+    model = sfast.build_model(sp)
+    say("stewart6")
+    times, F = _time(lambda: sfast.leg_forces_batch(model, X, DX, DDX), samples, repeats)
+    add_entry(_Entry("stewart6_forces_batch", "ours", "stewart6: leg forces, compiled batch", times))
+    work, out = np.empty(sfast.WORK_SIZE), np.empty(6)
+
+    def single():
+        for i in range(samples):
+            sfast.leg_forces_sample(model, X[i], DX[i], DDX[i], work, out)
+
+    times_1, _ = _time(single, samples, repeats)
+    add_entry(_Entry("stewart6_forces_single", "ours", "stewart6: leg forces, compiled, one call per sample",
+                     times_1))
+    few = min(samples, 100)
+    times_np, _ = _time(lambda: [leg_forces(sp, X[i], DX[i], DDX[i]) for i in range(few)], few,
+                        min(repeats, 3))
+    add_entry(_Entry("stewart6_forces_numpy", "ours",
+                     "stewart6: leg forces, 13 bodies by virtual power, numpy", times_np))
+    guard = Guard(machine_for(sp), float(t[1] - t[0]))
+    target = np.concatenate([X, DX, DDX], 1)
+
+    def ticks():
+        guard.reset(X[0], synced=True)
+        for i in range(samples):
+            guard.step(target[i])
+
+    times_g, _ = _time(ticks, samples, repeats)
+    add_entry(_Entry("stewart6_guard_step", "ours", "stewart6: one guard tick (every limit, stopping pose)",
+                     times_g))
+    chain = closed_chain(sp)
+    idx = np.linspace(0, samples - 1, 5).astype(int)
+    diff = max(float(np.abs(pinocchio_leg_forces(sp, X[i], DX[i], DDX[i], chain)[0] - F[i]).max())
+               for i in idx)
+    return {"values": {"stewart6_batch_forces_samples_per_s": 1.0 / float(np.median(times)),
+                       "stewart6_single_forces_us": float(np.median(times_1)) * 1e6,
+                       "stewart6_guard_step_us": float(np.median(times_g)) * 1e6},
+            "agreement": {"stewart6_fast_vs_pinocchio_max_diff_N": diff},
+            "failures": [] if diff <= 1e-6 * float(np.abs(F).max()) else
+            [f"stewart6: compiled forces differ from Pinocchio's by {diff:.3g} N"]}
+
+
 def _sweep_scaling(params: Parameters, say, repeats: int = 3) -> dict:
     """A sweep of 16,000 designs on an in-process cluster of one and of two workers (not
     pinned), from end to end: tasks, the rows as tables, the Parquet parts; the median rate of
@@ -638,7 +696,8 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
                     _section_identification(params, repeats, say, entries.append,
                                             seconds=3.0 if samples < 100 else 30.0),
                     _section_sweep(params, repeats, say, entries.append,
-                                   designs=100 if samples < 100 else 1000)]
+                                   designs=100 if samples < 100 else 1000),
+                    _section_stewart(repeats, say, entries.append, samples)]
     finally:
         undo()
     scaling = _sweep_scaling(params, say)
