@@ -14,7 +14,7 @@ import pytest
 from motionbase.guard import Guard
 from motionbase.machines import MachineError, machine_for
 from motionbase.machines.stewart6 import fast as SF
-from motionbase.machines.stewart6 import inverse_kinematics, leg_forces, load_stewart
+from motionbase.machines.stewart6 import inverse_kinematics, jacobian, leg_forces, load_stewart
 from motionbase.machines.stewart6.workspace import inside_batch as np_inside
 from motionbase.machines.stewart6.workspace import margins_batch
 
@@ -90,6 +90,7 @@ def test_evaluate_legs_rates_and_bits(sp):
         bad = SF.evaluate(m.theta, lim, X[k], D[k], A[k], J, w, out)
         ik = inverse_kinematics(sp, X[k], D[k])
         np.testing.assert_allclose(out[:6], ik["q"], atol=1e-12)
+        np.testing.assert_allclose(J, jacobian(sp, X[k]), atol=1e-12)
         np.testing.assert_allclose(out[6:12], ik["dq"], atol=1e-12)
         f = leg_forces(sp, X[k], D[k], A[k])
         assert bool(bad & 1) == (not np_inside(sp, X[k][None])[0])
@@ -177,3 +178,29 @@ def test_cli_forces_fast_and_compare(tmp_path):
     assert {r["manoeuvre"] for r in rows} == {"heave", "roll", "pitch", "rph"} and len(rows) == 8
     assert all(r["max_diff_N"] < 1e-6 and r["max_diff_fast_N"] < 1e-6 and r["peak_N"] > 1000 for r in rows)
     assert main(["compare", "--params", str(STEWART), "--heave", "1.0"]) == 2
+
+
+def test_live_driver_runs_the_stewart_platform_through_its_states_and_parks(sp):
+    """Engage, run the MPC on a surge pulse and a roll-rate doublet, fade, park: every command inside
+    every limit, and the machine at its park pose at the end. (With the parking ramp straight in pose
+    coordinates the guard held this machine at its stroke limit, sway 0.17 m, for good.)"""
+    from motionbase.cueing.mpc import MPCSettings
+    from motionbase.live.driver import Driver
+
+    M = machine_for(sp)
+    d = Driver(M, rate=100.0, mpc=MPCSettings())
+    out, k_in = [], 0
+    for i in range(int(24.0 * d.rate)):
+        now = i * d.dt
+        while k_in / 60.0 <= min(now, 12.0):
+            t = k_in / 60.0
+            f = (2.9 if 5 < t < 8 else 0.0, 0.0, -9.81)
+            d.feed(math.nan, f, (0.3 if 6 < t < 7 else 0.0, 0.0, 0.0), t)
+            k_in += 1
+        out.append(d.tick(now)[:18].copy())
+    assert [s for _, s in d.transitions] == ["engaging", "running", "fading", "parking", "parked"]
+    C = np.array(out)
+    np.testing.assert_allclose(C[-1, :6], M.park, atol=1e-9)
+    assert np.abs(C[:, 0]).max() > 0.1      # it moved: a surge cue
+    _check_commands(sp, C)
+    assert d.cueing.failures == 0

@@ -6,7 +6,7 @@ import argparse
 import signal
 import sys
 
-from ._common import UsageError, output_file, params_of, positive
+from ._common import UsageError, machine_of, output_file, params_of, positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -128,7 +128,22 @@ def run_live(args: argparse.Namespace) -> int | None:
         output_file(args.sim_log, (".csv",), "a CSV table", "--sim-log")
     if args.control_key and not args.control:
         raise UsageError("--control-key needs --control [HOST:]PORT")
-    params = params_of(args)
+    if machine_of(args.params) == "stewart6":
+        from ..machines.stewart6 import load_stewart
+        from ..params import ParameterError
+
+        if args.algorithm != "mpc":
+            raise UsageError("a stewart6 machine is cued live by --algorithm mpc only (no 6-DOF classical "
+                             "washout yet)")
+        for given, option in ((args.view, "--view"), ("sim" in args.output, "--output sim")):
+            if given:
+                raise UsageError(f"{option}: not for the Stewart platform yet (machine = \"stewart6\")")
+        try:
+            params = load_stewart(args.params)
+        except ParameterError as exc:
+            raise UsageError(str(exc)) from None
+    else:
+        params = params_of(args)
     settings = load_settings(args.cueing)
     mpc = None
     if args.algorithm == "mpc":

@@ -344,30 +344,45 @@ def _rph3_plant(params: Parameters, share: float) -> Plant:
 
 
 def _stewart_plant(sp, share: float) -> Plant:
-    """The Stewart platform: its cues, a box certified inside its workspace, leg speeds through its
-    Jacobian (limit tightened by 2 %); no force rows (its leg forces are not compiled: they are
-    checked on the output instead); the weights of heave, roll, pitch serve surge/sway/heave,
-    roll/yaw and pitch."""
-    from ..machines.stewart6 import jacobian
+    """The Stewart platform: its cues, a region certified inside its workspace for every pose limit
+    but the stroke, the stroke as linearised rows 3 % inside each end (the guard keeps 2 %: the plan
+    stays clear of the guard's limit by the linearisation's error), leg speeds through its Jacobian
+    and leg forces through its compiled kernel (both limits tightened by 2 %), and its guard after it
+    offline; the weights of heave, roll, pitch serve surge/sway/heave, roll/yaw and pitch."""
+    from dataclasses import replace
+
+    from ..machines import machine_for
+    from ..machines.stewart6 import fast, inverse_kinematics, jacobian
     from ..machines.stewart6.cockpit import simulated_cues
 
     def cues(x, v, a):
         f, w = simulated_cues(sp, x, v, a)
         return f[0], w[0]
 
-    from dataclasses import replace
+    machine = machine_for(sp)
+    model = fast.build_model(sp)
+    lim = fast.build_limits(sp, 0.02)
+    work, z, eye = np.zeros(fast.WORK_SIZE), np.zeros(6), np.eye(6)
 
-    from ..machines.stewart6 import inverse_kinematics
+    def force_map(x, v):
+        f0, Af = np.empty(6), np.empty((6, 6))
+        fast.leg_forces_sample(model, x, v, z, work, f0)
+        for j in range(6):
+            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j])
+            Af[:, j] -= f0
+        return f0, Af
 
     vmax = sp.shared.speed_max
     stroke = None
-    if sp.shared.length_range is not None:   # the binding limit: linearised rows, 2 % inside each end
+    if sp.shared.length_range is not None:
         lo, hi = sp.shared.length_range
-        stroke = (lo + 0.02 * (hi - lo), hi - 0.02 * (hi - lo))
+        stroke = (lo + 0.03 * (hi - lo), hi - 0.03 * (hi - lo))
+    has_force = sp.shared.force_range is not None
     # the region keeps the other pose limits (certified without the stroke, which the rows keep)
     free = replace(sp, shared=sp.shared.replace(length_range=None))
     return Plant(6, sp.neutral_pose, cues, stewart_region(free, share), 6, lambda x: jacobian(sp, x),
-                 math.inf if vmax is None else 0.98 * vmax, None, None, None,
+                 math.inf if vmax is None else 0.98 * vmax, force_map if has_force else None,
+                 (float(lim[fast._FLO]), float(lim[fast._FHI])) if has_force else None, machine,
                  lambda w: np.array([w[0], w[0], w[0], w[1], w[2], w[1]], float),
                  lambda x: inverse_kinematics(sp, x)["q"], stroke)
 
@@ -744,7 +759,7 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     X = xn + w[:, None] * x
     DX, DDX = dw[:, None] * x + w[:, None] * DX, ddw[:, None] * x + 2.0 * dw[:, None] * DX + w[:, None] * DDX
     codes = None
-    if mpc.machine is not None:   # the paper's machine: its guard (none compiled for stewart6 yet)
+    if mpc.machine is not None:   # the machine's guard, as live
         X, DX, DDX, codes = guard_motion(mpc.machine, t, X, DX, DDX)
     res = CueResult(t, X, DX, DDX, command, np.zeros(t.size), flight.t.size, F, W, codes)
     return res, mpc

@@ -15,7 +15,11 @@ States (the names of the datagrams and the log):
 ``engaging``
     a quintic ramp (zero rate and acceleration at both ends) from where the machine is to the
     neutral pose over ``engage`` s; then the cueing starts settled for the latest input
-    (neutral, at rest) and the state is ``running``.
+    (neutral, at rest) and the state is ``running``. Ramps run in the legs' lengths (each leg
+    from its length to the goal's, so each stays inside its stroke all the way: a straight line
+    in pose coordinates can leave it, and was seen to hold a Stewart platform at its stroke limit
+    for good), the pose by Newton on ``q(x) = q_ramp(t)`` from the last one (``J = dq/dx`` of the
+    machine's kernel); in pose coordinates where the Jacobian is singular.
 ``running``
     the cueing's output for the latest valid inputs.
 ``fading``
@@ -115,6 +119,12 @@ class Driver:
         self._ramp_from = np.array(machine.park)
         self._ramp_to = np.array(machine.park)
         self._ramp_t0 = 0.0
+        m = machine.n_legs
+        self._lim0 = machine.limits(0.0)
+        self._J, self._work, self._ev = np.zeros((m, n)), np.zeros(machine.work_size), np.zeros(3 * m)
+        self._zero = np.zeros(n)
+        self._q_from, self._q_to, self._x_ramp = np.zeros(m), np.zeros(m), np.array(machine.park, float)
+        self._leg_ramp = False
         self._fade_t0 = 0.0
         self.ticks = 0  # the tick clock (ticks * dt): ramps and fades run on it, not on the wall clock
         self.command = self.guard.out
@@ -185,6 +195,11 @@ class Driver:
             self._ramp_from[:] = self.guard.x
             self._ramp_to[:] = self.machine.neutral if state == ENGAGING else self.machine.park
             self._ramp_t0 = tick
+            self._x_ramp[:] = self.guard.x
+            self._leg_ramp = self.machine.n_legs == n
+            if self._leg_ramp:
+                self._q_from[:] = self._legs(self._ramp_from)
+                self._q_to[:] = self._legs(self._ramp_to)
             self.guard.unsync()
         elif state == RUNNING:
             self.cueing.reset(self._f_last, self._w_last)
@@ -197,10 +212,38 @@ class Driver:
             self._target[:n] = self.machine.park
             self._target[n:] = 0.0
 
+    def _legs(self, x: np.ndarray) -> np.ndarray:
+        """Leg lengths at ``x`` (a view); ``self._J`` = ``dq/dx`` there."""
+        m = self.machine
+        m.evaluate(m.theta, self._lim0, x, self._zero, self._zero, self._J, self._work, self._ev)
+        return self._ev[:m.n_legs]
+
     def _ramp(self) -> bool:
         n = self.machine.n_dof
         T = self.engage_s
         s, ds, dds = _quintic((self.ticks * self.dt - self._ramp_t0) / T)
+        if self._leg_ramp:
+            dq = self._q_to - self._q_from
+            qt = self._q_from + s * dq
+            x = self._x_ramp
+            try:
+                for _ in range(4):
+                    r = self._legs(x) - qt
+                    if not np.abs(r).max() > 1e-13:
+                        break
+                    x -= np.linalg.solve(self._J, r)
+                self._legs(x)
+                self._target[:n] = x
+                self._target[n:2 * n] = np.linalg.solve(self._J, ds / T * dq)
+                self._target[2 * n:] = np.linalg.solve(self._J, dds / (T * T) * dq)
+                if np.all(np.isfinite(self._target)):
+                    return s >= 1.0
+            except np.linalg.LinAlgError:
+                pass
+            self._leg_ramp = False   # singular: on in pose coordinates from here
+            self._ramp_from[:] = self.guard.x
+            self._ramp_t0 = self.ticks * self.dt
+            s, ds, dds = _quintic(0.0)
         d = self._ramp_to - self._ramp_from
         self._target[:n] = self._ramp_from + s * d
         self._target[n:2 * n] = ds / T * d

@@ -333,8 +333,8 @@ def _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work):
 @nb.njit(**_JIT)
 def evaluate(th, lim, x, dx, ddx, J, work, out):
     """The machine's evaluation kernel (:mod:`motionbase.machines`): leg lengths, rates and forces at
-    ``(x, dx, ddx)`` into ``out`` (18,), and the violated limits as a bit mask. ``J`` is unused
-    (the kernel works on the legs' wrenches, ``work``, of :data:`WORK_SIZE`)."""
+    ``(x, dx, ddx)`` into ``out`` (18,), the Jacobian ``J = dq/dx`` (6, 6; rows ``[e_i^T, (r_i x
+    e_i)^T E]``) and the violated limits as a bit mask; ``work`` of :data:`WORK_SIZE`."""
     sr, cr = math.sin(x[3]), math.cos(x[3])
     sp, cp = math.sin(x[4]), math.cos(x[4])
     sy, cy = math.sin(x[5]), math.cos(x[5])
@@ -344,6 +344,11 @@ def evaluate(th, lim, x, dx, ddx, J, work, out):
     if not _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work):
         bad |= 1
     for i in range(6):
+        ex, ey, ez = work[_W_E + 3 * i], work[_W_E + 3 * i + 1], work[_W_E + 3 * i + 2]
+        m0, m1, m2 = _cross(work[_W_A + 3 * i] - x[0], work[_W_A + 3 * i + 1] - x[1],
+                            work[_W_A + 3 * i + 2] - x[2], ex, ey, ez)
+        J[i, 0], J[i, 1], J[i, 2] = ex, ey, ez
+        J[i, 3], J[i, 4], J[i, 5] = m0 * cy + m1 * sy, -m0 * sy * cr + m1 * cy * cr + m2 * sr, m2
         out[i] = work[_W_Q + i]
         dq = work[_W_DQ + i]
         out[6 + i] = dq
