@@ -204,3 +204,46 @@ def test_live_driver_runs_the_stewart_platform_through_its_states_and_parks(sp):
     assert np.abs(C[:, 0]).max() > 0.1      # it moved: a surge cue
     _check_commands(sp, C)
     assert d.cueing.failures == 0
+
+
+def test_cli_live_drives_the_stewart_platform_inside_its_limits(tmp_path):
+    """``motionbase live`` with a stewart6 file: a replayed JSBSim take-off drives it (the MPC at
+    100 Hz), the log names the pose by the DOF names, and ``motionbase check`` (the NumPy margins,
+    the Jacobian's leg rates and the 13-body forces) finds every logged command inside every limit."""
+    import subprocess
+    import sys
+
+    from motionbase.cli import main
+    from motionbase.cueing import run_jsbsim
+    from motionbase.cueing.flight import write_flight_csv
+    from motionbase.tables import read_csv_columns
+
+    flight = tmp_path / "f.csv"
+    write_flight_csv(flight, run_jsbsim("c172_takeoff_climb_turn", rate=60, end=12))
+    log = tmp_path / "live.csv"
+    p = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART), "--algorithm",
+                        "mpc", "--source", f"replay:{flight}", "--duration", "6", "--engage", "1", "--log",
+                        str(log)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "live at 100 Hz" in p.stderr and "parked at heave = " in p.stderr
+    import csv
+
+    with open(log, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) > 600 and "q6" in rows[0] and "f6" in rows[0] and rows[-1]["state"] == "parked"
+    dofs = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+    names = ["t"] + [f"{p}{n}" for p in ("", "d", "dd") for n in dofs]
+    motion = tmp_path / "motion.csv"
+    with open(motion, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        w.writerows([r[k] for k in names] for r in rows)
+    assert read_csv_columns(motion)["sway"].size == len(rows)
+    assert main(["check", "--params", str(STEWART), "--trajectory", str(motion)]) == 0
+    for argv, what in ((["--algorithm", "classical"], "--algorithm mpc only"),
+                       (["--algorithm", "mpc", "--rate", "500"], "200 Hz at most"),
+                       (["--algorithm", "mpc", "--view"], "--view: not for the Stewart")):
+        r = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART),
+                            "--source", f"replay:{flight}", *argv],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and what in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -40,7 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
                    help="classical washout (default) or optimal model-predictive cueing (constant "
                         "prediction; about 0.3 ms per tick, so --rate up to ~500)")
-    p.add_argument("--rate", type=float, default=500.0, help="command rate in Hz (default 500)")
+    p.add_argument("--rate", type=float, default=None,
+                   help="command rate in Hz (default 500; 100 for a stewart6 machine, whose MPC step takes "
+                        "3-4 ms)")
     p.add_argument("--timeout", type=float, default=0.5,
                    help="s without a valid packet before fading to level flight (default 0.5)")
     p.add_argument("--park-after", type=float, default=5.0,
@@ -104,6 +106,12 @@ def write_log(path: str, columns: tuple[str, ...], rows) -> None:
                      + f",{CODE_NAMES[int(r[-1])]}\n")
 
 
+def _heave_text(machine) -> str:
+    names = machine.dof_names
+    j = names.index("heave") if "heave" in names else 0
+    return f"{names[j]} = {machine.park[j]:.3f} m"
+
+
 def run_live(args: argparse.Namespace) -> int | None:
     from ..cueing import load_settings
     from ..live.control import ControlPort, read_key
@@ -113,6 +121,8 @@ def run_live(args: argparse.Namespace) -> int | None:
     from ..live.sources import open_source, parse_endpoint, resolve_hosts
     from ..machines import machine_for
 
+    if args.rate is None:
+        args.rate = 100.0 if machine_of(args.params) == "stewart6" else 500.0
     positive(args, rate=args.rate, timeout=args.timeout, park_after=args.park_after, engage=args.engage,
              speed=args.speed)
     if args.duration is not None:
@@ -135,6 +145,9 @@ def run_live(args: argparse.Namespace) -> int | None:
         if args.algorithm != "mpc":
             raise UsageError("a stewart6 machine is cued live by --algorithm mpc only (no 6-DOF classical "
                              "washout yet)")
+        if args.rate > 200:   # measured: an MPC step of the Stewart platform takes 2.7 ms (p50), 4.2 (p99)
+            raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes about 3-4 ms, "
+                             "so 200 Hz at most")
         for given, option in ((args.view, "--view"), ("sim" in args.output, "--output sim")):
             if given:
                 raise UsageError(f"{option}: not for the Stewart platform yet (machine = \"stewart6\")")
@@ -189,7 +202,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
               + (", ".join(s.describe() for s in sinks) or "no output")
               + (f"; {control.describe()}" if control else "")
-              + f"; parked at h = {machine.park[0]:.3f} m; Ctrl-C parks and stops",
+              + f"; parked at {_heave_text(machine)}; Ctrl-C parks and stops",
               file=sys.stderr, flush=True)
 
         def on_signal(signum, frame):  # noqa: ARG001

@@ -232,9 +232,12 @@ class LiveLoop:
         o = 8 + 3 * n
         q, dq, f = L[:, o:o + m], L[:, o + m:o + 2 * m], L[:, o + 2 * m:o + 3 * m]
         out = {}
+        names = d.machine.dof_names
+        j = names.index("heave") if "heave" in names else names.index("h")
         lo, hi = p.heave_range
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        out["heave_range"] = float(np.max(np.abs(L[:, 8] - mid)) / half) if L.size else 0.0
+        out["heave_range"] = float(np.max(np.abs(L[:, 8 + j] - mid)) / half) if L.size else 0.0
+        p = getattr(p, "shared", p)   # a Stewart platform's leg limits
         if p.length_range is not None:
             a, b = p.length_range
             out["length_range"] = float(np.max(np.abs(q - 0.5 * (a + b))) / (0.5 * (b - a)))
