@@ -14,8 +14,10 @@ immutable :class:`Model` (the packed vector ``theta``, offsets named below) buil
 a 6 x 6 system ``W f = w`` (columns of ``W`` the legs' unit wrenches about ``M``). ``F_P = m (a_G - g)``
 and ``n_P = R (I a_l + w_l x I w_l) + r_G x F_P`` are the platform's Newton-Euler wrench about ``M``;
 ``F_Ai`` is the force at the tip equivalent to leg ``i``'s two links
-(:func:`motionbase.machines.ups._leg_tip_force`, shared with the paper's machine). ``W f = w`` is
-solved by Gaussian elimination with partial pivoting.
+(:func:`motionbase.machines.ups._leg_tip_force`, shared with the paper's machine). One sample
+(:func:`leg_forces_sample`, the guard's kernel) solves ``W f = w`` by Gaussian elimination with
+partial pivoting; the batch (:func:`leg_forces_batch`) by Cholesky on the normal equations, written
+out as straight-line code that LLVM vectorises (:func:`_forces_soa`).
 
 **Pose limits** (:func:`_pose_ok`): those of :mod:`.workspace` (``docs/model.md``): heave range,
 attitude, per leg stroke and the two joint cones, the 15 pairs of leg axes at least ``legs.diameter``
@@ -34,8 +36,8 @@ import numpy as np
 from ..ups import _JIT, _cross, _leg_tip_force, _segment_distance, _sincos, _sym_moment
 from .params import StewartParameters
 
-__all__ = ["Model", "build_model", "build_limits", "leg_forces_batch", "forces_soa", "leg_forces_sample",
-           "inside_batch", "evaluate", "WORK_SIZE"]
+__all__ = ["Model", "build_model", "build_limits", "leg_forces_batch", "forces_unchecked",
+           "leg_forces_sample", "inside_batch", "evaluate", "WORK_SIZE"]
 
 # layout of the flat model vector
 _B, _MPT = 0, 18                # base points b_i (6 x 3), platform points Mp_i (6 x 3), rows = legs
@@ -228,26 +230,187 @@ def _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f):
     return _solve6(A[_W_W:_W_W + 42], f)
 
 
+@nb.njit(**_JIT, inline="always")
+def _normal_solve6(c0, c1, c2, c3, c4, c5, w):
+    """``W f = w`` for ``W``'s columns ``c_i`` (6-tuples) by Cholesky on the normal equations
+    ``(W^T W) f = W^T w``, written out (straight-line code, no pivoting, so that a loop over samples
+    vectorises); returns ``f`` and ``|det W| = prod l_ii``."""
+    c0_0, c0_1, c0_2, c0_3, c0_4, c0_5 = c0
+    c1_0, c1_1, c1_2, c1_3, c1_4, c1_5 = c1
+    c2_0, c2_1, c2_2, c2_3, c2_4, c2_5 = c2
+    c3_0, c3_1, c3_2, c3_3, c3_4, c3_5 = c3
+    c4_0, c4_1, c4_2, c4_3, c4_4, c4_5 = c4
+    c5_0, c5_1, c5_2, c5_3, c5_4, c5_5 = c5
+    w0, w1, w2, w3, w4, w5 = w
+    g00 = c0_0 * c0_0 + c0_1 * c0_1 + c0_2 * c0_2 + c0_3 * c0_3 + c0_4 * c0_4 + c0_5 * c0_5
+    g10 = c1_0 * c0_0 + c1_1 * c0_1 + c1_2 * c0_2 + c1_3 * c0_3 + c1_4 * c0_4 + c1_5 * c0_5
+    g11 = c1_0 * c1_0 + c1_1 * c1_1 + c1_2 * c1_2 + c1_3 * c1_3 + c1_4 * c1_4 + c1_5 * c1_5
+    g20 = c2_0 * c0_0 + c2_1 * c0_1 + c2_2 * c0_2 + c2_3 * c0_3 + c2_4 * c0_4 + c2_5 * c0_5
+    g21 = c2_0 * c1_0 + c2_1 * c1_1 + c2_2 * c1_2 + c2_3 * c1_3 + c2_4 * c1_4 + c2_5 * c1_5
+    g22 = c2_0 * c2_0 + c2_1 * c2_1 + c2_2 * c2_2 + c2_3 * c2_3 + c2_4 * c2_4 + c2_5 * c2_5
+    g30 = c3_0 * c0_0 + c3_1 * c0_1 + c3_2 * c0_2 + c3_3 * c0_3 + c3_4 * c0_4 + c3_5 * c0_5
+    g31 = c3_0 * c1_0 + c3_1 * c1_1 + c3_2 * c1_2 + c3_3 * c1_3 + c3_4 * c1_4 + c3_5 * c1_5
+    g32 = c3_0 * c2_0 + c3_1 * c2_1 + c3_2 * c2_2 + c3_3 * c2_3 + c3_4 * c2_4 + c3_5 * c2_5
+    g33 = c3_0 * c3_0 + c3_1 * c3_1 + c3_2 * c3_2 + c3_3 * c3_3 + c3_4 * c3_4 + c3_5 * c3_5
+    g40 = c4_0 * c0_0 + c4_1 * c0_1 + c4_2 * c0_2 + c4_3 * c0_3 + c4_4 * c0_4 + c4_5 * c0_5
+    g41 = c4_0 * c1_0 + c4_1 * c1_1 + c4_2 * c1_2 + c4_3 * c1_3 + c4_4 * c1_4 + c4_5 * c1_5
+    g42 = c4_0 * c2_0 + c4_1 * c2_1 + c4_2 * c2_2 + c4_3 * c2_3 + c4_4 * c2_4 + c4_5 * c2_5
+    g43 = c4_0 * c3_0 + c4_1 * c3_1 + c4_2 * c3_2 + c4_3 * c3_3 + c4_4 * c3_4 + c4_5 * c3_5
+    g44 = c4_0 * c4_0 + c4_1 * c4_1 + c4_2 * c4_2 + c4_3 * c4_3 + c4_4 * c4_4 + c4_5 * c4_5
+    g50 = c5_0 * c0_0 + c5_1 * c0_1 + c5_2 * c0_2 + c5_3 * c0_3 + c5_4 * c0_4 + c5_5 * c0_5
+    g51 = c5_0 * c1_0 + c5_1 * c1_1 + c5_2 * c1_2 + c5_3 * c1_3 + c5_4 * c1_4 + c5_5 * c1_5
+    g52 = c5_0 * c2_0 + c5_1 * c2_1 + c5_2 * c2_2 + c5_3 * c2_3 + c5_4 * c2_4 + c5_5 * c2_5
+    g53 = c5_0 * c3_0 + c5_1 * c3_1 + c5_2 * c3_2 + c5_3 * c3_3 + c5_4 * c3_4 + c5_5 * c3_5
+    g54 = c5_0 * c4_0 + c5_1 * c4_1 + c5_2 * c4_2 + c5_3 * c4_3 + c5_4 * c4_4 + c5_5 * c4_5
+    g55 = c5_0 * c5_0 + c5_1 * c5_1 + c5_2 * c5_2 + c5_3 * c5_3 + c5_4 * c5_4 + c5_5 * c5_5
+    y0 = c0_0 * w0 + c0_1 * w1 + c0_2 * w2 + c0_3 * w3 + c0_4 * w4 + c0_5 * w5
+    y1 = c1_0 * w0 + c1_1 * w1 + c1_2 * w2 + c1_3 * w3 + c1_4 * w4 + c1_5 * w5
+    y2 = c2_0 * w0 + c2_1 * w1 + c2_2 * w2 + c2_3 * w3 + c2_4 * w4 + c2_5 * w5
+    y3 = c3_0 * w0 + c3_1 * w1 + c3_2 * w2 + c3_3 * w3 + c3_4 * w4 + c3_5 * w5
+    y4 = c4_0 * w0 + c4_1 * w1 + c4_2 * w2 + c4_3 * w3 + c4_4 * w4 + c4_5 * w5
+    y5 = c5_0 * w0 + c5_1 * w1 + c5_2 * w2 + c5_3 * w3 + c5_4 * w4 + c5_5 * w5
+    l00 = math.sqrt(g00)
+    l10 = (g10) / l00
+    l11 = math.sqrt(g11 - l10 * l10)
+    l20 = (g20) / l00
+    l21 = (g21 - l20 * l10) / l11
+    l22 = math.sqrt(g22 - l20 * l20 - l21 * l21)
+    l30 = (g30) / l00
+    l31 = (g31 - l30 * l10) / l11
+    l32 = (g32 - l30 * l20 - l31 * l21) / l22
+    l33 = math.sqrt(g33 - l30 * l30 - l31 * l31 - l32 * l32)
+    l40 = (g40) / l00
+    l41 = (g41 - l40 * l10) / l11
+    l42 = (g42 - l40 * l20 - l41 * l21) / l22
+    l43 = (g43 - l40 * l30 - l41 * l31 - l42 * l32) / l33
+    l44 = math.sqrt(g44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43)
+    l50 = (g50) / l00
+    l51 = (g51 - l50 * l10) / l11
+    l52 = (g52 - l50 * l20 - l51 * l21) / l22
+    l53 = (g53 - l50 * l30 - l51 * l31 - l52 * l32) / l33
+    l54 = (g54 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) / l44
+    l55 = math.sqrt(g55 - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54)
+    z0 = (y0) / l00
+    z1 = (y1 - l10 * z0) / l11
+    z2 = (y2 - l20 * z0 - l21 * z1) / l22
+    z3 = (y3 - l30 * z0 - l31 * z1 - l32 * z2) / l33
+    z4 = (y4 - l40 * z0 - l41 * z1 - l42 * z2 - l43 * z3) / l44
+    z5 = (y5 - l50 * z0 - l51 * z1 - l52 * z2 - l53 * z3 - l54 * z4) / l55
+    f5 = (z5) / l55
+    f4 = (z4 - l54 * f5) / l44
+    f3 = (z3 - l43 * f4 - l53 * f5) / l33
+    f2 = (z2 - l32 * f3 - l42 * f4 - l52 * f5) / l22
+    f1 = (z1 - l21 * f2 - l31 * f3 - l41 * f4 - l51 * f5) / l11
+    f0 = (z0 - l10 * f1 - l20 * f2 - l30 * f3 - l40 * f4 - l50 * f5) / l00
+    return f0, f1, f2, f3, f4, f5, l00 * l11 * l22 * l33 * l44 * l55
+
+
+
+@nb.njit(**_JIT, inline="always")
+def _leg_scalar(b0, b1, b2, m0, m1, m2, p0, p1, p2, R, w0, w1, w2, a0, a1, a2, v0, v1, v2, c0, c1, c2, P,
+                inv_l):
+    """Leg ``i`` at one sample: its unit wrench about ``M`` (``e``, ``r x e / L``) as a column of ``W``,
+    and its links' tip force ``F_A`` with its moment ``r x F_A / L`` (``v``, ``c``: the platform
+    origin's velocity and acceleration)."""
+    r0, r1, r2 = _apply(R, m0, m1, m2)
+    d0, d1, d2 = p0 + r0 - b0, p1 + r1 - b1, p2 + r2 - b2
+    q = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    ex, ey, ez = d0 / q, d1 / q, d2 / q
+    t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
+    u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+    k0, k1, k2 = _cross(a0, a1, a2, r0, r1, r2)
+    FA0, FA1, FA2 = _leg_tip_force(q, ex, ey, ez, v0 + t0, v1 + t1, v2 + t2, c0 + k0 + u0, c1 + k1 + u1,
+                                   c2 + k2 + u2, P)
+    y0, y1, y2 = _cross(r0, r1, r2, FA0, FA1, FA2)
+    z0, z1, z2 = _cross(r0, r1, r2, ex, ey, ez)
+    column = (ex, ey, ez, z0 * inv_l, z1 * inv_l, z2 * inv_l)
+    return column, (FA0, FA1, FA2, y0 * inv_l, y1 * inv_l, y2 * inv_l)
+
+
 @nb.njit(**_JIT)
-def _forces_soa(th, IN, OUT, work):
-    """Leg forces of N samples in structure-of-arrays layout: ``IN`` (18, N) rows ``x`` (6), ``dx``
-    (6), ``ddx`` (6); ``OUT`` (7, N) rows ``f1..f6, det W``; sample by sample (:func:`_forces6`).
-    Scalar code: 1.6-1.7 M samples/s on this machine's one core (AVX-512). A chunked variant (every
-    stage one loop over a chunk's samples, ``W f = w`` by Cholesky on the normal equations) ran
-    1.79 M/s: LLVM vectorised little of it (one scratch array read and written at many rows), so it
-    was not kept. Vector speed needs the whole sample, the 6 x 6 solve included, as straight-line
-    code over scalars, as the paper's machine's kernel is (:func:`motionbase.fast._forces_soa`)."""
-    x, dx, ddx, f = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-    for k in range(IN.shape[1]):
-        for j in range(6):
-            x[j], dx[j], ddx[j] = IN[j, k], IN[6 + j, k], IN[12 + j, k]
-        sr, cr = _sincos(x[3])
-        sp, cp = _sincos(x[4])
-        sy, cy = _sincos(x[5])
-        det = _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f)
-        for j in range(6):
-            OUT[j, k] = f[j]
-        OUT[6, k] = det
+def _unpack(th):
+    """The model vector as scalar tuples for the per-sample code (no arrays inside the sample loop, so
+    that the loop vectorises): base points (18), platform points (18), the platform's mass, centre
+    of mass, inertia (6, symmetric) and gravity (13), the legs' (13, as :func:`_leg_tip_force`)."""
+    B = (th[_B], th[_B + 1], th[_B + 2], th[_B + 3], th[_B + 4], th[_B + 5], th[_B + 6], th[_B + 7],
+         th[_B + 8], th[_B + 9], th[_B + 10], th[_B + 11], th[_B + 12], th[_B + 13], th[_B + 14],
+         th[_B + 15], th[_B + 16], th[_B + 17])
+    M = (th[_MPT], th[_MPT + 1], th[_MPT + 2], th[_MPT + 3], th[_MPT + 4], th[_MPT + 5], th[_MPT + 6],
+         th[_MPT + 7], th[_MPT + 8], th[_MPT + 9], th[_MPT + 10], th[_MPT + 11], th[_MPT + 12],
+         th[_MPT + 13], th[_MPT + 14], th[_MPT + 15], th[_MPT + 16], th[_MPT + 17])
+    Pp = (th[_MP], th[_RS], th[_RS + 1], th[_RS + 2], th[_IP], th[_IP + 1], th[_IP + 2], th[_IP + 4],
+          th[_IP + 5], th[_IP + 8], th[_G], th[_G + 1], th[_G + 2])
+    P = (th[_M1], th[_L1], th[_M2], th[_L2], th[_I12], th[_I12 + 1], th[_I12 + 2], th[_I12 + 4],
+         th[_I12 + 5], th[_I12 + 8], th[_G], th[_G + 1], th[_G + 2])
+    return B, M, Pp, P
+
+
+@nb.njit(**_JIT)
+def _forces_soa(th, IN):
+    """Leg forces of N samples ``IN`` (18, N: rows ``x`` (6), ``dx`` (6), ``ddx`` (6)), as ``F`` (7 N,
+    sample by sample: ``f1..f6, |det W~|``; ``W~``: the moment rows scaled by ``1 / L``,
+    ``L = |Mp_1|``). The equations of
+    :func:`_forces6` as one loop over samples of straight-line code over scalars (the model unpacked
+    into tuples first, the six legs written out, ``W f = w`` by :func:`_normal_solve6`), which LLVM
+    vectorises: the inputs by rows, the output allocated here and flat (one group of addresses),
+    else LLVM's loop vectorizer gives up ("too many memory checks needed"; measured: scalar
+    1.7 M samples/s, vectorised 6.0 M/s on 2000 samples). The normal equations square the condition
+    number: near singular poses (``|det W~|`` small, which the caller checks) the forces lose accuracy."""
+    B, M, Pp, P = _unpack(th)
+    m, rs0, rs1, rs2, g0, g1, g2 = Pp[0], Pp[1], Pp[2], Pp[3], Pp[10], Pp[11], Pp[12]
+    Ip = (Pp[4], Pp[5], Pp[6], Pp[7], Pp[8], Pp[9])
+    inv_l = 1.0 / math.sqrt(M[0] * M[0] + M[1] * M[1] + M[2] * M[2])
+    n = IN.shape[1]
+    F = np.empty(7 * n)   # one flat output: forces of sample k at 7 k .. 7 k + 5, |det W~| at 7 k + 6
+    for k in range(n):
+        sr, cr = _sincos(IN[3, k])
+        sp, cp = _sincos(IN[4, k])
+        sy, cy = _sincos(IN[5, k])
+        R = _rotation6(sr, cr, sp, cp, sy, cy)
+        dr, dp, dy = IN[9, k], IN[10, k], IN[11, k]
+        e10, e11, e12 = -sy * cr, cy * cr, sr
+        w0, w1, w2 = dr * cy + dp * e10, dr * sy + dp * e11, dp * e12 + dy
+        h0, h1, h2 = _cross(dr * cy, dr * sy, dy, e10, e11, e12)
+        a0 = IN[15, k] * cy + IN[16, k] * e10 - dr * dy * sy + dp * h0
+        a1 = IN[15, k] * sy + IN[16, k] * e11 + dr * dy * cy + dp * h1
+        a2 = IN[16, k] * e12 + IN[17, k] + dp * h2
+        p0, p1, p2 = IN[0, k], IN[1, k], IN[2, k]
+        v0, v1, v2 = IN[6, k], IN[7, k], IN[8, k]
+        c0, c1, c2 = IN[12, k], IN[13, k], IN[14, k]
+        rg0, rg1, rg2 = _apply(R, rs0, rs1, rs2)
+        t0, t1, t2 = _cross(w0, w1, w2, rg0, rg1, rg2)
+        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+        k0, k1, k2 = _cross(a0, a1, a2, rg0, rg1, rg2)
+        F0, F1, F2 = m * (c0 + k0 + u0 - g0), m * (c1 + k1 + u1 - g1), m * (c2 + k2 + u2 - g2)
+        wl0, wl1, wl2 = R[0] * w0 + R[3] * w1 + R[6] * w2, R[1] * w0 + R[4] * w1 + R[7] * w2, \
+            R[2] * w0 + R[5] * w1 + R[8] * w2
+        al0, al1, al2 = R[0] * a0 + R[3] * a1 + R[6] * a2, R[1] * a0 + R[4] * a1 + R[7] * a2, \
+            R[2] * a0 + R[5] * a1 + R[8] * a2
+        nl0, nl1, nl2 = _sym_moment(Ip, wl0, wl1, wl2, al0, al1, al2)
+        n0, n1, n2 = _apply(R, nl0, nl1, nl2)
+        y0, y1, y2 = _cross(rg0, rg1, rg2, F0, F1, F2)
+        W, S = _leg_scalar(B[0], B[1], B[2], M[0], M[1], M[2], p0, p1, p2, R, w0, w1, w2, a0, a1, a2,
+                           v0, v1, v2, c0, c1, c2, P, inv_l)
+        W1, S1 = _leg_scalar(B[3], B[4], B[5], M[3], M[4], M[5], p0, p1, p2, R, w0, w1, w2, a0, a1, a2,
+                             v0, v1, v2, c0, c1, c2, P, inv_l)
+        W2, S2 = _leg_scalar(B[6], B[7], B[8], M[6], M[7], M[8], p0, p1, p2, R, w0, w1, w2, a0, a1, a2,
+                             v0, v1, v2, c0, c1, c2, P, inv_l)
+        W3, S3 = _leg_scalar(B[9], B[10], B[11], M[9], M[10], M[11], p0, p1, p2, R, w0, w1, w2, a0, a1,
+                             a2, v0, v1, v2, c0, c1, c2, P, inv_l)
+        W4, S4 = _leg_scalar(B[12], B[13], B[14], M[12], M[13], M[14], p0, p1, p2, R, w0, w1, w2, a0, a1,
+                             a2, v0, v1, v2, c0, c1, c2, P, inv_l)
+        W5, S5 = _leg_scalar(B[15], B[16], B[17], M[15], M[16], M[17], p0, p1, p2, R, w0, w1, w2, a0, a1,
+                             a2, v0, v1, v2, c0, c1, c2, P, inv_l)
+        rhs = (F0 + S[0] + S1[0] + S2[0] + S3[0] + S4[0] + S5[0],
+               F1 + S[1] + S1[1] + S2[1] + S3[1] + S4[1] + S5[1],
+               F2 + S[2] + S1[2] + S2[2] + S3[2] + S4[2] + S5[2],
+               (n0 + y0) * inv_l + S[3] + S1[3] + S2[3] + S3[3] + S4[3] + S5[3],
+               (n1 + y1) * inv_l + S[4] + S1[4] + S2[4] + S3[4] + S4[4] + S5[4],
+               (n2 + y2) * inv_l + S[5] + S1[5] + S2[5] + S3[5] + S4[5] + S5[5])
+        f0, f1, f2, f3, f4, f5, det = _normal_solve6(W, W1, W2, W3, W4, W5, rhs)
+        F[7 * k + 0], F[7 * k + 1], F[7 * k + 2], F[7 * k + 3], F[7 * k + 4], F[7 * k + 5], F[7 * k + 6] = \
+            f0, f1, f2, f3, f4, f5, det
+    return F
 
 
 @nb.njit(**_JIT)
@@ -384,35 +547,35 @@ def _rows(a, n: int, name: str) -> np.ndarray:
     return a
 
 
-def forces_soa(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
+def forces_unchecked(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-    """Leg forces (6, N) and ``det W`` (N,) of samples (N, 6), without checks for singular samples
+    """Leg forces (N, 6) and ``|det W~|`` (N,) of samples (N, 6), without checks for singular samples
     (their forces are not finite or meaningless): for sweeps and limit checks. Angles beyond
     ``|1e4| rad`` lose the plain-arithmetic sine's accuracy (:func:`motionbase.machines.ups._sincos`)."""
     X = np.atleast_2d(np.asarray(x, np.float64))
     n = X.shape[0]
-    IN = np.zeros((18, n))
+    IN = np.empty((18, n))
     IN[0:6] = _rows(X, n, "x").T
-    if dx is not None:
-        IN[6:12] = _rows(dx, n, "dx").T
-    if ddx is not None:
-        IN[12:18] = _rows(ddx, n, "ddx").T
-    OUT = np.empty((7, n))
-    _forces_soa(model.theta, IN, OUT, np.empty(WORK_SIZE))
-    return OUT[:6], OUT[6]
+    for o, a, name in ((6, dx, "dx"), (12, ddx, "ddx")):
+        if a is None:
+            IN[o:o + 6] = 0.0
+        else:
+            IN[o:o + 6] = _rows(a, n, name).T
+    F = _forces_soa(model.theta, IN).reshape(n, 7)
+    return F[:, :6], F[:, 6]
 
 
 def leg_forces_batch(model: Model, x: np.ndarray, dx: np.ndarray | None = None,
                      ddx: np.ndarray | None = None) -> np.ndarray:
     """Leg forces (N, 6) (N, + push) of samples (N, 6); a singular sample raises ``ValueError``
     naming it."""
-    f, det = forces_soa(model, x, dx, ddx)
-    bad = np.flatnonzero(~(np.abs(det) > 1e-12))
+    f, det = forces_unchecked(model, x, dx, ddx)
+    bad = np.flatnonzero(~(det > 1e-12))
     if bad.size:
         k = int(bad[0])
         raise ValueError(f"sample {k}: the legs' wrenches are singular at pose "
                          f"{np.round(np.atleast_2d(x)[k], 6).tolist()}")
-    return np.ascontiguousarray(f.T)
+    return np.ascontiguousarray(f)
 
 
 def leg_forces_sample(model: Model, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
