@@ -7,12 +7,20 @@ concept each:
 
 - :mod:`motionbase.params` - geometric and inertial parameters, TOML loading;
 - :mod:`motionbase.trajectory` - the paper's manoeuvres and user trajectories;
-- :mod:`motionbase.kinematics` - closed-form IK and the two FK routes;
-- :mod:`motionbase.noc` - Newton-Euler + natural orthogonal complement dynamics;
-- :mod:`motionbase.fast` - the same leg forces, FK and forward dynamics compiled (numba),
-  batched or one sample per call (model/data split);
-- :mod:`motionbase.urdf` / :mod:`motionbase.mjcf` - the opened tree as URDF / MuJoCo MJCF;
-- :mod:`motionbase.pinocchio_model` - URDF + loop closures in Pinocchio;
+- :mod:`motionbase.machines` - one room per machine, what each declares (DOF names, legs,
+  neutral and park poses, the compiled evaluation kernel), and the UPS leg they share:
+
+  - :mod:`motionbase.machines.rph3` (the paper's machine, the default):
+    :mod:`~motionbase.machines.rph3.kinematics` (closed-form IK and the two FK routes),
+    :mod:`~motionbase.machines.rph3.noc` (Newton-Euler + natural orthogonal complement),
+    :mod:`~motionbase.machines.rph3.fast` (the same compiled, model/data split),
+    :mod:`~motionbase.machines.rph3.margins` (every limit, compiled),
+    :mod:`~motionbase.machines.rph3.urdf` / :mod:`~motionbase.machines.rph3.mjcf` (the opened tree);
+    the old names ``motionbase.kinematics``, ``.noc``, ``.fast``, ``.urdf``, ``.mjcf`` and
+    ``motionbase.workspace.limits`` are the same modules;
+  - :mod:`motionbase.machines.stewart6` (the 6-UPS Stewart platform): parameters, kinematics,
+    dynamics, workspace, URDF/MJCF, its compiled kernel;
+- :mod:`motionbase.pinocchio_model` - URDF + loop closures in Pinocchio (any mechanism);
 - :mod:`motionbase.study` / :mod:`motionbase.sizing` - the paper's study, actuator sizing;
 - :mod:`motionbase.viz` - meshcat view, live or as an HTML animation;
 - :mod:`motionbase.bench` - timings against bare Pinocchio and MuJoCo;
@@ -25,14 +33,13 @@ Capabilities built on that core (each a package; imports run from them to the co
 - :mod:`motionbase.control` - plant with actuators, controllers, closed loops, linear models;
 - :mod:`motionbase.identification` - regressor, base parameters, fits, excitation;
 - :mod:`motionbase.sweep` - design spaces, compiled per-design evaluation, Dask, Optuna;
-- :mod:`motionbase.machines` - what every machine declares (the paper's is ``rph3``);
 - :mod:`motionbase.guard` - every command inside every pose, leg-speed and leg-force limit;
 - :mod:`motionbase.live` - telemetry in, commands out at a fixed rate (``motionbase live``);
 - :mod:`motionbase.cli` - the ``motionbase`` command, one module per command group.
 """
 
-from . import noc
-from .kinematics import (
+from .machines.rph3 import noc
+from .machines.rph3.kinematics import (
     KinematicsError,
     NoAssemblyError,
     NotConvergedError,

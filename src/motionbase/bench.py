@@ -38,8 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fast, noc
-from .kinematics import forward_kinematics, inverse_kinematics
+from .machines.rph3 import fast, noc
+from .machines.rph3.kinematics import forward_kinematics, inverse_kinematics
 from .params import Parameters
 from .trajectory import manoeuvre
 
@@ -188,7 +188,7 @@ def _peer_pinocchio(params: Parameters):
     """What a user writes with Pinocchio alone: rnea + loop Jacobian + solve, per sample."""
     import pinocchio as pin
 
-    from .urdf import closures_text, urdf_text
+    from .machines.rph3.urdf import closures_text, urdf_text
 
     model = pin.buildModelFromXML(urdf_text(params))
     model.gravity = pin.Motion(params.gravity_vector, np.zeros(3))
@@ -217,7 +217,7 @@ def _peer_mujoco(params: Parameters):
     """The same with MuJoCo: mj_inverse of the opened tree + site Jacobians + solve."""
     import mujoco
 
-    from .mjcf import mjcf_text
+    from .machines.rph3.mjcf import mjcf_text
 
     m = mujoco.MjModel.from_xml_string(mjcf_text(params))
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT  # tree inverse dynamics only
@@ -315,7 +315,7 @@ def _section_cueing(params: Parameters, repeats: int, say, add_entry, hours: flo
     flight = Flight(t, sig[:, :3], sig[:, 3:])
     cue = MotionCueing(params)
     model = build_workspace(params)
-    from .kinematics import inverse_kinematics
+    from .machines.rph3.kinematics import inverse_kinematics
 
     def offline():
         res = cue_flight(params, flight, limiter=cue.limiter)
@@ -459,7 +459,7 @@ def _peer_mj_inverse(params: Parameters):
     """A bare ``mj_inverse`` of the opened tree per sample (no Jacobians, no loop closure)."""
     import mujoco
 
-    from .mjcf import mjcf_text
+    from .machines.rph3.mjcf import mjcf_text
 
     m = mujoco.MjModel.from_xml_string(mjcf_text(params))
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT

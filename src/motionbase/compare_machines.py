@@ -80,7 +80,7 @@ def _forces(spec: MachineSpec, x, dx, ddx) -> np.ndarray:
         from .machines.stewart6 import leg_forces
 
         return np.array([leg_forces(spec.params, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
-    from . import fast
+    from .machines.rph3 import fast
 
     return fast.leg_forces_batch(fast.build_model(spec.params), x, dx, ddx)
 
@@ -90,7 +90,7 @@ def _leg_rates(spec: MachineSpec, x, dx) -> np.ndarray:
         from .machines.stewart6 import jacobian
 
         return np.array([jacobian(spec.params, a) @ b for a, b in zip(x, dx, strict=True)])
-    from .kinematics import inverse_kinematics
+    from .machines.rph3.kinematics import inverse_kinematics
 
     return inverse_kinematics(spec.params, x, dx).dq
 
@@ -123,8 +123,8 @@ def datasheet(spec: MachineSpec) -> dict:
             X[:, 4] += p
             return inside_batch(spec.params, X)
     else:
-        from . import fast
-        from .kinematics import task_jacobian
+        from .machines.rph3 import fast
+        from .machines.rph3.kinematics import task_jacobian
         from .workspace import build_workspace, check_poses
         from .workspace import excursions as exc3
 

@@ -45,8 +45,8 @@ import math
 import numba as nb
 import numpy as np
 
-from .fast import _JIT
 from .machines import Machine
+from .machines.rph3.fast import _JIT
 
 __all__ = ["Guard", "guard_motion", "PASS", "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]
 

@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .kinematics import SingularityError, inverse_kinematics, pose_text
+from .machines.rph3.kinematics import SingularityError, inverse_kinematics, pose_text
+from .machines.rph3.urdf import urdf_text
 from .params import Parameters
 from .trajectory import Trajectory
-from .urdf import urdf_text
 
 __all__ = [
     "ClosedChain",
@@ -315,7 +315,7 @@ class MotionBaseModel:
     """
 
     def __init__(self, params: Parameters, baumgarte: tuple[float, float] = (0.0, 0.0)) -> None:
-        from .urdf import closures_text
+        from .machines.rph3.urdf import closures_text
 
         self.params = params
         self.chain = closed_chain_from_strings(urdf_text(params), closures_text(), baumgarte)
@@ -361,7 +361,7 @@ class MotionBaseModel:
 
     @functools.cached_property
     def _fast_model(self):
-        from . import fast
+        from .machines.rph3 import fast
 
         return fast.build_model(self.params)
 
@@ -379,7 +379,7 @@ class MotionBaseModel:
         tree) - no constraint Jacobian or 12 x 12 solve. Buffers are preallocated; the
         returned array is reused by the next call. ``x, dx, ddx``: float64 (3,).
         """
-        from . import fast
+        from .machines.rph3 import fast
 
         if not fast._three(x, dx, ddx):  # the buffers below are ours; only the inputs need a check
             raise fast._shape_error(x=x, dx=dx, ddx=ddx)
@@ -443,6 +443,6 @@ class MotionBaseModel:
 
 def leg_forces(params: Parameters, traj: Trajectory) -> np.ndarray:
     """Leg forces (N, 3) along a trajectory by the Pinocchio route."""
-    from .kinematics import require_finite_forces
+    from .machines.rph3.kinematics import require_finite_forces
 
     return require_finite_forces(MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx), traj.x)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import noc
-from .kinematics import inverse_kinematics
+from .machines.rph3 import noc
+from .machines.rph3.kinematics import inverse_kinematics
 from .params import Parameters
 from .trajectory import Trajectory
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import noc
-from .kinematics import forward_kinematics, forward_kinematics_paper, inverse_kinematics
+from .machines.rph3 import noc
+from .machines.rph3.kinematics import forward_kinematics, forward_kinematics_paper, inverse_kinematics
 from .params import Parameters
 from .tables import read_csv_columns, write_table, write_text_atomic
 from .trajectory import MANOEUVRES, manoeuvre

@@ -39,10 +39,10 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
-from .kinematics import leg_direction
+from .machines.rph3.kinematics import leg_direction
+from .machines.rph3.urdf import urdf_text
 from .params import Parameters
 from .pinocchio_model import MotionBaseModel
-from .urdf import urdf_text
 from .workspace.limits import POSE_LIMITS as POSE_LIMITS_NAMES
 
 __all__ = ["MotionBaseVisualizer", "arrow_pose", "default_force_scale", "write_html", "WorkspaceBox"]

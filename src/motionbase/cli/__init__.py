@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from .. import __version__
-from .. import kinematics as kin
+from ..machines.rph3 import kinematics as kin
 from ..params import ParameterError
 from ..trajectory import TrajectoryError
 from . import control, cueing, identification, live, machines, motion, study, sweep, view, workspace

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import kinematics as kin
+from ..machines.rph3 import kinematics as kin
 from ..params import Parameters, load_params
 from ..tables import format_table, write_table, write_text_atomic
 from ..trajectory import MANOEUVRES, SPLINES, Trajectory, load_trajectory_csv, manoeuvre

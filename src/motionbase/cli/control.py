@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from .. import kinematics as kin
+from ..machines.rph3 import kinematics as kin
 from ._common import (
     UsageError,
     check_folder,

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from .. import kinematics as kin
+from ..machines.rph3 import kinematics as kin
 from ..params import Parameters
 from ..trajectory import MANOEUVRES, Trajectory, manoeuvre
 from ._common import (
@@ -70,7 +70,7 @@ def cmd_fk(args: argparse.Namespace) -> None:
 def leg_forces_by(method: str, params: Parameters, traj: Trajectory) -> np.ndarray:
     """Leg forces (N, 3) along a trajectory by ``noc``, ``pinocchio`` or ``fast``."""
     if method == "noc":
-        from .. import noc
+        from ..machines.rph3 import noc
 
         return noc.leg_forces(params, traj)
     if method == "pinocchio":
@@ -78,7 +78,7 @@ def leg_forces_by(method: str, params: Parameters, traj: Trajectory) -> np.ndarr
 
         return pinocchio_model.leg_forces(params, traj)
     if method == "fast":
-        from .. import fast
+        from ..machines.rph3 import fast
 
         return fast.leg_forces_batch(fast.build_model(params), traj.x, traj.dx, traj.ddx)
     raise ValueError(f"unknown leg-force method {method!r}")
@@ -118,7 +118,8 @@ def cmd_forces(args: argparse.Namespace) -> None:
 def compare_rows(params: Parameters, samples: int = 301, period: float = 3.0,
                  heave: float = 1.2) -> list[dict[str, object]]:
     """Largest NOC-Pinocchio leg-force difference per manoeuvre, with and without leg masses."""
-    from .. import noc, pinocchio_model
+    from .. import pinocchio_model
+    from ..machines.rph3 import noc
 
     rows = []
     for legs, p in (("with", params), ("massless", params.with_massless_legs())):

@@ -70,7 +70,7 @@ def _write_whole(write, out: Path) -> list[Path]:
 
 
 def cmd_urdf(args: argparse.Namespace) -> None:
-    from ..urdf import write_model_files
+    from ..machines.rph3.urdf import write_model_files
 
     out = check_folder(args.out)
     if machine_of(args.params) == "stewart6":

@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from .. import fast
-from ..fast import _JIT, _fk, _forces
+from ..machines.rph3 import fast
+from ..machines.rph3.fast import _JIT, _fk, _forces
 from ..params import Parameters
 from .plant import Measurement, Plant, _legs, _solve3
 
@@ -80,7 +80,7 @@ def _rate(rate: float) -> float:
 def leg_masses(params: Parameters, x: np.ndarray | None = None) -> np.ndarray:
     """Diagonal of the joint-space mass matrix ``M_q = J_x^-T A J_x^-1`` at pose ``x`` (default
     neutral), kg: the mass each leg moves on its own (from the library's inverse dynamics)."""
-    from ..kinematics import task_jacobian
+    from ..machines.rph3.kinematics import task_jacobian
 
     x0 = params.neutral_pose if x is None else np.asarray(x, float)
     m = fast.build_model(params)
@@ -272,7 +272,7 @@ class _ModelBased(_Base):
 
     def _check(self, status: int, m: Measurement) -> None:
         if status < 0:
-            from ..kinematics import NotConvergedError
+            from ..machines.rph3.kinematics import NotConvergedError
 
             raise NotConvergedError(f"{self.name}: forward kinematics of the measured legs "
                                     f"{m.q.tolist()} did not converge from the last pose")

@@ -30,8 +30,16 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..fast import _JIT, _forces, _jacobian_row, _leg_axis, _platform_rates, _rotation, _tip_motion
-from ..fast import build_model as build_fast_model
+from ..machines.rph3.fast import (
+    _JIT,
+    _forces,
+    _jacobian_row,
+    _leg_axis,
+    _platform_rates,
+    _rotation,
+    _tip_motion,
+)
+from ..machines.rph3.fast import build_model as build_fast_model
 from ..params import Parameters
 from .actuators import ACTUATORS, ActuatorError, make_actuator
 
@@ -298,7 +306,7 @@ class Plant:
 
     def static_forces(self, x: np.ndarray) -> np.ndarray:
         """Leg forces that hold the true platform at rest at pose ``x``."""
-        from .. import fast
+        from ..machines.rph3 import fast
 
         m = fast.Model(self.true_params, self._th)
         return fast.leg_forces_batch(m, np.asarray(x, float)[None])[0]

@@ -19,7 +19,7 @@ _AXES = ("h", "phi", "psi")
 def track_columns(plant: Plant, res: TrackResult) -> dict[str, np.ndarray]:
     """``t``, the reference, the actual motion, leg lengths, applied forces, actuator states and
     commands, one row per control period."""
-    from ..kinematics import inverse_kinematics
+    from ..machines.rph3.kinematics import inverse_kinematics
 
     cols: dict[str, np.ndarray] = {"t": res.t}
     for j, a in enumerate(_AXES):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kinematics import platform_motion
+from ..machines.rph3.kinematics import platform_motion
 from ..params import Parameters
 
 __all__ = ["AIRCRAFT_FROM_PLATFORM", "to_platform_axes", "to_aircraft_axes", "head_motion",

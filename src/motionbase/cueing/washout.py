@@ -49,7 +49,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from ..fast import _JIT
+from ..machines.rph3.fast import _JIT
 from ..params import Parameters, _show
 from .limiter import WorkspaceLimiter, _limit, build_limiter
 

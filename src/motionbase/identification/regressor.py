@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kinematics import _task_jacobian, inverse_kinematics
+from ..machines.rph3.kinematics import _task_jacobian, inverse_kinematics
 from ..params import Parameters
 
 __all__ = [
@@ -186,7 +186,7 @@ def regressor_pinocchio(
     per-sample loop; module docstring)."""
     import pinocchio as pin
 
-    from .. import fast
+    from ..machines.rph3 import fast
     from ..pinocchio_model import MotionBaseModel
 
     mb = MotionBaseModel(params)

@@ -20,7 +20,7 @@ import re
 import numba as nb
 import numpy as np
 
-from ..fast import _G, _I12, _IP, _JIT, _L1, _L2, _M1, _M2, _MP, _MR, _RS, _SIZE, _U
+from ..machines.rph3.fast import _G, _I12, _IP, _JIT, _L1, _L2, _M1, _M2, _MP, _MR, _RS, _SIZE, _U
 from ..params import LEG_ANGLES, Parameters
 from ..workspace.limits import (
     _BASE,

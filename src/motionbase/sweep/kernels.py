@@ -18,7 +18,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..fast import _JIT, _forces, _sample, _sincos, _unpack
+from ..machines.rph3.fast import _JIT, _forces, _sample, _sincos, _unpack
 from ..workspace.envelope import _accel_bounds, _excursion, _static_and_capability
 from ..workspace.limits import (
     _BASE,

@@ -37,16 +37,7 @@ smallest margin normalised to a length (metres divided by ``L``, radians as they
 are): outside the workspace the most violated limit, inside the nearest.
 """
 
-from .envelope import (
-    EXCURSION_STEP,
-    acceleration_capability,
-    capability_arrays,
-    envelope,
-    excursions,
-    reach_along,
-    static_forces,
-)
-from .limits import (
+from ..machines.rph3.margins import (
     AXES,
     LIMIT_NAMES,
     MOTION_LIMITS,
@@ -64,6 +55,15 @@ from .limits import (
     motion_margins,
     trace_h,
     wrench_matrix,
+)
+from .envelope import (
+    EXCURSION_STEP,
+    acceleration_capability,
+    capability_arrays,
+    envelope,
+    excursions,
+    reach_along,
+    static_forces,
 )
 from .maps import WorkspaceGrid, workspace_grid
 from .report import format_report, workspace_report

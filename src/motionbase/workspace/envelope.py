@@ -7,8 +7,8 @@ import math
 import numba as nb
 import numpy as np
 
-from ..fast import _JIT, _forces
-from .limits import (
+from ..machines.rph3.fast import _JIT, _forces
+from ..machines.rph3.margins import (
     _FHI,
     _FLO,
     _NPOSE,
@@ -210,7 +210,7 @@ def envelope(model: WorkspaceModel, neutral: np.ndarray | None = None) -> dict:
       intersection. ``null`` where the limit is not given.
     """
     x0 = _start(model, neutral)
-    from ..kinematics import task_jacobian
+    from ..machines.rph3.kinematics import task_jacobian
 
     J = task_jacobian(model.params, x0)[0]
     vmax = model.lim[_VMAX]

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..machines.rph3.margins import AXES, POSE_LIMITS, WorkspaceModel, _check_grid, trace_h
 from .envelope import capability_arrays
-from .limits import AXES, POSE_LIMITS, WorkspaceModel, _check_grid, trace_h
 
 
 @dataclass(frozen=True)

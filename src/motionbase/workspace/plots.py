@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..machines.rph3.margins import _FHI, _FLO, POSE_LIMITS, WorkspaceModel, check_poses, trace_h
 from .envelope import capability_arrays
-from .limits import _FHI, _FLO, POSE_LIMITS, WorkspaceModel, check_poses, trace_h
 
 __all__ = ["write_plots", "SLICE_POINTS"]
 
@@ -26,7 +26,7 @@ def _slice(model: WorkspaceModel, axes: tuple[int, int], fixed: np.ndarray, rang
     X[..., axes[0]], X[..., axes[1]] = A, B
     flat = X.reshape(-1, 3)
     c = check_poses(model, flat)
-    from ..kinematics import task_jacobian
+    from ..machines.rph3.kinematics import task_jacobian
 
     det = np.linalg.det(task_jacobian(model.params, flat)).reshape(n, n)
     return a, b, X, c.feasible.reshape(n, n), c.binding.reshape(n, n), c.cond.reshape(n, n), det

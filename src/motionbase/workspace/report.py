@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
+from ..machines.rph3.margins import AXES, WorkspaceModel
 from .envelope import _start, envelope, excursions
-from .limits import AXES, WorkspaceModel
 from .maps import WorkspaceGrid, workspace_grid
 from .singularity import singularities
 

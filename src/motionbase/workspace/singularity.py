@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .limits import WorkspaceModel, check_poses, homogeneous_jacobian, trace_h, wrench_matrix
+from ..machines.rph3.margins import WorkspaceModel, check_poses, homogeneous_jacobian, trace_h, wrench_matrix
 
 
 def _fibonacci_directions(n: int) -> np.ndarray:
@@ -95,7 +95,7 @@ def singularities(model: WorkspaceModel, directions: int = 600) -> dict:
     Distances are in the homogeneous metric ``sqrt(dh^2 + L^2 (dphi^2 + dpsi^2))`` (m), the
     search within the heave range and ``|phi|, |psi| < pi/2``.
     """
-    from ..kinematics import task_jacobian
+    from ..machines.rph3.kinematics import task_jacobian
 
     L = model.characteristic_length
     p = model.params

@@ -2,13 +2,14 @@
 
 Declares the machine for the capabilities that are generic over it (see
 :mod:`motionbase.machines`) on top of the modules that hold its equations:
-:mod:`motionbase.kinematics`, :mod:`motionbase.noc`, :mod:`motionbase.fast` and the
-compiled limit margins of :mod:`motionbase.workspace.limits`.
+:mod:`.kinematics`, :mod:`.noc`, :mod:`.fast`, the compiled limit margins of :mod:`.margins`,
+the opened tree as :mod:`.urdf` and :mod:`.mjcf` (the room's modules; ``motionbase.kinematics`` and
+the other old names are the same module objects).
 
 The evaluation kernel :func:`evaluate` is the pose test of
-:func:`motionbase.workspace.limits._feasible` (every pose limit of ``docs/model.md``),
+:func:`.margins._feasible` (every pose limit of ``docs/model.md``),
 the leg lengths of the closed-form IK (eq. 1-4), the leg rates ``dq = J_x dx`` (eq. 6-9)
-and the leg forces of :func:`motionbase.fast._forces` (eq. 34, body by body).
+and the leg forces of :func:`.fast._forces` (eq. 34, body by body).
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ import math
 import numba as nb
 import numpy as np
 
-from ...fast import _JIT, _forces
 from ...params import Parameters
-from ...workspace.limits import (
+from .. import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError
+from .fast import _JIT, _forces
+from .margins import (
     _BASE,
     _CBASE,
     _CPLAT,
@@ -38,7 +40,6 @@ from ...workspace.limits import (
     _geometry,
     build_workspace,
 )
-from .. import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError
 
 __all__ = ["machine", "evaluate", "DOF_NAMES"]
 
@@ -79,7 +80,7 @@ def _shrink(lo: float, hi: float, margin: float) -> tuple[float, float]:
 
 
 def limits(params: Parameters, margin: float) -> np.ndarray:
-    """The packed limit vector of :mod:`motionbase.workspace.limits` with every limit tightened by
+    """The packed limit vector of :mod:`.margins` with every limit tightened by
     ``margin``: ranges (heave, length, force) lose ``margin`` of their width at each end, the cones
     and ``singular_cond`` a share ``margin`` of their value, ``diameter`` grows by it, ``speed_max``
     shrinks by it."""
@@ -127,7 +128,7 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
         park = neutral.copy()
     q = params.length_range
     if q is None:  # the stroke the legs use over the heave range x +-45 deg (for integer formats)
-        from ...kinematics import inverse_kinematics
+        from .kinematics import inverse_kinematics
 
         hs = np.linspace(*params.heave_range, 9)
         a = np.radians(np.linspace(-45, 45, 9))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...mjcf import _inertial, _v, leg_bodies
+from ..ups_mjcf import _inertial, _v, leg_bodies
 from .params import StewartParameters
 
 __all__ = ["mjcf_text", "mujoco_leg_forces"]

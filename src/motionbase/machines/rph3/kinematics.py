@@ -1,0 +1,865 @@
+"""Closed-form inverse kinematics and the two forward-kinematics routes (paper, section 2).
+
+All functions take arrays with a leading time axis: a pose ``x = (h, phi, psi)``
+of shape ``(N, 3)`` (or ``(3,)`` for one sample, which then gives unbatched
+results). Leg-indexed results have shape ``(N, 3)`` (sample, leg) and vectors of
+legs ``(N, 3, 3)`` (sample, leg, xyz in ``X0Y0Z0``). No Python loop runs per
+sample and no finite difference is taken.
+
+Platform pose (spec, eq. 47): ``p = [0, 0, h]``, ``R = Rx(phi) Ry(psi)``, hence the
+platform angular velocity ``omega = [dphi, dpsi cos phi, dpsi sin phi]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...params import Parameters
+
+__all__ = [
+    "KinematicsError",
+    "NoAssemblyError",
+    "OutsideWorkspaceError",
+    "SingularityError",
+    "NotConvergedError",
+    "AmbiguousAssemblyError",
+    "PlatformMotion",
+    "LegKinematics",
+    "PassiveAngles",
+    "ForwardResult",
+    "rotation",
+    "pose_from_rotation",
+    "platform_motion",
+    "inverse_kinematics",
+    "task_jacobian",
+    "jacobian_condition",
+    "check_workspace",
+    "leg_direction",
+    "constraint_residual",
+    "passive_jacobian",
+    "three_point_angular_velocity",
+    "forward_kinematics",
+    "forward_kinematics_paper",
+]
+
+
+class KinematicsError(ValueError):
+    """Base class of the kinematics errors."""
+
+
+class NoAssemblyError(KinematicsError):
+    """No platform pose has these leg lengths."""
+
+
+class OutsideWorkspaceError(KinematicsError):
+    """The pose (or its solution) lies outside the heave range, angle range or leg strokes."""
+
+
+class SingularityError(KinematicsError):
+    """The pose is (close to) a singularity: the Jacobian cannot be inverted."""
+
+
+class NotConvergedError(KinematicsError):
+    """Newton iterations did not reach the tolerance."""
+
+
+# ---------------------------------------------------------------------------
+# small batched helpers
+# ---------------------------------------------------------------------------
+def _skew(w: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of ``w`` (..., 3) -> (..., 3, 3)."""
+    z = np.zeros(w.shape[:-1])
+    return np.stack(
+        [
+            np.stack([z, -w[..., 2], w[..., 1]], -1),
+            np.stack([w[..., 2], z, -w[..., 0]], -1),
+            np.stack([-w[..., 1], w[..., 0], z], -1),
+        ],
+        -2,
+    )
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def _as_batch(x: np.ndarray | None, name: str, like: np.ndarray | None = None) -> np.ndarray:
+    if x is None:
+        assert like is not None
+        return np.zeros_like(like)
+    a = np.asarray(x, dtype=float)
+    if a.shape[-1:] != (3,) or a.ndim > 2:
+        raise ValueError(f"{name} must have shape (3,) or (N, 3), got {a.shape}")
+    a = np.atleast_2d(a)
+    if like is not None and a.shape != like.shape:
+        raise ValueError(f"{name} must have the shape of the pose {like.shape}, got {a.shape}")
+    return a
+
+
+def rotation(phi: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """``R = Rx(phi) Ry(psi)`` (eq. 47, ``R_RPH = R_R R_P``), shape (..., 3, 3)."""
+    cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
+    z = np.zeros_like(cf)
+    return np.stack(
+        [
+            np.stack([cp, z, sp], -1),
+            np.stack([sf * sp, cf, -sf * cp], -1),
+            np.stack([-cf * sp, sf, cf * cp], -1),
+        ],
+        -2,
+    )
+
+
+def pose_from_rotation(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roll and pitch from ``R = Rx(phi) Ry(psi)``: ``phi = atan2(R32, R22)``, ``psi = atan2(R13, R11)``."""
+    return np.arctan2(R[..., 2, 1], R[..., 1, 1]), np.arctan2(R[..., 0, 2], R[..., 0, 0])
+
+
+def leg_direction(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """``e = [sin b cos a, sin b sin a, cos b]`` (eq. 4), the ``z`` axis of ``Rz(a) Ry(b)``."""
+    sb = np.sin(beta)
+    return np.stack([sb * np.cos(alpha), sb * np.sin(alpha), np.cos(beta)], -1)
+
+
+def _leg_partials(alpha: np.ndarray, beta: np.ndarray):
+    """First and second partials of ``e(alpha, beta)``: e_a, e_b, e_aa, e_ab, e_bb."""
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    z = np.zeros_like(ca)
+    e_a = np.stack([-sb * sa, sb * ca, z], -1)
+    e_b = np.stack([cb * ca, cb * sa, -sb], -1)
+    e_aa = np.stack([-sb * ca, -sb * sa, z], -1)
+    e_ab = np.stack([-cb * sa, cb * ca, z], -1)
+    e_bb = -np.stack([sb * ca, sb * sa, cb], -1)
+    return e_a, e_b, e_aa, e_ab, e_bb
+
+
+# ---------------------------------------------------------------------------
+# platform motion
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PlatformMotion:
+    """Pose and motion of the platform frame ``xyz`` at ``M`` in ``X0Y0Z0`` (batched).
+
+    ``p, dp, ddp, omega, domega`` have shape (N, 3), ``R`` (N, 3, 3).
+    """
+
+    p: np.ndarray
+    R: np.ndarray
+    dp: np.ndarray
+    omega: np.ndarray
+    ddp: np.ndarray
+    domega: np.ndarray
+
+
+def platform_motion(x: np.ndarray, dx: np.ndarray | None = None,
+                    ddx: np.ndarray | None = None) -> PlatformMotion:
+    """Platform pose, twist and acceleration from ``x = (h, phi, psi)`` and its rates.
+
+    ``omega = dphi X0 + dpsi Rx(phi) Y0 = [dphi, dpsi cos phi, dpsi sin phi]`` and
+    ``domega = [ddphi, ddpsi cos phi - dpsi dphi sin phi, ddpsi sin phi + dpsi dphi cos phi]``.
+    """
+    x = _as_batch(x, "x")
+    dx = _as_batch(dx, "dx", x)
+    ddx = _as_batch(ddx, "ddx", x)
+    h, phi, psi = x.T
+    dh, dphi, dpsi = dx.T
+    ddh, ddphi, ddpsi = ddx.T
+    cf, sf = np.cos(phi), np.sin(phi)
+    z = np.zeros_like(h)
+    return PlatformMotion(
+        p=np.stack([z, z, h], -1),
+        R=rotation(phi, psi),
+        dp=np.stack([z, z, dh], -1),
+        omega=np.stack([dphi, dpsi * cf, dpsi * sf], -1),
+        ddp=np.stack([z, z, ddh], -1),
+        domega=np.stack(
+            [ddphi, ddpsi * cf - dpsi * dphi * sf, ddpsi * sf + dpsi * dphi * cf], -1
+        ),
+    )
+
+
+# ---------------------------------------------------------------------------
+# inverse kinematics (section 2.1)
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class LegKinematics:
+    """Leg motion from inverse kinematics (batched; squeeze for one sample is up to the caller).
+
+    Shapes: ``q, dq, ddq, alpha, ..., ddbeta`` (N, 3) indexed (sample, leg);
+    ``e, de, dde`` and ``r`` (N, 3, 3) indexed (sample, leg, xyz). ``r`` is
+    ``r_i = R Mr_i``, the platform point relative to ``M`` in ``X0Y0Z0``.
+    """
+
+    platform: PlatformMotion
+    r: np.ndarray
+    q: np.ndarray
+    e: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    dq: np.ndarray
+    de: np.ndarray
+    dalpha: np.ndarray
+    dbeta: np.ndarray
+    ddq: np.ndarray
+    dde: np.ndarray
+    ddalpha: np.ndarray
+    ddbeta: np.ndarray
+
+    @property
+    def passive(self) -> np.ndarray:
+        """Passive angles ``[a1, b1, a2, b2, a3, b3]`` (N, 6), the order of eq. (20)."""
+        return np.stack([self.alpha, self.beta], -1).reshape(-1, 6)
+
+    @property
+    def dpassive(self) -> np.ndarray:
+        """Passive rates ``[da1, db1, da2, db2, da3, db3]`` (N, 6), eq. (20)."""
+        return np.stack([self.dalpha, self.dbeta], -1).reshape(-1, 6)
+
+    @property
+    def ddpassive(self) -> np.ndarray:
+        return np.stack([self.ddalpha, self.ddbeta], -1).reshape(-1, 6)
+
+
+def inverse_kinematics(params: Parameters, x: np.ndarray, dx: np.ndarray | None = None,
+                       ddx: np.ndarray | None = None) -> LegKinematics:
+    """Leg lengths, directions and angles with their first two rates (eq. 1-11).
+
+    - position (eq. 1-4): ``l_i = q_i e_i = -u_i + p + R Mr_i``, ``alpha_i = atan2(e_iy, e_ix)``,
+      ``beta_i = acos(e_iz)``;
+    - velocity (eq. 6-10): with ``v_i = dp + omega x r_i`` (velocity of ``A_i``),
+      ``dq_i = e_i . v_i`` (eq. 6 divided by ``q_i``, i.e. eq. 9 row ``i``) and
+      ``de_i = (v_i - dq_i e_i)/q_i`` (eq. 10);
+    - acceleration: with ``a_i = ddp + domega x r_i + omega x (omega x r_i)``,
+      ``ddq_i = e_i . a_i + de_i . v_i`` (the derivative of eq. 9; eq. 11 as
+      printed writes ``(dB)^-1`` where ``d(B^-1)/dt`` is meant) and
+      ``dde_i = (a_i - ddq_i e_i - 2 dq_i de_i)/q_i``.
+    Angle rates follow from differentiating eq. (4) once and twice.
+    """
+    m = platform_motion(x, dx, ddx)
+    r = np.einsum("nij,kj->nki", m.R, params.platform_points)
+    l = m.p[:, None, :] + r - params.base_points[None]
+    q = np.linalg.norm(l, axis=-1)
+    e = l / q[..., None]
+    v = m.dp[:, None, :] + np.cross(m.omega[:, None, :], r)
+    dq = _dot(e, v)
+    de = (v - dq[..., None] * e) / q[..., None]
+    a = (m.ddp[:, None, :] + np.cross(m.domega[:, None, :], r)
+         + np.cross(m.omega[:, None, :], np.cross(m.omega[:, None, :], r)))
+    ddq = _dot(e, a) + _dot(de, v)
+    dde = (a - ddq[..., None] * e - 2.0 * dq[..., None] * de) / q[..., None]
+    alpha, dalpha, ddalpha, beta, dbeta, ddbeta = _angles(e, de, dde)
+    return LegKinematics(m, r, q, e, alpha, beta, dq, de, dalpha, dbeta, ddq, dde,
+                         ddalpha, ddbeta)
+
+
+def _angles(e: np.ndarray, de: np.ndarray, dde: np.ndarray):
+    """``alpha, beta`` of eq. (4) and their first two rates from ``e`` and its rates."""
+    ex, ey, ez = np.moveaxis(e, -1, 0)
+    dex, dey, dez = np.moveaxis(de, -1, 0)
+    ddex, ddey, ddez = np.moveaxis(dde, -1, 0)
+    rho2 = ex * ex + ey * ey
+    sb = np.sqrt(rho2)
+    alpha = np.arctan2(ey, ex)
+    beta = np.arccos(np.clip(ez, -1.0, 1.0))
+    num = ex * dey - ey * dex
+    dalpha = num / rho2
+    ddalpha = (ex * ddey - ey * ddex) / rho2 - 2.0 * num * (ex * dex + ey * dey) / rho2**2
+    dbeta = -dez / sb
+    ddbeta = -(ddez + ez * dbeta**2) / sb
+    return alpha, dalpha, ddalpha, beta, dbeta, ddbeta
+
+
+def task_jacobian(params: Parameters, x: np.ndarray) -> np.ndarray:
+    """``J_x = d q / d (h, phi, psi)`` (N, 3, 3): ``dq = J_x dx``.
+
+    Row ``i`` is ``[e_iz, (r_i x e_i) . X0, (r_i x e_i) . Rx(phi) Y0]``, i.e. eq. (6)
+    with ``dp = dh Z0`` and ``omega = [dphi, dpsi cos phi, dpsi sin phi]``.
+    """
+    x = _as_batch(x, "x")
+    k = inverse_kinematics(params, x)
+    return _task_jacobian(k, x[:, 1])
+
+
+def _task_jacobian(k: LegKinematics, phi: np.ndarray) -> np.ndarray:
+    rxe = np.cross(k.r, k.e)
+    col_psi = np.cos(phi)[:, None] * rxe[..., 1] + np.sin(phi)[:, None] * rxe[..., 2]
+    return np.stack([k.e[..., 2], rxe[..., 0], col_psi], -1)
+
+
+def jacobian_condition(params: Parameters, x: np.ndarray) -> np.ndarray:
+    """Singularity measure: 2-norm condition number of :func:`task_jacobian` (N,).
+
+    Heave, roll and pitch have different units, so the number depends on them
+    (metres and radians here); it grows without bound at a singular pose.
+    """
+    return np.linalg.cond(task_jacobian(params, x))
+
+
+def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = None,
+                    tol: float = 1e-9, label: str = "sample", first: int = 0) -> None:
+    """Raise :class:`OutsideWorkspaceError` naming the first sample outside the workspace.
+
+    Samples are named ``f"{label} {index + first}"`` (e.g. ``label="row", first=1``).
+
+    The workspace is the heave range ``geometry.heave_range``, roll and pitch in
+    ``(-90, 90)`` degrees, and the leg strokes ``legs.length_range`` when given.
+    """
+    x = _as_batch(x, "x")
+    lo, hi = params.heave_range
+    h = x[:, 0]
+    bad = (h < lo - tol) | (h > hi + tol)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise OutsideWorkspaceError(
+            f"{label} {i + first}: heave h = {h[i]:.6g} m is outside the heave range [{lo:g}, {hi:g}] m"
+        )
+    ang = np.abs(x[:, 1:]) >= np.pi / 2
+    if ang.any():
+        i = int(np.argmax(ang.any(axis=1)))
+        raise OutsideWorkspaceError(
+            f"{label} {i + first}: roll/pitch ({x[i, 1]:.6g}, {x[i, 2]:.6g}) rad is outside (-pi/2, pi/2)"
+        )
+    if params.length_range is not None:
+        if q is None:
+            q = inverse_kinematics(params, x).q
+        q = np.atleast_2d(q)
+        lo, hi = params.length_range
+        bad = (q < lo - tol) | (q > hi + tol)
+        if bad.any():
+            i, leg = np.argwhere(bad)[0]
+            raise OutsideWorkspaceError(
+                f"{label} {i + first}: leg {leg + 1} length {q[i, leg]:.6g} m is outside "
+                f"legs.length_range [{lo:g}, {hi:g}] m"
+            )
+
+
+# ---------------------------------------------------------------------------
+# forward kinematics, the paper's route (section 2.2)
+# ---------------------------------------------------------------------------
+_SIDES = ((0, 1), (1, 2), (2, 0))
+
+
+@dataclass(frozen=True)
+class PassiveAngles:
+    """Passive-joint quantities used by the paper's route and by the NOC (batched).
+
+    ``J`` (N, 6, 3) is the matrix of eq. (19), ``dbeta = J dq`` with the passive
+    rates ordered as eq. (20); ``dJ`` its time derivative (when rates were given).
+    """
+
+    J: np.ndarray
+    dJ: np.ndarray | None
+
+
+def _points(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """``s_i = u_i + q_i e_i`` (eq. 14), shape (N, 3, 3)."""
+    return params.base_points[None] + q[..., None] * leg_direction(alpha, beta)
+
+
+def constraint_residual(params: Parameters, q: np.ndarray, alpha: np.ndarray,
+                        beta: np.ndarray) -> np.ndarray:
+    """The six constraints (eq. 12-13) in the passive angles (N, 6).
+
+    ``[|A1A2|^2 - s_p^2, |A2A3|^2 - s_p^2, |A3A1|^2 - s_p^2, p.X0, p.Y0, s_1.X0]`` with
+    ``p`` from eq. (16). ``s_1`` is the point that stays in the ``Y0Z0`` plane (no swivel).
+    """
+    s = _points(params, q, alpha, beta)
+    return _residual(params, s)
+
+
+def _residual(params: Parameters, s: np.ndarray) -> np.ndarray:
+    sides = [_dot(s[:, i] - s[:, j], s[:, i] - s[:, j]) - params.platform_side**2
+             for i, j in _SIDES]
+    p = s.mean(axis=1)
+    return np.stack([*sides, p[:, 0], p[:, 1], s[:, 0, 0]], -1)
+
+
+def _phi_s(s: np.ndarray) -> np.ndarray:
+    """Jacobian of the constraints with respect to ``s`` (N, 6, 3 legs, 3)."""
+    n = s.shape[0]
+    out = np.zeros((n, 6, 3, 3))
+    for row, (i, j) in enumerate(_SIDES):
+        d = 2.0 * (s[:, i] - s[:, j])
+        out[:, row, i] = d
+        out[:, row, j] = -d
+    out[:, 3, :, 0] = 1.0 / 3.0
+    out[:, 4, :, 1] = 1.0 / 3.0
+    out[:, 5, 0, 0] = 1.0
+    return out
+
+
+def _phi_s_rate(ds: np.ndarray) -> np.ndarray:
+    n = ds.shape[0]
+    out = np.zeros((n, 6, 3, 3))
+    for row, (i, j) in enumerate(_SIDES):
+        d = 2.0 * (ds[:, i] - ds[:, j])
+        out[:, row, i] = d
+        out[:, row, j] = -d
+    return out
+
+
+def _split(phi_s: np.ndarray, e: np.ndarray, q: np.ndarray, gam: np.ndarray):
+    """``Phi_q`` (N, 6, 3) and ``Phi_beta`` (N, 6, 6) from ``Phi_s`` and ``ds = e dq + q Gamma dbeta``."""
+    phi_q = np.einsum("nrlk,nlk->nrl", phi_s, e)
+    phi_b = np.einsum("nrlk,nlkj->nrlj", phi_s, q[..., None, None] * gam).reshape(-1, 6, 6)
+    return phi_q, phi_b
+
+
+def _gamma(alpha: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray, tuple]:
+    """``Gamma = [e_alpha, e_beta]`` (N, 3, 3, 2): ``de = Gamma [dalpha, dbeta]``."""
+    parts = _leg_partials(alpha, beta)
+    return np.stack(parts[:2], -1), parts
+
+
+def passive_jacobian(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
+                     dq: np.ndarray | None = None) -> PassiveAngles:
+    """``J`` of eq. (19): ``dbeta = J dq`` (N, 6, 3), from the time derivative of eq. (12)-(13).
+
+    With ``Phi(s(q, beta)) = 0`` and ``ds_i = e_i dq_i + q_i Gamma_i [dalpha_i, dbeta_i]``,
+    ``J = -Phi_beta^-1 Phi_q``. With ``dq`` given, also
+    ``dJ = -Phi_beta^-1 (dPhi_beta J + dPhi_q)``.
+    """
+    q, alpha, beta = (np.atleast_2d(np.asarray(a, float)) for a in (q, alpha, beta))
+    s = _points(params, q, alpha, beta)
+    e = leg_direction(alpha, beta)
+    gam, (e_a, e_b, e_aa, e_ab, e_bb) = _gamma(alpha, beta)
+    phi_s = _phi_s(s)
+    phi_q, phi_b = _split(phi_s, e, q, gam)
+    J = -_linsolve(phi_b, phi_q)
+    if dq is None:
+        return PassiveAngles(J, None)
+    dq = np.atleast_2d(np.asarray(dq, float))
+    db = np.einsum("nij,nj->ni", J, dq).reshape(-1, 3, 2)
+    da, dbt = db[..., 0], db[..., 1]
+    de = np.einsum("nlkj,nlj->nlk", gam, db)
+    ds = dq[..., None] * e + q[..., None] * de
+    dgam = np.stack([e_aa * da[..., None] + e_ab * dbt[..., None],
+                     e_ab * da[..., None] + e_bb * dbt[..., None]], -1)
+    dphi_s = _phi_s_rate(ds)
+    dphi_q = np.einsum("nrlk,nlk->nrl", dphi_s, e) + np.einsum("nrlk,nlk->nrl", phi_s, de)
+    dS2 = dq[..., None, None] * gam + q[..., None, None] * dgam
+    dphi_b = (np.einsum("nrlk,nlkj->nrlj", dphi_s, q[..., None, None] * gam)
+              + np.einsum("nrlk,nlkj->nrlj", phi_s, dS2)).reshape(-1, 6, 6)
+    dJ = -_linsolve(phi_b, dphi_b @ J + dphi_q)
+    return PassiveAngles(J, dJ)
+
+
+def pose_text(x: np.ndarray) -> str:
+    """A pose ``(h, phi, psi)`` as a user reads it: ``h = 1.2 m, phi = 10 deg, psi = -5 deg``."""
+    h, phi, psi = np.asarray(x, float).reshape(3)
+    return f"h = {h:.6g} m, phi = {np.degrees(phi):.6g} deg, psi = {np.degrees(psi):.6g} deg"
+
+
+def legs_text(q: np.ndarray) -> str:
+    """Leg lengths as a user reads them: ``q = 1.2, 1.3, 1.25 m``."""
+    return "q = " + ", ".join(f"{v:.6g}" for v in np.asarray(q, float).reshape(-1)) + " m"
+
+
+def require_finite_forces(f: np.ndarray, x: np.ndarray, what: str = "leg forces") -> np.ndarray:
+    """``f`` (N, 3) unchanged if finite; else :class:`SingularityError` naming the first
+    sample and its pose (a degenerate machine or a pose at a singularity)."""
+    bad = ~np.isfinite(f).reshape(len(f), -1).all(axis=1) if np.ndim(f) > 1 else ~np.isfinite(f)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise SingularityError(
+            f"{what} are not finite at sample {i} ({pose_text(np.atleast_2d(x)[i])}): the machine is "
+            "singular there"
+        )
+    return f
+
+
+def _linsolve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.solve(a, b)
+    except np.linalg.LinAlgError:
+        raise SingularityError("constraint Jacobian is singular at this configuration") from None
+
+
+def three_point_angular_velocity(H: np.ndarray, dH: np.ndarray) -> np.ndarray:
+    """``omega = T^-1 vect(dH)`` (eq. 22-24) from three points relative to their centroid.
+
+    ``T^-1 = 2/tr H 1 + 4/(tr H (tr^2 H - tr H^2)) H^2`` (eq. 23), the inverse of
+    ``T = (tr H 1 - H)/2`` for a singular ``H`` (its columns sum to zero). Raises
+    :class:`SingularityError` where ``tr H`` or ``tr^2 H - tr H^2`` vanishes.
+    """
+    return np.einsum("nij,nj->ni", _t_inverse(H), _vect(dH))
+
+
+def _t_inverse(H: np.ndarray) -> np.ndarray:
+    tr = np.trace(H, axis1=-2, axis2=-1)
+    H2 = H @ H
+    den = tr**2 - np.trace(H2, axis1=-2, axis2=-1)
+    scale = np.einsum("nij,nij->n", H, H)
+    if np.any(np.abs(tr) < 1e-9 * np.sqrt(scale)) or np.any(np.abs(den) < 1e-9 * scale):
+        raise SingularityError("three-point angular velocity (eq. 23): tr H or tr^2 H - tr H^2 "
+                               "vanishes at this pose")
+    eye = np.broadcast_to(np.eye(3), H.shape)
+    return (2.0 / tr)[:, None, None] * eye + (4.0 / (tr * den))[:, None, None] * H2
+
+
+def _vect(A: np.ndarray) -> np.ndarray:
+    return 0.5 * np.stack([A[..., 2, 1] - A[..., 1, 2], A[..., 0, 2] - A[..., 2, 0],
+                           A[..., 1, 0] - A[..., 0, 1]], -1)
+
+
+@dataclass(frozen=True)
+class ForwardResult:
+    """Forward kinematics: pose ``x`` and, when leg rates were given, ``dx`` and ``ddx`` (N, 3).
+
+    ``iterations`` is the number of Newton steps taken (largest over the batch),
+    ``residual`` the final constraint residual per sample.
+    """
+
+    x: np.ndarray
+    dx: np.ndarray | None
+    ddx: np.ndarray | None
+    iterations: int
+    residual: np.ndarray
+
+
+def _initial_heave(params: Parameters, q: np.ndarray) -> np.ndarray:
+    d = (params.base_side - params.platform_side) / np.sqrt(3.0)
+    h2 = np.mean(q**2, axis=-1) - d**2
+    lo, hi = params.heave_range
+    return np.where(h2 > 0, np.sqrt(np.abs(h2)), 0.5 * (lo + hi))
+
+
+def _check_lengths(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1:] != (3,) or q.ndim > 2:
+        raise ValueError(f"leg lengths must have shape (3,) or (N, 3), got {q.shape}")
+    q = np.atleast_2d(q)
+    bad = ~np.isfinite(q).all(axis=1) | (q <= 0).any(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise NoAssemblyError(f"sample {i}: leg lengths must be finite and > 0, got {legs_text(q[i])}")
+    return q
+
+
+class AmbiguousAssemblyError(KinematicsError):
+    """Several poses inside the workspace have these leg lengths; give a warm start ``x0``."""
+
+
+def _newton(fun, z0: np.ndarray, tol: float, max_iter: int):
+    """Batched damped Newton on ``fun(z, idx) -> (residual, jacobian)`` for samples ``idx``.
+
+    Each accepted step decreases ``|r|`` (backtracking). Returns the iterates, the
+    number of steps and the final residual norms.
+    """
+    z = z0.copy()
+    idx = np.arange(z.shape[0])
+    r, J = fun(z, idx)
+    norm = np.linalg.norm(r, axis=-1)
+    it = 0
+    active = np.flatnonzero(norm > tol)
+    while active.size and it < max_iter:
+        it += 1
+        ra, Ja = fun(z[active], active)
+        try:
+            step = np.linalg.solve(Ja, ra[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            # a singular seed: take a least-squares step for each sample instead
+            step = np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(Ja, ra,
+                                                                                   strict=True)])
+        lam = np.ones(active.size)
+        n_old = norm[active]
+        trial = z[active] - step
+        pending = np.arange(active.size)
+        new_norm = n_old.copy()
+        for _ in range(30):  # backtracking
+            rt, _ = fun(trial[pending], active[pending])
+            nt = np.linalg.norm(rt, axis=-1)
+            ok = (nt < n_old[pending]) | (nt <= tol)
+            new_norm[pending[ok]] = nt[ok]
+            pending = pending[~ok]
+            if not pending.size:
+                break
+            lam[pending] *= 0.5
+            trial[pending] = z[active[pending]] - lam[pending, None] * step[pending]
+        accepted = np.setdiff1d(np.arange(active.size), pending)
+        z[active[accepted]] = trial[accepted]
+        norm[active[accepted]] = new_norm[accepted]
+        stuck = active[pending]
+        norm_stuck = norm[stuck]
+        active = np.flatnonzero(norm > tol)
+        if stuck.size:  # no decrease found: stop iterating these samples
+            active = np.setdiff1d(active, stuck)
+            norm[stuck] = norm_stuck
+    done = np.flatnonzero(norm <= tol)
+    if done.size:  # one polishing step: quadratic convergence takes it to round-off
+        r, J = fun(z[done], done)
+        try:
+            trial = z[done] - np.linalg.solve(J, r[..., None])[..., 0]
+            nt = np.linalg.norm(fun(trial, done)[0], axis=-1)
+            better = nt <= norm[done]
+            z[done[better]], norm[done[better]] = trial[better], nt[better]
+        except np.linalg.LinAlgError:
+            pass
+    return z, it, norm
+
+
+def _fail(fun, z: np.ndarray, norm: np.ndarray, tol: float, what: str) -> None:
+    """Explain a failed Newton solve: no assembly (least-squares minimum is not zero) or not converged."""
+    bad = norm > tol
+    if not bad.any():
+        return
+    from scipy.optimize import least_squares
+
+    i = int(np.argmax(bad))
+    idx = np.array([i])
+
+    def res(zi):
+        return fun(zi[None], idx)[0][0]
+
+    def jac(zi):
+        return fun(zi[None], idx)[1][0]
+
+    best = least_squares(res, z[i], jac=jac, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    miss = float(np.linalg.norm(best.fun))
+    if miss > 1e-8:
+        raise NoAssemblyError(
+            f"sample {i}: no assembly for these leg lengths (the closest configuration misses "
+            f"the {what} by {miss:.3g} m)"
+        )
+    raise NotConvergedError(
+        f"sample {i}: {what} did not converge (residual {norm[i]:.3g} > tolerance {tol:g})"
+    )
+
+
+def _pose_seeds(params: Parameters, q: np.ndarray) -> np.ndarray:
+    """Starting poses (n, S, 3): the level platform at ``h0``, then a 3x3x3 grid of the workspace."""
+    lo, hi = params.heave_range
+    grid = np.array([(h, a, b) for h in (lo, 0.5 * (lo + hi), hi) for a in (-0.6, 0.0, 0.6)
+                     for b in (-0.6, 0.0, 0.6)])
+    level = np.zeros((q.shape[0], 1, 3))
+    level[:, 0, 0] = _initial_heave(params, q)
+    return np.concatenate([level, np.broadcast_to(grid, (q.shape[0], *grid.shape))], axis=1)
+
+
+def _select_assembly(params: Parameters, cand: np.ndarray, ok: np.ndarray,
+                     tilt_limit: float) -> np.ndarray:
+    """Index of the one converged candidate inside the workspace, per sample (n,).
+
+    Raises :class:`AmbiguousAssemblyError` when several distinct poses qualify and
+    :class:`OutsideWorkspaceError` when the only assemblies lie outside it.
+    """
+    lo, hi = params.heave_range
+    inside = (ok & (cand[..., 0] >= lo - 1e-9) & (cand[..., 0] <= hi + 1e-9)
+              & (np.abs(cand[..., 1:]) <= tilt_limit).all(-1))
+    n = cand.shape[0]
+    first = np.argmax(inside, axis=1)
+    ref = cand[np.arange(n), first]
+    distinct = inside & (np.abs(cand - ref[:, None]).max(-1) > 1e-7)
+    if distinct.any():
+        i = int(np.argmax(distinct.any(axis=1)))
+        other = cand[i, int(np.argmax(distinct[i]))]
+        raise AmbiguousAssemblyError(
+            f"sample {i}: several poses have these leg lengths, e.g. {pose_text(ref[i])} and "
+            f"{pose_text(other)}; "
+            "pass a warm start x0 to choose the assembly"
+        )
+    none = ~inside.any(axis=1)
+    if none.any():
+        i = int(np.argmax(none))
+        if ok[i].any():
+            c = cand[i, int(np.argmax(ok[i]))]
+            raise OutsideWorkspaceError(
+                f"sample {i}: the leg lengths assemble only outside the workspace "
+                f"(e.g. h = {c[0]:.10g} m, phi = {np.degrees(c[1]):.6g} deg, "
+                f"psi = {np.degrees(c[2]):.6g} deg; "
+                f"heave range [{lo:g}, {hi:g}] m, tilt limit {np.degrees(tilt_limit):.4g} deg)"
+            )
+    return first
+
+
+def _solve(params: Parameters, fun, z0: np.ndarray, tol: float, max_iter: int, what: str,
+           to_pose, tilt_limit: float):
+    """Shared driver of both FK routes.
+
+    ``z0`` (n, dim) is one start per sample (warm start); ``z0`` (n, S, dim) is a
+    multi-start, after which the one assembly inside the workspace is selected.
+    ``to_pose(z, idx)`` maps unknowns of samples ``idx`` to ``(h, phi, psi)``.
+    """
+    n = z0.shape[0]
+    if z0.ndim == 2:
+        z, it, norm = _newton(fun, z0, tol, max_iter)
+        _fail(fun, z, norm, tol, what)
+        return z, it, norm
+    S = z0.shape[1]
+    owner = np.repeat(np.arange(n), S)
+    z, it, norm = _newton(lambda zz, idx: fun(zz, owner[idx]), z0.reshape(n * S, -1), tol, max_iter)
+    ok = (norm <= tol).reshape(n, S)
+    lost = ~ok.any(axis=1)
+    if lost.any():
+        _fail(fun, z0[:, 0], np.where(lost, np.inf, 0.0), tol, what)
+    poses = to_pose(z, owner).reshape(n, S, 3)
+    pick = _select_assembly(params, poses, ok, tilt_limit)
+    rows = np.arange(n)
+    return z.reshape(n, S, -1)[rows, pick], it, norm.reshape(n, S)[rows, pick]
+
+
+def _check_solution(params: Parameters, x: np.ndarray, J: np.ndarray, check_range: bool) -> None:
+    cond = np.linalg.cond(J)
+    bad = ~np.isfinite(cond) | (cond > 1e10)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise SingularityError(f"sample {i}: singular pose (condition number {cond[i]:.3g})")
+    if check_range:
+        check_workspace(params, x)
+
+
+_FK_DOC = """
+    Without ``x0`` the solver starts from the level platform and from a 3x3x3 grid
+    of the workspace, and returns the one solution inside it (heave range,
+    ``|phi|, |psi| <= tilt_limit``); where several distinct poses have the same leg
+    lengths it raises :class:`AmbiguousAssemblyError` instead of guessing. With
+    ``x0`` (a warm start, e.g. the previous sample of a trajectory) a single Newton
+    solve follows the assembly branch of ``x0``. Converged means a residual below
+    ``tol``; otherwise :class:`NoAssemblyError` (the least-squares minimum is not
+    zero), :class:`NotConvergedError`, :class:`SingularityError` or
+    :class:`OutsideWorkspaceError` (solution outside the heave range; skip with
+    ``check_range=False``, which also skips the multi-start).
+"""
+
+
+def forward_kinematics(params: Parameters, q: np.ndarray, dq: np.ndarray | None = None,
+                       ddq: np.ndarray | None = None, x0: np.ndarray | None = None,
+                       tol: float = 1e-12, max_iter: int = 50, check_range: bool = True,
+                       tilt_limit: float = np.pi / 4) -> ForwardResult:
+    """Direct forward kinematics: Newton on ``(h, phi, psi)`` with the closed-form IK.
+
+    Solves ``q(x) = q_target`` with ``J_x`` of :func:`task_jacobian` (the exact
+    derivative). Then ``dx = J_x^-1 dq`` and ``ddx = J_x^-1 (ddq - dJ_x dx)``, where
+    ``dJ_x dx`` is the IK leg acceleration at ``ddx = 0``.
+    """
+    q = _check_lengths(q)
+    n = q.shape[0]
+
+    def fun(z, idx):
+        k = inverse_kinematics(params, z)
+        return k.q - q[idx], _task_jacobian(k, z[:, 1])
+
+    if x0 is not None:
+        z0 = np.array(np.broadcast_to(np.atleast_2d(np.asarray(x0, float)), (n, 3)))
+    elif not check_range:
+        z0 = _pose_seeds(params, q)[:, 0]
+    else:
+        z0 = _pose_seeds(params, q)
+    x, it, norm = _solve(params, fun, z0, tol, max_iter, "leg lengths", lambda z, idx: z,
+                         tilt_limit)
+    J = task_jacobian(params, x)
+    _check_solution(params, x, J, check_range)
+    dx = ddx = None
+    if dq is not None:
+        dqb = _as_batch(dq, "dq", q)
+        dx = np.linalg.solve(J, dqb[..., None])[..., 0]
+        if ddq is not None:
+            bias = inverse_kinematics(params, x, dx).ddq
+            ddx = np.linalg.solve(J, (_as_batch(ddq, "ddq", q) - bias)[..., None])[..., 0]
+    return ForwardResult(x, dx, ddx, it, norm)
+
+
+forward_kinematics.__doc__ += _FK_DOC
+
+
+def _pose_of_points(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``p`` (eq. 16), ``R = [e_x e_y e_z]`` (eq. 17-18) and ``x = (h, phi, psi)`` from ``s_i``."""
+    p = s.mean(axis=1)
+    ex = _unit(s[:, 2] - s[:, 1])
+    ez = _unit(np.cross(ex, _unit(s[:, 0] - s[:, 1])))
+    ey = np.cross(ez, ex)
+    R = np.stack([ex, ey, ez], -1)
+    phi, psi = pose_from_rotation(R)
+    return p, R, np.stack([p[:, 2], phi, psi], -1)
+
+
+def forward_kinematics_paper(params: Parameters, q: np.ndarray, dq: np.ndarray | None = None,
+                             ddq: np.ndarray | None = None, x0: np.ndarray | None = None,
+                             tol: float = 1e-12, max_iter: int = 50, check_range: bool = True,
+                             tilt_limit: float = np.pi / 4) -> ForwardResult:
+    """Forward kinematics by the paper's route (section 2.2).
+
+    1. Newton on the six passive angles ``[a1, b1, a2, b2, a3, b3]`` with the six
+       constraints (12)-(13), started from the leg angles of the seed poses.
+    2. ``p`` from eq. (16); ``R = [e_x e_y e_z]`` from eq. (17)-(18); roll and pitch
+       read from ``R``.
+    3. Velocity: ``dbeta = J dq`` (eq. 19), ``ds_i = e_i dq_i + q_i de_i``,
+       ``dp`` from eq. (21), ``omega`` from the three points (eq. 22-24).
+    4. Acceleration: ``ddbeta = J ddq + dJ dq``, ``dds_i``, ``ddp = mean dds_i``, and
+       ``domega = T^-1 vect(ddH - Omega dH)`` (the derivative of ``dH = Omega H``).
+    """
+    q = _check_lengths(q)
+    n = q.shape[0]
+
+    def fun(zz, idx):
+        a, b = zz[:, 0::2], zz[:, 1::2]
+        s = _points(params, q[idx], a, b)
+        gam, _ = _gamma(a, b)
+        _, phi_b = _split(_phi_s(s), leg_direction(a, b), q[idx], gam)
+        return _residual(params, s), phi_b
+
+    def to_pose(zz, idx):
+        return _pose_of_points(_points(params, q[idx], zz[:, 0::2], zz[:, 1::2]))[2]
+
+    if x0 is not None:
+        z0 = inverse_kinematics(params, np.broadcast_to(np.atleast_2d(x0), (n, 3))).passive
+    else:
+        seeds = _pose_seeds(params, q)
+        if not check_range:
+            seeds = seeds[:, :1]
+        z0 = inverse_kinematics(params, seeds.reshape(-1, 3)).passive.reshape(n, -1, 6)
+        if not check_range:
+            z0 = z0[:, 0]
+    z, it, norm = _solve(params, fun, z0, tol, max_iter, "constraints (12)-(13)", to_pose,
+                         tilt_limit)
+    alpha, beta = z[:, 0::2], z[:, 1::2]
+    e = leg_direction(alpha, beta)
+    s = params.base_points[None] + q[..., None] * e
+    p, R, x = _pose_of_points(s)
+    phi = x[:, 1]
+    if np.abs(p[:, :2]).max() > 1e-9:
+        raise NotConvergedError("paper's forward kinematics: p left the Z0 axis")
+    _check_solution(params, x, task_jacobian(params, x), check_range)
+    dx = ddx = None
+    if dq is not None:
+        dq = _as_batch(dq, "dq", q)
+        pj = passive_jacobian(params, q, alpha, beta, dq)
+        gam, _ = _gamma(alpha, beta)
+        db = np.einsum("nij,nj->ni", pj.J, dq).reshape(n, 3, 2)
+        de = np.einsum("nlkj,nlj->nlk", gam, db)
+        ds = dq[..., None] * e + q[..., None] * de
+        dp = ds.mean(axis=1)
+        H = np.swapaxes(s - p[:, None], 1, 2)
+        dH = np.swapaxes(ds - dp[:, None], 1, 2)
+        omega = three_point_angular_velocity(H, dH)
+        dx = np.stack([dp[:, 2], *_angle_rates(phi, omega)], -1)
+        if ddq is not None:
+            ddq = _as_batch(ddq, "ddq", q)
+            ddb = (np.einsum("nij,nj->ni", pj.J, ddq)
+                   + np.einsum("nij,nj->ni", pj.dJ, dq)).reshape(n, 3, 2)
+            _, _, e_aa, e_ab, e_bb = _leg_partials(alpha, beta)
+            da, dbt = db[..., 0, None], db[..., 1, None]
+            dde = (np.einsum("nlkj,nlj->nlk", gam, ddb)
+                   + e_aa * da**2 + 2.0 * e_ab * da * dbt + e_bb * dbt**2)
+            dds = ddq[..., None] * e + 2.0 * dq[..., None] * de + q[..., None] * dde
+            ddp = dds.mean(axis=1)
+            ddH = np.swapaxes(dds - ddp[:, None], 1, 2)
+            domega = np.einsum("nij,nj->ni", _t_inverse(H), _vect(ddH - _skew(omega) @ dH))
+            ddphi = domega[:, 0]
+            ddpsi = np.cos(phi) * domega[:, 1] + np.sin(phi) * domega[:, 2]
+            ddx = np.stack([ddp[:, 2], ddphi, ddpsi], -1)
+    return ForwardResult(x, dx, ddx, it, norm)
+
+
+forward_kinematics_paper.__doc__ += _FK_DOC
+
+
+def _angle_rates(phi: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``dphi = omega_x``, ``dpsi = omega_y cos phi + omega_z sin phi`` (inverse of omega(dx))."""
+    return omega[:, 0], np.cos(phi) * omega[:, 1] + np.sin(phi) * omega[:, 2]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
