@@ -34,6 +34,8 @@ __all__ = [
     "ClosureError",
     "load_closed_chain",
     "closed_chain_from_strings",
+    "closed_chain_from_mjcf",
+    "single_root",
     "loop_residual",
     "loop_jacobian",
     "loop_drift",
@@ -120,6 +122,70 @@ def closed_chain_from_strings(urdf: str, closures: str, baumgarte: tuple[float, 
     for name in actuated:
         if not model.existJointName(name):
             raise ClosureError(f"actuated joint {name!r} is not in the URDF")
+        j = model.joints[model.getJointId(name)]
+        idx.extend(range(j.idx_v, j.idx_v + j.nv))
+    return ClosedChain(model, names, frames, list(actuated), np.array(idx, dtype=int), cms)
+
+
+def single_root(mjcf: str) -> str:
+    """``mjcf`` with everything under ``<worldbody>`` wrapped in one fixed root body ``mjcf_root``
+    (Pinocchio's MJCF reader parses only the first body under ``<worldbody>``); a fixed body changes
+    nothing for MuJoCo."""
+    a = mjcf.index("<worldbody>") + len("<worldbody>")
+    b = mjcf.index("</worldbody>")
+    root = ('\n    <body name="mjcf_root">'
+            '\n      <inertial pos="0 0 0" mass="1e-9" diaginertia="1e-9 1e-9 1e-9"/>'
+            + mjcf[a:b] + "    </body>\n  ")
+    return mjcf[:a] + root + mjcf[b:]
+
+
+def closed_chain_from_mjcf(mjcf: str, actuated: list[str], baumgarte: tuple[float, float] = (0.0, 0.0)
+                           ) -> ClosedChain:
+    """Build a :class:`ClosedChain` with Pinocchio's own MJCF reader: the model and the point
+    constraints of the file's ``<equality><connect site1=... site2=...>`` from
+    ``pin.buildModelAndConstraintsFromMJCF`` (one root body under ``<worldbody>``: see
+    :func:`single_root`), each constraint's two anchors as frames (the sites'), ``actuated`` joints
+    by name. The same chain as the URDF + closure-file route (:func:`closed_chain_from_strings`),
+    from one file that MuJoCo reads too."""
+    import os
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = os.path.join(folder, "model.xml")
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(mjcf)
+        try:
+            model, points, _ = pin.buildModelAndConstraintsFromMJCF(path)
+        except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError for a bad file
+            raise ClosureError(f"Pinocchio cannot read this MJCF: {exc}") from None
+    if len(points) == 0:
+        raise ClosureError("the MJCF has no <equality><connect> (no closed loop)")
+    if any(not (0 <= j < model.njoints) for c in points for j in (c.joint1_id, c.joint2_id)):
+        raise ClosureError("the MJCF's connect equalities name bodies Pinocchio did not read (it reads "
+                           "the first body under <worldbody> only): wrap them in one root body "
+                           "(motionbase.pinocchio_model.single_root)")
+    frames, names, cms = [], [], []
+    for k, c in enumerate(points):
+        ids = []
+        for j, M in ((c.joint1_id, c.joint1_placement), (c.joint2_id, c.joint2_placement)):
+            found = sorted((fr.type != pin.FrameType.OP_FRAME, i) for i, fr in enumerate(model.frames)
+                           if fr.parentJoint == j and np.allclose(fr.placement.translation, M.translation,
+                                                                  atol=1e-12))   # a site's frame first
+            found = [i for _, i in found]
+            ids.append(found[0] if found else model.addFrame(
+                pin.Frame(f"connect{k + 1}_{len(ids) + 1}", j, M, pin.FrameType.OP_FRAME)))
+        f1, f2 = (model.frames[i] for i in ids)
+        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, f1.parentJoint, f1.placement,
+                                      f2.parentJoint, f2.placement, pin.ReferenceFrame.LOCAL)
+        cm.name = f"{f1.name}-{f2.name}"
+        cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*map(float, baumgarte)))
+        frames.append((ids[0], ids[1]))
+        names.append(cm.name)
+        cms.append(cm)
+    idx = []
+    for name in actuated:
+        if not model.existJointName(name):
+            raise ClosureError(f"actuated joint {name!r} is not in the MJCF")
         j = model.joints[model.getJointId(name)]
         idx.extend(range(j.idx_v, j.idx_v + j.nv))
     return ClosedChain(model, names, frames, list(actuated), np.array(idx, dtype=int), cms)

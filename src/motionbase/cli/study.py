@@ -71,6 +71,7 @@ def _write_whole(write, out: Path) -> list[Path]:
 
 def cmd_urdf(args: argparse.Namespace) -> None:
     from ..machines.rph3.urdf import write_model_files
+    from ..tables import write_text_atomic
 
     out = check_folder(args.out)
     if machine_of(args.params) == "stewart6":
@@ -82,11 +83,21 @@ def cmd_urdf(args: argparse.Namespace) -> None:
             sp = load_stewart(args.params)
         except ParameterError as exc:
             raise UsageError(str(exc)) from None
+        from ..machines.stewart6.mjcf import mjcf_text as stewart_mjcf
+
         urdf, closures = write_stewart(sp, out)
-        print(f"wrote {urdf} and {closures}")
-        return
-    urdf, closures = write_model_files(params_of(args), out)
-    print(f"wrote {urdf} and {closures}")
+        mjcf = out / "stewart6.xml"
+        write_text_atomic(mjcf, stewart_mjcf(sp))
+    else:
+        from ..machines.rph3.mjcf import mjcf_text
+        from ..pinocchio_model import single_root
+
+        params = params_of(args)
+        urdf, closures = write_model_files(params, out)
+        mjcf = out / "motionbase.xml"
+        write_text_atomic(mjcf, single_root(mjcf_text(params)))
+    print(f"wrote {urdf} and {closures} (Pinocchio: the opened tree + loop closures) and {mjcf} (MJCF with "
+          "connect equalities: MuJoCo and pin.buildModelAndConstraintsFromMJCF read it)")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -122,10 +133,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_paper)
 
-    p = sub.add_parser("urdf", help="write the URDF and loop-closure file for a parameter set")
+    p = sub.add_parser("urdf", help="write the URDF and loop-closure file, and the MJCF, for a parameter set")
     p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
     p.add_argument("--out", required=True, metavar="DIR",
-                   help="folder for motionbase.urdf and motionbase.closures.toml (created when missing)")
+                   help="folder for motionbase.urdf, motionbase.closures.toml and motionbase.xml "
+                        "(stewart6.* for a Stewart platform; created when missing)")
     p.set_defaults(func=cmd_urdf)
 
     p = sub.add_parser("bench", help="time our routes against bare Pinocchio and MuJoCo, check agreement")

@@ -39,7 +39,8 @@ def mjcf_text(sp: StewartParameters) -> str:
   <compiler angle="radian" inertiafromgeom="false"/>
   <option gravity="{_v(P.gravity_vector)}" timestep="0.001"/>
   <worldbody>
-    <body name="base">{chain_open}{chain_close}{"".join(legs)}
+    <body name="base">
+      {tiny}{chain_open}{chain_close}{"".join(legs)}
     </body>
   </worldbody>
   <equality>{connects}
