@@ -247,3 +247,33 @@ def test_cli_live_drives_the_stewart_platform_inside_its_limits(tmp_path):
                             "--source", f"replay:{flight}", *argv],
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and what in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_size_of_the_stewart_platform(tmp_path, capsys):
+    """``size`` with a stewart6 file: with massless legs each leg is a two-force member, so Pinocchio's
+    spherical-joint reaction equals the virtual-power leg force in size; the stroke is the IK's; a
+    manoeuvre that leaves the stroke is sized with negative margins, as ``check`` finds it."""
+    import json
+
+    from motionbase.cli import main
+    from motionbase.cli.stewart import _manoeuvre
+    from motionbase.sizing import sizing_table_stewart
+
+    sp = load_stewart(STEWART)
+    light = dataclasses.replace(sp, shared=sp.shared.with_massless_legs())
+    t, x, dx, ddx = _manoeuvre(light, "roll", 31, 3.0)
+    table = sizing_table_stewart(light, x, dx, ddx)
+    f = np.array([leg_forces(light, *s) for s in zip(x, dx, ddx, strict=True)])
+    np.testing.assert_allclose(table["joints"]["spherical_N"], np.abs(f).max(axis=0), rtol=1e-9)
+    q = np.array([inverse_kinematics(light, p)["q"] for p in x])
+    np.testing.assert_allclose([r["stroke_m"] for r in table["legs"]], np.ptp(q, axis=0), atol=1e-12)
+    assert table["within_limits"]
+    out = tmp_path / "s.json"
+    assert main(["size", "--params", str(STEWART), "--manoeuvre", "rph", "--samples", "31",
+                 "--output", str(out)]) in (0, None)
+    big = json.loads(out.read_text())
+    assert not big["within_limits"] and any(v.startswith("length_range leg") for v in big["violated"])
+    assert main(["check", "--params", str(STEWART), "--manoeuvre", "rph", "--samples", "31"]) == 1
+    assert main(["size", "--params", str(STEWART), "--manoeuvre", "roll", "--samples", "11"]) in (0, None)
+    text = capsys.readouterr().out
+    assert "peak spherical-joint force" in text and "central" not in text

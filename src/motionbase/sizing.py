@@ -9,7 +9,7 @@ from .machines.rph3.kinematics import inverse_kinematics
 from .params import Parameters
 from .trajectory import Trajectory
 
-__all__ = ["sizing_table", "format_sizing"]
+__all__ = ["sizing_table", "sizing_table_stewart", "format_sizing"]
 
 
 #: The limits a leg has, as named in the spec (``N`` is the leg); interference pairs are added.
@@ -83,9 +83,63 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
     return {"within_limits": not violated, "violated": violated, "legs": legs, "joints": joints}
 
 
+def sizing_table_stewart(sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> dict:
+    """:func:`sizing_table` for the Stewart platform (``machine = "stewart6"``) along poses ``x`` (N, 6)
+    with rates ``dx`` and accelerations ``ddx``: per leg the same columns (forces by virtual power over
+    the 13 bodies, :func:`motionbase.machines.stewart6.leg_forces`; rates from the closed-form IK), the
+    smallest margin to every given limit of that leg (the pose limits of
+    :func:`motionbase.machines.stewart6.workspace.margins_batch`, ``speed_max``, ``force_range``); the
+    peak spherical-joint reactions by Pinocchio's closed chain (the closure forces)."""
+    from .machines.stewart6 import inverse_kinematics, leg_forces
+    from .machines.stewart6.urdf import closed_chain, tree_state
+    from .machines.stewart6.workspace import margins_batch
+    from .pinocchio_model import constrained_inverse_dynamics
+
+    P = sp.shared
+    n = x.shape[0]
+    q, dq, ddq = (np.empty((n, 6)) for _ in range(3))
+    f, sph = np.empty((n, 6)), np.empty((n, 6))
+    chain = closed_chain(sp)
+    for k in range(n):
+        ik = inverse_kinematics(sp, x[k], dx[k], ddx[k])
+        q[k], dq[k], ddq[k] = ik["q"], ik["dq"], ik["ddq"]
+        f[k] = leg_forces(sp, x[k], dx[k], ddx[k])
+        r = constrained_inverse_dynamics(chain, *tree_state(chain, sp, x[k], dx[k], ddx[k]))
+        sph[k] = np.linalg.norm(r.lam.reshape(6, 3), axis=1)
+    worst = {name: float(v.min()) for name, v in margins_batch(sp, x).items()}
+    for i in range(6):
+        if P.speed_max is not None:
+            worst[f"speed_max leg {i + 1}"] = float(P.speed_max - np.abs(dq[:, i]).max())
+        if P.force_range is not None:
+            lo, hi = P.force_range
+            worst[f"force_range leg {i + 1}"] = float(min((f[:, i] - lo).min(), (hi - f[:, i]).min()))
+    power = f * dq
+    legs = []
+    for i in range(6):
+        row = {"leg": i + 1, "push_N": float(max(f[:, i].max(), 0.0)),
+               "pull_N": float(max(-f[:, i].min(), 0.0)), "speed_m_s": float(np.abs(dq[:, i]).max()),
+               "acceleration_m_s2": float(np.abs(ddq[:, i]).max()),
+               "power_W": float(np.abs(power[:, i]).max()), "length_min_m": float(q[:, i].min()),
+               "length_max_m": float(q[:, i].max()), "stroke_m": float(np.ptp(q[:, i]))}
+        if P.length_range is not None:
+            lo, hi = P.length_range
+            row["stroke_share"] = row["stroke_m"] / float(hi - lo)
+            row["stroke_within_length_range"] = bool(row["length_min_m"] >= lo and row["length_max_m"] <= hi)
+        mine = {k: v for k, v in worst.items()
+                if k.endswith(f" leg {i + 1}") or (k.startswith("interference legs ")
+                                                   and str(i + 1) in k.split()[-1].split("-"))}
+        row["margins"] = mine
+        row["within_limits"] = all(v >= 0 for v in mine.values())
+        legs.append(row)
+    violated = [name for name, v in worst.items() if not v >= 0]
+    return {"machine": "stewart6", "within_limits": not violated, "violated": violated, "legs": legs,
+            "joints": {"spherical_N": [float(v) for v in sph.max(axis=0)]}}
+
+
 def _unit(name: str) -> str:
     return {"length_range": "m", "base_cone": "rad", "platform_cone": "rad", "speed_max": "m/s",
-            "force_range": "N", "interference": "m"}[name.split()[0]]
+            "force_range": "N", "interference": "m", "heave_range": "m", "attitude_range": "rad",
+            "singular": ""}[name.split()[0]]
 
 
 def format_sizing(table: dict) -> str:
@@ -107,7 +161,8 @@ def format_sizing(table: dict) -> str:
               "within every limit: no (" + ", ".join(table["violated"]) + ")"]
     j = table["joints"]
     lines += ["", "peak spherical-joint force [N]: "
-              + ", ".join(f"leg {i + 1}: {v:.1f}" for i, v in enumerate(j["spherical_N"])),
-              f"peak central-leg force [N]: {j['central_force_N']:.1f}",
-              f"peak central-leg moment about O [N m]: {j['central_moment_at_O_Nm']:.1f}"]
+              + ", ".join(f"leg {i + 1}: {v:.1f}" for i, v in enumerate(j["spherical_N"]))]
+    if "central_force_N" in j:
+        lines += [f"peak central-leg force [N]: {j['central_force_N']:.1f}",
+                  f"peak central-leg moment about O [N m]: {j['central_moment_at_O_Nm']:.1f}"]
     return "\n".join(lines)

@@ -156,9 +156,20 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 
 def cmd_size(args: argparse.Namespace) -> None:
-    from ..sizing import format_sizing, sizing_table
+    from ..sizing import format_sizing, sizing_table, sizing_table_stewart
 
     output = json_output(args)
+    if machine_of(args.params) == "stewart6":
+        from . import stewart
+
+        sp = stewart._params(args)
+        _, x, dx, ddx = stewart._motion(args, sp, check=False)  # beyond a limit: negative margins
+        table = sizing_table_stewart(sp, x, dx, ddx)
+        if output:
+            write_json(output, table)
+        else:
+            print(format_sizing(table))
+        return
     params = params_of(args)
     # a motion beyond a limit is sized all the same: its margins come out negative
     table = sizing_table(params, trajectory_of(args, params, check=False))
