@@ -439,5 +439,6 @@ def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
     assert {"surge", "ddyaw", "fx_sim", "r_sim"} <= set(cols)
     assert cols["pitch"][(cols["t"] > 3) & (cols["t"] < 6)].max() < -0.02     # surge rendered nose-up
     assert main(["check", "--params", "examples/stewart.toml", "--trajectory", str(out)]) == 0
-    assert main(["cue", "--params", "examples/stewart.toml", "--input", str(src), "--output", str(out)]) == 2
-    assert "--algorithm mpc only" in capsys.readouterr().err
+    assert main(["cue", "--params", "examples/stewart.toml", "--input", str(src), "--output", str(out),
+                 "--report", str(tmp_path / "r")]) == 2
+    assert "--report: not for the Stewart platform" in capsys.readouterr().err

@@ -240,8 +240,7 @@ def test_cli_live_drives_the_stewart_platform_inside_its_limits(tmp_path):
         w.writerows([r[k] for k in names] for r in rows)
     assert read_csv_columns(motion)["sway"].size == len(rows)
     assert main(["check", "--params", str(STEWART), "--trajectory", str(motion)]) == 0
-    for argv, what in ((["--algorithm", "classical"], "--algorithm mpc only"),
-                       (["--algorithm", "mpc", "--rate", "500"], "200 Hz at most"),
+    for argv, what in ((["--algorithm", "mpc", "--rate", "500"], "200 Hz at most"),
                        (["--algorithm", "mpc", "--view"], "--view: not for the Stewart")):
         r = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART),
                             "--source", f"replay:{flight}", *argv],

@@ -81,17 +81,15 @@ def _compare(args: argparse.Namespace, params, settings, report) -> None:
 
 
 def _cue_stewart(args: argparse.Namespace, report) -> None:
-    """``cue`` for a stewart6 file: the optimal cueing only (no 6-DOF washout yet); the motion by the
-    DOF names with rates and accelerations, and the cues at the head (``fx_sim .. r_sim``)."""
+    """``cue`` for a stewart6 file: the six-axis classical washout (then the guard) or the optimal
+    cueing; the motion by the DOF names with rates and accelerations, and the cues at the head
+    (``fx_sim .. r_sim``)."""
     from ..cueing.washout import load_settings
     from ..machines.stewart6 import DOF_NAMES, load_stewart
     from ..machines.stewart6.cockpit import simulated_cues
     from ..params import ParameterError
     from ..tables import write_table
 
-    if args.algorithm != "mpc":
-        raise UsageError("a stewart6 machine is cued by --algorithm mpc only (no 6-DOF classical "
-                         "washout yet)")
     for option, given in (("--compare", args.compare), ("--report", report)):
         if given is not None:
             raise UsageError(f"{option}: not for the Stewart platform yet (machines compare compares "
@@ -102,17 +100,32 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
     except ParameterError as exc:
         raise UsageError(str(exc)) from None
     settings = load_settings(args.cueing)
-    mpc = _mpc_settings(args)
-    if args.prediction == "oracle":
-        from dataclasses import replace
-
-        mpc = replace(mpc, prediction="oracle")
     flight = _flight(args)
-    from ..cueing.mpc import mpc_cue_flight
+    if args.algorithm == "classical":
+        from ..cueing.washout6 import cue_flight6
 
-    start = time.perf_counter()
-    res, obj = mpc_cue_flight(sp, flight, mpc, cueing=settings)
-    elapsed = time.perf_counter() - start
+        start = time.perf_counter()
+        res = cue_flight6(sp, flight, settings)
+        elapsed = time.perf_counter() - start
+        how = "classical washout, six axes, then the guard"
+        from ..guard import CODE_NAMES
+
+        counts = [int((res.guarded == k).sum()) for k in range(len(CODE_NAMES))]
+        extra = ", guard: " + ", ".join(f"{n} {c}" for n, c in zip(CODE_NAMES, counts, strict=True) if c)
+    else:
+        mpc = _mpc_settings(args)
+        if args.prediction == "oracle":
+            from dataclasses import replace
+
+            mpc = replace(mpc, prediction="oracle")
+        from ..cueing.mpc import mpc_cue_flight
+
+        start = time.perf_counter()
+        res, obj = mpc_cue_flight(sp, flight, mpc, cueing=settings)
+        elapsed = time.perf_counter() - start
+        st = sorted(obj.solve_times)
+        how = f"mpc {mpc.prediction}"
+        extra = f"; solve p99 {1e3 * st[int(0.99 * (len(st) - 1))]:.2f} ms, {obj.failures} failed"
     f_sim, w_sim = simulated_cues(sp, res.x, res.dx, res.ddx)
     cols = {"t": res.t}
     for prefix, arr in (("", res.x), ("d", res.dx), ("dd", res.ddx)):
@@ -123,11 +136,9 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
     for j, n in enumerate(("p_sim", "q_sim", "r_sim")):
         cols[n] = w_sim[:, j]
     write_table(output, cols)
-    st = sorted(obj.solve_times)
     print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
-          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out, cued (stewart6, mpc "
-          f"{mpc.prediction}) in {elapsed:.1f} s; solve p99 {1e3 * st[int(0.99 * (len(st) - 1))]:.2f} ms, "
-          f"{obj.failures} failed; check it with motionbase check --trajectory")
+          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out, cued (stewart6, {how}) in "
+          f"{elapsed:.1f} s{extra}; check it with motionbase check --trajectory")
 
 
 def cmd_cue(args: argparse.Namespace) -> None:

@@ -41,8 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="classical washout (default) or optimal model-predictive cueing (constant "
                         "prediction; about 0.3 ms per tick, so --rate up to ~500)")
     p.add_argument("--rate", type=float, default=None,
-                   help="command rate in Hz (default 500; 100 for a stewart6 machine, whose MPC step takes "
-                        "3-4 ms)")
+                   help="command rate in Hz (default 500; 100 for a stewart6 machine under --algorithm mpc, "
+                        "whose MPC step takes 3-4 ms)")
     p.add_argument("--timeout", type=float, default=0.5,
                    help="s without a valid packet before fading to level flight (default 0.5)")
     p.add_argument("--park-after", type=float, default=5.0,
@@ -122,7 +122,7 @@ def run_live(args: argparse.Namespace) -> int | None:
     from ..machines import machine_for
 
     if args.rate is None:
-        args.rate = 100.0 if machine_of(args.params) == "stewart6" else 500.0
+        args.rate = 100.0 if machine_of(args.params) == "stewart6" and args.algorithm == "mpc" else 500.0
     positive(args, rate=args.rate, timeout=args.timeout, park_after=args.park_after, engage=args.engage,
              speed=args.speed)
     if args.duration is not None:
@@ -142,10 +142,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         from ..machines.stewart6 import load_stewart
         from ..params import ParameterError
 
-        if args.algorithm != "mpc":
-            raise UsageError("a stewart6 machine is cued live by --algorithm mpc only (no 6-DOF classical "
-                             "washout yet)")
-        if args.rate > 200:   # measured: an MPC step of the Stewart platform takes 2.7 ms (p50), 4.2 (p99)
+        if args.algorithm == "mpc" and args.rate > 200:   # measured: its MPC step, 2.7 ms p50, 4.3 p99
             raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes about 3-4 ms, "
                              "so 200 Hz at most")
         for given, option in ((args.view, "--view"), ("sim" in args.output, "--output sim")):

@@ -73,6 +73,9 @@ class CueingSettings:
     heave_omega: float = 4.0
     heave_zeta: float = 1.0
     heave_omega_b: float = 1.0
+    translation_omega: float = 2.5
+    translation_zeta: float = 1.0
+    translation_omega_b: float = 0.5
     rotation_omega: float = 1.0
     rotation_zeta: float = 1.0
     tilt_gain: float = 1.0
@@ -128,8 +131,8 @@ class CueingSettings:
         return out
 
 
-_SECTIONS = ("input", "specific_force", "rate", "heave", "rotation", "tilt", "limits", "end", "perception",
-             "limiter")
+_SECTIONS = ("input", "specific_force", "rate", "heave", "translation", "rotation", "tilt", "limits", "end",
+             "perception", "limiter")
 
 
 def _key(name: str) -> str:

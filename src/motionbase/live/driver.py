@@ -91,7 +91,11 @@ class Driver:
         self.dt = 1.0 / self.rate
         self.timeout, self.park_after, self.engage_s = float(timeout), float(park_after), float(engage)
         self.max_time_jump = float(max_time_jump)
-        if mpc is None:
+        if mpc is None and machine.name == "stewart6":   # the six-axis washout
+            from ..cueing.washout6 import MotionCueing6
+
+            self.cueing = MotionCueing6(machine.params, cueing)
+        elif mpc is None:
             self.cueing = MotionCueing(machine.params, cueing)
         else:  # the optimal cueing (constant prediction: what a live simulator gives), same step()
             from ..cueing.mpc import MPCCueing

@@ -1,0 +1,341 @@
+"""Classical washout for the six axes of the Stewart platform (Reid & Nahon), compiled, streaming or offline.
+
+The scheme of :mod:`motionbase.cueing.washout` (the paper's machine) with the surge, sway and yaw
+channels a six-axis machine has; the same settings (:class:`~motionbase.cueing.washout.CueingSettings`)
+and the same platform axes (``f_P = (fx, -fy, -fz)``, ``omega_P = (p, -q, -r)``):
+
+0. **Input smoothing**: every channel through the second-order Butterworth low-pass
+   (``input.smoothing_hz``), so that every output is a function of the filter state.
+1. **Translation** (surge, sway, heave): the specific force's deviation from 1 g level scaled by
+   ``specific_force.gain`` and soft-limited to ``specific_force.limit``, turned to the inertial frame
+   with the platform's attitude, ``a = R f_s - g Z0``; each axis through the third-order high-pass
+   ``s^3 / ((s^2 + 2 zeta w s + w^2)(s + w_b))`` (``translation.*`` for surge and sway, ``heave.*``
+   for heave); integrated twice.
+2. **Rotation onsets** (roll, pitch, yaw): the rates scaled by ``rate.gain`` and soft-limited to
+   ``rate.limit`` are the body rates ``omega_b`` the onset should render; the Euler rates that do so
+   at the platform's attitude are ``e = B^-1 omega_b`` with ``omega_b = B(theta) dtheta`` for
+   ``R = Rz(yaw) Rx(roll) Ry(pitch)``: ``e_roll = cb w0 + sb w2``, ``e_yaw = (-sb w0 + cb w2)/ca``,
+   ``e_pitch = w1 - sa e_yaw`` (``a`` roll, ``b`` pitch). The second-order high-pass
+   ``s^2/(s^2 + 2 zeta w s + w^2)`` (``rotation.*``) acts on ``de/dt`` (exact, from the smoothed
+   rates' derivatives and the platform's own Euler rates), integrated twice: the same onset as the
+   filter on ``e`` integrated once, with the angular accelerations as functions of the state.
+3. **Tilt coordination** (roll and pitch): as the paper's machine's.
+
+No workspace limiter: the guard (:mod:`motionbase.guard`, on the machine's compiled kernel) stands
+after the washout, offline and live, and keeps every pose, leg-speed and leg-force limit. Packed
+vectors name every offset (``_S_*`` the state, ``_C_*`` the settings).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..machines.rph3.fast import _JIT
+from .washout import CueingError, CueingSettings, CueResult, _show, _smoothstep, _soft
+
+__all__ = ["MotionCueing6", "cue_flight6", "NSTATE6"]
+
+# the state vector
+_S_SM = 0     # input smoothing, 6 channels x (y, dy): fx, fy, fz, p, q, r in platform axes
+_S_HT = 12    # translational high-pass, 3 axes x 3 (controllable canonical form)
+_S_PT = 21    # translation, position (3)
+_S_VT = 24    # translation, velocity (3)
+_S_HR = 27    # rotational onset high-pass on de/dt, 3 axes x 2
+_S_AR = 33    # onset angle (3: roll, pitch, yaw)
+_S_WR = 36    # onset Euler rate (3)
+_S_LT = 39    # tilt low-pass of f_x, f_y: (F_x, dF_x, F_y, dF_y)
+_S_BT = 43    # tilt angles roll, pitch (2)
+NSTATE6 = 45
+
+# the settings vector
+_C_WS, _C_ZS = 0, 1                       # input smoothing: omega, zeta
+_C_FG, _C_FL, _C_RG, _C_RL = 2, 3, 4, 5   # specific force gain, limit; rate gain, limit
+_C_HP3 = 6                                # translational high-pass: (w, zeta, w_b) for x, y, z (9)
+_C_WR, _C_ZR = 15, 16                     # rotation high-pass: omega, zeta
+_C_TG, _C_TW, _C_TZ = 17, 18, 19          # tilt: gain, low-pass omega, zeta
+_C_TR, _C_TM, _C_TK = 20, 21, 22          # tilt: rate limit (rad/s), max (rad), tracking gain
+_C_G, _C_KNEE, _C_FAST = 23, 24, 25       # gravity, knee of the soft limits, fastest mode (RK4 substeps)
+_CPSIZE6 = 26
+
+# the intermediate signals (:func:`_signals`)
+_G_A = 0      # translational inputs a = R f_s - g Z0 (3)
+_G_DE = 3     # Euler-acceleration inputs de/dt of the onsets (3)
+_G_DB = 6     # tilt rates, roll and pitch (2)
+_G_DDB = 8    # their rates (2)
+_G_TGT = 10   # tilt targets (2)
+_NSIG = 12
+
+
+def _pack6(s: CueingSettings, g: float) -> np.ndarray:
+    cp = np.empty(_CPSIZE6)
+    cp[_C_WS], cp[_C_ZS] = 2.0 * math.pi * s.input_smoothing_hz, math.sqrt(0.5)
+    cp[_C_FG], cp[_C_FL], cp[_C_RG], cp[_C_RL] = (s.specific_force_gain, s.specific_force_limit, s.rate_gain,
+                                                  s.rate_limit)
+    xy = (s.translation_omega, s.translation_zeta, s.translation_omega_b)
+    cp[_C_HP3:_C_HP3 + 9] = (*xy, *xy, s.heave_omega, s.heave_zeta, s.heave_omega_b)
+    cp[_C_WR], cp[_C_ZR] = s.rotation_omega, s.rotation_zeta
+    cp[_C_TG], cp[_C_TW], cp[_C_TZ] = s.tilt_gain, s.tilt_omega, s.tilt_zeta
+    cp[_C_TR], cp[_C_TM], cp[_C_TK] = math.radians(s.tilt_rate_limit_deg), math.radians(s.tilt_max_deg), \
+        s.tilt_tracking
+    cp[_C_G], cp[_C_KNEE] = g, 0.7
+    cp[_C_FAST] = max(cp[_C_WS], s.heave_omega * (1 + s.heave_zeta), s.heave_omega_b,
+                      s.translation_omega * (1 + s.translation_zeta), s.translation_omega_b,
+                      s.rotation_omega * 2, s.tilt_omega * 2, s.tilt_tracking)
+    cp.flags.writeable = False
+    return cp
+
+
+@nb.njit(**_JIT)
+def _hp3(cp, s, j, e):
+    """Output ``y`` of axis ``j``'s third-order high-pass for input ``e``, and its coefficients."""
+    w, z, wb = cp[_C_HP3 + 3 * j], cp[_C_HP3 + 3 * j + 1], cp[_C_HP3 + 3 * j + 2]
+    a1, a0 = 2.0 * z * w, w * w
+    c2, c1, c0 = a1 + wb, a0 + a1 * wb, a0 * wb
+    o = _S_HT + 3 * j
+    return e - (c0 * s[o] + c1 * s[o + 1] + c2 * s[o + 2]), c0, c1, c2
+
+
+@nb.njit(**_JIT)
+def _signals(cp, s, sig):
+    """The intermediate signals from the state into ``sig`` (``_G_*``): translational inputs, the
+    onsets' Euler-acceleration inputs, tilt rates, their rates and the tilt targets."""
+    g, k = cp[_C_G], cp[_C_KNEE]
+    # the tilt: rate-limited approach to the targets from the low-passed f_x, f_y
+    L = g * math.sin(cp[_C_TM])
+    Fx, dFx1, _ = _soft(s[_S_LT], L, k)
+    Fy, dFy1, _ = _soft(s[_S_LT + 2], L, k)
+    phi_t, psi_t = math.asin(Fy / g), -math.asin(Fx / g)
+    dphi_t = dFy1 * s[_S_LT + 3] / (g * math.sqrt(1.0 - (Fy / g) ** 2))
+    dpsi_t = -dFx1 * s[_S_LT + 1] / (g * math.sqrt(1.0 - (Fx / g) ** 2))
+    r, kt = cp[_C_TR], cp[_C_TK]
+    t_phi = math.tanh(kt * (phi_t - s[_S_BT]) / r)
+    t_psi = math.tanh(kt * (psi_t - s[_S_BT + 1]) / r)
+    db_r, db_p = r * t_phi, r * t_psi
+    ddb_r = kt * (1.0 - t_phi * t_phi) * (dphi_t - db_r)
+    ddb_p = kt * (1.0 - t_psi * t_psi) * (dpsi_t - db_p)
+    # the platform's attitude and Euler rates (onset + tilt)
+    a = s[_S_AR] + s[_S_BT]
+    b = s[_S_AR + 1] + s[_S_BT + 1]
+    c = s[_S_AR + 2]
+    da, db = s[_S_WR] + db_r, s[_S_WR + 1] + db_p   # B(roll, pitch) has no yaw: dyaw is not needed
+    sa, ca, sb, cb, sc, cc = math.sin(a), math.cos(a), math.sin(b), math.cos(b), math.sin(c), math.cos(c)
+    # rotational inputs: scaled, soft-limited body rates and their rates
+    w0, d0, _ = _soft(s[_S_SM + 6], cp[_C_RL], k)
+    w1, d1, _ = _soft(s[_S_SM + 8], cp[_C_RL], k)
+    w2, d2, _ = _soft(s[_S_SM + 10], cp[_C_RL], k)
+    G = cp[_C_RG]
+    w0, w1, w2 = G * w0, G * w1, G * w2
+    dw0, dw1, dw2 = G * d0 * s[_S_SM + 7], G * d1 * s[_S_SM + 9], G * d2 * s[_S_SM + 11]
+    e_a = cb * w0 + sb * w2
+    e_c = (-sb * w0 + cb * w2) / ca
+    de_a = cb * dw0 + sb * dw2 + db * ca * e_c
+    dm = -db * e_a + (-sb * dw0 + cb * dw2)
+    de_c = (dm + sa * da * e_c) / ca
+    de_b = dw1 - ca * da * e_c - sa * de_c
+    # translational inputs: a = R f_s - g Z0, R = Rz(c) Rx(a) Ry(b)
+    fx, _, _ = _soft(s[_S_SM], cp[_C_FL], k)
+    fy, _, _ = _soft(s[_S_SM + 2], cp[_C_FL], k)
+    fz, _, _ = _soft(s[_S_SM + 4] - g, cp[_C_FL], k)
+    fx, fy, fz = cp[_C_FG] * fx, cp[_C_FG] * fy, cp[_C_FG] * fz + g
+    sig[_G_A] = (cc * cb - sc * sa * sb) * fx - sc * ca * fy + (cc * sb + sc * sa * cb) * fz
+    sig[_G_A + 1] = (sc * cb + cc * sa * sb) * fx + cc * ca * fy + (sc * sb - cc * sa * cb) * fz
+    sig[_G_A + 2] = -ca * sb * fx + sa * fy + ca * cb * fz - g
+    sig[_G_DE], sig[_G_DE + 1], sig[_G_DE + 2] = de_a, de_b, de_c
+    sig[_G_DB], sig[_G_DB + 1], sig[_G_DDB], sig[_G_DDB + 1] = db_r, db_p, ddb_r, ddb_p
+    sig[_G_TGT], sig[_G_TGT + 1] = phi_t, psi_t
+
+
+@nb.njit(**_JIT)
+def _rhs6(cp, s, u, ds, sig):
+    """``ds/dt`` for the platform-axis input ``u`` (6,)."""
+    wp, zp = cp[_C_WS], cp[_C_ZS]
+    for ch in range(6):
+        o = _S_SM + 2 * ch
+        ds[o] = s[o + 1]
+        ds[o + 1] = wp * wp * (u[ch] - s[o]) - 2.0 * zp * wp * s[o + 1]
+    _signals(cp, s, sig)
+    for j in range(3):
+        y, c0, c1, c2 = _hp3(cp, s, j, sig[_G_A + j])
+        o = _S_HT + 3 * j
+        ds[o], ds[o + 1] = s[o + 1], s[o + 2]
+        ds[o + 2] = -c0 * s[o] - c1 * s[o + 1] - c2 * s[o + 2] + sig[_G_A + j]
+        ds[_S_PT + j], ds[_S_VT + j] = s[_S_VT + j], y
+    w, z = cp[_C_WR], cp[_C_ZR]
+    b1, b0 = 2.0 * z * w, w * w
+    for j in range(3):
+        o = _S_HR + 2 * j
+        e = sig[_G_DE + j]
+        ds[o], ds[o + 1] = s[o + 1], -b0 * s[o] - b1 * s[o + 1] + e
+        ds[_S_AR + j] = s[_S_WR + j]
+        ds[_S_WR + j] = e - (b0 * s[o] + b1 * s[o + 1])
+    w, z = cp[_C_TW], cp[_C_TZ]
+    for j in range(2):   # platform f_x (channel 0) and f_y (channel 1)
+        o = _S_LT + 2 * j
+        ds[o], ds[o + 1] = s[o + 1], w * w * (cp[_C_TG] * s[_S_SM + 2 * j] - s[o]) - 2.0 * z * w * s[o + 1]
+    ds[_S_BT], ds[_S_BT + 1] = sig[_G_DB], sig[_G_DB + 1]
+
+
+@nb.njit(**_JIT)
+def _command6(cp, xn, s, out, sig):
+    """Commanded ``x, dx, ddx`` (18,) about the neutral pose ``xn``, from the state only."""
+    _signals(cp, s, sig)
+    for j in range(3):
+        y, _, _, _ = _hp3(cp, s, j, sig[_G_A + j])
+        out[j], out[6 + j], out[12 + j] = xn[j] + s[_S_PT + j], s[_S_VT + j], y
+    w, z = cp[_C_WR], cp[_C_ZR]
+    b1, b0 = 2.0 * z * w, w * w
+    tilt = (s[_S_BT], s[_S_BT + 1], 0.0)
+    dtilt = (sig[_G_DB], sig[_G_DB + 1], 0.0)
+    ddtilt = (sig[_G_DDB], sig[_G_DDB + 1], 0.0)
+    for j in range(3):
+        o = _S_HR + 2 * j
+        y = sig[_G_DE + j] - (b0 * s[o] + b1 * s[o + 1])
+        out[3 + j] = xn[3 + j] + s[_S_AR + j] + tilt[j]
+        out[9 + j] = s[_S_WR + j] + dtilt[j]
+        out[15 + j] = y + ddtilt[j]
+
+
+@nb.njit(**_JIT)
+def _advance6(cp, s, u, dt, work, sig):
+    """RK4 over ``dt`` with the input held; substeps keep ``w dt <= 0.5`` for the fastest mode."""
+    nsub = max(1, int(math.ceil(dt * cp[_C_FAST] / 0.5)))
+    h = dt / nsub
+    k1, k2, k3, k4, st = work[0], work[1], work[2], work[3], work[4]
+    n = s.shape[0]
+    for _ in range(nsub):
+        _rhs6(cp, s, u, k1, sig)
+        for i in range(n):
+            st[i] = s[i] + 0.5 * h * k1[i]
+        _rhs6(cp, st, u, k2, sig)
+        for i in range(n):
+            st[i] = s[i] + 0.5 * h * k2[i]
+        _rhs6(cp, st, u, k3, sig)
+        for i in range(n):
+            st[i] = s[i] + h * k3[i]
+        _rhs6(cp, st, u, k4, sig)
+        for i in range(n):
+            s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@nb.njit(**_JIT)
+def _to_platform(f, w, u):
+    u[0], u[1], u[2] = f[0], -f[1], -f[2]
+    u[3], u[4], u[5] = w[0], -w[1], -w[2]
+
+
+@nb.njit(**_JIT)
+def _init6(cp, s, u, sig):
+    """Steady state for a constant input ``u``: smoothing at ``u``, high-pass filters settled (no
+    output), tilt low-pass and tilt at zero (the platform starts at neutral and at rest)."""
+    for i in range(NSTATE6):
+        s[i] = 0.0
+    for ch in range(6):
+        s[_S_SM + 2 * ch] = u[ch]
+    _signals(cp, s, sig)
+    for j in range(3):
+        _, c0, _, _ = _hp3(cp, s, j, sig[_G_A + j])
+        s[_S_HT + 3 * j] = sig[_G_A + j] / c0
+
+
+@nb.njit(**_JIT)
+def _run6(cp, xn, s, T, F, W, OUT):
+    """Offline: sample ``n`` is the output at ``T[n]``; the input of sample ``n`` is held to ``T[n+1]``."""
+    u = np.empty(6)
+    work = np.empty((5, s.shape[0]))
+    sig = np.empty(_NSIG)
+    out = np.empty(18)
+    for n in range(T.shape[0]):
+        _command6(cp, xn, s, out, sig)
+        OUT[n, :] = out
+        if n + 1 < T.shape[0]:
+            _to_platform(F[n], W[n], u)
+            _advance6(cp, s, u, T[n + 1] - T[n], work, sig)
+
+
+@nb.njit(**_JIT)
+def _step6(cp, xn, s, f, w, dt, u, work, sig, out):
+    _to_platform(f, w, u)
+    _advance6(cp, s, u, dt, work, sig)
+    _command6(cp, xn, s, out, sig)
+
+
+class MotionCueing6:
+    """Streaming classical washout of the Stewart platform: ``step(f, omega, dt)`` -> ``(x, dx, ddx)``
+    (6,) each, views of one buffer that the next call overwrites (aircraft axes in, as
+    :class:`~motionbase.cueing.washout.MotionCueing`); nothing is allocated per step."""
+
+    def __init__(self, sp, settings: CueingSettings | None = None) -> None:
+        self.params = sp
+        self.settings = CueingSettings() if settings is None else settings
+        self._cp = _pack6(self.settings, sp.gravity)
+        self._xn = np.array(sp.neutral_pose, dtype=np.float64)
+        self._state = np.zeros(NSTATE6)
+        self._u = np.zeros(6)
+        self._work = np.empty((5, NSTATE6))
+        self._sig = np.empty(_NSIG)
+        self._out = np.empty(18)
+        self.x, self.dx, self.ddx = self._out[0:6], self._out[6:12], self._out[12:18]
+        self.reset()
+
+    def reset(self, f: np.ndarray | None = None, omega: np.ndarray | None = None) -> None:
+        """At neutral and at rest, settled for a constant input (default: level flight)."""
+        f = np.array([0.0, 0.0, -self.params.gravity]) if f is None else np.asarray(f, float)
+        omega = np.zeros(3) if omega is None else np.asarray(omega, float)
+        _to_platform(f, omega, self._u)
+        _init6(self._cp, self._state, self._u, self._sig)
+        _command6(self._cp, self._xn, self._state, self._out, self._sig)
+
+    def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        try:
+            ok = f.shape == (3,) and omega.shape == (3,) and dt > 0
+        except AttributeError:
+            ok = False
+        if not ok:
+            raise CueingError(f"step needs f and omega as float arrays of shape (3,) and dt > 0, got "
+                              f"{np.shape(f)}, {np.shape(omega)}, {_show(dt)}")
+        _step6(self._cp, self._xn, self._state, f, omega, float(dt), self._u, self._work, self._sig,
+               self._out)
+        return self.x, self.dx, self.ddx
+
+
+def cue_flight6(sp, flight, settings: CueingSettings | None = None) -> CueResult:
+    """The Stewart platform's motion for a whole flight by the classical washout: as
+    :func:`~motionbase.cueing.washout.cue_flight` (settled start, level-flight tail until washed out,
+    a quintic fade to neutral), then the guard on the machine's compiled kernel (every pose, leg-speed
+    and leg-force limit with a 2 % margin). ``command`` holds the washout's own motion (N, 18)."""
+    from ..guard import guard_motion
+    from ..machines import machine_for
+
+    settings = CueingSettings() if settings is None else settings
+    cp = _pack6(settings, sp.gravity)
+    xn = np.array(sp.neutral_pose, dtype=np.float64)
+    dt = float(np.median(np.diff(flight.t)))
+    n_tail = int(math.ceil((settings.end_washout_s + settings.end_fade_s) / dt)) + 1
+    t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
+    level_f = np.array([0.0, 0.0, -sp.gravity])
+    ease = _smoothstep(t[flight.t.size:], flight.t[-1], flight.t[-1] + 1.0)[0][:, None]
+    F = np.concatenate([flight.f, level_f + ease * (flight.f[-1] - level_f)])
+    W = np.concatenate([flight.omega, ease * flight.omega[-1]])
+    s, u, sig = np.zeros(NSTATE6), np.empty(6), np.empty(_NSIG)
+    _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
+    _init6(cp, s, u, sig)
+    OUT = np.empty((t.size, 18))
+    _run6(cp, xn, s, np.ascontiguousarray(t), np.ascontiguousarray(F), np.ascontiguousarray(W), OUT)
+    n0 = flight.t.size
+    dev = np.abs(OUT[n0:, :6] - xn).max(axis=1) + np.abs(OUT[n0:, 6:]).max(axis=1)
+    settled = np.flatnonzero(dev < 1e-6)
+    n_fade = int(math.ceil(settings.end_fade_s / dt))
+    end_wash = n0 + (int(settled[0]) if settled.size else n_tail - n_fade - 1)
+    last = min(t.size - 1, end_wash + n_fade)
+    keep = slice(0, last + 1)
+    t, OUT, F, W = t[keep], OUT[keep], F[keep], W[keep]
+    w, dw, ddw = _smoothstep(t, t[end_wash], t[last])
+    x, dx, ddx = OUT[:, :6] - xn, OUT[:, 6:12], OUT[:, 12:]
+    X = xn + w[:, None] * x
+    DX = dw[:, None] * x + w[:, None] * dx
+    DDX = ddw[:, None] * x + 2.0 * dw[:, None] * dx + w[:, None] * ddx
+    X, DX, DDX, codes = guard_motion(machine_for(sp), t, X, DX, DDX)
+    return CueResult(t, X, DX, DDX, OUT, np.zeros(t.size), n0, F, W, codes)

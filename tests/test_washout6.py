@@ -1,0 +1,183 @@
+"""The Stewart platform's six-axis classical washout (motionbase.cueing.washout6) against independent
+references: SciPy's linear simulation of the same filter chains (surge, sway, heave, roll, yaw
+onsets), the rates and accelerations as derivatives of the motion, the tilt's steady state felt at
+the head (the cockpit model), the streaming and offline paths, the guard, the CLI and the live driver."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from motionbase.cueing.flight import Flight
+from motionbase.cueing.washout import CueingSettings
+from motionbase.cueing.washout6 import MotionCueing6, cue_flight6
+from motionbase.machines.stewart6 import load_stewart
+from motionbase.machines.stewart6.cockpit import simulated_cues
+from motionbase.machines.stewart6.workspace import margins_batch
+
+STEWART = Path(__file__).resolve().parents[1] / "examples" / "stewart.toml"
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def sp():
+    return load_stewart(STEWART)
+
+
+def _flight(t, **ch):
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -G
+    w = np.zeros((t.size, 3))
+    for k, v in ch.items():
+        i = "fx fy fz p q r".split().index(k)
+        (f if i < 3 else w)[:, i % 3] += v
+    return Flight(t, f, w)
+
+
+def _smooth(s: CueingSettings):
+    ws = 2 * math.pi * s.input_smoothing_hz
+    return [ws * ws], [1.0, math.sqrt(2.0) * ws, ws * ws]
+
+
+def _series(*tfs):
+    num, den = [1.0], [1.0]
+    for n, d in tfs:
+        num, den = np.polymul(num, n), np.polymul(den, d)
+    return num, den
+
+
+def test_onsets_match_scipy_linear_simulation(sp):
+    """Small inputs (below the soft limits' knee), tilt coordination off: each axis is a linear
+    chain (smoothing, gain, high-pass), simulated by SciPy from its transfer function."""
+    s = CueingSettings(tilt_gain=1e-12)
+    dt = 0.002
+    t = np.arange(0.0, 12.0, dt)
+    bump = np.where((t > 1) & (t < 4), np.sin(math.pi * (t - 1) / 3) ** 2, 0.0)
+    num_s, den_s = _smooth(s)
+    hp3 = lambda w, z, wb: ([1, 0, 0, 0], np.polymul([1, 2 * z * w, w * w], [1, wb]))  # noqa: E731
+    hp2 = ([1, 0, 0], [1, 2 * s.rotation_zeta * s.rotation_omega, s.rotation_omega ** 2])
+    cases = [  # input channel, amplitude, platform axis, sign (platform axes), chain, which output
+        ("fx", 0.8, 0, 1.0, hp3(s.translation_omega, s.translation_zeta, s.translation_omega_b), "ddx"),
+        ("fy", 0.8, 1, -1.0, hp3(s.translation_omega, s.translation_zeta, s.translation_omega_b), "ddx"),
+        ("fz", 1.0, 2, -1.0, hp3(s.heave_omega, s.heave_zeta, s.heave_omega_b), "ddx"),
+        ("p", 0.2, 3, 1.0, hp2, "dx"),
+        ("r", 0.2, 5, -1.0, hp2, "dx"),
+    ]
+    for name, amp, axis, sign, hp, which in cases:
+        gain = s.specific_force_gain if name.startswith("f") else s.rate_gain
+        res = cue_flight6(sp, _flight(t, **{name: amp * bump}), s)
+        n = t.size
+        out = (res.command[:n, 12 + axis] if which == "ddx" else res.command[:n, 6 + axis])
+        num, den = _series((num_s, den_s), hp)
+        _, y, _ = signal.lsim((gain * sign * np.asarray(num), den), amp * bump, t)
+        peak = np.abs(y).max()
+        assert peak > 0.02 * amp
+        # the washout holds each input over a sample (RK4 inside it): a sample's delay at most
+        assert np.abs(out[1:] - y[:-1]).max() < 0.02 * peak, name
+
+
+def test_rates_and_accelerations_are_the_motion_s_derivatives(sp):
+    dt = 0.002
+    t = np.arange(0.0, 16.0, dt)
+    smooth = lambda a, b: np.where((t > a) & (t < b), np.sin(math.pi * (t - a) / (b - a)) ** 2, 0.0)  # noqa: E731
+    fl = _flight(t, fx=2.0 * smooth(1, 5), fy=-1.5 * smooth(3, 7), fz=1.0 * smooth(6, 8),
+                 p=0.3 * smooth(8, 10), q=-0.2 * smooth(9, 11), r=0.4 * smooth(10, 13))
+    C = cue_flight6(sp, fl).command
+    for j in range(6):
+        rate = np.gradient(C[:, j], dt)
+        acc = np.gradient(C[:, 6 + j], dt)
+        assert np.abs(rate - C[:, 6 + j])[2:-2].max() < 1e-3 * max(1e-3, np.abs(C[:, 6 + j]).max()) + 1e-6
+        assert np.abs(acc - C[:, 12 + j])[2:-2].max() < 1e-2 * max(1e-3, np.abs(C[:, 12 + j]).max()) + 1e-5
+
+
+def test_sustained_surge_is_felt_through_tilt(sp):
+    """40 s of 2 m/s^2 forward: the platform washes the translation out and pitches nose up by
+    asin(2/g), and the pilot's head (the cockpit model, independent of the washout) feels 2 m/s^2."""
+    t = np.arange(0.0, 40.0, 0.01)
+    res = cue_flight6(sp, _flight(t, fx=np.where(t > 1, 2.0, 0.0)))
+    n = t.size - 1
+    x = res.x[n]
+    assert abs(x[4] + math.asin(2.0 / G)) < 2e-3 and np.abs(x[:3] - sp.neutral_pose[:3]).max() < 5e-3
+    f, w = simulated_cues(sp, res.x[n], res.dx[n], res.ddx[n])
+    assert abs(f[0, 0] - 2.0) < 0.02 and abs(f[0, 2] + G) < 0.3
+
+
+def test_streaming_is_the_offline_washout(sp):
+    t = np.arange(0.0, 6.0, 0.01)
+    fl = _flight(t, fx=1.0 * np.sin(t), r=0.2 * np.sin(2 * t), p=0.1 * np.cos(t))
+    off = cue_flight6(sp, fl).command
+    cue = MotionCueing6(sp)
+    cue.reset(fl.f[0], fl.omega[0])
+    worst = 0.0
+    for n in range(1, t.size):
+        x, dx, ddx = cue.step(np.ascontiguousarray(fl.f[n - 1]), np.ascontiguousarray(fl.omega[n - 1]), 0.01)
+        worst = max(worst, float(np.abs(np.concatenate([x, dx, ddx]) - off[n]).max()))
+    assert worst < 1e-12
+
+
+def test_a_hard_flight_stays_inside_every_limit(sp):
+    """A violent six-axis flight: the washout alone leaves the workspace; after the guard every
+    sample is inside every pose limit (the NumPy margins)."""
+    t = np.arange(0.0, 30.0, 0.01)
+    r = np.random.default_rng(3)
+    noise = np.cumsum(r.normal(0, 0.4, (t.size, 6)), axis=0) * 0.01
+    fl = _flight(t, fx=6 * np.sin(0.7 * t) + noise[:, 0], fy=5 * np.sin(1.3 * t), fz=8 * np.sin(0.9 * t),
+                 p=1.0 * np.sin(2.1 * t), q=0.8 * np.sin(1.7 * t), r=1.2 * np.sin(0.5 * t))
+    res = cue_flight6(sp, fl)
+    raw = min(float(v.min()) for v in margins_batch(sp, res.command[:, :6]).values())
+    worst = min(float(v.min()) for v in margins_batch(sp, res.x).values())
+    assert raw < 0 <= worst
+    assert np.count_nonzero(res.guarded) > 0
+
+
+def test_bad_step_input_is_refused(sp):
+    from motionbase.cueing.washout import CueingError
+
+    cue = MotionCueing6(sp)
+    with pytest.raises(CueingError, match="shape"):
+        cue.step(np.zeros(2), np.zeros(3), 0.01)
+    with pytest.raises(CueingError, match="dt > 0"):
+        cue.step(np.zeros(3), np.zeros(3), 0.0)
+
+
+def test_cli_cue_classical_and_live_driver(sp, tmp_path):
+    from motionbase.cli import main
+    from motionbase.cueing.flight import write_flight_csv
+    from motionbase.live.driver import Driver
+    from motionbase.machines import machine_for
+
+    t = np.arange(0.0, 10.0, 0.01)
+    src = tmp_path / "f.csv"
+    write_flight_csv(src, _flight(t, fx=np.where((t > 2) & (t < 5), 2.5, 0.0), r=np.where(t > 6, 0.2, 0.0)))
+    out = tmp_path / "m.csv"
+    assert main(["cue", "--params", str(STEWART), "--input", str(src), "--output", str(out)]) in (0, None)
+    assert main(["check", "--params", str(STEWART), "--trajectory", str(out)]) == 0
+    d = Driver(machine_for(sp), rate=200.0)
+    assert type(d.cueing).__name__ == "MotionCueing6"
+    states = []
+    for i in range(int(18 * 200)):
+        now = i / 200
+        if now < 6:
+            d.feed(math.nan, (2.0 if 2 < now < 4 else 0.0, 0.0, -G), (0.0, 0.0, 0.1), now)
+        d.tick(now)
+        states.append(d.state)
+    assert [s for _, s in d.transitions] == ["engaging", "running", "fading", "parking", "parked"]
+    np.testing.assert_allclose(d.command[:6], d.machine.park, atol=1e-9)
+
+
+def test_settings_for_surge_and_sway(tmp_path):
+    from motionbase.cueing.washout import CueingError, load_settings
+
+    p = tmp_path / "c.toml"
+    p.write_text("[translation]\nomega = 3.0\nomega_b = 0.8\n")
+    s = load_settings(p)
+    assert s.translation_omega == 3.0 and s.translation_omega_b == 0.8
+    assert dataclasses.replace(s, translation_zeta=0.7).translation_zeta == 0.7
+    p.write_text("[translation]\nomega = -1\n")
+    with pytest.raises(CueingError, match="translation.omega"):
+        load_settings(p)
