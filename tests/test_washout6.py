@@ -181,3 +181,30 @@ def test_settings_for_surge_and_sway(tmp_path):
     p.write_text("[translation]\nomega = -1\n")
     with pytest.raises(CueingError, match="translation.omega"):
         load_settings(p)
+
+
+def test_cli_compare_classical_and_mpc_on_the_stewart_platform(tmp_path, capsys):
+    """``cue --compare classical,mpc --report DIR`` with a stewart6 file: on a surge pulse and a
+    yaw-rate pulse both algorithms render surge and yaw better than the platform held still, inside
+    every limit."""
+    import json
+
+    from motionbase.cli import main
+    from motionbase.cueing.flight import write_flight_csv
+
+    t = np.arange(0.0, 12.0, 0.02)
+    src = tmp_path / "f.csv"
+    write_flight_csv(src, _flight(t, fx=np.where((t > 2) & (t < 5), 2.5, 0.0),
+                                  r=np.where((t > 6) & (t < 6.8), 0.3, 0.0)))
+    rep = tmp_path / "rep"
+    assert main(["cue", "--params", str(STEWART), "--input", str(src), "--compare", "classical,mpc",
+                 "--report", str(rep)]) in (0, None)
+    out = json.loads((rep / "comparison.json").read_text())["algorithms"]
+    assert set(out) == {"none", "classical", "mpc"}
+    for alg in ("classical", "mpc"):   # surge and yaw rendered (the classical tilt's false pitch costs q)
+        assert out[alg]["within_limits"]
+        for c in ("fx", "r"):
+            assert out[alg]["channels"][c]["error"] < out["none"]["channels"][c]["error"]
+    assert out["mpc"]["total_error"] < out["none"]["total_error"]
+    assert (rep / "poses.png").stat().st_size > 20_000
+    assert main(["cue", "--params", str(STEWART), "--input", str(src), "--report", str(rep)]) == 2

@@ -90,16 +90,16 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
     from ..params import ParameterError
     from ..tables import write_table
 
-    for option, given in (("--compare", args.compare), ("--report", report)):
-        if given is not None:
-            raise UsageError(f"{option}: not for the Stewart platform yet (machines compare compares "
-                             "machines)")
-    output = _output_csv(args.output)
+    if report is not None and args.compare is None:
+        raise UsageError("--report: for the Stewart platform with --compare (the algorithms side by side)")
     try:
         sp = load_stewart(args.params)
     except ParameterError as exc:
         raise UsageError(str(exc)) from None
     settings = load_settings(args.cueing)
+    if args.compare is not None:
+        return _compare(args, sp, settings, report)
+    output = _output_csv(args.output)
     flight = _flight(args)
     if args.algorithm == "classical":
         from ..cueing.washout6 import cue_flight6

@@ -43,12 +43,14 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
 
     from .mpc import MPCSettings, mpc_cue_flight
     from .washout import cue_flight
+    from .washout6 import cue_flight6
 
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown cueing algorithm {algorithm!r} (known: {', '.join(ALGORITHMS)})")
     t0 = time.perf_counter()
     if algorithm == "classical":
-        res = cue_flight(params, flight, settings)
+        res = (cue_flight6(params, flight, settings) if _is_stewart(params) else
+               cue_flight(params, flight, settings))
         return res, {"seconds": time.perf_counter() - t0}
     mpc = MPCSettings() if mpc is None else mpc
     mpc = replace(mpc, prediction="oracle" if algorithm == "mpc-oracle" else "constant")
@@ -85,11 +87,40 @@ def delay(a: np.ndarray, b: np.ndarray, dt: float, max_s: float = 2.0) -> float 
     return float(lags[int(np.argmax(c))] * dt)
 
 
-def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
-    from ..workspace import LIMIT_NAMES, motion_margins
-    from .cockpit import simulated_cues
+def _is_stewart(params) -> bool:
+    from ..machines.stewart6 import StewartParameters
 
+    return isinstance(params, StewartParameters)
+
+
+def _stewart_margins(sp, x, dx, ddx) -> tuple[np.ndarray, list[str], dict]:
+    """The Stewart platform's margins (N, limits) by name (every pose limit of its workspace, then
+    ``speed_max`` and ``force_range`` per leg) and the legs' ``dq``, ``f``: compiled kernel for the
+    forces, the closed-form IK for the rates."""
+    from ..machines.stewart6 import fast, jacobian
+    from ..machines.stewart6.workspace import margins_batch
+
+    pose = margins_batch(sp, x)
+    names, cols = list(pose), [pose[k] for k in pose]
+    dq = np.einsum("nij,nj->ni", np.array([jacobian(sp, p) for p in x]), dx)
+    f = fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
+    P = sp.shared
+    for i in range(6):
+        if P.speed_max is not None:
+            names.append(f"speed_max leg {i + 1}")
+            cols.append(P.speed_max - np.abs(dq[:, i]))
+        if P.force_range is not None:
+            names.append(f"force_range leg {i + 1}")
+            cols.append(np.minimum(f[:, i] - P.force_range[0], P.force_range[1] - f[:, i]))
+    return np.stack(cols, 1), names, {"dq": dq, "f": f}
+
+
+def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
     n = res.tail_from
+    if _is_stewart(params):
+        from ..machines.stewart6.cockpit import simulated_cues
+    else:
+        from .cockpit import simulated_cues
     f_sim, w_sim = simulated_cues(params, res.x, res.dx, res.ddx)
     thr = settings.thresholds
     err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
@@ -99,11 +130,18 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
         a, s = P_air[:n, j], P_sim[:n, j]
         corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
         channels[c] = {"error": float(err[j]), "correlation": corr, "delay_s": delay(a, s, dt)}
-    M, raw = motion_margins(model, res.x, res.dx, res.ddx)
-    x0 = params.neutral_pose[None]
-    M0, _ = motion_margins(model, x0, np.zeros_like(x0), np.zeros_like(x0))
+    x0 = np.asarray(params.neutral_pose, float)[None]
+    if _is_stewart(params):
+        M, names, raw = _stewart_margins(params, res.x, res.dx, res.ddx)
+        M0, _, _ = _stewart_margins(params, x0, np.zeros_like(x0), np.zeros_like(x0))
+    else:
+        from ..workspace import LIMIT_NAMES, motion_margins
+
+        names = LIMIT_NAMES
+        M, raw = motion_margins(model, res.x, res.dx, res.ddx)
+        M0, _ = motion_margins(model, x0, np.zeros_like(x0), np.zeros_like(x0))
     shares = {}
-    for k, name in enumerate(LIMIT_NAMES):
+    for k, name in enumerate(names):
         if np.isfinite(M0[0, k]) and M0[0, k] > 0:
             shares[name] = float(np.max(1.0 - M[:, k] / M0[0, k]))
     return {"total_error": float(err.sum()), "channels": channels, "limit_share_used": shares,
@@ -117,15 +155,17 @@ def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,
                    settings: CueingSettings | None = None, mpc=None) -> tuple[dict, dict]:
     """Each algorithm on ``flight`` (module docstring): ``{name: metrics}`` (``none`` first, the platform
     held at neutral), and ``{name: CueResult}``."""
-    from ..workspace import build_workspace
-    from .washout import cue_flight
-
     settings = CueingSettings() if settings is None else settings
-    model = build_workspace(params)
+    if _is_stewart(params):
+        model = None
+    else:
+        from ..workspace import build_workspace
+
+        model = build_workspace(params)
     results, out = {}, {}
     # the classical run is also the time grid of "none": cued once when it is compared
     done = {"classical": cue_with("classical", params, flight, settings)} if "classical" in algorithms else {}
-    ref = done["classical"][0] if done else cue_flight(params, flight, settings)
+    ref = done["classical"][0] if done else cue_with("classical", params, flight, settings)[0]
     still = CueResult(ref.t, np.broadcast_to(params.neutral_pose, ref.x.shape).copy(),
                       np.zeros_like(ref.dx), np.zeros_like(ref.ddx), ref.command, ref.radius, ref.tail_from,
                       ref.f_in, ref.omega_in)
@@ -224,12 +264,19 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: what the pilot perceives (error: RMS over the threshold)")
     save(fig, "perceived")
-    fig, axes = plt.subplots(3, 1, figsize=(12, 8), sharex=True)
+    if _is_stewart(params):
+        from ..machines.stewart6.params import DOF_NAMES as dofs
+    else:
+        dofs = ("heave", "roll", "pitch")
+    axes_of = [(d, "m" if d in ("surge", "sway", "heave") else "deg") for d in dofs]
+    fig, axes = plt.subplots(len(dofs), 1, figsize=(12, 2.7 * len(dofs)), sharex=True)
+    x0 = np.asarray(params.neutral_pose, float)
     for k, alg in enumerate(algorithms):
         r = results[alg]
-        for j, (lab, s) in enumerate((("heave [m]", 1.0), ("roll [deg]", deg), ("pitch [deg]", deg))):
-            axes[j].plot(r.t, (r.x[:, j] - params.neutral_pose[j]) * s, lw=0.9, color=f"C{k}", label=alg)
-            axes[j].set_ylabel(lab + " from neutral")
+        for j, (d, unit) in enumerate(axes_of):
+            s = 1.0 if unit == "m" else deg
+            axes[j].plot(r.t, (r.x[:, j] - x0[j]) * s, lw=0.9, color=f"C{k}", label=alg)
+            axes[j].set_ylabel(f"{d} [{unit}] from neutral")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: the platform's motion")
