@@ -83,8 +83,10 @@ def test_machines_compare_command(tmp_path, capsys):
     kinds = [m["datasheet"]["machine"] for m in data["machines"]]
     assert kinds == ["rph3", "stewart6"]
     for m in data["machines"]:
-        assert m["flights"]["f"]["within_limits"]
-        assert math.isfinite(m["flights"]["f"]["total"])
+        fl = m["flights"]["f"]
+        assert fl["within_limits"] and fl["within_limits_all"]
+        assert set(fl["totals"]) == {"classical", "mpc"} and fl["algorithm"] in fl["totals"]
+        assert fl["total"] == min(fl["totals"].values()) and math.isfinite(fl["total"])
     assert (out / "excursions.png").stat().st_size > 10000
     assert main(["machines", "compare", "--params", "examples/limits.toml", "--output", str(out)]) == 2
     assert "two --params" in capsys.readouterr().err

@@ -213,16 +213,11 @@ def manoeuvre_costs(spec: MachineSpec, samples: int = 301, period: float = 3.0) 
     return out
 
 
-def flight_fidelity(spec: MachineSpec, flight, settings=None) -> dict:
-    """The flight cued by the machine's MPC (constant prediction): per channel the perceived error
-    (RMS over the threshold), its total, the largest share of each axis' excursion used, peak leg
-    speed and force, solve time p99, and whether every limit held."""
+def _fidelity(spec: MachineSpec, res, cs) -> dict:
+    """Per channel the perceived error of a cued flight ``res``, its total, the peak offset per axis,
+    peak leg speed and force, and whether every limit held."""
     from .cueing.compare import perceived_error
-    from .cueing.mpc import MPCSettings, mpc_cue_flight
-    from .cueing.washout import CueingSettings
 
-    cs = CueingSettings() if settings is None else settings
-    res, mpc = mpc_cue_flight(spec.params, flight, MPCSettings(), cueing=cs)
     if spec.kind == "stewart6":
         from .machines.stewart6.cockpit import simulated_cues
         from .machines.stewart6.workspace import inside_batch
@@ -252,8 +247,37 @@ def flight_fidelity(spec: MachineSpec, flight, settings=None) -> dict:
             "peak_offset": {d: float(np.abs(res.x[:, j] - x0[j]).max())
                             for j, d in enumerate(spec.dof_names)},
             "peak_leg_speed_m_s": float(np.abs(dq).max()), "peak_leg_force_N": float(np.abs(f).max()),
-            "solve_p99_ms": float(np.percentile(mpc.solve_times, 99) * 1e3), "failures": int(mpc.failures),
             "within_limits": bool(ok), "_P": (res.t[:n], P_air[:n], P_sim[:n]), "share_used": {}}
+
+
+#: the cueing algorithms each machine is flown with; its best (lowest total) is its fidelity
+FIDELITY_ALGORITHMS = ("classical", "mpc")
+
+
+def flight_fidelity(spec: MachineSpec, flight, settings=None, algorithms=FIDELITY_ALGORITHMS) -> dict:
+    """The flight cued by each of ``algorithms`` (the classical washout, then the guard; the MPC with
+    constant prediction: :func:`motionbase.cueing.compare.cue_with`): the best one's perceived error
+    per channel (RMS over the threshold), its total, the largest share of each axis' excursion used,
+    peak leg speed and force, and whether every limit held; ``algorithm`` names it and ``totals``
+    gives every algorithm's total (``solve_p99_ms`` and ``failures``: the MPC's)."""
+    from .cueing.compare import cue_with
+    from .cueing.mpc import MPCSettings
+    from .cueing.washout import CueingSettings
+
+    cs = CueingSettings() if settings is None else settings
+    runs = {}
+    for alg in algorithms:
+        res, info = cue_with(alg, spec.params, flight, cs, MPCSettings())
+        runs[alg] = (_fidelity(spec, res, cs), info)
+    best = min(runs, key=lambda a: runs[a][0]["total"])
+    out = dict(runs[best][0])
+    out["algorithm"] = best
+    out["totals"] = {a: runs[a][0]["total"] for a in runs}
+    out["within_limits_all"] = all(r[0]["within_limits"] for r in runs.values())
+    mpc = runs.get("mpc", (None, {}))[1]
+    out["solve_p99_ms"] = mpc.get("solve_ms", {}).get("p99")
+    out["failures"] = mpc.get("failures")
+    return out
 
 
 def compare(specs: list[MachineSpec], flights: dict) -> dict:
@@ -308,8 +332,9 @@ def summary(result: dict) -> list[str]:
         ca, cb = a["flights"][name]["channels"], b["flights"][name]["channels"]
         worse = [c for c in CHANNELS if ca[c] > 1.05 * cb[c]]
         tail = f"; worse on {', '.join(worse)}" if worse else ""
-        lines.append(f"{name}: total perceived error {ta:.2f} against {tb:.2f} "
-                     f"({100 * (ta - tb) / tb:+.0f} %){tail}.")
+        alg_a, alg_b = a["flights"][name]["algorithm"], b["flights"][name]["algorithm"]
+        lines.append(f"{name}: total perceived error {ta:.2f} ({alg_a}) against {tb:.2f} ({alg_b}), "
+                     f"each machine's best cueing ({100 * (ta - tb) / tb:+.0f} %){tail}.")
     return lines
 
 
@@ -385,7 +410,9 @@ def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path
                 axes[j].set_ylabel(f"perceived {c} [{'m/s$^2$' if j < 3 else 'deg/s'}]")
         axes[0].legend(fontsize=8, loc="upper right")
         axes[-1].set_xlabel("time [s]")
-        fig.suptitle(f"{name}: what the pilot perceives on each machine (MPC cueing, constant prediction)")
+        algs = ", ".join(f"{e['datasheet']['machine']}: {e['flights'][name]['algorithm']}"
+                         for e in result["machines"])
+        fig.suptitle(f"{name}: what the pilot perceives on each machine (its best cueing; {algs})")
         fig.tight_layout()
         path = folder / f"perceived_{name}.png"
         fig.savefig(path, dpi=80)
@@ -432,12 +459,14 @@ def markdown(result: dict) -> str:
              f"{m['manoeuvres'][man]['peak_power_W'] / 1e3:.2f} kW"
              + ("" if m["manoeuvres"][man]["inside_workspace"] else " (leaves the workspace)") for m in ms])
     for name in ms[0]["flights"]:
-        row(f"{name}: perceived error (total)", [f"{m['flights'][name]['total']:.2f}" for m in ms])
+        row(f"{name}: perceived error (total), by the machine's best cueing",
+            [f"{m['flights'][name]['total']:.2f} ({m['flights'][name]['algorithm']}; "
+             + ", ".join(f"{a} {v:.2f}" for a, v in m["flights"][name]["totals"].items()) + ")" for m in ms])
         row(f"{name}: per channel " + ", ".join(CHANNELS),
             [", ".join(f"{m['flights'][name]['channels'][c]:.2f}" for c in CHANNELS) for m in ms])
         row(f"{name}: largest share of an axis used",
             [", ".join(f"{k} {100 * v:.0f} %" for k, v in m["flights"][name]["share_used"].items())
              for m in ms])
-        row(f"{name}: within every limit",
-            ["yes" if m["flights"][name]["within_limits"] else "NO" for m in ms])
+        row(f"{name}: within every limit (every algorithm)",
+            ["yes" if m["flights"][name]["within_limits_all"] else "NO" for m in ms])
     return "\n".join(out) + "\n\n" + "\n".join(f"- {s}" for s in result["summary"])
