@@ -276,3 +276,48 @@ def test_size_of_the_stewart_platform(tmp_path, capsys):
     assert main(["size", "--params", str(STEWART), "--manoeuvre", "roll", "--samples", "11"]) in (0, None)
     text = capsys.readouterr().out
     assert "peak spherical-joint force" in text and "central" not in text
+
+
+def test_view_of_the_stewart_platform(tmp_path, capsys):
+    """``view --html`` with a stewart6 file: every frame's tree configuration closes the six loops
+    (Pinocchio's frame placements: each leg's tip on its platform point), the page is written, and the
+    workspace drawing (three pose axes) is refused in one line."""
+    from motionbase.cli import main
+    from motionbase.pinocchio_model import loop_residual
+    from motionbase.viz import StewartVisualizer
+
+    sp = load_stewart(STEWART)
+    X, _, _ = _samples(sp, 5, seed=9)
+    import meshcat
+
+    class _Null(meshcat.Visualizer):   # no server: the scene is drawn into nothing
+        def __init__(self):
+            pass
+
+        def __getitem__(self, path):
+            return self
+
+        def set_object(self, *a, **k):
+            pass
+
+        def set_transform(self, *a, **k):
+            pass
+
+        def set_property(self, *a, **k):
+            pass
+
+        def delete(self):
+            pass
+
+    vis = StewartVisualizer(sp, viewer=_Null())
+    Q = vis._tree_configuration(X)
+    assert max(float(np.abs(loop_residual(vis._chain, q)).max()) for q in Q) < 1e-12
+    alpha, beta, length = vis._leg_angles(Q[0])
+    np.testing.assert_allclose(length, inverse_kinematics(sp, X[0])["q"], atol=1e-12)
+    page = tmp_path / "v.html"
+    assert main(["view", "--params", str(STEWART), "--manoeuvre", "roll", "--samples", "9",
+                 "--html", str(page)]) in (0, None)
+    assert page.stat().st_size > 100_000
+    assert main(["view", "--params", str(STEWART), "--manoeuvre", "roll", "--workspace",
+                 "--html", str(page)]) == 2
+    assert "--workspace" in capsys.readouterr().err

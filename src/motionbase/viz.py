@@ -45,7 +45,8 @@ from .params import Parameters
 from .pinocchio_model import MotionBaseModel
 from .workspace.limits import POSE_LIMITS as POSE_LIMITS_NAMES
 
-__all__ = ["MotionBaseVisualizer", "arrow_pose", "default_force_scale", "write_html", "WorkspaceBox"]
+__all__ = ["MotionBaseVisualizer", "StewartVisualizer", "visualizer_for", "arrow_pose", "default_force_scale",
+           "write_html", "WorkspaceBox"]
 
 PUSH_COLOUR = 0xD62728
 PULL_COLOUR = 0x1F77B4
@@ -185,10 +186,13 @@ class MotionBaseVisualizer:
         ox, oy, oz = map(float, offset)  # meshcat's camera node is y-up: (x, z, -y)
         self.viewer["/Cameras/default/rotated/<object>"].set_property("position", [ox, oz, -oy])
 
+    n_legs = 3
+    pose_names = ("h", "phi", "psi")
+
     def _load_arrows(self) -> None:
         shaft = mg.Cylinder(1.0, _SHAFT_RADIUS)
         head = mg.Cylinder(_HEAD[0], radiusTop=0.0, radiusBottom=_HEAD[1])
-        for leg in (1, 2, 3):
+        for leg in range(1, self.n_legs + 1):
             for kind, colour in (("push", PUSH_COLOUR), ("pull", PULL_COLOUR)):
                 node = self.viewer[f"{self.root}/forces/leg{leg}/{kind}"]
                 material = mg.MeshLambertMaterial(color=colour)
@@ -256,13 +260,13 @@ class MotionBaseVisualizer:
             self._viz.display(q)
         finally:
             self._viz.viewer = self.viewer
-        alpha, beta, length = q[self._mb.iv_alpha], q[self._mb.iv_beta], q[self._mb.iv_q]
+        alpha, beta, length = self._leg_angles(q)
         if self.workspace_box is not None:
             where = self.workspace_box.place(q[self._mb.iv_task])[0]
             target[f"{self.root}_workspace/pose"].set_transform(_translation(where))
         axes = leg_direction(alpha, beta)
         scale = 0.0 if self.force_scale is None else self.force_scale
-        for leg in range(3):
+        for leg in range(self.n_legs):
             f = 0.0 if forces is None else float(forces[leg])
             e, a = axes[leg], alpha[leg]
             side = np.array([-np.sin(a), np.cos(a), 0.0])  # horizontal, normal to the leg's plane
@@ -276,6 +280,9 @@ class MotionBaseVisualizer:
                 node["head"].set_transform(_translation([0.0, drawn, 0.0]))
                 set_property(node["head"], "scale", [1.0, 1.0, 1.0] if shown else [_TINY] * 3)
 
+    def _leg_angles(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return q[self._mb.iv_alpha], q[self._mb.iv_beta], q[self._mb.iv_q]
+
     @staticmethod
     def _live_property(node, name, value) -> None:
         node.set_property(name, value)
@@ -286,13 +293,16 @@ class MotionBaseVisualizer:
 
     def _prepare(self, x: np.ndarray, forces: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         xs = np.atleast_2d(np.asarray(x, float))
-        if xs.shape[-1] != 3:
-            raise ValueError(f"poses must have 3 columns (h, phi, psi), got shape {xs.shape}")
+        if xs.shape[-1] != len(self.pose_names):
+            names = ", ".join(self.pose_names)
+            raise ValueError(f"poses must have {len(self.pose_names)} columns ({names}), "
+                             f"got shape {xs.shape}")
         fs = None
         if forces is not None:
             fs = np.atleast_2d(np.asarray(forces, float))
-            if fs.shape != xs.shape:
-                raise ValueError(f"forces must have the shape of the poses {xs.shape}, got {fs.shape}")
+            if fs.shape != (xs.shape[0], self.n_legs):
+                raise ValueError(f"forces must have the shape ({xs.shape[0]}, {self.n_legs}), one per leg "
+                                 f"and pose, got shape {fs.shape}")
             if self.force_scale is None:
                 self.force_scale = default_force_scale(fs)
         return xs, fs
@@ -351,6 +361,69 @@ class MotionBaseVisualizer:
         return self.viewer.static_html()
 
 
+class StewartVisualizer(MotionBaseVisualizer):
+    """The Stewart platform (``machine = "stewart6"``) in a meshcat viewer, as
+    :class:`MotionBaseVisualizer`: the Pinocchio tree of :mod:`motionbase.machines.stewart6.urdf` drawn
+    from its URDF's visuals, the tree configuration from the closed-form IK (the six loops closed in
+    every frame), six force arrows; poses ``(surge, sway, heave, roll, pitch, yaw)``. No workspace
+    drawing (six dimensions)."""
+
+    n_legs = 6
+    pose_names = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+    def __init__(self, sp, viewer: meshcat.Visualizer | None = None, force_scale: float | None = None,
+                 root: str = "stewart6") -> None:
+        from .machines.stewart6.urdf import closed_chain
+        from .machines.stewart6.urdf import urdf_text as stewart_urdf
+
+        self.params = sp
+        self._chain = closed_chain(sp)
+        model = self._chain.model
+        self.visual_model = pin.buildGeomFromUrdfString(model, stewart_urdf(sp), pin.GeometryType.VISUAL)
+        self._base = np.asarray(sp.base_points, float)
+        self._owns_server = viewer is None
+        if viewer is None:
+            with contextlib.redirect_stdout(io.StringIO()):
+                viewer = meshcat.Visualizer()
+        self.viewer = viewer
+        self.force_scale = force_scale
+        self.root = root
+        self.workspace_box = None
+        iq = [model.joints[model.getJointId(f"leg{i}_{j}")].idx_q for j in ("alpha", "beta", "actuator")
+              for i in range(1, 7)]
+        self._iq = np.array(iq).reshape(3, 6)
+        try:
+            self._viz = MeshcatVisualizer(model, None, self.visual_model)
+            self._viz.initViewer(viewer=viewer)
+            self._viz.loadViewerModel(rootNodeName=root)
+            self.set_camera(target=(0.0, 0.0, 0.6), offset=(2.2, -2.0, 1.0))
+            self._load_arrows()
+        except BaseException:
+            self.close()
+            raise
+
+    def show_workspace(self, n: int = 41, box: WorkspaceBox | None = None) -> int:
+        raise ValueError("the workspace drawing is for the paper's machine (three pose axes) only")
+
+    def _tree_configuration(self, x: np.ndarray) -> np.ndarray:
+        from .machines.stewart6.urdf import tree_state
+
+        z = np.zeros(6)
+        return np.array([tree_state(self._chain, self.params, p, z, z)[0] for p in np.atleast_2d(x)])
+
+    def _leg_angles(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return q[self._iq[0]], q[self._iq[1]], q[self._iq[2]]
+
+
+def visualizer_for(params, **kwargs) -> MotionBaseVisualizer:
+    """The viewer of the machine ``params`` describes."""
+    from .machines.stewart6 import StewartParameters
+
+    if isinstance(params, StewartParameters):
+        return StewartVisualizer(params, **kwargs)
+    return MotionBaseVisualizer(params, **kwargs)
+
+
 def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarray,
                forces: np.ndarray | None = None, workspace: bool = False) -> str:
     """Write the motion as a self-contained HTML animation to ``path``; returns the page.
@@ -361,7 +434,7 @@ def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarra
     """
     from .tables import write_text_atomic
 
-    with MotionBaseVisualizer(params) as vis:
+    with visualizer_for(params) as vis:
         if workspace:
             vis.show_workspace()
         vis.animate(t, x, forces)

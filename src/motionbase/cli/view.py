@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from ._common import UsageError, motion_args, motion_name, params_of, trajectory_of
+from ._common import UsageError, machine_of, motion_args, motion_name, params_of, trajectory_of
 from .motion import leg_forces_by
 
 
@@ -20,20 +20,58 @@ def _frames(t: np.ndarray, fps: float) -> np.ndarray:
     return keep
 
 
+def _stewart_motion(args):
+    """A stewart6 file's motion and its drawn leg forces (``--method``)."""
+    from dataclasses import replace
+
+    from . import stewart
+
+    if args.workspace:
+        raise UsageError("--workspace: the workspace drawing is for the paper's machine only (three pose "
+                         "axes); motionbase workspace --params gives the Stewart platform's excursions")
+    sp = stewart._params(args)
+    if args.massless_legs:
+        sp = replace(sp, shared=sp.shared.with_massless_legs())
+    t, x, dx, ddx = stewart._motion(args, sp)
+    method = args.method
+    if method == "fast":
+        from ..machines.stewart6 import fast
+
+        f = fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
+    elif method == "pinocchio":
+        from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
+
+        chain = closed_chain(sp)
+        f = np.array([pinocchio_leg_forces(sp, a, b, c, chain)[0]
+                      for a, b, c in zip(x, dx, ddx, strict=True)])
+    else:
+        from ..machines.stewart6 import leg_forces
+
+        f = np.array([leg_forces(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
+    from types import SimpleNamespace
+
+    return sp, SimpleNamespace(t=t, x=x), f
+
+
 def cmd_view(args: argparse.Namespace) -> None:
     import signal
 
-    params = params_of(args)
-    if args.massless_legs:
-        params = params.with_massless_legs()
+    stewart = machine_of(args.params) == "stewart6"
+    if stewart:
+        params, traj, f = _stewart_motion(args)
+    else:
+        params = params_of(args)
+        if args.massless_legs:
+            params = params.with_massless_legs()
     if not args.speed > 0:
         raise UsageError(f"--speed must be > 0, got {args.speed:g}")
     if args.loops < 0:
         raise UsageError(f"--loops must be >= 0, got {args.loops}")
     if args.html and not args.html.endswith((".html", ".htm")):
         raise UsageError(f"{args.html}: --html writes a web page; name the file *.html")
-    traj = trajectory_of(args, params)
-    f = leg_forces_by(args.method, params, traj)
+    if not stewart:
+        traj = trajectory_of(args, params)
+        f = leg_forces_by(args.method, params, traj)
     legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
     from .. import viz
 
@@ -57,7 +95,7 @@ def cmd_view(args: argparse.Namespace) -> None:
     previous = signal.signal(signal.SIGTERM, stop)
     vis = None
     try:
-        vis = viz.MotionBaseVisualizer(params)
+        vis = viz.visualizer_for(params)
         if args.workspace:
             vis.show_workspace()
         print(f"meshcat viewer: {vis.url}", flush=True)

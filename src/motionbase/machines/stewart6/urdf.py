@@ -36,13 +36,20 @@ def urdf_text(sp: StewartParameters) -> str:
     """The URDF of the opened tree (deterministic text)."""
     P = sp.shared
     lo, hi = P.length_range if P.length_range is not None else (0.0, 10.0)
+    # each leg drawn as a cylinder and a rod of 51 % of the longest leg: they overlap at every length
+    longest = hi if P.length_range is not None else max(
+        float(inverse_kinematics(sp, [0, 0, h, 0, 0, 0])["q"].max()) for h in sp.heave_range) * 1.2
+    drawn = 0.51 * longest
     s = ['<?xml version="1.0"?>\n',
          "<!-- motionbase: opened tree of the 6-UPS Stewart platform (motionbase.machines.stewart6.urdf);\n"
          "     the spherical joints are closures in stewart6.closures.toml. -->\n",
          '<robot name="stewart6">\n',
+         '  <material name="base_grey"><color rgba="0.45 0.45 0.5 1"/></material>\n',
          '  <material name="leg_blue"><color rgba="0.2 0.4 0.8 1"/></material>\n',
+         '  <material name="rod_silver"><color rgba="0.8 0.8 0.85 1"/></material>\n',
          '  <material name="platform_orange"><color rgba="0.95 0.55 0.15 0.8"/></material>\n']
-    s.append(_link("base"))
+    base_disc = f'<cylinder radius="{_f(1.1 * sp.base_radius)}" length="0.04"/>'
+    s.append(_link("base", _both((0, 0, -0.02), base_disc, "base_grey")))
     parent = "base"
     for name, kind, axis in _VIRTUAL:
         child = "platform" if name == "pitch" else f"virtual_{name}"
@@ -64,10 +71,13 @@ def urdf_text(sp: StewartParameters) -> str:
         s.append(_joint(f"leg{i}_beta", "revolute", f"leg{i}_yoke", f"leg{i}_lower", (0, 0, 0), (0, 1, 0),
                         (-np.pi / 2, np.pi / 2, 1e5, 5.0)))
         s.append(_link(f"leg{i}_lower", _inertial(P.lower_mass, (0, 0, P.lower_com), P.lower_inertia)
-                       + _both((0, 0, 0.25), '<cylinder radius="0.05" length="0.5"/>', "leg_blue")))
+                       + _both((0, 0, 0.5 * drawn), f'<cylinder radius="0.045" length="{_f(drawn)}"/>',
+                               "leg_blue")))
         s.append(_joint(f"leg{i}_actuator", "prismatic", f"leg{i}_lower", f"leg{i}_upper", (0, 0, 0),
                         (0, 0, 1), (lo, hi, 1e5, 2.0)))
-        s.append(_link(f"leg{i}_upper", _inertial(P.upper_mass, (0, 0, -P.upper_com), P.upper_inertia)))
+        s.append(_link(f"leg{i}_upper", _inertial(P.upper_mass, (0, 0, -P.upper_com), P.upper_inertia)
+                       + _both((0, 0, -0.5 * drawn), f'<cylinder radius="0.03" length="{_f(drawn)}"/>',
+                               "rod_silver")))
         s.append(_joint(f"leg{i}_tip_fixed", "fixed", f"leg{i}_upper", f"leg{i}_tip", (0, 0, 0)))
         s.append(_link(f"leg{i}_tip"))
     s.append("</robot>\n")
