@@ -87,6 +87,29 @@ class ClosedChain:
         return 3 * len(self.frames)
 
 
+def _chain(model, pairs: list[tuple[str, int, int]], actuated: list[str], baumgarte: tuple[float, float],
+           source: str) -> ClosedChain:
+    """The :class:`ClosedChain` of ``model`` with a point closure per ``(name, frame1_id, frame2_id)``
+    and ``actuated`` joints by name (``source`` names the file kind in errors)."""
+    frames, names, cms = [], [], []
+    for name, i1, i2 in pairs:
+        f1, f2 = model.frames[i1], model.frames[i2]
+        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, f1.parentJoint, f1.placement,
+                                      f2.parentJoint, f2.placement, pin.ReferenceFrame.LOCAL)
+        cm.name = name
+        cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*map(float, baumgarte)))
+        frames.append((i1, i2))
+        names.append(name)
+        cms.append(cm)
+    idx = []
+    for name in actuated:
+        if not model.existJointName(name):
+            raise ClosureError(f"actuated joint {name!r} is not in the {source}")
+        j = model.joints[model.getJointId(name)]
+        idx.extend(range(j.idx_v, j.idx_v + j.nv))
+    return ClosedChain(model, names, frames, list(actuated), np.array(idx, dtype=int), cms)
+
+
 def closed_chain_from_strings(urdf: str, closures: str, baumgarte: tuple[float, float] = (0.0, 0.0)
                               ) -> ClosedChain:
     """Build a :class:`ClosedChain` from URDF text and closure-file (TOML) text."""
@@ -95,7 +118,7 @@ def closed_chain_from_strings(urdf: str, closures: str, baumgarte: tuple[float, 
         spec = tomllib.loads(closures)
     except tomllib.TOMLDecodeError as exc:
         raise ClosureError(f"closure file is not valid TOML ({exc})") from None
-    frames, names, cms = [], [], []
+    pairs = []
     for k, c in enumerate(spec.get("closure", [])):
         for key in ("name", "type", "frame1", "frame2"):
             if key not in c:
@@ -107,24 +130,10 @@ def closed_chain_from_strings(urdf: str, closures: str, baumgarte: tuple[float, 
             if not model.existFrame(c[key]):
                 raise ClosureError(f"closure {c['name']}: no frame {c[key]!r} in the URDF")
             ids.append(model.getFrameId(c[key]))
-        f1, f2 = (model.frames[i] for i in ids)
-        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, f1.parentJoint, f1.placement,
-                                      f2.parentJoint, f2.placement, pin.ReferenceFrame.LOCAL)
-        cm.name = c["name"]
-        cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*map(float, baumgarte)))
-        frames.append((ids[0], ids[1]))
-        names.append(c["name"])
-        cms.append(cm)
-    if not frames:
+        pairs.append((c["name"], ids[0], ids[1]))
+    if not pairs:
         raise ClosureError("closure file lists no [[closure]]")
-    actuated = spec.get("actuated", {}).get("joints", [])
-    idx = []
-    for name in actuated:
-        if not model.existJointName(name):
-            raise ClosureError(f"actuated joint {name!r} is not in the URDF")
-        j = model.joints[model.getJointId(name)]
-        idx.extend(range(j.idx_v, j.idx_v + j.nv))
-    return ClosedChain(model, names, frames, list(actuated), np.array(idx, dtype=int), cms)
+    return _chain(model, pairs, spec.get("actuated", {}).get("joints", []), baumgarte, "URDF")
 
 
 def single_root(mjcf: str) -> str:
@@ -149,7 +158,15 @@ def closed_chain_from_mjcf(mjcf: str, actuated: list[str], baumgarte: tuple[floa
     from one file that MuJoCo reads too."""
     import os
     import tempfile
+    import xml.etree.ElementTree as ET
 
+    try:
+        world = ET.fromstring(mjcf).find("worldbody")
+    except ET.ParseError as exc:
+        raise ClosureError(f"the MJCF is not valid XML ({exc})") from None
+    if world is None or len(world.findall("body")) != 1:
+        raise ClosureError("Pinocchio reads the first body under <worldbody> only: wrap the machine in one "
+                           "root body (motionbase.pinocchio_model.single_root)")
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "model.xml")
         with open(path, "w", encoding="utf-8") as fh:
@@ -164,7 +181,7 @@ def closed_chain_from_mjcf(mjcf: str, actuated: list[str], baumgarte: tuple[floa
         raise ClosureError("the MJCF's connect equalities name bodies Pinocchio did not read (it reads "
                            "the first body under <worldbody> only): wrap them in one root body "
                            "(motionbase.pinocchio_model.single_root)")
-    frames, names, cms = [], [], []
+    pairs = []
     for k, c in enumerate(points):
         ids = []
         for j, M in ((c.joint1_id, c.joint1_placement), (c.joint2_id, c.joint2_placement)):
@@ -174,21 +191,8 @@ def closed_chain_from_mjcf(mjcf: str, actuated: list[str], baumgarte: tuple[floa
             found = [i for _, i in found]
             ids.append(found[0] if found else model.addFrame(
                 pin.Frame(f"connect{k + 1}_{len(ids) + 1}", j, M, pin.FrameType.OP_FRAME)))
-        f1, f2 = (model.frames[i] for i in ids)
-        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, f1.parentJoint, f1.placement,
-                                      f2.parentJoint, f2.placement, pin.ReferenceFrame.LOCAL)
-        cm.name = f"{f1.name}-{f2.name}"
-        cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*map(float, baumgarte)))
-        frames.append((ids[0], ids[1]))
-        names.append(cm.name)
-        cms.append(cm)
-    idx = []
-    for name in actuated:
-        if not model.existJointName(name):
-            raise ClosureError(f"actuated joint {name!r} is not in the MJCF")
-        j = model.joints[model.getJointId(name)]
-        idx.extend(range(j.idx_v, j.idx_v + j.nv))
-    return ClosedChain(model, names, frames, list(actuated), np.array(idx, dtype=int), cms)
+        pairs.append((f"{model.frames[ids[0]].name}-{model.frames[ids[1]].name}", ids[0], ids[1]))
+    return _chain(model, pairs, actuated, baumgarte, "MJCF")
 
 
 def load_closed_chain(urdf: str | Path, closures: str | Path,
