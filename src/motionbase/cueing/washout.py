@@ -474,6 +474,43 @@ def _smoothstep(t: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.nda
     return w, dw, ddw
 
 
+def flight_with_tail(flight, settings: CueingSettings, g: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The flight's time grid continued by the wash-out tail (``end.washout_s + end.fade_s`` at its
+    median step ``dt``) and the input held at each sample: the flight's, then easing from its last
+    sample to level flight over 1 s (no onset at the end); returns ``t, F, W, dt``."""
+    dt = float(np.median(np.diff(flight.t)))
+    n_tail = int(math.ceil((settings.end_washout_s + settings.end_fade_s) / dt)) + 1
+    t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
+    level_f = np.array([0.0, 0.0, -g])
+    ease = _smoothstep(t[flight.t.size:], flight.t[-1], flight.t[-1] + 1.0)[0][:, None]
+    F = np.concatenate([flight.f, level_f + ease * (flight.f[-1] - level_f)])
+    W = np.concatenate([flight.omega, ease * flight.omega[-1]])
+    return t, F, W, dt
+
+
+def fade_to_neutral(t: np.ndarray, OUT: np.ndarray, xn: np.ndarray, n0: int, dt: float,
+                    settings: CueingSettings) -> tuple[slice, np.ndarray, np.ndarray, np.ndarray]:
+    """Cut the tail of a cued motion ``OUT`` (N, 3 n: pose, rates, accelerations) once washed out
+    (within 1e-6 of neutral and rest), keeping ``end.fade_s``, over which a quintic fade brings it
+    exactly to neutral and rest; returns the samples kept and the faded ``X, DX, DDX``."""
+    n = xn.size
+    n_tail = t.size - n0
+    dev = np.abs(OUT[n0:, :n] - xn).max(axis=1) + np.abs(OUT[n0:, n:]).max(axis=1)
+    settled = np.flatnonzero(dev < 1e-6)
+    n_fade = int(math.ceil(settings.end_fade_s / dt))
+    end_wash = n0 + (int(settled[0]) if settled.size else n_tail - n_fade - 1)
+    last = min(t.size - 1, end_wash + n_fade)
+    keep = slice(0, last + 1)
+    t, OUT = t[keep], OUT[keep]
+    w, dw, ddw = _smoothstep(t, t[end_wash], t[last])
+    x, dx, ddx = OUT[:, :n] - xn, OUT[:, n:2 * n], OUT[:, 2 * n:]
+    X = xn + w[:, None] * x
+    DX = dw[:, None] * x + w[:, None] * dx
+    DDX = ddw[:, None] * x + 2.0 * dw[:, None] * dx + w[:, None] * ddx
+    return keep, X, DX, DDX
+
+
 def cue_flight(params: Parameters, flight, settings: CueingSettings | None = None,
                limiter: WorkspaceLimiter | None = None) -> CueResult:
     """The platform motion for a whole flight (:class:`~motionbase.cueing.flight.Flight`).
@@ -490,14 +527,7 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     limiter = limiter if limiter is not None else _workspace_limiter(params, settings)
     cp = _pack(settings, params.gravity)
     xn = np.array(params.neutral_pose, dtype=np.float64)
-    dt = float(np.median(np.diff(flight.t)))
-    n_tail = int(math.ceil((settings.end_washout_s + settings.end_fade_s) / dt)) + 1
-    t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
-    # the tail's input eases from the last sample to level flight over 1 s (no onset at the end)
-    level_f = np.array([0.0, 0.0, -params.gravity])
-    ease = _smoothstep(t[flight.t.size:], flight.t[-1], flight.t[-1] + 1.0)[0][:, None]
-    F = np.concatenate([flight.f, level_f + ease * (flight.f[-1] - level_f)])
-    W = np.concatenate([flight.omega, ease * flight.omega[-1]])
+    t, F, W, dt = flight_with_tail(flight, settings, params.gravity)
     s = np.zeros(NSTATE)
     u = np.empty(6)
     _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
@@ -505,20 +535,9 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     OUT, CMD, NRM = np.empty((t.size, 9)), np.empty((t.size, 9)), np.empty(t.size)
     _run(cp, xn, limiter.lp, limiter.powers, s, np.ascontiguousarray(t), np.ascontiguousarray(F),
          np.ascontiguousarray(W), OUT, CMD, NRM)
-    # cut the tail once washed out, keeping end.fade_s for the fade
     n0 = flight.t.size
-    dev = np.abs(OUT[n0:, :3] - xn).max(axis=1) + np.abs(OUT[n0:, 3:]).max(axis=1)
-    settled = np.flatnonzero(dev < 1e-6)
-    n_fade = int(math.ceil(settings.end_fade_s / dt))
-    end_wash = n0 + (int(settled[0]) if settled.size else n_tail - n_fade - 1)
-    last = min(t.size - 1, end_wash + n_fade)
-    keep = slice(0, last + 1)
-    t, OUT, CMD, NRM, F, W = t[keep], OUT[keep], CMD[keep], NRM[keep], F[keep], W[keep]
-    w, dw, ddw = _smoothstep(t, t[end_wash], t[last])
-    x, dx, ddx = OUT[:, :3] - xn, OUT[:, 3:6], OUT[:, 6:]
-    X = xn + w[:, None] * x
-    DX = dw[:, None] * x + w[:, None] * dx
-    DDX = ddw[:, None] * x + 2.0 * dw[:, None] * dx + w[:, None] * ddx
+    keep, X, DX, DDX = fade_to_neutral(t, OUT, xn, n0, dt, settings)
+    t, CMD, NRM, F, W = t[keep], CMD[keep], NRM[keep], F[keep], W[keep]
     codes = None
     if params.speed_max is not None or params.force_range is not None:
         # the washout knows the pose limits only (through the limiter): the guard keeps the leg

@@ -34,7 +34,16 @@ import numba as nb
 import numpy as np
 
 from ..machines.rph3.fast import _JIT
-from .washout import CueingError, CueingSettings, CueResult, _show, _smoothstep, _soft
+from .washout import (
+    CueingError,
+    CueingSettings,
+    CueResult,
+    _show,
+    _soft,
+    _to_platform,
+    fade_to_neutral,
+    flight_with_tail,
+)
 
 __all__ = ["MotionCueing6", "cue_flight6", "NSTATE6"]
 
@@ -221,12 +230,6 @@ def _advance6(cp, s, u, dt, work, sig):
 
 
 @nb.njit(**_JIT)
-def _to_platform(f, w, u):
-    u[0], u[1], u[2] = f[0], -f[1], -f[2]
-    u[3], u[4], u[5] = w[0], -w[1], -w[2]
-
-
-@nb.njit(**_JIT)
 def _init6(cp, s, u, sig):
     """Steady state for a constant input ``u``: smoothing at ``u``, high-pass filters settled (no
     output), tilt low-pass and tilt at zero (the platform starts at neutral and at rest)."""
@@ -312,30 +315,14 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None) -> CueResult
     settings = CueingSettings() if settings is None else settings
     cp = _pack6(settings, sp.gravity)
     xn = np.array(sp.neutral_pose, dtype=np.float64)
-    dt = float(np.median(np.diff(flight.t)))
-    n_tail = int(math.ceil((settings.end_washout_s + settings.end_fade_s) / dt)) + 1
-    t = np.concatenate([flight.t, flight.t[-1] + dt * np.arange(1, n_tail + 1)])
-    level_f = np.array([0.0, 0.0, -sp.gravity])
-    ease = _smoothstep(t[flight.t.size:], flight.t[-1], flight.t[-1] + 1.0)[0][:, None]
-    F = np.concatenate([flight.f, level_f + ease * (flight.f[-1] - level_f)])
-    W = np.concatenate([flight.omega, ease * flight.omega[-1]])
+    t, F, W, dt = flight_with_tail(flight, settings, sp.gravity)
     s, u, sig = np.zeros(NSTATE6), np.empty(6), np.empty(_NSIG)
     _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
     _init6(cp, s, u, sig)
     OUT = np.empty((t.size, 18))
     _run6(cp, xn, s, np.ascontiguousarray(t), np.ascontiguousarray(F), np.ascontiguousarray(W), OUT)
     n0 = flight.t.size
-    dev = np.abs(OUT[n0:, :6] - xn).max(axis=1) + np.abs(OUT[n0:, 6:]).max(axis=1)
-    settled = np.flatnonzero(dev < 1e-6)
-    n_fade = int(math.ceil(settings.end_fade_s / dt))
-    end_wash = n0 + (int(settled[0]) if settled.size else n_tail - n_fade - 1)
-    last = min(t.size - 1, end_wash + n_fade)
-    keep = slice(0, last + 1)
+    keep, X, DX, DDX = fade_to_neutral(t, OUT, xn, n0, dt, settings)
     t, OUT, F, W = t[keep], OUT[keep], F[keep], W[keep]
-    w, dw, ddw = _smoothstep(t, t[end_wash], t[last])
-    x, dx, ddx = OUT[:, :6] - xn, OUT[:, 6:12], OUT[:, 12:]
-    X = xn + w[:, None] * x
-    DX = dw[:, None] * x + w[:, None] * dx
-    DDX = ddw[:, None] * x + 2.0 * dw[:, None] * dx + w[:, None] * ddx
     X, DX, DDX, codes = guard_motion(machine_for(sp), t, X, DX, DDX)
     return CueResult(t, X, DX, DDX, OUT, np.zeros(t.size), n0, F, W, codes)
