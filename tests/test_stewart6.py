@@ -441,4 +441,4 @@ def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
     assert main(["check", "--params", "examples/stewart.toml", "--trajectory", str(out)]) == 0
     assert main(["cue", "--params", "examples/stewart.toml", "--input", str(src), "--output", str(out),
                  "--report", str(tmp_path / "r")]) == 2
-    assert "--report: not for the Stewart platform" in capsys.readouterr().err
+    assert "--report: for the Stewart platform with --compare" in capsys.readouterr().err

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...urdf import _both, _f, _inertial, _joint, _link
+from ..ups_urdf import _both, _f, _inertial, _joint, _link, leg_links
 from .kinematics import _leg_angles, inverse_kinematics
 from .params import StewartParameters
 
@@ -47,6 +47,7 @@ def urdf_text(sp: StewartParameters) -> str:
          '  <material name="base_grey"><color rgba="0.45 0.45 0.5 1"/></material>\n',
          '  <material name="leg_blue"><color rgba="0.2 0.4 0.8 1"/></material>\n',
          '  <material name="rod_silver"><color rgba="0.8 0.8 0.85 1"/></material>\n',
+         '  <material name="joint_red"><color rgba="0.85 0.15 0.15 1"/></material>\n',
          '  <material name="platform_orange"><color rgba="0.95 0.55 0.15 0.8"/></material>\n']
     base_disc = f'<cylinder radius="{_f(1.1 * sp.base_radius)}" length="0.04"/>'
     s.append(_link("base", _both((0, 0, -0.02), base_disc, "base_grey")))
@@ -65,21 +66,7 @@ def urdf_text(sp: StewartParameters) -> str:
         s.append(_joint(f"platform_A{i}_fixed", "fixed", "platform", f"platform_A{i}", m))
         s.append(_link(f"platform_A{i}"))
     for i, b in enumerate(sp.base_points, start=1):
-        s.append(_joint(f"leg{i}_alpha", "revolute", "base", f"leg{i}_yoke", b, (0, 0, 1),
-                        (-2 * np.pi, 2 * np.pi, 1e5, 5.0)))
-        s.append(_link(f"leg{i}_yoke"))
-        s.append(_joint(f"leg{i}_beta", "revolute", f"leg{i}_yoke", f"leg{i}_lower", (0, 0, 0), (0, 1, 0),
-                        (-np.pi / 2, np.pi / 2, 1e5, 5.0)))
-        s.append(_link(f"leg{i}_lower", _inertial(P.lower_mass, (0, 0, P.lower_com), P.lower_inertia)
-                       + _both((0, 0, 0.5 * drawn), f'<cylinder radius="0.045" length="{_f(drawn)}"/>',
-                               "leg_blue")))
-        s.append(_joint(f"leg{i}_actuator", "prismatic", f"leg{i}_lower", f"leg{i}_upper", (0, 0, 0),
-                        (0, 0, 1), (lo, hi, 1e5, 2.0)))
-        s.append(_link(f"leg{i}_upper", _inertial(P.upper_mass, (0, 0, -P.upper_com), P.upper_inertia)
-                       + _both((0, 0, -0.5 * drawn), f'<cylinder radius="0.03" length="{_f(drawn)}"/>',
-                               "rod_silver")))
-        s.append(_joint(f"leg{i}_tip_fixed", "fixed", f"leg{i}_upper", f"leg{i}_tip", (0, 0, 0)))
-        s.append(_link(f"leg{i}_tip"))
+        s += leg_links(i, b, P, drawn, (lo, hi))
     s.append("</robot>\n")
     return "".join(s)
 
