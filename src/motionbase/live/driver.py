@@ -18,8 +18,9 @@ States (the names of the datagrams and the log):
     (neutral, at rest) and the state is ``running``. Ramps run in the legs' lengths (each leg
     from its length to the goal's, so each stays inside its stroke all the way: a straight line
     in pose coordinates can leave it, and was seen to hold a Stewart platform at its stroke limit
-    for good), the pose by Newton on ``q(x) = q_ramp(t)`` from the last one (``J = dq/dx`` of the
-    machine's kernel); in pose coordinates where the Jacobian is singular.
+    for good), the pose by a Newton step a tick on ``q(x) = q_ramp(t)`` from the last one (``J = dq/dx`` of
+    the machine's kernel), the goal itself at the end; in pose coordinates where the Jacobian is
+    singular.
 ``running``
     the cueing's output for the latest valid inputs.
 ``fading``
@@ -227,21 +228,21 @@ class Driver:
         T = self.engage_s
         s, ds, dds = _quintic((self.ticks * self.dt - self._ramp_t0) / T)
         if self._leg_ramp:
+            if s >= 1.0:   # there: the goal itself, at rest
+                self._target[:n] = self._ramp_to
+                self._target[n:] = 0.0
+                return True
             dq = self._q_to - self._q_from
-            qt = self._q_from + s * dq
             x = self._x_ramp
-            try:
-                for _ in range(4):
-                    r = self._legs(x) - qt
-                    if not np.abs(r).max() > 1e-13:
-                        break
-                    x -= np.linalg.solve(self._J, r)
-                self._legs(x)
+            try:   # one Newton step a tick from the last pose (the ramp moves about a millimetre a tick)
+                q = self._legs(x)
+                Jinv = np.linalg.inv(self._J)
+                x -= Jinv @ (q - (self._q_from + s * dq))
                 self._target[:n] = x
-                self._target[n:2 * n] = np.linalg.solve(self._J, ds / T * dq)
-                self._target[2 * n:] = np.linalg.solve(self._J, dds / (T * T) * dq)
+                self._target[n:2 * n] = Jinv @ (ds / T * dq)
+                self._target[2 * n:] = Jinv @ (dds / (T * T) * dq)
                 if np.all(np.isfinite(self._target)):
-                    return s >= 1.0
+                    return False
             except np.linalg.LinAlgError:
                 pass
             self._leg_ramp = False   # singular: on in pose coordinates from here
