@@ -44,11 +44,13 @@ from __future__ import annotations
 import math
 from collections import Counter
 
+import numba as nb
 import numpy as np
 
 from ..cueing import CueingSettings, MotionCueing
 from ..guard import Guard
 from ..machines import Machine
+from ..machines.ups import _JIT
 
 __all__ = ["Driver", "STATES", "PARKED", "ENGAGING", "RUNNING", "FADING", "PARKING"]
 
@@ -57,6 +59,42 @@ PARKED, ENGAGING, RUNNING, FADING, PARKING = range(5)
 G0 = 9.81
 _FMAX = 10.0 * G0
 _WMAX = 10.0
+
+
+@nb.njit(**_JIT)
+def _ramp_step(J, q, qt, dq1, dq2, x, out, A):
+    """One Newton step of the leg-space ramp: ``x <- x - J^-1 (q - qt)`` into ``out[:n]``, and the rates
+    ``J^-1 dq1``, ``J^-1 dq2`` into ``out[n:2n]``, ``out[2n:]`` (Gaussian elimination with partial
+    pivoting on the scratch ``A`` (n, n + 3): no BLAS call in the loop); returns False when ``J`` is
+    singular."""
+    n = J.shape[0]
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = J[i, j]
+        A[i, n], A[i, n + 1], A[i, n + 2] = q[i] - qt[i], dq1[i], dq2[i]
+    for k in range(n):
+        p, big = k, abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > big:
+                p, big = i, abs(A[i, k])
+        if not big > 1e-12:
+            return False
+        if p != k:
+            for j in range(n + 3):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+        for i in range(k + 1, n):
+            c = A[i, k] / A[k, k]
+            for j in range(k, n + 3):
+                A[i, j] -= c * A[k, j]
+    for r in range(3):
+        for i in range(n - 1, -1, -1):
+            v = A[i, n + r]
+            for j in range(i + 1, n):
+                v -= A[i, j] * out[r * n + j]
+            out[r * n + i] = v / A[i, i]
+    for i in range(n):
+        out[i] = x[i] - out[i]
+    return True
 
 
 def _quintic(z: float) -> tuple[float, float, float]:
@@ -130,6 +168,7 @@ class Driver:
         self._zero = np.zeros(n)
         self._q_from, self._q_to, self._x_ramp = np.zeros(m), np.zeros(m), np.array(machine.park, float)
         self._leg_ramp = False
+        self._ramp_scratch = np.zeros((n, n + 3))
         self._fade_t0 = 0.0
         self.ticks = 0  # the tick clock (ticks * dt): ramps and fades run on it, not on the wall clock
         self.command = self.guard.out
@@ -232,19 +271,12 @@ class Driver:
                 self._target[:n] = self._ramp_to
                 self._target[n:] = 0.0
                 return True
-            dq = self._q_to - self._q_from
-            x = self._x_ramp
-            try:   # one Newton step a tick from the last pose (the ramp moves about a millimetre a tick)
-                q = self._legs(x)
-                Jinv = np.linalg.inv(self._J)
-                x -= Jinv @ (q - (self._q_from + s * dq))
-                self._target[:n] = x
-                self._target[n:2 * n] = Jinv @ (ds / T * dq)
-                self._target[2 * n:] = Jinv @ (dds / (T * T) * dq)
-                if np.all(np.isfinite(self._target)):
-                    return False
-            except np.linalg.LinAlgError:
-                pass
+            dq = self._q_to - self._q_from   # one Newton step a tick from the last pose (about 1 mm a tick)
+            q = self._legs(self._x_ramp)
+            if _ramp_step(self._J, q, self._q_from + s * dq, ds / T * dq, dds / (T * T) * dq, self._x_ramp,
+                          self._target, self._ramp_scratch) and np.all(np.isfinite(self._target)):
+                self._x_ramp[:] = self._target[:n]
+                return False
             self._leg_ramp = False   # singular: on in pose coordinates from here
             self._ramp_from[:] = self.guard.x
             self._ramp_t0 = self.ticks * self.dt
