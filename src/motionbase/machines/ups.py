@@ -19,6 +19,13 @@ _JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
 
 
 @nb.njit(**_JIT, inline="always")
+def _apply(R, v0, v1, v2):
+    """``R v`` for a rotation given row by row as a 9-tuple."""
+    return (R[0] * v0 + R[1] * v1 + R[2] * v2, R[3] * v0 + R[4] * v1 + R[5] * v2,
+            R[6] * v0 + R[7] * v1 + R[8] * v2)
+
+
+@nb.njit(**_JIT, inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 

@@ -39,7 +39,7 @@ import numba as nb
 import numpy as np
 
 from ...params import Parameters
-from ..ups import _JIT, _cross, _leg_joint_rates, _leg_tip_force, _sincos, _sym_moment, _tip_force
+from ..ups import _JIT, _apply, _cross, _leg_joint_rates, _leg_tip_force, _sincos, _sym_moment, _tip_force
 from .kinematics import NotConvergedError, SingularityError, forward_kinematics, legs_text, pose_text
 
 __all__ = [
@@ -159,11 +159,6 @@ def _rotation(phi, psi):
     cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
     return cp, 0.0, sp, sf * sp, cf, -sf * cp, -cf * sp, sf, cf * cp
 
-
-@nb.njit(**_JIT, inline="always")
-def _apply(R, v0, v1, v2):
-    return (R[0] * v0 + R[1] * v1 + R[2] * v2, R[3] * v0 + R[4] * v1 + R[5] * v2,
-            R[6] * v0 + R[7] * v1 + R[8] * v2)
 
 
 @nb.njit(**_JIT, inline="always")

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..ups import _JIT, _cross, _leg_tip_force, _segment_distance, _sincos, _sym_moment
+from ..ups import _JIT, _apply, _cross, _leg_tip_force, _segment_distance, _sincos, _sym_moment
 from .params import StewartParameters
 
 __all__ = ["Model", "build_model", "build_limits", "leg_forces_batch", "forces_unchecked",
@@ -129,11 +129,6 @@ def _rotation6(sr, cr, sp, cp, sy, cy):
             sy * cp + cy * sr * sp, cy * cr, sy * sp - cy * sr * cp,
             -cr * sp, sr, cr * cp)
 
-
-@nb.njit(**_JIT, inline="always")
-def _apply(R, v0, v1, v2):
-    return (R[0] * v0 + R[1] * v1 + R[2] * v2, R[3] * v0 + R[4] * v1 + R[5] * v2,
-            R[6] * v0 + R[7] * v1 + R[8] * v2)
 
 
 @nb.njit(**_JIT)
@@ -414,7 +409,7 @@ def _forces_soa(th, IN):
 
 
 @nb.njit(**_JIT)
-def _cond(th, lim, x, sr, cr, sy, cy, work):
+def _cond(lim, x, sr, cr, sy, cy, work):
     """``cond_2(J~)`` from the leg axes and tips in ``work``: ``J~`` rows ``[e_i^T, (r_i x e_i)^T E / L]``,
     the square root of the extreme eigenvalues' ratio of ``J~^T J~`` by cyclic Jacobi."""
     H, G = work[_W_H:_W_H + 36], work[_W_G:_W_G + 36]
@@ -490,7 +485,7 @@ def _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work):
                                         work[_W_A + 3 * j], work[_W_A + 3 * j + 1], work[_W_A + 3 * j + 2])
                 if not gap >= lim[_DIAM]:
                     return False
-    return _cond(th, lim, x, sr, cr, sy, cy, work) <= lim[_COND]
+    return _cond(lim, x, sr, cr, sy, cy, work) <= lim[_COND]
 
 
 @nb.njit(**_JIT)
