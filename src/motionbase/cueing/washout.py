@@ -394,6 +394,18 @@ def _workspace_limiter(params: Parameters, settings: CueingSettings) -> Workspac
                          degree=int(settings.limiter_degree))
 
 
+def check_step(f, omega, dt) -> None:
+    """A streaming step's inputs: ``f`` and ``omega`` float arrays of shape (3,), ``dt > 0``, else
+    :class:`CueingError`."""
+    try:
+        ok = f.shape == (3,) and omega.shape == (3,) and dt > 0
+    except AttributeError:
+        ok = False
+    if not ok:
+        raise CueingError(f"step needs f and omega as float arrays of shape (3,) and dt > 0, got "
+                          f"{np.shape(f)}, {np.shape(omega)}, {_show(dt)}")
+
+
 class MotionCueing:
     """Streaming motion cueing for a live loop (60-1000 Hz): ``step(f, omega, dt)`` -> pose, rates.
 
@@ -430,13 +442,7 @@ class MotionCueing:
                              self._cmd[6:9], self._out)
 
     def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        try:
-            ok = f.shape == (3,) and omega.shape == (3,) and dt > 0
-        except AttributeError:
-            ok = False
-        if not ok:
-            raise CueingError(f"step needs f and omega as float arrays of shape (3,) and dt > 0, got "
-                              f"{np.shape(f)}, {np.shape(omega)}, {_show(dt)}")
+        check_step(f, omega, dt)
         self.radius = _step(self._cp, self._xn, self.limiter.lp, self.limiter.powers, self._state, f, omega,
                             float(dt), self._u, self._work, self._cmd, self._out)
         return self.x, self.dx, self.ddx

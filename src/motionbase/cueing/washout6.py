@@ -35,12 +35,11 @@ import numpy as np
 
 from ..machines.rph3.fast import _JIT
 from .washout import (
-    CueingError,
     CueingSettings,
     CueResult,
-    _show,
     _soft,
     _to_platform,
+    check_step,
     fade_to_neutral,
     flight_with_tail,
 )
@@ -292,13 +291,7 @@ class MotionCueing6:
         _command6(self._cp, self._xn, self._state, self._out, self._sig)
 
     def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        try:
-            ok = f.shape == (3,) and omega.shape == (3,) and dt > 0
-        except AttributeError:
-            ok = False
-        if not ok:
-            raise CueingError(f"step needs f and omega as float arrays of shape (3,) and dt > 0, got "
-                              f"{np.shape(f)}, {np.shape(omega)}, {_show(dt)}")
+        check_step(f, omega, dt)
         _step6(self._cp, self._xn, self._state, f, omega, float(dt), self._u, self._work, self._sig,
                self._out)
         return self.x, self.dx, self.ddx
