@@ -137,22 +137,25 @@ def compare_rows(params: Parameters, samples: int = 301, period: float = 3.0,
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
+    output = json_output(args)
     if machine_of(args.params) == "stewart6":
         from . import stewart
 
-        if args.heave != 1.2:
+        if args.heave is not None:
             raise UsageError("--heave: the Stewart platform's manoeuvres run about its neutral pose")
-        return stewart.cmd_compare(args)
-    output = json_output(args)
-    rows = compare_rows(params_of(args), samples=args.samples, period=args.period, heave=args.heave)
+        rows = stewart.compare_rows(stewart._params(args), samples=args.samples, period=args.period)
+    else:
+        rows = compare_rows(params_of(args), samples=args.samples, period=args.period,
+                            heave=1.2 if args.heave is None else args.heave)
     if output:
         write_json(output, rows)
         return
+    fast = "max_diff_fast_N" in rows[0]   # the Stewart platform's rows also compare its compiled kernel
     print(f"{'manoeuvre':>10} {'legs':>9} {'max_abs_NOC_minus_Pinocchio_N':>30} {'peak_N':>10} "
-          f"{'relative':>10}")
+          f"{'relative':>10}" + (f" {'max_abs_fast_minus_NOC_N':>25}" if fast else ""))
     for r in rows:
         print(f"{r['manoeuvre']:>10} {r['legs']:>9} {r['max_diff_N']:>30.3e} {r['peak_N']:>10.1f} "
-              f"{r['relative']:>10.2e}")
+              f"{r['relative']:>10.2e}" + (f" {r['max_diff_fast_N']:>25.3e}" if fast else ""))
 
 
 def cmd_size(args: argparse.Namespace) -> None:
@@ -206,8 +209,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
     p.add_argument("--samples", type=int, default=301, help="samples per manoeuvre (default 301)")
     p.add_argument("--period", type=float, default=3.0, help="manoeuvre period T in s (default 3)")
-    p.add_argument("--heave", type=float, default=1.2,
-                   help="heave h in m held during roll and pitch (default 1.2)")
+    p.add_argument("--heave", type=float, default=None,
+                   help="heave h in m held during roll and pitch (default 1.2; the paper's machine only)")
     p.add_argument("--output", metavar="FILE.json", help="write the comparison as JSON instead of a table")
     p.set_defaults(func=cmd_compare)
 

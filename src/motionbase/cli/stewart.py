@@ -181,22 +181,6 @@ def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, 
     return rows
 
 
-def cmd_compare(args: argparse.Namespace) -> None:
-    from ._common import json_output
-
-    output = json_output(args)
-    sp = _params(args)
-    rows = compare_rows(sp, samples=args.samples, period=args.period)
-    if output:
-        write_json(output, rows)
-        return
-    print(f"{'manoeuvre':>10} {'legs':>9} {'max_abs_NOC_minus_Pinocchio_N':>30} {'peak_N':>10} "
-          f"{'relative':>10} {'max_abs_fast_minus_NOC_N':>25}")
-    for r in rows:
-        print(f"{r['manoeuvre']:>10} {r['legs']:>9} {r['max_diff_N']:>30.3e} {r['peak_N']:>10.1f} "
-              f"{r['relative']:>10.2e} {r['max_diff_fast_N']:>25.3e}")
-
-
 def cmd_check(args: argparse.Namespace) -> int:
     """Every pose limit per sample, ``speed_max`` per leg (through the Jacobian) and ``force_range``
     per leg (virtual-power leg forces): exit 1 and one line per violated limit."""
