@@ -348,6 +348,7 @@ def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .figures import figure_saver
     from .tables import write_text_atomic
 
     folder = Path(folder)
@@ -392,11 +393,8 @@ def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path
         a.set_ylim(min(lows) - 0.08 * span, max(highs) + 0.08 * span)
     ax[0].legend(fontsize=8)
     fig.suptitle("Each axis alone from the neutral pose (no bar: the machine has no such axis)")
-    fig.tight_layout()
-    path = folder / "excursions.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    files.append(path)
+    figure_saver(folder, files, dpi=90)(fig, "excursions")
+    save_small = figure_saver(folder, files, dpi=80)
     for name in flights:
         fig, axes = plt.subplots(6, 1, figsize=(12, 13), sharex=True)
         for k, entry in enumerate(result["machines"]):
@@ -413,11 +411,7 @@ def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path
         algs = ", ".join(f"{e['datasheet']['machine']}: {e['flights'][name]['algorithm']}"
                          for e in result["machines"])
         fig.suptitle(f"{name}: what the pilot perceives on each machine (its best cueing; {algs})")
-        fig.tight_layout()
-        path = folder / f"perceived_{name}.png"
-        fig.savefig(path, dpi=80)
-        plt.close(fig)
-        files.append(path)
+        save_small(fig, f"perceived_{name}")
     return clean(result), files
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .figures import figure_saver
 from .machines.rph3 import noc
 from .machines.rph3.kinematics import forward_kinematics, forward_kinematics_paper, inverse_kinematics
 from .params import Parameters
@@ -105,12 +106,7 @@ def _figures(res: StudyResult, out: Path) -> list[Path]:
 
     files = []
 
-    def save(fig, name):
-        fig.tight_layout()
-        path = out / f"{name}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+    save = figure_saver(out, files, dpi=110)
 
     c = res.tables["fig3_legs"]
     fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)

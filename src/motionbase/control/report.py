@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..figures import figure_saver
 from .plant import Plant
 from .simulate import TrackResult
 
@@ -103,12 +104,7 @@ def write_track_report(
     metrics = track_metrics(plant, res, bode)
     files: list[Path] = []
 
-    def save(fig, name):
-        fig.tight_layout()
-        path = folder / f"{name}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        files.append(path)
+    save = figure_saver(folder, files, dpi=100)
 
     deg = 180 / math.pi
     fig, axes = plt.subplots(3, 2, figsize=(13, 8.5), sharex=True)

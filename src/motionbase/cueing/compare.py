@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..figures import figure_saver
 from ..params import Parameters
 from .perception import CHANNELS, perceive
 from .washout import CueingSettings, CueResult
@@ -237,12 +238,7 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     write_text_atomic(path, buf.getvalue())
     files.append(path)
 
-    def save(fig, name):
-        fig.tight_layout()
-        path = folder / f"{name}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        files.append(path)
+    save = figure_saver(folder, files, dpi=90)
 
     t = results["none"].t
     n = results["none"].tail_from

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..figures import figure_saver
 from ..params import Parameters
 from .cockpit import simulated_cues
 from .perception import CHANNELS, perceive
@@ -114,12 +115,7 @@ def write_report(params: Parameters, res: CueResult, folder: str | Path,
     t = res.t
     t_end = t[res.tail_from - 1]
 
-    def save(fig, name):
-        fig.tight_layout()
-        path = folder / f"{name}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        files.append(path)
+    save = figure_saver(folder, files, dpi=100)
 
     def mark_tail(ax):
         ax.axvspan(t_end, t[-1], color="0.9", zorder=0)
