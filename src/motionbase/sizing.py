@@ -92,7 +92,7 @@ def sizing_table_stewart(sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> 
     peak spherical-joint reactions by Pinocchio's closed chain (the closure forces)."""
     from .machines.stewart6 import inverse_kinematics, leg_forces
     from .machines.stewart6.urdf import closed_chain, tree_state
-    from .machines.stewart6.workspace import margins_batch
+    from .machines.stewart6.workspace import motion_margins
     from .pinocchio_model import constrained_inverse_dynamics
 
     P = sp.shared
@@ -106,13 +106,8 @@ def sizing_table_stewart(sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> 
         f[k] = leg_forces(sp, x[k], dx[k], ddx[k])
         r = constrained_inverse_dynamics(chain, *tree_state(chain, sp, x[k], dx[k], ddx[k]))
         sph[k] = np.linalg.norm(r.lam.reshape(6, 3), axis=1)
-    worst = {name: float(v.min()) for name, v in margins_batch(sp, x).items()}
-    for i in range(6):
-        if P.speed_max is not None:
-            worst[f"speed_max leg {i + 1}"] = float(P.speed_max - np.abs(dq[:, i]).max())
-        if P.force_range is not None:
-            lo, hi = P.force_range
-            worst[f"force_range leg {i + 1}"] = float(min((f[:, i] - lo).min(), (hi - f[:, i]).min()))
+    M, names, _ = motion_margins(sp, x, dx, f)
+    worst = {name: float(M[:, k].min()) for k, name in enumerate(names)}
     power = f * dq
     legs = []
     for i in range(6):

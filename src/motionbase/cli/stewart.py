@@ -184,34 +184,18 @@ def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, 
 def cmd_check(args: argparse.Namespace) -> int:
     """Every pose limit per sample, ``speed_max`` per leg (through the Jacobian) and ``force_range``
     per leg (virtual-power leg forces): exit 1 and one line per violated limit."""
-    from ..machines.stewart6 import jacobian, leg_forces
-    from ..machines.stewart6.workspace import pose_margins
+    from ..machines.stewart6 import leg_forces
+    from ..machines.stewart6.workspace import motion_margins
 
     output = json_output(args)
     sp = _params(args)
     t, x, dx, ddx = _motion(args, sp, check=False)
     P = sp.shared
-    worst: dict[str, tuple[float, int]] = {}
-    first: dict[str, int] = {}
-
-    def note(name, margin, i):
-        if name not in worst or margin < worst[name][0]:
-            worst[name] = (margin, i)
-        if margin < 0 and name not in first:
-            first[name] = i
-
-    for i in range(t.size):
-        for name, m in pose_margins(sp, x[i]).items():
-            note(name, m, i)
-        if P.speed_max is not None:
-            dq = jacobian(sp, x[i]) @ dx[i]
-            for leg in range(6):
-                note(f"speed_max leg {leg + 1}", P.speed_max - abs(dq[leg]), i)
-        if P.force_range is not None:
-            f = leg_forces(sp, x[i], dx[i], ddx[i])
-            for leg in range(6):
-                margin = min(f[leg] - P.force_range[0], P.force_range[1] - f[leg])
-                note(f"force_range leg {leg + 1}", margin, i)
+    F = (np.array([leg_forces(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
+         if P.force_range is not None else None)
+    M, names, _ = motion_margins(sp, x, dx, F)
+    worst = {n: (float(M[:, k].min()), int(np.argmin(M[:, k]))) for k, n in enumerate(names)}
+    first = {n: int(np.argmax(M[:, k] < 0)) for k, n in enumerate(names) if (M[:, k] < 0).any()}
     rows = [{"limit": n, "first_row": first[n] + 1, "first_t": float(t[first[n]]),
              "worst_margin": worst[n][0], "worst_row": worst[n][1] + 1}
             for n in sorted(first, key=lambda k: first[k])]

@@ -95,25 +95,14 @@ def _is_stewart(params) -> bool:
 
 
 def _stewart_margins(sp, x, dx, ddx) -> tuple[np.ndarray, list[str], dict]:
-    """The Stewart platform's margins (N, limits) by name (every pose limit of its workspace, then
-    ``speed_max`` and ``force_range`` per leg) and the legs' ``dq``, ``f``: compiled kernel for the
-    forces, the closed-form IK for the rates."""
-    from ..machines.stewart6 import fast, jacobian
-    from ..machines.stewart6.workspace import margins_batch
+    """The Stewart platform's margins (:func:`motionbase.machines.stewart6.workspace.motion_margins`, the
+    forces by the compiled kernel) and the legs' ``dq``, ``f``."""
+    from ..machines.stewart6 import fast
+    from ..machines.stewart6.workspace import motion_margins
 
-    pose = margins_batch(sp, x)
-    names, cols = list(pose), [pose[k] for k in pose]
-    dq = np.einsum("nij,nj->ni", np.array([jacobian(sp, p) for p in x]), dx)
     f = fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
-    P = sp.shared
-    for i in range(6):
-        if P.speed_max is not None:
-            names.append(f"speed_max leg {i + 1}")
-            cols.append(P.speed_max - np.abs(dq[:, i]))
-        if P.force_range is not None:
-            names.append(f"force_range leg {i + 1}")
-            cols.append(np.minimum(f[:, i] - P.force_range[0], P.force_range[1] - f[:, i]))
-    return np.stack(cols, 1), names, {"dq": dq, "f": f}
+    M, names, dq = motion_margins(sp, x, dx, f)
+    return M, names, {"dq": dq, "f": f}
 
 
 def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:

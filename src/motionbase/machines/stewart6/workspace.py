@@ -20,7 +20,8 @@ import numpy as np
 
 from .params import DOF_NAMES, StewartParameters
 
-__all__ = ["margins_batch", "pose_margins", "is_inside", "inside_batch", "binding_limit", "excursions"]
+__all__ = ["margins_batch", "motion_margins", "pose_margins", "is_inside", "inside_batch", "binding_limit",
+           "excursions"]
 
 
 def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
@@ -94,6 +95,30 @@ def margins_batch(sp: StewartParameters, X: np.ndarray) -> dict[str, np.ndarray]
         cond = np.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1], np.inf)
     out["singular"] = P.singular_cond - cond
     return out
+
+
+def motion_margins(sp: StewartParameters, X: np.ndarray, DX: np.ndarray, F: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """Every limit's margin along a motion, ``M`` (N, k) with the names of its columns: the pose limits
+    (:func:`margins_batch`), then ``speed_max leg 1..6`` (``dq = J dx``) when the file gives it, then
+    ``force_range leg 1..6`` for the leg forces ``F`` (N, 6; the caller's route) when given and the file
+    has a force range; and the leg rates ``dq`` (N, 6)."""
+    from .kinematics import jacobian
+
+    P = sp.shared
+    X = np.atleast_2d(np.asarray(X, float))
+    DX = np.atleast_2d(np.asarray(DX, float))
+    pose = margins_batch(sp, X)
+    names, cols = list(pose), list(pose.values())
+    dq = np.array([jacobian(sp, x) @ v for x, v in zip(X, DX, strict=True)]).reshape(-1, 6)
+    if P.speed_max is not None:
+        names += [f"speed_max leg {i + 1}" for i in range(6)]
+        cols += [P.speed_max - np.abs(dq[:, i]) for i in range(6)]
+    if F is not None and P.force_range is not None:
+        lo, hi = P.force_range
+        names += [f"force_range leg {i + 1}" for i in range(6)]
+        cols += [np.minimum(F[:, i] - lo, hi - F[:, i]) for i in range(6)]
+    return np.stack(cols, 1), names, dq
 
 
 def pose_margins(sp: StewartParameters, x) -> dict[str, float]:
