@@ -115,8 +115,11 @@ def singularities(model: WorkspaceModel, directions: int = 600) -> dict:
         x = np.array(hit["pose"])
         sv = np.linalg.svd(homogeneous_jacobian(model, x)[0], compute_uv=False)
         sw = np.linalg.svd(wrench_matrix(model, x)[0], compute_uv=False)
-        hit.update(sigma_min=float(sv[-1]), sigma_max=float(sv[0]), cond=float(sv[0] / sv[-1]),
-                   wrench_sigma_min=float(sw[-1]), wrench_cond=float(sw[0] / sw[-1]))
+        # the search may land on the singularity itself (sigma_min exactly 0, seen on an AMD EPYC
+        # host): the condition number is then infinite, written as null
+        hit.update(sigma_min=float(sv[-1]), sigma_max=float(sv[0]),
+                   cond=float(sv[0] / sv[-1]) if sv[-1] > 0 else None,
+                   wrench_sigma_min=float(sw[-1]), wrench_cond=float(sw[0] / sw[-1]) if sw[-1] > 0 else None)
     out["type_ii"] = hit
     out["threshold"] = _closest_on_surface(model, log_cond, directions)
     x0 = model.neutral
