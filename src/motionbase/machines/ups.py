@@ -18,6 +18,23 @@ import numpy as np
 _JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
 
 
+def _allow_wide_loops() -> None:
+    """Let LLVM's loop vectoriser emit the runtime checks a loop over samples with many output rows
+    needs. Its default budget of 16 overflow assumptions ("Too many SCEV assumptions need to be made and
+    checked at runtime", seen through ``--pass-remarks-missed=loop-vectorize``) kept the Stewart sweep's
+    leg pass scalar (0.28 against 0.10 us a sample). The option changes what the vectoriser may try,
+    not what the code computes; it must be set before the first kernel compiles."""
+    import llvmlite.binding as llvm
+
+    try:
+        llvm.set_option("motionbase", "-vectorize-scev-check-threshold=256")
+    except Exception:  # pragma: no cover - an LLVM without the option: the loops stay scalar
+        pass
+
+
+_allow_wide_loops()
+
+
 @nb.njit(**_JIT, inline="always")
 def _apply(R, v0, v1, v2):
     """``R v`` for a rotation given row by row as a 9-tuple."""
@@ -164,3 +181,25 @@ def _segment_distance(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
     x1 = w1 + d11 * s - d21 * t
     x2 = w2 + d12 * s - d22 * t
     return math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+
+
+@nb.njit(**_JIT)
+def _accel_bounds(f0, A, flo, fhi, j, res):
+    """Acceleration interval along task axis ``j`` at rest with every leg force in ``[flo, fhi]``, for
+    ``f = A ddx + f0`` and any number of legs: ``res = [a_min, a_max, leg_min, leg_max]`` (legs -1 when
+    unbounded)."""
+    amin, amax, lmin, lmax = -np.inf, np.inf, -1, -1
+    for i in range(f0.shape[0]):
+        a = A[i, j]
+        if a == 0.0:
+            if f0[i] < flo or f0[i] > fhi:
+                amin, amax, lmin, lmax = np.nan, np.nan, i, i
+                break
+            continue
+        b1, b2 = (flo - f0[i]) / a, (fhi - f0[i]) / a
+        lo, hi = (b1, b2) if a > 0.0 else (b2, b1)
+        if lo > amin:
+            amin, lmin = lo, i
+        if hi < amax:
+            amax, lmax = hi, i
+    res[0], res[1], res[2], res[3] = amin, amax, lmin, lmax

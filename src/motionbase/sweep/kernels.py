@@ -18,8 +18,10 @@ import math
 import numba as nb
 import numpy as np
 
+from ..machines.rph3.design import _build
 from ..machines.rph3.fast import _JIT, _forces, _sample, _sincos, _unpack
-from ..workspace.envelope import _accel_bounds, _excursion, _static_and_capability
+from ..machines.ups import _accel_bounds
+from ..workspace.envelope import _excursion, _static_and_capability
 from ..workspace.limits import (
     _BASE,
     _CBASE,
@@ -40,7 +42,6 @@ from ..workspace.limits import (
     _binding,
     _pose_margins,
 )
-from .design import _build
 
 __all__ = ["NUMERIC_COLUMNS", "ID_COLUMNS", "evaluate"]
 

@@ -23,6 +23,7 @@ from ..machines.rph3.margins import (
     check_poses,
     limit_margins,
 )
+from ..machines.ups import _accel_bounds
 
 
 @nb.njit(**_JIT)
@@ -75,27 +76,6 @@ def _static_and_capability(th, x, f0, A, J, tau, col):
                 1.0 if j == 2 else 0.0, J, tau, col)
         for i in range(3):
             A[i, j] = col[i] - f0[i]
-
-
-@nb.njit(**_JIT)
-def _accel_bounds(f0, A, flo, fhi, j, res):
-    """Acceleration interval along task axis ``j`` at rest with every leg force in
-    ``[flo, fhi]``: ``res = [a_min, a_max, leg_min, leg_max]`` (legs -1 when unbounded)."""
-    amin, amax, lmin, lmax = -np.inf, np.inf, -1, -1
-    for i in range(3):
-        a = A[i, j]
-        if a == 0.0:
-            if f0[i] < flo or f0[i] > fhi:
-                amin, amax, lmin, lmax = np.nan, np.nan, i, i
-                break
-            continue
-        b1, b2 = (flo - f0[i]) / a, (fhi - f0[i]) / a
-        lo, hi = (b1, b2) if a > 0.0 else (b2, b1)
-        if lo > amin:
-            amin, lmin = lo, i
-        if hi < amax:
-            amax, lmax = hi, i
-    res[0], res[1], res[2], res[3] = amin, amax, lmin, lmax
 
 
 @nb.njit(**_JIT)

@@ -22,7 +22,8 @@ out as straight-line code that LLVM vectorises (:func:`_forces_soa`).
 **Pose limits** (:func:`_pose_ok`): those of :mod:`.workspace` (``docs/model.md``): heave range,
 attitude, per leg stroke and the two joint cones, the 15 pairs of leg axes at least ``legs.diameter``
 apart, and the homogeneous Jacobian's condition number ``sqrt(lambda_max / lambda_min)`` of ``J~^T J~``
-(cyclic Jacobi on the 6 x 6 Gram matrix) below ``geometry.singular_cond``.
+(cyclic Jacobi on the 6 x 6 Gram matrix) below ``geometry.singular_cond``; a bound that costs one
+elimination, ``cond_2 <= ||J~||_F^6 / (5^(5/2) |det J~|)``, settles the poses well inside first.
 """
 
 from __future__ import annotations
@@ -409,19 +410,94 @@ def _forces_soa(th, IN):
 
 
 @nb.njit(**_JIT)
-def _cond(lim, x, sr, cr, sy, cy, work):
-    """``cond_2(J~)`` from the leg axes and tips in ``work``: ``J~`` rows ``[e_i^T, (r_i x e_i)^T E / L]``,
-    the square root of the extreme eigenvalues' ratio of ``J~^T J~`` by cyclic Jacobi."""
-    H, G = work[_W_H:_W_H + 36], work[_W_G:_W_G + 36]
+def _geometry6(th, x, dx, sr, cr, sp, cp, sy, cy, work):
+    """The legs at ``x`` (6,) moving at ``dx``: lengths ``q``, rates ``dq = e . (v + omega x r)``, tips
+    ``A`` and unit axes ``e`` into ``work`` (as :func:`_forces6` leaves them, without the forces)."""
+    R = _rotation6(sr, cr, sp, cp, sy, cy)
+    dr, dp = dx[3], dx[4]
+    w0, w1, w2 = dr * cy - dp * sy * cr, dr * sy + dp * cy * cr, dp * sr + dx[5]
+    for i in range(6):
+        r0, r1, r2 = _apply(R, th[_MPT + 3 * i], th[_MPT + 3 * i + 1], th[_MPT + 3 * i + 2])
+        p0, p1, p2 = x[0] + r0, x[1] + r1, x[2] + r2
+        d0, d1, d2 = p0 - th[_B + 3 * i], p1 - th[_B + 3 * i + 1], p2 - th[_B + 3 * i + 2]
+        q = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        ex, ey, ez = d0 / q, d1 / q, d2 / q
+        t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
+        work[_W_Q + i] = q
+        work[_W_DQ + i] = ex * (dx[0] + t0) + ey * (dx[1] + t1) + ez * (dx[2] + t2)
+        work[_W_A + 3 * i], work[_W_A + 3 * i + 1], work[_W_A + 3 * i + 2] = p0, p1, p2
+        work[_W_E + 3 * i], work[_W_E + 3 * i + 1], work[_W_E + 3 * i + 2] = ex, ey, ez
+
+
+@nb.njit(**_JIT)
+def _homogeneous(lim, x, sr, cr, sy, cy, work):
+    """``J~`` (6 x 6, row-major into ``work[_W_H:]``) from the leg axes and tips in ``work``: rows
+    ``[e_i^T, (r_i x e_i)^T E / L]``; returns ``||J~||_F^2``."""
+    H = work[_W_H:_W_H + 36]
     inv_l = 1.0 / lim[_L]
+    fro = 0.0
     for i in range(6):
         ex, ey, ez = work[_W_E + 3 * i], work[_W_E + 3 * i + 1], work[_W_E + 3 * i + 2]
         r0, r1, r2 = work[_W_A + 3 * i] - x[0], work[_W_A + 3 * i + 1] - x[1], work[_W_A + 3 * i + 2] - x[2]
         m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
+        h3 = (m0 * cy + m1 * sy) * inv_l
+        h4 = (-m0 * sy * cr + m1 * cy * cr + m2 * sr) * inv_l
+        h5 = m2 * inv_l
         H[6 * i], H[6 * i + 1], H[6 * i + 2] = ex, ey, ez
-        H[6 * i + 3] = (m0 * cy + m1 * sy) * inv_l
-        H[6 * i + 4] = (-m0 * sy * cr + m1 * cy * cr + m2 * sr) * inv_l
-        H[6 * i + 5] = m2 * inv_l
+        H[6 * i + 3], H[6 * i + 4], H[6 * i + 5] = h3, h4, h5
+        fro += ex * ex + ey * ey + ez * ez + h3 * h3 + h4 * h4 + h5 * h5
+    return fro
+
+
+#: ``5^(5/2)``: with ``T = ||J~||_F^2 >= sigma_max^2`` and ``prod sigma_i = |det J~|``, the other five
+#: singular values' product is at most ``(T / 5)^(5/2)``, so ``cond_2 <= T^3 / (5^(5/2) |det J~|)``.
+_BOUND = 5.0 ** 2.5
+
+
+@nb.njit(**_JIT)
+def _cond_bound(lim, x, sr, cr, sy, cy, work):
+    """An upper bound of ``cond_2(J~)`` that costs one 6 x 6 elimination: ``T^3 / (5^(5/2) |det J~|)``
+    (:data:`_BOUND`); ``inf`` when ``J~`` is singular. Leaves ``J~`` in ``work[_W_H:]``."""
+    fro = _homogeneous(lim, x, sr, cr, sy, cy, work)
+    G = work[_W_G:_W_G + 36]
+    for k in range(36):
+        G[k] = work[_W_H + k]
+    det = 1.0
+    for k in range(6):
+        p, big = k, abs(G[6 * k + k])
+        for i in range(k + 1, 6):
+            v = abs(G[6 * i + k])
+            if v > big:
+                p, big = i, v
+        if not big > 0.0:
+            return np.inf
+        if p != k:
+            for j in range(k, 6):
+                G[6 * k + j], G[6 * p + j] = G[6 * p + j], G[6 * k + j]
+        piv = G[6 * k + k]
+        det *= piv
+        for i in range(k + 1, 6):
+            c = G[6 * i + k] / piv
+            for j in range(k + 1, 6):
+                G[6 * i + j] -= c * G[6 * k + j]
+    return fro * fro * fro / (_BOUND * abs(det))
+
+
+@nb.njit(**_JIT)
+def _cond_below(lim, x, sr, cr, sy, cy, work):
+    """Whether ``cond_2(J~) <= geometry.singular_cond``: the bound of :func:`_cond_bound` decides when
+    it is below, the exact condition number (:func:`_cond`) otherwise."""
+    if _cond_bound(lim, x, sr, cr, sy, cy, work) <= lim[_COND]:
+        return True
+    return _cond(lim, x, sr, cr, sy, cy, work) <= lim[_COND]
+
+
+@nb.njit(**_JIT)
+def _cond(lim, x, sr, cr, sy, cy, work):
+    """``cond_2(J~)`` from the leg axes and tips in ``work``: ``J~`` rows ``[e_i^T, (r_i x e_i)^T E / L]``,
+    the square root of the extreme eigenvalues' ratio of ``J~^T J~`` by cyclic Jacobi."""
+    H, G = work[_W_H:_W_H + 36], work[_W_G:_W_G + 36]
+    _homogeneous(lim, x, sr, cr, sy, cy, work)
     for a in range(6):
         for b in range(a, 6):
             s = 0.0
@@ -485,7 +561,7 @@ def _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work):
                                         work[_W_A + 3 * j], work[_W_A + 3 * j + 1], work[_W_A + 3 * j + 2])
                 if not gap >= lim[_DIAM]:
                     return False
-    return _cond(lim, x, sr, cr, sy, cy, work) <= lim[_COND]
+    return _cond_below(lim, x, sr, cr, sy, cy, work)
 
 
 @nb.njit(**_JIT)
@@ -522,13 +598,12 @@ def evaluate(th, lim, x, dx, ddx, J, work, out):
 @nb.njit(**_JIT)
 def _inside_many(th, lim, X, work, ok):
     z = np.zeros(6)
-    f = np.empty(6)
     for k in range(X.shape[0]):
         x = X[k]
         sr, cr = math.sin(x[3]), math.cos(x[3])
         sp, cp = math.sin(x[4]), math.cos(x[4])
         sy, cy = math.sin(x[5]), math.cos(x[5])
-        _forces6(th, x, z, z, sr, cr, sp, cp, sy, cy, work, f)
+        _geometry6(th, x, z, sr, cr, sp, cp, sy, cy, work)
         ok[k] = _pose_ok(th, lim, x, sr, cr, sp, cp, sy, cy, work)
 
 
