@@ -20,9 +20,9 @@ import re
 import numba as nb
 import numpy as np
 
-from ..machines.rph3.fast import _G, _I12, _IP, _JIT, _L1, _L2, _M1, _M2, _MP, _MR, _RS, _SIZE, _U
-from ..params import LEG_ANGLES, Parameters
-from ..workspace.limits import (
+from ...params import LEG_ANGLES, Parameters
+from .fast import _G, _I12, _IP, _JIT, _L1, _L2, _M1, _M2, _MP, _MR, _RS, _SIZE, _U
+from .margins import (
     _BASE,
     _CBASE,
     _CPLAT,
@@ -96,19 +96,21 @@ _OPTIONAL = {
 }
 
 
-def slots_of(key: str) -> tuple[int, ...]:
-    """The flat slots of a key; :class:`SweepKeyError` names an unknown one."""
-    if key in SLOTS:
-        return SLOTS[key]
+def slots_of(key: str, slots: dict[str, tuple[int, ...]] | None = None) -> tuple[int, ...]:
+    """The flat slots of a key in ``slots`` (default this machine's :data:`SLOTS`);
+    :class:`SweepKeyError` names an unknown one."""
+    table = SLOTS if slots is None else slots
+    if key in table:
+        return table[key]
     base = re.sub(r"\[\d+\]", "", key)
-    vectors = {k.split("[")[0] for k in SLOTS if "[" in k}
+    vectors = {k.split("[")[0] for k in table if "[" in k}
     if base in vectors:
         raise SweepKeyError(
             f"{key}: no such component (give the index of one number, e.g. "
-            f"{next(k for k in SLOTS if k.startswith(base + '['))})"
+            f"{next(k for k in table if k.startswith(base + '['))})"
         )
     raise SweepKeyError(
-        f"{key}: unknown parameter (a key of the parameter file, e.g. geometry.base_side, "
+        f"{key}: unknown parameter (a key of the parameter file, e.g. platform.mass, "
         "platform.com[2], legs.length_range[1])"
     )
 
