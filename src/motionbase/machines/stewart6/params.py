@@ -89,6 +89,27 @@ class StewartParameters:
         return self.platform_radius * np.stack([np.cos(ang), np.sin(ang), np.zeros(6)], 1)
 
 
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters in the file's nested layout (``machine = "stewart6"``; what
+        :func:`load_stewart` reads back)."""
+        data = self.shared.to_dict()
+        geometry = {k: v for k, v in data.get("geometry", {}).items()
+                    if k not in ("base_side", "platform_side", "heave_range", "neutral")}
+        geometry.update({k: float(getattr(self, k)) for k in _GEOMETRY})
+        geometry["heave_range"] = list(self.heave_range)
+        if self.neutral is not None:
+            geometry["neutral"] = list(self.neutral)
+        rest = {k: v for k, v in data.items() if k != "geometry"}
+        return {"machine": "stewart6", **rest, "geometry": geometry}
+
+
+    def to_toml(self, header: str = "") -> str:
+        """The complete parameter file (:meth:`to_dict`), ``header`` lines first as TOML comments."""
+        from ...params import dict_to_toml
+
+        return dict_to_toml(self.to_dict(), header)
+
+
 def load_stewart(path: str | Path) -> StewartParameters:
     """A ``machine = "stewart6"`` parameter file (every key optional; unknown keys refused)."""
     from ...params import params_from_dict
