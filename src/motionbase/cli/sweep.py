@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from ..trajectory import MANOEUVRES, SPLINES, load_trajectory_csv
-from ._common import UsageError, output_file, params_of, refuse_if_too_large
+from ._common import UsageError, machine_of, output_file, params_of, refuse_if_too_large
 
-#: Bytes per motion sample a worker holds while evaluating a design (inputs and the
-#: 25 rows of per-sample results, float64).
-_BYTES_PER_SAMPLE = (9 + 25) * 8
+#: Bytes per motion sample a worker holds while evaluating a design (float64 inputs and per-sample
+#: results: 9 + 25 for the paper's machine, 18 + 7 + 43 + 18 + 2 for the Stewart platform).
+_BYTES_PER_SAMPLE = (18 + 7 + 43 + 18 + 2) * 8
 
 
 def _engine_args(p: argparse.ArgumentParser, unit: str) -> None:
@@ -22,13 +22,14 @@ def _engine_args(p: argparse.ArgumentParser, unit: str) -> None:
         "--space", required=True, metavar="SPACE.toml", help="the design space ([sweep], [sampling])"
     )
     p.add_argument(
-        "--params", metavar="BASE.toml", help="everything the space does not sweep (default: the spec's)"
+        "--params", metavar="BASE.toml", help="everything the space does not sweep (default: the spec's); "
+        'its machine (rph3, or machine = "stewart6") is the machine swept'
     )
     p.add_argument(
         "--manoeuvres",
         metavar="LIST",
-        help=f"comma-separated manoeuvres every design flies (default {','.join(MANOEUVRES)} "
-        "unless --trajectory is given)",
+        help=f"comma-separated manoeuvres every design flies (default {','.join(MANOEUVRES)}; "
+        "heave,roll,pitch for a stewart6 machine; none when --trajectory is given)",
     )
     p.add_argument("--samples", type=int, default=301, help="samples per manoeuvre (default 301)")
     p.add_argument(
@@ -36,7 +37,8 @@ def _engine_args(p: argparse.ArgumentParser, unit: str) -> None:
         action="append",
         default=[],
         metavar="FILE.csv",
-        help="a motion every design flies too (t,h,phi,psi[,...]; e.g. a cued flight); repeatable",
+        help="a motion every design flies too (t,h,phi,psi[,...], or t,surge,...,yaw for a stewart6 "
+        "machine; e.g. a cued flight); repeatable",
     )
     p.add_argument("--spline", choices=SPLINES, default="quintic", help="rates of --trajectory samples")
     where = p.add_mutually_exclusive_group()
@@ -61,8 +63,11 @@ def _job(args: argparse.Namespace, search: bool):
         raise UsageError("--scheduler needs an address, e.g. tcp://127.0.0.1:8786")
     if args.samples < 2:
         raise UsageError(f"--samples must be >= 2, got {args.samples}")
+    base = _base(args)
+    from ..sweep.schema import schema_for
+
     if args.manoeuvres is None:
-        names = [] if args.trajectory else list(MANOEUVRES)
+        names = [] if args.trajectory else list(schema_for(base).manoeuvres)
     else:
         names = [n.strip() for n in args.manoeuvres.split(",") if n.strip()]
         bad = [n for n in names if n not in MANOEUVRES]
@@ -72,13 +77,40 @@ def _job(args: argparse.Namespace, search: bool):
             )
         if not names and not args.trajectory:
             raise UsageError("--manoeuvres is empty and no --trajectory is given: a sweep needs a motion")
-    base = params_of(args)
     space = load_space(args.space, base, search=search)
-    trajectories = [(path, load_trajectory_csv(path, spline=args.spline)) for path in args.trajectory]
-    samples = len(names) * args.samples + sum(len(t) for _, t in trajectories)
+    trajectories = [(path, _trajectory(path, args.spline, base)) for path in args.trajectory]
+    samples = len(names) * args.samples + sum(len(t[0] if isinstance(t, tuple) else t)
+                                              for _, t in trajectories)
     workers = args.workers or 1
     refuse_if_too_large(samples, _BYTES_PER_SAMPLE * workers, f"{args.command}: the motions")
     return build_job(space, names, args.samples, trajectories)
+
+
+def _base(args: argparse.Namespace):
+    """The base parameters, of the machine the file names."""
+    if machine_of(args.params) == "stewart6":
+        from ..machines.stewart6 import load_stewart
+        from ..params import ParameterError
+
+        try:
+            return load_stewart(args.params)
+        except ParameterError as exc:
+            raise UsageError(str(exc)) from None
+    return params_of(args)
+
+
+def _trajectory(path: str, spline: str, base):
+    """A trajectory CSV as ``(x, dx, ddx)``, its pose columns the base machine's DOF names."""
+    from ..machines.stewart6 import StewartParameters
+
+    if isinstance(base, StewartParameters):
+        from .stewart import _csv
+
+        if spline != "quintic":
+            raise UsageError("--spline: a stewart6 trajectory's missing rates come from the quintic spline")
+        _, x, dx, ddx = _csv(path)
+        return x, dx, ddx
+    return load_trajectory_csv(path, spline=spline)
 
 
 def _client(args: argparse.Namespace):

@@ -60,11 +60,14 @@ __all__ = [
 ]
 
 ALIASES = {"peak_force": "peak_force_N", "peak_speed": "peak_speed_m_s", "peak_power": "peak_power_W"}
-_TEXT = {"binding"} | {c for c in result_names() if c.endswith("limited_by")}
+def _text(space: DesignSpace) -> set[str]:
+    """The result columns that hold names (of limits), not numbers."""
+    return {"binding"} | {c for c in result_names(space.schema) if c.endswith("limited_by")}
 
 
 def _columns(space: DesignSpace) -> list[str]:
-    return list(space.keys) + [c for c in result_names() if c not in _TEXT]
+    text = _text(space)
+    return list(space.keys) + [c for c in result_names(space.schema) if c not in text]
 
 
 def objective_column(name: str, space: DesignSpace) -> str:

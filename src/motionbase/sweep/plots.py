@@ -15,7 +15,14 @@ __all__ = ["write_plots", "pareto_mask", "axis_label", "MAX_HEATMAPS"]
 
 #: Heatmaps drawn at most (pairs of the first swept keys, in file order).
 MAX_HEATMAPS = 15
-_UNIT = {"heave": ("m", 1.0), "roll": ("deg", 180.0 / math.pi), "pitch": ("deg", 180.0 / math.pi)}
+_UNIT = {"surge": ("m", 1.0), "sway": ("m", 1.0), "heave": ("m", 1.0), "roll": ("deg", 180.0 / math.pi),
+         "pitch": ("deg", 180.0 / math.pi), "yaw": ("deg", 180.0 / math.pi)}
+
+
+def _axes(table: pa.Table) -> list[str]:
+    """The machine's axes with an excursion column (heave, roll, pitch; surge .. yaw for a Stewart
+    platform)."""
+    return [a for a in _UNIT if f"{a}_excursion" in table.column_names]
 
 
 def pareto_mask(cost: np.ndarray, gain: np.ndarray) -> np.ndarray:
@@ -63,21 +70,26 @@ def _pareto(plt, table: pa.Table, path: Path) -> Path:
     force = _numpy(table, "peak_force_N") / 1e3
     feasible = np.asarray(table["feasible"].to_numpy(zero_copy_only=False), dtype=bool)
     varying = []
-    for axis in ("heave", "roll", "pitch"):
+    every = _axes(table)
+    for axis in every:
         r = _numpy(table, f"{axis}_excursion")
         if np.isfinite(r).any() and np.nanmax(r) - np.nanmin(r) > 1e-9:
             varying.append(axis)
-    shown = varying or ["heave", "roll", "pitch"]  # an axis no design changes says nothing
-    fig, axes = plt.subplots(
-        1,
-        len(shown),
-        figsize=(5 * len(shown) + 0.5, 4.8),
+    shown = varying or every  # an axis no design changes says nothing
+    cols = min(3, len(shown))
+    rows = math.ceil(len(shown) / cols)
+    fig, grid = plt.subplots(
+        rows,
+        cols,
+        figsize=(5 * cols + 0.5, 4.4 * rows + 0.4),
         sharey=True,
         constrained_layout=True,
         squeeze=False,
     )
-    axes = axes[0]
-    for ax, axis in zip(axes, shown, strict=True):
+    axes = grid.ravel()
+    for ax in axes[len(shown):]:
+        ax.set_visible(False)
+    for ax, axis in zip(axes, shown, strict=False):
         unit, scale = _UNIT[axis]
         reach = _numpy(table, f"{axis}_excursion") * scale
         ax.scatter(reach[~feasible], force[~feasible], s=8, c="#c8c8c8", label="infeasible", rasterized=True)
@@ -102,9 +114,10 @@ def _pareto(plt, table: pa.Table, path: Path) -> Path:
         ax.set_xlabel(f"{axis} excursion from neutral, both ways [{unit}]")
         ax.grid(alpha=0.3)
         ax.set_title(f"peak leg force against {axis} excursion")
-    axes[0].set_ylabel("peak |leg force| over the motions [kN]")
+    for row in grid:
+        row[0].set_ylabel("peak |leg force| over the motions [kN]")
     axes[0].legend(loc="best", fontsize=9)
-    same = [a for a in ("heave", "roll", "pitch") if a not in shown]
+    same = [a for a in every if a not in shown]
     note = f"; the {' and '.join(same)} excursion is the same for every design" if same else ""
     fig.suptitle(f"{table.num_rows} designs, {int(feasible.sum())} feasible (every given limit holds){note}")
     fig.savefig(path, dpi=110)
@@ -138,7 +151,11 @@ _KEY_NAMES = {"gravity": ("gravity", "m/s²"), "base_side": ("base side s_b", "m
               "length_range": ("leg length range", "m"), "force_range": ("leg force range", "N"),
               "speed_max": ("leg speed limit", "m/s"), "diameter": ("leg diameter", "m"),
               "base_cone_deg": ("base cone", "deg"), "platform_cone_deg": ("platform cone", "deg"),
-              "singular_cond": ("singular condition number", ""), "head": ("pilot's head", "m")}
+              "singular_cond": ("singular condition number", ""), "head": ("pilot's head", "m"),
+              "base_radius": ("base joint radius r_b", "m"),
+              "platform_radius": ("platform joint radius r_p", "m"),
+              "base_half_angle_deg": ("base half-angle g_b", "deg"),
+              "platform_half_angle_deg": ("platform half-angle g_p", "deg"), "neutral": ("neutral pose", "")}
 
 
 def axis_label(key: str) -> str:

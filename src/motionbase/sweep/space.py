@@ -41,8 +41,9 @@ from typing import Any
 
 import numpy as np
 
+from ..machines.rph3.design import SweepKeyError, slots_of
 from ..params import ParameterError, Parameters
-from .design import SweepKeyError, flat_of, params_from_flat, slots_of
+from .schema import Schema, schema_for
 
 __all__ = ["SpaceError", "Axis", "DesignSpace", "load_space", "space_from_dict", "METHODS"]
 
@@ -93,7 +94,7 @@ class DesignSpace:
     ``keys`` in file order; ``slots`` (K, S) their flat-vector slots (-1 padded; an
     off-diagonal inertia entry sets two); ``size`` designs, numbered as the module says."""
 
-    base: Parameters
+    base: Any
     axes: tuple[Axis, ...]
     method: str = "grid"
     samples: int = 0
@@ -103,6 +104,11 @@ class DesignSpace:
     @property
     def keys(self) -> tuple[str, ...]:
         return tuple(a.key for a in self.axes)
+
+    @property
+    def schema(self) -> Schema:
+        """The base machine's design vector and kernel (:mod:`.schema`)."""
+        return schema_for(self.base)
 
     @property
     def listed(self) -> tuple[Axis, ...]:
@@ -125,11 +131,11 @@ class DesignSpace:
 
     @property
     def base_flat(self) -> np.ndarray:
-        return flat_of(self.base)
+        return self.schema.flat_of(self.base)
 
     @property
     def slots(self) -> np.ndarray:
-        per = [slots_of(k) for k in self.keys]
+        per = [slots_of(k, self.schema.slots) for k in self.keys]
         out = np.full((len(per), max((len(s) for s in per), default=1)), -1, dtype=np.int64)
         for i, s in enumerate(per):
             out[i, : len(s)] = s
@@ -158,14 +164,14 @@ class DesignSpace:
         """Flat parameter vectors (n, NFLAT) of swept ``values`` (n, K)."""
         values = np.atleast_2d(values)
         f = np.repeat(self.base_flat[None, :], values.shape[0], axis=0)
-        for k, slots in enumerate(slots_of(key) for key in self.keys):
+        for k, slots in enumerate(slots_of(key, self.schema.slots) for key in self.keys):
             for s in slots:
                 f[:, s] = values[:, k]
         return f
 
-    def parameters(self, values: np.ndarray) -> Parameters:
-        """The validated :class:`Parameters` of one design's swept ``values`` (K,)."""
-        return params_from_flat(self.base, self.flat(np.asarray(values, float))[0])
+    def parameters(self, values: np.ndarray) -> Any:
+        """The validated parameters (the base's machine) of one design's swept ``values`` (K,)."""
+        return self.schema.params_from_flat(self.base, self.flat(np.asarray(values, float))[0])
 
     def describe(self) -> dict[str, Any]:
         """A JSON-able description: what a results dataset records to be resumed."""
@@ -206,9 +212,9 @@ def _plain(value: Any) -> str:
     return str(value)
 
 
-def _axis(key: str, spec: Any, method: str) -> Axis:
+def _axis(key: str, spec: Any, method: str, slots: dict[str, tuple[int, ...]]) -> Axis:
     try:
-        slots_of(key)
+        slots_of(key, slots)
     except SweepKeyError as exc:
         raise SpaceError(str(exc)) from None
     if isinstance(spec, list):
@@ -259,7 +265,7 @@ def _unit_samples(method: str, d: int, n: int, seed: int | None) -> np.ndarray:
 
 
 def space_from_dict(
-    data: Mapping[str, Any], base: Parameters | None = None, where: str = "", search: bool = False
+    data: Mapping[str, Any], base: Any = None, where: str = "", search: bool = False
 ) -> DesignSpace:
     """A validated :class:`DesignSpace` from a parsed ``SPACE.toml``; :class:`SpaceError`
     names what is wrong (``where`` prefixes messages, e.g. the file name).
@@ -274,7 +280,7 @@ def space_from_dict(
         raise SpaceError(f"{pre}{exc}") from None
 
 
-def _space(data: Mapping[str, Any], base: Parameters, search: bool) -> DesignSpace:
+def _space(data: Mapping[str, Any], base: Any, search: bool) -> DesignSpace:
     unknown = sorted(set(data) - {"sweep", "sampling"})
     if unknown:
         raise SpaceError(f"unknown table [{unknown[0]}] (a space has [sweep] and [sampling])")
@@ -303,10 +309,11 @@ def _space(data: Mapping[str, Any], base: Parameters, search: bool) -> DesignSpa
     sweep = data.get("sweep")
     if not isinstance(sweep, Mapping) or not sweep:
         raise SpaceError('[sweep] needs at least one parameter key, e.g. "geometry.base_side" = [1.8, 2.0]')
-    axes = tuple(_axis(key, spec, method) for key, spec in sweep.items())
+    table = schema_for(base).slots
+    axes = tuple(_axis(key, spec, method, table) for key, spec in sweep.items())
     seen: dict[int, str] = {}
     for a in axes:
-        for s in slots_of(a.key):
+        for s in slots_of(a.key, table):
             if s in seen:
                 raise SpaceError(f"{a.key}: sets the same parameter as {seen[s]}")
             seen[s] = a.key
@@ -327,7 +334,8 @@ def _check_optional(space: DesignSpace) -> None:
         if "[" not in key:
             continue
         name = key.split("[")[0]
-        missing = [k for k in _components(name) if k not in space.keys and math.isnan(flat[slots_of(k)[0]])]
+        missing = [k for k in _components(name, space.schema.slots)
+                   if k not in space.keys and math.isnan(flat[slots_of(k, space.schema.slots)[0]])]
         if missing:
             raise SpaceError(
                 f"{key}: the base parameters give no {name}; give it in --params or sweep "
@@ -335,10 +343,8 @@ def _check_optional(space: DesignSpace) -> None:
             )
 
 
-def _components(name: str) -> list[str]:
-    from .design import SLOTS
-
-    return [k for k in SLOTS if k.split("[")[0] == name]
+def _components(name: str, slots: dict[str, tuple[int, ...]]) -> list[str]:
+    return [k for k in slots if k.split("[")[0] == name]
 
 
 def _check_schema(space: DesignSpace) -> None:
@@ -359,16 +365,16 @@ def _check_schema(space: DesignSpace) -> None:
         for corner in itertools.product(*ends):  # the other keys at their base values
             flat = space.base_flat.copy()
             for a, v in zip(group, corner, strict=True):
-                for s in slots_of(a.key):
+                for s in slots_of(a.key, space.schema.slots):
                     flat[s] = v
             try:
-                params_from_flat(space.base, flat)
+                space.schema.params_from_flat(space.base, flat)
             except ParameterError as exc:
                 at = ", ".join(f"{a.key} = {v:g}" for a, v in zip(group, corner, strict=True))
                 raise SpaceError(f"at {at}: {exc}") from None
 
 
-def load_space(path: str | Path, base: Parameters | None = None, search: bool = False) -> DesignSpace:
+def load_space(path: str | Path, base: Any = None, search: bool = False) -> DesignSpace:
     """Read and validate ``SPACE.toml`` (see the module docstring)."""
     from ..tables import read_toml
 

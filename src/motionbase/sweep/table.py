@@ -9,9 +9,11 @@ Columns, in order:
   the workspace); ``binding``: the limit with the smallest margin, named as in the spec,
   and ``binding_margin`` that margin relative to its limit (metres / L, rad, log-condition,
   or a fraction of the speed or force limit);
-- ``peak_force_N``, ``peak_force_leg{1,2,3}_N``: the largest ``|f_i|`` over the motions;
+- ``peak_force_N``, ``peak_force_leg{1,2,3}_N`` (``1..6`` for the Stewart platform): the largest
+  ``|f_i|`` over the motions;
   ``peak_speed_m_s`` (``|dq_i|``) and ``peak_power_W`` (``|f_i dq_i|``) the same way;
-- per axis (``heave`` in m, ``roll`` and ``pitch`` in rad) from the neutral pose
+- per axis (``heave`` in m, ``roll`` and ``pitch`` in rad; the Stewart platform's six DOF names,
+  ``surge .. yaw``) from the neutral pose
   (:mod:`motionbase.workspace.envelope`): ``{axis}_excursion_min``/``_max`` and the limit
   stopping each (``_limited_by``), ``{axis}_excursion`` = the smaller of the two travels
   from neutral (what the machine reaches both ways); at rest at neutral the
@@ -33,11 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 import pyarrow as pa
 
-from ..params import Parameters
-from ..trajectory import MANOEUVRES, Trajectory, manoeuvre
-from ..workspace.envelope import EXCURSION_STEP
-from ..workspace.limits import LIMIT_NAMES
-from .kernels import AXES, ID_COLUMNS, NUMERIC_COLUMNS, evaluate
+from ..trajectory import Trajectory
+from .schema import Schema, schema_for
 from .space import DesignSpace
 
 __all__ = [
@@ -58,14 +57,18 @@ def margin_column(limit: str) -> str:
     )
 
 
-_RENAME = {f"margin_{k}": margin_column(name) for k, name in enumerate(LIMIT_NAMES)}
+def _rename(schema: Schema) -> dict[str, str]:
+    return {f"margin_{k}": margin_column(name) for k, name in enumerate(schema.limit_names)}
 
 
-def result_names() -> list[str]:
-    """Result columns in order (after ``design`` and the swept keys)."""
+def result_names(schema: Schema | None = None) -> list[str]:
+    """Result columns in order (after ``design`` and the swept keys), of ``schema`` (default the
+    paper's machine)."""
+    schema = schema or schema_for(None)
+    rename = _rename(schema)
     names = []
-    for c in NUMERIC_COLUMNS:
-        names.append(_RENAME.get(c, c))
+    for c in schema.numeric_columns:
+        names.append(rename.get(c, c))
         if c.endswith("excursion_max_limited_by"):
             names.append(c.replace("_max_limited_by", ""))  # {axis}_excursion
     return names
@@ -73,12 +76,17 @@ def result_names() -> list[str]:
 
 @dataclass(frozen=True, eq=False)
 class SweepJob:
-    """Everything a worker needs: the space, the motions (9, N) and their names."""
+    """Everything a worker needs: the space, the motions (3 DOF rows: 9 for the paper's machine, 18
+    for the Stewart platform, N) and their names; ``steps`` the excursion scan (default the schema's)."""
 
     space: DesignSpace
     motions: np.ndarray
     motion_names: tuple[str, ...]
-    steps: tuple[float, float, float] = EXCURSION_STEP
+    steps: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.steps is None:
+            object.__setattr__(self, "steps", self.space.schema.steps)
 
     def fingerprint(self) -> str:
         """Changes whenever a row could change (space, base, motions, excursion steps)."""
@@ -88,25 +96,29 @@ class SweepJob:
         return h.hexdigest()[:16]
 
 
-def motions_array(trajectories: Sequence[Trajectory]) -> np.ndarray:
-    """The motions as the kernels read them: rows ``h, phi, psi``, rates, accelerations."""
-    x = np.concatenate([t.x for t in trajectories])
-    dx = np.concatenate([t.dx for t in trajectories])
-    ddx = np.concatenate([t.ddx for t in trajectories])
+def motions_array(trajectories: Sequence[Trajectory | tuple[np.ndarray, ...]]) -> np.ndarray:
+    """The motions as the kernels read them: rows the pose (``h, phi, psi``; the Stewart platform's six
+    DOF), then the rates, then the accelerations; each motion a :class:`Trajectory` or ``(x, dx, ddx)``."""
+    parts = [(t.x, t.dx, t.ddx) if isinstance(t, Trajectory) else t for t in trajectories]
+    x = np.concatenate([p[0] for p in parts])
+    dx = np.concatenate([p[1] for p in parts])
+    ddx = np.concatenate([p[2] for p in parts])
     return np.ascontiguousarray(np.vstack([x.T, dx.T, ddx.T]))
 
 
 def build_job(
     space: DesignSpace,
-    manoeuvres: Sequence[str] = MANOEUVRES,
+    manoeuvres: Sequence[str] | None = None,
     samples: int = 301,
-    trajectories: Sequence[tuple[str, Trajectory]] = (),
+    trajectories: Sequence[tuple[str, Trajectory | tuple[np.ndarray, np.ndarray, np.ndarray]]] = (),
 ) -> SweepJob:
-    """A job over ``space``: the paper's ``manoeuvres`` with ``samples`` each (built once from
-    the base parameters' heave range, the same motions for every design) and the named
+    """A job over ``space``: the standard ``manoeuvres`` (default the schema's: the paper's four for
+    its machine; heave, roll and pitch for the Stewart platform) with ``samples`` each (built once
+    about the base parameters' neutral pose, the same motions for every design) and the named
     ``trajectories`` (e.g. cued flights)."""
-    base: Parameters = space.base
-    motions = [manoeuvre(m, samples=samples, heave_range=tuple(base.heave_range)) for m in manoeuvres]
+    schema = space.schema
+    manoeuvres = schema.manoeuvres if manoeuvres is None else tuple(manoeuvres)
+    motions = [schema.manoeuvre(space.base, m, samples) for m in manoeuvres]
     motions += [t for _, t in trajectories]
     if not motions:
         raise ValueError("a sweep needs at least one motion (--manoeuvres or --trajectory)")
@@ -118,48 +130,42 @@ def evaluate_range(job: SweepJob, start: int, stop: int) -> pa.Table:
     """The rows of designs ``start .. stop - 1`` as a table (columns: module docstring)."""
     space = job.space
     values = space.values(start, stop)
-    rows = evaluate(space.base_flat, space.slots, values, job.motions, job.steps)
+    rows = space.schema.evaluate(space.base_flat, space.slots, values, job.motions, job.steps)
     return _table(space, np.arange(start, start + values.shape[0], dtype=np.int64), values, rows)
 
 
-def _limit_names(codes: np.ndarray) -> pa.Array:
-    names = np.array(list(LIMIT_NAMES) + [""], dtype=object)
-    idx = np.where(np.isnan(codes) | (codes < 0), len(LIMIT_NAMES), codes).astype(np.int64)
+def _limit_names(codes: np.ndarray, limits: Sequence[str]) -> pa.Array:
+    names = np.array(list(limits) + [""], dtype=object)
+    idx = np.where(np.isnan(codes) | (codes < 0), len(limits), codes).astype(np.int64)
     out = names[idx]
     return pa.array([None if v == "" else v for v in out], type=pa.string())
 
 
 def _table(space: DesignSpace, design: np.ndarray, values: np.ndarray, rows: np.ndarray) -> pa.Table:
+    schema = space.schema
+    columns = list(schema.numeric_columns)
+    rename = _rename(schema)
+    neutral = schema.neutral_of(space.flat(values))
     cols: dict[str, pa.Array] = {"design": pa.array(design)}
     for k, key in enumerate(space.keys):
         cols[key] = pa.array(values[:, k])
-    ids = set(ID_COLUMNS)
-    for j, c in enumerate(NUMERIC_COLUMNS):
-        name = _RENAME.get(c, c)
+    ids = set(schema.id_columns)
+    for j, c in enumerate(columns):
+        name = rename.get(c, c)
         v = rows[:, j]
         if c == "feasible":
             cols[name] = pa.array(v == 1.0)
         elif c in ids:
-            cols[name] = _limit_names(v)
+            cols[name] = _limit_names(v, schema.limit_names)
         else:
             cols[name] = pa.array(v, from_pandas=True)  # NaN (not defined) is stored as null
         if c.endswith("excursion_max_limited_by"):
             axis = c.split("_")[0]
-            lo = rows[:, NUMERIC_COLUMNS.index(f"{axis}_excursion_min")]
-            hi = rows[:, NUMERIC_COLUMNS.index(f"{axis}_excursion_max")]
-            x0 = _neutral_axis(space, values, AXES.index(axis))
+            lo = rows[:, columns.index(f"{axis}_excursion_min")]
+            hi = rows[:, columns.index(f"{axis}_excursion_max")]
+            x0 = neutral[:, schema.axes.index(axis)]
             cols[f"{axis}_excursion"] = pa.array(np.minimum(x0 - lo, hi - x0), from_pandas=True)
     return pa.table(cols)
-
-
-def _neutral_axis(space: DesignSpace, values: np.ndarray, axis: int) -> np.ndarray:
-    """The neutral pose's coordinate ``axis`` of each design (the kernels' rule)."""
-    flat = space.flat(values)
-    neutral = flat[:, 48 + axis]
-    if axis == 0:
-        mid = 0.5 * (flat[:, 3] + flat[:, 4])
-        return np.where(np.isnan(flat[:, 48:51]).any(axis=1), mid, neutral)
-    return np.where(np.isnan(flat[:, 48:51]).any(axis=1), 0.0, neutral)
 
 
 def evaluate_values(job: SweepJob, values: np.ndarray, design: np.ndarray | None = None) -> pa.Table:
@@ -167,6 +173,6 @@ def evaluate_values(job: SweepJob, values: np.ndarray, design: np.ndarray | None
     default 0..n-1), e.g. an optimiser's trials."""
     space = job.space
     values = np.atleast_2d(np.asarray(values, float))
-    rows = evaluate(space.base_flat, space.slots, values, job.motions, job.steps)
+    rows = space.schema.evaluate(space.base_flat, space.slots, values, job.motions, job.steps)
     design = np.arange(values.shape[0], dtype=np.int64) if design is None else np.asarray(design, np.int64)
     return _table(space, design, values, rows)
