@@ -271,3 +271,41 @@ def test_stewart_parameters_write_a_file_that_reads_back(tmp_path):
     with pytest.raises(ParameterError):
         params_from_flat(sp, np.where(np.arange(len(flat_of(sp))) == SLOTS["geometry.base_radius"][0], -1.0,
                                       flat_of(sp)))
+
+
+def test_workspace_envelope_puts_a_leg_on_its_limit_and_matches_the_sweep(tmp_path, capsys):
+    """At each axis's speed and acceleration bounds the named leg sits exactly on its limit (the IK's leg
+    rates, the 13-body forces) and no leg is beyond it; the sweep's compiled row gives the same numbers."""
+    sp = base()
+    env = ws.envelope(sp)
+    x0, zero = sp.neutral_pose, np.zeros(6)
+    _, rows = rows_of(sp, {"sweep": {"platform.mass": [sp.shared.platform_mass]}})
+    row = rows[0]
+    lo_f, hi_f = sp.shared.force_range
+    for a, name in enumerate(DOF_NAMES):
+        e = env[name]
+        v = np.zeros(6)
+        v[a] = e["velocity_max"]
+        dq = kinematics.inverse_kinematics(sp, x0, v, zero)["dq"]
+        leg = int(e["velocity_limited_by"].rsplit(" ", 1)[1]) - 1
+        assert abs(dq[leg]) == pytest.approx(sp.shared.speed_max, rel=1e-12)
+        assert np.abs(dq).max() <= sp.shared.speed_max * (1 + 1e-12)
+        for k, bound in enumerate(e["acceleration"]):
+            acc = np.zeros(6)
+            acc[a] = bound
+            f = kinematics.leg_forces(sp, x0, zero, acc)
+            leg = int(e["acceleration_limited_by"][k].rsplit(" ", 1)[1]) - 1
+            assert min(abs(f[leg] - lo_f), abs(f[leg] - hi_f)) < 1e-6
+            assert (f >= lo_f - 1e-6).all() and (f <= hi_f + 1e-6).all()
+        assert row[f"{name}_velocity_max"] == pytest.approx(e["velocity_max"], rel=1e-12)
+        assert row[f"{name}_acceleration_min"] == pytest.approx(e["acceleration"][0], rel=1e-9)
+        assert row[f"{name}_acceleration_max"] == pytest.approx(e["acceleration"][1], rel=1e-9)
+    out = tmp_path / "ws.json"
+    assert main(["workspace", "--params", EXAMPLE, "--output", str(out)]) == 0
+    import json
+
+    axes = json.loads(out.read_text())["axes"]
+    assert list(axes) == list(DOF_NAMES)
+    assert set(axes["yaw"]) >= {"excursion", "excursion_limited_by", "velocity_max", "velocity_limited_by",
+                                "acceleration", "acceleration_limited_by"}
+    assert "limited by (low / high)" in capsys.readouterr().out

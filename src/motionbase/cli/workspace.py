@@ -35,7 +35,7 @@ def workspace_params(args: argparse.Namespace):
 def _stewart_workspace(args: argparse.Namespace, output) -> None:
     from ..machines.stewart6 import DOF_NAMES, load_stewart
     from ..machines.stewart6.params import DOF_UNITS
-    from ..machines.stewart6.workspace import excursions
+    from ..machines.stewart6.workspace import envelope, excursions
     from ..params import ParameterError
 
     for option, given in (("--plots", args.plots), ("--neutral", args.neutral)):
@@ -44,6 +44,7 @@ def _stewart_workspace(args: argparse.Namespace, output) -> None:
     try:
         sp = load_stewart(args.params)
         exc = excursions(sp)
+        env = envelope(sp)
     except (ParameterError, ValueError) as exc_:
         raise UsageError(str(exc_)) from None
     x0 = sp.neutral_pose
@@ -51,16 +52,32 @@ def _stewart_workspace(args: argparse.Namespace, output) -> None:
     for j, name in enumerate(DOF_NAMES):
         lo, hi = exc[name]["excursion"]
         axes[name] = {"neutral": float(x0[j]), "excursion": [lo, hi], "unit": DOF_UNITS[j],
-                      "excursion_limited_by": exc[name]["limited_by"]}
-    print(f"stewart6 workspace of {args.params}: each axis alone from neutral (the other five held)")
+                      "excursion_limited_by": exc[name]["limited_by"], **env[name]}
+    print(f"stewart6 workspace of {args.params}: each axis alone from neutral (the other five held); "
+          "speed and acceleration at rest at neutral")
+    print(f"  {'axis':>5}  {'excursion from neutral':>26}  {'limited by (low / high)':<27}  "
+          f"{'max speed':>11}  {'acceleration':>23}")
     for j, name in enumerate(DOF_NAMES):
         s = 180.0 / math.pi if DOF_UNITS[j] == "rad" else 1.0
         unit = "deg" if DOF_UNITS[j] == "rad" else "m"
-        lo, hi = ((v - x0[j]) * s for v in axes[name]["excursion"])
-        why = axes[name]["excursion_limited_by"]
-        print(f"  {name:>5}  {lo:+8.4g} .. {hi:+8.4g} {unit:<3}  (limited by {why[0]} / {why[1]})")
+        row = axes[name]
+        lo, hi = ((v - x0[j]) * s for v in row["excursion"])
+        speed = "-" if row["velocity_max"] is None else f"{row['velocity_max'] * s:.3g} {unit}/s"
+        acc = ("-" if row["acceleration"] is None else
+               f"{row['acceleration'][0] * s:+.4g} .. {row['acceleration'][1] * s:+.4g} {unit}/s²")
+        why = _pair_text(*row["excursion_limited_by"])
+        print(f"  {name:>5}  {lo:+9.4g} .. {hi:+9.4g} {unit:<3}  {why:<27}  {speed:>11}  {acc:>23}")
     if output:
         write_json(output, {"machine": "stewart6", "neutral": x0.tolist(), "axes": axes})
+
+
+def _pair_text(a: str, b: str) -> str:
+    """``length_range leg 1 / leg 3`` for two legs' limits of one kind, else ``a / b``."""
+    ka, _, la = a.rpartition(" leg ")
+    kb, _, lb = b.rpartition(" leg ")
+    if ka and ka == kb:
+        return f"{ka} leg {la} / {lb}"
+    return f"{a} / {b}"
 
 
 def cmd_workspace(args: argparse.Namespace) -> None:

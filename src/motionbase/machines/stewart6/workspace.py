@@ -21,7 +21,7 @@ import numpy as np
 from .params import DOF_NAMES, StewartParameters
 
 __all__ = ["margins_batch", "motion_margins", "pose_margins", "is_inside", "inside_batch", "binding_limit",
-           "excursions"]
+           "excursions", "envelope"]
 
 
 def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
@@ -176,3 +176,44 @@ def excursions(sp: StewartParameters, tol: float = 1e-12) -> dict[str, dict]:
             why.append(binding_limit(sp, x))
         out[name] = {"excursion": ends, "limited_by": why}
     return out
+
+
+def envelope(sp: StewartParameters) -> dict[str, dict]:
+    """Per DOF at rest at the neutral pose: ``velocity_max`` (``legs.speed_max / max_i |J_ia|``, the rate
+    of that coordinate alone that first brings a leg to its speed limit) with the leg that limits it, and
+    ``acceleration`` [min, max] (that coordinate's acceleration alone that keeps every leg force of
+    ``f = f0 + A_a s`` in ``legs.force_range``; ``f0`` the static forces, ``A_a`` the forces of a unit
+    acceleration less ``f0``, both by the 13-body virtual power of :func:`.kinematics.leg_forces`) with
+    the legs that limit each end. ``None`` where the file gives no such limit."""
+    from .kinematics import jacobian, leg_forces
+
+    P = sp.shared
+    x0 = sp.neutral_pose
+    J = jacobian(sp, x0)
+    zero = np.zeros(6)
+    f0 = leg_forces(sp, x0, zero, zero)
+    A = np.stack([leg_forces(sp, x0, zero, np.eye(6)[j]) - f0 for j in range(6)], 1)
+    out = {}
+    for a, name in enumerate(DOF_NAMES):
+        row: dict = {"velocity_max": None, "velocity_limited_by": None, "acceleration": None,
+                     "acceleration_limited_by": None}
+        if P.speed_max is not None:
+            col = np.abs(J[:, a])
+            leg = int(np.argmax(col))
+            row["velocity_max"] = float(P.speed_max / col[leg]) if col[leg] > 0 else math.inf
+            row["velocity_limited_by"] = f"speed_max leg {leg + 1}"
+        if P.force_range is not None:
+            lo_f, hi_f = P.force_range
+            lo, hi, why = -math.inf, math.inf, [None, None]
+            for i in range(6):
+                if A[i, a] == 0.0:
+                    continue
+                b1, b2 = (lo_f - f0[i]) / A[i, a], (hi_f - f0[i]) / A[i, a]
+                if min(b1, b2) > lo:
+                    lo, why[0] = min(b1, b2), f"force_range leg {i + 1}"
+                if max(b1, b2) < hi:
+                    hi, why[1] = max(b1, b2), f"force_range leg {i + 1}"
+            row["acceleration"], row["acceleration_limited_by"] = [float(lo), float(hi)], why
+        out[name] = row
+    return out
+
