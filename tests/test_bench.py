@@ -15,8 +15,11 @@ def test_short_benchmark_runs_and_agrees():
     names = {e["name"] for e in result["entries"]}
     assert {"ik_batch", "fk_single", "fk_batch", "noc_batch", "noc_single", "pinocchio_single",
             "peer_pinocchio", "peer_mujoco", "fd_step_rk4", "workspace_grid", "workspace_envelope",
-            "stewart6_forces_batch", "stewart6_forces_single", "stewart6_guard_step"} <= names
+            "stewart6_forces_batch", "stewart6_forces_single", "stewart6_guard_step", "stewart6_sweep",
+            "stewart6_sweep_default"} <= names
     assert result["agreement"]["stewart6_fast_vs_pinocchio_max_diff_N"] < 1e-6
+    assert result["agreement"]["stewart6_sweep_excursion_max_diff"] < 1e-9
+    assert result["targets"]["stewart6_sweep_designs_per_s"]["value"] > 0
     assert result["agreement"]["workspace_feasible_mismatches"] == 0
     assert result["measures"]["workspace_envelope_ms"] > 0
     assert result["agreement"]["cueing_stream_vs_offline_max_diff"] < 1e-12

@@ -427,3 +427,35 @@ def test_sim_sink_follows_the_stream(tmp_path):
     assert err[running, 0].max() < 1e-3 and err[running, 1:].max() < 1e-3
     assert err.max() < 5e-3  # the 1 s ramps to neutral and back (about 1 m/s^2) lag more: 2.5 mm seen
     assert np.nanmax(L["pa1"]) < 210e5  # below the supply pressure
+
+
+def test_a_park_pose_the_guard_cannot_reach_raises_one_alarm_and_keeps_every_limit():
+    """Hostile goal: after engaging, the park pose is moved 5 cm below the heave range. The guard holds
+    the platform at its limit; the driver never claims ``parked`` there and says why, once."""
+    import dataclasses
+
+    params = load_params(LIMITS)
+    m = machine_for(params)
+    heard = []
+    d = Driver(m, rate=200.0, on_alarm=heard.append)
+    bad = np.array(m.park, float)
+    bad[0] = params.heave_range[0] - 0.05
+    out, states = [], []
+    for i in range(int(25.0 * d.rate)):
+        now = i * d.dt
+        if now < 6.0:
+            d.feed(math.nan, (0.0, 0.0, -9.81), (0.0, 0.0, 0.0), now)
+        if i == int(4.0 * d.rate):
+            d.machine = dataclasses.replace(m, park=bad)
+        out.append(d.tick(now)[:9].copy())
+        states.append(d.state)
+    out = np.array(out)
+    names = [s for _, s in d.transitions]
+    assert names[-1] == "parking" and "parked" not in names[1:]
+    assert len(d.alarms) == 1 and heard == [d.alarms[0][1]]
+    assert "parking held" in heard[0] and "h " in heard[0]
+    t_alarm = d.alarms[0][0]
+    t_park = dict((s, t) for t, s in d.transitions)["parking"]
+    assert t_park + d.engage_s + d.held_after - 0.01 <= t_alarm <= t_park + d.engage_s + d.held_after + 0.02
+    _check_commands(params, out[:, :3], out[:, 3:6], out[:, 6:9])   # every limit, all the way
+    assert out[-1, 0] >= params.heave_range[0] - 1e-9

@@ -67,6 +67,8 @@ TARGETS = {
     "identify_30s_1khz_s": ("identification: 30 s at 1 kHz (rates from the spline) < 2 s", 2.0, "max"),
     "sweep_designs_per_s": ("sweep: 4 manoeuvres x 301 samples + excursions + envelope >= 2,000 designs/s",
                             2000.0, "min"),
+    "stewart6_sweep_designs_per_s": ("stewart6: sweep, 4 manoeuvres x 301 samples + excursions + envelope "
+                                     ">= 1,000 designs/s (one core)", 1000.0, "min"),
     "batch_forces_samples_per_s": ("batch leg forces >= 8,000,000 samples/s (one core)", 8e6, "min"),
     "stewart6_batch_forces_samples_per_s": ("stewart6: batch leg forces >= 5,000,000 samples/s (one core)",
                                             5e6, "min"),
@@ -574,6 +576,47 @@ def _section_stewart(repeats: int, say, add_entry, samples: int) -> dict:
             [f"stewart6: compiled forces differ from Pinocchio's by {diff:.3g} N"]}
 
 
+def _section_stewart_sweep(repeats: int, say, add_entry, designs: int) -> dict:
+    """Designs per second of the Stewart sweep kernel on one core, on the same four manoeuvres x 301
+    samples as the paper's machine's row (and on its default three), every limit given (the shipped
+    file with both joint cones added); agreement of one row's excursions with the NumPy search."""
+    import dataclasses
+
+    from .machines.stewart6 import StewartParameters, load_stewart
+    from .machines.stewart6.workspace import excursions
+    from .sweep.space import space_from_dict
+    from .sweep.table import build_job, evaluate_range
+
+    shipped = Path(__file__).resolve().parents[2] / "examples" / "stewart.toml"
+    sp = load_stewart(shipped) if shipped.is_file() else StewartParameters()
+    sp = dataclasses.replace(sp, shared=sp.shared.replace(base_cone_deg=45.0, platform_cone_deg=60.0))
+    n = max(2, int(round(designs ** 0.5)))
+    space = space_from_dict({"sweep": {"geometry.base_radius": {"min": 0.9, "max": 1.2, "count": n},
+                                       "geometry.platform_half_angle_deg": {"min": 5.0, "max": 20.0,
+                                                                            "count": n}}}, sp)
+    say("stewart6 sweep")
+    out = {}
+    for key, names in (("stewart6_sweep_designs_per_s", ("heave", "roll", "pitch", "rph")),
+                       ("stewart6_sweep_default_designs_per_s", None)):
+        job = build_job(space, manoeuvres=names)
+        values = space.values(0, n * n)
+        ev = space.schema.evaluate
+        ev(space.base_flat, space.slots, values[:2], job.motions, job.steps)   # compile / load
+        times, _ = _time(lambda job=job, values=values, ev=ev: ev(space.base_flat, space.slots, values,
+                                                                  job.motions, job.steps), n * n, repeats)
+        add_entry(_Entry(key.removesuffix("_designs_per_s"), "ours",
+                         f"stewart6: one design, {job.motions.shape[1]} samples, every limit, excursions + "
+                         "envelope", times))
+        out[key] = 1.0 / float(np.median(times))
+    row = evaluate_range(job, 0, 1).to_pylist()[0]
+    ex = excursions(space.parameters(space.values(0, 1)[0]))
+    diff = max(abs(row[f"{a}_excursion_{s}"] - ex[a]["excursion"][k]) for a in ex
+               for k, s in enumerate(("min", "max")))
+    return {"values": out, "agreement": {"stewart6_sweep_excursion_max_diff": diff},
+            "failures": [] if diff <= 1e-9 else
+            [f"stewart6 sweep: excursions differ from the NumPy search by {diff:.3g}"]}
+
+
 def _sweep_scaling(params: Parameters, say, repeats: int = 3) -> dict:
     """A sweep of 16,000 designs on an in-process cluster of one and of two workers (not
     pinned), from end to end: tasks, the rows as tables, the Parquet parts; the median rate of
@@ -697,7 +740,9 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
                                             seconds=3.0 if samples < 100 else 30.0),
                     _section_sweep(params, repeats, say, entries.append,
                                    designs=100 if samples < 100 else 1000),
-                    _section_stewart(repeats, say, entries.append, samples)]
+                    _section_stewart(repeats, say, entries.append, samples),
+                    _section_stewart_sweep(repeats, say, entries.append,
+                                           designs=16 if samples < 100 else 400)]
     finally:
         undo()
     scaling = _sweep_scaling(params, say)
@@ -778,7 +823,8 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
     result = {
         "samples": n, "repeats": repeats, "manoeuvre": "rph",
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "processor": platform.machine(), "pinned_to_one_core": hasattr(os, "sched_setaffinity"),
+                    "processor": platform.machine(), "cpu_model": _cpu_model(),
+                    "pinned_to_one_core": hasattr(os, "sched_setaffinity"),
                     "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None},
         "entries": [rows[e.name] for e in entries], "ratios": ratios, "agreement": agreement,
         "targets": targets, "measures": extra, "notes": [mujoco_note] if mujoco_note else [],
@@ -789,10 +835,23 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
     return result
 
 
+def _cpu_model() -> str | None:
+    """The CPU's model name (``/proc/cpuinfo``): timings move 2-3x between hosts (seen: the same code ran
+    the rph3 batch at 11.8-12.5 M samples/s on one host and 4.4 M/s on an AMD EPYC one)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
 def format_benchmark(result: dict) -> str:
     """The result as text tables: timings, ratios, agreement, targets."""
+    cpu = result["machine"].get("cpu_model")
     lines = [f"motionbase bench: {result['samples']} RPH samples x {result['repeats']} repeats "
-             f"({result['machine']['cpus']} CPUs, timed on one)", "",
+             f"({result['machine']['cpus']} CPUs{f', {cpu}' if cpu else ''}, timed on one)", "",
              f"{'contender':<22} {'kind':<5} {'min us':>8} {'median us':>9} {'max us':>8} {'IQR %':>6} "
              f"{'samples/s':>10}  what"]
     for r in result["entries"]:

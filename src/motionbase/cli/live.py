@@ -106,6 +106,10 @@ def write_log(path: str, columns: tuple[str, ...], rows) -> None:
                      + f",{CODE_NAMES[int(r[-1])]}\n")
 
 
+def _alarm(message: str) -> None:
+    print(f"motionbase: ALARM: {message}", file=sys.stderr, flush=True)
+
+
 def _heave_text(machine) -> str:
     names = machine.dof_names
     j = names.index("heave") if "heave" in names else 0
@@ -193,7 +197,7 @@ def run_live(args: argparse.Namespace) -> int | None:
             sinks.append(ViewSink(args.params, args.rate))
             opened.append(sinks[-1])
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
-                        mpc=mpc)
+                        mpc=mpc, on_alarm=_alarm)
         spin = {} if args.spin is None else {"spin": args.spin / 1e3}
         loop = LiveLoop(driver, [source], sinks, control, args.duration, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "

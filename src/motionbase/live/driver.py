@@ -31,6 +31,13 @@ States (the names of the datagrams and the log):
     a quintic ramp from where the machine is to the park pose over ``engage`` s, then
     ``parked``. SIGINT, SIGTERM, an operator's ``park`` or ``stop`` lead here from any state.
 
+**Held ramps.** When an engaging or parking ramp has reached its goal but the guard has not (it keeps
+every limit, so a goal it cannot reach is held short of it) for ``held_after`` s (default
+``max(1 s, engage)``), the driver raises an alarm once per ramp: ``alarms`` gets ``(time, message)``
+naming the state, the distance left in each DOF and what the guard did last; ``on_alarm(message)`` is
+called when given. The machine stays where the guard holds it, inside every limit; ``parked`` (and so a
+``stop``'s finish) is only ever entered at the park pose itself.
+
 A packet is dropped and counted by reason, and never reaches the cueing, when it is not
 finite ("non-finite"), physically absurd (``|f| > 10 g``: "specific force > 10 g"; a rate
 above 10 rad/s: "rate > 10 rad/s"), or carries a simulator time that is not after the last
@@ -48,7 +55,7 @@ import numba as nb
 import numpy as np
 
 from ..cueing import CueingSettings, MotionCueing
-from ..guard import Guard
+from ..guard import CODE_NAMES, Guard
 from ..machines import Machine
 from ..machines.ups import _JIT
 
@@ -115,16 +122,26 @@ class Driver:
     After :meth:`tick`, ``state``, ``command`` (the guard's buffer
     ``x, dx, ddx, q, dq, f``), ``inputs`` (the ``f, omega`` the cueing used, aircraft axes) and
     ``age`` (s since the last valid packet) describe the tick; ``drops`` counts dropped packets
-    by reason; ``finished`` is true once a ``stop`` has parked the machine."""
+    by reason; ``finished`` is true once a ``stop`` has parked the machine; ``alarms`` lists the held
+    ramps (module docstring), each also passed to ``on_alarm``."""
 
     def __init__(self, machine: Machine, rate: float = 500.0, cueing: CueingSettings | None = None,
                  timeout: float = 0.5, park_after: float = 5.0, engage: float = 3.0, margin: float = 0.02,
-                 max_time_jump: float = 2.0, hold: bool = False, mpc=None) -> None:
+                 max_time_jump: float = 2.0, hold: bool = False, mpc=None, held_after: float | None = None,
+                 on_alarm=None) -> None:
         for name, v in (("rate", rate), ("timeout", timeout), ("park_after", park_after), ("engage", engage)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {v:g}")
         if park_after < timeout:
             raise ValueError(f"park_after ({park_after:g} s) must be at least timeout ({timeout:g} s)")
+        held_after = max(1.0, float(engage)) if held_after is None else float(held_after)
+        if not (math.isfinite(held_after) and held_after > 0):
+            raise ValueError(f"held_after must be > 0, got {held_after:g}")
+        self.held_after = held_after
+        self.on_alarm = on_alarm
+        self.alarms: list[tuple[float, str]] = []
+        self._ramp_done = math.nan     # tick time when the current ramp reached its goal
+        self._alarmed = False
         self.machine = machine
         self.rate = float(rate)
         self.dt = 1.0 / self.rate
@@ -239,6 +256,7 @@ class Driver:
             self._ramp_from[:] = self.guard.x
             self._ramp_to[:] = self.machine.neutral if state == ENGAGING else self.machine.park
             self._ramp_t0 = tick
+            self._ramp_done, self._alarmed = math.nan, False
             self._x_ramp[:] = self.guard.x
             self._leg_ramp = self.machine.n_legs == n
             if self._leg_ramp:
@@ -319,7 +337,7 @@ class Driver:
             self.finished = True
         self.inputs[:] = 0.0
         if st == ENGAGING:
-            if self._ramp() and self.guard.in_sync:
+            if self._ramp() and self._arrived(now):
                 self._enter(RUNNING, now)
                 self._cue(self._f_last, self._w_last)
         elif st == RUNNING:
@@ -330,13 +348,37 @@ class Driver:
             self._w[:] = (1.0 - s) * self._w_fade
             self._cue(self._f, self._w)
         elif st == PARKING:
-            if self._ramp() and self.guard.in_sync:
+            if self._ramp() and self._arrived(now):
                 self._enter(PARKED, now)
                 if self.stop_requested:
                     self.finished = True
         self.guard.step(self._target)
         self.ticks += 1
         return self.command
+
+    def _arrived(self, now: float) -> bool:
+        """The ramp is at its goal: whether the guard is there too; if it is not ``held_after`` s later,
+        the alarm (module docstring)."""
+        if self.guard.in_sync:
+            return True
+        t = self.ticks * self.dt
+        if math.isnan(self._ramp_done):
+            self._ramp_done = t
+        elif not self._alarmed and t - self._ramp_done >= self.held_after:
+            self._alarmed = True
+            m = self.machine
+            n = m.n_dof
+            gap = self._ramp_to - self.guard.x[:n]
+            left = ", ".join(f"{name} {d:+.4g}" for name, d in zip(m.dof_names, gap, strict=True)
+                             if abs(d) > 1e-9)
+            acted = CODE_NAMES[getattr(self.guard, "last_code", 0)]
+            msg = (f"{STATES[self.state]} held: the guard has not reached the goal {self.held_after:g} s "
+                   f"after the ramp ended (left: {left or 'none'}; guard {acted}); the machine stays inside "
+                   "every limit where it is")
+            self.alarms.append((now, msg))
+            if self.on_alarm is not None:
+                self.on_alarm(msg)
+        return False
 
     def _resume(self, now: float) -> None:
         # back from fading: the washout keeps its state, so the motion stays continuous

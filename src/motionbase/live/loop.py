@@ -215,6 +215,7 @@ class LiveLoop:
         if shares:
             lines.append("largest share of each limit used while running: " + ", ".join(
                 f"{k} {v:.0%}" for k, v in shares.items()))
+        lines += [f"ALARM at {t - self.t_start:.2f} s: {msg}" for t, msg in d.alarms]
         lines.append("states: parked (0.00 s) -> " + " -> ".join(
             f"{name} ({t - self.t_start:.2f} s)" for t, name in d.transitions[:12])
             + (" ..." if len(d.transitions) > 12 else ""))
