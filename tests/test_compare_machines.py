@@ -90,3 +90,34 @@ def test_machines_compare_command(tmp_path, capsys):
     assert (out / "excursions.png").stat().st_size > 10000
     assert main(["machines", "compare", "--params", "examples/limits.toml", "--output", str(out)]) == 2
     assert "two --params" in capsys.readouterr().err
+
+
+def test_stewart_nearest_singularity_is_singular_by_an_independent_jacobian(stewart):
+    """At the pose found the mechanism is singular by NumPy's IK Jacobian (``kinematics.jacobian``, which
+    also carries the Euler map: divided out here), the pose is inside the searched box, and along every
+    test ray the determinant keeps its sign short of the distance found (no nearer crossing on them)."""
+    from motionbase.machines.stewart6 import jacobian, omega_map
+    from motionbase.machines.stewart6.workspace import nearest_singularity, twist_jacobian_batch
+
+    sp = stewart.params
+    hit = nearest_singularity(sp)
+    x = np.array(hit["pose"])
+    L = sp.platform_radius
+    J = jacobian(sp, x)
+    Jw = J.copy()
+    Jw[:, 3:] = J[:, 3:] @ np.linalg.inv(omega_map(*x[3:]))   # J = J_w diag(I, E)
+    Jw[:, 3:] /= L
+    sv = np.linalg.svd(Jw, compute_uv=False)
+    assert sv[-1] < 1e-8 * sv[0]
+    x0 = sp.neutral_pose
+    w = np.array([1, 1, 1, L, L, L])
+    assert np.linalg.norm(w * (x - x0)) == pytest.approx(hit["distance_m"], rel=1e-9)
+    assert sp.heave_range[0] <= x[2] <= sp.heave_range[1] and max(abs(x[3]), abs(x[4])) < math.pi / 2
+    rng = np.random.default_rng(5)
+    D = rng.standard_normal((300, 6))
+    D /= np.linalg.norm(D, axis=1)[:, None]
+    s = np.linspace(0, 0.999 * hit["distance_m"], 50)
+    X = x0 + (s[None, :, None] * D[:, None, :]) / w
+    det = np.linalg.det(twist_jacobian_batch(sp, X.reshape(-1, 6))).reshape(300, 50)
+    assert (np.sign(det) == np.sign(det[:, :1])).all()
+    assert datasheet(stewart)["nearest_singularity"]["distance_m"] == pytest.approx(hit["distance_m"])

@@ -5,11 +5,14 @@ Per machine: actuators, moving mass (platform and every leg link), the datasheet
 each axis alone from neutral, and at neutral the largest speed the leg speed limit allows along it
 and the acceleration interval the leg force range allows), the volume of the heave-roll-pitch slice
 of its workspace (both machines have those three; Monte Carlo on 200,000 poses), the homogeneous
-Jacobian's condition number at neutral; peak and RMS leg force and power on the same standard
-manoeuvres (about each machine's neutral pose: heave +-0.1 m, roll and pitch +-15 deg, cycloidal over
-3 s as the paper's, and all three at once); and on the same flights each machine's optimal cueing
-(:mod:`motionbase.cueing.mpc`, constant prediction: the algorithm both machines run) with the
-perceived error per channel (:mod:`motionbase.cueing.compare`) and the share of the workspace used.
+Jacobian's condition number at neutral and the nearest type-II singularity (its homogeneous
+distance from neutral, :func:`motionbase.workspace.singularity.singularities` and
+:func:`motionbase.machines.stewart6.workspace.nearest_singularity`); peak and RMS leg force and power
+on the same standard manoeuvres (about each machine's neutral pose: heave +-0.1 m, roll and pitch
++-15 deg, cycloidal over 3 s as the paper's, and all three at once); and on the same flights each
+machine's optimal cueing (:mod:`motionbase.cueing.mpc`, constant prediction: the algorithm both
+machines run) with the perceived error per channel (:mod:`motionbase.cueing.compare`) and the share
+of the workspace used.
 
 The Stewart platform's outputs are checked offline against all its limits (its poses by the
 workspace's checks, its leg speeds through the Jacobian, its leg forces on every 10th sample); the
@@ -170,6 +173,19 @@ def datasheet(spec: MachineSpec) -> dict:
     sv = np.linalg.svd(Jh, compute_uv=False)
     out["condition_at_neutral"] = float(sv[0] / sv[-1])
     out["static_leg_force_N"] = [float(v) for v in f0]
+    # the nearest type-II singularity in each machine's homogeneous metric (L: r_p; the paper's
+    # machine's characteristic length)
+    if spec.kind == "stewart6":
+        from .machines.stewart6.workspace import nearest_singularity
+
+        hit = nearest_singularity(spec.params)
+    else:
+        from .workspace.singularity import singularities
+
+        hit = singularities(model)["type_ii"]
+    out["nearest_singularity"] = (None if hit is None else
+                                  {"distance_m": hit["distance_m"], "pose": hit["pose"],
+                                   "characteristic_length_m": float(L)})
     return out
 
 
@@ -446,6 +462,10 @@ def markdown(result: dict) -> str:
     row("heave-roll-pitch slice volume",
         [f"{m['datasheet']['hrp_slice_volume_m_rad2']:.3g} m rad²" for m in ms])
     row("condition number at neutral", [f"{m['datasheet']['condition_at_neutral']:.3g}" for m in ms])
+    row("nearest type-II singularity (homogeneous distance)",
+        ["none found" if m["datasheet"]["nearest_singularity"] is None else
+         f"{m['datasheet']['nearest_singularity']['distance_m']:.3g} m "
+         f"(L = {m['datasheet']['nearest_singularity']['characteristic_length_m']:.3g} m)" for m in ms])
     for man in _MANOEUVRES:
         row(f"{man} manoeuvre: peak / RMS force, peak power",
             [f"{m['manoeuvres'][man]['peak_force_N'] / 1e3:.2f} / "

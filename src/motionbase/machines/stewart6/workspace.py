@@ -21,7 +21,7 @@ import numpy as np
 from .params import DOF_NAMES, StewartParameters
 
 __all__ = ["margins_batch", "motion_margins", "pose_margins", "is_inside", "inside_batch", "binding_limit",
-           "excursions", "envelope"]
+           "excursions", "envelope", "twist_jacobian_batch", "nearest_singularity"]
 
 
 def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
@@ -217,3 +217,89 @@ def envelope(sp: StewartParameters) -> dict[str, dict]:
         out[name] = row
     return out
 
+
+def twist_jacobian_batch(sp: StewartParameters, X: np.ndarray) -> np.ndarray:
+    """``J_w`` (N, 6, 6) at poses ``X`` (N, 6): ``dq = J_w [v; omega]``, rows ``[e_i^T, (r_i x e_i)^T]``. Its
+    determinant vanishes at the mechanism's type-II singularities; ``J = dq/dx = J_w diag(I, E)`` also where
+    the Euler-rate map ``E`` does (``det E = cos(roll)``), which is the coordinates', not the machine's."""
+    X = np.atleast_2d(np.asarray(X, float))
+    cr, sr, cp, spi = np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 4]), np.sin(X[:, 4])
+    cy, sy = np.cos(X[:, 5]), np.sin(X[:, 5])
+    R = np.empty((X.shape[0], 3, 3))     # Rz Rx Ry, as margins_batch
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cp - sy * sr * spi, -sy * cr, cy * spi + sy * sr * cp
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sy * cp + cy * sr * spi, cy * cr, sy * spi - cy * sr * cp
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -cr * spi, sr, cr * cp
+    r = np.einsum("nij,kj->nki", R, sp.platform_points)
+    d = X[:, None, :3] + r - sp.base_points[None]
+    u = d / np.linalg.norm(d, axis=2)[..., None]
+    return np.concatenate([u, np.cross(r, u)], axis=2)
+
+
+def nearest_singularity(sp: StewartParameters, directions: int = 1500, steps: int = 120, seed: int = 0
+                        ) -> dict | None:
+    """The type-II singularity (``det J_w = 0``, :func:`twist_jacobian_batch`: the platform moves with the
+    legs locked) nearest to the neutral pose in the homogeneous metric ``sqrt(|dp|^2 + L^2 |dtheta|^2)``
+    (``L = r_p``), searched inside the heave range with ``|roll|, |pitch| < 90 deg``, ``|yaw| <= 180 deg``
+    and at most 3 m (homogeneous) away: along ``directions`` rays (the twelve axis directions and random
+    ones, seeded) the first sign change of ``det J_w``, bisected, then the nearest such pose polished by
+    SLSQP on ``det J_w = 0``. The rays sample a 5-sphere, so the distance is an upper bound of the true one
+    that the polish brings down to a local minimum. ``None`` when no ray meets one. Returns the ``pose``,
+    ``distance_m`` and ``sigma_min`` of ``J_w diag(1, 1, 1, 1/L, 1/L, 1/L)`` there."""
+    from scipy.optimize import minimize
+
+    x0 = sp.neutral_pose
+    L = sp.platform_radius
+    rng = np.random.default_rng(seed)
+    D = rng.standard_normal((max(0, directions - 12), 6))
+    D = np.vstack([np.eye(6), -np.eye(6), D])
+    D /= np.linalg.norm(D, axis=1)[:, None]
+    scale = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
+    lo, hi = sp.heave_range
+    reach = np.full(D.shape[0], 3.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up, down = D[:, 2] > 0, D[:, 2] < 0
+        reach[up] = np.minimum(reach[up], (hi - x0[2]) / D[up, 2])
+        reach[down] = np.minimum(reach[down], (lo - x0[2]) / D[down, 2])
+        for j, top in ((3, 0.5 * math.pi), (4, 0.5 * math.pi), (5, math.pi)):
+            m = D[:, j] != 0
+            reach[m] = np.minimum(reach[m], (top - np.sign(D[m, j]) * x0[j]) * L / np.abs(D[m, j]))
+    smax = reach * (1 - 1e-9)
+
+    def det(X):
+        return np.linalg.det(twist_jacobian_batch(sp, X))
+
+    s = np.linspace(0.0, 1.0, steps)[None, :] * smax[:, None]
+    X = x0 + s[..., None] * D[:, None, :] * scale
+    v = det(X.reshape(-1, 6)).reshape(s.shape)
+    sign0 = np.sign(v[:, :1])
+    change = np.sign(v) != sign0
+    hit = change.any(axis=1)
+    if not hit.any():
+        return None
+    rows = np.flatnonzero(hit)
+    idx = np.argmax(change, axis=1)[rows]
+    a, b = s[rows, idx - 1], s[rows, idx]
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        same = np.sign(det(x0 + mid[:, None] * D[rows] * scale)) == sign0[rows, 0]
+        a, b = np.where(same, mid, a), np.where(same, b, mid)
+    dist = 0.5 * (a + b)
+    k = int(np.argmin(dist))
+    best = x0 + dist[k] * D[rows[k]] * scale
+    w = np.array([1.0, 1.0, 1.0, L * L, L * L, L * L])
+    d0 = abs(float(det(x0[None])[0]))
+    bounds = [(None, None), (None, None), (lo, hi), (-0.5 * math.pi, 0.5 * math.pi),
+              (-0.5 * math.pi, 0.5 * math.pi), (-math.pi, math.pi)]
+    res = minimize(lambda x: float(np.sum(w * (x - x0) ** 2)), best, method="SLSQP", bounds=bounds,
+                   constraints=[{"type": "eq", "fun": lambda x: float(det(x[None])[0]) / d0}],
+                   options={"ftol": 1e-14, "maxiter": 300})
+    cand = res.x
+    d_best = float(np.sqrt(np.sum(w * (best - x0) ** 2)))
+    d_cand = float(np.sqrt(np.sum(w * (cand - x0) ** 2)))
+    ok = res.success and abs(float(det(cand[None])[0])) < 1e-9 * d0 and d_cand <= d_best
+    x = cand if ok else best
+    Jh = twist_jacobian_batch(sp, x[None])[0]
+    Jh[:, 3:] /= L
+    sv = np.linalg.svd(Jh, compute_uv=False)
+    return {"pose": x.tolist(), "distance_m": float(np.sqrt(np.sum(w * (x - x0) ** 2))),
+            "sigma_min": float(sv[-1]), "rays_that_met_one": int(rows.size), "rays": int(D.shape[0])}
