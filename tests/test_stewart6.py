@@ -442,3 +442,24 @@ def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
     assert main(["cue", "--params", "examples/stewart.toml", "--input", str(src), "--output", str(out),
                  "--report", str(tmp_path / "r")]) == 2
     assert "--report: for the Stewart platform with --compare" in capsys.readouterr().err
+
+
+def test_workspace_plots_of_a_stewart_file_agree_with_the_compiled_check(tmp_path, capsys):
+    """The figures are written, and a slice's inside region (NumPy margins) is the compiled kernel's
+    (``fast.inside_batch``: other code, the condition number by its bound and Jacobi)."""
+    from motionbase.machines.stewart6 import fast, load_stewart
+    from motionbase.workspace.plots import _stewart_slice
+
+    assert main(["workspace", "--params", "examples/stewart.toml", "--plots", str(tmp_path)]) == 0
+    assert "wrote 3 figures" in capsys.readouterr().out
+    for name in ("roll_pitch_binding", "surge_sway_binding", "heave_yaw_binding"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    sp = load_stewart("examples/stewart.toml")
+    x0 = sp.neutral_pose
+    a, b, kind, _ = _stewart_slice(sp, (3, 4), x0, ((-0.6, 0.6), (-0.6, 0.6)), 61)
+    A, B = np.meshgrid(a, b, indexing="ij")
+    X = np.tile(x0, (A.size, 1))
+    X[:, 3], X[:, 4] = A.ravel(), B.ravel()
+    inside = fast.inside_batch(fast.build_model(sp), fast.build_limits(sp), X).reshape(kind.shape)
+    assert 0.05 < inside.mean() < 0.95
+    np.testing.assert_array_equal(inside, kind < 0)

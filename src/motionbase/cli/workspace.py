@@ -38,9 +38,10 @@ def _stewart_workspace(args: argparse.Namespace, output) -> None:
     from ..machines.stewart6.workspace import envelope, excursions
     from ..params import ParameterError
 
-    for option, given in (("--plots", args.plots), ("--neutral", args.neutral)):
-        if given:
-            raise UsageError(f"{option}: not for the Stewart platform yet (machine = \"stewart6\")")
+    if args.neutral:
+        raise UsageError("--neutral: not for the Stewart platform (give its six values as geometry.neutral "
+                         "in the file)")
+    plots = check_folder(args.plots, "--plots") if args.plots else None
     try:
         sp = load_stewart(args.params)
         exc = excursions(sp)
@@ -69,6 +70,11 @@ def _stewart_workspace(args: argparse.Namespace, output) -> None:
         print(f"  {name:>5}  {lo:+9.4g} .. {hi:+9.4g} {unit:<3}  {why:<27}  {speed:>11}  {acc:>23}")
     if output:
         write_json(output, {"machine": "stewart6", "neutral": x0.tolist(), "axes": axes})
+    if plots is not None:
+        from ..workspace.plots import write_stewart_plots
+
+        files = write_stewart_plots(sp, plots)
+        print(f"wrote {len(files)} figures to {plots}")
 
 
 def _pair_text(a: str, b: str) -> str:

@@ -10,7 +10,7 @@ import numpy as np
 from ..machines.rph3.margins import _FHI, _FLO, POSE_LIMITS, WorkspaceModel, check_poses, trace_h
 from .envelope import capability_arrays
 
-__all__ = ["write_plots", "SLICE_POINTS"]
+__all__ = ["write_plots", "write_stewart_plots", "SLICE_POINTS"]
 
 #: Points per axis of each slice.
 SLICE_POINTS = 181
@@ -199,4 +199,129 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
                  + ("" if has_force else " (no legs.force_range given: static forces only)"))
     fig.tight_layout()
     save(fig, "force_capability")
+    return files
+
+
+#: The Stewart platform's pose limits by kind (one colour each: 36 per-leg names are too many to tell).
+STEWART_KINDS = ("heave_range", "attitude_range", "length_range", "base_cone", "platform_cone",
+                 "interference", "singular")
+
+
+def _stewart_slice(sp, axes: tuple[int, int], fixed: np.ndarray, ranges, n: int):
+    """Poses on a plane of two of the six DOF through ``fixed``: the binding kind (index of
+    :data:`STEWART_KINDS`, -1 inside) and ``det J_w`` (the mechanism's type-II singularity)."""
+    from ..machines.stewart6.workspace import margins_batch, twist_jacobian_batch
+
+    a, b = np.linspace(*ranges[0], n), np.linspace(*ranges[1], n)
+    A, B = np.meshgrid(a, b, indexing="ij")
+    X = np.broadcast_to(fixed, (n, n, 6)).copy()
+    X[..., axes[0]], X[..., axes[1]] = A, B
+    flat = X.reshape(-1, 6)
+    m = margins_batch(sp, flat)
+    names = list(m)
+    M = np.stack([m[k] for k in names], 1)
+    worst = np.argmin(M, axis=1)
+    kind = np.array([STEWART_KINDS.index(k.split(" ")[0]) for k in names])[worst]
+    kind[M.min(axis=1) >= 0] = -1
+    det = np.linalg.det(twist_jacobian_batch(sp, flat))
+    return a, b, kind.reshape(n, n), det.reshape(n, n)
+
+
+def write_stewart_plots(sp, out: str | Path, n: int = 121) -> list[Path]:
+    """The Stewart platform's workspace figures into folder ``out`` (the other DOF at neutral in each):
+
+    - ``roll_pitch_binding.png``: roll-pitch slices at neutral heave and 60 % of the way to either end of
+      the heave excursion;
+    - ``surge_sway_binding.png``: surge-sway slices at yaw -15, 0 and +15 deg;
+    - ``heave_yaw_binding.png``: the heave-yaw slice;
+
+    inside the workspace light grey, outside coloured by the kind of the binding limit, the type-II
+    singularity ``det J_w = 0`` in red where the slice meets it, + the neutral pose. Each axis spans
+    2.5 times the larger excursion of that DOF alone (:func:`.workspace.excursions`) each way."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cmap = matplotlib.colormaps["tab10"]
+    colours = ["#f4f4f4"] + [cmap(k) for k in range(len(STEWART_KINDS))]
+    x0 = sp.neutral_pose
+    lo, hi = sp.heave_range
+    files: list[Path] = []
+    from ..machines.stewart6.params import DOF_NAMES
+    from ..machines.stewart6.workspace import excursions
+
+    ex = excursions(sp)
+    top = (np.inf, np.inf, np.inf, 0.5 * math.pi * (1 - 1e-6), 0.5 * math.pi * (1 - 1e-6), math.pi)
+
+    def span_of(j):
+        reach = 2.5 * max(abs(v - x0[j]) for v in ex[DOF_NAMES[j]]["excursion"])
+        return (max(x0[j] - reach, -top[j]), min(x0[j] + reach, top[j]))
+
+    def panel(ax, a, b, kind, det, sa, sb, present):
+        present.update(int(k) for k in np.unique(kind) if k >= 0)
+        ax.imshow((kind + 1).T, origin="lower", extent=_extent(a, b, sa, sb), aspect="auto",
+                  interpolation="nearest", cmap=ListedColormap(colours), vmin=-0.5, vmax=len(colours) - 0.5)
+        A, B = np.meshgrid(a * sa, b * sb, indexing="ij")
+        ax.contour(A, B, (kind < 0).astype(float), levels=[0.5], colors="k", linewidths=1.2)
+        if (det > 0).any() and (det < 0).any():
+            ax.contour(A, B, det, levels=[0.0], colors="crimson", linewidths=1.8)
+
+    def finish(fig, present, name):
+        handles = [Patch(color=colours[k + 1], label=STEWART_KINDS[k]) for k in sorted(present)]
+        handles += [Patch(color=colours[0], label="inside the workspace"),
+                    plt.Line2D([], [], color="crimson", lw=1.8, label="type-II singularity (det $J_w$ = 0)")]
+        fig.tight_layout(rect=(0, 0.1, 1, 1))
+        fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False,
+                   bbox_to_anchor=(0.5, -0.01))
+        path = out / f"{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        files.append(path)
+
+    span = hi - lo
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.4), sharey=True)
+    present: set[int] = set()
+    e_lo, e_hi = ex["heave"]["excursion"]
+    for ax, h in zip(axes, (x0[2] + 0.6 * (e_lo - x0[2]), float(x0[2]), x0[2] + 0.6 * (e_hi - x0[2])),
+                     strict=True):
+        fixed = x0.copy()
+        fixed[2] = h
+        a, b, kind, det = _stewart_slice(sp, (3, 4), fixed, (span_of(3), span_of(4)), n)
+        panel(ax, a, b, kind, det, _DEG, _DEG, present)
+        ax.plot(x0[3] * _DEG, x0[4] * _DEG, "k+", ms=12, mew=2)
+        ax.set_title(f"heave z = {h:.3f} m")
+        ax.set_xlabel("roll [deg]")
+    axes[0].set_ylabel("pitch [deg]")
+    fig.suptitle("Stewart workspace, roll-pitch: binding limit outside (surge, sway, yaw at neutral)", y=1.0)
+    finish(fig, present, "roll_pitch_binding")
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.4), sharey=True)
+    present = set()
+    for ax, yaw in zip(axes, (-15.0, 0.0, 15.0), strict=True):
+        fixed = x0.copy()
+        fixed[5] = x0[5] + math.radians(yaw)
+        a, b, kind, det = _stewart_slice(sp, (0, 1), fixed, (span_of(0), span_of(1)), n)
+        panel(ax, a, b, kind, det, 1.0, 1.0, present)
+        ax.plot(x0[0], x0[1], "k+", ms=12, mew=2)
+        ax.set_title(f"yaw {math.degrees(fixed[5]):+.0f} deg")
+        ax.set_xlabel("surge [m]")
+    axes[0].set_ylabel("sway [m]")
+    fig.suptitle("Stewart workspace, surge-sway at neutral heave: binding limit outside", y=1.0)
+    finish(fig, present, "surge_sway_binding")
+
+    fig, ax = plt.subplots(figsize=(8, 5.8))
+    present = set()
+    heaves = (lo - 0.1 * span, hi + 0.1 * span)
+    a, b, kind, det = _stewart_slice(sp, (5, 2), x0, (span_of(5), heaves), n)
+    panel(ax, a, b, kind, det, _DEG, 1.0, present)
+    ax.plot(x0[5] * _DEG, x0[2], "k+", ms=12, mew=2)
+    ax.set_xlabel("yaw [deg]")
+    ax.set_ylabel("heave z [m]")
+    ax.set_title("Stewart workspace, heave-yaw (surge, sway, roll, pitch at neutral)")
+    finish(fig, present, "heave_yaw_binding")
     return files
