@@ -241,7 +241,7 @@ def test_cli_live_drives_the_stewart_platform_inside_its_limits(tmp_path):
     assert read_csv_columns(motion)["sway"].size == len(rows)
     assert main(["check", "--params", str(STEWART), "--trajectory", str(motion)]) == 0
     for argv, what in ((["--algorithm", "mpc", "--rate", "500"], "200 Hz at most"),
-                       (["--algorithm", "mpc", "--view"], "--view: not for the Stewart")):
+                       (["--output", "sim"], "--output sim: not for the Stewart")):
         r = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART),
                             "--source", f"replay:{flight}", *argv],
                            capture_output=True, text=True, timeout=60)
@@ -321,3 +321,49 @@ def test_view_of_the_stewart_platform(tmp_path, capsys):
     assert main(["view", "--params", str(STEWART), "--manoeuvre", "roll", "--workspace",
                  "--html", str(page)]) == 2
     assert "--workspace" in capsys.readouterr().err
+
+
+def test_the_child_sinks_datagram_carries_either_machines_command():
+    """The loop's datagram to the viewer and sim processes: pose, rate and acceleration of a 6-DOF
+    command in six slots each, a 3-DOF one in the first three of each (unpacked by the struct)."""
+    import socket
+
+    from motionbase.live.children import PACKET, _ChildSink
+
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(5)
+    for n in (6, 3):
+        sink = object.__new__(_ChildSink)
+        sink.n_dof, sink._vals, sink.every, sink.dropped = n, np.zeros(18), 1, 0
+        sink._buf = bytearray(PACKET.size)
+        sink.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sink.sock.connect(rx.getsockname())
+        cmd = np.arange(1.0, 6 * n + 1)          # x, dx, ddx, then the legs' q, dq, f
+        sink.send(7, 1.25, 2, cmd)
+        seq, t, state, *v = PACKET.unpack(rx.recv(1024))
+        assert (seq, t, state) == (7, 1.25, 2)
+        v = np.array(v)
+        for k in range(3):
+            np.testing.assert_array_equal(v[6 * k:6 * k + n], cmd[n * k:n * (k + 1)])
+            assert not v[6 * k + n:6 * (k + 1)].any()
+        sink.sock.close()
+    rx.close()
+
+
+def test_live_view_follows_the_stewart_platform(tmp_path):
+    """``live --view`` with a stewart6 file: the viewer process starts (its URL on stderr), follows the
+    replayed flight, and the run ends cleanly."""
+    import subprocess
+    import sys
+
+    from motionbase.cueing import run_jsbsim
+    from motionbase.cueing.flight import write_flight_csv
+
+    flight = tmp_path / "f.csv"
+    write_flight_csv(flight, run_jsbsim("c172_takeoff_climb_turn", rate=60, end=6))
+    p = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART), "--source",
+                        f"replay:{flight}", "--view", "--duration", "4", "--engage", "1"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "viewer at http://127.0.0.1:" in p.stderr and "viewer (meshcat, 30 frames/s)" in p.stderr

@@ -149,9 +149,8 @@ def run_live(args: argparse.Namespace) -> int | None:
         if args.algorithm == "mpc" and args.rate > 200:   # measured: its MPC step, 2.7 ms p50, 4.3 p99
             raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes about 3-4 ms, "
                              "so 200 Hz at most")
-        for given, option in ((args.view, "--view"), ("sim" in args.output, "--output sim")):
-            if given:
-                raise UsageError(f"{option}: not for the Stewart platform yet (machine = \"stewart6\")")
+        if "sim" in args.output:   # the virtual machine's plant (motionbase.control) is the paper's machine's
+            raise UsageError("--output sim: not for the Stewart platform yet (machine = \"stewart6\")")
         try:
             params = load_stewart(args.params)
         except ParameterError as exc:
@@ -194,7 +193,7 @@ def run_live(args: argparse.Namespace) -> int | None:
                 sinks.append(open_sink(spec, machine, args.format))
             opened.append(sinks[-1])
         if args.view:
-            sinks.append(ViewSink(args.params, args.rate))
+            sinks.append(ViewSink(args.params, args.rate, machine.n_dof))
             opened.append(sinks[-1])
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
                         mpc=mpc, on_alarm=_alarm)

@@ -1,7 +1,8 @@
 """Sinks that run in a process of their own, off the real-time path: the virtual machine and the viewer.
 
-The loop sends each a small datagram on loopback (``<I d B 3x 9d``: seq, t, state, then the
-command's pose, rate and acceleration); the child does its slow work (a stiff hydraulic plant,
+The loop sends each a small datagram on loopback (``<I d B 3x 18d``: seq, t, state, then the
+command's pose, rate and acceleration in six slots each, a 3-DOF machine's in the first three of
+each); the child does its slow work (a stiff hydraulic plant,
 a browser scene) on the other core and never delays a tick. A datagram with ``seq =
 0xFFFFFFFF`` ends the child, which then reports.
 
@@ -11,7 +12,8 @@ a browser scene) on the other core and never delays a tick. A datagram with ``se
   pressures and the forces the actuators really apply are logged (``--sim-log``) and
   summarised, so a command stream is judged against actuator dynamics before it meets a
   machine.
-- :class:`ViewSink` (``--view``): the meshcat viewer following the machine at about 30 frames/s.
+- :class:`ViewSink` (``--view``): the meshcat viewer following the machine at about 30 frames/s (the
+  paper's machine or the Stewart platform, by the parameter file).
 """
 
 from __future__ import annotations
@@ -29,14 +31,18 @@ import numpy as np
 
 __all__ = ["SimSink", "ViewSink", "PACKET"]
 
-PACKET = struct.Struct("<IdB3x9d")
+PACKET = struct.Struct("<IdB3x18d")
+#: where the pose, rate and acceleration start in the packet's 18 numbers
+_X, _DX, _DDX = 0, 6, 12
 _END = 0xFFFFFFFF
 
 
 class _ChildSink:
     module = ""
 
-    def __init__(self, args: list[str], every: int = 1) -> None:
+    def __init__(self, args: list[str], every: int = 1, n_dof: int = 3) -> None:
+        self.n_dof = int(n_dof)
+        self._vals = np.zeros(18)
         self.rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.rx.bind(("127.0.0.1", 0))
         port = self.rx.getsockname()[1]
@@ -61,7 +67,9 @@ class _ChildSink:
     def send(self, seq: int, t: float, state: int, cmd: np.ndarray) -> None:
         if seq % self.every:
             return
-        PACKET.pack_into(self._buf, 0, seq, t, state, *cmd[:9])
+        n, v = self.n_dof, self._vals
+        v[_X:_X + n], v[_DX:_DX + n], v[_DDX:_DDX + n] = cmd[:n], cmd[n:2 * n], cmd[2 * n:3 * n]
+        PACKET.pack_into(self._buf, 0, seq, t, state, *v)
         try:
             self.sock.send(self._buf)
         except OSError:
@@ -69,7 +77,7 @@ class _ChildSink:
 
     def close(self, timeout: float = 30.0) -> None:
         try:
-            self.sock.send(PACKET.pack(_END, 0.0, 0, *np.zeros(9)))
+            self.sock.send(PACKET.pack(_END, 0.0, 0, *np.zeros(18)))
         except OSError:
             pass
         try:
@@ -100,8 +108,9 @@ class ViewSink(_ChildSink):
 
     module = "view"
 
-    def __init__(self, params_path: str | None, rate: float) -> None:
-        super().__init__(["--params", params_path] if params_path else [], every=int(round(rate / 30.0)))
+    def __init__(self, params_path: str | None, rate: float, n_dof: int = 3) -> None:
+        super().__init__(["--params", params_path] if params_path else [], every=int(round(rate / 30.0)),
+                         n_dof=n_dof)
 
     def describe(self) -> str:
         return "viewer (meshcat, 30 frames/s)"
@@ -152,7 +161,7 @@ def _run_sim(args: argparse.Namespace) -> None:
     rows = []
     t_prev = None
     for _, t, state, *c in _receive(sock):
-        x = np.array(c[0:3])
+        x = np.array(c[_X:_X + 3])
         if s is None:
             s, _ = plant.rest_state(x)
             if hasattr(ctrl, "start"):
@@ -163,7 +172,7 @@ def _run_sim(args: argparse.Namespace) -> None:
         if not dt > 0:
             continue
         t_prev = t
-        ref.x, ref.dx, ref.ddx = x, np.array(c[3:6]), np.array(c[6:9])
+        ref.x, ref.dx, ref.ddx = x, np.array(c[_DX:_DX + 3]), np.array(c[_DDX:_DDX + 3])
         m = sensor.measure(plant, s, dt)
         u = ctrl.update(t, m, ref)
         plant.step(s, u, dt)
@@ -198,12 +207,18 @@ def _run_sim(args: argparse.Namespace) -> None:
 
 
 def _run_view(args: argparse.Namespace) -> None:
+    from ..cli._common import machine_of
     from ..params import load_params
-    from ..viz import MotionBaseVisualizer
+    from ..viz import visualizer_for
 
     sock = _bind(args.port)
-    params = load_params(args.params)
-    with MotionBaseVisualizer(params) as viz:
+    if machine_of(args.params) == "stewart6":
+        from ..machines.stewart6 import load_stewart
+
+        params, n = load_stewart(args.params), 6
+    else:
+        params, n = load_params(args.params), 3
+    with visualizer_for(params) as viz:
         print(f"motionbase: viewer at {viz.url}", file=sys.stderr, flush=True)
         _ready()
         last = 0.0
@@ -212,7 +227,7 @@ def _run_view(args: argparse.Namespace) -> None:
             if now - last < 0.025:
                 continue
             last = now
-            viz.display(np.array(c[0:3]))
+            viz.display(np.array(c[_X:_X + n]))
 
 
 def main(argv: list[str] | None = None) -> None:
