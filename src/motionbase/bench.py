@@ -585,7 +585,7 @@ def _section_stewart_sweep(repeats: int, say, add_entry, designs: int) -> dict:
     from .machines.stewart6 import StewartParameters, load_stewart
     from .machines.stewart6.workspace import excursions
     from .sweep.space import space_from_dict
-    from .sweep.table import build_job, evaluate_range
+    from .sweep.table import build_job, evaluate_values
 
     shipped = Path(__file__).resolve().parents[2] / "examples" / "stewart.toml"
     sp = load_stewart(shipped) if shipped.is_file() else StewartParameters()
@@ -608,8 +608,8 @@ def _section_stewart_sweep(repeats: int, say, add_entry, designs: int) -> dict:
                          f"stewart6: one design, {job.motions.shape[1]} samples, every limit, excursions + "
                          "envelope", times))
         out[key] = 1.0 / float(np.median(times))
-    row = evaluate_range(job, 0, 1).to_pylist()[0]
-    ex = excursions(space.parameters(space.values(0, 1)[0]))
+    row = evaluate_values(job, [[sp.base_radius, sp.platform_half_angle_deg]]).to_pylist()[0]  # the file's
+    ex = excursions(sp)
     diff = max(abs(row[f"{a}_excursion_{s}"] - ex[a]["excursion"][k]) for a in ex
                for k, s in enumerate(("min", "max")))
     return {"values": out, "agreement": {"stewart6_sweep_excursion_max_diff": diff},
