@@ -329,8 +329,8 @@ def test_workspace_command_names_the_axes_by_the_dof_names(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert list(data["axes"]) == ["surge", "sway", "heave", "roll", "pitch", "yaw"]
     assert "yaw" in capsys.readouterr().out
-    assert main(["workspace", "--params", "examples/stewart.toml", "--plots", str(tmp_path / "p")]) == 2
-    assert "not for the Stewart platform yet" in capsys.readouterr().err
+    assert main(["workspace", "--params", "examples/stewart.toml", "--neutral", "1", "0", "0"]) == 2
+    assert "--neutral: not for the Stewart platform" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------- Pinocchio

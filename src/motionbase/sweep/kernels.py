@@ -18,6 +18,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..machines.rows import id_columns, row_columns
 from ..machines.rph3.design import _build
 from ..machines.rph3.fast import _JIT, _forces, _sample, _sincos, _unpack
 from ..machines.ups import _accel_bounds
@@ -46,33 +47,9 @@ from ..workspace.limits import (
 __all__ = ["NUMERIC_COLUMNS", "ID_COLUMNS", "evaluate"]
 
 AXES = ("heave", "roll", "pitch")
-#: The numbers of a row, in order (``*_by`` columns hold limit indices, named by the caller).
-NUMERIC_COLUMNS = (
-    ["feasible", "binding", "binding_margin", "peak_force_N"]
-    + [f"peak_force_leg{i}_N" for i in (1, 2, 3)]
-    + ["peak_speed_m_s"]
-    + [f"peak_speed_leg{i}_m_s" for i in (1, 2, 3)]
-    + ["peak_power_W"]
-    + [f"peak_power_leg{i}_W" for i in (1, 2, 3)]
-    + [
-        f"{a}_{k}"
-        for a in AXES
-        for k in (
-            "excursion_min",
-            "excursion_max",
-            "excursion_min_limited_by",
-            "excursion_max_limited_by",
-            "velocity_max",
-            "velocity_limited_by",
-            "acceleration_min",
-            "acceleration_max",
-            "acceleration_min_limited_by",
-            "acceleration_max_limited_by",
-        )
-    ]
-    + [f"margin_{k}" for k in range(_NPOSE + 6)]
-)
-ID_COLUMNS = tuple(c for c in NUMERIC_COLUMNS if c.endswith("limited_by") or c == "binding")
+#: The numbers of a row, in order (:mod:`motionbase.machines.rows`).
+NUMERIC_COLUMNS = row_columns(3, AXES, _NPOSE + 6)
+ID_COLUMNS = id_columns(NUMERIC_COLUMNS)
 _NC = len(NUMERIC_COLUMNS)
 _C_AX = 15
 _C_MARGIN = _C_AX + 30

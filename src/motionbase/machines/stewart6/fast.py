@@ -457,29 +457,17 @@ _BOUND = 5.0 ** 2.5
 @nb.njit(**_JIT)
 def _cond_bound(lim, x, sr, cr, sy, cy, work):
     """An upper bound of ``cond_2(J~)`` that costs one 6 x 6 elimination: ``T^3 / (5^(5/2) |det J~|)``
-    (:data:`_BOUND`); ``inf`` when ``J~`` is singular. Leaves ``J~`` in ``work[_W_H:]``."""
+    (:data:`_BOUND`); ``inf`` when ``J~`` is singular. Leaves ``J~`` in ``work[_W_H:]``; overwrites the
+    augmented system at ``work[_W_W:]`` (by :func:`_solve6`, after the forces have been solved)."""
     fro = _homogeneous(lim, x, sr, cr, sy, cy, work)
-    G = work[_W_G:_W_G + 36]
-    for k in range(36):
-        G[k] = work[_W_H + k]
-    det = 1.0
-    for k in range(6):
-        p, big = k, abs(G[6 * k + k])
-        for i in range(k + 1, 6):
-            v = abs(G[6 * i + k])
-            if v > big:
-                p, big = i, v
-        if not big > 0.0:
-            return np.inf
-        if p != k:
-            for j in range(k, 6):
-                G[6 * k + j], G[6 * p + j] = G[6 * p + j], G[6 * k + j]
-        piv = G[6 * k + k]
-        det *= piv
-        for i in range(k + 1, 6):
-            c = G[6 * i + k] / piv
-            for j in range(k + 1, 6):
-                G[6 * i + j] -= c * G[6 * k + j]
+    A = work[_W_W:_W_W + 42]            # [J~ | 0] for _solve6 (the forces' system is spent by now)
+    for i in range(6):
+        for j in range(6):
+            A[7 * i + j] = work[_W_H + 6 * i + j]
+        A[7 * i + 6] = 0.0
+    det = _solve6(A, work[_W_G:_W_G + 6])
+    if det == 0.0:
+        return np.inf
     return fro * fro * fro / (_BOUND * abs(det))
 
 

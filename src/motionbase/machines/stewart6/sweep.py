@@ -22,6 +22,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..rows import id_columns, row_columns
 from ..ups import _JIT, _accel_bounds, _apply, _cross, _segment_distance, _sincos
 from .design import NFLAT, _build
 from .fast import (
@@ -82,32 +83,8 @@ EXCURSION_STEP = tuple(0.01 * s for s in _SPAN)
 _NSTEPS = 100
 _TOL = 1e-12
 
-NUMERIC_COLUMNS = (
-    ["feasible", "binding", "binding_margin", "peak_force_N"]
-    + [f"peak_force_leg{i}_N" for i in range(1, 7)]
-    + ["peak_speed_m_s"]
-    + [f"peak_speed_leg{i}_m_s" for i in range(1, 7)]
-    + ["peak_power_W"]
-    + [f"peak_power_leg{i}_W" for i in range(1, 7)]
-    + [
-        f"{a}_{k}"
-        for a in AXES
-        for k in (
-            "excursion_min",
-            "excursion_max",
-            "excursion_min_limited_by",
-            "excursion_max_limited_by",
-            "velocity_max",
-            "velocity_limited_by",
-            "acceleration_min",
-            "acceleration_max",
-            "acceleration_min_limited_by",
-            "acceleration_max_limited_by",
-        )
-    ]
-    + [f"margin_{k}" for k in range(len(LIMIT_NAMES))]
-)
-ID_COLUMNS = tuple(c for c in NUMERIC_COLUMNS if c.endswith("limited_by") or c == "binding")
+NUMERIC_COLUMNS = row_columns(6, AXES, len(LIMIT_NAMES))
+ID_COLUMNS = id_columns(NUMERIC_COLUMNS)
 _NC = len(NUMERIC_COLUMNS)
 _C_FORCE, _C_SPEED, _C_POWER = 3, 10, 17     # the peak, then leg 1..6
 _C_AX = 24                                    # 10 columns per axis
