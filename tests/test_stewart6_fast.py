@@ -367,3 +367,47 @@ def test_live_view_follows_the_stewart_platform(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert "viewer at http://127.0.0.1:" in p.stderr and "viewer (meshcat, 30 frames/s)" in p.stderr
+
+
+def test_a_child_sink_ends_when_its_parent_is_killed(tmp_path):
+    """A ``live`` killed outright (SIGKILL: no end datagram) does not leave its viewer process running."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from motionbase.cueing import run_jsbsim
+    from motionbase.cueing.flight import write_flight_csv
+
+    flight = tmp_path / "f.csv"
+    write_flight_csv(flight, run_jsbsim("c172_takeoff_climb_turn", rate=60, end=6))
+    p = subprocess.Popen([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART), "--source",
+                          f"replay:{flight}", "--view"], stderr=subprocess.PIPE, text=True)
+    try:
+        for line in p.stderr:        # the loop runs once the viewer has said where it is
+            if "live at" in line:
+                break
+        kids = [int(pid) for pid in os.listdir("/proc") if pid.isdigit() and _parent_of(int(pid)) == p.pid]
+        assert kids, "no child process"
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and any(_alive(k) for k in kids):
+        time.sleep(0.2)
+    assert not any(_alive(k) for k in kids)
+
+
+def _parent_of(pid: int) -> int:
+    try:
+        return int(open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[1])
+    except (OSError, ValueError, IndexError):
+        return -1
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

@@ -130,10 +130,15 @@ def _ready() -> None:
 
 
 def _receive(sock: socket.socket):
+    """The loop's datagrams until the end one, or until the loop's process is gone (a killed parent
+    sends no end: seen, a viewer left running for good after its ``live`` was killed)."""
+    parent = os.getppid()
     while True:
         try:
             data = sock.recv(1024)
         except TimeoutError:
+            if os.getppid() != parent:
+                return
             continue
         if len(data) != PACKET.size:
             continue
