@@ -26,7 +26,8 @@ class TrajectoryError(ValueError):
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Samples ``t`` (N,), pose ``x`` (N, 3) = ``[h, phi, psi]``, ``dx`` and ``ddx`` (N, 3).
+    """Samples ``t`` (N,), pose ``x`` (N, n) = ``[h, phi, psi]`` (the paper's machine; a Stewart
+    platform's six coordinates ``surge .. yaw`` when n = 6), ``dx`` and ``ddx`` (N, n).
 
     Units: seconds, metres, radians.
     """
@@ -40,10 +41,12 @@ class Trajectory:
         t = np.asarray(self.t, dtype=float)
         if t.ndim != 1:
             raise TrajectoryError(f"t must be one-dimensional, got shape {t.shape}")
+        x = np.asarray(self.x, dtype=float)
+        n = x.shape[1] if x.ndim == 2 and x.shape[1] == 6 else 3
         for name in ("x", "dx", "ddx"):
             a = np.asarray(getattr(self, name), dtype=float)
-            if a.shape != (t.size, 3):
-                raise TrajectoryError(f"{name} must have shape ({t.size}, 3), got {a.shape}")
+            if a.shape != (t.size, n):
+                raise TrajectoryError(f"{name} must have shape ({t.size}, {n}), got {a.shape}")
             object.__setattr__(self, name, a)
         object.__setattr__(self, "t", t)
 

@@ -9,6 +9,7 @@ from ..machines.rph3 import kinematics as kin
 from ._common import (
     UsageError,
     check_folder,
+    machine_of,
     motion_args,
     motion_name,
     params_of,
@@ -33,9 +34,16 @@ def cmd_track(args: argparse.Namespace) -> None:
         raise UsageError(f"--settle must be >= 0, got {args.settle:g}")
     if not (math.isfinite(args.payload_error) and args.payload_error > -1):
         raise UsageError(f"--payload-error must be a number > -1, got {args.payload_error:g}")
-    params = params_of(args)
+    if machine_of(args.params) == "stewart6":
+        from ..trajectory import Trajectory
+        from . import stewart
+
+        params = stewart._params(args)
+        traj = Trajectory(*stewart._motion(args, params))
+    else:
+        params = params_of(args)
+        traj = trajectory_of(args, params)
     plant = Plant(params, args.actuator, payload_error=args.payload_error)
-    traj = trajectory_of(args, params)
 
     def new_controller():  # the run and the linearised loop each get a fresh one (controllers keep state)
         return make_controller(
@@ -67,11 +75,12 @@ def cmd_track(args: argparse.Namespace) -> None:
                          f"{args.rate:g} Hz, {args.bandwidth_hz:g} Hz bandwidth): {hint} ({why})") from None
     write_table(args.output, track_columns(plant, res))
     err = abs(res.error).max(axis=0)
+    shown = ", ".join(f"{a} {1e3 * e:.4g} mm" if u == "m" else f"{a} {math.degrees(e):.4g} deg"
+                      for a, u, e in zip(plant.axis_names, plant.dof_units, err, strict=True))
     print(
         f"{args.controller} on {plant.kind} legs (payload error {args.payload_error:+g}) along "
-        f"{motion_name(args)}: max error heave {1e3 * err[0]:.4g} mm, roll {math.degrees(err[1]):.4g} deg, "
-        f"pitch {math.degrees(err[2]):.4g} deg; {res.t.size} steps at {args.rate:g} Hz in {res.wall_s:.2f} s "
-        f"({(res.t[-1] - res.t[0]) / res.wall_s:.0f}x real time); wrote {args.output}"
+        f"{motion_name(args)}: max error {shown}; {res.t.size} steps at {args.rate:g} Hz in "
+        f"{res.wall_s:.2f} s ({(res.t[-1] - res.t[0]) / res.wall_s:.0f}x real time); wrote {args.output}"
     )
     if report is not None:
         bode = bandwidth(plant, new_controller())

@@ -1,7 +1,7 @@
 """Reference controllers, the hydraulic force loop, and the sensor model.
 
 Every controller is a small object with ``reset()``, ``update(t, measurement, reference)``
-returning the command (3,), a ``rate`` (Hz) at which it runs (the loop holds its command
+returning the command (one per leg), a ``rate`` (Hz) at which it runs (the loop holds its command
 between updates) and an optional ``state`` array (its internal states, so that the
 closed loop can be linearised, :func:`motionbase.control.linear.closed_loop`). A user's
 own controller only needs ``update`` and ``rate``.
@@ -33,14 +33,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numba as nb
 import numpy as np
 
-from ..machines.rph3 import fast
-from ..machines.rph3.fast import _JIT, _fk, _forces
+from ..machines.dynamics import WORK_SIZE, affine, fk, forces, kernel_for, legs
+from ..machines.ups import _JIT
 from ..params import Parameters
-from .plant import Measurement, Plant, _legs, _solve3
+from .plant import Measurement, Plant, _solve
 
 __all__ = ["Reference", "PID", "ComputedTorque", "ComputedTorqueTask", "ForceLoop", "TorqueMap", "Sensor",
            "CONTROLLERS", "ControllerError", "make_controller", "actuator_driver", "leg_masses",
@@ -77,41 +78,61 @@ def _rate(rate: float) -> float:
     return float(rate)
 
 
-def leg_masses(params: Parameters, x: np.ndarray | None = None) -> np.ndarray:
-    """Diagonal of the joint-space mass matrix ``M_q = J_x^-T A J_x^-1`` at pose ``x`` (default
-    neutral), kg: the mass each leg moves on its own (from the library's inverse dynamics)."""
-    from ..machines.rph3.kinematics import task_jacobian
-
-    x0 = params.neutral_pose if x is None else np.asarray(x, float)
-    m = fast.build_model(params)
-    zero = np.zeros((1, 3))
-    A = np.stack([fast.leg_forces_batch(m, x0[None], zero, np.eye(3)[j][None])[0]
-                  - fast.leg_forces_batch(m, x0[None])[0] for j in range(3)], -1)
-    Jinv = np.linalg.inv(task_jacobian(params, x0)[0])
-    return np.diag(A @ Jinv).copy()
+def leg_masses(params: Parameters | Any, x: np.ndarray | None = None) -> np.ndarray:
+    """Diagonal of the joint-space mass matrix ``M_q = A J_x^-1`` at pose ``x`` (default neutral), kg,
+    with ``f = A ddx + f0`` (the library's inverse dynamics) and ``J_x = dq/dx``: the mass each leg
+    moves on its own."""
+    k = kernel_for(params)
+    n = k.n_dof
+    x0 = np.array(params.neutral_pose if x is None else x, dtype=np.float64)
+    z = np.zeros(n)
+    J, A = np.zeros((n, n)), np.zeros((n, n))
+    work = np.zeros(WORK_SIZE)
+    legs(k.mid, k.theta, x0, z, np.zeros(n), np.zeros(n), np.zeros(n), J, work)
+    affine(k.mid, k.theta, x0, z, np.zeros(n), A, work)
+    return np.diag(A @ np.linalg.inv(J)).copy()
 
 
 # ---------------------------------------------------------------------------
-# compiled controller kernels
+# compiled controller kernels (generic over the machine, as the plant's: ``mid``, n legs)
 # ---------------------------------------------------------------------------
+# layout of the scratch vector ``w``: room for six legs
+_CJ = 0                          # J = dq/dx (6 x 6)
+_CB, _CQR, _CDQR, _CDDQR = 36, 42, 48, 54          # bias ddq(ddx = 0); the reference's q, dq, ddq
+_CQQ, _CDQQ, _CAQ, _CRHS, _CDDX, _CINC = 60, 66, 72, 78, 84, 90   # estimate's legs, commands, increment
+_CAUG = 96                       # the n x n solve's augmented system (6 x 7)
+_CW = 138                        # the machine kernels' scratch (dynamics.WORK_SIZE)
+W_SIZE = _CW + WORK_SIZE
+
+
 @nb.njit(**_JIT)
-def _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w):
+def _jac(w, n):
+    return w[_CJ:_CJ + n * n].reshape((n, n))
+
+
+@nb.njit(**_JIT)
+def _leg_reference(mid, th, xr, dxr, ddxr, qr, dqr, ddqr, w):
     """Leg length, rate and acceleration of the task reference (inverse kinematics, eq. 1-11)."""
-    J = w[0:9].reshape((3, 3))
-    bias = w[9:12]
-    _legs(th, xr, dxr, qr, dqr, bias, J)
-    for i in range(3):
-        ddqr[i] = bias[i] + J[i, 0] * ddxr[0] + J[i, 1] * ddxr[1] + J[i, 2] * ddxr[2]
+    n = xr.shape[0]
+    J = _jac(w, n)
+    bias = w[_CB:_CB + n]
+    legs(mid, th, xr, dxr, qr, dqr, bias, J, w[_CW:])
+    for i in range(n):
+        acc = bias[i]
+        for j in range(n):
+            acc += J[i, j] * ddxr[j]
+        ddqr[i] = acc
 
 
 @nb.njit(**_JIT)
-def _pid(th, gains, mass, xr, dxr, ddxr, q, dq, integ, dt, out, w, bias, lo, hi):
+def _pid(mid, th, gains, mass, xr, dxr, ddxr, q, dq, integ, dt, out, w, bias, lo, hi):
     kp, kd, ki = gains[0], gains[1], gains[2]
-    qr, dqr, ddqr = w[12:15], w[15:18], w[18:21]
-    _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w)
-    for i in range(3):
+    n = xr.shape[0]
+    qr, dqr, ddqr = w[_CQR:_CQR + n], w[_CDQR:_CDQR + n], w[_CDDQR:_CDDQR + n]
+    _leg_reference(mid, th, xr, dxr, ddxr, qr, dqr, ddqr, w)
+    for i in range(n):
         e = qr[i] - q[i]
-        w[82 + i] = e * dt  # the integrator's increment, applied by _finish unless saturated
+        w[_CINC + i] = e * dt  # the integrator's increment, applied by _finish unless saturated
         out[i] = mass[i] * (kp * e + ki * integ[i] + kd * (dqr[i] - dq[i]) + ddqr[i])
     _finish(out, bias, lo, hi, integ, w)
 
@@ -121,71 +142,77 @@ def _finish(out, bias, lo, hi, integ, w):
     """Add the start-up bias; integrate the error unless the output is beyond its limits in
     the direction the error pushes (conditional integration, the usual anti-windup)."""
     sat = False
-    for i in range(3):
+    n = out.shape[0]
+    for i in range(n):
         out[i] += bias[i]
         if out[i] > hi[i] or out[i] < lo[i]:
             sat = True
     if not sat:
-        for i in range(3):
-            integ[i] += w[82 + i]
+        for i in range(n):
+            integ[i] += w[_CINC + i]
 
 
 @nb.njit(**_JIT)
-def _estimate(th, q, dq, x, dx, w):
+def _estimate(mid, th, q, dq, x, dx, w):
     """Pose and rate from the measured legs: warm-started forward kinematics (``x`` in/out),
     ``dx = J_x^-1 dq``; returns the FK status (< 0: failed)."""
-    J = w[24:33].reshape((3, 3))
-    work = w[33:49]
-    zero = w[49:52]
-    zero[:] = 0.0
-    return _fk(th, q, dq, zero, x, dx, w[52:55], J, work, 1e-12, 30, 1)
+    return fk(mid, th, q, dq, x, dx, _jac(w, x.shape[0]), w[_CW:], 1e-12, 30)
 
 
 @nb.njit(**_JIT)
-def _ctc_leg(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w, bias0, lo, hi):
+def _model_forces(mid, th, extra_mass, x, dx, ddx, out, w):
+    """The nominal inverse dynamics at ``(x, dx, ddx)`` plus the legs' extra mass times their
+    acceleration ``ddq = J ddx + bias`` (the rotor's reflected mass of electric legs)."""
+    forces(mid, th, x, dx, ddx, w[_CW:], out)
+    if extra_mass != 0.0:
+        n = x.shape[0]
+        J, bias = _jac(w, n), w[_CB:_CB + n]
+        legs(mid, th, x, dx, w[_CQQ:_CQQ + n], w[_CDQQ:_CDQQ + n], bias, J, w[_CW:])
+        for i in range(n):
+            acc = bias[i]
+            for j in range(n):
+                acc += J[i, j] * ddx[j]
+            out[i] += extra_mass * acc
+
+
+@nb.njit(**_JIT)
+def _ctc_leg(mid, th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w, bias0, lo, hi):
     kp, kd, ki = gains[0], gains[1], gains[2]
-    qr, dqr, ddqr = w[12:15], w[15:18], w[18:21]
-    _leg_reference(th, xr, dxr, ddxr, qr, dqr, ddqr, w)
-    status = _estimate(th, q, dq, x, dx, w)
+    n = xr.shape[0]
+    qr, dqr, ddqr = w[_CQR:_CQR + n], w[_CDQR:_CDQR + n], w[_CDDQR:_CDDQR + n]
+    _leg_reference(mid, th, xr, dxr, ddxr, qr, dqr, ddqr, w)
+    status = _estimate(mid, th, q, dq, x, dx, w)
     if status < 0:
         return status
-    J = w[0:9].reshape((3, 3))
-    bias = w[9:12]
-    qq, dqq = w[55:58], w[58:61]
-    _legs(th, x, dx, qq, dqq, bias, J)
-    aq, rhs, ddx = w[61:64], w[64:67], w[67:70]
-    for i in range(3):
+    J, bias = _jac(w, n), w[_CB:_CB + n]
+    legs(mid, th, x, dx, w[_CQQ:_CQQ + n], w[_CDQQ:_CDQQ + n], bias, J, w[_CW:])
+    aq, rhs, ddx = w[_CAQ:_CAQ + n], w[_CRHS:_CRHS + n], w[_CDDX:_CDDX + n]
+    for i in range(n):
         e = qr[i] - q[i]
-        w[82 + i] = e * dt
+        w[_CINC + i] = e * dt
         aq[i] = ddqr[i] + kd * (dqr[i] - dq[i]) + kp * e + ki * integ[i]
         rhs[i] = aq[i] - bias[i]
-    _solve3(J, rhs, ddx)
-    Jw, tau = w[70:79].reshape((3, 3)), w[79:82]
-    _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], Jw, tau, out)
-    for i in range(3):
+    _solve(J, rhs, ddx, w[_CAUG:_CAUG + n * (n + 1)])
+    forces(mid, th, x, dx, ddx, w[_CW:], out)
+    for i in range(n):
         out[i] += extra_mass * aq[i]
     _finish(out, bias0, lo, hi, integ, w)
     return status
 
 
 @nb.njit(**_JIT)
-def _ctc_task(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w, bias0, lo, hi):
+def _ctc_task(mid, th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out, w, bias0, lo, hi):
     kp, kd, ki = gains[0], gains[1], gains[2]
-    status = _estimate(th, q, dq, x, dx, w)
+    n = xr.shape[0]
+    status = _estimate(mid, th, q, dq, x, dx, w)
     if status < 0:
         return status
-    ddx = w[67:70]
-    for j in range(3):
+    ddx = w[_CDDX:_CDDX + n]
+    for j in range(n):
         e = xr[j] - x[j]
-        w[82 + j] = e * dt
+        w[_CINC + j] = e * dt
         ddx[j] = ddxr[j] + kd * (dxr[j] - dx[j]) + kp * e + ki * integ[j]
-    Jw, tau = w[70:79].reshape((3, 3)), w[79:82]
-    _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], Jw, tau, out)
-    if extra_mass != 0.0:
-        J, bias, qq, dqq = w[0:9].reshape((3, 3)), w[9:12], w[55:58], w[58:61]
-        _legs(th, x, dx, qq, dqq, bias, J)
-        for i in range(3):
-            out[i] += extra_mass * (bias[i] + J[i, 0] * ddx[0] + J[i, 1] * ddx[1] + J[i, 2] * ddx[2])
+    _model_forces(mid, th, extra_mass, x, dx, ddx, out, w)
     _finish(out, bias0, lo, hi, integ, w)
     return status
 
@@ -193,24 +220,24 @@ def _ctc_task(th, gains, extra_mass, xr, dxr, ddxr, q, dq, x, dx, integ, dt, out
 # ---------------------------------------------------------------------------
 # controllers
 # ---------------------------------------------------------------------------
-_ZERO3, _NEG3, _POS3 = np.zeros(3), np.full(3, -np.inf), np.full(3, np.inf)
-
-
 class _Base:
     """Shared parts: the nominal model, gains, rate, integrator state."""
 
-    def __init__(self, params: Parameters, omega: float, zeta: float, ki: float, rate: float) -> None:
+    def __init__(self, params: Parameters | Any, omega: float, zeta: float, ki: float, rate: float) -> None:
         self.params = params
         self.gains = np.array(_gains(omega, zeta, ki))
         self.omega, self.zeta = float(omega), float(zeta)
         self.rate = _rate(rate)
         self._dt = 1.0 / self.rate
-        self._th = fast.build_model(params).theta
-        self._w = np.zeros(96)
-        self.state = np.zeros(3)  # integral of the error (leg or task)
-        self.out = np.zeros(3)
-        self.bias = np.zeros(3)  # force offset set by start() for a bumpless start
-        self.lower, self.upper = np.full(3, -np.inf), np.full(3, np.inf)  # force limits (anti-windup)
+        k = kernel_for(params)
+        self._mid, self._th = k.mid, k.theta
+        self.n_legs = n = k.n_legs
+        self._w = np.zeros(W_SIZE)
+        self.state = np.zeros(n)  # integral of the error (leg or task)
+        self.out = np.zeros(n)
+        self.bias = np.zeros(n)  # force offset set by start() for a bumpless start
+        self.lower, self.upper = np.full(n, -np.inf), np.full(n, np.inf)  # force limits (anti-windup)
+        self._open = (np.zeros(n), np.full(n, -np.inf), np.full(n, np.inf))
         self._hold: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -231,7 +258,7 @@ class _Base:
         """Bias and limits for the kernel: on the first update after :meth:`start` none, so that
         the raw output is seen; :meth:`_done` then fixes the bias."""
         if self._hold is not None:
-            return _ZERO3, _NEG3, _POS3
+            return self._open
         return self.bias, self.lower, self.upper
 
     def _done(self) -> np.ndarray:
@@ -253,7 +280,7 @@ class PID(_Base):
         self.mass = np.ascontiguousarray(leg_masses(params) if masses is None else masses, dtype=np.float64)
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
-        _pid(self._th, self.gains, self.mass, r.x, r.dx, r.ddx, m.q, m.dq, self.state, self._dt,
+        _pid(self._mid, self._th, self.gains, self.mass, r.x, r.dx, r.ddx, m.q, m.dq, self.state, self._dt,
              self.out, self._w, *self._limits())
         return self._done()
 
@@ -263,7 +290,7 @@ class _ModelBased(_Base):
         super().__init__(params, omega, zeta, omega**3 / 8.0 if ki is None else ki, rate)
         self.extra_leg_mass = float(extra_leg_mass)
         self.x = np.array(params.neutral_pose, dtype=np.float64)  # the estimate, FK warm start
-        self.dx = np.zeros(3)
+        self.dx = np.zeros(self.n_legs)
 
     def reset(self) -> None:
         super().reset()
@@ -288,8 +315,8 @@ class ComputedTorque(_ModelBased):
         super().__init__(params, omega, zeta, ki, rate, extra_leg_mass)
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
-        status = _ctc_leg(self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq, self.x,
-                          self.dx, self.state, self._dt, self.out, self._w, *self._limits())
+        status = _ctc_leg(self._mid, self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq,
+                          self.x, self.dx, self.state, self._dt, self.out, self._w, *self._limits())
         if status < 0:
             self._check(status, m)
         return self._done()
@@ -305,8 +332,8 @@ class ComputedTorqueTask(_ModelBased):
         super().__init__(params, omega, zeta, ki, rate, extra_leg_mass)
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
-        status = _ctc_task(self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq, self.x,
-                           self.dx, self.state, self._dt, self.out, self._w, *self._limits())
+        status = _ctc_task(self._mid, self._th, self.gains, self.extra_leg_mass, r.x, r.dx, r.ddx, m.q, m.dq,
+                           self.x, self.dx, self.state, self._dt, self.out, self._w, *self._limits())
         if status < 0:
             self._check(status, m)
         return self._done()
@@ -326,8 +353,10 @@ class _ActuatorDriver:
         self.inner = inner
         self.a = actuator
         self.rate = inner.rate
-        self.out = np.zeros(3)
-        self.force_command = np.zeros(3)
+        n = getattr(inner, "n_legs", 3)
+        self.n_legs = n
+        self.out = np.zeros(n)
+        self.force_command = np.zeros(n)
 
     @property
     def state(self) -> np.ndarray:
@@ -365,7 +394,7 @@ class ForceLoop(_ActuatorDriver):
         self.force_command[:] = f
         a = self.a
         ps, floor = a.supply_pressure, a.delta_p
-        for i in range(3):
+        for i in range(self.n_legs):
             target = f[i] + _seal_friction(a, m.dq[i])  # the chambers also push the seals along
             # the spool opening whose flow into the filling chamber, at its measured pressure
             # drop from the supply, moves the piston at the measured rate
@@ -393,7 +422,7 @@ class TorqueMap(_ActuatorDriver):
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
         f = self.inner.update(t, m, r)
         self.force_command[:] = f
-        for i in range(3):
+        for i in range(self.n_legs):
             self.out[i] = (f[i] + _seal_friction(self.a, m.dq[i])) / self.k
         return self.out
 
@@ -432,12 +461,12 @@ def make_controller(name: str, params: Parameters, plant: Plant | None = None,
 def force_limits(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
     """The leg forces the actuators can apply at stall (N): hydraulic ``-p_s A_b .. p_s A_a``,
     electric ``+-eta 2 pi tau_max / lead``, ideal unbounded."""
-    a = plant.actuator
+    a, n = plant.actuator, plant.n_legs
     if plant.kind == "hydraulic":
-        return np.full(3, -a.supply_pressure * a.area_b), np.full(3, a.supply_pressure * a.area_a)
+        return np.full(n, -a.supply_pressure * a.area_b), np.full(n, a.supply_pressure * a.area_a)
     if plant.kind == "electric":
-        return np.full(3, -a.torque_max * a.force_per_torque), np.full(3, a.torque_max * a.force_per_torque)
-    return np.full(3, -np.inf), np.full(3, np.inf)
+        return np.full(n, -a.torque_max * a.force_per_torque), np.full(n, a.torque_max * a.force_per_torque)
+    return np.full(n, -np.inf), np.full(n, np.inf)
 
 
 # ---------------------------------------------------------------------------
@@ -460,7 +489,7 @@ class Sensor:
         self.rng = np.random.default_rng(seed)
         self.exact = noise == 0 and resolution == 0 and pressure_noise == 0
         self._last_q: np.ndarray | None = None
-        self._dq = np.zeros(3)
+        self._dq = np.zeros(0)
         self._m: Measurement | None = None
         self._plant = None
 
@@ -476,10 +505,12 @@ class Sensor:
         """The measurement at state ``s`` (one object, refilled at every call)."""
         if self._plant is not plant:
             self._plant, self._m = plant, plant.new_measurement()
+            self._dq = np.zeros(self._m.q.size)
         m = plant.measure(s, self._m)
         if self.exact:
             return m
-        q = m.q + self.noise * self.rng.standard_normal(3)
+        n = m.q.size
+        q = m.q + self.noise * self.rng.standard_normal(n)
         if self.resolution > 0:
             q = np.round(q / self.resolution) * self.resolution
         if self._last_q is None:
@@ -491,7 +522,7 @@ class Sensor:
         m.q[:], m.dq[:] = q, self._dq
         if m.pa is not None and self.pressure_noise > 0:
             a = plant.actuator
-            m.pa += self.pressure_noise * self.rng.standard_normal(3)
-            m.pb += self.pressure_noise * self.rng.standard_normal(3)
+            m.pa += self.pressure_noise * self.rng.standard_normal(n)
+            m.pb += self.pressure_noise * self.rng.standard_normal(n)
             m.f[:] = m.pa * a.area_a - m.pb * a.area_b
         return m

@@ -30,9 +30,9 @@ __all__ = ["linearize", "closed_loop", "ClosedLoop", "bandwidth", "lqr"]
 
 def _scales(plant: Plant) -> np.ndarray:
     """A typical size per state, for the perturbations."""
-    sc = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    sc = [1.0] * (2 * plant.n_dof)
     per = {"hydraulic": [1.0, 100.0, 1e6, 1e6], "electric": [10.0], "ideal": []}[plant.kind]
-    return np.array(sc + per * 3, dtype=float)
+    return np.array(sc + per * plant.n_legs, dtype=float)
 
 
 def _jacobian(fun, z: np.ndarray, scale: np.ndarray, rel: float = 1e-4) -> np.ndarray:
@@ -62,7 +62,7 @@ def linearize(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | No
     s0 = np.array(state, dtype=float)
     u0 = np.array(input, dtype=float)
     sc = _scales(plant)
-    usc = {"ideal": 1e3, "hydraulic": 1.0, "electric": 10.0}[plant.kind] * np.ones(3)
+    usc = {"ideal": 1e3, "hydraulic": 1.0, "electric": 10.0}[plant.kind] * np.ones(plant.n_legs)
     A = _jacobian(lambda s: plant.derivative(s, u0), s0, sc)
     B = _jacobian(lambda u: plant.derivative(s0, u), u0, usc)
     C = _jacobian(lambda s: plant.outputs(s, u0), s0, sc)
@@ -78,7 +78,7 @@ def linearize(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | No
 
 class ClosedLoop:
     """One control period of ``controller`` on ``plant`` as a map of ``z = (plant state,
-    controller state)`` and the reference ``r`` (9,) (exact sensor)."""
+    controller state)`` and the reference ``r`` (3 n,: pose, rate, acceleration) (exact sensor)."""
 
     def __init__(self, plant: Plant, controller, rate: float | None = None) -> None:
         self.plant, self.controller = plant, controller
@@ -89,12 +89,13 @@ class ClosedLoop:
 
     def step(self, z: np.ndarray, r: np.ndarray) -> np.ndarray:
         s = np.array(z[: self.n_plant], dtype=float)
+        n = self.plant.n_dof
         if self.n_ctrl:
             self.controller.state[:] = z[self.n_plant:]
         est = getattr(getattr(self.controller, "inner", self.controller), "x", None)
         if est is not None:  # the forward kinematics starts from the true pose (it converges to it)
-            est[:] = s[:3]
-        ref = Reference(r[0:3], r[3:6], r[6:9])
+            est[:] = s[:n]
+        ref = Reference(r[0:n], r[n:2 * n], r[2 * n:3 * n])
         u = np.array(self.controller.update(0.0, self.plant.measure(s), ref), dtype=float)
         self.plant.step(s, u, 1.0 / self.rate)
         out = [s]
@@ -109,17 +110,18 @@ def closed_loop(plant: Plant, controller, x0: np.ndarray | None = None, rate: fl
     started bumplessly there. Stable when every eigenvalue of ``Phi`` is inside the unit circle."""
     cl = ClosedLoop(plant, controller, rate)
     s0, _ = plant.rest_state(x0)
+    nd = plant.n_dof
     if hasattr(controller, "reset"):
         controller.reset()
     if hasattr(controller, "start"):
-        controller.start(plant.forces(s0, plant.rest_state(s0[:3])[1]))
-    r0 = np.concatenate([s0[:3], np.zeros(6)])
+        controller.start(plant.forces(s0, plant.rest_state(s0[:nd])[1]))
+    r0 = np.concatenate([s0[:nd], np.zeros(2 * nd)])
     # the first update fixes the bumpless offset; the operating point is what it settles to
     z0 = cl.step(np.concatenate([s0, np.zeros(cl.n_ctrl)]), r0)
     z0[: cl.n_plant] = s0
     scale = np.concatenate([_scales(plant), np.ones(cl.n_ctrl) * 1e-3])
     Phi = _jacobian(lambda z: cl.step(z, r0), z0, scale, rel=1e-5)
-    Gam = _jacobian(lambda r: cl.step(z0, r), r0, np.ones(9), rel=1e-5)
+    Gam = _jacobian(lambda r: cl.step(z0, r), r0, np.ones(3 * nd), rel=1e-5)
     return Phi, Gam, cl
 
 
@@ -134,15 +136,15 @@ def bandwidth(plant: Plant, controller, x0: np.ndarray | None = None, rate: floa
     h = 1.0 / cl.rate
     f = np.logspace(-1, math.log10(0.5 * cl.rate), 300) if frequencies is None else np.asarray(frequencies)
     radius = float(np.max(np.abs(np.linalg.eigvals(Phi))))
-    n = Phi.shape[0]
+    n, nd = Phi.shape[0], plant.n_dof
     out = {"stable": radius < 1.0, "spectral_radius": radius, "frequencies_hz": f, "gain": {},
            "phase_deg": {}, "bandwidth_hz": {}}
-    for j, axis in enumerate(("heave", "roll", "pitch")):
+    for j, axis in enumerate(plant.axis_names):
         H = np.empty(f.size, complex)
         for k, fk in enumerate(f):
             w = 2 * math.pi * fk
             zk = np.exp(1j * w * h)
-            drive = Gam[:, j] + 1j * w * Gam[:, 3 + j] - w * w * Gam[:, 6 + j]
+            drive = Gam[:, j] + 1j * w * Gam[:, nd + j] - w * w * Gam[:, 2 * nd + j]
             H[k] = np.linalg.solve(zk * np.eye(n) - Phi, drive)[j]
         g = np.abs(H)
         out["gain"][axis] = g
@@ -154,7 +156,7 @@ def bandwidth(plant: Plant, controller, x0: np.ndarray | None = None, rate: floa
 
 def lqr(plant: Plant, state: np.ndarray, input: np.ndarray, Q: np.ndarray | None = None,
         R: np.ndarray | None = None) -> np.ndarray:
-    """State-feedback gain ``K`` (3, n) of the LQR on :func:`linearize` at ``(state, input)``:
+    """State-feedback gain ``K`` (m, S) of the LQR on :func:`linearize` at ``(state, input)``:
     ``u = input - K (s - state)``. Default weights: 1 per metre / radian of pose error and
     0.1 per unit of rate; ``R`` scaled to the input's unit."""
     import control
@@ -163,9 +165,9 @@ def lqr(plant: Plant, state: np.ndarray, input: np.ndarray, Q: np.ndarray | None
     n = plant.n_states
     if Q is None:
         q = np.zeros(n)
-        q[:3], q[3:6] = 1.0, 0.1
+        q[:plant.n_dof], q[plant.n_dof:2 * plant.n_dof] = 1.0, 0.1
         Q = np.diag(q)
     if R is None:
-        R = np.eye(3) * {"ideal": 1e-8, "hydraulic": 1e-3, "electric": 1e-5}[plant.kind]
+        R = np.eye(plant.n_legs) * {"ideal": 1e-8, "hydraulic": 1e-3, "electric": 1e-5}[plant.kind]
     K, _, _ = control.lqr(sys.A, sys.B, Q, R)
     return np.asarray(K)

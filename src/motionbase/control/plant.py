@@ -1,17 +1,18 @@
 """The plant to close the loop on: rigid-body dynamics of the machine plus its actuators.
 
-State ``s = (x, dx, actuator states)``: the platform pose ``x = (h, phi, psi)`` and its
+State ``s = (x, dx, actuator states)``: the platform pose ``x`` (the machine's coordinates:
+``h, phi, psi`` for the paper's machine, ``surge .. yaw`` for the Stewart platform) and its
 rates, then per leg the actuator's states (hydraulic: spool position and velocity,
 chamber pressures ``xv, vv, pa, pb``; electric: motor torque ``tau``; ideal: none).
-Input ``u`` (3,): the actuators' commands (force N, valve command -1..1, or motor torque
+Input ``u`` (one per leg): the actuators' commands (force N, valve command -1..1, or motor torque
 N m). Outputs: leg lengths ``q`` and rates ``dq`` (what the machine measures), the forces
 ``f`` the actuators apply to the legs (and the chamber pressures), and the pose.
 
-The right-hand side is the library's forward dynamics (:mod:`motionbase.fast`): the leg
-forces are affine in the task acceleration, ``f = A(x) ddx + f0(x, dx)`` (four compiled
-inverse-dynamics evaluations give ``A`` and ``f0``), so ``ddx = A^-1 (f - f0)``; with a
-ball screw the rotor's reflected mass adds ``m_r J_x`` to ``A``. It is integrated by
-classical RK4 with the command held over each control period, in substeps short enough
+The right-hand side is the library's forward dynamics (the machine's compiled inverse dynamics,
+:mod:`motionbase.machines.dynamics`): the leg forces are affine in the task acceleration,
+``f = A(x) ddx + f0(x, dx)`` (n + 1 compiled inverse-dynamics evaluations give ``A`` and ``f0``),
+so ``ddx = A^-1 (f - f0)``; with a ball screw the rotor's reflected mass adds ``m_r J_x`` to ``A``.
+It is integrated by classical RK4 with the command held over each control period, in substeps short enough
 to resolve the stiffest actuator mode: ``h <= 2 / w_max`` (inside RK4's stability region,
 which reaches 2.78 on the negative real axis), ``w_max`` the larger of the servo-valve's
 mode and the chamber-pressure build-up through the orifice at the current chamber
@@ -24,22 +25,16 @@ platform mass and inertia are ``(1 + e)`` times those of the parameters.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
 
-from ..machines.rph3.fast import (
-    _JIT,
-    _forces,
-    _jacobian_row,
-    _leg_axis,
-    _platform_rates,
-    _rotation,
-    _tip_motion,
-)
-from ..machines.rph3.fast import build_model as build_fast_model
+from ..machines.dynamics import WORK_SIZE, affine, kernel_for, legs
+from ..machines.ups import _JIT
 from ..params import Parameters
 from .actuators import ACTUATORS, ActuatorError, make_actuator
 
@@ -49,31 +44,14 @@ _KIND = {"ideal": 0, "hydraulic": 1, "electric": 2}
 
 
 # ---------------------------------------------------------------------------
-# compiled model
+# compiled model (generic over the machine: ``mid`` picks its kernels, n pose coordinates, n legs)
 # ---------------------------------------------------------------------------
-@nb.njit(**_JIT)
-def _legs(th, x, dx, q, dq, bias, J):
-    """Leg lengths, rates ``dq = J_x dx`` and ``bias = ddq`` at ``ddx = 0`` (eq. 9-11); ``J`` = J_x."""
-    R = _rotation(x[1], x[2])
-    w0, w1, w2, dw0, dw1, dw2 = _platform_rates(R, dx[1], dx[2], 0.0, 0.0)
-    for i in range(3):
-        rho0, rho1, rho2, qi, ex, ey, ez = _leg_axis(th, i, x[0], R)
-        _jacobian_row(J, i, R, rho0, rho1, rho2, ex, ey, ez)
-        va0, va1, va2, a0, a1, a2 = _tip_motion(R, rho0, rho1, rho2, dx[0], 0.0, w0, w1, w2, dw0, dw1, dw2)
-        qd = ex * va0 + ey * va1 + ez * va2
-        q[i], dq[i] = qi, qd
-        bias[i] = ex * a0 + ey * a1 + ez * a2 + (va0 * va0 + va1 * va1 + va2 * va2 - qd * qd) / qi
-
-
-@nb.njit(**_JIT)
-def _affine(th, x, dx, f0, A, Jw, tau, col):
-    """``f = A ddx + f0``: ``f0 = f(x, dx, 0)``, ``A e_j = f(x, dx, e_j) - f0``."""
-    _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], 0.0, 0.0, 0.0, Jw, tau, f0)
-    for j in range(3):
-        _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], 1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0,
-                1.0 if j == 2 else 0.0, Jw, tau, col)
-        for i in range(3):
-            A[i, j] = col[i] - f0[i]
+# layout of the scratch vector ``w``: room for six legs
+_PQ, _PDQ, _PB, _PR, _PDDX, _PF0, _PFS = 0, 6, 12, 18, 24, 30, 36   # (6) each
+_PJ, _PA, _PM = 42, 78, 114      # J = dq/dx, A of f = A ddx + f0, the electric legs' A + m_r J (6 x 6)
+_PAUG = 150                      # the augmented system of the n x n solve (6 x 7)
+_PW = 192                        # the machine kernels' scratch (dynamics.WORK_SIZE)
+W_SIZE = _PW + WORK_SIZE
 
 
 @nb.njit(**_JIT)
@@ -92,6 +70,47 @@ def _solve3(A, b, out):
 
 
 @nb.njit(**_JIT)
+def _solve(A, b, out, aug):
+    """``A out = b`` for an n x n ``A`` (kept): Cramer's rule for n = 3 (the paper's machine, as
+    before), else Gaussian elimination with partial pivoting on a copy in ``aug`` (n (n + 1),);
+    returns ``det A`` (0 when singular: ``out`` is then NaN)."""
+    n = b.shape[0]
+    if n == 3:
+        return _solve3(A, b, out)
+    m = n + 1
+    for i in range(n):
+        for j in range(n):
+            aug[m * i + j] = A[i, j]
+        aug[m * i + n] = b[i]
+    det = 1.0
+    for k in range(n):
+        p, big = k, abs(aug[m * k + k])
+        for i in range(k + 1, n):
+            v = abs(aug[m * i + k])
+            if v > big:
+                p, big = i, v
+        if not big > 0.0:
+            out[:] = np.nan
+            return 0.0
+        if p != k:
+            det = -det
+            for j in range(k, m):
+                aug[m * k + j], aug[m * p + j] = aug[m * p + j], aug[m * k + j]
+        piv = aug[m * k + k]
+        det *= piv
+        for i in range(k + 1, n):
+            c = aug[m * i + k] / piv
+            for j in range(k + 1, m):
+                aug[m * i + j] -= c * aug[m * k + j]
+    for i in range(n - 1, -1, -1):
+        acc = aug[m * i + n]
+        for j in range(i + 1, n):
+            acc -= aug[m * i + j] * out[j]
+        out[i] = acc / aug[m * i + i]
+    return det
+
+
+@nb.njit(**_JIT)
 def _sqrt_reg(dp, delta):
     """``sign(dp) sqrt|dp|``, smooth through zero: ``dp / (dp^2 + delta^2)^(1/4)``."""
     return dp / math.sqrt(math.sqrt(dp * dp + delta * delta))
@@ -103,33 +122,34 @@ def _friction(ap, k, v):
 
 
 @nb.njit(**_JIT)
-def _rhs(th, kind, ap, s, u, ds, f, w):
-    """``ds/dt`` (into ``ds``) and the applied leg forces (into ``f``) at state ``s``, input ``u``.
-
-    ``w`` (64,) scratch."""
-    x, dx = s[0:3], s[3:6]
-    q, dq, bias, rhs, ddx = w[0:3], w[3:6], w[6:9], w[9:12], w[12:15]
-    f0, tau, col = w[15:18], w[18:21], w[21:24]
-    J = w[24:33].reshape((3, 3))
-    Jw = w[33:42].reshape((3, 3))
-    A = w[42:51].reshape((3, 3))
-    _legs(th, x, dx, q, dq, bias, J)
-    _affine(th, x, dx, f0, A, Jw, tau, col)
+def _rhs(mid, n, th, kind, ap, s, u, ds, f, w):
+    """``ds/dt`` (into ``ds``) and the applied leg forces (into ``f``) at state ``s``, input ``u``,
+    for machine ``mid`` with ``n`` pose coordinates and legs; ``w`` of :data:`W_SIZE`."""
+    x, dx = s[0:n], s[n:2 * n]
+    q, dq, bias, rhs, ddx = w[_PQ:_PQ + n], w[_PDQ:_PDQ + n], w[_PB:_PB + n], w[_PR:_PR + n], \
+        w[_PDDX:_PDDX + n]
+    f0 = w[_PF0:_PF0 + n]
+    J = w[_PJ:_PJ + n * n].reshape((n, n))
+    A = w[_PA:_PA + n * n].reshape((n, n))
+    aug, work = w[_PAUG:_PAUG + n * (n + 1)], w[_PW:]
+    legs(mid, th, x, dx, q, dq, bias, J, work)
+    affine(mid, th, x, dx, f0, A, work)
+    a0 = 2 * n  # the actuators' states
     if kind == 0:
-        for i in range(3):
+        for i in range(n):
             f[i] = u[i]
             rhs[i] = u[i] - f0[i]
-        _solve3(A, rhs, ddx)
+        _solve(A, rhs, ddx, aug)
     elif kind == 1:
         ps, pr, aa, ab, qc, stroke, v0, beta = ap[0], ap[1], ap[2], ap[3], ap[4], ap[5], ap[6], ap[7]
         kv, wv, zv, ci, dlt = ap[8], ap[9], ap[10], ap[11], ap[15]
-        for i in range(3):
-            pa, pb = s[8 + 4 * i], s[9 + 4 * i]
+        for i in range(n):
+            pa, pb = s[a0 + 2 + 4 * i], s[a0 + 3 + 4 * i]
             f[i] = pa * aa - pb * ab - _friction(ap, 12, dq[i])
             rhs[i] = f[i] - f0[i]
-        _solve3(A, rhs, ddx)
-        for i in range(3):
-            k = 6 + 4 * i
+        _solve(A, rhs, ddx, aug)
+        for i in range(n):
+            k = a0 + 4 * i
             xv, vv, pa, pb = s[k], s[k + 1], s[k + 2], s[k + 3]
             cmd = min(1.0, max(-1.0, u[i]))
             ds[k] = vv
@@ -149,82 +169,94 @@ def _rhs(th, kind, ap, s, u, ds, f, w):
             ds[k + 3] = beta / vb * (qb + ab * dq[i] + leak)
     else:
         kt, mr, tmax, te = ap[0], ap[1], ap[2], ap[3]
+        M = w[_PM:_PM + n * n].reshape((n, n))
         # (A + m_r J) ddx = k tau - m_r bias - friction - f0
-        for i in range(3):
-            rhs[i] = kt * s[6 + i] - mr * bias[i] - _friction(ap, 4, dq[i]) - f0[i]
-            for j in range(3):
-                Jw[i, j] = A[i, j] + mr * J[i, j]
-        _solve3(Jw, rhs, ddx)
-        for i in range(3):
-            ddq = bias[i] + J[i, 0] * ddx[0] + J[i, 1] * ddx[1] + J[i, 2] * ddx[2]
-            f[i] = kt * s[6 + i] - mr * ddq - _friction(ap, 4, dq[i])
-            ds[6 + i] = (min(tmax, max(-tmax, u[i])) - s[6 + i]) / te
-    for j in range(3):
+        for i in range(n):
+            rhs[i] = kt * s[a0 + i] - mr * bias[i] - _friction(ap, 4, dq[i]) - f0[i]
+            for j in range(n):
+                M[i, j] = A[i, j] + mr * J[i, j]
+        _solve(M, rhs, ddx, aug)
+        for i in range(n):
+            ddq = bias[i]
+            for j in range(n):
+                ddq += J[i, j] * ddx[j]
+            f[i] = kt * s[a0 + i] - mr * ddq - _friction(ap, 4, dq[i])
+            ds[a0 + i] = (min(tmax, max(-tmax, u[i])) - s[a0 + i]) / te
+    for j in range(n):
         ds[j] = dx[j]
-        ds[3 + j] = ddx[j]
+        ds[n + j] = ddx[j]
 
 
 @nb.njit(**_JIT)
-def _stiffness(th, kind, ap, s, w_base):
+def _stiffness(mid, n, th, kind, ap, s, w_base, w):
     """The fastest mode at state ``s`` (rad/s) for the substeps."""
     if kind != 1:
         return w_base
     aa, ab, qc, stroke, v0, beta = ap[2], ap[3], ap[4], ap[5], ap[6], ap[7]
-    R = _rotation(s[1], s[2])
+    q = w[_PQ:_PQ + n]
+    legs(mid, th, s[0:n], s[n:2 * n], q, w[_PDQ:_PDQ + n], w[_PB:_PB + n], w[_PJ:_PJ + n * n].reshape((n, n)),
+         w[_PW:])
     vmin = 1e300
-    for i in range(3):
-        _, _, _, qi, _, _, _ = _leg_axis(th, i, s[0], R)
-        sd = qi - qc
+    for i in range(n):
+        sd = q[i] - qc
         vmin = min(vmin, max(v0 + aa * sd, 0.1 * v0), max(v0 + ab * (stroke - sd), 0.1 * v0))
     dqdp = ap[8] / math.sqrt(ap[15]) + ap[11]
     return max(w_base, beta / vmin * dqdp)
 
 
 @nb.njit(**_JIT)
-def _step(th, kind, ap, w_base, s, u, dt, f, ds0, w, k):
+def _step(mid, n, th, kind, ap, w_base, s, u, dt, f, ds0, w, k):
     """Advance ``s`` over ``dt`` by RK4 substeps (``h <= 2/w_max``). The applied forces and
-    ``ds/dt`` at the start (with ``u``) go to ``f`` and ``ds0``. ``k`` (5, n) scratch.
+    ``ds/dt`` at the start (with ``u``) go to ``f`` and ``ds0``. ``k`` (5, N) scratch.
     Returns the number of substeps."""
-    n = s.shape[0]
-    wmax = _stiffness(th, kind, ap, s, w_base)
+    ns = s.shape[0]
+    wmax = _stiffness(mid, n, th, kind, ap, s, w_base, w)
     nsub = max(1, int(math.ceil(dt * wmax / 2.0)))
     h = dt / nsub
     k1, k2, k3, k4, st = k[0], k[1], k[2], k[3], k[4]
-    fs = w[52:55]
+    fs = w[_PFS:_PFS + n]
     for sub in range(nsub):
-        _rhs(th, kind, ap, s, u, k1, fs, w)
+        _rhs(mid, n, th, kind, ap, s, u, k1, fs, w)
         if sub == 0:
-            for i in range(3):
-                f[i] = fs[i]
             for i in range(n):
+                f[i] = fs[i]
+            for i in range(ns):
                 ds0[i] = k1[i]
-        for i in range(n):
+        for i in range(ns):
             st[i] = s[i] + 0.5 * h * k1[i]
-        _rhs(th, kind, ap, st, u, k2, fs, w)
-        for i in range(n):
+        _rhs(mid, n, th, kind, ap, st, u, k2, fs, w)
+        for i in range(ns):
             st[i] = s[i] + 0.5 * h * k2[i]
-        _rhs(th, kind, ap, st, u, k3, fs, w)
-        for i in range(n):
+        _rhs(mid, n, th, kind, ap, st, u, k3, fs, w)
+        for i in range(ns):
             st[i] = s[i] + h * k3[i]
-        _rhs(th, kind, ap, st, u, k4, fs, w)
-        for i in range(n):
+        _rhs(mid, n, th, kind, ap, st, u, k4, fs, w)
+        for i in range(ns):
             s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return nsub
 
 
 @nb.njit(**_JIT)
-def _measure(th, kind, ap, s, f_applied, q, dq, f, pa, pb, w):
+def _measure(mid, n, th, kind, ap, s, f_applied, q, dq, f, pa, pb, w):
     """Leg lengths and rates, and the measured leg forces, in place."""
-    J = w[3:12].reshape((3, 3))
-    _legs(th, s[0:3], s[3:6], q, dq, w[0:3], J)
-    for i in range(3):
+    legs(mid, th, s[0:n], s[n:2 * n], q, dq, w[_PB:_PB + n], w[_PJ:_PJ + n * n].reshape((n, n)), w[_PW:])
+    a0 = 2 * n
+    for i in range(n):
         if kind == 1:
-            pa[i], pb[i] = s[8 + 4 * i], s[9 + 4 * i]
+            pa[i], pb[i] = s[a0 + 2 + 4 * i], s[a0 + 3 + 4 * i]
             f[i] = pa[i] * ap[2] - pb[i] * ap[3]
         elif kind == 2:
-            f[i] = s[6 + i] * ap[0]
+            f[i] = s[a0 + i] * ap[0]
         else:
             f[i] = f_applied[i]
+
+
+@nb.njit(**_JIT)
+def _lengths_many(mid, n, th, X, Q, w):
+    z = np.zeros(n)
+    for k in range(X.shape[0]):
+        J = w[_PJ:_PJ + n * n].reshape((n, n))
+        legs(mid, th, X[k], z, Q[k], w[_PDQ:_PDQ + n], w[_PB:_PB + n], J, w[_PW:])
 
 
 # ---------------------------------------------------------------------------
@@ -232,8 +264,8 @@ def _measure(th, kind, ap, s, f_applied, q, dq, f, pa, pb, w):
 # ---------------------------------------------------------------------------
 @dataclass
 class Measurement:
-    """What the machine measures at a sample: leg lengths ``q`` and rates ``dq`` (3,), the leg
-    forces ``f`` (3,) (hydraulic: from the chamber pressures, ``p_a A_a - p_b A_b``; electric:
+    """What the machine measures at a sample: leg lengths ``q`` and rates ``dq`` (one per leg), the leg
+    forces ``f`` (hydraulic: from the chamber pressures, ``p_a A_a - p_b A_b``; electric:
     from the motor torque; ideal: the applied force) and, for hydraulic legs, ``pa, pb``."""
 
     q: np.ndarray
@@ -252,7 +284,7 @@ class Plant:
     ``params``. ``true_params`` is the machine the plant integrates.
     """
 
-    def __init__(self, params: Parameters | None = None, actuator: str | None = None,
+    def __init__(self, params: Parameters | Any | None = None, actuator: str | None = None,
                  payload_error: float = 0.0) -> None:
         params = Parameters() if params is None else params
         if actuator is not None and actuator not in ACTUATORS:
@@ -261,39 +293,50 @@ class Plant:
             raise ValueError(f"payload error must be a number > -1, got {payload_error:g}")
         self.params = params
         self.payload_error = float(payload_error)
-        self.true_params = params.replace(platform_mass=params.platform_mass * (1 + payload_error),
-                                          platform_inertia=params.platform_inertia * (1 + payload_error))
-        self.actuator = make_actuator(params, actuator)
+        self.true_params = _with_payload(params, payload_error)
+        shared = _shared(params)
+        self.actuator = make_actuator(shared, actuator)
         self.kind = self.actuator.kind
         self._kind = _KIND[self.kind]
-        self._th = build_fast_model(self.true_params).theta
+        self.kernel = kernel_for(self.true_params)
+        self.dof_names = self.kernel.dof_names
+        self.n_dof = n = self.kernel.n_dof
+        self.n_legs = self.kernel.n_legs
+        self.axis_names = ("heave", "roll", "pitch") if n == 3 else self.dof_names  # for people
+        self.dof_units = ("m", "rad", "rad") if n == 3 else ("m", "m", "m", "rad", "rad", "rad")
+        self._mid, self._th = self.kernel.mid, self.kernel.theta
         self._ap = np.ascontiguousarray(self.actuator.vector(), dtype=np.float64)
-        self._w_base = float(self.actuator.stiffest_mode(self.true_params))
-        self.n_states = 6 + 3 * self.actuator.n_states
-        self._w = np.zeros(64)
+        self._w_base = float(self.actuator.stiffest_mode(_shared(self.true_params)))
+        self.n_states = 2 * n + n * self.actuator.n_states
+        self._w = np.zeros(W_SIZE)
         self._k = np.zeros((5, self.n_states))
-        self._scratch3 = np.zeros(3)
-        self.f = np.zeros(3)  # the applied forces at the start of the last step
+        self._scratch = np.zeros(n)
+        self.f = np.zeros(n)  # the applied forces at the start of the last step
         self.ds = np.zeros(self.n_states)  # ds/dt at the start of the last step
 
     # -- names (python-control) ----------------------------------------------
     @property
     def state_names(self) -> list[str]:
-        names = ["h", "phi", "psi", "dh", "dphi", "dpsi"]
-        for i in (1, 2, 3):
+        names = list(self.dof_names) + [f"d{a}" for a in self.dof_names]
+        for i in self._legs:
             names += [f"{n}{i}" for n in self.actuator.state_names]
         return names
 
     @property
+    def _legs(self) -> range:
+        return range(1, self.n_legs + 1)
+
+    @property
     def input_names(self) -> list[str]:
-        return [f"u{i}" for i in (1, 2, 3)]
+        return [f"u{i}" for i in self._legs]
 
     @property
     def output_names(self) -> list[str]:
-        names = [f"q{i}" for i in (1, 2, 3)] + [f"dq{i}" for i in (1, 2, 3)] + [f"f{i}" for i in (1, 2, 3)]
-        names += ["h", "phi", "psi"]
+        legs = self._legs
+        names = [f"q{i}" for i in legs] + [f"dq{i}" for i in legs] + [f"f{i}" for i in legs]
+        names += list(self.dof_names)
         if self.kind == "hydraulic":
-            names += [f"pa{i}" for i in (1, 2, 3)] + [f"pb{i}" for i in (1, 2, 3)]
+            names += [f"pa{i}" for i in legs] + [f"pb{i}" for i in legs]
         return names
 
     # -- states and the operating point -----------------------------------------
@@ -304,12 +347,15 @@ class Plant:
                              f"got shape {s.shape}")
         return s
 
+    def _input(self, u: np.ndarray) -> np.ndarray:
+        u = np.asarray(u, dtype=np.float64)
+        if u.shape != (self.n_legs,):
+            raise ValueError(f"the plant takes {self.n_legs} actuator commands, got shape {u.shape}")
+        return u
+
     def static_forces(self, x: np.ndarray) -> np.ndarray:
         """Leg forces that hold the true platform at rest at pose ``x``."""
-        from ..machines.rph3 import fast
-
-        m = fast.Model(self.true_params, self._th)
-        return fast.leg_forces_batch(m, np.asarray(x, float)[None])[0]
+        return self.kernel.inverse_dynamics(x)
 
     def rest_state(self, x: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """State at rest at pose ``x`` (default neutral) and the input that keeps it there.
@@ -319,18 +365,19 @@ class Plant:
         electric: the torque that holds the static force."""
         x = np.array(self.params.neutral_pose if x is None else x, dtype=np.float64)
         fs = self.static_forces(x)
+        n = self.n_dof
         s = np.zeros(self.n_states)
-        s[:3] = x
+        s[:n] = x
         if self.kind == "ideal":
             return s, fs.copy()
         a = self.actuator
         if self.kind == "electric":
             tau = fs / a.force_per_torque
-            s[6:9] = tau
+            s[2 * n:3 * n] = tau
             return s, tau.copy()
-        u = np.empty(3)
+        u = np.empty(n)
         ps, pr = a.supply_pressure, a.return_pressure
-        for i in range(3):
+        for i in range(n):
             pa = (fs[i] + (ps + pr) * a.area_b) / (a.area_a + a.area_b)
             pb = ps + pr - pa
             if not (pr < pa < ps and pr < pb < ps):
@@ -340,7 +387,7 @@ class Plant:
             leak = a.leakage * (pa - pb)
             root = _sqrt_reg(ps - pa, a.delta_p) if leak >= 0 else _sqrt_reg(pa - pr, a.delta_p)
             xv = leak / (a.valve_flow_gain * root)
-            s[6 + 4 * i:10 + 4 * i] = (xv, 0.0, pa, pb)
+            s[2 * n + 4 * i:2 * n + 4 * i + 4] = (xv, 0.0, pa, pb)
             u[i] = xv
         return s, u
 
@@ -349,7 +396,7 @@ class Plant:
         """``ds/dt`` at state ``s`` and input ``u`` (new array)."""
         s = self._check_state(s)
         ds = np.zeros(self.n_states)
-        _rhs(self._th, self._kind, self._ap, s, np.asarray(u, np.float64), ds, self.f, self._w)
+        _rhs(self._mid, self.n_dof, self._th, self._kind, self._ap, s, self._input(u), ds, self.f, self._w)
         return ds
 
     def forces(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -361,34 +408,46 @@ class Plant:
         """Advance ``s`` in place over ``dt`` with ``u`` held (RK4 substeps, see the module
         docstring). ``self.f`` and ``self.ds`` then hold the applied forces and ``ds/dt`` at the
         start of the step (what a log of that instant records). Returns the substeps taken."""
-        return _step(self._th, self._kind, self._ap, self._w_base, s, u, float(dt), self.f, self.ds, self._w,
-                     self._k)
+        return _step(self._mid, self.n_dof, self._th, self._kind, self._ap, self._w_base, s, self._input(u),
+                     float(dt), self.f, self.ds, self._w, self._k)
 
     def outputs(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Outputs (names :attr:`output_names`) at ``(s, u)``."""
         s = self._check_state(s)
         f = self.forces(s, u)
-        q, dq, bias = np.zeros(3), np.zeros(3), np.zeros(3)
-        _legs(self._th, s[:3], s[3:6], q, dq, bias, np.zeros((3, 3)))
-        y = [q, dq, f, s[:3]]
+        n = self.n_dof
+        q, dq, bias = np.zeros(n), np.zeros(n), np.zeros(n)
+        legs(self._mid, self._th, s[:n], s[n:2 * n], q, dq, bias, np.zeros((n, n)), np.zeros(WORK_SIZE))
+        y = [q, dq, f, s[:n]]
         if self.kind == "hydraulic":
-            y += [s[8::4], s[9::4]]
+            y += [s[2 * n + 2::4], s[2 * n + 3::4]]
         return np.concatenate(y)
+
+    def leg_lengths(self, x: np.ndarray) -> np.ndarray:
+        """Leg lengths (N, m) of the true machine at poses ``x`` (N, n)."""
+        X = np.ascontiguousarray(np.atleast_2d(np.asarray(x, np.float64)))
+        if X.shape[1] != self.n_dof:
+            raise ValueError(f"poses of {self.n_dof} coordinates expected, got shape {X.shape}")
+        Q = np.empty((X.shape[0], self.n_legs))
+        _lengths_many(self._mid, self.n_dof, self._th, X, Q, np.zeros(W_SIZE))
+        return Q
 
     def new_measurement(self) -> Measurement:
         """A measurement with room for this plant's signals (reused by :meth:`measure`)."""
         hyd = self.kind == "hydraulic"
-        return Measurement(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3) if hyd else None,
-                           np.zeros(3) if hyd else None)
+        n = self.n_legs
+        return Measurement(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n) if hyd else None,
+                           np.zeros(n) if hyd else None)
 
     def measure(self, s: np.ndarray, out: Measurement | None = None) -> Measurement:
         """Exact measurement at state ``s``, into ``out`` when given (add sensor effects with
         :class:`~motionbase.control.controllers.Sensor`). Ideal legs report the force of the
         last step."""
         m = self.new_measurement() if out is None else out
-        pa = m.pa if m.pa is not None else self._scratch3
-        pb = m.pb if m.pb is not None else self._scratch3
-        _measure(self._th, self._kind, self._ap, s, self.f, m.q, m.dq, m.f, pa, pb, self._w)
+        pa = m.pa if m.pa is not None else self._scratch
+        pb = m.pb if m.pb is not None else self._scratch
+        _measure(self._mid, self.n_dof, self._th, self._kind, self._ap, s, self.f, m.q, m.dq, m.f, pa, pb,
+                 self._w)
         return m
 
     # -- python-control ------------------------------------------------------------
@@ -406,7 +465,22 @@ class Plant:
                              outputs=self.output_names, name=name)
 
 
-def build_plant(params: Parameters | None = None, actuator: str | None = None,
+def _shared(params: Any) -> Parameters:
+    """The :class:`~motionbase.params.Parameters` holding the inertial keys and the ``[actuator]`` table
+    (a Stewart platform's ``shared``)."""
+    return getattr(params, "shared", params)
+
+
+def _with_payload(params: Any, e: float) -> Any:
+    """``params`` with the platform's mass and inertia ``(1 + e)`` times theirs."""
+    P = _shared(params)
+    heavy = P.replace(platform_mass=P.platform_mass * (1 + e), platform_inertia=P.platform_inertia * (1 + e))
+    if heavy is P or P is params:
+        return heavy
+    return dataclasses.replace(params, shared=heavy)
+
+
+def build_plant(params: Parameters | Any | None = None, actuator: str | None = None,
                 payload_error: float = 0.0) -> Plant:
     """:class:`Plant` of ``params`` (the function form, Pinocchio style)."""
     return Plant(params, actuator, payload_error)

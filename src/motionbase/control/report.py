@@ -14,31 +14,27 @@ from .simulate import TrackResult
 
 __all__ = ["track_columns", "track_metrics", "write_track_report"]
 
-_AXES = ("h", "phi", "psi")
-
-
 def track_columns(plant: Plant, res: TrackResult) -> dict[str, np.ndarray]:
     """``t``, the reference, the actual motion, leg lengths, applied forces, actuator states and
     commands, one row per control period."""
-    from ..machines.rph3.kinematics import inverse_kinematics
-
+    names, n, m = plant.dof_names, plant.n_dof, plant.n_legs
     cols: dict[str, np.ndarray] = {"t": res.t}
-    for j, a in enumerate(_AXES):
+    for j, a in enumerate(names):
         cols[f"{a}_ref"] = res.x_ref[:, j]
-    for j, a in enumerate(_AXES):
+    for j, a in enumerate(names):
         cols[a] = res.x[:, j]
-    for j, a in enumerate(_AXES):
+    for j, a in enumerate(names):
         cols[f"d{a}"] = res.dx[:, j]
-    for j, a in enumerate(_AXES):
+    for j, a in enumerate(names):
         cols[f"dd{a}"] = res.ddx[:, j]
-    q = inverse_kinematics(plant.true_params, res.x).q
-    for i in range(3):
+    q = plant.leg_lengths(res.x)
+    for i in range(m):
         cols[f"q{i + 1}"] = q[:, i]
-    for i in range(3):
+    for i in range(m):
         cols[f"f{i + 1}"] = res.f[:, i]
-    for k, name in enumerate(plant.state_names[6:]):
-        cols[name] = res.state[:, 6 + k]
-    for i in range(3):
+    for k, name in enumerate(plant.state_names[2 * n:]):
+        cols[name] = res.state[:, 2 * n + k]
+    for i in range(m):
         cols[f"u{i + 1}"] = res.u[:, i]
     return cols
 
@@ -48,7 +44,9 @@ def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> d
     wall time and the real-time factor, and (given :func:`~motionbase.control.linear.bandwidth`'s
     result) the closed-loop bandwidth per axis."""
     err = res.error
+    a0 = 2 * plant.n_dof  # the actuators' states
     out = {
+        "machine": "rph3" if plant.n_dof == 3 else "stewart6",
         "actuator": plant.kind,
         "payload_error": plant.payload_error,
         "samples": int(res.t.size),
@@ -57,9 +55,9 @@ def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> d
             a: {
                 "rms": float(np.sqrt(np.mean(err[:, j] ** 2))),
                 "max": float(np.abs(err[:, j]).max()),
-                "unit": "m" if j == 0 else "rad",
+                "unit": plant.dof_units[j],
             }
-            for j, a in enumerate(("heave", "roll", "pitch"))
+            for j, a in enumerate(plant.axis_names)
         },
         "peak_force_N": [float(v) for v in np.abs(res.f).max(axis=0)],
         "wall_s": res.wall_s,
@@ -69,13 +67,13 @@ def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> d
     }
     if plant.kind == "hydraulic":
         out["peak_pressure_Pa"] = {
-            "a": float(res.state[:, 8::4].max()),
-            "b": float(res.state[:, 9::4].max()),
-            "min": float(min(res.state[:, 8::4].min(), res.state[:, 9::4].min())),
+            "a": float(res.state[:, a0 + 2::4].max()),
+            "b": float(res.state[:, a0 + 3::4].max()),
+            "min": float(min(res.state[:, a0 + 2::4].min(), res.state[:, a0 + 3::4].min())),
         }
-        out["peak_valve_opening"] = [float(v) for v in np.abs(res.state[:, 6::4]).max(axis=0)]
+        out["peak_valve_opening"] = [float(v) for v in np.abs(res.state[:, a0::4]).max(axis=0)]
     if plant.kind == "electric":
-        out["peak_torque_Nm"] = [float(v) for v in np.abs(res.state[:, 6:9]).max(axis=0)]
+        out["peak_torque_Nm"] = [float(v) for v in np.abs(res.state[:, a0:a0 + plant.n_legs]).max(axis=0)]
     if bode is not None:
         out["closed_loop"] = {
             "stable": bool(bode["stable"]),
@@ -107,10 +105,11 @@ def write_track_report(
     save = figure_saver(folder, files, dpi=100)
 
     deg = 180 / math.pi
-    fig, axes = plt.subplots(3, 2, figsize=(13, 8.5), sharex=True)
-    for j, (a, unit, s, eu, es) in enumerate(
-        (("heave", "m", 1.0, "mm", 1e3), ("roll", "deg", deg, "deg", deg), ("pitch", "deg", deg, "deg", deg))
-    ):
+    n, m, a0 = plant.n_dof, plant.n_legs, 2 * plant.n_dof
+    shown = [(a, "m", 1.0, "mm", 1e3) if u == "m" else (a, "deg", deg, "deg", deg)
+             for a, u in zip(plant.axis_names, plant.dof_units, strict=True)]
+    fig, axes = plt.subplots(n, 2, figsize=(13, 2.8 * n + 0.5), sharex=True)
+    for j, (a, unit, s, eu, es) in enumerate(shown):
         axes[j, 0].plot(res.t, res.x_ref[:, j] * s, color="0.4", lw=1.0, label="reference")
         axes[j, 0].plot(res.t, res.x[:, j] * s, color="C0", lw=1.0, ls="--", label="actual")
         axes[j, 0].set_ylabel(f"{a} [{unit}]")
@@ -124,26 +123,26 @@ def write_track_report(
 
     rows = 2 if plant.kind != "ideal" else 1
     fig, axes = plt.subplots(rows, 1, figsize=(12, 3.8 * rows), sharex=True, squeeze=False)
-    for i in range(3):
+    for i in range(m):
         axes[0, 0].plot(res.t, res.f[:, i] / 1e3, lw=1.0, label=f"leg {i + 1}")
     axes[0, 0].set_ylabel("applied leg force [kN]")
     axes[0, 0].legend(loc="best", fontsize=8)
     if plant.kind == "hydraulic":
         ax = axes[1, 0]
-        for i in range(3):
-            ax.plot(res.t, res.state[:, 8 + 4 * i] / 1e5, lw=1.0, color=f"C{i}", label=f"p_a leg {i + 1}")
-            ax.plot(
-                res.t, res.state[:, 9 + 4 * i] / 1e5, lw=1.0, color=f"C{i}", ls="--", label=f"p_b leg {i + 1}"
-            )
+        for i in range(m):
+            ax.plot(res.t, res.state[:, a0 + 2 + 4 * i] / 1e5, lw=1.0, color=f"C{i}",
+                    label=f"p_a leg {i + 1}")
+            ax.plot(res.t, res.state[:, a0 + 3 + 4 * i] / 1e5, lw=1.0, color=f"C{i}", ls="--",
+                    label=f"p_b leg {i + 1}")
         ax.set_ylabel("chamber pressure [bar]")
         ax2 = ax.twinx()
-        for i in range(3):
-            ax2.plot(res.t, res.state[:, 6 + 4 * i], lw=0.8, color=f"C{i}", alpha=0.4)
+        for i in range(m):
+            ax2.plot(res.t, res.state[:, a0 + 4 * i], lw=0.8, color=f"C{i}", alpha=0.4)
         ax2.set_ylabel("valve opening (thin, -1..1)")
         ax.legend(loc="best", fontsize=7, ncol=3)
     elif plant.kind == "electric":
-        for i in range(3):
-            axes[1, 0].plot(res.t, res.state[:, 6 + i], lw=1.0, label=f"leg {i + 1}")
+        for i in range(m):
+            axes[1, 0].plot(res.t, res.state[:, a0 + i], lw=1.0, label=f"leg {i + 1}")
         axes[1, 0].set_ylabel("motor torque [N m]")
         axes[1, 0].legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
@@ -152,7 +151,7 @@ def write_track_report(
 
     if bode is not None:
         fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
-        for j, axis in enumerate(("heave", "roll", "pitch")):
+        for j, axis in enumerate(plant.axis_names):
             axes[0].semilogx(
                 bode["frequencies_hz"], 20 * np.log10(bode["gain"][axis]), color=f"C{j}", label=axis
             )

@@ -18,10 +18,10 @@ __all__ = ["TrackResult", "track", "reference_at"]
 @dataclass(frozen=True)
 class TrackResult:
     """A closed-loop run, one row per control period: ``t`` (N,), the reference ``x_ref,
-    dx_ref, ddx_ref`` (N, 3), the plant's state ``state`` (N, n) (``x = state[:, :3]``,
-    ``dx = state[:, 3:6]``), its acceleration ``ddx`` (N, 3) and the forces ``f`` (N, 3) the
-    actuators apply at that instant, the commands ``u`` (N, 3), the measured legs ``q_meas``
-    (N, 3), and the wall time of the run (timed from the second step, scaled to all of them:
+    dx_ref, ddx_ref`` (N, n) (n pose coordinates), the plant's state ``state`` (N, S) (``x =
+    state[:, :n]``, ``dx = state[:, n:2n]``), its acceleration ``ddx`` (N, n) and the forces ``f`` (N, m)
+    the actuators apply at that instant, the commands ``u`` (N, m), the measured legs ``q_meas``
+    (N, m), and the wall time of the run (timed from the second step, scaled to all of them:
     the first loads the compiled kernels)."""
 
     t: np.ndarray
@@ -37,16 +37,20 @@ class TrackResult:
     substeps: int
 
     @property
+    def n_dof(self) -> int:
+        return self.x_ref.shape[1]
+
+    @property
     def x(self) -> np.ndarray:
-        return self.state[:, :3]
+        return self.state[:, :self.n_dof]
 
     @property
     def dx(self) -> np.ndarray:
-        return self.state[:, 3:6]
+        return self.state[:, self.n_dof:2 * self.n_dof]
 
     @property
     def error(self) -> np.ndarray:
-        """``x_ref - x`` (N, 3)."""
+        """``x_ref - x`` (N, n)."""
         return self.x_ref - self.x
 
 
@@ -59,7 +63,7 @@ def reference_at(traj: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarra
     if np.array_equal(tt, traj.t):
         return traj.x.copy(), traj.dx.copy(), traj.ddx.copy()
     out = []
-    for j in range(3):
+    for j in range(traj.x.shape[1]):
         yi = np.stack([traj.x[:, j], traj.dx[:, j], traj.ddx[:, j]], -1)
         p = BPoly.from_derivatives(traj.t, yi)
         out.append((p(tt), p(tt, 1), p(tt, 2)))
@@ -76,6 +80,9 @@ def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None,
     actuators holding it, and a controller with a ``start`` method is told those holding
     forces (a bumpless start); ``settle`` seconds at the first pose come first.
     """
+    if traj.x.shape[1] != plant.n_dof:
+        raise ValueError(f"the trajectory has {traj.x.shape[1]} pose coordinates, the plant's machine "
+                         f"{plant.n_dof} ({', '.join(plant.dof_names)})")
     rate = float(controller.rate if rate is None else rate)
     if not (math.isfinite(rate) and rate > 0):
         raise ValueError(f"the control rate must be > 0 Hz, got {rate:g}")
@@ -84,15 +91,17 @@ def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None,
     t = traj.t[0] - settle + dt * np.arange(n)
     xr, dxr, ddxr = reference_at(traj, t)
     s, _ = plant.rest_state(traj.x[0] if start is None else start)
+    nd, m = plant.n_dof, plant.n_legs
     sensor = Sensor() if sensor is None else sensor
     sensor.reset()
     if hasattr(controller, "reset"):
         controller.reset()
     if hasattr(controller, "start"):  # bumpless: the loop closes on the forces holding the machine
-        controller.start(plant.forces(s, plant.rest_state(s[:3])[1]))
+        controller.start(plant.forces(s, plant.rest_state(s[:nd])[1]))
     N = plant.n_states
     S = np.empty((n, N))
-    DDX, F, U, QM = (np.empty((n, 3)) for _ in range(4))
+    DDX = np.empty((n, nd))
+    F, U, QM = (np.empty((n, m)) for _ in range(3))
     ref = Reference()
     substeps = 0
     began = time.perf_counter()
@@ -107,7 +116,7 @@ def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None,
         QM[k] = m.q
         substeps += plant.step(s, u, dt)
         F[k] = plant.f
-        DDX[k] = plant.ds[3:6]
+        DDX[k] = plant.ds[nd:2 * nd]
         if k % 64 == 0 and not np.isfinite(s).all():
             raise FloatingPointError(f"the closed loop diverged by t = {t[k]:.4g} s (state not finite)")
     if not np.isfinite(S).all():

@@ -357,6 +357,31 @@ def _residual(th, h, phi, psi, legs, r, J):
 
 
 @nb.njit(**_JIT)
+def _legs(th, x, dx, q, dq, bias, J):
+    """Leg lengths, rates ``dq = J_x dx`` and ``bias = ddq`` at ``ddx = 0`` (eq. 9-11); ``J`` = J_x."""
+    R = _rotation(x[1], x[2])
+    w0, w1, w2, dw0, dw1, dw2 = _platform_rates(R, dx[1], dx[2], 0.0, 0.0)
+    for i in range(3):
+        rho0, rho1, rho2, qi, ex, ey, ez = _leg_axis(th, i, x[0], R)
+        _jacobian_row(J, i, R, rho0, rho1, rho2, ex, ey, ez)
+        va0, va1, va2, a0, a1, a2 = _tip_motion(R, rho0, rho1, rho2, dx[0], 0.0, w0, w1, w2, dw0, dw1, dw2)
+        qd = ex * va0 + ey * va1 + ez * va2
+        q[i], dq[i] = qi, qd
+        bias[i] = ex * a0 + ey * a1 + ez * a2 + (va0 * va0 + va1 * va1 + va2 * va2 - qd * qd) / qi
+
+
+@nb.njit(**_JIT)
+def _affine(th, x, dx, f0, A, Jw, tau, col):
+    """``f = A ddx + f0``: ``f0 = f(x, dx, 0)``, ``A e_j = f(x, dx, e_j) - f0``."""
+    _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], 0.0, 0.0, 0.0, Jw, tau, f0)
+    for j in range(3):
+        _forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], 1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0,
+                1.0 if j == 2 else 0.0, Jw, tau, col)
+        for i in range(3):
+            A[i, j] = col[i] - f0[i]
+
+
+@nb.njit(**_JIT)
 def _fk(th, legs, dlegs, ddlegs, x, dx, ddx, J, work, tol, max_iter, rates):
     """Newton on the leg lengths from the guess in ``x`` (updated in place); then rates.
 

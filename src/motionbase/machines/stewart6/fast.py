@@ -430,6 +430,102 @@ def _geometry6(th, x, dx, sr, cr, sp, cp, sy, cy, work):
 
 
 @nb.njit(**_JIT)
+def _legs6(th, x, dx, q, dq, bias, J):
+    """Leg lengths ``q``, rates ``dq = J dx``, the Jacobian ``J = dq/dx`` (6 x 6, rows ``[e_i^T, (r_i x
+    e_i)^T E]``) and ``bias = ddq`` at ``ddx = 0``: ``ddq_i = e_i . a_A0 + (|v_A|^2 - dq_i^2) / q_i``, with
+    ``a_A0 = dE dtheta x r_i + omega x (omega x r_i)`` the tip's acceleration at zero pose acceleration
+    (the paper's eq. 9-11 for six legs; ``E`` of :func:`.kinematics.omega_map`)."""
+    sr, cr = math.sin(x[3]), math.cos(x[3])
+    sp, cp = math.sin(x[4]), math.cos(x[4])
+    sy, cy = math.sin(x[5]), math.cos(x[5])
+    R = _rotation6(sr, cr, sp, cp, sy, cy)
+    dr, dp, dy = dx[3], dx[4], dx[5]
+    e10, e11, e12 = -sy * cr, cy * cr, sr
+    w0, w1, w2 = dr * cy + dp * e10, dr * sy + dp * e11, dp * e12 + dy
+    c0, c1, c2 = _cross(dr * cy, dr * sy, dy, e10, e11, e12)
+    a0, a1, a2 = -dr * dy * sy + dp * c0, dr * dy * cy + dp * c1, dp * c2   # dE dtheta
+    for i in range(6):
+        r0, r1, r2 = _apply(R, th[_MPT + 3 * i], th[_MPT + 3 * i + 1], th[_MPT + 3 * i + 2])
+        d0 = x[0] + r0 - th[_B + 3 * i]
+        d1 = x[1] + r1 - th[_B + 3 * i + 1]
+        d2 = x[2] + r2 - th[_B + 3 * i + 2]
+        qi = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        ex, ey, ez = d0 / qi, d1 / qi, d2 / qi
+        t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
+        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+        k0, k1, k2 = _cross(a0, a1, a2, r0, r1, r2)
+        va0, va1, va2 = dx[0] + t0, dx[1] + t1, dx[2] + t2
+        qd = ex * va0 + ey * va1 + ez * va2
+        q[i], dq[i] = qi, qd
+        bias[i] = ex * (k0 + u0) + ey * (k1 + u1) + ez * (k2 + u2) + (va0 * va0 + va1 * va1 + va2 * va2
+                                                                       - qd * qd) / qi
+        m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
+        J[i, 0], J[i, 1], J[i, 2] = ex, ey, ez
+        J[i, 3], J[i, 4], J[i, 5] = m0 * cy + m1 * sy, m0 * e10 + m1 * e11 + m2 * e12, m2
+
+
+@nb.njit(**_JIT)
+def _affine6(th, x, dx, f0, A, work):
+    """``f = A ddx + f0``: ``f0 = f(x, dx, 0)`` and ``A e_j = f(x, dx, e_j) - f0``, seven
+    :func:`_forces6` evaluations (the forces are affine in ``ddx``); ``work`` of :data:`WORK_SIZE` + 12.
+    Returns ``det W``."""
+    sr, cr = math.sin(x[3]), math.cos(x[3])
+    sp, cp = math.sin(x[4]), math.cos(x[4])
+    sy, cy = math.sin(x[5]), math.cos(x[5])
+    e, col = work[WORK_SIZE:WORK_SIZE + 6], work[WORK_SIZE + 6:WORK_SIZE + 12]
+    e[:] = 0.0
+    det = _forces6(th, x, dx, e, sr, cr, sp, cp, sy, cy, work, f0)
+    for j in range(6):
+        e[j] = 1.0
+        _forces6(th, x, dx, e, sr, cr, sp, cp, sy, cy, work, col)
+        e[j] = 0.0
+        for i in range(6):
+            A[i, j] = col[i] - f0[i]
+    return det
+
+
+@nb.njit(**_JIT)
+def _solve6_matrix(J, b, out, work):
+    """``J out = b`` for a 6 x 6 ``J`` (kept) by :func:`_solve6` on a copy in ``work`` (42,); returns
+    ``det J``."""
+    for i in range(6):
+        for j in range(6):
+            work[7 * i + j] = J[i, j]
+        work[7 * i + 6] = b[i]
+    return _solve6(work, out)
+
+
+@nb.njit(**_JIT)
+def _fk6(th, qm, dqm, x, dx, J, work, tol, max_iter):
+    """Forward kinematics: Newton on the leg lengths ``qm`` from the guess in ``x`` (updated in place),
+    ``x <- x - J^-1 (q(x) - qm)`` until ``max |q(x) - qm| <= tol``; then ``dx = J^-1 dqm``. ``work`` of
+    :data:`WORK_SIZE` + 12 at least. Returns the iterations, or -1 (not converged) / -2 (singular)."""
+    q, dq, bias, r, step = work[0:6], work[6:12], work[12:18], work[18:24], work[24:30]
+    aug, zero = work[30:72], work[72:78]
+    zero[:] = 0.0
+    it = 0
+    while True:
+        _legs6(th, x, zero, q, dq, bias, J)
+        big = 0.0
+        for i in range(6):
+            r[i] = q[i] - qm[i]
+            if not abs(r[i]) <= big:  # a NaN residual is never small
+                big = abs(r[i])
+        if big <= tol:
+            break
+        if it >= max_iter:
+            return -1
+        if not abs(_solve6_matrix(J, r, step, aug)) > 1e-12:
+            return -2
+        for i in range(6):
+            x[i] -= step[i]
+        it += 1
+    if not abs(_solve6_matrix(J, dqm, dx, aug)) > 1e-12:
+        return -2
+    return it
+
+
+@nb.njit(**_JIT)
 def _homogeneous(lim, x, sr, cr, sy, cy, work):
     """``J~`` (6 x 6, row-major into ``work[_W_H:]``) from the leg axes and tips in ``work``: rows
     ``[e_i^T, (r_i x e_i)^T E / L]``; returns ``||J~||_F^2``."""

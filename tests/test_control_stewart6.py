@@ -1,0 +1,201 @@
+"""The closed loop on the Stewart platform: the plant's motion is the one the 13-body NumPy dynamics and
+Pinocchio's closed chain need for the applied forces, an unactuated-but-for-constant-forces plant
+conserves energy computed body by body, the compiled kinematics of the loop (leg rates, bias, Jacobian,
+forward kinematics) agree with the NumPy inverse kinematics, computed torque tracks a six-axis motion,
+and ``motionbase track`` takes a Stewart file with its DOF names."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionbase.cli import main
+from motionbase.control import Plant
+from motionbase.control.controllers import Sensor, leg_masses, make_controller
+from motionbase.control.linear import bandwidth
+from motionbase.control.simulate import track
+from motionbase.machines import dynamics
+from motionbase.machines.stewart6 import kinematics as k6
+from motionbase.machines.stewart6.params import DOF_NAMES, load_stewart
+from motionbase.machines.stewart6.urdf import pinocchio_leg_forces
+from motionbase.trajectory import Trajectory
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def sp():
+    return load_stewart(EXAMPLES / "stewart.toml")
+
+
+def six_axis_motion(sp, duration=1.5, n=301):
+    """``A (1 - cos w t)^2`` on all six axes about neutral, from rest with no acceleration (the loop
+    closes bumplessly on a machine at rest), exact rates and accelerations, inside the workspace."""
+    t = np.linspace(0.0, duration, n)
+    amp = np.array([0.008, 0.006, 0.005, math.radians(0.8), math.radians(0.6), math.radians(0.8)])
+    w = 2 * np.pi * np.array([0.7, 0.9, 1.1, 0.8, 1.0, 0.6])
+    c, dc, ddc = 1 - np.cos(w * t[:, None]), w * np.sin(w * t[:, None]), w**2 * np.cos(w * t[:, None])
+    return Trajectory(t, sp.neutral_pose + amp * c**2, 2 * amp * c * dc, 2 * amp * (dc**2 + c * ddc))
+
+
+def energy(sp, x, dx, u):
+    """Kinetic + gravitational energy of the 13 bodies (NumPy, body by body) minus the work potential
+    of the constant leg forces ``u``: conserved when nothing else acts."""
+    b = k6.body_motion(sp, x, dx, np.zeros(6))
+    g = np.asarray(sp.shared.gravity_vector, float)
+    e = 0.0
+    for v, w, R, c, m, inertia in zip(b["v"], b["w"], b["R"], b["c"], b["m"], b["I"], strict=True):
+        inertia_w = R @ np.asarray(inertia, float) @ R.T
+        e += 0.5 * m * v @ v + 0.5 * w @ inertia_w @ w - m * g @ c
+    return e - u @ k6.inverse_kinematics(sp, x)["q"]
+
+
+def test_compiled_loop_kinematics_agree_with_the_numpy_inverse_kinematics(sp):
+    rng = np.random.default_rng(3)
+    th = dynamics.kernel_for(sp).theta
+    work = np.zeros(dynamics.WORK_SIZE)
+    for _ in range(50):
+        x = sp.neutral_pose + rng.uniform(-1, 1, 6) * [0.05, 0.05, 0.04, 0.08, 0.08, 0.08]
+        dx = rng.normal(0, 0.3, 6)
+        q, dq, bias, J = np.zeros(6), np.zeros(6), np.zeros(6), np.zeros((6, 6))
+        dynamics.legs(dynamics.STEWART6, th, x, dx, q, dq, bias, J, work)
+        ref = k6.inverse_kinematics(sp, x, dx, np.zeros(6))
+        np.testing.assert_allclose(q, ref["q"], atol=1e-13)
+        np.testing.assert_allclose(dq, ref["dq"], atol=1e-12)
+        np.testing.assert_allclose(bias, ref["ddq"], atol=1e-11)
+        np.testing.assert_allclose(J, k6.jacobian(sp, x), atol=1e-12)
+        # forward kinematics of the loop's estimator, from neutral
+        xe, dxe = sp.neutral_pose.copy(), np.zeros(6)
+        it = dynamics.fk(dynamics.STEWART6, th, ref["q"], ref["dq"], xe, dxe, np.zeros((6, 6)), work,
+                         1e-12, 30)
+        assert it >= 0
+        np.testing.assert_allclose(xe, x, atol=1e-12)
+        np.testing.assert_allclose(dxe, dx, atol=1e-11)
+
+
+def test_forward_kinematics_of_unreachable_legs_says_so(sp):
+    th = dynamics.kernel_for(sp).theta
+    x, dx = sp.neutral_pose.copy(), np.zeros(6)
+    q = np.full(6, 50.0)  # legs 50 m long cannot meet a 0.8 m platform
+    q[0] = 0.1
+    it = dynamics.fk(dynamics.STEWART6, th, q, np.zeros(6), x, dx, np.zeros((6, 6)),
+                     np.zeros(dynamics.WORK_SIZE), 1e-12, 30)
+    assert it < 0
+    nan = np.full(6, np.nan)
+    x = sp.neutral_pose.copy()
+    assert dynamics.fk(dynamics.STEWART6, th, nan, nan, x, dx, np.zeros((6, 6)),
+                       np.zeros(dynamics.WORK_SIZE), 1e-12, 30) < 0
+
+
+@pytest.mark.parametrize(("actuator", "controller", "payload"), [
+    ("ideal", "ctc", 0.0), ("electric", "pid", 0.0), ("hydraulic", "ctc-task", 0.3),
+])
+def test_applied_forces_are_the_inverse_dynamics_of_the_actual_motion(sp, actuator, controller, payload):
+    """The plant's ``ddx = A^-1 (f - f0)``: the forces it applied are what the 13-body NumPy dynamics and
+    Pinocchio's closed chain need for the motion that happened (of the heavier platform)."""
+    plant = Plant(sp, actuator, payload_error=payload)
+    res = track(plant, make_controller(controller, sp, plant), six_axis_motion(sp), sensor=Sensor.realistic(),
+                settle=0.1)
+    sel = slice(None, None, 41)
+    x, dx, ddx, f = res.x[sel], res.dx[sel], res.ddx[sel], res.f[sel]
+    truth = plant.true_params
+    assert truth.shared.platform_mass == pytest.approx(sp.shared.platform_mass * (1 + payload))
+    peak = np.abs(f).max()
+    numpy = np.array([k6.leg_forces(truth, *row) for row in zip(x, dx, ddx, strict=True)])
+    pin = np.array([pinocchio_leg_forces(truth, *row)[0] for row in zip(x, dx, ddx, strict=True)])
+    np.testing.assert_allclose(numpy, f, atol=1e-6 * peak)
+    np.testing.assert_allclose(pin, f, atol=1e-6 * peak)
+    if payload:
+        nominal = np.array([k6.leg_forces(sp, *row) for row in zip(x, dx, ddx, strict=True)])
+        assert np.abs(nominal - f).max() > 1e-2 * peak
+
+
+def test_constant_leg_forces_conserve_energy(sp):
+    """Ideal legs pushing with constant forces: kinetic + potential energy (13 bodies, NumPy) minus the
+    forces' work ``u . q`` stays constant while the platform moves on its own."""
+    plant = Plant(sp, "ideal")
+    s, u = plant.rest_state()
+    s[6:12] = [0.05, -0.04, 0.03, 0.1, -0.08, 0.12]  # push it off, every axis
+    e0 = energy(sp, s[:6], s[6:12], u)
+    ke0 = energy(sp, s[:6], s[6:12], u) - energy(sp, s[:6], np.zeros(6), u)
+    drift, moved = 0.0, 0.0
+    for _ in range(400):
+        plant.step(s, u, 1e-3)
+        drift = max(drift, abs(energy(sp, s[:6], s[6:12], u) - e0))
+        moved = max(moved, np.abs(s[:6] - sp.neutral_pose).max())
+    assert moved > 5e-3                       # it did move
+    assert ke0 > 1.0
+    assert drift < 1e-8 * ke0, (drift, ke0)
+
+
+def test_computed_torque_tracks_six_axes_and_beats_pid(sp):
+    """With the model exact, what is left of computed torque's error is the command held over each
+    period: it shrinks with the period (4x faster: 3-5x smaller), and PID's is over 30x larger."""
+    traj = six_axis_motion(sp)
+    plant = Plant(sp, "ideal")
+    err = {}
+    for name, rate in (("pid", 1000.0), ("ctc", 1000.0), ("ctc-task", 1000.0), ("ctc", 4000.0)):
+        res = track(plant, make_controller(name, sp, plant, rate=rate), traj, settle=0.1)
+        err[name, rate] = np.abs(res.error).max(axis=0) / [0.008, 0.006, 0.005, 0.014, 0.010, 0.014]
+    ctc, fine = err["ctc", 1000.0].max(), err["ctc", 4000.0].max()
+    assert ctc < 5e-3 and err["ctc-task", 1000.0].max() < 5e-3
+    assert 3.0 < ctc / fine < 5.0, ctc / fine
+    assert err["pid", 1000.0].max() > 30 * ctc
+
+
+def test_leg_masses_are_the_joint_space_mass_matrix_by_finite_differences(sp):
+    """``diag(A J^-1)`` against the NumPy 13-body forces differenced in leg acceleration at rest."""
+    x0 = sp.neutral_pose
+    J = k6.jacobian(sp, x0)
+    f0 = k6.leg_forces(sp, x0, np.zeros(6), np.zeros(6))
+    ref = np.empty(6)
+    for i in range(6):
+        ddq = np.zeros(6)
+        ddq[i] = 1.0
+        ref[i] = (k6.leg_forces(sp, x0, np.zeros(6), np.linalg.solve(J, ddq)) - f0)[i]
+    np.testing.assert_allclose(leg_masses(sp), ref, rtol=1e-9)
+
+
+def test_hydraulic_closed_loop_is_stable_on_every_axis(sp):
+    plant = Plant(sp, "hydraulic")
+    bode = bandwidth(plant, make_controller("ctc", sp, plant), frequencies=np.logspace(-1, 2, 40))
+    assert bode["stable"]
+    assert set(bode["bandwidth_hz"]) == set(DOF_NAMES)
+
+
+def test_track_command_takes_a_stewart_file(tmp_path, capsys):
+    out, report = tmp_path / "track.csv", tmp_path / "report"
+    assert main(["track", "--params", str(EXAMPLES / "stewart.toml"), "--manoeuvre", "roll", "--samples",
+                 "61", "--actuator", "electric", "--controller", "ctc", "--output", str(out), "--report",
+                 str(report)]) == 0
+    from motionbase.tables import read_csv_columns
+
+    cols = read_csv_columns(out)
+    for name in ("t", *(f"{a}_ref" for a in DOF_NAMES), *DOF_NAMES, *(f"d{a}" for a in DOF_NAMES),
+                 *(f"dd{a}" for a in DOF_NAMES), *(f"q{i}" for i in range(1, 7)),
+                 *(f"f{i}" for i in range(1, 7)), "tau6", "u6"):
+        assert name in cols, name
+    assert "h" not in cols and "q7" not in cols
+    # the table's leg lengths are the NumPy inverse kinematics of its poses
+    sp = load_stewart(EXAMPLES / "stewart.toml")
+    x = np.stack([cols[a] for a in DOF_NAMES], 1)
+    np.testing.assert_allclose(np.stack([cols[f"q{i}"] for i in range(1, 7)], 1),
+                               [k6.inverse_kinematics(sp, row)["q"] for row in x], atol=1e-12)
+    m = json.loads((report / "metrics.json").read_text())
+    assert m["machine"] == "stewart6" and m["closed_loop"]["stable"]
+    assert set(m["error"]) == set(DOF_NAMES) and m["error"]["surge"]["unit"] == "m"
+    assert len(m["peak_torque_Nm"]) == 6
+    said = capsys.readouterr().out
+    assert "max error surge" in said and "yaw" in said
+
+
+def test_track_refuses_a_three_axis_trajectory_for_a_stewart_file(tmp_path, capsys):
+    bad = tmp_path / "rph.csv"
+    bad.write_text("t,h,phi,psi\n0,1,0,0\n1,1,0,0\n")
+    assert main(["track", "--params", str(EXAMPLES / "stewart.toml"), "--trajectory", str(bad), "--output",
+                 str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "surge" in err[0]
+    assert not (tmp_path / "o.csv").exists()
