@@ -240,12 +240,55 @@ def test_cli_live_drives_the_stewart_platform_inside_its_limits(tmp_path):
         w.writerows([r[k] for k in names] for r in rows)
     assert read_csv_columns(motion)["sway"].size == len(rows)
     assert main(["check", "--params", str(STEWART), "--trajectory", str(motion)]) == 0
-    for argv, what in ((["--algorithm", "mpc", "--rate", "500"], "200 Hz at most"),
-                       (["--output", "sim"], "--output sim: not for the Stewart")):
-        r = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART),
-                            "--source", f"replay:{flight}", *argv],
-                           capture_output=True, text=True, timeout=60)
-        assert r.returncode == 2 and what in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART),
+                        "--source", f"replay:{flight}", "--algorithm", "mpc", "--rate", "500"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "200 Hz at most" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_sim_sink_flies_the_stewart_platform(tmp_path):
+    """``live --output sim`` with a stewart6 file: its hydraulic plant under computed torque, in its own
+    process, follows the commands of a replayed flight to a millimetre and a milliradian while running;
+    the log names the six DOF and six legs."""
+    import subprocess
+    import sys
+
+    from motionbase.cueing import run_jsbsim
+    from motionbase.cueing.flight import write_flight_csv
+
+    flight = tmp_path / "f.csv"
+    write_flight_csv(flight, run_jsbsim("c172_takeoff_climb_turn", rate=60, end=12))
+    log = tmp_path / "sim.csv"
+    p = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART), "--source",
+                        f"replay:{flight}", "--output", "sim", "--sim-log", str(log), "--duration", "8",
+                        "--engage", "1"], capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0, p.stderr
+    assert "sim: hydraulic legs under computed torque followed" in p.stderr
+    assert "mm in surge/sway/heave" in p.stderr and "mrad in roll/pitch/yaw" in p.stderr
+    L = np.genfromtxt(log, delimiter=",", names=True)
+    dofs = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+    assert {"f6", "pa6", "pb6", "yaw_ref"} <= set(L.dtype.names)
+    assert L.size > 0.9 * 500 * 9
+    err = np.abs(np.stack([L[f"{a}_ref"] - L[a] for a in dofs], -1))
+    running = L["state"] == 2
+    assert running.sum() > 500
+    # heave lags more: with the force loop's default gain the linearised loop has a -4.5 dB shelf in
+    # heave from 2.6 to 60 Hz on this machine (measured; the other axes are flat to 60 Hz): 1.3 mm seen
+    # while running (the engaging ramp's lag carried in), 3.6 mm on the ramp
+    assert np.delete(err[running], 2, axis=1).max() < 1e-3 and err[running, 2].max() < 2.5e-3
+    assert err.max() < 6e-3
+    assert np.nanmax(L["pa1"]) < 210e5  # below the supply pressure
+
+
+def test_a_child_sink_reading_other_pose_slots_is_refused(tmp_path):
+    """The child tells how many pose coordinates it reads from a datagram; a parent packing another
+    number (it once packed three for the Stewart platform: the child read roll as surge rate) stops."""
+    from motionbase.live.children import SimSink
+
+    with pytest.raises(OSError, match="reads \\['6'\\] pose coordinates per command, the machine has 3"):
+        SimSink(str(STEWART), "ideal", None, n_dof=3)
+    sink = SimSink(str(STEWART), "ideal", None, n_dof=6)
+    sink.close()
 
 
 def test_size_of_the_stewart_platform(tmp_path, capsys):

@@ -149,8 +149,6 @@ def run_live(args: argparse.Namespace) -> int | None:
         if args.algorithm == "mpc" and args.rate > 200:   # measured: its MPC step, 2.7 ms p50, 4.3 p99
             raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes about 3-4 ms, "
                              "so 200 Hz at most")
-        if "sim" in args.output:   # the virtual machine's plant (motionbase.control) is the paper's machine's
-            raise UsageError("--output sim: not for the Stewart platform yet (machine = \"stewart6\")")
         try:
             params = load_stewart(args.params)
         except ParameterError as exc:
@@ -188,7 +186,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         sinks = []
         for spec in args.output:
             if spec == "sim":
-                sinks.append(SimSink(args.params, args.sim_actuator, args.sim_log))
+                sinks.append(SimSink(args.params, args.sim_actuator, args.sim_log, machine.n_dof))
             else:
                 sinks.append(open_sink(spec, machine, args.format))
             opened.append(sinks[-1])

@@ -52,10 +52,13 @@ class _ChildSink:
                                      stdout=subprocess.PIPE, text=True)
         # wait until the child has bound its port and compiled what it runs (a cold numba cache
         # takes tens of seconds): commands sent before would be lost
-        line = self.proc.stdout.readline()
-        if line.strip() != "ready":
+        line = self.proc.stdout.readline().split()
+        if line != ["ready", str(self.n_dof)]:
             self.proc.kill()
             self.proc.wait()
+            if line[:1] == ["ready"]:   # a child reading other slots would follow a wrong pose
+                raise OSError(f"the {self.module} process reads {line[1:]} pose coordinates per command, "
+                              f"the machine has {self.n_dof}")
             raise OSError(f"the {self.module} process did not start")
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
@@ -93,10 +96,11 @@ class SimSink(_ChildSink):
 
     module = "sim"
 
-    def __init__(self, params_path: str | None, actuator: str = "hydraulic", log: str | None = None) -> None:
+    def __init__(self, params_path: str | None, actuator: str = "hydraulic", log: str | None = None,
+                 n_dof: int = 3) -> None:
         args = ["--actuator", actuator] + (["--params", params_path] if params_path else []) \
             + (["--log", log] if log else [])
-        super().__init__(args)
+        super().__init__(args, n_dof=n_dof)
         self.actuator = actuator
 
     def describe(self) -> str:
@@ -125,8 +129,10 @@ def _bind(port: int) -> socket.socket:
     return sock
 
 
-def _ready() -> None:
-    print("ready", flush=True)
+def _ready(n: int) -> None:
+    """Tell the parent the port is bound and the kernels compiled, and how many pose coordinates the
+    child reads from each datagram (the parent checks it against its machine's)."""
+    print(f"ready {n}", flush=True)
 
 
 def _receive(sock: socket.socket):
@@ -148,36 +154,47 @@ def _receive(sock: socket.socket):
         yield v
 
 
+def _machine(args: argparse.Namespace):
+    """The parameter file's machine: its parameters, pose coordinates and their names."""
+    from ..cli._common import machine_of
+    from ..params import load_params
+
+    if machine_of(args.params) == "stewart6":
+        from ..machines.stewart6 import DOF_NAMES, load_stewart
+
+        return load_stewart(args.params), 6, DOF_NAMES
+    return load_params(args.params), 3, ("h", "phi", "psi")
+
+
 def _run_sim(args: argparse.Namespace) -> None:
     from ..control.controllers import Reference, Sensor, make_controller
     from ..control.plant import build_plant
-    from ..params import load_params
 
     sock = _bind(args.port)
-    params = load_params(args.params)
+    params, n, names = _machine(args)
     plant = build_plant(params, args.actuator)
     ctrl = make_controller("ctc", params, plant, rate=500.0)
     sensor = Sensor()
     ref = Reference()
     s0, _ = plant.rest_state(np.asarray(params.neutral_pose))  # compile the plant's kernels now
-    plant.step(s0.copy(), plant.rest_state(s0[:3])[1], 0.002)
-    _ready()
+    plant.step(s0.copy(), plant.rest_state(s0[:n])[1], 0.002)
+    _ready(n)
     s = None
     rows = []
     t_prev = None
     for _, t, state, *c in _receive(sock):
-        x = np.array(c[_X:_X + 3])
+        x = np.array(c[_X:_X + n])
         if s is None:
             s, _ = plant.rest_state(x)
             if hasattr(ctrl, "start"):
-                ctrl.start(plant.forces(s, plant.rest_state(s[:3])[1]))
+                ctrl.start(plant.forces(s, plant.rest_state(s[:n])[1]))
             t_prev = t
             continue
         dt = t - t_prev
         if not dt > 0:
             continue
         t_prev = t
-        ref.x, ref.dx, ref.ddx = x, np.array(c[_DX:_DX + 3]), np.array(c[_DDX:_DDX + 3])
+        ref.x, ref.dx, ref.ddx = x, np.array(c[_DX:_DX + n]), np.array(c[_DDX:_DDX + n])
         m = sensor.measure(plant, s, dt)
         u = ctrl.update(t, m, ref)
         plant.step(s, u, dt)
@@ -185,47 +202,46 @@ def _run_sim(args: argparse.Namespace) -> None:
             print("motionbase: sim: the virtual machine's closed loop diverged", file=sys.stderr, flush=True)
             return
         mm = plant.measure(s)
-        pa = mm.pa if mm.pa is not None else np.full(3, np.nan)
-        pb = mm.pb if mm.pb is not None else np.full(3, np.nan)
-        rows.append([t, state, *x, *s[:3], *plant.f, *pa, *pb])
+        pa = mm.pa if mm.pa is not None else np.full(n, np.nan)
+        pb = mm.pb if mm.pb is not None else np.full(n, np.nan)
+        rows.append([t, state, *x, *s[:n], *plant.f, *pa, *pb])
     if not rows:
         print("motionbase: sim: no commands received", file=sys.stderr, flush=True)
         return
     R = np.array(rows)
-    err = R[:, 2:5] - R[:, 5:8]
-    mmerr = 1e3 * np.abs(err[:, 0]).max()
-    mrad = 1e3 * np.abs(err[:, 1:]).max()
+    err = R[:, 2:2 + n] - R[:, 2 + n:2 + 2 * n]
+    lin = [j for j, u in enumerate(plant.dof_units) if u == "m"]
+    rot = [j for j, u in enumerate(plant.dof_units) if u == "rad"]
+    mmerr = 1e3 * np.abs(err[:, lin]).max()
+    mrad = 1e3 * np.abs(err[:, rot]).max()
+    axes = plant.axis_names
     hydraulic = args.actuator == "hydraulic"
-    pmax = np.nanmax(np.r_[R[:, 11:14].ravel(), R[:, 14:17].ravel()]) if hydraulic else math.nan
+    f = R[:, 2 + 2 * n:2 + 3 * n]
+    pmax = np.nanmax(R[:, 2 + 3 * n:2 + 5 * n]) if hydraulic else math.nan
     msg = (f"sim: {args.actuator} legs under computed torque followed {len(R)} commands: tracking error max "
-           f"{mmerr:.3f} mm in heave, {mrad:.3f} mrad in roll/pitch; applied leg forces "
-           f"{R[:, 8:11].min() / 1e3:.2f} to {R[:, 8:11].max() / 1e3:.2f} kN")
+           f"{mmerr:.3f} mm in {'/'.join(axes[j] for j in lin)}, {mrad:.3f} mrad in "
+           f"{'/'.join(axes[j] for j in rot)}; applied leg forces {f.min() / 1e3:.2f} to "
+           f"{f.max() / 1e3:.2f} kN")
     if math.isfinite(pmax):
         msg += f"; chamber pressure max {pmax / 1e5:.1f} bar"
     print(f"motionbase: {msg}", file=sys.stderr, flush=True)
     if args.log:
         from ..tables import write_table
 
-        names = ["t", "state", "h_ref", "phi_ref", "psi_ref", "h", "phi", "psi", "f1", "f2", "f3",
-                 "pa1", "pa2", "pa3", "pb1", "pb2", "pb3"]
-        write_table(args.log, {n: R[:, k] for k, n in enumerate(names)})
+        legs = range(1, n + 1)
+        cols = (["t", "state", *(f"{a}_ref" for a in names), *names, *(f"f{i}" for i in legs),
+                 *(f"pa{i}" for i in legs), *(f"pb{i}" for i in legs)])
+        write_table(args.log, {c: R[:, k] for k, c in enumerate(cols)})
 
 
 def _run_view(args: argparse.Namespace) -> None:
-    from ..cli._common import machine_of
-    from ..params import load_params
     from ..viz import visualizer_for
 
     sock = _bind(args.port)
-    if machine_of(args.params) == "stewart6":
-        from ..machines.stewart6 import load_stewart
-
-        params, n = load_stewart(args.params), 6
-    else:
-        params, n = load_params(args.params), 3
+    params, n, _ = _machine(args)
     with visualizer_for(params) as viz:
         print(f"motionbase: viewer at {viz.url}", file=sys.stderr, flush=True)
-        _ready()
+        _ready(n)
         last = 0.0
         for _, _, _, *c in _receive(sock):
             now = time.perf_counter()
