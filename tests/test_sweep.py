@@ -10,6 +10,7 @@ a Latin hypercube; a brute-force Pareto front.
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import socket
@@ -860,3 +861,12 @@ def test_cluster_context_runs_a_sweep_in_process(tmp_path):
         s = run_sweep(job, tmp_path / "r.parquet", client)
     assert s.workers == 2 and s.computed == job.space.size
     assert read_results(tmp_path / "r.parquet").equals(evaluate_range(job, 0, job.space.size))
+
+
+def test_rates_are_printed_for_people():
+    """A first run's rate (compiling included) once printed as "0 designs/s": small rates keep two
+    significant digits, large ones are grouped by thousands."""
+    from motionbase.cli.sweep import _rate
+
+    assert [_rate(v) for v in (0.168, 3.04, 51.4, 1234.0, 98765.4)] == ["0.17", "3", "51", "1,234", "98,765"]
+    assert _rate(math.inf) == "too fast to time"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import math
 from pathlib import Path
 
 import numpy as np
@@ -126,6 +127,13 @@ def _output_folder(path: str) -> Path:
     return out
 
 
+def _rate(v: float) -> str:
+    """A rate for people: thousands separated, two significant digits below 100 (never "0")."""
+    if not math.isfinite(v):
+        return "too fast to time"
+    return f"{v:,.0f}" if v >= 100 else f"{v:.2g}"
+
+
 def cmd_sweep(args: argparse.Namespace) -> None:
     from ..sweep.engine import SweepError, read_results, run_sweep
 
@@ -144,11 +152,13 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     except SweepError as exc:
         raise UsageError(str(exc)) from None
     space = job.space
-    rate = f"{summary.designs_per_s:,.0f} designs/s" if summary.computed else "nothing left to compute"
+    rate = f"{_rate(summary.designs_per_s)} designs/s" if summary.computed else "nothing left to compute"
+    warm = (f" (after {summary.warm_seconds:.1f} s loading the kernels into the workers, compiling them "
+            "if the cache was cold)" if summary.warm_seconds >= 2.0 else "")
     print(
         f"swept {summary.designs} designs ({len(space.keys)} keys; {len(job.motion_names)} motions, "
         f"{job.motions.shape[1]} samples per design) on {summary.workers} workers in "
-        f"{summary.seconds:.2f} s: {rate}"
+        f"{summary.seconds:.2f} s: {rate}{warm}"
     )
     if summary.skipped:
         print(f"resumed: {summary.skipped} designs were already done, {summary.computed} computed now")

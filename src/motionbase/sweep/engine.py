@@ -61,6 +61,7 @@ class SweepSummary:
     seconds: float
     workers: int
     output: Path
+    warm_seconds: float = 0.0   # loading the compiled kernels in every worker first (compiling them cold)
 
     @property
     def designs_per_s(self) -> float:
@@ -142,6 +143,11 @@ def _worker_check() -> str:
 
 def _evaluate_chunk(job: SweepJob, index: int, start: int, stop: int) -> tuple[int, pa.Table]:
     return index, evaluate_range(job, start, stop)
+
+
+def _warm(job: SweepJob) -> None:
+    """Load (or, with a cold cache, compile) the kernels in this worker: one design."""
+    evaluate_range(job, 0, 1)
 
 
 def _read_manifest(folder: Path) -> dict | None:
@@ -230,6 +236,13 @@ def run_sweep(
     todo = [(i, a, b) for i, (a, b) in enumerate(parts) if i not in done]
     skipped = sum(parts[i][1] - parts[i][0] for i in done)
     _check_workers(client)
+    began = time.perf_counter()
+    if todo:  # the kernels load (or compile, into a cold cache) outside the timed run
+        try:
+            client.run(_warm, job)
+        except Exception as exc:
+            raise SweepError(f"the workers could not evaluate a design: {_reason(exc)}") from None
+    warm = time.perf_counter() - began
     start = time.perf_counter()
     bar = _bar(progress, record["designs"], skipped)
     computed = 0
@@ -271,7 +284,7 @@ def run_sweep(
     record["complete"] = True
     record["seconds_last_run"] = seconds
     _write_atomic(output / _MANIFEST, lambda p: p.write_text(json.dumps(record, indent=1)))
-    return SweepSummary(record["designs"], computed, skipped, len(parts), seconds, workers, output)
+    return SweepSummary(record["designs"], computed, skipped, len(parts), seconds, workers, output, warm)
 
 
 def _check_workers(client: Any, timeout: float = 30.0) -> None:
