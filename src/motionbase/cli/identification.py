@@ -6,7 +6,7 @@ import argparse
 import datetime
 import math
 
-from ._common import UsageError, json_output, output_file, params_of, write_json
+from ._common import UsageError, json_output, machine_of, output_file, params_of, write_json
 
 
 def cmd_excite(args: argparse.Namespace) -> None:
@@ -15,8 +15,15 @@ def cmd_excite(args: argparse.Namespace) -> None:
     from ..workspace import build_workspace
 
     output_file(args.output, (".csv",), "a trajectory CSV")
-    params = params_of(args)
-    build_workspace(params)  # a neutral pose outside the workspace is refused first
+    params, names = _machine(args)
+    if names == _RPH3:
+        build_workspace(params)  # a neutral pose outside the workspace is refused first
+    else:
+        from ..machines.stewart6.workspace import is_inside, pose_margins
+
+        if not is_inside(params, params.neutral_pose):
+            m = pose_margins(params, params.neutral_pose)
+            raise UsageError(f"{args.params}: the neutral pose is outside the workspace: {min(m, key=m.get)}")
     try:
         e = design_excitation(
             params, duration=args.duration, harmonics=args.harmonics, seed=args.seed, rate=args.rate
@@ -29,12 +36,12 @@ def cmd_excite(args: argparse.Namespace) -> None:
         raise UsageError(msg) from None
     tr = e.trajectory
     cols = {"t": tr.t}
-    for j, n in enumerate(("h", "phi", "psi")):
+    for j, n in enumerate(names):
         cols[n] = tr.x[:, j]
-    for j, n in enumerate(("dh", "dphi", "dpsi")):
-        cols[n] = tr.dx[:, j]
-    for j, n in enumerate(("ddh", "ddphi", "ddpsi")):
-        cols[n] = tr.ddx[:, j]
+    for j, n in enumerate(names):
+        cols[f"d{n}"] = tr.dx[:, j]
+    for j, n in enumerate(names):
+        cols[f"dd{n}"] = tr.ddx[:, j]
     write_table(args.output, cols)
     top = max(e.limit_share_used.items(), key=lambda kv: kv[1])
     print(f"condition number of the platform's scaled regressor: {e.condition_number:.4g}")
@@ -47,15 +54,21 @@ def cmd_excite(args: argparse.Namespace) -> None:
 
 def cmd_identify(args: argparse.Namespace) -> None:
     from ..identification.data import load_measurements
-    from ..identification.fit import identify
+    from ..identification.fit import IdentificationError, identify
     from ..tables import write_text_atomic
 
     output_file(args.output, (".toml",), "a parameter file")
     report = json_output(args, "report")
     if not 0 <= args.holdout < 0.9:
         raise UsageError(f"--holdout must be in [0, 0.9), got {args.holdout:g}")
-    prior = params_of(args)
-    data = load_measurements(args.data, cutoff_hz=args.cutoff)
+    prior, names = _machine(args)
+    try:
+        data = load_measurements(args.data, cutoff_hz=args.cutoff, dof_names=names, n_legs=len(names))
+    except IdentificationError as exc:
+        if names != _RPH3:
+            raise UsageError(f"{exc} (a stewart6 file's data has columns t,{','.join(names)},f1..f6)"
+                             ) from None
+        raise
     res = identify(prior, data.t, data.x, data.dx, data.ddx, data.f, known=args.known, holdout=args.holdout)
     header = (
         f"Identified by motionbase identify from {args.data} ({data.t.size} samples, "
@@ -65,7 +78,7 @@ def cmd_identify(args: argparse.Namespace) -> None:
         f"Rates: {data.rates}."
     )
     write_text_atomic(args.output, res.params.to_toml(header))
-    p = res.params
+    p = getattr(res.params, "shared", res.params)
     com = ", ".join(f"{v:.4f}" for v in p.platform_com)
     rms = ", ".join(f"{v:.3g}" for v in res.residual_rms)
     print(
@@ -82,6 +95,19 @@ def cmd_identify(args: argparse.Namespace) -> None:
         rep = res.report()
         rep["data"] = {"file": args.data, "rates": data.rates}
         write_json(report, _finite(rep))
+
+
+_RPH3 = ("h", "phi", "psi")
+
+
+def _machine(args: argparse.Namespace):
+    """The parameter file's machine and the names of its pose coordinates."""
+    if machine_of(args.params) == "stewart6":
+        from ..machines.stewart6 import DOF_NAMES
+        from .stewart import _params
+
+        return _params(args), DOF_NAMES
+    return params_of(args), _RPH3
 
 
 def _finite(obj):
@@ -105,8 +131,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
     p.add_argument("--rate", type=float, default=1000.0, help="samples per second (default 1000)")
     p.add_argument("--output", required=True, metavar="FILE.csv",
-                   help="the excitation: a motion (t, h, phi, psi and rates) to run on the machine and "
-                        "measure")
+                   help="the excitation: a motion (t, h, phi, psi and rates; a stewart6 file's: t, surge .. "
+                        "yaw and rates) to run on the machine and measure")
     p.set_defaults(func=cmd_excite)
 
     p = sub.add_parser(
@@ -116,7 +142,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--data",
         required=True,
         metavar="FILE.csv",
-        help="columns t,h,phi,psi,f1,f2,f3 [,dh,dphi,dpsi,ddh,ddphi,ddpsi]",
+        help="columns t,h,phi,psi,f1,f2,f3 [,dh,dphi,dpsi,ddh,ddphi,ddpsi] (a stewart6 file's: "
+        "t,surge,sway,heave,roll,pitch,yaw,f1..f6 [,dsurge..ddyaw])",
     )
     p.add_argument(
         "--params", metavar="PRIOR.toml", help="the geometry and the known values (default: the spec's)"

@@ -32,9 +32,15 @@ _WHY = {
 def workspace_samples(
     params: Parameters, n: int = 400, seed: int = 0, angle: float = 0.5
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Random poses within the heave range and ``+-angle`` rad, with random rates and accelerations."""
+    """Random poses within the heave range and ``+-angle`` rad, with random rates and accelerations
+    (a Stewart platform's: within its heave range, +-0.1 m of surge and sway and ``+-angle / 2`` rad
+    about its neutral pose, where no leg lines up with another)."""
     rng = np.random.default_rng(seed)
     lo, hi = params.heave_range
+    if hasattr(params, "shared"):
+        x = params.neutral_pose + rng.uniform(-1.0, 1.0, (n, 6)) * [0.1, 0.1, 0.0, *[0.5 * angle] * 3]
+        x[:, 2] = rng.uniform(lo, hi, n)
+        return x, rng.normal(0.0, 0.5, (n, 6)), rng.normal(0.0, 2.0, (n, 6))
     x = np.column_stack([rng.uniform(lo, hi, n), rng.uniform(-angle, angle, (n, 2))])
     return x, rng.normal(0.0, 0.5, (n, 3)), rng.normal(0.0, 2.0, (n, 3))
 
@@ -101,8 +107,8 @@ def base_parameters(
     from scipy.linalg import qr, solve_triangular
 
     x, dx, ddx = workspace_samples(params, samples, seed)
-    Y = regressor(params, x, dx, ddx, identical_legs).reshape(-1, 30 if identical_legs else 70)
-    labels = parameter_names(identical_legs)
+    labels = parameter_names(identical_legs, params)
+    Y = regressor(params, x, dx, ddx, identical_legs).reshape(-1, len(labels))
     norms = np.linalg.norm(Y, axis=0)
     zero = np.flatnonzero(norms <= tol * norms.max())
     keep = np.flatnonzero(norms > tol * norms.max())

@@ -9,7 +9,7 @@ import numpy as np
 
 from .fit import IdentificationError, rates_from_samples
 
-__all__ = ["MeasuredData", "load_measurements", "DATA_COLUMNS", "RATE_COLUMNS"]
+__all__ = ["MeasuredData", "load_measurements", "columns_for", "DATA_COLUMNS", "RATE_COLUMNS"]
 
 DATA_COLUMNS = ("t", "h", "phi", "psi", "f1", "f2", "f3")
 RATE_COLUMNS = ("dh", "dphi", "dpsi", "ddh", "ddphi", "ddpsi")
@@ -17,7 +17,7 @@ RATE_COLUMNS = ("dh", "dphi", "dpsi", "ddh", "ddphi", "ddpsi")
 
 @dataclass(frozen=True)
 class MeasuredData:
-    """``t`` (N,), pose ``x`` and its rates (N, 3), measured leg forces ``f`` (N, 3); ``rates`` says
+    """``t`` (N,), pose ``x`` and its rates (N, n), measured leg forces ``f`` (N, m); ``rates`` says
     where the rates came from (the file, or the smoothing spline and its cut-off)."""
 
     t: np.ndarray
@@ -28,24 +28,35 @@ class MeasuredData:
     rates: str
 
 
-def load_measurements(path: str | Path, cutoff_hz: float = 5.0) -> MeasuredData:
-    """Columns ``t, h, phi, psi, f1, f2, f3`` (SI), optionally ``dh ... ddpsi``; without them the
-    rates come from :func:`~motionbase.identification.fit.rates_from_samples` at ``cutoff_hz``.
-    Errors name the file and the row (from 1)."""
+def columns_for(dof_names: tuple[str, ...] = ("h", "phi", "psi"), n_legs: int = 3
+                ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The required and the optional (rate) columns of a machine's measurement file."""
+    need = ("t", *dof_names, *(f"f{i}" for i in range(1, n_legs + 1)))
+    return need, tuple(f"d{a}" for a in dof_names) + tuple(f"dd{a}" for a in dof_names)
+
+
+def load_measurements(path: str | Path, cutoff_hz: float = 5.0,
+                      dof_names: tuple[str, ...] = ("h", "phi", "psi"), n_legs: int = 3) -> MeasuredData:
+    """Columns ``t, h, phi, psi, f1, f2, f3`` (SI), optionally ``dh ... ddpsi`` (a Stewart platform's:
+    ``dof_names`` ``surge .. yaw`` and ``n_legs`` 6); without the rates they come from
+    :func:`~motionbase.identification.fit.rates_from_samples` at ``cutoff_hz``. Errors name the file
+    and the row (from 1)."""
     from ..tables import read_csv_columns
 
+    need, rates = columns_for(tuple(dof_names), n_legs)
+    pose, legs = tuple(dof_names), need[1 + len(dof_names):]
     try:
-        cols = read_csv_columns(path, DATA_COLUMNS)
+        cols = read_csv_columns(path, need)
     except ValueError as exc:
         raise IdentificationError(str(exc)) from None
     t = cols["t"]
-    x = np.stack([cols[c] for c in ("h", "phi", "psi")], -1)
-    f = np.stack([cols[c] for c in ("f1", "f2", "f3")], -1)
+    x = np.stack([cols[c] for c in pose], -1)
+    f = np.stack([cols[c] for c in legs], -1)
     if t.size < 20:
         raise IdentificationError(f"{path}: need at least 20 rows to identify anything, got {t.size}")
     from ..tables import first_nonfinite
 
-    bad = first_nonfinite([(("t",), t[:, None]), (("h", "phi", "psi"), x), (("f1", "f2", "f3"), f)])
+    bad = first_nonfinite([(("t",), t[:, None]), (pose, x), (legs, f)])
     if bad:
         raise IdentificationError(f"{path}: row {bad[0]}: {bad[1]} is NaN or infinite")
     step = np.diff(t)
@@ -54,10 +65,11 @@ def load_measurements(path: str | Path, cutoff_hz: float = 5.0) -> MeasuredData:
         raise IdentificationError(
             f"{path}: row {i + 1}: time {t[i]:.6g} s is not after the previous time {t[i - 1]:.6g} s"
         )
-    if all(c in cols for c in RATE_COLUMNS):
-        dx = np.stack([cols[c] for c in RATE_COLUMNS[:3]], -1)
-        ddx = np.stack([cols[c] for c in RATE_COLUMNS[3:]], -1)
-        bad = first_nonfinite([(RATE_COLUMNS[:3], dx), (RATE_COLUMNS[3:], ddx)])
+    n = len(pose)
+    if all(c in cols for c in rates):
+        dx = np.stack([cols[c] for c in rates[:n]], -1)
+        ddx = np.stack([cols[c] for c in rates[n:]], -1)
+        bad = first_nonfinite([(rates[:n], dx), (rates[n:], ddx)])
         if bad:
             raise IdentificationError(f"{path}: row {bad[0]}: {bad[1]} is NaN or infinite")
         how = "from the file"

@@ -17,6 +17,7 @@ motion is inside every limit with the margin.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ __all__ = ["Excitation", "design_excitation", "fourier_motion"]
 
 @dataclass(frozen=True)
 class Excitation:
-    """The designed motion (``trajectory``, sampled at ``rate``), its coefficients (3, 2H), the
+    """The designed motion (``trajectory``, sampled at ``rate``), its coefficients (n, 2H), the
     condition number of its regressor and the smallest share of each limit left."""
 
     trajectory: Trajectory
@@ -62,8 +63,8 @@ def _window(t: np.ndarray, T: float, ramp: float) -> tuple[np.ndarray, np.ndarra
 def fourier_motion(
     coef: np.ndarray, t: np.ndarray, neutral: np.ndarray, duration: float, ramp: float, periods: int = 3
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pose, rate and acceleration (N, 3) of the windowed Fourier series with coefficients
-    ``coef`` (3, 2H): ``[a_1..a_H, b_1..b_H]`` per axis."""
+    """Pose, rate and acceleration (N, n) of the windowed Fourier series with coefficients
+    ``coef`` (n, 2H): ``[a_1..a_H, b_1..b_H]`` per axis."""
     H = coef.shape[1] // 2
     wf = 2 * math.pi * periods / duration
     k = np.arange(1, H + 1)
@@ -86,6 +87,28 @@ def _cond(params: Parameters, x, dx, ddx) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else 1e300
 
 
+def _limits_of(params) -> tuple[Callable, list[str], np.ndarray]:
+    """The machine's margins along a motion ``margins(x, dx, ddx) -> (N, k)``, their names, and the
+    typical amplitude of each pose axis (m, rad) the Fourier coefficients are scaled by."""
+    if hasattr(params, "shared"):   # the Stewart platform: every pose limit per leg, speeds, forces
+        from ..machines.stewart6 import fast
+        from ..machines.stewart6.workspace import motion_margins as margins6
+
+        model = fast.build_model(params)
+        x0 = np.asarray(params.neutral_pose, float)[None]
+        names = margins6(params, x0, np.zeros((1, 6)), np.zeros((1, 6)))[1]
+
+        def margins(x, dx, ddx):
+            return margins6(params, x, dx, fast.forces_unchecked(model, x, dx, ddx)[0])[0]
+
+        return margins, names, np.array([0.15, 0.15, 0.1, 0.25, 0.25, 0.3])
+    from ..workspace import LIMIT_NAMES, build_workspace, motion_margins
+
+    model3 = build_workspace(params)
+    return (lambda x, dx, ddx: motion_margins(model3, x, dx, ddx)[0]), list(LIMIT_NAMES), \
+        np.array([0.2, 0.5, 0.5])
+
+
 def design_excitation(
     params: Parameters,
     duration: float = 30.0,
@@ -101,8 +124,6 @@ def design_excitation(
     neutral the margin is 100 % of the limit's distance). About 5-15 s."""
     from scipy.optimize import minimize
 
-    from ..workspace import LIMIT_NAMES, build_workspace, motion_margins
-
     if not (math.isfinite(duration) and duration >= 2 * ramp + 1.0):
         raise ValueError(
             f"duration must be at least {2 * ramp + 1:g} s (two {ramp:g} s ramps and some motion), "
@@ -113,22 +134,22 @@ def design_excitation(
     if not (math.isfinite(rate) and rate > 0):
         raise ValueError(f"rate must be > 0 Hz, got {rate:g}")
     H = int(harmonics)
-    model = build_workspace(params)
-    x0 = params.neutral_pose
+    margins, all_names, scale = _limits_of(params)
+    nd = scale.size
+    x0 = np.asarray(params.neutral_pose, float)
     tc = np.linspace(0.0, duration, 240)
-    zero = np.zeros((1, 3))
-    M0, _ = motion_margins(model, x0[None], zero, zero)
+    zero = np.zeros((1, nd))
+    M0 = margins(x0[None], zero, zero)
     finite = np.isfinite(M0[0]) & (M0[0] > 0)
-    names = [n for n, ok in zip(LIMIT_NAMES, finite, strict=True) if ok]
-    scale = np.array([0.2, 0.5, 0.5])  # typical amplitudes of the axes, m and rad
-    nvar = 3 * 2 * H
+    names = [n for n, ok in zip(all_names, finite, strict=True) if ok]
+    nvar = nd * 2 * H
 
     def unpack(v):
-        return (v.reshape(3, 2 * H) * scale[:, None]) / np.sqrt(H)
+        return (v.reshape(nd, 2 * H) * scale[:, None]) / np.sqrt(H)
 
     def share(v, t):
         x, dx, ddx = fourier_motion(unpack(v), t, x0, duration, ramp)
-        M, _ = motion_margins(model, x, dx, ddx)
+        M = margins(x, dx, ddx)
         return 1.0 - M[:, finite] / M0[0, finite]  # 0 at neutral at rest, 1 at the limit
 
     def objective(v):

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -109,14 +110,20 @@ def _from_cholesky(theta: np.ndarray) -> np.ndarray:
     return _from_pseudo(U @ U.T)
 
 
-def params_from_pi(prior: Parameters, pi: np.ndarray) -> tuple[Parameters, list[str]]:
+def params_from_pi(prior: Parameters | Any, pi: np.ndarray) -> tuple[Parameters | Any, list[str]]:
     """A complete parameter set from ``pi`` (30,), and notes on what it could not hold.
 
     The platform gets its mass, centre of mass ``h/m`` and inertia about it. A link gets its
     mass, its centre of mass along the leg axis and its inertia when they are a valid link
     (positive mass, centre of mass on the positive side of its joint, a valid inertia);
     otherwise the prior's values are kept and a note says so; first moments off the leg axis
-    cannot be written to a parameter file and are noted when they are not negligible."""
+    cannot be written to a parameter file and are noted when they are not negligible. A Stewart
+    platform's prior gets the same in its shared inertial keys."""
+    if hasattr(prior, "shared"):
+        import dataclasses
+
+        shared, notes = params_from_pi(prior.shared, pi)
+        return dataclasses.replace(prior, shared=shared), notes
     notes: list[str] = []
 
     def body(p10):
@@ -201,7 +208,7 @@ class Identification:
                     "rel_std_pct": (100 * sd / abs(est)) if est != 0 else None,
                 }
             )
-        p = self.params
+        p = getattr(self.params, "shared", self.params)
         return {
             "samples": self.samples,
             "unknown": self.unknown,
@@ -267,9 +274,9 @@ def identify(
     n = len(t)
     if n < 20:
         raise IdentificationError(f"need at least 20 samples, got {n}")
-    labels = parameter_names()
+    labels = parameter_names(params=prior)
     base = base_parameters(prior)
-    Y = regressor(prior, x, dx, ddx)  # (N, 3, 30)
+    Y = regressor(prior, x, dx, ddx)  # (N, m, 30): m legs
     pi_prior = parameters_of(prior)
     n_fit = n - int(round(holdout * n)) if holdout > 0 else n
     if n_fit < 20:
@@ -342,7 +349,7 @@ def identify(
             "consistent parameters (log-Cholesky of the pseudo-inertia), the links held"
         )
     base_est = base.of(pi)
-    r_all = (Yf @ pi - ff).reshape(-1, 3)
+    r_all = (Yf @ pi - ff).reshape(-1, Y.shape[1])
     rms = np.sqrt(np.mean(r_all**2, axis=0))
     held = {}
     if n_fit < n:

@@ -27,8 +27,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..machines.body_regressor import N_BODY, PARAMETER_NAMES
+from ..machines.body_regressor import body_columns as _body_columns
+from ..machines.body_regressor import cross as _cross
+from ..machines.body_regressor import ten_parameters as _ten
 from ..machines.rph3.kinematics import _task_jacobian, inverse_kinematics
 from ..params import Parameters
+
+BODIES = ("platform", "lower", "upper")
 
 __all__ = [
     "BODIES",
@@ -40,13 +46,20 @@ __all__ = [
     "N_BODY",
 ]
 
-N_BODY = 10
-BODIES = ("platform", "lower", "upper")
-PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+def _stewart(params) -> bool:
+    from ..machines.stewart6.params import StewartParameters
+
+    return isinstance(params, StewartParameters)
 
 
-def parameter_names(identical_legs: bool = True) -> list[str]:
-    """``platform.m``, ``lower.mx``, ... (with separate legs: ``lower1.m``, ``upper3.Izz``)."""
+def parameter_names(identical_legs: bool = True, params=None) -> list[str]:
+    """``platform.m``, ``lower.mx``, ... (with separate legs: ``lower1.m``, ``upper3.Izz``; six legs
+    when ``params`` is a Stewart platform's)."""
+    if params is not None and _stewart(params):
+        from ..machines.stewart6.regressor import parameter_names as names6
+
+        return names6(identical_legs)
     bodies = (
         ["platform", "lower", "upper"]
         if identical_legs
@@ -55,63 +68,19 @@ def parameter_names(identical_legs: bool = True) -> list[str]:
     return [f"{b}.{n}" for b in bodies for n in PARAMETER_NAMES]
 
 
-def _ten(mass: float, com: np.ndarray, inertia_com: np.ndarray) -> np.ndarray:
-    """Pinocchio's ten parameters from mass, centre of mass and inertia about it (body frame)."""
-    c = np.asarray(com, float)
-    I = np.asarray(inertia_com, float) + mass * (c @ c * np.eye(3) - np.outer(c, c))  # about the origin
-    return np.array([mass, *(mass * c), I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
-
-
 def parameters_of(params: Parameters, identical_legs: bool = True) -> np.ndarray:
-    """``pi`` of a parameter set (30,) or (70,), the order of :func:`parameter_names`."""
+    """``pi`` of a parameter set (30,) or (70,) (a Stewart platform's: (30,) or (130,)), the order of
+    :func:`parameter_names`."""
+    if _stewart(params):
+        from ..machines.stewart6.regressor import parameters_of as of6
+
+        return of6(params, identical_legs)
     plat = _ten(params.platform_mass, params.platform_com, params.platform_inertia)
     lower = _ten(params.lower_mass, [0.0, 0.0, params.lower_com], params.lower_inertia)
     upper = _ten(params.upper_mass, [0.0, 0.0, -params.upper_com], params.upper_inertia)
     if identical_legs:
         return np.concatenate([plat, lower, upper])
     return np.concatenate([plat] + [np.concatenate([lower, upper])] * 3)
-
-
-_E = [np.zeros((3, 3)) for _ in range(6)]
-for _k, (_a, _b) in enumerate(((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))):
-    _E[_k][_a, _b] = _E[_k][_b, _a] = 1.0
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` for (N, 3) arrays (what ``np.cross`` does, without its per-call overhead)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
-
-
-def _body_columns(R, w, dw, a0, g, G, W) -> np.ndarray:
-    """Task forces ``Q`` (N, 3, 10) of a body for each unit parameter.
-
-    ``R`` (N, 3, 3) body axes, ``w, dw`` (N, 3) angular velocity and acceleration, ``a0``
-    (N, 3) origin acceleration (all world), ``G, W`` (N, 3, 3) task Jacobians of the origin
-    velocity and the angular velocity (columns per task rate; ``None`` for zero)."""
-    n = R.shape[0]
-    F = np.zeros((n, 10, 3))
-    N = np.zeros((n, 10, 3))
-    acc = a0 - g
-    F[:, 0] = acc
-    for k in range(3):
-        hk = R[:, :, k]
-        F[:, 1 + k] = _cross(dw, hk) + _cross(w, _cross(w, hk))
-        N[:, 1 + k] = _cross(hk, acc)
-    Rt = np.swapaxes(R, 1, 2)
-    wb = (Rt @ w[..., None])[..., 0]
-    ab = (Rt @ dw[..., None])[..., 0]
-    for k, E in enumerate(_E):
-        Ew = wb @ E.T
-        Nb = ab @ E.T + _cross(wb, Ew)
-        N[:, 4 + k] = (R @ Nb[..., None])[..., 0]
-    Q = np.zeros((n, 3, 10))
-    if G is not None:
-        Q += np.swapaxes(G, 1, 2) @ np.swapaxes(F, 1, 2)
-    if W is not None:
-        Q += np.swapaxes(W, 1, 2) @ np.swapaxes(N, 1, 2)
-    return Q
 
 
 def _leg_frames(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -132,7 +101,12 @@ def regressor(
 ) -> np.ndarray:
     """``Y`` (N, 3, 30) (or (N, 3, 70)) with ``f = Y pi`` (NOC route, module docstring). Only the
     geometry and gravity of ``params`` are used, never its inertial values. ``platform_only``:
-    the platform's ten columns alone (N, 3, 10)."""
+    the platform's ten columns alone (N, 3, 10). A Stewart platform's parameters give its regressor
+    (:func:`motionbase.machines.stewart6.regressor.regressor`, (N, 6, P))."""
+    if _stewart(params):
+        from ..machines.stewart6.regressor import regressor as reg6
+
+        return reg6(params, x, dx, ddx, identical_legs, platform_only)
     x, dx, ddx = (np.atleast_2d(np.asarray(a, float)) for a in (x, dx, ddx))
     n = x.shape[0]
     k = inverse_kinematics(params, x, dx, ddx)
@@ -183,7 +157,11 @@ def regressor_pinocchio(
     params: Parameters, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, identical_legs: bool = True
 ) -> np.ndarray:
     """``Y`` (N, 3, 30|70) from ``pin.computeJointTorqueRegressor`` on the opened tree (a
-    per-sample loop; module docstring)."""
+    per-sample loop; module docstring); a Stewart platform's from its opened tree."""
+    if _stewart(params):
+        from ..machines.stewart6.regressor import regressor_pinocchio as pin6
+
+        return pin6(params, x, dx, ddx, identical_legs)
     import pinocchio as pin
 
     from ..machines.rph3 import fast

@@ -22,8 +22,8 @@ import numpy as np
 
 from .params import StewartParameters
 
-__all__ = ["rotation", "omega_map", "inverse_kinematics", "jacobian", "forward_kinematics", "FKError",
-           "leg_forces_massless", "leg_forces", "body_motion"]
+__all__ = ["rotation", "omega_map", "inverse_kinematics", "jacobian", "leg_rates_batch", "forward_kinematics",
+           "FKError", "leg_forces_massless", "leg_forces", "body_motion"]
 
 
 class FKError(ValueError):
@@ -100,6 +100,25 @@ def jacobian(sp: StewartParameters, x) -> np.ndarray:
     k = _one(sp, x)
     E = omega_map(*np.asarray(x, float)[3:])
     return np.concatenate([k["u"], np.cross(k["r"], k["u"]) @ E], 1)
+
+
+def leg_rates_batch(sp: StewartParameters, X, DX) -> np.ndarray:
+    """Leg rates ``dq = J dx`` (N, 6) of many samples at once: ``dq_i = u_i . (v + omega x r_i)``,
+    ``omega = E (droll, dpitch, dyaw)`` (the rows of :func:`jacobian`, not built)."""
+    X, DX = np.atleast_2d(np.asarray(X, float)), np.atleast_2d(np.asarray(DX, float))
+    cr, sr, cp, spi, cy, sy = (np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 4]), np.sin(X[:, 4]),
+                               np.cos(X[:, 5]), np.sin(X[:, 5]))
+    R = np.empty((X.shape[0], 3, 3))
+    R[:, 0] = np.stack([cy * cp - sy * sr * spi, -sy * cr, cy * spi + sy * sr * cp], -1)
+    R[:, 1] = np.stack([sy * cp + cy * sr * spi, cy * cr, sy * spi - cy * sr * cp], -1)
+    R[:, 2] = np.stack([-cr * spi, sr, cr * cp], -1)
+    dr, dp, dy = DX[:, 3], DX[:, 4], DX[:, 5]
+    w = np.stack([dr * cy - dp * sy * cr, dr * sy + dp * cy * cr, dp * sr + dy], -1)
+    r = np.einsum("nab,ib->nia", R, sp.platform_points)
+    d = X[:, None, :3] + r - sp.base_points
+    u = d / np.linalg.norm(d, axis=-1)[..., None]
+    v = DX[:, None, :3] + np.cross(w[:, None, :], r)
+    return np.einsum("nia,nia->ni", u, v)
 
 
 def forward_kinematics(sp: StewartParameters, q, x0=None, tol: float = 1e-13,

@@ -103,14 +103,14 @@ def motion_margins(sp: StewartParameters, X: np.ndarray, DX: np.ndarray, F: np.n
     (:func:`margins_batch`), then ``speed_max leg 1..6`` (``dq = J dx``) when the file gives it, then
     ``force_range leg 1..6`` for the leg forces ``F`` (N, 6; the caller's route) when given and the file
     has a force range; and the leg rates ``dq`` (N, 6)."""
-    from .kinematics import jacobian
+    from .kinematics import leg_rates_batch
 
     P = sp.shared
     X = np.atleast_2d(np.asarray(X, float))
     DX = np.atleast_2d(np.asarray(DX, float))
     pose = margins_batch(sp, X)
     names, cols = list(pose), list(pose.values())
-    dq = np.array([jacobian(sp, x) @ v for x, v in zip(X, DX, strict=True)]).reshape(-1, 6)
+    dq = leg_rates_batch(sp, X, DX)
     if P.speed_max is not None:
         names += [f"speed_max leg {i + 1}" for i in range(6)]
         cols += [P.speed_max - np.abs(dq[:, i]) for i in range(6)]

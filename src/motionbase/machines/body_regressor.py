@@ -1,0 +1,71 @@
+"""The rigid-body half of an identification regressor, shared by every machine.
+
+A body's Newton-Euler wrench is linear in its ten inertial parameters, in Pinocchio's order
+``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)`` (first moment ``m c`` and inertia
+``I`` about the body frame's origin, in the body frame):
+``F = m (a_O - g) + alpha x R h + omega x (omega x R h)``,
+``N_O = R I R^T alpha + omega x (R I R^T omega) + R h x (a_O - g)``. Their virtual power through the
+body's task-velocity Jacobians gives the task forces per unit parameter (:func:`body_columns`); each
+machine maps those to leg forces with its own Jacobian (``f = J^-T Q``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["N_BODY", "PARAMETER_NAMES", "ten_parameters", "body_columns", "cross"]
+
+N_BODY = 10
+PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+
+def ten_parameters(mass: float, com: np.ndarray, inertia_com: np.ndarray) -> np.ndarray:
+    """Pinocchio's ten parameters from mass, centre of mass and inertia about it (body frame)."""
+    c = np.asarray(com, float)
+    I = np.asarray(inertia_com, float) + mass * (c @ c * np.eye(3) - np.outer(c, c))  # about the origin
+    return np.array([mass, *(mass * c), I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
+
+
+_E = [np.zeros((3, 3)) for _ in range(6)]
+for _k, (_a, _b) in enumerate(((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))):
+    _E[_k][_a, _b] = _E[_k][_b, _a] = 1.0
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` for (N, 3) arrays (what ``np.cross`` does, without its per-call overhead)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
+def body_columns(R, w, dw, a0, g, G, W) -> np.ndarray:
+    """Task forces ``Q`` (N, n_rates, 10) of a body for each unit parameter.
+
+    ``R`` (N, 3, 3) body axes, ``w, dw`` (N, 3) angular velocity and acceleration, ``a0``
+    (N, 3) origin acceleration (all world), ``G, W`` (N, 3, 3) task Jacobians of the origin
+    velocity and the angular velocity (N, 3, n_rates: columns per task rate; ``None`` for zero)."""
+    n = R.shape[0]
+    F = np.zeros((n, 10, 3))
+    N = np.zeros((n, 10, 3))
+    acc = a0 - g
+    F[:, 0] = acc
+    for k in range(3):
+        hk = R[:, :, k]
+        F[:, 1 + k] = cross(dw, hk) + cross(w, cross(w, hk))
+        N[:, 1 + k] = cross(hk, acc)
+    Rt = np.swapaxes(R, 1, 2)
+    wb = (Rt @ w[..., None])[..., 0]
+    ab = (Rt @ dw[..., None])[..., 0]
+    for k, E in enumerate(_E):
+        Ew = wb @ E.T
+        Nb = ab @ E.T + cross(wb, Ew)
+        N[:, 4 + k] = (R @ Nb[..., None])[..., 0]
+    rates = (G if G is not None else W).shape[2]
+    Q = np.zeros((n, rates, 10))
+    if G is not None:
+        Q += np.swapaxes(G, 1, 2) @ np.swapaxes(F, 1, 2)
+    if W is not None:
+        Q += np.swapaxes(W, 1, 2) @ np.swapaxes(N, 1, 2)
+    return Q
+
+

@@ -1,0 +1,179 @@
+"""The Stewart platform's leg forces are linear in its inertial parameters: ``f = Y(x, dx, ddx) pi``.
+
+``pi`` as for the paper's machine (:mod:`motionbase.identification.regressor`): ten parameters per
+body in Pinocchio's order, about the body frame's origin in its axes: the platform (frame at ``M``,
+axes ``R``), each leg's lower link (frame at ``b_i``, axes ``Rz(alpha) Ry(beta)``: its centre of mass
+``l_1`` along +z) and upper link (frame at ``A_i``, the same axes: centre of mass ``l_2`` along -z).
+With identical legs the six share their link parameters: 30 columns; otherwise 130.
+
+Two routes that share nothing but the joint values:
+
+- :func:`regressor` (the natural orthogonal complement's way, numpy): each body's wrench per unit
+  parameter (:func:`motionbase.machines.body_regressor.body_columns`), its virtual power through the
+  body's task-velocity Jacobians (columns per task rate ``dsurge .. dyaw``, from the kinematics with
+  unit rates: the bodies' velocities are linear in ``dx``) gives the task forces ``Q``, and
+  ``f = J^-T Q`` with ``J = dq/dx`` (:func:`.kinematics.jacobian`);
+- :func:`regressor_pinocchio`: ``pin.computeJointTorqueRegressor`` on the opened tree
+  (:mod:`.urdf`), each column mapped to leg forces as the forces are: ``tau = S^T f + J_c^T lambda``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..body_regressor import N_BODY, PARAMETER_NAMES, body_columns, cross, ten_parameters
+from .params import StewartParameters
+
+__all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio"]
+
+
+def parameter_names(identical_legs: bool = True) -> list[str]:
+    """``platform.m``, ``lower.mx``, ... (with separate legs: ``lower1.m`` .. ``upper6.Izz``)."""
+    bodies = ["platform", "lower", "upper"] if identical_legs else (
+        ["platform"] + [f"{b}{i}" for i in range(1, 7) for b in ("lower", "upper")])
+    return [f"{b}.{n}" for b in bodies for n in PARAMETER_NAMES]
+
+
+def parameters_of(sp: StewartParameters, identical_legs: bool = True) -> np.ndarray:
+    """``pi`` (30,) or (130,) of a parameter set, the order of :func:`parameter_names`."""
+    P = sp.shared
+    plat = ten_parameters(P.platform_mass, P.platform_com, P.platform_inertia)
+    lower = ten_parameters(P.lower_mass, [0.0, 0.0, P.lower_com], P.lower_inertia)
+    upper = ten_parameters(P.upper_mass, [0.0, 0.0, -P.upper_com], P.upper_inertia)
+    if identical_legs:
+        return np.concatenate([plat, lower, upper])
+    return np.concatenate([plat] + [np.concatenate([lower, upper])] * 6)
+
+
+def _batch_kinematics(sp: StewartParameters, X, DX, DDX, legs: bool = True) -> dict:
+    """The bodies' motion for N samples at once (the formulas of :func:`.kinematics.body_motion`,
+    batched): platform ``R, omega, domega``, per leg ``r_i``, tip velocity and acceleration, the link
+    axes ``Rz(alpha) Ry(beta)``, their angular velocity and acceleration, and the per-unit-rate
+    Jacobians ``W_p`` (platform), ``W_L`` (links) and ``G_A`` (tips), (N, [6,] 3, 6); ``legs=False``:
+    the platform's part and the leg axes only."""
+    n = X.shape[0]
+    cr, sr, cp, spi, cy, sy = (np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 4]), np.sin(X[:, 4]),
+                               np.cos(X[:, 5]), np.sin(X[:, 5]))
+    z, o = np.zeros(n), np.ones(n)
+    Rz = np.stack([np.stack([cy, -sy, z], -1), np.stack([sy, cy, z], -1), np.stack([z, z, o], -1)], -2)
+    Rx = np.stack([np.stack([o, z, z], -1), np.stack([z, cr, -sr], -1), np.stack([z, sr, cr], -1)], -2)
+    Ry = np.stack([np.stack([cp, z, spi], -1), np.stack([z, o, z], -1), np.stack([-spi, z, cp], -1)], -2)
+    R = Rz @ Rx @ Ry
+    E = np.stack([np.stack([cy, sy, z], -1), np.stack([-sy * cr, cy * cr, sr], -1),
+                  np.stack([z, z, o], -1)], -1)                                   # columns of E
+    dr, dp, dy = DX[:, 3], DX[:, 4], DX[:, 5]
+    w = (E @ DX[:, 3:, None])[..., 0]
+    c = cross(np.stack([dr * cy, dr * sy, dy], -1), E[:, :, 1])
+    dw = (E @ DDX[:, 3:, None])[..., 0] + np.stack([-dr * dy * sy + dp * c[:, 0], dr * dy * cy + dp * c[:, 1],
+                                                    dp * c[:, 2]], -1)
+    r = np.einsum("nab,ib->nia", R, sp.platform_points)                         # (N, 6, 3)
+    d = X[:, None, :3] + r - sp.base_points
+    q = np.linalg.norm(d, axis=-1)
+    u = d / q[..., None]
+    Wp = np.zeros((n, 3, 6))
+    Wp[:, :, 3:] = E
+    if not legs:
+        return {"R": R, "w": w, "dw": dw, "Wp": Wp, "u": u, "r": r}
+    W1 = w[:, None, :]
+    vA = DX[:, None, :3] + cross(W1, r)
+    aA = DDX[:, None, :3] + cross(dw[:, None, :], r) + cross(W1, cross(W1, r))
+    dq = np.einsum("nia,nia->ni", u, vA)
+    ddq = np.einsum("nia,nia->ni", u, aA) + (np.einsum("nia,nia->ni", vA, vA) - dq**2) / q
+    du = (vA - dq[..., None] * u) / q[..., None]
+    ddu = (aA - ddq[..., None] * u - 2 * dq[..., None] * du) / q[..., None]
+    ux, uy, uz = u[..., 0], u[..., 1], u[..., 2]
+    al, be = np.arctan2(uy, ux), np.arccos(np.clip(uz, -1.0, 1.0))
+    sb, cb, sa, ca = np.sin(be), np.cos(be), np.sin(al), np.cos(al)
+    rho = ux**2 + uy**2
+    num = ux * du[..., 1] - uy * du[..., 0]
+    dal, dbe = num / rho, -du[..., 2] / sb
+    drho = 2 * (ux * du[..., 0] + uy * du[..., 1])
+    ddal = ((ux * ddu[..., 1] - uy * ddu[..., 0]) * rho - num * drho) / rho**2
+    ddbe = -ddu[..., 2] / sb + du[..., 2] * cb * dbe / sb**2
+    zz = np.zeros_like(al)
+    ez = np.stack([zz, zz, zz + 1], -1)
+    ey_a = np.stack([-sa, ca, zz], -1)                                             # Rz(alpha) e_y
+    ex_a = np.stack([ca, sa, zz], -1)
+    wL = dal[..., None] * ez + dbe[..., None] * ey_a
+    dwL = ddal[..., None] * ez + ddbe[..., None] * ey_a - (dbe * dal)[..., None] * ex_a
+    RL = np.stack([np.stack([ca * cb, -sa, ca * sb], -1), np.stack([sa * cb, ca, sa * sb], -1),
+                   np.stack([-sb, zz, cb], -1)], -2)                               # Rz(alpha) Ry(beta)
+    # per unit task rate j (everything is linear in dx): omega, the tip velocity, the links' omega
+    GA = np.zeros((n, 6, 3, 6))
+    WL = np.zeros((n, 6, 3, 6))
+    for j in range(6):
+        vj = np.broadcast_to(np.eye(3)[j] if j < 3 else np.zeros(3), (n, 6, 3)) + cross(Wp[:, None, :, j], r)
+        dqj = np.einsum("nia,nia->ni", u, vj)
+        duj = (vj - dqj[..., None] * u) / q[..., None]
+        dalj, dbej = (ux * duj[..., 1] - uy * duj[..., 0]) / rho, -duj[..., 2] / sb
+        GA[..., j] = vj
+        WL[..., j] = dalj[..., None] * ez + dbej[..., None] * ey_a
+    return {"R": R, "w": w, "dw": dw, "aA": aA, "RL": RL, "wL": wL, "dwL": dwL, "Wp": Wp, "GA": GA,
+            "WL": WL, "u": u, "r": r}
+
+
+def regressor(sp: StewartParameters, x, dx, ddx, identical_legs: bool = True, platform_only: bool = False
+              ) -> np.ndarray:
+    """``Y`` (N, 6, 30) (or (N, 6, 130)) with ``f = Y pi`` (module docstring). Only the geometry and
+    gravity of ``sp`` are used, never its inertial values. ``platform_only``: the platform's ten
+    columns alone (N, 6, 10)."""
+    X, DX, DDX = (np.atleast_2d(np.asarray(a, float)) for a in (x, dx, ddx))
+    g = np.asarray(sp.shared.gravity_vector, float)
+    k = _batch_kinematics(sp, X, DX, DDX, legs=not platform_only)
+    n = X.shape[0]
+    Gp = np.zeros((n, 3, 6))
+    Gp[:, :, :3] = np.eye(3)
+    out = [body_columns(k["R"], k["w"], k["dw"], DDX[:, :3], g, Gp, k["Wp"])]
+    J = np.concatenate([k["u"], cross(k["r"], k["u"]) @ k["Wp"][:, :, 3:]], axis=-1)  # dq/dx
+    if platform_only:
+        return np.linalg.solve(np.swapaxes(J, 1, 2), out[0])
+    legs = []
+    for i in range(6):
+        R, w, dw, W = k["RL"][:, i], k["wL"][:, i], k["dwL"][:, i], k["WL"][:, i]
+        legs.append((body_columns(R, w, dw, np.zeros((n, 3)), g, None, W),
+                     body_columns(R, w, dw, k["aA"][:, i], g, k["GA"][:, i], W)))
+    if identical_legs:
+        out += [sum(lo for lo, _ in legs), sum(up for _, up in legs)]
+    else:
+        for lo, up in legs:
+            out += [lo, up]
+    Q = np.concatenate(out, axis=-1)                                   # (N, 6, P) task forces
+    return np.linalg.solve(np.swapaxes(J, 1, 2), Q)
+
+
+def regressor_pinocchio(sp: StewartParameters, x, dx, ddx, identical_legs: bool = True) -> np.ndarray:
+    """``Y`` (N, 6, 30|130) from ``pin.computeJointTorqueRegressor`` on the opened tree: per joint ten
+    columns of tree torques, each solved for the leg forces with the closures' forces
+    (``tau = S^T f + J_c^T lambda``, least squares), summed over the legs when they are identical."""
+    import pinocchio as pin
+
+    from ...pinocchio_model import loop_jacobian
+    from .urdf import closed_chain, tree_state
+
+    chain = closed_chain(sp)
+    m, d = chain.model, chain.model.createData()
+    X, DX, DDX = (np.atleast_2d(np.asarray(a, float)) for a in (x, dx, ddx))
+    order = [chain.actuated_joints.index(f"leg{i}_actuator") for i in range(1, 7)]
+    na = len(chain.actuated_v)
+    out = []
+    for s in zip(X, DX, DDX, strict=True):
+        Q, V, A = tree_state(chain, sp, *s)
+        Yt = pin.computeJointTorqueRegressor(m, d, Q, V, A)
+
+        def block(name, Yt=Yt):
+            j = m.getJointId(name)
+            return Yt[:, N_BODY * (j - 1):N_BODY * j]
+
+        blocks = [block("pitch")]
+        lower = [block(f"leg{i}_beta") for i in range(1, 7)]
+        upper = [block(f"leg{i}_actuator") for i in range(1, 7)]
+        if identical_legs:
+            blocks += [sum(lower), sum(upper)]
+        else:
+            for lo, up in zip(lower, upper, strict=True):
+                blocks += [lo, up]
+        T = np.concatenate(blocks, axis=1)
+        S = np.hstack([chain.selection.T, loop_jacobian(chain, Q).T])
+        sol, *_ = np.linalg.lstsq(S, T, rcond=None)
+        out.append(sol[:na][order])
+    return np.stack(out)
