@@ -157,7 +157,7 @@ def test_stewart_files_load_and_the_rph3_commands_refuse_them_in_one_line(tmp_pa
         load_stewart(bad)
     with pytest.raises(ParameterError, match='machine = "stewart6"'):
         load_params(p)
-    assert main(["track", "--params", str(p), "--manoeuvre", "rph", "--output", str(tmp_path / "t.csv")]) == 2
+    assert main(["paper", "--params", str(p), "--out", str(tmp_path / "study")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "stewart6" in err[0]
     other = tmp_path / "o.toml"

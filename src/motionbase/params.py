@@ -400,7 +400,8 @@ def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None) ->
     if machine == "stewart6":
         raise ParameterError('machine = "stewart6": this command runs the paper\'s machine (rph3) only so '
                              "far (a stewart6 file goes to kinematics, fk, forces, compare, size, check, "
-                             "workspace, urdf, cue, live, sweep, optimize, machines compare)")
+                             "workspace, urdf, cue, live, track, excite, identify, view, sweep, optimize, "
+                             "machines compare)")
     if machine != "rph3":
         raise ParameterError(f"machine: unknown machine {machine!r} (known: rph3, stewart6)")
 
