@@ -23,7 +23,8 @@ import numpy as np
 from .params import StewartParameters
 
 __all__ = ["rotation", "omega_map", "inverse_kinematics", "jacobian", "leg_rates_batch", "forward_kinematics",
-           "FKError", "leg_forces_massless", "leg_forces", "body_motion"]
+           "rotation_batch", "omega_map_batch", "legs_batch", "jacobian_batch", "FKError",
+           "leg_forces_massless", "leg_forces", "body_motion"]
 
 
 class FKError(ValueError):
@@ -102,23 +103,51 @@ def jacobian(sp: StewartParameters, x) -> np.ndarray:
     return np.concatenate([k["u"], np.cross(k["r"], k["u"]) @ E], 1)
 
 
-def leg_rates_batch(sp: StewartParameters, X, DX) -> np.ndarray:
-    """Leg rates ``dq = J dx`` (N, 6) of many samples at once: ``dq_i = u_i . (v + omega x r_i)``,
-    ``omega = E (droll, dpitch, dyaw)`` (the rows of :func:`jacobian`, not built)."""
-    X, DX = np.atleast_2d(np.asarray(X, float)), np.atleast_2d(np.asarray(DX, float))
-    cr, sr, cp, spi, cy, sy = (np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 4]), np.sin(X[:, 4]),
-                               np.cos(X[:, 5]), np.sin(X[:, 5]))
+def rotation_batch(X) -> np.ndarray:
+    """``R = Rz(yaw) Rx(roll) Ry(pitch)`` (N, 3, 3) of poses ``X`` (N, 6), written out (:func:`rotation`
+    for one pose)."""
+    X = np.atleast_2d(np.asarray(X, float))
+    cr, sr, cp, spi = np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 4]), np.sin(X[:, 4])
+    cy, sy = np.cos(X[:, 5]), np.sin(X[:, 5])
     R = np.empty((X.shape[0], 3, 3))
-    R[:, 0] = np.stack([cy * cp - sy * sr * spi, -sy * cr, cy * spi + sy * sr * cp], -1)
-    R[:, 1] = np.stack([sy * cp + cy * sr * spi, cy * cr, sy * spi - cy * sr * cp], -1)
-    R[:, 2] = np.stack([-cr * spi, sr, cr * cp], -1)
-    dr, dp, dy = DX[:, 3], DX[:, 4], DX[:, 5]
-    w = np.stack([dr * cy - dp * sy * cr, dr * sy + dp * cy * cr, dp * sr + dy], -1)
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cp - sy * sr * spi, -sy * cr, cy * spi + sy * sr * cp
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sy * cp + cy * sr * spi, cy * cr, sy * spi - cy * sr * cp
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -cr * spi, sr, cr * cp
+    return R
+
+
+def omega_map_batch(X) -> np.ndarray:
+    """``E`` (N, 3, 3) of poses ``X`` (N, 6): ``omega = E (droll, dpitch, dyaw)`` (:func:`omega_map`)."""
+    X = np.atleast_2d(np.asarray(X, float))
+    cr, sr, cy, sy = np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 5]), np.sin(X[:, 5])
+    E = np.zeros((X.shape[0], 3, 3))
+    E[:, 0, 0], E[:, 1, 0] = cy, sy
+    E[:, 0, 1], E[:, 1, 1], E[:, 2, 1] = -sy * cr, cy * cr, sr
+    E[:, 2, 2] = 1.0
+    return E
+
+
+def legs_batch(sp: StewartParameters, X) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The legs of poses ``X`` (N, 6): ``R`` (N, 3, 3), ``r_i = R Mp_i`` and the unit leg vectors ``u_i``
+    (N, 6, 3), the lengths ``q`` (N, 6)."""
+    R = rotation_batch(X)
+    X = np.atleast_2d(np.asarray(X, float))
     r = np.einsum("nab,ib->nia", R, sp.platform_points)
     d = X[:, None, :3] + r - sp.base_points
-    u = d / np.linalg.norm(d, axis=-1)[..., None]
-    v = DX[:, None, :3] + np.cross(w[:, None, :], r)
-    return np.einsum("nia,nia->ni", u, v)
+    q = np.linalg.norm(d, axis=-1)
+    return R, r, d / q[..., None], q
+
+
+def jacobian_batch(sp: StewartParameters, X) -> np.ndarray:
+    """``J = dq/dx`` (N, 6, 6) of poses ``X`` (N, 6): rows ``[u_i^T, (r_i x u_i)^T E]`` (:func:`jacobian`)."""
+    _, r, u, _ = legs_batch(sp, X)
+    return np.concatenate([u, np.cross(r, u) @ omega_map_batch(X)], axis=-1)
+
+
+def leg_rates_batch(sp: StewartParameters, X, DX) -> np.ndarray:
+    """Leg rates ``dq = J dx`` (N, 6) of many samples at once (:func:`jacobian_batch`)."""
+    DX = np.atleast_2d(np.asarray(DX, float))
+    return (jacobian_batch(sp, X) @ DX[..., None])[..., 0]
 
 
 def forward_kinematics(sp: StewartParameters, q, x0=None, tol: float = 1e-13,

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..body_regressor import N_BODY, PARAMETER_NAMES, body_columns, cross, ten_parameters
+from .kinematics import jacobian_batch, legs_batch, omega_map_batch
 from .params import StewartParameters
 
 __all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio"]
@@ -52,24 +53,14 @@ def _batch_kinematics(sp: StewartParameters, X, DX, DDX, legs: bool = True) -> d
     Jacobians ``W_p`` (platform), ``W_L`` (links) and ``G_A`` (tips), (N, [6,] 3, 6); ``legs=False``:
     the platform's part and the leg axes only."""
     n = X.shape[0]
-    cr, sr, cp, spi, cy, sy = (np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 4]), np.sin(X[:, 4]),
-                               np.cos(X[:, 5]), np.sin(X[:, 5]))
-    z, o = np.zeros(n), np.ones(n)
-    Rz = np.stack([np.stack([cy, -sy, z], -1), np.stack([sy, cy, z], -1), np.stack([z, z, o], -1)], -2)
-    Rx = np.stack([np.stack([o, z, z], -1), np.stack([z, cr, -sr], -1), np.stack([z, sr, cr], -1)], -2)
-    Ry = np.stack([np.stack([cp, z, spi], -1), np.stack([z, o, z], -1), np.stack([-spi, z, cp], -1)], -2)
-    R = Rz @ Rx @ Ry
-    E = np.stack([np.stack([cy, sy, z], -1), np.stack([-sy * cr, cy * cr, sr], -1),
-                  np.stack([z, z, o], -1)], -1)                                   # columns of E
+    R, r, u, q = legs_batch(sp, X)
+    E = omega_map_batch(X)
+    cy, sy = np.cos(X[:, 5]), np.sin(X[:, 5])
     dr, dp, dy = DX[:, 3], DX[:, 4], DX[:, 5]
     w = (E @ DX[:, 3:, None])[..., 0]
     c = cross(np.stack([dr * cy, dr * sy, dy], -1), E[:, :, 1])
     dw = (E @ DDX[:, 3:, None])[..., 0] + np.stack([-dr * dy * sy + dp * c[:, 0], dr * dy * cy + dp * c[:, 1],
-                                                    dp * c[:, 2]], -1)
-    r = np.einsum("nab,ib->nia", R, sp.platform_points)                         # (N, 6, 3)
-    d = X[:, None, :3] + r - sp.base_points
-    q = np.linalg.norm(d, axis=-1)
-    u = d / q[..., None]
+                                                    dp * c[:, 2]], -1)             # E ddtheta + dE dtheta
     Wp = np.zeros((n, 3, 6))
     Wp[:, :, 3:] = E
     if not legs:
@@ -124,7 +115,7 @@ def regressor(sp: StewartParameters, x, dx, ddx, identical_legs: bool = True, pl
     Gp = np.zeros((n, 3, 6))
     Gp[:, :, :3] = np.eye(3)
     out = [body_columns(k["R"], k["w"], k["dw"], DDX[:, :3], g, Gp, k["Wp"])]
-    J = np.concatenate([k["u"], cross(k["r"], k["u"]) @ k["Wp"][:, :, 3:]], axis=-1)  # dq/dx
+    J = jacobian_batch(sp, X)  # dq/dx
     if platform_only:
         return np.linalg.solve(np.swapaxes(J, 1, 2), out[0])
     legs = []

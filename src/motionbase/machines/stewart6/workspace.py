@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from .kinematics import jacobian_batch, legs_batch
 from .params import DOF_NAMES, StewartParameters
 
 __all__ = ["margins_batch", "motion_margins", "pose_margins", "is_inside", "inside_batch", "binding_limit",
@@ -45,25 +46,9 @@ def margins_batch(sp: StewartParameters, X: np.ndarray) -> dict[str, np.ndarray]
     P = sp.shared
     X = np.atleast_2d(np.asarray(X, float))
     n = X.shape[0]
-    roll, pitch, yaw = X[:, 3], X[:, 4], X[:, 5]
-    cr, sr, cp, spi = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    # R = Rz Rx Ry, row by row
-    R = np.empty((n, 3, 3))
-    R[:, 0, 0] = cy * cp - sy * sr * spi
-    R[:, 0, 1] = -sy * cr
-    R[:, 0, 2] = cy * spi + sy * sr * cp
-    R[:, 1, 0] = sy * cp + cy * sr * spi
-    R[:, 1, 1] = cy * cr
-    R[:, 1, 2] = sy * spi - cy * sr * cp
-    R[:, 2, 0] = -cr * spi
-    R[:, 2, 1] = sr
-    R[:, 2, 2] = cr * cp
-    r = np.einsum("nij,kj->nki", R, sp.platform_points)          # (N, 6, 3)
+    roll, pitch = X[:, 3], X[:, 4]
+    R, r, u, q = legs_batch(sp, X)
     A = X[:, None, :3] + r
-    d = A - sp.base_points[None]
-    q = np.linalg.norm(d, axis=2)
-    u = d / q[..., None]
     out = {"heave_range": np.minimum(X[:, 2] - sp.heave_range[0], sp.heave_range[1] - X[:, 2]),
            "attitude_range": math.pi / 2 - np.maximum(np.abs(roll), np.abs(pitch))}
     if P.length_range is not None:
@@ -84,11 +69,7 @@ def margins_batch(sp: StewartParameters, X: np.ndarray) -> dict[str, np.ndarray]
                 gap = _segment_distances(bi, A[:, i], bj, A[:, j])
                 out[f"interference legs {i + 1}-{j + 1}"] = gap - P.diameter
     # singular: the homogeneous Jacobian's condition number (omega = E dtheta, as omega_map)
-    E = np.zeros((n, 3, 3))
-    E[:, 0, 0], E[:, 1, 0] = cy, sy
-    E[:, 0, 1], E[:, 1, 1], E[:, 2, 1] = -sy * cr, cy * cr, sr
-    E[:, 2, 2] = 1.0
-    J = np.concatenate([u, np.einsum("nki,nil->nkl", np.cross(r, u), E)], axis=2)
+    J = jacobian_batch(sp, X)
     J[:, :, 3:] /= sp.platform_radius
     sv = np.linalg.svd(J, compute_uv=False)
     with np.errstate(divide="ignore"):
@@ -222,16 +203,7 @@ def twist_jacobian_batch(sp: StewartParameters, X: np.ndarray) -> np.ndarray:
     """``J_w`` (N, 6, 6) at poses ``X`` (N, 6): ``dq = J_w [v; omega]``, rows ``[e_i^T, (r_i x e_i)^T]``. Its
     determinant vanishes at the mechanism's type-II singularities; ``J = dq/dx = J_w diag(I, E)`` also where
     the Euler-rate map ``E`` does (``det E = cos(roll)``), which is the coordinates', not the machine's."""
-    X = np.atleast_2d(np.asarray(X, float))
-    cr, sr, cp, spi = np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 4]), np.sin(X[:, 4])
-    cy, sy = np.cos(X[:, 5]), np.sin(X[:, 5])
-    R = np.empty((X.shape[0], 3, 3))     # Rz Rx Ry, as margins_batch
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cp - sy * sr * spi, -sy * cr, cy * spi + sy * sr * cp
-    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sy * cp + cy * sr * spi, cy * cr, sy * spi - cy * sr * cp
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -cr * spi, sr, cr * cp
-    r = np.einsum("nij,kj->nki", R, sp.platform_points)
-    d = X[:, None, :3] + r - sp.base_points[None]
-    u = d / np.linalg.norm(d, axis=2)[..., None]
+    _, r, u, _ = legs_batch(sp, X)
     return np.concatenate([u, np.cross(r, u)], axis=2)
 
 
