@@ -132,6 +132,14 @@ def _rotation6(sr, cr, sp, cp, sy, cy):
 
 
 
+@nb.njit(**_JIT, inline="always")
+def _euler_row(m0, m1, m2, sr, cr, sy, cy):
+    """``m^T E``: the rotational half ``dq_i/dtheta`` of a Jacobian row from ``m = r_i x e_i``, with
+    ``E``'s columns ``(cy, sy, 0)``, ``(-sy cr, cy cr, sr)``, ``(0, 0, 1)`` (:func:`.kinematics.omega_map`).
+    """
+    return m0 * cy + m1 * sy, -m0 * sy * cr + m1 * cy * cr + m2 * sr, m2
+
+
 @nb.njit(**_JIT)
 def _solve6(A, f):
     """Solve the augmented system ``A = [W | w]`` (6 x 7, row-major, overwritten) for ``f`` (6,) by
@@ -461,7 +469,7 @@ def _legs6(th, x, dx, q, dq, bias, J):
                                                                        - qd * qd) / qi
         m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
         J[i, 0], J[i, 1], J[i, 2] = ex, ey, ez
-        J[i, 3], J[i, 4], J[i, 5] = m0 * cy + m1 * sy, m0 * e10 + m1 * e11 + m2 * e12, m2
+        J[i, 3], J[i, 4], J[i, 5] = _euler_row(m0, m1, m2, sr, cr, sy, cy)
 
 
 @nb.njit(**_JIT)
@@ -536,9 +544,8 @@ def _homogeneous(lim, x, sr, cr, sy, cy, work):
         ex, ey, ez = work[_W_E + 3 * i], work[_W_E + 3 * i + 1], work[_W_E + 3 * i + 2]
         r0, r1, r2 = work[_W_A + 3 * i] - x[0], work[_W_A + 3 * i + 1] - x[1], work[_W_A + 3 * i + 2] - x[2]
         m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
-        h3 = (m0 * cy + m1 * sy) * inv_l
-        h4 = (-m0 * sy * cr + m1 * cy * cr + m2 * sr) * inv_l
-        h5 = m2 * inv_l
+        j3, j4, j5 = _euler_row(m0, m1, m2, sr, cr, sy, cy)
+        h3, h4, h5 = j3 * inv_l, j4 * inv_l, j5 * inv_l
         H[6 * i], H[6 * i + 1], H[6 * i + 2] = ex, ey, ez
         H[6 * i + 3], H[6 * i + 4], H[6 * i + 5] = h3, h4, h5
         fro += ex * ex + ey * ey + ez * ez + h3 * h3 + h4 * h4 + h5 * h5
@@ -666,7 +673,7 @@ def evaluate(th, lim, x, dx, ddx, J, work, out):
         m0, m1, m2 = _cross(work[_W_A + 3 * i] - x[0], work[_W_A + 3 * i + 1] - x[1],
                             work[_W_A + 3 * i + 2] - x[2], ex, ey, ez)
         J[i, 0], J[i, 1], J[i, 2] = ex, ey, ez
-        J[i, 3], J[i, 4], J[i, 5] = m0 * cy + m1 * sy, -m0 * sy * cr + m1 * cy * cr + m2 * sr, m2
+        J[i, 3], J[i, 4], J[i, 5] = _euler_row(m0, m1, m2, sr, cr, sy, cy)
         out[i] = work[_W_Q + i]
         dq = work[_W_DQ + i]
         out[6 + i] = dq

@@ -50,6 +50,7 @@ from .fast import (
     WORK_SIZE,
     _cond,
     _cond_bound,
+    _euler_row,
     _forces6,
     _forces_soa,
     _geometry6,
@@ -289,6 +290,8 @@ def _leg_soa(b0, b1, b2, m0, m1, m2, p0, p1, p2, R, w0, w1, w2, v0, v1, v2, nz0,
     t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
     dq = ex * (v0 + t0) + ey * (v1 + t1) + ez * (v2 + t2)
     k0, k1, k2 = _cross(r0, r1, r2, ex, ey, ez)
+    # fast._euler_row written out: this is the vectorised hot loop, kept straight-line (an A/B of the
+    # helper here was inside this host's run-to-run spread, 590-875 designs/s, so not worth the risk)
     h3, h4 = k0 * cy + k1 * sy, -k0 * sy * cr + k1 * cy * cr + k2 * sr
     return q, dq, ez, ex * nz0 + ey * nz1 + ez * nz2, a0, a1, a2, h3 * h3 + h4 * h4 + k2 * k2
 
@@ -505,8 +508,7 @@ def _evaluate_one(f, IN, steps, row, th, lim, x0, work, m, mins, bound, x, zero,
                     r0, r1, r2 = (work[_W_A + 3 * i] - x0[0], work[_W_A + 3 * i + 1] - x0[1],
                                   work[_W_A + 3 * i + 2] - x0[2])
                     m0, m1, m2 = r1 * ez - r2 * ey, r2 * ex - r0 * ez, r0 * ey - r1 * ex
-                    jia = (m0 * cy + m1 * sy if a == 3 else
-                           (-m0 * sy * cr + m1 * cy * cr + m2 * sr if a == 4 else m2))
+                    jia = _euler_row(m0, m1, m2, sr, cr, sy, cy)[a - 3]
                 if abs(jia) > big:
                     big, leg = abs(jia), i
             row[c + 4] = lim[_VMAX] / big if big > 0.0 else np.inf
