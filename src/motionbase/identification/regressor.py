@@ -27,10 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machines.body_regressor import N_BODY, PARAMETER_NAMES
+from ..machines.body_regressor import N_BODY, PARAMETER_NAMES, names_of_bodies, ups_parameters
 from ..machines.body_regressor import body_columns as _body_columns
 from ..machines.body_regressor import cross as _cross
-from ..machines.body_regressor import ten_parameters as _ten
 from ..machines.rph3.kinematics import _task_jacobian, inverse_kinematics
 from ..params import Parameters
 
@@ -60,12 +59,7 @@ def parameter_names(identical_legs: bool = True, params=None) -> list[str]:
         from ..machines.stewart6.regressor import parameter_names as names6
 
         return names6(identical_legs)
-    bodies = (
-        ["platform", "lower", "upper"]
-        if identical_legs
-        else (["platform"] + [f"{b}{i}" for i in (1, 2, 3) for b in ("lower", "upper")])
-    )
-    return [f"{b}.{n}" for b in bodies for n in PARAMETER_NAMES]
+    return names_of_bodies(3, identical_legs)
 
 
 def parameters_of(params: Parameters, identical_legs: bool = True) -> np.ndarray:
@@ -75,12 +69,7 @@ def parameters_of(params: Parameters, identical_legs: bool = True) -> np.ndarray
         from ..machines.stewart6.regressor import parameters_of as of6
 
         return of6(params, identical_legs)
-    plat = _ten(params.platform_mass, params.platform_com, params.platform_inertia)
-    lower = _ten(params.lower_mass, [0.0, 0.0, params.lower_com], params.lower_inertia)
-    upper = _ten(params.upper_mass, [0.0, 0.0, -params.upper_com], params.upper_inertia)
-    if identical_legs:
-        return np.concatenate([plat, lower, upper])
-    return np.concatenate([plat] + [np.concatenate([lower, upper])] * 3)
+    return ups_parameters(params, 3, identical_legs)
 
 
 def _leg_frames(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["N_BODY", "PARAMETER_NAMES", "ten_parameters", "body_columns", "cross"]
+__all__ = ["N_BODY", "PARAMETER_NAMES", "ten_parameters", "body_columns", "cross", "names_of_bodies",
+           "ups_parameters"]
 
 N_BODY = 10
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -24,6 +25,26 @@ def ten_parameters(mass: float, com: np.ndarray, inertia_com: np.ndarray) -> np.
     c = np.asarray(com, float)
     I = np.asarray(inertia_com, float) + mass * (c @ c * np.eye(3) - np.outer(c, c))  # about the origin
     return np.array([mass, *(mass * c), I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
+
+
+def names_of_bodies(n_legs: int, identical_legs: bool = True) -> list[str]:
+    """``platform.m``, ``lower.mx``, ... for a platform on ``n_legs`` UPS legs (separate legs:
+    ``lower1.m`` .. ``upper{n}.Izz``)."""
+    bodies = ["platform", "lower", "upper"] if identical_legs else (
+        ["platform"] + [f"{b}{i}" for i in range(1, n_legs + 1) for b in ("lower", "upper")])
+    return [f"{b}.{n}" for b in bodies for n in PARAMETER_NAMES]
+
+
+def ups_parameters(P, n_legs: int, identical_legs: bool = True) -> np.ndarray:
+    """``pi`` of a platform on ``n_legs`` UPS legs from the inertial keys of ``P`` (a
+    :class:`~motionbase.params.Parameters`): the platform about ``M``, the lower link about ``b_i`` (its
+    centre of mass ``l_1`` along +z of its axes), the upper link about ``A_i`` (``l_2`` along -z)."""
+    plat = ten_parameters(P.platform_mass, P.platform_com, P.platform_inertia)
+    lower = ten_parameters(P.lower_mass, [0.0, 0.0, P.lower_com], P.lower_inertia)
+    upper = ten_parameters(P.upper_mass, [0.0, 0.0, -P.upper_com], P.upper_inertia)
+    if identical_legs:
+        return np.concatenate([plat, lower, upper])
+    return np.concatenate([plat] + [np.concatenate([lower, upper])] * n_legs)
 
 
 _E = [np.zeros((3, 3)) for _ in range(6)]

@@ -140,6 +140,17 @@ def _euler_row(m0, m1, m2, sr, cr, sy, cy):
     return m0 * cy + m1 * sy, -m0 * sy * cr + m1 * cy * cr + m2 * sr, m2
 
 
+@nb.njit(**_JIT, inline="always")
+def _leg6(th, i, R, x):
+    """Leg ``i`` at pose ``x`` with rotation ``R``: ``r_i = R Mp_i``, the tip ``A_i = p + r_i``, the
+    length ``q_i = |A_i - b_i|`` and the unit axis ``e_i`` (docs/model.md)."""
+    r0, r1, r2 = _apply(R, th[_MPT + 3 * i], th[_MPT + 3 * i + 1], th[_MPT + 3 * i + 2])
+    p0, p1, p2 = x[0] + r0, x[1] + r1, x[2] + r2
+    d0, d1, d2 = p0 - th[_B + 3 * i], p1 - th[_B + 3 * i + 1], p2 - th[_B + 3 * i + 2]
+    q = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    return r0, r1, r2, p0, p1, p2, q, d0 / q, d1 / q, d2 / q
+
+
 @nb.njit(**_JIT)
 def _solve6(A, f):
     """Solve the augmented system ``A = [W | w]`` (6 x 7, row-major, overwritten) for ``f`` (6,) by
@@ -208,11 +219,7 @@ def _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f):
          th[_I12 + 5], th[_I12 + 8], g0, g1, g2)
     A = work
     for i in range(6):
-        r0, r1, r2 = _apply(R, th[_MPT + 3 * i], th[_MPT + 3 * i + 1], th[_MPT + 3 * i + 2])
-        p0, p1, p2 = x[0] + r0, x[1] + r1, x[2] + r2
-        d0, d1, d2 = p0 - th[_B + 3 * i], p1 - th[_B + 3 * i + 1], p2 - th[_B + 3 * i + 2]
-        q = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ex, ey, ez = d0 / q, d1 / q, d2 / q
+        r0, r1, r2, p0, p1, p2, q, ex, ey, ez = _leg6(th, i, R, x)
         t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
         u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
         k0, k1, k2 = _cross(a0, a1, a2, r0, r1, r2)
@@ -425,11 +432,7 @@ def _geometry6(th, x, dx, sr, cr, sp, cp, sy, cy, work):
     dr, dp = dx[3], dx[4]
     w0, w1, w2 = dr * cy - dp * sy * cr, dr * sy + dp * cy * cr, dp * sr + dx[5]
     for i in range(6):
-        r0, r1, r2 = _apply(R, th[_MPT + 3 * i], th[_MPT + 3 * i + 1], th[_MPT + 3 * i + 2])
-        p0, p1, p2 = x[0] + r0, x[1] + r1, x[2] + r2
-        d0, d1, d2 = p0 - th[_B + 3 * i], p1 - th[_B + 3 * i + 1], p2 - th[_B + 3 * i + 2]
-        q = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ex, ey, ez = d0 / q, d1 / q, d2 / q
+        r0, r1, r2, p0, p1, p2, q, ex, ey, ez = _leg6(th, i, R, x)
         t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
         work[_W_Q + i] = q
         work[_W_DQ + i] = ex * (dx[0] + t0) + ey * (dx[1] + t1) + ez * (dx[2] + t2)
@@ -453,12 +456,7 @@ def _legs6(th, x, dx, q, dq, bias, J):
     c0, c1, c2 = _cross(dr * cy, dr * sy, dy, e10, e11, e12)
     a0, a1, a2 = -dr * dy * sy + dp * c0, dr * dy * cy + dp * c1, dp * c2   # dE dtheta
     for i in range(6):
-        r0, r1, r2 = _apply(R, th[_MPT + 3 * i], th[_MPT + 3 * i + 1], th[_MPT + 3 * i + 2])
-        d0 = x[0] + r0 - th[_B + 3 * i]
-        d1 = x[1] + r1 - th[_B + 3 * i + 1]
-        d2 = x[2] + r2 - th[_B + 3 * i + 2]
-        qi = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ex, ey, ez = d0 / qi, d1 / qi, d2 / qi
+        r0, r1, r2, _, _, _, qi, ex, ey, ez = _leg6(th, i, R, x)
         t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
         u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
         k0, k1, k2 = _cross(a0, a1, a2, r0, r1, r2)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body_regressor import N_BODY, PARAMETER_NAMES, body_columns, cross, ten_parameters
+from ..body_regressor import N_BODY, body_columns, cross, names_of_bodies, ups_parameters
 from .kinematics import jacobian_batch, legs_batch, omega_map_batch
 from .params import StewartParameters
 
@@ -30,20 +30,12 @@ __all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio
 
 def parameter_names(identical_legs: bool = True) -> list[str]:
     """``platform.m``, ``lower.mx``, ... (with separate legs: ``lower1.m`` .. ``upper6.Izz``)."""
-    bodies = ["platform", "lower", "upper"] if identical_legs else (
-        ["platform"] + [f"{b}{i}" for i in range(1, 7) for b in ("lower", "upper")])
-    return [f"{b}.{n}" for b in bodies for n in PARAMETER_NAMES]
+    return names_of_bodies(6, identical_legs)
 
 
 def parameters_of(sp: StewartParameters, identical_legs: bool = True) -> np.ndarray:
     """``pi`` (30,) or (130,) of a parameter set, the order of :func:`parameter_names`."""
-    P = sp.shared
-    plat = ten_parameters(P.platform_mass, P.platform_com, P.platform_inertia)
-    lower = ten_parameters(P.lower_mass, [0.0, 0.0, P.lower_com], P.lower_inertia)
-    upper = ten_parameters(P.upper_mass, [0.0, 0.0, -P.upper_com], P.upper_inertia)
-    if identical_legs:
-        return np.concatenate([plat, lower, upper])
-    return np.concatenate([plat] + [np.concatenate([lower, upper])] * 6)
+    return ups_parameters(sp.shared, 6, identical_legs)
 
 
 def _batch_kinematics(sp: StewartParameters, X, DX, DDX, legs: bool = True) -> dict:
