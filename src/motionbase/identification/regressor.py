@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machines.body_regressor import N_BODY, PARAMETER_NAMES, names_of_bodies, ups_parameters
+from ..machines.body_regressor import N_BODY, PARAMETER_NAMES, assemble, names_of_bodies, ups_parameters
 from ..machines.body_regressor import body_columns as _body_columns
 from ..machines.body_regressor import cross as _cross
 from ..machines.rph3.kinematics import _task_jacobian, inverse_kinematics
@@ -110,12 +110,12 @@ def regressor(
     W_p[:, 1, 2], W_p[:, 2, 2] = cf, sf
     G_p = np.zeros((n, 3, 3))
     G_p[:, 2, 0] = 1.0
-    cols = [_body_columns(m.R, m.omega, m.domega, m.ddp, g, G_p, W_p)]
+    plat = _body_columns(m.R, m.omega, m.domega, m.ddp, g, G_p, W_p)
     if platform_only:
-        return np.linalg.solve(np.swapaxes(_task_jacobian(k, phi), 1, 2), cols[0])
+        return np.linalg.solve(np.swapaxes(_task_jacobian(k, phi), 1, 2), plat)
     # each unit task rate gives the legs' joint rates and tip velocity (they are linear in dx)
     unit = [inverse_kinematics(params, x, np.broadcast_to(np.eye(3)[j], x.shape)) for j in range(3)]
-    legs = []
+    lower, upper = [], []
     for i in range(3):
         a, b = k.alpha[:, i], k.beta[:, i]
         da, db, dda, ddb = k.dalpha[:, i], k.dbeta[:, i], k.ddalpha[:, i], k.ddbeta[:, i]
@@ -129,15 +129,9 @@ def regressor(
         r = k.r[:, i]
         aA = m.ddp + _cross(m.domega, r) + _cross(m.omega, _cross(m.omega, r))
         GA = np.stack([u.dq[:, i, None] * u.e[:, i] + u.q[:, i, None] * u.de[:, i] for u in unit], -1)
-        lower = _body_columns(R, w, dw, np.zeros((n, 3)), g, None, W)
-        upper = _body_columns(R, w, dw, aA, g, GA, W)
-        legs.append((lower, upper))
-    if identical_legs:
-        cols += [sum(l for l, _ in legs), sum(u for _, u in legs)]
-    else:
-        for lower, upper in legs:
-            cols += [lower, upper]
-    Q = np.concatenate(cols, axis=-1)  # (N, 3, P) task forces
+        lower.append(_body_columns(R, w, dw, np.zeros((n, 3)), g, None, W))
+        upper.append(_body_columns(R, w, dw, aA, g, GA, W))
+    Q = assemble(plat, lower, upper, identical_legs)  # (N, 3, P) task forces
     J = _task_jacobian(k, phi)
     return np.linalg.solve(np.swapaxes(J, 1, 2), Q)
 
@@ -177,16 +171,8 @@ def regressor_pinocchio(
             j = jid[name]
             return Yt[:, 10 * (j - 1) : 10 * j]
 
-        blocks = [block("central_pitch")]
-        if identical_legs:
-            blocks += [
-                sum(block(f"leg{i}_beta") for i in (1, 2, 3)),
-                sum(block(f"leg{i}_actuator") for i in (1, 2, 3)),
-            ]
-        else:
-            for i in (1, 2, 3):
-                blocks += [block(f"leg{i}_beta"), block(f"leg{i}_actuator")]
-        T = np.ascontiguousarray(np.concatenate(blocks, axis=1))
+        T = np.ascontiguousarray(assemble(block("central_pitch"), [block(f"leg{i}_beta") for i in (1, 2, 3)],
+                                          [block(f"leg{i}_actuator") for i in (1, 2, 3)], identical_legs))
         for c in range(P):
             out[s, :, c] = fast.forces_from_tree(fm, fd, X[s], np.ascontiguousarray(T[:, c]), order)
     return out

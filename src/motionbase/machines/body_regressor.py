@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["N_BODY", "PARAMETER_NAMES", "ten_parameters", "body_columns", "cross", "names_of_bodies",
-           "ups_parameters"]
+           "ups_parameters", "assemble"]
 
 N_BODY = 10
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -45,6 +45,17 @@ def ups_parameters(P, n_legs: int, identical_legs: bool = True) -> np.ndarray:
     if identical_legs:
         return np.concatenate([plat, lower, upper])
     return np.concatenate([plat] + [np.concatenate([lower, upper])] * n_legs)
+
+
+def assemble(platform: np.ndarray, lower: list, upper: list, identical_legs: bool = True) -> np.ndarray:
+    """The regressor's columns in :func:`names_of_bodies`' order from the platform's ten and each
+    leg's lower and upper link's ten (last axis): identical legs share their parameters, so their
+    columns add (``platform, sum lower, sum upper``); otherwise ``platform, lower1, upper1, ...``."""
+    if identical_legs:
+        blocks = [platform, sum(lower), sum(upper)]
+    else:
+        blocks = [platform] + [b for pair in zip(lower, upper, strict=True) for b in pair]
+    return np.concatenate(blocks, axis=-1)
 
 
 _E = [np.zeros((3, 3)) for _ in range(6)]

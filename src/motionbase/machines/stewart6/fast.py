@@ -151,6 +151,18 @@ def _leg6(th, i, R, x):
     return r0, r1, r2, p0, p1, p2, q, d0 / q, d1 / q, d2 / q
 
 
+@nb.njit(**_JIT, inline="always")
+def _tip6(w0, w1, w2, b0, b1, b2, r0, r1, r2, dx):
+    """The motion of a point ``p + r`` of the platform (a leg's tip, its centre of mass): its velocity
+    ``v = dp + omega x r`` and the part of its acceleration the linear one does not give,
+    ``b x r + omega x (omega x r)``, where ``b`` is ``domega`` with or without its ``E ddtheta`` term
+    (the caller adds ``ddp``)."""
+    t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
+    u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+    k0, k1, k2 = _cross(b0, b1, b2, r0, r1, r2)
+    return dx[0] + t0, dx[1] + t1, dx[2] + t2, k0 + u0, k1 + u1, k2 + u2
+
+
 @nb.njit(**_JIT)
 def _solve6(A, f):
     """Solve the augmented system ``A = [W | w]`` (6 x 7, row-major, overwritten) for ``f`` (6,) by
@@ -202,10 +214,8 @@ def _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f):
     # platform: Newton-Euler wrench about M
     m = th[_MP]
     rg0, rg1, rg2 = _apply(R, th[_RS], th[_RS + 1], th[_RS + 2])
-    t0, t1, t2 = _cross(w0, w1, w2, rg0, rg1, rg2)
-    u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-    k0, k1, k2 = _cross(a0, a1, a2, rg0, rg1, rg2)
-    F0, F1, F2 = m * (ddx[0] + k0 + u0 - g0), m * (ddx[1] + k1 + u1 - g1), m * (ddx[2] + k2 + u2 - g2)
+    _, _, _, b0, b1, b2 = _tip6(w0, w1, w2, a0, a1, a2, rg0, rg1, rg2, dx)   # the centre of mass's
+    F0, F1, F2 = m * (ddx[0] + b0 - g0), m * (ddx[1] + b1 - g1), m * (ddx[2] + b2 - g2)
     wl0, wl1, wl2 = R[0] * w0 + R[3] * w1 + R[6] * w2, R[1] * w0 + R[4] * w1 + R[7] * w2, \
         R[2] * w0 + R[5] * w1 + R[8] * w2
     al0, al1, al2 = R[0] * a0 + R[3] * a1 + R[6] * a2, R[1] * a0 + R[4] * a1 + R[7] * a2, \
@@ -220,11 +230,8 @@ def _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f):
     A = work
     for i in range(6):
         r0, r1, r2, p0, p1, p2, q, ex, ey, ez = _leg6(th, i, R, x)
-        t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
-        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-        k0, k1, k2 = _cross(a0, a1, a2, r0, r1, r2)
-        va0, va1, va2 = dx[0] + t0, dx[1] + t1, dx[2] + t2
-        aa0, aa1, aa2 = ddx[0] + k0 + u0, ddx[1] + k1 + u1, ddx[2] + k2 + u2
+        va0, va1, va2, b0, b1, b2 = _tip6(w0, w1, w2, a0, a1, a2, r0, r1, r2, dx)
+        aa0, aa1, aa2 = ddx[0] + b0, ddx[1] + b1, ddx[2] + b2
         FA0, FA1, FA2 = _leg_tip_force(q, ex, ey, ez, va0, va1, va2, aa0, aa1, aa2, P)
         F0, F1, F2 = F0 + FA0, F1 + FA1, F2 + FA2
         y0, y1, y2 = _cross(r0, r1, r2, FA0, FA1, FA2)
@@ -457,14 +464,10 @@ def _legs6(th, x, dx, q, dq, bias, J):
     a0, a1, a2 = -dr * dy * sy + dp * c0, dr * dy * cy + dp * c1, dp * c2   # dE dtheta
     for i in range(6):
         r0, r1, r2, _, _, _, qi, ex, ey, ez = _leg6(th, i, R, x)
-        t0, t1, t2 = _cross(w0, w1, w2, r0, r1, r2)
-        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-        k0, k1, k2 = _cross(a0, a1, a2, r0, r1, r2)
-        va0, va1, va2 = dx[0] + t0, dx[1] + t1, dx[2] + t2
+        va0, va1, va2, b0, b1, b2 = _tip6(w0, w1, w2, a0, a1, a2, r0, r1, r2, dx)
         qd = ex * va0 + ey * va1 + ez * va2
         q[i], dq[i] = qi, qd
-        bias[i] = ex * (k0 + u0) + ey * (k1 + u1) + ez * (k2 + u2) + (va0 * va0 + va1 * va1 + va2 * va2
-                                                                       - qd * qd) / qi
+        bias[i] = ex * b0 + ey * b1 + ez * b2 + (va0 * va0 + va1 * va1 + va2 * va2 - qd * qd) / qi
         m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
         J[i, 0], J[i, 1], J[i, 2] = ex, ey, ez
         J[i, 3], J[i, 4], J[i, 5] = _euler_row(m0, m1, m2, sr, cr, sy, cy)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body_regressor import N_BODY, body_columns, cross, names_of_bodies, ups_parameters
+from ..body_regressor import N_BODY, assemble, body_columns, cross, names_of_bodies, ups_parameters
 from .kinematics import jacobian_batch, legs_batch, omega_map_batch
 from .params import StewartParameters
 
@@ -106,21 +106,16 @@ def regressor(sp: StewartParameters, x, dx, ddx, identical_legs: bool = True, pl
     n = X.shape[0]
     Gp = np.zeros((n, 3, 6))
     Gp[:, :, :3] = np.eye(3)
-    out = [body_columns(k["R"], k["w"], k["dw"], DDX[:, :3], g, Gp, k["Wp"])]
+    plat = body_columns(k["R"], k["w"], k["dw"], DDX[:, :3], g, Gp, k["Wp"])
     J = jacobian_batch(sp, X)  # dq/dx
     if platform_only:
-        return np.linalg.solve(np.swapaxes(J, 1, 2), out[0])
-    legs = []
+        return np.linalg.solve(np.swapaxes(J, 1, 2), plat)
+    lower, upper = [], []
     for i in range(6):
         R, w, dw, W = k["RL"][:, i], k["wL"][:, i], k["dwL"][:, i], k["WL"][:, i]
-        legs.append((body_columns(R, w, dw, np.zeros((n, 3)), g, None, W),
-                     body_columns(R, w, dw, k["aA"][:, i], g, k["GA"][:, i], W)))
-    if identical_legs:
-        out += [sum(lo for lo, _ in legs), sum(up for _, up in legs)]
-    else:
-        for lo, up in legs:
-            out += [lo, up]
-    Q = np.concatenate(out, axis=-1)                                   # (N, 6, P) task forces
+        lower.append(body_columns(R, w, dw, np.zeros((n, 3)), g, None, W))
+        upper.append(body_columns(R, w, dw, k["aA"][:, i], g, k["GA"][:, i], W))
+    Q = assemble(plat, lower, upper, identical_legs)                   # (N, 6, P) task forces
     return np.linalg.solve(np.swapaxes(J, 1, 2), Q)
 
 
@@ -147,15 +142,8 @@ def regressor_pinocchio(sp: StewartParameters, x, dx, ddx, identical_legs: bool 
             j = m.getJointId(name)
             return Yt[:, N_BODY * (j - 1):N_BODY * j]
 
-        blocks = [block("pitch")]
-        lower = [block(f"leg{i}_beta") for i in range(1, 7)]
-        upper = [block(f"leg{i}_actuator") for i in range(1, 7)]
-        if identical_legs:
-            blocks += [sum(lower), sum(upper)]
-        else:
-            for lo, up in zip(lower, upper, strict=True):
-                blocks += [lo, up]
-        T = np.concatenate(blocks, axis=1)
+        T = assemble(block("pitch"), [block(f"leg{i}_beta") for i in range(1, 7)],
+                     [block(f"leg{i}_actuator") for i in range(1, 7)], identical_legs)
         S = np.hstack([chain.selection.T, loop_jacobian(chain, Q).T])
         sol, *_ = np.linalg.lstsq(S, T, rcond=None)
         out.append(sol[:na][order])
