@@ -420,7 +420,7 @@ def test_motion_commands_take_a_stewart_file(tmp_path, capsys):
 def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
     """cue --algorithm mpc on a stewart6 file: the motion by the DOF names with rates and the cues at
     the head; motionbase check (the Stewart limits, independent of the MPC's own rows) accepts it;
-    the classical washout is refused in one line."""
+    --report writes the one algorithm against the platform held still."""
     from motionbase.cueing import Flight
     from motionbase.cueing.flight import level_flight, write_flight_csv
     from motionbase.tables import read_csv_columns
@@ -433,15 +433,15 @@ def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
     src = tmp_path / "f.csv"
     write_flight_csv(src, Flight(fl.t, f, w, "t"))
     out = tmp_path / "m.csv"
+    rep = tmp_path / "r"
     assert main(["cue", "--params", "examples/stewart.toml", "--algorithm", "mpc", "--input", str(src),
-                 "--output", str(out)]) in (0, None)
+                 "--output", str(out), "--report", str(rep)]) in (0, None)
+    assert {"comparison.json", "perceived.png", "poses.png"} <= {p.name for p in rep.iterdir()}
+    assert "within limits: yes" in capsys.readouterr().out
     cols = read_csv_columns(out)
     assert {"surge", "ddyaw", "fx_sim", "r_sim"} <= set(cols)
     assert cols["pitch"][(cols["t"] > 3) & (cols["t"] < 6)].max() < -0.02     # surge rendered nose-up
     assert main(["check", "--params", "examples/stewart.toml", "--trajectory", str(out)]) == 0
-    assert main(["cue", "--params", "examples/stewart.toml", "--input", str(src), "--output", str(out),
-                 "--report", str(tmp_path / "r")]) == 2
-    assert "--report: for the Stewart platform with --compare" in capsys.readouterr().err
 
 
 def test_workspace_plots_of_a_stewart_file_agree_with_the_compiled_check(tmp_path, capsys):

@@ -183,7 +183,7 @@ def test_settings_for_surge_and_sway(tmp_path):
         load_settings(p)
 
 
-def test_cli_compare_classical_and_mpc_on_the_stewart_platform(tmp_path, capsys):
+def test_cli_compare_classical_and_mpc_on_the_stewart_platform(sp, tmp_path, capsys):
     """``cue --compare classical,mpc --report DIR`` with a stewart6 file: on a surge pulse and a
     yaw-rate pulse both algorithms render surge and yaw better than the platform held still, inside
     every limit."""
@@ -207,4 +207,22 @@ def test_cli_compare_classical_and_mpc_on_the_stewart_platform(tmp_path, capsys)
             assert out[alg]["channels"][c]["error"] < out["none"]["channels"][c]["error"]
     assert out["mpc"]["total_error"] < out["none"]["total_error"]
     assert (rep / "poses.png").stat().st_size > 20_000
-    assert main(["cue", "--params", str(STEWART), "--input", str(src), "--report", str(rep)]) == 2
+    # one algorithm with --report: the classical washout against the platform held still, its metrics
+    # those of --compare (the motion is reused, not cued again), and its peak leg speed that of a finite
+    # difference of the NumPy IK's leg lengths along the written motion
+    from motionbase.machines.stewart6 import DOF_NAMES
+    from motionbase.machines.stewart6.kinematics import inverse_kinematics
+    from motionbase.tables import read_csv_columns
+
+    one, motion = tmp_path / "one", tmp_path / "m.csv"
+    assert main(["cue", "--params", str(STEWART), "--input", str(src), "--output", str(motion),
+                 "--report", str(one)]) in (0, None)
+    got = json.loads((one / "comparison.json").read_text())["algorithms"]
+    assert set(got) == {"none", "classical"}
+    for k in ("total_error", "peak_leg_speed_m_s", "peak_leg_force_N"):
+        assert got["classical"][k] == pytest.approx(out["classical"][k], rel=1e-12)
+    cols = read_csv_columns(motion)
+    q = np.array([inverse_kinematics(sp, x)["q"] for x in np.column_stack([cols[n] for n in DOF_NAMES])])
+    dq = np.gradient(q, cols["t"], axis=0)
+    assert np.abs(dq).max() == pytest.approx(got["classical"]["peak_leg_speed_m_s"], rel=0.02)
+    assert "perceived error" in capsys.readouterr().out

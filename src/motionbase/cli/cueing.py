@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 from ._common import UsageError, check_folder, machine_of, output_file, params_of, positive
@@ -83,15 +82,15 @@ def _compare(args: argparse.Namespace, params, settings, report) -> None:
 def _cue_stewart(args: argparse.Namespace, report) -> None:
     """``cue`` for a stewart6 file: the six-axis classical washout (then the guard) or the optimal
     cueing; the motion by the DOF names with rates and accelerations, and the cues at the head
-    (``fx_sim .. r_sim``)."""
+    (``fx_sim .. r_sim``). ``--report DIR``: the one algorithm against the platform held still, as
+    ``--compare`` writes it."""
+    from ..cueing.compare import cue_with
     from ..cueing.washout import load_settings
     from ..machines.stewart6 import DOF_NAMES, load_stewart
     from ..machines.stewart6.cockpit import simulated_cues
     from ..params import ParameterError
     from ..tables import write_table
 
-    if report is not None and args.compare is None:
-        raise UsageError("--report: for the Stewart platform with --compare (the algorithms side by side)")
     try:
         sp = load_stewart(args.params)
     except ParameterError as exc:
@@ -101,31 +100,22 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
         return _compare(args, sp, settings, report)
     output = _output_csv(args.output)
     flight = _flight(args)
-    if args.algorithm == "classical":
-        from ..cueing.washout6 import cue_flight6
-
-        start = time.perf_counter()
-        res = cue_flight6(sp, flight, settings)
-        elapsed = time.perf_counter() - start
+    mpc = None
+    name = args.algorithm
+    if name == "classical":
         how = "classical washout, six axes, then the guard"
+    else:
+        mpc = _mpc_settings(args)
+        name = "mpc-oracle" if args.prediction == "oracle" else "mpc"
+        how = name
+    res, info = cue_with(name, sp, flight, settings, mpc)
+    if name == "classical":
         from ..guard import CODE_NAMES
 
         counts = [int((res.guarded == k).sum()) for k in range(len(CODE_NAMES))]
         extra = ", guard: " + ", ".join(f"{n} {c}" for n, c in zip(CODE_NAMES, counts, strict=True) if c)
     else:
-        mpc = _mpc_settings(args)
-        if args.prediction == "oracle":
-            from dataclasses import replace
-
-            mpc = replace(mpc, prediction="oracle")
-        from ..cueing.mpc import mpc_cue_flight
-
-        start = time.perf_counter()
-        res, obj = mpc_cue_flight(sp, flight, mpc, cueing=settings)
-        elapsed = time.perf_counter() - start
-        st = sorted(obj.solve_times)
-        how = f"mpc {mpc.prediction}"
-        extra = f"; solve p99 {1e3 * st[int(0.99 * (len(st) - 1))]:.2f} ms, {obj.failures} failed"
+        extra = f"; solve p99 {info['solve_ms']['p99']:.2f} ms, {info['failures']} failed"
     f_sim, w_sim = simulated_cues(sp, res.x, res.dx, res.ddx)
     cols = {"t": res.t}
     for prefix, arr in (("", res.x), ("d", res.dx), ("dd", res.ddx)):
@@ -138,7 +128,22 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
     write_table(output, cols)
     print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
           f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out, cued (stewart6, {how}) in "
-          f"{elapsed:.1f} s{extra}; check it with motionbase check --trajectory")
+          f"{info['seconds']:.1f} s{extra}; check it with motionbase check --trajectory")
+    if report is not None:
+        from ..cueing.compare import comparison_rows, write_comparison
+
+        title = Path(flight.source).name if args.input else (flight.source or "flight")
+        metrics, files = write_comparison(sp, flight, report, [name], settings, mpc, title=title,
+                                          done={name: (res, info)})
+        rows = {r["algorithm"]: r for r in comparison_rows(title, metrics)}
+        m = metrics[name]
+        top = sorted(m["limit_share_used"].items(), key=lambda kv: -kv[1])[:3]
+        print(f"perceived error (RMS over the threshold, summed over the six channels): {name} "
+              f"{rows[name]['total']:.3g}, the platform held still {rows['none']['total']:.3g}")
+        print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
+              + f"; peak leg force {m['peak_leg_force_N']:.0f} N, peak leg speed "
+              f"{m['peak_leg_speed_m_s']:.3f} m/s, within limits: {'yes' if m['within_limits'] else 'NO'}")
+        print(f"wrote {len(files)} files to {report}")
 
 
 def cmd_cue(args: argparse.Namespace) -> None:

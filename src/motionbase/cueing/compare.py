@@ -142,9 +142,11 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
 
 
 def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,
-                   settings: CueingSettings | None = None, mpc=None) -> tuple[dict, dict]:
+                   settings: CueingSettings | None = None, mpc=None, done: dict | None = None
+                   ) -> tuple[dict, dict]:
     """Each algorithm on ``flight`` (module docstring): ``{name: metrics}`` (``none`` first, the platform
-    held at neutral), and ``{name: CueResult}``."""
+    held at neutral), and ``{name: CueResult}``. ``done``: algorithms already cued on this flight,
+    ``{name: (CueResult, info)}`` as :func:`cue_with` returns them (not cued again)."""
     settings = CueingSettings() if settings is None else settings
     if _is_stewart(params):
         model = None
@@ -154,8 +156,10 @@ def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,
         model = build_workspace(params)
     results, out = {}, {}
     # the classical run is also the time grid of "none": cued once when it is compared
-    done = {"classical": cue_with("classical", params, flight, settings)} if "classical" in algorithms else {}
-    ref = done["classical"][0] if done else cue_with("classical", params, flight, settings)[0]
+    done = dict(done or {})
+    if "classical" in algorithms and "classical" not in done:
+        done["classical"] = cue_with("classical", params, flight, settings)
+    ref = done["classical"][0] if "classical" in done else cue_with("classical", params, flight, settings)[0]
     still = CueResult(ref.t, np.broadcast_to(params.neutral_pose, ref.x.shape).copy(),
                       np.zeros_like(ref.dx), np.zeros_like(ref.ddx), ref.command, ref.radius, ref.tail_from,
                       ref.f_in, ref.omega_in)
@@ -193,10 +197,10 @@ def comparison_rows(name: str, metrics: dict) -> list[dict]:
 
 def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=ALGORITHMS,
                      settings: CueingSettings | None = None, mpc=None,
-                     title: str = "") -> tuple[dict, list[Path]]:
+                     title: str = "", done: dict | None = None) -> tuple[dict, list[Path]]:
     """:func:`compare_cueing` into ``folder``: ``comparison.json``, ``comparison.csv`` (one row per
     algorithm) and side-by-side plots of perceived ``fx, fy, fz, p, q`` (``perceived.png``) and of the
-    platform poses (``poses.png``)."""
+    platform poses (``poses.png``); ``done`` as :func:`compare_cueing`'s."""
     import json
 
     import matplotlib
@@ -209,7 +213,7 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     settings = CueingSettings() if settings is None else settings
-    metrics, results = compare_cueing(params, flight, algorithms, settings, mpc)
+    metrics, results = compare_cueing(params, flight, algorithms, settings, mpc, done)
     files = []
     clean = {k: {kk: vv for kk, vv in v.items() if not kk.startswith("_")} for k, v in metrics.items()}
     path = folder / "comparison.json"
