@@ -1,36 +1,21 @@
-"""The leg forces are linear in the inertial parameters: ``f = Y(x, dx, ddx) pi``.
+"""The leg forces are linear in the inertial parameters: ``f = Y(x, dx, ddx) pi``, for either machine.
 
-``pi`` stacks, per moving body, the ten inertial parameters in Pinocchio's order,
-``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``, with the first moment
-``m c`` and the inertia ``I`` about the body frame's origin, in the body frame: the
-platform (frame ``xyz`` at ``M``), the lower link (cylinder, frame ``Rz(alpha) Ry(beta)``
-at ``a_i``) and the upper link (rod, the same axes at ``A_i``) of each leg. With
-identical legs (the default) the three legs share their link parameters: 30 columns;
-otherwise 70.
-
-Two independent routes build ``Y``:
-
-- :func:`regressor` (the natural orthogonal complement's way, numpy, batched): each
-  body's Newton-Euler wrench about its frame origin is linear in its parameters,
-  ``F = m (a_O - g) + alpha x R h + omega x (omega x R h)``,
-  ``N_O = R I R^T alpha + omega x (R I R^T omega) + R h x (a_O - g)``; the virtual power
-  of the wrenches, ``Q = sum_k G_k^T F_k + Omega_k^T N_k`` (``G_k``, ``Omega_k`` the
-  task-velocity Jacobians of the origin and of the angular velocity), are the task
-  forces, and ``f = J_x^-T Q`` (eq. 34 with ``N`` at the frame origins);
-- :func:`regressor_pinocchio`: ``pin.computeJointTorqueRegressor`` on the opened tree
-  (10 columns per joint) along the closed-chain motion, each column mapped to leg forces
-  the way the forces are, ``f = J_x^-T N_tree^T tau`` (the loop forces drop out;
-  :func:`motionbase.fast.forces_from_tree`).
+``pi`` stacks, per moving body, the ten inertial parameters in Pinocchio's order
+(:mod:`motionbase.machines.body_regressor`): the platform, then the lower and the upper link of the
+legs (shared by identical legs, the default, or per leg). Each machine builds its ``Y`` in its own
+room by two independent routes, the natural orthogonal complement (NumPy, batched) and
+``pin.computeJointTorqueRegressor`` on its opened tree:
+:mod:`motionbase.machines.rph3.regressor` (the paper's machine: (N, 3, 30|70)) and
+:mod:`motionbase.machines.stewart6.regressor` ((N, 6, 30|130)). This module chooses by the
+parameters' type, so the fit, the base parameters and the excitation above it are generic.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..machines.body_regressor import N_BODY, PARAMETER_NAMES, assemble, names_of_bodies, ups_parameters
-from ..machines.body_regressor import body_columns as _body_columns
-from ..machines.body_regressor import cross as _cross
-from ..machines.rph3.kinematics import _task_jacobian, inverse_kinematics
+from ..machines.body_regressor import N_BODY, PARAMETER_NAMES
+from ..machines.rph3 import regressor as _rph3
 from ..params import Parameters
 
 BODIES = ("platform", "lower", "upper")
@@ -46,133 +31,39 @@ __all__ = [
 ]
 
 
-def _stewart(params) -> bool:
+def _room(params):
+    """The machine's regressor module for ``params`` (the paper's machine's when ``None``)."""
     from ..machines.stewart6.params import StewartParameters
 
-    return isinstance(params, StewartParameters)
+    if isinstance(params, StewartParameters):
+        from ..machines.stewart6 import regressor as room
+
+        return room
+    return _rph3
 
 
 def parameter_names(identical_legs: bool = True, params=None) -> list[str]:
     """``platform.m``, ``lower.mx``, ... (with separate legs: ``lower1.m``, ``upper3.Izz``; six legs
     when ``params`` is a Stewart platform's)."""
-    if params is not None and _stewart(params):
-        from ..machines.stewart6.regressor import parameter_names as names6
-
-        return names6(identical_legs)
-    return names_of_bodies(3, identical_legs)
+    return _room(params).parameter_names(identical_legs)
 
 
 def parameters_of(params: Parameters, identical_legs: bool = True) -> np.ndarray:
     """``pi`` of a parameter set (30,) or (70,) (a Stewart platform's: (30,) or (130,)), the order of
     :func:`parameter_names`."""
-    if _stewart(params):
-        from ..machines.stewart6.regressor import parameters_of as of6
-
-        return of6(params, identical_legs)
-    return ups_parameters(params, 3, identical_legs)
+    return _room(params).parameters_of(params, identical_legs)
 
 
-def _leg_frames(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-    z = np.zeros_like(ca)
-    Rz = np.stack([np.stack([ca, -sa, z], -1), np.stack([sa, ca, z], -1), np.stack([z, z, z + 1], -1)], -2)
-    Ry = np.stack([np.stack([cb, z, sb], -1), np.stack([z, z + 1, z], -1), np.stack([-sb, z, cb], -1)], -2)
-    return Rz @ Ry
+def regressor(params: Parameters, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, identical_legs: bool = True,
+              platform_only: bool = False) -> np.ndarray:
+    """``Y`` (N, n, P) with ``f = Y pi`` by the natural orthogonal complement (``n`` legs). Only the
+    geometry and gravity of ``params`` are used, never its inertial values. ``platform_only``: the
+    platform's ten columns alone (N, n, 10)."""
+    return _room(params).regressor(params, x, dx, ddx, identical_legs, platform_only)
 
 
-def regressor(
-    params: Parameters,
-    x: np.ndarray,
-    dx: np.ndarray,
-    ddx: np.ndarray,
-    identical_legs: bool = True,
-    platform_only: bool = False,
-) -> np.ndarray:
-    """``Y`` (N, 3, 30) (or (N, 3, 70)) with ``f = Y pi`` (NOC route, module docstring). Only the
-    geometry and gravity of ``params`` are used, never its inertial values. ``platform_only``:
-    the platform's ten columns alone (N, 3, 10). A Stewart platform's parameters give its regressor
-    (:func:`motionbase.machines.stewart6.regressor.regressor`, (N, 6, P))."""
-    if _stewart(params):
-        from ..machines.stewart6.regressor import regressor as reg6
-
-        return reg6(params, x, dx, ddx, identical_legs, platform_only)
-    x, dx, ddx = (np.atleast_2d(np.asarray(a, float)) for a in (x, dx, ddx))
-    n = x.shape[0]
-    k = inverse_kinematics(params, x, dx, ddx)
-    m = k.platform
-    g = params.gravity_vector
-    phi = x[:, 1]
-    cf, sf = np.cos(phi), np.sin(phi)
-    z = np.zeros(n)
-    # task Jacobians: columns are d/d(dh), d/d(dphi), d/d(dpsi)
-    W_p = np.zeros((n, 3, 3))
-    W_p[:, 0, 1] = 1.0
-    W_p[:, 1, 2], W_p[:, 2, 2] = cf, sf
-    G_p = np.zeros((n, 3, 3))
-    G_p[:, 2, 0] = 1.0
-    plat = _body_columns(m.R, m.omega, m.domega, m.ddp, g, G_p, W_p)
-    if platform_only:
-        return np.linalg.solve(np.swapaxes(_task_jacobian(k, phi), 1, 2), plat)
-    # each unit task rate gives the legs' joint rates and tip velocity (they are linear in dx)
-    unit = [inverse_kinematics(params, x, np.broadcast_to(np.eye(3)[j], x.shape)) for j in range(3)]
-    lower, upper = [], []
-    for i in range(3):
-        a, b = k.alpha[:, i], k.beta[:, i]
-        da, db, dda, ddb = k.dalpha[:, i], k.dbeta[:, i], k.ddalpha[:, i], k.ddbeta[:, i]
-        R = _leg_frames(a, b)
-        ua = np.stack([-np.sin(a), np.cos(a), z], -1)
-        Z0 = np.broadcast_to([0.0, 0.0, 1.0], (n, 3))
-        w = da[:, None] * Z0 + db[:, None] * ua
-        dua = da[:, None] * _cross(Z0, ua)
-        dw = dda[:, None] * Z0 + ddb[:, None] * ua + db[:, None] * dua
-        W = np.stack([u.dalpha[:, i, None] * Z0 + u.dbeta[:, i, None] * ua for u in unit], -1)
-        r = k.r[:, i]
-        aA = m.ddp + _cross(m.domega, r) + _cross(m.omega, _cross(m.omega, r))
-        GA = np.stack([u.dq[:, i, None] * u.e[:, i] + u.q[:, i, None] * u.de[:, i] for u in unit], -1)
-        lower.append(_body_columns(R, w, dw, np.zeros((n, 3)), g, None, W))
-        upper.append(_body_columns(R, w, dw, aA, g, GA, W))
-    Q = assemble(plat, lower, upper, identical_legs)  # (N, 3, P) task forces
-    J = _task_jacobian(k, phi)
-    return np.linalg.solve(np.swapaxes(J, 1, 2), Q)
-
-
-def regressor_pinocchio(
-    params: Parameters, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, identical_legs: bool = True
-) -> np.ndarray:
-    """``Y`` (N, 3, 30|70) from ``pin.computeJointTorqueRegressor`` on the opened tree (a
-    per-sample loop; module docstring); a Stewart platform's from its opened tree."""
-    if _stewart(params):
-        from ..machines.stewart6.regressor import regressor_pinocchio as pin6
-
-        return pin6(params, x, dx, ddx, identical_legs)
-    import pinocchio as pin
-
-    from ..machines.rph3 import fast
-    from ..pinocchio_model import MotionBaseModel
-
-    mb = MotionBaseModel(params)
-    model = mb.model
-    data = model.createData()
-    fm = fast.build_model(params)
-    fd = fm.create_data()
-    jid = {
-        name: model.getJointId(name)
-        for name in ["central_pitch"] + [f"leg{i}_{j}" for i in (1, 2, 3) for j in ("beta", "actuator")]
-    }
-    X, DX, DDX = (np.ascontiguousarray(np.atleast_2d(np.asarray(a, float))) for a in (x, dx, ddx))
-    Q, V, A = mb.tree_state(X, DX, DDX)
-    P = 30 if identical_legs else 70
-    out = np.zeros((X.shape[0], 3, P))
-    order = mb._order
-    for s in range(X.shape[0]):
-        Yt = pin.computeJointTorqueRegressor(model, data, Q[s], V[s], A[s])
-
-        def block(name, Yt=Yt):
-            j = jid[name]
-            return Yt[:, 10 * (j - 1) : 10 * j]
-
-        T = np.ascontiguousarray(assemble(block("central_pitch"), [block(f"leg{i}_beta") for i in (1, 2, 3)],
-                                          [block(f"leg{i}_actuator") for i in (1, 2, 3)], identical_legs))
-        for c in range(P):
-            out[s, :, c] = fast.forces_from_tree(fm, fd, X[s], np.ascontiguousarray(T[:, c]), order)
-    return out
+def regressor_pinocchio(params: Parameters, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
+                        identical_legs: bool = True) -> np.ndarray:
+    """``Y`` (N, n, P) from ``pin.computeJointTorqueRegressor`` on the machine's opened tree (a
+    per-sample loop)."""
+    return _room(params).regressor_pinocchio(params, x, dx, ddx, identical_legs)
