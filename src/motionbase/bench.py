@@ -652,7 +652,8 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
     tolerances), ``targets`` (value, target, reached). Raises :class:`BenchmarkError`
     when a contender's answer disagrees.
     """
-    from .pinocchio_model import MotionBaseModel, constrained_forward_dynamics
+    from .machines.rph3.closed_chain import MotionBaseModel
+    from .pinocchio_model import constrained_forward_dynamics
 
     if samples < 2 or repeats < 1:
         raise ValueError(f"need samples >= 2 and repeats >= 1, got {samples} and {repeats}")

@@ -51,7 +51,7 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
     every limit of that leg (length, cones, speed, force, its interference pairs) holds over the
     whole motion; at the top, every limit of the parameters does (``violated`` names those that
     do not). ``stroke_within_length_range`` is the narrower question of the stroke alone."""
-    from .pinocchio_model import MotionBaseModel
+    from .machines.rph3.closed_chain import MotionBaseModel
 
     k = inverse_kinematics(params, traj.x, traj.dx, traj.ddx)
     f = noc.leg_forces(params, traj)

@@ -83,7 +83,7 @@ def run_study(params: Parameters, period: float = 3.0, samples: int = 301, heave
                               **_leg_cols("df", forces["rph"] - centred)}
     if pinocchio:
         step("Pinocchio cross-check")
-        from .pinocchio_model import MotionBaseModel
+        from .machines.rph3.closed_chain import MotionBaseModel
 
         mb = MotionBaseModel(params)
         res.noc_vs_pinocchio = max(

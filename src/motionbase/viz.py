@@ -39,10 +39,10 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
+from .machines.rph3.closed_chain import MotionBaseModel
 from .machines.rph3.kinematics import leg_direction
 from .machines.rph3.urdf import urdf_text
 from .params import Parameters
-from .pinocchio_model import MotionBaseModel
 from .workspace.limits import POSE_LIMITS as POSE_LIMITS_NAMES
 
 __all__ = ["MotionBaseVisualizer", "StewartVisualizer", "visualizer_for", "arrow_pose", "default_force_scale",

@@ -74,9 +74,9 @@ def leg_forces_by(method: str, params: Parameters, traj: Trajectory) -> np.ndarr
 
         return noc.leg_forces(params, traj)
     if method == "pinocchio":
-        from .. import pinocchio_model
+        from ..machines.rph3.closed_chain import leg_forces
 
-        return pinocchio_model.leg_forces(params, traj)
+        return leg_forces(params, traj)
     if method == "fast":
         from ..machines.rph3 import fast
 
@@ -118,12 +118,12 @@ def cmd_forces(args: argparse.Namespace) -> None:
 def compare_rows(params: Parameters, samples: int = 301, period: float = 3.0,
                  heave: float = 1.2) -> list[dict[str, object]]:
     """Largest NOC-Pinocchio leg-force difference per manoeuvre, with and without leg masses."""
-    from .. import pinocchio_model
     from ..machines.rph3 import noc
+    from ..machines.rph3.closed_chain import MotionBaseModel
 
     rows = []
     for legs, p in (("with", params), ("massless", params.with_massless_legs())):
-        model = pinocchio_model.MotionBaseModel(p)
+        model = MotionBaseModel(p)
         for name in MANOEUVRES:
             traj = manoeuvre(name, period=period, samples=samples, heave=heave,
                              heave_range=tuple(p.heave_range))
