@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Parameters", "ParameterError", "load_params", "params_from_dict", "dict_to_toml", "LEG_ANGLES"]
+__all__ = ["Parameters", "ParameterError", "load_params", "params_from_dict", "dict_to_toml", "LEG_ANGLES",
+           "machine_of"]
 
 #: Angles ``theta_i`` of legs 1, 2, 3 about ``Z0`` (spec: 90, 210, 330 degrees).
 LEG_ANGLES = np.deg2rad([90.0, 210.0, 330.0])
@@ -446,3 +447,17 @@ def load_params(path: str | Path | None) -> Parameters:
         return params_from_dict(data)
     except ParameterError as exc:
         raise ParameterError(f"{path}: {exc}") from None
+
+
+def machine_of(path: str | Path | None) -> str:
+    """The ``machine`` a parameter file names (``rph3`` when none, or when the file cannot be read:
+    the loader then says why in the user's terms)."""
+    if not path:
+        return "rph3"
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            return str(tomllib.load(fh).get("machine", "rph3"))
+    except (OSError, tomllib.TOMLDecodeError):
+        return "rph3"

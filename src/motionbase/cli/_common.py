@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..machines.rph3 import kinematics as kin
-from ..params import Parameters, load_params
+from ..params import Parameters, load_params, machine_of  # noqa: F401 (machine_of: the CLI's name for it)
 from ..tables import format_table, write_table, write_text_atomic
 from ..trajectory import MANOEUVRES, SPLINES, Trajectory, load_trajectory_csv, manoeuvre
 
@@ -79,20 +79,6 @@ def output_arg(p: argparse.ArgumentParser) -> None:
 
 def params_of(args: argparse.Namespace) -> Parameters:
     return load_params(args.params)
-
-
-def machine_of(path: str | None) -> str:
-    """The ``machine`` a parameter file names (``rph3`` when none, or when the file cannot be read:
-    the loader then says why in the user's terms)."""
-    if not path:
-        return "rph3"
-    import tomllib
-
-    try:
-        with open(path, "rb") as fh:
-            return str(tomllib.load(fh).get("machine", "rph3"))
-    except (OSError, tomllib.TOMLDecodeError):
-        return "rph3"
 
 
 def positive(args: argparse.Namespace, **names: float) -> None:

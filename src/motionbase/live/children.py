@@ -156,8 +156,7 @@ def _receive(sock: socket.socket):
 
 def _machine(args: argparse.Namespace):
     """The parameter file's machine: its parameters, pose coordinates and their names."""
-    from ..cli._common import machine_of
-    from ..params import load_params
+    from ..params import load_params, machine_of
 
     if machine_of(args.params) == "stewart6":
         from ..machines.stewart6 import DOF_NAMES, load_stewart
