@@ -48,8 +48,21 @@ class Receiver(threading.Thread):
 
     def states(self) -> list[str]:
         """The states in the order they were seen, each once per stretch."""
-        seen = [r["state"] for r in self.rows]
+        seen = [r["state"] for r in list(self.rows)]
         return [s for i, s in enumerate(seen) if i == 0 or s != seen[i - 1]]
+
+    def wait_until(self, done, what: str, timeout: float = 30.0) -> None:
+        """Until ``done(states)`` holds for the states seen so far (:meth:`states`). A test waits for
+        what it asserts rather than a fixed time: a loaded machine may take longer from the driver's
+        ready line to its first tick, or through a ramp, than the test takes to send telemetry."""
+        t0 = time.perf_counter()
+        while not done(self.states()):
+            assert time.perf_counter() - t0 < timeout, f"{what}: not seen in {timeout:g} s ({self.states()})"
+            time.sleep(0.01)
+
+    def wait_for(self, state: str, timeout: float = 30.0) -> None:
+        """Until a command in ``state`` has arrived (``parked``: the driver is ticking and sending)."""
+        self.wait_until(lambda seen: state in seen, f"a {state!r} command", timeout)
 
     def close(self) -> None:
         self.stop = True

@@ -325,7 +325,7 @@ def test_jsbsim_drives_live_end_to_end(tmp_path):
     proc = start_live("--source", f"fgnetfdm:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
                       "--params", str(LIMITS), "--duration", "14", "--park-after", "1", "--log", str(log))
     stop = threading.Event()
-    time.sleep(1.0)  # parked first
+    rx.wait_for("parked")  # parked first
     sender = threading.Thread(target=_jsbsim_sender, args=(src, 9.0, stop))
     sender.start()
     _, err = proc.communicate(timeout=90)

@@ -71,16 +71,29 @@ def _motion_ok(rows):
     return x
 
 
+def _fly_until(rx, port, done, what, src=("127.0.0.1", 0), timeout=30.0):
+    """A flight sent until ``done(rx.states())`` (at most ``timeout`` s), then stopped."""
+    stop = threading.Event()
+    t = threading.Thread(target=send_flight, args=(port, timeout), kwargs={"src": src, "stop": stop})
+    t.start()
+    try:
+        rx.wait_until(done, what, timeout)
+    finally:
+        stop.set()
+        t.join()
+
+
 def test_hostile_packets_lost_telemetry_and_sigint(tmp_path):
     src, out = free_port(), free_port()
     rx = Receiver(out)
     proc = start_live("--source", f"udp-json:{src}", "--output", f"udp:127.0.0.1:{out}",
                       "--params", str(LIMITS), "--park-after", "2", "--engage", "1.5", "--rate", "400",
                       "--log", str(tmp_path / "l.parquet"))
+    rx.wait_for("parked")                     # ticking, parked, before any telemetry
     send_flight(src, 6.0, hostile=True)       # flight with garbage in it, then silence
-    time.sleep(5.0)                          # fading -> parking -> parked
+    rx.wait_until(lambda s: s[-1] == "parked" and "parking" in s, "fading -> parking -> parked")
     states_after_loss = rx.states()
-    send_flight(src, 3.0)                    # telemetry again: engaging, running
+    _fly_until(rx, src, lambda s: s.count("running") == 2, "telemetry again: engaging, running")
     proc.send_signal(signal.SIGINT)          # while running: parks, exits 0
     _, err = proc.communicate(timeout=30)
     rx.close()
@@ -137,9 +150,11 @@ def test_only_the_allowed_sender_engages():
     rx = Receiver(out)
     proc = start_live("--source", f"udp-json:0.0.0.0:{src}", "--allow", "127.0.0.3", "--output",
                       f"udp:127.0.0.1:{out}", "--engage", "0.5")
+    rx.wait_for("parked")
     send_flight(src, 1.5, src=("127.0.0.2", 0))  # a stranger: never engages
     stranger_states = rx.states()
-    send_flight(src, 1.5, src=("127.0.0.3", 0))
+    _fly_until(rx, src, lambda s: "running" in s, "the allowed sender: engaging, running",
+               src=("127.0.0.3", 0))
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     rx.close()
