@@ -46,6 +46,31 @@ def test_stewart_datasheet_speed_and_acceleration_by_independent_routes(stewart)
             assert f.min() >= lo_f - 1e-6 * hi_f and f.max() <= hi_f * (1 + 1e-9)
 
 
+def test_paper_machine_datasheet_speed_and_acceleration_by_independent_routes():
+    """The same for the paper's machine (examples/limits.toml): the fastest leg by finite differences of
+    the NumPy IK's lengths, the forces at either end of each interval by Pinocchio's closed chain."""
+    from motionbase.machines.rph3.closed_chain import MotionBaseModel
+    from motionbase.machines.rph3.kinematics import inverse_kinematics as ik3
+
+    spec = load_machine("examples/limits.toml")
+    P = spec.params
+    sheet = datasheet(spec)
+    x0 = np.asarray(P.neutral_pose, float)
+    mb = MotionBaseModel(P)
+    lo_f, hi_f = P.force_range
+    h = 1e-6
+    for j, name in enumerate(spec.dof_names):
+        row = sheet["axes"][name]
+        e = np.eye(3)[j]
+        v = row["speed_max"]
+        dq = (ik3(P, (x0 + e * v * h)[None]).q - ik3(P, (x0 - e * v * h)[None]).q)[0] / (2 * h)
+        assert np.abs(dq).max() == pytest.approx(P.speed_max, rel=1e-6)
+        for a in row["acceleration"]:
+            f = mb.inverse_dynamics(x0[None], np.zeros((1, 3)), (e * a)[None])[0]
+            assert min(abs(f.min() - lo_f), abs(f.max() - hi_f)) < 1e-6 * hi_f
+            assert f.min() >= lo_f - 1e-6 * hi_f and f.max() <= hi_f * (1 + 1e-9)
+
+
 def test_stewart_mpc_keeps_the_strokes_poses_and_leg_speeds(stewart):
     """A hard flight for six axes (a 0.4 g surge step, a lateral gust, a yaw rate, turbulence): every
     output pose inside the workspace, every leg inside its stroke and below speed_max."""

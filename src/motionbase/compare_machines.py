@@ -107,16 +107,15 @@ def datasheet(spec: MachineSpec) -> dict:
                  "moving_mass_kg": P.platform_mass + legs * (P.lower_mass + P.upper_mass),
                  "axes": {}}
     x0 = np.array(spec.params.neutral_pose, float)
-    n = x0.size
     if spec.kind == "stewart6":
         from .machines.stewart6 import jacobian, leg_forces
-        from .machines.stewart6.workspace import excursions, inside_batch
+        from .machines.stewart6.workspace import envelope, excursions, inside_batch
 
         exc = {k: {"excursion": v["excursion"], "excursion_limited_by": v["limited_by"]}
                for k, v in excursions(spec.params).items()}
+        env = envelope(spec.params)
         J = jacobian(spec.params, x0)
         f0 = leg_forces(spec.params, x0)
-        A = np.stack([leg_forces(spec.params, x0, np.zeros(n), e) - f0 for e in np.eye(n)], 1)
         L = spec.params.platform_radius
 
         def inside(h, r, p):
@@ -126,19 +125,16 @@ def datasheet(spec: MachineSpec) -> dict:
             X[:, 4] += p
             return inside_batch(spec.params, X)
     else:
-        from .machines.rph3 import fast
         from .machines.rph3.kinematics import task_jacobian
-        from .workspace import build_workspace, check_poses
+        from .workspace import build_workspace, check_poses, envelope
         from .workspace import excursions as exc3
 
         model = build_workspace(spec.params)
         exc = exc3(model)
         exc = {k: exc[k] for k in ("heave", "roll", "pitch")}
+        env = envelope(model, x0)
         J = task_jacobian(spec.params, x0[None])[0]
-        fm = fast.build_model(spec.params)
-        f0 = fast.leg_forces_batch(fm, x0[None])[0]
-        A = np.stack([fast.leg_forces_batch(fm, x0[None], np.zeros((1, 3)), e[None])[0] - f0
-                      for e in np.eye(3)], 1)
+        f0 = np.asarray(env["static_forces_N"])
         L = P.characteristic_length
 
         def inside(h, r, p):
@@ -148,18 +144,9 @@ def datasheet(spec: MachineSpec) -> dict:
         lo, hi = exc[name]["excursion"]
         row = {"unit": "rad" if rad else "m", "excursion": [lo - x0[j], hi - x0[j]],
                "limited_by": list(exc[name]["excursion_limited_by"])}
-        col = J[:, j]
-        row["speed_max"] = (float(P.speed_max / np.abs(col).max()) if P.speed_max is not None else None)
-        if P.force_range is not None:
-            lo_a, hi_a = -math.inf, math.inf
-            for i in range(legs):
-                if abs(A[i, j]) < 1e-12:
-                    continue
-                bounds = sorted(((P.force_range[0] - f0[i]) / A[i, j], (P.force_range[1] - f0[i]) / A[i, j]))
-                lo_a, hi_a = max(lo_a, bounds[0]), min(hi_a, bounds[1])
-            row["acceleration"] = [lo_a, hi_a]
-        else:
-            row["acceleration"] = None
+        # each machine's own envelope at neutral (workspace.envelope, stewart6.workspace.envelope)
+        row["speed_max"] = env[name]["velocity_max"]
+        row["acceleration"] = env[name]["acceleration"]
         out["axes"][name] = row
     # heave-roll-pitch slice: Monte Carlo in a box that holds it
     rng = np.random.default_rng(11)
