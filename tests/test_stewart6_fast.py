@@ -323,8 +323,8 @@ def test_size_of_the_stewart_platform(tmp_path, capsys):
 
 def test_view_of_the_stewart_platform(tmp_path, capsys):
     """``view --html`` with a stewart6 file: every frame's tree configuration closes the six loops
-    (Pinocchio's frame placements: each leg's tip on its platform point), the page is written, and the
-    workspace drawing (three pose axes) is refused in one line."""
+    (Pinocchio's frame placements: each leg's tip on its platform point), the page is written, also
+    with the workspace drawing."""
     from motionbase.cli import main
     from motionbase.pinocchio_model import loop_residual
     from motionbase.viz import StewartVisualizer
@@ -361,9 +361,53 @@ def test_view_of_the_stewart_platform(tmp_path, capsys):
     assert main(["view", "--params", str(STEWART), "--manoeuvre", "roll", "--samples", "9",
                  "--html", str(page)]) in (0, None)
     assert page.stat().st_size > 100_000
-    assert main(["view", "--params", str(STEWART), "--manoeuvre", "roll", "--workspace",
-                 "--html", str(page)]) == 2
-    assert "--workspace" in capsys.readouterr().err
+    assert main(["view", "--params", str(STEWART), "--manoeuvre", "roll", "--samples", "9", "--workspace",
+                 "--html", str(page)]) in (0, None)
+    assert "length_range green" in capsys.readouterr().out
+    # the drawing follows the centre: its marker is placed at the pose's surge, sway, heave
+    vis.show_workspace(n=9)
+    np.testing.assert_allclose(vis._workspace_coordinates(Q[0]), X[0, :3], atol=1e-15)
+
+
+def test_constant_orientation_workspace_by_the_compiled_check_and_the_excursions():
+    """The drawn boundary (NumPy margins on a grid): every point inside by the compiled kernel's check
+    (``fast.inside_batch``, other code), each with a grid neighbour it calls outside; the inside run
+    along each axis through neutral ends within one grid step of that axis' excursion by bisection."""
+    from motionbase.machines.stewart6.workspace import excursions
+    from motionbase.viz import constant_orientation_workspace
+
+    sp = load_stewart(STEWART)
+    n = 31
+    g = constant_orientation_workspace(sp, n)
+    x0 = sp.neutral_pose
+    model = SF.build_model(sp)
+    lim = SF.build_limits(sp)
+
+    def inside(P):
+        X = np.concatenate([P, np.broadcast_to(x0[3:], (len(P), 3))], 1)
+        return SF.inside_batch(model, lim, X)
+
+    P = g["points"]
+    assert len(P) > 200 and inside(P).all()
+    steps = np.array([a[1] - a[0] for a in g["axes"]])
+    out = np.zeros(len(P), bool)
+    for ax in range(3):
+        for sgn in (1, -1):
+            Q = P.copy()
+            Q[:, ax] += sgn * steps[ax]
+            out |= ~inside(Q)
+    assert out.all()
+    ex = excursions(sp)
+    centre = [int(np.argmin(np.abs(a - x0[j]))) for j, a in enumerate(g["axes"])]
+    for j, name in enumerate(("surge", "sway", "heave")):
+        assert abs(g["axes"][j][centre[j]] - x0[j]) < 1e-12
+        idx = [slice(c, c + 1) for c in centre]
+        idx[j] = slice(None)
+        line = g["inside"][tuple(idx)].ravel()
+        run = np.flatnonzero(line)
+        lo, hi = ex[name]["excursion"]
+        assert g["axes"][j][run[0]] - steps[j] <= lo <= g["axes"][j][run[0]] + 1e-12
+        assert g["axes"][j][run[-1]] - 1e-12 <= hi <= g["axes"][j][run[-1]] + steps[j]
 
 
 def test_the_child_sinks_datagram_carries_either_machines_command():

@@ -320,3 +320,42 @@ def test_view_workspace_in_headless_chromium(tmp_path):
     cols0, cols1 = np.nonzero(red0[:, right])[1], np.nonzero(red[:, right])[1]
     assert cols0.size > 20 and cols1.size > 20  # the pose marker, at the start and at the end of RPH
     assert abs(cols1.mean() - cols0.mean()) > 5  # it moves with the motion (roll -30 -> +30 deg)
+
+
+@pytest.mark.browser
+def test_view_workspace_of_the_stewart_platform_in_headless_chromium(tmp_path):
+    """The constant-orientation workspace beside the Stewart platform: a green cloud (its boundary is
+    the legs' length range) right of the machine that the page without --workspace lacks, and the red
+    marker rising with the platform's centre on the heave manoeuvre."""
+    stewart = str(Path(__file__).resolve().parents[1] / "examples" / "stewart.toml")
+    pages = {}
+    for flag in ((), ("--workspace",)):
+        page = tmp_path / f"s{len(flag)}.html"
+        assert main(["view", "--params", stewart, "--manoeuvre", "heave", "--samples", "31", "--html",
+                     str(page), *flag]) in (0, None)
+        pages[bool(flag)] = page
+    browser = _chrome()
+    try:
+        _open_animation(browser, pages[True])
+        frames = {t: _frame(browser, t) for t in (0.0, 0.75, 2.25)}
+        if os.environ.get("MOTIONBASE_UPDATE_DOCS"):
+            import matplotlib.image as mpimg
+
+            mpimg.imsave(DOCS_SCREENSHOT.with_name("view_workspace_stewart.png"), frames[0.75])
+        _open_animation(browser, pages[False])
+        plain = _frame(browser, 0.0)
+    finally:
+        browser.quit()
+
+    def green(img):
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        return (g > r + 0.15) & (g > b + 0.15)
+
+    def red(img):
+        return (img[..., 0] > 0.5) & (img[..., 1] < 0.25) & (img[..., 2] < 0.25)
+
+    right = slice(int(0.6 * plain.shape[1]), None)
+    assert green(frames[0.0][:, right]).sum() > 500 and green(plain[:, right]).sum() < 50
+    rows = {t: np.nonzero(red(img[:, right]))[0] for t, img in frames.items()}
+    assert all(r.size > 10 for r in rows.values())
+    assert abs(rows[0.75].mean() - rows[2.25].mean()) > 3   # the marker moves with the heave

@@ -399,8 +399,8 @@ def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None) ->
     data = dict(data)
     machine = data.pop("machine", "rph3")
     if machine == "stewart6":
-        raise ParameterError('machine = "stewart6": this command runs the paper\'s machine (rph3) only so '
-                             "far (a stewart6 file goes to kinematics, fk, forces, compare, size, check, "
+        raise ParameterError('machine = "stewart6": this command runs the paper\'s machine (rph3) only '
+                             "(a stewart6 file goes to kinematics, fk, forces, compare, size, check, "
                              "workspace, urdf, cue, live, track, excite, identify, view, sweep, optimize, "
                              "machines compare)")
     if machine != "rph3":

@@ -45,7 +45,8 @@ from .machines.rph3.urdf import urdf_text
 from .params import Parameters
 from .workspace.limits import POSE_LIMITS as POSE_LIMITS_NAMES
 
-__all__ = ["MotionBaseVisualizer", "StewartVisualizer", "visualizer_for", "arrow_pose", "default_force_scale",
+__all__ = ["MotionBaseVisualizer", "StewartVisualizer", "TranslationBox", "constant_orientation_workspace",
+           "stewart_colours", "visualizer_for", "arrow_pose", "default_force_scale",
            "write_html", "WorkspaceBox"]
 
 PUSH_COLOUR = 0xD62728
@@ -252,6 +253,11 @@ class MotionBaseVisualizer:
         q, _, _ = self._mb.tree_state(np.atleast_2d(x))
         return q
 
+    def _workspace_coordinates(self, q: np.ndarray) -> np.ndarray:
+        """The coordinates the workspace drawing places (here the pose ``h, phi, psi``) of a tree
+        configuration."""
+        return q[self._mb.iv_task]
+
     def _draw(self, target, q: np.ndarray, forces: np.ndarray | None, set_property: Callable) -> None:
         """Place the bodies and the force arrows for tree configuration ``q`` (the legs' angles
         and lengths are read from it)."""
@@ -262,7 +268,7 @@ class MotionBaseVisualizer:
             self._viz.viewer = self.viewer
         alpha, beta, length = self._leg_angles(q)
         if self.workspace_box is not None:
-            where = self.workspace_box.place(q[self._mb.iv_task])[0]
+            where = self.workspace_box.place(self._workspace_coordinates(q))[0]
             target[f"{self.root}_workspace/pose"].set_transform(_translation(where))
         axes = leg_direction(alpha, beta)
         scale = 0.0 if self.force_scale is None else self.force_scale
@@ -365,8 +371,9 @@ class StewartVisualizer(MotionBaseVisualizer):
     """The Stewart platform (``machine = "stewart6"``) in a meshcat viewer, as
     :class:`MotionBaseVisualizer`: the Pinocchio tree of :mod:`motionbase.machines.stewart6.urdf` drawn
     from its URDF's visuals, the tree configuration from the closed-form IK (the six loops closed in
-    every frame), six force arrows; poses ``(surge, sway, heave, roll, pitch, yaw)``. No workspace
-    drawing (six dimensions)."""
+    every frame), six force arrows; poses ``(surge, sway, heave, roll, pitch, yaw)``. The workspace
+    drawing (:meth:`show_workspace`) is the constant-orientation workspace: where the platform's centre
+    can go with roll, pitch and yaw held at neutral."""
 
     n_legs = 6
     pose_names = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -392,6 +399,8 @@ class StewartVisualizer(MotionBaseVisualizer):
         iq = [model.joints[model.getJointId(f"leg{i}_{j}")].idx_q for j in ("alpha", "beta", "actuator")
               for i in range(1, 7)]
         self._iq = np.array(iq).reshape(3, 6)
+        self._iq_centre = np.array([model.joints[model.getJointId(name)].idx_q
+                                    for name in ("surge", "sway", "heave")])
         try:
             self._viz = MeshcatVisualizer(model, None, self.visual_model)
             self._viz.initViewer(viewer=viewer)
@@ -402,8 +411,45 @@ class StewartVisualizer(MotionBaseVisualizer):
             self.close()
             raise
 
-    def show_workspace(self, n: int = 41, box: WorkspaceBox | None = None) -> int:
-        raise ValueError("the workspace drawing is for the paper's machine (three pose axes) only")
+    def show_workspace(self, n: int = 41, box: TranslationBox | None = None, grid: dict | None = None) -> int:
+        """Draw the constant-orientation workspace beside the machine, to scale: the boundary of the
+        set of platform-centre positions ``(surge, sway, heave)`` inside every pose limit with roll,
+        pitch and yaw at neutral (:func:`motionbase.machines.stewart6.workspace.margins_batch` on an
+        ``n``-cubed grid, :func:`constant_orientation_workspace`), shifted along world ``x`` by
+        ``box.offset`` (:class:`TranslationBox`).
+        Each boundary point is coloured by the kind of limit its outside neighbour breaks (the colours
+        of ``workspace --plots``' Stewart figures, :func:`stewart_colours`); a black sphere marks the
+        neutral pose, a red one follows the current pose's centre. ``grid``: the result of
+        :func:`constant_orientation_workspace` when the caller has it already. Returns the number of
+        boundary points drawn."""
+        sp = self.params
+        if box is None:
+            box = TranslationBox(sp)
+        g = constant_orientation_workspace(sp, n) if grid is None else grid
+        self.workspace_box = box
+        pts = box.place(g["points"])
+        palette = np.array(stewart_colours())
+        rgb = palette[g["kinds"]] if len(g["kinds"]) else np.zeros((0, 3))
+        node = self.viewer[f"{self.root}_workspace"]
+        node["boundary"].set_object(mg.Points(
+            mg.PointsGeometry(pts.T.astype(np.float32), color=rgb.T.astype(np.float32)),
+            mg.PointsMaterial(size=0.012)))
+        lo, hi = g["box"]
+        c = np.array([[a, b, z] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
+        node["box"].set_object(mg.LineSegments(mg.PointsGeometry(box.place(c[np.array(edges).ravel()]).T
+                                                                 .astype(np.float32)),
+                                               mg.LineBasicMaterial(color=0x555555)))
+        x0 = np.asarray(sp.neutral_pose, float)[:3]
+        node["neutral"].set_object(mg.Sphere(0.02), mg.MeshLambertMaterial(color=0x111111))
+        node["neutral"].set_transform(_translation(box.place(x0)[0]))
+        node["pose"].set_object(mg.Sphere(0.045), mg.MeshLambertMaterial(color=PUSH_COLOUR))
+        node["pose"].set_transform(_translation(box.place(x0)[0]))
+        self.set_camera(target=(0.5 * box.offset, 0.0, 0.8), offset=(0.3, -2.6, 1.9))
+        return int(len(g["kinds"]))
+
+    def _workspace_coordinates(self, q: np.ndarray) -> np.ndarray:
+        return q[self._iq_centre]
 
     def _tree_configuration(self, x: np.ndarray) -> np.ndarray:
         from .machines.stewart6.urdf import tree_state
@@ -413,6 +459,87 @@ class StewartVisualizer(MotionBaseVisualizer):
 
     def _leg_angles(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return q[self._iq[0]], q[self._iq[1]], q[self._iq[2]]
+
+
+def stewart_colours() -> list[tuple[float, float, float]]:
+    """The Stewart workspace drawing's colour per limit kind, by the index in
+    :data:`motionbase.workspace.plots.STEWART_KINDS` (those of ``workspace --plots``' figures)."""
+    import matplotlib
+    from matplotlib.colors import to_rgb
+
+    from .workspace.plots import STEWART_KINDS
+
+    cmap = matplotlib.colormaps["tab10"]
+    return [to_rgb(cmap(k)) for k in range(len(STEWART_KINDS))]
+
+
+class TranslationBox:
+    """Where the Stewart platform's constant-orientation workspace is drawn: centre positions
+    ``(surge, sway, heave)`` to scale, shifted along world ``x`` by ``offset`` metres, so that the red
+    sphere and the platform's centre stand at the same height."""
+
+    def __init__(self, sp, offset: float = 2.2) -> None:
+        self.offset = float(offset)
+
+    def place(self, p: np.ndarray) -> np.ndarray:
+        """World points (N, 3) of centre positions ``p`` (N, 3)."""
+        return np.atleast_2d(np.asarray(p, float)) + np.array([self.offset, 0.0, 0.0])
+
+
+def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: int = 5) -> dict:
+    """The Stewart platform's constant-orientation workspace on an ``n``-cubed grid of centre positions
+    (roll, pitch, yaw at neutral): ``points`` (K, 3), the inside grid points with an outside
+    neighbour along an axis; ``kinds`` (K,), the limit kind
+    (:data:`motionbase.workspace.plots.STEWART_KINDS`) of the most violated limit at that outside
+    neighbour; ``box`` the grid's ``(lo, hi)``; ``inside`` (n, n, n) and the axes ``surge, sway,
+    heave``. Each axis spans ``grow`` times its single-axis excursion each way at first (heave at most
+    the heave range and a twentieth more), and all grow until no inside point lies on the grid's
+    faces."""
+    from .machines.stewart6.workspace import excursions, margins_batch
+    from .workspace.plots import STEWART_KINDS
+
+    if n < 3:
+        raise ValueError(f"the workspace grid needs n >= 3 points per axis, got {n}")
+    x0 = np.asarray(sp.neutral_pose, float)
+    ex = excursions(sp)
+    reach = [grow * max(abs(v - x0[j]) for v in ex[name]["excursion"]) for j, name in
+             enumerate(("surge", "sway", "heave"))]
+    lo_h, hi_h = sp.heave_range
+    pad = 0.05 * (hi_h - lo_h)
+    for _ in range(tries):
+        axes = [np.linspace(x0[0] - reach[0], x0[0] + reach[0], n),
+                np.linspace(x0[1] - reach[1], x0[1] + reach[1], n),
+                np.linspace(max(lo_h - pad, x0[2] - reach[2]), min(hi_h + pad, x0[2] + reach[2]), n)]
+        G = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        X = np.concatenate([G, np.broadcast_to(x0[3:], (G.shape[0], 3))], 1)
+        m = margins_batch(sp, X)
+        names = list(m)
+        M = np.stack([m[k] for k in names], 1)
+        inside = (M.min(axis=1) >= 0).reshape(n, n, n)
+        kind_of = np.array([STEWART_KINDS.index(k.split(" ")[0]) for k in names])[np.argmin(M, axis=1)]
+        kind_of = kind_of.reshape(n, n, n)
+        faces = inside[[0, -1]].any() or inside[:, [0, -1]].any() or inside[:, :, [0, -1]].any()
+        if not faces:
+            break
+        reach = [grow * r for r in reach]
+    else:
+        raise ValueError("the constant-orientation workspace still touches the drawn box after "
+                         f"{tries} enlargements (is a pose limit missing?)")
+    kinds = np.full((n, n, n), -1)
+    for ax in range(3):
+        for step in (1, -1):
+            nb = np.roll(inside, step, axis=ax)
+            nk = np.roll(kind_of, step, axis=ax)
+            edge = [slice(None)] * 3
+            edge[ax] = 0 if step == 1 else -1       # np.roll wraps: that face has no neighbour this way
+            nb[tuple(edge)] = True
+            hit = inside & ~nb & (kinds < 0)
+            kinds[hit] = nk[hit]
+    boundary = kinds >= 0
+    ix = np.argwhere(boundary)
+    points = np.stack([axes[a][ix[:, a]] for a in range(3)], 1)
+    return {"points": points, "kinds": kinds[boundary], "box": (np.array([a[0] for a in axes]),
+            np.array([a[-1] for a in axes])), "inside": inside, "axes": axes}
 
 
 def visualizer_for(params, **kwargs) -> MotionBaseVisualizer:
@@ -425,18 +552,18 @@ def visualizer_for(params, **kwargs) -> MotionBaseVisualizer:
 
 
 def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarray,
-               forces: np.ndarray | None = None, workspace: bool = False) -> str:
+               forces: np.ndarray | None = None, workspace: bool | dict = False) -> str:
     """Write the motion as a self-contained HTML animation to ``path``; returns the page.
 
     ``workspace``: also draw the workspace boundary beside the machine
-    (:meth:`MotionBaseVisualizer.show_workspace`). A meshcat server runs only while the
-    page is built and is stopped before returning.
+    (:meth:`MotionBaseVisualizer.show_workspace`; a dict: its keyword arguments). A meshcat server
+    runs only while the page is built and is stopped before returning.
     """
     from .tables import write_text_atomic
 
     with visualizer_for(params) as vis:
         if workspace:
-            vis.show_workspace()
+            vis.show_workspace(**(workspace if isinstance(workspace, dict) else {}))
         vis.animate(t, x, forces)
         html = vis.static_html()
     write_text_atomic(path, html)

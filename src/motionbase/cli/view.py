@@ -26,9 +26,6 @@ def _stewart_motion(args):
 
     from . import stewart
 
-    if args.workspace:
-        raise UsageError("--workspace: the workspace drawing is for the paper's machine only (three pose "
-                         "axes); motionbase workspace --params gives the Stewart platform's excursions")
     sp = stewart._params(args)
     if args.massless_legs:
         sp = replace(sp, shared=sp.shared.with_massless_legs())
@@ -75,7 +72,20 @@ def cmd_view(args: argparse.Namespace) -> None:
     legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
     from .. import viz
 
-    if args.workspace:
+    drawing: bool | dict = args.workspace
+    if args.workspace and stewart:
+        from ..machines.stewart6.workspace import is_inside
+        from ..workspace.plots import STEWART_KINDS
+
+        if not is_inside(params, params.neutral_pose):
+            raise UsageError("--workspace: the neutral pose (geometry.neutral) is outside the workspace")
+        drawing = {"grid": viz.constant_orientation_workspace(params)}
+        names = ("blue", "orange", "green", "red", "purple", "brown", "pink")   # tab10, as stewart_colours
+        key = ", ".join(f"{STEWART_KINDS[k]} {names[k]}" for k in np.unique(drawing["grid"]["kinds"]))
+        legend += ("; beside the machine (2.2 m along x, to scale) the boundary of where the platform's "
+                   "centre can go with roll, pitch and yaw at neutral, coloured by the limit beyond it "
+                   f"({key}); the red sphere follows the centre")
+    elif args.workspace:
         from ..workspace import build_workspace
 
         build_workspace(params)  # a neutral pose outside the workspace is refused before drawing
@@ -85,7 +95,7 @@ def cmd_view(args: argparse.Namespace) -> None:
         if not args.fps > 0:
             raise UsageError(f"--fps must be > 0, got {args.fps:g}")
         keep = _frames(traj.t, args.fps)
-        viz.write_html(args.html, params, traj.t[keep], traj.x[keep], f[keep], workspace=args.workspace)
+        viz.write_html(args.html, params, traj.t[keep], traj.x[keep], f[keep], workspace=drawing)
         print(f"wrote {args.html}: {keep.size} frames over {traj.t[-1] - traj.t[0]:g} s, {legend}")
         return
 
@@ -97,7 +107,7 @@ def cmd_view(args: argparse.Namespace) -> None:
     try:
         vis = viz.visualizer_for(params)
         if args.workspace:
-            vis.show_workspace()
+            vis.show_workspace(**(drawing if isinstance(drawing, dict) else {}))
         print(f"meshcat viewer: {vis.url}", flush=True)
         print(f"playing {motion_name(args)} "
               f"({'until Ctrl-C' if args.loops == 0 else f'{args.loops} time(s)'}); {legend}", flush=True)
