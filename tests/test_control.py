@@ -289,3 +289,35 @@ def test_actuator_defaults_reach_the_papers_peak():
     assert a.supply_pressure * a.area_a > 1.1 * 10_682  # stall push above the RPH peak
     with pytest.raises(ActuatorError, match="actuator.stroke"):
         HydraulicActuator(stroke=-1.0)
+
+
+def test_bandwidth_reports_the_resonance_a_high_force_gain_makes_and_the_plant_shows_it():
+    """A -3 dB bandwidth alone hides a resonance: with ``force_gain=3`` the linear model's heave gain
+    peaks above +10 dB (``peak_db``, ``peak_hz``). The nonlinear closed loop (valve, chambers, friction;
+    ``track``) driven by a 20 um heave sine at that frequency amplifies it (more than +6 dB), where the
+    default gain attenuates it (below 0 dB)."""
+    from motionbase.trajectory import Trajectory
+
+    p = Parameters()
+    plant = Plant(p, "hydraulic")
+    b = bandwidth(plant, make_controller("ctc", p, plant, force_gain=3.0))
+    fr = b["peak_hz"]["heave"]
+    assert b["stable"] and b["peak_db"]["heave"] > 10.0 and 40.0 < fr < 200.0
+    assert bandwidth(plant, make_controller("ctc", p, plant))["peak_db"]["heave"] < 3.0
+    x0 = np.asarray(p.neutral_pose, float)
+    a, w = 2e-5, 2 * math.pi * fr
+    t = np.arange(0.0, 0.5, 1e-3)
+    X, DX, DDX = np.tile(x0, (t.size, 1)), np.zeros((t.size, 3)), np.zeros((t.size, 3))
+    X[:, 0] += a * np.sin(w * t)
+    DX[:, 0], DDX[:, 0] = a * w * np.cos(w * t), -a * w * w * np.sin(w * t)
+
+    def simulated_db(gain):
+        res = track(plant, make_controller("ctc", p, plant, force_gain=gain), Trajectory(t, X, DX, DDX),
+                    settle=0.2)
+        sel = res.t > res.t[-1] - 0.25      # after the start-up transient
+        tt = res.t[sel]
+        M = np.stack([np.sin(w * tt), np.cos(w * tt), np.ones(tt.size), tt], 1)
+        c, *_ = np.linalg.lstsq(M, res.x[sel, 0] - x0[0], rcond=None)
+        return 20 * math.log10(math.hypot(c[0], c[1]) / a)
+
+    assert simulated_db(3.0) > 6.0 and simulated_db(1.0) < 0.0

@@ -90,8 +90,10 @@ def cmd_track(args: argparse.Namespace) -> None:
         bw = ", ".join(
             f"{k} {'> Nyquist' if v is None else f'{v:.3g} Hz'}" for k, v in bode["bandwidth_hz"].items()
         )
+        worst = max(bode["peak_db"], key=bode["peak_db"].get)
         print(
             f"closed loop {'stable' if bode['stable'] else 'UNSTABLE'}, -3 dB bandwidth: {bw}; "
+            f"largest gain {bode['peak_db'][worst]:+.1f} dB ({worst}, {bode['peak_hz'][worst]:.3g} Hz); "
             f"wrote {len(files)} files to {report}"
         )
 

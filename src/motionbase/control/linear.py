@@ -130,15 +130,17 @@ def bandwidth(plant: Plant, controller, x0: np.ndarray | None = None, rate: floa
     """Closed-loop -3 dB bandwidth per axis (Hz) of reference -> pose, from :func:`closed_loop`.
 
     Returns ``{"stable": bool, "spectral_radius": .., "frequencies_hz": (K,), "gain": {axis: (K,)},
-    "phase_deg": {axis: (K,)}, "bandwidth_hz": {axis: f | None}}`` (``None``: above the
-    frequencies examined, which end at the Nyquist frequency)."""
+    "phase_deg": {axis: (K,)}, "bandwidth_hz": {axis: f | None}, "peak_db": {axis: dB},
+    "peak_hz": {axis: f}}`` (``None``: above the frequencies examined, which end at the Nyquist
+    frequency). ``peak_db`` is the largest gain per axis: a -3 dB bandwidth alone hides a resonance
+    (a loop tuned to a high bandwidth can amplify the reference 20 times near it)."""
     Phi, Gam, cl = closed_loop(plant, controller, x0, rate)
     h = 1.0 / cl.rate
     f = np.logspace(-1, math.log10(0.5 * cl.rate), 300) if frequencies is None else np.asarray(frequencies)
     radius = float(np.max(np.abs(np.linalg.eigvals(Phi))))
     n, nd = Phi.shape[0], plant.n_dof
     out = {"stable": radius < 1.0, "spectral_radius": radius, "frequencies_hz": f, "gain": {},
-           "phase_deg": {}, "bandwidth_hz": {}}
+           "phase_deg": {}, "bandwidth_hz": {}, "peak_db": {}, "peak_hz": {}}
     for j, axis in enumerate(plant.axis_names):
         H = np.empty(f.size, complex)
         for k, fk in enumerate(f):
@@ -151,6 +153,8 @@ def bandwidth(plant: Plant, controller, x0: np.ndarray | None = None, rate: floa
         out["phase_deg"][axis] = np.degrees(np.unwrap(np.angle(H)))
         below = np.flatnonzero(g < 1 / math.sqrt(2))
         out["bandwidth_hz"][axis] = float(f[below[0]]) if below.size else None
+        k = int(np.argmax(g))
+        out["peak_db"][axis], out["peak_hz"][axis] = float(20 * math.log10(g[k])), float(f[k])
     return out
 
 

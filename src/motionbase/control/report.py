@@ -79,8 +79,10 @@ def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> d
             "stable": bool(bode["stable"]),
             "spectral_radius": bode["spectral_radius"],
             "bandwidth_hz": bode["bandwidth_hz"],
+            "peak_db": bode["peak_db"],
+            "peak_hz": bode["peak_hz"],
             "note": "-3 dB of reference -> pose per axis, linearised at rest at neutral; "
-            "None: above the Nyquist frequency",
+            "None: above the Nyquist frequency; peak: the largest gain (a resonance when above 0 dB)",
         }
     return out
 
