@@ -60,19 +60,10 @@ class MachineSpec:
 
 def load_machine(path: str | None) -> MachineSpec:
     """A parameter file (``None``: the paper's machine with the defaults) as a :class:`MachineSpec`."""
-    import tomllib
-
     from .machines.stewart6 import load_stewart
-    from .params import load_params
+    from .params import load_params, machine_of
 
-    kind = "rph3"
-    if path is not None:
-        try:
-            with open(path, "rb") as fh:
-                kind = str(tomllib.load(fh).get("machine", "rph3"))
-        except (OSError, tomllib.TOMLDecodeError):
-            pass
-    if kind == "stewart6":
+    if machine_of(path) == "stewart6":
         return MachineSpec("stewart6", load_stewart(path), Path(path).name)
     return MachineSpec("rph3", load_params(path), Path(path).name if path else "defaults")
 

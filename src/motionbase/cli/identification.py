@@ -6,6 +6,7 @@ import argparse
 import datetime
 import math
 
+from ..machines.rph3 import DOF_NAMES as _RPH3
 from ._common import UsageError, json_output, machine_of, output_file, params_of, write_json
 
 
@@ -95,9 +96,6 @@ def cmd_identify(args: argparse.Namespace) -> None:
         rep = res.report()
         rep["data"] = {"file": args.data, "rates": data.rates}
         write_json(report, _finite(rep))
-
-
-_RPH3 = ("h", "phi", "psi")
 
 
 def _machine(args: argparse.Namespace):

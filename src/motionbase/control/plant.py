@@ -303,7 +303,7 @@ class Plant:
         self.n_dof = n = self.kernel.n_dof
         self.n_legs = self.kernel.n_legs
         self.axis_names = ("heave", "roll", "pitch") if n == 3 else self.dof_names  # for people
-        self.dof_units = ("m", "rad", "rad") if n == 3 else ("m", "m", "m", "rad", "rad", "rad")
+        self.dof_units = self.kernel.dof_units
         self._mid, self._th = self.kernel.mid, self.kernel.theta
         self._ap = np.ascontiguousarray(self.actuator.vector(), dtype=np.float64)
         self._w_base = float(self.actuator.stiffest_mode(_shared(self.true_params)))

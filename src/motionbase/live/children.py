@@ -162,7 +162,9 @@ def _machine(args: argparse.Namespace):
         from ..machines.stewart6 import DOF_NAMES, load_stewart
 
         return load_stewart(args.params), 6, DOF_NAMES
-    return load_params(args.params), 3, ("h", "phi", "psi")
+    from ..machines.rph3 import DOF_NAMES
+
+    return load_params(args.params), 3, DOF_NAMES
 
 
 def _run_sim(args: argparse.Namespace) -> None:

@@ -76,14 +76,15 @@ def fk(mid, th, q, dq, x, dx, J, work, tol, max_iter):
 @dataclass(frozen=True, eq=False)
 class Kernel:
     """One machine's kernels as the closed loop sees them: its id, packed model ``theta``, ``n_dof``
-    pose coordinates named ``dof_names`` and ``n_legs`` legs; ``params`` the parameters it was built
-    from."""
+    pose coordinates named ``dof_names`` (in ``dof_units``) and ``n_legs`` legs; ``params`` the
+    parameters it was built from."""
 
     mid: int
     theta: np.ndarray
     n_dof: int
     n_legs: int
     dof_names: tuple[str, ...]
+    dof_units: tuple[str, ...]
     params: Any
 
     def inverse_dynamics(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
@@ -104,8 +105,9 @@ class Kernel:
 def kernel_for(params: Any) -> Kernel:
     """The :class:`Kernel` of a parameter set (:class:`~motionbase.params.Parameters` or
     :class:`~motionbase.machines.stewart6.params.StewartParameters`)."""
-    from .stewart6.params import DOF_NAMES, StewartParameters
+    from . import rph3, stewart6
 
-    if isinstance(params, StewartParameters):
-        return Kernel(STEWART6, f6.build_model(params).theta, 6, 6, DOF_NAMES, params)
-    return Kernel(RPH3, f3.build_model(params).theta, 3, 3, ("h", "phi", "psi"), params)
+    if isinstance(params, stewart6.StewartParameters):
+        return Kernel(STEWART6, f6.build_model(params).theta, 6, 6, stewart6.DOF_NAMES, stewart6.DOF_UNITS,
+                      params)
+    return Kernel(RPH3, f3.build_model(params).theta, 3, 3, rph3.DOF_NAMES, rph3.DOF_UNITS, params)

@@ -41,9 +41,10 @@ from .margins import (
     build_workspace,
 )
 
-__all__ = ["machine", "evaluate", "DOF_NAMES"]
+__all__ = ["machine", "evaluate", "DOF_NAMES", "DOF_UNITS"]
 
 DOF_NAMES = ("h", "phi", "psi")
+DOF_UNITS = ("m", "rad", "rad")
 _W_P, _W_E, _W_Q, _W_T = 0, 9, 18, 21  # offsets in the scratch vector: A_i (9), e_i (9), q (3), tau (3)
 _WORK = 24
 
@@ -139,5 +140,5 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
         a.flags.writeable = False
     stroke = np.array(q, np.float64)
     stroke.flags.writeable = False
-    return Machine("rph3", params, DOF_NAMES, ("m", "rad", "rad"), 3, neutral, park, stroke, th, evaluate,
+    return Machine("rph3", params, DOF_NAMES, DOF_UNITS, 3, neutral, park, stroke, th, evaluate,
                    lambda m: limits(params, m))
