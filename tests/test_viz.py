@@ -359,3 +359,15 @@ def test_view_workspace_of_the_stewart_platform_in_headless_chromium(tmp_path):
     rows = {t: np.nonzero(red(img[:, right]))[0] for t, img in frames.items()}
     assert all(r.size > 10 for r in rows.values())
     assert abs(rows[0.75].mean() - rows[2.25].mean()) > 3   # the marker moves with the heave
+
+
+def test_the_stewart_colour_names_name_the_drawn_colours():
+    """The legend's words are matplotlib's own names of the colours drawn (``tab:<name>``)."""
+    from matplotlib.colors import to_rgb
+
+    from motionbase.viz import STEWART_COLOUR_NAMES, stewart_colours
+    from motionbase.workspace.plots import STEWART_KINDS
+
+    assert len(STEWART_COLOUR_NAMES) == len(STEWART_KINDS) == len(stewart_colours())
+    for name, rgb in zip(STEWART_COLOUR_NAMES, stewart_colours(), strict=True):
+        np.testing.assert_allclose(to_rgb(f"tab:{name}"), rgb, atol=1e-12)

@@ -83,6 +83,13 @@ def _translation(v) -> np.ndarray:
     return T
 
 
+def _box_edges(lo, hi) -> np.ndarray:
+    """The 12 edges of the axis-aligned box ``lo .. hi`` (3 coordinates each) as 24 points (pairs)."""
+    c = np.array([[a, b, z] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
+    return c[np.array(edges).ravel()]
+
+
 class WorkspaceBox:
     """Where the workspace is drawn beside the machine: task space ``(h, phi, psi)`` mapped to
     world points ``origin + (s (phi - phi_c), s (psi - psi_c), (h - h_min) height / heave range)``.
@@ -111,9 +118,8 @@ class WorkspaceBox:
 
     def corners(self) -> np.ndarray:
         """The 12 edges of the box as 24 points (pairs) in world coordinates."""
-        c = np.array([[h, r, p] for h in (self.h0, self.h1) for r in self.roll for p in self.pitch])
-        edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
-        return self.place(c[np.array(edges).ravel()])
+        lo, hi = (self.h0, self.roll[0], self.pitch[0]), (self.h1, self.roll[1], self.pitch[1])
+        return self.place(_box_edges(lo, hi))
 
 
 class MotionBaseVisualizer:
@@ -424,7 +430,7 @@ class StewartVisualizer(MotionBaseVisualizer):
         boundary points drawn."""
         sp = self.params
         if box is None:
-            box = TranslationBox(sp)
+            box = TranslationBox()
         g = constant_orientation_workspace(sp, n) if grid is None else grid
         self.workspace_box = box
         pts = box.place(g["points"])
@@ -434,10 +440,7 @@ class StewartVisualizer(MotionBaseVisualizer):
         node["boundary"].set_object(mg.Points(
             mg.PointsGeometry(pts.T.astype(np.float32), color=rgb.T.astype(np.float32)),
             mg.PointsMaterial(size=0.012)))
-        lo, hi = g["box"]
-        c = np.array([[a, b, z] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
-        node["box"].set_object(mg.LineSegments(mg.PointsGeometry(box.place(c[np.array(edges).ravel()]).T
+        node["box"].set_object(mg.LineSegments(mg.PointsGeometry(box.place(_box_edges(*g["box"])).T
                                                                  .astype(np.float32)),
                                                mg.LineBasicMaterial(color=0x555555)))
         x0 = np.asarray(sp.neutral_pose, float)[:3]
@@ -461,6 +464,10 @@ class StewartVisualizer(MotionBaseVisualizer):
         return q[self._iq[0]], q[self._iq[1]], q[self._iq[2]]
 
 
+#: The names of :func:`stewart_colours` (matplotlib's tab10, in order), for legends in words.
+STEWART_COLOUR_NAMES = ("blue", "orange", "green", "red", "purple", "brown", "pink")
+
+
 def stewart_colours() -> list[tuple[float, float, float]]:
     """The Stewart workspace drawing's colour per limit kind, by the index in
     :data:`motionbase.workspace.plots.STEWART_KINDS` (those of ``workspace --plots``' figures)."""
@@ -478,7 +485,7 @@ class TranslationBox:
     ``(surge, sway, heave)`` to scale, shifted along world ``x`` by ``offset`` metres, so that the red
     sphere and the platform's centre stand at the same height."""
 
-    def __init__(self, sp, offset: float = 2.2) -> None:
+    def __init__(self, offset: float = 2.2) -> None:
         self.offset = float(offset)
 
     def place(self, p: np.ndarray) -> np.ndarray:
@@ -495,8 +502,8 @@ def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: in
     heave``. Each axis spans ``grow`` times its single-axis excursion each way at first (heave at most
     the heave range and a twentieth more), and all grow until no inside point lies on the grid's
     faces."""
-    from .machines.stewart6.workspace import excursions, margins_batch
-    from .workspace.plots import STEWART_KINDS
+    from .machines.stewart6.workspace import excursions
+    from .workspace.plots import stewart_binding_kinds
 
     if n < 3:
         raise ValueError(f"the workspace grid needs n >= 3 points per axis, got {n}")
@@ -512,12 +519,8 @@ def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: in
                 np.linspace(max(lo_h - pad, x0[2] - reach[2]), min(hi_h + pad, x0[2] + reach[2]), n)]
         G = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
         X = np.concatenate([G, np.broadcast_to(x0[3:], (G.shape[0], 3))], 1)
-        m = margins_batch(sp, X)
-        names = list(m)
-        M = np.stack([m[k] for k in names], 1)
-        inside = (M.min(axis=1) >= 0).reshape(n, n, n)
-        kind_of = np.array([STEWART_KINDS.index(k.split(" ")[0]) for k in names])[np.argmin(M, axis=1)]
-        kind_of = kind_of.reshape(n, n, n)
+        kind_of = stewart_binding_kinds(sp, X).reshape(n, n, n)
+        inside = kind_of < 0
         faces = inside[[0, -1]].any() or inside[:, [0, -1]].any() or inside[:, :, [0, -1]].any()
         if not faces:
             break

@@ -80,8 +80,8 @@ def cmd_view(args: argparse.Namespace) -> None:
         if not is_inside(params, params.neutral_pose):
             raise UsageError("--workspace: the neutral pose (geometry.neutral) is outside the workspace")
         drawing = {"grid": viz.constant_orientation_workspace(params)}
-        names = ("blue", "orange", "green", "red", "purple", "brown", "pink")   # tab10, as stewart_colours
-        key = ", ".join(f"{STEWART_KINDS[k]} {names[k]}" for k in np.unique(drawing["grid"]["kinds"]))
+        key = ", ".join(f"{STEWART_KINDS[k]} {viz.STEWART_COLOUR_NAMES[k]}"
+                        for k in np.unique(drawing["grid"]["kinds"]))
         legend += ("; beside the machine (2.2 m along x, to scale) the boundary of where the platform's "
                    "centre can go with roll, pitch and yaw at neutral, coloured by the limit beyond it "
                    f"({key}); the red sphere follows the centre")

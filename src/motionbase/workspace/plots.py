@@ -207,22 +207,30 @@ STEWART_KINDS = ("heave_range", "attitude_range", "length_range", "base_cone", "
                  "interference", "singular")
 
 
+def stewart_binding_kinds(sp, X: np.ndarray) -> np.ndarray:
+    """Per pose of ``X`` (N, 6): the kind (index of :data:`STEWART_KINDS`) of the limit with the smallest
+    margin (:func:`motionbase.machines.stewart6.workspace.margins_batch`), -1 where every limit holds."""
+    from ..machines.stewart6.workspace import margins_batch
+
+    m = margins_batch(sp, X)
+    names = list(m)
+    M = np.stack([m[k] for k in names], 1)
+    kind = np.array([STEWART_KINDS.index(k.split(" ")[0]) for k in names])[np.argmin(M, axis=1)]
+    kind[M.min(axis=1) >= 0] = -1
+    return kind
+
+
 def _stewart_slice(sp, axes: tuple[int, int], fixed: np.ndarray, ranges, n: int):
     """Poses on a plane of two of the six DOF through ``fixed``: the binding kind (index of
     :data:`STEWART_KINDS`, -1 inside) and ``det J_w`` (the mechanism's type-II singularity)."""
-    from ..machines.stewart6.workspace import margins_batch, twist_jacobian_batch
+    from ..machines.stewart6.workspace import twist_jacobian_batch
 
     a, b = np.linspace(*ranges[0], n), np.linspace(*ranges[1], n)
     A, B = np.meshgrid(a, b, indexing="ij")
     X = np.broadcast_to(fixed, (n, n, 6)).copy()
     X[..., axes[0]], X[..., axes[1]] = A, B
     flat = X.reshape(-1, 6)
-    m = margins_batch(sp, flat)
-    names = list(m)
-    M = np.stack([m[k] for k in names], 1)
-    worst = np.argmin(M, axis=1)
-    kind = np.array([STEWART_KINDS.index(k.split(" ")[0]) for k in names])[worst]
-    kind[M.min(axis=1) >= 0] = -1
+    kind = stewart_binding_kinds(sp, flat)
     det = np.linalg.det(twist_jacobian_batch(sp, flat))
     return a, b, kind.reshape(n, n), det.reshape(n, n)
 
