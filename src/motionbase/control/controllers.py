@@ -41,7 +41,7 @@ import numpy as np
 from ..machines.dynamics import WORK_SIZE, affine, fk, forces, kernel_for, legs
 from ..machines.ups import _JIT
 from ..params import Parameters
-from .plant import Measurement, Plant, _solve
+from .plant import Measurement, Plant, _leg_acceleration, _solve
 
 __all__ = ["Reference", "PID", "ComputedTorque", "ComputedTorqueTask", "ForceLoop", "TorqueMap", "Sensor",
            "CONTROLLERS", "ControllerError", "make_controller", "actuator_driver", "leg_masses",
@@ -118,10 +118,7 @@ def _leg_reference(mid, th, xr, dxr, ddxr, qr, dqr, ddqr, w):
     bias = w[_CB:_CB + n]
     legs(mid, th, xr, dxr, qr, dqr, bias, J, w[_CW:])
     for i in range(n):
-        acc = bias[i]
-        for j in range(n):
-            acc += J[i, j] * ddxr[j]
-        ddqr[i] = acc
+        ddqr[i] = _leg_acceleration(J, bias, ddxr, i)
 
 
 @nb.njit(**_JIT)
@@ -169,10 +166,7 @@ def _model_forces(mid, th, extra_mass, x, dx, ddx, out, w):
         J, bias = _jac(w, n), w[_CB:_CB + n]
         legs(mid, th, x, dx, w[_CQQ:_CQQ + n], w[_CDQQ:_CDQQ + n], bias, J, w[_CW:])
         for i in range(n):
-            acc = bias[i]
-            for j in range(n):
-                acc += J[i, j] * ddx[j]
-            out[i] += extra_mass * acc
+            out[i] += extra_mass * _leg_acceleration(J, bias, ddx, i)
 
 
 @nb.njit(**_JIT)

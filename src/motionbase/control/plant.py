@@ -110,6 +110,15 @@ def _solve(A, b, out, aug):
     return det
 
 
+@nb.njit(**_JIT, inline="always")
+def _leg_acceleration(J, bias, ddx, i):
+    """Leg ``i``'s acceleration ``ddq_i = bias_i + J[i] . ddx`` (``bias``: ``ddq`` at ``ddx = 0``)."""
+    acc = bias[i]
+    for j in range(ddx.shape[0]):
+        acc += J[i, j] * ddx[j]
+    return acc
+
+
 @nb.njit(**_JIT)
 def _sqrt_reg(dp, delta):
     """``sign(dp) sqrt|dp|``, smooth through zero: ``dp / (dp^2 + delta^2)^(1/4)``."""
@@ -177,10 +186,7 @@ def _rhs(mid, n, th, kind, ap, s, u, ds, f, w):
                 M[i, j] = A[i, j] + mr * J[i, j]
         _solve(M, rhs, ddx, aug)
         for i in range(n):
-            ddq = bias[i]
-            for j in range(n):
-                ddq += J[i, j] * ddx[j]
-            f[i] = kt * s[a0 + i] - mr * ddq - _friction(ap, 4, dq[i])
+            f[i] = kt * s[a0 + i] - mr * _leg_acceleration(J, bias, ddx, i) - _friction(ap, 4, dq[i])
             ds[a0 + i] = (min(tmax, max(-tmax, u[i])) - s[a0 + i]) / te
     for j in range(n):
         ds[j] = dx[j]
