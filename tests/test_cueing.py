@@ -343,14 +343,17 @@ def test_a_cued_flight_plays_in_the_viewer(tmp_path):
 def test_cue_keeps_leg_speed_and_force_limits():
     """JSBSim's elevator doublet asks the washout for 0.85 m/s of leg speed against speed_max = 0.8:
     with the limits given, the cued motion keeps them (the workspace's motion check, and the leg
-    forces by the Pinocchio route), and the washout alone would not."""
+    forces by the Pinocchio route), and the washout alone would not. (The [motion] limits are
+    opened wide here: this doublet's washout also asks for 200 m/s^3 of heave jerk, which the guard
+    limits too, tests/test_guard.py and test_cued_flight_keeps_the_motion_limits.)"""
     from dataclasses import replace
 
     from motionbase.params import load_params
     from motionbase.pinocchio_model import MotionBaseModel
     from motionbase.workspace import check_motion
 
-    params = load_params("examples/limits.toml")
+    params = replace(load_params("examples/limits.toml"), acceleration_max=[50.0, 50.0, 50.0],
+                     jerk_max=[1e4, 1e4, 1e4])
     flight = run_jsbsim("c172_elevator_doublet", rate=100)
     bare = cue_flight(replace(params, speed_max=None, force_range=None), flight)
     assert bare.guarded is None

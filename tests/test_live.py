@@ -19,7 +19,6 @@ import pytest
 from livetools import Receiver, free_port, no_leftover_processes, start_live  # noqa: F401 (fixture)
 
 from motionbase.cueing import MotionCueing
-from motionbase.guard import Guard
 from motionbase.live.driver import Driver
 from motionbase.live.sinks import Formatter, SinkError
 from motionbase.live.telemetry import (
@@ -134,61 +133,7 @@ def test_euler_rates_to_body_rates_by_finite_differences():
         np.testing.assert_allclose(w, want, atol=2e-6)
 
 
-# ---------------------------------------------------------------------------- the guard
-@pytest.mark.parametrize("rate", [100.0, 500.0])
-def test_guard_keeps_every_limit_under_random_targets(rate):
-    """Random targets (3 sigma: poses, rates and accelerations far outside the machine): every
-    command is inside every limit, by the workspace's independent motion check."""
-    params = load_params(LIMITS)
-    guard = Guard(machine_for(params), 1.0 / rate)
-    rng = np.random.default_rng(1)
-    X = np.empty((6000, 9))
-    for k in range(X.shape[0]):
-        T = rng.normal(0.0, 3.0 if k % 2 else 0.3, 9)
-        T[0] += 1.2
-        X[k] = guard.step(T)[:9]
-    _check_commands(params, X[:, :3], X[:, 3:6], X[:, 6:9])
-    # the commands are a motion: positions integrate the rates exactly tick to tick
-    dt = 1.0 / rate
-    np.testing.assert_allclose(X[1:, :3], X[:-1, :3] + X[:-1, 3:6] * dt + 0.5 * X[1:, 6:9] * dt * dt,
-                               atol=1e-12)
-
-
-def test_guard_passes_a_feasible_motion_bit_for_bit():
-    params = load_params(None)
-    g = Guard(machine_for(params), 0.002)
-    t = np.arange(0, 6, 0.002)
-    x = np.stack([1.2 + 0.05 * np.sin(t), 0.1 * np.sin(2 * t), 0.05 * np.cos(t) - 0.05], -1)
-    dx = np.stack([0.05 * np.cos(t), 0.2 * np.cos(2 * t), -0.05 * np.sin(t)], -1)
-    ddx = np.stack([-0.05 * np.sin(t), -0.4 * np.sin(2 * t), -0.05 * np.cos(t)], -1)
-    g.reset(x[0])
-    out = np.array([g.step(np.concatenate([x[k], dx[k], ddx[k]]))[:9].copy() for k in range(t.size)])
-    joined = int(np.argmax(g.counts[0] > 0))
-    assert g.counts[0] > 0.9 * t.size  # passed through once joined (after 0.25 s of join)
-    k = t.size // 2
-    np.testing.assert_array_equal(out[k:, :3], x[k:])
-    assert joined == 0
-
-
-def test_guard_leg_speed_limit_binding_exactly():
-    """A fast roll demand (1.5 rad/s) against speed_max = 0.3 m/s: the legs run up to the limit
-    less the margin, never beyond."""
-    from dataclasses import replace
-
-    params = replace(load_params(None), speed_max=0.3)
-    m = machine_for(params)
-    g = Guard(m, 0.002)
-    g.reset(m.neutral)
-    dq = []
-    for k in range(1500):
-        t = k * 0.002
-        T = np.array([1.2, 0.4 * math.sin(3.75 * t), 0.0, 0.0, 1.5 * math.cos(3.75 * t), 0.0,
-                      0.0, -5.6 * math.sin(3.75 * t), 0.0])
-        dq.append(np.abs(g.step(T)[12:15]).max())
-    peak = max(dq)
-    assert 0.3 * 0.98 * 0.97 < peak <= 0.3 * 0.98 + 1e-12
-
-
+# ---------------------------------------------------------------------------- the guard: tests/test_guard.py
 # ---------------------------------------------------------------------------- the driver
 def _run_driver(driver, seconds, feed_until, rate_in=60.0, packet=None):
     out, states = [], []
@@ -383,27 +328,6 @@ def _read_log(path):
         rows = list(csv.reader(fh))
     cols = {name: [r[k] for r in rows[1:]] for k, name in enumerate(rows[0])}
     return {k: (np.array(v) if k in ("state", "guard") else np.array(v, float)) for k, v in cols.items()}
-
-
-def test_guard_tracks_a_target_that_jumps_while_in_sync():
-    """A feasible target that jumps 2 cm in heave (a late tick of a wall-clock ramp, a new source):
-    the guard does not pass the jump through; the legs never move faster than speed_max."""
-    from dataclasses import replace
-
-    params = replace(load_params(None), speed_max=0.5)
-    m = machine_for(params)
-    g = Guard(m, 0.002)
-    g.reset(m.neutral, synced=True)
-    T = np.r_[m.neutral, np.zeros(6)]
-    assert g.step(T)[0] == m.neutral[0] and g.last_code == 0
-    T[0] += 0.02
-    q0 = g.q.copy()
-    out = g.step(T)
-    assert g.last_code != 0 and abs(out[0] - m.neutral[0]) < 5.0 * 0.002 ** 2
-    assert np.abs(g.q - q0).max() <= 0.5 * 0.002
-    for _ in range(2000):
-        g.step(T)
-    assert g.in_sync and g.x[0] == T[0]  # joined again, then passed through
 
 
 def test_sim_sink_follows_the_stream(tmp_path):

@@ -151,9 +151,10 @@ def test_guard_keeps_every_limit_of_the_stewart_platform_under_hostile_targets(s
         C[k] = g.step(T)[:18]
     assert np.isfinite(C).all()
     _check_commands(sp, C)
+    # the commands are a motion inside the guard's boxes, by the poses' own differences
     dt = 1 / 500
-    np.testing.assert_allclose(C[1:, :6], C[:-1, :6] + C[:-1, 6:12] * dt + 0.5 * C[1:, 12:18] * dt * dt,
-                               atol=1e-12)
+    acc, jerk = np.diff(C[:, :6], 2, axis=0) / dt ** 2, np.diff(C[:, :6], 3, axis=0) / dt ** 3
+    assert np.all(np.abs(acc) <= accel * (1 + 1e-6)) and np.all(np.abs(jerk) <= M.jerk_max * (1 + 1e-6))
 
 
 def test_cli_forces_fast_and_compare(tmp_path):

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Parameters", "ParameterError", "load_params", "params_from_dict", "dict_to_toml", "LEG_ANGLES",
-           "machine_of"]
+           "machine_of", "check_motion_dofs"]
 
 #: Angles ``theta_i`` of legs 1, 2, 3 about ``Z0`` (spec: 90, 210, 330 degrees).
 LEG_ANGLES = np.deg2rad([90.0, 210.0, 330.0])
@@ -90,6 +90,10 @@ class Parameters:
     head: np.ndarray = _vec((0.0, 0.0, 0.9))
     # actuator models of motionbase.control (``[actuator]``): kept as given, checked there
     actuator: Mapping[str, Any] = field(default_factory=dict)
+    # motion limits of the motion computer (spec, "Limits", ``[motion]``): one value per pose
+    # coordinate in the machine's DOF order; None: the machine's documented defaults
+    acceleration_max: np.ndarray | None = None
+    jerk_max: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name, shape in _ARRAY_SHAPES.items():
@@ -108,6 +112,19 @@ class Parameters:
                 raise ParameterError(f"{_KEY_OF[name]}: expected a number, got {_show(value)}")
             object.__setattr__(self, name, float(value))
         object.__setattr__(self, "actuator", _actuator_table(self.actuator))
+        for name in _MOTION_FIELDS:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            try:
+                arr = np.array(value, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"{_KEY_OF[name]}: {_plain(exc)}") from None
+            if arr.ndim != 1 or arr.size == 0:
+                raise ParameterError(f"{_KEY_OF[name]}: expected one value per pose coordinate, got "
+                                     f"{_show(value)}")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
         _validate(self)
 
     # ----- derived values -------------------------------------------------
@@ -224,10 +241,12 @@ _KEY_OF = {
     "neutral": "geometry.neutral",
     "singular_cond": "geometry.singular_cond",
     "head": "cockpit.head",
+    "acceleration_max": "motion.acceleration_max",
+    "jerk_max": "motion.jerk_max",
 }
 _FIELD_OF = {key: name for name, key in _KEY_OF.items()}
 #: TOML sections with fixed keys; ``actuator`` is a free table checked by motionbase.control.
-SECTIONS = ("geometry", "platform", "legs", "joints", "cockpit")
+SECTIONS = ("geometry", "platform", "legs", "joints", "cockpit", "motion")
 _ARRAY_SHAPES = {
     "heave_range": (2,),
     "platform_com": (3,),
@@ -244,6 +263,8 @@ _SCALARS = ("gravity", "base_side", "platform_side", "platform_mass", "lower_mas
             "platform_cone_deg", "singular_cond")
 _OPTIONAL = ("length_range", "force_range", "speed_max", "diameter", "base_cone_deg",
              "platform_cone_deg", "neutral")
+#: The motion computer's limits per pose coordinate (``[motion]``; absent: the machine's defaults).
+_MOTION_FIELDS = ("acceleration_max", "jerk_max")
 #: The optional limits of the spec (a limit that is not given is not checked).
 _LIMIT_FIELDS = ("length_range", "force_range", "speed_max", "diameter", "base_cone_deg",
                  "platform_cone_deg")
@@ -365,6 +386,10 @@ def _validate(p: Parameters) -> None:
         value = getattr(p, name)
         if value is not None and not 0 < value < 90:
             fail(name, f"must be between 0 and 90 degrees (exclusive), got {value:g}")
+    for name in _MOTION_FIELDS:
+        value = getattr(p, name)
+        if value is not None and not np.all(value > 0):
+            fail(name, f"every value must be > 0, got {_show(value)}")
     if not p.singular_cond > 1:
         fail("singular_cond", f"must be > 1 (a condition number), got {p.singular_cond:g}")
     if p.neutral is not None:
@@ -393,8 +418,19 @@ def _inertia_problem(inertia: np.ndarray, allow_zero: bool) -> str | None:
     return None
 
 
-def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None) -> Parameters:
-    """Parameters from the nested TOML layout; missing keys keep ``base``'s values."""
+def check_motion_dofs(p: Parameters, dof_names: tuple[str, ...]) -> None:
+    """``[motion]`` gives one value per pose coordinate of the machine (``dof_names``, in order)."""
+    for name in _MOTION_FIELDS:
+        value = getattr(p, name)
+        if value is not None and value.size != len(dof_names):
+            raise ParameterError(f"{_KEY_OF[name]}: needs {len(dof_names)} values ({', '.join(dof_names)}), "
+                                 f"got {value.size}")
+
+
+def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None,
+                     dof_names: tuple[str, ...] = ("h", "phi", "psi")) -> Parameters:
+    """Parameters from the nested TOML layout; missing keys keep ``base``'s values; ``[motion]``
+    needs one value per name of ``dof_names`` (the machine's pose coordinates)."""
     changes: dict[str, Any] = {}
     data = dict(data)
     machine = data.pop("machine", "rph3")
@@ -423,7 +459,9 @@ def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None) ->
                 raise ParameterError(f"{full}: unknown key")
 
     walk(data, "")
-    return dataclasses.replace(base or Parameters(), **changes)
+    p = dataclasses.replace(base or Parameters(), **changes)
+    check_motion_dofs(p, dof_names)
+    return p
 
 
 def load_params(path: str | Path | None) -> Parameters:

@@ -262,6 +262,7 @@ class Driver:
             if self._leg_ramp:
                 self._q_from[:] = self._legs(self._ramp_from)
                 self._q_to[:] = self._legs(self._ramp_to)
+            self._plan_ramp()
             self.guard.unsync()
         elif state == RUNNING:
             self.cueing.reset(self._f_last, self._w_last)
@@ -280,10 +281,28 @@ class Driver:
         m.evaluate(m.theta, self._lim0, x, self._zero, self._zero, self._J, self._work, self._ev)
         return self._ev[:m.n_legs]
 
+    def _plan_ramp(self) -> None:
+        """The ramp's time scaling ``s(t)`` (:func:`motionbase.motion.ramp_profile`, Ruckig): at least
+        ``engage`` s, its legs at most 90 % of their speed limit and its pose's acceleration and jerk
+        within 80 % of the ``[motion]`` limits along the chord (the path bends a little in leg space:
+        the guard keeps the rest)."""
+        from ..motion import ramp_profile
+
+        m = self.machine
+        dxa = np.abs(self._ramp_to - self._ramp_from)
+        dqa = np.abs(self._q_to - self._q_from) if self._leg_ramp else np.zeros(1)
+        vlim = m.leg_speed_max
+        big = 1e9
+        vs = (0.9 * vlim * (1 - self.guard.margin) / dqa.max() if dqa.max() > 0 and math.isfinite(vlim)
+              else big)
+        with np.errstate(divide="ignore"):
+            a_s = 0.8 * float(np.min(np.where(dxa > 0, m.acceleration_max / np.maximum(dxa, 1e-300), big)))
+            j_s = 0.8 * float(np.min(np.where(dxa > 0, m.jerk_max / np.maximum(dxa, 1e-300), big)))
+        self._ramp_T, self._ramp_at = ramp_profile(min(vs, big), min(a_s, big), min(j_s, big), self.engage_s)
+
     def _ramp(self) -> bool:
         n = self.machine.n_dof
-        T = self.engage_s
-        s, ds, dds = _quintic((self.ticks * self.dt - self._ramp_t0) / T)
+        s, ds, dds = self._ramp_at(self.ticks * self.dt - self._ramp_t0)
         if self._leg_ramp:
             if s >= 1.0:   # there: the goal itself, at rest
                 self._target[:n] = self._ramp_to
@@ -291,18 +310,19 @@ class Driver:
                 return True
             dq = self._q_to - self._q_from   # one Newton step a tick from the last pose (about 1 mm a tick)
             q = self._legs(self._x_ramp)
-            if _ramp_step(self._J, q, self._q_from + s * dq, ds / T * dq, dds / (T * T) * dq, self._x_ramp,
+            if _ramp_step(self._J, q, self._q_from + s * dq, ds * dq, dds * dq, self._x_ramp,
                           self._target, self._ramp_scratch) and np.all(np.isfinite(self._target)):
                 self._x_ramp[:] = self._target[:n]
                 return False
             self._leg_ramp = False   # singular: on in pose coordinates from here
             self._ramp_from[:] = self.guard.x
             self._ramp_t0 = self.ticks * self.dt
-            s, ds, dds = _quintic(0.0)
+            self._plan_ramp()
+            s, ds, dds = 0.0, 0.0, 0.0
         d = self._ramp_to - self._ramp_from
         self._target[:n] = self._ramp_from + s * d
-        self._target[n:2 * n] = ds / T * d
-        self._target[2 * n:] = dds / (T * T) * d
+        self._target[n:2 * n] = ds * d
+        self._target[2 * n:] = dds * d
         return s >= 1.0
 
     def _cue(self, f: np.ndarray, w: np.ndarray) -> None:
@@ -359,7 +379,7 @@ class Driver:
     def _arrived(self, now: float) -> bool:
         """The ramp is at its goal: whether the guard is there too; if it is not ``held_after`` s later,
         the alarm (module docstring)."""
-        if self.guard.in_sync:
+        if self.guard.at(self._target):
             return True
         t = self.ticks * self.dt
         if math.isnan(self._ramp_done):

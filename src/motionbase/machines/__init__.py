@@ -28,7 +28,7 @@ import numpy as np
 
 from ..params import Parameters
 
-__all__ = ["Machine", "machine_for", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
+__all__ = ["Machine", "machine_for", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
 #: bits of the evaluation kernel's answer
 POSE, SPEED, FORCE, SINGULAR = 1, 2, 4, 8
@@ -47,7 +47,12 @@ class Machine:
     length range ``[q_min, q_max]`` (m) that integer output formats scale over;
     ``theta`` the packed model and ``evaluate`` the compiled kernel (module docstring);
     ``limits(margin)`` packs the limits tightened by ``margin`` (a share of each range);
-    ``work_size`` the length of the scratch vector the kernel needs."""
+    ``work_size`` the length of the scratch vector the kernel needs; ``acceleration_max`` and
+    ``jerk_max`` (n,) the motion computer's limits per pose coordinate (the file's ``[motion]``
+    table, else the room's documented defaults), which the guard keeps on every command; ``cues(x, dx,
+    ddx)`` what the platform gives the pilot (``docs/model.md``, *The cockpit*): the specific force at
+    the head and the body rates, (N, 3) each, in aircraft body axes; ``leg_speed_max`` the legs'
+    speed limit (m/s, ``inf``: none given)."""
 
     name: str
     params: Any
@@ -61,6 +66,10 @@ class Machine:
     evaluate: Any
     limits: Any
     work_size: int = 64
+    acceleration_max: np.ndarray | None = None
+    jerk_max: np.ndarray | None = None
+    cues: Any = None
+    leg_speed_max: float = float("inf")
 
     @property
     def n_dof(self) -> int:
@@ -69,6 +78,13 @@ class Machine:
     @property
     def leg_names(self) -> tuple[str, ...]:
         return tuple(str(i + 1) for i in range(self.n_legs))
+
+
+def motion_limits(given: np.ndarray | None, default: tuple[float, ...]) -> np.ndarray:
+    """A ``[motion]`` limit of the file, or the machine's default, as a read-only (n,) array."""
+    out = np.array(default if given is None else given, np.float64)
+    out.flags.writeable = False
+    return out
 
 
 def machine_for(params: Parameters | Any, margin: float = 0.02) -> Machine:

@@ -19,8 +19,9 @@ import math
 import numba as nb
 import numpy as np
 
-from ...params import Parameters
-from .. import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError
+from ...params import Parameters, check_motion_dofs
+from .. import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, motion_limits
+from .cockpit import simulated_cues
 from .fast import _JIT, _forces
 from .margins import (
     _BASE,
@@ -41,10 +42,15 @@ from .margins import (
     build_workspace,
 )
 
-__all__ = ["machine", "evaluate", "DOF_NAMES", "DOF_UNITS"]
+__all__ = ["machine", "evaluate", "DOF_NAMES", "DOF_UNITS", "ACCELERATION_MAX", "JERK_MAX"]
 
 DOF_NAMES = ("h", "phi", "psi")
 DOF_UNITS = ("m", "rad", "rad")
+#: ``[motion]`` defaults (docs/model.md): 5 m/s^2 in heave (the guard's box before the motion table,
+#: about half a g), 4 rad/s^2 in roll and pitch; jerk ten times that per second (full acceleration
+#: reached in 0.1 s, the order of a hydraulic motion base's response)
+ACCELERATION_MAX = (5.0, 4.0, 4.0)
+JERK_MAX = (50.0, 40.0, 40.0)
 _W_P, _W_E, _W_Q, _W_T = 0, 9, 18, 21  # offsets in the scratch vector: A_i (9), e_i (9), q (3), tau (3)
 _WORK = 24
 
@@ -112,6 +118,7 @@ def _static_ok(th: np.ndarray, lim: np.ndarray, x: np.ndarray) -> int:
 def machine(params: Parameters, margin: float = 0.02) -> Machine:
     """The paper's machine; park pose: level at the lowest heave (1 mm steps) where every limit
     tightened by ``margin`` holds at rest (static leg forces included)."""
+    check_motion_dofs(params, DOF_NAMES)
     th = np.asarray(build_workspace(params, check_neutral=False).theta)
     lim = limits(params, margin)
     neutral = np.array(params.neutral_pose, np.float64)
@@ -141,4 +148,8 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
     stroke = np.array(q, np.float64)
     stroke.flags.writeable = False
     return Machine("rph3", params, DOF_NAMES, DOF_UNITS, 3, neutral, park, stroke, th, evaluate,
-                   lambda m: limits(params, m))
+                   lambda m: limits(params, m),
+                   acceleration_max=motion_limits(params.acceleration_max, ACCELERATION_MAX),
+                   jerk_max=motion_limits(params.jerk_max, JERK_MAX),
+                   cues=lambda x, dx, ddx: simulated_cues(params, x, dx, ddx),
+                   leg_speed_max=math.inf if params.speed_max is None else float(params.speed_max))

@@ -28,9 +28,13 @@ from .kinematics import (
 )
 from .params import DOF_NAMES, DOF_UNITS, StewartParameters, load_stewart
 
+#: ``[motion]`` defaults (docs/model.md): as the paper's machine's, per translation and per rotation
+ACCELERATION_MAX = (5.0, 5.0, 5.0, 4.0, 4.0, 4.0)
+JERK_MAX = (50.0, 50.0, 50.0, 40.0, 40.0, 40.0)
+
 __all__ = ["StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
            "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces", "body_motion",
-           "machine"]
+           "machine", "ACCELERATION_MAX", "JERK_MAX"]
 
 
 def machine(sp: StewartParameters, margin: float = 0.02):
@@ -38,8 +42,9 @@ def machine(sp: StewartParameters, margin: float = 0.02):
     the lowest heave (1 mm steps) where every limit tightened by ``margin`` holds at rest (static leg
     forces included); ``stroke`` the file's ``legs.length_range`` (else the legs' range over the
     heave range)."""
-    from .. import Machine, MachineError
+    from .. import Machine, MachineError, motion_limits
     from . import fast
+    from .cockpit import simulated_cues
 
     th = fast.build_model(sp).theta
     lim = fast.build_limits(sp, margin)
@@ -69,4 +74,8 @@ def machine(sp: StewartParameters, margin: float = 0.02):
     if not math.isfinite(float(stroke[1] - stroke[0])):
         raise MachineError("the legs' stroke is not finite")
     return Machine("stewart6", sp, DOF_NAMES, DOF_UNITS, 6, neutral, park, stroke, th, fast.evaluate,
-                   lambda m: fast.build_limits(sp, m), work_size=fast.WORK_SIZE)
+                   lambda m: fast.build_limits(sp, m), work_size=fast.WORK_SIZE,
+                   acceleration_max=motion_limits(sp.shared.acceleration_max, ACCELERATION_MAX),
+                   jerk_max=motion_limits(sp.shared.jerk_max, JERK_MAX),
+                   cues=lambda x, dx, ddx: simulated_cues(sp, x, dx, ddx),
+                   leg_speed_max=math.inf if sp.shared.speed_max is None else float(sp.shared.speed_max))

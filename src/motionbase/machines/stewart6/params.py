@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ...params import ParameterError, Parameters
+from ...params import ParameterError, Parameters, check_motion_dofs
 
 __all__ = ["StewartParameters", "load_stewart", "DOF_NAMES", "DOF_UNITS"]
 
@@ -60,6 +60,7 @@ class StewartParameters:
                 raise ParameterError(f"geometry.neutral: six finite values ({', '.join(DOF_NAMES)}), "
                                      f"got {list(self.neutral)}")
             object.__setattr__(self, "neutral", n)
+        check_motion_dofs(self.shared, DOF_NAMES)
 
     # ----- derived ------------------------------------------------------------
     @property
@@ -136,7 +137,7 @@ def load_stewart(path: str | Path) -> StewartParameters:
             rest["geometry"] = geometry
         else:
             rest.pop("geometry", None)
-        shared = params_from_dict(rest)
+        shared = params_from_dict(rest, dof_names=DOF_NAMES)
         return StewartParameters(**geo, shared=shared)
     except ParameterError as exc:
         raise ParameterError(f"{path}: {exc}") from None

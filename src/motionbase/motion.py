@@ -1,0 +1,199 @@
+"""The motion a machine follows: judged from its poses alone, between the samples as well as at them.
+
+A machine's servo loop does not see the rates and accelerations written beside the poses it
+receives: it follows the poses. So every judgement here starts from the poses and their times:
+
+- **Accelerations and jerks from the poses alone** (:func:`pose_differences`): second and third
+  divided differences, ``2 x[t0, t1, t2]`` and ``6 x[t0, t1, t2, t3]`` (for evenly spaced samples
+  ``(x_{k+1} - 2 x_k + x_{k-1}) / dt^2`` and the third difference over ``dt^3``). For a motion
+  with bounded acceleration and jerk they are weighted means of them (B-spline weights: positive,
+  summing to one), so they can be held against ``acceleration_max`` and ``jerk_max`` directly.
+- **Between the samples** (:func:`between_samples`): the interpolation a machine's servo would
+  follow, documented as the not-a-knot cubic spline through the poses alone (SciPy's
+  ``CubicSpline``), evaluated ``per_interval`` times in every interval; its first and second
+  derivatives give the rates and accelerations from which leg speeds and leg forces follow.
+- **Smoothness** (:func:`smoothness`): per pose coordinate the jerk p99 and maximum from the poses,
+  the share of samples where the acceleration's change flips sign (*chatter*: two successive
+  changes of opposite signs, each above 5 % of ``jerk_max dt``, so that a smooth motion through
+  zero jerk does not count), and per axis the RMS of the specific force at the pilot's head above
+  5 Hz (a fourth-order Butterworth high-pass run forwards and backwards): a buzz a rider feels.
+- **Ramps** (:func:`ramp_profile`): the time scaling ``s(t)`` from 0 to 1 at rest at both ends
+  that the live driver's engaging and parking ramps follow, planned by Ruckig (time-optimal and
+  jerk-limited, with a minimum duration) under the velocity, acceleration and jerk that keep the
+  ramp's path inside the leg speed and the ``[motion]`` limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["pose_differences", "between_samples", "sign_flip_share", "smoothness", "Smoothness",
+           "ramp_profile", "resample_uniform", "HIGH_PASS_HZ", "FLIP_SHARE"]
+
+#: the frequency above which the head's specific force counts as buzz (Hz)
+HIGH_PASS_HZ = 5.0
+#: an acceleration change below this share of ``jerk_max dt`` is too small to count as a flip
+FLIP_SHARE = 0.05
+
+
+def pose_differences(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Accelerations (N - 2, n) and jerks (N - 3, n) of the poses ``x`` (N, n) at times ``t`` (N,)
+    from their divided differences alone: ``2 x[t_k, t_k+1, t_k+2]`` and ``6 x[t_k .. t_k+3]``."""
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    if x.ndim == 1:
+        x = x[:, None]
+    d1 = np.diff(x, axis=0) / np.diff(t)[:, None]
+    d2 = np.diff(d1, axis=0) / (t[2:] - t[:-2])[:, None]
+    d3 = np.diff(d2, axis=0) / (t[3:] - t[:-3])[:, None]
+    return 2.0 * d2, 6.0 * d3
+
+
+def sign_flip_share(t: np.ndarray, x: np.ndarray, jerk_max: np.ndarray) -> np.ndarray:
+    """Per coordinate, the share of samples where the acceleration's change (from the poses) flips
+    sign, both changes above ``FLIP_SHARE`` of ``jerk_max dt``."""
+    acc, _ = pose_differences(t, x)
+    if acc.shape[0] < 3:
+        return np.zeros(acc.shape[1])
+    da = np.diff(acc, axis=0)
+    dt = float(np.median(np.diff(t)))
+    big = np.abs(da) > FLIP_SHARE * np.asarray(jerk_max, float) * dt
+    flip = (np.sign(da[1:]) != np.sign(da[:-1])) & big[1:] & big[:-1]
+    return flip.sum(0) / float(np.asarray(t).size)
+
+
+def between_samples(t: np.ndarray, x: np.ndarray, per_interval: int = 8
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The motion a machine follows through the poses ``x`` (N, n) at times ``t``: the not-a-knot cubic
+    spline through the poses alone, at the samples and ``per_interval - 1`` points inside every
+    interval; returns ``t, x, dx, ddx`` there."""
+    from scipy.interpolate import CubicSpline
+
+    t = np.asarray(t, float)
+    if t.size < 4:
+        raise ValueError("a motion needs at least 4 samples to be interpolated")
+    if per_interval < 1:
+        raise ValueError(f"per_interval must be >= 1, got {per_interval}")
+    sp = CubicSpline(t, np.asarray(x, float), axis=0, bc_type="not-a-knot")
+    u = np.linspace(0.0, 1.0, per_interval, endpoint=False)
+    td = np.concatenate([(t[:-1, None] + u[None] * np.diff(t)[:, None]).ravel(), t[-1:]])
+    return td, sp(td), sp(td, 1), sp(td, 2)
+
+
+@dataclass(frozen=True)
+class Smoothness:
+    """How smooth a commanded motion is (:func:`smoothness`), per pose coordinate (``dof_names``)
+    and per head axis (aircraft x, y, z)."""
+
+    dof_names: tuple[str, ...]
+    acceleration_max: np.ndarray     # from the poses, per coordinate
+    jerk_p99: np.ndarray
+    jerk_max: np.ndarray
+    flip_share: np.ndarray
+    head_rms_above_hz: np.ndarray    # m/s^2, specific force at the head above HIGH_PASS_HZ
+    limits_acceleration: np.ndarray
+    limits_jerk: np.ndarray
+
+    def rough(self, tolerance: float = 0.05, flips: float = 0.01) -> list[str]:
+        """What makes the motion rough: an acceleration or jerk from the poses above its
+        ``[motion]`` limit (by more than ``tolerance``, for discretisation), or acceleration changes
+        flipping sign on more than ``flips`` of the samples; each as the user reads it."""
+        out = []
+        for k, name in enumerate(self.dof_names):
+            if self.acceleration_max[k] > self.limits_acceleration[k] * (1 + tolerance):
+                out.append(f"acceleration_max {name}: {self.acceleration_max[k]:.3g} from the poses against "
+                           f"{self.limits_acceleration[k]:g}")
+            if self.jerk_max[k] > self.limits_jerk[k] * (1 + tolerance):
+                out.append(f"jerk_max {name}: {self.jerk_max[k]:.3g} from the poses against "
+                           f"{self.limits_jerk[k]:g}")
+            if self.flip_share[k] > flips:
+                out.append(f"chatter {name}: the acceleration's change flips sign on "
+                           f"{100 * self.flip_share[k]:.1f} % of the samples")
+        return out
+
+    def as_dict(self) -> dict[str, Any]:
+        per = {name: {"acceleration_max": float(self.acceleration_max[k]),
+                      "jerk_p99": float(self.jerk_p99[k]), "jerk_max": float(self.jerk_max[k]),
+                      "flip_share": float(self.flip_share[k]),
+                      "limit_acceleration": float(self.limits_acceleration[k]),
+                      "limit_jerk": float(self.limits_jerk[k])}
+               for k, name in enumerate(self.dof_names)}
+        head = {a: float(v) for a, v in zip(("x", "y", "z"), self.head_rms_above_hz, strict=True)}
+        return {"per_dof": per, f"head_specific_force_rms_above_{HIGH_PASS_HZ:g}_hz": head,
+                "rough": self.rough()}
+
+
+def _high_pass_rms(t: np.ndarray, y: np.ndarray, hz: float) -> np.ndarray:
+    from scipy.signal import butter, sosfiltfilt
+
+    dt = float(np.median(np.diff(t)))
+    nyq = 0.5 / dt
+    if hz >= 0.95 * nyq or y.shape[0] < 30:
+        return np.zeros(y.shape[1])
+    sos = butter(4, hz / nyq, btype="highpass", output="sos")
+    return np.sqrt(np.mean(sosfiltfilt(sos, y, axis=0) ** 2, axis=0))
+
+
+def smoothness(machine, t: np.ndarray, x: np.ndarray) -> Smoothness:
+    """The smoothness of the poses ``x`` (N, n) at times ``t`` commanded to ``machine`` (module
+    docstring): everything from the poses alone (the head's specific force from the rates and
+    accelerations of the spline through them, :func:`between_samples` at the samples)."""
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    acc, jerk = pose_differences(t, x)
+    n = x.shape[1]
+    amax = np.abs(acc).max(0) if acc.size else np.zeros(n)
+    jp99 = np.percentile(np.abs(jerk), 99, axis=0) if jerk.size else np.zeros(n)
+    jmax = np.abs(jerk).max(0) if jerk.size else np.zeros(n)
+    flips = sign_flip_share(t, x, machine.jerk_max)
+    if t.size >= 4:
+        _, xs, dxs, ddxs = between_samples(t, x, 1)
+        f, _ = machine.cues(xs, dxs, ddxs)
+        head = _high_pass_rms(t, np.asarray(f, float), HIGH_PASS_HZ)
+    else:
+        head = np.zeros(3)
+    return Smoothness(tuple(machine.dof_names), amax, jp99, jmax, flips, head,
+                      np.asarray(machine.acceleration_max, float), np.asarray(machine.jerk_max, float))
+
+
+def resample_uniform(t: np.ndarray, rate: float) -> np.ndarray:
+    """The times ``t[0], t[0] + 1/rate, ...`` up to ``t[-1]``: a fixed-rate grid over a recording."""
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"the rate must be > 0 Hz, got {rate!r}")
+    n = int(math.floor((t[-1] - t[0]) * rate + 1e-9)) + 1
+    return t[0] + np.arange(n) / rate
+
+
+def ramp_profile(vmax: float, amax: float, jmax: float, minimum_duration: float):
+    """A time scaling ``s(t)`` from 0 to 1, at rest at both ends, planned by Ruckig: time-optimal under
+    ``|s'| <= vmax``, ``|s''| <= amax``, ``|s'''| <= jmax`` and at least ``minimum_duration`` long.
+    Returns ``(duration, at)`` with ``at(t) -> (s, s', s'')`` (held at 1 after the end)."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    for name, v in (("vmax", vmax), ("amax", amax), ("jmax", jmax)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"ramp_profile: {name} must be finite and > 0, got {v!r}")
+    otg, inp = Ruckig(1), InputParameter(1)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+    inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [vmax], [amax], [jmax]
+    inp.minimum_duration = max(0.0, float(minimum_duration))
+    traj = Trajectory(1)
+    res = otg.calculate(inp, traj)
+    if res not in (Result.Working, Result.Finished):
+        raise ValueError(f"ramp_profile: Ruckig could not plan the ramp ({res})")
+    T = float(traj.duration)
+
+    def at(t: float) -> tuple[float, float, float]:
+        if t >= T:
+            return 1.0, 0.0, 0.0
+        if t <= 0.0:
+            return 0.0, 0.0, 0.0
+        p, v, a = traj.at_time(t)
+        return float(p[0]), float(v[0]), float(a[0])
+
+    return T, at
