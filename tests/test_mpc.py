@@ -89,7 +89,10 @@ def test_sustained_half_g_surge_drives_pitch_to_its_limit_and_holds_it():
     psi = res.x[:, 2]
     held = (res.t > 12.0) & (res.t < 30.0)
     assert -math.asin(0.5) < lo < -0.1                       # a real pitch range, less than 30 deg
-    assert psi.min() >= lo - 1e-6                            # never beyond it (DAQP primal_tol)
+    # never beyond it but by the jerk-limited approach between the plan's grid points (0.1 s apart):
+    # the first move is bounded by a sample's jerk, so the next sample's pose is a soft row now
+    # (measured 8.8e-5 rad; before the jerk limit a hard row held it to DAQP's tolerance)
+    assert psi.min() >= lo - 2e-4
     assert np.all(psi[held] < lo + 0.05 * abs(lo))           # at the limit and held there
     assert check_poses(build_workspace(params), res.x).feasible.all()
     assert m.failures == 0

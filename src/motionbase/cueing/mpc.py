@@ -89,6 +89,7 @@ class MPCSettings:
     weight_excursion: tuple[float, float, float] = (0.3, 0.3, 0.3)
     weight_rate: tuple[float, float, float] = (0.3, 0.3, 0.3)
     weight_effort: tuple[float, float, float] = (0.03, 0.03, 0.03)
+    weight_jerk: float = 1.0
     weight_slack: float = 1e6
     weight_slack_linear: float = 1e5
     weight_false_rotation: float = 3.0
@@ -128,6 +129,8 @@ class MPCSettings:
         if min(self.weight_effort) <= 0:
             raise MPCError(f"mpc.weight_effort: must be > 0 (the QP needs it), "
                            f"got {list(self.weight_effort)}")
+        if not self.weight_jerk >= 0:
+            raise MPCError(f"mpc.weight_jerk: must be >= 0, got {self.weight_jerk:g}")
         for name in ("weight_slack", "weight_slack_linear", "weight_false_rotation", "tilt_rate_deg",
                      "max_iter"):
             if not getattr(self, name) > 0:
@@ -457,7 +460,18 @@ class MPCCueing:
         self.Aps, self.Bps = _c2d(Ap, Bp, self.dt)
         npz = Ap.shape[0]
         self.npz = npz
-        thr = (CueingSettings() if cueing is None else cueing).thresholds
+        cs = CueingSettings() if cueing is None else cueing
+        thr = cs.thresholds
+        # the input's smoothing: 6 channels of y'' = w^2 (u - y) - 2 zeta w y' (the washout's), exact at dt
+        w_in, z_in = 2.0 * math.pi * cs.input_smoothing_hz, math.sqrt(0.5)
+        Ac = np.zeros((12, 12))
+        Bc = np.zeros((12, 6))
+        Ac[:6, 6:] = np.eye(6)
+        Ac[6:, :6] = -w_in * w_in * np.eye(6)
+        Ac[6:, 6:] = -2.0 * z_in * w_in * np.eye(6)
+        Bc[6:] = w_in * w_in * np.eye(6)
+        self._Ain, self._Bin = _c2d(Ac, Bc, self.dt)
+        self._zin = np.zeros(12)
         # move blocking: the full input sequence U (3N) = T M (3 n_moves)
         nm = len(s.blocks)
         T = np.zeros((nd * N, nd * nm))
@@ -521,8 +535,23 @@ class MPCCueing:
         self._GX, self._GV = GX, GV
         self._wx2, self._wv2 = wx**2, wv**2
         Tu = (wu[:, None] * T)
+        # jerk, over the jerk limit: between the moves (centre to centre) and from the acceleration
+        # applied last to the first move over one output sample (its linear term in _update)
+        self.amax = np.asarray(plant.guard.acceleration_max if plant.guard is not None
+                               else np.full(nd, 5.0), float)
+        self.jmax = np.asarray(plant.guard.jerk_max if plant.guard is not None else np.full(nd, 50.0), float)
+        Dj = np.zeros((nd * nm, nd * nm))
+        bl = np.asarray(s.blocks, float) * D
+        for b in range(nm - 1):
+            gap = 0.5 * (bl[b] + bl[b + 1])
+            for j in range(nd):
+                Dj[nd * b + j, nd * b + j] = -1.0 / (gap * self.jmax[j])
+                Dj[nd * b + j, nd * (b + 1) + j] = 1.0 / (gap * self.jmax[j])
+        self._wj0 = 1.0 / (self.dt * self.jmax)     # first move: (u_0 - a_prev) / (dt j_max)
+        H_j = s.weight_jerk * (Dj[:nd * (nm - 1)].T @ Dj[:nd * (nm - 1)])
+        H_j[:nd, :nd] += s.weight_jerk * np.diag(self._wj0 ** 2)
         H_m = (self._L_m.T @ self._L_m + GX.T @ (self._wx2[:, None] * GX) + GV.T @ (self._wv2[:, None] * GV)
-               + Tu.T @ Tu)
+               + Tu.T @ Tu + H_j)
         n = nd * nm + _NS
         self.nm, self.n = nm, n
         H = np.zeros((n, n))
@@ -565,7 +594,7 @@ class MPCCueing:
         Am = np.zeros((S, nd * nm))
         for k in range(N):
             Am[nP * k:nP * (k + 1)] = Preg @ GX[nd * k:nd * k + nd]
-        Am[self._r_next:self._r_next + nP] = 0.5 * self.dt**2 * Preg @ T[:nd]
+        Am[self._r_next:self._r_next + nP] = self.dt**2 / 6.0 * Preg @ T[:nd]   # constant jerk from a_prev
         if self._has_stroke:
             self._qc = 0.5 * (plant.stroke[0] + plant.stroke[1])
             self._qh = 0.5 * (plant.stroke[1] - plant.stroke[0])
@@ -576,20 +605,26 @@ class MPCCueing:
         for k in range(N):
             for c in range(2):
                 Am[self._r_tilt + 2 * k + c] = (self._Cw[c] @ GV[nd * k:nd * k + nd]) / self.tilt_thr
-        self._A = np.zeros((2 * S, n))
+        # the jerk between the moves, hard: |u_{b+1} - u_b| <= j_max (centre to centre), so the plan
+        # brakes at the pose box as the jerk-limited machine can (always feasible: equal moves pass)
+        nj = nd * (nm - 1)
+        self._A = np.zeros((2 * S + nj, n))
         self._A[:S, :nd * nm] = Am
-        self._A[S:, :nd * nm] = Am
+        self._A[S:2 * S, :nd * nm] = Am
         self._A[np.arange(S), nd * nm + group] = -1.0
         self._A[S + np.arange(S), nd * nm + group] = 1.0
-        self._A[self._r_next:S, nd * nm:] = self._A[S + self._r_next:, nd * nm:] = 0.0
+        self._A[2 * S:, :nd * nm] = Dj[:nj]
         big = 1e30
         # DAQP: the first n entries of the bounds are simple bounds on the variables
-        self._bu = np.full(n + 2 * S, big)
-        self._bl = np.full(n + 2 * S, -big)
+        self._bu = np.full(n + 2 * S + nj, big)
+        self._bl = np.full(n + 2 * S + nj, -big)
+        self._bu[n + 2 * S:], self._bl[n + 2 * S:] = 1.0, -1.0
         self._bl[nd * nm:n] = 0.0                     # slacks >= 0
+        self._bu[:nd * nm] = np.tile(self.amax, nm)   # every move inside the acceleration box
+        self._bl[:nd * nm] = -np.tile(self.amax, nm)
         self._hi = self._bu[n:n + S]                 # views: a M - s <= hi
-        self._lo = self._bl[n + S:]                  #        a M + s >= lo
-        self._sense = np.zeros(n + 2 * S, dtype=np.int32)
+        self._lo = self._bl[n + S:n + 2 * S]         #        a M + s >= lo
+        self._sense = np.zeros(n + 2 * S + nj, dtype=np.int32)
         self._lam: np.ndarray | None = None
         self.solve_times: list[float] = []
         self.failures = 0
@@ -599,13 +634,31 @@ class MPCCueing:
         self.reset()
 
     def reset(self, f: np.ndarray | None = None, omega: np.ndarray | None = None) -> None:
-        """Neutral, at rest, nothing perceived yet; the previous plan forgotten."""
+        """Neutral and at rest; the previous plan forgotten; the perception settled for the aircraft
+        holding ``f, omega`` (aircraft axes) with the platform at neutral, as the washout's filters
+        settle for the input they start on (nothing perceived yet when they are not given)."""
         self.x = self.xn.copy()
         self.v = np.zeros(self.nd)
+        self.a = np.zeros(self.nd)
         self.xi = np.zeros(self.npz)
+        self._zin[:] = 0.0
+        self._zin[:6] = np.r_[self.y0[:3], 0.0, 0.0, 0.0]   # level flight held, until told otherwise
+        if f is not None and omega is not None:
+            if np.all(np.isfinite(f)) and np.all(np.isfinite(omega)):
+                self._zin[:6] = np.r_[np.asarray(f, float), np.asarray(omega, float)]
+            e = self.y0 - np.r_[np.asarray(f, float), np.asarray(omega, float)]
+            if np.all(np.isfinite(e)):
+                # the steady state of xi' = A xi + B e for the held error (the discrete map's fixed point)
+                self.xi = np.linalg.solve(np.eye(self.npz) - self.Aps, self.Bps @ e)
         self.plan = np.zeros(self.nd * self.N)   # the last solved full-step accelerations
         self.plan_age = 0.0
         self.out[:self.nd], self.out[self.nd:] = self.x, 0.0
+
+    def hold_input(self, f: np.ndarray, omega: np.ndarray) -> None:
+        """Start the input's smoothing at ``f, omega`` (aircraft axes), as if held for long; the
+        perception is left as it is."""
+        self._zin[:] = 0.0
+        self._zin[:6] = np.r_[np.asarray(f, float), np.asarray(omega, float)]
 
     def _update(self, f_air: np.ndarray, w_air: np.ndarray) -> None:
         """The QP's linear term, rows and bounds for the current state and prediction."""
@@ -620,12 +673,17 @@ class MPCCueing:
         cv = self._PV @ z0
         g = self._g
         g[:nd * nm] = 2.0 * (self._L_m.T @ c + self._GX.T @ (self._wx2 * cx) + self._GV.T @ (self._wv2 * cv))
+        g[:nd] -= 2.0 * s.weight_jerk * self._wj0 ** 2 * self.a
+        # the first move within a sample's jerk of the acceleration applied last (and in the box)
+        step = self.jmax * self.dt
+        self._bu[:nd] = np.minimum(self.amax, self.a + step)
+        self._bl[:nd] = np.maximum(-self.amax, self.a - step)
         hi, lo, A = self._hi, self._lo, self._A
         reg = self.region
         pc = (cx.reshape(N, nd) @ reg.P.T).reshape(-1)
         hi[:self._r_speed] = np.tile(reg.hi, N) - pc
         lo[:self._r_speed] = np.tile(reg.lo, N) - pc
-        nxt = reg.P @ (z0[:nd] + self.dt * z0[nd:])
+        nxt = reg.P @ (z0[:nd] + self.dt * z0[nd:] + self.dt**2 / 3.0 * self.a)
         hi[self._r_next:self._r_next + self._nP] = reg.hi - nxt
         lo[self._r_next:self._r_next + self._nP] = reg.lo - nxt
         if self._has_stroke:
@@ -640,8 +698,8 @@ class MPCCueing:
                 hi[r:r + ml], lo[r:r + ml] = 1.0 - c, -1.0 - c
             r = self._r_next + self._nP
             A[r:r + ml, :nd * nm] = A[S + r:S + r + ml, :nd * nm] = (
-                0.5 * self.dt**2 * Jq @ self._T[:nd]) / self._qh
-            c = (q0 + Jq @ (self.dt * z0[nd:]) - self._qc) / self._qh
+                self.dt**2 / 6.0 * Jq @ self._T[:nd]) / self._qh
+            c = (q0 + Jq @ (self.dt * z0[nd:] + self.dt**2 / 3.0 * self.a) - self._qc) / self._qh
             hi[r:r + ml], lo[r:r + ml] = 1.0 - c, -1.0 - c
         # leg speeds and forces, linearised at the current state (the machine's kernel for rph3)
         if self._has_speed:
@@ -705,13 +763,23 @@ class MPCCueing:
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(omega))):
             u = self._fallback()
         else:
+            # the input smoothed as the washout smooths its own (input.smoothing_hz): content above a
+            # motion base's bandwidth (turbulence, the 20 Hz stair of a 120 Hz JSBSim run sampled at
+            # 100 Hz) is not planned for, so not reproduced as buzz
+            self._zin = self._Ain @ self._zin + self._Bin @ np.r_[f, omega]
+            f, omega = self._zin[:3], self._zin[3:6]
             u = self._solve(f, omega)
+        u = np.clip(u, np.maximum(-self.amax, self.a - self.jmax * dt),
+                    np.minimum(self.amax, self.a + self.jmax * dt))
         Cx, Cv, Ca = self._C
         e = self.y0 + Cx @ (self.x - self.xn) + Cv @ self.v + Ca @ u - np.r_[f, omega]
         if np.all(np.isfinite(e)):
             self.xi = self.Aps @ self.xi + self.Bps @ e
-        self.x = self.x + self.v * dt + 0.5 * u * dt * dt
-        self.v = self.v + u * dt
+        # constant jerk over the sample from the acceleration applied last to u: the output is a
+        # twice continuously differentiable motion inside the [motion] limits
+        self.x = self.x + self.v * dt + (2.0 * self.a + u) * dt * dt / 6.0
+        self.v = self.v + 0.5 * (self.a + u) * dt
+        self.a = u.copy()
         self.plan_age += dt
         nd = self.nd
         self.out[:nd], self.out[nd:2 * nd], self.out[2 * nd:] = self.x, self.v, u
@@ -740,6 +808,14 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     F = np.concatenate([flight.f, level + ease * (flight.f[-1] - level)])
     W = np.concatenate([flight.omega, ease * flight.omega[-1]])
     mpc = MPCCueing(params, settings, dt, cs)
+    mpc.hold_input(F[0], W[0])   # the flight's first input, as the washout starts (nothing perceived yet)
+    if settings.prediction == "oracle":   # the flight ahead as the MPC's own input smoothing gives it
+        Z = np.empty((t.size, 6))
+        z = mpc._zin.copy()
+        for k in range(t.size):
+            z = mpc._Ain @ z + mpc._Bin @ np.r_[F[k], W[k]]
+            Z[k] = z[:6]
+        FS, WS = Z[:, :3], Z[:, 3:]
     nd = mpc.nd
     X, DX, DDX = np.empty((t.size, nd)), np.empty((t.size, nd)), np.zeros((t.size, nd))
     X[0], DX[0] = mpc.x, mpc.v
@@ -748,10 +824,10 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     for n in range(1, t.size):
         if settings.prediction == "oracle":
             k = np.minimum(n - 1 + ahead, t.size - 1)
-            mpc.future = np.concatenate([F[k], W[k]], 1)
+            mpc.future = np.concatenate([FS[k], WS[k]], 1)
         x, dx, ddx = mpc.step(F[n - 1], W[n - 1], float(t[n] - t[n - 1]))
-        X[n], DX[n], DDX[n - 1] = x, dx, ddx
-    # sample n: the pose and rate at t[n] and the acceleration applied from t[n] on
+        X[n], DX[n], DDX[n] = x, dx, ddx
+    # sample n: the pose, rate and acceleration at t[n] (constant jerk between the samples)
     command = np.concatenate([X, DX, DDX], 1)
     xn = mpc.xn
     w, dw, ddw = _smoothstep(t, t[-1] - cs.end_fade_s, t[-1])
