@@ -1,17 +1,15 @@
-"""Time leg forces, kinematics and forward dynamics against bare Pinocchio and MuJoCo.
+"""Time leg forces, kinematics, forward dynamics and every capability against bare Pinocchio and MuJoCo.
 
-Run: python scripts/benchmark.py [samples] [repeats] [results.json]   (as `motionbase bench`)
+Run: python scripts/benchmark.py [samples] [repeats] [results.json]   (as `motionbase bench`), or with
+the command's own options, e.g. python scripts/benchmark.py --samples 30 --no-paper --output b.json
 """
 
-import json
 import sys
 
-from motionbase.bench import format_benchmark, run_benchmark
+from motionbase.cli import main
 
-samples = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
-repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 7
-result = run_benchmark(samples=samples, repeats=repeats)
-print(format_benchmark(result))
-if len(sys.argv) > 3:
-    with open(sys.argv[3], "w", encoding="utf-8") as fh:
-        json.dump(result, fh, indent=2)
+args = sys.argv[1:]
+if args and not args[0].startswith("-"):   # the positional form: samples, repeats, results file
+    pos = dict(zip(("--samples", "--repeats", "--output"), args, strict=False))
+    args = [v for kv in pos.items() for v in kv] + args[3:]
+sys.exit(main(["bench", *args]))

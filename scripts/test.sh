@@ -3,7 +3,7 @@
 # Chromium for the browser tests from Debian when missing (needs root; without root, install
 # chromium and chromium-driver yourself or set MOTIONBASE_SKIP_BROWSER=1 to skip those tests),
 # a fresh virtual environment .venv with the test and docs extras, ruff, the docs site built
-# strictly, then pytest.
+# strictly, then pytest (in parallel on every core, then the wall-clock tests alone).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
@@ -25,4 +25,8 @@ python -m pip install -q --upgrade pip
 python -m pip install -q -e ".[test,docs]"
 ruff check src tests scripts
 NO_MKDOCS_2_WARNING=1 mkdocs build --strict --quiet --site-dir "${TMPDIR:-/tmp}/motionbase-site"
-python -m pytest -q "$@"
+# two cores: the tests in parallel, then the few that assert wall-clock timing (a live loop's rate, a
+# stream paced at real time) alone, so that nothing else competes for the cores under them
+# (status 5: the arguments selected no test of that kind)
+python -m pytest -q -n auto -m "not realtime" "$@" || [ $? -eq 5 ]
+python -m pytest -q -m realtime "$@" || [ $? -eq 5 ]

@@ -1,17 +1,35 @@
-"""The benchmark runs end to end (short mode) and its agreement check bites."""
+"""The benchmark runs end to end (short mode, once: the script, which is the command), its result holds
+every section and target, and its agreement check bites (a fast wrong answer stops it at once)."""
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from motionbase import fast
-from motionbase.bench import TARGETS, BenchmarkError, format_benchmark, run_benchmark
+from motionbase.bench import TARGETS, BenchmarkError, run_benchmark
 from motionbase.cli import main
 
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "benchmark.py"
+SHORT = ["--samples", "30", "--repeats", "2", "--no-paper", "--grid", "15", "--cue-hours", "0.01", "--quiet"]
 
-def test_short_benchmark_runs_and_agrees():
-    result = run_benchmark(samples=30, repeats=2, paper=False, grid=15, cue_hours=0.01)
+
+@pytest.fixture(scope="module")
+def bench_run(tmp_path_factory):
+    """One short benchmark through scripts/benchmark.py (the command ``motionbase bench``): its JSON
+    file and what it printed."""
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    res = subprocess.run([sys.executable, str(SCRIPT), *SHORT, "--output", str(out)], capture_output=True,
+                         text=True, timeout=1200)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return json.loads(out.read_text()), res.stdout
+
+
+def test_short_benchmark_runs_and_agrees(bench_run):
+    result, _ = bench_run
     names = {e["name"] for e in result["entries"]}
     assert {"ik_batch", "fk_single", "fk_batch", "noc_batch", "noc_single", "pinocchio_single",
             "peer_pinocchio", "peer_mujoco", "fd_step_rk4", "workspace_grid", "workspace_envelope",
@@ -34,13 +52,19 @@ def test_short_benchmark_runs_and_agrees():
         live = result["live"][rate]
         assert live["ticks"] > 0.9 * int(rate) * 2 and live["latency_ms"]["p50"] > 0
         assert result["targets"][f"live_{rate}_work_p99_us"]["value"] == live["work_us"]["p99"]
-    json.dumps(result)  # JSON-ready
-    text = format_benchmark(result)
-    assert "peer_mujoco / noc_batch" in text and "agreement (passed" in text
+    assert result["samples"] == 30 and np.isfinite([e["median_us"] for e in result["entries"]]).all()
+    assert result["machine"]["cpu_model"] and result["date"]
+
+
+def test_the_script_prints_the_tables(bench_run):
+    _, text = bench_run
+    assert "peer_mujoco / noc_batch" in text and "agreement (passed" in text and "targets:" in text
 
 
 def test_a_fast_wrong_answer_is_caught(monkeypatch):
+    """Leg forces off by a newton: the benchmark stops at the dynamics section (the first), naming it."""
     real = fast.leg_forces_batch
+    sections = []
 
     def off_by_a_newton(model, x, dx=None, ddx=None, out=None):
         f = real(model, x, dx, ddx, out)
@@ -49,17 +73,10 @@ def test_a_fast_wrong_answer_is_caught(monkeypatch):
 
     monkeypatch.setattr(fast, "leg_forces_batch", off_by_a_newton)
     with pytest.raises(BenchmarkError, match="noc_batch"):
-        run_benchmark(samples=10, repeats=1, paper=False, grid=5, cue_hours=0.01)
+        run_benchmark(samples=10, repeats=1, paper=False, grid=5, cue_hours=0.01, progress=sections.append)
+    assert "workspace_grid" not in sections and "noc_batch" in sections
 
 
-def test_cli_bench_writes_json(tmp_path, capsys):
-    out = tmp_path / "bench.json"
-    assert main(["bench", "--samples", "20", "--repeats", "1", "--no-paper", "--quiet", "--grid", "9",
-                 "--cue-hours", "0.005",
-                 "--output", str(out)]) == 0
-    result = json.loads(out.read_text())
-    assert result["samples"] == 20 and result["agreement"]["passed"]
-    assert np.isfinite([e["median_us"] for e in result["entries"]]).all()
-    assert "targets:" in capsys.readouterr().out
+def test_cli_bench_refuses_bad_arguments():
     assert main(["bench", "--output", "b.csv"]) == 2
     assert main(["bench", "--samples", "1"]) == 2

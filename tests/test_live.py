@@ -260,6 +260,7 @@ def _jsbsim_sender(port, seconds, stop, script="scripts/c172_elevator_doublet.xm
     os.unlink(fh.name)
 
 
+@pytest.mark.realtime
 def test_jsbsim_drives_live_end_to_end(tmp_path):
     """JSBSim's FGNetFDM stream, paced at real time, into motionbase live; the JSON commands are
     received here: rate, states in order, every limit, nose-up under the take-off roll, and the

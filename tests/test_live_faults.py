@@ -114,6 +114,7 @@ def test_hostile_packets_lost_telemetry_and_sigint(tmp_path):
     assert np.isfinite(fx).all() and np.abs(fx).max() <= 2.0 + 1e-9  # no garbage reached the filter
 
 
+@pytest.mark.realtime
 def test_second_sigint_exits_at_once():
     src = free_port()
     proc = start_live("--source", f"udp-json:{src}", "--engage", "5")
@@ -182,10 +183,10 @@ def test_keyed_control(tmp_path):
     time.sleep(2.0)
     c = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     k = key.read_bytes().strip()
-    good = sign(k, "stop", 10)
-    forged = json.dumps({"cmd": "stop", "nonce": 11, "mac": "0" * 64}).encode()
-    unsigned = json.dumps({"cmd": "stop", "nonce": 12}).encode()
-    other_key = sign(b"not the key at all!!", "stop", 13)
+    now = time.time_ns()
+    forged = json.dumps({"cmd": "stop", "nonce": now, "mac": "0" * 64}).encode()
+    unsigned = json.dumps({"cmd": "stop", "nonce": now}).encode()
+    other_key = sign(b"not the key at all!!", "stop", now, ctl)
     rng = np.random.default_rng(2)
     fuzz = [rng.bytes(int(n)) for n in rng.integers(1, 2000, 30)] + [
         b"x" * 60000, b"[]", b"null", b'{"cmd": 5}', b'{"cmd": "stop", "nonce": "1", "mac": 7}',
@@ -194,15 +195,16 @@ def test_keyed_control(tmp_path):
         c.sendto(d, ("127.0.0.1", ctl))
     time.sleep(1.0)
     running_before = rx.states()[-1]
-    c.sendto(sign(k, "park", 5), ("127.0.0.1", ctl))  # accepted: parks and holds
+    park = sign(k, "park", time.time_ns(), ctl)
+    c.sendto(park, ("127.0.0.1", ctl))  # accepted: parks and holds
     time.sleep(2.5)
     held = rx.states()[-1]
-    c.sendto(sign(k, "engage", 6), ("127.0.0.1", ctl))
+    c.sendto(sign(k, "engage", time.time_ns(), ctl), ("127.0.0.1", ctl))
     time.sleep(1.5)
     engaged_again = rx.states()[-1]
-    c.sendto(sign(k, "park", 5), ("127.0.0.1", ctl))  # replayed nonce: refused
+    c.sendto(park, ("127.0.0.1", ctl))  # replayed: refused
     time.sleep(0.5)
-    c.sendto(good, ("127.0.0.1", ctl))
+    c.sendto(sign(k, "stop", time.time_ns(), ctl), ("127.0.0.1", ctl))
     _, err = proc.communicate(timeout=30)
     stop.set()
     flight.join()
@@ -253,7 +255,10 @@ def test_live_control_sender(tmp_path):
 
     obj = json.loads(r.recv(1024))
     r.close()
-    want = hmac.new(key.read_bytes().strip(), f"park:{obj['nonce']}".encode(), hashlib.sha256).hexdigest()
+    port = int(to.rsplit(":", 1)[1])
+    # the MAC binds the command, the nonce and the port it is for (docs/live.md, "Control")
+    want = hmac.new(key.read_bytes().strip(), f"motionbase-control:{port}:park:{obj['nonce']}".encode(),
+                    hashlib.sha256).hexdigest()
     assert obj["cmd"] == "park" and obj["mac"] == want and abs(obj["nonce"] - time.time_ns()) < 60e9
 
 

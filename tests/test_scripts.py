@@ -1,4 +1,5 @@
-"""Every script in scripts/ runs and prints what its docstring promises."""
+"""Every script in scripts/ runs and prints what its docstring promises (scripts/benchmark.py: in
+tests/test_bench.py, whose one short benchmark is that script's run)."""
 
 import subprocess
 import sys
@@ -36,11 +37,6 @@ def test_paper_figures_script(tmp_path):
     assert len(list((tmp_path / "paper").glob("fig*.png"))) == 6
 
 
-def test_benchmark_script(tmp_path):
-    out = run("benchmark.py", 20, 1, tmp_path / "b.json")
-    assert "agreement (passed" in out and (tmp_path / "b.json").exists()
-
-
 def test_design_sweep_script_peaks_match_the_papers_route():
     out = run("design_sweep.py", 3).splitlines()
     row = out[2].split()  # r*_z = 0: peaks for base sides 1.6, 2.0, 2.4
@@ -62,6 +58,7 @@ def test_identify_payload_script_meets_the_targets():
     assert abs(mass) < 0.5 and com < 5.0 and pred < 1.0  # the issue's targets
 
 
+@pytest.mark.realtime
 def test_jsbsim_live_script_streams_fgnetfdm_at_real_time():
     import socket
     import time

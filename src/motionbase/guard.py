@@ -48,7 +48,9 @@ the margin covers what happens between samples (``motionbase check`` measures it
    inside them). When neither keeps the half margin (the braking force grows past it over several
    ticks, seen with random targets at the corners of the workspace), the braking with the whole
    box is sent all the same and counted as an *override*: the guard never coasts, and the live
-   driver raises an alarm and parks (:mod:`motionbase.live.driver`).
+   driver raises an alarm and parks (:mod:`motionbase.live.driver`). Outside the margins, the
+   override goes back towards the target on the tracker's candidate where it, its braking and its
+   stopping pose keep the untightened limits (else it brakes).
 
 **The braking profile** (per coordinate, :func:`stop_profile`): the time-optimal jerk-limited stop
 from ``(v, a)`` to rest with ``|a| <= max(braking a_max, |a|)`` and ``|j| <= j_max``: jerk towards
@@ -70,6 +72,7 @@ import numba as nb
 import numpy as np
 
 from .machines import Machine
+from .machines.dynamics import evaluate
 from .machines.rph3.fast import _JIT
 
 __all__ = ["Guard", "guard_motion", "stop_profile", "stop_state", "PASS", "TRACK", "LIMIT", "BRAKE",
@@ -85,9 +88,6 @@ CODE_NAMES = ("passed", "tracked", "limited", "braked", "override")
 _DT, _KP, _KD, _BRK, _EPS, _JOIN, _TOLX, _TOLV, _TOLA, _AMAX = range(10)
 _BISECT = 12
 _BRAKE_RATIO = 1.3   # the braking profile checked at 2 dt r^k (and at its breakpoints)
-# kernels that take the machine's kernel as an argument are compiled per process: numba's cache
-# cannot key a function-typed argument (it raised ReferenceError on reload)
-_JIT_ARG = {k: v for k, v in _JIT.items() if k != "cache"}
 # state: the last command x, dx, ddx (3n), then a flag: 1 = track the next target (unsync)
 # scratch, in units of n: candidate x, dx, ddx (0-3), the tracker's jerk (3), the tracker's candidate
 # (4-7), the braking candidate (7-10), the candidate's braking profiles s, t1, t2, t3 (10-14), a state
@@ -173,8 +173,8 @@ def _brake_at(gp, n, P, x, v, a, t, out):
         out[j], out[n + j], out[2 * n + j] = x[j] + d, vv, aa
 
 
-@nb.njit(**_JIT_ARG)
-def _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
+@nb.njit(**_JIT)
+def _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
     """Does the candidate command in ``sc[0:3n]`` pass? Inside ``lim``; its braking profiles inside
     ``lim`` at the stopping pose (at rest), at every coordinate's acceleration breakpoints (the
     accelerations run piecewise linearly and the leg forces are affine in them) and at times
@@ -184,7 +184,7 @@ def _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
     turn with the pose), most in the first ticks; one tick of braking inside ``lim_fb`` (so the
     fallback of the next tick passes)."""
     ev = sc[_SC_EV * n:]
-    if evaluate(th, lim, sc[0:n], sc[n:2 * n], sc[2 * n:3 * n], J, work, ev) != 0:
+    if evaluate(mid, th, lim, sc[0:n], sc[n:2 * n], sc[2 * n:3 * n], J, work, ev) != 0:
         return False
     x, v, a = sc[0:n], sc[n:2 * n], sc[2 * n:3 * n]
     P = sc[_SC_P * n:(_SC_P + 4) * n]
@@ -195,23 +195,23 @@ def _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
         T = max(T, t1 + t2 + t3)
     b = sc[_SC_B * n:(_SC_B + 3) * n]
     _brake_at(gp, n, P, x, v, a, math.inf, b)
-    if evaluate(th, lim, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) != 0:
+    if evaluate(mid, th, lim, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) != 0:
         return False
     dt = gp[_DT]
     for j in range(n):
         for t in (P[n + j], P[n + j] + P[2 * n + j]):
             if dt < t < T:
                 _brake_at(gp, n, P, x, v, a, t, b)
-                if evaluate(th, lim, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) != 0:
+                if evaluate(mid, th, lim, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) != 0:
                     return False
     t = 2.0 * dt
     while t < T:
         _brake_at(gp, n, P, x, v, a, t, b)
-        if evaluate(th, lim, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) != 0:
+        if evaluate(mid, th, lim, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) != 0:
             return False
         t *= _BRAKE_RATIO
     _brake_at(gp, n, P, x, v, a, dt, b)
-    return evaluate(th, lim_fb, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) == 0
+    return evaluate(mid, th, lim_fb, b[0:n], b[n:2 * n], b[2 * n:3 * n], J, work, ev) == 0
 
 
 @nb.njit(**_JIT)
@@ -229,8 +229,8 @@ def _join_offset(d0, v0, a0, tau, Tj):
     return q * p, (dq * p + q * dp) / Tj, (ddq * p + 2.0 * dq * dp + q * ddp) / (Tj * Tj)
 
 
-@nb.njit(**_JIT_ARG)
-def _guard_step(evaluate, th, lim, lim_fb, gp, S, T, J, work, sc, out):
+@nb.njit(**_JIT)
+def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
     """One tick. ``S`` (8n + 3,): the last command ``x, dx, ddx``, the unsync flag, the two poses
     before the last, the mode (0 tracking, 1 joining, 2 in sync), the time since the join and the
     offsets ``x - x_d, dx - dx_d, ddx - ddx_d`` at the join; ``T`` (3n,): the target; ``out``
@@ -275,7 +275,7 @@ def _guard_step(evaluate, th, lim, lim_fb, gp, S, T, J, work, sc, out):
                       and abs(ex) <= gp[_EPS] * jm * dt * dt * dt and abs(ev_) <= gp[_EPS] * jm * dt * dt
                       and abs(cand[j] - 2.0 * x[j] + x1[j]) <= amax * dt * dt
                       and abs(cand[j] - 3.0 * x[j] + 3.0 * x1[j] - x2[j]) <= jm * dt * dt * dt)
-        if smooth and _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
+        if smooth and _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
             code = PASS if mode == 2.0 else TRACK   # joining counts as tracked: not the target itself
         else:
             mode = 0.0
@@ -304,7 +304,7 @@ def _guard_step(evaluate, th, lim, lim_fb, gp, S, T, J, work, sc, out):
             _jerk_step(gp, n, x, v, a, jerk, tr)
             for j in range(3 * n):
                 cand[j] = tr[j]
-            if _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
+            if _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
                 code = TRACK
                 close = True
                 for j in range(n):
@@ -320,13 +320,13 @@ def _guard_step(evaluate, th, lim, lim_fb, gp, S, T, J, work, sc, out):
                 _brake_tick(gp, n, gp[_BRK], x, v, a, br)
                 lo, hi = 0.0, 1.0
                 for _ in range(_BISECT):
-                    mid = 0.5 * (lo + hi)
+                    lam = 0.5 * (lo + hi)
                     for j in range(3 * n):
-                        cand[j] = mid * tr[j] + (1.0 - mid) * br[j]
-                    if _passes(evaluate, th, lim, lim_fb, gp, n, J, work, sc):
-                        lo = mid
+                        cand[j] = lam * tr[j] + (1.0 - lam) * br[j]
+                    if _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
+                        lo = lam
                     else:
-                        hi = mid
+                        hi = lam
                 if lo > 0.0:
                     for j in range(3 * n):
                         cand[j] = lo * tr[j] + (1.0 - lo) * br[j]
@@ -337,11 +337,19 @@ def _guard_step(evaluate, th, lim, lim_fb, gp, S, T, J, work, sc, out):
         ev = sc[_SC_EV * n:]
         for share in (gp[_BRK], 1.0):
             _brake_tick(gp, n, share, x, v, a, cand)
-            if evaluate(th, lim_fb, cand[0:n], cand[n:2 * n], cand[2 * n:3 * n], J, work, ev) == 0:
+            if evaluate(mid, th, lim_fb, cand[0:n], cand[n:2 * n], cand[2 * n:3 * n], J, work, ev) == 0:
                 code = BRAKE
                 break
         if code < 0:
             code = OVERRIDE
+            # outside the margins (after an override, or put there): back on the tracker's candidate
+            # when it, its braking and its stopping pose keep the untightened limits
+            if finite:
+                tr = sc[_SC_TR * n:(_SC_TR + 3) * n]
+                for j in range(3 * n):
+                    cand[j] = tr[j]
+                if not _passes(mid, th, lim_true, lim_true, gp, n, J, work, sc):
+                    _brake_tick(gp, n, 1.0, x, v, a, cand)
     for j in range(n):
         x2[j] = x1[j]
         x1[j] = x[j]
@@ -350,7 +358,7 @@ def _guard_step(evaluate, th, lim, lim_fb, gp, S, T, J, work, sc, out):
         S[j] = cand[j]
     S[3 * n] = 0.0
     S[5 * n + 1], S[5 * n + 2] = mode, tau
-    evaluate(th, lim, out[0:n], out[n:2 * n], out[2 * n:3 * n], J, work, out[3 * n:])
+    evaluate(mid, th, lim, out[0:n], out[n:2 * n], out[2 * n:3 * n], J, work, out[3 * n:])
     return code
 
 
@@ -362,9 +370,9 @@ def _kernel_for(evaluate):
     arrays only (passing the kernel as an argument costs about 25 us of typing per call)."""
     k = _KERNELS.get(evaluate)
     if k is None:
-        @nb.njit(**_JIT_ARG)
-        def k(th, lim, lim_fb, gp, S, T, J, work, sc, out):
-            return _guard_step(evaluate, th, lim, lim_fb, gp, S, T, J, work, sc, out)
+        @nb.njit(**_JIT)
+        def k(th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
+            return _guard_step(evaluate, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out)
 
         _KERNELS[evaluate] = k
     return k
@@ -394,6 +402,7 @@ class Guard:
         self.margin = float(margin)
         self.lim = machine.limits(margin)
         self.lim_fallback = machine.limits(0.5 * margin)
+        self.lim_true = machine.limits(0.0)
         boxes = []
         for name, given, own in (("acceleration_max", accel_max, machine.acceleration_max),
                                  ("jerk_max", jerk_max, machine.jerk_max)):
@@ -413,7 +422,9 @@ class Guard:
         self._work = np.zeros(machine.work_size)
         self._sc = np.zeros(17 * n + 3 * m)
         self.counts = np.zeros(len(CODE_NAMES), np.int64)
-        self._kernel = _kernel_for(machine.evaluate)
+        if machine.kernel_id < 0:
+            raise ValueError(f"the guard reaches a machine's kernel by its id in "
+                             f"motionbase.machines.dynamics: {machine.name} has none")
         self.x, self.dx, self.ddx = self.out[0:n], self.out[n:2 * n], self.out[2 * n:3 * n]
         o = 3 * n
         self.q, self.dq, self.f = self.out[o:o + m], self.out[o + m:o + 2 * m], self.out[o + 2 * m:]
@@ -451,8 +462,9 @@ class Guard:
                 and bool(np.all(np.abs(self.out[n:2 * n] - target[n:2 * n]) <= tol_v)))
 
     def step(self, target: np.ndarray) -> np.ndarray:
-        code = self._kernel(self.machine.theta, self.lim, self.lim_fallback, self.gp, self._S, target,
-                            self._J, self._work, self._sc, self.out)
+        code = _guard_step(self.machine.kernel_id, self.machine.theta, self.lim, self.lim_fallback,
+                           self.lim_true, self.gp, self._S, target,
+                           self._J, self._work, self._sc, self.out)
         self.counts[code] += 1
         self.last_code = code
         return self.out

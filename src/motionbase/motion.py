@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["pose_differences", "between_samples", "sign_flip_share", "smoothness", "Smoothness",
+           "RunningSmoothness",
            "ramp_profile", "resample_uniform", "HIGH_PASS_HZ", "FLIP_SHARE"]
 
 #: the frequency above which the head's specific force counts as buzz (Hz)
@@ -197,3 +198,87 @@ def ramp_profile(vmax: float, amax: float, jmax: float, minimum_duration: float)
         return float(p[0]), float(v[0]), float(a[0])
 
     return T, at
+
+
+class RunningSmoothness:
+    """:func:`smoothness` of a command stream fed in chunks (the live loop's log, one second at a time),
+    in bounded memory: the jerk's p99 from a histogram (64 bins a decade from ``1e-4 jerk_max`` to
+    ``1e3 jerk_max``: within 4 % of the exact percentile), its maximum, the acceleration's maximum and
+    the flips exactly (the last samples carried from chunk to chunk), the head's specific force above
+    ``HIGH_PASS_HZ`` by a causal fourth-order Butterworth high-pass (its state carried), RMS over the
+    stream after the filter's first second."""
+
+    def __init__(self, machine, dt: float) -> None:
+        from scipy.signal import butter
+
+        self.machine = machine
+        self.dt = float(dt)
+        n = machine.n_dof
+        self.J = np.asarray(machine.jerk_max, float)
+        self.A = np.asarray(machine.acceleration_max, float)
+        self.edges = np.logspace(-4, 3, 7 * 64 + 1)   # in units of jerk_max
+        self.hist = np.zeros((n, self.edges.size + 1), np.int64)
+        self.jmax = np.zeros(n)
+        self.amax = np.zeros(n)
+        self.flips = np.zeros(n, np.int64)
+        self.samples = 0
+        self._tail = np.empty((0, n))   # the last three poses
+        self._da = np.full(n, np.nan)    # the last change of the acceleration
+        nyq = 0.5 / self.dt
+        self._sos = (butter(4, HIGH_PASS_HZ / nyq, btype="highpass", output="sos")
+                     if HIGH_PASS_HZ < 0.95 * nyq else None)
+        self._zi = None
+        self._sq = np.zeros(3)
+        self._nsq = 0
+        self._skip = int(round(1.0 / self.dt))
+
+    def update(self, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> None:
+        """The next commanded samples (evenly ``dt`` apart): poses, rates and accelerations (k, n)."""
+        from scipy.signal import sosfilt, sosfilt_zi
+
+        x = np.asarray(x, float)
+        if x.shape[0] == 0:
+            return
+        self.samples += x.shape[0]
+        X = np.concatenate([self._tail, x])
+        self._tail = X[-3:].copy()
+        dt = self.dt
+        if X.shape[0] >= 3:
+            acc = np.diff(X, 2, axis=0) / dt ** 2
+            self.amax = np.maximum(self.amax, np.abs(acc).max(0))
+        if X.shape[0] >= 4:
+            jerk = np.abs(np.diff(X, 3, axis=0) / dt ** 3)
+            self.jmax = np.maximum(self.jmax, jerk.max(0))
+            for j in range(x.shape[1]):
+                self.hist[j] += np.bincount(np.searchsorted(self.edges, jerk[:, j] / self.J[j]),
+                                            minlength=self.hist.shape[1])
+            da = np.diff(X, 3, axis=0) * 1.0 / dt ** 2   # the acceleration's change per sample
+            da = np.concatenate([self._da[None], da])
+            big = np.abs(da) > FLIP_SHARE * self.J * dt
+            flip = (np.sign(da[1:]) != np.sign(da[:-1])) & big[1:] & big[:-1]
+            self.flips += flip.sum(0)
+            self._da = da[-1].copy()
+        if self._sos is not None:
+            f, _ = self.machine.cues(x, dx, ddx)
+            f = np.asarray(f, float)
+            if self._zi is None:
+                self._zi = sosfilt_zi(self._sos)[:, :, None] * f[0][None, None, :]
+            y, self._zi = sosfilt(self._sos, f, axis=0, zi=self._zi)
+            k = max(0, min(y.shape[0], self._skip))
+            self._skip -= k
+            self._sq += (y[k:] ** 2).sum(0)
+            self._nsq += y.shape[0] - k
+
+    def result(self) -> Smoothness | None:
+        """What has been fed so far (``None`` before four samples)."""
+        if self.samples < 4:
+            return None
+        p99 = np.zeros(self.J.size)
+        for j in range(self.J.size):
+            c = np.cumsum(self.hist[j])
+            k = int(np.searchsorted(c, 0.99 * c[-1]))
+            top = self.J[j] * (self.edges[min(k, self.edges.size - 1)] if k > 0 else 0.0)
+            p99[j] = min(self.jmax[j], top)   # the bin's upper edge, never above the largest seen
+        head = np.sqrt(self._sq / self._nsq) if self._nsq else np.zeros(3)
+        return Smoothness(tuple(self.machine.dof_names), self.amax.copy(), p99, self.jmax.copy(),
+                          self.flips / float(self.samples), head, self.A, self.J)

@@ -17,9 +17,10 @@ def _output_csv(path: str | None) -> str:
 def _flight(args: argparse.Namespace):
     from ..cueing.flight import load_flight_csv, run_jsbsim
 
-    if getattr(args, "input", None):
-        return load_flight_csv(args.input, sign_check=not args.no_sign_check)
     positive(args, rate=args.rate)
+    if getattr(args, "input", None):
+        flight = load_flight_csv(args.input, sign_check=not args.no_sign_check)
+        return flight.resampled(args.rate) if args.command == "cue" else flight
     if args.end is not None:
         positive(args, end=args.end)
     return run_jsbsim(args.jsbsim, rate=args.rate, end=args.end)
@@ -199,6 +200,9 @@ def cmd_cue(args: argparse.Namespace) -> None:
 
 
 def _source_args(p: argparse.ArgumentParser, with_input: bool) -> None:
+    rate_help = ("the output's fixed rate in Hz (default 100): a --jsbsim run is sampled at it, an --input "
+                 "flight resampled to it (linear interpolation), the wash-out and park after it too"
+                 if with_input else "samples per second of a JSBSim run (default 100)")
     src = p.add_mutually_exclusive_group(required=with_input)
     if with_input:
         src.add_argument("--input", metavar="FLIGHT.csv", help="flight data: columns t,fx,fy,fz,p,q,r (SI)")
@@ -207,8 +211,7 @@ def _source_args(p: argparse.ArgumentParser, with_input: bool) -> None:
     src.add_argument("--jsbsim", metavar="SCRIPT",
                      help="fly a JSBSim script: a path, a flight shipped with motionbase (flight --list) "
                           "or a script JSBSim ships (e.g. c1723)")
-    p.add_argument("--rate", type=float, default=100.0,
-                   help="samples per second of a JSBSim run (default 100)")
+    p.add_argument("--rate", type=float, default=100.0, help=rate_help)
     p.add_argument("--end", type=float, help="stop a JSBSim run after this many seconds")
 
 

@@ -52,8 +52,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--margin", type=float, default=0.02,
                    help="share of each limit kept free by the guard (default 0.02 = 2 %%)")
     p.add_argument("--allow", metavar="HOST[,HOST...]",
-                   help="take telemetry and control only from these senders (default: any sender that "
-                        "can reach the bound address)")
+                   help="take telemetry only from these senders, the simulator's address (default: any "
+                        "sender that can reach the bound address); the control port has --control-allow")
+    p.add_argument("--control-allow", metavar="HOST[,HOST...]",
+                   help="take operator commands only from these senders (default: any sender that can reach "
+                        "the control port: the key is what authorises a command)")
     p.add_argument("--control", metavar="[HOST:]PORT",
                    help="operator's control port for engage, park and stop (HOST defaults to 127.0.0.1; "
                         "another address needs --control-key)")
@@ -83,31 +86,17 @@ def _log_path(path: str | None) -> str | None:
     return output_file(path, (".csv", ".parquet"), "CSV or Parquet", "--log")
 
 
-def write_log(path: str, columns: tuple[str, ...], rows) -> None:
-    from ..guard import CODE_NAMES
-    from ..live.driver import STATES
-    from ..tables import atomic_output
-
-    cols = {name: rows[:, k] for k, name in enumerate(columns)}
-    if path.lower().endswith(".parquet"):
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        table = dict(cols)
-        table["state"] = [STATES[int(s)] for s in cols["state"]]
-        table["guard"] = [CODE_NAMES[int(s)] for s in cols["guard"]]
-        with atomic_output(path) as tmp:
-            pq.write_table(pa.table(table), tmp)
-        return
-    with atomic_output(path) as tmp, open(tmp, "w") as fh:
-        fh.write(",".join(columns) + "\n")
-        for r in rows:
-            fh.write(f"{float(r[0])!r},{STATES[int(r[1])]}," + ",".join(repr(float(v)) for v in r[2:-1])
-                     + f",{CODE_NAMES[int(r[-1])]}\n")
+def _say(message: str) -> None:
+    """A line on stderr that cannot raise: a dead terminal (an ssh session gone, a closed pipe) must not
+    stop the loop that drives a machine."""
+    try:
+        print(f"motionbase: {message}", file=sys.stderr, flush=True)
+    except Exception:  # noqa: BLE001
+        pass
 
 
 def _alarm(message: str) -> None:
-    print(f"motionbase: ALARM: {message}", file=sys.stderr, flush=True)
+    _say(f"ALARM: {message}")
 
 
 def _heave_text(machine) -> str:
@@ -142,6 +131,8 @@ def run_live(args: argparse.Namespace) -> int | None:
         output_file(args.sim_log, (".csv",), "a CSV table", "--sim-log")
     if args.control_key and not args.control:
         raise UsageError("--control-key needs --control [HOST:]PORT")
+    if args.control_allow and not args.control:
+        raise UsageError("--control-allow needs --control [HOST:]PORT")
     if machine_of(args.params) == "stewart6":
         from ..machines.stewart6 import load_stewart
         from ..params import ParameterError
@@ -167,6 +158,7 @@ def run_live(args: argparse.Namespace) -> int | None:
     machine = machine_for(params, args.margin)
     Formatter(machine, args.format)  # a bad template is refused before anything opens
     allow = resolve_hosts(args.allow)
+    control_allow = resolve_hosts(args.control_allow, "--control-allow")
     key = read_key(args.control_key) if args.control_key else None
     opened = []
     try:
@@ -175,8 +167,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         control = None
         if args.control:
             host, port = parse_endpoint(args.control, "--control")
-            control = ControlPort(host, port, key, allow, log=lambda m: print(f"motionbase: {m}",
-                                                                               file=sys.stderr, flush=True))
+            control = ControlPort(host, port, key, control_allow, log=_say)
             opened.append(control)
             if key is None:
                 print("motionbase: warning: the control port takes unkeyed commands from this machine; "
@@ -196,7 +187,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
                         mpc=mpc, on_alarm=_alarm)
         spin = {} if args.spin is None else {"spin": args.spin / 1e3}
-        loop = LiveLoop(driver, [source], sinks, control, args.duration, **spin)
+        loop = LiveLoop(driver, [source], sinks, control, args.duration, log=log, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
               + (", ".join(s.describe() for s in sinks) or "no output")
               + (f"; {control.describe()}" if control else "")
@@ -206,9 +197,12 @@ def run_live(args: argparse.Namespace) -> int | None:
         def on_signal(signum, frame):  # noqa: ARG001
             loop.interrupt()
             if loop.interrupts > 1:
-                print("motionbase: second interrupt: stopping now", file=sys.stderr, flush=True)
+                _say("second interrupt: stopping now")
 
-        old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        # SIGHUP (the terminal gone) and SIGTSTP (Ctrl-Z: a frozen loop would hold the machine wherever
+        # it is) park and stop as SIGINT and SIGTERM do
+        old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP,
+                                                          signal.SIGTSTP)}
         try:
             loop.run()
         finally:
@@ -216,11 +210,17 @@ def run_live(args: argparse.Namespace) -> int | None:
                 signal.signal(s, h)
     finally:
         for o in opened:
-            o.close()
+            try:
+                o.close()
+            except Exception as exc:  # noqa: BLE001 - close the others all the same
+                _say(f"closing {o.describe() if hasattr(o, 'describe') else o}: {exc}")
     for line in loop.summary():
-        print(f"motionbase: {line}", file=sys.stderr)
-    if log:
-        write_log(log, loop.columns, loop.log())
+        _say(line)
+    if loop.faults or loop.stopped_sending:
+        t, where, what = loop.faults[0]
+        _say(f"ERROR: {where} failed ({what}); the machine was parked" if not loop.stopped_sending else
+             f"ERROR: {where} failed ({what}); the loop stopped sending")
+        return 1
     return 130 if loop.interrupts > 1 else None
 
 

@@ -77,6 +77,19 @@ class Flight:
         return {"t": self.t, "fx": self.f[:, 0], "fy": self.f[:, 1], "fz": self.f[:, 2],
                 "p": self.omega[:, 0], "q": self.omega[:, 1], "r": self.omega[:, 2]}
 
+    def resampled(self, rate: float) -> Flight:
+        """The flight on the fixed grid ``t0, t0 + 1/rate, ...`` (up to its last sample), every
+        channel linearly interpolated: a recording whose samples come at uneven times (a CSV from
+        JSBSim's 120 Hz steps written at 100 Hz has 8.3 and 16.7 ms steps) made a stream a machine can
+        play."""
+        if not (math.isfinite(rate) and rate > 0):
+            raise FlightError(f"the rate must be > 0 Hz, got {rate:g}")
+        n = int(math.floor(self.duration * rate + 1e-9)) + 1
+        t = self.t[0] + np.arange(n) / rate
+        f = np.stack([np.interp(t, self.t, self.f[:, j]) for j in range(3)], -1)
+        w = np.stack([np.interp(t, self.t, self.omega[:, j]) for j in range(3)], -1)
+        return Flight(t, f, w, self.source)
+
     def validated(self, label: str = "") -> Flight:
         """``self`` after the checks of :func:`load_flight_csv` (raises :class:`FlightError`)."""
         _validate(self.t, self.f, self.omega, label)

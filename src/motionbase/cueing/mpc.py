@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -68,6 +69,10 @@ from ..params import Parameters
 __all__ = ["MPCSettings", "MPCCueing", "mpc_cue_flight", "certified_region", "PoseRegion", "MPCError",
            "load_mpc_settings",
            "perception_model"]
+
+
+#: the solve times kept (the last ones; 2.9 h at 100 Hz)
+SOLVE_TIMES_KEPT = 1 << 20
 
 
 class MPCError(ValueError):
@@ -626,7 +631,7 @@ class MPCCueing:
         self._lo = self._bl[n + S:n + 2 * S]         #        a M + s >= lo
         self._sense = np.zeros(n + 2 * S + nj, dtype=np.int32)
         self._lam: np.ndarray | None = None
-        self.solve_times: list[float] = []
+        self.solve_times: deque[float] = deque(maxlen=SOLVE_TIMES_KEPT)   # bounded: a live run is long
         self.failures = 0
         self.statuses: dict[str, int] = {}
         self.future: np.ndarray | None = None

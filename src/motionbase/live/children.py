@@ -47,9 +47,11 @@ class _ChildSink:
         self.rx.bind(("127.0.0.1", 0))
         port = self.rx.getsockname()[1]
         self.rx.close()  # the child binds it; a race with another program is reported by the child
+        # in a session of its own: a Ctrl-C at the terminal reaches the loop, which parks and then ends
+        # the child with its end datagram (the child sees the whole park and writes its log)
         self.proc = subprocess.Popen([sys.executable, "-m", "motionbase.live.children", self.module,
                                       "--port", str(port), *args], stdin=subprocess.DEVNULL,
-                                     stdout=subprocess.PIPE, text=True)
+                                     stdout=subprocess.PIPE, text=True, start_new_session=True)
         # wait until the child has bound its port and compiled what it runs (a cold numba cache
         # takes tens of seconds): commands sent before would be lost
         line = self.proc.stdout.readline().split()
@@ -72,7 +74,7 @@ class _ChildSink:
             return
         n, v = self.n_dof, self._vals
         v[_X:_X + n], v[_DX:_DX + n], v[_DDX:_DDX + n] = cmd[:n], cmd[n:2 * n], cmd[2 * n:3 * n]
-        PACKET.pack_into(self._buf, 0, seq, t, state, *v)
+        PACKET.pack_into(self._buf, 0, seq % _END, t, state, *v)   # never the end marker
         try:
             self.sock.send(self._buf)
         except OSError:

@@ -41,9 +41,14 @@ called when given. The machine stays where the guard holds it, inside every limi
 A packet is dropped and counted by reason, and never reaches the cueing, when it is not
 finite ("non-finite"), physically absurd (``|f| > 10 g``: "specific force > 10 g"; a rate
 above 10 rad/s: "rate > 10 rad/s"), or carries a simulator time that is not after the last
-one ("out of order") or more than ``max_time_jump`` s after it ("time jump"; the next packet
-is accepted from the new time on). After ``timeout`` s without a valid packet any time is taken
-(a simulator restarted, or reset its clock).
+one ("out of order") or more than ``max_time_jump`` s after it ("time jump"; the last good time stays
+the reference, so one bogus time does not make every good packet after it "out of order"). After
+``timeout`` s without a valid packet any time is taken (a simulator restarted, or reset its clock).
+
+**A stop is final**: after SIGINT, SIGTERM or an operator's ``stop`` nothing re-engages the machine in
+this run (an ``engage`` is refused). **A guard override** (no command kept the guard's half margin, so
+it brakes at the whole acceleration box, :mod:`motionbase.guard`) raises an alarm and parks the machine
+once it is at rest; an operator's ``engage`` resumes.
 """
 
 from __future__ import annotations
@@ -55,7 +60,7 @@ import numba as nb
 import numpy as np
 
 from ..cueing import CueingSettings, MotionCueing
-from ..guard import CODE_NAMES, Guard
+from ..guard import CODE_NAMES, OVERRIDE, Guard
 from ..machines import Machine
 from ..machines.ups import _JIT
 
@@ -142,6 +147,7 @@ class Driver:
         self.alarms: list[tuple[float, str]] = []
         self._ramp_done = math.nan     # tick time when the current ramp reached its goal
         self._alarmed = False
+        self._overridden = False       # the guard's override alarm was raised (once per run)
         self.machine = machine
         self.rate = float(rate)
         self.dt = 1.0 / self.rate
@@ -195,8 +201,15 @@ class Driver:
         self._target[:n] = machine.park
         self.cueing.step(self._f, self._w, self.dt)  # load the compiled step now, not at the first tick
         self.cueing.reset()
+        self._ramp_to[:] = machine.neutral            # and plan a ramp once (Ruckig's import: ~1 s)
+        self._plan_ramp()
+        self._ramp_to[:] = machine.park
 
     # ------------------------------------------------------------------ inputs
+    @property
+    def state_name(self) -> str:
+        return STATES[self.state]
+
     def drop(self, reason: str) -> None:
         self.drops[reason] += 1
 
@@ -222,9 +235,8 @@ class Driver:
                 if t <= last:
                     self.drop("out of order")
                     return False
-                if t - last > self.max_time_jump:
-                    self._t_sim = t
-                    self.drop("time jump")
+                if t - last > self.max_time_jump:   # dropped, and not the new reference: one bogus
+                    self.drop("time jump")          # time must not blind the driver to the good ones
                     return False
             self._t_sim = t
         self._f_last[0], self._f_last[1], self._f_last[2] = fx, fy, fz
@@ -240,9 +252,9 @@ class Driver:
             self.hold = True
         elif cmd == "park":
             self.hold = True
-        elif cmd == "engage":
-            self.hold = False
-            self.stop_requested = False
+        elif cmd == "engage":   # a stop is final for the run: nothing re-engages it
+            if not self.stop_requested:
+                self.hold = False
         else:
             raise ValueError(f"unknown command {cmd!r}: expected engage, park or stop")
 
@@ -373,6 +385,15 @@ class Driver:
                 if self.stop_requested:
                     self.finished = True
         self.guard.step(self._target)
+        if self.guard.last_code == OVERRIDE and not self._overridden:
+            # nothing kept the guard's half margin: it brakes at the whole box; park once at rest
+            self._overridden = True
+            self.hold = True
+            msg = (f"guard override in {STATES[self.state]}: no command kept the half margin, braking at the "
+                   "whole acceleration box; parking (engage to resume)")
+            self.alarms.append((now, msg))
+            if self.on_alarm is not None:
+                self.on_alarm(msg)
         self.ticks += 1
         return self.command
 

@@ -1,25 +1,33 @@
 """The fixed-rate loop: sources -> driver -> sinks, on the monotonic clock, with its statistics.
 
-Each tick: poll every source and the control port (non-blocking), :meth:`Driver.tick`, send
-the command to every sink, record the tick in a preallocated log. The next tick is due one
-period after the last one was *due* (no drift). The loop sleeps until ``spin`` s before it
-(default: never, it spins the whole period) and spins the rest, so the interval between
-outputs stays within tens of microseconds. Spinning keeps the core awake: after a longer
-sleep the first microseconds of work run on cold caches at a low clock (measured: loop work
-p99 185 us after 1.6 ms of sleep, 61 us spinning); spinning all the time is what a motion
-computer with a core of its own does. The garbage collector is frozen and disabled for the
-run (what exists before the loop is never scanned again; the loop's own objects are freed by
-reference counting).
+Each tick: poll every source and the control port (non-blocking, at most ``budget`` datagrams each:
+the rest waits for the next tick, so a flood cannot stall the commands), :meth:`Driver.tick`, send
+the command to every sink, record the tick in the streamed log (:mod:`motionbase.live.log`). The
+next tick is due one period after the last one was *due* (no drift). The loop sleeps until ``spin``
+s before it (default: never, it spins the whole period) and spins the rest, so the interval between
+outputs stays within tens of microseconds. Spinning keeps the core awake: after a longer sleep the
+first microseconds of work run on cold caches at a low clock (measured: loop work p99 185 us after
+1.6 ms of sleep, 61 us spinning); spinning all the time is what a motion computer with a core of its
+own does. The garbage collector is frozen and disabled for the run (what exists before the loop is
+never scanned again; the loop's own objects are freed by reference counting).
 
-Statistics (:class:`LoopStats`): output-interval jitter (the interval between two commands
-minus the period), packet-to-command latency (a packet's arrival stamp to the first command
-sent after it), the work per tick (poll + tick + send), overruns.
+**Nothing but the operator stops the loop.** An exception in a source, the control port or a sink
+removes that piece and an exception in the driver's tick is caught: each is a *fault* (``faults``:
+time, where, what), and the first one parks the machine (an operator's ``stop``: nothing re-engages
+it), after which the run ends and the command line exits with status 1 naming it. When the tick
+itself fails again while parking, the loop stops sending (a machine's own watchdog takes over:
+the Moog 6DOF2000E's does) and ends at once.
 
-A tick that starts more than half a period after its due time is an *overrun*: it is counted,
-it runs at once and the schedule restarts from it, so two commands are never less than half a
-period apart (the guard moves the machine one period per tick: bunched commands would ask for
-a tick's motion in no time). The commands' time ``t`` is the tick's, ``seq / rate``: after an
-overrun the stream runs that much behind the wall clock.
+Statistics (:class:`LoopStats`): output-interval jitter (the interval between two commands minus the
+period), packet-to-command latency (a packet's arrival stamp to the first command sent after it),
+the work per tick (poll + tick + send), overruns; every statistic over a bounded window (the last
+``window`` ticks), so an hour's run keeps its memory.
+
+A tick that starts more than half a period after its due time is an *overrun*: it is counted, it
+runs at once and the schedule restarts from it, so two commands are never less than half a period
+apart (the guard moves the machine one period per tick: bunched commands would ask for a tick's
+motion in no time). The commands' time ``t`` is the tick's, ``seq / rate``: after an overrun the
+stream runs that much behind the wall clock.
 """
 
 from __future__ import annotations
@@ -27,34 +35,31 @@ from __future__ import annotations
 import gc
 import math
 import time
+import traceback
 from dataclasses import dataclass
 
 import numpy as np
 
 from .driver import Driver
+from .log import LogWriter, log_columns
 
-__all__ = ["LiveLoop", "LoopStats", "log_columns"]
+__all__ = ["LiveLoop", "LoopStats", "log_columns", "BUDGET"]
 
 _SPIN = math.inf
-_CHUNK = 65536
-
-
-def log_columns(driver: Driver) -> tuple[str, ...]:
-    m = driver.machine
-    return (("t", "state", "fx", "fy", "fz", "p", "q", "r") + m.dof_names
-            + tuple(f"d{d}" for d in m.dof_names) + tuple(f"dd{d}" for d in m.dof_names)
-            + tuple(f"q{i}" for i in m.leg_names) + tuple(f"dq{i}" for i in m.leg_names)
-            + tuple(f"f{i}" for i in m.leg_names) + ("age", "guard"))
+#: datagrams a source (or the control port) may hand over per tick
+BUDGET = 32
+_WINDOW = 1 << 20   # ticks of jitter and work kept (35 min at 500 Hz), packets of latency
 
 
 @dataclass
 class LoopStats:
     ticks: int
     overruns: int
-    jitter: np.ndarray      # s, |interval - period| per tick after the first
-    latency: np.ndarray     # s, per packet taken
-    work: np.ndarray        # s, per tick
+    jitter: np.ndarray      # s, |interval - period| per tick after the first (the last window)
+    latency: np.ndarray     # s, per packet taken (the last window)
+    work: np.ndarray        # s, per tick (the last window)
     duration: float
+    max_gap: float = math.nan   # s, the longest interval between two commands over the whole run
 
     @staticmethod
     def _pct(a: np.ndarray) -> tuple[float, float, float]:
@@ -65,67 +70,84 @@ class LoopStats:
     def as_dict(self) -> dict:
         j, lat, w = self._pct(self.jitter), self._pct(self.latency), self._pct(self.work)
         return {"ticks": self.ticks, "overruns": self.overruns, "duration_s": self.duration,
+                "max_gap_ms": 1e3 * self.max_gap,
                 "jitter_ms": dict(zip(("p50", "p99", "max"), (1e3 * v for v in j), strict=True)),
                 "latency_ms": dict(zip(("p50", "p99", "max"), (1e3 * v for v in lat), strict=True)),
                 "work_us": dict(zip(("p50", "p99", "max"), (1e6 * v for v in w), strict=True))}
 
 
+def _name(obj) -> str:
+    describe = getattr(obj, "describe", None)
+    try:
+        return describe() if describe else type(obj).__name__
+    except Exception:  # noqa: BLE001 - a name for a message, whatever the piece
+        return type(obj).__name__
+
+
 class LiveLoop:
-    """Run ``driver`` at its rate with ``sources`` (each with ``poll(now, driver)``), an optional
-    control port, and ``sinks`` (each with ``send(seq, t, state, command)``)."""
+    """Run ``driver`` at its rate with ``sources`` (each with ``poll(now, driver, budget)``), an
+    optional control port, and ``sinks`` (each with ``send(seq, t, state, command)``); the per-tick
+    log streamed to ``log`` (a ``.csv`` or ``.parquet`` path; ``None``: not written)."""
 
     def __init__(self, driver: Driver, sources: list, sinks: list, control=None,
                  duration: float | None = None, spin: float = _SPIN,
-                 clock=time.perf_counter, sleep=time.sleep) -> None:
+                 clock=time.perf_counter, sleep=time.sleep, log=None, budget: int = BUDGET,
+                 window: int = _WINDOW) -> None:
         self.driver = driver
-        self.sources = sources
-        self.sinks = sinks
+        self.sources = list(sources)
+        self.sinks = list(sinks)
         self.control = control
         self.duration = duration
         self.clock, self.sleep = clock, sleep
         self.spin = float(spin)
+        self.budget = int(budget)
+        self.window = int(window)
         self.interrupts = 0
-        self.columns = log_columns(driver)
-        self._log = [np.empty((_CHUNK, len(self.columns)))]
-        self._rows = 0
+        self.faults: list[tuple[float, str, str]] = []
+        self.removed: list = []   # pieces taken out after a fault (closed by their owner)
+        self.columns = log_columns(driver.machine)
+        self.logger = LogWriter(driver.machine, log, chunk=max(1, int(round(driver.rate))), dt=driver.dt)
         self.stats: LoopStats | None = None
         self.t_start = 0.0
+        self.stopped_sending = False
         gc.collect()  # here, not at the first tick: a full collection takes a few hundred ms
         gc.freeze()
 
     def interrupt(self) -> None:
-        """SIGINT/SIGTERM: the first parks the machine and then ends the run."""
+        """SIGINT, SIGTERM, SIGHUP, SIGTSTP: the first parks the machine and then ends the run (final:
+        nothing re-engages it); a second ends it at once."""
         self.interrupts += 1
         self.driver.request("stop")
 
-    def log(self) -> np.ndarray:
-        """The per-tick log (ticks, columns of :func:`log_columns`)."""
-        return np.concatenate(self._log)[:self._rows]
+    def fault(self, now: float, where: str, exc: BaseException) -> None:
+        """A piece failed (module docstring): recorded, and the machine parks."""
+        what = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        self.faults.append((now, where, what))
+        self.driver.request("stop")
 
     def _record(self, t: float, cmd: np.ndarray) -> None:
         d = self.driver
-        k = self._rows % _CHUNK
-        if self._rows and k == 0:
-            self._log.append(np.empty((_CHUNK, len(self.columns))))
-        row = self._log[-1][k]
+        row = self.logger.row()
         n, m = d.machine.n_dof, d.machine.n_legs
         row[0], row[1] = t, d.state
         row[2:8] = d.inputs
         row[8:8 + 3 * n + 3 * m] = cmd
         row[-2] = d.age if d.age < 1e9 else np.nan
         row[-1] = d.guard.last_code
-        self._rows += 1
+        self.logger.commit()
 
     def run(self) -> LoopStats:
         d = self.driver
         clock, period = self.clock, d.dt
-        n_est = int((self.duration or 3600.0) * d.rate) + 16
-        gaps = np.empty(min(n_est, 50_000_000))
-        works = np.empty_like(gaps)
-        lat = np.empty(min(n_est, 10_000_000))
+        W = self.window
+        gaps = np.empty(W)
+        works = np.empty(W)
+        lat = np.empty(W)
         n_lat = 0
         overruns = 0
         seq = 0
+        max_gap = 0.0
+        tick_faults = 0
         gc.freeze()
         was_enabled = gc.isenabled()
         gc.disable()
@@ -140,22 +162,48 @@ class LiveLoop:
                     overruns += 1
                     due = now
                 for s in self.sources:
-                    s.poll(now, d)
+                    try:
+                        s.poll(now, d, self.budget)
+                    except Exception as exc:  # noqa: BLE001 - a source must never stop the loop
+                        self.sources.remove(s)
+                        self.removed.append(s)
+                        self.fault(now, f"source {_name(s)}", exc)
+                        break
                 if self.control is not None:
-                    self.control.poll(now, d)
-                cmd = d.tick(now)
+                    try:
+                        self.control.poll(now, d, self.budget)
+                    except Exception as exc:  # noqa: BLE001
+                        self.removed.append(self.control)
+                        self.control = None
+                        self.fault(now, "control port", exc)
+                try:
+                    cmd = d.tick(now)
+                except Exception as exc:  # noqa: BLE001 - park on what is left, or stop sending
+                    tick_faults += 1
+                    self.fault(now, f"the driver's tick ({d.state_name})", exc)
+                    if tick_faults > 1:
+                        self.stopped_sending = True
+                        break
+                    cmd = d.command
                 t = seq * period  # the tick's time: the guard moves the machine one period per tick
                 for s in self.sinks:
-                    s.send(seq, t, d.state, cmd)
+                    try:
+                        s.send(seq, t, d.state, cmd)
+                    except Exception as exc:  # noqa: BLE001 - a sink must never stop the loop
+                        self.sinks.remove(s)
+                        self.removed.append(s)
+                        self.fault(now, f"sink {_name(s)}", exc)
+                        break
                 sent = clock()
                 if d.last_packet > seen_packet:
                     seen_packet = d.last_packet
-                    if n_lat < lat.size:
-                        lat[n_lat] = sent - d.last_packet
-                        n_lat += 1
-                if seq < gaps.size:
-                    gaps[seq] = sent - last_sent
-                    works[seq] = sent - now
+                    lat[n_lat % W] = sent - d.last_packet
+                    n_lat += 1
+                gap = sent - last_sent
+                if gap > max_gap:
+                    max_gap = gap
+                gaps[seq % W] = gap
+                works[seq % W] = sent - now
                 last_sent = sent
                 self._record(t, cmd)
                 seq += 1
@@ -175,9 +223,14 @@ class LiveLoop:
             if was_enabled:
                 gc.enable()
             gc.unfreeze()
-        m = min(seq, gaps.size)
-        jit = np.abs(gaps[1:m] - period)
-        self.stats = LoopStats(seq, overruns, jit, lat[:n_lat].copy(), works[:m].copy(), clock() - t0)
+            self.logger.close()
+        m = min(seq, W)
+        order = np.arange(max(0, seq - m), seq) % W
+        g = gaps[order]
+        jit = np.abs(g[1:] - period) if seq <= W else np.abs(g - period)
+        ln = min(n_lat, W)
+        self.stats = LoopStats(seq, overruns, jit, lat[np.arange(max(0, n_lat - ln), n_lat) % W].copy(),
+                               works[order].copy(), clock() - t0, max_gap)
         return self.stats
 
     def summary(self) -> list[str]:
@@ -197,7 +250,7 @@ class LiveLoop:
         lines.append(f"{d.accepted + dropped} packets received, {d.accepted} taken, {dropped} dropped"
                      + (f" ({why})" if why else ""))
         strangers = {}
-        for s_ in self.sources:
+        for s_ in self.sources + [p for p in self.removed if hasattr(p, "strangers")]:
             for addr, k in getattr(s_, "strangers", {}).items():
                 strangers[addr] = strangers.get(addr, 0) + k
         if strangers:
@@ -207,15 +260,36 @@ class LiveLoop:
             ref = ", ".join(f"{k} {v}" for k, v in self.control.refused.items())
             lines.append(f"control: {len(self.control.accepted)} commands accepted, "
                          f"{sum(self.control.refused.values())} refused" + (f" ({ref})" if ref else ""))
+        sinks = [(s_, getattr(s_, "dropped", None)) for s_ in self.sinks + self.removed]
+        sinks = [(s_, k) for s_, k in sinks if k is not None and hasattr(s_, "send")]
+        if sinks:
+            lines.append("sinks: " + ", ".join(f"{_name(s_)} {k} frames dropped" for s_, k in sinks))
         g = d.guard
         acted = ", ".join(f"{name} {int(k)}" for name, k in zip(("passed", "tracked", "limited", "braked",
                                                                  "override"), g.counts, strict=True) if k)
         lines.append(f"guard: {acted}")
+        sm = self.logger.smoothness()
+        if sm is not None:
+            lines.append("motion from the commanded poses: " + ", ".join(
+                f"{name} jerk p99 {sm.jerk_p99[k]:.3g} / max {sm.jerk_max[k]:.3g}"
+                for k, name in enumerate(sm.dof_names))
+                + "; head specific force above 5 Hz RMS " + "/".join(f"{v:.3g}" for v in sm.head_rms_above_hz)
+                + " m/s^2 (x/y/z)")
+            for why in sm.rough():
+                lines.append(f"WARNING: the commands are rough: {why}")
         shares = self.limit_shares()
         if shares:
             lines.append("largest share of each limit used while running: " + ", ".join(
                 f"{k} {v:.0%}" for k, v in shares.items()))
+        ls = self.logger.stats
+        if self.logger.path is not None:
+            lines.append(f"log: {ls.rows} ticks written to {self.logger.path}"
+                         + (f", {ls.lost} lost" if ls.lost else "")
+                         + (f" ({ls.error})" if ls.error else ""))
         lines += [f"ALARM at {t - self.t_start:.2f} s: {msg}" for t, msg in d.alarms]
+        lines += [f"FAULT at {t - self.t_start:.2f} s in {where}: {what}" for t, where, what in self.faults]
+        if self.stopped_sending:
+            lines.append("FAULT: the driver's tick failed again while parking: the loop stopped sending")
         lines.append("states: parked (0.00 s) -> " + " -> ".join(
             f"{name} ({t - self.t_start:.2f} s)" for t, name in d.transitions[:12])
             + (" ..." if len(d.transitions) > 12 else ""))
@@ -223,30 +297,4 @@ class LiveLoop:
 
     def limit_shares(self) -> dict[str, float]:
         """The largest share of each given motion limit used over the run (1 = at the limit)."""
-        d = self.driver
-        p = d.machine.params
-        L = self.log()
-        n, m = d.machine.n_dof, d.machine.n_legs
-        L = L[(L[:, 1] == 2) | (L[:, 1] == 3)]  # running and fading: what the cueing used
-        if L.shape[0] == 0:
-            return {}
-        o = 8 + 3 * n
-        q, dq, f = L[:, o:o + m], L[:, o + m:o + 2 * m], L[:, o + 2 * m:o + 3 * m]
-        out = {}
-        names = d.machine.dof_names
-        j = names.index("heave") if "heave" in names else names.index("h")
-        lo, hi = p.heave_range
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        out["heave_range"] = float(np.max(np.abs(L[:, 8 + j] - mid)) / half) if L.size else 0.0
-        p = getattr(p, "shared", p)   # a Stewart platform's leg limits
-        if p.length_range is not None:
-            a, b = p.length_range
-            out["length_range"] = float(np.max(np.abs(q - 0.5 * (a + b))) / (0.5 * (b - a)))
-        if p.speed_max is not None:
-            out["speed_max"] = float(np.max(np.abs(dq)) / p.speed_max)
-        if p.force_range is not None:
-            a, b = p.force_range
-            out["force_range"] = float(max(np.max(f) / b if b > 0 else 0.0, np.min(f) / a if a < 0 else 0.0))
-        return out
-
-
+        return self.logger.shares()

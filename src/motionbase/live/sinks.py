@@ -3,9 +3,13 @@
 A sink has one job: :meth:`send` one tick's command. ``--output`` strings:
 
 - ``udp:HOST:PORT`` — one datagram per tick;
-- ``serial:DEVICE[:BAUD]`` — the same bytes on a serial line (pyserial; default 115200 baud;
-  JSON lines end with ``\\n``); writes never block: bytes the line cannot take are counted
-  as dropped.
+- ``serial:DEVICE[:BAUD]`` — the same bytes on a serial line (pyserial opens and sets up the port;
+  default 115200 baud; JSON lines end with ``\\n``); writes never block and never leave a partial
+  frame: a frame is written only when the line's output buffer holds less than two frames, the rest
+  of a frame the line took only in part goes out first on the next ticks, and a frame that finds
+  the line busy is dropped whole and counted. (pyserial's own ``write`` with ``write_timeout=0``
+  returns a partial count, and spins for good on a full buffer: its loop retries the ignored
+  ``EAGAIN``.)
 
 Formats (``--format``):
 
@@ -17,7 +21,8 @@ Formats (``--format``):
 ``binary``
     little-endian: ``uint32 seq, float64 t, uint8 state`` (0 parked, 1 engaging, 2 running,
     3 fading, 4 parking), 3 pad bytes, then ``float64`` pose (n), ``q`` (m), ``dq`` (m), ``f``
-    (m): 112 bytes for the paper's machine.
+    (m): 112 bytes for the paper's machine. ``seq`` is the tick count modulo ``2^32 - 1`` (it wraps
+    to 0 after 99 days at 500 Hz, and is never ``0xFFFFFFFF``); ``t`` does not wrap.
 TEMPLATE
     literal bytes and placeholders, e.g. ``<255><255><L1:u16><L2:u16><L3:u16>``: ``<N>`` is the
     byte N (0-255), ``<Li:TYPE>`` leg i's length scaled from the stroke ``[q_min, q_max]`` to
@@ -36,7 +41,10 @@ import numpy as np
 from ..machines import Machine
 from .driver import STATES
 
-__all__ = ["SinkError", "Formatter", "UdpSink", "SerialSink", "open_sink", "parse_template"]
+__all__ = ["SinkError", "Formatter", "UdpSink", "SerialSink", "open_sink", "parse_template", "SEQ_WRAP"]
+
+#: 32-bit sequence numbers wrap to 0 here (never 0xFFFFFFFF, the child sinks' end marker)
+SEQ_WRAP = 0xFFFFFFFF
 
 
 class SinkError(ValueError):
@@ -115,7 +123,7 @@ class Formatter:
             return (self._json % (seq, t, STATES[state], *cmd[:n].tolist(),
                                   *cmd[3 * n:3 * n + 3 * m].tolist())).encode()
         if self.fmt == "binary":
-            return self._bin.pack(seq, t, state, *cmd[:n], *cmd[3 * n:3 * n + 3 * m])
+            return self._bin.pack(seq % SEQ_WRAP, t, state, *cmd[:n], *cmd[3 * n:3 * n + 3 * m])
         out = bytearray()
         for p in self.template:
             if isinstance(p, bytes):
@@ -154,29 +162,61 @@ class UdpSink:
 
 
 class SerialSink:
+    """A serial line, non-blocking, whole frames only (module docstring)."""
+
     def __init__(self, device: str, baud: int, formatter: Formatter) -> None:
+        import fcntl
+        import os
+
         import serial
 
         self.fmt = formatter
         self.device = device
         self.dropped = 0
+        self.sent = 0
         self.newline = b"\n" if formatter.fmt == "json" else b""
+        self._pending = b""
         try:
             self.port = serial.Serial(device, baud, timeout=0, write_timeout=0)
+            self.fd = self.port.fileno()
+            fcntl.fcntl(self.fd, fcntl.F_SETFL, fcntl.fcntl(self.fd, fcntl.F_GETFL) | os.O_NONBLOCK)
         except (serial.SerialException, ValueError, OSError) as exc:
             raise SinkError(f"--output serial:{device}: cannot open ({_first_line(exc)})") from None
 
     def describe(self) -> str:
         return f"serial {self.device} at {self.port.baudrate} baud"
 
-    def send(self, seq: int, t: float, state: int, cmd: np.ndarray) -> None:
-        import serial
+    def _write(self, data: bytes) -> int:
+        import os
 
         try:
-            self.port.write(self.fmt.format(seq, t, state, cmd) + self.newline)
-        except serial.SerialTimeoutException:
-            self.dropped += 1
-        except (serial.SerialException, OSError):
+            return os.write(self.fd, data)
+        except (BlockingIOError, InterruptedError):
+            return 0
+
+    def send(self, seq: int, t: float, state: int, cmd: np.ndarray) -> None:
+        try:
+            if self._pending:   # the rest of a frame the line took in part: first, whole
+                k = self._write(self._pending)
+                self._pending = self._pending[k:]
+                if self._pending:
+                    self.dropped += 1
+                    return
+            frame = self.fmt.format(seq, t, state, cmd) + self.newline
+            try:
+                queued = self.port.out_waiting
+            except Exception:  # noqa: BLE001 - a line that cannot say: write and see
+                queued = 0
+            if queued + len(frame) > 2 * len(frame):   # the line is behind: drop this one whole
+                self.dropped += 1
+                return
+            k = self._write(frame)
+            if k == 0:
+                self.dropped += 1
+                return
+            self._pending = frame[k:]
+            self.sent += 1
+        except OSError:   # the line went away: count, the next tick tries again
             self.dropped += 1
 
     def close(self) -> None:

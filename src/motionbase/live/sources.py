@@ -1,8 +1,8 @@
 """Where telemetry comes from: a UDP port speaking one protocol, or a flight played in real time.
 
-A source has one job: each tick, :meth:`poll` hands every packet that arrived since the last
-tick to the driver (:meth:`motionbase.live.driver.Driver.feed`), or counts why it dropped
-it. Sources never block. ``--source`` strings:
+A source has one job: each tick, :meth:`poll` hands the packets that arrived since the last
+tick to the driver (:meth:`motionbase.live.driver.Driver.feed`), at most a budget of them a tick, or
+counts why it dropped them. Sources never block. ``--source`` strings:
 
 - ``fgnetfdm:[HOST:]PORT``, ``xplane:[HOST:]PORT``, ``udp-json:[HOST:]PORT``: a UDP port bound
   to ``HOST`` (default ``127.0.0.1``: only this machine can reach it; name an interface
@@ -53,7 +53,7 @@ def parse_endpoint(text: str, what: str, default_host: str = "127.0.0.1") -> tup
     return host or default_host, p
 
 
-def resolve_hosts(names: str | None) -> frozenset[str] | None:
+def resolve_hosts(names: str | None, option: str = "--allow") -> frozenset[str] | None:
     """``--allow`` ``HOST[,HOST...]`` (addresses or names) as a set of IPv4 addresses."""
     if names is None:
         return None
@@ -64,9 +64,9 @@ def resolve_hosts(names: str | None) -> frozenset[str] | None:
         try:
             out.update(info[4][0] for info in socket.getaddrinfo(name, None, socket.AF_INET))
         except socket.gaierror:
-            raise SourceError(f"--allow: cannot resolve {name!r}") from None
+            raise SourceError(f"{option}: cannot resolve {name!r}") from None
     if not out:
-        raise SourceError("--allow: no host given")
+        raise SourceError(f"{option}: no host given")
     return frozenset(out)
 
 
@@ -92,13 +92,19 @@ def _stamp(sock: socket.socket) -> bool:
 
 
 class _Clock:
-    """Maps the kernel's realtime receive stamps onto ``time.perf_counter``."""
+    """Maps the kernel's realtime receive stamps onto ``time.perf_counter``: a packet's age is the wall
+    clock now minus its stamp, read at the same moment, so a step of the wall clock (NTP, an
+    operator) between two packets moves nothing; an age below zero (a step back between the stamp
+    and now) counts as zero, and one above ``_MAX_AGE`` s as an arrival now."""
 
-    def __init__(self) -> None:
-        self.offset = time.time() - time.perf_counter()
+    _MAX_AGE = 1.0
 
     def to_local(self, sec: int, nsec: int) -> float:
-        return sec + 1e-9 * nsec - self.offset
+        now, wall = time.perf_counter(), time.time()
+        age = wall - (sec + 1e-9 * nsec)
+        if not 0.0 <= age <= self._MAX_AGE:
+            age = 0.0
+        return now - age
 
 
 class UdpSource:
@@ -129,8 +135,10 @@ class UdpSource:
         data, addr = self.sock.recvfrom(_BUF)
         return data, addr, time.perf_counter()
 
-    def poll(self, now: float, driver) -> None:
-        while True:
+    def poll(self, now: float, driver, budget: int = 32) -> None:
+        """At most ``budget`` datagrams (the rest wait for the next tick: a flood cannot stall the
+        loop's commands; what the socket cannot hold the kernel drops)."""
+        for _ in range(budget):
             try:
                 data, addr, arrived = self._recv()
             except (BlockingIOError, InterruptedError):
@@ -179,7 +187,7 @@ class FlightSource:
     def finished(self) -> bool:
         return self.next >= self.t.size
 
-    def poll(self, now: float, driver) -> None:
+    def poll(self, now: float, driver, budget: int = 32) -> None:
         if self.start is None:
             self.start = now
         tf = (now - self.start) * self.speed

@@ -131,6 +131,8 @@ def decode_json(data: bytes) -> tuple[float, tuple[float, float, float], tuple[f
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise PacketError("malformed", f"key {k!r} missing or not a number")
         vals.append(float(v))
+    if not all(math.isfinite(v) for v in vals):   # JSON has no NaN, but Python's reader takes it
+        raise PacketError("non-finite", "a value is NaN or infinite")
     return vals[0], (vals[1], vals[2], vals[3]), (vals[4], vals[5], vals[6])
 
 

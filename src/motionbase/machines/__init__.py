@@ -52,7 +52,9 @@ class Machine:
     table, else the room's documented defaults), which the guard keeps on every command; ``cues(x, dx,
     ddx)`` what the platform gives the pilot (``docs/model.md``, *The cockpit*): the specific force at
     the head and the body rates, (N, 3) each, in aircraft body axes; ``leg_speed_max`` the legs'
-    speed limit (m/s, ``inf``: none given)."""
+    speed limit (m/s, ``inf``: none given); ``kernel_id`` its id in :mod:`motionbase.machines.dynamics`,
+    where the compiled capabilities (the guard, the closed loop) reach its kernels by id and so keep
+    numba's on-disk cache."""
 
     name: str
     params: Any
@@ -70,6 +72,7 @@ class Machine:
     jerk_max: np.ndarray | None = None
     cues: Any = None
     leg_speed_max: float = float("inf")
+    kernel_id: int = -1
 
     @property
     def n_dof(self) -> int:

@@ -18,6 +18,10 @@ one branch to each function here.
     Newton forward kinematics from the guess in ``x``; ``dx = J^-1 dq``; returns the iterations or
     -1 (not converged) / -2 (singular).
 
+``evaluate(mid, th, lim, x, dx, ddx, J, work, out)``
+    the machine's evaluation kernel (:mod:`motionbase.machines`): legs, leg rates and predicted
+    forces into ``out`` and the bit mask of violated limits; what the guard asks every tick.
+
 ``work`` is a scratch vector of :data:`WORK_SIZE`.
 """
 
@@ -29,14 +33,23 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from .rph3 import evaluate as _evaluate3
 from .rph3 import fast as f3
 from .stewart6 import fast as f6
 from .ups import _JIT
 
-__all__ = ["RPH3", "STEWART6", "WORK_SIZE", "Kernel", "kernel_for", "legs", "affine", "forces", "fk"]
+__all__ = ["RPH3", "STEWART6", "WORK_SIZE", "Kernel", "kernel_for", "legs", "affine", "forces", "fk",
+           "evaluate"]
 
 RPH3, STEWART6 = 0, 1
 WORK_SIZE = f6.WORK_SIZE + 16
+
+
+@nb.njit(**_JIT)
+def evaluate(mid, th, lim, x, dx, ddx, J, work, out):
+    if mid == RPH3:
+        return _evaluate3(th, lim, x, dx, ddx, J, work, out)
+    return f6.evaluate(th, lim, x, dx, ddx, J, work, out)
 
 
 @nb.njit(**_JIT)

@@ -152,4 +152,5 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
                    acceleration_max=motion_limits(params.acceleration_max, ACCELERATION_MAX),
                    jerk_max=motion_limits(params.jerk_max, JERK_MAX),
                    cues=lambda x, dx, ddx: simulated_cues(params, x, dx, ddx),
-                   leg_speed_max=math.inf if params.speed_max is None else float(params.speed_max))
+                   leg_speed_max=math.inf if params.speed_max is None else float(params.speed_max),
+                   kernel_id=0)

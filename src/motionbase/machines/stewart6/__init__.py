@@ -78,4 +78,5 @@ def machine(sp: StewartParameters, margin: float = 0.02):
                    acceleration_max=motion_limits(sp.shared.acceleration_max, ACCELERATION_MAX),
                    jerk_max=motion_limits(sp.shared.jerk_max, JERK_MAX),
                    cues=lambda x, dx, ddx: simulated_cues(sp, x, dx, ddx),
-                   leg_speed_max=math.inf if sp.shared.speed_max is None else float(sp.shared.speed_max))
+                   leg_speed_max=math.inf if sp.shared.speed_max is None else float(sp.shared.speed_max),
+                   kernel_id=1)
