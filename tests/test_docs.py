@@ -185,6 +185,24 @@ def test_tutorial_notebook_runs_from_a_clean_kernel(tmp_path):
     assert "NOC - Pinocchio" in text
 
 
+def test_model_page_carries_the_specs_motion_limits_and_the_codes_defaults():
+    """The spec's [motion] bullet word for word, and the defaults this page states are the rooms'."""
+    from motionbase.machines import rph3, stewart6
+
+    spec = ROOT.parent / "shared" / "spec" / "model.md"
+    bullet = MODEL[MODEL.index("- Motion limits of the motion computer"):MODEL.index("- Names of limits in")]
+    if spec.exists():
+        assert bullet in spec.read_text()
+    block = re.search(r"\[motion\]\n  acceleration_max = \[([^\]]+)\].*?\n  jerk_max = \[([^\]]+)\]",
+                      bullet, re.S)
+    assert _numbers(block.group(1)) == list(rph3.ACCELERATION_MAX)
+    assert _numbers(block.group(2)) == list(rph3.JERK_MAX)
+    adds = MODEL[MODEL.index("`[motion]` defaults"):]
+    for room in (rph3, stewart6):
+        assert f"acceleration_max = {list(room.ACCELERATION_MAX)}" in adds.replace("\n  ", " ")
+        assert f"jerk_max = {list(room.JERK_MAX)}" in adds.replace("\n  ", " ")
+
+
 def test_model_page_carries_the_spec_stewart_section_and_its_defaults():
     from motionbase.machines.stewart6 import StewartParameters
 

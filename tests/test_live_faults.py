@@ -263,3 +263,42 @@ def test_live_control_sender(tmp_path):
 
 
 pytestmark = pytest.mark.filterwarnings("ignore::ResourceWarning")
+
+
+def test_a_signed_park_from_the_operator_gets_through_when_allow_names_the_simulator(tmp_path):
+    """--allow names the simulator (127.0.0.3); the operator signs a park from 127.0.0.1: the machine
+    parks (--allow used to silence the control port too: "sender not allowed" while it kept running).
+    --control-allow then restricts the control port on its own."""
+    key = _key(tmp_path)
+    src, out, ctl = free_port(), free_port(), free_port()
+    rx = Receiver(out)
+    proc = start_live("--source", f"udp-json:0.0.0.0:{src}", "--allow", "127.0.0.3", "--output",
+                      f"udp:127.0.0.1:{out}", "--engage", "0.5", "--control", f"127.0.0.1:{ctl}",
+                      "--control-key", str(key))
+    rx.wait_for("parked")
+    stop = threading.Event()
+    flight = threading.Thread(target=send_flight, args=(src, 60.0),
+                              kwargs={"src": ("127.0.0.3", 0), "stop": stop})
+    flight.start()
+    try:
+        rx.wait_for("running")
+        c = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        c.bind(("127.0.0.1", 0))
+        c.sendto(sign(key.read_bytes().strip(), "park", time.time_ns(), ctl), ("127.0.0.1", ctl))
+        rx.wait_until(lambda s: s[-2:] == ["parking", "parked"], "the operator's park")
+    finally:
+        stop.set()
+        flight.join()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    rx.close()
+    assert "control: park from 127.0.0.1" in err and "1 commands accepted, 0 refused" in err
+    # --control-allow restricts the control port: another operator's address is refused
+    src, ctl = free_port(), free_port()
+    proc = start_live("--source", f"udp-json:{src}", "--control", f"127.0.0.1:{ctl}", "--control-key",
+                      str(key), "--control-allow", "127.0.0.5")
+    c.sendto(sign(key.read_bytes().strip(), "stop", time.time_ns(), ctl), ("127.0.0.1", ctl))
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert "refused from 127.0.0.1" in err and "sender not allowed" in err

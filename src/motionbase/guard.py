@@ -415,6 +415,7 @@ class Guard:
         w = 2.0 * math.pi * bandwidth_hz
         self.gp = np.concatenate([[dt, w * w, 2.0 * w, braking, 1e-2, 0.25, 2e-3, 2e-2, 0.1], amax, jmax])
         self.accel_max, self.jerk_max = amax, jmax
+        self.braking = float(braking)
         self._S = np.zeros(8 * n + 3)
         self.target = np.zeros(3 * n)
         self.out = np.zeros(3 * n + 3 * m)

@@ -17,6 +17,8 @@ receives: it follows the poses. So every judgement here starts from the poses an
   changes of opposite signs, each above 5 % of ``jerk_max dt``, so that a smooth motion through
   zero jerk does not count), and per axis the RMS of the specific force at the pilot's head above
   5 Hz (a fourth-order Butterworth high-pass run forwards and backwards): a buzz a rider feels.
+- **Limits** (:func:`motion_limit_violations`): ``acceleration_max`` and ``jerk_max`` against the
+  poses' own differences, as ``motionbase check`` reports them beside every other limit.
 - **Ramps** (:func:`ramp_profile`): the time scaling ``s(t)`` from 0 to 1 at rest at both ends
   that the live driver's engaging and parking ramps follow, planned by Ruckig (time-optimal and
   jerk-limited, with a minimum duration) under the velocity, acceleration and jerk that keep the
@@ -32,7 +34,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["pose_differences", "between_samples", "sign_flip_share", "smoothness", "Smoothness",
-           "RunningSmoothness",
+           "RunningSmoothness", "MotionViolation", "motion_limit_violations",
            "ramp_profile", "resample_uniform", "HIGH_PASS_HZ", "FLIP_SHARE"]
 
 #: the frequency above which the head's specific force counts as buzz (Hz)
@@ -282,3 +284,50 @@ class RunningSmoothness:
         head = np.sqrt(self._sq / self._nsq) if self._nsq else np.zeros(3)
         return Smoothness(tuple(self.machine.dof_names), self.amax.copy(), p99, self.jmax.copy(),
                           self.flips / float(self.samples), head, self.A, self.J)
+
+
+@dataclass(frozen=True)
+class MotionViolation:
+    """A ``[motion]`` limit exceeded by the poses' own differences: ``name`` (``jerk_max pitch``), the
+    first and worst sample (the first of the samples the difference spans), the worst value, the
+    limit and the unit."""
+
+    name: str
+    first: int
+    worst: int
+    value: float
+    limit: float
+    unit: str
+
+    def as_dict(self, t: np.ndarray | None = None, row_offset: int = 1) -> dict:
+        d = {"limit": self.name, "first_row": self.first + row_offset, "worst_row": self.worst + row_offset,
+             "worst_value": self.value, "allowed": self.limit, "unit": self.unit}
+        if t is not None:
+            d["first_t"], d["worst_t"] = float(t[self.first]), float(t[self.worst])
+        return d
+
+
+def motion_limit_violations(machine, t: np.ndarray, x: np.ndarray) -> list[MotionViolation]:
+    """``acceleration_max`` and ``jerk_max`` per pose coordinate against the poses' own second and third
+    divided differences (:func:`pose_differences`), to within their rounding (a difference of poses of
+    size ``|x|`` carries ``2^k eps |x| / dt^k``, and one part in a million of the limit)."""
+    acc, jerk = pose_differences(t, x)
+    dt = float(np.min(np.diff(t))) if len(t) > 1 else 1.0
+    scale = float(np.abs(x).max()) if np.size(x) else 0.0
+    eps = np.finfo(float).eps
+    out = []
+    for what, arr, lim, unit_t, unit_r in (("acceleration_max", acc, machine.acceleration_max, "m/s^2",
+                                            "rad/s^2"),
+                                           ("jerk_max", jerk, machine.jerk_max, "m/s^3", "rad/s^3")):
+        for j, name in enumerate(machine.dof_names):
+            if arr.shape[0] == 0:
+                continue
+            a = np.abs(arr[:, j])
+            k = 2 if what == "acceleration_max" else 3
+            tol = 1e-6 * lim[j] + 2 ** (k + 1) * eps * scale / dt ** k
+            bad = ~(a <= lim[j] + tol)
+            if bad.any():
+                worst = int(np.nanargmax(np.where(np.isnan(a), np.inf, a)))
+                out.append(MotionViolation(f"{what} {name}", int(np.argmax(bad)), worst, float(a[worst]),
+                                           float(lim[j]), unit_t if machine.dof_units[j] == "m" else unit_r))
+    return out

@@ -73,10 +73,16 @@ def _compare(args: argparse.Namespace, params, settings, report) -> None:
     metrics, files = write_comparison(params, flight, report, names, settings, mpc, title=title)
     rows = comparison_rows(title, metrics)
     cols = ["algorithm", "total", "fx", "fy", "fz", "p", "q", "r", "vs classical", "peak force kN",
-            "peak leg speed m/s", "within limits", "solve p99 ms"]
+            "peak leg speed m/s", "within limits", "jerk p99 / limit", "flips %", "buzz m/s2", "smooth",
+            "solve p99 ms"]
     print(f"{title}: RMS perceived error in thresholds per channel over the {flight.duration:g} s of "
-          "flight (total: their sum; none: the platform held still)")
+          "flight (total: their sum; none: the platform held still); smoothness from the commanded poses: "
+          "the jerk's p99 over jerk_max on the worst axis, the share of samples whose acceleration change "
+          "flips sign, the head's specific force above 5 Hz (RMS, worst axis)")
     print(format_table({c: [r[c] for r in rows] for c in cols}, digits=3, units=False))
+    for alg, m in metrics.items():
+        for why in m["smoothness"]["rough"]:
+            print(f"warning: {alg}: the commands are rough: {why}")
     print(f"wrote {len(files)} files to {report}")
 
 
@@ -144,6 +150,7 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
         print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
               + f"; peak leg force {m['peak_leg_force_N']:.0f} N, peak leg speed "
               f"{m['peak_leg_speed_m_s']:.3f} m/s, within limits: {'yes' if m['within_limits'] else 'NO'}")
+        _print_smoothness(m["smoothness"])
         print(f"wrote {len(files)} files to {report}")
 
 
@@ -196,7 +203,19 @@ def cmd_cue(args: argparse.Namespace) -> None:
         top = sorted(share.items(), key=lambda kv: -kv[1])[:3]
         print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
               + f"; peak leg force {max(metrics['leg_forces']['peak_abs_N']):.0f} N")
+        _print_smoothness(metrics["smoothness"])
         print(f"wrote {len(files)} files to {report}")
+
+
+def _print_smoothness(sm: dict) -> None:
+    """The smoothness line of a report (from the commanded poses), and a warning when rough."""
+    head = next(v for k, v in sm.items() if k.startswith("head_"))
+    print("smoothness from the poses: " + ", ".join(
+        f"{name} jerk p99 {d['jerk_p99']:.3g} / max {d['jerk_max']:.3g} (jerk_max {d['limit_jerk']:g})"
+        for name, d in sm["per_dof"].items())
+          + "; head specific force above 5 Hz RMS " + "/".join(f"{v:.3g}" for v in head.values()) + " m/s^2")
+    for why in sm["rough"]:
+        print(f"warning: the commands are rough: {why}")
 
 
 def _source_args(p: argparse.ArgumentParser, with_input: bool) -> None:

@@ -186,19 +186,39 @@ def cmd_check(args: argparse.Namespace) -> int:
     per leg (virtual-power leg forces): exit 1 and one line per violated limit."""
     from ..machines.stewart6 import leg_forces
     from ..machines.stewart6.workspace import motion_margins
+    from .workspace import MotionBoxes, between_rows, motion_rows
 
+    if args.between < 0:
+        raise UsageError(f"--between must be >= 0, got {args.between}")
     output = json_output(args)
     sp = _params(args)
     t, x, dx, ddx = _motion(args, sp, check=False)
     P = sp.shared
-    F = (np.array([leg_forces(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
-         if P.force_range is not None else None)
-    M, names, _ = motion_margins(sp, x, dx, F)
-    worst = {n: (float(M[:, k].min()), int(np.argmin(M[:, k]))) for k, n in enumerate(names)}
-    first = {n: int(np.argmax(M[:, k] < 0)) for k, n in enumerate(names) if (M[:, k] < 0).any()}
-    rows = [{"limit": n, "first_row": first[n] + 1, "first_t": float(t[first[n]]),
-             "worst_margin": worst[n][0], "worst_row": worst[n][1] + 1}
-            for n in sorted(first, key=lambda k: first[k])]
+
+    def violated(t, x, dx, ddx, forces):
+        F = forces(x, dx, ddx) if P.force_range is not None else None
+        M, names, _ = motion_margins(sp, x, dx, F)
+        worst = {n: (float(M[:, k].min()), int(np.argmin(M[:, k]))) for k, n in enumerate(names)}
+        first = {n: int(np.argmax(M[:, k] < 0)) for k, n in enumerate(names) if (M[:, k] < 0).any()}
+        rows = [{"limit": n, "first_row": first[n] + 1, "first_t": float(t[first[n]]),
+                 "worst_margin": worst[n][0], "worst_row": worst[n][1] + 1, "worst_t": float(t[worst[n][1]])}
+                for n in sorted(first, key=lambda k: first[k])]
+        return rows, worst
+
+    rows, worst = violated(t, x, dx, ddx, lambda a, b, c: np.array([leg_forces(sp, *s) for s in zip(
+        a, b, c, strict=True)]))
+    from ..machines import stewart6
+
+    rows += motion_rows(MotionBoxes.of(sp, stewart6), t, x)
+    if args.between and t.size >= 4:
+        from ..machines.stewart6 import fast
+        from ..motion import between_samples
+
+        model = fast.build_model(sp)
+        td, xd, dxd, ddxd = between_samples(t, x, args.between)
+        dense, _ = violated(td, xd, dxd, ddxd, lambda a, b, c: fast.leg_forces_batch(model, a, b, c))
+        rows += between_rows([{**d, "first_row": d["first_row"] - 1, "worst_row": d["worst_row"] - 1}
+                              for d in dense], rows, t, args.between)
     name = args.manoeuvre or args.trajectory
     if output:
         write_json(output, {"machine": "stewart6", "motion": name, "samples": int(t.size),
@@ -207,10 +227,15 @@ def cmd_check(args: argparse.Namespace) -> int:
     if not rows:
         extra = (", speed_max" if P.speed_max is not None else "") + (
             ", force_range" if P.force_range is not None else "")
-        print(f"within limits: {t.size} samples of {name} (stewart6: every pose limit per leg{extra})")
+        from .workspace import _between_text
+
+        print(f"within limits: {t.size} samples of {name} (stewart6: every pose limit per leg{extra}; "
+              f"acceleration_max and jerk_max from the poses; {_between_text(args)})")
         return 0
     print(f"{len(rows)} limit(s) violated along {name} ({t.size} samples):")
     for r in rows:
-        print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), worst margin "
-              f"{r['worst_margin']:.6g} at row {r['worst_row']}")
+        worst = (f"worst margin {r['worst_margin']:.6g}" if "worst_margin" in r else
+                 f"worst {r['worst_value']:.6g} {r['unit']} (allowed {r['allowed']:g} {r['unit']})")
+        print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), {worst} at row "
+              f"{r['worst_row']}")
     return 1

@@ -115,6 +115,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
         return stewart.cmd_check(args)
 
+    if args.between < 0:
+        raise UsageError(f"--between must be >= 0, got {args.between}")
     output = json_output(args)
     params = params_of(args)
     traj = trajectory_of(args, params, check=False)
@@ -122,6 +124,16 @@ def cmd_check(args: argparse.Namespace) -> int:
     violations, worst = ws.check_motion(model, traj.x, traj.dx, traj.ddx)
     offset = 1  # rows counted from 1, as in the CSV's data rows and the other commands' messages
     rows = [v.as_dict(traj.t, offset) for v in violations]
+    from ..machines import rph3
+
+    boxes = MotionBoxes.of(params, rph3)
+    rows += motion_rows(boxes, traj.t, traj.x)
+    if args.between and len(traj) >= 4:
+        from ..motion import between_samples
+
+        td, xd, dxd, ddxd = between_samples(traj.t, traj.x, args.between)
+        dense, _ = ws.check_motion(model, xd, dxd, ddxd)
+        rows += between_rows([v.as_dict(td, 0) for v in dense], rows, traj.t, args.between)
     limits = model.limits_used()
     if output:
         write_json(output, {"motion": motion_name(args), "samples": len(traj), "within_limits": not rows,
@@ -131,7 +143,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     checked = ", ".join(limits["given"]) or "no optional limit given"
     if not rows:
         print(f"within limits: {len(traj)} samples of {motion_name(args)} "
-              f"(checked heave_range, attitude_range, singular and {checked})")
+              f"(checked heave_range, attitude_range, singular and {checked}; acceleration_max and jerk_max "
+              f"from the poses; {_between_text(args)})")
         return 0
     print(f"{len(rows)} limit(s) violated along {motion_name(args)} ({len(traj)} samples):")
     for r in rows:
@@ -139,6 +152,50 @@ def cmd_check(args: argparse.Namespace) -> int:
               f"{_quantity(r['worst_value'], r['unit'])} at row {r['worst_row']} (t = {r['worst_t']:g} s); "
               f"allowed {_quantity(r['allowed'], r['unit'])}")
     return 1
+
+
+class MotionBoxes:
+    """A machine's ``[motion]`` limits by its room's DOF names and defaults, without building it (a
+    file checked need not have its neutral pose inside the limits)."""
+
+    def __init__(self, dof_names, dof_units, acceleration_max, jerk_max) -> None:
+        self.dof_names, self.dof_units = dof_names, dof_units
+        self.acceleration_max, self.jerk_max = acceleration_max, jerk_max
+
+    @classmethod
+    def of(cls, params, room) -> MotionBoxes:
+        from ..machines import motion_limits
+
+        shared = getattr(params, "shared", params)
+        return cls(room.DOF_NAMES, room.DOF_UNITS,
+                   motion_limits(shared.acceleration_max, room.ACCELERATION_MAX),
+                   motion_limits(shared.jerk_max, room.JERK_MAX))
+
+
+def motion_rows(boxes: MotionBoxes, t: np.ndarray, x: np.ndarray) -> list[dict]:
+    """``acceleration_max`` and ``jerk_max`` exceeded by the poses' own differences, as check rows."""
+    from ..motion import motion_limit_violations
+
+    return [v.as_dict(t, 1) for v in motion_limit_violations(boxes, t, x)]
+
+
+def between_rows(dense: list[dict], rows: list[dict], t: np.ndarray, per: int) -> list[dict]:
+    """The limits violated on the spline between the samples and not at them, with the sample rows
+    around the first and worst point (rows counted from 1)."""
+    seen = {r["limit"] for r in rows}
+    out = []
+    for d in dense:
+        if d["limit"] in seen:
+            continue
+        first, worst = d["first_row"] // per, d["worst_row"] // per
+        out.append({**d, "limit": f"{d['limit']} (between samples)", "first_row": first + 1,
+                    "worst_row": worst + 1, "first_t": d["first_t"], "worst_t": d["worst_t"]})
+    return out
+
+
+def _between_text(args) -> str:
+    return (f"{args.between} points a sample interval on the cubic spline through the poses"
+            if args.between else "at the samples only")
 
 
 def _quantity(value: float | list[float], unit: str) -> str:
@@ -165,5 +222,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("check", help="every limit along a motion: exit 0 'within limits', or exit 1 and "
                                      "the violated limits")
     motion_args(p)
+    p.add_argument("--between", type=int, default=8, metavar="N",
+                   help="check every limit also at N points of every sample interval on the motion a "
+                        "machine follows between the samples: the not-a-knot cubic spline through the poses, "
+                        "its rates and accelerations (default 8; 0: at the samples only)")
     p.add_argument("--output", metavar="FILE.json", help="also write the result as JSON")
     p.set_defaults(func=cmd_check)

@@ -134,8 +134,12 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
     for k, name in enumerate(names):
         if np.isfinite(M0[0, k]) and M0[0, k] > 0:
             shares[name] = float(np.max(1.0 - M[:, k] / M0[0, k]))
+    from ..machines import machine_for
+    from ..motion import smoothness
+
+    smooth = smoothness(machine_for(params), res.t, res.x).as_dict()
     return {"total_error": float(err.sum()), "channels": channels, "limit_share_used": shares,
-            "within_limits": bool(np.all(M >= -1e-9)),
+            "within_limits": bool(np.all(M >= -1e-9)), "smoothness": smooth,
             "peak_leg_force_N": float(np.abs(raw["f"]).max()),
             "peak_leg_speed_m_s": float(np.abs(raw["dq"]).max()),
             "_P": (P_air, P_sim, f_sim, w_sim)}
@@ -190,6 +194,11 @@ def comparison_rows(name: str, metrics: dict) -> list[dict]:
         row["peak force kN"] = m["peak_leg_force_N"] / 1e3
         row["peak leg speed m/s"] = m["peak_leg_speed_m_s"]
         row["within limits"] = "yes" if m["within_limits"] else "NO"
+        sm = m["smoothness"]
+        row["jerk p99 / limit"] = max(d["jerk_p99"] / d["limit_jerk"] for d in sm["per_dof"].values())
+        row["flips %"] = 100.0 * max(d["flip_share"] for d in sm["per_dof"].values())
+        row["buzz m/s2"] = max(next(v for k, v in sm.items() if k.startswith("head_")).values())
+        row["smooth"] = "NO" if sm["rough"] else "yes"
         row["solve p99 ms"] = m["solve_ms"]["p99"] if "solve_ms" in m else float("nan")
         rows.append(row)
     return rows

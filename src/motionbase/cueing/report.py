@@ -70,7 +70,11 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
             shares[name] = float(np.max(1.0 - M[:, k] / m0))
     f = raw["f"] if forces is None else forces
     flight = slice(0, res.tail_from)
+    from ..machines import machine_for
+    from ..motion import smoothness
+
     out = {
+        "smoothness": smoothness(machine_for(params), res.t, res.x).as_dict(),
         "samples": int(res.t.size), "flight_samples": int(res.tail_from),
         "duration_s": float(res.t[-1] - res.t[0]),
         "washout_tail_s": float(res.t[-1] - res.t[res.tail_from - 1]),

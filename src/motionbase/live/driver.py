@@ -295,9 +295,10 @@ class Driver:
 
     def _plan_ramp(self) -> None:
         """The ramp's time scaling ``s(t)`` (:func:`motionbase.motion.ramp_profile`, Ruckig): at least
-        ``engage`` s, its legs at most 90 % of their speed limit and its pose's acceleration and jerk
-        within 80 % of the ``[motion]`` limits along the chord (the path bends a little in leg space:
-        the guard keeps the rest)."""
+        ``engage`` s, its legs at most 90 % of their speed limit, its pose's acceleration within the
+        guard's braking share of the ``[motion]`` box and its jerk within 80 % of ``jerk_max`` along
+        the chord (so the ramp brakes to its goal as the guard's stopping pose assumes; the path bends
+        a little in leg space: the guard keeps the rest)."""
         from ..motion import ramp_profile
 
         m = self.machine
@@ -308,7 +309,8 @@ class Driver:
         vs = (0.9 * vlim * (1 - self.guard.margin) / dqa.max() if dqa.max() > 0 and math.isfinite(vlim)
               else big)
         with np.errstate(divide="ignore"):
-            a_s = 0.8 * float(np.min(np.where(dxa > 0, m.acceleration_max / np.maximum(dxa, 1e-300), big)))
+            share = m.acceleration_max / np.maximum(dxa, 1e-300)
+            a_s = self.guard.braking * float(np.min(np.where(dxa > 0, share, big)))
             j_s = 0.8 * float(np.min(np.where(dxa > 0, m.jerk_max / np.maximum(dxa, 1e-300), big)))
         self._ramp_T, self._ramp_at = ramp_profile(min(vs, big), min(a_s, big), min(j_s, big), self.engage_s)
 
