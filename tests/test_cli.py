@@ -221,3 +221,13 @@ def test_paper_interrupted_leaves_nothing(tmp_path, monkeypatch):
     out = tmp_path / "paper"
     assert main(["paper", "--out", str(out), "--quiet"]) == 130
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_compile_runs_every_compiled_capability(capsys):
+    """motionbase compile: every capability of each machine once (its kernels built or loaded)."""
+    from motionbase.cli import main
+
+    assert main(["compile"]) in (0, None)
+    out = capsys.readouterr().out
+    assert "rph3: every kernel ready" in out and "stewart6: every kernel ready" in out
+    assert main(["compile", "--machine", "nope"]) == 2

@@ -116,8 +116,15 @@ def test_forward_replay_with_constraint_dynamics(name):
     mb = pm.MotionBaseModel(P, baumgarte=(100.0, 20.0))
     ref = manoeuvre(name, period=T, samples=61)
 
+    # the NOC forces at every RK4 stage time (the half steps of dt), in one batch: the same forces as one
+    # call per stage, without 12,000 calls
+    half = np.arange(int(round(T / 0.5e-3)) + 1) * 0.5e-3
+    table = noc.leg_forces(P, manoeuvre(name, period=T, times=half))
+
     def forces(t):
-        return noc.leg_forces(P, manoeuvre(name, period=T, times=[t]))[0]
+        k = int(round(t / 0.5e-3))
+        assert abs(half[k] - t) < 1e-9
+        return table[k]
 
     Q, V, _ = mb.tree_state(ref.x[:1], ref.dx[:1], ref.ddx[:1])
     qs, _ = pm.simulate(mb.chain, forces, ref.t, Q[0], V[0], dt=1e-3)

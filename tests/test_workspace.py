@@ -55,15 +55,26 @@ def ref_jacobian(p, x):
     return J
 
 
-def ref_distance(p0, p1, q0, q1):
-    """Segment-segment distance by minimising over (s, t) in [0, 1]^2 from a grid of starts."""
+_GRID = np.array([(s, t) for s in np.linspace(0, 1, 7) for t in np.linspace(0, 1, 7)])
+
+
+def ref_distance(p0, p1, q0, q1, above=None):
+    """Segment-segment distance by minimising over (s, t) in [0, 1]^2 from a grid of starts. With
+    ``above``: when the grid alone proves the distance is above it (the distance moves at most
+    ``|p1 - p0| ds + |q1 - q0| dt`` between grid points, so the minimum is within half of that of the
+    grid's), that bound is returned without the minimisation."""
     def d2(z):
         s, t = z
         v = p0 + s * (p1 - p0) - q0 - t * (q1 - q0)
         return float(v @ v)
 
-    grid = [(s, t) for s in np.linspace(0, 1, 7) for t in np.linspace(0, 1, 7)]
-    start = min(grid, key=d2)
+    # d2 on the 7 x 7 grid at once (the same function, vectorised), its smallest as the start
+    P = p0[None] + _GRID[:, :1] * (p1 - p0)[None] - q0[None] - _GRID[:, 1:] * (q1 - q0)[None]
+    start = tuple(_GRID[int(np.argmin(np.einsum("ij,ij->i", P, P)))])
+    if above is not None:
+        slack = 0.5 * (np.linalg.norm(p1 - p0) + np.linalg.norm(q1 - q0)) / 6
+        if math.sqrt(d2(start)) - slack > above:
+            return math.sqrt(d2(start)) - slack
     res = minimize(d2, start, bounds=[(0, 1), (0, 1)], method="L-BFGS-B",
                    options={"ftol": 1e-20, "gtol": 1e-14})
     return math.sqrt(min(res.fun, d2(start)))
@@ -90,7 +101,7 @@ def ref_violations(p: Parameters, x, det0_sign: float) -> list[str]:
     if p.diameter is not None:
         segs = [(u[i], A[i]) for i in range(3)] + [(np.zeros(3), np.array([0, 0, h]))]
         for i, j in ((0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3)):
-            if ref_distance(*segs[i], *segs[j]) < p.diameter:
+            if ref_distance(*segs[i], *segs[j], above=p.diameter) < p.diameter:
                 out.append(f"interference legs {i + 1}-{'central' if j == 3 else j + 1}")
     L = p.platform_side / math.sqrt(3)
     J = ref_jacobian(p, x) * np.array([1, 1 / L, 1 / L])

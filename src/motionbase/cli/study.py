@@ -100,6 +100,15 @@ def cmd_urdf(args: argparse.Namespace) -> None:
           "connect equalities: MuJoCo and pin.buildModelAndConstraintsFromMJCF read it)")
 
 
+def cmd_compile(args: argparse.Namespace) -> None:
+    from ..compile import MACHINES, compile_machine
+
+    for name in MACHINES if args.machine == "all" else (args.machine,):
+        s = compile_machine(name, progress=lambda what, name=name: print(f"  {name}: {what}", file=sys.stderr,
+                                                                           flush=True))
+        print(f"{name}: every kernel ready in {s:.1f} s")
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench import BenchmarkError, format_benchmark, run_benchmark
 
@@ -154,3 +163,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--output", metavar="FILE.json", help="also write the results as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("compile",
+                       help="compile every kernel now (numba caches them on disk), not at first use",
+                       description="Run a few samples through every compiled capability, so that the first "
+                                   "motionbase live, cue or track after an installation starts at once.")
+    p.add_argument("--machine", choices=("rph3", "stewart6", "all"), default="all",
+                   help="the machine whose kernels to compile (default all)")
+    p.set_defaults(func=cmd_compile)

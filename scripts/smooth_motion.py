@@ -1,0 +1,94 @@
+"""Is the motion a machine receives one it can follow? The six flights of docs/mpc.md, cued by both
+algorithms at a fixed 100 Hz on the given parameter files, judged from the written poses alone: the
+acceleration and jerk from their second and third differences against ``[motion]`` (and the share of
+samples whose acceleration change flips sign), the leg forces along the cubic spline through them
+against ``force_range``, and the perceived error beside them.
+
+Run: python scripts/smooth_motion.py [PARAMS.toml ...] [--flights a,b,...] [--json OUT.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from motionbase.cueing import run_jsbsim
+from motionbase.cueing.compare import compare_cueing
+from motionbase.machines import machine_for
+from motionbase.motion import between_samples, pose_differences, sign_flip_share
+from motionbase.params import load_params, machine_of
+
+FLIGHTS = ("c172_takeoff_climb_turn", "c172_cruise_turbulence", "c172_elevator_doublet", "rudder_kick",
+           "737_cruise_steady_turn", "T37")
+
+
+def load(path):
+    if machine_of(path) == "stewart6":
+        from motionbase.machines.stewart6 import load_stewart
+
+        return load_stewart(path)
+    return load_params(path)
+
+
+def spline_forces(params, t, x):
+    """Leg forces along the not-a-knot cubic spline through the poses (8 points a sample interval)."""
+    _, xd, dxd, ddxd = between_samples(t, x, 8)
+    if hasattr(params, "shared"):
+        from motionbase.machines.stewart6 import fast
+
+        return fast.leg_forces_batch(fast.build_model(params), xd, dxd, ddxd)
+    from motionbase.machines.rph3 import fast
+
+    return fast.leg_forces_batch(fast.build_model(params), xd, dxd, ddxd)
+
+
+def judge(params, machine, t, x):
+    acc, jerk = pose_differences(t, x)
+    a = float(np.max(np.abs(acc).max(0) / machine.acceleration_max))
+    j = float(np.max(np.abs(jerk).max(0) / machine.jerk_max))
+    flips = float(sign_flip_share(t, x, machine.jerk_max).max())
+    fr = getattr(params, "shared", params).force_range
+    over = float("nan")
+    if fr is not None:
+        f = spline_forces(params, t, x)
+        lo, hi = fr
+        over = float(max(0.0, (f.max() - hi), (lo - f.min())) / (hi - lo))
+    return {"acc_over_limit": a, "jerk_over_limit": j, "flip_share": flips, "force_excess_share": over}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("params", nargs="*", default=["examples/limits.toml"])
+    p.add_argument("--flights", default=",".join(FLIGHTS))
+    p.add_argument("--json")
+    args = p.parse_args()
+    rows = []
+    for path in args.params:
+        params = load(path)
+        machine = machine_for(params)
+        for name in args.flights.split(","):
+            flight = run_jsbsim(name, rate=100.0)
+            metrics, results = compare_cueing(params, flight, ("classical", "mpc"))
+            for alg in ("classical", "mpc"):
+                r = results[alg]
+                row = {"params": path, "flight": name, "algorithm": alg, "error": metrics[alg]["total_error"],
+                       **judge(params, machine, r.t, r.x)}
+                rows.append(row)
+                print(f"{path:>24} {name:>24} {alg:>9}: error {row['error']:6.2f}, acceleration/limit "
+                      f"{row['acc_over_limit']:.3f}, jerk/limit {row['jerk_over_limit']:.3f}, flips "
+                      f"{100 * row['flip_share']:.2f} %, spline force beyond the range "
+                      f"{100 * row['force_excess_share']:.2f} % of it", flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=1)
+    bad = [r for r in rows if r["acc_over_limit"] > 1.05 or r["jerk_over_limit"] > 1.05
+           or r["flip_share"] > 0.01 or r["force_excess_share"] > 0.01]
+    print(f"{len(rows)} motions, {len(bad)} outside the criteria")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
