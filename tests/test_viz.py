@@ -193,6 +193,7 @@ def _commands(html: str) -> list[dict]:
 
 
 @pytest.mark.browser
+@pytest.mark.realtime   # two pictures 0.7 s apart of a platform moving in real time
 def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
     """The live page, fed over the websocket while the CLI plays the heave manoeuvre."""
     proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",

@@ -42,29 +42,34 @@ class Excitation:
     limit_share_used: dict
 
 
-def _window(t: np.ndarray, T: float, ramp: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _window(t: np.ndarray, T: float, ramp: float
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     def up(z):
+        inside = (z > 0.0) & (z < 1.0)
         z = np.clip(z, 0.0, 1.0)
         return (
             10 * z**3 - 15 * z**4 + 6 * z**5,
             (30 * z**2 - 60 * z**3 + 30 * z**4),
             (60 * z - 180 * z**2 + 120 * z**3),
+            np.where(inside, 60 - 360 * z + 360 * z**2, 0.0),
         )
 
-    a, da, dda = up(t / ramp)
-    b, db, ddb = up((T - t) / ramp)
+    a, da, dda, ddda = up(t / ramp)
+    b, db, ddb, dddb = up((T - t) / ramp)
     # w = a b; the two ramps do not overlap when T >= 2 ramp
     w = a * b
     dw = da / ramp * b - a * db / ramp
     ddw = dda / ramp**2 * b - 2 * da * db / ramp**2 + a * ddb / ramp**2
-    return w, dw, ddw
+    dddw = (ddda * b - 3 * dda * db + 3 * da * ddb - a * dddb) / ramp**3
+    return w, dw, ddw, dddw
 
 
 def fourier_motion(
-    coef: np.ndarray, t: np.ndarray, neutral: np.ndarray, duration: float, ramp: float, periods: int = 3
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    coef: np.ndarray, t: np.ndarray, neutral: np.ndarray, duration: float, ramp: float, periods: int = 3,
+    jerk: bool = False,
+) -> tuple[np.ndarray, ...]:
     """Pose, rate and acceleration (N, n) of the windowed Fourier series with coefficients
-    ``coef`` (n, 2H): ``[a_1..a_H, b_1..b_H]`` per axis."""
+    ``coef`` (n, 2H): ``[a_1..a_H, b_1..b_H]`` per axis; with ``jerk`` its jerk too."""
     H = coef.shape[1] // 2
     wf = 2 * math.pi * periods / duration
     k = np.arange(1, H + 1)
@@ -73,11 +78,15 @@ def fourier_motion(
     F = S @ coef[:, :H].T + C @ coef[:, H:].T
     dF = (C * k * wf) @ coef[:, :H].T - (S * k * wf) @ coef[:, H:].T
     ddF = -(S * (k * wf) ** 2) @ coef[:, :H].T - (C * (k * wf) ** 2) @ coef[:, H:].T
-    w, dw, ddw = _window(t, duration, ramp)
+    w, dw, ddw, dddw = _window(t, duration, ramp)
     x = neutral + w[:, None] * F
     dx = dw[:, None] * F + w[:, None] * dF
     ddx = ddw[:, None] * F + 2 * dw[:, None] * dF + w[:, None] * ddF
-    return x, dx, ddx
+    if not jerk:
+        return x, dx, ddx
+    dddF = -(C * (k * wf) ** 3) @ coef[:, :H].T + (S * (k * wf) ** 3) @ coef[:, H:].T
+    dddx = dddw[:, None] * F + 3 * ddw[:, None] * dF + 3 * dw[:, None] * ddF + w[:, None] * dddF
+    return x, dx, ddx, dddx
 
 
 def _cond(params: Parameters, x, dx, ddx) -> float:
@@ -107,6 +116,19 @@ def _limits_of(params) -> tuple[Callable, list[str], np.ndarray]:
     model3 = build_workspace(params)
     return (lambda x, dx, ddx: motion_margins(model3, x, dx, ddx)[0]), list(LIMIT_NAMES), \
         np.array([0.2, 0.5, 0.5])
+
+
+def _motion_boxes(params) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """The machine's ``[motion]`` limits (the file's, else its room's defaults) and its DOF names."""
+    from ..machines import motion_limits
+
+    if hasattr(params, "shared"):
+        from ..machines import stewart6 as room
+    else:
+        from ..machines import rph3 as room
+    shared = getattr(params, "shared", params)
+    return (motion_limits(shared.acceleration_max, room.ACCELERATION_MAX),
+            motion_limits(shared.jerk_max, room.JERK_MAX), room.DOF_NAMES)
 
 
 def design_excitation(
@@ -141,16 +163,20 @@ def design_excitation(
     zero = np.zeros((1, nd))
     M0 = margins(x0[None], zero, zero)
     finite = np.isfinite(M0[0]) & (M0[0] > 0)
-    names = [n for n, ok in zip(all_names, finite, strict=True) if ok]
+    amax, jmax, dofs = _motion_boxes(params)
+    names = ([n for n, ok in zip(all_names, finite, strict=True) if ok]
+             + [f"acceleration_max {d}" for d in dofs] + [f"jerk_max {d}" for d in dofs])
     nvar = nd * 2 * H
 
     def unpack(v):
         return (v.reshape(nd, 2 * H) * scale[:, None]) / np.sqrt(H)
 
     def share(v, t):
-        x, dx, ddx = fourier_motion(unpack(v), t, x0, duration, ramp)
+        x, dx, ddx, dddx = fourier_motion(unpack(v), t, x0, duration, ramp, jerk=True)
         M = margins(x, dx, ddx)
-        return 1.0 - M[:, finite] / M0[0, finite]  # 0 at neutral at rest, 1 at the limit
+        # 0 at neutral at rest, 1 at the limit: every limit of the file, and the [motion] boxes
+        return np.concatenate([1.0 - M[:, finite] / M0[0, finite], np.abs(ddx) / amax, np.abs(dddx) / jmax],
+                              1)
 
     def objective(v):
         x, dx, ddx = fourier_motion(unpack(v), tc, x0, duration, ramp)
