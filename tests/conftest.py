@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -48,3 +50,17 @@ def flight_with(duration: float = 40.0, rate: float = 100.0, **channels):
         if name in channels:
             w[:, j] = channels[name](fl.t)
     return Flight(fl.t, f, w, "test")
+
+
+# the quick loop (README: pytest -m "not slow"): the tests listed in tests/slow.txt, those that took more
+# than 3 s on the reference host, are marked slow; regenerate the list with scripts/slow_tests.py from a
+# run with --durations=0
+_SLOW = Path(__file__).with_name("slow.txt")
+
+
+def pytest_collection_modifyitems(config, items):
+    lines = _SLOW.read_text().splitlines() if _SLOW.exists() else []
+    slow = {line.split("#")[0].strip() for line in lines}
+    for item in items:
+        if item.nodeid in slow or item.nodeid.split("[")[0] in slow:
+            item.add_marker(pytest.mark.slow)

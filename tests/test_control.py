@@ -8,14 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from motionbase import noc
+from motionbase import MotionBaseModel, noc
 from motionbase.cli import main
 from motionbase.control import ActuatorError, HydraulicActuator, Plant
 from motionbase.control.controllers import Reference, Sensor, make_controller
 from motionbase.control.linear import bandwidth, linearize, lqr
 from motionbase.control.simulate import track
 from motionbase.params import Parameters
-from motionbase.pinocchio_model import MotionBaseModel
 from motionbase.trajectory import manoeuvre
 
 

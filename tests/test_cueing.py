@@ -348,8 +348,8 @@ def test_cue_keeps_leg_speed_and_force_limits():
     limits too, tests/test_guard.py and test_cued_flight_keeps_the_motion_limits.)"""
     from dataclasses import replace
 
+    from motionbase import MotionBaseModel
     from motionbase.params import load_params
-    from motionbase.pinocchio_model import MotionBaseModel
     from motionbase.workspace import check_motion
 
     params = replace(load_params("examples/limits.toml"), acceleration_max=[50.0, 50.0, 50.0],

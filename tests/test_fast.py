@@ -6,9 +6,9 @@ import pytest
 from bodies import energy
 from conftest import random_poses
 
-from motionbase import fast, inverse_kinematics, manoeuvre, noc
+from motionbase import MotionBaseModel, fast, inverse_kinematics, manoeuvre, noc
 from motionbase.kinematics import NotConvergedError, SingularityError, task_jacobian
-from motionbase.pinocchio_model import MotionBaseModel, constrained_forward_dynamics
+from motionbase.pinocchio_model import constrained_forward_dynamics
 from motionbase.trajectory import MANOEUVRES
 
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from motionbase import fast, noc
+from motionbase import MotionBaseModel, fast, noc
 from motionbase.cli import main
 from motionbase.identification import (
     base_parameters,
@@ -21,7 +21,6 @@ from motionbase.identification import (
 )
 from motionbase.identification.fit import IdentificationError, rates_from_samples
 from motionbase.params import load_params
-from motionbase.pinocchio_model import MotionBaseModel
 
 
 def _motion(params, n, seed=0):

@@ -96,3 +96,85 @@ def test_the_checker_sees_a_climbing_import(tmp_path):
         PKG = saved
     assert "motionbase.cueing" in mods and "motionbase.machines.ups" in mods
     assert _top("motionbase.cueing") in CAPABILITIES
+
+
+def _graph(root: Path) -> dict[str, set[str]]:
+    """Module -> the package's modules it imports (every import, those inside functions too; ``from
+    pkg import name`` counts ``pkg.name`` when that is a module, else ``pkg``)."""
+    files = {".".join(_module(p)): p for p in sorted(root.rglob("*.py"))}
+    edges: dict[str, set[str]] = {m: set() for m in files}
+    for mod, path in files.items():
+        found = _imports(path)
+        # "from . import x" names the package and the module x: the edge is to x
+        found = [(line, m) for line, m in found
+                 if not any(l2 == line and m2.startswith(m + ".") for l2, m2 in found)]
+        for _, target in found:
+            while target and target not in files:   # a name inside a module: the module
+                target = target.rpartition(".")[0]
+            if target and target != mod:
+                edges[mod].add(target)
+    return edges
+
+
+def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v, counter=[0]):  # noqa: B006 - a counter shared by the recursion
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in edges.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    import sys
+
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 10_000))
+    try:
+        for v in edges:
+            if v not in index:
+                visit(v)
+    finally:
+        sys.setrecursionlimit(limit)
+    return out
+
+
+def test_no_import_circle():
+    """No module of the package reaches itself through imports (a lazy one inside a function counts:
+    it is a circle all the same when it runs)."""
+    cycles = _cycles(_graph(PKG))
+    assert not cycles, "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_the_circle_finder_sees_a_circle(tmp_path):
+    """A circle of three modules, one import lazy, is found (the finder is not blind)."""
+    pkg = tmp_path / "motionbase"
+    (pkg / "a").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a" / "__init__.py").write_text("")
+    (pkg / "a" / "x.py").write_text("from . import y\n")
+    (pkg / "a" / "y.py").write_text("from ..z import thing\n")
+    (pkg / "z.py").write_text("def thing():\n    from .a.x import name\n")
+    global PKG
+    saved, PKG = PKG, pkg
+    try:
+        cycles = _cycles(_graph(pkg))
+    finally:
+        PKG = saved
+    assert cycles == [["motionbase.a.x", "motionbase.a.y", "motionbase.z"]]

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from conftest import random_poses
 
+from motionbase import MotionBaseModel
 from motionbase.mjcf import JOINT_NAMES, mjcf_text
-from motionbase.pinocchio_model import MotionBaseModel
 
 mujoco = pytest.importorskip("mujoco")
 

@@ -2,8 +2,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from motionbase import noc
+from motionbase import MotionBaseModel, noc
 from motionbase import pinocchio_model as pm
+from motionbase.machines.rph3 import closed_chain
 from motionbase.params import Parameters, load_params
 from motionbase.trajectory import MANOEUVRES, manoeuvre
 from motionbase.urdf import CLOSURES_NAME, URDF_NAME, closures_text, urdf_text, write_model_files
@@ -39,7 +40,7 @@ def test_urdf_in_pinocchio_and_yourdfpy_gives_the_same_placements(tmp_path):
 
 
 def test_tree_state_closes_the_loops():
-    mb = pm.MotionBaseModel(P)
+    mb = MotionBaseModel(P)
     tr = manoeuvre("rph", samples=31)
     Q, V, A = mb.tree_state(tr.x, tr.dx, tr.ddx)
     for q, v, a in zip(Q, V, A, strict=True):
@@ -50,7 +51,7 @@ def test_tree_state_closes_the_loops():
 
 
 def test_gauss_newton_assembly_and_projection_recover_the_ik():
-    mb = pm.MotionBaseModel(P)
+    mb = MotionBaseModel(P)
     x, dx, ddx = np.array([1.25, 0.2, -0.3]), np.array([0.1, -0.4, 0.3]), np.array([0.5, 1.0, -2.0])
     Q, V, A = mb.tree_state(x, dx, ddx)
     rng = np.random.default_rng(1)
@@ -82,13 +83,13 @@ def test_noc_and_pinocchio_leg_forces_agree(name, which, other_params, tmp_path)
         params = P if which == "default" else P.with_massless_legs()
     lo, hi = params.heave_range
     tr = manoeuvre(name, samples=301, heave=0.5 * (lo + hi), heave_range=(lo, hi))
-    f_pin = pm.leg_forces(params, tr)
+    f_pin = closed_chain.leg_forces(params, tr)
     f_noc = noc.leg_forces(params, tr)
     assert np.abs(f_pin - f_noc).max() < 1e-6
 
 
 def test_reactions_satisfy_the_joint_models():
-    mb = pm.MotionBaseModel(P)
+    mb = MotionBaseModel(P)
     tr = manoeuvre("rph", samples=21)
     r = mb.inverse_dynamics(tr.x, tr.dx, tr.ddx, reactions=True)
     # the central prismatic joint is passive: no force along Z0
@@ -113,7 +114,7 @@ def test_reactions_satisfy_the_joint_models():
 @pytest.mark.parametrize("name", ["rph", "heave"])
 def test_forward_replay_with_constraint_dynamics(name):
     T = 3.0
-    mb = pm.MotionBaseModel(P, baumgarte=(100.0, 20.0))
+    mb = MotionBaseModel(P, baumgarte=(100.0, 20.0))
     ref = manoeuvre(name, period=T, samples=61)
 
     # the NOC forces at every RK4 stage time (the half steps of dt), in one batch: the same forces as one
@@ -135,7 +136,7 @@ def test_forward_replay_with_constraint_dynamics(name):
 
 
 def test_inverse_then_forward_recovers_the_acceleration():
-    mb = pm.MotionBaseModel(P)
+    mb = MotionBaseModel(P)
     tr = manoeuvre("rph", samples=11)
     Q, V, A = mb.tree_state(tr.x, tr.dx, tr.ddx)
     for q, v, a in zip(Q, V, A, strict=True):

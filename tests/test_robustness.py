@@ -26,9 +26,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from motionbase import Parameters, fast, manoeuvre, noc
+from motionbase import MotionBaseModel, Parameters, fast, manoeuvre, noc
 from motionbase.cli import main
-from motionbase.pinocchio_model import MotionBaseModel
 
 FUZZ = int(os.environ.get("MOTIONBASE_FUZZ", "0"))
 SETTINGS = settings(

@@ -3,11 +3,10 @@ import json
 import numpy as np
 import pytest
 
-from motionbase import noc
+from motionbase import MotionBaseModel, noc
 from motionbase.cli import main
 from motionbase.kinematics import inverse_kinematics
 from motionbase.params import Parameters
-from motionbase.pinocchio_model import MotionBaseModel
 from motionbase.tables import read_csv_columns, write_table
 from motionbase.trajectory import manoeuvre
 

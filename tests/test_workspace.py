@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
+from motionbase import MotionBaseModel
 from motionbase import workspace as W
 from motionbase.cli import main
 from motionbase.params import ParameterError, Parameters
-from motionbase.pinocchio_model import MotionBaseModel
 
 ALL_LIMITS = dict(length_range=np.array([0.7, 1.7]), force_range=np.array([-12000.0, 15000.0]),
                   speed_max=0.6, diameter=0.12, base_cone_deg=45.0, platform_cone_deg=55.0)

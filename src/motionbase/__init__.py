@@ -64,6 +64,10 @@ def __getattr__(name: str):
         import importlib
 
         return importlib.import_module(f".{name}", __name__)
+    if name == "MotionBaseModel":   # the paper's machine's closed chain in Pinocchio, from its room
+        from .machines.rph3.closed_chain import MotionBaseModel
+
+        return MotionBaseModel
     raise AttributeError(f"module 'motionbase' has no attribute {name!r}")
 
 __all__ = [
@@ -84,4 +88,5 @@ __all__ = [
     "NotConvergedError",
     "OutsideWorkspaceError",
     "SingularityError",
+    "MotionBaseModel",
 ]

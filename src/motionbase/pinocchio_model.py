@@ -6,8 +6,9 @@ constrained inverse dynamics (tree RNEA + ``S^T f + J^T lambda``) and
 constrained forward dynamics (``pin.constraintDynamics`` with Baumgarte
 stabilisation). Generic over the mechanism: the machines' rooms build on it
 (the paper's machine's :class:`~motionbase.machines.rph3.closed_chain.MotionBaseModel`,
-the Stewart platform's :mod:`motionbase.machines.stewart6.urdf`); ``MotionBaseModel``,
-``Reactions`` and ``leg_forces`` are still importable from here.
+the Stewart platform's :mod:`motionbase.machines.stewart6.urdf`); ``MotionBaseModel`` is importable
+from the package, ``from motionbase import MotionBaseModel`` (this generic loader imports no
+machine, so it cannot lend the name: it would close an import circle).
 
 Constraint convention: closure ``k`` glues point ``frame1`` to point ``frame2``;
 ``J = J_1 - J_2`` (linear rows, world axes) and ``lambda_k`` is the force applied
@@ -352,16 +353,3 @@ def simulate(chain: ClosedChain, forces, t: np.ndarray, q0: np.ndarray, v0: np.n
             raise ClosureError(f"simulation diverged at t = {time:.6g} s")
         qs[i], vs[i] = q, v
     return qs, vs
-
-
-_MOVED = {"MotionBaseModel", "Reactions", "leg_forces"}
-
-
-def __getattr__(name: str):
-    """The paper's machine's closed chain, which lives in its room now (imported on first use, so that
-    this generic loader imports no machine)."""
-    if name in _MOVED:
-        from .machines.rph3 import closed_chain
-
-        return getattr(closed_chain, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

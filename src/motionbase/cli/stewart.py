@@ -186,7 +186,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     per leg (virtual-power leg forces): exit 1 and one line per violated limit."""
     from ..machines.stewart6 import leg_forces
     from ..machines.stewart6.workspace import motion_margins
-    from .workspace import MotionBoxes, between_rows, motion_rows
+    from ._check import MotionBoxes, between_rows, motion_rows
 
     if args.between < 0:
         raise UsageError(f"--between must be >= 0, got {args.between}")
@@ -227,10 +227,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     if not rows:
         extra = (", speed_max" if P.speed_max is not None else "") + (
             ", force_range" if P.force_range is not None else "")
-        from .workspace import _between_text
+        from ._check import between_text
 
         print(f"within limits: {t.size} samples of {name} (stewart6: every pose limit per leg{extra}; "
-              f"acceleration_max and jerk_max from the poses; {_between_text(args)})")
+              f"acceleration_max and jerk_max from the poses; {between_text(args)})")
         return 0
     print(f"{len(rows)} limit(s) violated along {name} ({t.size} samples):")
     for r in rows:

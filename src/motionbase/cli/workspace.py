@@ -125,6 +125,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     offset = 1  # rows counted from 1, as in the CSV's data rows and the other commands' messages
     rows = [v.as_dict(traj.t, offset) for v in violations]
     from ..machines import rph3
+    from ._check import MotionBoxes, between_rows, motion_rows
 
     boxes = MotionBoxes.of(params, rph3)
     rows += motion_rows(boxes, traj.t, traj.x)
@@ -140,11 +141,13 @@ def cmd_check(args: argparse.Namespace) -> int:
                             "violations": rows, "limits": limits,
                             "smallest_margin": {name: (float(m) if math.isfinite(m) else None)
                                                 for name, m in zip(ws.LIMIT_NAMES, worst, strict=True)}})
+    from ._check import between_text
+
     checked = ", ".join(limits["given"]) or "no optional limit given"
     if not rows:
         print(f"within limits: {len(traj)} samples of {motion_name(args)} "
               f"(checked heave_range, attitude_range, singular and {checked}; acceleration_max and jerk_max "
-              f"from the poses; {_between_text(args)})")
+              f"from the poses; {between_text(args)})")
         return 0
     print(f"{len(rows)} limit(s) violated along {motion_name(args)} ({len(traj)} samples):")
     for r in rows:
@@ -152,50 +155,6 @@ def cmd_check(args: argparse.Namespace) -> int:
               f"{_quantity(r['worst_value'], r['unit'])} at row {r['worst_row']} (t = {r['worst_t']:g} s); "
               f"allowed {_quantity(r['allowed'], r['unit'])}")
     return 1
-
-
-class MotionBoxes:
-    """A machine's ``[motion]`` limits by its room's DOF names and defaults, without building it (a
-    file checked need not have its neutral pose inside the limits)."""
-
-    def __init__(self, dof_names, dof_units, acceleration_max, jerk_max) -> None:
-        self.dof_names, self.dof_units = dof_names, dof_units
-        self.acceleration_max, self.jerk_max = acceleration_max, jerk_max
-
-    @classmethod
-    def of(cls, params, room) -> MotionBoxes:
-        from ..machines import motion_limits
-
-        shared = getattr(params, "shared", params)
-        return cls(room.DOF_NAMES, room.DOF_UNITS,
-                   motion_limits(shared.acceleration_max, room.ACCELERATION_MAX),
-                   motion_limits(shared.jerk_max, room.JERK_MAX))
-
-
-def motion_rows(boxes: MotionBoxes, t: np.ndarray, x: np.ndarray) -> list[dict]:
-    """``acceleration_max`` and ``jerk_max`` exceeded by the poses' own differences, as check rows."""
-    from ..motion import motion_limit_violations
-
-    return [v.as_dict(t, 1) for v in motion_limit_violations(boxes, t, x)]
-
-
-def between_rows(dense: list[dict], rows: list[dict], t: np.ndarray, per: int) -> list[dict]:
-    """The limits violated on the spline between the samples and not at them, with the sample rows
-    around the first and worst point (rows counted from 1)."""
-    seen = {r["limit"] for r in rows}
-    out = []
-    for d in dense:
-        if d["limit"] in seen:
-            continue
-        first, worst = d["first_row"] // per, d["worst_row"] // per
-        out.append({**d, "limit": f"{d['limit']} (between samples)", "first_row": first + 1,
-                    "worst_row": worst + 1, "first_t": d["first_t"], "worst_t": d["worst_t"]})
-    return out
-
-
-def _between_text(args) -> str:
-    return (f"{args.between} points a sample interval on the cubic spline through the poses"
-            if args.between else "at the samples only")
 
 
 def _quantity(value: float | list[float], unit: str) -> str:

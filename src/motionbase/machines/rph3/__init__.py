@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 from ...params import Parameters, check_motion_dofs
-from .. import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, motion_limits
+from ..base import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, motion_limits
 from .cockpit import simulated_cues
 from .fast import _JIT, _forces
 from .margins import (

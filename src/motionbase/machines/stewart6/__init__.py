@@ -42,7 +42,7 @@ def machine(sp: StewartParameters, margin: float = 0.02):
     the lowest heave (1 mm steps) where every limit tightened by ``margin`` holds at rest (static leg
     forces included); ``stroke`` the file's ``legs.length_range`` (else the legs' range over the
     heave range)."""
-    from .. import Machine, MachineError, motion_limits
+    from ..base import Machine, MachineError, motion_limits
     from . import fast
     from .cockpit import simulated_cues
 
