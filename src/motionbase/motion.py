@@ -13,10 +13,13 @@ receives: it follows the poses. So every judgement here starts from the poses an
   ``CubicSpline``), evaluated ``per_interval`` times in every interval; its first and second
   derivatives give the rates and accelerations from which leg speeds and leg forces follow.
 - **Smoothness** (:func:`smoothness`): per pose coordinate the jerk p99 and maximum from the poses,
-  the share of samples where the acceleration's change flips sign (*chatter*: two successive
-  changes of opposite signs, each above 5 % of ``jerk_max dt``, so that a smooth motion through
-  zero jerk does not count), and per axis the RMS of the specific force at the pilot's head above
-  5 Hz (a fourth-order Butterworth high-pass run forwards and backwards): a buzz a rider feels.
+  the share of samples where the acceleration's change flips sign and flips back at once
+  (*chatter*, a zig-zag of the acceleration: three successive changes of alternating signs, each
+  above 5 % of ``jerk_max dt``; a smooth motion through an extremum of its acceleration flips once,
+  turbulence cued at 100 Hz on a 1-2 Hz carrier does so on 1-2 % of the samples, a plan that
+  alternates on every sample on all of them), and per axis the RMS of the specific force at the
+  pilot's head above 5 Hz (a fourth-order Butterworth high-pass run forwards and backwards): a buzz
+  a rider feels.
 - **Limits** (:func:`motion_limit_violations`): ``acceleration_max`` and ``jerk_max`` against the
   poses' own differences, as ``motionbase check`` reports them beside every other limit.
 - **Ramps** (:func:`ramp_profile`): the time scaling ``s(t)`` from 0 to 1 at rest at both ends
@@ -56,17 +59,23 @@ def pose_differences(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return 2.0 * d2, 6.0 * d3
 
 
+def _zigzag(da: np.ndarray, big: np.ndarray) -> np.ndarray:
+    """Where three successive changes alternate in sign, each above the threshold ((k - 2, n) bools)."""
+    s = np.sign(da)
+    return (s[1:-1] != s[:-2]) & (s[2:] != s[1:-1]) & big[:-2] & big[1:-1] & big[2:]
+
+
 def sign_flip_share(t: np.ndarray, x: np.ndarray, jerk_max: np.ndarray) -> np.ndarray:
     """Per coordinate, the share of samples where the acceleration's change (from the poses) flips
-    sign, both changes above ``FLIP_SHARE`` of ``jerk_max dt``."""
+    sign and flips back at once, each change above ``FLIP_SHARE`` of ``jerk_max dt`` (module
+    docstring: chatter, not an extremum)."""
     acc, _ = pose_differences(t, x)
-    if acc.shape[0] < 3:
+    if acc.shape[0] < 4:
         return np.zeros(acc.shape[1])
     da = np.diff(acc, axis=0)
     dt = float(np.median(np.diff(t)))
     big = np.abs(da) > FLIP_SHARE * np.asarray(jerk_max, float) * dt
-    flip = (np.sign(da[1:]) != np.sign(da[:-1])) & big[1:] & big[:-1]
-    return flip.sum(0) / float(np.asarray(t).size)
+    return _zigzag(da, big).sum(0) / float(np.asarray(t).size)
 
 
 def between_samples(t: np.ndarray, x: np.ndarray, per_interval: int = 8
@@ -225,7 +234,7 @@ class RunningSmoothness:
         self.flips = np.zeros(n, np.int64)
         self.samples = 0
         self._tail = np.empty((0, n))   # the last three poses
-        self._da = np.full(n, np.nan)    # the last change of the acceleration
+        self._da = np.full((2, n), np.nan)   # the last two changes of the acceleration
         nyq = 0.5 / self.dt
         self._sos = (butter(4, HIGH_PASS_HZ / nyq, btype="highpass", output="sos")
                      if HIGH_PASS_HZ < 0.95 * nyq else None)
@@ -255,11 +264,10 @@ class RunningSmoothness:
                 self.hist[j] += np.bincount(np.searchsorted(self.edges, jerk[:, j] / self.J[j]),
                                             minlength=self.hist.shape[1])
             da = np.diff(X, 3, axis=0) * 1.0 / dt ** 2   # the acceleration's change per sample
-            da = np.concatenate([self._da[None], da])
+            da = np.concatenate([self._da, da])
             big = np.abs(da) > FLIP_SHARE * self.J * dt
-            flip = (np.sign(da[1:]) != np.sign(da[:-1])) & big[1:] & big[:-1]
-            self.flips += flip.sum(0)
-            self._da = da[-1].copy()
+            self.flips += _zigzag(da, big).sum(0)
+            self._da = da[-2:].copy()
         if self._sos is not None:
             f, _ = self.machine.cues(x, dx, ddx)
             f = np.asarray(f, float)
