@@ -1,8 +1,8 @@
 """Is the motion a machine receives one it can follow? The six flights of docs/mpc.md, cued by both
 algorithms at a fixed 100 Hz on the given parameter files, judged from the written poses alone: the
 acceleration and jerk from their second and third differences against ``[motion]`` (and the share of
-samples whose acceleration change flips sign), the leg forces along the cubic spline through them
-against ``force_range``, and the perceived error beside them.
+samples whose acceleration zig-zags: its change flips sign and back at once), the leg forces along the
+cubic spline through them against ``force_range``, and the perceived error beside them.
 
 Run: python scripts/smooth_motion.py [PARAMS.toml ...] [--flights a,b,...] [--json OUT.json]
 """
@@ -78,7 +78,7 @@ def main() -> int:
                        **judge(params, machine, r.t, r.x)}
                 rows.append(row)
                 print(f"{path:>24} {name:>24} {alg:>9}: error {row['error']:6.2f}, acceleration/limit "
-                      f"{row['acc_over_limit']:.3f}, jerk/limit {row['jerk_over_limit']:.3f}, flips "
+                      f"{row['acc_over_limit']:.3f}, jerk/limit {row['jerk_over_limit']:.3f}, zig-zags "
                       f"{100 * row['flip_share']:.2f} %, spline force beyond the range "
                       f"{100 * row['force_excess_share']:.2f} % of it", flush=True)
     if args.json:

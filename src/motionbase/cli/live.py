@@ -21,8 +21,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "udp-json:[HOST:]PORT, replay:FLIGHT.csv or jsbsim:SCRIPT "
                         "(HOST defaults to 127.0.0.1)")
     p.add_argument("--output", action="append", default=[], metavar="SINK",
-                   help="udp:HOST:PORT, serial:DEVICE[:BAUD], or sim (a virtual machine: the closed-loop "
-                        "plant with hydraulic legs in a process of its own) (repeatable)")
+                   help="udp:HOST:PORT, serial:DEVICE[:BAUD], moog:HOST:PORT (a Moog 6DOF2000E: its "
+                        "own Ethernet protocol, 60 Hz, engage/park handshake, faults), or sim (a virtual "
+                        "machine: the closed-loop plant with hydraulic legs in a process of its own) "
+                        "(repeatable)")
     p.add_argument("--sim-actuator", choices=("hydraulic", "electric", "ideal"), default="hydraulic",
                    help="the legs of --output sim (default hydraulic)")
     p.add_argument("--sim-log", metavar="FILE.csv",
@@ -156,6 +158,15 @@ def run_live(args: argparse.Namespace) -> int | None:
         except MPCError as exc:
             raise UsageError(str(exc)) from None
     machine = machine_for(params, args.margin)
+    if any(o.startswith("moog:") for o in args.output):
+        # a Moog engages and parks by itself between its settled pose and its neutral: the driver's park
+        # pose is the neutral, and it holds there until the machine reports engaged
+        import dataclasses
+
+        if machine.name != "stewart6":
+            raise UsageError("--output moog drives a six-axis machine: give a machine = \"stewart6\" "
+                             "parameter file (examples/stewart.toml is sized to the Moog 6DOF2000E)")
+        machine = dataclasses.replace(machine, park=machine.neutral)
     Formatter(machine, args.format)  # a bad template is refused before anything opens
     allow = resolve_hosts(args.allow)
     control_allow = resolve_hosts(args.control_allow, "--control-allow")

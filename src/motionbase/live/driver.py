@@ -181,6 +181,8 @@ class Driver:
         self.state = PARKED
         self.hold = bool(hold)
         self.stop_requested = False
+        self.gate = True                # False: a sink with a state machine of its own (a Moog) is not ready
+        self.wants_to_engage = False    # parked, fresh telemetry, not held: what such a sink waits for
         self.finished = False
         self._ramp_from = np.array(machine.park)
         self._ramp_to = np.array(machine.park)
@@ -350,10 +352,11 @@ class Driver:
         self.age = now - self.last_packet
         fresh = self.age <= self.timeout
         st = self.state
+        self.wants_to_engage = st == PARKED and fresh and not self.hold and not self.stop_requested
         if self.stop_requested or (self.hold and st not in (PARKED, PARKING)):
             if st not in (PARKED, PARKING):
                 self._enter(PARKING, now)
-        elif st == PARKED and fresh and not self.hold:
+        elif st == PARKED and fresh and not self.hold and self.gate:
             self._enter(ENGAGING, now)
         elif st == ENGAGING and not fresh:
             self._enter(PARKING, now)

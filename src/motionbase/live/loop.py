@@ -104,6 +104,7 @@ class LiveLoop:
         self.window = int(window)
         self.interrupts = 0
         self.faults: list[tuple[float, str, str]] = []
+        self._faulted: list = []
         self.removed: list = []   # pieces taken out after a fault (closed by their owner)
         self.columns = log_columns(driver.machine)
         self.logger = LogWriter(driver.machine, log, chunk=max(1, int(round(driver.rate))), dt=driver.dt)
@@ -176,6 +177,15 @@ class LiveLoop:
                         self.removed.append(self.control)
                         self.control = None
                         self.fault(now, "control port", exc)
+                for s in self.sinks:   # a sink with a state machine of its own gates the driver
+                    if hasattr(s, "update"):
+                        try:
+                            s.update(d)
+                        except Exception as exc:  # noqa: BLE001
+                            self.fault(now, f"sink {_name(s)}", exc)
+                        if getattr(s, "fault", None) and s not in self._faulted:
+                            self._faulted.append(s)
+                            self.fault(now, f"sink {_name(s)}", RuntimeError(s.fault))
                 try:
                     cmd = d.tick(now)
                 except Exception as exc:  # noqa: BLE001 - park on what is left, or stop sending
@@ -264,6 +274,10 @@ class LiveLoop:
         sinks = [(s_, k) for s_, k in sinks if k is not None and hasattr(s_, "send")]
         if sinks:
             lines.append("sinks: " + ", ".join(f"{_name(s_)} {k} frames dropped" for s_, k in sinks))
+        for s_ in self.sinks + self.removed:
+            if hasattr(s_, "responses"):
+                lines.append(f"{_name(s_)}: {s_.sent} frames sent, {s_.responses} responses, machine "
+                             f"{s_.state}" + (f"; FAULT: {s_.fault}" if s_.fault else ""))
         g = d.guard
         acted = ", ".join(f"{name} {int(k)}" for name, k in zip(("passed", "tracked", "limited", "braked",
                                                                  "override"), g.counts, strict=True) if k)

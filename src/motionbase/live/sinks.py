@@ -3,6 +3,8 @@
 A sink has one job: :meth:`send` one tick's command. ``--output`` strings:
 
 - ``udp:HOST:PORT`` — one datagram per tick;
+- ``moog:HOST:PORT`` — the Moog 6DOF2000E's own Ethernet protocol, a sink with a state machine of its
+  own (:mod:`motionbase.live.moog`);
 - ``serial:DEVICE[:BAUD]`` — the same bytes on a serial line (pyserial opens and sets up the port;
   default 115200 baud; JSON lines end with ``\\n``); writes never block and never leave a partial
   frame: a frame is written only when the line's output buffer holds less than two frames, the rest
@@ -241,6 +243,17 @@ def open_sink(spec: str, machine: Machine, fmt: str = "json"):
         if ":" not in rest:
             raise SinkError(f"--output {spec}: expected udp:HOST:PORT")
         return UdpSink(host, port, formatter)
+    if kind == "moog" and sep:
+        from .moog import MoogSink
+        from .sources import SourceError, parse_endpoint
+
+        if ":" not in rest:
+            raise SinkError(f"--output {spec}: expected moog:HOST:PORT (the machine's address and port)")
+        try:
+            host, port = parse_endpoint(rest, "--output moog")
+            return MoogSink(host, port, machine)
+        except (SourceError, ValueError) as exc:
+            raise SinkError(str(exc)) from None
     if kind == "serial" and sep and rest:
         device, sep2, baud = rest.rpartition(":")
         if not sep2 or not baud.isdigit():
@@ -248,4 +261,4 @@ def open_sink(spec: str, machine: Machine, fmt: str = "json"):
         if int(baud) <= 0:
             raise SinkError(f"--output {spec}: the baud rate must be > 0")
         return SerialSink(device, int(baud), formatter)
-    raise SinkError(f"--output {spec!r}: expected udp:HOST:PORT, serial:DEVICE[:BAUD] or sim")
+    raise SinkError(f"--output {spec!r}: expected udp:HOST:PORT, serial:DEVICE[:BAUD], moog:HOST:PORT or sim")
