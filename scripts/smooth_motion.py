@@ -63,6 +63,7 @@ def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("params", nargs="*", default=["examples/limits.toml"])
     p.add_argument("--flights", default=",".join(FLIGHTS))
+    p.add_argument("--algorithms", default="classical,mpc")
     p.add_argument("--json")
     args = p.parse_args()
     rows = []
@@ -71,11 +72,15 @@ def main() -> int:
         machine = machine_for(params)
         for name in args.flights.split(","):
             flight = run_jsbsim(name, rate=100.0)
-            metrics, results = compare_cueing(params, flight, ("classical", "mpc"))
-            for alg in ("classical", "mpc"):
+            algs = tuple(args.algorithms.split(","))
+            metrics, results = compare_cueing(params, flight, algs)
+            for alg in ("none", *algs):
                 r = results[alg]
-                row = {"params": path, "flight": name, "algorithm": alg, "error": metrics[alg]["total_error"],
-                       **judge(params, machine, r.t, r.x)}
+                m = metrics[alg]
+                row = {"params": path, "flight": name, "algorithm": alg, "error": m["total_error"],
+                       "channels": {c: v["error"] for c, v in m["channels"].items()},
+                       "peak_leg_speed": m["peak_leg_speed_m_s"], "peak_leg_force": m["peak_leg_force_N"],
+                       "solve_p99_ms": m.get("solve_ms", {}).get("p99"), **judge(params, machine, r.t, r.x)}
                 rows.append(row)
                 print(f"{path:>24} {name:>24} {alg:>9}: error {row['error']:6.2f}, acceleration/limit "
                       f"{row['acc_over_limit']:.3f}, jerk/limit {row['jerk_over_limit']:.3f}, zig-zags "

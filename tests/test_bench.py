@@ -80,3 +80,29 @@ def test_a_fast_wrong_answer_is_caught(monkeypatch):
 def test_cli_bench_refuses_bad_arguments():
     assert main(["bench", "--output", "b.csv"]) == 2
     assert main(["bench", "--samples", "1"]) == 2
+
+
+def test_the_readmes_speed_table_is_the_one_its_bench_files_give():
+    """The README's speed table is written by `python -m motionbase.bench.readme docs/bench/*.json --write
+    README.md` from the committed runs: regenerated here, it is the same, and those runs come from one host
+    (the CPU named in the table)."""
+    from motionbase.bench.readme import BEGIN, END, speed_table
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    table = readme[readme.index(BEGIN) + len(BEGIN):readme.index(END)].strip()
+    runs = [json.loads(p.read_text()) for p in sorted((root / "docs" / "bench").glob("*.json"))]
+    assert len(runs) >= 3
+    assert table == speed_table(runs).strip()
+    assert runs[0]["machine"]["cpu_model"] in table
+
+
+def test_the_speed_table_refuses_runs_from_two_hosts(bench_run):
+    from motionbase.bench.readme import speed_table
+
+    result, _ = bench_run
+    other = json.loads(json.dumps(result))
+    other["machine"]["cpu_model"] = "another CPU"
+    with pytest.raises(ValueError, match="more than one host"):
+        speed_table([result, other])
+    assert "| leg forces, compiled batch (samples/s) |" in speed_table([result])
