@@ -320,3 +320,14 @@ def test_bandwidth_reports_the_resonance_a_high_force_gain_makes_and_the_plant_s
         return 20 * math.log10(math.hypot(c[0], c[1]) / a)
 
     assert simulated_db(3.0) > 6.0 and simulated_db(1.0) < 0.0
+
+
+def test_an_unstable_loop_is_said_in_the_users_terms(tmp_path, capsys):
+    """--rate 20 with a 4 Hz bandwidth: exit 2, one line, what to change, and no solver internals (it used
+    to end on the forward kinematics' NaN legs)."""
+    from motionbase.cli import main
+
+    assert main(["track", "--manoeuvre", "rph", "--rate", "20", "--output", str(tmp_path / "t.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "went unstable" in err and "at least 80 Hz" in err
+    assert "nan" not in err.lower() and "converge" not in err and not (tmp_path / "t.csv").exists()

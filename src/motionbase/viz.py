@@ -547,9 +547,9 @@ def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: in
 
 def visualizer_for(params, **kwargs) -> MotionBaseVisualizer:
     """The viewer of the machine ``params`` describes."""
-    from .machines.stewart6 import StewartParameters
+    from .machines import machine_name
 
-    if isinstance(params, StewartParameters):
+    if machine_name(params) == "stewart6":
         return StewartVisualizer(params, **kwargs)
     return MotionBaseVisualizer(params, **kwargs)
 

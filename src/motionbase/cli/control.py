@@ -70,9 +70,11 @@ def cmd_track(args: argparse.Namespace) -> None:
                     f"of at least {need:g} Hz or a bandwidth of at most {args.rate / 20:g} Hz")
         else:
             hint = "lower --bandwidth-hz or use --controller pid"
-        why = " ".join(str(exc).split())
+        # in the user's terms, not the solver's: the legs' lengths or the state itself blew up
+        why = ("the simulated legs' lengths stopped describing any pose of the machine"
+               if isinstance(exc, kin.KinematicsError) else "the simulated motion overflowed")
         raise UsageError(f"the closed loop went unstable ({args.controller}, {plant.kind} legs, "
-                         f"{args.rate:g} Hz, {args.bandwidth_hz:g} Hz bandwidth): {hint} ({why})") from None
+                         f"{args.rate:g} Hz, {args.bandwidth_hz:g} Hz bandwidth: {why}): {hint}") from None
     write_table(args.output, track_columns(plant, res))
     err = abs(res.error).max(axis=0)
     shown = ", ".join(f"{a} {1e3 * e:.4g} mm" if u == "m" else f"{a} {math.degrees(e):.4g} deg"

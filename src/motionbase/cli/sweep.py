@@ -102,9 +102,9 @@ def _base(args: argparse.Namespace):
 
 def _trajectory(path: str, spline: str, base):
     """A trajectory CSV as ``(x, dx, ddx)``, its pose columns the base machine's DOF names."""
-    from ..machines.stewart6 import StewartParameters
+    from ..machines import machine_name
 
-    if isinstance(base, StewartParameters):
+    if machine_name(base) == "stewart6":
         from .stewart import _csv
 
         if spline != "quintic":

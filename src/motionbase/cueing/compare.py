@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..figures import figure_saver
+from ..machines import machine_name
 from ..params import Parameters
 from .perception import CHANNELS, perceive
 from .washout import CueingSettings, CueResult
@@ -50,7 +51,7 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
         raise ValueError(f"unknown cueing algorithm {algorithm!r} (known: {', '.join(ALGORITHMS)})")
     t0 = time.perf_counter()
     if algorithm == "classical":
-        res = (cue_flight6(params, flight, settings) if _is_stewart(params) else
+        res = (cue_flight6(params, flight, settings) if machine_name(params) == "stewart6" else
                cue_flight(params, flight, settings))
         return res, {"seconds": time.perf_counter() - t0}
     mpc = MPCSettings() if mpc is None else mpc
@@ -88,12 +89,6 @@ def delay(a: np.ndarray, b: np.ndarray, dt: float, max_s: float = 2.0) -> float 
     return float(lags[int(np.argmax(c))] * dt)
 
 
-def _is_stewart(params) -> bool:
-    from ..machines.stewart6 import StewartParameters
-
-    return isinstance(params, StewartParameters)
-
-
 def _stewart_margins(sp, x, dx, ddx) -> tuple[np.ndarray, list[str], dict]:
     """The Stewart platform's margins (:func:`motionbase.machines.stewart6.workspace.motion_margins`, the
     forces by the compiled kernel) and the legs' ``dq``, ``f``."""
@@ -107,7 +102,7 @@ def _stewart_margins(sp, x, dx, ddx) -> tuple[np.ndarray, list[str], dict]:
 
 def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
     n = res.tail_from
-    if _is_stewart(params):
+    if machine_name(params) == "stewart6":
         from ..machines.stewart6.cockpit import simulated_cues
     else:
         from .cockpit import simulated_cues
@@ -121,7 +116,7 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
         corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
         channels[c] = {"error": float(err[j]), "correlation": corr, "delay_s": delay(a, s, dt)}
     x0 = np.asarray(params.neutral_pose, float)[None]
-    if _is_stewart(params):
+    if machine_name(params) == "stewart6":
         M, names, raw = _stewart_margins(params, res.x, res.dx, res.ddx)
         M0, _, _ = _stewart_margins(params, x0, np.zeros_like(x0), np.zeros_like(x0))
     else:
@@ -152,7 +147,7 @@ def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,
     held at neutral), and ``{name: CueResult}``. ``done``: algorithms already cued on this flight,
     ``{name: (CueResult, info)}`` as :func:`cue_with` returns them (not cued again)."""
     settings = CueingSettings() if settings is None else settings
-    if _is_stewart(params):
+    if machine_name(params) == "stewart6":
         model = None
     else:
         from ..workspace import build_workspace
@@ -262,7 +257,7 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: what the pilot perceives (error: RMS over the threshold)")
     save(fig, "perceived")
-    if _is_stewart(params):
+    if machine_name(params) == "stewart6":
         from ..machines.stewart6.params import DOF_NAMES as dofs
     else:
         dofs = ("heave", "roll", "pitch")

@@ -418,9 +418,9 @@ def stewart_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
 
 def plant_for(params, share: float = 0.95) -> Plant:
     """The :class:`Plant` of a parameter set: the paper's machine or the Stewart platform."""
-    from ..machines.stewart6 import StewartParameters
+    from ..machines import machine_name
 
-    if isinstance(params, StewartParameters):
+    if machine_name(params) == "stewart6":
         return _stewart_plant(params, share)
     return _rph3_plant(params, share)
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..machines import machine_name
 from ..params import Parameters
 from .regressor import parameter_names, regressor
 
@@ -37,7 +38,7 @@ def workspace_samples(
     about its neutral pose, where no leg lines up with another)."""
     rng = np.random.default_rng(seed)
     lo, hi = params.heave_range
-    if hasattr(params, "shared"):
+    if machine_name(params) == "stewart6":
         x = params.neutral_pose + rng.uniform(-1.0, 1.0, (n, 6)) * [0.1, 0.1, 0.0, *[0.5 * angle] * 3]
         x[:, 2] = rng.uniform(lo, hi, n)
         return x, rng.normal(0.0, 0.5, (n, 6)), rng.normal(0.0, 2.0, (n, 6))

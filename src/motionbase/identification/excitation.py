@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..machines import machine_name
 from ..params import Parameters
 from ..trajectory import Trajectory
 from .regressor import N_BODY, regressor
@@ -99,7 +100,7 @@ def _cond(params: Parameters, x, dx, ddx) -> float:
 def _limits_of(params) -> tuple[Callable, list[str], np.ndarray]:
     """The machine's margins along a motion ``margins(x, dx, ddx) -> (N, k)``, their names, and the
     typical amplitude of each pose axis (m, rad) the Fourier coefficients are scaled by."""
-    if hasattr(params, "shared"):   # the Stewart platform: every pose limit per leg, speeds, forces
+    if machine_name(params) == "stewart6":   # the Stewart platform: every pose limit per leg, speeds, forces
         from ..machines.stewart6 import fast
         from ..machines.stewart6.workspace import motion_margins as margins6
 
@@ -122,7 +123,7 @@ def _motion_boxes(params) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
     """The machine's ``[motion]`` limits (the file's, else its room's defaults) and its DOF names."""
     from ..machines import motion_limits
 
-    if hasattr(params, "shared"):
+    if machine_name(params) == "stewart6":
         from ..machines import stewart6 as room
     else:
         from ..machines import rph3 as room

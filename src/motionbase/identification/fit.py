@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from ..machines import machine_name
 from ..params import Parameters
 from .base import BaseParameters, base_parameters
 from .regressor import N_BODY, parameter_names, parameters_of, regressor
@@ -119,7 +120,7 @@ def params_from_pi(prior: Parameters | Any, pi: np.ndarray) -> tuple[Parameters 
     otherwise the prior's values are kept and a note says so; first moments off the leg axis
     cannot be written to a parameter file and are noted when they are not negligible. A Stewart
     platform's prior gets the same in its shared inertial keys."""
-    if hasattr(prior, "shared"):
+    if machine_name(prior) == "stewart6":
         import dataclasses
 
         shared, notes = params_from_pi(prior.shared, pi)

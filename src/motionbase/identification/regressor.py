@@ -33,9 +33,9 @@ __all__ = [
 
 def _room(params):
     """The machine's regressor module for ``params`` (the paper's machine's when ``None``)."""
-    from ..machines.stewart6.params import StewartParameters
+    from ..machines import machine_name
 
-    if isinstance(params, StewartParameters):
+    if machine_name(params) == "stewart6":
         from ..machines.stewart6 import regressor as room
 
         return room

@@ -26,16 +26,24 @@ from typing import Any
 from ..params import Parameters
 from .base import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, motion_limits
 
-__all__ = ["Machine", "machine_for", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
+__all__ = ["Machine", "machine_for", "machine_name", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR",
+           "MachineError"]
+
+
+def machine_name(params: Parameters | Any) -> str:
+    """The machine a parameter set describes, ``"stewart6"`` or ``"rph3"``: the one way the house tells
+    them apart (a third machine adds its type here)."""
+    from .stewart6.params import StewartParameters
+
+    return "stewart6" if isinstance(params, StewartParameters) else "rph3"
 
 
 def machine_for(params: Parameters | Any, margin: float = 0.02) -> Machine:
     """The :class:`Machine` a parameter set describes (its park pose inside every limit
     tightened by ``margin``)."""
     from . import rph3
-    from .stewart6.params import StewartParameters
 
-    if isinstance(params, StewartParameters):
+    if machine_name(params) == "stewart6":
         from .stewart6 import machine
 
         return machine(params, margin)

@@ -118,9 +118,9 @@ class Kernel:
 def kernel_for(params: Any) -> Kernel:
     """The :class:`Kernel` of a parameter set (:class:`~motionbase.params.Parameters` or
     :class:`~motionbase.machines.stewart6.params.StewartParameters`)."""
-    from . import rph3, stewart6
+    from . import machine_name, rph3, stewart6
 
-    if isinstance(params, stewart6.StewartParameters):
+    if machine_name(params) == "stewart6":
         return Kernel(STEWART6, f6.build_model(params).theta, 6, 6, stewart6.DOF_NAMES, stewart6.DOF_UNITS,
                       params)
     return Kernel(RPH3, f3.build_model(params).theta, 3, 3, rph3.DOF_NAMES, rph3.DOF_UNITS, params)

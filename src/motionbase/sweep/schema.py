@@ -93,6 +93,6 @@ def _stewart6() -> Schema:
 
 def schema_for(params: Any) -> Schema:
     """The schema of a parameter set's machine."""
-    from ..machines.stewart6.params import StewartParameters
+    from ..machines import machine_name
 
-    return _stewart6() if isinstance(params, StewartParameters) else _rph3()
+    return _stewart6() if machine_name(params) == "stewart6" else _rph3()
