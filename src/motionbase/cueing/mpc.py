@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from ..machines.region import PoseRegion
 from ..params import Parameters
 
 __all__ = ["MPCSettings", "MPCCueing", "mpc_cue_flight", "certified_region", "PoseRegion", "MPCError",
@@ -171,79 +172,6 @@ def load_mpc_settings(path: str | Path | None, **override) -> MPCSettings:
     return MPCSettings(**data)
 
 
-@dataclass(frozen=True)
-class PoseRegion:
-    """A convex set of poses about neutral, ``lo <= P (x - x_n) <= hi`` (rows normalised): a box
-    ``[box_lo, box_hi]`` (absolute poses) cut by the octahedron through the axis excursions scaled by
-    ``corner`` (``sum_j (x - x_n)_j / v_j <= corner`` in each octant, ``v_j`` the box's bound on that
-    side). ``corner >= 3`` leaves the box whole; ``corner = 1`` is the octahedron."""
-
-    P: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
-    box_lo: np.ndarray
-    box_hi: np.ndarray
-    corner: float
-
-    def contains(self, x: np.ndarray, x_n: np.ndarray, tol: float = 0.0) -> np.ndarray:
-        r = (np.atleast_2d(x) - x_n) @ self.P.T
-        return np.all((r >= self.lo - tol) & (r <= self.hi + tol), axis=1)
-
-
-def _region(x_n: np.ndarray, lo: np.ndarray, hi: np.ndarray, corner: float) -> PoseRegion:
-    n = x_n.size
-    half = 0.5 * (hi - lo)
-    rows, rlo, rhi = [np.diag(1.0 / half)], [(lo - x_n) / half], [(hi - x_n) / half]
-    if corner < n:
-        for signs in np.array(np.meshgrid(*[[-1.0, 1.0]] * n, indexing="ij")).reshape(n, -1).T:
-            v = np.where(signs > 0, hi - x_n, lo - x_n)
-            rows.append((1.0 / v)[None])
-            rlo.append(np.array([-1e30]))
-            rhi.append(np.array([corner]))
-    return PoseRegion(np.vstack(rows), np.concatenate(rlo), np.concatenate(rhi), lo, hi, float(corner))
-
-
-def certified_region(params: Parameters, share: float = 0.95, n: int = 13) -> PoseRegion:
-    """The largest (by volume) :class:`PoseRegion` found inside the workspace: box scales ``lam`` of
-    each axis' excursion alone (times ``share``) and octahedron cuts ``corner`` tried, each certified
-    when every point of an ``n^3`` grid of its box (faces and corners included) that lies in the
-    region passes every pose limit of the parameters. The convex set the QP keeps the pose in: the
-    box alone reaches the corners but not the axis ends, the octahedron the axis ends but not the
-    corners (the workspace of a parallel machine is rounder than a box)."""
-    from ..workspace import build_workspace, check_poses, excursions
-
-    model = build_workspace(params)
-    exc = excursions(model)
-    x0 = np.asarray(params.neutral_pose, float)
-    lo0 = (np.array([exc[a]["excursion"][0] for a in ("heave", "roll", "pitch")]) - x0) * share
-    hi0 = (np.array([exc[a]["excursion"][1] for a in ("heave", "roll", "pitch")]) - x0) * share
-    u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    return _largest_region(x0, lo0, hi0, u, lambda pts: check_poses(model, pts).feasible,
-                           np.linspace(1.0, 0.3, 15), (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
-
-
-def _largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:
-    """Over box scales ``lam`` (the box ``x0 + lam [lo0, hi0]``) and, for each, the largest octahedron
-    cut ``corner`` whose points of ``u`` (unit-box coordinates) inside the region are all
-    ``feasible``: the region of largest volume (box volume times the share of ``u`` inside)."""
-    best, best_vol = None, -1.0
-    for lam in scales:
-        lo, hi = x0 + lam * lo0, x0 + lam * hi0
-        pts = lo + u * (hi - lo)
-        ok = feasible(pts)
-        for corner in corners:
-            reg = _region(x0, lo, hi, corner)
-            inside = reg.contains(pts, x0)
-            if ok[inside].all():
-                vol = float(np.prod(hi - lo)) * float(inside.mean())
-                if vol > best_vol:
-                    best, best_vol = reg, vol
-                break
-    if best is None:
-        raise MPCError("no convex region about the neutral pose is inside the workspace")
-    return best
-
-
 def cue_jacobians(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``y_0`` (6,) and ``C_x, C_v, C_a`` (6, n) of the head's specific force and body rates (aircraft
     axes) about neutral and rest: central differences of the plant's cues (for the paper's machine
@@ -317,112 +245,24 @@ class Plant:
     stroke: tuple[float, float] | None = None
 
 
-def _rph3_plant(params: Parameters, share: float) -> Plant:
+def plant_for(params, share: float = 0.95) -> Plant:
+    """The :class:`Plant` of a parameter set, from what its machine declares it needs
+    (``Machine.plant_parts``: the machine's room, ``machines/<room>/plan.py``)."""
     from ..machines import machine_for
-    from ..workspace.limits import _FHI, _FLO, _VMAX
-    from .cockpit import simulated_cues
 
     machine = machine_for(params)
-    lim = machine.limits(0.02)
-    J, work, ev, eye = np.zeros((3, 3)), np.zeros(64), np.zeros(9), np.eye(3)
-
-    def legs(x, v, a):
-        machine.evaluate(machine.theta, lim, x, v, a, J, work, ev)
-        return J, ev[6:9]
-
-    def speed_jacobian(x):
-        return legs(x, np.zeros(3), np.zeros(3))[0].copy()
-
-    def force_map(x, v):
-        f0 = legs(x, v, np.zeros(3))[1].copy()
-        Af = np.empty((3, 3))
-        for j in range(3):
-            Af[:, j] = legs(x, v, eye[j])[1] - f0
-        return f0, Af
-
-    def cues(x, v, a):
-        f, w = simulated_cues(params, x[None], v[None], a[None])
-        return f[0], w[0]
-
-    has_force = bool(np.isfinite(lim[_FLO]) and np.isfinite(lim[_FHI]))
-    return Plant(3, np.asarray(params.neutral_pose, float), cues, certified_region(params, share), 3,
-                 speed_jacobian, float(lim[_VMAX]), force_map if has_force else None,
-                 (float(lim[_FLO]), float(lim[_FHI])) if has_force else None, machine,
-                 lambda w: np.asarray(w, float))
+    try:
+        return Plant(**machine.plant_parts(share))
+    except ValueError as exc:   # no convex region about the neutral pose fits inside the workspace
+        raise MPCError(str(exc)) from None
 
 
-def _stewart_plant(sp, share: float) -> Plant:
-    """The Stewart platform: its cues, a region certified inside its workspace for every pose limit
-    but the stroke, the stroke as linearised rows 3 % inside each end (the guard keeps 2 %: the plan
-    stays clear of the guard's limit by the linearisation's error), leg speeds through its Jacobian
-    and leg forces through its compiled kernel (both limits tightened by 2 %), and its guard after it
-    offline; the weights of heave, roll, pitch serve surge/sway/heave, roll/yaw and pitch."""
-    from dataclasses import replace
+def certified_region(params: Parameters, share: float = 0.95, n: int = 13) -> PoseRegion:
+    """The paper's machine's certified pose region
+    (:func:`motionbase.machines.rph3.plan.certified_region`)."""
+    from ..machines.rph3.plan import certified_region as region
 
-    from ..machines import machine_for
-    from ..machines.stewart6 import fast, inverse_kinematics, jacobian
-    from ..machines.stewart6.cockpit import simulated_cues
-
-    def cues(x, v, a):
-        f, w = simulated_cues(sp, x, v, a)
-        return f[0], w[0]
-
-    machine = machine_for(sp)
-    model = fast.build_model(sp)
-    lim = fast.build_limits(sp, 0.02)
-    work, z, eye = np.zeros(fast.WORK_SIZE), np.zeros(6), np.eye(6)
-
-    def force_map(x, v):
-        f0, Af = np.empty(6), np.empty((6, 6))
-        fast.leg_forces_sample(model, x, v, z, work, f0)
-        for j in range(6):
-            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j])
-            Af[:, j] -= f0
-        return f0, Af
-
-    vmax = sp.shared.speed_max
-    stroke = None
-    if sp.shared.length_range is not None:
-        lo, hi = sp.shared.length_range
-        stroke = (lo + 0.03 * (hi - lo), hi - 0.03 * (hi - lo))
-    has_force = sp.shared.force_range is not None
-    # the region keeps the other pose limits (certified without the stroke, which the rows keep)
-    free = replace(sp, shared=sp.shared.replace(length_range=None))
-    return Plant(6, sp.neutral_pose, cues, stewart_region(free, share), 6, lambda x: jacobian(sp, x),
-                 math.inf if vmax is None else 0.98 * vmax, force_map if has_force else None,
-                 (float(lim[fast._FLO]), float(lim[fast._FHI])) if has_force else None, machine,
-                 lambda w: np.array([w[0], w[0], w[0], w[1], w[2], w[1]], float),
-                 lambda x: inverse_kinematics(sp, x)["q"], stroke)
-
-
-def stewart_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
-    """The largest (by volume) box cut by a cross-polytope about the Stewart platform's neutral pose
-    found inside its workspace (as :func:`certified_region`, in six dimensions): each candidate
-    certified on the points of an ``n^6`` grid of its box (faces and corners included) and 8192
-    Sobol' points of it that lie in the region
-    (:func:`motionbase.machines.stewart6.workspace.inside_batch`)."""
-    from scipy.stats import qmc
-
-    from ..machines.stewart6.params import DOF_NAMES
-    from ..machines.stewart6.workspace import excursions, inside_batch
-
-    exc = excursions(sp, tol=1e-9)
-    x0 = sp.neutral_pose
-    lo0 = (np.array([exc[a]["excursion"][0] for a in DOF_NAMES]) - x0) * share
-    hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
-    u = np.concatenate([np.stack(np.meshgrid(*[np.linspace(0, 1, n)] * 6, indexing="ij"), -1).reshape(-1, 6),
-                        qmc.Sobol(6, seed=1).random(8192)])
-    return _largest_region(x0, lo0, hi0, u, lambda pts: inside_batch(sp, pts), np.linspace(1.0, 0.2, 9),
-                           (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0))
-
-
-def plant_for(params, share: float = 0.95) -> Plant:
-    """The :class:`Plant` of a parameter set: the paper's machine or the Stewart platform."""
-    from ..machines import machine_name
-
-    if machine_name(params) == "stewart6":
-        return _stewart_plant(params, share)
-    return _rph3_plant(params, share)
+    return region(params, share, n)
 
 
 #: DAQP's exit flags (https://darnstrom.github.io/daqp/parameters)

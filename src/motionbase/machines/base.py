@@ -34,7 +34,9 @@ class Machine:
     the head and the body rates, (N, 3) each, in aircraft body axes; ``leg_speed_max`` the legs'
     speed limit (m/s, ``inf``: none given); ``kernel_id`` its id in :mod:`motionbase.machines.dynamics`,
     where the compiled capabilities (the guard, the closed loop) reach its kernels by id and so keep
-    numba's on-disk cache."""
+    numba's on-disk cache; ``plant_parts(share)`` what the optimal cueing needs of it (its room's
+    ``plan.py``: the certified pose region, the cues, the leg speeds and forces), so that the cueing asks
+    the machine instead of telling machines apart."""
 
     name: str
     params: Any
@@ -53,6 +55,7 @@ class Machine:
     cues: Any = None
     leg_speed_max: float = float("inf")
     kernel_id: int = -1
+    plant_parts: Any = None
 
     @property
     def n_dof(self) -> int:

@@ -79,6 +79,12 @@ def evaluate(th, lim, x, dx, ddx, J, work, out):
     return bad
 
 
+def _plan():
+    from . import plan
+
+    return plan
+
+
 def _shrink(lo: float, hi: float, margin: float) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi)):
         return lo, hi
@@ -147,10 +153,13 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
         a.flags.writeable = False
     stroke = np.array(q, np.float64)
     stroke.flags.writeable = False
-    return Machine("rph3", params, DOF_NAMES, DOF_UNITS, 3, neutral, park, stroke, th, evaluate,
+    m = Machine("rph3", params, DOF_NAMES, DOF_UNITS, 3, neutral, park, stroke, th, evaluate,
                    lambda m: limits(params, m),
                    acceleration_max=motion_limits(params.acceleration_max, ACCELERATION_MAX),
                    jerk_max=motion_limits(params.jerk_max, JERK_MAX),
                    cues=lambda x, dx, ddx: simulated_cues(params, x, dx, ddx),
                    leg_speed_max=math.inf if params.speed_max is None else float(params.speed_max),
                    kernel_id=0)
+    # what the optimal cueing needs of it, given the machine itself (its room's plan.py, imported on use)
+    object.__setattr__(m, "plant_parts", lambda share=0.95: _plan().plant_parts(params, share, m))
+    return m

@@ -37,6 +37,12 @@ __all__ = ["StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_
            "machine", "ACCELERATION_MAX", "JERK_MAX"]
 
 
+def _plan():
+    from . import plan
+
+    return plan
+
+
 def machine(sp: StewartParameters, margin: float = 0.02):
     """The Stewart platform as a :class:`~motionbase.machines.Machine`; park pose: level, centred, at
     the lowest heave (1 mm steps) where every limit tightened by ``margin`` holds at rest (static leg
@@ -73,10 +79,12 @@ def machine(sp: StewartParameters, margin: float = 0.02):
         a.flags.writeable = False
     if not math.isfinite(float(stroke[1] - stroke[0])):
         raise MachineError("the legs' stroke is not finite")
-    return Machine("stewart6", sp, DOF_NAMES, DOF_UNITS, 6, neutral, park, stroke, th, fast.evaluate,
+    m = Machine("stewart6", sp, DOF_NAMES, DOF_UNITS, 6, neutral, park, stroke, th, fast.evaluate,
                    lambda m: fast.build_limits(sp, m), work_size=fast.WORK_SIZE,
                    acceleration_max=motion_limits(sp.shared.acceleration_max, ACCELERATION_MAX),
                    jerk_max=motion_limits(sp.shared.jerk_max, JERK_MAX),
                    cues=lambda x, dx, ddx: simulated_cues(sp, x, dx, ddx),
                    leg_speed_max=math.inf if sp.shared.speed_max is None else float(sp.shared.speed_max),
                    kernel_id=1)
+    object.__setattr__(m, "plant_parts", lambda share=0.95: _plan().plant_parts(sp, share, m))
+    return m

@@ -1,0 +1,68 @@
+"""Convex pose regions about a machine's neutral pose, certified inside its workspace: what the optimal
+cueing keeps its plans in (:mod:`motionbase.cueing.mpc`). A box cut by the octahedron (cross-polytope)
+through its axis ends; the largest such region whose points on a grid of its box pass every pose limit.
+Generic over the machine: each room certifies its own with its own pose test."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PoseRegion", "region_of", "largest_region"]
+
+
+@dataclass(frozen=True)
+class PoseRegion:
+    """A convex set of poses about neutral, ``lo <= P (x - x_n) <= hi`` (rows normalised): a box
+    ``[box_lo, box_hi]`` (absolute poses) cut by the octahedron through the axis excursions scaled by
+    ``corner`` (``sum_j (x - x_n)_j / v_j <= corner`` in each octant, ``v_j`` the box's bound on that
+    side). ``corner >= 3`` leaves the box whole; ``corner = 1`` is the octahedron."""
+
+    P: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    corner: float
+
+    def contains(self, x: np.ndarray, x_n: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        r = (np.atleast_2d(x) - x_n) @ self.P.T
+        return np.all((r >= self.lo - tol) & (r <= self.hi + tol), axis=1)
+
+
+def region_of(x_n: np.ndarray, lo: np.ndarray, hi: np.ndarray, corner: float) -> PoseRegion:
+    n = x_n.size
+    half = 0.5 * (hi - lo)
+    rows, rlo, rhi = [np.diag(1.0 / half)], [(lo - x_n) / half], [(hi - x_n) / half]
+    if corner < n:
+        for signs in np.array(np.meshgrid(*[[-1.0, 1.0]] * n, indexing="ij")).reshape(n, -1).T:
+            v = np.where(signs > 0, hi - x_n, lo - x_n)
+            rows.append((1.0 / v)[None])
+            rlo.append(np.array([-1e30]))
+            rhi.append(np.array([corner]))
+    return PoseRegion(np.vstack(rows), np.concatenate(rlo), np.concatenate(rhi), lo, hi, float(corner))
+
+
+def largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:
+    """Over box scales ``lam`` (the box ``x0 + lam [lo0, hi0]``) and, for each, the largest octahedron
+    cut ``corner`` whose points of ``u`` (unit-box coordinates) inside the region are all
+    ``feasible``: the region of largest volume (box volume times the share of ``u`` inside)."""
+    best, best_vol = None, -1.0
+    for lam in scales:
+        lo, hi = x0 + lam * lo0, x0 + lam * hi0
+        pts = lo + u * (hi - lo)
+        ok = feasible(pts)
+        for corner in corners:
+            reg = region_of(x0, lo, hi, corner)
+            inside = reg.contains(pts, x0)
+            if ok[inside].all():
+                vol = float(np.prod(hi - lo)) * float(inside.mean())
+                if vol > best_vol:
+                    best, best_vol = reg, vol
+                break
+    if best is None:
+        raise ValueError("no convex region about the neutral pose is inside the workspace")
+    return best
+
+

@@ -1,0 +1,69 @@
+"""What the optimal cueing (:mod:`motionbase.cueing.mpc`) needs of the paper's machine: the pose region
+its plans stay in, certified inside the workspace, and the plant's pieces (cues, leg speeds, forces)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...params import Parameters
+from ..region import PoseRegion, largest_region
+
+__all__ = ["certified_region", "plant_parts"]
+
+
+def certified_region(params: Parameters, share: float = 0.95, n: int = 13) -> PoseRegion:
+    """The largest (by volume) :class:`PoseRegion` found inside the workspace: box scales ``lam`` of
+    each axis' excursion alone (times ``share``) and octahedron cuts ``corner`` tried, each certified
+    when every point of an ``n^3`` grid of its box (faces and corners included) that lies in the
+    region passes every pose limit of the parameters. The convex set the QP keeps the pose in: the
+    box alone reaches the corners but not the axis ends, the octahedron the axis ends but not the
+    corners (the workspace of a parallel machine is rounder than a box)."""
+    from .envelope import excursions
+    from .margins import build_workspace, check_poses
+
+    model = build_workspace(params)
+    exc = excursions(model)
+    x0 = np.asarray(params.neutral_pose, float)
+    lo0 = (np.array([exc[a]["excursion"][0] for a in ("heave", "roll", "pitch")]) - x0) * share
+    hi0 = (np.array([exc[a]["excursion"][1] for a in ("heave", "roll", "pitch")]) - x0) * share
+    u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    return largest_region(x0, lo0, hi0, u, lambda pts: check_poses(model, pts).feasible,
+                           np.linspace(1.0, 0.3, 15), (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
+
+
+def plant_parts(params: Parameters, share: float, machine) -> dict:
+    """What the optimal cueing needs of the paper's machine (:class:`motionbase.cueing.mpc.Plant`'s fields):
+    its cues, the region certified inside its workspace, leg speeds and affine leg forces through its
+    compiled kernel (limits tightened by 2 %)."""
+    from .cockpit import simulated_cues
+    from .margins import _FHI, _FLO, _VMAX
+
+    lim = machine.limits(0.02)
+    J, work, ev, eye = np.zeros((3, 3)), np.zeros(64), np.zeros(9), np.eye(3)
+
+    def legs(x, v, a):
+        machine.evaluate(machine.theta, lim, x, v, a, J, work, ev)
+        return J, ev[6:9]
+
+    def speed_jacobian(x):
+        return legs(x, np.zeros(3), np.zeros(3))[0].copy()
+
+    def force_map(x, v):
+        f0 = legs(x, v, np.zeros(3))[1].copy()
+        Af = np.empty((3, 3))
+        for j in range(3):
+            Af[:, j] = legs(x, v, eye[j])[1] - f0
+        return f0, Af
+
+    def cues(x, v, a):
+        f, w = simulated_cues(params, x[None], v[None], a[None])
+        return f[0], w[0]
+
+    has_force = bool(np.isfinite(lim[_FLO]) and np.isfinite(lim[_FHI]))
+    return dict(n=3, neutral=np.asarray(params.neutral_pose, float), cues=cues,
+                region=certified_region(params, share), legs=3, speed_jacobian=speed_jacobian,
+                vmax=float(lim[_VMAX]), force_map=force_map if has_force else None,
+                force_range=(float(lim[_FLO]), float(lim[_FHI])) if has_force else None, guard=machine,
+                weights_of=lambda w: np.asarray(w, float))
+
+

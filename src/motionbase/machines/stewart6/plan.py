@@ -1,0 +1,81 @@
+"""What the optimal cueing (:mod:`motionbase.cueing.mpc`) needs of the Stewart platform: the pose region
+its plans stay in, certified inside the workspace (every pose limit but the stroke, which linearised rows
+keep), and the plant's pieces (cues, leg speeds, forces, strokes)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..region import PoseRegion, largest_region
+
+__all__ = ["certified_region", "plant_parts"]
+
+
+def certified_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
+    """The largest (by volume) box cut by a cross-polytope about the Stewart platform's neutral pose
+    found inside its workspace (as :func:`motionbase.machines.rph3.plan.certified_region`, in six
+    dimensions): each candidate
+    certified on the points of an ``n^6`` grid of its box (faces and corners included) and 8192
+    Sobol' points of it that lie in the region
+    (:func:`.workspace.inside_batch`)."""
+    from scipy.stats import qmc
+
+    from .params import DOF_NAMES
+    from .workspace import excursions, inside_batch
+
+    exc = excursions(sp, tol=1e-9)
+    x0 = sp.neutral_pose
+    lo0 = (np.array([exc[a]["excursion"][0] for a in DOF_NAMES]) - x0) * share
+    hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
+    u = np.concatenate([np.stack(np.meshgrid(*[np.linspace(0, 1, n)] * 6, indexing="ij"), -1).reshape(-1, 6),
+                        qmc.Sobol(6, seed=1).random(8192)])
+    return largest_region(x0, lo0, hi0, u, lambda pts: inside_batch(sp, pts), np.linspace(1.0, 0.2, 9),
+                           (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0))
+
+
+def plant_parts(sp, share: float, machine) -> dict:
+    """The Stewart platform: its cues, a region certified inside its workspace for every pose limit
+    but the stroke, the stroke as linearised rows 3 % inside each end (the guard keeps 2 %: the plan
+    stays clear of the guard's limit by the linearisation's error), leg speeds through its Jacobian
+    and leg forces through its compiled kernel (both limits tightened by 2 %), and its guard after it
+    offline; the weights of heave, roll, pitch serve surge/sway/heave, roll/yaw and pitch."""
+    from dataclasses import replace
+
+    from . import fast
+    from .kinematics import inverse_kinematics, jacobian
+    from .cockpit import simulated_cues
+
+    def cues(x, v, a):
+        f, w = simulated_cues(sp, x, v, a)
+        return f[0], w[0]
+
+    model = fast.build_model(sp)
+    lim = fast.build_limits(sp, 0.02)
+    work, z, eye = np.zeros(fast.WORK_SIZE), np.zeros(6), np.eye(6)
+
+    def force_map(x, v):
+        f0, Af = np.empty(6), np.empty((6, 6))
+        fast.leg_forces_sample(model, x, v, z, work, f0)
+        for j in range(6):
+            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j])
+            Af[:, j] -= f0
+        return f0, Af
+
+    vmax = sp.shared.speed_max
+    stroke = None
+    if sp.shared.length_range is not None:
+        lo, hi = sp.shared.length_range
+        stroke = (lo + 0.03 * (hi - lo), hi - 0.03 * (hi - lo))
+    has_force = sp.shared.force_range is not None
+    # the region keeps the other pose limits (certified without the stroke, which the rows keep)
+    free = replace(sp, shared=sp.shared.replace(length_range=None))
+    return dict(n=6, neutral=sp.neutral_pose, cues=cues, region=certified_region(free, share), legs=6,
+                speed_jacobian=lambda x: jacobian(sp, x), vmax=math.inf if vmax is None else 0.98 * vmax,
+                force_map=force_map if has_force else None,
+                force_range=(float(lim[fast._FLO]), float(lim[fast._FHI])) if has_force else None,
+                guard=machine, weights_of=lambda w: np.array([w[0], w[0], w[0], w[1], w[2], w[1]], float),
+                lengths=lambda x: inverse_kinematics(sp, x)["q"], stroke=stroke)
+
+
