@@ -44,8 +44,8 @@ def plant_parts(sp, share: float, machine) -> dict:
     from dataclasses import replace
 
     from . import fast
-    from .kinematics import inverse_kinematics, jacobian
     from .cockpit import simulated_cues
+    from .kinematics import inverse_kinematics, jacobian
 
     def cues(x, v, a):
         f, w = simulated_cues(sp, x, v, a)
