@@ -102,11 +102,10 @@ def _stewart_margins(sp, x, dx, ddx) -> tuple[np.ndarray, list[str], dict]:
 
 def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
     n = res.tail_from
-    if machine_name(params) == "stewart6":
-        from ..machines.stewart6.cockpit import simulated_cues
-    else:
-        from .cockpit import simulated_cues
-    f_sim, w_sim = simulated_cues(params, res.x, res.dx, res.ddx)
+    from ..machines import machine_for
+
+    machine = machine_for(params)
+    f_sim, w_sim = machine.cues(res.x, res.dx, res.ddx)   # what the machine gives the pilot
     thr = settings.thresholds
     err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
     dt = float(np.median(np.diff(res.t)))
@@ -129,10 +128,9 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
     for k, name in enumerate(names):
         if np.isfinite(M0[0, k]) and M0[0, k] > 0:
             shares[name] = float(np.max(1.0 - M[:, k] / M0[0, k]))
-    from ..machines import machine_for
     from ..motion import smoothness
 
-    smooth = smoothness(machine_for(params), res.t, res.x).as_dict()
+    smooth = smoothness(machine, res.t, res.x).as_dict()
     return {"total_error": float(err.sum()), "channels": channels, "limit_share_used": shares,
             "within_limits": bool(np.all(M >= -1e-9)), "smoothness": smooth,
             "peak_leg_force_N": float(np.abs(raw["f"]).max()),
@@ -257,11 +255,13 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: what the pilot perceives (error: RMS over the threshold)")
     save(fig, "perceived")
-    if machine_name(params) == "stewart6":
-        from ..machines.stewart6.params import DOF_NAMES as dofs
-    else:
-        dofs = ("heave", "roll", "pitch")
-    axes_of = [(d, "m" if d in ("surge", "sway", "heave") else "deg") for d in dofs]
+    from ..machines import machine_for
+
+    machine = machine_for(params)
+    names = {"h": "heave", "phi": "roll", "psi": "pitch"}   # the paper's machine's coordinates, spelled out
+    axes_of = [(names.get(d, d), "m" if u == "m" else "deg")
+               for d, u in zip(machine.dof_names, machine.dof_units, strict=True)]
+    dofs = [d for d, _ in axes_of]
     fig, axes = plt.subplots(len(dofs), 1, figsize=(12, 2.7 * len(dofs)), sharex=True)
     x0 = np.asarray(params.neutral_pose, float)
     for k, alg in enumerate(algorithms):
