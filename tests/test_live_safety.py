@@ -384,6 +384,9 @@ def test_10_memory_stays_flat_and_the_log_is_streamed(tmp_path):
         def poll(self, now, driver, budget=32):
             super().poll(now, driver, budget)
             time.sleep(1e-4)   # ten times real time at most: the writer gets a second's rows in 0.1 s
+            while len(loop.logger._pending) > 2 * loop.logger._buf.nbytes:
+                time.sleep(1e-3)   # and no faster than it writes them (on a loaded host, slower)
+                loop.logger._flush()
             if driver.ticks in (20_000, 99_000):
                 rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 

@@ -107,6 +107,68 @@ def test_a_take_off_on_the_moog(tmp_path):
     assert "moog 127.0.0.1" in p.stderr and "FAULT" not in p.stderr
 
 
+def test_the_loop_feeds_the_machine_until_it_has_parked():
+    """The loop does not end when the driver has parked but when the machine has: until then PARK frames
+    keep its watchdog fed (the loop used to end with the machine still engaged, so the seconds spent
+    closing the log starved it: a watchdog fault after a clean run). Then DISABLE, and no fault."""
+    import time
+
+    from motionbase.live.driver import Driver
+    from motionbase.live.loop import LiveLoop
+    from motionbase.live.moog import MoogSink
+    from motionbase.machines import machine_for
+    from motionbase.machines.stewart6 import load_stewart
+
+    m = machine_for(load_stewart(STEWART))
+    emu = MoogEmulator(engage_s=0.5, park_s=1.0)
+    try:
+        d = Driver(m, rate=200.0, engage=0.5)
+
+        class Level:
+            def poll(self, now, driver, budget=32):
+                driver.feed(math.nan, (0.0, 0.0, -9.81), (0.0, 0.0, 0.0), now)
+
+        sink = MoogSink("127.0.0.1", emu.port, m)
+        LiveLoop(d, [Level()], [sink], duration=2.0).run()
+        at_end = emu.state
+        time.sleep(0.6)          # a slow close: longer than the emulator's watchdog (0.25 s)
+        sink.close()
+    finally:
+        emu.close()
+    assert at_end == 1, f"the loop ended with the machine in state {at_end}, not idle"
+    assert sink.fault is None and emu.faults == 0, (sink.fault, emu.faults)
+    words = [w for _, w, _, _ in emu.frames]
+    assert 130 in words and words[-1] == 220
+
+
+def test_a_machine_stuck_engaging_is_a_fault_and_the_loop_ends():
+    """A machine that stays in standby past ``park_timeout``: named, no motion sent, the loop ends."""
+    from motionbase.live.driver import Driver
+    from motionbase.live.loop import LiveLoop
+    from motionbase.live.moog import MoogSink
+    from motionbase.machines import machine_for
+    from motionbase.machines.stewart6 import load_stewart
+
+    m = machine_for(load_stewart(STEWART))
+    emu = MoogEmulator(engage_s=100.0)
+    try:
+        d = Driver(m, rate=200.0, engage=0.5)
+
+        class Level:
+            def poll(self, now, driver, budget=32):
+                driver.feed(math.nan, (0.0, 0.0, -9.81), (0.0, 0.0, 0.0), now)
+
+        sink = MoogSink("127.0.0.1", emu.port, m, park_timeout=1.0)
+        loop = LiveLoop(d, [Level()], [sink], duration=3.0)
+        loop.run()
+        sink.close()
+    finally:
+        emu.close()
+    assert sink.fault and "did not engage within 1 s" in sink.fault and "standby" in sink.fault
+    assert not any(w == 130 for _, w, _, _ in emu.frames)
+    assert any("did not engage" in str(what) for _, _, what in loop.faults)
+
+
 def test_an_injected_fault_stops_motion_at_once_and_is_named(tmp_path):
     """An E-stop latched mid-run: the sink sends no motion after the response that carries it, the run
     parks the driver, names the fault and exits 1."""

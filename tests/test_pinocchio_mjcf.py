@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from motionbase import MotionBaseModel
 from motionbase.machines.rph3.mjcf import mjcf_text as rph3_mjcf
 from motionbase.machines.stewart6 import load_stewart
 from motionbase.machines.stewart6.mjcf import mjcf_text as stewart_mjcf
@@ -17,7 +18,6 @@ from motionbase.machines.stewart6.urdf import closed_chain, tree_state
 from motionbase.params import load_params
 from motionbase.pinocchio_model import (
     ClosureError,
-    MotionBaseModel,
     closed_chain_from_mjcf,
     constrained_forward_dynamics,
     constrained_inverse_dynamics,

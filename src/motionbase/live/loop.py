@@ -217,9 +217,12 @@ class LiveLoop:
                 last_sent = sent
                 self._record(t, cmd)
                 seq += 1
-                if d.finished or self.interrupts > 1:
+                if self.interrupts > 1:
                     break
-                if self.duration is not None and t >= self.duration and d.state == 0:
+                # a sink with a machine of its own (Moog) keeps its frames going until that machine is at
+                # rest: between the loop's end and the sink's close nothing else feeds its watchdog
+                if (d.finished or (self.duration is not None and t >= self.duration and d.state == 0)) \
+                        and all(getattr(s, "at_rest", True) for s in self.sinks):
                     break
                 if self.duration is not None and t >= self.duration and not d.stop_requested:
                     d.request("stop")

@@ -137,10 +137,11 @@ def from_moog(d: np.ndarray, neutral: np.ndarray) -> np.ndarray:
 class MoogSink:
     """``--output moog:HOST:PORT`` (module docstring). ``rate`` the frames per second (60), ``timeout``
     the seconds without a response after which it faults, ``machine`` the live driver's machine (its
-    neutral pose is the machine's neutral)."""
+    neutral pose is the machine's neutral), ``park_timeout`` the seconds an engage or a park may take before
+    the sink reports the machine stuck."""
 
     def __init__(self, host: str, port: int, machine, rate: float = 60.0, timeout: float = 0.5,
-                 clock=time.perf_counter) -> None:
+                 clock=time.perf_counter, park_timeout: float = 30.0) -> None:
         if machine.name != "stewart6":
             raise ValueError("--output moog drives a six-axis machine: give a machine = \"stewart6\" "
                              "parameter file (examples/stewart.toml is sized to the Moog 6DOF2000E)")
@@ -149,6 +150,8 @@ class MoogSink:
         self.neutral = np.asarray(machine.neutral, float)
         self.period = 1.0 / float(rate)
         self.timeout = float(timeout)
+        self.park_timeout = float(park_timeout)
+        self._park_started = self._engage_started = math.inf
         self.clock = clock
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
@@ -178,6 +181,12 @@ class MoogSink:
         """Whether the machine follows commands (engaged); until then the driver holds parked."""
         return self.phase == "engaged" and self.fault is None
 
+    @property
+    def at_rest(self) -> bool:
+        """Whether the machine needs no more frames from the loop: parked (idle) or faulted (latched,
+        PARK is all the sink sends then). The loop runs on, feeding the machine's watchdog, until it is."""
+        return self.fault is not None or (self.phase == "idle" and self.state in ("idle", "power-up"))
+
     def update(self, driver) -> None:
         """Read every response, advance the sink's state machine from the driver's wishes and the
         machine's state, and gate the driver (it engages only once the machine is engaged)."""
@@ -194,11 +203,16 @@ class MoogSink:
             return
         wants = driver.state != 0 or driver.wants_to_engage
         if self.phase == "idle" and wants and self.state in ("idle", "standby"):
-            self.phase = "engage"
+            self.phase, self._engage_started = "engage", now
+        elif self.phase == "engage" and self.state != "engaged" and \
+                now - self._engage_started > self.park_timeout:
+            self._fail(f"the machine did not engage within {self.park_timeout:g} s (it reports {self.state})")
         elif self.phase == "engaged" and driver.state == 0 and not driver.wants_to_engage:
-            self.phase = "park"
+            self.phase, self._park_started = "park", now
         elif self.phase == "park" and self.state == "idle":
             self.phase = "idle"
+        elif self.phase == "park" and now - self._park_started > self.park_timeout:
+            self._fail(f"the machine did not park within {self.park_timeout:g} s (it reports {self.state})")
         if self.phase == "engage" and self.state == "engaged":
             self.phase = "engaged"
         driver.gate = self.phase == "engaged"
