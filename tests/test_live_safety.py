@@ -401,10 +401,13 @@ def test_10_memory_stays_flat_and_the_log_is_streamed(tmp_path):
     assert MPCCueing(load_params(LIMITS)).solve_times.maxlen == SOLVE_TIMES_KEPT
 
 
-def test_10_the_log_survives_sigkill(tmp_path):
+def test_10_the_log_survives_sigkill(tmp_path, monkeypatch):
     """SIGKILL mid-run: the CSV on disk holds every tick sent up to the last second, each line whole and
     the same as the command sent (the log used to be written at exit only: nothing on disk)."""
     log = tmp_path / "l.csv"
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))
     src, out = free_port(), free_port()
     rx = Receiver(out)
     proc = start_live("--source", f"udp-json:{src}", "--log", str(log), "--rate", "500", "--output",
@@ -424,6 +427,7 @@ def test_10_the_log_survives_sigkill(tmp_path):
     assert all(len(line.split(",")) == len(cols) for line in lines[1:])
     k = cols.index("h")
     assert [float(line.split(",")[k]) for line in lines[1:]] == [r["h"] for r in rx.rows[:len(lines) - 1]]
+    assert not list(tmp.glob("motionbase-log-*")), "the writer's temporary parameter file outlived the run"
 
 
 # ---------------------------------------------------------------------------- 11. the rest

@@ -306,6 +306,10 @@ def main(argv: list[str] | None = None) -> None:
         params = load_stewart(args.params)
     else:
         params = load_params(args.params)
+    try:   # the loop's temporary copy, read: gone now, even if the loop is killed before it cleans up
+        os.unlink(args.params)
+    except OSError:
+        pass
     w = _Writer(machine_for(params), Path(args.path) if args.path else None, args.columns, args.dt)
     stdin = sys.stdin.buffer
     lost = 0
