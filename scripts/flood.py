@@ -5,7 +5,7 @@ A flight goes in over udp-json at 60 Hz; once the machine is running, two other 
 datagrams to the telemetry port and to the control port as fast as they can for ``--seconds``. The
 commands are received here: the largest gap between two of them during the flood, and the states.
 
-Run: python scripts/flood.py [--seconds 10] [--params FILE]
+Run: python scripts/flood.py [--seconds 10] [--rate 25000] [--params FILE]
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 
 FLOOD = """
 import os, socket, sys, time
-port, seconds = int(sys.argv[1]), float(sys.argv[2])
+port, seconds, rate = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 junk = [os.urandom(n) for n in (8, 64, 200, 500)]
 n, t0 = 0, time.perf_counter()
@@ -35,6 +35,10 @@ while time.perf_counter() - t0 < seconds:
             n += 1
         except OSError:
             pass
+    if rate > 0:   # paced: sleep whenever ahead of the rate (0: as fast as it can)
+        ahead = n / rate - (time.perf_counter() - t0)
+        if ahead > 0.002:
+            time.sleep(ahead)
 print(n / (time.perf_counter() - t0))
 """
 
@@ -48,6 +52,8 @@ def free_port() -> int:
 def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--rate", type=float, default=25_000.0,
+                   help="datagrams a second on each port (0: as fast as the flooders can)")
     p.add_argument("--params", default=str(Path(__file__).resolve().parents[1] / "examples" / "limits.toml"))
     args = p.parse_args()
     src, ctl, out = free_port(), free_port(), free_port()
@@ -89,8 +95,8 @@ def main() -> int:
     while not any(s == "running" for _, s in rows[-10:]) and time.perf_counter() - t0 < 60:
         time.sleep(0.05)
     time.sleep(1.0)
-    floods = [subprocess.Popen([sys.executable, "-c", FLOOD, str(port), f"{args.seconds:g}"],
-                               stdout=subprocess.PIPE, text=True) for port in (src, ctl)]
+    floods = [subprocess.Popen([sys.executable, "-c", FLOOD, str(port), f"{args.seconds:g}",
+                                f"{args.rate:g}"], stdout=subprocess.PIPE, text=True) for port in (src, ctl)]
     f0 = time.perf_counter()
     rates = [float(f.communicate()[0]) for f in floods]
     f1 = time.perf_counter()

@@ -281,6 +281,28 @@ def test_4_polling_is_bounded_per_tick():
     src.close()
 
 
+def test_4_a_control_flood_with_an_unread_stderr_does_not_hold_the_loop():
+    """5,000 garbage datagrams on the control port of a live driver whose stderr nobody reads (a pipe,
+    64 KiB): the commands keep coming at the loop's rate. Each refusal used to be a line the loop wrote
+    itself; once the pipe was full the loop stopped on the write (9.8 s in scripts/flood.py)."""
+    src, ctl, out = free_port(), free_port(), free_port()
+    rx = Receiver(out)
+    start_live("--source", f"udp-json:{src}", "--control", f"127.0.0.1:{ctl}", "--rate", "500",
+               "--output", f"udp:127.0.0.1:{out}")
+    rx.wait_for("parked")
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    for i in range(5000):
+        s.sendto(b"x" * 100, ("127.0.0.1", ctl))
+        if i % 100 == 99:
+            time.sleep(0.01)   # within what the loop reads (32 a tick), so that it refuses them all
+    n0, t0 = len(rx.rows), time.time()
+    while len(rx.rows) - n0 < 1000 and time.time() - t0 < 20:
+        time.sleep(0.1)
+    n1 = len(rx.rows)
+    rx.close()
+    assert n1 - n0 >= 1000, f"{n1 - n0} commands in the 20 s after the flood (500 Hz: two seconds' worth)"
+
+
 # ---------------------------------------------------------------------------- 5. a stop is final
 def test_5_an_engage_after_a_stop_does_not_re_engage():
     m = machine_for(load_params(None))

@@ -90,15 +90,12 @@ def _log_path(path: str | None) -> str | None:
 
 def _say(message: str) -> None:
     """A line on stderr that cannot raise: a dead terminal (an ssh session gone, a closed pipe) must not
-    stop the loop that drives a machine."""
+    stop the loop that drives a machine. Outside the loop only: in it, :class:`live.messages.Messages`
+    (which never blocks either)."""
     try:
         print(f"motionbase: {message}", file=sys.stderr, flush=True)
     except Exception:  # noqa: BLE001
         pass
-
-
-def _alarm(message: str) -> None:
-    _say(f"ALARM: {message}")
 
 
 def _heave_text(machine) -> str:
@@ -171,6 +168,9 @@ def run_live(args: argparse.Namespace) -> int | None:
     allow = resolve_hosts(args.allow)
     control_allow = resolve_hosts(args.control_allow, "--control-allow")
     key = read_key(args.control_key) if args.control_key else None
+    from ..live.messages import Messages
+
+    messages = Messages()   # what the loop says goes through it: never blocks the loop on stderr
     opened = []
     try:
         source = open_source(args.source, allow, args.speed)
@@ -178,7 +178,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         control = None
         if args.control:
             host, port = parse_endpoint(args.control, "--control")
-            control = ControlPort(host, port, key, control_allow, log=_say)
+            control = ControlPort(host, port, key, control_allow, log=messages.say)
             opened.append(control)
             if key is None:
                 print("motionbase: warning: the control port takes unkeyed commands from this machine; "
@@ -196,7 +196,7 @@ def run_live(args: argparse.Namespace) -> int | None:
             sinks.append(ViewSink(args.params, args.rate, machine.n_dof))
             opened.append(sinks[-1])
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
-                        mpc=mpc, on_alarm=_alarm)
+                        mpc=mpc, on_alarm=lambda m: messages.say(f"ALARM: {m}"))
         spin = {} if args.spin is None else {"spin": args.spin / 1e3}
         loop = LiveLoop(driver, [source], sinks, control, args.duration, log=log, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
@@ -208,7 +208,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         def on_signal(signum, frame):  # noqa: ARG001
             loop.interrupt()
             if loop.interrupts > 1:
-                _say("second interrupt: stopping now")
+                messages.say("second interrupt: stopping now")
 
         # SIGHUP (the terminal gone) and SIGTSTP (Ctrl-Z: a frozen loop would hold the machine wherever
         # it is) park and stop as SIGINT and SIGTERM do
@@ -220,6 +220,7 @@ def run_live(args: argparse.Namespace) -> int | None:
             for s, h in old.items():
                 signal.signal(s, h)
     finally:
+        messages.close()
         for o in opened:
             try:
                 o.close()

@@ -94,22 +94,22 @@ class ControlPort:
         self.clock_ns = clock_ns
         self.refused: Counter[str] = Counter()
         self.accepted: list[tuple[float, str, str]] = []
-        self.log = log or (lambda msg: None)
+        self.log = log or (lambda msg, kind=None: None)   # (line, kind): see live.messages
         self.address = self.sock.getsockname()
 
     def describe(self) -> str:
         keyed = "keyed (HMAC-SHA256)" if self.key is not None else "unkeyed, local only"
         return f"control on udp {self.address[0]}:{self.address[1]}, {keyed}"
 
-    def _say(self, msg: str) -> None:
+    def _say(self, msg: str, kind: str | None = None) -> None:
         try:   # logging cannot stop the loop (a dead terminal raises BrokenPipeError)
-            self.log(msg)
+            self.log(msg, kind)
         except Exception:  # noqa: BLE001
             pass
 
     def _refuse(self, reason: str, addr) -> None:
-        self.refused[reason] += 1
-        self._say(f"control: refused from {addr[0]}:{addr[1]}: {reason}")
+        self.refused[reason] += 1   # a flood is one line a second per reason (the summary counts all)
+        self._say(f"control: refused from {addr[0]}:{addr[1]}: {reason}", f"control refused ({reason})")
 
     def poll(self, now: float, driver, budget: int = 32) -> None:
         for _ in range(budget):
@@ -129,6 +129,8 @@ class ControlPort:
             return self._refuse("sender not allowed", addr)
         if len(data) > _MAX:
             return self._refuse("too long", addr)
+        if b"{" not in data[:16]:   # garbage refused before the JSON reader (an object opens early)
+            return self._refuse("not JSON", addr)
         try:
             obj = json.loads(data)
         except (ValueError, UnicodeDecodeError):

@@ -1,7 +1,8 @@
 """The fixed-rate loop: sources -> driver -> sinks, on the monotonic clock, with its statistics.
 
-Each tick: poll every source and the control port (non-blocking, at most ``budget`` datagrams each:
-the rest waits for the next tick, so a flood cannot stall the commands), :meth:`Driver.tick`, send
+Each tick: poll every source and the control port (non-blocking, at most ``budget`` datagrams each,
+by default :data:`BUDGET_PER_S` a second spread over the ticks: the rest waits for the next tick, so a
+flood cannot stall the commands; what the socket cannot hold the kernel drops), :meth:`Driver.tick`, send
 the command to every sink, record the tick in the streamed log (:mod:`motionbase.live.log`). The
 next tick is due one period after the last one was *due* (no drift). The loop sleeps until ``spin``
 s before it (default: never, it spins the whole period) and spins the rest, so the interval between
@@ -43,11 +44,21 @@ import numpy as np
 from .driver import Driver
 from .log import LogWriter, log_columns
 
-__all__ = ["LiveLoop", "LoopStats", "log_columns", "BUDGET"]
+__all__ = ["LiveLoop", "LoopStats", "log_columns", "BUDGET_PER_S", "budget_per_tick"]
 
 _SPIN = math.inf
-#: datagrams a source (or the control port) may hand over per tick
-BUDGET = 32
+#: datagrams a second a source (or the control port) may hand over: 32 a tick at 500 Hz, far above any
+#: simulator's 50-1,000 packets a second. Refusing a garbage datagram costs 15-18 us on this project's
+#: 2-core test host (5-6 us of it the receive itself), so a tick's worst is about 0.5 ms a socket at
+#: 500 Hz; a flood beyond it waits in the socket, and what the socket cannot hold the kernel drops
+BUDGET_PER_S = 16_000
+
+
+def budget_per_tick(rate: float) -> int:
+    """The datagrams a source may hand over in one tick at ``rate`` Hz: :data:`BUDGET_PER_S` spread over
+    the ticks, at least 8."""
+    return max(8, int(round(BUDGET_PER_S / float(rate))))
+
 _WINDOW = 1 << 20   # ticks of jitter and work kept (35 min at 500 Hz), packets of latency
 
 
@@ -91,7 +102,7 @@ class LiveLoop:
 
     def __init__(self, driver: Driver, sources: list, sinks: list, control=None,
                  duration: float | None = None, spin: float = _SPIN,
-                 clock=time.perf_counter, sleep=time.sleep, log=None, budget: int = BUDGET,
+                 clock=time.perf_counter, sleep=time.sleep, log=None, budget: int | None = None,
                  window: int = _WINDOW) -> None:
         self.driver = driver
         self.sources = list(sources)
@@ -100,7 +111,7 @@ class LiveLoop:
         self.duration = duration
         self.clock, self.sleep = clock, sleep
         self.spin = float(spin)
-        self.budget = int(budget)
+        self.budget = budget_per_tick(driver.rate) if budget is None else int(budget)
         self.window = int(window)
         self.interrupts = 0
         self.faults: list[tuple[float, str, str]] = []

@@ -125,22 +125,27 @@ class UdpSource:
         return f"{self.kind} on udp {self.address[0]}:{self.address[1]}"
 
     def _recv(self):
+        """``(data, addr, ancillary)``: the arrival stamp is read from ``ancillary`` only for a packet
+        that decoded (:meth:`_arrival`), so refusing garbage costs a receive and a decode's first check."""
         if self.stamped:
             data, anc, _, addr = self.sock.recvmsg(_BUF, self._anc)
-            for level, typ, raw in anc:
-                if level == socket.SOL_SOCKET and typ == _SO_TIMESTAMPNS and len(raw) >= 16:
-                    sec, nsec = struct.unpack("qq", raw[:16])
-                    return data, addr, self._clock.to_local(sec, nsec)
-            return data, addr, time.perf_counter()
+            return data, addr, anc
         data, addr = self.sock.recvfrom(_BUF)
-        return data, addr, time.perf_counter()
+        return data, addr, None
+
+    def _arrival(self, anc) -> float:
+        for level, typ, raw in anc or ():
+            if level == socket.SOL_SOCKET and typ == _SO_TIMESTAMPNS and len(raw) >= 16:
+                sec, nsec = struct.unpack("qq", raw[:16])
+                return self._clock.to_local(sec, nsec)
+        return time.perf_counter()
 
     def poll(self, now: float, driver, budget: int = 32) -> None:
         """At most ``budget`` datagrams (the rest wait for the next tick: a flood cannot stall the
         loop's commands; what the socket cannot hold the kernel drops)."""
         for _ in range(budget):
             try:
-                data, addr, arrived = self._recv()
+                data, addr, anc = self._recv()
             except (BlockingIOError, InterruptedError):
                 return
             except OSError:
@@ -158,7 +163,7 @@ class UdpSource:
             except Exception:  # noqa: BLE001 - a decoder must never stop the loop
                 driver.drop("malformed")
                 continue
-            driver.feed(t, f, w, min(arrived, now))
+            driver.feed(t, f, w, min(self._arrival(anc), now))
 
     def close(self) -> None:
         self.sock.close()

@@ -119,6 +119,8 @@ def decode_json(data: bytes) -> tuple[float, tuple[float, float, float], tuple[f
     """``(t, f, omega)`` of one JSON datagram ``{"t": .., "fx": .., ..., "r": ..}`` (SI)."""
     if len(data) > 4096:
         raise PacketError("wrong size", f"{len(data)} bytes is too long for a telemetry object")
+    if b"{" not in data[:16]:   # garbage refused before the JSON reader (an object opens early)
+        raise PacketError("malformed", "not a JSON object")
     try:
         obj = json.loads(data)
     except (ValueError, UnicodeDecodeError):
