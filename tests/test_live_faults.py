@@ -123,8 +123,10 @@ def test_second_sigint_exits_at_once():
     time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
     t0 = time.time()
+    proc.wait(timeout=10)
+    waited = time.time() - t0   # the process itself (its log writer may finish the file after it)
     _, err = proc.communicate(timeout=10)
-    assert time.time() - t0 < 3 and proc.returncode == 130 and "second interrupt" in err
+    assert waited < 3 and proc.returncode == 130 and "second interrupt" in err, (waited, err)
 
 
 def test_loaded_machine_keeps_every_limit():

@@ -78,6 +78,7 @@ class LogWriter:
         self._pending = bytearray()
         self._limit = queue_chunks * (self._buf.nbytes + _HEAD.size)
         self.lost = 0
+        self.detached = False
         self.stats = LogStats()
         fd, self._params_file = tempfile.mkstemp(prefix="motionbase-log-", suffix=".toml")
         with os.fdopen(fd, "w") as fh:
@@ -129,10 +130,24 @@ class LogWriter:
             return
         del self._pending[:k]
 
-    def close(self) -> LogStats:
-        """Send what is left, wait for the writer, read its report."""
+    def close(self, wait: bool = True) -> LogStats:
+        """Send what is left, wait for the writer, read its report. ``wait`` false (a second Ctrl-C:
+        stop now): what the pipe takes at once is sent, and the writer finishes the file on its own
+        (its own session) while this process exits; its report is not waited for."""
         if self._k:
             self._queue(self._k)
+        if not wait:
+            self._flush()
+            self.lost += len(self._pending) // (8 * self._buf.shape[1])
+            self._pending.clear()
+            for f in (self.proc.stdin, self.proc.stdout):
+                try:
+                    f.close()
+                except OSError:
+                    pass
+            self.stats = LogStats(0, self.lost, f"finished in the background by process {self.proc.pid}")
+            self.detached = True
+            return self.stats
         try:
             os.set_blocking(self._fd, True)
             if self._pending:
@@ -330,7 +345,10 @@ def main(argv: list[str] | None = None) -> None:
                 w.error = f"{type(exc).__name__}: {exc}"
     rep = w.finish()
     rep["lost"] = lost
-    print(json.dumps(rep), flush=True)
+    try:   # the loop may have stopped at once (a second Ctrl-C) and not wait for the report
+        print(json.dumps(rep), flush=True)
+    except OSError:
+        pass
 
 
 if __name__ == "__main__":

@@ -247,7 +247,7 @@ class LiveLoop:
             if was_enabled:
                 gc.enable()
             gc.unfreeze()
-            self.logger.close()
+            self.logger.close(wait=self.interrupts <= 1)
         m = min(seq, W)
         order = np.arange(max(0, seq - m), seq) % W
         g = gaps[order]
@@ -311,7 +311,8 @@ class LiveLoop:
                 f"{k} {v:.0%}" for k, v in shares.items()))
         ls = self.logger.stats
         if self.logger.path is not None:
-            lines.append(f"log: {ls.rows} ticks written to {self.logger.path}"
+            lines.append(f"log: {self.logger.path} ({ls.error})" if self.logger.detached else
+                         f"log: {ls.rows} ticks written to {self.logger.path}"
                          + (f", {ls.lost} lost" if ls.lost else "")
                          + (f" ({ls.error})" if ls.error else ""))
         lines += [f"ALARM at {t - self.t_start:.2f} s: {msg}" for t, msg in d.alarms]
