@@ -64,6 +64,35 @@ def _children(pid: int) -> list[int]:
     return kids
 
 
+def _listeners(port: int) -> set[int]:
+    """The processes with a listening TCP socket on ``port`` (from /proc/net/tcp and their fds)."""
+    inodes = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            rows = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            f = row.split()
+            if int(f[1].rsplit(":", 1)[1], 16) == port and f[3] == "0A":   # 0A: LISTEN
+                inodes.add(f[9])
+    pids = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fds = list((entry / "fd").iterdir())
+            except OSError:
+                continue
+            for fd in fds:
+                try:
+                    link = os.readlink(fd)
+                except OSError:   # closed meanwhile
+                    continue
+                if link.startswith("socket:[") and link[8:-1] in inodes:
+                    pids.add(int(entry.name))
+    return pids
+
+
 def _alive(pid: int) -> bool:
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
@@ -98,8 +127,13 @@ def test_live_server_serves_the_viewer_and_stops_cleanly(how):
     assert proc.returncode == 0, err
     assert "stopped" in out
     assert not any(_alive(s) for s in servers)
-    with pytest.raises(urllib.error.URLError):
+    try:
         urllib.request.urlopen(url, timeout=5)
+    except urllib.error.URLError:
+        pass   # nobody serves the port any more
+    else:      # meshcat takes the first free port from 7000: another test's viewer may have it now
+        owners = _listeners(int(re.search(r":(\d+)/", url).group(1)))
+        assert owners and not owners & {proc.pid, *servers}, f"the stopped viewer still serves {url}"
 
 
 def test_play_keeps_real_time_and_skips_frames_when_behind(params):
