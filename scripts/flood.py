@@ -5,7 +5,7 @@ A flight goes in over udp-json at 60 Hz; once the machine is running, two other 
 datagrams to the telemetry port and to the control port as fast as they can for ``--seconds``. The
 commands are received here: the largest gap between two of them during the flood, and the states.
 
-Run: python scripts/flood.py [--seconds 10] [--rate 25000] [--params FILE]
+Run: python scripts/flood.py [--seconds 10] [--rate 25000] [--nice 0] [--params FILE]
 """
 
 from __future__ import annotations
@@ -52,6 +52,9 @@ def free_port() -> int:
 def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--nice", type=int, default=0,
+                   help="the flooders' niceness (19: as if the flood came from another computer, the loop's "
+                        "cores left to it)")
     p.add_argument("--rate", type=float, default=25_000.0,
                    help="datagrams a second on each port (0: as fast as the flooders can)")
     p.add_argument("--params", default=str(Path(__file__).resolve().parents[1] / "examples" / "limits.toml"))
@@ -95,8 +98,9 @@ def main() -> int:
     while not any(s == "running" for _, s in rows[-10:]) and time.perf_counter() - t0 < 60:
         time.sleep(0.05)
     time.sleep(1.0)
-    floods = [subprocess.Popen([sys.executable, "-c", FLOOD, str(port), f"{args.seconds:g}",
-                                f"{args.rate:g}"], stdout=subprocess.PIPE, text=True) for port in (src, ctl)]
+    floods = [subprocess.Popen(["nice", "-n", str(args.nice), sys.executable, "-c", FLOOD, str(port),
+                                f"{args.seconds:g}", f"{args.rate:g}"], stdout=subprocess.PIPE, text=True)
+              for port in (src, ctl)]
     f0 = time.perf_counter()
     rates = [float(f.communicate()[0]) for f in floods]
     f1 = time.perf_counter()
