@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from smooth_motion import judge, load  # noqa: E402
+from smooth_motion import judge, load, outside_criteria  # noqa: E402
 
 from motionbase.cueing import run_jsbsim  # noqa: E402
 from motionbase.machines import machine_for  # noqa: E402
@@ -121,8 +121,7 @@ def main() -> int:
                           f"{r['dropped'][0].split(': ', 1)[-1]}", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
-    bad = [r for r in rows if r["acc_over_limit"] > 1.05 or r["jerk_over_limit"] > 1.05
-           or r["flip_share"] > 0.01 or r["force_excess_share"] > 0.01]
+    bad = [r for r in rows if outside_criteria(r)]
     print(f"{len(rows)} live runs, {len(bad)} outside the criteria")
     return 1 if bad else 0
 

@@ -33,10 +33,10 @@ def load(path):
     return load_params(path)
 
 
-def spline_forces(params, t, x):
+def spline_forces(params, machine, t, x):
     """Leg forces along the not-a-knot cubic spline through the poses (8 points a sample interval)."""
     _, xd, dxd, ddxd = between_samples(t, x, 8)
-    if hasattr(params, "shared"):
+    if machine.name == "stewart6":
         from motionbase.machines.stewart6 import fast
 
         return fast.leg_forces_batch(fast.build_model(params), xd, dxd, ddxd)
@@ -53,10 +53,18 @@ def judge(params, machine, t, x):
     fr = getattr(params, "shared", params).force_range
     over = float("nan")
     if fr is not None:
-        f = spline_forces(params, t, x)
+        f = spline_forces(params, machine, t, x)
         lo, hi = fr
         over = float(max(0.0, (f.max() - hi), (lo - f.min())) / (hi - lo))
     return {"acc_over_limit": a, "jerk_over_limit": j, "flip_share": flips, "force_excess_share": over}
+
+
+def outside_criteria(row: dict) -> bool:
+    """Whether a judged motion misses the smooth-motion issue's criteria: acceleration or jerk above its
+    limit by more than 5 % (discretisation), zig-zags on more than 1 % of the samples, spline forces
+    beyond the range by more than 1 % of it."""
+    return (row["acc_over_limit"] > 1.05 or row["jerk_over_limit"] > 1.05 or row["flip_share"] > 0.01
+            or row["force_excess_share"] > 0.01)
 
 
 def main() -> int:
@@ -89,8 +97,7 @@ def main() -> int:
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)
-    bad = [r for r in rows if r["acc_over_limit"] > 1.05 or r["jerk_over_limit"] > 1.05
-           or r["flip_share"] > 0.01 or r["force_excess_share"] > 0.01]
+    bad = [r for r in rows if outside_criteria(r)]
     print(f"{len(rows)} motions, {len(bad)} outside the criteria")
     return 1 if bad else 0
 
