@@ -17,20 +17,15 @@ import numpy as np
 
 from motionbase.cueing import run_jsbsim
 from motionbase.cueing.compare import compare_cueing
-from motionbase.machines import machine_for
+from motionbase.machines import load_machine_params, machine_for
 from motionbase.motion import between_samples, pose_differences, sign_flip_share
-from motionbase.params import load_params, machine_of
 
 FLIGHTS = ("c172_takeoff_climb_turn", "c172_cruise_turbulence", "c172_elevator_doublet", "rudder_kick",
            "737_cruise_steady_turn", "T37")
 
 
 def load(path):
-    if machine_of(path) == "stewart6":
-        from motionbase.machines.stewart6 import load_stewart
-
-        return load_stewart(path)
-    return load_params(path)
+    return load_machine_params(path)
 
 
 def spline_forces(params, machine, t, x):

@@ -160,9 +160,12 @@ def run_live(args: argparse.Namespace) -> int | None:
         # pose is the neutral, and it holds there until the machine reports engaged
         import dataclasses
 
-        if machine.name != "stewart6":
-            raise UsageError("--output moog drives a six-axis machine: give a machine = \"stewart6\" "
-                             "parameter file (examples/stewart.toml is sized to the Moog 6DOF2000E)")
+        from ..live.moog import check_machine
+
+        try:
+            check_machine(machine)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
         machine = dataclasses.replace(machine, park=machine.neutral)
     Formatter(machine, args.format)  # a bad template is refused before anything opens
     allow = resolve_hosts(args.allow)

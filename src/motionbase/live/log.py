@@ -312,15 +312,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--dt", type=float, required=True)
     p.add_argument("--path")
     args = p.parse_args(argv)
-    from ..machines import machine_for
-    from ..params import load_params, machine_of
+    from ..machines import load_machine_params, machine_for
 
-    if machine_of(args.params) == "stewart6":
-        from ..machines.stewart6 import load_stewart
-
-        params = load_stewart(args.params)
-    else:
-        params = load_params(args.params)
+    params = load_machine_params(args.params)
     try:   # the loop's temporary copy, read: gone now, even if the loop is killed before it cleans up
         os.unlink(args.params)
     except OSError:

@@ -51,8 +51,8 @@ import time
 
 import numpy as np
 
-__all__ = ["MoogSink", "MCW", "STATES", "FAULTS", "COMMAND", "RESPONSE", "ENVELOPE", "to_moog", "from_moog",
-           "decode_response", "fault_names", "HEAVE_NEUTRAL"]
+__all__ = ["MoogSink", "check_machine", "MCW", "STATES", "FAULTS", "COMMAND", "RESPONSE", "ENVELOPE",
+           "to_moog", "from_moog", "decode_response", "fault_names", "HEAVE_NEUTRAL"]
 
 COMMAND = struct.Struct(">I6fI")     # 32 bytes
 RESPONSE = struct.Struct(">III6fI")  # 40 bytes
@@ -134,6 +134,13 @@ def from_moog(d: np.ndarray, neutral: np.ndarray) -> np.ndarray:
     return np.array([p[0], p[1], p[2], r, pi, y])
 
 
+def check_machine(machine) -> None:
+    """A Moog is driven by a six-axis machine's commands: ``ValueError`` in the user's terms otherwise."""
+    if machine.name != "stewart6":
+        raise ValueError("--output moog drives a six-axis machine: give a machine = \"stewart6\" "
+                         "parameter file (examples/stewart.toml is sized to the Moog 6DOF2000E)")
+
+
 class MoogSink:
     """``--output moog:HOST:PORT`` (module docstring). ``rate`` the frames per second (60), ``timeout``
     the seconds without a response after which it faults, ``machine`` the live driver's machine (its
@@ -142,9 +149,7 @@ class MoogSink:
 
     def __init__(self, host: str, port: int, machine, rate: float = 60.0, timeout: float = 0.5,
                  clock=time.perf_counter, park_timeout: float = 30.0) -> None:
-        if machine.name != "stewart6":
-            raise ValueError("--output moog drives a six-axis machine: give a machine = \"stewart6\" "
-                             "parameter file (examples/stewart.toml is sized to the Moog 6DOF2000E)")
+        check_machine(machine)
         self.addr = (host, int(port))
         self.machine = machine
         self.neutral = np.asarray(machine.neutral, float)

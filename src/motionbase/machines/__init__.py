@@ -21,13 +21,14 @@ its kernel, and a ``machine(params, margin)`` declaring it; :func:`machine_for` 
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from ..params import Parameters
 from .base import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, motion_limits
 
-__all__ = ["Machine", "machine_for", "machine_name", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR",
-           "MachineError"]
+__all__ = ["Machine", "machine_for", "machine_name", "load_machine_params", "motion_limits", "POSE", "SPEED",
+           "FORCE", "SINGULAR", "MachineError"]
 
 
 def machine_name(params: Parameters | Any) -> str:
@@ -36,6 +37,18 @@ def machine_name(params: Parameters | Any) -> str:
     from .stewart6.params import StewartParameters
 
     return "stewart6" if isinstance(params, StewartParameters) else "rph3"
+
+
+def load_machine_params(path: str | Path | None) -> Parameters | Any:
+    """The parameters of a file of either machine, by its ``machine`` key (``None``: the paper's
+    machine's defaults). Raises :class:`motionbase.params.ParameterError` as each room's loader does."""
+    from ..params import load_params, machine_of
+
+    if machine_of(path) == "stewart6":
+        from .stewart6 import load_stewart
+
+        return load_stewart(path)
+    return load_params(path)
 
 
 def machine_for(params: Parameters | Any, margin: float = 0.02) -> Machine:
