@@ -452,6 +452,24 @@ def test_10_the_log_survives_sigkill(tmp_path, monkeypatch):
     assert not list(tmp.glob("motionbase-log-*")), "the writer's temporary parameter file outlived the run"
 
 
+def test_10_a_run_killed_at_once_leaves_the_csv_and_its_header(tmp_path):
+    """SIGKILL at the first command (before the writer process has started on a loaded host): the file
+    is there with its header (seen on CI: no file at all, the writer took seconds to start)."""
+    log = tmp_path / "l.csv"
+    src, out = free_port(), free_port()
+    rx = Receiver(out)
+    proc = start_live("--source", f"udp-json:{src}", "--log", str(log), "--rate", "500", "--output",
+                      f"udp:127.0.0.1:{out}")
+    rx.wait_for("parked")
+    proc.kill()
+    proc.wait()
+    rx.close()
+    from motionbase.live.log import log_columns
+    from motionbase.params import Parameters
+
+    assert log.read_text().splitlines()[0].split(",") == list(log_columns(machine_for(Parameters())))
+
+
 # ---------------------------------------------------------------------------- 11. the rest
 def test_11_a_wall_clock_step_does_not_make_packets_stale(monkeypatch):
     """The kernel stamps packets with the wall clock: a step of it (NTP) between the loop's start and a

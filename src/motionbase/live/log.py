@@ -9,8 +9,8 @@ take now go on the next ticks; chunks beyond ``queue_chunks`` waiting are counte
 writer appends every chunk to the file and flushes it to the disk, so after the loop's process is
 killed outright the file holds every tick the writer received, up to the last whole second:
 
-- ``.csv``: the header, then one line per tick (``state`` and ``guard`` by name, numbers as exact
-  reprs), readable at any moment;
+- ``.csv``: the header (written by the loop before its first command), then one line per tick
+  (``state`` and ``guard`` by name, numbers as exact reprs), readable at any moment;
 - ``.parquet``: the chunks go to an Arrow IPC stream beside it (``FILE.parquet.arrows``, readable up
   to its last whole chunk by ``pyarrow.ipc.open_stream`` after a crash), which becomes the Parquet
   file at a clean exit (and is removed then).
@@ -80,6 +80,13 @@ class LogWriter:
         self.lost = 0
         self.detached = False
         self.stats = LogStats()
+        if self.path is not None and self.path.suffix.lower() != ".parquet":
+            # the file and its header now, before the first command goes out: the writer process
+            # takes seconds to start on a loaded host, and a run killed in those seconds would
+            # otherwise leave no file at all; the writer appends
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with open(self.path, "w") as fh:
+                fh.write(",".join(self.columns) + "\n")
         fd, self._params_file = tempfile.mkstemp(prefix="motionbase-log-", suffix=".toml")
         with os.fdopen(fd, "w") as fh:
             fh.write(machine.params.to_toml())
@@ -221,9 +228,7 @@ class _Writer:
                 self._sink = pa.OSFile(str(self._stream), "wb")
                 self._ipc = pa.ipc.new_stream(self._sink, self._schema)
             else:
-                self._fh = open(path, "w", buffering=1 << 20)
-                self._fh.write(",".join(self.cols) + "\n")
-                self._fh.flush()
+                self._fh = open(path, "a", buffering=1 << 20)   # the loop wrote the header
 
     def add(self, R: np.ndarray) -> None:
         from ..guard import CODE_NAMES
