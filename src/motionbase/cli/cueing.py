@@ -43,6 +43,47 @@ def cmd_flight(args: argparse.Namespace) -> None:
           f"({flight.source})")
 
 
+def cmd_drive(args: argparse.Namespace) -> None:
+    """A car through a standard manoeuvre (CommonRoad's multi-body model): the driver's specific
+    force and rates as a flight CSV, and/or sent live as a driving game's packets."""
+    from ..cueing.vehicle import drive, write_drive_csv
+    from ..live.sources import DRIVING_KINDS, parse_endpoint
+
+    output = output_file(args.output, (".csv",), "a CSV table") if args.output else None
+    send = None
+    if args.send:
+        kind, sep, rest = args.send.partition(":")
+        if kind not in DRIVING_KINDS or not sep:
+            raise UsageError(f"--send {args.send!r}: expected PROTOCOL:[HOST:]PORT with PROTOCOL one of "
+                             + ", ".join(DRIVING_KINDS))
+        send = (kind, *parse_endpoint(rest, f"--send {kind}"))
+    if not output and not send:
+        raise UsageError("drive needs --output FILE.csv, --send PROTOCOL:[HOST:]PORT or both")
+    pause = None
+    if args.pause:
+        try:
+            a, b = (float(v) for v in args.pause.split(","))
+        except ValueError:
+            raise UsageError(f"--pause {args.pause!r}: expected T0,T1 in s") from None
+        if not (0 <= a < b):
+            raise UsageError(f"--pause {args.pause!r}: expected 0 <= T0 < T1")
+        pause = (a, b)
+    positive(args, rate=args.rate, speed=args.speed)
+    d = drive(args.manoeuvre, rate=args.rate, vehicle=args.vehicle, direction=args.direction)
+    if output:
+        write_drive_csv(output, d)
+        print(f"wrote {output}: {d.t.size} samples over {d.t[-1]:.2f} s at {args.rate:g} Hz ({d.name})")
+    if send:
+        from ..live.sources.packets import packets
+        from ..live.sources.packets import send as send_packets
+
+        kind, host, port = send
+        print(f"sending {d.name} as {kind} packets to {host}:{port} at 60 Hz ({d.t[-1] / args.speed:.1f} s)",
+              flush=True)
+        n = send_packets(packets(d.t, d.f, d.omega, d.attitude, kind, pause=pause), host, port, args.speed)
+        print(f"sent {n} datagrams")
+
+
 def _mpc_settings(args: argparse.Namespace):
     from ..cueing.mpc import MPCError, load_mpc_settings
 
@@ -242,6 +283,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--output", metavar="FLIGHT.csv",
                    help="the flight: columns t, fx, fy, fz (m/s^2), p, q, r (rad/s) at the pilot's head")
     p.set_defaults(func=cmd_flight)
+
+    p = sub.add_parser("drive", help="a car through a standard manoeuvre (a maintained vehicle model): "
+                                     "the driver's specific force and rates (CSV) or a game's packets")
+    p.add_argument("manoeuvre", choices=("braking", "circle", "lane-change"),
+                   help="braking: straight-line braking from 100 km/h; circle: steady-state 40 m circle at "
+                        "12 m/s; lane-change: ISO 3888-2 double lane change at 60 km/h")
+    p.add_argument("--vehicle", type=int, choices=(1, 2, 3), default=2,
+                   help="CommonRoad parameter set: 1 Ford Escort, 2 BMW 320i (default), 3 VW Vanagon")
+    p.add_argument("--direction", choices=("left", "right"),
+                   help="the turn of circle (default right) and lane-change (default left)")
+    p.add_argument("--rate", type=float, default=100.0, help="samples per second of the CSV (default 100)")
+    p.add_argument("--output", metavar="DRIVE.csv",
+                   help="the flight-format CSV (t, fx, fy, fz, p, q, r) with the attitude (phi, theta, psi) "
+                        "and speed beside it: cue --input and live --source replay: take it")
+    p.add_argument("--send", metavar="PROTOCOL:[HOST:]PORT",
+                   help="send the drive live as a driving game's packets (forza, f1, pcars2, beamng, outsim) "
+                        "at 60 Hz in real time, e.g. to motionbase live --source forza:5300")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="--send at this multiple of real time (default 1)")
+    p.add_argument("--pause", metavar="T0,T1",
+                   help="--send a game pause from T0 to T1 s, as the game shows it")
+    p.set_defaults(func=cmd_drive)
 
     p = sub.add_parser("cue", help="motion cueing: a flight's specific force and rates to platform motion")
     _source_args(p, with_input=True)

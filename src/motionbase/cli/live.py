@@ -12,13 +12,15 @@ from ._common import UsageError, machine_of, output_file, params_of, positive
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "live",
-        help="drive a machine from a running flight simulator (fixed-rate commands, safety supervisor)",
-        description="Telemetry from a flight simulator in, one command per tick out, every command inside "
-                    "every pose, leg-speed and leg-force limit. Ports bind to 127.0.0.1 unless you name "
-                    "another address.")
+        help="drive a machine from a running flight or driving simulator (fixed-rate commands, "
+             "safety supervisor)",
+        description="Telemetry from a flight or driving simulator in, one command per tick out, every "
+                    "command inside every pose, leg-speed and leg-force limit. Ports bind to 127.0.0.1 "
+                    "unless you name another address.")
     p.add_argument("--source", required=True, metavar="SRC",
                    help="fgnetfdm:[HOST:]PORT (FlightGear/JSBSim native FDM), xplane:[HOST:]PORT, "
-                        "udp-json:[HOST:]PORT, replay:FLIGHT.csv or jsbsim:SCRIPT "
+                        "udp-json:[HOST:]PORT; driving games: forza:, f1:, pcars2: (also Automobilista 2), "
+                        "beamng:, outsim:[HOST:]PORT (Live for Speed); replay:FLIGHT.csv or jsbsim:SCRIPT "
                         "(HOST defaults to 127.0.0.1)")
     p.add_argument("--output", action="append", default=[], metavar="SINK",
                    help="udp:HOST:PORT, serial:DEVICE[:BAUD], moog:HOST:PORT (a Moog 6DOF2000E: its "

@@ -11,6 +11,11 @@ counts why it dropped them. Sources never block. ``--source`` strings:
   "sender not allowed". The arrival time of each datagram is the kernel's receive stamp
   (``SO_TIMESTAMPNS``) where the system gives it, so the packet-to-command latency counts the
   time a packet waited in the socket.
+- ``forza:``, ``f1:``, ``pcars2:`` (also Automobilista 2), ``beamng:``, ``outsim:[HOST:]PORT``: the
+  driving games' telemetry, one module each (:mod:`.forza`, :mod:`.f1`, :mod:`.pcars2`,
+  :mod:`.beamng`, :mod:`.outsim`: layout, axes, units, gravity and pause of each, with the document
+  read), turned into the driver's specific force and body rates (:mod:`.frames`). A game's pause or
+  menu drops its packets as "paused", so it fades and parks like lost telemetry.
 - ``replay:FLIGHT.csv``: a flight CSV (``t, fx, fy, fz, p, q, r``) played at wall-clock speed
   times ``speed``; ``jsbsim:SCRIPT``: a JSBSim script flown first, then played the same way.
 """
@@ -25,12 +30,24 @@ from collections import Counter
 
 import numpy as np
 
-from .telemetry import DECODERS, PacketError
+from ..telemetry import DECODERS, PacketError
+from . import beamng, f1, forza, outsim, pcars2
 
 __all__ = ["SourceError", "UdpSource", "FlightSource", "parse_endpoint", "open_source", "resolve_hosts",
-           "SOURCE_KINDS"]
+           "SOURCE_KINDS", "UDP_KINDS", "DRIVING_KINDS", "new_decoder"]
 
-SOURCE_KINDS = ("fgnetfdm", "xplane", "udp-json", "replay", "jsbsim")
+#: the driving games' protocols, one module each; their decoders keep state (a game's pause, the
+#: rates of a separate packet), so each source makes its own
+_DRIVING = {m.KIND: m.Decoder for m in (forza, f1, pcars2, beamng, outsim)}
+DRIVING_KINDS = tuple(_DRIVING)
+UDP_KINDS = tuple(DECODERS) + DRIVING_KINDS
+SOURCE_KINDS = UDP_KINDS + ("replay", "jsbsim")
+
+
+def new_decoder(kind: str):
+    """The decoder of a UDP protocol (``kind`` of :data:`UDP_KINDS`): ``decode(data) -> (t, f, omega)``
+    raising :class:`~motionbase.live.telemetry.PacketError`; a fresh one for a driving protocol."""
+    return _DRIVING[kind]() if kind in _DRIVING else DECODERS[kind]
 _BUF = 65536
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
 
@@ -112,7 +129,7 @@ class UdpSource:
 
     def __init__(self, kind: str, host: str, port: int, allow: frozenset[str] | None = None) -> None:
         self.kind = kind
-        self.decode = DECODERS[kind]
+        self.decode = new_decoder(kind)
         self.sock = bind_udp(host, port, f"--source {kind}")
         self.stamped = _stamp(self.sock)
         self.address = self.sock.getsockname()
@@ -213,10 +230,10 @@ def open_source(spec: str, allow: frozenset[str] | None = None, speed: float = 1
     kind, sep, rest = spec.partition(":")
     if kind not in SOURCE_KINDS or not sep or not rest:
         raise SourceError(f"--source {spec!r}: expected one of {', '.join(k + ':...' for k in SOURCE_KINDS)}")
-    if kind in DECODERS:
+    if kind in UDP_KINDS:
         host, port = parse_endpoint(rest, f"--source {kind}")
         return UdpSource(kind, host, port, allow)
-    from ..cueing.flight import FlightError, load_flight_csv, run_jsbsim
+    from ...cueing.flight import FlightError, load_flight_csv, run_jsbsim
 
     try:
         flight = load_flight_csv(rest) if kind == "replay" else run_jsbsim(rest, rate=rate)
