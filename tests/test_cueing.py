@@ -356,7 +356,7 @@ def test_cue_keeps_leg_speed_and_force_limits():
                      jerk_max=[1e4, 1e4, 1e4])
     flight = run_jsbsim("c172_elevator_doublet", rate=100)
     bare = cue_flight(replace(params, speed_max=None, force_range=None), flight)
-    assert bare.guarded is None
+    assert (bare.guarded == 0).all()   # the guard, knowing the wide [motion] limits only, passed all
     names = [v.name for v in check_motion(build_workspace(params), bare.x, bare.dx, bare.ddx)[0]]
     assert any(n.startswith("speed_max") for n in names)
     res = cue_flight(params, flight)
@@ -368,6 +368,27 @@ def test_cue_keeps_leg_speed_and_force_limits():
     lo, hi = params.force_range
     assert lo <= f.min() and f.max() <= hi
 
+
+
+def test_cue_keeps_the_motion_limits_without_leg_limits():
+    """A car's braking step (0 to -8 m/s^2 in one sample, released the same way) on the spec's own
+    parameters (no leg speed or force limit): the poses' own third differences stay inside
+    ``jerk_max``, the second inside ``acceleration_max`` (the guard used to run only when a leg limit
+    was given: 76 rad/s^3 of pitch jerk against 40 was written)."""
+    from motionbase.machines import machine_for
+    from motionbase.motion import pose_differences
+
+    t = np.arange(0, 10, 0.01)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -G
+    f[(t >= 2) & (t < 5), 0] = -8.0
+    params = Parameters()
+    res = cue_flight(params, Flight(t, f, np.zeros_like(f), "braking step"))
+    acc, jerk = pose_differences(res.t, res.x)
+    m = machine_for(params)
+    assert (np.abs(jerk).max(0) <= 1.001 * m.jerk_max).all(), np.abs(jerk).max(0)
+    assert (np.abs(acc).max(0) <= 1.001 * m.acceleration_max).all()
+    assert (res.guarded != 0).any()
 
 
 def _inverted_flight(rate=100.0):

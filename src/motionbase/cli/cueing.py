@@ -232,7 +232,8 @@ def cmd_cue(args: argparse.Namespace) -> None:
               f"max {ms['max']:.3f} ms; {info['failures']} failed (the shifted previous plan applied)")
     if res.guarded is not None:
         acted = int((res.guarded != 0).sum())
-        print(f"leg speed and force limits kept by the guard: {acted} of {len(res.t)} samples changed"
+        print(f"limits kept by the guard ([motion] acceleration and jerk, leg speed and force): {acted} of "
+              f"{len(res.t)} samples changed"
               + (f" (the {algorithm} cueing alone would exceed them)" if acted else ""))
     if report is not None:
         title = Path(flight.source).name if args.input else (flight.source or "flight")  # not the whole path

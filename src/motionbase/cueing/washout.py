@@ -525,9 +525,9 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     sample the input eases to level flight within 1 s and stays there until the platform
     has washed out (or ``end.washout_s``), then a quintic fade over ``end.fade_s`` brings
     it exactly to neutral and rest. Compiled; the tail's samples use the flight's median
-    time step. When the parameters give ``legs.speed_max`` or ``legs.force_range``, the motion
-    then goes through the guard (:mod:`motionbase.guard`), which keeps every pose, leg speed and
-    leg force limit with a 2 % margin and passes every sample it can through untouched.
+    time step. The motion then goes through the guard (:mod:`motionbase.guard`), which keeps every
+    pose, ``[motion]`` acceleration and jerk, leg speed and leg force limit (those the parameters
+    give) with a 2 % margin and passes every sample it can through untouched.
     """
     settings = CueingSettings() if settings is None else settings
     limiter = limiter if limiter is not None else _workspace_limiter(params, settings)
@@ -544,12 +544,11 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     n0 = flight.t.size
     keep, X, DX, DDX = fade_to_neutral(t, OUT, xn, n0, dt, settings)
     t, CMD, NRM, F, W = t[keep], CMD[keep], NRM[keep], F[keep], W[keep]
-    codes = None
-    if params.speed_max is not None or params.force_range is not None:
-        # the washout knows the pose limits only (through the limiter): the guard keeps the leg
-        # speeds and forces too, and passes the motion through untouched where it can
-        from ..guard import guard_motion
-        from ..machines import machine_for
+    # the washout knows the pose limits only (through the limiter): the guard keeps the [motion]
+    # acceleration and jerk limits (which always apply: their defaults when the file has none), the
+    # leg speeds and forces when given, and passes the motion through untouched where it can
+    from ..guard import guard_motion
+    from ..machines import machine_for
 
-        X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
+    X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
     return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W, codes)
