@@ -18,6 +18,7 @@ nav:
   - Motion cueing: cueing.md
   - Optimal cueing (MPC): mpc.md
   - Run it live: live.md
+  - Drive it (driving games, Moog): drive.md
   - Two machines (Stewart platform): machines.md
   - Control: control.md
   - Identification: identification.md
