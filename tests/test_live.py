@@ -214,6 +214,24 @@ def test_formats_by_hand():
             Formatter(m, bad)
 
 
+def test_smc3_frames_by_hand():
+    """SMC3: per motor ``[``, its letter, the 10-bit target (0 at the stroke's bottom, 1023 at its
+    top, clamped) high byte first, ``]``; 15 bytes for three legs; refused for six."""
+    m = machine_for(load_params(None))
+    lo, hi = m.stroke
+    cmd = np.zeros(18)
+    cmd[9:12] = [lo - 0.1, lo + 0.25 * (hi - lo), hi + 0.1]
+    b = Formatter(m, "smc3").format(0, 0.0, 2, cmd)
+    assert len(b) == 15
+    frames = [b[k:k + 5] for k in range(0, 15, 5)]
+    assert [f[:2] for f in frames] == [b"[A", b"[B", b"[C"] and all(f[4:] == b"]" for f in frames)
+    assert [f[2] * 256 + f[3] for f in frames] == [0, 256, 1023]   # round(0.25 * 1023) = 256
+    from motionbase.machines import load_machine_params
+
+    with pytest.raises(SinkError, match="three motors"):
+        Formatter(machine_for(load_machine_params(ROOT / "examples" / "stewart.toml")), "smc3")
+
+
 def test_serial_sink_on_a_pseudo_terminal():
     import tty
 

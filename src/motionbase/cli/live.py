@@ -34,8 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--view", action="store_true",
                    help="follow the machine in the browser (meshcat, about 30 frames/s, in a process of "
                         "its own)")
-    p.add_argument("--format", default="json", metavar="json|binary|TEMPLATE",
-                   help="datagram format: json, binary (little-endian struct) or a byte template such as "
+    p.add_argument("--format", default="json", metavar="json|binary|smc3|TEMPLATE",
+                   help="datagram format: json, binary (little-endian struct), smc3 (the SMC3 controller's "
+                        "[A..][B..][C..] 10-bit frames) or a byte template such as "
                         "'<255><255><L1:u16><L2:u16><L3:u16>' (default json)")
     p.add_argument("--params", metavar="FILE.toml",
                    help="parameter file of the machine (default: the spec's)")

@@ -29,7 +29,12 @@ TEMPLATE
     literal bytes and placeholders, e.g. ``<255><255><L1:u16><L2:u16><L3:u16>``: ``<N>`` is the
     byte N (0-255), ``<Li:TYPE>`` leg i's length scaled from the stroke ``[q_min, q_max]`` to
     the integer range of TYPE (``u8``, ``u16``, ``u32`` little-endian, ``u16be``, ``u32be``
-    big-endian; clamped), any other character is itself (ASCII). For hobby motor controllers.
+    big-endian, ``u10be`` 0-1023 in two bytes big-endian; clamped), any other character is itself
+    (ASCII). For hobby motor controllers.
+``smc3``
+    the SMC3 Arduino motor controller's frames for three motors, ``[A..][B..][C..]``: 5 bytes a motor,
+    ``[``, its letter, the target 0-1023 (the stroke) high byte first, ``]`` (SimTools' setting for
+    it: binary, 10 bits).
 """
 
 from __future__ import annotations
@@ -43,7 +48,8 @@ import numpy as np
 from ..machines import Machine
 from .driver import STATES
 
-__all__ = ["SinkError", "Formatter", "UdpSink", "SerialSink", "open_sink", "parse_template", "SEQ_WRAP"]
+__all__ = ["SinkError", "Formatter", "UdpSink", "SerialSink", "open_sink", "parse_template", "SEQ_WRAP",
+           "NAMED"]
 
 #: 32-bit sequence numbers wrap to 0 here (never 0xFFFFFFFF, the child sinks' end marker)
 SEQ_WRAP = 0xFFFFFFFF
@@ -54,12 +60,22 @@ class SinkError(ValueError):
 
 
 _TYPES = {"u8": ("<B", 0xFF), "u16": ("<H", 0xFFFF), "u32": ("<I", 0xFFFFFFFF),
-          "u16be": (">H", 0xFFFF), "u32be": (">I", 0xFFFFFFFF)}
+          "u16be": (">H", 0xFFFF), "u32be": (">I", 0xFFFFFFFF), "u10be": (">H", 0x3FF)}
+#: named templates of motor controllers rig builders own: ``smc3``, the SMC3 Arduino controller's
+#: framed 10-bit targets (SimTools' "[A<Axis1a>][B<Axis2a>][C<Axis3a>]", binary, 10 bits), 5 bytes a
+#: motor: ``[``, the motor's letter, the target 0-1023 high byte first, ``]``
+NAMED = {"smc3": "[A<L1:u10be>][B<L2:u10be>][C<L3:u10be>]"}
 _TOKEN = re.compile(r"<([^<>]*)>")
 
 
 def parse_template(text: str, n_legs: int) -> list:
-    """Template -> list of ``bytes`` literals and ``(leg, struct, max)`` fields."""
+    """Template (or a name of :data:`NAMED`) -> list of ``bytes`` literals and ``(leg, struct, max)``
+    fields."""
+    if text in NAMED:
+        if n_legs != 3:
+            raise SinkError(f"--format {text}: drives three motors, and this machine has {n_legs} legs "
+                            f"(write a template per controller instead)")
+        text = NAMED[text]
     if not text:
         raise SinkError("--format: the template is empty")
     parts: list = []
