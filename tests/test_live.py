@@ -254,6 +254,41 @@ def test_serial_sink_on_a_pseudo_terminal():
     assert [x["seq"] for x in lines] == [0, 1, 2] and lines[0]["h"] == 1.2
 
 
+def test_odrive_sink_on_a_pseudo_terminal():
+    """ODrive: per leg of the board one line ``p AXIS POS VEL`` in motor turns from the stroke's
+    bottom (K turns per metre) and turns/s, read back off a pseudo-terminal and parsed by hand;
+    bad options refused in one line."""
+    import tty
+
+    from motionbase.live.sinks import open_sink
+
+    master, slave = os.openpty()
+    tty.setraw(master)
+    m = machine_for(load_params(None))
+    lo = m.stroke[0]
+    name = os.ttyname(slave)
+    sink = open_sink(f"odrive:{name}:115200?turns_per_m=250&legs=3,1", m)
+    cmd = np.zeros(18)
+    cmd[9:12] = [lo + 0.10, lo + 0.20, lo + 0.30]
+    cmd[12:15] = [0.01, 0.02, -0.03]
+    sink.send(0, 0.0, 2, cmd)
+    time.sleep(0.1)
+    lines = os.read(master, 65536).decode().splitlines()
+    sink.close()
+    os.close(master)
+    os.close(slave)
+    parsed = [line.split() for line in lines]
+    assert [p[:2] for p in parsed] == [["p", "0"], ["p", "1"]]
+    np.testing.assert_allclose([[float(v) for v in p[2:]] for p in parsed], [[75.0, -7.5], [25.0, 2.5]],
+                               atol=1e-5)
+    for bad, why in ((f"odrive:{name}", "turns_per_m"), ("odrive:/dev/x?turns_per_m=-1", "> 0"),
+                     ("odrive:/dev/x?turns_per_m=9&legs=1,2,3", "one or two"),
+                     ("odrive:/dev/x?turns_per_m=9&legs=4", "one or two"),
+                     ("odrive:/dev/x?speed=1", "unknown")):
+        with pytest.raises(SinkError, match=why):
+            open_sink(bad, m)
+
+
 # ---------------------------------------------------------------------------- the command, end to end
 def _jsbsim_sender(port, seconds, stop, script="scripts/c172_elevator_doublet.xml" ):
     """JSBSim flying a script paced at real time, its FLIGHTGEAR output to ``port``."""

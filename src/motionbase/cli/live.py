@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "beamng:, outsim:[HOST:]PORT (Live for Speed); replay:FLIGHT.csv or jsbsim:SCRIPT "
                         "(HOST defaults to 127.0.0.1)")
     p.add_argument("--output", action="append", default=[], metavar="SINK",
-                   help="udp:HOST:PORT, serial:DEVICE[:BAUD], moog:HOST:PORT (a Moog 6DOF2000E: its "
+                   help="udp:HOST:PORT, serial:DEVICE[:BAUD], odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J] "
+                        "(an ODrive board's ASCII p commands), moog:HOST:PORT (a Moog 6DOF2000E: its "
                         "own Ethernet protocol, 60 Hz, engage/park handshake, faults), or sim (a virtual "
                         "machine: the closed-loop plant with hydraulic legs in a process of its own) "
                         "(repeatable)")

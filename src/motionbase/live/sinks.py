@@ -5,6 +5,9 @@ A sink has one job: :meth:`send` one tick's command. ``--output`` strings:
 - ``udp:HOST:PORT`` — one datagram per tick;
 - ``moog:HOST:PORT`` — the Moog 6DOF2000E's own Ethernet protocol, a sink with a state machine of its
   own (:mod:`motionbase.live.moog`);
+- ``odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J]`` — an ODrive motor controller on a serial line
+  (USB or UART), ODrive's ASCII ``p`` commands for one or two legs on the board's axes 0 and 1
+  (:class:`OdriveFormatter`; ``--format`` does not apply), written like ``serial:``;
 - ``serial:DEVICE[:BAUD]`` — the same bytes on a serial line (pyserial opens and sets up the port;
   default 115200 baud; JSON lines end with ``\\n``); writes never block and never leave a partial
   frame: a frame is written only when the line's output buffer holds less than two frames, the rest
@@ -49,7 +52,7 @@ from ..machines import Machine
 from .driver import STATES
 
 __all__ = ["SinkError", "Formatter", "UdpSink", "SerialSink", "open_sink", "parse_template", "SEQ_WRAP",
-           "NAMED"]
+           "NAMED", "OdriveFormatter", "parse_odrive"]
 
 #: 32-bit sequence numbers wrap to 0 here (never 0xFFFFFFFF, the child sinks' end marker)
 SEQ_WRAP = 0xFFFFFFFF
@@ -154,6 +157,68 @@ class Formatter:
         return bytes(out)
 
 
+class OdriveFormatter:
+    """One tick's command as ODrive ASCII position commands, one line per leg it drives:
+    ``p AXIS POSITION VELOCITY_FF\n`` (ODrive's ASCII protocol, firmware 0.5 and later: position in
+    motor turns, the velocity feed-forward in turns/s; every ``p`` also feeds that axis's watchdog, so
+    a loop that stops sending lets the watchdog stop the motor). ``legs`` (1-based) are the board's
+    axes 0, 1 in order; ``turns_per_m`` the motor turns per metre of leg travel (the screw's turns per
+    metre times the gear ratio); the position is measured from the stroke's bottom, where the
+    ODrive's position zero must be homed."""
+
+    fmt = "odrive"
+
+    def __init__(self, machine: Machine, legs: tuple[int, ...], turns_per_m: float) -> None:
+        self.machine = machine
+        self.legs = tuple(int(i) - 1 for i in legs)
+        self.k = float(turns_per_m)
+        self._q0 = float(machine.stroke[0])
+
+    def format(self, seq: int, t: float, state: int, cmd: np.ndarray) -> bytes:
+        n, m = self.machine.n_dof, self.machine.n_legs
+        out = []
+        for axis, leg in enumerate(self.legs):
+            pos = (cmd[3 * n + leg] - self._q0) * self.k
+            vel = cmd[3 * n + m + leg] * self.k
+            out.append(f"p {axis} {pos:.6f} {vel:.6f}\n")
+        return "".join(out).encode()
+
+
+def parse_odrive(spec: str, machine: Machine) -> tuple[str, int, OdriveFormatter]:
+    """``odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J]`` -> device, baud, formatter."""
+    rest = spec.partition(":")[2]
+    where, _, query = rest.partition("?")
+    opts = {}
+    for part in filter(None, query.split("&")):
+        key, eq, value = part.partition("=")
+        if not eq or key not in ("turns_per_m", "legs"):
+            raise SinkError(f"--output {spec}: unknown option {part!r} (expected turns_per_m=K, legs=I,J)")
+        opts[key] = value
+    if "turns_per_m" not in opts:
+        raise SinkError(f"--output {spec}: needs ?turns_per_m=K (motor turns per metre of leg travel)")
+    try:
+        k = float(opts["turns_per_m"])
+    except ValueError:
+        k = float("nan")
+    if not (k > 0 and k < float("inf")):
+        raise SinkError(f"--output {spec}: turns_per_m must be a number > 0, got {opts['turns_per_m']!r}")
+    legs_text = opts.get("legs", ",".join(str(i + 1) for i in range(min(2, machine.n_legs))))
+    try:
+        legs = tuple(int(v) for v in legs_text.split(","))
+    except ValueError:
+        raise SinkError(f"--output {spec}: legs must be leg numbers, e.g. legs=1,2") from None
+    if (not 1 <= len(legs) <= 2 or any(not 1 <= i <= machine.n_legs for i in legs)
+            or len(set(legs)) < len(legs)):
+        raise SinkError(f"--output {spec}: legs: one or two different legs of 1 to {machine.n_legs} "
+                        f"(an ODrive board has axes 0 and 1; one --output per board)")
+    device, sep2, baud = where.rpartition(":")
+    if not sep2 or not baud.isdigit():
+        device, baud = where, "115200"
+    if not device or int(baud) <= 0:
+        raise SinkError(f"--output {spec}: expected odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J]")
+    return device, int(baud), OdriveFormatter(machine, legs, k)
+
+
 class UdpSink:
     def __init__(self, host: str, port: int, formatter: Formatter) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -182,7 +247,7 @@ class UdpSink:
 class SerialSink:
     """A serial line, non-blocking, whole frames only (module docstring)."""
 
-    def __init__(self, device: str, baud: int, formatter: Formatter) -> None:
+    def __init__(self, device: str, baud: int, formatter) -> None:
         import fcntl
         import os
 
@@ -270,6 +335,9 @@ def open_sink(spec: str, machine: Machine, fmt: str = "json"):
             return MoogSink(host, port, machine)
         except (SourceError, ValueError) as exc:
             raise SinkError(str(exc)) from None
+    if kind == "odrive" and sep and rest:
+        device, baud, odrive = parse_odrive(spec, machine)
+        return SerialSink(device, baud, odrive)
     if kind == "serial" and sep and rest:
         device, sep2, baud = rest.rpartition(":")
         if not sep2 or not baud.isdigit():
@@ -277,4 +345,5 @@ def open_sink(spec: str, machine: Machine, fmt: str = "json"):
         if int(baud) <= 0:
             raise SinkError(f"--output {spec}: the baud rate must be > 0")
         return SerialSink(device, int(baud), formatter)
-    raise SinkError(f"--output {spec!r}: expected udp:HOST:PORT, serial:DEVICE[:BAUD], moog:HOST:PORT or sim")
+    raise SinkError(f"--output {spec!r}: expected udp:HOST:PORT, serial:DEVICE[:BAUD], "
+                    f"odrive:DEVICE[:BAUD]?turns_per_m=K, moog:HOST:PORT or sim")
