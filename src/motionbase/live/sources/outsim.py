@@ -3,8 +3,10 @@
 Read from LFS's ``docs/OutSimPack.txt`` (and InSim.txt): with ``OutSim Opts 0`` in ``cfg.txt``,
 each update sends the 64-byte ``OutSimPack`` (68 with ``OutSim ID`` set), little-endian:
 ``u32 Time`` (ms), ``f32 AngVel[3]`` (rad/s), ``f32 Heading, Pitch, Roll`` (rad), ``f32 Accel[3]``
-(m/s^2), ``f32 Vel[3]`` (m/s), ``i32 Pos[3]`` (1 m = 65536) [, ``i32 ID``]. The OutSim-compatible
-output of other games (``Mode 1``: driving, ``2``: driving and replays) is read the same way.
+(m/s^2), ``f32 Vel[3]`` (m/s), ``i32 Pos[3]`` (1 m = 65536) [, ``i32 ID``]. ``OutSim Mode 1``
+sends while driving, ``2`` in replays too (choose 1: a replay would move the rig). Another game's
+output that follows this layout (an "OutSim-compatible" mode) is read the same way; Codemasters'
+own ``extradata`` packets are another layout and are not read here.
 
 Axes, as the file states them: the vectors are in world axes, "X and Y axes are on the ground, Z is
 up" (X right, Y forward of the unrotated car); heading anticlockwise from above (about Z), pitch
