@@ -435,7 +435,9 @@ def test_10_the_log_survives_sigkill(tmp_path, monkeypatch):
     proc = start_live("--source", f"udp-json:{src}", "--log", str(log), "--rate", "500", "--output",
                       f"udp:127.0.0.1:{out}")
     rx.wait_for("parked")
-    time.sleep(4.0)
+    t0 = time.time()   # about 4 s of commands (longer on a loaded host: the count is what is asserted)
+    while len(rx.rows) < 2000 and time.time() - t0 < 40:
+        time.sleep(0.05)
     proc.kill()
     proc.wait()
     sent = len(rx.rows)

@@ -36,7 +36,8 @@ def section_cueing(params: Parameters, repeats: int, say, add_entry, hours: floa
     from ..machines.rph3.kinematics import inverse_kinematics
 
     def offline():
-        res = cue_flight(params, flight, limiter=cue.limiter)
+        # the washout alone, as the streaming contender is (the guard has its own entries)
+        res = cue_flight(params, flight, limiter=cue.limiter, guard=False)
         inverse_kinematics(params, res.x, res.dx)
         return res, check_poses(model, res.x)
 

@@ -518,7 +518,7 @@ def fade_to_neutral(t: np.ndarray, OUT: np.ndarray, xn: np.ndarray, n0: int, dt:
 
 
 def cue_flight(params: Parameters, flight, settings: CueingSettings | None = None,
-               limiter: WorkspaceLimiter | None = None) -> CueResult:
+               limiter: WorkspaceLimiter | None = None, guard: bool = True) -> CueResult:
     """The platform motion for a whole flight (:class:`~motionbase.cueing.flight.Flight`).
 
     Starts settled for the first sample's input at neutral and at rest; after the last
@@ -527,7 +527,10 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     it exactly to neutral and rest. Compiled; the tail's samples use the flight's median
     time step. The motion then goes through the guard (:mod:`motionbase.guard`), which keeps every
     pose, ``[motion]`` acceleration and jerk, leg speed and leg force limit (those the parameters
-    give) with a 2 % margin and passes every sample it can through untouched.
+    give) with a 2 % margin and passes every sample it can through untouched. ``guard=False``
+    gives the washout's own motion (``guarded`` is ``None``), e.g. to compare it with the streaming
+    :class:`MotionCueing`, which is the washout alone too (``live`` puts the guard after it): not a
+    motion to send to a machine.
     """
     settings = CueingSettings() if settings is None else settings
     limiter = limiter if limiter is not None else _workspace_limiter(params, settings)
@@ -547,8 +550,10 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     # the washout knows the pose limits only (through the limiter): the guard keeps the [motion]
     # acceleration and jerk limits (which always apply: their defaults when the file has none), the
     # leg speeds and forces when given, and passes the motion through untouched where it can
-    from ..guard import guard_motion
-    from ..machines import machine_for
+    codes = None
+    if guard:
+        from ..guard import guard_motion
+        from ..machines import machine_for
 
-    X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
+        X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
     return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W, codes)
