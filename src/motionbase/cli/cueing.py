@@ -84,6 +84,61 @@ def cmd_drive(args: argparse.Namespace) -> None:
         print(f"sent {n} datagrams")
 
 
+def cmd_omct(args: argparse.Namespace) -> None:
+    """The cueing chain's frequency response at the pilot's head (OMCT-style): a table, a JSON and
+    Bode plots in a folder."""
+    import json
+
+    from ..cueing.omct import AMPLITUDES, FREQUENCIES, TESTS, omct, write_bode
+    from ..cueing.washout import load_settings
+
+    folder = check_folder(args.output, "--output")
+    tests = list(TESTS) if not args.tests else [t.strip() for t in args.tests.split(",")]
+    for name in tests:
+        if name not in TESTS:
+            raise UsageError(f"--tests: {name!r} is not a test (one of {', '.join(TESTS)})")
+    amps = {}
+    for item in filter(None, (args.amplitude or "").split(",")):
+        key, eq, value = item.partition("=")
+        try:
+            v = float(value)
+        except ValueError:
+            v = float("nan")
+        if not eq or key not in AMPLITUDES or not v > 0:
+            raise UsageError(f"--amplitude {item!r}: expected CHANNEL=VALUE > 0 with CHANNEL one of "
+                             + ", ".join(AMPLITUDES))
+        amps[key] = v
+    params = params_of(args) if machine_of(args.params) != "stewart6" else _stewart_params(args)
+    settings = load_settings(args.cueing)
+    mpc = _mpc_settings(args) if args.algorithm == "mpc" else None
+    points = omct(params, args.algorithm, settings, mpc, tests=tests, amplitudes=amps)
+    from pathlib import Path
+
+    from ..tables import atomic_output
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_output(out / "omct.csv") as tmp:
+        tmp.write_text("test,omega_rad_s,gain,phase_deg,guarded_share\n" + "".join(
+            f"{p.test},{p.omega!r},{p.gain!r},{p.phase_deg!r},{p.guarded!r}\n" for p in points))
+    (out / "omct.json").write_text(json.dumps(
+        {"algorithm": args.algorithm, "frequencies_rad_s": list(FREQUENCIES),
+         "amplitudes": dict(AMPLITUDES, **amps), "tests": {t: list(TESTS[t]) for t in tests},
+         "points": [p.__dict__ for p in points]}, indent=1))
+    write_bode(points, out / "bode.png",
+               f"{args.algorithm} cueing, OMCT-style frequency response at the head")
+    bound = sum(p.guarded > 0 for p in points)
+    print(f"wrote omct.csv, omct.json, bode.png to {folder}: {len(tests)} tests x {len(FREQUENCIES)} "
+          f"frequencies" + (f"; the guard acted at {bound} points (a limit bound: not the algorithm's "
+                            f"transfer function there)" if bound else ""))
+
+
+def _stewart_params(args: argparse.Namespace):
+    from ..machines import load_machine_params
+
+    return load_machine_params(args.params)
+
+
 def _mpc_settings(args: argparse.Namespace):
     from ..cueing.mpc import MPCError, load_mpc_settings
 
@@ -306,6 +361,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pause", metavar="T0,T1",
                    help="--send a game pause from T0 to T1 s, as the game shows it")
     p.set_defaults(func=cmd_drive)
+
+    p = sub.add_parser("omct", help="the cueing chain's frequency response at the pilot's head, in the "
+                                    "spirit of the Objective Motion Cueing Test (table, JSON, Bode plots)")
+    p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
+    p.add_argument("--cueing", metavar="FILE.toml", help="cueing settings (as cue)")
+    p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical")
+    p.add_argument("--tests", metavar="T,...",
+                   help="p, q, r, fx, fy, fz (direct), fx-theta, fy-phi, q-fx, p-fy (cross-coupling); "
+                        "default all")
+    p.add_argument("--amplitude", metavar="CH=V,...",
+                   help="input amplitudes, e.g. q=0.02,fx=0.05 (rad/s, m/s^2; defaults: docs/cueing.md)")
+    p.add_argument("--output", metavar="DIR", required=True, help="folder for omct.csv, omct.json, bode.png")
+    p.set_defaults(func=cmd_omct)
 
     p = sub.add_parser("cue", help="motion cueing: a flight's specific force and rates to platform motion")
     _source_args(p, with_input=True)
