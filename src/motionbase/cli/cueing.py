@@ -366,7 +366,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                     "spirit of the Objective Motion Cueing Test (table, JSON, Bode plots)")
     p.add_argument("--params", metavar="FILE.toml", help="parameter file (default: the spec's)")
     p.add_argument("--cueing", metavar="FILE.toml", help="cueing settings (as cue)")
-    p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical")
+    p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
+                   help="the cueing measured: classical washout (default) or optimal (constant prediction)")
     p.add_argument("--tests", metavar="T,...",
                    help="p, q, r, fx, fy, fz (direct), fx-theta, fy-phi, q-fx, p-fy (cross-coupling); "
                         "default all")
