@@ -391,6 +391,42 @@ def test_cue_keeps_the_motion_limits_without_leg_limits():
     assert (res.guarded != 0).any()
 
 
+def test_lag_correlation_finds_a_known_delay():
+    """A sine and its copy 0.12 s later at 0.4 of the amplitude: lag 0.12 s, correlation 1 (a hand
+    case); a constant signal has none."""
+    from motionbase.cueing.report import lag_correlation
+
+    t = np.arange(0, 20, 0.01)
+    a = np.sin(2 * np.pi * 0.5 * t) + 0.3 * np.sin(2 * np.pi * 1.3 * t)
+    s = 0.4 * (np.sin(2 * np.pi * 0.5 * (t - 0.12)) + 0.3 * np.sin(2 * np.pi * 1.3 * (t - 0.12)))
+    lag, corr = lag_correlation(t, a, s)
+    assert abs(lag - 0.12) < 1e-9 and corr > 0.9999
+    assert lag_correlation(t, a, 0 * t) == (None, None)
+
+
+def test_report_judges_by_the_raw_cues_too():
+    """Level flight: the platform stays at neutral and gives the pilot exactly the aircraft's cues,
+    so every channel's raw RMS error is zero; a sustained surge: the raw fx error at the end of the
+    flight is what the tilt has not yet rendered, below 2 % of the input once settled."""
+    from motionbase.cueing.flight import level_flight
+    from motionbase.cueing.report import cue_metrics
+
+    p = Parameters()
+    m, _ = cue_metrics(p, cue_flight(p, level_flight(5.0)))
+    assert all(v["rms_error"] < 1e-9 for v in m["channels"].values())
+    assert all(set(v) >= {"rms_error", "lag_s", "lag_correlation"} for v in m["channels"].values())
+    t = np.arange(0, 30, 0.01)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -G
+    f[:, 0] = 1.0 * np.clip(t - 1.0, 0.0, 1.0)   # 1 m/s^2 of surge, ramped in over a second
+    res = cue_flight(p, Flight(t, f, np.zeros_like(f), "surge"))
+    from motionbase.machines import machine_for
+
+    f_sim, _ = machine_for(p).cues(res.x, res.dx, res.ddx)
+    k = (res.t > 25.0) & (res.t < 30.0)
+    assert np.abs(f_sim[k, 0] - 1.0).max() < 0.02
+
+
 def _inverted_flight(rate=100.0):
     """Level, a 2 s roll through 180 deg at 90 deg/s, 20 s inverted at +1 g (fz = +g: the pilot
     hangs in the straps), rolled back, level: what a real aerobatic sortie records."""

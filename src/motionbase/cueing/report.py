@@ -13,7 +13,7 @@ from .cockpit import simulated_cues
 from .perception import CHANNELS, perceive
 from .washout import CueingSettings, CueResult
 
-__all__ = ["cue_metrics", "write_report", "platform_columns"]
+__all__ = ["cue_metrics", "write_report", "platform_columns", "lag_correlation"]
 
 
 def platform_columns(params: Parameters, res: CueResult) -> dict[str, np.ndarray]:
@@ -34,12 +34,36 @@ def platform_columns(params: Parameters, res: CueResult) -> dict[str, np.ndarray
     return cols
 
 
+def lag_correlation(t: np.ndarray, a: np.ndarray, s: np.ndarray, max_lag: float = 1.0
+                    ) -> tuple[float | None, float | None]:
+    """The lag (s, >= 0: ``s`` behind ``a``) in ``[0, max_lag]`` at which the Pearson correlation of
+    ``a(t)`` and ``s(t + lag)`` is largest, and that correlation (sampled at the median step of ``t``;
+    ``None, None`` when either signal is constant)."""
+    a, s = np.asarray(a, float), np.asarray(s, float)
+    if a.std() == 0 or s.std() == 0:
+        return None, None
+    dt = float(np.median(np.diff(t)))
+    best, lag = -2.0, 0
+    for k in range(0, min(int(round(max_lag / dt)), a.size - 3) + 1):
+        x, y = a[:a.size - k], s[k:]
+        if x.std() == 0 or y.std() == 0:
+            continue
+        c = float(np.corrcoef(x, y)[0, 1])
+        if c > best:
+            best, lag = c, k
+    return lag * dt, best
+
+
 def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | None = None,
                 forces: np.ndarray | None = None) -> dict:
     """Per channel: RMS of the perceived error, correlation of perceived aircraft and platform
     cues, false cues (the platform's perceived cue above threshold with the wrong sign, share
-    of time and seconds); per limit the peak share used (``1 - margin/margin at neutral``); the
-    peak tilt rate; the limiter's activity; and the leg forces."""
+    of time and seconds); beside them, judged without the perception model the optimal cueing
+    minimises, the RMS of the raw cue error at the head (``rms_error``: the platform's specific force
+    or rate minus the aircraft's) and the lag of the raw cue behind the aircraft's with the
+    correlation there (:func:`lag_correlation`, up to 1 s); per limit the peak share used
+    (``1 - margin/margin at neutral``); the peak tilt rate; the limiter's activity; and the leg
+    forces."""
     from ..workspace import LIMIT_NAMES, build_workspace, motion_margins
 
     settings = CueingSettings() if settings is None else settings
@@ -49,8 +73,11 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
     thr = settings.thresholds
     dt = np.diff(res.t, append=res.t[-1] + (res.t[-1] - res.t[-2]))
     channels = {}
+    raw_air = np.concatenate([res.f_in, res.omega_in], 1)
+    raw_sim = np.concatenate([f_sim, w_sim], 1)
     for j, name in enumerate(CHANNELS):
         a, s = P_air[:, j], P_sim[:, j]
+        lag, lag_corr = lag_correlation(res.t, raw_air[:, j], raw_sim[:, j])
         err = s - a
         false = (np.abs(s) > thr[j]) & (np.sign(s) != np.sign(a))
         corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
@@ -58,6 +85,8 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
                           "rms_perceived_aircraft": float(np.sqrt(np.mean(a**2))),
                           "correlation": corr, "false_cue_share": float(false.mean()),
                           "false_cue_seconds": float(np.sum(dt[false])), "threshold": float(thr[j]),
+                          "rms_error": float(np.sqrt(np.mean((raw_sim[:, j] - raw_air[:, j]) ** 2))),
+                          "lag_s": lag, "lag_correlation": lag_corr,
                           "unit": "m/s^2" if j < 3 else "rad/s"}
     model = build_workspace(params)
     M, raw = motion_margins(model, res.x, res.dx, res.ddx)
