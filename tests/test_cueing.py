@@ -427,6 +427,23 @@ def test_report_judges_by_the_raw_cues_too():
     assert np.abs(f_sim[k, 0] - 1.0).max() < 0.02
 
 
+def test_compare_has_the_raw_measures_and_the_still_platform_misses_all_of_the_input():
+    """``cue --compare``'s metrics carry the raw cue error too: for the platform held at neutral
+    (``none``) the raw fx error is the aircraft's whole fx, its RMS over the flight by hand; the
+    washout's tilt renders a slow surge sine with a fraction of that error and a lag under 1 s."""
+    from motionbase.cueing.compare import compare_cueing
+
+    t = np.arange(0, 40, 0.01)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -G
+    f[:, 0] = 0.8 * np.sin(0.3 * t)   # slow: the tilt renders it with a small lag
+    metrics, _ = compare_cueing(Parameters(), Flight(t, f, np.zeros_like(f), "sine"), ("classical",))
+    none = metrics["none"]["channels"]["fx"]
+    assert abs(none["rms_error"] - np.sqrt(np.mean(f[:, 0] ** 2))) < 1e-9
+    cl = metrics["classical"]["channels"]["fx"]
+    assert cl["rms_error"] < 0.5 * none["rms_error"] and cl["lag_s"] is not None and cl["lag_s"] < 1.0
+
+
 def _inverted_flight(rate=100.0):
     """Level, a 2 s roll through 180 deg at 90 deg/s, 20 s inverted at +1 g (fz = +g: the pilot
     hangs in the straps), rolled back, level: what a real aerobatic sortie records."""
