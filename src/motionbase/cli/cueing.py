@@ -108,7 +108,9 @@ def cmd_omct(args: argparse.Namespace) -> None:
             raise UsageError(f"--amplitude {item!r}: expected CHANNEL=VALUE > 0 with CHANNEL one of "
                              + ", ".join(AMPLITUDES))
         amps[key] = v
-    params = params_of(args) if machine_of(args.params) != "stewart6" else _stewart_params(args)
+    from ..machines import load_machine_params
+
+    params = load_machine_params(args.params)
     settings = load_settings(args.cueing)
     mpc = _mpc_settings(args) if args.algorithm == "mpc" else None
     points = omct(params, args.algorithm, settings, mpc, tests=tests, amplitudes=amps)
@@ -131,12 +133,6 @@ def cmd_omct(args: argparse.Namespace) -> None:
     print(f"wrote omct.csv, omct.json, bode.png to {folder}: {len(tests)} tests x {len(FREQUENCIES)} "
           f"frequencies" + (f"; the guard acted at {bound} points (a limit bound: not the algorithm's "
                             f"transfer function there)" if bound else ""))
-
-
-def _stewart_params(args: argparse.Namespace):
-    from ..machines import load_machine_params
-
-    return load_machine_params(args.params)
 
 
 def _mpc_settings(args: argparse.Namespace):

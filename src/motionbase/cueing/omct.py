@@ -101,7 +101,7 @@ def omct(params, algorithm: str = "classical", settings=None, mpc=None, tests=No
     freqs = FREQUENCIES if frequencies is None else tuple(float(w) for w in frequencies)
     amps = dict(AMPLITUDES, **(amplitudes or {}))
     machine = machine_for(params)
-    g = float(params.gravity) if hasattr(params, "gravity") else 9.81
+    g = float(params.gravity)
     out = []
     for name in tests:
         cin, cout = TESTS[name]
