@@ -109,7 +109,7 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
     thr = settings.thresholds
     err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
     dt = float(np.median(np.diff(res.t)))
-    from .report import lag_correlation
+    from .report import raw_cue_measures
 
     channels = {}
     raw_air = np.concatenate([res.f_in, res.omega_in], 1)[:n]
@@ -117,11 +117,8 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
     for j, c in enumerate(CHANNELS):
         a, s = P_air[:n, j], P_sim[:n, j]
         corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
-        lag, lag_corr = lag_correlation(res.t[:n], raw_air[:, j], raw_sim[:, j])
         channels[c] = {"error": float(err[j]), "correlation": corr, "delay_s": delay(a, s, dt),
-                       # judged without the perception model: the raw cue at the head (cue_metrics)
-                       "rms_error": float(np.sqrt(np.mean((raw_sim[:, j] - raw_air[:, j]) ** 2))),
-                       "lag_s": lag, "lag_correlation": lag_corr}
+                       **raw_cue_measures(res.t[:n], raw_air[:, j], raw_sim[:, j])}
     x0 = np.asarray(params.neutral_pose, float)[None]
     if machine_name(params) == "stewart6":
         M, names, raw = _stewart_margins(params, res.x, res.dx, res.ddx)

@@ -13,7 +13,7 @@ from .cockpit import simulated_cues
 from .perception import CHANNELS, perceive
 from .washout import CueingSettings, CueResult
 
-__all__ = ["cue_metrics", "write_report", "platform_columns", "lag_correlation"]
+__all__ = ["cue_metrics", "write_report", "platform_columns", "lag_correlation", "raw_cue_measures"]
 
 
 def platform_columns(params: Parameters, res: CueResult) -> dict[str, np.ndarray]:
@@ -54,6 +54,14 @@ def lag_correlation(t: np.ndarray, a: np.ndarray, s: np.ndarray, max_lag: float 
     return lag * dt, best
 
 
+def raw_cue_measures(t: np.ndarray, aircraft: np.ndarray, platform: np.ndarray) -> dict:
+    """One channel judged without the perception model: ``rms_error`` (the platform's cue at the head
+    minus the aircraft's), ``lag_s`` and ``lag_correlation`` (:func:`lag_correlation`, up to 1 s)."""
+    lag, corr = lag_correlation(t, aircraft, platform)
+    return {"rms_error": float(np.sqrt(np.mean((platform - aircraft) ** 2))), "lag_s": lag,
+            "lag_correlation": corr}
+
+
 def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | None = None,
                 forces: np.ndarray | None = None) -> dict:
     """Per channel: RMS of the perceived error, correlation of perceived aircraft and platform
@@ -77,7 +85,6 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
     raw_sim = np.concatenate([f_sim, w_sim], 1)
     for j, name in enumerate(CHANNELS):
         a, s = P_air[:, j], P_sim[:, j]
-        lag, lag_corr = lag_correlation(res.t, raw_air[:, j], raw_sim[:, j])
         err = s - a
         false = (np.abs(s) > thr[j]) & (np.sign(s) != np.sign(a))
         corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
@@ -85,8 +92,7 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
                           "rms_perceived_aircraft": float(np.sqrt(np.mean(a**2))),
                           "correlation": corr, "false_cue_share": float(false.mean()),
                           "false_cue_seconds": float(np.sum(dt[false])), "threshold": float(thr[j]),
-                          "rms_error": float(np.sqrt(np.mean((raw_sim[:, j] - raw_air[:, j]) ** 2))),
-                          "lag_s": lag, "lag_correlation": lag_corr,
+                          **raw_cue_measures(res.t, raw_air[:, j], raw_sim[:, j]),
                           "unit": "m/s^2" if j < 3 else "rad/s"}
     model = build_workspace(params)
     M, raw = motion_margins(model, res.x, res.dx, res.ddx)
