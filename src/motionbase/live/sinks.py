@@ -184,6 +184,16 @@ class OdriveFormatter:
         return "".join(out).encode()
 
 
+def _device_baud(where: str, spec: str) -> tuple[str, int]:
+    """``DEVICE[:BAUD]`` of a serial ``--output`` (115200 baud when not given)."""
+    device, sep, baud = where.rpartition(":")
+    if not sep or not baud.isdigit():
+        device, baud = where, "115200"
+    if int(baud) <= 0:
+        raise SinkError(f"--output {spec}: the baud rate must be > 0")
+    return device, int(baud)
+
+
 def parse_odrive(spec: str, machine: Machine) -> tuple[str, int, OdriveFormatter]:
     """``odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J]`` -> device, baud, formatter."""
     rest = spec.partition(":")[2]
@@ -211,12 +221,10 @@ def parse_odrive(spec: str, machine: Machine) -> tuple[str, int, OdriveFormatter
             or len(set(legs)) < len(legs)):
         raise SinkError(f"--output {spec}: legs: one or two different legs of 1 to {machine.n_legs} "
                         f"(an ODrive board has axes 0 and 1; one --output per board)")
-    device, sep2, baud = where.rpartition(":")
-    if not sep2 or not baud.isdigit():
-        device, baud = where, "115200"
-    if not device or int(baud) <= 0:
+    device, baud = _device_baud(where, spec)
+    if not device:
         raise SinkError(f"--output {spec}: expected odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J]")
-    return device, int(baud), OdriveFormatter(machine, legs, k)
+    return device, baud, OdriveFormatter(machine, legs, k)
 
 
 class UdpSink:
@@ -339,11 +347,6 @@ def open_sink(spec: str, machine: Machine, fmt: str = "json"):
         device, baud, odrive = parse_odrive(spec, machine)
         return SerialSink(device, baud, odrive)
     if kind == "serial" and sep and rest:
-        device, sep2, baud = rest.rpartition(":")
-        if not sep2 or not baud.isdigit():
-            device, baud = rest, "115200"
-        if int(baud) <= 0:
-            raise SinkError(f"--output {spec}: the baud rate must be > 0")
-        return SerialSink(device, int(baud), formatter)
+        return SerialSink(*_device_baud(rest, spec), formatter)
     raise SinkError(f"--output {spec!r}: expected udp:HOST:PORT, serial:DEVICE[:BAUD], "
                     f"odrive:DEVICE[:BAUD]?turns_per_m=K, moog:HOST:PORT or sim")
