@@ -34,7 +34,7 @@ from __future__ import annotations
 import struct
 
 from ..telemetry import PacketError
-from .frames import gravity_body
+from .frames import kinematic, specific_force
 
 __all__ = ["KIND", "SIZE", "Decoder", "encode"]
 
@@ -58,15 +58,13 @@ class Decoder:
             raise PacketError("wrong version", f"format {v[0]!r}, expected {_MAGIC!r}")
         ax, ay, az = v[_ACC:_ACC + 3]
         roll, pitch, _ = v[_POS:_POS + 3]
-        gx, gy, gz = gravity_body(roll, pitch)
-        return float("nan"), (ay - gx, ax - gy, -az - gz), tuple(v[_VEL:_VEL + 3])
+        return float("nan"), specific_force((ay, ax, -az), roll, pitch), tuple(v[_VEL:_VEL + 3])
 
 
 def encode(f, omega, attitude) -> bytes:
     """The ``BNG1`` datagram for specific force ``f``, rates ``omega`` (body axes) at attitude
     ``(phi, theta, psi)``: the inverse of :class:`Decoder`; unused fields zero."""
     phi, theta, psi = attitude
-    gx, gy, gz = gravity_body(phi, theta)
-    a = (f[0] + gx, f[1] + gy, f[2] + gz)
+    a = kinematic(f, phi, theta)
     return _PACK.pack(_MAGIC, 0, 0, 0, 0, 0, 0, a[1], a[0], -a[2], 0, 0, 1,
                       phi, theta, psi, *omega, 0, 0, 0)

@@ -33,7 +33,7 @@ from __future__ import annotations
 import struct
 
 from ..telemetry import PacketError
-from .frames import gravity_body
+from .frames import kinematic, specific_force
 
 __all__ = ["KIND", "SIZES", "Decoder", "encode"]
 
@@ -56,8 +56,7 @@ class Decoder:
         ax, ay, az = v[_ACC:_ACC + 3]
         wx, wy, wz = v[_W:_W + 3]
         _, pitch, roll = v[_YPR:_YPR + 3]
-        gx, gy, gz = gravity_body(-roll, -pitch)
-        return v[_TIME] / 1000.0, (az - gx, ax - gy, -ay - gz), (-wz, -wx, wy)
+        return v[_TIME] / 1000.0, specific_force((az, ax, -ay), -roll, -pitch), (-wz, -wx, wy)
 
 
 def encode(t: float, f, omega, attitude, size: int = 232, race_on: bool = True) -> bytes:
@@ -67,8 +66,7 @@ def encode(t: float, f, omega, attitude, size: int = 232, race_on: bool = True) 
     if size not in SIZES:
         raise ValueError(f"size {size}: Forza Data Out sends {SIZES}")
     phi, theta, psi = attitude
-    gx, gy, gz = gravity_body(phi, theta)
-    a = (f[0] + gx, f[1] + gy, f[2] + gz)             # kinematic, body axes
+    a = kinematic(f, phi, theta)             # body axes
     p, q, r = omega
     head = _HEAD.pack(1 if race_on else 0, int(round(t * 1000.0)) & 0xFFFFFFFF, 0.0, 0.0, 0.0,
                       a[1], -a[2], a[0], 0.0, 0.0, 0.0, -q, r, -p, psi, -theta, -phi)

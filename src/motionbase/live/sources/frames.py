@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["G", "body_from_ned", "gravity_body", "to_body", "to_ned"]
+__all__ = ["G", "body_from_ned", "gravity_body", "to_body", "to_ned", "specific_force", "kinematic"]
 
 G = 9.80665  # standard gravity (m/s^2)
 
@@ -48,3 +48,15 @@ def gravity_body(phi: float, theta: float) -> tuple[float, float, float]:
     """Gravity in body axes, ``g (-sin theta, sin phi cos theta, cos phi cos theta)`` (m/s^2)."""
     ct = math.cos(theta)
     return (-G * math.sin(theta), G * math.sin(phi) * ct, G * math.cos(phi) * ct)
+
+
+def specific_force(a, phi: float, theta: float) -> tuple[float, float, float]:
+    """``f = a - g_b(phi, theta)``: the specific force of a kinematic acceleration ``a`` (body axes)."""
+    gx, gy, gz = gravity_body(phi, theta)
+    return (a[0] - gx, a[1] - gy, a[2] - gz)
+
+
+def kinematic(f, phi: float, theta: float) -> tuple[float, float, float]:
+    """``a = f + g_b(phi, theta)``: the inverse of :func:`specific_force`."""
+    gx, gy, gz = gravity_body(phi, theta)
+    return (f[0] + gx, f[1] + gy, f[2] + gz)

@@ -31,7 +31,7 @@ from __future__ import annotations
 import struct
 
 from ..telemetry import PacketError
-from .frames import gravity_body
+from .frames import kinematic, specific_force
 
 __all__ = ["KIND", "TELEMETRY_SIZE", "GAME_STATE_SIZE", "PLAYING", "Decoder", "encode", "encode_game_state"]
 
@@ -69,16 +69,14 @@ class Decoder:
         o0, _, o2 = _V3.unpack_from(data, _ORIENT)
         wx, wy, wz = _V3.unpack_from(data, _W)
         ax, ay, az = _V3.unpack_from(data, _ACC)
-        gx, gy, gz = gravity_body(o2, o0)
-        return float("nan"), (-az - gx, -ax - gy, -ay - gz), (wz, wx, wy)
+        return float("nan"), specific_force((-az, -ax, -ay), o2, o0), (wz, wx, wy)
 
 
 def encode(f, omega, attitude, number: int = 0) -> bytes:
     """The Telemetry packet for specific force ``f``, rates ``omega`` (body axes) at attitude
     ``(phi, theta, psi)``: the inverse of :class:`Decoder`; unused fields zero."""
     phi, theta, psi = attitude
-    gx, gy, gz = gravity_body(phi, theta)
-    a = (f[0] + gx, f[1] + gy, f[2] + gz)
+    a = kinematic(f, phi, theta)
     p, q, r = omega
     buf = bytearray(TELEMETRY_SIZE)
     _BASE.pack_into(buf, 0, number, number, 1, 1, TELEMETRY, 2)
