@@ -31,21 +31,19 @@ def packets(t: np.ndarray, f: np.ndarray, omega: np.ndarray, attitude: np.ndarra
     times = np.arange(t[0], t[-1], 1.0 / rate)
     cols = [np.interp(times, t, a[:, j]) for a in (f, omega) for j in range(3)]
     att = [np.interp(times, t, np.unwrap(attitude[:, j])) for j in range(3)]
-    frame = 0
     frozen = None
+    was_paused = False
     for k, tk in enumerate(times):
         fk = (cols[0][k], cols[1][k], cols[2][k])
         wk = (cols[3][k], cols[4][k], cols[5][k])
         ak = (att[0][k], att[1][k], math.remainder(att[2][k], 2 * math.pi))
         paused = pause is not None and pause[0] <= tk < pause[1]
-        frame += 1
+        frame = k + 1
         if kind == "forza":
             yield tk, forza.encode(tk, fk, wk, ak, size=331, race_on=not paused)
         elif kind == "pcars2":
-            if paused and (k == 0 or not (pause[0] <= times[k - 1] < pause[1])):
-                yield tk, pcars2.encode_game_state(3, frame)
-            if not paused and k > 0 and pause is not None and pause[0] <= times[k - 1] < pause[1]:
-                yield tk, pcars2.encode_game_state(pcars2.PLAYING, frame)
+            if paused != was_paused:   # the game says so when its state changes
+                yield tk, pcars2.encode_game_state(3 if paused else pcars2.PLAYING, frame)
             yield tk, pcars2.encode(fk, wk, ak, frame)
         elif kind == "beamng":
             if not paused:
@@ -61,6 +59,7 @@ def packets(t: np.ndarray, f: np.ndarray, omega: np.ndarray, attitude: np.ndarra
             if f1_motion_ex:
                 yield tk, f1.encode_motion_ex(ts, wk, frame)
             yield tk, f1.encode(ts, fk, ak, frame)
+        was_paused = paused
 
 
 def send(stream: Iterator[tuple[float, bytes]], host: str, port: int, speed: float = 1.0,
