@@ -187,8 +187,10 @@ def drive(manoeuvre: str, rate: float = 100.0, vehicle: int = 2, direction: str 
     v0, duration = {"braking": (100 / 3.6, 7.0), "circle": (12.0, 14.0),
                     "lane-change": (60 / 3.6, 6.5)}[manoeuvre]
     sign = -1.0 if direction == "right" else 1.0    # the model's y is to the left
-    path = _Path(manoeuvre, sign, float(p.T_f), 40.0, 2.0 * v0)
-    u = _controls(manoeuvre, path, p, v0)
+    def new_path() -> _Path:
+        return _Path(manoeuvre, sign, float(p.T_f), 40.0, 2.0 * v0)
+
+    u = _controls(manoeuvre, new_path(), p, v0)
     x0 = init_mb([-SETTLE * v0, 0.0, 0.0, v0, 0.0, 0.0, 0.0], p)
     t_out = SETTLE + np.arange(0.0, duration, 1.0 / rate)
     sol = solve_ivp(lambda t, x: vehicle_dynamics_mb(x, u(t, x), p), (0.0, t_out[-1]), x0,
@@ -198,7 +200,7 @@ def drive(manoeuvre: str, rate: float = 100.0, vehicle: int = 2, direction: str 
     n = t_out.size
     f, w, att = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     # the driver's own state (braking phase, on the circle yet), replayed in time order from a fresh one
-    u_replay = _controls(manoeuvre, _Path(manoeuvre, sign, float(p.T_f), 40.0, 2.0 * v0), p, v0)
+    u_replay = _controls(manoeuvre, new_path(), p, v0)
     for k in range(n):
         xk = sol.y[:, k]
         dx = vehicle_dynamics_mb(xk, u_replay(t_out[k], xk), p)
