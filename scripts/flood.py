@@ -5,7 +5,7 @@ A flight goes in over udp-json at 60 Hz; once the machine is running, two other 
 datagrams to the telemetry port and to the control port as fast as they can for ``--seconds``. The
 commands are received here: the largest gap between two of them during the flood, and the states.
 
-Run: python scripts/flood.py [--seconds 10] [--rate 25000] [--nice 0] [--params FILE]
+Run: python scripts/flood.py [--seconds 10] [--rate 25000] [--nice 0] [--realtime auto|off] [--params FILE]
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import socket
+import struct
 import subprocess
 import sys
 import tempfile
@@ -43,6 +44,9 @@ print(n / (time.perf_counter() - t0))
 """
 
 
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)   # Linux's value; Python names it from 3.13 on
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -57,22 +61,31 @@ def main() -> int:
                         "cores left to it)")
     p.add_argument("--rate", type=float, default=25_000.0,
                    help="datagrams a second on each port (0: as fast as the flooders can)")
+    p.add_argument("--realtime", default="auto", choices=("auto", "on", "off"),
+                   help="the loop's --realtime (default auto: a real-time priority when permitted)")
     p.add_argument("--params", default=str(Path(__file__).resolve().parents[1] / "examples" / "limits.toml"))
     args = p.parse_args()
     src, ctl, out = free_port(), free_port(), free_port()
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.bind(("127.0.0.1", out))
     rx.settimeout(0.5)
+    rx.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
     rows: list[tuple[float, str]] = []
     stop = threading.Event()
+    offset = time.time() - time.perf_counter()
 
     def receive():
+        # each command's time is the kernel's stamp of its arrival (SO_TIMESTAMPNS), not when this thread,
+        # on the same busy cores, got round to reading it: the gaps are the loop's, not the receiver's
         while not stop.is_set():
             try:
-                data = rx.recv(4096)
+                data, anc, _, _ = rx.recvmsg(4096, 64)
             except TimeoutError:
                 continue
-            rows.append((time.perf_counter(), json.loads(data)["state"]))
+            stamp = next((struct.unpack("qq", d[:16]) for lv, ty, d in anc
+                          if lv == socket.SOL_SOCKET and ty == SO_TIMESTAMPNS), None)
+            t = stamp[0] + 1e-9 * stamp[1] - offset if stamp else time.perf_counter()
+            rows.append((t, json.loads(data)["state"]))
 
     threading.Thread(target=receive, daemon=True).start()
     key = Path(tempfile.mkdtemp()) / "key"
@@ -81,7 +94,8 @@ def main() -> int:
     live = subprocess.Popen([sys.executable, "-m", "motionbase", "live", "--source", f"udp-json:{src}",
                              "--control", f"127.0.0.1:{ctl}", "--control-key", str(key), "--output",
                              f"udp:127.0.0.1:{out}", "--params", args.params, "--rate", "500", "--engage",
-                             "1", "--duration", f"{args.seconds + 12:g}"], stderr=subprocess.PIPE, text=True)
+                             "1", "--duration", f"{args.seconds + 12:g}",
+                             "--realtime", args.realtime], stderr=subprocess.PIPE, text=True)
 
     def flight():
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -114,7 +128,7 @@ def main() -> int:
     print(f"commands during the flood: {len(during)} ({len(during) / (f1 - f0):.0f}/s), largest gap "
           f"{1e3 * gaps.max():.2f} ms, p99 {1e3 * np.percentile(gaps, 99):.2f} ms; states {states}")
     print("\n".join(line for line in err.splitlines() if "packets received" in line or "control:" in line
-                    or "ticks at" in line))
+                    or "ticks at" in line or "scheduling" in line))
     return 0 if states == ["running"] and gaps.max() <= 0.010 else 1
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
 
@@ -74,7 +75,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="park and stop after S s (default: run until SIGINT/SIGTERM or a stop command)")
     p.add_argument("--spin", type=float, metavar="MS",
                    help="busy-wait the last MS ms before each tick and sleep before that (default: busy-wait "
-                        "the whole period, one core at 100 %%, the steadiest timing)")
+                        "the whole period, one core at 100 %%, the steadiest timing; 0.3 ms under a "
+                        "real-time priority, see --realtime)")
+    p.add_argument("--realtime", choices=("auto", "on", "off"), default="auto",
+                   help="run the loop at a real-time priority (SCHED_FIFO) so that a busy computer cannot "
+                        "delay its commands: auto takes it when permitted (root, CAP_SYS_NICE or an rtprio "
+                        "limit) and says so, on refuses to run without it, off (default auto)")
     p.add_argument("--log", metavar="FILE.csv|FILE.parquet",
                    help="per-tick log: t, state, the inputs the cueing used, pose, rates, accelerations, "
                         "legs, leg rates, forces, packet age, what the guard did")
@@ -113,6 +119,7 @@ def run_live(args: argparse.Namespace) -> int | None:
     from ..live.control import ControlPort, read_key
     from ..live.driver import Driver
     from ..live.loop import LiveLoop
+    from ..live.schedule import REALTIME_SPIN, SchedulingError, realtime
     from ..live.sinks import Formatter, open_sink
     from ..live.sources import open_source, parse_endpoint, resolve_hosts
     from ..machines import machine_for
@@ -179,6 +186,7 @@ def run_live(args: argparse.Namespace) -> int | None:
 
     messages = Messages()   # what the loop says goes through it: never blocks the loop on stderr
     opened = []
+    held = contextlib.ExitStack()
     try:
         source = open_source(args.source, allow, args.speed)
         opened.append(source)
@@ -204,13 +212,19 @@ def run_live(args: argparse.Namespace) -> int | None:
             opened.append(sinks[-1])
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
                         mpc=mpc, on_alarm=lambda m: messages.say(f"ALARM: {m}"))
-        spin = {} if args.spin is None else {"spin": args.spin / 1e3}
+        try:   # the thread's own policy comes back when the run ends (the outer finally)
+            granted, scheduling = held.enter_context(realtime(args.realtime))
+        except SchedulingError as exc:
+            raise UsageError(str(exc)) from None
+        spin = {} if args.spin is None and not granted else {
+            "spin": REALTIME_SPIN if args.spin is None else args.spin / 1e3}
         loop = LiveLoop(driver, [source], sinks, control, args.duration, log=log, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
               + (", ".join(s.describe() for s in sinks) or "no output")
               + (f"; {control.describe()}" if control else "")
               + f"; parked at {_heave_text(machine)}; Ctrl-C parks and stops",
               file=sys.stderr, flush=True)
+        _say(scheduling)
 
         def on_signal(signum, frame):  # noqa: ARG001
             loop.interrupt()
@@ -227,6 +241,7 @@ def run_live(args: argparse.Namespace) -> int | None:
             for s, h in old.items():
                 signal.signal(s, h)
     finally:
+        held.close()
         messages.close()
         for o in opened:
             try:
