@@ -218,6 +218,26 @@ def test_vestibular_models_match_their_step_responses():
     assert 0.3 < P[i6, 4] < 0.4  # the sensation decays with the ~6 s cupula time constant
 
 
+def test_perception_on_a_uniform_grid_is_python_controls_own_simulation():
+    """The uniform grid's fast path (exact ZOH pulse transfer function run by lfilter) against
+    python-control's own state-space simulation (forced_response of the c2d models) on a random input."""
+    import control
+
+    from motionbase.cueing.perception import otolith, semicircular_canal
+
+    rng = np.random.default_rng(7)
+    t = np.arange(3000) * 0.01
+    f = rng.normal(0, 2, (t.size, 3))
+    f[:, 2] -= G
+    w = rng.normal(0, 0.3, (t.size, 3))
+    P = perceive(t, f, w, G)
+    for j in range(6):
+        sys = otolith() if j < 3 else semicircular_canal()
+        u = (f[:, j] - (-G if j == 2 else 0.0)) if j < 3 else w[:, j - 3]
+        ref = control.forced_response(control.c2d(control.ss(sys), 0.01, method="zoh"), T=t, U=u).outputs
+        assert np.abs(P[:, j] - ref).max() <= 1e-9 * np.abs(ref).max()
+
+
 def test_jsbsim_level_flight_feels_one_g(tmp_path):
     script = tmp_path / "level.xml"
     script.write_text("""<?xml version="1.0"?>

@@ -12,14 +12,17 @@
   algorithm development: human-centered linear and nonlinear approaches*, NASA
   CR-2005-213747, and Merfeld et al.'s observer (5.7 s, 80 s).
 
-Both are python-control transfer functions (:func:`otolith`, :func:`semicircular_canal`)
-simulated with ``control.forced_response``. The otoliths see the deviation of the
+Both are python-control transfer functions (:func:`otolith`, :func:`semicircular_canal`),
+discretised exactly for the grid's step (``control.c2d``, zero-order hold) and run with
+``scipy.signal.lfilter`` (``control.forced_response`` on a non-uniform grid). The otoliths see the deviation of the
 specific force from 1 g level (the models are linear, so this only removes the common
 static part); thresholds, by default those of Reid & Nahon (1985), decide what counts
 as felt (:class:`~motionbase.cueing.washout.CueingSettings`).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -51,15 +54,31 @@ def semicircular_canal(tau_L: float = CANAL["tau_L"], tau_a: float = CANAL["tau_
     return control.tf([tau_L * tau_a, 0.0, 0.0], den, inputs="omega", outputs="omega_perceived")
 
 
-def _simulate(sys, t: np.ndarray, u: np.ndarray) -> np.ndarray:
+@functools.lru_cache(maxsize=64)
+def _discrete(kind: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The model's exact zero-order-hold discretisation at ``dt`` (``control.c2d``), as the numerator
+    and denominator of its pulse transfer function (``scipy.signal.ss2tf`` of the discrete state
+    space): the same recursion ``forced_response`` runs, in one C loop (``lfilter``)."""
+    import control
+    from scipy.signal import ss2tf
+
+    d = control.c2d(control.ss(otolith() if kind == "otolith" else semicircular_canal()), dt, method="zoh")
+    num, den = ss2tf(d.A, d.B, d.C, d.D)
+    return np.asarray(num[0], float), np.asarray(den, float)
+
+
+def _simulate(kind: str, t: np.ndarray, u: np.ndarray) -> np.ndarray:
     import control
 
     t0 = t - t[0]
     step = np.diff(t0)
-    if np.allclose(step, step[0], rtol=1e-6, atol=1e-12):
-        # a uniform grid: exact discretisation once (matrix exponential, input held per sample)
-        d = control.c2d(control.ss(sys), float(step[0]), method="zoh")
-        return np.asarray(control.forced_response(d, T=np.arange(t0.size) * float(step[0]), U=u).outputs)
+    if step.size and np.allclose(step, step[0], rtol=1e-6, atol=1e-12):
+        # a uniform grid: exact discretisation once per step size, input held per sample, from rest
+        from scipy.signal import lfilter
+
+        num, den = _discrete(kind, float(step[0]))
+        return lfilter(num, den, u)
+    sys = otolith() if kind == "otolith" else semicircular_canal()
     return np.asarray(control.forced_response(control.ss(sys), T=t0, U=u).outputs)
 
 
@@ -69,9 +88,8 @@ def perceive(t: np.ndarray, f: np.ndarray, omega: np.ndarray, g: float = 9.81) -
     model starts at rest in its steady state for zero input."""
     t = np.asarray(t, float)
     dev = np.asarray(f, float) - np.array([0.0, 0.0, -g])
-    oto, scc = otolith(), semicircular_canal()
     out = np.empty((t.size, 6))
     for j in range(3):
-        out[:, j] = _simulate(oto, t, dev[:, j])
-        out[:, 3 + j] = _simulate(scc, t, np.asarray(omega, float)[:, j])
+        out[:, j] = _simulate("otolith", t, dev[:, j])
+        out[:, 3 + j] = _simulate("canal", t, np.asarray(omega, float)[:, j])
     return out
