@@ -14,8 +14,8 @@
 
 Both are python-control transfer functions (:func:`otolith`, :func:`semicircular_canal`),
 discretised exactly for the grid's step (``control.c2d``, zero-order hold) and run with
-``scipy.signal.lfilter`` (``control.forced_response`` on a non-uniform grid). The otoliths see the deviation of the
-specific force from 1 g level (the models are linear, so this only removes the common
+``scipy.signal.lfilter`` (``control.forced_response`` on a non-uniform grid). The otoliths see
+the deviation of the specific force from 1 g level (the models are linear, so this only removes the common
 static part); thresholds, by default those of Reid & Nahon (1985), decide what counts
 as felt (:class:`~motionbase.cueing.washout.CueingSettings`).
 """
