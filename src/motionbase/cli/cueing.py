@@ -327,6 +327,87 @@ def _source_args(p: argparse.ArgumentParser, with_input: bool) -> None:
     p.add_argument("--end", type=float, help="stop a JSBSim run after this many seconds")
 
 
+#: the flights ``tune`` uses by default: docs/mpc.md's six
+TUNE_FLIGHTS = ("c172_takeoff_climb_turn", "c172_cruise_turbulence", "c172_elevator_doublet", "rudder_kick",
+                "737_cruise_steady_turn", "T37")
+
+
+def _flights_of(items: str, rate: float, option: str) -> dict:
+    """Flights by name from a comma list: ``*.csv`` flight files (resampled to ``rate``) or JSBSim
+    scripts (a path, a shipped flight, or one of JSBSim's own), each named by its file's stem."""
+    from ..cueing.flight import load_flight_csv, run_jsbsim
+
+    names = [i.strip() for i in items.split(",") if i.strip()]
+    if not names:
+        raise UsageError(f"{option}: no flight named")
+    out = {}
+    for item in names:
+        key = Path(item).stem
+        if key in out:
+            raise UsageError(f"{option}: flight {key} named twice")
+        if item.lower().endswith(".csv"):
+            out[key] = load_flight_csv(item).resampled(rate)
+        else:
+            out[key] = run_jsbsim(item, rate=rate)
+    return out
+
+
+def cmd_tune(args: argparse.Namespace) -> None:
+    """Tune the washout or the MPC for one machine on a set of flights: a cueing TOML and a report."""
+    from ..cueing.tune import TuneError, tune, tuned_toml, write_tune_report
+    from ..cueing.washout import load_settings
+    from ..machines import load_machine_params
+    from ..tables import write_text_atomic
+
+    output = output_file(args.output, (".toml",), "the tuned cueing settings (TOML)")
+    if not output:
+        raise UsageError("--output FILE.toml is required")
+    folder = check_folder(args.report, "--report") if args.report else None
+    study = output_file(args.study, (".journal", ".log"), "an Optuna study journal", "--study")
+    if args.resume and not study:
+        raise UsageError("--resume needs --study FILE.journal (the journal to continue)")
+    if args.trials < 1:
+        raise UsageError(f"--trials must be >= 1, got {args.trials}")
+    positive(args, rate=args.rate)
+    params = load_machine_params(args.params)
+    settings = load_settings(args.cueing)
+    mpc = _mpc_settings(args)
+    flights = _flights_of(args.flights, args.rate, "--flights")
+    held = _flights_of(args.hold_out, args.rate, "--hold-out") if args.hold_out else {}
+    import sys
+    import time
+
+    t0 = time.perf_counter()
+
+    def progress(k, n, value, best):
+        if k % 10 == 0 or k == n:
+            print(f"motionbase: trial {k}/{n}: {value:.4f}, best {best:.4f} "
+                  f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
+
+    try:
+        res = tune(params, flights, args.algorithm, args.trials, held, settings, mpc, seed=args.seed,
+                   study=study, resume=args.resume, progress=progress)
+    except TuneError as exc:
+        raise UsageError(str(exc)) from None
+    machine = args.params or "the spec parameters"
+    header = (f"cueing tuned by motionbase tune: {args.algorithm} for {machine}, "
+              f"{res.trials} trials on {', '.join(flights)}"
+              + (f"; held out {', '.join(held)}" if held else "")
+              + f"\nmean perceived error / default washout's: {res.summary()}")
+    write_text_atomic(output, tuned_toml(res, header))
+    if folder is not None:
+        write_tune_report(res, folder)
+    summ = res.summary()
+    print(f"wrote {output}" + (f" and tune.json, tune.csv, tune.png to {folder}" if folder else "")
+          + f": {res.trials} trials ({res.trials_run} this run) in {res.seconds / 60:.1f} min")
+    print("summed perceived error / the default washout's, per flight (before tuning -> tuned):")
+    for name in res.scores:
+        tag = " (held out)" if name in res.held_out else ""
+        print(f"  {name}{tag}: {res.ratio(name, 'start'):.3f} -> {res.ratio(name, 'tuned'):.3f}")
+    for part, v in summ.items():
+        print(f"mean over the {part.replace('_', '-')} flights: {v['start']:.3f} -> {v['tuned']:.3f}")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("flight",
                        help="fly a JSBSim script and write the pilot's specific force and rates (CSV)")
@@ -371,6 +452,29 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="input amplitudes, e.g. q=0.02,fx=0.05 (rad/s, m/s^2; defaults: docs/cueing.md)")
     p.add_argument("--output", metavar="DIR", required=True, help="folder for omct.csv, omct.json, bode.png")
     p.set_defaults(func=cmd_omct)
+
+    p = sub.add_parser("tune", help="tune the washout or the optimal cueing for one machine on a set of "
+                                    "flights (Optuna), every motion inside every limit: a cueing TOML")
+    p.add_argument("--params", metavar="FILE.toml",
+                   help="parameter file of the machine (default: the spec's)")
+    p.add_argument("--cueing", metavar="FILE.toml", help="the settings to start from (default: the defaults)")
+    p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
+                   help="what is tuned: the classical washout (default) or the optimal cueing's weights")
+    p.add_argument("--flights", default=",".join(TUNE_FLIGHTS), metavar="F,...",
+                   help="flights to tune on: JSBSim scripts or flight CSVs (default: the six of docs/mpc.md)")
+    p.add_argument("--hold-out", metavar="F,...",
+                   help="flights scored before and after but never tuned on (is the tuning general?)")
+    p.add_argument("--trials", type=int, default=100, help="trials in all, a resumed study's count in "
+                                                           "(default 100)")
+    p.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    p.add_argument("--rate", type=float, default=100.0, help="the flights' sample rate in Hz (default 100)")
+    p.add_argument("--study", metavar="FILE.journal",
+                   help="keep every trial in this Optuna journal as it finishes (resumable)")
+    p.add_argument("--resume", action="store_true", help="continue the tuning --study holds")
+    p.add_argument("--output", metavar="TUNED.toml", help="the tuned cueing settings: cue and live --cueing "
+                                                          "take them (required)")
+    p.add_argument("--report", metavar="DIR", help="write tune.json, tune.csv and tune.png into DIR")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("cue", help="motion cueing: a flight's specific force and rates to platform motion")
     _source_args(p, with_input=True)

@@ -1,0 +1,423 @@
+"""Tuning a cueing algorithm for one machine on a set of flights (``motionbase tune``).
+
+Tuning the motion drive algorithm for the machine it drives is most of a simulator engineer's cueing
+work; here it is a search. The **objective** of a candidate setting is the mean over the tuning flights
+of its summed perceived error (:func:`~motionbase.cueing.compare.perceived_error`: RMS of perceived
+platform cue minus perceived aircraft cue per channel, in perception thresholds, summed over the six
+channels, over the flight itself) divided by that of the default washout on the same flight: 1 is the
+default washout, 0.8 a fifth better. Every candidate's motion is what the machine would receive: the
+cueing, then the guard with every limit of the machine (pose, ``[motion]`` acceleration and jerk, leg
+speed and force), so nothing outside a limit can score; the share of samples the guard had to change is
+kept beside the score.
+
+The search is Optuna's TPE sampler (Bergstra et al. 2011, *Algorithms for hyper-parameter
+optimization*, NeurIPS) over the knobs of :data:`CLASSICAL_KNOBS` (the washout's gains, break
+frequencies and tilt coordination) or :data:`MPC_KNOBS` (the optimal cueing's weights, each group
+scaled as a whole, and its tilt-rate threshold); the first trial is the setting it starts from, so the
+result is never worse than that on the tuning flights. With a study journal (``study``) every finished
+trial is kept on disk and a run killed or stopped is resumed with the same inputs.
+
+Flights held out (``held_out``) are cued with the starting and the tuned setting only, never seen by the
+search: the gain there says whether the tuning generalises or fits the tuning flights.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..params import Parameters
+from .washout import SETTINGS_KEYS, CueingError, CueingSettings
+
+__all__ = ["Knob", "CLASSICAL_KNOBS", "MPC_KNOBS", "TuneError", "FlightScore", "TuneResult", "score_flight",
+           "tune", "tuned_toml", "write_tune_report", "STUDY_NAME"]
+
+STUDY_NAME = "motionbase-tune"
+
+
+class TuneError(ValueError):
+    """Unusable tuning inputs or study journal (the message says which)."""
+
+
+@dataclass(frozen=True)
+class Knob:
+    """One tuned setting: its TOML key, its range and whether it is searched on a log scale. For the
+    MPC's weight groups (``mpc.weight_excursion`` ...) the value is a factor on the starting weights."""
+
+    key: str
+    low: float
+    high: float
+    log: bool = False
+
+
+#: The classical washout's knobs: scaling (gains), the high-pass break frequencies of each channel,
+#: tilt coordination's gain, rate limit and low-pass (their defaults lie inside every range).
+CLASSICAL_KNOBS = (
+    Knob("specific_force.gain", 0.2, 1.0),
+    Knob("rate.gain", 0.2, 1.0),
+    Knob("heave.omega", 1.0, 8.0, True),
+    Knob("translation.omega", 0.5, 5.0, True),
+    Knob("translation.omega_b", 0.1, 2.0, True),
+    Knob("rotation.omega", 0.2, 3.0, True),
+    Knob("tilt.gain", 0.3, 1.2),
+    Knob("tilt.rate_limit_deg", 1.5, 6.0),
+    Knob("tilt.omega", 2.0, 10.0, True),
+)
+#: The optimal cueing's knobs: each weight group scaled as a whole (heave, roll, pitch alike), the
+#: jerk and false-rotation weights, the tilt-rate threshold.
+MPC_KNOBS = (
+    Knob("mpc.weight_excursion", 0.1, 10.0, True),
+    Knob("mpc.weight_rate", 0.1, 10.0, True),
+    Knob("mpc.weight_effort", 0.1, 10.0, True),
+    Knob("mpc.weight_jerk", 0.05, 20.0, True),
+    Knob("mpc.weight_false_rotation", 0.3, 30.0, True),
+    Knob("mpc.tilt_rate_deg", 1.5, 6.0),
+)
+_GROUPS = ("weight_excursion", "weight_rate", "weight_effort")
+
+
+@dataclass(frozen=True)
+class FlightScore:
+    """One flight cued by one setting: summed and per-channel perceived error (thresholds), the share
+    of samples the guard changed, and the raw cue measures per channel (RMS error, correlation, lag)."""
+
+    total: float
+    channels: dict
+    guard_share: float
+    seconds: float
+
+
+@dataclass
+class TuneResult:
+    """What :func:`tune` found: the ``best`` knob values (by TOML key), the settings they make, the
+    trials run (this call and all in the journal), the time, the objective per trial, and the scores
+    per flight of the reference (default washout), the starting and the tuned setting."""
+
+    algorithm: str
+    best: dict
+    settings: CueingSettings
+    mpc: Any
+    trials: int
+    trials_run: int
+    seconds: float
+    history: list = field(default_factory=list)
+    scores: dict = field(default_factory=dict)     # flight -> {"reference", "start", "tuned"}: FlightScore
+    held_out: tuple = ()
+    resumed: bool = False
+
+    def ratio(self, flight: str, which: str = "tuned") -> float:
+        s = self.scores[flight]
+        return s[which].total / s["reference"].total
+
+    def summary(self) -> dict:
+        """The mean ratio to the default washout, tuning and held-out flights apart, start and tuned."""
+        out = {}
+        for part, names in (("tuning", [f for f in self.scores if f not in self.held_out]),
+                            ("held_out", list(self.held_out))):
+            if names:
+                out[part] = {w: float(np.mean([self.ratio(f, w) for f in names])) for w in ("start", "tuned")}
+        return out
+
+
+def _cue(params: Parameters, flight, algorithm: str, settings: CueingSettings, mpc, limiter):
+    from .compare import cue_with
+
+    if algorithm == "classical" and limiter is not None:
+        from .washout import cue_flight
+
+        return cue_flight(params, flight, settings, limiter=limiter)
+    return cue_with(algorithm, params, flight, settings, mpc)[0]
+
+
+def score_flight(params: Parameters, flight, algorithm: str = "classical",
+                 settings: CueingSettings | None = None, mpc=None, limiter=None) -> FlightScore:
+    """``flight`` cued by ``algorithm`` with ``settings`` (and ``mpc``) on the machine of ``params``,
+    the guard after it: the perceived error of what the machine gives the pilot (module docstring).
+    ``limiter``: the washout's fitted workspace limiter, reused (it depends on ``limits.*`` only)."""
+    from ..guard import PASS
+    from ..machines import machine_for
+    from .compare import perceived_error
+    from .perception import CHANNELS
+    from .report import raw_cue_measures
+
+    settings = CueingSettings() if settings is None else settings
+    t0 = time.perf_counter()
+    res = _cue(params, flight, algorithm, settings, mpc, limiter)
+    n = res.tail_from
+    f_sim, w_sim = machine_for(params).cues(res.x, res.dx, res.ddx)
+    err, _, _ = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, settings.thresholds, n,
+                                params.gravity)
+    air = np.concatenate([res.f_in, res.omega_in], 1)[:n]
+    sim = np.concatenate([f_sim, w_sim], 1)[:n]
+    channels = {c: {"error": float(err[j]), **raw_cue_measures(res.t[:n], air[:, j], sim[:, j])}
+                for j, c in enumerate(CHANNELS)}
+    codes = res.guarded
+    share = 0.0 if codes is None else float(np.mean(np.asarray(codes) != PASS))
+    return FlightScore(float(err.sum()), channels, share, time.perf_counter() - t0)
+
+
+def _knob_value(settings: CueingSettings, mpc, knob: Knob) -> float:
+    """A knob's value in the starting setting (a weight group's factor is 1)."""
+    section, _, key = knob.key.partition(".")
+    if section == "mpc":
+        return 1.0 if key in _GROUPS else float(getattr(mpc, key))
+    return float(getattr(settings, f"{section}_{key}"))
+
+
+def _apply(settings: CueingSettings, mpc, values: Mapping[str, float]) -> tuple[CueingSettings, Any]:
+    """The settings with the knobs' ``values`` (by TOML key) put in."""
+    cs, mp = {}, {}
+    for key, v in values.items():
+        section, _, name = key.partition(".")
+        if section == "mpc":
+            mp[name] = tuple(float(v) * w for w in getattr(mpc, name)) if name in _GROUPS else float(v)
+        else:
+            cs[f"{section}_{name}"] = float(v)
+    return replace(settings, **cs), (replace(mpc, **mp) if mp else mpc)
+
+
+def _fingerprint(params: Parameters, algorithm: str, flights: Mapping, knobs: Sequence[Knob],
+                 settings: CueingSettings, mpc) -> str:
+    h = hashlib.sha256(params.to_toml().encode())
+    h.update(repr((algorithm, [(k.key, k.low, k.high, k.log) for k in knobs], settings, mpc)).encode())
+    for name, fl in flights.items():
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(np.c_[fl.t, fl.f, fl.omega]).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _open_study(path: Path | None, fingerprint: str, seed: int, resume: bool):
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True)
+    if path is None:
+        return optuna.create_study(direction="minimize", sampler=sampler), False
+    if path.is_dir():
+        raise TuneError(f"{path}: is a folder; the study is a journal file")
+    exists = path.exists() and path.stat().st_size > 0
+    if exists and not resume:
+        raise TuneError(f"{path}: already holds a tuning; pass --resume to continue it, or choose another "
+                        "--study")
+    try:
+        storage = JournalStorage(JournalFileBackend(str(path)))
+        names = [s.study_name for s in storage.get_all_studies()]
+    except OSError as exc:
+        raise TuneError(f"{path}: cannot be used as a study journal ({exc.strerror or exc})") from None
+    except Exception as exc:  # noqa: BLE001 - a file that is not an Optuna journal
+        raise TuneError(f"{path}: is not an Optuna study journal ({type(exc).__name__})") from None
+    if exists:
+        if STUDY_NAME not in names:
+            raise TuneError(f"{path}: is not a motionbase tuning journal")
+        study = optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
+        if study.user_attrs.get("fingerprint") != fingerprint:
+            raise TuneError(f"{path}: holds another tuning (its machine, algorithm, flights or starting "
+                            "settings differ); resume it with the same inputs, or choose another --study")
+        return study, True
+    study = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize", sampler=sampler)
+    study.set_user_attr("fingerprint", fingerprint)
+    return study, False
+
+
+def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "classical", trials: int = 100,
+         held_out: Mapping[str, Any] | None = None, settings: CueingSettings | None = None, mpc=None,
+         knobs: Sequence[Knob] | None = None, seed: int = 0, study: str | Path | None = None,
+         resume: bool = False, progress=None) -> TuneResult:
+    """Tune ``algorithm`` (``classical`` or ``mpc``) for the machine of ``params`` on ``flights``
+    (``{name: Flight}``) in ``trials`` trials in all (a resumed journal's count in), starting from
+    ``settings`` / ``mpc`` (module docstring). ``progress(k, n, value, best)`` is called per trial."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    from ..machines import machine_name
+    from .mpc import MPCSettings
+    from .washout import _workspace_limiter
+
+    if algorithm not in ("classical", "mpc"):
+        raise TuneError(f"algorithm {algorithm!r}: tune knows classical and mpc")
+    if not flights:
+        raise TuneError("no flights to tune on")
+    if not (isinstance(trials, int) and trials >= 1):
+        raise TuneError(f"trials must be a whole number >= 1, got {trials!r}")
+    held_out = dict(held_out or {})
+    both = set(flights) & set(held_out)
+    if both:
+        raise TuneError(f"flight {sorted(both)[0]} is both tuned on and held out")
+    settings = CueingSettings() if settings is None else settings
+    mpc = MPCSettings() if mpc is None else mpc
+    if knobs is None:
+        knobs = CLASSICAL_KNOBS if algorithm == "classical" else MPC_KNOBS
+    knobs = tuple(knobs)
+    for k in knobs:
+        if not (k.key in SETTINGS_KEYS or k.key.partition(".")[2] in {f.name for f in fields(MPCSettings)}):
+            raise TuneError(f"knob {k.key}: not a cueing setting")
+    start = {k.key: _knob_value(settings, mpc, k) for k in knobs}
+    for k in knobs:   # the starting point is the first trial: it must lie in the knob's range
+        start[k.key] = min(max(start[k.key], k.low), k.high)
+    default = CueingSettings()
+    # the paper's machine's washout fits a workspace limiter (about 1 s, from limits.* only): once
+    limiter = ref_limiter = None
+    if machine_name(params) == "rph3":
+        limiter = _workspace_limiter(params, settings)
+        ref_limiter = _workspace_limiter(params, default)
+    t_start = time.perf_counter()
+    reference = {n: score_flight(params, fl, "classical", default, None, ref_limiter)
+                 for n, fl in flights.items()}
+    fp = _fingerprint(params, algorithm, flights, knobs, settings, mpc)
+    st, resumed = _open_study(Path(study) if study is not None else None, fp, seed, resume)
+    State = optuna.trial.TrialState
+    for t in st.get_trials(deepcopy=False):
+        if t.state in (State.RUNNING, State.WAITING):   # cut short by a kill: never told
+            st.tell(t.number, state=State.FAIL)
+    done = [t for t in st.get_trials(deepcopy=False) if t.state == State.COMPLETE]
+    if not done:
+        st.enqueue_trial(start)
+    todo = max(0, trials - len(done))
+
+    def objective(trial) -> float:
+        values = {}
+        for k in knobs:
+            values[k.key] = trial.suggest_float(k.key, k.low, k.high, log=k.log)
+        try:
+            cs, mp = _apply(settings, mpc, values)
+        except (CueingError, ValueError) as exc:
+            trial.set_user_attr("refused", str(exc))
+            return math.inf
+        ratios, shares = [], []
+        for name, fl in flights.items():
+            s = score_flight(params, fl, algorithm, cs, mp, limiter)
+            ratios.append(s.total / reference[name].total)
+            shares.append(s.guard_share)
+        trial.set_user_attr("ratios", ratios)
+        trial.set_user_attr("guard_share", float(max(shares)))
+        return float(np.mean(ratios))
+
+    ran = 0
+    for _ in range(todo):
+        trial = st.ask()
+        value = objective(trial)
+        st.tell(trial, value if math.isfinite(value) else None,
+                state=State.COMPLETE if math.isfinite(value) else State.FAIL)
+        ran += 1
+        if progress is not None:
+            progress(len(done) + ran, trials, value, st.best_value)
+    complete = [t for t in st.get_trials(deepcopy=False) if t.state == State.COMPLETE]
+    if not complete:
+        raise TuneError("no trial finished (every setting was refused)")
+    best = dict(st.best_params)
+    cs, mp = _apply(settings, mpc, best)
+    scores = {}
+    s_cs, s_mp = _apply(settings, mpc, start)
+    for name, fl in {**flights, **held_out}.items():
+        ref = reference.get(name) or score_flight(params, fl, "classical", default, None, ref_limiter)
+        scores[name] = {"reference": ref,
+                        "start": score_flight(params, fl, algorithm, s_cs, s_mp, limiter),
+                        "tuned": score_flight(params, fl, algorithm, cs, mp, limiter)}
+    history = [t.value for t in sorted(complete, key=lambda t: t.number)]
+    return TuneResult(algorithm, best, cs, mp if algorithm == "mpc" else None, len(complete), ran,
+                      time.perf_counter() - t_start, history, scores, tuple(held_out), resumed)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, tuple | list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, int) and not isinstance(v, bool):
+        return str(v)
+    return repr(float(v))
+
+
+def tuned_toml(result: TuneResult, header: str = "") -> str:
+    """A cueing TOML that ``cue --cueing`` and ``live --cueing`` take: every washout setting (the tuned
+    ones among them), and for a tuned MPC its whole ``[mpc]`` table."""
+    lines = [f"# {line}" for line in header.splitlines()] + [""] if header else []
+    for section, table in result.settings.to_dict().items():
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+        lines.append("")
+    if result.mpc is not None:
+        lines.append("[mpc]")
+        for f in fields(result.mpc):
+            if f.name != "prediction":
+                lines.append(f"{f.name} = {_toml_value(getattr(result.mpc, f.name))}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_tune_report(result: TuneResult, folder: str | Path) -> list[Path]:
+    """``tune.json`` (settings, trials, time, the mean ratios, every flight's scores per channel),
+    ``tune.csv`` (a row per flight and setting: summed and per-channel perceived error) and
+    ``tune.png`` (the objective per trial; per flight the ratio to the default washout before and
+    after) in ``folder``; returns the paths."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..figures import figure_saver
+    from ..tables import write_text_atomic
+    from .perception import CHANNELS
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    files: list[Path] = []
+
+    def flight_json(name):
+        ref = result.scores[name]["reference"].total
+        return {w: {"total": s.total, "ratio_to_default_washout": s.total / ref, "guard_share": s.guard_share,
+                    "channels": s.channels} for w, s in result.scores[name].items()}
+
+    doc = {"algorithm": result.algorithm, "trials": result.trials, "trials_this_run": result.trials_run,
+           "resumed": result.resumed, "seconds": result.seconds, "best": result.best,
+           "summary": result.summary(), "held_out": list(result.held_out),
+           "objective_per_trial": result.history,
+           "flights": {name: {"held_out": name in result.held_out, **flight_json(name)}
+                       for name in result.scores}}
+    write_text_atomic(folder / "tune.json", json.dumps(doc, indent=1, default=float))
+    files.append(folder / "tune.json")
+    rows = ["flight,part,setting,total,ratio," + ",".join(CHANNELS)]
+    for name, by in result.scores.items():
+        part = "held_out" if name in result.held_out else "tuning"
+        for w, s in by.items():
+            rows.append(",".join([name, part, w, f"{s.total:.6g}", f"{s.total / by['reference'].total:.6g}",
+                                  *(f"{s.channels[c]['error']:.6g}" for c in CHANNELS)]))
+    write_text_atomic(folder / "tune.csv", "\n".join(rows) + "\n")
+    files.append(folder / "tune.csv")
+
+    save = figure_saver(folder, files, dpi=90)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={"width_ratios": [1, 1.3]})
+    h = np.asarray(result.history, float)
+    k = np.arange(1, h.size + 1)
+    a1.plot(k, h, ".", color="0.5", label="trial")
+    a1.plot(k, np.minimum.accumulate(h), "-", color="C0", label="best so far")
+    a1.axhline(1.0, color="k", lw=0.8, ls=":", label="default washout")
+    a1.set_xlabel("trial")
+    a1.set_ylabel("mean perceived error / default washout's")
+    a1.set_ylim(0, max(1.5, float(np.nanmin(h)) * 1.2) if h.size else 1.5)
+    a1.set_title(f"{result.algorithm}: {result.trials} trials, {result.seconds / 60:.1f} min")
+    a1.legend(loc="upper right", fontsize=8)
+    names = list(result.scores)
+    x = np.arange(len(names))
+    start = [result.ratio(n, "start") for n in names]
+    tuned = [result.ratio(n, "tuned") for n in names]
+    a2.bar(x - 0.2, start, 0.4, label="before tuning", color="0.7")
+    a2.bar(x + 0.2, tuned, 0.4, label="tuned", color="C0")
+    a2.axhline(1.0, color="k", lw=0.8, ls=":")
+    a2.set_xticks(x, [n + (" (held out)" if n in result.held_out else "") for n in names], rotation=25,
+                  ha="right", fontsize=8)
+    a2.set_ylabel("summed perceived error / default washout's")
+    a2.set_title("per flight")
+    a2.legend(fontsize=8)
+    save(fig, "tune")
+    return files
