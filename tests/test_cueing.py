@@ -424,6 +424,21 @@ def test_lag_correlation_finds_a_known_delay():
     assert lag_correlation(t, a, 0 * t) == (None, None)
 
 
+def test_false_cues_by_hand():
+    """Ten samples 0.1 s apart, threshold 1: the platform felt (|s| > 1) where the aircraft was not
+    (samples 1, 2), the wrong way (sample 5), and rightly (3, 4: no false cue); two episodes, 0.3 s."""
+    from motionbase.cueing.report import false_cues
+
+    t = np.arange(10) * 0.1
+    a = np.array([0.0, 0.5, 0.9, 2.0, 2.0, -2.0, -2.0, 0.0, 0.0, 0.0])
+    s = np.array([0.0, 1.5, 1.2, 1.5, 3.0, 1.5, -1.5, 0.8, -0.2, 0.0])
+    got = false_cues(t, a, s, 1.0)
+    assert got["false_cues"] == 2
+    assert got["false_cue_seconds"] == pytest.approx(0.3)
+    assert got["false_cue_share"] == pytest.approx(0.3)
+    assert false_cues(t, a, a, 1.0)["false_cues"] == 0
+
+
 def test_report_judges_by_the_raw_cues_too():
     """Level flight: the platform stays at neutral and gives the pilot exactly the aircraft's cues,
     so every channel's raw RMS error is zero; a sustained surge: the raw fx error at the end of the

@@ -109,7 +109,7 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
     thr = settings.thresholds
     err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
     dt = float(np.median(np.diff(res.t)))
-    from .report import raw_cue_measures
+    from .report import false_cues, raw_cue_measures
 
     channels = {}
     raw_air = np.concatenate([res.f_in, res.omega_in], 1)[:n]
@@ -118,6 +118,7 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
         a, s = P_air[:n, j], P_sim[:n, j]
         corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
         channels[c] = {"error": float(err[j]), "correlation": corr, "delay_s": delay(a, s, dt),
+                       **false_cues(res.t[:n], a, s, thr[j]),
                        **raw_cue_measures(res.t[:n], raw_air[:, j], raw_sim[:, j])}
     x0 = np.asarray(params.neutral_pose, float)[None]
     if machine_name(params) == "stewart6":
@@ -189,6 +190,8 @@ def comparison_rows(name: str, metrics: dict) -> list[dict]:
         for c in CHANNELS:
             row[c] = m["channels"][c]["error"]
         row["vs classical"] = _pct(m["total_error"], base) if base else ""
+        row["false cues"] = sum(m["channels"][c]["false_cues"] for c in CHANNELS)
+        row["false cue s"] = sum(m["channels"][c]["false_cue_seconds"] for c in CHANNELS)
         row["peak force kN"] = m["peak_leg_force_N"] / 1e3
         row["peak leg speed m/s"] = m["peak_leg_speed_m_s"]
         row["within limits"] = "yes" if m["within_limits"] else "NO"

@@ -62,6 +62,20 @@ def raw_cue_measures(t: np.ndarray, aircraft: np.ndarray, platform: np.ndarray) 
             "lag_correlation": corr}
 
 
+def false_cues(t: np.ndarray, aircraft: np.ndarray, platform: np.ndarray, threshold: float) -> dict:
+    """False cues of one channel, on the perceived cues: the platform's above ``threshold`` while the
+    aircraft's is below it (a cue the aircraft did not give) or of the other sign (a cue the wrong way).
+    ``false_cue_share`` of the samples, ``false_cue_seconds``, and ``false_cues``: how many separate
+    episodes (runs of consecutive false samples)."""
+    a, s = np.asarray(aircraft, float), np.asarray(platform, float)
+    felt = np.abs(s) > threshold
+    false = felt & ((np.abs(a) <= threshold) | (np.sign(s) != np.sign(a)))
+    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2])) if t.size > 1 else np.zeros(t.size)
+    starts = int(false[0]) + int(np.count_nonzero(false[1:] & ~false[:-1])) if false.size else 0
+    return {"false_cue_share": float(false.mean()) if false.size else 0.0,
+            "false_cue_seconds": float(np.sum(dt[false])), "false_cues": starts}
+
+
 def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | None = None,
                 forces: np.ndarray | None = None) -> dict:
     """Per channel: RMS of the perceived error, correlation of perceived aircraft and platform
@@ -79,19 +93,16 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
     P_air = perceive(res.t, res.f_in, res.omega_in, params.gravity)
     P_sim = perceive(res.t, f_sim, w_sim, params.gravity)
     thr = settings.thresholds
-    dt = np.diff(res.t, append=res.t[-1] + (res.t[-1] - res.t[-2]))
     channels = {}
     raw_air = np.concatenate([res.f_in, res.omega_in], 1)
     raw_sim = np.concatenate([f_sim, w_sim], 1)
     for j, name in enumerate(CHANNELS):
         a, s = P_air[:, j], P_sim[:, j]
         err = s - a
-        false = (np.abs(s) > thr[j]) & (np.sign(s) != np.sign(a))
         corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
         channels[name] = {"rms_perceived_error": float(np.sqrt(np.mean(err**2))),
                           "rms_perceived_aircraft": float(np.sqrt(np.mean(a**2))),
-                          "correlation": corr, "false_cue_share": float(false.mean()),
-                          "false_cue_seconds": float(np.sum(dt[false])), "threshold": float(thr[j]),
+                          "correlation": corr, **false_cues(res.t, a, s, thr[j]), "threshold": float(thr[j]),
                           **raw_cue_measures(res.t, raw_air[:, j], raw_sim[:, j]),
                           "unit": "m/s^2" if j < 3 else "rad/s"}
     model = build_workspace(params)

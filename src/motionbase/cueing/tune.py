@@ -86,7 +86,8 @@ _GROUPS = ("weight_excursion", "weight_rate", "weight_effort")
 @dataclass(frozen=True)
 class FlightScore:
     """One flight cued by one setting: summed and per-channel perceived error (thresholds), the share
-    of samples the guard changed, and the raw cue measures per channel (RMS error, correlation, lag)."""
+    of samples the guard changed, and per channel the false cues and the raw cue measures (RMS error,
+    correlation, lag)."""
 
     total: float
     channels: dict
@@ -145,19 +146,19 @@ def score_flight(params: Parameters, flight, algorithm: str = "classical",
     from ..machines import machine_for
     from .compare import perceived_error
     from .perception import CHANNELS
-    from .report import raw_cue_measures
+    from .report import false_cues, raw_cue_measures
 
     settings = CueingSettings() if settings is None else settings
     t0 = time.perf_counter()
     res = _cue(params, flight, algorithm, settings, mpc, limiter)
     n = res.tail_from
     f_sim, w_sim = machine_for(params).cues(res.x, res.dx, res.ddx)
-    err, _, _ = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, settings.thresholds, n,
-                                params.gravity)
+    thr = settings.thresholds
+    err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
     air = np.concatenate([res.f_in, res.omega_in], 1)[:n]
     sim = np.concatenate([f_sim, w_sim], 1)[:n]
-    channels = {c: {"error": float(err[j]), **raw_cue_measures(res.t[:n], air[:, j], sim[:, j])}
-                for j, c in enumerate(CHANNELS)}
+    channels = {c: {"error": float(err[j]), **false_cues(res.t[:n], P_air[:n, j], P_sim[:n, j], thr[j]),
+                    **raw_cue_measures(res.t[:n], air[:, j], sim[:, j])} for j, c in enumerate(CHANNELS)}
     codes = res.guarded
     share = 0.0 if codes is None else float(np.mean(np.asarray(codes) != PASS))
     return FlightScore(float(err.sum()), channels, share, time.perf_counter() - t0)
