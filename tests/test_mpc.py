@@ -259,3 +259,27 @@ def test_the_live_driver_runs_the_mpc_through_its_states(limited):
     assert viol == []
     assert np.min(out[np.array(states) == 2, 2]) < -0.02
     assert d.cueing.failures == 0
+
+
+def test_the_decaying_prediction_is_the_oracle_shown_a_decaying_flight(limited):
+    """``prediction = "decay"``: one step from a held surge-and-pitch-rate input plans exactly as the
+    oracle does when shown, by hand, that input relaxing to level flight as e^(-t_k / tau) at the
+    horizon's step times; and differently from holding it (the prediction is used)."""
+    g = limited.gravity
+    f = np.array([2.0, -0.5, -g + 0.8])
+    w = np.array([0.02, 0.08, -0.03])
+    tau = 1.3
+    outs = {}
+    for name in ("decay", "oracle", "constant"):
+        s = MPCSettings(prediction=name, prediction_tau=tau)
+        m = MPCCueing(limited, s, 0.01)
+        m.hold_input(f, w)
+        if name == "oracle":
+            tk = np.arange(s.steps) * s.step
+            level = np.array([0.0, 0.0, -g, 0.0, 0.0, 0.0])
+            m.future = level + np.exp(-tk / tau)[:, None] * (np.r_[f, w] - level)
+        outs[name] = np.concatenate([v.copy() for v in m.step(f, w, 0.01)])
+    assert np.allclose(outs["decay"], outs["oracle"], rtol=0, atol=1e-9), outs
+    assert np.abs(outs["decay"] - outs["constant"]).max() > 1e-4
+    with pytest.raises(MPCError, match="prediction_tau"):
+        MPCSettings(prediction="decay", prediction_tau=0.0)

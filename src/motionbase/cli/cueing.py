@@ -206,6 +206,10 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
     else:
         mpc = _mpc_settings(args)
         name = "mpc-oracle" if args.prediction == "oracle" else "mpc"
+        if args.prediction not in (None, "oracle"):
+            from dataclasses import replace
+
+            mpc = replace(mpc, prediction=args.prediction)
         how = name
     res, info = cue_with(name, sp, flight, settings, mpc)
     if name == "classical":
@@ -269,6 +273,10 @@ def cmd_cue(args: argparse.Namespace) -> None:
         mpc = _mpc_settings(args)
         if args.prediction == "oracle":
             algorithm = "mpc-oracle"
+        elif args.prediction is not None:
+            from dataclasses import replace
+
+            mpc = replace(mpc, prediction=args.prediction)
     flight = _flight(args)
     from ..cueing.compare import cue_with
 
@@ -484,9 +492,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default: the literature's and docs/mpc.md's)")
     p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
                    help="classical washout (default) or optimal model-predictive cueing")
-    p.add_argument("--prediction", choices=("constant", "oracle"),
+    p.add_argument("--prediction", choices=("constant", "decay", "oracle"),
                    help="for --algorithm mpc: the inputs held over the horizon (constant, the default: what "
-                        "a live simulator gives) or the whole flight known (oracle)")
+                        "a live simulator gives), relaxing to level flight's (decay, mpc.prediction_tau) or "
+                        "the whole flight known (oracle)")
     p.add_argument("--compare", metavar="ALGS",
                    help="compare algorithms on the flight, e.g. classical,mpc,mpc-oracle (needs --report)")
     p.add_argument("--output", metavar="PLATFORM.csv",

@@ -162,7 +162,11 @@ def run_live(args: argparse.Namespace) -> int | None:
         from ..cueing.mpc import MPCError, load_mpc_settings
 
         try:
-            mpc = load_mpc_settings(args.cueing, prediction="constant")
+            mpc = load_mpc_settings(args.cueing)
+            if mpc.prediction == "oracle":   # nobody knows the flight ahead live
+                from dataclasses import replace
+
+                mpc = replace(mpc, prediction="constant")
         except MPCError as exc:
             raise UsageError(str(exc)) from None
     machine = machine_for(params, args.margin)

@@ -39,7 +39,8 @@ ALGORITHMS = ("classical", "mpc", "mpc-oracle")
 def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSettings | None = None,
              mpc=None) -> tuple[CueResult, dict]:
     """The flight cued by ``algorithm`` (:data:`ALGORITHMS`); ``mpc`` the
-    :class:`~motionbase.cueing.mpc.MPCSettings` (its ``prediction`` is set by the name). Returns the
+    :class:`~motionbase.cueing.mpc.MPCSettings` (``mpc-oracle`` sets its ``prediction``; ``mpc`` keeps
+    a live one, ``constant`` or ``decay``). Returns the
     result and what it took: ``seconds``, and for the MPC ``solve_ms`` (p50, p99, max), ``failures``."""
     from dataclasses import replace
 
@@ -55,7 +56,9 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
                cue_flight(params, flight, settings))
         return res, {"seconds": time.perf_counter() - t0}
     mpc = MPCSettings() if mpc is None else mpc
-    mpc = replace(mpc, prediction="oracle" if algorithm == "mpc-oracle" else "constant")
+    # mpc: the settings' own live prediction (constant, or decay); mpc-oracle: the flight ahead known
+    live = mpc.prediction if mpc.prediction != "oracle" else "constant"
+    mpc = replace(mpc, prediction="oracle" if algorithm == "mpc-oracle" else live)
     res, obj = mpc_cue_flight(params, flight, mpc, cueing=settings)
     st = np.asarray(obj.solve_times) * 1e3
     return res, {"seconds": time.perf_counter() - t0,

@@ -49,8 +49,11 @@ plan is made again (receding horizon).
   success, or returns a non-finite plan, applies the previous plan shifted in time (then a
   critically damped return to neutral once it runs out), counted in ``failures``.
 - **Prediction**: ``constant`` (the aircraft's latest specific force and rates held over the
-  horizon: what a live simulator gives) or ``oracle`` (the whole flight known: the yardstick;
-  Bruschetta et al. 2019).
+  horizon: what a live simulator gives), ``decay`` (the latest cue relaxing to level flight's,
+  ``y_k = y_level + e^(-t_k / tau) (y_now - y_level)`` at the horizon's step times ``t_k``, ``tau`` =
+  ``prediction_tau``: a manoeuvre's cues do not last, and a plan that expects them to spends the
+  workspace on holding them), or ``oracle`` (the whole flight known: the yardstick; Bruschetta et
+  al. 2019).
 """
 
 from __future__ import annotations
@@ -80,6 +83,10 @@ class MPCError(ValueError):
     """MPC settings that cannot work (the message names the TOML key)."""
 
 
+#: what the MPC assumes of the aircraft's cues over its horizon (module docstring)
+PREDICTIONS = ("constant", "decay", "oracle")
+
+
 @dataclass(frozen=True)
 class MPCSettings:
     """The ``[mpc]`` table of the cueing TOML. Horizon and step in s; ``blocks`` the model steps
@@ -103,6 +110,7 @@ class MPCSettings:
     box_share: float = 0.95
     max_iter: int = 200
     prediction: str = "constant"
+    prediction_tau: float = 2.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -113,8 +121,11 @@ class MPCSettings:
             for x in vals:
                 if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
                     raise MPCError(f"mpc.{f.name}: expected finite numbers, got {v!r}")
-        if self.prediction not in ("constant", "oracle"):
-            raise MPCError(f"mpc.prediction: must be constant or oracle, got {self.prediction!r}")
+        if self.prediction not in PREDICTIONS:
+            raise MPCError(f"mpc.prediction: must be one of {', '.join(PREDICTIONS)}, "
+                           f"got {self.prediction!r}")
+        if not self.prediction_tau > 0:
+            raise MPCError(f"mpc.prediction_tau: must be > 0 s, got {self.prediction_tau:g}")
         if not (self.step > 0 and self.horizon >= 2 * self.step):
             raise MPCError(f"mpc.horizon: must be at least two steps of mpc.step = {self.step:g} s, "
                            f"got {self.horizon:g} s")
@@ -292,6 +303,8 @@ class MPCCueing:
         if not dt > 0:
             raise MPCError(f"the output period must be > 0 s, got {dt!r}")
         self.dt = float(dt)
+        self._level = np.array([0.0, 0.0, -params.gravity, 0.0, 0.0, 0.0])
+        self._decay = np.exp(-np.arange(s.steps) * s.step / s.prediction_tau)
         self.plant = plant = plant_for(params, s.box_share)
         self.machine = plant.guard
         self.nd = nd = plant.n
@@ -511,6 +524,9 @@ class MPCCueing:
         z0 = np.r_[self.x - self.xn, self.v]
         if s.prediction == "oracle" and self.future is not None:
             Yair = np.asarray(self.future[:N], float).reshape(-1)
+        elif s.prediction == "decay":   # the latest cue relaxing to level flight, e^(-t_k / tau)
+            lvl = self._level
+            Yair = (lvl + self._decay[:, None] * (np.r_[f_air, w_air] - lvl)).reshape(-1)
         else:
             Yair = np.tile(np.r_[f_air, w_air], N)
         c = self._L_z @ z0 + self._L_xi @ self.xi + self._L_w @ (np.tile(self.y0, N) - Yair)

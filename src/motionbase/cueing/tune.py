@@ -348,7 +348,7 @@ def tuned_toml(result: TuneResult, header: str = "") -> str:
     if result.mpc is not None:
         lines.append("[mpc]")
         for f in fields(result.mpc):
-            if f.name != "prediction":
+            if f.name != "prediction" or result.mpc.prediction != "oracle":
                 lines.append(f"{f.name} = {_toml_value(getattr(result.mpc, f.name))}")
         lines.append("")
     return "\n".join(lines)
