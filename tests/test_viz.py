@@ -406,3 +406,41 @@ def test_the_stewart_colour_names_name_the_drawn_colours():
     assert len(STEWART_COLOUR_NAMES) == len(STEWART_KINDS) == len(stewart_colours())
     for name, rgb in zip(STEWART_COLOUR_NAMES, stewart_colours(), strict=True):
         np.testing.assert_allclose(to_rgb(f"tab:{name}"), rgb, atol=1e-12)
+
+
+def test_the_batched_animation_is_meshcats_own(params):
+    """animate() records the transforms and turns them into keyframes at once, and packs them with
+    msgpack's C extension: the same keyframes as meshcat's own frame-by-frame animation (its
+    js_position and js_quaternion per matrix; quaternions equal up to the sign, which is the same
+    rotation), and the same MessagePack bytes as meshcat's u-msgpack for the command."""
+    import msgpack
+    import umsgpack
+    from meshcat.animation import Animation
+    from meshcat.commands import SetAnimation
+
+    traj = manoeuvre("rph", samples=41)
+    f = noc.leg_forces(params, traj)
+    with MotionBaseVisualizer(params) as vis:
+        ours = vis.animate(traj.t, traj.x, f).lower()
+        ref = Animation(default_framerate=1)
+        qs = vis._tree_configuration(traj.x)
+        for i in range(len(traj.t)):
+            with ref.at_frame(vis.viewer, float(traj.t[i] - traj.t[0])) as frame:
+                vis._draw(frame, qs[i], f[i], vis._frame_property)
+        theirs = ref.lower()
+        cmd = SetAnimation(ref, play=True, repetitions=3).lower()
+        assert msgpack.packb(cmd, use_bin_type=True) == umsgpack.packb(cmd)
+    by_path = {c["path"]: {t["name"]: t for t in c["clip"]["tracks"]} for c in theirs}
+    assert {c["path"] for c in ours} == set(by_path)
+    n = 0
+    for c in ours:
+        for track in c["clip"]["tracks"]:
+            ref_track = by_path[c["path"]][track["name"]]
+            assert [k["time"] for k in track["keys"]] == [k["time"] for k in ref_track["keys"]]
+            a = np.array([k["value"] for k in track["keys"]], float)
+            b = np.array([k["value"] for k in ref_track["keys"]], float)
+            if track["name"] == ".quaternion":
+                b *= np.sign(np.einsum("ij,ij->i", a, b))[:, None]
+            assert np.abs(a - b).max() < 1e-9, (c["path"], track["name"])
+            n += 1
+    assert n > 50

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import subprocess
 import time
 from collections.abc import Callable
@@ -36,7 +37,7 @@ import meshcat
 import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
-from meshcat.animation import Animation
+from meshcat.animation import Animation, AnimationFrameVisualizer
 from pinocchio.visualize import MeshcatVisualizer
 
 from .machines.rph3.closed_chain import MotionBaseModel
@@ -65,15 +66,21 @@ def default_force_scale(forces: np.ndarray | None, length: float = 0.6) -> float
     return length / peak if peak > 0 else 0.0
 
 
+def _cross(a, b) -> tuple[float, float, float]:
+    """``a x b`` of two 3-vectors written out (``np.cross`` costs tens of microseconds a call: the
+    arrows of a long flight's animation call it hundreds of thousands of times)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
 def arrow_pose(origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """Homogeneous 4x4 placing an arrow's ``+y`` axis (meshcat's cylinder axis) along ``direction``."""
     y = np.asarray(direction, float)
-    y = y / np.linalg.norm(y)
-    helper = np.array([0.0, 0.0, 1.0]) if abs(y[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    x = np.cross(y, helper)
-    x /= np.linalg.norm(x)
+    y = y / math.sqrt(float(y @ y))
+    helper = (0.0, 0.0, 1.0) if abs(y[2]) < 0.9 else (1.0, 0.0, 0.0)
+    x = np.array(_cross(y, helper))
+    x /= math.sqrt(float(x @ x))
     T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, np.cross(x, y), origin
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, _cross(x, y), origin
     return T
 
 
@@ -362,15 +369,82 @@ class MotionBaseVisualizer:
             raise ValueError("times must be one per pose")
         qs = self._tree_configuration(xs)
         anim = Animation(default_framerate=1)  # frame "numbers" are then seconds
+        pending: dict = {}
         for i in range(len(t)):
-            with anim.at_frame(self.viewer, float(t[i] - t[0])) as frame:
-                self._draw(frame, qs[i], None if fs is None else fs[i], self._frame_property)
-        self.viewer.set_animation(anim, play=play, repetitions=repetitions)
+            frame = _FrameRecorder(anim, self.viewer.path, float(t[i] - t[0]), pending)
+            self._draw(frame, qs[i], None if fs is None else fs[i], self._frame_property)
+        _keyframes(anim, pending)
+        _send_animation(self.viewer, anim, play, repetitions)
         return anim
 
     def static_html(self) -> str:
         """The current scene (and animation) as one self-contained HTML page (no server, no internet)."""
         return self.viewer.static_html()
+
+
+class _FrameRecorder(AnimationFrameVisualizer):
+    """A frame of a meshcat animation that keeps each node's transform as a matrix; :func:`_keyframes`
+    turns them into meshcat's position and quaternion keyframes for all frames at once (meshcat's own
+    frame converts every matrix as it comes, an eigendecomposition per node and frame: most of the
+    time of an animation of a long flight)."""
+
+    __slots__ = ["pending"]
+
+    def __init__(self, animation, path, frame, pending: dict) -> None:
+        super().__init__(animation, path, frame)
+        self.pending = pending
+
+    def set_transform(self, matrix) -> None:
+        frames, mats = self.pending.setdefault(self.path, ([], []))
+        frames.append(self.current_frame)
+        mats.append(np.array(matrix, float))
+
+    def __getitem__(self, path):
+        return _FrameRecorder(self.animation, self.path.append(path), self.current_frame, self.pending)
+
+
+def _keyframes(anim: Animation, pending: dict) -> None:
+    """The recorded transforms as ``position`` and ``quaternion`` tracks (meshcat's ``js_position``,
+    ``js_quaternion``: x, y, z, w of the rotation nearest the matrix's 3 x 3 block, by Markley's method
+    in SciPy instead of an eigendecomposition per matrix; the signs made continuous from frame to
+    frame, which interpolation between keyframes wants)."""
+    from meshcat.animation import AnimationClip, AnimationTrack
+    from scipy.spatial.transform import Rotation
+
+    for path, (frames, mats) in pending.items():
+        M = np.asarray(mats)
+        order = np.argsort(frames, kind="stable")
+        M = M[order]
+        times = [frames[k] for k in order]
+        quat = Rotation.from_matrix(M[:, :3, :3]).as_quat()
+        flip = np.cumprod(np.r_[1.0, np.where(np.einsum("ij,ij->i", quat[1:], quat[:-1]) < 0, -1.0, 1.0)])
+        quat *= flip[:, None]
+        clip = anim.clips.get(path)
+        if clip is None:
+            clip = anim.clips[path] = AnimationClip(fps=anim.default_framerate)
+        clip.tracks["position"] = AnimationTrack("position", "vector3", times, M[:, :3, 3].tolist())
+        clip.tracks["quaternion"] = AnimationTrack("quaternion", "quaternion", list(times), quat.tolist())
+
+
+def _send_animation(viewer, anim: Animation, play: bool, repetitions: int) -> None:
+    """``viewer.set_animation``, packed by msgpack's C extension (a dependency of Dask's distributed)
+    when it is there: meshcat packs with the pure-Python u-msgpack, a minute for a long flight's
+    keyframes. The same MessagePack bytes for these plain maps, lists and floats (a test compares)."""
+    from meshcat.commands import SetAnimation
+
+    cmd = SetAnimation(anim, play=play, repetitions=repetitions)
+    window = getattr(viewer, "window", None)
+    try:
+        import msgpack
+    except ImportError:
+        msgpack = None
+    if msgpack is None or not hasattr(window, "zmq_socket"):
+        viewer.set_animation(anim, play=play, repetitions=repetitions)
+        return
+    data = cmd.lower()
+    window.zmq_socket.send_multipart([data["type"].encode("utf-8"), data["path"].encode("utf-8"),
+                                      msgpack.packb(data, use_bin_type=True)])
+    window.zmq_socket.recv()
 
 
 class StewartVisualizer(MotionBaseVisualizer):
