@@ -11,22 +11,22 @@ from ..region import PoseRegion, largest_region
 __all__ = ["certified_region", "plant_parts"]
 
 
-def certified_region(params: Parameters, share: float = 0.95, n: int = 13, margin: float = 0.0) -> PoseRegion:
+def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
+                     lim: np.ndarray | None = None) -> PoseRegion:
     """The largest (by volume) :class:`PoseRegion` found inside the workspace: box scales ``lam`` of
     each axis' excursion alone (times ``share``) and octahedron cuts ``corner`` tried, each certified
     when every point of an ``n^3`` grid of its box (faces and corners included) that lies in the
     region passes every pose limit of the parameters. The convex set the QP keeps the pose in: the
     box alone reaches the corners but not the axis ends, the octahedron the axis ends but not the
-    corners (the workspace of a parallel machine is rounder than a box). ``margin``: certified against
-    every pose limit tightened by it (:func:`motionbase.machines.rph3.limits`), as the guard keeps them:
-    a plan to the true stroke end is one the guard brakes."""
-    from . import limits
+    corners (the workspace of a parallel machine is rounder than a box). ``lim``: the packed limit vector
+    certified against (default the parameters' own; :func:`plant_parts` gives the machine's limits
+    tightened by the guard's margin, as the guard keeps them: a plan to the true stroke end is one the
+    guard brakes)."""
     from .envelope import excursions
     from .margins import WorkspaceModel, build_workspace, check_poses
 
     model = build_workspace(params)
-    tight = model if margin == 0 else WorkspaceModel(model.params, model.theta, limits(params, margin),
-                                                        model.neutral)
+    tight = model if lim is None else WorkspaceModel(model.params, model.theta, lim, model.neutral)
     exc = excursions(model)
     x0 = np.asarray(params.neutral_pose, float)
     lo0 = (np.array([exc[a]["excursion"][0] for a in ("heave", "roll", "pitch")]) - x0) * share
@@ -66,7 +66,7 @@ def plant_parts(params: Parameters, share: float, machine) -> dict:
 
     has_force = bool(np.isfinite(lim[_FLO]) and np.isfinite(lim[_FHI]))
     return dict(n=3, neutral=np.asarray(params.neutral_pose, float), cues=cues,
-                region=certified_region(params, share, margin=0.02), legs=3, speed_jacobian=speed_jacobian,
+                region=certified_region(params, share, lim=lim), legs=3, speed_jacobian=speed_jacobian,
                 vmax=float(lim[_VMAX]), force_map=force_map if has_force else None,
                 force_range=(float(lim[_FLO]), float(lim[_FHI])) if has_force else None, guard=machine,
                 weights_of=lambda w: np.asarray(w, float))
