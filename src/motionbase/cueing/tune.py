@@ -196,36 +196,12 @@ def _fingerprint(params: Parameters, algorithm: str, flights: Mapping, knobs: Se
 
 def _open_study(path: Path | None, fingerprint: str, seed: int, resume: bool):
     import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
+
+    from ..journal import open_journal_study
 
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True)
-    if path is None:
-        return optuna.create_study(direction="minimize", sampler=sampler), False
-    if path.is_dir():
-        raise TuneError(f"{path}: is a folder; the study is a journal file")
-    exists = path.exists() and path.stat().st_size > 0
-    if exists and not resume:
-        raise TuneError(f"{path}: already holds a tuning; pass --resume to continue it, or choose another "
-                        "--study")
-    try:
-        storage = JournalStorage(JournalFileBackend(str(path)))
-        names = [s.study_name for s in storage.get_all_studies()]
-    except OSError as exc:
-        raise TuneError(f"{path}: cannot be used as a study journal ({exc.strerror or exc})") from None
-    except Exception as exc:  # noqa: BLE001 - a file that is not an Optuna journal
-        raise TuneError(f"{path}: is not an Optuna study journal ({type(exc).__name__})") from None
-    if exists:
-        if STUDY_NAME not in names:
-            raise TuneError(f"{path}: is not a motionbase tuning journal")
-        study = optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
-        if study.user_attrs.get("fingerprint") != fingerprint:
-            raise TuneError(f"{path}: holds another tuning (its machine, algorithm, flights or starting "
-                            "settings differ); resume it with the same inputs, or choose another --study")
-        return study, True
-    study = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize", sampler=sampler)
-    study.set_user_attr("fingerprint", fingerprint)
-    return study, False
+    return open_journal_study(path, STUDY_NAME, fingerprint, ["minimize"], sampler, resume, TuneError,
+                              "a tuning", "its machine, algorithm, flights or starting settings differ")
 
 
 def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "classical", trials: int = 100,

@@ -241,41 +241,11 @@ def _open_study(
     path: Path | None, fingerprint: str, directions: tuple[str, ...], sampler: Any, resume: bool
 ) -> tuple[Any, bool]:
     """The study (in memory, or in the journal at ``path``) and whether it was resumed."""
-    import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
+    from ..journal import open_journal_study
 
-    if path is None:
-        return optuna.create_study(directions=list(directions), sampler=sampler), False
-    if path.is_dir():
-        raise SweepError(f"{path}: is a folder; the study is a journal file")
-    exists = path.exists() and path.stat().st_size > 0
-    if exists and not resume:
-        raise SweepError(
-            f"{path}: already holds an optimisation; pass --resume to continue it, or choose another --study"
-        )
-    try:
-        storage = JournalStorage(JournalFileBackend(str(path)))
-        names = [s.study_name for s in storage.get_all_studies()]
-    except OSError as exc:
-        raise SweepError(f"{path}: cannot be used as a study journal ({exc.strerror or exc})") from None
-    except Exception as exc:  # a file that is not an Optuna journal
-        raise SweepError(f"{path}: is not an Optuna study journal ({_reason(exc)})") from None
-    if exists:
-        if STUDY_NAME not in names:
-            raise SweepError(f"{path}: is not a motionbase optimisation journal")
-        study = optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
-        if study.user_attrs.get("fingerprint") != fingerprint:
-            raise SweepError(
-                f"{path}: holds another optimisation (its space, base parameters, motions, objective "
-                "or requirements differ); resume it with the same inputs, or choose another --study"
-            )
-        return study, True
-    study = optuna.create_study(
-        study_name=STUDY_NAME, storage=storage, directions=list(directions), sampler=sampler
-    )
-    study.set_user_attr("fingerprint", fingerprint)
-    return study, False
+    return open_journal_study(path, STUDY_NAME, fingerprint, list(directions), sampler, resume, SweepError,
+                              "an optimisation", "its space, base parameters, motions, objective or "
+                              "requirements differ")
 
 
 def _restore(study: Any, columns: tuple[str, ...]) -> list[dict]:
