@@ -213,7 +213,8 @@ def _bodies_by_position(sp, x):
 
 def test_leg_forces_with_leg_masses_meet_the_power_balance():
     """sum f_i dq_i = d/dt of the kinetic and potential energy of all 13 bodies, their velocities
-    taken by finite differences of their positions and rotations (nothing of the code's rates)."""
+    taken by finite differences of their positions and rotations (nothing of the code's rates); the
+    per-sample route and the one vectorised over samples (leg_forces_many, which check uses) alike."""
     from motionbase.machines.stewart6 import leg_forces
 
     h = 1e-5
@@ -230,12 +231,18 @@ def test_leg_forces_with_leg_masses_meet_the_power_balance():
             e += 0.5 * m * v @ v + 0.5 * w @ (R @ I @ R.T) @ w + m * 9.81 * c[2]
         return e
 
+    from motionbase.machines.stewart6 import leg_forces_many
+
     H = 1e-3
-    for t in np.linspace(0.3, 5.0, 7):
-        x, dx, ddx = _motion(t)
-        power = leg_forces(SPA, x, dx, ddx) @ inverse_kinematics(SPA, x, dx)["dq"]
+    ts = np.linspace(0.3, 5.0, 7)
+    X, DX, DDX = (np.array([_motion(t)[k] for t in ts]) for k in range(3))
+    many = leg_forces_many(SPA, X, DX, DDX)   # the vectorised route, judged by the same balance
+    for k, t in enumerate(ts):
+        x, dx, ddx = X[k], DX[k], DDX[k]
+        dq = inverse_kinematics(SPA, x, dx)["dq"]
         dE = (energy(t + H) - energy(t - H)) / (2 * H)
-        assert power == pytest.approx(dE, rel=2e-5, abs=0.05)
+        assert leg_forces(SPA, x, dx, ddx) @ dq == pytest.approx(dE, rel=2e-5, abs=0.05)
+        assert many[k] @ dq == pytest.approx(dE, rel=2e-5, abs=0.05)
 
 
 def test_leg_forces_reduce_to_the_massless_newton_euler_route():

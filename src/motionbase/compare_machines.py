@@ -71,9 +71,9 @@ def load_machine(path: str | None) -> MachineSpec:
 # ---------------------------------------------------------------------------- per-machine numbers
 def _forces(spec: MachineSpec, x, dx, ddx) -> np.ndarray:
     if spec.kind == "stewart6":
-        from .machines.stewart6 import leg_forces
+        from .machines.stewart6 import leg_forces_many
 
-        return np.array([leg_forces(spec.params, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
+        return leg_forces_many(spec.params, x, dx, ddx)
     from .machines.rph3 import fast
 
     return fast.leg_forces_batch(fast.build_model(spec.params), x, dx, ddx)

@@ -86,11 +86,11 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
 def sizing_table_stewart(sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> dict:
     """:func:`sizing_table` for the Stewart platform (``machine = "stewart6"``) along poses ``x`` (N, 6)
     with rates ``dx`` and accelerations ``ddx``: per leg the same columns (forces by virtual power over
-    the 13 bodies, :func:`motionbase.machines.stewart6.leg_forces`; rates from the closed-form IK), the
+    the 13 bodies, :func:`motionbase.machines.stewart6.leg_forces_many`; rates from the closed-form IK), the
     smallest margin to every given limit of that leg (the pose limits of
     :func:`motionbase.machines.stewart6.workspace.margins_batch`, ``speed_max``, ``force_range``); the
     peak spherical-joint reactions by Pinocchio's closed chain (the closure forces)."""
-    from .machines.stewart6 import inverse_kinematics, leg_forces
+    from .machines.stewart6 import inverse_kinematics, leg_forces_many
     from .machines.stewart6.urdf import closed_chain, tree_state
     from .machines.stewart6.workspace import motion_margins
     from .pinocchio_model import constrained_inverse_dynamics
@@ -98,12 +98,11 @@ def sizing_table_stewart(sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> 
     P = sp.shared
     n = x.shape[0]
     q, dq, ddq = (np.empty((n, 6)) for _ in range(3))
-    f, sph = np.empty((n, 6)), np.empty((n, 6))
+    f, sph = leg_forces_many(sp, x, dx, ddx), np.empty((n, 6))
     chain = closed_chain(sp)
     for k in range(n):
         ik = inverse_kinematics(sp, x[k], dx[k], ddx[k])
         q[k], dq[k], ddq[k] = ik["q"], ik["dq"], ik["ddq"]
-        f[k] = leg_forces(sp, x[k], dx[k], ddx[k])
         r = constrained_inverse_dynamics(chain, *tree_state(chain, sp, x[k], dx[k], ddx[k]))
         sph[k] = np.linalg.norm(r.lam.reshape(6, 3), axis=1)
     M, names, _ = motion_margins(sp, x, dx, f)

@@ -184,7 +184,7 @@ def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, 
 def cmd_check(args: argparse.Namespace) -> int:
     """Every pose limit per sample, ``speed_max`` per leg (through the Jacobian) and ``force_range``
     per leg (virtual-power leg forces): exit 1 and one line per violated limit."""
-    from ..machines.stewart6 import leg_forces
+    from ..machines.stewart6 import leg_forces_many
     from ..machines.stewart6.workspace import motion_margins
     from ._check import MotionBoxes, between_rows, motion_rows
 
@@ -205,8 +205,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                 for n in sorted(first, key=lambda k: first[k])]
         return rows, worst
 
-    rows, worst = violated(t, x, dx, ddx, lambda a, b, c: np.array([leg_forces(sp, *s) for s in zip(
-        a, b, c, strict=True)]))
+    rows, worst = violated(t, x, dx, ddx, lambda a, b, c: leg_forces_many(sp, a, b, c))
     from ..machines import stewart6
 
     rows += motion_rows(MotionBoxes.of(sp, stewart6), t, x)

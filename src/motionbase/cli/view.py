@@ -42,9 +42,9 @@ def _stewart_motion(args):
         f = np.array([pinocchio_leg_forces(sp, a, b, c, chain)[0]
                       for a, b, c in zip(x, dx, ddx, strict=True)])
     else:
-        from ..machines.stewart6 import leg_forces
+        from ..machines.stewart6 import leg_forces_many
 
-        f = np.array([leg_forces(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
+        f = leg_forces_many(sp, x, dx, ddx)
     from types import SimpleNamespace
 
     return sp, SimpleNamespace(t=t, x=x), f

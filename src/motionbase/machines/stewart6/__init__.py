@@ -22,6 +22,7 @@ from .kinematics import (
     inverse_kinematics,
     jacobian,
     leg_forces,
+    leg_forces_many,
     leg_forces_massless,
     omega_map,
     rotation,
@@ -33,8 +34,8 @@ ACCELERATION_MAX = (5.0, 5.0, 5.0, 4.0, 4.0, 4.0)
 JERK_MAX = (50.0, 50.0, 50.0, 40.0, 40.0, 40.0)
 
 __all__ = ["StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
-           "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces", "body_motion",
-           "machine", "ACCELERATION_MAX", "JERK_MAX"]
+           "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces",
+           "leg_forces_many", "body_motion", "machine", "ACCELERATION_MAX", "JERK_MAX"]
 
 
 def _plan():
