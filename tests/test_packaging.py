@@ -67,7 +67,10 @@ def test_the_wheel_in_a_fresh_environment_runs_the_cli(dist, tmp_path):
     subprocess.run([sys.executable, "-m", "venv", str(env_dir)], check=True, timeout=300)
     py, cli = env_dir / "bin" / "python", env_dir / "bin" / "motionbase"
     res = subprocess.run(
-        [str(py), "-m", "pip", "install", "-q", str(dist / f"motionbase-{v}-py3-none-any.whl")],
+        # --no-compile: pip byte-compiles every dependency otherwise (40 of the 100 s here); Python
+        # compiles what the commands below import, and a compile error would not fail pip anyway
+        [str(py), "-m", "pip", "install", "-q", "--no-compile",
+         str(dist / f"motionbase-{v}-py3-none-any.whl")],
         capture_output=True,
         text=True,
         timeout=1800,
