@@ -37,11 +37,13 @@ ALGORITHMS = ("classical", "mpc", "mpc-oracle")
 
 
 def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSettings | None = None,
-             mpc=None) -> tuple[CueResult, dict]:
+             mpc=None, limiter=None) -> tuple[CueResult, dict]:
     """The flight cued by ``algorithm`` (:data:`ALGORITHMS`); ``mpc`` the
     :class:`~motionbase.cueing.mpc.MPCSettings` (``mpc-oracle`` sets its ``prediction``; ``mpc`` keeps
     a live one, ``constant`` or ``decay``). Returns the
-    result and what it took: ``seconds``, and for the MPC ``solve_ms`` (p50, p99, max), ``failures``."""
+    result and what it took: ``seconds``, and for the MPC ``solve_ms`` (p50, p99, max), ``failures``.
+    ``limiter``: the paper's machine's washout limiter, fitted once for many flights (:func:`limiter_for`;
+    it depends on the machine and ``limits.*`` only)."""
     from dataclasses import replace
 
     from .mpc import MPCSettings, mpc_cue_flight
@@ -53,7 +55,7 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
     t0 = time.perf_counter()
     if algorithm == "classical":
         res = (cue_flight6(params, flight, settings) if machine_name(params) == "stewart6" else
-               cue_flight(params, flight, settings))
+               cue_flight(params, flight, settings, limiter=limiter))
         return res, {"seconds": time.perf_counter() - t0}
     mpc = MPCSettings() if mpc is None else mpc
     # mpc: the settings' own live prediction (constant, or decay); mpc-oracle: the flight ahead known
@@ -65,6 +67,16 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
                  "solve_ms": {"p50": float(np.percentile(st, 50)), "p99": float(np.percentile(st, 99)),
                               "max": float(st.max())},
                  "solves": int(st.size), "failures": int(obj.failures), "statuses": dict(obj.statuses)}
+
+
+def limiter_for(params: Parameters, settings: CueingSettings | None = None):
+    """The classical washout's workspace limiter for ``params`` (about 1 s to fit), to hand to
+    :func:`cue_with` for many flights; ``None`` for a machine whose washout has none (stewart6)."""
+    if machine_name(params) == "stewart6":
+        return None
+    from .washout import _workspace_limiter
+
+    return _workspace_limiter(params, CueingSettings() if settings is None else settings)
 
 
 def perceived_error(t: np.ndarray, f_air: np.ndarray, w_air: np.ndarray, f_sim: np.ndarray,

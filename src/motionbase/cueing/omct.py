@@ -91,7 +91,7 @@ def omct(params, algorithm: str = "classical", settings=None, mpc=None, tests=No
     """The frequency response of ``algorithm`` (``classical``, ``mpc``) on the machine of ``params``
     for ``tests`` (default all of :data:`TESTS`) at ``frequencies`` (rad/s, default the OMCT's)."""
     from ..machines import machine_for
-    from .compare import cue_with
+    from .compare import cue_with, limiter_for
     from .flight import Flight
 
     tests = list(TESTS) if tests is None else list(tests)
@@ -103,6 +103,7 @@ def omct(params, algorithm: str = "classical", settings=None, mpc=None, tests=No
     machine = machine_for(params)
     g = float(params.gravity)
     out = []
+    limiter = limiter_for(params, settings) if algorithm == "classical" else None   # fitted once
     for name in tests:
         cin, cout = TESTS[name]
         A = float(amps[cin])
@@ -115,7 +116,8 @@ def omct(params, algorithm: str = "classical", settings=None, mpc=None, tests=No
             ramp = np.clip(t / min(period, 2.0), 0.0, 1.0)     # eased in, no step at t = 0
             ramp = ramp * ramp * (3 - 2 * ramp)
             u[:, _CH[cin]] += A * ramp * np.sin(w * t)
-            res, _ = cue_with(algorithm, params, Flight(t, u[:, :3], u[:, 3:], f"omct {name}"), settings, mpc)
+            res, _ = cue_with(algorithm, params, Flight(t, u[:, :3], u[:, 3:], f"omct {name}"), settings, mpc,
+                              limiter)
             n = t.size                                      # the flight's samples (the tail follows)
             x, dx, ddx = res.x[:n], res.dx[:n], res.ddx[:n]
             if cout in ("theta", "phi"):

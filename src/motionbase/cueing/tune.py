@@ -130,11 +130,8 @@ class TuneResult:
 def _cue(params: Parameters, flight, algorithm: str, settings: CueingSettings, mpc, limiter):
     from .compare import cue_with
 
-    if algorithm == "classical" and limiter is not None:
-        from .washout import cue_flight
-
-        return cue_flight(params, flight, settings, limiter=limiter)
-    return cue_with(algorithm, params, flight, settings, mpc)[0]
+    lim = limiter if algorithm == "classical" else None
+    return cue_with(algorithm, params, flight, settings, mpc, lim)[0]
 
 
 def score_flight(params: Parameters, flight, algorithm: str = "classical",
@@ -214,9 +211,8 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    from ..machines import machine_name
+    from .compare import limiter_for
     from .mpc import MPCSettings
-    from .washout import _workspace_limiter
 
     if algorithm not in ("classical", "mpc"):
         raise TuneError(f"algorithm {algorithm!r}: tune knows classical and mpc")
@@ -240,11 +236,8 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
     for k in knobs:   # the starting point is the first trial: it must lie in the knob's range
         start[k.key] = min(max(start[k.key], k.low), k.high)
     default = CueingSettings()
-    # the paper's machine's washout fits a workspace limiter (about 1 s, from limits.* only): once
-    limiter = ref_limiter = None
-    if machine_name(params) == "rph3":
-        limiter = _workspace_limiter(params, settings)
-        ref_limiter = _workspace_limiter(params, default)
+    limiter = limiter_for(params, settings)     # fitted once (limits.* are not tuned)
+    ref_limiter = limiter_for(params, default)
     t_start = time.perf_counter()
     reference = {n: score_flight(params, fl, "classical", default, None, ref_limiter)
                  for n, fl in flights.items()}
