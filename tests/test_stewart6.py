@@ -214,7 +214,8 @@ def _bodies_by_position(sp, x):
 def test_leg_forces_with_leg_masses_meet_the_power_balance():
     """sum f_i dq_i = d/dt of the kinetic and potential energy of all 13 bodies, their velocities
     taken by finite differences of their positions and rotations (nothing of the code's rates); the
-    per-sample route and the one vectorised over samples (leg_forces_many, which check uses) alike."""
+    per-sample route and the one vectorised over samples (leg_forces_many = Y pi, which check uses)
+    alike."""
     from motionbase.machines.stewart6 import leg_forces
 
     h = 1e-5

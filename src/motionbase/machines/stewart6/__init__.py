@@ -22,12 +22,12 @@ from .kinematics import (
     inverse_kinematics,
     jacobian,
     leg_forces,
-    leg_forces_many,
     leg_forces_massless,
     omega_map,
     rotation,
 )
 from .params import DOF_NAMES, DOF_UNITS, StewartParameters, load_stewart
+from .regressor import leg_forces_many
 
 #: ``[motion]`` defaults (docs/model.md): as the paper's machine's, per translation and per rotation
 ACCELERATION_MAX = (5.0, 5.0, 5.0, 4.0, 4.0, 4.0)

@@ -24,7 +24,7 @@ from .params import StewartParameters
 
 __all__ = ["rotation", "omega_map", "inverse_kinematics", "jacobian", "leg_rates_batch", "forward_kinematics",
            "rotation_batch", "omega_map_batch", "legs_batch", "jacobian_batch", "FKError",
-           "leg_forces_massless", "leg_forces", "leg_forces_many", "body_motion"]
+           "leg_forces_massless", "leg_forces", "body_motion"]
 
 
 class FKError(ValueError):
@@ -280,87 +280,3 @@ def leg_forces(sp: StewartParameters, x, dx=None, ddx=None) -> np.ndarray:
         for c in range(6):
             tau[c] += F @ cols[c]["v"][j] + M @ cols[c]["w"][j]
     return np.linalg.solve(jacobian(sp, x).T, tau)
-
-
-def _omega_dot_map_batch(X: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """``dE/dt`` (N, 3, 3) for poses ``X`` (N, 6) and Euler rates ``d`` (N, 3) (:func:`_omega_dot_map`)."""
-    cr, sr, cy, sy = np.cos(X[:, 3]), np.sin(X[:, 3]), np.cos(X[:, 5]), np.sin(X[:, 5])
-    z = np.zeros_like(cr)
-    rz0 = np.stack([cy, sy, z], -1)                     # Rz e_x
-    rzx1 = np.stack([-sy * cr, cy * cr, sr], -1)        # Rz Rx e_y
-    wz = np.stack([z, z, d[:, 2]], -1)
-    wzx = wz + d[:, :1] * rz0
-    return np.stack([np.cross(wz, rz0), np.cross(wzx, rzx1), np.zeros_like(rz0)], -1)
-
-
-def _bodies_batch(sp: StewartParameters, X, DX, DDX) -> tuple[np.ndarray, ...]:
-    """:func:`body_motion` for N samples at once: ``v, a, w, dw`` (N, 13, 3) and ``R`` (N, 13, 3, 3),
-    bodies in its order (platform, lower 1..6, upper 1..6); the same equations, vectorised."""
-    P = sp.shared
-    R, r, u, q = legs_batch(sp, X)
-    E = omega_map_batch(X)
-    w = np.einsum("nab,nb->na", E, DX[:, 3:])
-    dw = np.einsum("nab,nb->na", E, DDX[:, 3:]) + np.einsum("nab,nb->na", _omega_dot_map_batch(X, DX[:, 3:]),
-                                                              DX[:, 3:])
-    W = np.broadcast_to(w[:, None], r.shape)
-    vA = DX[:, None, :3] + np.cross(W, r)
-    aA = DDX[:, None, :3] + np.cross(np.broadcast_to(dw[:, None], r.shape), r) + np.cross(W, np.cross(W, r))
-    dq = np.einsum("nij,nij->ni", u, vA)
-    ddq = np.einsum("nij,nij->ni", u, aA) + (np.einsum("nij,nij->ni", vA, vA) - dq**2) / q
-    du = (vA - dq[..., None] * u) / q[..., None]
-    ddu = (aA - ddq[..., None] * u - 2 * dq[..., None] * du) / q[..., None]
-    ux, uy, uz = u[..., 0], u[..., 1], u[..., 2]
-    al, be = np.arctan2(uy, ux), np.arccos(np.clip(uz, -1.0, 1.0))
-    sb, cb = np.sin(be), np.cos(be)
-    rho = ux**2 + uy**2
-    num = ux * du[..., 1] - uy * du[..., 0]
-    dal, dbe = num / rho, -du[..., 2] / sb
-    dnum = ux * ddu[..., 1] - uy * ddu[..., 0]
-    drho = 2 * (ux * du[..., 0] + uy * du[..., 1])
-    ddal = (dnum * rho - num * drho) / rho**2
-    ddbe = -ddu[..., 2] / sb + du[..., 2] * cb * dbe / sb**2
-    ca, sa = np.cos(al), np.sin(al)
-    zero = np.zeros_like(al)
-    ez = np.stack([zero, zero, zero + 1.0], -1)
-    ey_a = np.stack([-sa, ca, zero], -1)
-    ex_a = np.stack([ca, sa, zero], -1)
-    wL = dal[..., None] * ez + dbe[..., None] * ey_a
-    dwL = ddal[..., None] * ez + ddbe[..., None] * ey_a - (dbe * dal)[..., None] * ex_a
-    RL = np.empty(al.shape + (3, 3))                    # Rz(alpha) Ry(beta)
-    RL[..., 0, 0], RL[..., 0, 1], RL[..., 0, 2] = ca * cb, -sa, ca * sb
-    RL[..., 1, 0], RL[..., 1, 1], RL[..., 1, 2] = sa * cb, ca, sa * sb
-    RL[..., 2, 0], RL[..., 2, 1], RL[..., 2, 2] = -sb, zero, cb
-    rG = np.einsum("nab,b->na", R, P.platform_com)
-    l1, l2 = P.lower_com, P.upper_com
-    v = np.concatenate([(DX[:, :3] + np.cross(w, rG))[:, None], l1 * du, vA - l2 * du], 1)
-    a = np.concatenate([(DDX[:, :3] + np.cross(dw, rG) + np.cross(w, np.cross(w, rG)))[:, None], l1 * ddu,
-                        aA - l2 * ddu], 1)
-    return (v, a, np.concatenate([w[:, None], wL, wL], 1), np.concatenate([dw[:, None], dwL, dwL], 1),
-            np.concatenate([R[:, None], RL, RL], 1))
-
-
-def leg_forces_many(sp: StewartParameters, X, DX=None, DDX=None) -> np.ndarray:
-    """:func:`leg_forces` (N, 6) of N samples at once: the same virtual-power equations
-    ``J^T f = sum_b N_b^T w_b``, vectorised over the samples (the twist maps ``N_b`` from the bodies'
-    twists at the six unit rates). A route independent of the compiled kernel (``fast``), which
-    ``check`` judges the sample instants by."""
-    X = np.atleast_2d(np.asarray(X, float))
-    n = X.shape[0]
-    Z = np.zeros((n, 6))
-    DX = Z if DX is None else np.atleast_2d(np.asarray(DX, float))
-    DDX = Z if DDX is None else np.atleast_2d(np.asarray(DDX, float))
-    P = sp.shared
-    m = np.array([P.platform_mass] + [P.lower_mass] * 6 + [P.upper_mass] * 6)
-    inertia = np.stack([P.platform_inertia] + [P.lower_inertia] * 6 + [P.upper_inertia] * 6).astype(float)
-    v, a, w, dw, R = _bodies_batch(sp, X, DX, DDX)
-    Iw = np.einsum("nbij,bjk,nblk->nbil", R, inertia, R)
-    F = m[None, :, None] * (a - sp.shared.gravity_vector)
-    M = np.einsum("nbij,nbj->nbi", Iw, dw) + np.cross(w, np.einsum("nbij,nbj->nbi", Iw, w))
-    tau = np.empty((n, 6))
-    for c in range(6):   # the twists for unit rate c (no acceleration): linear in the rates, exact
-        unit = np.zeros((n, 6))
-        unit[:, c] = 1.0
-        vc, _, wc, _, _ = _bodies_batch(sp, X, unit, Z)
-        tau[:, c] = np.einsum("nbi,nbi->n", F, vc) + np.einsum("nbi,nbi->n", M, wc)
-    J = jacobian_batch(sp, X)
-    return np.linalg.solve(np.swapaxes(J, 1, 2), tau[..., None])[..., 0]

@@ -25,7 +25,7 @@ from ..body_regressor import N_BODY, assemble, body_columns, cross, names_of_bod
 from .kinematics import jacobian_batch, legs_batch, omega_map_batch
 from .params import StewartParameters
 
-__all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio"]
+__all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio", "leg_forces_many"]
 
 
 def parameter_names(identical_legs: bool = True) -> list[str]:
@@ -117,6 +117,18 @@ def regressor(sp: StewartParameters, x, dx, ddx, identical_legs: bool = True, pl
         upper.append(body_columns(R, w, dw, k["aA"][:, i], g, k["GA"][:, i], W))
     Q = assemble(plat, lower, upper, identical_legs)                   # (N, 6, P) task forces
     return np.linalg.solve(np.swapaxes(J, 1, 2), Q)
+
+
+def leg_forces_many(sp: StewartParameters, x, dx=None, ddx=None) -> np.ndarray:
+    """Leg forces (N, 6) (N, + push) of N samples at once with the legs' masses: ``Y pi``
+    (:func:`regressor` and :func:`parameters_of`), the virtual-power route of
+    :func:`.kinematics.leg_forces` over the 13 bodies, vectorised over the samples; a route independent
+    of the compiled kernel (``fast``), which ``check`` judges the sample instants by."""
+    X = np.atleast_2d(np.asarray(x, float))
+    z = np.zeros_like(X)
+    DX = z if dx is None else np.atleast_2d(np.asarray(dx, float))
+    DDX = z if ddx is None else np.atleast_2d(np.asarray(ddx, float))
+    return regressor(sp, X, DX, DDX) @ parameters_of(sp)
 
 
 def regressor_pinocchio(sp: StewartParameters, x, dx, ddx, identical_legs: bool = True) -> np.ndarray:
