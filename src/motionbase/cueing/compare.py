@@ -29,7 +29,8 @@ from ..params import Parameters
 from .perception import CHANNELS, perceive
 from .washout import CueingSettings, CueResult
 
-__all__ = ["ALGORITHMS", "cue_with", "perceived_error", "delay", "compare_cueing", "comparison_rows",
+__all__ = ["ALGORITHMS", "cue_with", "limiter_for", "perceived_error", "channel_measures", "delay",
+           "compare_cueing", "comparison_rows",
            "write_comparison"]
 
 #: The algorithms ``--compare`` and ``--algorithm`` know.
@@ -40,10 +41,10 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
              mpc=None, limiter=None) -> tuple[CueResult, dict]:
     """The flight cued by ``algorithm`` (:data:`ALGORITHMS`); ``mpc`` the
     :class:`~motionbase.cueing.mpc.MPCSettings` (``mpc-oracle`` sets its ``prediction``; ``mpc`` keeps
-    a live one, ``constant`` or ``decay``). Returns the
-    result and what it took: ``seconds``, and for the MPC ``solve_ms`` (p50, p99, max), ``failures``.
-    ``limiter``: the paper's machine's washout limiter, fitted once for many flights (:func:`limiter_for`;
-    it depends on the machine and ``limits.*`` only)."""
+    a live one, ``constant`` or ``decay``). Returns the result and what it took: ``seconds``, and for
+    the MPC ``solve_ms`` (p50, p99, max), ``failures``. ``limiter``: the paper's machine's washout
+    limiter, fitted once for many flights (:func:`limiter_for`; it depends on the machine and
+    ``limits.*`` only)."""
     from dataclasses import replace
 
     from .mpc import MPCSettings, mpc_cue_flight
@@ -115,17 +116,22 @@ def _stewart_margins(sp, x, dx, ddx) -> tuple[np.ndarray, list[str], dict]:
     return M, names, {"dq": dq, "f": f}
 
 
-def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
-    n = res.tail_from
+def channel_measures(params: Parameters, res: CueResult, settings: CueingSettings, machine=None) -> dict:
+    """What the machine gives the pilot on ``res`` (its cues at the head), judged per channel over the
+    flight (``t < t_end``): ``error`` (the perceived error over the threshold, module docstring),
+    ``correlation`` and ``delay_s`` of the perceived cues, the false cues
+    (:func:`~motionbase.cueing.report.false_cues`) and the raw cue measures
+    (:func:`~motionbase.cueing.report.raw_cue_measures`). Returns ``{"total": ..., "channels": ...,
+    "_P": (P_air, P_sim, f_sim, w_sim)}``. ``machine``: the machine of ``params``, when already built."""
     from ..machines import machine_for
+    from .report import false_cues, raw_cue_measures
 
-    machine = machine_for(params)
-    f_sim, w_sim = machine.cues(res.x, res.dx, res.ddx)   # what the machine gives the pilot
+    n = res.tail_from
+    machine = machine_for(params) if machine is None else machine
+    f_sim, w_sim = machine.cues(res.x, res.dx, res.ddx)
     thr = settings.thresholds
     err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
     dt = float(np.median(np.diff(res.t)))
-    from .report import false_cues, raw_cue_measures
-
     channels = {}
     raw_air = np.concatenate([res.f_in, res.omega_in], 1)[:n]
     raw_sim = np.concatenate([f_sim, w_sim], 1)[:n]
@@ -135,6 +141,14 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
         channels[c] = {"error": float(err[j]), "correlation": corr, "delay_s": delay(a, s, dt),
                        **false_cues(res.t[:n], a, s, thr[j]),
                        **raw_cue_measures(res.t[:n], raw_air[:, j], raw_sim[:, j])}
+    return {"total": float(err.sum()), "channels": channels, "_P": (P_air, P_sim, f_sim, w_sim)}
+
+
+def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
+    from ..machines import machine_for
+
+    machine = machine_for(params)
+    cues = channel_measures(params, res, settings, machine)
     x0 = np.asarray(params.neutral_pose, float)[None]
     if machine_name(params) == "stewart6":
         M, names, raw = _stewart_margins(params, res.x, res.dx, res.ddx)
@@ -152,11 +166,11 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
     from ..motion import smoothness
 
     smooth = smoothness(machine, res.t, res.x).as_dict()
-    return {"total_error": float(err.sum()), "channels": channels, "limit_share_used": shares,
+    return {"total_error": cues["total"], "channels": cues["channels"], "limit_share_used": shares,
             "within_limits": bool(np.all(M >= -1e-9)), "smoothness": smooth,
             "peak_leg_force_N": float(np.abs(raw["f"]).max()),
             "peak_leg_speed_m_s": float(np.abs(raw["dq"]).max()),
-            "_P": (P_air, P_sim, f_sim, w_sim)}
+            "_P": cues["_P"]}
 
 
 def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,

@@ -85,14 +85,13 @@ _GROUPS = ("weight_excursion", "weight_rate", "weight_effort")
 
 @dataclass(frozen=True)
 class FlightScore:
-    """One flight cued by one setting: summed and per-channel perceived error (thresholds), the share
-    of samples the guard changed, and per channel the false cues and the raw cue measures (RMS error,
-    correlation, lag)."""
+    """One flight cued by one setting: summed perceived error (thresholds), per channel what
+    :func:`~motionbase.cueing.compare.channel_measures` gives, and the share of samples the guard
+    changed."""
 
     total: float
     channels: dict
     guard_share: float
-    seconds: float
 
 
 @dataclass
@@ -127,38 +126,21 @@ class TuneResult:
         return out
 
 
-def _cue(params: Parameters, flight, algorithm: str, settings: CueingSettings, mpc, limiter):
-    from .compare import cue_with
-
-    lim = limiter if algorithm == "classical" else None
-    return cue_with(algorithm, params, flight, settings, mpc, lim)[0]
-
-
 def score_flight(params: Parameters, flight, algorithm: str = "classical",
                  settings: CueingSettings | None = None, mpc=None, limiter=None) -> FlightScore:
     """``flight`` cued by ``algorithm`` with ``settings`` (and ``mpc``) on the machine of ``params``,
-    the guard after it: the perceived error of what the machine gives the pilot (module docstring).
-    ``limiter``: the washout's fitted workspace limiter, reused (it depends on ``limits.*`` only)."""
+    the guard after it, judged as ``cue --compare`` judges it
+    (:func:`~motionbase.cueing.compare.channel_measures`): the perceived error of what the machine gives
+    the pilot (module docstring), and per channel the measures beside it. ``limiter``: the washout's
+    fitted workspace limiter, reused (it depends on ``limits.*`` only)."""
     from ..guard import PASS
-    from ..machines import machine_for
-    from .compare import perceived_error
-    from .perception import CHANNELS
-    from .report import false_cues, raw_cue_measures
+    from .compare import channel_measures, cue_with
 
     settings = CueingSettings() if settings is None else settings
-    t0 = time.perf_counter()
-    res = _cue(params, flight, algorithm, settings, mpc, limiter)
-    n = res.tail_from
-    f_sim, w_sim = machine_for(params).cues(res.x, res.dx, res.ddx)
-    thr = settings.thresholds
-    err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
-    air = np.concatenate([res.f_in, res.omega_in], 1)[:n]
-    sim = np.concatenate([f_sim, w_sim], 1)[:n]
-    channels = {c: {"error": float(err[j]), **false_cues(res.t[:n], P_air[:n, j], P_sim[:n, j], thr[j]),
-                    **raw_cue_measures(res.t[:n], air[:, j], sim[:, j])} for j, c in enumerate(CHANNELS)}
-    codes = res.guarded
-    share = 0.0 if codes is None else float(np.mean(np.asarray(codes) != PASS))
-    return FlightScore(float(err.sum()), channels, share, time.perf_counter() - t0)
+    res = cue_with(algorithm, params, flight, settings, mpc, limiter)[0]
+    cues = channel_measures(params, res, settings)
+    share = 0.0 if res.guarded is None else float(np.mean(res.guarded != PASS))
+    return FlightScore(cues["total"], cues["channels"], share)
 
 
 def _knob_value(settings: CueingSettings, mpc, knob: Knob) -> float:
@@ -229,8 +211,9 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
     if knobs is None:
         knobs = CLASSICAL_KNOBS if algorithm == "classical" else MPC_KNOBS
     knobs = tuple(knobs)
+    mpc_keys = {f"mpc.{f.name}" for f in fields(MPCSettings)}
     for k in knobs:
-        if not (k.key in SETTINGS_KEYS or k.key.partition(".")[2] in {f.name for f in fields(MPCSettings)}):
+        if k.key not in SETTINGS_KEYS and k.key not in mpc_keys:
             raise TuneError(f"knob {k.key}: not a cueing setting")
     start = {k.key: _knob_value(settings, mpc, k) for k in knobs}
     for k in knobs:   # the starting point is the first trial: it must lie in the knob's range
