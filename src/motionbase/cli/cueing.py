@@ -136,10 +136,14 @@ def cmd_omct(args: argparse.Namespace) -> None:
 
 
 def _mpc_settings(args: argparse.Namespace):
+    """The [mpc] table of --cueing, with cue's --prediction constant|decay over the file's (oracle is
+    an algorithm of its own: mpc-oracle)."""
     from ..cueing.mpc import MPCError, load_mpc_settings
 
+    live = getattr(args, "prediction", None)
+    override = {"prediction": live} if live in ("constant", "decay") else {}
     try:
-        return load_mpc_settings(args.cueing)
+        return load_mpc_settings(args.cueing, **override)
     except MPCError as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:
@@ -206,10 +210,6 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
     else:
         mpc = _mpc_settings(args)
         name = "mpc-oracle" if args.prediction == "oracle" else "mpc"
-        if args.prediction not in (None, "oracle"):
-            from dataclasses import replace
-
-            mpc = replace(mpc, prediction=args.prediction)
         how = name
     res, info = cue_with(name, sp, flight, settings, mpc)
     if name == "classical":
@@ -273,10 +273,6 @@ def cmd_cue(args: argparse.Namespace) -> None:
         mpc = _mpc_settings(args)
         if args.prediction == "oracle":
             algorithm = "mpc-oracle"
-        elif args.prediction is not None:
-            from dataclasses import replace
-
-            mpc = replace(mpc, prediction=args.prediction)
     flight = _flight(args)
     from ..cueing.compare import cue_with
 

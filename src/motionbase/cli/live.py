@@ -220,8 +220,10 @@ def run_live(args: argparse.Namespace) -> int | None:
             granted, scheduling = held.enter_context(realtime(args.realtime))
         except SchedulingError as exc:
             raise UsageError(str(exc)) from None
-        spin = {} if args.spin is None and not granted else {
-            "spin": REALTIME_SPIN if args.spin is None else args.spin / 1e3}
+        if args.spin is not None:
+            spin = {"spin": args.spin / 1e3}
+        else:   # the loop's own default (the whole period) when time-shared
+            spin = {"spin": REALTIME_SPIN} if granted else {}
         loop = LiveLoop(driver, [source], sinks, control, args.duration, log=log, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
               + (", ".join(s.describe() for s in sinks) or "no output")
