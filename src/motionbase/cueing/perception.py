@@ -54,6 +54,9 @@ def semicircular_canal(tau_L: float = CANAL["tau_L"], tau_a: float = CANAL["tau_
     return control.tf([tau_L * tau_a, 0.0, 0.0], den, inputs="omega", outputs="omega_perceived")
 
 
+_MODELS = {"otolith": otolith, "canal": semicircular_canal}
+
+
 @functools.lru_cache(maxsize=64)
 def _discrete(kind: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The model's exact zero-order-hold discretisation at ``dt`` (``control.c2d``), as the numerator
@@ -62,7 +65,7 @@ def _discrete(kind: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
     import control
     from scipy.signal import ss2tf
 
-    d = control.c2d(control.ss(otolith() if kind == "otolith" else semicircular_canal()), dt, method="zoh")
+    d = control.c2d(control.ss(_MODELS[kind]()), dt, method="zoh")
     num, den = ss2tf(d.A, d.B, d.C, d.D)
     return np.asarray(num[0], float), np.asarray(den, float)
 
@@ -78,8 +81,7 @@ def _simulate(kind: str, t: np.ndarray, u: np.ndarray) -> np.ndarray:
 
         num, den = _discrete(kind, float(step[0]))
         return lfilter(num, den, u)
-    sys = otolith() if kind == "otolith" else semicircular_canal()
-    return np.asarray(control.forced_response(control.ss(sys), T=t0, U=u).outputs)
+    return np.asarray(control.forced_response(control.ss(_MODELS[kind]()), T=t0, U=u).outputs)
 
 
 def perceive(t: np.ndarray, f: np.ndarray, omega: np.ndarray, g: float = 9.81) -> np.ndarray:
