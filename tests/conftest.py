@@ -1,3 +1,5 @@
+import fcntl
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +31,32 @@ def other_params() -> Parameters:
         upper_com=0.25,
         upper_inertia=np.array([[1.2, 0.0, 0.02], [0.0, 1.1, 0.0], [0.02, 0.0, 0.2]]),
     )
+
+
+def shared(tmp_path_factory, name: str, make):
+    """``make()`` computed once for the whole run, however many pytest-xdist workers ask for it: the
+    first to ask computes it under a file lock in the run's shared temporary folder, the others read
+    its pickle (for inputs that are costly to make and the same for everyone, e.g. the vehicle model's
+    manoeuvres)."""
+    root = tmp_path_factory.getbasetemp()
+    root = root.parent if root.name.startswith("popen-gw") else root
+    path = root / f"shared-{name}.pickle"
+    with open(root / f"shared-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        value = make()
+        path.write_bytes(pickle.dumps(value))
+        return value
+
+
+@pytest.fixture(scope="session")
+def drives(tmp_path_factory):
+    """The vehicle model's three manoeuvres (CommonRoad's multi-body model, 10 s of CPU to make)."""
+    from motionbase.cueing.vehicle import drive
+
+    return shared(tmp_path_factory, "drives", lambda: {m: drive(m) for m in ("braking", "circle",
+                                                                             "lane-change")})
 
 
 def random_poses(rng: np.random.Generator, n: int, params: Parameters, angle: float = 0.6):

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 from livetools import Receiver, free_port, no_leftover_processes, start_live  # noqa: F401 (fixture)
 
-from motionbase.cueing.vehicle import drive
 from motionbase.live.sources import DRIVING_KINDS, UdpSource, beamng, f1, forza, new_decoder, outsim, pcars2
 from motionbase.live.sources.packets import packets, send
 from motionbase.live.telemetry import PacketError
@@ -26,11 +25,6 @@ from motionbase.machines import machine_for
 from motionbase.motion import pose_differences, sign_flip_share
 from motionbase.params import Parameters
 from motionbase.workspace import build_workspace, check_motion
-
-
-@pytest.fixture(scope="module")
-def drives():
-    return {m: drive(m) for m in ("braking", "circle", "lane-change")}
 
 
 def _decoded(kind, d, **kw):

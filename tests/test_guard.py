@@ -110,9 +110,10 @@ def test_guard_keeps_every_limit_and_the_motion_limits_under_50000_random_target
 
 def test_guard_keeps_every_limit_of_the_stewart_platform_under_50000_random_targets():
     """The same on the Stewart platform of examples/stewart.toml, its limits checked by its NumPy
-    margins, the leg rates of its batched NumPy Jacobian, and its 13-body NumPy forces on every 25th
-    command and on the 500 closest to the force limits."""
-    from motionbase.machines.stewart6 import leg_forces
+    margins, the leg rates of its batched NumPy Jacobian, and the leg forces of every command by the
+    13 bodies' virtual power batched in NumPy (the regressor's ``Y pi``, not the compiled kernel the
+    guard predicts with)."""
+    from motionbase.machines.stewart6 import leg_forces_many
     from motionbase.machines.stewart6.kinematics import leg_rates_batch
     from motionbase.machines.stewart6.workspace import margins_batch
 
@@ -121,21 +122,15 @@ def test_guard_keeps_every_limit_of_the_stewart_platform_under_50000_random_targ
     g = Guard(M, 1.0 / 500)
     rng = np.random.default_rng(11)
     C = np.empty((50_000, 18))
-    g_force_share = np.empty(len(C))   # how close the compiled forces come to the range (which to check)
-    lo, hi = sp.shared.force_range
     for k in range(len(C)):
-        out = g.step(_hostile(rng, M, k, np.r_[0.5, 0.5, 0.5, 1.0, 1.0, 1.0]))
-        C[k] = out[:18]
-        g_force_share[k] = max(out[-6:].max() / hi, out[-6:].min() / lo)
+        C[k] = g.step(_hostile(rng, M, k, np.r_[0.5, 0.5, 0.5, 1.0, 1.0, 1.0]))[:18]
     assert np.isfinite(C).all()
     X, D, A = C[:, :6], C[:, 6:12], C[:, 12:18]
     assert min(float(v.min()) for v in margins_batch(sp, X).values()) >= 0.0
     assert np.abs(leg_rates_batch(sp, X, D)).max() <= sp.shared.speed_max + 1e-12
     lo, hi = sp.shared.force_range
-    close = np.argsort(-g_force_share)[:500]
-    for k in np.union1d(np.arange(0, len(C), 25), close):
-        f = leg_forces(sp, X[k], D[k], A[k])
-        assert lo - 1e-6 <= f.min() and f.max() <= hi + 1e-6
+    f = leg_forces_many(sp, X, D, A)
+    assert lo - 1e-6 <= f.min() and f.max() <= hi + 1e-6
     within_motion_limits(M, X, 1.0 / 500)
 
 

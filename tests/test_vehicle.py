@@ -13,11 +13,6 @@ from motionbase.cueing.vehicle import DriveError, drive, write_drive_csv
 G = 9.81
 
 
-@pytest.fixture(scope="module")
-def drives():
-    return {m: drive(m) for m in ("braking", "circle", "lane-change")}
-
-
 def test_steady_circle_matches_its_hand_calculation(drives):
     """On the circle (after 6 s): radius fitted to the positions, f_y = (v^2/R) cos(phi) - g sin(phi),
     f_z = -(v^2/R) sin(phi) - g cos(phi) (the centripetal acceleration and gravity in the rolled body),
