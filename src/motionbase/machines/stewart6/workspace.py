@@ -39,6 +39,10 @@ def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
     return np.linalg.norm(p1 + d1 * s[:, None] - (p2 + d2 * t[:, None]), axis=1)
 
 
+#: the legs' 15 pairs (i < j), as two index arrays
+_PAIRS = tuple(np.array(a) for a in zip(*[(i, j) for i in range(6) for j in range(i + 1, 6)], strict=True))
+
+
 def margins_batch(sp: StewartParameters, X: np.ndarray) -> dict[str, np.ndarray]:
     """Every pose limit's margin (N,) for poses ``X`` (N, 6), by the spec's name (positive inside):
     the one definition of the limits that :func:`pose_margins`, :func:`is_inside` and
@@ -61,13 +65,14 @@ def margins_batch(sp: StewartParameters, X: np.ndarray) -> dict[str, np.ndarray]
         cosang = np.einsum("nki,ni->nk", u, R[:, :, 2])
         m = math.radians(P.platform_cone_deg) - np.arccos(np.clip(cosang, -1, 1))
         out.update({f"platform_cone leg {i + 1}": m[:, i] for i in range(6)})
-    if P.diameter is not None:
+    if P.diameter is not None:   # the 15 pairs of legs in one batch (pair-major: pair k is rows k n ...)
         b = sp.base_points
-        for i in range(6):
-            for j in range(i + 1, 6):
-                bi, bj = np.broadcast_to(b[i], (n, 3)), np.broadcast_to(b[j], (n, 3))
-                gap = _segment_distances(bi, A[:, i], bj, A[:, j])
-                out[f"interference legs {i + 1}-{j + 1}"] = gap - P.diameter
+        I, J = _PAIRS
+        bi, bj = np.repeat(b[I], n, 0), np.repeat(b[J], n, 0)
+        Ai, Aj = A[:, I].transpose(1, 0, 2).reshape(-1, 3), A[:, J].transpose(1, 0, 2).reshape(-1, 3)
+        gap = _segment_distances(bi, Ai, bj, Aj).reshape(len(I), n) - P.diameter
+        for k, (i, j) in enumerate(zip(I, J, strict=True)):
+            out[f"interference legs {i + 1}-{j + 1}"] = gap[k]
     # singular: the homogeneous Jacobian's condition number (omega = E dtheta, as omega_map)
     J = jacobian_batch(sp, X)
     J[:, :, 3:] /= sp.platform_radius
