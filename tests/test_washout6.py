@@ -95,6 +95,40 @@ def test_rates_and_accelerations_are_the_motion_s_derivatives(sp):
         assert np.abs(acc - C[:, 12 + j])[2:-2].max() < 1e-2 * max(1e-3, np.abs(C[:, 12 + j]).max()) + 1e-5
 
 
+def test_the_cockpit_model_is_the_head_s_motion_by_finite_differences(sp):
+    """simulated_cues (batched) against a route that differentiates nothing analytically: the head's
+    position ``p + R(theta) r_H`` and the rotation along a smooth six-axis motion, differentiated by
+    central differences (step 1e-4 s): ``f = R^T (d2 p_H - g)`` and the body rates from
+    ``R^T dR = [omega_b]x``, both in aircraft axes (x, -y, -z of the platform's)."""
+    from motionbase.machines.stewart6.kinematics import rotation
+
+    amp = np.array([0.1, -0.08, 0.06, 0.2, -0.15, 0.25])
+    om = np.array([1.3, 0.7, 2.1, 1.1, 1.7, 0.9])
+    ph = np.array([0.2, 1.0, -0.4, 0.5, 2.0, -1.2])
+    x0 = np.asarray(sp.neutral_pose, float)
+
+    def pose(t):
+        return x0 + amp * np.sin(om * t + ph)
+
+    ts = np.linspace(0.0, 4.0, 41)
+    x = np.array([pose(t) for t in ts])
+    dx = np.array([amp * om * np.cos(om * t + ph) for t in ts])
+    ddx = np.array([-amp * om ** 2 * np.sin(om * t + ph) for t in ts])
+    f, w = simulated_cues(sp, x, dx, ddx)
+    h, head, g = 1e-4, sp.shared.head, sp.shared.gravity_vector
+    flip = np.array([1.0, -1.0, -1.0])
+    for k, t in enumerate(ts):
+        Rs = [rotation(*pose(t + s * h)[3:]) for s in (-1, 0, 1)]
+        ps = [pose(t + s * h)[:3] + Rs[i] @ head for i, s in enumerate((-1, 0, 1))]
+        a = (ps[2] - 2 * ps[1] + ps[0]) / h ** 2
+        S = Rs[1].T @ (Rs[2] - Rs[0]) / (2 * h)
+        wb = np.array([S[2, 1], S[0, 2], S[1, 0]])
+        np.testing.assert_allclose(f[k], flip * (Rs[1].T @ (a - g)), atol=2e-5)
+        np.testing.assert_allclose(w[k], flip * wb, atol=1e-7)
+    f1, w1 = simulated_cues(sp, x[7], dx[7], ddx[7])   # one sample (6,) gives one row
+    assert f1.shape == (1, 3) and np.array_equal(f1[0], f[7]) and np.array_equal(w1[0], w[7])
+
+
 def test_sustained_surge_is_felt_through_tilt(sp):
     """40 s of 2 m/s^2 forward: the platform washes the translation out and pitches nose up by
     asin(2/g), and the pilot's head (the cockpit model, independent of the washout) feels 2 m/s^2."""
