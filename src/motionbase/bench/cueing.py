@@ -60,12 +60,13 @@ def section_cueing(params: Parameters, repeats: int, say, add_entry, hours: floa
     add_entry(Entry("cueing_step", "ours", "MotionCueing.step(f, omega, dt), one call per sample", t_step))
     diff = float(np.abs(xs[1:] - res.x[1:m]).max())
     # the optimal cueing: every step of 60 s of the same flight timed (not a mean: its p99 is the
-    # target), the hour by the MPC offline from the mean step (the loop is the same per sample)
+    # target), the hour by the MPC offline from the mean step (the loop is the same per sample); a
+    # shorter run (--cue-hours below 1) times a 60th of its flight, the short benchmark 6 s
     from ..cueing.mpc import MPCCueing
 
     say("mpc_step")
     mpc = MPCCueing(params, dt=0.01)
-    k = max(repeats, min(6000, n) // repeats * repeats)
+    k = max(repeats, min(6000, n // 60) // repeats * repeats)
     steps = np.empty(k)
     for i in range(k):
         t0 = time.perf_counter()
