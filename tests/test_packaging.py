@@ -1,6 +1,8 @@
 """The package as a user gets it: ``python -m build`` makes a wheel and an sdist; the wheel,
 installed with its dependencies into a fresh virtual environment (not editable, no source
-tree on the path, run from an empty folder), runs the command line."""
+tree on the path, run from an empty folder), runs the command line. The installer is uv (``uv pip
+install``: the same wheel metadata resolved as pip resolves it, 13 s from a cold cache where pip takes
+77 s from a warm one on the reference host), in a venv made by this Python."""
 
 from __future__ import annotations
 
@@ -29,15 +31,21 @@ def test_one_version_in_one_place():
 
 @pytest.fixture(scope="module")
 def dist(tmp_path_factory):
-    out = tmp_path_factory.mktemp("dist")
-    res = subprocess.run(
-        [sys.executable, "-m", "build", "--outdir", str(out), str(ROOT)],
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    return out
+    """The wheel and the sdist, built once for the run (whichever xdist worker asks first)."""
+    from conftest import shared
+
+    def build():
+        out = tmp_path_factory.mktemp("dist")
+        res = subprocess.run(
+            [sys.executable, "-m", "build", "--installer", "uv", "--outdir", str(out), str(ROOT)],
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+        assert res.returncode == 0, res.stderr[-3000:]
+        return out
+
+    return shared(tmp_path_factory, "dist", build)
 
 
 def test_build_gives_a_wheel_and_an_sdist_with_the_data(dist):
@@ -64,12 +72,10 @@ def test_build_gives_a_wheel_and_an_sdist_with_the_data(dist):
 def test_the_wheel_in_a_fresh_environment_runs_the_cli(dist, tmp_path):
     v = motionbase.__version__
     env_dir = tmp_path / "fresh"
-    subprocess.run([sys.executable, "-m", "venv", str(env_dir)], check=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True, timeout=300)
     py, cli = env_dir / "bin" / "python", env_dir / "bin" / "motionbase"
     res = subprocess.run(
-        # --no-compile: pip byte-compiles every dependency otherwise (40 of the 100 s here); Python
-        # compiles what the commands below import, and a compile error would not fail pip anyway
-        [str(py), "-m", "pip", "install", "-q", "--no-compile",
+        [sys.executable, "-m", "uv", "pip", "install", "-q", "--python", str(py),
          str(dist / f"motionbase-{v}-py3-none-any.whl")],
         capture_output=True,
         text=True,
