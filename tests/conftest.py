@@ -1,11 +1,18 @@
 import fcntl
+import os
 import pickle
 from pathlib import Path
 
-import numpy as np
-import pytest
+# one BLAS thread per process, set before NumPy loads: the suite runs one process per core (xdist) and
+# more in subprocesses, and OpenBLAS's own threads on top of them spin against each other (under the
+# suite's load a 1,500 x 84 least squares took 20-1,500 ms instead of 7 ms); subprocesses inherit it
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from motionbase.params import Parameters
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from motionbase.params import Parameters  # noqa: E402
 
 
 @pytest.fixture(scope="session")
