@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...params import Parameters
+from ..body_regressor import cross
 
 __all__ = [
     "KinematicsError",
@@ -222,16 +223,6 @@ class LegKinematics:
         return np.stack([self.ddalpha, self.ddbeta], -1).reshape(-1, 6)
 
 
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` over the last axis (length 3), broadcast: ``np.cross``'s products and differences
-    written out, without its axis bookkeeping (a sixth of its time on the small batches of a Newton
-    solve)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
-
-
 def inverse_kinematics(params: Parameters, x: np.ndarray, dx: np.ndarray | None = None,
                        ddx: np.ndarray | None = None) -> LegKinematics:
     """Leg lengths, directions and angles with their first two rates (eq. 1-11).
@@ -252,11 +243,11 @@ def inverse_kinematics(params: Parameters, x: np.ndarray, dx: np.ndarray | None 
     l = m.p[:, None, :] + r - params.base_points[None]
     q = np.linalg.norm(l, axis=-1)
     e = l / q[..., None]
-    v = m.dp[:, None, :] + _cross(m.omega[:, None, :], r)
+    v = m.dp[:, None, :] + cross(m.omega[:, None, :], r)
     dq = _dot(e, v)
     de = (v - dq[..., None] * e) / q[..., None]
-    a = (m.ddp[:, None, :] + _cross(m.domega[:, None, :], r)
-         + _cross(m.omega[:, None, :], _cross(m.omega[:, None, :], r)))
+    a = (m.ddp[:, None, :] + cross(m.domega[:, None, :], r)
+         + cross(m.omega[:, None, :], cross(m.omega[:, None, :], r)))
     ddq = _dot(e, a) + _dot(de, v)
     dde = (a - ddq[..., None] * e - 2.0 * dq[..., None] * de) / q[..., None]
     alpha, dalpha, ddalpha, beta, dbeta, ddbeta = _angles(e, de, dde)
@@ -293,7 +284,7 @@ def task_jacobian(params: Parameters, x: np.ndarray) -> np.ndarray:
 
 
 def _task_jacobian(k: LegKinematics, phi: np.ndarray) -> np.ndarray:
-    rxe = _cross(k.r, k.e)
+    rxe = cross(k.r, k.e)
     col_psi = np.cos(phi)[:, None] * rxe[..., 1] + np.sin(phi)[:, None] * rxe[..., 2]
     return np.stack([k.e[..., 2], rxe[..., 0], col_psi], -1)
 
@@ -778,8 +769,8 @@ def _pose_of_points(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``p`` (eq. 16), ``R = [e_x e_y e_z]`` (eq. 17-18) and ``x = (h, phi, psi)`` from ``s_i``."""
     p = s.mean(axis=1)
     ex = _unit(s[:, 2] - s[:, 1])
-    ez = _unit(_cross(ex, _unit(s[:, 0] - s[:, 1])))
-    ey = _cross(ez, ex)
+    ez = _unit(cross(ex, _unit(s[:, 0] - s[:, 1])))
+    ey = cross(ez, ex)
     R = np.stack([ex, ey, ez], -1)
     phi, psi = pose_from_rotation(R)
     return p, R, np.stack([p[:, 2], phi, psi], -1)
