@@ -227,11 +227,15 @@ def _commands(html: str) -> list[dict]:
 
 
 @pytest.mark.browser
-@pytest.mark.realtime   # two pictures 0.7 s apart of a platform moving in real time
+@pytest.mark.realtime   # pictures of a platform moving in real time
 def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
-    """The live page, fed over the websocket while the CLI plays the heave manoeuvre."""
+    """The live page, fed over the websocket while the CLI plays the heave manoeuvre.
+
+    Played at half speed (a 6 s loop) and pictured four times: one capture takes 1-2 s in
+    software-rendered Chromium, so two pictures could fall a whole loop apart and look alike.
+    """
     proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
-                             "--samples", "61", "--loops", "0"],
+                             "--samples", "61", "--loops", "0", "--speed", "0.5"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     browser = None
     try:
@@ -240,16 +244,18 @@ def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
         browser.get(url)
         frames = []
         for _ in range(100):
-            time.sleep(0.1)
+            time.sleep(0.3)
             img = _frame_now(browser)
             if _orange(img).sum() > 2000:
                 frames.append(img)
-                if len(frames) == 1:
-                    time.sleep(0.7)  # the platform moves between the two pictures
-                elif len(frames) == 2:
+                if len(frames) == 4:
                     break
-        assert len(frames) == 2, "the live page never showed the platform"
-        assert (np.abs(frames[0] - frames[1]).max(-1) > 0.1).mean() > 0.002
+        assert len(frames) == 4, "the live page never showed the platform"
+        # the platform heaves 0.4 m: its picture moves up and down the screen between the captures
+        rows = [np.nonzero(_orange(img))[0].mean() for img in frames]
+        assert max(rows) - min(rows) > 10, rows
+        low, high = frames[int(np.argmax(rows))], frames[int(np.argmin(rows))]
+        assert (np.abs(low - high).max(-1) > 0.1).mean() > 0.002
     finally:
         if browser is not None:
             browser.quit()
