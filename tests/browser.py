@@ -31,9 +31,20 @@ def _chrome():
     opts = Options()
     for flag in CHROME_FLAGS:
         opts.add_argument(flag)
-    opts.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='mb-chrome-')}")
+    profile = tempfile.mkdtemp(prefix="mb-chrome-")
+    opts.add_argument(f"--user-data-dir={profile}")
     opts.binary_location = binary
-    return webdriver.Chrome(options=opts, service=Service(driver))
+    browser = webdriver.Chrome(options=opts, service=Service(driver))
+    quit_browser = browser.quit
+
+    def quit_and_clean() -> None:  # the profile directory goes with the browser (not left in /tmp)
+        try:
+            quit_browser()
+        finally:
+            shutil.rmtree(profile, ignore_errors=True)
+
+    browser.quit = quit_and_clean
+    return browser
 
 
 def _frame(browser, t: float) -> np.ndarray:

@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from ..trajectory import Trajectory
 from ._common import UsageError, machine_of, motion_args, motion_name, params_of, trajectory_of
 from .motion import leg_forces_by
 
@@ -21,7 +22,7 @@ def _frames(t: np.ndarray, fps: float) -> np.ndarray:
 
 
 def _stewart_motion(args):
-    """A stewart6 file's motion and its drawn leg forces (``--method``)."""
+    """A stewart6 file's parameters and motion ``(t, x, dx, ddx)``."""
     from dataclasses import replace
 
     from . import stewart
@@ -29,46 +30,53 @@ def _stewart_motion(args):
     sp = stewart._params(args)
     if args.massless_legs:
         sp = replace(sp, shared=sp.shared.with_massless_legs())
-    t, x, dx, ddx = stewart._motion(args, sp)
-    method = args.method
+    return sp, stewart._motion(args, sp)
+
+
+def _stewart_forces(method: str, sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
+    """A Stewart platform's drawn leg forces (``--method``)."""
     if method == "fast":
         from ..machines.stewart6 import fast
 
-        f = fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
-    elif method == "pinocchio":
+        return fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
+    if method == "pinocchio":
         from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
 
         chain = closed_chain(sp)
-        f = np.array([pinocchio_leg_forces(sp, a, b, c, chain)[0]
-                      for a, b, c in zip(x, dx, ddx, strict=True)])
-    else:
-        from ..machines.stewart6 import leg_forces_many
+        return np.array([pinocchio_leg_forces(sp, a, b, c, chain)[0]
+                         for a, b, c in zip(x, dx, ddx, strict=True)])
+    from ..machines.stewart6 import leg_forces_many
 
-        f = leg_forces_many(sp, x, dx, ddx)
-    from types import SimpleNamespace
-
-    return sp, SimpleNamespace(t=t, x=x), f
+    return leg_forces_many(sp, x, dx, ddx)
 
 
 def cmd_view(args: argparse.Namespace) -> None:
     import signal
 
-    stewart = machine_of(args.params) == "stewart6"
-    if stewart:
-        params, traj, f = _stewart_motion(args)
-    else:
-        params = params_of(args)
-        if args.massless_legs:
-            params = params.with_massless_legs()
     if not args.speed > 0:
         raise UsageError(f"--speed must be > 0, got {args.speed:g}")
     if args.loops < 0:
         raise UsageError(f"--loops must be >= 0, got {args.loops}")
     if args.html and not args.html.endswith((".html", ".htm")):
         raise UsageError(f"{args.html}: --html writes a web page; name the file *.html")
-    if not stewart:
-        traj = trajectory_of(args, params)
-        f = leg_forces_by(args.method, params, traj)
+    if args.html and not args.fps > 0:
+        raise UsageError(f"--fps must be > 0, got {args.fps:g}")
+    stewart = machine_of(args.params) == "stewart6"
+    if stewart:
+        params, motion = _stewart_motion(args)
+    else:
+        params = params_of(args)
+        if args.massless_legs:
+            params = params.with_massless_legs()
+        tr = trajectory_of(args, params)
+        motion = (tr.t, tr.x, tr.dx, tr.ddx)
+    if args.html:  # a page shows at most --fps frames a second: the forces of those frames only
+        keep = _frames(motion[0], args.fps)
+        motion = tuple(a[keep] for a in motion)
+    t, x, dx, ddx = motion
+    traj = Trajectory(t, x, dx, ddx)
+    f = (_stewart_forces(args.method, params, x, dx, ddx) if stewart
+         else leg_forces_by(args.method, params, traj))
     legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
     from .. import viz
 
@@ -92,11 +100,8 @@ def cmd_view(args: argparse.Namespace) -> None:
         legend += ("; workspace boundary beside the machine (roll along x, pitch along y, heave up; "
                    "colours = binding limit, red sphere = current pose)")
     if args.html:
-        if not args.fps > 0:
-            raise UsageError(f"--fps must be > 0, got {args.fps:g}")
-        keep = _frames(traj.t, args.fps)
-        viz.write_html(args.html, params, traj.t[keep], traj.x[keep], f[keep], workspace=drawing)
-        print(f"wrote {args.html}: {keep.size} frames over {traj.t[-1] - traj.t[0]:g} s, {legend}")
+        viz.write_html(args.html, params, t, x, f, workspace=drawing)
+        print(f"wrote {args.html}: {t.size} frames over {t[-1] - t[0]:g} s, {legend}")
         return
 
     def stop(signum, frame):  # SIGTERM ends like Ctrl-C: through the finally below
