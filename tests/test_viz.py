@@ -166,6 +166,26 @@ def test_play_keeps_real_time_and_skips_frames_when_behind(params):
     assert vis.server_process.poll() is not None
 
 
+def test_a_stalled_server_stops_the_player_with_an_error_not_a_hang(params):
+    """The meshcat server stopped (SIGSTOP) while playing for ever: the player raises
+    ViewerServerError within the socket's bound (SERVER_TIMEOUT_MS), and close() still ends it."""
+    from motionbase.viz import SERVER_TIMEOUT_MS, ViewerServerError
+
+    traj = manoeuvre("heave", samples=31)
+    vis = MotionBaseVisualizer(params)
+    server = vis.server_process
+    try:
+        os.kill(server.pid, signal.SIGSTOP)
+        t0 = time.monotonic()
+        with pytest.raises(ViewerServerError, match="did not answer"):
+            vis.play(traj.t, traj.x, loops=0)
+        waited = time.monotonic() - t0
+        assert SERVER_TIMEOUT_MS / 1000 - 0.5 < waited < SERVER_TIMEOUT_MS / 1000 + 20
+    finally:
+        vis.close()   # SIGTERM waits for a stopped process; close() kills it after 5 s
+    assert server.poll() is not None
+
+
 def test_cli_view_rejects_bad_options(capsys):
     assert main(["view", "--manoeuvre", "roll", "--html", "out.txt"]) == 2
     assert main(["view", "--manoeuvre", "roll", "--speed", "0"]) == 2
@@ -236,7 +256,8 @@ def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
     """
     proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
                              "--samples", "61", "--loops", "0", "--speed", "0.5"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONFAULTHANDLER="1"))
     browser = None
     try:
         url = re.search(r"(http://\S+)", proc.stdout.readline()).group(1)
@@ -260,7 +281,12 @@ def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
         if browser is not None:
             browser.quit()
         proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=20)
+        try:
+            proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:  # where it hangs: faulthandler prints every thread's stack
+            proc.send_signal(signal.SIGABRT)
+            _, err = proc.communicate(timeout=30)
+            pytest.fail(f"view did not end within 30 s of Ctrl-C:\n{err[-4000:]}")
     assert proc.returncode == 0
 
 

@@ -129,6 +129,35 @@ class WorkspaceBox:
         return self.place(_box_edges(lo, hi))
 
 
+#: how long a command waits for the meshcat server's answer before it is an error, not a hang
+SERVER_TIMEOUT_MS = 10_000
+
+
+class ViewerServerError(OSError):
+    """The meshcat server stopped answering (:data:`SERVER_TIMEOUT_MS`)."""
+
+
+def _zmq_again() -> type[Exception]:
+    import zmq
+
+    return zmq.Again
+
+
+def _own_server() -> meshcat.Visualizer:
+    """A meshcat server of our own, its socket bounded: an answer that does not come within
+    :data:`SERVER_TIMEOUT_MS` raises ``zmq.Again`` (a stalled server would otherwise block the
+    player, and a Ctrl-C with it), and nothing unsent keeps the process from exiting."""
+    import zmq
+
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
+        viewer = meshcat.Visualizer()
+    sock = viewer.window.zmq_socket
+    bounded = ((zmq.LINGER, 0), (zmq.RCVTIMEO, SERVER_TIMEOUT_MS), (zmq.SNDTIMEO, SERVER_TIMEOUT_MS))
+    for option, value in bounded:
+        sock.setsockopt(option, value)
+    return viewer
+
+
 class MotionBaseVisualizer:
     """The motion base in a meshcat viewer.
 
@@ -148,8 +177,7 @@ class MotionBaseVisualizer:
         self._base = np.asarray(self.params.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
-                viewer = meshcat.Visualizer()
+            viewer = _own_server()
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
@@ -178,6 +206,8 @@ class MotionBaseVisualizer:
     def close(self) -> None:
         """Stop the meshcat server this object started; waits until the process is gone."""
         proc = self.server_process
+        if self._owns_server:
+            self.viewer.window.zmq_socket.close(linger=0)
         if proc is not None and proc.poll() is None:
             proc.terminate()
             try:
@@ -345,6 +375,13 @@ class MotionBaseVisualizer:
         if not speed > 0:
             raise ValueError(f"speed must be > 0, got {speed}")
         qs = self._tree_configuration(xs)
+        try:
+            return self._play(t, qs, fs, speed, loops, clock, sleep)
+        except _zmq_again() as exc:
+            raise ViewerServerError(f"the meshcat server did not answer within {SERVER_TIMEOUT_MS / 1000:g} s; "
+                                    "stopped playing") from exc
+
+    def _play(self, t, qs, fs, speed, loops, clock, sleep) -> int:
         drawn, loop = 0, 0
         while loops == 0 or loop < loops:
             start = clock()
@@ -470,8 +507,7 @@ class StewartVisualizer(MotionBaseVisualizer):
         self._base = np.asarray(sp.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            with contextlib.redirect_stdout(io.StringIO()):
-                viewer = meshcat.Visualizer()
+            viewer = _own_server()
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
