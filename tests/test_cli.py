@@ -231,3 +231,23 @@ def test_compile_runs_every_compiled_capability(capsys):
     out = capsys.readouterr().out
     assert "rph3: every kernel ready" in out and "stewart6: every kernel ready" in out
     assert main(["compile", "--machine", "nope"]) == 2
+    assert main(["compile", "--jobs", "0"]) == 2
+
+
+def test_compile_in_two_processes_runs_every_part_once(capsys):
+    """--jobs 2: each part of each machine once, in spawned processes; the parts that load the
+    kernels the paper's machine's parts compile are queued after every other part."""
+    from motionbase.cli import main
+    from motionbase.compile import _REUSING, MACHINES, part_names
+
+    assert main(["compile", "--jobs", "2"]) in (0, None)
+    out = capsys.readouterr()
+    ended = [line.strip() for line in out.err.splitlines() if line.startswith("  ")]
+    want = sorted(f"{m}: {p}" for m in MACHINES for p in part_names(m))
+    assert sorted(line.rsplit(" (", 1)[0] for line in ended) == want
+    assert "rph3: every kernel ready" in out.out and "on 2 processes" in out.out
+    # a reusing part starts only after every other part has been taken: at most one other (the
+    # other process's last) ends after it
+    order = [tuple(line.rsplit(" (", 1)[0].split(": ", 1)) for line in ended]
+    first_reuse = min(i for i, mp in enumerate(order) if mp in _REUSING)
+    assert sum(mp not in _REUSING for mp in order[first_reuse:]) <= 1

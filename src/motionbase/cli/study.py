@@ -101,12 +101,23 @@ def cmd_urdf(args: argparse.Namespace) -> None:
 
 
 def cmd_compile(args: argparse.Namespace) -> None:
-    from ..compile import MACHINES, compile_machine
+    from ..compile import MACHINES, compile_machine, compile_machines
 
-    for name in MACHINES if args.machine == "all" else (args.machine,):
-        s = compile_machine(name, progress=lambda what, name=name: print(f"  {name}: {what}", file=sys.stderr,
-                                                                           flush=True))
-        print(f"{name}: every kernel ready in {s:.1f} s")
+    names = MACHINES if args.machine == "all" else (args.machine,)
+    if args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.jobs == 1:
+        for name in names:
+            s = compile_machine(name, progress=lambda what, name=name: print(f"  {name}: {what}",
+                                                                               file=sys.stderr, flush=True))
+            print(f"{name}: every kernel ready in {s:.1f} s")
+        return
+    t0 = time.perf_counter()
+    took = compile_machines(names, args.jobs, progress=lambda m, part, s: print(
+        f"  {m}: {part} ({s:.1f} s)", file=sys.stderr, flush=True))
+    for name in names:
+        print(f"{name}: every kernel ready in {took[name]:.1f} s")
+    print(f"{len(names)} machine(s) in {time.perf_counter() - t0:.1f} s on {args.jobs} processes")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -170,4 +181,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "motionbase live, cue or track after an installation starts at once.")
     p.add_argument("--machine", choices=("rph3", "stewart6", "all"), default="all",
                    help="the machine whose kernels to compile (default all)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="processes compiling at once, the longest parts first (default 1: this process)")
     p.set_defaults(func=cmd_compile)
