@@ -378,8 +378,8 @@ class MotionBaseVisualizer:
         try:
             return self._play(t, qs, fs, speed, loops, clock, sleep)
         except _zmq_again() as exc:
-            raise ViewerServerError(f"the meshcat server did not answer within {SERVER_TIMEOUT_MS / 1000:g} s; "
-                                    "stopped playing") from exc
+            raise ViewerServerError(f"the meshcat server did not answer within "
+                                    f"{SERVER_TIMEOUT_MS / 1000:g} s; stopped playing") from exc
 
     def _play(self, t, qs, fs, speed, loops, clock, sleep) -> int:
         drawn, loop = 0, 0
