@@ -19,6 +19,12 @@ if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null
         exit 1
     fi
 fi
+# every Python process of the suite (xdist workers, the live driver and its children, CLI subprocesses,
+# Dask workers) imports NumPy, SciPy, numba and the package: with PYTHONDONTWRITEBYTECODE set (some
+# hosts and containers set it) none of that is ever cached as bytecode and each process compiles it
+# again (import motionbase.cli 2.4 s against 0.75 s, the live log writer's start 7.4 s against 3.0 s on
+# the 2-core host of 2026-12-22); this .venv is the script's own, so its bytecode is written
+unset PYTHONDONTWRITEBYTECODE
 python3 -m venv .venv
 . .venv/bin/activate
 # uv resolves and installs the same packages from PyPI as pip, in a quarter of the time (cold caches:
