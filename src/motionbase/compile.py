@@ -6,7 +6,8 @@ the package (``__pycache__``); every later process loads them in a fraction of a
 first tick, and a test run would compile the same kernels in several processes at once. This runs a
 few samples through every compiled capability of one machine: the leg forces, kinematics and forward
 dynamics, the workspace and its envelope, the guard and the live driver, the classical washout
-(streamed and offline), the closed-loop plants with every actuator and controller, and the sweep.
+(streamed and offline), the closed-loop plants with every actuator and controller, and the sweep
+(with the motion pass the benchmark times on its own).
 
 Each machine's work is cut into parts (:func:`part_names`). ``jobs`` > 1 compiles the parts of
 the machines asked for in that many processes at once, the longest first (numba compiles in one
@@ -62,6 +63,9 @@ def _rph3_forces() -> None:
     fast.forward_kinematics_sample(model, data, k.q[0], k.dq[0], k.ddq[0])
     fast.task_acceleration(model, data, tr.x[0], tr.dx[0], F[0])
     fast.rk4_step(model, data, tr.x[0], tr.dx[0], F[0], 0.001)
+    from .machines.rph3.closed_chain import MotionBaseModel
+
+    MotionBaseModel(p).leg_forces_sample(tr.x[0], tr.dx[0], tr.ddx[0])   # the Pinocchio route's kernels
 
 
 def _rph3_workspace() -> None:
@@ -95,6 +99,21 @@ def _rph3_sweep() -> None:
     space = space_from_dict({"sweep": {"geometry.base_side": {"min": 1.9, "max": 2.1, "count": 2}}},
                             _rph3_params())
     evaluate_values(build_job(space), space.values(0, 2))
+
+
+def _rph3_motion_pass() -> None:
+    """The sweep's motion pass called on its own, as ``motionbase bench`` times it: the sweep inlines
+    it into each design's kernel, so that call is a specialisation of its own (30 s to compile)."""
+    from .sweep.kernels import _motion_soa
+    from .sweep.space import space_from_dict
+    from .sweep.table import build_job
+    from .workspace import build_workspace
+
+    space = space_from_dict({"sweep": {"geometry.base_side": {"min": 1.9, "max": 2.1, "count": 2}}},
+                            _rph3_params())
+    job = build_job(space)
+    ws = build_workspace(space.parameters(space.values(0, 1)[0]))
+    _motion_soa(ws.theta, ws.lim.copy(), job.motions, np.empty((25, job.motions.shape[1])))
 
 
 def _stewart6_forces() -> None:
@@ -173,6 +192,7 @@ _PARTS: dict[str, tuple[tuple[str, Callable[[], None], float], ...]] = {
         ("washout offline", _rph3_washout, 2.0),
         ("closed loop", _rph3_loops, 29.0),
         ("sweep", _rph3_sweep, 76.0),
+        ("the benchmark's sweep motion pass", _rph3_motion_pass, 30.0),
     ),
     "stewart6": (
         ("leg forces", _stewart6_forces, 30.0),
