@@ -101,11 +101,25 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _ended_or_stacks(proc: subprocess.Popen, timeout: float) -> tuple[str, str]:
+    """The output of a view process that was told to stop; if it has not ended within ``timeout`` s,
+    a failure with every thread's stack where it hangs (it runs with PYTHONFAULTHANDLER, so SIGABRT
+    makes faulthandler print them)."""
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        out, err = proc.communicate(timeout=30)
+        pytest.fail(f"view did not end within {timeout:g} s of the signal; stdout {out!r}; "
+                    f"stacks:\n{err[-4000:]}")
+
+
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGTERM])
 def test_live_server_serves_the_viewer_and_stops_cleanly(how):
     proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
                              "--samples", "31", "--loops", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONFAULTHANDLER="1"))
     try:
         line = proc.stdout.readline()
         m = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
@@ -119,7 +133,7 @@ def test_live_server_serves_the_viewer_and_stops_cleanly(how):
         assert servers and all(_alive(s) for s in servers)
         time.sleep(0.5)  # let it play a little
         proc.send_signal(how)
-        out, err = proc.communicate(timeout=20)
+        out, err = _ended_or_stacks(proc, 30)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -281,12 +295,7 @@ def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
         if browser is not None:
             browser.quit()
         proc.send_signal(signal.SIGINT)
-        try:
-            proc.communicate(timeout=30)
-        except subprocess.TimeoutExpired:  # where it hangs: faulthandler prints every thread's stack
-            proc.send_signal(signal.SIGABRT)
-            _, err = proc.communicate(timeout=30)
-            pytest.fail(f"view did not end within 30 s of Ctrl-C:\n{err[-4000:]}")
+        _ended_or_stacks(proc, 30)
     assert proc.returncode == 0
 
 
