@@ -36,7 +36,7 @@ NO_MKDOCS_2_WARNING=1 mkdocs build --strict --quiet --site-dir "${TMPDIR:-/tmp}/
 # every compiled kernel built once, before the tests (else several test processes compile the same
 # kernels at once), in one process per core (168 s on the 2-core host of 2026-12-22, against 188 s
 # for one process per machine, which compiled the kernels both machines share twice)
-motionbase compile --jobs "$(nproc)" >/dev/null
+motionbase compile --jobs "$(nproc)" | tail -n 1   # the parts on stderr, the total here
 # two cores: the tests in parallel, then the few that assert wall-clock timing (a live loop's rate, a
 # stream paced at real time) alone, so that nothing else competes for the cores under them
 # (status 5: the arguments selected no test of that kind)
