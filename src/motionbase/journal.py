@@ -4,14 +4,52 @@ opening for every search that keeps its trials on disk (``optimize``'s designs, 
 The journal is Optuna's ``JournalStorage`` over a ``JournalFileBackend`` (an append-only log: a
 killed run loses at most the trial it was in). The study inside carries the search's ``fingerprint``
 (a hash of everything that decides its trials) as a user attribute; resuming checks it, so a journal is
-never continued with other inputs."""
+never continued with other inputs.
+
+Its writes are serialised by an ``flock(2)`` on ``FILE.flock`` (:class:`KernelLock`), not by Optuna's
+default symbolic-link lock: the kernel releases an flock when its holder dies, whereas a symbolic link
+left by a run killed mid-write made the next run wait Optuna's 30 s grace period before breaking it."""
 
 from __future__ import annotations
 
+import os
+import threading
 from pathlib import Path
 from typing import Any
 
-__all__ = ["open_journal_study"]
+__all__ = ["KernelLock", "open_journal_study"]
+
+
+class KernelLock:
+    """A journal's write lock for Optuna's ``JournalFileBackend(lock_obj=...)``: an exclusive
+    ``flock(2)`` on ``path + ".flock"``, taken on a descriptor of its own per acquisition (so threads
+    and processes exclude each other alike) and released by the kernel when its holder dies: a killed
+    run never leaves the journal locked."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path + ".flock"
+        self._held = threading.local()
+
+    def acquire(self) -> bool:
+        import fcntl
+
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except BaseException:
+            os.close(fd)
+            raise
+        self._held.fd = fd
+        return True
+
+    def release(self) -> None:
+        import fcntl
+
+        fd = getattr(self._held, "fd", None)
+        self._held.fd = None
+        if fd is not None:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
 
 
 def _reason(exc: BaseException) -> str:
@@ -38,7 +76,7 @@ def open_journal_study(path: Path | None, name: str, fingerprint: str, direction
     if exists and not resume:
         raise error(f"{path}: already holds {what}; pass --resume to continue it, or choose another --study")
     try:
-        storage = JournalStorage(JournalFileBackend(str(path)))
+        storage = JournalStorage(JournalFileBackend(str(path), lock_obj=KernelLock(str(path))))
         names = [s.study_name for s in storage.get_all_studies()]
     except OSError as exc:
         raise error(f"{path}: cannot be used as a study journal ({exc.strerror or exc})") from None
