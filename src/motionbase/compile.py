@@ -92,12 +92,17 @@ def _rph3_loops() -> None:
     _loops(_rph3_params(), manoeuvre("heave", samples=5, period=0.02))
 
 
-def _rph3_sweep() -> None:
+def _rph3_sweep_space():
     from .sweep.space import space_from_dict
+
+    return space_from_dict({"sweep": {"geometry.base_side": {"min": 1.9, "max": 2.1, "count": 2}}},
+                           _rph3_params())
+
+
+def _rph3_sweep() -> None:
     from .sweep.table import build_job, evaluate_values
 
-    space = space_from_dict({"sweep": {"geometry.base_side": {"min": 1.9, "max": 2.1, "count": 2}}},
-                            _rph3_params())
+    space = _rph3_sweep_space()
     evaluate_values(build_job(space), space.values(0, 2))
 
 
@@ -105,12 +110,10 @@ def _rph3_motion_pass() -> None:
     """The sweep's motion pass called on its own, as ``motionbase bench`` times it: the sweep inlines
     it into each design's kernel, so that call is a specialisation of its own (30 s to compile)."""
     from .sweep.kernels import _motion_soa
-    from .sweep.space import space_from_dict
     from .sweep.table import build_job
     from .workspace import build_workspace
 
-    space = space_from_dict({"sweep": {"geometry.base_side": {"min": 1.9, "max": 2.1, "count": 2}}},
-                            _rph3_params())
+    space = _rph3_sweep_space()
     job = build_job(space)
     ws = build_workspace(space.parameters(space.values(0, 1)[0]))
     _motion_soa(ws.theta, ws.lim.copy(), job.motions, np.empty((25, job.motions.shape[1])))
