@@ -101,6 +101,14 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _start_view(*args: str) -> subprocess.Popen:
+    """``motionbase view`` of the heave manoeuvre played until stopped, with faulthandler on (for
+    :func:`_ended_or_stacks`)."""
+    return subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
+                             "--loops", "0", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=dict(os.environ, PYTHONFAULTHANDLER="1"))
+
+
 def _ended_or_stacks(proc: subprocess.Popen, timeout: float) -> tuple[str, str]:
     """The output of a view process that was told to stop; if it has not ended within ``timeout`` s,
     a failure with every thread's stack where it hangs (it runs with PYTHONFAULTHANDLER, so SIGABRT
@@ -116,10 +124,7 @@ def _ended_or_stacks(proc: subprocess.Popen, timeout: float) -> tuple[str, str]:
 
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGTERM])
 def test_live_server_serves_the_viewer_and_stops_cleanly(how):
-    proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
-                             "--samples", "31", "--loops", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, PYTHONFAULTHANDLER="1"))
+    proc = _start_view("--samples", "31")
     try:
         line = proc.stdout.readline()
         m = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
@@ -268,10 +273,7 @@ def test_live_viewer_shows_the_machine_moving_in_headless_chromium(tmp_path):
     Played at half speed (a 6 s loop) and pictured four times: one capture takes 1-2 s in
     software-rendered Chromium, so two pictures could fall a whole loop apart and look alike.
     """
-    proc = subprocess.Popen([sys.executable, "-m", "motionbase.cli", "view", "--manoeuvre", "heave",
-                             "--samples", "61", "--loops", "0", "--speed", "0.5"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, PYTHONFAULTHANDLER="1"))
+    proc = _start_view("--samples", "61", "--speed", "0.5")
     browser = None
     try:
         url = re.search(r"(http://\S+)", proc.stdout.readline()).group(1)
