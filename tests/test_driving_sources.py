@@ -13,6 +13,7 @@ import csv
 import os
 import random
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -123,42 +124,67 @@ def _with_lead(d, lead: float, tail: float):
     return t - t[0], ext(d.f), ext(d.omega), ext(d.attitude), lead
 
 
-@pytest.mark.parametrize("kind,manoeuvre", [("forza", "braking"), ("f1", "circle"), ("pcars2", "braking"),
-                                            ("beamng", "circle"), ("outsim", "braking")])
-def test_each_driving_protocol_drives_live(tmp_path, drives, kind, manoeuvre):
-    d = drives[manoeuvre]
-    t, f, w, att, lead = _with_lead(d, 5.0, 4.0)
-    stream = list(packets(t, f, w, att, kind, pause=(t[-1] - 3.5, t[-1] + 1.0)))
-    src, out = free_port(), free_port()
-    rx = Receiver(out)
-    log = tmp_path / "live.csv"
-    proc = start_live("--source", f"{kind}:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
-                      "--rate", "100", "--park-after", "1", "--log", str(log))
-    rx.wait_for("parked")
-    stop = threading.Event()
-    sender = threading.Thread(target=send, args=(iter(stream), "127.0.0.1", src), kwargs={"stop": stop})
-    sender.start()
-    try:
-        rx.wait_until(lambda s: "running" in s and s[-1] == "parked" and "parking" in s,
-                      "running, then parked after the pause", timeout=t[-1] + 30)
-    finally:
-        stop.set()
-        sender.join()
-        proc.send_signal(2)
-        _, err = proc.communicate(timeout=30)
-        rx.close()
-    assert proc.returncode == 0, err
+_LIVE_DRIVES = (("forza", "braking"), ("f1", "circle"), ("pcars2", "braking"), ("beamng", "circle"),
+                ("outsim", "braking"))
+
+
+class _LiveDrive:
+    """One protocol's drive over UDP into its own ``motionbase live``: the driver started, then the
+    stream sent at wall-clock pace from a thread once the driver ticks."""
+
+    def __init__(self, tmp_path, d, kind: str) -> None:
+        self.kind = kind
+        t, f, w, att, _ = _with_lead(d, 5.0, 4.0)
+        self.duration = t[-1]
+        self.stream = list(packets(t, f, w, att, kind, pause=(t[-1] - 3.5, t[-1] + 1.0)))
+        src, out = free_port(), free_port()
+        self.src = src
+        self.rx = Receiver(out)
+        self.log = tmp_path / f"live-{kind}.csv"
+        self.proc = start_live("--source", f"{kind}:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
+                               "--rate", "100", "--park-after", "1", "--log", str(self.log), wait=False)
+        self.stop = threading.Event()
+        self.sender = threading.Thread(target=send, args=(iter(self.stream), "127.0.0.1", src),
+                                       kwargs={"stop": self.stop})
+
+    def wait_ready(self) -> None:
+        line, t0 = "", time.time()
+        while time.time() - t0 < 60:
+            line = self.proc.stderr.readline()
+            if "live at" in line or not line:
+                break
+        assert "live at" in line, f"{self.kind}: {line}{self.proc.stderr.read()}"
+        self.rx.wait_for("parked")
+        self.sender.start()
+
+    def wait_done(self) -> None:
+        self.rx.wait_until(lambda s: "running" in s and s[-1] == "parked" and "parking" in s,
+                           f"{self.kind}: running, then parked after the pause", timeout=self.duration + 30)
+
+    def end(self) -> str:
+        self.stop.set()
+        if self.sender.ident is not None:   # started
+            self.sender.join()
+        self.proc.send_signal(2)
+        _, err = self.proc.communicate(timeout=30)
+        self.rx.close()
+        return err
+
+
+def _judge_drive(run: _LiveDrive, manoeuvre: str, err: str) -> None:
+    kind, rx = run.kind, run.rx
+    assert run.proc.returncode == 0, err
     order = rx.states()
     assert order[:3] == ["parked", "engaging", "running"], order
     assert "fading" in order and order.index("fading") > order.index("running"), order
     rows = rx.rows
-    run = np.array([r["state"] == "running" for r in rows])
+    running = np.array([r["state"] == "running" for r in rows])
     x = np.array([[r["h"], r["phi"], r["psi"]] for r in rows])
     tr = np.array([r["t"] for r in rows])
     if manoeuvre == "braking":   # nose down: +psi (docs/model.md)
-        assert x[run, 2].max() > 0.01, x[run, 2].max()
+        assert x[running, 2].max() > 0.01, x[running, 2].max()
     else:   # right-hand circle: left side down (-phi), the driver pressed outward, through its last 5 s
-        k = np.flatnonzero(run)
+        k = np.flatnonzero(running)
         last = k[tr[k] > tr[k[-1]] - 5.0]
         assert x[last, 1].max() < -0.02, x[last, 1].max()
     machine = machine_for(Parameters())
@@ -166,7 +192,7 @@ def test_each_driving_protocol_drives_live(tmp_path, drives, kind, manoeuvre):
     assert (np.abs(acc).max(0) <= 1.05 * machine.acceleration_max).all()
     assert (np.abs(jerk).max(0) <= 1.05 * machine.jerk_max).all()
     assert (sign_flip_share(tr, x, machine.jerk_max) <= 0.01).all()
-    with open(log) as fh:
+    with open(run.log) as fh:
         L = list(csv.DictReader(fh))
     X = np.array([[float(r[c]) for c in ("h", "phi", "psi")] for r in L])
     DX = np.array([[float(r[c]) for c in ("dh", "dphi", "dpsi")] for r in L])
@@ -175,6 +201,31 @@ def test_each_driving_protocol_drives_live(tmp_path, drives, kind, manoeuvre):
     assert not violations, [v.name for v in violations]
     if kind != "beamng":   # BeamNG paused sends nothing: lost telemetry, no drop
         assert "paused" in err, err   # the drop counted by name in the summary
+
+
+def test_every_driving_protocol_drives_live(tmp_path, drives):
+    """Each protocol into its own ``motionbase live``, the five at once (each stream is paced at wall
+    clock and the drivers mostly wait for their ticks, so together they take the time of the longest,
+    not the sum): each judged apart from the others, every failing protocol named."""
+    runs = [(_LiveDrive(tmp_path, drives[m], kind), m) for kind, m in _LIVE_DRIVES]
+    failures = []
+    try:
+        for run, _ in runs:
+            run.wait_ready()
+        for run, _ in runs:
+            try:
+                run.wait_done()
+            except AssertionError as exc:
+                failures.append(f"{run.kind}: {exc}")
+    finally:
+        errs = [run.end() for run, _ in runs]
+    for (run, manoeuvre), err in zip(runs, errs, strict=True):
+        try:
+            _judge_drive(run, manoeuvre, err)
+        except AssertionError as exc:
+            first = str(exc).splitlines()[0] if str(exc) else "assertion failed"
+            failures.append(f"{run.kind} ({manoeuvre}): {first}")
+    assert not failures, "\n".join(failures)
 
 
 def test_live_refuses_a_driving_source_it_cannot_bind():
