@@ -187,22 +187,28 @@ def test_play_keeps_real_time_and_skips_frames_when_behind(params):
 
 def test_a_stalled_server_stops_the_player_with_an_error_not_a_hang(params):
     """The meshcat server stopped (SIGSTOP) while playing for ever: the player raises
-    ViewerServerError within the socket's bound (SERVER_TIMEOUT_MS), and close() still ends it."""
+    ViewerServerError within the socket's bound (``server_timeout``, here 2 s rather than the
+    default's 10 s), and close() still ends the stopped server, at once (it continues it after
+    SIGTERM; a stopped process acts on no signal but SIGKILL and SIGCONT)."""
     from motionbase.viz import SERVER_TIMEOUT_MS, ViewerServerError
 
+    assert MotionBaseVisualizer.__init__.__defaults__[-1] == SERVER_TIMEOUT_MS / 1000
     traj = manoeuvre("heave", samples=31)
-    vis = MotionBaseVisualizer(params)
+    vis = MotionBaseVisualizer(params, server_timeout=2.0)
     server = vis.server_process
     try:
         os.kill(server.pid, signal.SIGSTOP)
         t0 = time.monotonic()
-        with pytest.raises(ViewerServerError, match="did not answer"):
+        with pytest.raises(ViewerServerError, match="did not answer within 2 s"):
             vis.play(traj.t, traj.x, loops=0)
         waited = time.monotonic() - t0
-        assert SERVER_TIMEOUT_MS / 1000 - 0.5 < waited < SERVER_TIMEOUT_MS / 1000 + 20
+        assert 1.5 < waited < 2.0 + 20
     finally:
-        vis.close()   # SIGTERM waits for a stopped process; close() kills it after 5 s
-    assert server.poll() is not None
+        vis.close()
+    # ended by the SIGTERM, not by the SIGKILL close() sends a server that is still there after 5 s
+    assert server.poll() == -signal.SIGTERM, server.returncode
+    with pytest.raises(ValueError, match="server_timeout"):
+        MotionBaseVisualizer(params, server_timeout=0.0)
 
 
 def test_cli_view_rejects_bad_options(capsys):

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import signal
 import subprocess
 import time
 from collections.abc import Callable
@@ -129,12 +130,13 @@ class WorkspaceBox:
         return self.place(_box_edges(lo, hi))
 
 
-#: how long a command waits for the meshcat server's answer before it is an error, not a hang
+#: how long a command waits for the meshcat server's answer before it is an error, not a hang (the
+#: default of ``MotionBaseVisualizer(server_timeout=...)``, in s)
 SERVER_TIMEOUT_MS = 10_000
 
 
 class ViewerServerError(OSError):
-    """The meshcat server stopped answering (:data:`SERVER_TIMEOUT_MS`)."""
+    """The meshcat server stopped answering (``server_timeout``, by default :data:`SERVER_TIMEOUT_MS`)."""
 
 
 def _zmq_again() -> type[Exception]:
@@ -143,19 +145,25 @@ def _zmq_again() -> type[Exception]:
     return zmq.Again
 
 
-def _own_server() -> meshcat.Visualizer:
+def _own_server(timeout_ms: int) -> meshcat.Visualizer:
     """A meshcat server of our own, its socket bounded: an answer that does not come within
-    :data:`SERVER_TIMEOUT_MS` raises ``zmq.Again`` (a stalled server would otherwise block the
-    player, and a Ctrl-C with it), and nothing unsent keeps the process from exiting."""
+    ``timeout_ms`` raises ``zmq.Again`` (a stalled server would otherwise block the player, and a
+    Ctrl-C with it), and nothing unsent keeps the process from exiting."""
     import zmq
 
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
         viewer = meshcat.Visualizer()
     sock = viewer.window.zmq_socket
-    bounded = ((zmq.LINGER, 0), (zmq.RCVTIMEO, SERVER_TIMEOUT_MS), (zmq.SNDTIMEO, SERVER_TIMEOUT_MS))
+    bounded = ((zmq.LINGER, 0), (zmq.RCVTIMEO, timeout_ms), (zmq.SNDTIMEO, timeout_ms))
     for option, value in bounded:
         sock.setsockopt(option, value)
     return viewer
+
+
+def _server_timeout(seconds: float) -> float:
+    if not seconds > 0:
+        raise ValueError(f"server_timeout must be > 0 s, got {seconds}")
+    return float(seconds)
 
 
 class MotionBaseVisualizer:
@@ -165,11 +173,14 @@ class MotionBaseVisualizer:
     meshcat server is started (it serves its own files on ``127.0.0.1``; no
     internet) and stopped by :meth:`close` or at the end of a ``with`` block.
     ``force_scale``: metres per newton of the force arrows (default: the largest
-    force of the first call with forces is drawn 0.6 m long).
+    force of the first call with forces is drawn 0.6 m long). ``server_timeout``: how long a
+    command waits for the own server's answer before :class:`ViewerServerError` [s].
     """
 
     def __init__(self, params: Parameters | None = None, viewer: meshcat.Visualizer | None = None,
-                 force_scale: float | None = None, root: str = "motionbase") -> None:
+                 force_scale: float | None = None, root: str = "motionbase",
+                 server_timeout: float = SERVER_TIMEOUT_MS / 1000) -> None:
+        self.server_timeout = _server_timeout(server_timeout)
         self.params = Parameters() if params is None else params
         self._mb = MotionBaseModel(self.params)
         urdf = urdf_text(self.params)
@@ -177,7 +188,7 @@ class MotionBaseVisualizer:
         self._base = np.asarray(self.params.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            viewer = _own_server()
+            viewer = _own_server(max(1, round(1000 * self.server_timeout)))
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
@@ -210,6 +221,8 @@ class MotionBaseVisualizer:
             self.viewer.window.zmq_socket.close(linger=0)
         if proc is not None and proc.poll() is None:
             proc.terminate()
+            with contextlib.suppress(OSError):   # a stopped server acts on SIGTERM once continued
+                proc.send_signal(signal.SIGCONT)
             try:
                 proc.wait(timeout=5)
             except Exception:  # noqa: BLE001 - a server that ignores SIGTERM is killed
@@ -379,7 +392,7 @@ class MotionBaseVisualizer:
             return self._play(t, qs, fs, speed, loops, clock, sleep)
         except _zmq_again() as exc:
             raise ViewerServerError(f"the meshcat server did not answer within "
-                                    f"{SERVER_TIMEOUT_MS / 1000:g} s; stopped playing") from exc
+                                    f"{self.server_timeout:g} s; stopped playing") from exc
 
     def _play(self, t, qs, fs, speed, loops, clock, sleep) -> int:
         drawn, loop = 0, 0
@@ -496,10 +509,11 @@ class StewartVisualizer(MotionBaseVisualizer):
     pose_names = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
     def __init__(self, sp, viewer: meshcat.Visualizer | None = None, force_scale: float | None = None,
-                 root: str = "stewart6") -> None:
+                 root: str = "stewart6", server_timeout: float = SERVER_TIMEOUT_MS / 1000) -> None:
         from .machines.stewart6.urdf import closed_chain
         from .machines.stewart6.urdf import urdf_text as stewart_urdf
 
+        self.server_timeout = _server_timeout(server_timeout)
         self.params = sp
         self._chain = closed_chain(sp)
         model = self._chain.model
@@ -507,7 +521,7 @@ class StewartVisualizer(MotionBaseVisualizer):
         self._base = np.asarray(sp.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            viewer = _own_server()
+            viewer = _own_server(max(1, round(1000 * self.server_timeout)))
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
