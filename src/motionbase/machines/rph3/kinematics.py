@@ -737,10 +737,24 @@ def forward_kinematics(params: Parameters, q: np.ndarray, dq: np.ndarray | None 
     """
     q = _check_lengths(q)
     n = q.shape[0]
+    base, plat = params.base_points, params.platform_points
 
-    def fun(z, idx):
-        k = inverse_kinematics(params, z)
-        return k.q - q[idx], _task_jacobian(k, z[:, 1])
+    def fun(z, idx):   # eq. (1)-(2) and the rows of task_jacobian, positions only (no rates)
+        h, phi, psi = z[:, 0], z[:, 1], z[:, 2]
+        cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
+        # r_i = R Mr_i with R = Rx(phi) Ry(psi) written out (rotation()); Mr_i in the platform plane
+        mx, my, mz = plat[:, 0], plat[:, 1], plat[:, 2]
+        rx = cp[:, None] * mx + sp[:, None] * mz
+        ry = (sf * sp)[:, None] * mx + cf[:, None] * my - (sf * cp)[:, None] * mz
+        rz = -(cf * sp)[:, None] * mx + sf[:, None] * my + (cf * cp)[:, None] * mz
+        lx, ly, lz = rx - base[:, 0], ry - base[:, 1], rz + h[:, None] - base[:, 2]
+        length = np.sqrt(lx * lx + ly * ly + lz * lz)
+        ex, ey, ez = lx / length, ly / length, lz / length
+        # (r x e) . X0 and (r x e) . Rx(phi) Y0
+        c0 = ry * ez - rz * ey
+        c1, c2 = rz * ex - rx * ez, rx * ey - ry * ex
+        J = np.stack([ez, c0, cf[:, None] * c1 + sf[:, None] * c2], -1)
+        return length - q[idx], J
 
     if x0 is not None:
         z0 = np.array(np.broadcast_to(np.atleast_2d(np.asarray(x0, float)), (n, 3)))
