@@ -3,6 +3,7 @@ parameters' rank and null space, round trips on synthetic data, physical consist
 excitation inside the limits, bad data."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -288,3 +289,34 @@ def test_bad_data_exit_2_with_the_row_or_the_reason(tmp_path, capsys, text, what
     err = capsys.readouterr().err
     assert what in err and err.count("\n") == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("cond", [1.0, 12.0, 80.0, 130.0, 3e3, 1e9, 1e13])
+def test_excitation_condition_number_is_numpys(cond):
+    """The design's objective, a tall matrix's condition number with its columns scaled to unit norm,
+    against NumPy's SVD-based ``cond`` of the scaled matrix, on both sides of the Gram route's 100
+    (matrices of a known condition: random orthonormal factors about the singular values)."""
+    from motionbase.identification.excitation import condition_number
+
+    rng = np.random.default_rng(int(math.log10(cond) * 10))
+    U, _ = np.linalg.qr(rng.normal(size=(1200, 10)))
+    V, _ = np.linalg.qr(rng.normal(size=(10, 10)))
+    Y = (U * np.geomspace(1.0, 1.0 / cond, 10)) @ V.T * rng.uniform(0.1, 10.0, 10)
+    ref = np.linalg.cond(Y / np.linalg.norm(Y, axis=0))
+    assert condition_number(Y) == pytest.approx(ref, rel=1e-11)
+    assert condition_number(np.zeros((50, 3))) == 1e300    # no motion at all
+
+
+def test_the_design_objective_is_the_regressors_condition(params):
+    """``_cond`` along a motion is the condition number of the platform's regressor on it (the
+    regressor's own test ties it to both dynamics routes)."""
+    from motionbase.identification.excitation import _cond
+    from motionbase.identification.regressor import N_BODY, regressor
+
+    t = np.linspace(0.0, 4.0, 200)[:, None]
+    w, a, p = np.array([[1.3, 2.1, 3.4]]), np.array([[0.1, 0.3, 0.3]]), np.array([[0.0, 0.7, 1.9]])
+    x = np.array([[1.2, 0.0, 0.0]]) + a * np.sin(w * t + p)
+    dx, ddx = a * w * np.cos(w * t + p), -a * w**2 * np.sin(w * t + p)
+    Y = regressor(params, x, dx, ddx, platform_only=True).reshape(-1, N_BODY)
+    assert _cond(params, x, dx, ddx) == pytest.approx(np.linalg.cond(Y / np.linalg.norm(Y, axis=0)),
+                                                      rel=1e-9)

@@ -91,9 +91,22 @@ def fourier_motion(
 
 
 def _cond(params: Parameters, x, dx, ddx) -> float:
-    Y = regressor(params, x, dx, ddx, platform_only=True).reshape(-1, N_BODY)
+    """The condition number of the platform's regressor along the motion (:func:`condition_number`)."""
+    return condition_number(regressor(params, x, dx, ddx, platform_only=True).reshape(-1, N_BODY))
+
+
+def condition_number(Y: np.ndarray) -> float:
+    """The 2-norm condition number of ``Y`` (m, n), m >> n, its columns scaled to unit norm first: the
+    square root of the extreme eigenvalues' ratio of its n x n Gram matrix (a tenth of the time of the
+    tall matrix's SVD; the design evaluates it thousands of times, mostly near 1); the Gram matrix
+    squares the condition, so from 100 on (where its relative error, ~1e-16 cond^2, would pass 1e-12
+    and blur the optimiser's finite differences) the SVD of ``Y`` itself."""
     n = np.linalg.norm(Y, axis=0)
-    s = np.linalg.svd(Y / np.where(n > 0, n, 1.0), compute_uv=False)
+    Y = Y / np.where(n > 0, n, 1.0)
+    lam = np.linalg.eigvalsh(Y.T @ Y)
+    if lam[0] > 1e-4 * lam[-1]:
+        return float(math.sqrt(lam[-1] / lam[0]))
+    s = np.linalg.svd(Y, compute_uv=False)
     return float(s[0] / s[-1]) if s[-1] > 0 else 1e300
 
 
