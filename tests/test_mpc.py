@@ -77,22 +77,30 @@ def test_qp_solution_matches_osqp_and_satisfies_kkt(limited):
         assert np.all((lam >= -1e-9) | (np.abs(r - lo) < 1e-6))
 
 
-def test_sustained_half_g_surge_drives_pitch_to_its_limit_and_holds_it():
-    """0.5 g of sustained surge would need 30 deg of tilt: more than the certified pose region of
-    examples/limits.toml with legs of 0.9-1.7 m gives (26 deg). The MPC pitches nose up (psi < 0,
+def test_sustained_surge_beyond_the_tilt_drives_pitch_to_its_limit_and_holds_it():
+    """0.6 g of sustained surge would need 37 deg of tilt: more than the certified pose region of
+    examples/limits.toml with legs of 0.9-1.7 m gives (30 deg). The MPC pitches nose up (psi < 0,
     docs/model.md) to the region's limit, holds it while the demand lasts, never beyond it, every
     pose inside the workspace."""
     params = dataclasses.replace(load_params(LIMITS), length_range=np.array([0.9, 1.7]))
-    fl = flight_with(30.0, fx=lambda t: np.where(t > 1.0, 0.5 * G, 0.0))
+    fl = flight_with(30.0, fx=lambda t: np.where(t > 1.0, 0.6 * G, 0.0))
     res, m = mpc_cue_flight(params, fl)
-    lo = m.box_lo[2]
     psi = res.x[:, 2]
     held = (res.t > 12.0) & (res.t < 30.0)
-    assert -math.asin(0.5) < lo < -0.1                       # a real pitch range, less than 30 deg
+    # the region's pitch limit at the heave and roll held: the largest of the lower bounds its rows
+    # lo <= P (x - x_n) <= hi put on psi there (a box cut by an octahedron: not the box's own bound)
+    reg, xn = m.region, m.xn
+    at = np.r_[res.x[held].mean(0)[:2], xn[2]]
+    a, r = reg.P[:, 2], reg.P @ (at - xn)
+    lo = xn[2] + max(((reg.hi[i] if a[i] < 0 else reg.lo[i]) - r[i]) / a[i] for i in np.flatnonzero(a))
+    assert reg.box_lo[2] <= lo and reg.contains(np.r_[at[:2], lo + 1e-9], xn)[0]
+    assert -math.asin(0.6) < lo < -0.1                       # a real pitch range, less than 37 deg
     # never beyond it but by the jerk-limited approach between the plan's grid points (0.1 s apart):
     # the first move is bounded by a sample's jerk, so the next sample's pose is a soft row now
-    # (measured 8.8e-5 rad; before the jerk limit a hard row held it to DAQP's tolerance)
-    assert psi.min() >= lo - 2e-4
+    # (measured 8.8e-5 rad at 0.5 g on the region about the neutral pose alone, 2.4e-4 rad at 0.6 g on
+    # the larger region of a centre searched: 0.05 % of the pitch half-width; before the jerk limit a
+    # hard row held it to DAQP's tolerance)
+    assert psi.min() >= lo - 5e-4
     assert np.all(psi[held] < lo + 0.05 * abs(lo))           # at the limit and held there
     assert check_poses(build_workspace(params), res.x).feasible.all()
     assert m.failures == 0

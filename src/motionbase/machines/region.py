@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PoseRegion", "region_of", "largest_region"]
+__all__ = ["PoseRegion", "region_of", "largest_region", "best_centred_region"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,53 @@ def largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:
     """Over box scales ``lam`` (the box ``x0 + lam [lo0, hi0]``) and, for each, the largest octahedron
     cut ``corner`` whose points of ``u`` (unit-box coordinates) inside the region are all
     ``feasible``: the region of largest volume (box volume times the share of ``u`` inside)."""
+    return _largest(x0, lo0, hi0, u, feasible, scales, corners)[0]
+
+
+def region_volume(reg: PoseRegion, centre: np.ndarray, u: np.ndarray) -> float:
+    """The volume of a region about ``centre``: its box's, times the share of the box's points ``u``
+    (unit-box coordinates) inside it."""
+    pts = reg.box_lo + u * (reg.box_hi - reg.box_lo)
+    return float(np.prod(reg.box_hi - reg.box_lo)) * float(reg.contains(pts, centre).mean())
+
+
+def shifted(reg: PoseRegion, centre: np.ndarray, x_n: np.ndarray) -> PoseRegion:
+    """The region ``lo <= P (x - centre) <= hi`` written about ``x_n`` instead:
+    ``lo + P (centre - x_n) <= P (x - x_n) <= hi + P (centre - x_n)`` (the same set)."""
+    d = reg.P @ (np.asarray(centre, float) - np.asarray(x_n, float))
+    return PoseRegion(reg.P, reg.lo + d, reg.hi + d, reg.box_lo, reg.box_hi, reg.corner)
+
+
+def best_centred_region(x_n, centres, bounds_about, u, feasible, scales, corners) -> tuple[PoseRegion,
+                                                                                          np.ndarray]:
+    """:func:`largest_region` about each of ``centres`` (poses, with ``bounds_about(c) -> (lo0, hi0)``
+    the box about ``c`` to scale), kept where it holds the neutral pose ``x_n``: the one of largest
+    volume, written about ``x_n`` (:func:`shifted`), and its centre. A parallel machine's workspace is
+    no box: where the neutral pose sits near a stroke end (a short-stroke machine parked low), the
+    tilt it leaves is a sliver of what the machine has a little higher, and a region about the
+    neutral pose alone would keep a plan to that sliver."""
+    best, best_vol, best_c = None, -1.0, None
+    x_n = np.asarray(x_n, float)
+    for c in centres:
+        c = np.asarray(c, float)
+        if not feasible(c[None])[0]:
+            continue
+        lo0, hi0 = bounds_about(c)
+        try:
+            reg, _ = _largest(c, lo0, hi0, u, feasible, scales, corners)
+        except ValueError:
+            continue
+        if not reg.contains(x_n, c)[0]:
+            continue
+        vol = region_volume(reg, c, u)
+        if vol > best_vol * (1.0 + 1e-9):   # the first (the neutral pose) wins a tie
+            best, best_vol, best_c = reg, vol, c
+    if best is None:
+        raise ValueError("no convex region about the neutral pose is inside the workspace")
+    return shifted(best, best_c, x_n), best_c
+
+
+def _largest(x0, lo0, hi0, u, feasible, scales, corners) -> tuple[PoseRegion, float]:
     best, best_vol = None, -1.0
     for lam in scales:
         lo, hi = x0 + lam * lo0, x0 + lam * hi0
@@ -63,6 +110,6 @@ def largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:
                 break
     if best is None:
         raise ValueError("no convex region about the neutral pose is inside the workspace")
-    return best
+    return best, best_vol
 
 

@@ -6,34 +6,47 @@ from __future__ import annotations
 import numpy as np
 
 from ...params import Parameters
-from ..region import PoseRegion, largest_region
+from ..region import PoseRegion
 
 __all__ = ["certified_region", "plant_parts"]
 
 
 def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
-                     lim: np.ndarray | None = None) -> PoseRegion:
-    """The largest (by volume) :class:`PoseRegion` found inside the workspace: box scales ``lam`` of
-    each axis' excursion alone (times ``share``) and octahedron cuts ``corner`` tried, each certified
-    when every point of an ``n^3`` grid of its box (faces and corners included) that lies in the
-    region passes every pose limit of the parameters. The convex set the QP keeps the pose in: the
-    box alone reaches the corners but not the axis ends, the octahedron the axis ends but not the
-    corners (the workspace of a parallel machine is rounder than a box). ``lim``: the packed limit vector
-    certified against (default the parameters' own; :func:`plant_parts` gives the machine's limits
-    tightened by the guard's margin, as the guard keeps them: a plan to the true stroke end is one the
-    guard brakes)."""
+                     lim: np.ndarray | None = None, centres: int = 9) -> PoseRegion:
+    """The largest (by volume) :class:`PoseRegion` found inside the workspace that holds the neutral
+    pose: about each of ``centres`` level poses spread over the heave excursion (the neutral pose
+    first), box scales ``lam`` of each axis' excursion from that centre (times ``share``) and
+    octahedron cuts ``corner`` tried, each certified when every point of an ``n^3`` grid of its box
+    (faces and corners included) that lies in the region passes every pose limit of the parameters
+    (:func:`~motionbase.machines.region.best_centred_region`). The convex set the QP keeps the pose in:
+    the box alone reaches the corners but not the axis ends, the octahedron the axis ends but not the
+    corners (the workspace of a parallel machine is rounder than a box), and a centre above or below
+    the neutral pose gives the tilt a machine parked near a stroke end has only there (a short
+    stroke: 3.5 deg of pitch about its neutral heave, 18 deg 11 cm higher). ``lim``: the packed limit
+    vector certified against (default the parameters' own; :func:`plant_parts` gives the machine's
+    limits tightened by the guard's margin, as the guard keeps them: a plan to the true stroke end is
+    one the guard brakes). The region is written about the neutral pose (``P (x - x_n)``)."""
+    from ..region import best_centred_region
     from .envelope import excursions
     from .margins import WorkspaceModel, build_workspace, check_poses
 
     model = build_workspace(params)
     tight = model if lim is None else WorkspaceModel(model.params, model.theta, lim, model.neutral)
-    exc = excursions(model)
-    x0 = np.asarray(params.neutral_pose, float)
-    lo0 = (np.array([exc[a]["excursion"][0] for a in ("heave", "roll", "pitch")]) - x0) * share
-    hi0 = (np.array([exc[a]["excursion"][1] for a in ("heave", "roll", "pitch")]) - x0) * share
+    x_n = np.asarray(params.neutral_pose, float)
+    axes = ("heave", "roll", "pitch")
+
+    def bounds_about(c):
+        exc = excursions(model, c)
+        lo = np.array([exc[a]["excursion"][0] for a in axes])
+        hi = np.array([exc[a]["excursion"][1] for a in axes])
+        return (lo - c) * share, (hi - c) * share
+
+    h_lo, h_hi = excursions(model)["heave"]["excursion"]
+    heaves = np.linspace(h_lo, h_hi, centres + 2)[1:-1] if centres > 0 else np.empty(0)
+    cands = [x_n] + [np.array([h, x_n[1], x_n[2]]) for h in heaves]
     u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    return largest_region(x0, lo0, hi0, u, lambda pts: check_poses(tight, pts).feasible,
-                           np.linspace(1.0, 0.3, 15), (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
+    return best_centred_region(x_n, cands, bounds_about, u, lambda pts: check_poses(tight, pts).feasible,
+                               np.linspace(1.0, 0.3, 15), (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))[0]
 
 
 def plant_parts(params: Parameters, share: float, machine) -> dict:
