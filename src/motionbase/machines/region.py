@@ -17,7 +17,8 @@ class PoseRegion:
     """A convex set of poses about neutral, ``lo <= P (x - x_n) <= hi`` (rows normalised): a box
     ``[box_lo, box_hi]`` (absolute poses) cut by the octahedron through the axis excursions scaled by
     ``corner`` (``sum_j (x - x_n)_j / v_j <= corner`` in each octant, ``v_j`` the box's bound on that
-    side). ``corner >= 3`` leaves the box whole; ``corner = 1`` is the octahedron."""
+    side). ``corner >= 3`` leaves the box whole; ``corner = 1`` is the octahedron. ``centre``: the pose
+    the octahedron is centred on when it is not ``x_n`` (:func:`best_centred_region`)."""
 
     P: np.ndarray
     lo: np.ndarray
@@ -25,6 +26,7 @@ class PoseRegion:
     box_lo: np.ndarray
     box_hi: np.ndarray
     corner: float
+    centre: np.ndarray | None = None
 
     def contains(self, x: np.ndarray, x_n: np.ndarray, tol: float = 0.0) -> np.ndarray:
         r = (np.atleast_2d(x) - x_n) @ self.P.T
@@ -62,7 +64,8 @@ def shifted(reg: PoseRegion, centre: np.ndarray, x_n: np.ndarray) -> PoseRegion:
     """The region ``lo <= P (x - centre) <= hi`` written about ``x_n`` instead:
     ``lo + P (centre - x_n) <= P (x - x_n) <= hi + P (centre - x_n)`` (the same set)."""
     d = reg.P @ (np.asarray(centre, float) - np.asarray(x_n, float))
-    return PoseRegion(reg.P, reg.lo + d, reg.hi + d, reg.box_lo, reg.box_hi, reg.corner)
+    return PoseRegion(reg.P, reg.lo + d, reg.hi + d, reg.box_lo, reg.box_hi, reg.corner,
+                      np.array(centre, float))
 
 
 def best_centred_region(x_n, centres, bounds_about, u, feasible, scales, corners) -> tuple[PoseRegion,
