@@ -11,6 +11,11 @@ from ..region import PoseRegion
 __all__ = ["certified_region", "plant_parts"]
 
 
+#: the regions certified in this process, by the machine's parameter file, share, grid, limits and
+#: centres (an optimal cueing and its oracle on the same machine certify once)
+_REGIONS: dict[tuple, PoseRegion] = {}
+
+
 def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
                      lim: np.ndarray | None = None, centres: int = 9) -> PoseRegion:
     """The largest (by volume) :class:`PoseRegion` found inside the workspace that holds the neutral
@@ -26,6 +31,16 @@ def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
     vector certified against (default the parameters' own; :func:`plant_parts` gives the machine's
     limits tightened by the guard's margin, as the guard keeps them: a plan to the true stroke end is
     one the guard brakes). The region is written about the neutral pose (``P (x - x_n)``)."""
+    key = (params.to_toml(), float(share), int(n), None if lim is None else np.asarray(lim).tobytes(),
+           int(centres))
+    if key not in _REGIONS:
+        if len(_REGIONS) >= 16:
+            _REGIONS.pop(next(iter(_REGIONS)))
+        _REGIONS[key] = _certify(params, share, n, lim, centres)
+    return _REGIONS[key]
+
+
+def _certify(params: Parameters, share: float, n: int, lim: np.ndarray | None, centres: int) -> PoseRegion:
     from ..region import best_centred_region
     from .envelope import excursions
     from .margins import WorkspaceModel, build_workspace, check_poses
@@ -44,9 +59,15 @@ def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
     h_lo, h_hi = excursions(model)["heave"]["excursion"]
     heaves = np.linspace(h_lo, h_hi, centres + 2)[1:-1] if centres > 0 else np.empty(0)
     cands = [x_n] + [np.array([h, x_n[1], x_n[2]]) for h in heaves]
-    u = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    return best_centred_region(x_n, cands, bounds_about, u, lambda pts: check_poses(tight, pts).feasible,
-                               np.linspace(1.0, 0.3, 15), (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))[0]
+
+    def grid(k):
+        return np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, k)] * 3, indexing="ij"), -1).reshape(-1, 3)
+
+    def feasible(pts):
+        return check_poses(tight, pts).feasible
+
+    return best_centred_region(x_n, cands, bounds_about, grid(n), feasible, np.linspace(1.0, 0.3, 15),
+                               (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))[0]
 
 
 def plant_parts(params: Parameters, share: float, machine) -> dict:
