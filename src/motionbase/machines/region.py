@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PoseRegion", "region_of", "largest_region", "best_centred_region"]
+__all__ = ["PoseRegion", "RegionCache", "region_of", "largest_region", "best_centred_region"]
 
 
 @dataclass(frozen=True)
@@ -53,13 +53,6 @@ def largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:
     return _largest(x0, lo0, hi0, u, feasible, scales, corners)[0]
 
 
-def region_volume(reg: PoseRegion, centre: np.ndarray, u: np.ndarray) -> float:
-    """The volume of a region about ``centre``: its box's, times the share of the box's points ``u``
-    (unit-box coordinates) inside it."""
-    pts = reg.box_lo + u * (reg.box_hi - reg.box_lo)
-    return float(np.prod(reg.box_hi - reg.box_lo)) * float(reg.contains(pts, centre).mean())
-
-
 def shifted(reg: PoseRegion, centre: np.ndarray, x_n: np.ndarray) -> PoseRegion:
     """The region ``lo <= P (x - centre) <= hi`` written about ``x_n`` instead:
     ``lo + P (centre - x_n) <= P (x - x_n) <= hi + P (centre - x_n)`` (the same set)."""
@@ -68,14 +61,13 @@ def shifted(reg: PoseRegion, centre: np.ndarray, x_n: np.ndarray) -> PoseRegion:
                       np.array(centre, float))
 
 
-def best_centred_region(x_n, centres, bounds_about, u, feasible, scales, corners) -> tuple[PoseRegion,
-                                                                                          np.ndarray]:
+def best_centred_region(x_n, centres, bounds_about, u, feasible, scales, corners) -> PoseRegion:
     """:func:`largest_region` about each of ``centres`` (poses, with ``bounds_about(c) -> (lo0, hi0)``
     the box about ``c`` to scale), kept where it holds the neutral pose ``x_n``: the one of largest
-    volume, written about ``x_n`` (:func:`shifted`), and its centre. A parallel machine's workspace is
-    no box: where the neutral pose sits near a stroke end (a short-stroke machine parked low), the
-    tilt it leaves is a sliver of what the machine has a little higher, and a region about the
-    neutral pose alone would keep a plan to that sliver."""
+    volume, written about ``x_n`` (:func:`shifted`; its ``centre`` says which). A parallel machine's
+    workspace is no box: where the neutral pose sits near a stroke end (a short-stroke machine parked
+    low), the tilt it leaves is a sliver of what the machine has a little higher, and a region about
+    the neutral pose alone would keep a plan to that sliver."""
     best, best_vol, best_c = None, -1.0, None
     x_n = np.asarray(x_n, float)
     for c in centres:
@@ -84,17 +76,33 @@ def best_centred_region(x_n, centres, bounds_about, u, feasible, scales, corners
             continue
         lo0, hi0 = bounds_about(c)
         try:
-            reg, _ = _largest(c, lo0, hi0, u, feasible, scales, corners)
+            reg, vol = _largest(c, lo0, hi0, u, feasible, scales, corners)
         except ValueError:
             continue
         if not reg.contains(x_n, c)[0]:
             continue
-        vol = region_volume(reg, c, u)
         if vol > best_vol * (1.0 + 1e-9):   # the first (the neutral pose) wins a tie
             best, best_vol, best_c = reg, vol, c
     if best is None:
         raise ValueError("no convex region about the neutral pose is inside the workspace")
-    return shifted(best, best_c, x_n), best_c
+    return shifted(best, best_c, x_n)
+
+
+class RegionCache:
+    """The regions a room has certified in this process, by a key of everything that decides them
+    (the newest ``size`` kept): an optimal cueing and its oracle on the same machine certify once."""
+
+    def __init__(self, size: int = 16) -> None:
+        self.size = size
+        self._regions: dict = {}
+
+    def get(self, key, certify) -> PoseRegion:
+        """The region of ``key``, made by ``certify()`` the first time it is asked for."""
+        if key not in self._regions:
+            if len(self._regions) >= self.size:
+                self._regions.pop(next(iter(self._regions)))
+            self._regions[key] = certify()
+        return self._regions[key]
 
 
 def _largest(x0, lo0, hi0, u, feasible, scales, corners) -> tuple[PoseRegion, float]:

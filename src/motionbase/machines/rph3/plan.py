@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from ...params import Parameters
-from ..region import PoseRegion
+from ..region import PoseRegion, RegionCache
 
 __all__ = ["certified_region", "plant_parts"]
 
 
 #: the regions certified in this process, by the machine's parameter file, share, grid, limits and
-#: centres (an optimal cueing and its oracle on the same machine certify once)
-_REGIONS: dict[tuple, PoseRegion] = {}
+#: centres
+_REGIONS = RegionCache()
 
 
 def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
@@ -33,11 +33,7 @@ def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
     one the guard brakes). The region is written about the neutral pose (``P (x - x_n)``)."""
     key = (params.to_toml(), float(share), int(n), None if lim is None else np.asarray(lim).tobytes(),
            int(centres))
-    if key not in _REGIONS:
-        if len(_REGIONS) >= 16:
-            _REGIONS.pop(next(iter(_REGIONS)))
-        _REGIONS[key] = _certify(params, share, n, lim, centres)
-    return _REGIONS[key]
+    return _REGIONS.get(key, lambda: _certify(params, share, n, lim, centres))
 
 
 def _certify(params: Parameters, share: float, n: int, lim: np.ndarray | None, centres: int) -> PoseRegion:
@@ -67,7 +63,7 @@ def _certify(params: Parameters, share: float, n: int, lim: np.ndarray | None, c
         return check_poses(tight, pts).feasible
 
     return best_centred_region(x_n, cands, bounds_about, grid(n), feasible, np.linspace(1.0, 0.3, 15),
-                               (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))[0]
+                               (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
 
 
 def plant_parts(params: Parameters, share: float, machine) -> dict:

@@ -8,13 +8,13 @@ import math
 
 import numpy as np
 
-from ..region import PoseRegion, largest_region
+from ..region import PoseRegion, RegionCache, largest_region
 
 __all__ = ["certified_region", "plant_parts"]
 
 #: the regions certified in this process, by the machine's parameter file, share and grid (a few
 #: seconds each: an optimal cueing and its oracle on the same machine certify once)
-_REGIONS: dict[tuple[str, float, int], PoseRegion] = {}
+_REGIONS = RegionCache()
 
 
 def certified_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
@@ -24,12 +24,7 @@ def certified_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
     certified on the points of an ``n^6`` grid of its box (faces and corners included) and 8192
     Sobol' points of it that lie in the region
     (:func:`.workspace.inside_batch`)."""
-    key = (sp.to_toml(), float(share), int(n))
-    if key not in _REGIONS:
-        if len(_REGIONS) >= 16:
-            _REGIONS.pop(next(iter(_REGIONS)))
-        _REGIONS[key] = _certify(sp, share, n)
-    return _REGIONS[key]
+    return _REGIONS.get((sp.to_toml(), float(share), int(n)), lambda: _certify(sp, share, n))
 
 
 def _certify(sp, share: float, n: int) -> PoseRegion:
