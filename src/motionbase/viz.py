@@ -145,12 +145,13 @@ def _zmq_again() -> type[Exception]:
     return zmq.Again
 
 
-def _own_server(timeout_ms: int) -> meshcat.Visualizer:
+def _own_server(timeout: float) -> meshcat.Visualizer:
     """A meshcat server of our own, its socket bounded: an answer that does not come within
-    ``timeout_ms`` raises ``zmq.Again`` (a stalled server would otherwise block the player, and a
+    ``timeout`` s raises ``zmq.Again`` (a stalled server would otherwise block the player, and a
     Ctrl-C with it), and nothing unsent keeps the process from exiting."""
     import zmq
 
+    timeout_ms = max(1, round(1000 * timeout))
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
         viewer = meshcat.Visualizer()
     sock = viewer.window.zmq_socket
@@ -188,7 +189,7 @@ class MotionBaseVisualizer:
         self._base = np.asarray(self.params.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            viewer = _own_server(max(1, round(1000 * self.server_timeout)))
+            viewer = _own_server(self.server_timeout)
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
@@ -521,7 +522,7 @@ class StewartVisualizer(MotionBaseVisualizer):
         self._base = np.asarray(sp.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            viewer = _own_server(max(1, round(1000 * self.server_timeout)))
+            viewer = _own_server(self.server_timeout)
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
