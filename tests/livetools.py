@@ -75,14 +75,19 @@ def start_live(*args: str, wait: bool = True) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
     _PROCS.append(proc)
     if wait:
-        line = ""
-        t0 = time.time()
-        while time.time() - t0 < 60:
-            line = proc.stderr.readline()
-            if "live at" in line or not line:
-                break
-        assert "live at" in line, line + proc.stderr.read()
+        wait_ready(proc)
     return proc
+
+
+def wait_ready(proc: subprocess.Popen, what: str = "") -> None:
+    """Until the live driver ``proc`` (of :func:`start_live`) has said its ready line (60 s at most)."""
+    line = ""
+    t0 = time.time()
+    while time.time() - t0 < 60:
+        line = proc.stderr.readline()
+        if "live at" in line or not line:
+            break
+    assert "live at" in line, what + line + proc.stderr.read()
 
 
 @pytest.fixture(autouse=True)

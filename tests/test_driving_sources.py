@@ -13,11 +13,10 @@ import csv
 import os
 import random
 import threading
-import time
 
 import numpy as np
 import pytest
-from livetools import Receiver, free_port, no_leftover_processes, start_live  # noqa: F401 (fixture)
+from livetools import Receiver, free_port, no_leftover_processes, start_live, wait_ready  # noqa: F401 (fixture)
 
 from motionbase.live.sources import DRIVING_KINDS, UdpSource, beamng, f1, forza, new_decoder, outsim, pcars2
 from motionbase.live.sources.packets import packets, send
@@ -138,7 +137,6 @@ class _LiveDrive:
         self.duration = t[-1]
         self.stream = list(packets(t, f, w, att, kind, pause=(t[-1] - 3.5, t[-1] + 1.0)))
         src, out = free_port(), free_port()
-        self.src = src
         self.rx = Receiver(out)
         self.log = tmp_path / f"live-{kind}.csv"
         self.proc = start_live("--source", f"{kind}:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
@@ -148,12 +146,7 @@ class _LiveDrive:
                                        kwargs={"stop": self.stop})
 
     def wait_ready(self) -> None:
-        line, t0 = "", time.time()
-        while time.time() - t0 < 60:
-            line = self.proc.stderr.readline()
-            if "live at" in line or not line:
-                break
-        assert "live at" in line, f"{self.kind}: {line}{self.proc.stderr.read()}"
+        wait_ready(self.proc, f"{self.kind}: ")
         self.rx.wait_for("parked")
         self.sender.start()
 
