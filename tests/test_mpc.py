@@ -253,8 +253,10 @@ def test_cli_compare_and_mpc_output_that_check_accepts(tmp_path, capsys):
     write_flight_csv(src, fl)
     out = tmp_path / "m.csv"
     assert main(["cue", "--input", str(src), "--params", LIMITS, "--algorithm", "mpc",
-                 "--output", str(out)]) in (0, None)
+                 "--output", str(out), "--report", str(tmp_path / "one")]) in (0, None)
     assert "MPC:" in capsys.readouterr().out
+    # no limiter: the motion figure's bottom panel is what the guard did, not an empty radius
+    assert (tmp_path / "one" / "platform_motion.png").stat().st_size > 10000
     assert main(["check", "--trajectory", str(out), "--params", LIMITS]) in (0, None)
     rep = tmp_path / "rep"
     assert main(["cue", "--input", str(src), "--params", LIMITS, "--compare", "classical,mpc,mpc-oracle",

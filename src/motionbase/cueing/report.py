@@ -212,15 +212,29 @@ def write_report(params: Parameters, res: CueResult, folder: str | Path,
         ax.set_ylabel(f"{axis} [{unit}]")
         mark_tail(ax)
     ax = axes[3]
-    ax.plot(t, res.radius, color="C1", lw=1.0, label="command")
-    ax.axhline(settings.limits_knee, color="C2", ls=":", label="limiter knee")
-    ax.axhline(1 - settings.limits_margin, color="C3", ls="--", label="largest output (1 - margin)")
-    ax.set_ylim(0, max(1.1, min(3.0, float(res.radius.max()) * 1.05)))
-    ax.set_ylabel("radius / workspace radius")
-    ax.legend(loc="upper right", fontsize=8)
+    if np.any(res.radius > 0.0) or res.guarded is None:
+        ax.plot(t, res.radius, color="C1", lw=1.0, label="command")
+        ax.axhline(settings.limits_knee, color="C2", ls=":", label="limiter knee")
+        ax.axhline(1 - settings.limits_margin, color="C3", ls="--", label="largest output (1 - margin)")
+        ax.set_ylim(0, max(1.1, min(3.0, float(res.radius.max()) * 1.05)))
+        ax.set_ylabel("radius / workspace radius")
+        ax.legend(loc="upper right", fontsize=8)
+        bottom = "bottom: the smooth limiter"
+    else:   # no limiter (the optimal cueing keeps its own region): what the guard did, sample by sample
+        from ..guard import CODE_NAMES
+
+        codes = np.asarray(res.guarded)
+        ax.step(t, codes, where="post", color="C1", lw=0.8)
+        ax.set_yticks(range(len(CODE_NAMES)), CODE_NAMES)
+        ax.set_ylim(-0.5, len(CODE_NAMES) - 0.5)
+        ax.set_ylabel("the guard")
+        shares = ", ".join(f"{name} {100 * np.mean(codes == k):.0f} %" for k, name in enumerate(CODE_NAMES)
+                           if np.any(codes == k))
+        ax.text(0.01, 0.95, shares, transform=ax.transAxes, fontsize=8, va="top")
+        bottom = "bottom: what the guard did with each sample"
     ax.set_xlabel("time [s]")
     mark_tail(ax)
-    fig.suptitle(f"{title}: platform motion and the workspace (red: limits; bottom: the smooth limiter)")
+    fig.suptitle(f"{title}: platform motion and the workspace (red: limits; {bottom})")
     save(fig, "platform_motion")
 
     fig, axes = plt.subplots(2, 1, figsize=(12, 7), sharex=True)
