@@ -93,7 +93,8 @@ def test_sustained_surge_beyond_the_tilt_drives_pitch_to_its_limit_and_holds_it(
     at = np.r_[res.x[held].mean(0)[:2], xn[2]]
     a, r = reg.P[:, 2], reg.P @ (at - xn)
     lo = xn[2] + max(((reg.hi[i] if a[i] < 0 else reg.lo[i]) - r[i]) / a[i] for i in np.flatnonzero(a))
-    assert reg.box_lo[2] <= lo and reg.contains(np.r_[at[:2], lo + 1e-9], xn)[0]
+    # (the rows' bound may be the box's face itself: equal but for rounding)
+    assert reg.box_lo[2] <= lo + 1e-12 and reg.contains(np.r_[at[:2], lo + 1e-9], xn)[0]
     assert -math.asin(0.6) < lo < -0.1                       # a real pitch range, less than 37 deg
     # never beyond it but by the jerk-limited approach between the plan's grid points (0.1 s apart):
     # the first move is bounded by a sample's jerk, so the next sample's pose is a soft row now

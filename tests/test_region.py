@@ -13,7 +13,7 @@ import pytest
 
 from motionbase.machines import load_machine_params, machine_for
 from motionbase.machines.rph3.envelope import excursions
-from motionbase.machines.rph3.margins import build_workspace, check_poses
+from motionbase.machines.rph3.margins import WorkspaceModel, build_workspace, check_poses
 from motionbase.machines.rph3.plan import certified_region
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,9 +43,15 @@ def test_random_poses_inside_the_region_are_inside_the_workspace(which, short):
     pts = reg.box_lo + rng.uniform(size=(40_000, 3)) * (reg.box_hi - reg.box_lo)
     inside = reg.contains(pts, xn)
     assert inside.sum() > 5_000
-    # certified on a 13^3 grid against the limits tightened by the guard's 2 %: between the grid's
-    # points the untightened limits hold (the workspace's own pose check, not the certification's)
-    assert check_poses(build_workspace(params), pts[inside]).feasible.all()
+    # certified on a 13^3 grid and 4096 Sobol' points against the limits tightened by the guard's 2 %:
+    # between those points the untightened limits hold (the workspace's own pose check, not the
+    # certification's), and so do the guard's own, else the guard holds the machine short of a plan
+    # that the region allows (the short machine's region poked 6 mm above the guard's heave limit
+    # at its octahedron's tip, off the grid: the guard froze it there for 7 s of a doublet)
+    model = build_workspace(params)
+    assert check_poses(model, pts[inside]).feasible.all()
+    guard_model = WorkspaceModel(model.params, model.theta, lim, model.neutral)
+    assert check_poses(guard_model, pts[inside]).feasible.all()
 
 
 def test_a_machine_parked_near_its_stroke_end_gets_the_tilt_it_has_higher_up(short):

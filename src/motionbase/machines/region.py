@@ -1,6 +1,7 @@
 """Convex pose regions about a machine's neutral pose, certified inside its workspace: what the optimal
 cueing keeps its plans in (:mod:`motionbase.cueing.mpc`). A box cut by the octahedron (cross-polytope)
-through its axis ends; the largest such region whose points on a grid of its box pass every pose limit.
+through its axis ends; the largest such region whose points on a grid of its box (and its vertices)
+pass every pose limit.
 Generic over the machine: each room certifies its own with its own pose test."""
 
 from __future__ import annotations
@@ -48,8 +49,9 @@ def region_of(x_n: np.ndarray, lo: np.ndarray, hi: np.ndarray, corner: float) ->
 
 def largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:
     """Over box scales ``lam`` (the box ``x0 + lam [lo0, hi0]``) and, for each, the largest octahedron
-    cut ``corner`` whose points of ``u`` (unit-box coordinates) inside the region are all
-    ``feasible``: the region of largest volume (box volume times the share of ``u`` inside)."""
+    cut ``corner`` whose points of ``u`` (unit-box coordinates) inside the region, its centre and its
+    octahedron's 2n vertices (the axis ends) are all ``feasible``: the region of largest volume (box
+    volume times the share of ``u`` inside)."""
     return _largest(x0, lo0, hi0, u, feasible, scales, corners)[0]
 
 
@@ -107,15 +109,22 @@ class RegionCache:
 
 def _largest(x0, lo0, hi0, u, feasible, scales, corners) -> tuple[PoseRegion, float]:
     best, best_vol = None, -1.0
+    n, k = x0.size, u.shape[0]
     for lam in scales:
         lo, hi = x0 + lam * lo0, x0 + lam * hi0
-        pts = lo + u * (hi - lo)
+        # the grid's points, then the centre and the 2n axis ends (the octahedron's vertices): where
+        # the centre is not a grid coordinate (a box asymmetric about it) no grid point lies on the
+        # axes, and a vertex poking out of the workspace went unseen
+        ends = np.repeat(x0[None], 2 * n + 1, 0)
+        ends[1:n + 1][np.arange(n), np.arange(n)] = lo
+        ends[n + 1:][np.arange(n), np.arange(n)] = hi
+        pts = np.concatenate([lo + u * (hi - lo), ends])
         ok = feasible(pts)
         for corner in corners:
             reg = region_of(x0, lo, hi, corner)
-            inside = reg.contains(pts, x0)
+            inside = reg.contains(pts, x0, 1e-12)
             if ok[inside].all():
-                vol = float(np.prod(hi - lo)) * float(inside.mean())
+                vol = float(np.prod(hi - lo)) * float(inside[:k].mean())
                 if vol > best_vol:
                     best, best_vol = reg, vol
                 break

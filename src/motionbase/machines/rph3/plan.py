@@ -22,8 +22,12 @@ def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
     pose: about each of ``centres`` level poses spread over the heave excursion (the neutral pose
     first), box scales ``lam`` of each axis' excursion from that centre (times ``share``) and
     octahedron cuts ``corner`` tried, each certified when every point of an ``n^3`` grid of its box
-    (faces and corners included) that lies in the region passes every pose limit of the parameters
-    (:func:`~motionbase.machines.region.best_centred_region`). The convex set the QP keeps the pose in:
+    (faces and corners included), of 4096 Sobol' points of it and of the octahedron's vertices that
+    lies in the region passes every pose limit of ``lim``
+    (:func:`~motionbase.machines.region.best_centred_region`); the box is scaled from the
+    excursions inside ``lim`` too (scaled from the parameters' own, its tip above a centre near
+    the stroke's top lay beyond the guard's limit, off the grid: the guard froze the machine
+    short of the plan). The convex set the QP keeps the pose in:
     the box alone reaches the corners but not the axis ends, the octahedron the axis ends but not the
     corners (the workspace of a parallel machine is rounder than a box), and a centre above or below
     the neutral pose gives the tilt a machine parked near a stroke end has only there (a short
@@ -46,8 +50,8 @@ def _certify(params: Parameters, share: float, n: int, lim: np.ndarray | None, c
     x_n = np.asarray(params.neutral_pose, float)
     axes = ("heave", "roll", "pitch")
 
-    def bounds_about(c):
-        exc = excursions(model, c)
+    def bounds_about(c):   # the box from the excursions inside the limits certified against
+        exc = excursions(tight, c)
         lo = np.array([exc[a]["excursion"][0] for a in axes])
         hi = np.array([exc[a]["excursion"][1] for a in axes])
         return (lo - c) * share, (hi - c) * share
@@ -62,7 +66,10 @@ def _certify(params: Parameters, share: float, n: int, lim: np.ndarray | None, c
     def feasible(pts):
         return check_poses(tight, pts).feasible
 
-    return best_centred_region(x_n, cands, bounds_about, grid(n), feasible, np.linspace(1.0, 0.3, 15),
+    from scipy.stats import qmc
+
+    u = np.concatenate([grid(n), qmc.Sobol(3, seed=1).random(4096)])
+    return best_centred_region(x_n, cands, bounds_about, u, feasible, np.linspace(1.0, 0.3, 15),
                                (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
 
 
