@@ -176,8 +176,9 @@ def test_a_failing_solver_applies_the_shifted_previous_plan_then_returns_to_neut
 
 
 def test_hostile_inputs_never_leave_the_limits(limited):
-    """NaN, infinite and absurd inputs through the MPC and the guard: every output inside every
-    limit of examples/limits.toml by the workspace's motion check."""
+    """NaN, infinite and absurd inputs (1e6 m/s^2, -1e5 rad/s for a second each) through the MPC and
+    the guard: every output inside every limit of examples/limits.toml by the workspace's motion
+    check, and the MPC's own plan back inside its region after them."""
     rng = np.random.default_rng(7)
     fl = level_flight(20.0, 100.0)
     f = fl.f + rng.normal(0, 30, fl.f.shape)
@@ -185,10 +186,16 @@ def test_hostile_inputs_never_leave_the_limits(limited):
     f[200:210] = np.nan
     w[400:405] = np.inf
     f[600:700, 0] = 1e6
+    w[800:900, 1] = -1e5
     res, m = mpc_cue_flight(limited, Flight(fl.t, f, w, "hostile"))
     assert np.all(np.isfinite(res.x))
     viol, _ = check_motion(build_workspace(limited), res.x, res.dx, res.ddx)
     assert viol == []
+    # the plan itself (before the guard) is back in its region once the absurd inputs have passed,
+    # within 1 % of a half-width (its rows are exact penalties), and stays there: with them unclipped
+    # it left it for good (pitch 12 rad), the guard holding the machine braked to the end
+    assert m.clipped >= 200
+    assert m.region.contains(res.command[res.t > 12.0, :3], m.xn, 0.01).all()
 
 
 SHORT = """# a machine nobody tuned for: short stroke, slow and weak legs (issue 33)

@@ -284,7 +284,9 @@ def cmd_cue(args: argparse.Namespace) -> None:
     if "solve_ms" in info:
         ms = info["solve_ms"]
         print(f"MPC: {info['solves']} solves, p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms, "
-              f"max {ms['max']:.3f} ms; {info['failures']} failed (the shifted previous plan applied)")
+              f"max {ms['max']:.3f} ms; {info['failures']} failed (the shifted previous plan applied)"
+              + (f"; {info['clipped']} samples beyond 10 g or 573 deg/s clipped to them"
+                 if info.get("clipped") else ""))
     if res.guarded is not None:
         acted = int((res.guarded != 0).sum())
         print(f"limits kept by the guard ([motion] acceleration and jerk, leg speed and force): {acted} of "

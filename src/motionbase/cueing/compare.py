@@ -67,7 +67,8 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
     return res, {"seconds": time.perf_counter() - t0,
                  "solve_ms": {"p50": float(np.percentile(st, 50)), "p99": float(np.percentile(st, 99)),
                               "max": float(st.max())},
-                 "solves": int(st.size), "failures": int(obj.failures), "statuses": dict(obj.statuses)}
+                 "solves": int(st.size), "failures": int(obj.failures), "statuses": dict(obj.statuses),
+                 "clipped": int(obj.clipped)}
 
 
 def limiter_for(params: Parameters, settings: CueingSettings | None = None):

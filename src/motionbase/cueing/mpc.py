@@ -85,6 +85,12 @@ class MPCError(ValueError):
 
 #: what the MPC assumes of the aircraft's cues over its horizon (module docstring)
 PREDICTIONS = ("constant", "decay", "oracle")
+#: the inputs the plan is made for are clipped to these (per axis, aircraft axes; beyond any aircraft:
+#: 10 g, 573 deg/s): a crash's 1e6 m/s^2 left the perceived-error cost so steep that the region's
+#: exact penalty gave way and the plan's own pitch ran to 12 rad for the rest of the flight (the guard
+#: held the machine, braked); at these bounds the cost's slope stays below the penalty's 1e5
+INPUT_FORCE_MAX = 10.0 * 9.80665   # m/s^2
+INPUT_RATE_MAX = 10.0              # rad/s
 
 
 @dataclass(frozen=True)
@@ -486,6 +492,8 @@ class MPCCueing:
         self._lam: np.ndarray | None = None
         self.solve_times: deque[float] = deque(maxlen=SOLVE_TIMES_KEPT)   # bounded: a live run is long
         self.failures = 0
+        self.clipped = 0     # samples whose input was beyond INPUT_FORCE_MAX or INPUT_RATE_MAX
+        self._in_max = np.r_[np.full(3, INPUT_FORCE_MAX), np.full(3, INPUT_RATE_MAX)]
         self.statuses: dict[str, int] = {}
         self.future: np.ndarray | None = None
         self.out = np.zeros(3 * nd)
@@ -627,7 +635,11 @@ class MPCCueing:
             # the input smoothed as the washout smooths its own (input.smoothing_hz): content above a
             # motion base's bandwidth (turbulence, the 20 Hz stair of a 120 Hz JSBSim run sampled at
             # 100 Hz) is not planned for, so not reproduced as buzz
-            self._zin = self._Ain @ self._zin + self._Bin @ np.r_[f, omega]
+            raw = np.r_[f, omega]
+            u_in = np.clip(raw, -self._in_max, self._in_max)
+            if not np.array_equal(u_in, raw):
+                self.clipped += 1
+            self._zin = self._Ain @ self._zin + self._Bin @ u_in
             f, omega = self._zin[:3], self._zin[3:6]
             u = self._solve(f, omega)
         u = np.clip(u, np.maximum(-self.amax, self.a - self.jmax * dt),
@@ -674,7 +686,7 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
         Z = np.empty((t.size, 6))
         z = mpc._zin.copy()
         for k in range(t.size):
-            z = mpc._Ain @ z + mpc._Bin @ np.r_[F[k], W[k]]
+            z = mpc._Ain @ z + mpc._Bin @ np.clip(np.r_[F[k], W[k]], -mpc._in_max, mpc._in_max)
             Z[k] = z[:6]
         FS, WS = Z[:, :3], Z[:, 3:]
     nd = mpc.nd
