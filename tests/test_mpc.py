@@ -178,7 +178,7 @@ def test_a_failing_solver_applies_the_shifted_previous_plan_then_returns_to_neut
 def test_hostile_inputs_never_leave_the_limits(limited):
     """NaN, infinite and absurd inputs (1e6 m/s^2, -1e5 rad/s for a second each) through the MPC and
     the guard: every output inside every limit of examples/limits.toml by the workspace's motion
-    check, and the MPC's own plan back inside its region after them."""
+    check, and the MPC's own plan near its region throughout and back inside it after them."""
     rng = np.random.default_rng(7)
     fl = level_flight(20.0, 100.0)
     f = fl.f + rng.normal(0, 30, fl.f.shape)
@@ -191,10 +191,13 @@ def test_hostile_inputs_never_leave_the_limits(limited):
     assert np.all(np.isfinite(res.x))
     viol, _ = check_motion(build_workspace(limited), res.x, res.dx, res.ddx)
     assert viol == []
-    # the plan itself (before the guard) is back in its region once the absurd inputs have passed,
-    # within 1 % of a half-width (its rows are exact penalties), and stays there: with them unclipped
-    # it left it for good (pitch 12 rad), the guard holding the machine braked to the end
-    assert m.clipped >= 200
+    # the plan itself (before the guard) stays near its region throughout (within 10 % of a
+    # half-width: 7 % measured while 1e6 m/s^2 is clipped to 10 g; its rows are exact penalties) and
+    # is back in it, within 1 %, once the absurd inputs have passed. Unclipped they took it away for
+    # good (pitch 12 rad), the guard holding the machine braked to the end; the NaN and inf samples
+    # hold the last finite input (applying the previous plan open loop took it 1.2 half-widths out)
+    assert m.clipped >= 200 and m.held_inputs == 15 and m.failures == 0
+    assert m.region.contains(res.command[:, :3], m.xn, 0.1).all()
     assert m.region.contains(res.command[res.t > 12.0, :3], m.xn, 0.01).all()
 
 

@@ -88,7 +88,8 @@ PREDICTIONS = ("constant", "decay", "oracle")
 #: the inputs the plan is made for are clipped to these (per axis, aircraft axes; beyond any aircraft:
 #: 10 g, 573 deg/s): a crash's 1e6 m/s^2 left the perceived-error cost so steep that the region's
 #: exact penalty gave way and the plan's own pitch ran to 12 rad for the rest of the flight (the guard
-#: held the machine, braked); at these bounds the cost's slope stays below the penalty's 1e5
+#: held the machine, braked); a second held at these bounds takes the plan at most 7 % of a
+#: half-width past the region (tests/test_mpc.py's hostile flight), the guard's margin beyond it
 INPUT_FORCE_MAX = 10.0 * 9.80665   # m/s^2
 INPUT_RATE_MAX = 10.0              # rad/s
 
@@ -493,6 +494,7 @@ class MPCCueing:
         self.solve_times: deque[float] = deque(maxlen=SOLVE_TIMES_KEPT)   # bounded: a live run is long
         self.failures = 0
         self.clipped = 0     # samples whose input was beyond INPUT_FORCE_MAX or INPUT_RATE_MAX
+        self.held_inputs = 0   # samples with a non-finite input: the last finite one held
         self._in_max = np.r_[np.full(3, INPUT_FORCE_MAX), np.full(3, INPUT_RATE_MAX)]
         self.statuses: dict[str, int] = {}
         self.future: np.ndarray | None = None
@@ -630,7 +632,10 @@ class MPCCueing:
             raise MPCError(f"step needs f and omega of shape (3,) and dt > 0, got {f.shape}, {omega.shape}, "
                            f"{dt!r}")
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(omega))):
-            u = self._fallback()
+            # the last finite input held (the smoothing not advanced) and planned for as usual: the
+            # previous plan applied open loop instead left the region by 1.2 half-widths after 0.1 s
+            # of NaN in a noisy flight
+            self.held_inputs += 1
         else:
             # the input smoothed as the washout smooths its own (input.smoothing_hz): content above a
             # motion base's bandwidth (turbulence, the 20 Hz stair of a 120 Hz JSBSim run sampled at
@@ -640,8 +645,8 @@ class MPCCueing:
             if not np.array_equal(u_in, raw):
                 self.clipped += 1
             self._zin = self._Ain @ self._zin + self._Bin @ u_in
-            f, omega = self._zin[:3], self._zin[3:6]
-            u = self._solve(f, omega)
+        f, omega = self._zin[:3], self._zin[3:6]
+        u = self._solve(f, omega)
         u = np.clip(u, np.maximum(-self.amax, self.a - self.jmax * dt),
                     np.minimum(self.amax, self.a + self.jmax * dt))
         Cx, Cv, Ca = self._C
