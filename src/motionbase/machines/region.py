@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PoseRegion", "RegionCache", "region_of", "largest_region", "best_centred_region"]
+__all__ = ["PoseRegion", "RegionCache", "region_of", "largest_region", "best_centred_region",
+           "unit_points"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,15 @@ def region_of(x_n: np.ndarray, lo: np.ndarray, hi: np.ndarray, corner: float) ->
             rlo.append(np.array([-1e30]))
             rhi.append(np.array([corner]))
     return PoseRegion(np.vstack(rows), np.concatenate(rlo), np.concatenate(rhi), lo, hi, float(corner))
+
+
+def unit_points(dim: int, n: int, sobol: int) -> np.ndarray:
+    """The points a region is certified on, in unit-box coordinates: the ``n^dim`` grid (faces and
+    corners included), then ``sobol`` points of the scrambled Sobol' sequence (seed 1) between them."""
+    from scipy.stats import qmc
+
+    grid = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * dim, indexing="ij"), -1).reshape(-1, dim)
+    return np.concatenate([grid, qmc.Sobol(dim, seed=1).random(sobol)])
 
 
 def largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:

@@ -41,7 +41,7 @@ def certified_region(params: Parameters, share: float = 0.95, n: int = 13,
 
 
 def _certify(params: Parameters, share: float, n: int, lim: np.ndarray | None, centres: int) -> PoseRegion:
-    from ..region import best_centred_region
+    from ..region import best_centred_region, unit_points
     from .envelope import excursions
     from .margins import WorkspaceModel, build_workspace, check_poses
 
@@ -60,17 +60,11 @@ def _certify(params: Parameters, share: float, n: int, lim: np.ndarray | None, c
     heaves = np.linspace(h_lo, h_hi, centres + 2)[1:-1] if centres > 0 else np.empty(0)
     cands = [x_n] + [np.array([h, x_n[1], x_n[2]]) for h in heaves]
 
-    def grid(k):
-        return np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, k)] * 3, indexing="ij"), -1).reshape(-1, 3)
-
     def feasible(pts):
         return check_poses(tight, pts).feasible
 
-    from scipy.stats import qmc
-
-    u = np.concatenate([grid(n), qmc.Sobol(3, seed=1).random(4096)])
-    return best_centred_region(x_n, cands, bounds_about, u, feasible, np.linspace(1.0, 0.3, 15),
-                               (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
+    return best_centred_region(x_n, cands, bounds_about, unit_points(3, n, 4096), feasible,
+                               np.linspace(1.0, 0.3, 15), (3.0, 2.5, 2.0, 1.75, 1.5, 1.3, 1.15, 1.0))
 
 
 def plant_parts(params: Parameters, share: float, machine) -> dict:

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..region import PoseRegion, RegionCache, largest_region
+from ..region import PoseRegion, RegionCache, largest_region, unit_points
 
 __all__ = ["certified_region", "plant_parts"]
 
@@ -28,8 +28,6 @@ def certified_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
 
 
 def _certify(sp, share: float, n: int) -> PoseRegion:
-    from scipy.stats import qmc
-
     from .params import DOF_NAMES
     from .workspace import excursions, inside_batch
 
@@ -37,10 +35,8 @@ def _certify(sp, share: float, n: int) -> PoseRegion:
     x0 = sp.neutral_pose
     lo0 = (np.array([exc[a]["excursion"][0] for a in DOF_NAMES]) - x0) * share
     hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
-    u = np.concatenate([np.stack(np.meshgrid(*[np.linspace(0, 1, n)] * 6, indexing="ij"), -1).reshape(-1, 6),
-                        qmc.Sobol(6, seed=1).random(8192)])
-    return largest_region(x0, lo0, hi0, u, lambda pts: inside_batch(sp, pts), np.linspace(1.0, 0.2, 9),
-                           (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0))
+    return largest_region(x0, lo0, hi0, unit_points(6, n, 8192), lambda pts: inside_batch(sp, pts),
+                          np.linspace(1.0, 0.2, 9), (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0))
 
 
 def plant_parts(sp, share: float, machine) -> dict:
