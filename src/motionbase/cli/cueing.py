@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from ._common import UsageError, check_folder, machine_of, output_file, params_of, positive
@@ -282,11 +283,13 @@ def cmd_cue(args: argparse.Namespace) -> None:
           f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued ({algorithm}) in "
           f"{info['seconds']:.2f} s")
     if "solve_ms" in info:
+        from ..cueing.mpc import INPUT_FORCE_MAX, INPUT_RATE_MAX
+
         ms = info["solve_ms"]
         print(f"MPC: {info['solves']} solves, p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms, "
               f"max {ms['max']:.3f} ms; {info['failures']} failed (the shifted previous plan applied)"
-              + (f"; {info['clipped']} samples beyond 10 g or 573 deg/s clipped to them"
-                 if info.get("clipped") else ""))
+              + (f"; {info['clipped']} samples beyond {INPUT_FORCE_MAX / 9.80665:g} g or "
+                 f"{math.degrees(INPUT_RATE_MAX):.0f} deg/s clipped to them" if info.get("clipped") else ""))
     if res.guarded is not None:
         acted = int((res.guarded != 0).sum())
         print(f"limits kept by the guard ([motion] acceleration and jerk, leg speed and force): {acted} of "
