@@ -120,7 +120,9 @@ def test_the_loop_feeds_the_machine_until_it_has_parked():
     from motionbase.machines.stewart6 import load_stewart
 
     m = machine_for(load_stewart(STEWART))
-    emu = MoogEmulator(engage_s=0.5, park_s=1.0)
+    # the emulator runs in this process, beside the loop: its watchdog is 1 s here, not 0.25 s, so that a
+    # loaded host's stall of the test process (once seen in CI: the machine faulted, state 8) is no fault
+    emu = MoogEmulator(engage_s=0.5, park_s=1.0, watchdog=1.0)
     try:
         d = Driver(m, rate=200.0, engage=0.5)
 
@@ -131,11 +133,11 @@ def test_the_loop_feeds_the_machine_until_it_has_parked():
         sink = MoogSink("127.0.0.1", emu.port, m)
         LiveLoop(d, [Level()], [sink], duration=2.0).run()
         at_end = emu.state
-        time.sleep(0.6)          # a slow close: longer than the emulator's watchdog (0.25 s)
+        time.sleep(1.5)          # a slow close: longer than the emulator's watchdog (1 s)
         sink.close()
     finally:
         emu.close()
-    assert at_end == 1, f"the loop ended with the machine in state {at_end}, not idle"
+    assert at_end == 1, f"the loop ended with the machine in state {at_end}, not idle ({emu.faults:#06x})"
     assert sink.fault is None and emu.faults == 0, (sink.fault, emu.faults)
     words = [w for _, w, _, _ in emu.frames]
     assert 130 in words and words[-1] == 220
