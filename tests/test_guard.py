@@ -157,6 +157,48 @@ def test_between_the_samples_the_constant_jerk_motion_keeps_every_limit():
     assert not violations, [v.name for v in violations]
 
 
+SHORT = """# a machine nobody tuned for: short stroke, slow and weak legs (issue 33)
+[legs]
+length_range = [1.30, 1.70]
+force_range = [-4000.0, 7000.0]
+speed_max = 0.45
+"""
+
+
+@pytest.mark.parametrize("rate", [100.0, 500.0])
+def test_a_target_beyond_the_legs_speed_is_limited_without_chatter(rate, tmp_path):
+    """A smooth target twice as fast as the short machine's 0.45 m/s legs allow (heave, roll and pitch
+    sines) keeps the guard on its limits most of the time: every command inside every untightened
+    limit (the workspace's own motion check) and, from the poses alone, the acceleration's change
+    flipping sign and back on at most 1 % of the samples per coordinate (the smooth-motion criterion;
+    riding the limit's boundary exactly on every tick made it zig-zag on 3 % at 100 Hz)."""
+    from motionbase.machines import load_machine_params
+    from motionbase.machines.rph3.margins import build_workspace as build_rph3_workspace
+    from motionbase.motion import sign_flip_share
+
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT)
+    params = load_machine_params(p)
+    M = machine_for(params)
+    dt = 1.0 / rate
+    t = np.arange(0.0, 20.0, dt)
+    amp, w = np.array([0.12, 0.25, 0.25]), 2 * np.pi * np.array([1.1, 0.8, 0.95])
+    X = M.neutral + amp * np.sin(w * t[:, None])
+    D, A = amp * w * np.cos(w * t[:, None]), -amp * w * w * np.sin(w * t[:, None])
+    g = Guard(M, dt)
+    C = np.empty((t.size, 9))
+    codes = np.empty(t.size, int)
+    for k in range(t.size):
+        C[k] = g.step(np.r_[X[k], D[k], A[k]])[:9]
+        codes[k] = g.last_code
+    assert (codes > TRACK).mean() > 0.5          # held back by a limit most of the time
+    violations, _ = check_motion(build_rph3_workspace(params), C[:, :3], C[:, 3:6], C[:, 6:9])
+    assert not violations, [v.name for v in violations]
+    within_motion_limits(M, C[:, :3], dt)
+    flips = sign_flip_share(t, C[:, :3], M.jerk_max)
+    assert flips.max() <= 0.01, flips
+
+
 # ---------------------------------------------------------------------------- what it passes
 def test_guard_passes_a_feasible_motion_bit_for_bit():
     params = load_params(None)

@@ -41,7 +41,16 @@ the margin covers what happens between samples (``motionbase check`` measures it
    own time to the target: 95 mm on a 100 mm, 0.7 Hz sine at 500 Hz, measured. It plans the
    ramps, :func:`motionbase.motion.ramp_profile`, and checks the braking profile in the tests.)
 3. **Limit**: when the tracker's candidate fails, bisection (12 steps) on
-   ``lam tracker + (1 - lam) braking`` for the largest passing ``lam``.
+   ``lam tracker + (1 - lam) braking`` for the largest passing ``lam``. Taken as it is on every
+   tick, that share rides the boundary of the binding limit, and since a leg speed or a stopping
+   pose lies one or two integrations from the jerk, the exact ride alternates from tick to tick (as
+   a deadbeat on a constraint of relative degree two does): the acceleration zig-zags at half the
+   tick rate, a buzz (3 % of the samples on a target twice as fast as the legs, 9-13 % with the
+   optimal cueing on hostile input, both on a short-stroke machine at 100 Hz). So ``lam`` may fall
+   at once but rises by at most ``dt / 0.05 s`` a tick (where that smaller share passes as well;
+   else the largest is taken), also when the tracker's own candidate passes again: after a limit
+   the command is back on the tracker within 0.05 s. (0.02 s let the zig-zag back in, 8-12 %;
+   0.05 s and 0.1 s kept it at 0.05-0.25 %, and 0.05 s loses less of the cue.)
 4. **Brake**: when no ``lam > 0`` passes, one tick of the braking profile with the share
    ``braking`` of the acceleration box, then with the whole box, each checked against the limits
    tightened by half the margin (every passing command was checked to brake so for one tick
@@ -88,7 +97,9 @@ CODE_NAMES = ("passed", "tracked", "limited", "braked", "override")
 _DT, _KP, _KD, _BRK, _EPS, _JOIN, _TOLX, _TOLV, _TOLA, _AMAX = range(10)
 _BISECT = 12
 _BRAKE_RATIO = 1.3   # the braking profile checked at 2 dt r^k (and at its breakpoints)
-# state: the last command x, dx, ddx (3n), then a flag: 1 = track the next target (unsync)
+_RELEASE = 0.05      # s: a limited blend's share of the tracker rises from 0 to 1 in no less time
+# state: the last command x, dx, ddx (3n), then a flag: 1 = track the next target (unsync), ...,
+# last the tracker's share of the last command (_guard_step's docstring)
 # scratch, in units of n: candidate x, dx, ddx (0-3), the tracker's jerk (3), the tracker's candidate
 # (4-7), the braking candidate (7-10), the candidate's braking profiles s, t1, t2, t3 (10-14), a state
 # on them (14-17), then the kernel's legs (3m)
@@ -231,9 +242,10 @@ def _join_offset(d0, v0, a0, tau, Tj):
 
 @nb.njit(**_JIT)
 def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
-    """One tick. ``S`` (8n + 3,): the last command ``x, dx, ddx``, the unsync flag, the two poses
-    before the last, the mode (0 tracking, 1 joining, 2 in sync), the time since the join and the
-    offsets ``x - x_d, dx - dx_d, ddx - ddx_d`` at the join; ``T`` (3n,): the target; ``out``
+    """One tick. ``S`` (8n + 4,): the last command ``x, dx, ddx``, the unsync flag, the two poses
+    before the last, the mode (0 tracking, 1 joining, 2 in sync), the time since the join, the
+    offsets ``x - x_d, dx - dx_d, ddx - ddx_d`` at the join and the tracker's share of the last
+    command (1 unless a limit held it back); ``T`` (3n,): the target; ``out``
     (3n + 3m,): the command ``x, dx, ddx`` then the kernel's legs ``q, dq, f``; ``sc`` scratch
     (17n + 3m,). Returns the code (PASS ... OVERRIDE)."""
     n = (S.shape[0] - 3) // 8
@@ -242,6 +254,7 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
     x1, x2 = S[3 * n + 1:4 * n + 1], S[4 * n + 1:5 * n + 1]
     mode, tau = S[5 * n + 1], S[5 * n + 2] + dt
     off = S[5 * n + 3:8 * n + 3]
+    held = S[8 * n + 3]
     cand = sc[0:3 * n]
     finite = True
     for j in range(3 * n):
@@ -304,9 +317,26 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
             _jerk_step(gp, n, x, v, a, jerk, tr)
             for j in range(3 * n):
                 cand[j] = tr[j]
+            br = sc[_SC_BR * n:(_SC_BR + 3) * n]
             if _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
                 code = TRACK
-                close = True
+                lam = 1.0
+                if held < 1.0:
+                    # back from a limit: the blend's share of the tracker rises by at most
+                    # dt / _RELEASE a tick (where that blend passes), not to 1 at once
+                    lam = min(1.0, held + dt / _RELEASE)
+                    if lam < 1.0:
+                        _brake_tick(gp, n, gp[_BRK], x, v, a, br)
+                        for j in range(3 * n):
+                            cand[j] = lam * tr[j] + (1.0 - lam) * br[j]
+                        if _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
+                            code = LIMIT
+                        else:
+                            lam = 1.0
+                            for j in range(3 * n):
+                                cand[j] = tr[j]
+                held = lam
+                close = code == TRACK
                 for j in range(n):
                     if (abs(cand[j] - T[j]) > gp[_TOLX] or abs(cand[n + j] - T[n + j]) > gp[_TOLV]
                             or abs(cand[2 * n + j] - T[2 * n + j]) > gp[_TOLA] * gp[_AMAX + j]):
@@ -316,7 +346,6 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
                     for j in range(3 * n):
                         off[j] = cand[j] - T[j]
             else:
-                br = sc[_SC_BR * n:(_SC_BR + 3) * n]
                 _brake_tick(gp, n, gp[_BRK], x, v, a, br)
                 lo, hi = 0.0, 1.0
                 for _ in range(_BISECT):
@@ -328,10 +357,20 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
                     else:
                         hi = lam
                 if lo > 0.0:
+                    # the largest passing share rides the limit's boundary: taken each tick it
+                    # alternates (a sampled constraint two integrations from the jerk); its rise is
+                    # held to dt / _RELEASE a tick where that smaller share passes too
+                    lam = min(lo, held + dt / _RELEASE)
                     for j in range(3 * n):
-                        cand[j] = lo * tr[j] + (1.0 - lo) * br[j]
+                        cand[j] = lam * tr[j] + (1.0 - lam) * br[j]
+                    if lam < lo and not _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
+                        lam = lo
+                        for j in range(3 * n):
+                            cand[j] = lo * tr[j] + (1.0 - lo) * br[j]
+                    held = lam
                     code = LIMIT
     if code < 0:
+        held = 0.0
         # brake: the braking share of the box, then the whole box, inside the half margin; when
         # neither keeps it, the whole box all the same (never coast): an override
         ev = sc[_SC_EV * n:]
@@ -358,6 +397,7 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
         S[j] = cand[j]
     S[3 * n] = 0.0
     S[5 * n + 1], S[5 * n + 2] = mode, tau
+    S[8 * n + 3] = held if code != PASS else 1.0
     evaluate(mid, th, lim, out[0:n], out[n:2 * n], out[2 * n:3 * n], J, work, out[3 * n:])
     return code
 
@@ -416,7 +456,7 @@ class Guard:
         self.gp = np.concatenate([[dt, w * w, 2.0 * w, braking, 1e-2, 0.25, 2e-3, 2e-2, 0.1], amax, jmax])
         self.accel_max, self.jerk_max = amax, jmax
         self.braking = float(braking)
-        self._S = np.zeros(8 * n + 3)
+        self._S = np.zeros(8 * n + 4)
         self.target = np.zeros(3 * n)
         self.out = np.zeros(3 * n + 3 * m)
         self._J = np.zeros((m, n))
@@ -441,6 +481,7 @@ class Guard:
         self._S[3 * n + 1:4 * n + 1] = x
         self._S[4 * n + 1:5 * n + 1] = x
         self._S[5 * n + 1] = 2.0   # in sync with a target that starts at rest at x
+        self._S[8 * n + 3] = 1.0   # the tracker's share of the last blend: not held back
         self.target[:] = 0.0
         self.target[:n] = x
         self.step(self.target)
