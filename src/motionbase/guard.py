@@ -166,6 +166,13 @@ def _brake_tick(gp, n, share, x, v, a, out):
 
 
 @nb.njit(**_JIT)
+def _blend(n, lam, tr, br, out):
+    """``out[0:3n] = lam tr + (1 - lam) br``: the tracker's candidate held back towards braking."""
+    for j in range(3 * n):
+        out[j] = lam * tr[j] + (1.0 - lam) * br[j]
+
+
+@nb.njit(**_JIT)
 def _jerk_step(gp, n, x, v, a, jerk, out):
     """One constant-jerk segment of a tick: ``out[0:3n] = (x', v', a')``."""
     dt = gp[_DT]
@@ -327,8 +334,7 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
                     lam = min(1.0, held + dt / _RELEASE)
                     if lam < 1.0:
                         _brake_tick(gp, n, gp[_BRK], x, v, a, br)
-                        for j in range(3 * n):
-                            cand[j] = lam * tr[j] + (1.0 - lam) * br[j]
+                        _blend(n, lam, tr, br, cand)
                         if _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
                             code = LIMIT
                         else:
@@ -350,8 +356,7 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
                 lo, hi = 0.0, 1.0
                 for _ in range(_BISECT):
                     lam = 0.5 * (lo + hi)
-                    for j in range(3 * n):
-                        cand[j] = lam * tr[j] + (1.0 - lam) * br[j]
+                    _blend(n, lam, tr, br, cand)
                     if _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
                         lo = lam
                     else:
@@ -361,12 +366,10 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
                     # alternates (a sampled constraint two integrations from the jerk); its rise is
                     # held to dt / _RELEASE a tick where that smaller share passes too
                     lam = min(lo, held + dt / _RELEASE)
-                    for j in range(3 * n):
-                        cand[j] = lam * tr[j] + (1.0 - lam) * br[j]
+                    _blend(n, lam, tr, br, cand)
                     if lam < lo and not _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
                         lam = lo
-                        for j in range(3 * n):
-                            cand[j] = lo * tr[j] + (1.0 - lo) * br[j]
+                        _blend(n, lam, tr, br, cand)
                     held = lam
                     code = LIMIT
     if code < 0:
