@@ -199,6 +199,48 @@ def test_a_target_beyond_the_legs_speed_is_limited_without_chatter(rate, tmp_pat
     assert flips.max() <= 0.01, flips
 
 
+def test_the_short_machine_parks_after_its_guard_braked_it_against_a_leg_bound(tmp_path):
+    """The live driver on the short machine at 200 Hz: a JSBSim elevator doublet at 60 Hz with a
+    500 m/s^2 packet every 20th, cut for 3 s half-way (fading, parking, engaging again), then stopped.
+    It parks and engages again, the stop parks at the park pose within 5 s, every command from its poses
+    inside the motion limits. The guard's held rise of the tracker's share (after a brake, from 0)
+    once held the machine at rest with a leg on its tightened bound, 4 cm above its park pose, braked
+    for good (its blends towards rest left the bound); at rest nothing is ridden: the tracker's whole
+    step is taken where it passes."""
+    from motionbase.cueing import run_jsbsim
+    from motionbase.live.driver import Driver
+    from motionbase.machines import load_machine_params
+
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT)
+    M = machine_for(load_machine_params(p))
+    flight = run_jsbsim("c172_elevator_doublet", rate=60.0)
+    rate = 200.0
+    d = Driver(M, rate=rate, engage=2.0, park_after=2.0)
+    t0, half = float(flight.t[0]), 0.5 * flight.duration
+    stop_at = flight.duration + 2.0
+    X, k, tick = [], 0, 0
+    while not d.finished and tick < (stop_at + 5.0) * rate:
+        now = tick / rate
+        while k < len(flight.t) and flight.t[k] - t0 <= now:
+            if not half <= flight.t[k] - t0 < half + 3.0:
+                d.feed(float(flight.t[k]), tuple(flight.f[k]), tuple(flight.omega[k]), now)
+                if k % 20 == 0:
+                    d.feed(float(flight.t[k]) + 1e-3, (500.0, 0.0, -9.81), (0.0, 0.0, 0.0), now)
+            k += 1
+        if now >= stop_at:
+            d.request("stop")
+        d.tick(now)
+        X.append(d.guard.x[:M.n_dof].copy())
+        tick += 1
+    states = [s for _, s in d.transitions]
+    assert d.finished, (d.transitions, d.alarms, d.guard.x)
+    assert states.count("parking") == 2 and states.count("running") == 2 and states[-1] == "parked", states
+    assert not d.alarms
+    assert np.allclose(d.guard.x[:M.n_dof], M.park, atol=1e-5)
+    within_motion_limits(M, np.array(X), 1.0 / rate)
+
+
 # ---------------------------------------------------------------------------- what it passes
 def test_guard_passes_a_feasible_motion_bit_for_bit():
     params = load_params(None)

@@ -50,7 +50,10 @@ the margin covers what happens between samples (``motionbase check`` measures it
    at once but rises by at most ``dt / 0.05 s`` a tick (where that smaller share passes as well;
    else the largest is taken), also when the tracker's own candidate passes again: after a limit
    the command is back on the tracker within 0.05 s. (0.02 s let the zig-zag back in, 8-12 %;
-   0.05 s and 0.1 s kept it at 0.05-0.25 %, and 0.05 s loses less of the cue.)
+   0.05 s and 0.1 s kept it at 0.05-0.25 %, and 0.05 s loses less of the cue.) From rest the share
+   is not held (nothing is ridden there): a rise from 0 after a brake to rest blends the tracker's
+   steps with standing still, and those chords left a leg's bound the tracker was sliding along
+   (seen: the short-stroke machine held at rest 4 cm above its park pose, braked for good).
 4. **Brake**: when no ``lam > 0`` passes, one tick of the braking profile with the share
    ``braking`` of the acceleration box, then with the whole box, each checked against the limits
    tightened by half the margin (every passing command was checked to brake so for one tick
@@ -262,6 +265,12 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
     mode, tau = S[5 * n + 1], S[5 * n + 2] + dt
     off = S[5 * n + 3:8 * n + 3]
     held = S[8 * n + 3]
+    rest = True
+    for j in range(n):
+        if v[j] != 0.0 or a[j] != 0.0:
+            rest = False
+    if rest:   # nothing to ride at rest: the tracker's whole step, where it passes
+        held = 1.0
     cand = sc[0:3 * n]
     finite = True
     for j in range(3 * n):
