@@ -201,6 +201,47 @@ def test_hostile_inputs_never_leave_the_limits(limited):
     assert m.region.contains(res.command[res.t > 12.0, :3], m.xn, 0.01).all()
 
 
+SHORT = """# a machine nobody tuned for: short stroke, slow and weak legs (issue 33)
+[legs]
+length_range = [1.30, 1.70]
+force_range = [-4000.0, 7000.0]
+speed_max = 0.45
+"""
+
+
+def test_hostile_steps_on_a_short_machine_keep_every_limit_without_chatter(tmp_path):
+    """+-1 g steps in fx and fy (+-0.5 g in fz) and +-60 deg/s rate steps of random lengths, a 30 m/s^2
+    fy spike every 0.37 s and a chirp on top, cued by the MPC on the short, slow machine, whose plans
+    the guard has to hold back for most of the flight: every output inside every limit (the
+    workspace's motion check) and, from the poses alone, the acceleration's change flipping sign and
+    back on at most 1 % of the samples per coordinate (9-13 % before the guard's held release)."""
+    from motionbase.machines import load_machine_params, machine_for
+    from motionbase.machines.rph3.margins import build_workspace as build_rph3_workspace
+    from motionbase.motion import sign_flip_share
+
+    (tmp_path / "short.toml").write_text(SHORT)
+    params = load_machine_params(tmp_path / "short.toml")
+    rng = np.random.default_rng(5)
+    fl = level_flight(20.0, 100.0)
+    f, w, t = fl.f.copy(), fl.omega.copy(), fl.t
+    k = 0
+    while k < t.size:
+        d = int(rng.integers(20, 150))
+        f[k:k + d] += rng.choice([-1, 1], 3) * np.array([G, G, G / 2]) * rng.uniform(0.3, 1.0, 3)
+        w[k:k + d] += rng.choice([-1, 1], 3) * math.radians(60)
+        k += d
+    f[np.floor(t / 0.37) != np.floor((t - 0.01) / 0.37), 1] += 30.0
+    chirp = np.sin(2 * np.pi * (0.05 * t + 0.5 * (48 - 0.05) / 20 * t ** 2))
+    f[:, 0] += 3 * chirp
+    w[:, 0] += 0.5 * chirp
+    res, _ = mpc_cue_flight(params, Flight(t, f, w, "hostile steps"))
+    assert (res.guarded[:t.size] != 0).mean() > 0.5     # the guard held the plans back most of the time
+    viol, _ = check_motion(build_rph3_workspace(params), res.x, res.dx, res.ddx)
+    assert viol == []
+    flips = sign_flip_share(res.t, res.x, machine_for(params).jerk_max)
+    assert flips.max() <= 0.01, flips
+
+
 def test_settings_are_checked_and_read_from_the_cueing_toml(tmp_path):
     with pytest.raises(MPCError, match="mpc.blocks"):
         MPCSettings(blocks=(1, 2))
