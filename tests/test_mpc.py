@@ -242,6 +242,66 @@ def test_hostile_steps_on_a_short_machine_keep_every_limit_without_chatter(tmp_p
     assert flips.max() <= 0.01, flips
 
 
+@pytest.mark.parametrize("params_file", [LIMITS, "examples/stewart.toml"])
+def test_the_static_cues_are_the_cockpits_cues_at_rest(params_file):
+    """The closed form the re-linearisation differentiates (gravity's specific force in the tilted
+    cockpit) against the cockpit's own kinematic chain at rest, at random poses."""
+    from motionbase.cueing.mpc import plant_for
+    from motionbase.machines import load_machine_params
+
+    pl = plant_for(load_machine_params(params_file))
+    rng = np.random.default_rng(3)
+    z = np.zeros(pl.n)
+    for _ in range(100):
+        x = np.asarray(pl.neutral, float) + rng.uniform(-0.6, 0.6, pl.n)
+        f, w = pl.cues(x, z, z)
+        assert np.allclose(pl.static_cues(x), np.r_[f, w], atol=1e-12)
+
+
+@pytest.mark.parametrize("params_file", [LIMITS, "examples/stewart.toml"])
+def test_the_relinearised_plan_predicts_what_the_pilot_perceives_from_a_tilted_pose(params_file):
+    """The condensed prediction of the weighted perceived error the QP minimises
+    (``L_m M + L_z z0 + L_xi xi + L_w (y0 - Y)``) against a step-by-step simulation of the same moves
+    through the cockpit's nonlinear cues and the perception model, from a pose tilted 25 deg in roll
+    and -15 deg in pitch: taken again at that pose the map predicts it to a few per cent of what the
+    map at neutral misses (it has no d f_z / d phi at all: g (1 - cos 25 deg) = 0.9 m/s^2 unseen)."""
+    from motionbase.cueing.mpc import _c2d, perception_model
+    from motionbase.cueing.washout import CueingSettings
+    from motionbase.machines import load_machine_params
+
+    params = load_machine_params(params_file)
+    rng = np.random.default_rng(7)
+    errs = {}
+    for relin in (False, True):
+        m = MPCCueing(params, MPCSettings(relinearise=relin), 0.01)
+        nd, N, D = m.nd, m.N, m.settings.step
+        x0 = m.xn.copy()
+        roll = 1 if nd == 3 else 3
+        x0[roll], x0[roll + 1] = math.radians(25), math.radians(-15)
+        m.x, m.v = x0, np.zeros(nd)
+        z0 = np.r_[m.x - m.xn, m.v]
+        if relin:
+            m._relinearise(z0[:nd])
+        M = rng.normal(0.0, 0.05, nd * m.nm)
+        Y = np.tile(m._level, N)    # level flight
+        pred = m._L_m @ M + m._L_z @ z0 + m._L_w @ (np.tile(m._y0, N) - Y)
+        # the reference: the moves held over the model steps, the cues of each step's start, the
+        # perception stepped exactly (zero-order hold over the step)
+        Ap, Bp, Cp, _ = perception_model()
+        Apd, Bpd = _c2d(Ap, Bp, D)
+        U = (m._T @ M).reshape(N, nd)
+        x, v, xi = m.x.copy(), m.v.copy(), np.zeros(Ap.shape[0])
+        ref = []
+        for k in range(N):
+            f, w = m.plant.cues(x, v, U[k])
+            xi = Apd @ xi + Bpd @ (np.r_[f, w] - Y[:6])
+            ref.append(Cp @ xi)
+            x, v = x + v * D + 0.5 * U[k] * D * D, v + U[k] * D
+        thr = CueingSettings().thresholds
+        errs[relin] = np.abs(pred - (np.array(ref) / thr).reshape(-1)).max()
+    assert errs[True] < 0.1 * errs[False], errs
+
+
 def test_settings_are_checked_and_read_from_the_cueing_toml(tmp_path):
     with pytest.raises(MPCError, match="mpc.blocks"):
         MPCSettings(blocks=(1, 2))

@@ -13,7 +13,12 @@ plan is made again (receding horizon).
 - **What it gives the pilot**: the specific force at the head and the body rates in aircraft
   axes, ``y = y_0 + C_x x~ + C_v v + C_a u``, the linearisation at neutral of
   :func:`motionbase.cueing.cockpit.simulated_cues` (central differences; tilt coordination
-  appears by itself through gravity: ``d f_x / d psi = -g``).
+  appears by itself through gravity: ``d f_x / d psi = -g``). With ``mpc.relinearise`` (default) its
+  static part, gravity's specific force in the tilted cockpit, and that part's Jacobian are taken
+  again at every sample at the current pose (:meth:`MPCCueing._relinearise`; the machine's room
+  gives the closed form, ``static_cues``): at neutral ``d f_z / d phi`` is zero, so a plan held at
+  30 deg of tilt did not see the ``g (1 - cos 30 deg) = 1.3 m/s^2`` of ``f_z`` it takes from the
+  pilot. The rate and acceleration terms stay those at neutral.
 - **Perception**: the otolith (Young & Meiry 1968) and semicircular-canal (Young & Oman 1969;
   Telban & Cardullo 2005) models of :mod:`motionbase.cueing.perception` as one linear state
   space, discretised exactly (zero-order hold) at the model step and driven by the error
@@ -118,12 +123,17 @@ class MPCSettings:
     max_iter: int = 200
     prediction: str = "constant"
     prediction_tau: float = 2.0
+    relinearise: bool = True
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
             vals = v if isinstance(v, tuple) else (v,)
             if f.name == "prediction":
+                continue
+            if f.name == "relinearise":
+                if not isinstance(v, bool):
+                    raise MPCError(f"mpc.relinearise: expected true or false, got {v!r}")
                 continue
             for x in vals:
                 if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
@@ -216,6 +226,18 @@ def cue_jacobians(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     return y(x0, z, z), C[0], C[1], C[2]
 
 
+def _static_jacobian(static_cues, x: np.ndarray, h: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's cue at rest at ``x`` (6,) and its Jacobian (6, n), central differences."""
+    n = x.shape[0]
+    J = np.empty((6, n))
+    d = np.zeros(n)
+    for j in range(n):
+        d[j] = h
+        J[:, j] = (static_cues(x + d) - static_cues(x - d)) / (2.0 * h)
+        d[j] = 0.0
+    return static_cues(x), J
+
+
 def perception_model() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``A, B, C, D`` of the six channels (otoliths on ``f``, canals on ``omega``) as one continuous
     state space, the python-control realisations of :mod:`~motionbase.cueing.perception`."""
@@ -261,6 +283,7 @@ class Plant:
     weights_of: Any = None
     lengths: Any = None
     stroke: tuple[float, float] | None = None
+    static_cues: Any = None
 
 
 def plant_for(params, share: float = 0.95) -> Plant:
@@ -384,6 +407,14 @@ class MPCCueing:
         PE = Wbig @ Pi_e.reshape(6 * N, 6 * N)
         self._L_m = PE @ Ey_u.reshape(6 * N, nu) @ T      # weighted perceived error = L_m M + L_z z0 + ...
         self._L_z = PE @ Ey_z.reshape(6 * N, 2 * nd)
+        # re-linearisation: what changes with the pose is the static part's Jacobian (gravity's tilt)
+        self._relin = bool(s.relinearise and plant.static_cues is not None)
+        self._Cx = Cx.copy()       # the affine map's y0 and C_x in use (re-linearised each sample)
+        self._y0 = self.y0.copy()
+        if self._relin:
+            self._Sx, self._SGxT = Sx, np.einsum("kjl,lm->kjm", SGx, T)
+            self._Lm0, self._Lz0, self._Cx0 = self._L_m.copy(), self._L_z.copy(), Cx.copy()
+            self._ys0, self._Js0 = _static_jacobian(plant.static_cues, self.xn)
         self._L_xi = Wbig @ Pi_xi.reshape(6 * N, npz)
         self._L_w = PE                                      # times (y0 - Y_aircraft), stacked
         self.region = plant.region
@@ -424,6 +455,7 @@ class MPCCueing:
         # the limits' slacks: an exact (linear) and a quadratic penalty; the false rotation's: quadratic
         H[nd * nm:, nd * nm:] = np.diag([s.weight_slack] * 3 + [s.weight_false_rotation] * 2)
         self._H = 2.0 * H
+        self._H0 = self._H.copy()
         self._g = np.zeros(n)
         self._g[nd * nm:nd * nm + 3] = s.weight_slack_linear
         # soft constraints lo <= a M <= hi, each as two rows a M - s_g <= hi and a M + s_g >= lo with
@@ -532,6 +564,8 @@ class MPCCueing:
         """The QP's linear term, rows and bounds for the current state and prediction."""
         s, N, nm, Kc, S, nd, ml = self.settings, self.N, self.nm, self.Kc, self.S, self.nd, self.ml
         z0 = np.r_[self.x - self.xn, self.v]
+        if self._relin:
+            self._relinearise(z0[:nd])
         if s.prediction == "oracle" and self.future is not None:
             Yair = np.asarray(self.future[:N], float).reshape(-1)
         elif s.prediction == "decay":   # the latest cue relaxing to level flight, e^(-t_k / tau)
@@ -539,7 +573,7 @@ class MPCCueing:
             Yair = (lvl + self._decay[:, None] * (np.r_[f_air, w_air] - lvl)).reshape(-1)
         else:
             Yair = np.tile(np.r_[f_air, w_air], N)
-        c = self._L_z @ z0 + self._L_xi @ self.xi + self._L_w @ (np.tile(self.y0, N) - Yair)
+        c = self._L_z @ z0 + self._L_xi @ self.xi + self._L_w @ (np.tile(self._y0, N) - Yair)
         cx = self._PX @ z0
         cv = self._PV @ z0
         g = self._g
@@ -593,6 +627,24 @@ class MPCCueing:
         wp = (self._Cw @ cv.reshape(N, nd).T).T - Yair.reshape(N, 6)[:, 3:5]   # (N, 2) false rate, held moves
         hi[r:r + 2 * N] = 1.0 - wp.reshape(-1) / self.tilt_thr
         lo[r:r + 2 * N] = -1.0 - wp.reshape(-1) / self.tilt_thr
+
+    def _relinearise(self, xt: np.ndarray) -> None:
+        """The cue map ``y = y_0 + C_x x~ + C_v v + C_a u`` taken again at the current pose ``x_c``: its
+        static part (the specific force of gravity in the tilted cockpit, at rest) and that part's
+        Jacobian at ``x_c`` in place of those at neutral, ``y_0' = y_s(x_c) - C_x' x~_c``,
+        ``C_x' = C_x + J_s(x_c) - J_s(x_n)`` (the rate and acceleration terms stay those at neutral);
+        ``L_z``, ``L_m`` and the Hessian follow (they are linear, and quadratic, in ``C_x``). A
+        sustained tilt of 30 deg loses ``g (1 - cos 30) = 1.3 m/s^2`` of ``f_z`` that the map at
+        neutral does not see at all (its ``d f_z / d phi`` is zero there)."""
+        ys, Js = _static_jacobian(self.plant.static_cues, self.x)
+        dC = Js - self._Js0
+        self._Cx = self._Cx0 + dC
+        self._y0 = self.y0 + (ys - self._ys0) - self._Cx @ xt
+        N, nd = self.N, self.nd
+        self._L_z = self._Lz0 + self._L_w @ np.einsum("ij,kjl->kil", dC, self._Sx).reshape(6 * N, 2 * nd)
+        self._L_m = self._Lm0 + self._L_w @ np.einsum("ij,kjl->kil", dC, self._SGxT).reshape(6 * N, -1)
+        k = nd * self.nm
+        self._H[:k, :k] = self._H0[:k, :k] + 2.0 * (self._L_m.T @ self._L_m - self._Lm0.T @ self._Lm0)
 
     def _solve(self, f_air: np.ndarray, w_air: np.ndarray) -> np.ndarray:
         import daqp
@@ -649,8 +701,8 @@ class MPCCueing:
         u = self._solve(f, omega)
         u = np.clip(u, np.maximum(-self.amax, self.a - self.jmax * dt),
                     np.minimum(self.amax, self.a + self.jmax * dt))
-        Cx, Cv, Ca = self._C
-        e = self.y0 + Cx @ (self.x - self.xn) + Cv @ self.v + Ca @ u - np.r_[f, omega]
+        _, Cv, Ca = self._C
+        e = self._y0 + self._Cx @ (self.x - self.xn) + Cv @ self.v + Ca @ u - np.r_[f, omega]
         if np.all(np.isfinite(e)):
             self.xi = self.Aps @ self.xi + self.Bps @ e
         # constant jerk over the sample from the acceleration applied last to u: the output is a

@@ -284,7 +284,9 @@ def _toml_value(v) -> str:
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, str):
         return f'"{v}"'
-    if isinstance(v, int) and not isinstance(v, bool):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
         return str(v)
     return repr(float(v))
 

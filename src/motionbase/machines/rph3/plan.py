@@ -3,6 +3,8 @@ its plans stay in, certified inside the workspace, and the plant's pieces (cues,
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...params import Parameters
@@ -95,8 +97,16 @@ def plant_parts(params: Parameters, share: float, machine) -> dict:
         f, w = simulated_cues(params, x[None], v[None], a[None])
         return f[0], w[0]
 
+    g = float(params.gravity)
+
+    def static_cues(x):
+        """The cue at rest at ``x``: gravity's specific force ``R^T (0, 0, g)`` with ``R = Rx(phi) Ry(psi)``
+        (its third row, ``g (-cos phi sin psi, sin phi, cos phi cos psi)``) in aircraft axes, no rates."""
+        cf, sf, cp, sp = math.cos(x[1]), math.sin(x[1]), math.cos(x[2]), math.sin(x[2])
+        return np.array([-g * cf * sp, -g * sf, -g * cf * cp, 0.0, 0.0, 0.0])
+
     has_force = bool(np.isfinite(lim[_FLO]) and np.isfinite(lim[_FHI]))
-    return dict(n=3, neutral=np.asarray(params.neutral_pose, float), cues=cues,
+    return dict(n=3, neutral=np.asarray(params.neutral_pose, float), cues=cues, static_cues=static_cues,
                 region=certified_region(params, share, lim=lim), legs=3, speed_jacobian=speed_jacobian,
                 vmax=float(lim[_VMAX]), force_map=force_map if has_force else None,
                 force_range=(float(lim[_FLO]), float(lim[_FHI])) if has_force else None, guard=machine,

@@ -49,7 +49,7 @@ def plant_parts(sp, share: float, machine) -> dict:
 
     from . import fast
     from .cockpit import simulated_cues
-    from .kinematics import inverse_kinematics, jacobian
+    from .kinematics import inverse_kinematics, jacobian, rotation
 
     def cues(x, v, a):
         f, w = simulated_cues(sp, x, v, a)
@@ -67,6 +67,14 @@ def plant_parts(sp, share: float, machine) -> dict:
             Af[:, j] -= f0
         return f0, Af
 
+    g = float(sp.shared.gravity)
+
+    def static_cues(x):
+        """The cue at rest at ``x``: gravity's specific force ``R^T (0, 0, g)`` (the third row of
+        ``R = Rz(yaw) Rx(roll) Ry(pitch)``) in aircraft axes (x, -y, -z), no rates."""
+        r = rotation(x[3], x[4], x[5])[2]
+        return np.array([g * r[0], -g * r[1], -g * r[2], 0.0, 0.0, 0.0])
+
     vmax = sp.shared.speed_max
     stroke = None
     if sp.shared.length_range is not None:
@@ -75,7 +83,8 @@ def plant_parts(sp, share: float, machine) -> dict:
     has_force = sp.shared.force_range is not None
     # the region keeps the other pose limits (certified without the stroke, which the rows keep)
     free = replace(sp, shared=sp.shared.replace(length_range=None))
-    return dict(n=6, neutral=sp.neutral_pose, cues=cues, region=certified_region(free, share), legs=6,
+    return dict(n=6, neutral=sp.neutral_pose, cues=cues, static_cues=static_cues,
+                region=certified_region(free, share), legs=6,
                 speed_jacobian=lambda x: jacobian(sp, x), vmax=math.inf if vmax is None else 0.98 * vmax,
                 force_map=force_map if has_force else None,
                 force_range=(float(lim[fast._FLO]), float(lim[fast._FHI])) if has_force else None,
