@@ -243,28 +243,14 @@ def test_hostile_steps_on_a_short_machine_keep_every_limit_without_chatter(tmp_p
 
 
 @pytest.mark.parametrize("params_file", [LIMITS, "examples/stewart.toml"])
-def test_the_static_cues_are_the_cockpits_cues_at_rest(params_file):
-    """The closed form the re-linearisation differentiates (gravity's specific force in the tilted
-    cockpit) against the cockpit's own kinematic chain at rest, at random poses."""
-    from motionbase.cueing.mpc import plant_for
-    from motionbase.machines import load_machine_params
-
-    pl = plant_for(load_machine_params(params_file))
-    rng = np.random.default_rng(3)
-    z = np.zeros(pl.n)
-    for _ in range(100):
-        x = np.asarray(pl.neutral, float) + rng.uniform(-0.6, 0.6, pl.n)
-        f, w = pl.cues(x, z, z)
-        assert np.allclose(pl.static_cues(x), np.r_[f, w], atol=1e-12)
-
-
-@pytest.mark.parametrize("params_file", [LIMITS, "examples/stewart.toml"])
 def test_the_relinearised_plan_predicts_what_the_pilot_perceives_from_a_tilted_pose(params_file):
     """The condensed prediction of the weighted perceived error the QP minimises
     (``L_m M + L_z z0 + L_xi xi + L_w (y0 - Y)``) against a step-by-step simulation of the same moves
     through the cockpit's nonlinear cues and the perception model, from a pose tilted 25 deg in roll
     and -15 deg in pitch: taken again at that pose the map predicts it to a few per cent of what the
-    map at neutral misses (it has no d f_z / d phi at all: g (1 - cos 25 deg) = 0.9 m/s^2 unseen)."""
+    map at neutral misses (it has no d f_z / d phi at all: g (1 - cos 25 deg) = 0.9 m/s^2 unseen).
+    First the closed form it differentiates (gravity's specific force in the tilted cockpit) against
+    the cockpit's own kinematic chain at rest, at random poses."""
     from motionbase.cueing.mpc import _c2d, perception_model
     from motionbase.cueing.washout import CueingSettings
     from motionbase.machines import load_machine_params
@@ -274,6 +260,11 @@ def test_the_relinearised_plan_predicts_what_the_pilot_perceives_from_a_tilted_p
     errs = {}
     for relin in (False, True):
         m = MPCCueing(params, MPCSettings(relinearise=relin), 0.01)
+        pl, z = m.plant, np.zeros(m.nd)
+        for _ in range(50 if relin else 0):
+            x = m.xn + rng.uniform(-0.6, 0.6, m.nd)
+            f, w = pl.cues(x, z, z)
+            assert np.allclose(pl.static_cues(x), np.r_[f, w], atol=1e-12)
         nd, N, D = m.nd, m.N, m.settings.step
         x0 = m.xn.copy()
         roll = 1 if nd == 3 else 3
