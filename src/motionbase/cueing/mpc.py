@@ -412,9 +412,22 @@ class MPCCueing:
         self._Cx = Cx.copy()       # the affine map's y0 and C_x in use (re-linearised each sample)
         self._y0 = self.y0.copy()
         if self._relin:
-            self._Sx, self._SGxT = Sx, np.einsum("kjl,lm->kjm", SGx, T)
             self._Lm0, self._Lz0, self._Cx0 = self._L_m.copy(), self._L_z.copy(), Cx.copy()
             self._ys0, self._Js0 = _static_jacobian(plant.static_cues, self.xn)
+            # the entries of C_x the static part moves (the others are zero at every pose: the rates
+            # at rest, the translations), each with what one unit of it adds to L_z and L_m: the rows
+            # of cue i over the horizon (every 6th of the stack) times coordinate j's rows of Sx, S G_x T
+            rng = np.random.default_rng(0)
+            moved = np.zeros((6, nd), bool)
+            for _ in range(16):
+                moved |= np.abs(_static_jacobian(plant.static_cues, self.xn + rng.uniform(-0.5, 0.5, nd))[1]
+                                - self._Js0) > 1e-12
+            self._moved = np.nonzero(moved)
+            SGxT = np.einsum("kjl,lm->kjm", SGx, T)
+            pairs = list(zip(*self._moved, strict=True))
+            self._Bz = np.array([(PE[:, i::6] @ Sx[:, j, :]).ravel() for i, j in pairs])     # flat: one GEMV
+            self._Bm = np.array([(PE[:, i::6] @ SGxT[:, j, :]).ravel() for i, j in pairs])
+            self._Hm0 = self._Lm0.T @ self._Lm0
         self._L_xi = Wbig @ Pi_xi.reshape(6 * N, npz)
         self._L_w = PE                                      # times (y0 - Y_aircraft), stacked
         self.region = plant.region
@@ -640,11 +653,11 @@ class MPCCueing:
         dC = Js - self._Js0
         self._Cx = self._Cx0 + dC
         self._y0 = self.y0 + (ys - self._ys0) - self._Cx @ xt
-        N, nd = self.N, self.nd
-        self._L_z = self._Lz0 + self._L_w @ np.einsum("ij,kjl->kil", dC, self._Sx).reshape(6 * N, 2 * nd)
-        self._L_m = self._Lm0 + self._L_w @ np.einsum("ij,kjl->kil", dC, self._SGxT).reshape(6 * N, -1)
-        k = nd * self.nm
-        self._H[:k, :k] = self._H0[:k, :k] + 2.0 * (self._L_m.T @ self._L_m - self._Lm0.T @ self._Lm0)
+        c = dC[self._moved]
+        self._L_z = self._Lz0 + (c @ self._Bz).reshape(self._Lz0.shape)
+        self._L_m = self._Lm0 + (c @ self._Bm).reshape(self._Lm0.shape)
+        k = self.nd * self.nm
+        self._H[:k, :k] = self._H0[:k, :k] + 2.0 * (self._L_m.T @ self._L_m - self._Hm0)
 
     def _solve(self, f_air: np.ndarray, w_air: np.ndarray) -> np.ndarray:
         import daqp
