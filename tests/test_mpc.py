@@ -293,6 +293,27 @@ def test_the_relinearised_plan_predicts_what_the_pilot_perceives_from_a_tilted_p
     assert errs[True] < 0.1 * errs[False], errs
 
 
+def test_the_plan_sees_its_input_through_its_own_smoothing(limited):
+    """``mpc.input_smoothing_hz``: a unit step of f_x reaches the plan as the step response of the
+    second-order Butterworth at that frequency (scipy's, of the analytic transfer function), sampled
+    at the output period; 10 Hz by default, not the washout's 5 Hz."""
+    from scipy import signal
+
+    with pytest.raises(MPCError, match="mpc.input_smoothing_hz"):
+        MPCSettings(input_smoothing_hz=0.0)
+    for hz in (MPCSettings().input_smoothing_hz, 3.0):
+        m = MPCCueing(limited, MPCSettings(input_smoothing_hz=hz), 0.01)
+        z = np.zeros(12)
+        got = []
+        for _ in range(40):
+            z = m._Ain @ z + m._Bin @ np.r_[1.0, 0, 0, 0, 0, 0]
+            got.append(z[0])
+        w = 2 * math.pi * hz
+        _, want = signal.step(signal.lti([w * w], [1.0, math.sqrt(2.0) * w, w * w]), T=0.01 * np.arange(41))
+        assert np.abs(np.array(got) - want[1:]).max() < 1e-9
+    assert MPCSettings().input_smoothing_hz == 10.0
+
+
 def test_settings_are_checked_and_read_from_the_cueing_toml(tmp_path):
     with pytest.raises(MPCError, match="mpc.blocks"):
         MPCSettings(blocks=(1, 2))

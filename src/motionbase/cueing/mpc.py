@@ -124,6 +124,7 @@ class MPCSettings:
     prediction: str = "constant"
     prediction_tau: float = 2.0
     relinearise: bool = True
+    input_smoothing_hz: float = 10.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -169,6 +170,8 @@ class MPCSettings:
                      "max_iter"):
             if not getattr(self, name) > 0:
                 raise MPCError(f"mpc.{name}: must be > 0, got {getattr(self, name):g}")
+        if not self.input_smoothing_hz > 0:
+            raise MPCError(f"mpc.input_smoothing_hz: must be > 0 Hz, got {self.input_smoothing_hz:g}")
         if not 0 < self.box_share <= 1:
             raise MPCError(f"mpc.box_share: must be in (0, 1], got {self.box_share:g}")
 
@@ -350,8 +353,9 @@ class MPCCueing:
         self.npz = npz
         cs = CueingSettings() if cueing is None else cueing
         thr = cs.thresholds
-        # the input's smoothing: 6 channels of y'' = w^2 (u - y) - 2 zeta w y' (the washout's), exact at dt
-        w_in, z_in = 2.0 * math.pi * cs.input_smoothing_hz, math.sqrt(0.5)
+        # the input's smoothing: 6 channels of y'' = w^2 (u - y) - 2 zeta w y' (the washout's form, at the
+        # MPC's own mpc.input_smoothing_hz), exact at dt
+        w_in, z_in = 2.0 * math.pi * s.input_smoothing_hz, math.sqrt(0.5)
         Ac = np.zeros((12, 12))
         Bc = np.zeros((12, 6))
         Ac[:6, 6:] = np.eye(6)
@@ -702,9 +706,10 @@ class MPCCueing:
             # of NaN in a noisy flight
             self.held_inputs += 1
         else:
-            # the input smoothed as the washout smooths its own (input.smoothing_hz): content above a
-            # motion base's bandwidth (turbulence, the 20 Hz stair of a 120 Hz JSBSim run sampled at
-            # 100 Hz) is not planned for, so not reproduced as buzz
+            # the input smoothed as the washout smooths its own, at mpc.input_smoothing_hz (10 Hz: the
+            # washout's 5 Hz cost the plan its lag; at 20 Hz white noise of 30 m/s^2 held the plan 2 %
+            # outside its region, docs/mpc.md); the plan's jerk cost and the first move's jerk bound
+            # keep what is left above a motion base's bandwidth from becoming buzz
             raw = np.r_[f, omega]
             u_in = np.clip(raw, -self._in_max, self._in_max)
             if not np.array_equal(u_in, raw):
