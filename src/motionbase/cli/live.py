@@ -147,7 +147,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         from ..machines.stewart6 import load_stewart
         from ..params import ParameterError
 
-        if args.algorithm == "mpc" and args.rate > 200:   # measured: its MPC step, 2.7 ms p50, 4.3 p99
+        if args.algorithm == "mpc" and args.rate > 200:   # its MPC step 2.7-3.2 ms p50, 4.3-6.1 p99 (docs)
             raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes about 3-4 ms, "
                              "so 200 Hz at most")
         try:
