@@ -3,15 +3,25 @@ ground the rooms build on (:mod:`motionbase.machines` re-exports it and picks a 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Machine", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
+__all__ = ["Machine", "motion_limits", "gravity_cue", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
 #: bits of the evaluation kernel's answer
 POSE, SPEED, FORCE, SINGULAR = 1, 2, 4, 8
+
+
+def gravity_cue(g: float, roll: float, pitch: float) -> np.ndarray:
+    """What a cockpit at rest gives the pilot (aircraft axes: specific force, then body rates): gravity's
+    specific force ``R^T (0, 0, g)`` for ``R = Rz(yaw) Rx(roll) Ry(pitch)`` (yaw drops out: the third row
+    of ``R`` is that of ``Rx Ry``, ``(-cos roll sin pitch, sin roll, cos roll cos pitch)``), in aircraft
+    axes ``(x, -y, -z)``, and no rates. Both rooms' attitudes are of this form (``docs/model.md``)."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    return np.array([-g * cr * sp, -g * sr, -g * cr * cp, 0.0, 0.0, 0.0])
 
 
 class MachineError(ValueError):

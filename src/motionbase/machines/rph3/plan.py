@@ -3,11 +3,10 @@ its plans stay in, certified inside the workspace, and the plant's pieces (cues,
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ...params import Parameters
+from ..base import gravity_cue
 from ..region import PoseRegion, RegionCache
 
 __all__ = ["certified_region", "plant_parts"]
@@ -99,11 +98,8 @@ def plant_parts(params: Parameters, share: float, machine) -> dict:
 
     g = float(params.gravity)
 
-    def static_cues(x):
-        """The cue at rest at ``x``: gravity's specific force ``R^T (0, 0, g)`` with ``R = Rx(phi) Ry(psi)``
-        (its third row, ``g (-cos phi sin psi, sin phi, cos phi cos psi)``) in aircraft axes, no rates."""
-        cf, sf, cp, sp = math.cos(x[1]), math.sin(x[1]), math.cos(x[2]), math.sin(x[2])
-        return np.array([-g * cf * sp, -g * sf, -g * cf * cp, 0.0, 0.0, 0.0])
+    def static_cues(x):   # the cue at rest: R = Rx(phi) Ry(psi)
+        return gravity_cue(g, x[1], x[2])
 
     has_force = bool(np.isfinite(lim[_FLO]) and np.isfinite(lim[_FHI]))
     return dict(n=3, neutral=np.asarray(params.neutral_pose, float), cues=cues, static_cues=static_cues,

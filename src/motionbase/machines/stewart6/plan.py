@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from ..base import gravity_cue
 from ..region import PoseRegion, RegionCache, largest_region, unit_points
 
 __all__ = ["certified_region", "plant_parts"]
@@ -49,7 +50,7 @@ def plant_parts(sp, share: float, machine) -> dict:
 
     from . import fast
     from .cockpit import simulated_cues
-    from .kinematics import inverse_kinematics, jacobian, rotation
+    from .kinematics import inverse_kinematics, jacobian
 
     def cues(x, v, a):
         f, w = simulated_cues(sp, x, v, a)
@@ -69,11 +70,8 @@ def plant_parts(sp, share: float, machine) -> dict:
 
     g = float(sp.shared.gravity)
 
-    def static_cues(x):
-        """The cue at rest at ``x``: gravity's specific force ``R^T (0, 0, g)`` (the third row of
-        ``R = Rz(yaw) Rx(roll) Ry(pitch)``) in aircraft axes (x, -y, -z), no rates."""
-        r = rotation(x[3], x[4], x[5])[2]
-        return np.array([g * r[0], -g * r[1], -g * r[2], 0.0, 0.0, 0.0])
+    def static_cues(x):   # the cue at rest: R = Rz(yaw) Rx(roll) Ry(pitch)
+        return gravity_cue(g, x[3], x[4])
 
     vmax = sp.shared.speed_max
     stroke = None
