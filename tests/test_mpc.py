@@ -175,10 +175,13 @@ def test_a_failing_solver_applies_the_shifted_previous_plan_then_returns_to_neut
     assert check_poses(build_workspace(limited), X).feasible.all()
 
 
-def test_hostile_inputs_never_leave_the_limits(limited):
+@pytest.mark.parametrize("prediction, back", [("constant", 0.01), ("adaptive", 0.02)])
+def test_hostile_inputs_never_leave_the_limits(limited, prediction, back):
     """NaN, infinite and absurd inputs (1e6 m/s^2, -1e5 rad/s for a second each) through the MPC and
     the guard: every output inside every limit of examples/limits.toml by the workspace's motion
-    check, and the MPC's own plan near its region throughout and back inside it after them."""
+    check, and the MPC's own plan near its region throughout and back inside it after them (the
+    adaptive prediction's plan, expecting the noise to pass, moves harder: 1.7 % of a half-width out
+    after them, measured; the guard holds the machine inside its limits either way)."""
     rng = np.random.default_rng(7)
     fl = level_flight(20.0, 100.0)
     f = fl.f + rng.normal(0, 30, fl.f.shape)
@@ -187,7 +190,7 @@ def test_hostile_inputs_never_leave_the_limits(limited):
     w[400:405] = np.inf
     f[600:700, 0] = 1e6
     w[800:900, 1] = -1e5
-    res, m = mpc_cue_flight(limited, Flight(fl.t, f, w, "hostile"))
+    res, m = mpc_cue_flight(limited, Flight(fl.t, f, w, "hostile"), MPCSettings(prediction=prediction))
     assert np.all(np.isfinite(res.x))
     viol, _ = check_motion(build_workspace(limited), res.x, res.dx, res.ddx)
     assert viol == []
@@ -198,7 +201,7 @@ def test_hostile_inputs_never_leave_the_limits(limited):
     # hold the last finite input (applying the previous plan open loop took it 1.2 half-widths out)
     assert m.clipped >= 200 and m.held_inputs == 15 and m.failures == 0
     assert m.region.contains(res.command[:, :3], m.xn, 0.1).all()
-    assert m.region.contains(res.command[res.t > 12.0, :3], m.xn, 0.01).all()
+    assert m.region.contains(res.command[res.t > 12.0, :3], m.xn, back).all()
 
 
 SHORT = """# a machine nobody tuned for: short stroke, slow and weak legs (issue 33)
@@ -209,7 +212,8 @@ speed_max = 0.45
 """
 
 
-def test_hostile_steps_on_a_short_machine_keep_every_limit_without_chatter(tmp_path):
+@pytest.mark.parametrize("prediction", ["constant", "adaptive"])
+def test_hostile_steps_on_a_short_machine_keep_every_limit_without_chatter(tmp_path, prediction):
     """+-1 g steps in fx and fy (+-0.5 g in fz) and +-60 deg/s rate steps of random lengths, a 30 m/s^2
     fy spike every 0.37 s and a chirp on top, cued by the MPC on the short, slow machine, whose plans
     the guard has to hold back for most of the flight: every output inside every limit (the
@@ -234,7 +238,7 @@ def test_hostile_steps_on_a_short_machine_keep_every_limit_without_chatter(tmp_p
     chirp = np.sin(2 * np.pi * (0.05 * t + 0.5 * (48 - 0.05) / 20 * t ** 2))
     f[:, 0] += 3 * chirp
     w[:, 0] += 0.5 * chirp
-    res, _ = mpc_cue_flight(params, Flight(t, f, w, "hostile steps"))
+    res, _ = mpc_cue_flight(params, Flight(t, f, w, "hostile steps"), MPCSettings(prediction=prediction))
     assert (res.guarded[:t.size] != 0).mean() > 0.5     # the guard held the plans back most of the time
     viol, _ = check_motion(build_rph3_workspace(params), res.x, res.dx, res.ddx)
     assert viol == []
@@ -417,3 +421,50 @@ def test_the_decaying_prediction_is_the_oracle_shown_a_decaying_flight(limited):
     assert np.abs(outs["decay"] - outs["constant"]).max() > 1e-4
     with pytest.raises(MPCError, match="prediction_tau"):
         MPCSettings(prediction="decay", prediction_tau=0.0)
+
+
+def test_the_adaptive_prediction_fits_each_channels_persistence_and_plans_with_it(limited):
+    """``prediction = "adaptive"``: the AR(1) coefficient at the lag L fitted to the input as it comes
+    is, against the analytic values, cos(2 pi f L) for a sine of frequency f (a sinusoid's lag-L
+    autocorrelation; the input's smoothing shifts its phase and gain but not that ratio), 1 for a held
+    deviation and near 0 for white noise; and one step then plans exactly as the oracle shown, by
+    hand, each channel's deviation from level flight shrinking as rho^(t_k / L)."""
+    g = limited.gravity
+    s = MPCSettings(prediction="adaptive", prediction_lag=0.3, prediction_window=5.0)
+    m = MPCCueing(limited, s, 0.01)
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 30.0, 0.01)
+    hz = 0.5
+    F = np.zeros((t.size, 3))
+    F[:, 0] = 1.5 * np.sin(2 * np.pi * hz * t)        # f_x: a sine
+    F[:, 1] = 0.8                                    # f_y: held off level
+    F[:, 2] = -g + rng.normal(0.0, 2.0, t.size)      # f_z: white noise about level
+    W = np.zeros((t.size, 3))
+    W[:, 0] = 0.1 * np.sin(2 * np.pi * 1.3 * hz * t)   # p: a sine of another frequency
+    m.hold_input(np.array([0.0, 0.0, -g]), np.zeros(3))
+    for k in range(t.size):
+        m.step(F[k], W[k], 0.01)
+    rho = m.persistence()
+    assert abs(rho[0] - math.cos(2 * np.pi * hz * 0.3)) < 0.03, rho
+    assert abs(rho[3] - math.cos(2 * np.pi * 1.3 * hz * 0.3)) < 0.03, rho
+    assert rho[1] > 0.999 and rho[2] < 0.1, rho
+    assert rho[4] == 1.0 and rho[5] == 1.0        # q and r: no history (exactly level): held
+    # the plan: the oracle shown lvl + rho^(t_k / L) (y_now - lvl) plans the same next move
+    f, w = F[-1], W[-1]
+    others = {}
+    for name in ("oracle", "constant"):
+        o = others[name] = MPCCueing(limited, dataclasses.replace(s, prediction=name), 0.01)
+        for key in ("x", "v", "a", "xi", "_zin", "_lam", "plan"):
+            setattr(o, key, getattr(m, key).copy())
+    held = np.concatenate([v.copy() for v in others["constant"].step(f, w, 0.01)])
+    oracle = others["oracle"]
+    mine = np.concatenate([v.copy() for v in m.step(f, w, 0.01)])
+    tk = np.arange(s.steps) * s.step
+    level = np.array([0.0, 0.0, -g, 0.0, 0.0, 0.0])
+    oracle.future = level + m.persistence()[None, :] ** (tk[:, None] / 0.3) * (m._zin[:6] - level)
+    theirs = np.concatenate([v.copy() for v in oracle.step(f, w, 0.01)])
+    assert np.allclose(mine, theirs, rtol=0, atol=1e-9), (mine, theirs)
+    assert np.abs(mine - held).max() > 1e-4          # and not as holding the inputs does
+    for key in ("prediction_lag", "prediction_window"):
+        with pytest.raises(MPCError, match=key):
+            MPCSettings(prediction="adaptive", **{key: -1.0})

@@ -137,12 +137,12 @@ def cmd_omct(args: argparse.Namespace) -> None:
 
 
 def _mpc_settings(args: argparse.Namespace):
-    """The [mpc] table of --cueing, with cue's --prediction constant|decay over the file's (oracle is
+    """The [mpc] table of --cueing, with cue's --prediction constant|decay|adaptive over the file's (oracle is
     an algorithm of its own: mpc-oracle)."""
     from ..cueing.mpc import MPCError, load_mpc_settings
 
     live = getattr(args, "prediction", None)
-    override = {"prediction": live} if live in ("constant", "decay") else {}
+    override = {"prediction": live} if live in ("constant", "decay", "adaptive") else {}
     try:
         return load_mpc_settings(args.cueing, **override)
     except MPCError as exc:
@@ -493,9 +493,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default: the literature's and docs/mpc.md's)")
     p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
                    help="classical washout (default) or optimal model-predictive cueing")
-    p.add_argument("--prediction", choices=("constant", "decay", "oracle"),
+    p.add_argument("--prediction", choices=("constant", "decay", "adaptive", "oracle"),
                    help="for --algorithm mpc: the inputs held over the horizon (constant, the default: what "
-                        "a live simulator gives), relaxing to level flight's (decay, mpc.prediction_tau) or "
+                        "a live simulator gives), relaxing to level flight's (decay, mpc.prediction_tau), "
+                        "each channel as persistent as it has been (adaptive, mpc.prediction_lag) or "
                         "the whole flight known (oracle)")
     p.add_argument("--compare", metavar="ALGS",
                    help="compare algorithms on the flight, e.g. classical,mpc,mpc-oracle (needs --report)")

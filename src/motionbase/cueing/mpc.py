@@ -57,8 +57,16 @@ plan is made again (receding horizon).
   horizon: what a live simulator gives), ``decay`` (the latest cue relaxing to level flight's,
   ``y_k = y_level + e^(-t_k / tau) (y_now - y_level)`` at the horizon's step times ``t_k``, ``tau`` =
   ``prediction_tau``: a manoeuvre's cues do not last, and a plan that expects them to spends the
-  workspace on holding them), or ``oracle`` (the whole flight known: the yardstick; Bruschetta et
-  al. 2019).
+  workspace on holding them), ``adaptive`` (each channel's deviation ``d = y - y_level`` from level
+  flight's cues taken for a first-order autoregressive process whose coefficient is fitted to the
+  input itself as it comes: ``rho = sum_i lam^i d_(t-i) d_(t-i-L) / sum_i lam^i d_(t-i-L)^2``, the
+  least-squares AR(1) coefficient at the lag ``L = prediction_lag`` with exponential forgetting
+  ``lam = e^(-dt / prediction_window)`` (Ljung 1999, *System Identification*, 2nd ed., sec. 11.2),
+  clipped to ``[0, 1]``; then ``y_k = y_level + rho^(t_k / L) d_now``: a sustained turn's cues,
+  whose ``rho`` is near 1, are held as by ``constant``; a gust's, whose ``rho`` is small, are
+  expected to pass, so the plan neither tilts for a lateral gust as if it lasted nor spends its
+  roll on a rate that would integrate to a tilt; a channel with no history yet is held), or
+  ``oracle`` (the whole flight known: the yardstick; Bruschetta et al. 2019).
 """
 
 from __future__ import annotations
@@ -89,7 +97,7 @@ class MPCError(ValueError):
 
 
 #: what the MPC assumes of the aircraft's cues over its horizon (module docstring)
-PREDICTIONS = ("constant", "decay", "oracle")
+PREDICTIONS = ("constant", "decay", "adaptive", "oracle")
 #: the inputs the plan is made for are clipped to these (per axis, aircraft axes; beyond any aircraft:
 #: 10 g, 573 deg/s): a crash's 1e6 m/s^2 left the perceived-error cost so steep that the region's
 #: exact penalty gave way and the plan's own pitch ran to 12 rad for the rest of the flight (the guard
@@ -123,6 +131,8 @@ class MPCSettings:
     max_iter: int = 200
     prediction: str = "constant"
     prediction_tau: float = 2.0
+    prediction_lag: float = 0.3
+    prediction_window: float = 5.0
     relinearise: bool = True
     input_smoothing_hz: float = 10.0
 
@@ -142,8 +152,9 @@ class MPCSettings:
         if self.prediction not in PREDICTIONS:
             raise MPCError(f"mpc.prediction: must be one of {', '.join(PREDICTIONS)}, "
                            f"got {self.prediction!r}")
-        if not self.prediction_tau > 0:
-            raise MPCError(f"mpc.prediction_tau: must be > 0 s, got {self.prediction_tau:g}")
+        for name in ("prediction_tau", "prediction_lag", "prediction_window"):
+            if not getattr(self, name) > 0:
+                raise MPCError(f"mpc.{name}: must be > 0 s, got {getattr(self, name):g}")
         if not (self.step > 0 and self.horizon >= 2 * self.step):
             raise MPCError(f"mpc.horizon: must be at least two steps of mpc.step = {self.step:g} s, "
                            f"got {self.horizon:g} s")
@@ -338,6 +349,12 @@ class MPCCueing:
         self.dt = float(dt)
         self._level = np.array([0.0, 0.0, -params.gravity, 0.0, 0.0, 0.0])
         self._decay = np.exp(-np.arange(s.steps) * s.step / s.prediction_tau)
+        # the adaptive prediction's AR(1) fit: the last L samples of d (a ring), the forgetting sums
+        # sum lam^i d_t d_(t-L) and sum lam^i d_(t-L)^2, and rho^(t_k / L)'s exponents
+        self._lag_n = max(1, int(round(s.prediction_lag / self.dt)))
+        self._ring = np.zeros((self._lag_n, 6))
+        self._sxy, self._syy = np.zeros(6), np.zeros(6)
+        self._expo = (np.arange(s.steps) * s.step / (self._lag_n * self.dt))[:, None]
         self.plant = plant = plant_for(params, s.box_share)
         self.machine = plant.guard
         self.nd = nd = plant.n
@@ -567,6 +584,9 @@ class MPCCueing:
             if np.all(np.isfinite(e)):
                 # the steady state of xi' = A xi + B e for the held error (the discrete map's fixed point)
                 self.xi = np.linalg.solve(np.eye(self.npz) - self.Aps, self.Bps @ e)
+        self._ring[:] = 0.0
+        self._sxy[:], self._syy[:] = 0.0, 0.0
+        self._seen = 0     # samples in the ring
         self.plan = np.zeros(self.nd * self.N)   # the last solved full-step accelerations
         self.plan_age = 0.0
         self.out[:self.nd], self.out[self.nd:] = self.x, 0.0
@@ -588,6 +608,9 @@ class MPCCueing:
         elif s.prediction == "decay":   # the latest cue relaxing to level flight, e^(-t_k / tau)
             lvl = self._level
             Yair = (lvl + self._decay[:, None] * (np.r_[f_air, w_air] - lvl)).reshape(-1)
+        elif s.prediction == "adaptive":   # each channel's own fitted persistence, rho^(t_k / L)
+            lvl = self._level
+            Yair = (lvl + self.persistence() ** self._expo * (np.r_[f_air, w_air] - lvl)).reshape(-1)
         else:
             Yair = np.tile(np.r_[f_air, w_air], N)
         c = self._L_z @ z0 + self._L_xi @ self.xi + self._L_w @ (np.tile(self._y0, N) - Yair)
@@ -644,6 +667,30 @@ class MPCCueing:
         wp = (self._Cw @ cv.reshape(N, nd).T).T - Yair.reshape(N, 6)[:, 3:5]   # (N, 2) false rate, held moves
         hi[r:r + 2 * N] = 1.0 - wp.reshape(-1) / self.tilt_thr
         lo[r:r + 2 * N] = -1.0 - wp.reshape(-1) / self.tilt_thr
+
+    def persistence(self) -> np.ndarray:
+        """The adaptive prediction's AR(1) coefficient ``rho`` per channel (f_x, f_y, f_z, p, q, r) at
+        the lag ``L`` (module docstring), in ``[0, 1]``; 1 (held) for a channel with no history yet."""
+        syy = self._syy
+        rho = np.ones(6)
+        seen = syy > 0.0
+        rho[seen] = np.clip(self._sxy[seen] / syy[seen], 0.0, 1.0)
+        return rho
+
+    def _fit_persistence(self, dt: float) -> None:
+        """One sample of the AR(1) fit: the smoothed input's deviation from level flight against the
+        one ``L`` earlier, into the forgetting sums."""
+        d = self._zin[:6] - self._level
+        k = self._seen % self._lag_n
+        if self._seen >= self._lag_n:
+            old = self._ring[k]
+            lam = math.exp(-dt / self.settings.prediction_window)
+            self._sxy *= lam
+            self._sxy += d * old
+            self._syy *= lam
+            self._syy += old * old
+        self._ring[k] = d
+        self._seen += 1
 
     def _relinearise(self, xt: np.ndarray) -> None:
         """The cue map ``y = y_0 + C_x x~ + C_v v + C_a u`` taken again at the current pose ``x_c``: its
@@ -716,6 +763,8 @@ class MPCCueing:
                 self.clipped += 1
             self._zin = self._Ain @ self._zin + self._Bin @ u_in
         f, omega = self._zin[:3], self._zin[3:6]
+        if self.settings.prediction == "adaptive":
+            self._fit_persistence(dt)
         u = self._solve(f, omega)
         u = np.clip(u, np.maximum(-self.amax, self.a - self.jmax * dt),
                     np.minimum(self.amax, self.a + self.jmax * dt))
