@@ -242,9 +242,9 @@ def test_cli_live_drives_the_stewart_platform_inside_its_limits(tmp_path):
     assert read_csv_columns(motion)["sway"].size == len(rows)
     assert main(["check", "--params", str(STEWART), "--trajectory", str(motion)]) == 0
     r = subprocess.run([sys.executable, "-m", "motionbase", "live", "--params", str(STEWART),
-                        "--source", f"replay:{flight}", "--algorithm", "mpc", "--rate", "500"],
+                        "--source", f"replay:{flight}", "--algorithm", "mpc", "--rate", "200"],
                        capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2 and "200 Hz at most" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.returncode == 2 and "150 Hz at most" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
 def test_sim_sink_flies_the_stewart_platform(tmp_path):

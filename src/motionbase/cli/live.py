@@ -45,8 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cueing", metavar="FILE.toml",
                    help="cueing settings, the [mpc] table too (default: the classical washout's)")
     p.add_argument("--algorithm", choices=("classical", "mpc"), default="classical",
-                   help="classical washout (default) or optimal model-predictive cueing (constant "
-                        "prediction; about 0.3 ms per tick, so --rate up to ~500)")
+                   help="classical washout (default) or optimal model-predictive cueing (the --cueing "
+                        "file's mpc.prediction: constant by default, decay or adaptive; about 0.3 ms per "
+                        "tick, so --rate up to ~500)")
     p.add_argument("--rate", type=float, default=None,
                    help="command rate in Hz (default 500; 100 for a stewart6 machine under --algorithm mpc, "
                         "whose MPC step takes 3-4 ms)")
@@ -147,9 +148,10 @@ def run_live(args: argparse.Namespace) -> int | None:
         from ..machines.stewart6 import load_stewart
         from ..params import ParameterError
 
-        if args.algorithm == "mpc" and args.rate > 200:   # its MPC step 2.7-3.2 ms p50, 4.3-6.1 p99 (docs)
-            raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes about 3-4 ms, "
-                             "so 200 Hz at most")
+        # its MPC step 3.1-3.2 ms p50, 5.9-6.6 ms p99 (docs/machines.md): a tick of 6.7 ms at most
+        if args.algorithm == "mpc" and args.rate > 150:
+            raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes 3-7 ms, "
+                             "so 150 Hz at most")
         try:
             params = load_stewart(args.params)
         except ParameterError as exc:
