@@ -58,13 +58,13 @@ def send(port: int, flight, gap: tuple[float, float], stop: threading.Event) -> 
     s.close()
 
 
-def run(path: str, rate: float, alg: str, flight, folder: Path) -> dict:
+def run(path: str, rate: float, alg: str, flight, folder: Path, cueing: str | None = None) -> dict:
     port = free_port()
     log = folder / f"live-{rate:g}-{alg}.csv"
     duration = flight.duration + 12.0
     args = [sys.executable, "-m", "motionbase", "live", "--source", f"udp-json:{port}", "--params", path,
             "--rate", f"{rate:g}", "--algorithm", alg, "--engage", "2", "--park-after", "2",
-            "--duration", f"{duration:g}", "--log", str(log)]
+            "--duration", f"{duration:g}", "--log", str(log)] + (["--cueing", cueing] if cueing else [])
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     line = ""
     while "live at" not in line:
@@ -104,6 +104,7 @@ def main() -> int:
     p.add_argument("--rates", default="200,500")
     p.add_argument("--algorithms", default="classical,mpc")
     p.add_argument("--flight", default="c172_elevator_doublet")
+    p.add_argument("--cueing", help="a cueing TOML for live --cueing (e.g. an [mpc] table's prediction)")
     p.add_argument("--json")
     args = p.parse_args()
     flight = run_jsbsim(args.flight, rate=60.0)
@@ -112,7 +113,7 @@ def main() -> int:
         for path in args.params:
             for rate in (float(r) for r in args.rates.split(",")):
                 for alg in args.algorithms.split(","):
-                    r = run(path, rate, alg, flight, Path(folder))
+                    r = run(path, rate, alg, flight, Path(folder), args.cueing)
                     rows.append(r)
                     print(f"{path:>24} {rate:5g} Hz {alg:>9}: acceleration/limit {r['acc_over_limit']:.3f}, "
                           f"jerk/limit {r['jerk_over_limit']:.3f}, zig-zags {100 * r['flip_share']:.3f} %, "

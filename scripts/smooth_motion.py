@@ -17,6 +17,8 @@ import numpy as np
 
 from motionbase.cueing import run_jsbsim
 from motionbase.cueing.compare import compare_cueing
+from motionbase.cueing.mpc import load_mpc_settings
+from motionbase.cueing.washout import load_settings
 from motionbase.machines import load_machine_params, machine_for
 from motionbase.motion import between_samples, pose_differences, sign_flip_share
 
@@ -67,8 +69,11 @@ def main() -> int:
     p.add_argument("params", nargs="*", default=["examples/limits.toml"])
     p.add_argument("--flights", default=",".join(FLIGHTS))
     p.add_argument("--algorithms", default="classical,mpc")
+    p.add_argument("--cueing", help="a cueing TOML: the washout's sections and the MPC's [mpc] table")
     p.add_argument("--json")
     args = p.parse_args()
+    settings = load_settings(args.cueing) if args.cueing else None
+    mpc = load_mpc_settings(args.cueing) if args.cueing else None
     rows = []
     for path in args.params:
         params = load(path)
@@ -76,7 +81,7 @@ def main() -> int:
         for name in args.flights.split(","):
             flight = run_jsbsim(name, rate=100.0)
             algs = tuple(args.algorithms.split(","))
-            metrics, results = compare_cueing(params, flight, algs)
+            metrics, results = compare_cueing(params, flight, algs, settings, mpc)
             for alg in ("none", *algs):
                 r = results[alg]
                 m = metrics[alg]
