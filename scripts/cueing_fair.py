@@ -7,7 +7,7 @@ and the tuner minimise) and, beside it, measures neither optimises: the raw cue 
 (RMS per channel over the channel's threshold, summed), the mean over the channels of the correlation
 at the best lag and of that lag, and the false cues (episodes, seconds; :func:`report.false_cues`).
 
-Run: python scripts/cueing_fair.py --params FILE [--tuned TUNED.toml] [--mpc-tuned MPC.toml]
+Run: python scripts/cueing_fair.py --params FILE [--tuned TUNED.toml] [--mpc-tuned MPC.toml] [--adaptive]
      [--flights a,b] [--json OUT.json]
 """
 
@@ -48,6 +48,7 @@ def main() -> int:
     p.add_argument("--params", required=True)
     p.add_argument("--tuned", help="a washout tuned by motionbase tune")
     p.add_argument("--mpc-tuned", help="MPC weights tuned by motionbase tune --algorithm mpc")
+    p.add_argument("--adaptive", action="store_true", help="the MPC with prediction = \"adaptive\" beside it")
     p.add_argument("--flights", default=",".join(FLIGHTS))
     p.add_argument("--no-oracle", action="store_true")
     p.add_argument("--json")
@@ -59,6 +60,8 @@ def main() -> int:
     if args.tuned:
         algs["washout tuned"] = ("classical", load_settings(args.tuned), None)
     algs["mpc"] = ("mpc", default, load_mpc_settings(None))
+    if args.adaptive:
+        algs["mpc adaptive"] = ("mpc", default, load_mpc_settings(None, prediction="adaptive"))
     if args.mpc_tuned:
         algs["mpc tuned"] = ("mpc", load_settings(args.mpc_tuned), load_mpc_settings(args.mpc_tuned))
     if not args.no_oracle:
