@@ -142,3 +142,36 @@ def test_score_is_the_comparisons_perceived_error(flights):
     ref = compare_cueing(params, flights["kick"], ("classical",))[0]["classical"]["total_error"]
     assert s.total == pytest.approx(ref, rel=1e-12)
     assert 0.0 <= s.guard_share <= 1.0 and set(s.channels) == {"fx", "fy", "fz", "p", "q", "r"}
+
+
+def test_mpc_tuning_with_the_adaptive_prediction_tunes_its_fit_and_cue_reads_it_back(tmp_path, flights):
+    """tune --algorithm mpc from an [mpc] table with prediction = "adaptive" (its lag and window off
+    their defaults) searches the fit's lag and window beside the weights, and the TOML it writes gives,
+    through the user's own ``cue --compare mpc`` in another process, the summed perceived error tune
+    reported; from the constant prediction those two knobs are not searched."""
+    from motionbase.cueing.mpc import MPCSettings, load_mpc_settings
+    from motionbase.cueing.tune import ADAPTIVE_KNOBS, tuned_toml
+
+    params = load_machine_params(LIMITS)
+    doublet = {"doublet": flights["doublet"]}
+    start = MPCSettings(prediction="adaptive", prediction_lag=0.5, prediction_window=3.0)
+    res = tune(params, doublet, "mpc", trials=3, mpc=start, seed=2)
+    assert {k.key for k in ADAPTIVE_KNOBS} <= set(res.best)
+    toml = tmp_path / "mpc.toml"
+    toml.write_text(tuned_toml(res))
+    back = load_mpc_settings(toml)
+    assert back.prediction == "adaptive"
+    assert back.prediction_lag == pytest.approx(res.best["mpc.prediction_lag"])
+    assert back.prediction_window == pytest.approx(res.best["mpc.prediction_window"])
+    csv = tmp_path / "doublet.csv"
+    from motionbase.cueing.flight import write_flight_csv
+
+    write_flight_csv(csv, flights["doublet"])
+    c = subprocess.run([sys.executable, "-m", "motionbase", "cue", "--input", str(csv), "--rate", "50",
+                        "--params", str(LIMITS), "--cueing", str(toml), "--compare", "mpc", "--report",
+                        str(tmp_path / "cmp")], capture_output=True, text=True, timeout=600)
+    assert c.returncode == 0, c.stderr
+    got = json.loads((tmp_path / "cmp" / "comparison.json").read_text())["algorithms"]["mpc"]["total_error"]
+    assert got == pytest.approx(res.scores["doublet"]["tuned"].total, rel=1e-6)
+    plain = tune(params, doublet, "mpc", trials=1)
+    assert not {k.key for k in ADAPTIVE_KNOBS} & set(plain.best)

@@ -13,7 +13,8 @@ kept beside the score.
 The search is Optuna's TPE sampler (Bergstra et al. 2011, *Algorithms for hyper-parameter
 optimization*, NeurIPS) over the knobs of :data:`CLASSICAL_KNOBS` (the washout's gains, break
 frequencies and tilt coordination) or :data:`MPC_KNOBS` (the optimal cueing's weights, each group
-scaled as a whole, and its tilt-rate threshold); the first trial is the setting it starts from, so the
+scaled as a whole, and its tilt-rate threshold; with the adaptive prediction, :data:`ADAPTIVE_KNOBS`
+too); the first trial is the setting it starts from, so the
 result is never worse than that on the tuning flights. With a study journal (``study``) every finished
 trial is kept on disk and a run killed or stopped is resumed with the same inputs.
 
@@ -36,8 +37,8 @@ import numpy as np
 from ..params import Parameters
 from .washout import SETTINGS_KEYS, CueingError, CueingSettings
 
-__all__ = ["Knob", "CLASSICAL_KNOBS", "MPC_KNOBS", "TuneError", "FlightScore", "TuneResult", "score_flight",
-           "tune", "tuned_toml", "write_tune_report", "STUDY_NAME"]
+__all__ = ["Knob", "CLASSICAL_KNOBS", "MPC_KNOBS", "ADAPTIVE_KNOBS", "TuneError", "FlightScore", "TuneResult",
+           "score_flight", "tune", "tuned_toml", "write_tune_report", "STUDY_NAME"]
 
 STUDY_NAME = "motionbase-tune"
 
@@ -79,6 +80,11 @@ MPC_KNOBS = (
     Knob("mpc.weight_jerk", 0.05, 20.0, True),
     Knob("mpc.weight_false_rotation", 0.3, 30.0, True),
     Knob("mpc.tilt_rate_deg", 1.5, 6.0),
+)
+#: With ``prediction = "adaptive"`` in the starting ``[mpc]`` table, its fit's lag and window too.
+ADAPTIVE_KNOBS = (
+    Knob("mpc.prediction_lag", 0.1, 1.0, True),
+    Knob("mpc.prediction_window", 1.0, 20.0, True),
 )
 _GROUPS = ("weight_excursion", "weight_rate", "weight_effort")
 
@@ -209,7 +215,8 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
     settings = CueingSettings() if settings is None else settings
     mpc = MPCSettings() if mpc is None else mpc
     if knobs is None:
-        knobs = CLASSICAL_KNOBS if algorithm == "classical" else MPC_KNOBS
+        knobs = (CLASSICAL_KNOBS if algorithm == "classical" else
+                 MPC_KNOBS + (ADAPTIVE_KNOBS if mpc.prediction == "adaptive" else ()))
     knobs = tuple(knobs)
     mpc_keys = {f"mpc.{f.name}" for f in fields(MPCSettings)}
     for k in knobs:
