@@ -605,12 +605,11 @@ class MPCCueing:
             self._relinearise(z0[:nd])
         if s.prediction == "oracle" and self.future is not None:
             Yair = np.asarray(self.future[:N], float).reshape(-1)
-        elif s.prediction == "decay":   # the latest cue relaxing to level flight, e^(-t_k / tau)
-            lvl = self._level
-            Yair = (lvl + self._decay[:, None] * (np.r_[f_air, w_air] - lvl)).reshape(-1)
-        elif s.prediction == "adaptive":   # each channel's own fitted persistence, rho^(t_k / L)
-            lvl = self._level
-            Yair = (lvl + self.persistence() ** self._expo * (np.r_[f_air, w_air] - lvl)).reshape(-1)
+        elif s.prediction in ("decay", "adaptive"):
+            # the latest cue relaxing to level flight's: e^(-t_k / tau), or each channel's own fitted
+            # persistence rho^(t_k / L)
+            shrink = self._decay[:, None] if s.prediction == "decay" else self.persistence() ** self._expo
+            Yair = (self._level + shrink * (np.r_[f_air, w_air] - self._level)).reshape(-1)
         else:
             Yair = np.tile(np.r_[f_air, w_air], N)
         c = self._L_z @ z0 + self._L_xi @ self.xi + self._L_w @ (np.tile(self._y0, N) - Yair)
