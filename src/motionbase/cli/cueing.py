@@ -137,12 +137,12 @@ def cmd_omct(args: argparse.Namespace) -> None:
 
 
 def _mpc_settings(args: argparse.Namespace):
-    """The [mpc] table of --cueing, with cue's --prediction constant|decay|adaptive over the file's (oracle is
-    an algorithm of its own: mpc-oracle)."""
-    from ..cueing.mpc import MPCError, load_mpc_settings
+    """The [mpc] table of --cueing, with cue's --prediction over the file's (oracle is an algorithm of its
+    own: mpc-oracle)."""
+    from ..cueing.mpc import PREDICTIONS, MPCError, load_mpc_settings
 
     live = getattr(args, "prediction", None)
-    override = {"prediction": live} if live in ("constant", "decay", "adaptive") else {}
+    override = {"prediction": live} if live in PREDICTIONS and live != "oracle" else {}
     try:
         return load_mpc_settings(args.cueing, **override)
     except MPCError as exc:
