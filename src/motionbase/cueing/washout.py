@@ -176,23 +176,42 @@ def load_settings(path: str | Path | None) -> CueingSettings:
 # ---------------------------------------------------------------------------
 # compiled washout
 # ---------------------------------------------------------------------------
+# the state vector
+_S_SM = 0     # input smoothing, 6 channels x (y, dy): fx, fy, fz, p, q, r in platform axes
+_S_HH = 12    # heave high-pass (3, controllable canonical form)
+_S_ZH = 15    # heave about neutral
+_S_VH = 16    # its rate
+_S_HR = 17    # roll and pitch onset high-pass, 2 x 2
+_S_AR = 21    # onset angles, roll and pitch (2)
+_S_LT = 23    # tilt low-pass of f_x, f_y: (F_x, dF_x, F_y, dF_y)
+_S_BT = 27    # tilt angles, roll and pitch (2)
 NSTATE = 29
+
+# the settings vector
+_C_WS, _C_ZS = 0, 1                       # input smoothing: omega, zeta
+_C_FG, _C_FL, _C_RG, _C_RL = 2, 3, 4, 5   # specific force gain, limit; rate gain, limit
+_C_WH, _C_ZH, _C_BH = 6, 7, 8             # heave high-pass: omega, zeta, omega_b
+_C_WR, _C_ZR = 9, 10                      # rotation high-pass: omega, zeta
+_C_TG, _C_TW, _C_TZ = 11, 12, 13          # tilt: gain, low-pass omega, zeta
+_C_TR, _C_TM, _C_TK = 14, 15, 16          # tilt: rate limit (rad/s), max (rad), tracking gain
+_C_G, _C_KNEE, _C_FAST = 17, 18, 19       # gravity, knee of the soft limits, fastest mode (RK4 substeps)
 _CPSIZE = 20
 
 
 def _pack(s: CueingSettings, g: float) -> np.ndarray:
     cp = np.empty(_CPSIZE)
-    cp[0], cp[1] = 2.0 * math.pi * s.input_smoothing_hz, math.sqrt(0.5)
-    cp[2], cp[3], cp[4], cp[5] = s.specific_force_gain, s.specific_force_limit, s.rate_gain, s.rate_limit
-    cp[6], cp[7], cp[8] = s.heave_omega, s.heave_zeta, s.heave_omega_b
-    cp[9], cp[10] = s.rotation_omega, s.rotation_zeta
-    cp[11], cp[12], cp[13] = s.tilt_gain, s.tilt_omega, s.tilt_zeta
-    cp[14], cp[15] = math.radians(s.tilt_rate_limit_deg), math.radians(s.tilt_max_deg)
-    cp[16] = s.tilt_tracking
-    cp[17] = g
-    cp[18] = 0.7  # knee of the soft limits
+    cp[_C_WS], cp[_C_ZS] = 2.0 * math.pi * s.input_smoothing_hz, math.sqrt(0.5)
+    cp[_C_FG], cp[_C_FL] = s.specific_force_gain, s.specific_force_limit
+    cp[_C_RG], cp[_C_RL] = s.rate_gain, s.rate_limit
+    cp[_C_WH], cp[_C_ZH], cp[_C_BH] = s.heave_omega, s.heave_zeta, s.heave_omega_b
+    cp[_C_WR], cp[_C_ZR] = s.rotation_omega, s.rotation_zeta
+    cp[_C_TG], cp[_C_TW], cp[_C_TZ] = s.tilt_gain, s.tilt_omega, s.tilt_zeta
+    cp[_C_TR], cp[_C_TM] = math.radians(s.tilt_rate_limit_deg), math.radians(s.tilt_max_deg)
+    cp[_C_TK] = s.tilt_tracking
+    cp[_C_G] = g
+    cp[_C_KNEE] = 0.7  # knee of the soft limits
     # the fastest mode sets the RK4 substeps
-    cp[19] = max(cp[0], s.heave_omega * (1 + s.heave_zeta), s.heave_omega_b, s.rotation_omega * 2,
+    cp[_C_FAST] = max(cp[_C_WS], s.heave_omega * (1 + s.heave_zeta), s.heave_omega_b, s.rotation_omega * 2,
                  s.tilt_omega * 2, s.tilt_tracking)
     cp.flags.writeable = False
     return cp
@@ -215,108 +234,111 @@ def _soft(v, L, k):
 def _channels(cp, s):
     """Intermediate signals from the state: Euler-rate inputs, heave input and tilt targets
     with the first derivatives needed for the accelerations."""
-    g, k = cp[17], cp[18]
+    g, k = cp[_C_G], cp[_C_KNEE]
     # commanded attitude (about neutral; the neutral offset is added by the caller)
-    phi = s[21] + s[27]
-    psi = s[22] + s[28]
+    phi = s[_S_AR] + s[_S_BT]
+    psi = s[_S_AR + 1] + s[_S_BT + 1]
     # rotational inputs, scaled and soft-limited; their rates from the smoothing states
-    wx, dwx1, _ = _soft(s[6], cp[5], k)
-    wy, dwy1, _ = _soft(s[8], cp[5], k)
-    wz, dwz1, _ = _soft(s[10], cp[5], k)
-    wx, wy, wz = cp[4] * wx, cp[4] * wy, cp[4] * wz
-    dwx, dwy, dwz = cp[4] * dwx1 * s[7], cp[4] * dwy1 * s[9], cp[4] * dwz1 * s[11]
+    wx, dwx1, _ = _soft(s[_S_SM + 6], cp[_C_RL], k)
+    wy, dwy1, _ = _soft(s[_S_SM + 8], cp[_C_RL], k)
+    wz, dwz1, _ = _soft(s[_S_SM + 10], cp[_C_RL], k)
+    wx, wy, wz = cp[_C_RG] * wx, cp[_C_RG] * wy, cp[_C_RG] * wz
+    G = cp[_C_RG]
+    dwx, dwy, dwz = G * dwx1 * s[_S_SM + 7], G * dwy1 * s[_S_SM + 9], G * dwz1 * s[_S_SM + 11]
     e_phi = wx * math.cos(psi) + wz * math.sin(psi)
     e_psi = wy
     # heave input: scaled deviation from 1 g level, to the inertial frame with R = Rx(phi) Ry(psi)
-    fx, _, _ = _soft(s[0], cp[3], k)
-    fy, _, _ = _soft(s[2], cp[3], k)
-    fz, _, _ = _soft(s[4] - g, cp[3], k)
-    fx, fy, fz = cp[2] * fx, cp[2] * fy, cp[2] * fz + g
+    fx, _, _ = _soft(s[_S_SM], cp[_C_FL], k)
+    fy, _, _ = _soft(s[_S_SM + 2], cp[_C_FL], k)
+    fz, _, _ = _soft(s[_S_SM + 4] - g, cp[_C_FL], k)
+    fx, fy, fz = cp[_C_FG] * fx, cp[_C_FG] * fy, cp[_C_FG] * fz + g
     cf, sf, cpsi, spsi = math.cos(phi), math.sin(phi), math.cos(psi), math.sin(psi)
     a_z = -cf * spsi * fx + sf * fy + cf * cpsi * fz - g
     # tilt targets from the low-passed f_x, f_y
-    L = g * math.sin(cp[15])
-    Fy, dFy1, _ = _soft(s[25], L, k)
-    Fx, dFx1, _ = _soft(s[23], L, k)
+    L = g * math.sin(cp[_C_TM])
+    Fy, dFy1, _ = _soft(s[_S_LT + 2], L, k)
+    Fx, dFx1, _ = _soft(s[_S_LT], L, k)
     phi_t = math.asin(Fy / g)
     psi_t = -math.asin(Fx / g)
-    dphi_t = dFy1 * s[26] / (g * math.sqrt(1.0 - (Fy / g) ** 2))
-    dpsi_t = -dFx1 * s[24] / (g * math.sqrt(1.0 - (Fx / g) ** 2))
+    dphi_t = dFy1 * s[_S_LT + 3] / (g * math.sqrt(1.0 - (Fy / g) ** 2))
+    dpsi_t = -dFx1 * s[_S_LT + 1] / (g * math.sqrt(1.0 - (Fx / g) ** 2))
     return e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, phi_t, psi_t, dphi_t, dpsi_t
 
 
 @nb.njit(**_JIT)
 def _tilt_rate(cp, target, beta):
-    r = cp[14]
-    return r * math.tanh(cp[16] * (target - beta) / r)
+    r = cp[_C_TR]
+    return r * math.tanh(cp[_C_TK] * (target - beta) / r)
 
 
 @nb.njit(**_JIT)
 def _rhs(cp, s, u, ds):
     """``ds/dt`` for raw platform-axis input ``u`` (6,): smoothing, heave, rotation, tilt."""
-    wp, zp = cp[0], cp[1]
+    wp, zp = cp[_C_WS], cp[_C_ZS]
     for c in range(6):
-        y, dy = s[2 * c], s[2 * c + 1]
-        ds[2 * c] = dy
-        ds[2 * c + 1] = wp * wp * (u[c] - y) - 2.0 * zp * wp * dy
+        y, dy = s[_S_SM + 2 * c], s[_S_SM + 2 * c + 1]
+        ds[_S_SM + 2 * c] = dy
+        ds[_S_SM + 2 * c + 1] = wp * wp * (u[c] - y) - 2.0 * zp * wp * dy
     e_phi, e_psi, _, _, _, _, _, _, a_z, phi_t, psi_t, _, _ = _channels(cp, s)
     # heave: s^3 / ((s^2 + 2 z w s + w^2)(s + wb)), controllable canonical form
-    w, z, wb = cp[6], cp[7], cp[8]
+    w, z, wb = cp[_C_WH], cp[_C_ZH], cp[_C_BH]
     a1, a0 = 2.0 * z * w, w * w
     c2, c1, c0 = a1 + wb, a0 + a1 * wb, a0 * wb
-    ds[12], ds[13] = s[13], s[14]
-    ds[14] = -c0 * s[12] - c1 * s[13] - c2 * s[14] + a_z
-    y_h = a_z - (c0 * s[12] + c1 * s[13] + c2 * s[14])
-    ds[15], ds[16] = s[16], y_h
+    ds[_S_HH], ds[_S_HH + 1] = s[_S_HH + 1], s[_S_HH + 2]
+    ds[_S_HH + 2] = -c0 * s[_S_HH] - c1 * s[_S_HH + 1] - c2 * s[_S_HH + 2] + a_z
+    y_h = a_z - (c0 * s[_S_HH] + c1 * s[_S_HH + 1] + c2 * s[_S_HH + 2])
+    ds[_S_ZH], ds[_S_VH] = s[_S_VH], y_h
     # roll and pitch onsets: s^2 / (s^2 + 2 z w s + w^2) on the Euler rates
-    w, z = cp[9], cp[10]
+    w, z = cp[_C_WR], cp[_C_ZR]
     b1, b0 = 2.0 * z * w, w * w
-    ds[17], ds[18] = s[18], -b0 * s[17] - b1 * s[18] + e_phi
-    ds[19], ds[20] = s[20], -b0 * s[19] - b1 * s[20] + e_psi
-    ds[21] = e_phi - (b0 * s[17] + b1 * s[18])
-    ds[22] = e_psi - (b0 * s[19] + b1 * s[20])
+    ds[_S_HR], ds[_S_HR + 1] = s[_S_HR + 1], -b0 * s[_S_HR] - b1 * s[_S_HR + 1] + e_phi
+    ds[_S_HR + 2], ds[_S_HR + 3] = s[_S_HR + 3], -b0 * s[_S_HR + 2] - b1 * s[_S_HR + 3] + e_psi
+    ds[_S_AR] = e_phi - (b0 * s[_S_HR] + b1 * s[_S_HR + 1])
+    ds[_S_AR + 1] = e_psi - (b0 * s[_S_HR + 2] + b1 * s[_S_HR + 3])
     # tilt coordination: low-pass of the platform-axis f_x, f_y, then rate-limited tilt
-    w, z = cp[12], cp[13]
-    ds[23], ds[24] = s[24], w * w * (cp[11] * s[0] - s[23]) - 2.0 * z * w * s[24]
-    ds[25], ds[26] = s[26], w * w * (cp[11] * s[2] - s[25]) - 2.0 * z * w * s[26]
-    ds[27] = _tilt_rate(cp, phi_t, s[27])
-    ds[28] = _tilt_rate(cp, psi_t, s[28])
+    w, z = cp[_C_TW], cp[_C_TZ]
+    for j in range(2):   # platform f_x (channel 0) and f_y (channel 1)
+        o = _S_LT + 2 * j
+        ds[o], ds[o + 1] = s[o + 1], w * w * (cp[_C_TG] * s[_S_SM + 2 * j] - s[o]) - 2.0 * z * w * s[o + 1]
+    ds[_S_BT] = _tilt_rate(cp, phi_t, s[_S_BT])
+    ds[_S_BT + 1] = _tilt_rate(cp, psi_t, s[_S_BT + 1])
 
 
 @nb.njit(**_JIT)
 def _command(cp, xn, s, out):
     """Commanded ``x, dx, ddx`` (9,) about the neutral pose ``xn``, from the state only."""
     e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, phi_t, psi_t, dphi_t, dpsi_t = _channels(cp, s)
-    w, z, wb = cp[6], cp[7], cp[8]
+    w, z, wb = cp[_C_WH], cp[_C_ZH], cp[_C_BH]
     a1, a0 = 2.0 * z * w, w * w
     c2, c1, c0 = a1 + wb, a0 + a1 * wb, a0 * wb
-    y_h = a_z - (c0 * s[12] + c1 * s[13] + c2 * s[14])
-    w, z = cp[9], cp[10]
+    y_h = a_z - (c0 * s[_S_HH] + c1 * s[_S_HH + 1] + c2 * s[_S_HH + 2])
+    w, z = cp[_C_WR], cp[_C_ZR]
     b1, b0 = 2.0 * z * w, w * w
-    y_phi = e_phi - (b0 * s[17] + b1 * s[18])
-    y_psi = e_psi - (b0 * s[19] + b1 * s[20])
-    r, kt = cp[14], cp[16]
-    t_phi = math.tanh(kt * (phi_t - s[27]) / r)
-    t_psi = math.tanh(kt * (psi_t - s[28]) / r)
+    y_phi = e_phi - (b0 * s[_S_HR] + b1 * s[_S_HR + 1])
+    y_psi = e_psi - (b0 * s[_S_HR + 2] + b1 * s[_S_HR + 3])
+    r, kt = cp[_C_TR], cp[_C_TK]
+    t_phi = math.tanh(kt * (phi_t - s[_S_BT]) / r)
+    t_psi = math.tanh(kt * (psi_t - s[_S_BT + 1]) / r)
     dphi_tc, dpsi_tc = r * t_phi, r * t_psi
     dpsi = y_psi + dpsi_tc
     # derivatives of the high-pass outputs: y' = e' - (b0 z2 + b1 z2'), z2' = -b0 z1 - b1 z2 + e
     de_phi = (dwx * math.cos(psi) - wx * math.sin(psi) * dpsi + dwz * math.sin(psi)
               + wz * math.cos(psi) * dpsi)
     de_psi = dwy
-    dy_phi = de_phi - (b0 * s[18] + b1 * (-b0 * s[17] - b1 * s[18] + e_phi))
-    dy_psi = de_psi - (b0 * s[20] + b1 * (-b0 * s[19] - b1 * s[20] + e_psi))
+    dy_phi = de_phi - (b0 * s[_S_HR + 1] + b1 * (-b0 * s[_S_HR] - b1 * s[_S_HR + 1] + e_phi))
+    dy_psi = de_psi - (b0 * s[_S_HR + 3] + b1 * (-b0 * s[_S_HR + 2] - b1 * s[_S_HR + 3] + e_psi))
     ddphi_tc = kt * (1.0 - t_phi * t_phi) * (dphi_t - dphi_tc)
     ddpsi_tc = kt * (1.0 - t_psi * t_psi) * (dpsi_t - dpsi_tc)
-    out[0], out[1], out[2] = xn[0] + s[15], xn[1] + s[21] + s[27], xn[2] + s[22] + s[28]
-    out[3], out[4], out[5] = s[16], y_phi + dphi_tc, dpsi
+    out[0] = xn[0] + s[_S_ZH]
+    out[1], out[2] = xn[1] + s[_S_AR] + s[_S_BT], xn[2] + s[_S_AR + 1] + s[_S_BT + 1]
+    out[3], out[4], out[5] = s[_S_VH], y_phi + dphi_tc, dpsi
     out[6], out[7], out[8] = y_h, dy_phi + ddphi_tc, dy_psi + ddpsi_tc
 
 
 @nb.njit(**_JIT)
 def _advance(cp, s, u, dt, work):
     """RK4 over ``dt`` with the input held; substeps keep ``w dt <= 0.5`` for the fastest mode."""
-    nsub = max(1, int(math.ceil(dt * cp[19] / 0.5)))
+    nsub = max(1, int(math.ceil(dt * cp[_C_FAST] / 0.5)))
     h = dt / nsub
     k1, k2, k3, k4, st = work[0], work[1], work[2], work[3], work[4]
     n = s.shape[0]
@@ -348,13 +370,13 @@ def _init(cp, s, u):
     for i in range(NSTATE):
         s[i] = 0.0
     for c in range(6):
-        s[2 * c] = u[c]
+        s[_S_SM + 2 * c] = u[c]
     e_phi, e_psi, _, _, _, _, _, _, a_z, _, _, _, _ = _channels(cp, s)
-    w, wb = cp[6], cp[8]
-    s[12] = a_z / (w * w * wb)
-    b0 = cp[9] * cp[9]
-    s[17] = e_phi / b0
-    s[19] = e_psi / b0
+    w, wb = cp[_C_WH], cp[_C_BH]
+    s[_S_HH] = a_z / (w * w * wb)
+    b0 = cp[_C_WR] * cp[_C_WR]
+    s[_S_HR] = e_phi / b0
+    s[_S_HR + 2] = e_psi / b0
 
 
 @nb.njit(**_JIT)
