@@ -48,9 +48,14 @@ the margin covers what happens between samples (``motionbase check`` measures it
    tick rate, a buzz (3 % of the samples on a target twice as fast as the legs, 9-13 % with the
    optimal cueing on hostile input, both on a short-stroke machine at 100 Hz). So ``lam`` may fall
    at once but rises by at most ``dt / 0.05 s`` a tick (where that smaller share passes as well;
-   else the largest is taken), also when the tracker's own candidate passes again: after a limit
-   the command is back on the tracker within 0.05 s. (0.02 s let the zig-zag back in, 8-12 %;
-   0.05 s and 0.1 s kept it at 0.05-0.25 %, and 0.05 s loses less of the cue.) From rest the share
+   else the largest is taken), also when the tracker's own candidate passes again. (0.02 s let the
+   zig-zag back in, 8-12 %; 0.05 s and 0.1 s kept it at 0.05-0.25 %, and 0.05 s loses less of the
+   cue.) Right after a fall the rise restarts at 1/64 of that and doubles each tick the share does
+   not fall: rising by the whole step right after a fall overshot a boundary that stood still and
+   fell back to it on the next tick, for as long as the limit bound (the share alternating 0.40 /
+   0.60, the acceleration with it, 33 ticks running on the short-stroke machine under the MPC's
+   hostile steps); after a limit the command is back on the tracker within about 0.1 s at 100 Hz
+   (0.06 s at 500 Hz). From rest the share
    is not held (nothing is ridden there): a rise from 0 after a brake to rest blends the tracker's
    steps with standing still, and those chords left a leg's bound the tracker was sliding along
    (seen: the short-stroke machine held at rest 4 cm above its park pose, braked for good).
@@ -101,6 +106,7 @@ _DT, _KP, _KD, _BRK, _EPS, _JOIN, _TOLX, _TOLV, _TOLA, _AMAX = range(10)
 _BISECT = 12
 _BRAKE_RATIO = 1.3   # the braking profile checked at 2 dt r^k (and at its breakpoints)
 _RELEASE = 0.05      # s: a limited blend's share of the tracker rises from 0 to 1 in no less time
+_RISE_FIRST = 1.0 / 64.0   # after a fall the share's rise restarts at this part of dt / _RELEASE a tick
 # state: the last command x, dx, ddx (3n), then a flag: 1 = track the next target (unsync), ...,
 # last the tracker's share of the last command (_guard_step's docstring)
 # scratch, in units of n: candidate x, dx, ddx (0-3), the tracker's jerk (3), the tracker's candidate
@@ -252,10 +258,12 @@ def _join_offset(d0, v0, a0, tau, Tj):
 
 @nb.njit(**_JIT)
 def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
-    """One tick. ``S`` (8n + 4,): the last command ``x, dx, ddx``, the unsync flag, the two poses
+    """One tick. ``S`` (8n + 5,): the last command ``x, dx, ddx``, the unsync flag, the two poses
     before the last, the mode (0 tracking, 1 joining, 2 in sync), the time since the join, the
-    offsets ``x - x_d, dx - dx_d, ddx - ddx_d`` at the join and the tracker's share of the last
-    command (1 unless a limit held it back); ``T`` (3n,): the target; ``out``
+    offsets ``x - x_d, dx - dx_d, ddx - ddx_d`` at the join, the tracker's share of the last
+    command (1 unless a limit held it back) and the part of ``dt / _RELEASE`` that share may rise by
+    this tick (``_RISE_FIRST`` after a fall, doubling each tick it does not fall, at most 1);
+    ``T`` (3n,): the target; ``out``
     (3n + 3m,): the command ``x, dx, ddx`` then the kernel's legs ``q, dq, f``; ``sc`` scratch
     (17n + 3m,). Returns the code (PASS ... OVERRIDE)."""
     n = (S.shape[0] - 3) // 8
@@ -265,12 +273,14 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
     mode, tau = S[5 * n + 1], S[5 * n + 2] + dt
     off = S[5 * n + 3:8 * n + 3]
     held = S[8 * n + 3]
+    rise = S[8 * n + 4] * dt / _RELEASE
     rest = True
     for j in range(n):
         if v[j] != 0.0 or a[j] != 0.0:
             rest = False
     if rest:   # nothing to ride at rest: the tracker's whole step, where it passes
         held = 1.0
+    held0 = held
     cand = sc[0:3 * n]
     finite = True
     for j in range(3 * n):
@@ -340,7 +350,7 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
                 if held < 1.0:
                     # back from a limit: the blend's share of the tracker rises by at most
                     # dt / _RELEASE a tick (where that blend passes), not to 1 at once
-                    lam = min(1.0, held + dt / _RELEASE)
+                    lam = min(1.0, held + rise)
                     if lam < 1.0:
                         _brake_tick(gp, n, gp[_BRK], x, v, a, br)
                         _blend(n, lam, tr, br, cand)
@@ -374,7 +384,7 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
                     # the largest passing share rides the limit's boundary: taken each tick it
                     # alternates (a sampled constraint two integrations from the jerk); its rise is
                     # held to dt / _RELEASE a tick where that smaller share passes too
-                    lam = min(lo, held + dt / _RELEASE)
+                    lam = min(lo, held + rise)
                     _blend(n, lam, tr, br, cand)
                     if lam < lo and not _passes(mid, th, lim, lim_fb, gp, n, J, work, sc):
                         lam = lo
@@ -410,6 +420,14 @@ def _guard_step(mid, th, lim, lim_fb, lim_true, gp, S, T, J, work, sc, out):
     S[3 * n] = 0.0
     S[5 * n + 1], S[5 * n + 2] = mode, tau
     S[8 * n + 3] = held if code != PASS else 1.0
+    # the next tick's rise: small again after a fall (the largest passing share, rising by the whole
+    # dt / _RELEASE right after it had to fall, overshot the boundary each time and fell back: the
+    # share alternated 0.40 / 0.60 and the acceleration with it, on 33 ticks running on the short
+    # machine), doubling back to the whole while it does not fall
+    if code != PASS and held < held0 - 1e-12:
+        S[8 * n + 4] = _RISE_FIRST
+    else:
+        S[8 * n + 4] = min(1.0, 2.0 * S[8 * n + 4])
     evaluate(mid, th, lim, out[0:n], out[n:2 * n], out[2 * n:3 * n], J, work, out[3 * n:])
     return code
 
@@ -468,7 +486,7 @@ class Guard:
         self.gp = np.concatenate([[dt, w * w, 2.0 * w, braking, 1e-2, 0.25, 2e-3, 2e-2, 0.1], amax, jmax])
         self.accel_max, self.jerk_max = amax, jmax
         self.braking = float(braking)
-        self._S = np.zeros(8 * n + 4)
+        self._S = np.zeros(8 * n + 5)
         self.target = np.zeros(3 * n)
         self.out = np.zeros(3 * n + 3 * m)
         self._J = np.zeros((m, n))
@@ -494,6 +512,7 @@ class Guard:
         self._S[4 * n + 1:5 * n + 1] = x
         self._S[5 * n + 1] = 2.0   # in sync with a target that starts at rest at x
         self._S[8 * n + 3] = 1.0   # the tracker's share of the last blend: not held back
+        self._S[8 * n + 4] = 1.0   # and its rise: the whole dt / _RELEASE
         self.target[:] = 0.0
         self.target[:n] = x
         self.step(self.target)
