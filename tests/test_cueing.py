@@ -555,3 +555,30 @@ def test_f16_test_script_cues_and_checks(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "crash or ground impact" in err
     assert main(["check", "--trajectory", str(out), "--params", "examples/limits.toml"]) == 0
+
+
+@pytest.mark.parametrize("algorithm", ["classical", "mpc"])
+@pytest.mark.parametrize("params_file", ["examples/limits.toml", "examples/stewart.toml"])
+def test_an_input_alternating_on_every_sample_does_not_make_the_motion_zig_zag(params_file, algorithm):
+    """10 s of +-10 m/s^2 and +-2 rad/s alternating on every sample (a simulator's frame-to-frame jitter
+    gone wild, or garbage: the sampling's Nyquist frequency) on top of level flight: judged from the
+    poses alone, the acceleration's change flips sign and back on at most 1 % of the samples per
+    coordinate (the smooth-motion criterion; 0.00 % on all four). Without the two-sample mean in front
+    of the input smoothing the roll and pitch zig-zagged on 84 % of that segment's samples with the
+    classical washout and 97-98 % with the MPC, on both machines (the rotational channels' jerk has
+    the input in it; the guard only kept it inside jerk_max)."""
+    from motionbase.cueing.compare import cue_with
+    from motionbase.machines import load_machine_params, machine_for
+    from motionbase.motion import sign_flip_share
+
+    params = load_machine_params(params_file)
+    fl = flight_with(12.0, 100.0)
+    t = fl.t
+    sign = np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)[:, None]
+    on = ((t >= 1.0) & (t < 11.0))[:, None]
+    f = fl.f + on * sign * 10.0
+    w = fl.omega + on * sign * 2.0
+    res, _ = cue_with(algorithm, params, Flight(t, f, w, "alternating"))
+    machine = machine_for(params)
+    flips = sign_flip_share(res.t, res.x, machine.jerk_max)
+    assert flips.max() <= 0.01, flips

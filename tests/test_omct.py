@@ -1,9 +1,10 @@
 """The OMCT-style frequency response (motionbase.cueing.omct) of the classical washout on the paper's
-machine against the washout's own transfer functions, written out by hand from its filters (an
-analytic reference: below every limit the chain is linear): input smoothing, gains, the rotation and
-heave high-passes, the tilt's low-pass and its tracking lag, the rigid-body kinematics at the head
-0.9 m above the platform's centre, and the zero-order hold of the offline cueing (the input held over
-each step). To 1 % in gain and 1 deg in phase at the OMCT's frequencies."""
+machine against the washout's own transfer functions, written out by hand from its filters (an analytic
+reference: below every limit the chain is linear): input smoothing, gains, the rotation and heave
+high-passes, the tilt's low-pass and its tracking lag, the rigid-body kinematics at the head 0.9 m above
+the platform's centre, the two-sample mean in front of the smoothing ((1 + z^-1) / 2) and the zero-order
+hold of the offline cueing (the input held over each step). To 1 % in gain and 1 deg in phase at the
+OMCT's frequencies."""
 
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ def reference(test: str, w: float, s_: CueingSettings, g: float, h: float) -> co
     L = wp ** 2 / (s * s + 2 * math.sqrt(0.5) * wp * s + wp ** 2)
     T = 1 / RATE
     zoh = (1 - np.exp(-s * T)) / (s * T)
+    mean2 = (1 + np.exp(-s * T)) / 2
     wr, zr = s_.rotation_omega, s_.rotation_zeta
     hp_rot = s * s / (s * s + 2 * zr * wr * s + wr * wr)
     wh, zh, wb = s_.heave_omega, s_.heave_zeta, s_.heave_omega_b
@@ -38,7 +40,7 @@ def reference(test: str, w: float, s_: CueingSettings, g: float, h: float) -> co
     H = {"q": s_.rate_gain * hp_rot, "p": s_.rate_gain * hp_rot, "r": 0.0,
          "fz": s_.specific_force_gain * hp_heave, "fx-theta": tilt, "fy-phi": -tilt,
          "fx": head_x * tilt, "fy": head_x * tilt, "q-fx": head_x * onset, "p-fy": -head_x * onset}[test]
-    return H * L * zoh
+    return H * L * zoh * mean2
 
 
 @pytest.fixture(scope="module")

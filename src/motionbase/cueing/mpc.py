@@ -381,6 +381,7 @@ class MPCCueing:
         Bc[6:] = w_in * w_in * np.eye(6)
         self._Ain, self._Bin = _c2d(Ac, Bc, self.dt)
         self._zin = np.zeros(12)
+        self._last_in = np.zeros(6)   # the last sample's (clipped) input: the smoothing's two-sample mean
         # move blocking: the full input sequence U (3N) = T M (3 n_moves)
         nm = len(s.blocks)
         T = np.zeros((nd * N, nd * nm))
@@ -580,6 +581,8 @@ class MPCCueing:
         if f is not None and omega is not None:
             if np.all(np.isfinite(f)) and np.all(np.isfinite(omega)):
                 self._zin[:6] = np.r_[np.asarray(f, float), np.asarray(omega, float)]
+        self._last_in[:] = self._zin[:6]
+        if f is not None and omega is not None:
             e = self.y0 - np.r_[np.asarray(f, float), np.asarray(omega, float)]
             if np.all(np.isfinite(e)):
                 # the steady state of xi' = A xi + B e for the held error (the discrete map's fixed point)
@@ -596,6 +599,7 @@ class MPCCueing:
         perception is left as it is."""
         self._zin[:] = 0.0
         self._zin[:6] = np.r_[np.asarray(f, float), np.asarray(omega, float)]
+        self._last_in[:] = self._zin[:6]
 
     def _update(self, f_air: np.ndarray, w_air: np.ndarray) -> None:
         """The QP's linear term, rows and bounds for the current state and prediction."""
@@ -760,7 +764,11 @@ class MPCCueing:
             u_in = np.clip(raw, -self._in_max, self._in_max)
             if not np.array_equal(u_in, raw):
                 self.clipped += 1
-            self._zin = self._Ain @ self._zin + self._Bin @ u_in
+            # the mean with the sample before first (washout._mean_with_last: no gain at the Nyquist
+            # frequency): an input alternating on every sample made the first move, and so the jerk,
+            # alternate with it
+            self._zin = self._Ain @ self._zin + self._Bin @ (0.5 * (u_in + self._last_in))
+            self._last_in = u_in
         f, omega = self._zin[:3], self._zin[3:6]
         if self.settings.prediction == "adaptive":
             self._fit_persistence(dt)
@@ -807,9 +815,11 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     mpc.hold_input(F[0], W[0])   # the flight's first input, as the washout starts (nothing perceived yet)
     if settings.prediction == "oracle":   # the flight ahead as the MPC's own input smoothing gives it
         Z = np.empty((t.size, 6))
-        z = mpc._zin.copy()
+        z, last = mpc._zin.copy(), mpc._last_in.copy()
         for k in range(t.size):
-            z = mpc._Ain @ z + mpc._Bin @ np.clip(np.r_[F[k], W[k]], -mpc._in_max, mpc._in_max)
+            u_k = np.clip(np.r_[F[k], W[k]], -mpc._in_max, mpc._in_max)
+            z = mpc._Ain @ z + mpc._Bin @ (0.5 * (u_k + last))
+            last = u_k
             Z[k] = z[:6]
         FS, WS = Z[:, :3], Z[:, 3:]
     nd = mpc.nd

@@ -3,10 +3,13 @@
 Channels (aircraft inputs turned into platform axes first: ``f_P = (fx, -fy, -fz)``,
 ``omega_P = (p, -q, -r)``, see :mod:`motionbase.cueing.cockpit`):
 
-0. **Input smoothing**: every channel through a second-order Butterworth low-pass
-   (``input.smoothing_hz``). Not part of the classical scheme: it makes every output
-   pose, rate and acceleration a function of the filter state, so the accelerations are
-   continuous and exactly the derivatives of the rates.
+0. **Input smoothing**: every channel through the mean of its last two samples
+   (``(1 + z^-1) / 2``: no gain at the sampling's Nyquist frequency, :func:`_mean_with_last`)
+   and a second-order Butterworth low-pass (``input.smoothing_hz``). Not part of the
+   classical scheme: it makes every output pose, rate and acceleration a function of the
+   filter state, so the accelerations are continuous and exactly the derivatives of the
+   rates, and an input alternating on every sample does not make the output's acceleration
+   zig-zag with it.
 1. **Heave** (Reid & Nahon 1985, translational channel): the deviation of the specific
    force from 1 g level is scaled by ``specific_force.gain`` and soft-limited to
    ``specific_force.limit``; turned to the inertial frame with the simulator attitude,
@@ -364,6 +367,21 @@ def _to_platform(f, w, u):
 
 
 @nb.njit(**_JIT)
+def _mean_with_last(u, last):
+    """The input's first smoothing stage, in place: ``u`` (6,) becomes its mean with ``last``, the
+    sample before, which becomes ``u``: ``(1 + z^-1) / 2``, zero gain at the sampling's Nyquist
+    frequency (half the sample rate) and ``cos(w dt / 2)`` below it, half a sample of delay. An input
+    alternating from one sample to the next (a simulator's frame-to-frame jitter, or garbage) leaves
+    the second-order smoothing alone with the jerk of a rate-driven angle proportional to the input
+    itself, so the output's acceleration zig-zagged on every sample (the rotational channels'
+    ``d^3 x / dt^3`` has the input in it); after the mean it is gone."""
+    for c in range(6):
+        raw = u[c]
+        u[c] = 0.5 * (raw + last[c])
+        last[c] = raw
+
+
+@nb.njit(**_JIT)
 def _init(cp, s, u):
     """Steady state for a constant input ``u``: smoothing at ``u``, high-pass filters settled (no
     output), tilt low-pass and tilt at zero (the platform starts at neutral and at rest)."""
@@ -380,18 +398,20 @@ def _init(cp, s, u):
 
 
 @nb.njit(**_JIT)
-def _step(cp, xn, lp, powers, s, f, w, dt, u, work, cmd, out):
-    """One streaming step: advance the state over ``dt`` under input ``(f, w)`` (aircraft axes),
-    then the limited pose and rates at the new time into ``out`` (9,)."""
+def _step(cp, xn, lp, powers, s, last, f, w, dt, u, work, cmd, out):
+    """One streaming step: advance the state over ``dt`` under input ``(f, w)`` (aircraft axes; its mean
+    with the sample before, ``last``), then the limited pose and rates at the new time into ``out`` (9,)."""
     _to_platform(f, w, u)
+    _mean_with_last(u, last)
     _advance(cp, s, u, dt, work)
     _command(cp, xn, s, cmd)
     return _limit(lp, powers, cmd[0:3], cmd[3:6], cmd[6:9], out)
 
 
 @nb.njit(**_JIT)
-def _run(cp, xn, lp, powers, s, T, F, W, OUT, CMD, NRM):
-    """Offline: sample ``n`` is the output at ``T[n]``; the input of sample ``n`` is held to ``T[n+1]``."""
+def _run(cp, xn, lp, powers, s, last, T, F, W, OUT, CMD, NRM):
+    """Offline: sample ``n`` is the output at ``T[n]``; the mean of the inputs of samples ``n`` and
+    ``n - 1`` (``last`` before the first) is held to ``T[n+1]``."""
     u = np.empty(6)
     work = np.empty((5, s.shape[0]))
     cmd = np.empty(9)
@@ -403,6 +423,7 @@ def _run(cp, xn, lp, powers, s, T, F, W, OUT, CMD, NRM):
         CMD[n, :] = cmd
         if n + 1 < T.shape[0]:
             _to_platform(F[n], W[n], u)
+            _mean_with_last(u, last)
             _advance(cp, s, u, T[n + 1] - T[n], work)
 
 
@@ -446,6 +467,7 @@ class MotionCueing:
         self._xn = np.array(self.params.neutral_pose, dtype=np.float64)
         self._state = np.zeros(NSTATE)
         self._u = np.zeros(6)
+        self._last = np.zeros(6)   # the last sample's input, platform axes (the two-sample mean)
         self._work = np.empty((5, NSTATE))
         self._cmd = np.empty(9)
         self._out = np.empty(9)
@@ -459,14 +481,15 @@ class MotionCueing:
         omega = np.zeros(3) if omega is None else np.asarray(omega, float)
         _to_platform(f, omega, self._u)
         _init(self._cp, self._state, self._u)
+        self._last[:] = self._u
         _command(self._cp, self._xn, self._state, self._cmd)
         self.radius = _limit(self.limiter.lp, self.limiter.powers, self._cmd[0:3], self._cmd[3:6],
                              self._cmd[6:9], self._out)
 
     def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         check_step(f, omega, dt)
-        self.radius = _step(self._cp, self._xn, self.limiter.lp, self.limiter.powers, self._state, f, omega,
-                            float(dt), self._u, self._work, self._cmd, self._out)
+        self.radius = _step(self._cp, self._xn, self.limiter.lp, self.limiter.powers, self._state, self._last,
+                            f, omega, float(dt), self._u, self._work, self._cmd, self._out)
         return self.x, self.dx, self.ddx
 
 
@@ -564,7 +587,7 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
     _init(cp, s, u)
     OUT, CMD, NRM = np.empty((t.size, 9)), np.empty((t.size, 9)), np.empty(t.size)
-    _run(cp, xn, limiter.lp, limiter.powers, s, np.ascontiguousarray(t), np.ascontiguousarray(F),
+    _run(cp, xn, limiter.lp, limiter.powers, s, u.copy(), np.ascontiguousarray(t), np.ascontiguousarray(F),
          np.ascontiguousarray(W), OUT, CMD, NRM)
     n0 = flight.t.size
     keep, X, DX, DDX = fade_to_neutral(t, OUT, xn, n0, dt, settings)

@@ -4,8 +4,10 @@ The scheme of :mod:`motionbase.cueing.washout` (the paper's machine) with the su
 channels a six-axis machine has; the same settings (:class:`~motionbase.cueing.washout.CueingSettings`)
 and the same platform axes (``f_P = (fx, -fy, -fz)``, ``omega_P = (p, -q, -r)``):
 
-0. **Input smoothing**: every channel through the second-order Butterworth low-pass
-   (``input.smoothing_hz``), so that every output is a function of the filter state.
+0. **Input smoothing**: every channel through the mean of its last two samples (no gain at the
+   sampling's Nyquist frequency, :func:`~motionbase.cueing.washout._mean_with_last`) and the
+   second-order Butterworth low-pass (``input.smoothing_hz``), so that every output is a function of
+   the filter state.
 1. **Translation** (surge, sway, heave): the specific force's deviation from 1 g level scaled by
    ``specific_force.gain`` and soft-limited to ``specific_force.limit``, turned to the inertial frame
    with the platform's attitude, ``a = R f_s - g Z0``; each axis through the third-order high-pass
@@ -37,6 +39,7 @@ from ..machines.rph3.fast import _JIT
 from .washout import (
     CueingSettings,
     CueResult,
+    _mean_with_last,
     _soft,
     _to_platform,
     check_step,
@@ -243,8 +246,9 @@ def _init6(cp, s, u, sig):
 
 
 @nb.njit(**_JIT)
-def _run6(cp, xn, s, T, F, W, OUT):
-    """Offline: sample ``n`` is the output at ``T[n]``; the input of sample ``n`` is held to ``T[n+1]``."""
+def _run6(cp, xn, s, last, T, F, W, OUT):
+    """Offline: sample ``n`` is the output at ``T[n]``; the mean of the inputs of samples ``n`` and
+    ``n - 1`` (``last`` before the first) is held to ``T[n+1]``."""
     u = np.empty(6)
     work = np.empty((5, s.shape[0]))
     sig = np.empty(_NSIG)
@@ -254,12 +258,14 @@ def _run6(cp, xn, s, T, F, W, OUT):
         OUT[n, :] = out
         if n + 1 < T.shape[0]:
             _to_platform(F[n], W[n], u)
+            _mean_with_last(u, last)
             _advance6(cp, s, u, T[n + 1] - T[n], work, sig)
 
 
 @nb.njit(**_JIT)
-def _step6(cp, xn, s, f, w, dt, u, work, sig, out):
+def _step6(cp, xn, s, last, f, w, dt, u, work, sig, out):
     _to_platform(f, w, u)
+    _mean_with_last(u, last)
     _advance6(cp, s, u, dt, work, sig)
     _command6(cp, xn, s, out, sig)
 
@@ -276,6 +282,7 @@ class MotionCueing6:
         self._xn = np.array(sp.neutral_pose, dtype=np.float64)
         self._state = np.zeros(NSTATE6)
         self._u = np.zeros(6)
+        self._last = np.zeros(6)   # the last sample's input, platform axes (the two-sample mean)
         self._work = np.empty((5, NSTATE6))
         self._sig = np.empty(_NSIG)
         self._out = np.empty(18)
@@ -288,12 +295,13 @@ class MotionCueing6:
         omega = np.zeros(3) if omega is None else np.asarray(omega, float)
         _to_platform(f, omega, self._u)
         _init6(self._cp, self._state, self._u, self._sig)
+        self._last[:] = self._u
         _command6(self._cp, self._xn, self._state, self._out, self._sig)
 
     def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         check_step(f, omega, dt)
-        _step6(self._cp, self._xn, self._state, f, omega, float(dt), self._u, self._work, self._sig,
-               self._out)
+        _step6(self._cp, self._xn, self._state, self._last, f, omega, float(dt), self._u, self._work,
+               self._sig, self._out)
         return self.x, self.dx, self.ddx
 
 
@@ -313,7 +321,7 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None) -> CueResult
     _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
     _init6(cp, s, u, sig)
     OUT = np.empty((t.size, 18))
-    _run6(cp, xn, s, np.ascontiguousarray(t), np.ascontiguousarray(F), np.ascontiguousarray(W), OUT)
+    _run6(cp, xn, s, u.copy(), np.ascontiguousarray(t), np.ascontiguousarray(F), np.ascontiguousarray(W), OUT)
     n0 = flight.t.size
     keep, X, DX, DDX = fade_to_neutral(t, OUT, xn, n0, dt, settings)
     t, OUT, F, W = t[keep], OUT[keep], F[keep], W[keep]
