@@ -326,6 +326,7 @@ def write_tune_report(result: TuneResult, folder: str | Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     from ..figures import figure_saver
     from ..tables import write_text_atomic
@@ -365,6 +366,7 @@ def write_tune_report(result: TuneResult, folder: str | Path) -> list[Path]:
     a1.plot(k, np.minimum.accumulate(h), "-", color="C0", label="best so far")
     a1.axhline(1.0, color="k", lw=0.8, ls=":", label="default washout")
     a1.set_xlabel("trial")
+    a1.xaxis.set_major_locator(MaxNLocator(integer=True))   # trials are whole: no 1.25, 1.5 on a short run
     a1.set_ylabel("mean perceived error / default washout's")
     a1.set_ylim(0, max(1.5, float(np.nanmin(h)) * 1.2) if h.size else 1.5)
     a1.set_title(f"{result.algorithm}: {result.trials} trials, {result.seconds / 60:.1f} min")
@@ -380,6 +382,8 @@ def write_tune_report(result: TuneResult, folder: str | Path) -> list[Path]:
                   ha="right", fontsize=8)
     a2.set_ylabel("summed perceived error / default washout's")
     a2.set_title("per flight")
-    a2.legend(fontsize=8)
+    top = max([1.0, *start, *tuned])
+    a2.set_ylim(0, 1.25 * top)   # room above the bars: the legend hid the last flight's
+    a2.legend(fontsize=8, loc="upper right", ncol=2)
     save(fig, "tune")
     return files
