@@ -108,7 +108,8 @@ _BRAKE_RATIO = 1.3   # the braking profile checked at 2 dt r^k (and at its break
 _RELEASE = 0.05      # s: a limited blend's share of the tracker rises from 0 to 1 in no less time
 _RISE_FIRST = 1.0 / 64.0   # after a fall the share's rise restarts at this part of dt / _RELEASE a tick
 # state: the last command x, dx, ddx (3n), then a flag: 1 = track the next target (unsync), ...,
-# last the tracker's share of the last command (_guard_step's docstring)
+# then the tracker's share of the last command and the part of dt / _RELEASE it may rise by next
+# (_guard_step's docstring)
 # scratch, in units of n: candidate x, dx, ddx (0-3), the tracker's jerk (3), the tracker's candidate
 # (4-7), the braking candidate (7-10), the candidate's braking profiles s, t1, t2, t3 (10-14), a state
 # on them (14-17), then the kernel's legs (3m)
