@@ -581,12 +581,11 @@ class MPCCueing:
         if f is not None and omega is not None:
             if np.all(np.isfinite(f)) and np.all(np.isfinite(omega)):
                 self._zin[:6] = np.r_[np.asarray(f, float), np.asarray(omega, float)]
-        self._last_in[:] = self._zin[:6]
-        if f is not None and omega is not None:
             e = self.y0 - np.r_[np.asarray(f, float), np.asarray(omega, float)]
             if np.all(np.isfinite(e)):
                 # the steady state of xi' = A xi + B e for the held error (the discrete map's fixed point)
                 self.xi = np.linalg.solve(np.eye(self.npz) - self.Aps, self.Bps @ e)
+        self._last_in[:] = self._zin[:6]
         self._ring[:] = 0.0
         self._sxy[:], self._syy[:] = 0.0, 0.0
         self._seen = 0     # samples in the ring
@@ -600,6 +599,13 @@ class MPCCueing:
         self._zin[:] = 0.0
         self._zin[:6] = np.r_[np.asarray(f, float), np.asarray(omega, float)]
         self._last_in[:] = self._zin[:6]
+
+    def _smoothed(self, z: np.ndarray, last: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The input smoothing's state ``z`` (12,) one sample on under the input ``u`` (6,, clipped) after
+        ``last``: the mean of the two (washout._mean_with_last: no gain at the Nyquist frequency; an
+        input alternating on every sample made the first move, and so the jerk, alternate with it),
+        then the second-order Butterworth, exact at ``dt``."""
+        return self._Ain @ z + self._Bin @ (0.5 * (u + last))
 
     def _update(self, f_air: np.ndarray, w_air: np.ndarray) -> None:
         """The QP's linear term, rows and bounds for the current state and prediction."""
@@ -764,10 +770,7 @@ class MPCCueing:
             u_in = np.clip(raw, -self._in_max, self._in_max)
             if not np.array_equal(u_in, raw):
                 self.clipped += 1
-            # the mean with the sample before first (washout._mean_with_last: no gain at the Nyquist
-            # frequency): an input alternating on every sample made the first move, and so the jerk,
-            # alternate with it
-            self._zin = self._Ain @ self._zin + self._Bin @ (0.5 * (u_in + self._last_in))
+            self._zin = self._smoothed(self._zin, self._last_in, u_in)
             self._last_in = u_in
         f, omega = self._zin[:3], self._zin[3:6]
         if self.settings.prediction == "adaptive":
@@ -818,8 +821,7 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
         z, last = mpc._zin.copy(), mpc._last_in.copy()
         for k in range(t.size):
             u_k = np.clip(np.r_[F[k], W[k]], -mpc._in_max, mpc._in_max)
-            z = mpc._Ain @ z + mpc._Bin @ (0.5 * (u_k + last))
-            last = u_k
+            z, last = mpc._smoothed(z, last, u_k), u_k
             Z[k] = z[:6]
         FS, WS = Z[:, :3], Z[:, 3:]
     nd = mpc.nd
