@@ -90,3 +90,19 @@ def test_study_variants(params):
     assert not params.with_platform_com([0, 0, 0]).platform_com.any()
     with pytest.raises(ParameterError, match="platform.mass"):
         Parameters(platform_mass=0.0)
+
+
+def test_a_parameter_set_pickles_with_its_actuator_table(tmp_path):
+    """Worker processes (tune --jobs) get the machine by pickle: the copy writes the same file, and its
+    [actuator] table is read-only again."""
+    import pickle
+
+    f = tmp_path / "p.toml"
+    f.write_text('[actuator]\nmodel = "hydraulic"\nbandwidth_hz = 8.0\ngains = [1.0, 2.5]\n'
+                 '[legs]\nspeed_max = 0.45\n')
+    p = load_params(f)
+    q = pickle.loads(pickle.dumps(p))
+    assert q.to_toml() == p.to_toml() and dict(q.actuator) == dict(p.actuator)
+    assert q.actuator["gains"] == (1.0, 2.5)
+    with pytest.raises(TypeError):
+        q.actuator["model"] = "electric"

@@ -148,6 +148,17 @@ class Parameters:
         """Gravity acceleration in ``X0Y0Z0``: ``[0, 0, -g]``."""
         return np.array([0.0, 0.0, -self.gravity])
 
+    def __getstate__(self) -> dict[str, Any]:
+        # pickled for worker processes (motionbase tune --jobs): the read-only [actuator] table as a dict
+        state = dict(self.__dict__)
+        state["actuator"] = dict(self.actuator)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for name, value in state.items():
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "actuator", _actuator_table(state["actuator"]))
+
     @property
     def neutral_pose(self) -> np.ndarray:
         """The neutral pose ``(h, phi, psi)``: ``geometry.neutral`` when given, else mid heave, level."""
