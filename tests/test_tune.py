@@ -44,24 +44,53 @@ def tight(tmp_path_factory):
     return p
 
 
-def test_one_knob_reaches_the_minimum_an_exhaustive_scan_finds(flights):
-    """The specific-force gain alone, on the doublet (two minima, at both ends of the range): the tuner's
-    best within 0.5 % of the best of 31 settings scanned evenly (score_flight, tied to cue --compare's
-    metric by the test below)."""
+@pytest.fixture(scope="module")
+def gain_scan(flights):
+    """The doublet's score over the default washout's for 31 specific-force gains evenly from 0.1 to 1
+    (score_flight, tied to cue --compare's metric by a test below): the exhaustive reference."""
     from motionbase.cueing.washout import _workspace_limiter
 
+    params = load_machine_params(LIMITS)
+    lim = _workspace_limiter(params, CueingSettings())
+    ref = score_flight(params, flights["doublet"], limiter=lim).total
+    scan = [score_flight(params, flights["doublet"], "classical", CueingSettings(specific_force_gain=g),
+                         limiter=lim).total / ref for g in np.linspace(0.1, 1.0, 31)]
+    return ref, scan
+
+
+def test_one_knob_reaches_the_minimum_an_exhaustive_scan_finds(flights, gain_scan):
+    """The specific-force gain alone, on the doublet (two minima, at both ends of the range): the tuner's
+    best within 0.5 % of the best of 31 settings scanned evenly."""
     params = load_machine_params(LIMITS)
     fl = {"doublet": flights["doublet"]}
     knob = Knob("specific_force.gain", 0.1, 1.0)
     res = tune(params, fl, "classical", trials=25, knobs=(knob,), seed=1)
-    lim = _workspace_limiter(params, CueingSettings())
-    ref = score_flight(params, fl["doublet"], limiter=lim).total
-    scan = [score_flight(params, fl["doublet"], "classical", CueingSettings(specific_force_gain=g),
-                         limiter=lim).total / ref for g in np.linspace(0.1, 1.0, 31)]
+    ref, scan = gain_scan
     best = res.scores["doublet"]["tuned"].total / ref
     assert best <= min(scan) * 1.005, (best, min(scan), res.best)
     assert min(scan) < 0.99   # the default is not already the best: the search had something to find
     assert res.history[0] == pytest.approx(1.0)   # the first trial is the starting setting
+
+
+def test_two_processes_reach_the_scan_minimum_and_repeat_their_trials(flights, gain_scan):
+    """jobs = 2 (trials scored two at a time in spawned processes): the same search reaches the
+    exhaustive scan's minimum as well, every trial's objective is the score of its gain as this
+    process computes it (nothing carried from one trial to the next in a worker), and a second run with
+    the same seed gives the same trials."""
+    params = load_machine_params(LIMITS)
+    fl = {"doublet": flights["doublet"]}
+    knob = Knob("specific_force.gain", 0.1, 1.0)
+    a = tune(params, fl, "classical", trials=24, knobs=(knob,), seed=1, jobs=2)
+    ref, scan = gain_scan
+    assert a.scores["doublet"]["tuned"].total / ref <= min(scan) * 1.005, (a.best, min(scan))
+    assert len(a.history) == 24 and a.history[0] == pytest.approx(1.0)
+    g = a.best["specific_force.gain"]
+    own = score_flight(params, fl["doublet"], "classical", CueingSettings(specific_force_gain=g)).total
+    assert min(a.history) == pytest.approx(own / ref, rel=1e-12)
+    b = tune(params, fl, "classical", trials=24, knobs=(knob,), seed=1, jobs=2)
+    assert b.history == a.history and b.best == a.best
+    with pytest.raises(TuneError, match="jobs must be"):
+        tune(params, fl, trials=2, jobs=0)
 
 
 def test_held_out_flights_do_not_steer_the_search(flights):
@@ -99,7 +128,8 @@ def test_every_tuned_motion_keeps_the_machines_limits(flights, tight):
 def test_cli_writes_a_toml_cue_takes_and_resumes_its_journal(tmp_path, flights):
     """tune writes the settings; cue --compare on them (the user's path, another process) gives the
     summed perceived error tune reported for the flight; a resumed journal keeps its trials and goes on
-    to the new count; another tuning refused on that journal; bad input exit 2 with one line."""
+    to the new count (in two processes, --jobs 2); another tuning refused on that journal; bad input exit 2
+    with one line."""
     csv = tmp_path / "doublet.csv"
     from motionbase.cueing.flight import write_flight_csv
 
@@ -109,7 +139,8 @@ def test_cli_writes_a_toml_cue_takes_and_resumes_its_journal(tmp_path, flights):
             "--report", str(tmp_path / "rep")]
     r = subprocess.run(base + ["--trials", "4"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    r = subprocess.run(base + ["--trials", "7", "--resume"], capture_output=True, text=True, timeout=600)
+    r = subprocess.run(base + ["--trials", "7", "--resume", "--jobs", "2"], capture_output=True, text=True,
+                       timeout=600)
     assert r.returncode == 0, r.stderr
     doc = json.loads((tmp_path / "rep" / "tune.json").read_text())
     assert doc["trials"] == 7 and doc["trials_this_run"] == 3 and doc["resumed"]
@@ -132,6 +163,9 @@ def test_cli_writes_a_toml_cue_takes_and_resumes_its_journal(tmp_path, flights):
     assert r.returncode == 2 and "holds another tuning" in r.stderr and len(r.stderr.splitlines()) == 1
     r = subprocess.run(base[:-4] + ["--output", str(tmp_path / "t.txt")], capture_output=True, text=True)
     assert r.returncode == 2 and "name the file *.toml" in r.stderr
+    r = subprocess.run(base[:-4] + ["--output", str(tmp_path / "u.toml"), "--jobs", "0"], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and "--jobs must be >= 1" in r.stderr and len(r.stderr.splitlines()) == 1
 
 
 def test_score_is_the_comparisons_perceived_error(flights):

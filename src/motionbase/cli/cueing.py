@@ -377,6 +377,8 @@ def cmd_tune(args: argparse.Namespace) -> None:
         raise UsageError("--resume needs --study FILE.journal (the journal to continue)")
     if args.trials < 1:
         raise UsageError(f"--trials must be >= 1, got {args.trials}")
+    if args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
     positive(args, rate=args.rate)
     params = load_machine_params(args.params)
     settings = load_settings(args.cueing)
@@ -395,7 +397,7 @@ def cmd_tune(args: argparse.Namespace) -> None:
 
     try:
         res = tune(params, flights, args.algorithm, args.trials, held, settings, mpc, seed=args.seed,
-                   study=study, resume=args.resume, progress=progress)
+                   study=study, resume=args.resume, progress=progress, jobs=args.jobs)
     except TuneError as exc:
         raise UsageError(str(exc)) from None
     machine = args.params or "the spec parameters"
@@ -476,6 +478,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trials", type=int, default=100, help="trials in all, a resumed study's count in "
                                                            "(default 100)")
     p.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="trials scored at once, each in a process of its own (default 1); the same --seed "
+                        "and --jobs give the same trials")
     p.add_argument("--rate", type=float, default=100.0, help="the flights' sample rate in Hz (default 100)")
     p.add_argument("--study", metavar="FILE.journal",
                    help="keep every trial in this Optuna journal as it finishes (resumable)")

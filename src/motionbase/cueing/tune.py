@@ -18,6 +18,13 @@ too); the first trial is the setting it starts from, so the
 result is never worse than that on the tuning flights. With a study journal (``study``) every finished
 trial is kept on disk and a run killed or stopped is resumed with the same inputs.
 
+With ``jobs`` > 1 the trials are asked in batches of ``jobs``, scored at once in as many processes
+(spawned: each loads the package and is handed the machine and the flights once) and told in the
+order asked, so that the same seed and ``jobs`` give the same trials whatever the processes' timing;
+TPE's constant liar counts a batch's other trials as bad ones while they are scored, so a batch
+spreads out. A script that calls it so needs Python's ``if __name__ == "__main__":`` guard (the spawn
+start method imports the script again in each process).
+
 Flights held out (``held_out``) are cued with the starting and the tuned setting only, never seen by the
 search: the gain there says whether the tuning generalises or fits the tuning flights.
 """
@@ -26,8 +33,10 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import time
 from collections.abc import Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -179,27 +188,116 @@ def _fingerprint(params: Parameters, algorithm: str, flights: Mapping, knobs: Se
     return h.hexdigest()[:16]
 
 
-def _open_study(path: Path | None, fingerprint: str, seed: int, resume: bool):
+def _open_study(path: Path | None, fingerprint: str, seed: int, resume: bool, parallel: bool = False):
     import optuna
 
     from ..journal import open_journal_study
 
-    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True)
+    # in parallel, the trials still being scored count as bad ones (constant liar) so that a batch
+    # spreads out instead of sampling the same spot
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True,
+                                         constant_liar=parallel)
     return open_journal_study(path, STUDY_NAME, fingerprint, ["minimize"], sampler, resume, TuneError,
                               "a tuning", "its machine, algorithm, flights or starting settings differ")
+
+
+class _Scorer:
+    """What a trial needs to be scored, in the process that scores it: the machine, the flights, the
+    starting settings, the fitted limiters (``limits.*`` are not tuned) and the default washout's totals
+    the ratios are taken to."""
+
+    def __init__(self, params: Parameters, flights: Mapping, algorithm: str, settings: CueingSettings,
+                 mpc, reference: Mapping[str, float]) -> None:
+        from .compare import limiter_for
+
+        self.params, self.flights, self.algorithm = params, flights, algorithm
+        self.settings, self.mpc, self.reference = settings, mpc, dict(reference)
+        self.limiter = limiter_for(params, settings)
+        self.ref_limiter = limiter_for(params, CueingSettings())
+
+    def evaluate(self, values: Mapping[str, float]) -> tuple[float, dict]:
+        """The objective of the knobs' ``values`` (module docstring) and the trial's attributes: each
+        flight's ratio and the largest share of samples the guard changed, or why it was refused."""
+        try:
+            cs, mp = _apply(self.settings, self.mpc, values)
+        except (CueingError, ValueError) as exc:
+            return math.inf, {"refused": str(exc)}
+        ratios, shares = [], []
+        for name, fl in self.flights.items():
+            sc = score_flight(self.params, fl, self.algorithm, cs, mp, self.limiter)
+            ratios.append(sc.total / self.reference[name])
+            shares.append(sc.guard_share)
+        return float(np.mean(ratios)), {"ratios": ratios, "guard_share": float(max(shares))}
+
+    def flight(self, flight, reference: bool, algorithm: str, settings: CueingSettings, mpc) -> FlightScore:
+        return score_flight(self.params, flight, algorithm, settings, mpc,
+                            self.ref_limiter if reference else self.limiter)
+
+
+_WORKER: _Scorer | None = None   # a tuning worker process's scorer (_start_worker)
+
+
+def _start_worker(*args) -> None:
+    global _WORKER
+    _WORKER = _Scorer(*args)
+
+
+def _score_in_worker(task: tuple) -> tuple[float, dict]:
+    return _WORKER.evaluate(*task)
+
+
+def _flight_in_worker(task: tuple) -> FlightScore:
+    return _WORKER.flight(*task)
+
+
+#: the BLAS libraries' thread counts, one per worker: a process per core, each with OpenBLAS's own
+#: threads on top, spun against each other (12 trials of four flights in two processes: 29.1 s, against
+#: 18.6 s in one and 6.0 s in two with one thread each, on the 2-core host of 2026-12-24)
+_BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _workers(jobs: int, initargs: tuple):
+    """``None`` for one job; else ``jobs`` spawned processes, each given the scorer's inputs once
+    (:func:`_start_worker`) and one BLAS thread (unless the caller's environment sets them), shut
+    down on the way out (the trials not started cancelled when something went wrong)."""
+    if jobs == 1:
+        yield None
+        return
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    saved = {v: os.environ.get(v) for v in _BLAS_THREADS}
+    for v in _BLAS_THREADS:   # read by each process as it starts (they start with the first trials)
+        os.environ.setdefault(v, "1")
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_start_worker,
+                               initargs=initargs)
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    else:
+        pool.shutdown()
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
 
 
 def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "classical", trials: int = 100,
          held_out: Mapping[str, Any] | None = None, settings: CueingSettings | None = None, mpc=None,
          knobs: Sequence[Knob] | None = None, seed: int = 0, study: str | Path | None = None,
-         resume: bool = False, progress=None) -> TuneResult:
+         resume: bool = False, progress=None, jobs: int = 1) -> TuneResult:
     """Tune ``algorithm`` (``classical`` or ``mpc``) for the machine of ``params`` on ``flights``
     (``{name: Flight}``) in ``trials`` trials in all (a resumed journal's count in), starting from
-    ``settings`` / ``mpc`` (module docstring). ``progress(k, n, value, best)`` is called per trial."""
+    ``settings`` / ``mpc`` (module docstring). ``progress(k, n, value, best)`` is called per trial.
+    ``jobs`` > 1: that many trials at once, each in a process of its own (module docstring)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    from .compare import limiter_for
     from .mpc import MPCSettings
 
     if algorithm not in ("classical", "mpc"):
@@ -208,6 +306,8 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
         raise TuneError("no flights to tune on")
     if not (isinstance(trials, int) and trials >= 1):
         raise TuneError(f"trials must be a whole number >= 1, got {trials!r}")
+    if not (isinstance(jobs, int) and not isinstance(jobs, bool) and jobs >= 1):
+        raise TuneError(f"jobs must be a whole number >= 1, got {jobs!r}")
     held_out = dict(held_out or {})
     both = set(flights) & set(held_out)
     if both:
@@ -226,13 +326,12 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
     for k in knobs:   # the starting point is the first trial: it must lie in the knob's range
         start[k.key] = min(max(start[k.key], k.low), k.high)
     default = CueingSettings()
-    limiter = limiter_for(params, settings)     # fitted once (limits.* are not tuned)
-    ref_limiter = limiter_for(params, default)
     t_start = time.perf_counter()
-    reference = {n: score_flight(params, fl, "classical", default, None, ref_limiter)
-                 for n, fl in flights.items()}
+    ctx = _Scorer(params, flights, algorithm, settings, mpc, {})
+    reference = {n: ctx.flight(fl, True, "classical", default, None) for n, fl in flights.items()}
+    ctx.reference = {n: r.total for n, r in reference.items()}
     fp = _fingerprint(params, algorithm, flights, knobs, settings, mpc)
-    st, resumed = _open_study(Path(study) if study is not None else None, fp, seed, resume)
+    st, resumed = _open_study(Path(study) if study is not None else None, fp, seed, resume, jobs > 1)
     State = optuna.trial.TrialState
     for t in st.get_trials(deepcopy=False):
         if t.state in (State.RUNNING, State.WAITING):   # cut short by a kill: never told
@@ -242,45 +341,41 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
         st.enqueue_trial(start)
     todo = max(0, trials - len(done))
 
-    def objective(trial) -> float:
-        values = {}
-        for k in knobs:
-            values[k.key] = trial.suggest_float(k.key, k.low, k.high, log=k.log)
-        try:
-            cs, mp = _apply(settings, mpc, values)
-        except (CueingError, ValueError) as exc:
-            trial.set_user_attr("refused", str(exc))
-            return math.inf
-        ratios, shares = [], []
-        for name, fl in flights.items():
-            s = score_flight(params, fl, algorithm, cs, mp, limiter)
-            ratios.append(s.total / reference[name].total)
-            shares.append(s.guard_share)
-        trial.set_user_attr("ratios", ratios)
-        trial.set_user_attr("guard_share", float(max(shares)))
-        return float(np.mean(ratios))
-
     ran = 0
-    for _ in range(todo):
-        trial = st.ask()
-        value = objective(trial)
-        st.tell(trial, value if math.isfinite(value) else None,
-                state=State.COMPLETE if math.isfinite(value) else State.FAIL)
-        ran += 1
-        if progress is not None:
-            progress(len(done) + ran, trials, value, st.best_value)
-    complete = [t for t in st.get_trials(deepcopy=False) if t.state == State.COMPLETE]
-    if not complete:
-        raise TuneError("no trial finished (every setting was refused)")
-    best = dict(st.best_params)
-    cs, mp = _apply(settings, mpc, best)
-    scores = {}
-    s_cs, s_mp = _apply(settings, mpc, start)
-    for name, fl in {**flights, **held_out}.items():
-        ref = reference.get(name) or score_flight(params, fl, "classical", default, None, ref_limiter)
-        scores[name] = {"reference": ref,
-                        "start": score_flight(params, fl, algorithm, s_cs, s_mp, limiter),
-                        "tuned": score_flight(params, fl, algorithm, cs, mp, limiter)}
+    with _workers(jobs, (params, flights, algorithm, settings, mpc, ctx.reference)) as pool:
+        def scored(items: list, one, many) -> list:
+            return list(pool.map(many, items)) if pool is not None else [one(*i) for i in items]
+
+        while ran < todo:
+            # a batch of trials asked together, scored at once, told in the order asked: the same seed
+            # and jobs give the same trials whatever the processes' timing
+            batch = [st.ask() for _ in range(min(jobs, todo - ran))]
+            values = [{k.key: t.suggest_float(k.key, k.low, k.high, log=k.log) for k in knobs} for t in batch]
+            results = scored([(v,) for v in values], ctx.evaluate, _score_in_worker)
+            for trial, (value, attrs) in zip(batch, results, strict=True):
+                for key, v in attrs.items():
+                    trial.set_user_attr(key, v)
+                st.tell(trial, value if math.isfinite(value) else None,
+                        state=State.COMPLETE if math.isfinite(value) else State.FAIL)
+                ran += 1
+                if progress is not None:
+                    progress(len(done) + ran, trials, value, st.best_value)
+        complete = [t for t in st.get_trials(deepcopy=False) if t.state == State.COMPLETE]
+        if not complete:
+            raise TuneError("no trial finished (every setting was refused)")
+        best = dict(st.best_params)
+        cs, mp = _apply(settings, mpc, best)
+        s_cs, s_mp = _apply(settings, mpc, start)
+        every = {**flights, **held_out}
+        setting = {"reference": ("classical", default, None), "start": (algorithm, s_cs, s_mp),
+                   "tuned": (algorithm, cs, mp)}
+        tasks = [(name, "reference") for name in held_out] + [
+            (name, which) for name in every for which in ("start", "tuned")]
+        got = scored([(every[n], w == "reference", *setting[w]) for n, w in tasks], ctx.flight,
+                     _flight_in_worker)
+    scores = {name: {"reference": reference.get(name)} for name in every}
+    for (name, which), score in zip(tasks, got, strict=True):
+        scores[name][which] = score
     history = [t.value for t in sorted(complete, key=lambda t: t.number)]
     return TuneResult(algorithm, best, cs, mp if algorithm == "mpc" else None, len(complete), ran,
                       time.perf_counter() - t_start, history, scores, tuple(held_out), resumed)
