@@ -209,3 +209,19 @@ def test_mpc_tuning_with_the_adaptive_prediction_tunes_its_fit_and_cue_reads_it_
     assert got == pytest.approx(res.scores["doublet"]["tuned"].total, rel=1e-6)
     plain = tune(params, doublet, "mpc", trials=1)
     assert not {k.key for k in ADAPTIVE_KNOBS} & set(plain.best)
+
+
+def test_a_script_without_the_main_guard_gets_an_error_not_a_hang(tmp_path):
+    """tune(jobs=2) from a script with no ``if __name__ == "__main__":``: each spawned process imports the
+    script again and dies starting; the call ends with a TuneError that names the guard."""
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from motionbase.cueing import run_jsbsim\n"
+        "from motionbase.cueing.tune import Knob, tune\n"
+        "from motionbase.machines import load_machine_params\n"
+        f"params = load_machine_params({str(LIMITS)!r})\n"
+        "fl = {'doublet': run_jsbsim('c172_elevator_doublet', rate=50, end=5.0)}\n"
+        "tune(params, fl, trials=4, knobs=(Knob('specific_force.gain', 0.1, 1.0),), jobs=2)\n")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0
+    assert "TuneError: a tuning process died" in r.stderr and "__main__" in r.stderr.splitlines()[-1]

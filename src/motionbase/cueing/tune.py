@@ -23,7 +23,8 @@ With ``jobs`` > 1 the trials are asked in batches of ``jobs``, scored at once in
 order asked, so that the same seed and ``jobs`` give the same trials whatever the processes' timing;
 TPE's constant liar counts a batch's other trials as bad ones while they are scored, so a batch
 spreads out. A script that calls it so needs Python's ``if __name__ == "__main__":`` guard (the spawn
-start method imports the script again in each process).
+start method imports the script again in each process, which then dies starting: a :class:`TuneError`
+says so).
 
 Flights held out (``held_out``) are cued with the starting and the tuned setting only, never seen by the
 search: the gain there says whether the tuning generalises or fits the tuning flights.
@@ -274,8 +275,13 @@ def _workers(jobs: int, initargs: tuple):
                                initargs=initargs)
     try:
         yield pool
-    except BaseException:
+    except BaseException as exc:
         pool.shutdown(wait=False, cancel_futures=True)
+        from concurrent.futures.process import BrokenProcessPool
+
+        if isinstance(exc, BrokenProcessPool):
+            raise TuneError("a tuning process died before its trial ended (its error is above; a script that "
+                            "calls tune with jobs > 1 needs if __name__ == '__main__':)") from None
         raise
     else:
         pool.shutdown()
