@@ -202,6 +202,10 @@ def _open_study(path: Path | None, fingerprint: str, seed: int, resume: bool, pa
                               "a tuning", "its machine, algorithm, flights or starting settings differ")
 
 
+#: the settings the washout's workspace limiter is fitted from (washout._workspace_limiter)
+_LIMITER_KEYS = ("limits_margin", "limits_knee", "limiter_degree")
+
+
 class _Scorer:
     """What a trial needs to be scored, in the process that scores it: the machine, the flights, the
     starting settings, the fitted limiters (``limits.*`` are not tuned) and the default washout's totals
@@ -214,7 +218,10 @@ class _Scorer:
         self.params, self.flights, self.algorithm = params, flights, algorithm
         self.settings, self.mpc, self.reference = settings, mpc, dict(reference)
         self.limiter = limiter_for(params, settings)
-        self.ref_limiter = limiter_for(params, CueingSettings())
+        default = CueingSettings()
+        # the default washout's own limiter: the same fit unless the start's limits.* differ (about 1 s)
+        same = all(getattr(settings, k) == getattr(default, k) for k in _LIMITER_KEYS)
+        self.ref_limiter = self.limiter if same else limiter_for(params, default)
 
     def evaluate(self, values: Mapping[str, float]) -> tuple[float, dict]:
         """The objective of the knobs' ``values`` (module docstring) and the trial's attributes: each
@@ -266,6 +273,7 @@ def _workers(jobs: int, initargs: tuple):
         yield None
         return
     from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
     from multiprocessing import get_context
 
     saved = {v: os.environ.get(v) for v in _BLAS_THREADS}
@@ -275,13 +283,12 @@ def _workers(jobs: int, initargs: tuple):
                                initargs=initargs)
     try:
         yield pool
-    except BaseException as exc:
+    except BrokenProcessPool:
         pool.shutdown(wait=False, cancel_futures=True)
-        from concurrent.futures.process import BrokenProcessPool
-
-        if isinstance(exc, BrokenProcessPool):
-            raise TuneError("a tuning process died before its trial ended (its error is above; a script that "
-                            "calls tune with jobs > 1 needs if __name__ == '__main__':)") from None
+        raise TuneError("a tuning process died before its trial ended (its error is above; a script that "
+                        "calls tune with jobs > 1 needs if __name__ == '__main__':)") from None
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
         raise
     else:
         pool.shutdown()
