@@ -254,6 +254,91 @@ def test_serial_sink_on_a_pseudo_terminal():
     assert [x["seq"] for x in lines] == [0, 1, 2] and lines[0]["h"] == 1.2
 
 
+def test_two_outputs_each_send_their_own_format(tmp_path):
+    """Two hobby boards of three motors each on a 6-DOF machine: each --format binds to the --output
+    before it, so each pseudo-terminal receives its own frames (legs 1-3 as SMC3-style [A..][B..][C..],
+    legs 4-6 as X..Y..Z..), read back byte by byte; the start line names each output's legs. (Before,
+    the last --format went to both: board 1 drove its motors to legs 4-6.)"""
+    import re
+    import tty
+
+    ports = []
+    for _ in range(2):
+        master, slave = os.openpty()
+        tty.setraw(master)
+        ports.append((master, slave))
+    got = [bytearray(), bytearray()]
+    stop = threading.Event()
+
+    def drain(k):
+        while not stop.is_set():
+            try:
+                got[k] += os.read(ports[k][0], 65536)
+            except BlockingIOError:
+                time.sleep(0.005)
+            except OSError:
+                return
+
+    for master, _ in ports:
+        os.set_blocking(master, False)
+    readers = [threading.Thread(target=drain, args=(k,), daemon=True) for k in range(2)]
+    for r in readers:
+        r.start()
+    flight = tmp_path / "f.csv"
+    t = np.arange(0, 6, 0.01)
+    rows = np.column_stack([t, 0 * t, 2.0 * np.sin(2 * np.pi * 0.5 * t), -9.81 + 0 * t, 0 * t, 0 * t, 0 * t])
+    np.savetxt(flight, rows, delimiter=",", header="t,fx,fy,fz,p,q,r", comments="")
+    one, two = (os.ttyname(s) for _, s in ports)
+    p = subprocess.run([sys.executable, "-m", "motionbase", "live", "--source", f"replay:{flight}",
+                        "--params", str(ROOT / "examples" / "stewart.toml"), "--rate", "100",
+                        "--output", f"serial:{one}:115200", "--format", "[A<L1:u10be>][B<L2:u10be>][C<L3:u10be>]",
+                        "--output", f"serial:{two}:115200", "--format", "X<L4:u10be>Y<L5:u10be>Z<L6:u10be>",
+                        "--duration", "3", "--engage", "0.5"], capture_output=True, text=True, timeout=180)
+    time.sleep(0.2)
+    stop.set()
+    for r in readers:
+        r.join(1)
+    for master, slave in ports:
+        os.close(master)
+        os.close(slave)
+    assert p.returncode == 0, p.stderr
+    start = next(line for line in p.stderr.splitlines() if "live at" in line)
+    assert "legs 1, 2, 3" in start and "legs 4, 5, 6" in start, start
+    a, b = bytes(got[0]), bytes(got[1])
+    assert len(a) >= 15 * 100 and len(a) % 15 == 0 and len(b) >= 9 * 100 and len(b) % 9 == 0
+    frame_a = re.compile(rb"\[A..\]\[B..\]\[C..\]", re.S)
+    frame_b = re.compile(rb"X..Y..Z..", re.S)
+    assert all(frame_a.fullmatch(a[k:k + 15]) for k in range(0, len(a), 15))
+    assert all(frame_b.fullmatch(b[k:k + 9]) for k in range(0, len(b), 9))
+
+
+def test_an_ambiguous_format_is_refused_before_anything_moves(capsys):
+    """A --format before two outputs could be either's, a second --format for one output, a format for
+    a sink that speaks its own protocol: exit 2, one line, nothing opened."""
+    from motionbase.cli import main
+    from motionbase.cli.live import bind_formats
+
+    for argv, expect in (
+        (["--format", "binary", "--output", "udp:127.0.0.1:9", "--output", "udp:127.0.0.1:10"], "could be"),
+        (["--output", "udp:127.0.0.1:9", "--format", "binary", "--format", "json"], "has a format already"),
+        (["--output", "sim", "--format", "binary"], "takes no --format"),
+        (["--output", "moog:127.0.0.1:9,format=json"], "takes no --format"),
+        (["--format", "binary"], "no --output"),
+    ):
+        assert main(["live", "--source", "udp-json:5999", *argv]) == 2, argv
+        err = capsys.readouterr().err
+        assert expect in err and len(err.strip().splitlines()) == 1, err
+    from motionbase.cli import build_parser
+
+    args = build_parser().parse_args(["live", "--source", "f1:20777", "--output", "udp:h:1,format=binary",
+                                      "--output", "udp:h:2", "--format", "smc3"])
+    assert bind_formats(args.output, None) == [("udp:h:1", "binary"), ("udp:h:2", "smc3")]
+    # one output: a --format before it is its own (as before); outputs without one send JSON
+    assert bind_formats([["udp:h:1", None]], "binary") == [("udp:h:1", "binary")]
+    assert bind_formats([["udp:h:1", "smc3"], ["serial:/dev/x", None], ["sim", None]], None) == [
+        ("udp:h:1", "smc3"), ("serial:/dev/x", "json"), ("sim", None)]
+
+
 def test_odrive_sink_on_a_pseudo_terminal():
     """ODrive: per leg of the board one line ``p AXIS POS VEL`` in motor turns from the stroke's
     bottom (K turns per metre) and turns/s, read back off a pseudo-terminal and parsed by hand;

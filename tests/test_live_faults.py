@@ -229,7 +229,8 @@ def test_key_file_and_control_address_refused(tmp_path, capsys):
         (["live", "--source", "nope:1"], "expected one of"),
         (["live", "--source", "udp-json:99999"], "port must be"),
         (["live", "--source", "udp-json:5999", "--output", "serial:/dev/does-not-exist"], "cannot open"),
-        (["live", "--source", "udp-json:5999", "--format", "<L9:u16>"], "legs 1 to 3"),
+        (["live", "--source", "udp-json:5999", "--output", "udp:127.0.0.1:9", "--format", "<L9:u16>"],
+         "legs 1 to 3"),
     ):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err

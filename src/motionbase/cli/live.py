@@ -23,12 +23,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "udp-json:[HOST:]PORT; driving games: forza:, f1:, pcars2: (also Automobilista 2), "
                         "beamng:, outsim:[HOST:]PORT (Live for Speed); replay:FLIGHT.csv or jsbsim:SCRIPT "
                         "(HOST defaults to 127.0.0.1)")
-    p.add_argument("--output", action="append", default=[], metavar="SINK",
+    p.add_argument("--output", action=_OutputAction, default=[], metavar="SINK",
                    help="udp:HOST:PORT, serial:DEVICE[:BAUD], odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J] "
                         "(an ODrive board's ASCII p commands), moog:HOST:PORT (a Moog 6DOF2000E: its "
                         "own Ethernet protocol, 60 Hz, engage/park handshake, faults), or sim (a virtual "
                         "machine: the closed-loop plant with hydraulic legs in a process of its own) "
-                        "(repeatable)")
+                        "(repeatable; udp: and serial: take a format: SINK,format=FMT or a --format "
+                        "after it)")
     p.add_argument("--sim-actuator", choices=("hydraulic", "electric", "ideal"), default="hydraulic",
                    help="the legs of --output sim (default hydraulic)")
     p.add_argument("--sim-log", metavar="FILE.csv",
@@ -36,10 +37,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--view", action="store_true",
                    help="follow the machine in the browser (meshcat, about 30 frames/s, in a process of "
                         "its own)")
-    p.add_argument("--format", default="json", metavar="json|binary|smc3|TEMPLATE",
-                   help="datagram format: json, binary (little-endian struct), smc3 (the SMC3 controller's "
-                        "[A..][B..][C..] 10-bit frames) or a byte template such as "
-                        "'<255><255><L1:u16><L2:u16><L3:u16>' (default json)")
+    p.add_argument("--format", action=_FormatAction, metavar="json|binary|smc3|TEMPLATE",
+                   help="the format of the --output before it: json, binary (little-endian struct), smc3 "
+                        "(the SMC3 controller's [A..][B..][C..] 10-bit frames) or a byte template such as "
+                        "'<255><255><L1:u16><L2:u16><L3:u16>' (default json); before every --output "
+                        "only when there is one output to take it")
     p.add_argument("--params", metavar="FILE.toml",
                    help="parameter file of the machine (default: the spec's)")
     p.add_argument("--cueing", metavar="FILE.toml",
@@ -95,6 +97,61 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.set_defaults(func=run_control)
 
 
+class _OutputAction(argparse.Action):
+    """``--output SINK``: one ``[sink, format]`` entry each; ``SINK,format=FMT`` gives its format."""
+
+    def __call__(self, parser, namespace, value, option_string=None):  # noqa: ARG002
+        outputs = list(getattr(namespace, self.dest) or [])
+        spec, sep, fmt = value.rpartition(",format=")
+        outputs.append([spec, fmt] if sep else [value, None])
+        setattr(namespace, self.dest, outputs)
+
+
+class _FormatAction(argparse.Action):
+    """``--format FMT`` binds to the ``--output`` before it; one given before every ``--output`` is kept
+    aside (``format_before``) for :func:`bind_formats` to bind or refuse."""
+
+    def __call__(self, parser, namespace, value, option_string=None):  # noqa: ARG002
+        outputs = getattr(namespace, "output", None) or []
+        if not outputs:
+            if getattr(namespace, "format_before", None) is not None:
+                raise UsageError(f"--format {value}: a second --format before any --output; give each "
+                                 "--output its own --format after it")
+            namespace.format_before = value
+            return
+        if outputs[-1][1] is not None:
+            raise UsageError(f"--format {value}: --output {outputs[-1][0]} has a format already "
+                             f"({outputs[-1][1]}); each --format follows the --output it is for")
+        outputs[-1][1] = value
+
+
+#: the sinks that take a ``--format`` (the others speak a protocol of their own)
+_FORMATTED = ("udp:", "serial:")
+
+
+def bind_formats(outputs: list, before: str | None) -> list[tuple[str, str | None]]:
+    """``(sink, format)`` for every ``--output``: the format given after it (or ``SINK,format=``), a
+    ``--format`` before every ``--output`` only when exactly one output takes a format, else ``json``;
+    ``None`` for the sinks that speak their own protocol. Ambiguity is refused (:class:`UsageError`):
+    a format two outputs could take, or a format given to a sink that takes none. Two boards that
+    drive different legs must never receive one board's frames."""
+    outputs = [(spec, fmt) for spec, fmt in outputs]
+    takes = [i for i, (spec, _) in enumerate(outputs) if spec.startswith(_FORMATTED)]
+    for spec, fmt in outputs:
+        if fmt is not None and not spec.startswith(_FORMATTED):
+            raise UsageError(f"--output {spec}: takes no --format ({fmt}); only udp: and serial: outputs do")
+    if before is not None:
+        if not outputs:
+            raise UsageError(f"--format {before}: there is no --output to send it to")
+        free = [i for i in takes if outputs[i][1] is None]
+        if len(takes) != 1 or not free:
+            raise UsageError(f"--format {before}: given before the outputs, it could be the format of "
+                             f"{' or '.join(outputs[i][0] for i in takes) or 'none of them'}; put each "
+                             "--format after the --output it is for (or write --output SINK,format=FMT)")
+        outputs[free[0]] = (outputs[free[0]][0], before)
+    return [(spec, (fmt or "json") if spec.startswith(_FORMATTED) else None) for spec, fmt in outputs]
+
+
 def _log_path(path: str | None) -> str | None:
     return output_file(path, (".csv", ".parquet"), "CSV or Parquet", "--log")
 
@@ -136,8 +193,9 @@ def run_live(args: argparse.Namespace) -> int | None:
     if args.rate > 5000:
         raise UsageError(f"--rate {args.rate:g} Hz is above what a Python loop can hold (5000 Hz at most)")
     log = _log_path(args.log)
+    outputs = bind_formats(args.output, getattr(args, "format_before", None))   # before anything opens
     if args.sim_log:
-        if "sim" not in args.output:
+        if "sim" not in [spec for spec, _ in args.output]:
             raise UsageError("--sim-log needs --output sim")
         output_file(args.sim_log, (".csv",), "a CSV table", "--sim-log")
     if args.control_key and not args.control:
@@ -172,7 +230,7 @@ def run_live(args: argparse.Namespace) -> int | None:
         except MPCError as exc:
             raise UsageError(str(exc)) from None
     machine = machine_for(params, args.margin)
-    if any(o.startswith("moog:") for o in args.output):
+    if any(o.startswith("moog:") for o, _ in args.output):
         # a Moog engages and parks by itself between its settled pose and its neutral: the driver's park
         # pose is the neutral, and it holds there until the machine reports engaged
         import dataclasses
@@ -184,7 +242,8 @@ def run_live(args: argparse.Namespace) -> int | None:
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         machine = dataclasses.replace(machine, park=machine.neutral)
-    Formatter(machine, args.format)  # a bad template is refused before anything opens
+    for fmt in [f for _, f in args.output if f] + [getattr(args, "format_before", None) or "json"]:
+        Formatter(machine, fmt)  # a bad template is refused before anything opens
     allow = resolve_hosts(args.allow)
     control_allow = resolve_hosts(args.control_allow, "--control-allow")
     key = read_key(args.control_key) if args.control_key else None
@@ -207,11 +266,11 @@ def run_live(args: argparse.Namespace) -> int | None:
         from ..live.children import SimSink, ViewSink
 
         sinks = []
-        for spec in args.output:
+        for spec, fmt in outputs:
             if spec == "sim":
                 sinks.append(SimSink(args.params, args.sim_actuator, args.sim_log, machine.n_dof))
             else:
-                sinks.append(open_sink(spec, machine, args.format))
+                sinks.append(open_sink(spec, machine, fmt or "json"))
             opened.append(sinks[-1])
         if args.view:
             sinks.append(ViewSink(args.params, args.rate, machine.n_dof))

@@ -127,8 +127,8 @@ class Formatter:
         n, m = machine.n_dof, machine.n_legs
         self.keys = (("seq", "t", "state") + machine.dof_names + tuple(f"q{i}" for i in machine.leg_names)
                      + tuple(f"dq{i}" for i in machine.leg_names) + tuple(f"f{i}" for i in machine.leg_names))
+        self.template = None
         if fmt == "json":
-            self.template = None
             self._json = ('{"seq": %d, "t": %r, "state": "%s", '
                           + ", ".join(f'"{k}": %r' for k in self.keys[3:]) + "}")
         elif fmt == "binary":
@@ -137,6 +137,18 @@ class Formatter:
             self.template = parse_template(fmt, m)
         lo, hi = machine.stroke
         self._q0, self._span = float(lo), float(hi - lo)
+
+    @property
+    def legs(self) -> tuple[int, ...]:
+        """The legs (1-based) whose values the frames carry, in order of first use."""
+        if self.template is None:
+            return tuple(range(1, self.machine.n_legs + 1))
+        return tuple(dict.fromkeys(p[0] + 1 for p in self.template if not isinstance(p, bytes)))
+
+    def describe(self) -> str:
+        """The format and the legs it carries, for a start line: ``template '...' (legs 4, 5, 6)``."""
+        name = self.fmt if self.fmt in ("json", "binary") or self.fmt in NAMED else f"template {self.fmt!r}"
+        return f"{name}, legs {', '.join(map(str, self.legs))}"
 
     def format(self, seq: int, t: float, state: int, cmd: np.ndarray) -> bytes:
         n, m = self.machine.n_dof, self.machine.n_legs
@@ -173,6 +185,9 @@ class OdriveFormatter:
         self.legs = tuple(int(i) - 1 for i in legs)
         self.k = float(turns_per_m)
         self._q0 = float(machine.stroke[0])
+
+    def describe(self) -> str:
+        return f"odrive p commands, legs {', '.join(str(i + 1) for i in self.legs)} on axes 0, 1"
 
     def format(self, seq: int, t: float, state: int, cmd: np.ndarray) -> bytes:
         n, m = self.machine.n_dof, self.machine.n_legs
@@ -240,7 +255,7 @@ class UdpSink:
             raise SinkError(f"--output udp:{host}:{port}: {exc.strerror or exc}") from None
 
     def describe(self) -> str:
-        return f"udp {self.addr[0]}:{self.addr[1]} ({self.fmt.fmt if len(self.fmt.fmt) < 20 else 'template'})"
+        return f"udp {self.addr[0]}:{self.addr[1]} ({self.fmt.describe()})"
 
     def send(self, seq: int, t: float, state: int, cmd: np.ndarray) -> None:
         try:
@@ -275,7 +290,7 @@ class SerialSink:
             raise SinkError(f"--output serial:{device}: cannot open ({_first_line(exc)})") from None
 
     def describe(self) -> str:
-        return f"serial {self.device} at {self.port.baudrate} baud"
+        return f"serial {self.device} at {self.port.baudrate} baud ({self.fmt.describe()})"
 
     def _write(self, data: bytes) -> int:
         import os
