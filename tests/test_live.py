@@ -291,7 +291,8 @@ def test_two_outputs_each_send_their_own_format(tmp_path):
     one, two = (os.ttyname(s) for _, s in ports)
     p = subprocess.run([sys.executable, "-m", "motionbase", "live", "--source", f"replay:{flight}",
                         "--params", str(ROOT / "examples" / "stewart.toml"), "--rate", "100",
-                        "--output", f"serial:{one}:115200", "--format", "[A<L1:u10be>][B<L2:u10be>][C<L3:u10be>]",
+                        "--output", f"serial:{one}:115200",
+                        "--format", "[A<L1:u10be>][B<L2:u10be>][C<L3:u10be>]",
                         "--output", f"serial:{two}:115200", "--format", "X<L4:u10be>Y<L5:u10be>Z<L6:u10be>",
                         "--duration", "3", "--engage", "0.5"], capture_output=True, text=True, timeout=180)
     time.sleep(0.2)
