@@ -50,8 +50,10 @@ def test_packets_decode_to_the_models_own_cues(drives, kind, manoeuvre):
     assert len(g) == np.arange(d.t[0], d.t[-1], 1 / 60).size
     assert set(drops) <= ({"not a motion packet"} if kind == "f1" else set())
     ref = np.stack([np.interp(g[:, 0], d.t, a[:, j]) for a in (d.f, d.omega) for j in range(3)], 1)
-    np.testing.assert_allclose(g[:, 1:4], ref[:, :3], rtol=0, atol=2e-5)   # |f| ~ 10: float32 1e-6
-    np.testing.assert_allclose(g[:, 4:], ref[:, 3:], rtol=0, atol=2e-6)
+    # |f| ~ 10: float32 1e-6; F1 adds gravity from its i16 direction vectors and their cross product
+    # (2 G / 32767 = 6e-4)
+    np.testing.assert_allclose(g[:, 1:4], ref[:, :3], rtol=0, atol=6e-4 if kind == "f1" else 2e-5)
+    np.testing.assert_allclose(g[:, 4:], ref[:, 3:], rtol=0, atol=5e-5 if kind == "f1" else 2e-6)
 
 
 def test_f1_rates_without_motion_ex_from_the_angles(drives):

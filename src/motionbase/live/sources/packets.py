@@ -57,7 +57,7 @@ def packets(t: np.ndarray, f: np.ndarray, omega: np.ndarray, attitude: np.ndarra
         else:   # f1
             ts = min(tk, pause[0]) if paused else tk
             if f1_motion_ex:
-                yield tk, f1.encode_motion_ex(ts, wk, frame)
+                yield tk, f1.encode_motion_ex(ts, wk, frame, attitude=ak)
             yield tk, f1.encode(ts, fk, ak, frame)
         was_paused = paused
 
