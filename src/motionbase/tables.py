@@ -159,8 +159,10 @@ def read_toml(path: str | Path, what: str = "file") -> dict:
         raise ValueError(f"{path}: not valid TOML ({exc})") from None
 
 
-def read_csv_columns(path: str | Path, required: Sequence[str] = ()) -> dict[str, np.ndarray]:
-    """Read a numeric CSV with a header row; raise ``ValueError`` naming the row or column."""
+def read_csv_columns(path: str | Path, required: Sequence[str] = (), words: Sequence[str] = ()
+                     ) -> dict[str, np.ndarray]:
+    """Read a numeric CSV with a header row; raise ``ValueError`` naming the row or column. Columns
+    named in ``words`` are not read (they may hold words: ``telemetry decode``'s ``dropped``)."""
     path = Path(path)
     text = read_text(path)
     rows = list(csv.reader(io.StringIO(text)))
@@ -181,9 +183,11 @@ def read_csv_columns(path: str | Path, required: Sequence[str] = ()) -> dict[str
         if len(row) != len(header):
             raise ValueError(f"{path}: row {i}: expected {len(header)} values, got {len(row)}")
         for j, cell in enumerate(row):
+            if header[j] in words:
+                continue
             try:
                 values[i - 1, j] = float(cell)
             except ValueError:
                 raise ValueError(f"{path}: row {i}, column {header[j]}: not a number: {cell!r}") \
                     from None
-    return {name: values[:, j] for j, name in enumerate(header)}
+    return {name: values[:, j] for j, name in enumerate(header) if name not in words}

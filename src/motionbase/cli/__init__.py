@@ -14,7 +14,19 @@ from .. import __version__
 from ..machines.rph3 import kinematics as kin
 from ..params import ParameterError
 from ..trajectory import TrajectoryError
-from . import control, cueing, identification, live, machines, motion, study, sweep, view, workspace
+from . import (
+    control,
+    cueing,
+    identification,
+    live,
+    machines,
+    motion,
+    study,
+    sweep,
+    telemetry,
+    view,
+    workspace,
+)
 from ._common import Parser, UsageError
 from .motion import KINEMATICS_COLUMNS, compare_rows, leg_forces_by, leg_forces_columns
 
@@ -26,7 +38,7 @@ DESCRIPTION = ("Kinematics, dynamics and engineering of a flight-simulator motio
                "workspace and limits, motion cueing, control, identification, design sweeps, and "
                "driving a machine live from a flight simulator.")
 #: The command groups, in the order ``motionbase --help`` lists them.
-GROUPS = (motion, workspace, cueing, live, control, identification, sweep, study, view, machines)
+GROUPS = (motion, workspace, cueing, live, telemetry, control, identification, sweep, study, view, machines)
 
 
 def build_parser() -> Parser:

@@ -84,6 +84,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run the loop at a real-time priority (SCHED_FIFO) so that a busy computer cannot "
                         "delay its commands: auto takes it when permitted (root, CAP_SYS_NICE or an rtprio "
                         "limit) and says so, on refuses to run without it, off (default auto)")
+    p.add_argument("--record", metavar="FILE.pcap",
+                   help="keep every datagram the source receives, taken or dropped, with its arrival time, "
+                        "in a pcap capture (Wireshark reads it; --source pcap:FILE replays it; motionbase "
+                        "telemetry decode|check reads it)")
     p.add_argument("--log", metavar="FILE.csv|FILE.parquet",
                    help="per-tick log: t, state, the inputs the cueing used, pose, rates, accelerations, "
                         "legs, leg rates, forces, packet age, what the guard did")
@@ -166,6 +170,24 @@ def _say(message: str) -> None:
         pass
 
 
+def _say_source(kind: str, corrections: dict) -> None:
+    """What a rider must know about the protocol before the run: its corrections, whether its decoder
+    was ever checked against bytes the game sent, F1's changed senses."""
+    from ..live.sources import CHECKED, UDP_KINDS
+
+    if kind not in UDP_KINDS:
+        return
+    if kind in corrections:
+        _say(f"{kind}: the cueing file's [source.{kind}] corrects the decoded cues: "
+             f"{corrections[kind].describe()}")
+    if CHECKED.get(kind) is None:
+        _say(f"warning: the {kind} decoder has never been checked against a recording of the game; run "
+             f"'motionbase telemetry check --source {kind}:PORT' before anyone rides")
+    if kind == "f1":
+        _say("f1: since this version the F1 decoder adds gravity and has the lateral force and yaw rate the "
+             "games send (CHANGELOG.md): undo any sway, roll or yaw you inverted on your rig for it")
+
+
 def _heave_text(machine) -> str:
     names = machine.dof_names
     j = names.index("heave") if "heave" in names else 0
@@ -193,6 +215,8 @@ def run_live(args: argparse.Namespace) -> int | None:
     if args.rate > 5000:
         raise UsageError(f"--rate {args.rate:g} Hz is above what a Python loop can hold (5000 Hz at most)")
     log = _log_path(args.log)
+    if args.record:
+        output_file(args.record, (".pcap",), "a pcap capture", "--record")
     outputs = bind_formats(args.output, getattr(args, "format_before", None))   # before anything opens
     if args.sim_log:
         if "sim" not in [spec for spec, _ in args.output]:
@@ -253,8 +277,32 @@ def run_live(args: argparse.Namespace) -> int | None:
     opened = []
     held = contextlib.ExitStack()
     try:
-        source = open_source(args.source, allow, args.speed)
+        from ..live.corrections import CorrectionError, load_corrections
+        from ..live.pcap import PcapError, PcapRecorder
+        from ..live.sources import UDP_KINDS
+
+        try:
+            corrections = load_corrections(args.cueing, UDP_KINDS)
+        except CorrectionError as exc:
+            raise UsageError(str(exc)) from None
+        kind = args.source.partition(":")[0]
+        if args.record and kind not in UDP_KINDS:
+            raise UsageError(f"--record: only a UDP source can be recorded, not {kind}:")
+        try:
+            record = PcapRecorder(args.record) if args.record else None
+        except PcapError as exc:
+            raise UsageError(str(exc)) from None
+        try:
+            source = open_source(args.source, allow, args.speed, record=record, corrections=corrections)
+        except BaseException:
+            if record is not None:   # nothing half-written: no capture of a run that never started
+                import os
+
+                record.close()
+                os.unlink(args.record)
+            raise
         opened.append(source)
+        _say_source(getattr(source, "kind", kind), corrections)
         control = None
         if args.control:
             host, port = parse_endpoint(args.control, "--control")

@@ -174,7 +174,8 @@ def _validate(t: np.ndarray, f: np.ndarray, w: np.ndarray, label: str, sign_chec
 
 
 def load_flight_csv(path: str | Path, sign_check: bool = True) -> Flight:
-    """Flight data from a CSV with columns ``t, fx, fy, fz, p, q, r`` (SI; other columns ignored).
+    """Flight data from a CSV with columns ``t, fx, fy, fz, p, q, r`` (SI; other columns ignored, a
+    ``dropped`` column of words too: ``motionbase telemetry decode`` writes one).
 
     Raises :class:`FlightError` naming the file and the data row (from 1) for missing
     columns, non-numbers, NaN, times that do not increase, or values whose unit is
@@ -186,7 +187,7 @@ def load_flight_csv(path: str | Path, sign_check: bool = True) -> Flight:
     from ..tables import read_csv_columns
 
     try:
-        cols = read_csv_columns(path, FLIGHT_COLUMNS)
+        cols = read_csv_columns(path, FLIGHT_COLUMNS, words=("dropped",))
     except ValueError as exc:
         raise FlightError(str(exc)) from None
     t = cols["t"]

@@ -161,8 +161,8 @@ def load_settings(path: str | Path | None) -> CueingSettings:
         raise CueingError(str(exc)) from None
     changes = {}
     for section, table in data.items():
-        if section == "mpc":  # the optimal cueing's table (motionbase.cueing.mpc.load_mpc_settings)
-            continue
+        if section in ("mpc", "source"):  # the optimal cueing's table (motionbase.cueing.mpc), the live
+            continue                       # sources' corrections (motionbase.live.corrections)
         if not isinstance(table, dict):
             raise CueingError(f"{path}: {section}: expected a [section] of keys")
         for key, value in table.items():

@@ -154,7 +154,8 @@ class Decoder:
         self.fields = {"speed": math.sqrt(_dot(vel, vel)), "velocity": vel, "height": c[1], "forward": fwd,
                        "right": right, "up": up, "frame": h[_FRAME], "format": h[_FMT],
                        "rates_motion_ex": by_ex, "rates_angles": by_angles,
-                       "angles": (yaw, pitch, roll), **self._input}
+                       "rates_from": "MotionEx" if by_ex else ("angles" if by_angles else "none"),
+                       "angles": (yaw, pitch, roll), "attitude": (roll, -pitch, -yaw), **self._input}
         return t, f, omega
 
 
