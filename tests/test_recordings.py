@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import struct
 from pathlib import Path
 
@@ -128,3 +129,86 @@ def test_f1_motion_ex_sizes_of_the_real_games():
             w = struct.unpack_from("<3f", data, 173)
             a = m["asserted"]
             assert w == pytest.approx(tuple(a[f"m_angularVelocity{x}"] for x in "XYZ"), abs=0)
+
+
+# ------------------------------------------------------------------ recorded sessions, where at hand
+#: a folder of pcap captures of F1 23/24 sessions (not shipped: the recordings this was measured on carry
+#: no licence; docs/drive.md names them). Where it is not set these tests skip.
+RECORDINGS = os.environ.get("MOTIONBASE_RECORDINGS")
+_needs_recordings = pytest.mark.skipif(not RECORDINGS, reason="MOTIONBASE_RECORDINGS names no folder of "
+                                       "recorded F1 sessions (pcap)")
+
+
+def _sessions():
+    from motionbase.live.check import decode_capture
+    from motionbase.live.pcap import read_datagrams
+
+    paths = sorted(Path(RECORDINGS).glob("*.pcap"))
+    assert paths, f"no *.pcap in {RECORDINGS}"
+    return [(p, read_datagrams(p)) for p in paths], decode_capture
+
+
+@_needs_recordings
+def test_recorded_f1_sessions_meet_every_measure():
+    """The issue's measures on every recorded session pooled: parked |f| within 0.5 of g; on straights
+    the median fz within 1.5 of -g and 75 % within 2.5; in corners (> 15 m/s, |steer| > 0.1, the
+    game's CarTelemetry at most two frames old) fy and r with the steering's sign on 95 %; the two rate
+    paths with one sign on 95 % where both exceed 0.05 rad/s; |fy| / (v |r|) median within 15 % of 1."""
+    sessions, decode_capture = _sessions()
+    f, w, v, steer, lag, ex, ang = [], [], [], [], [], [], []
+    for _, datagrams in sessions:
+        cap = decode_capture(datagrams, "f1")
+        f.append(cap.f)
+        w.append(cap.omega)
+        v.append(cap.column("speed"))
+        steer.append(cap.column("steer"))
+        lag.append(cap.column("frame") - cap.column("input_frame"))
+        ex.append(cap.column("rates_motion_ex", 3))
+        ang.append(cap.column("rates_angles", 3))
+    f, w, v, steer, lag, ex, ang = (np.concatenate(a) for a in (f, w, v, steer, lag, ex, ang))
+    parked = v < 0.5
+    assert parked.sum() >= 10 and np.abs(np.linalg.norm(f[parked], axis=1) - G).max() < 0.5
+    straight = (v > 15) & (np.abs(steer) < 0.05)
+    assert abs(np.median(f[straight, 2]) + G) < 1.5 and np.mean(np.abs(f[straight, 2] + G) < 2.5) >= 0.75
+    corner = (v > 15) & (np.abs(steer) > 0.1) & (lag <= 2)
+    assert corner.sum() >= 20
+    assert np.mean(np.sign(f[corner, 1]) == np.sign(steer[corner])) >= 0.95
+    assert np.mean(np.sign(w[corner, 2]) == np.sign(steer[corner])) >= 0.95
+    both = np.isfinite(ex).all(1) & np.isfinite(ang).all(1)
+    big = both[:, None] & (np.abs(ex) > 0.05) & (np.abs(ang) > 0.05)
+    assert big.sum() >= 30 and np.mean(np.sign(ex[big]) == np.sign(ang[big])) >= 0.95
+    rated = corner & (np.abs(w[:, 2]) > 0.02)
+    assert abs(np.median(np.abs(f[rated, 1]) / (v[rated] * np.abs(w[rated, 2]))) - 1) < 0.15
+
+
+@_needs_recordings
+def test_the_sign_check_passes_on_recorded_sessions_and_fails_on_each_flip():
+    """telemetry check on every recorded session passes; with the lateral, longitudinal or vertical
+    g-force, or gravity (1 g added to the vertical g-force), flipped in the bytes of the player's car,
+    the check fails on the pooled sessions naming that channel's correction."""
+    from motionbase.live.check import check_signs, correction_for
+    from motionbase.live.pcap import Datagram
+
+    sessions, decode_capture = _sessions()
+    for path, datagrams in sessions:
+        verdicts = check_signs(decode_capture(datagrams, "f1"))
+        assert all(v.passed is not False for v in verdicts), (path, [v.line("f1") for v in verdicts])
+
+    def flipped(datagrams, what):
+        out = []
+        for d in datagrams:
+            b = bytearray(d.payload)
+            if len(b) == f1.MOTION_SIZE and b[6] == f1.MOTION:
+                off = 29 + 60 * b[_PLAYER] + {"fy": 36, "fx": 40, "fz": 44, "gravity": 44}[what]
+                g = struct.unpack_from("<f", b, off)[0]
+                struct.pack_into("<f", b, off, g + 1.0 if what == "gravity" else -g)
+            out.append(Datagram(d.t_ns, d.src, d.dst, bytes(b)))
+        return out
+
+    for what, expect in (("fx", ("fx",)), ("fy", ("fy",)), ("fz", ("fz",)), ("gravity", ())):
+        for path, datagrams in sessions:
+            verdicts = check_signs(decode_capture(flipped(datagrams, what), "f1"))
+            fix = correction_for(verdicts)
+            assert fix is not None and set(fix.invert) == set(expect), \
+                (path, what, [v.line("f1") for v in verdicts])
+            assert fix.gravity == ("remove" if what == "gravity" else "as-decoded")
