@@ -255,3 +255,40 @@ def test_a_recorded_source_replays_bit_for_bit(rows, tmp_path):
     assert np.abs(np.diff(a) - np.diff(b)).max() < 1e-6
     assert fed.drops == {"not a motion packet": 600, "wrong size": 1}
     assert guess_protocol(d.payload for d in read_datagrams(path))[0] == "f1"
+
+
+def test_the_live_check_listens_through_its_four_phases(rows, tmp_path):
+    """telemetry check --source f1:PORT: four prompts answered on stdin, the game's datagrams sent
+    meanwhile (the consistent capture, at about 1,200 a second), its verdicts printed, the capture kept."""
+    import threading
+
+    from livetools import free_port
+
+    port = free_port()
+    stop = threading.Event()
+    datagrams = _capture(rows)
+
+    def send():
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        k = 0
+        while not stop.is_set():
+            s.sendto(datagrams[k % len(datagrams)].payload, ("127.0.0.1", port))
+            k += 1
+            if k % 12 == 0:
+                time.sleep(0.01)
+        s.close()
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+    keep = tmp_path / "check.pcap"
+    try:
+        p = subprocess.run([sys.executable, "-m", "motionbase", "telemetry", "check", "--source",
+                            f"f1:127.0.0.1:{port}", "--seconds", "1.5", "--record", str(keep)],
+                           input="\n\n\n\n", capture_output=True, text=True, timeout=120)
+    finally:
+        stop.set()
+        sender.join(2)
+    assert p.stdout.count("Press Enter") == 4, p.stdout + p.stderr
+    assert "PASS gravity" in p.stdout and "PASS fy cornering" in p.stdout, p.stdout + p.stderr
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert len(read_datagrams(keep)) > 1000
