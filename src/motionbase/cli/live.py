@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import signal
 import sys
 
@@ -18,7 +19,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Telemetry from a flight or driving simulator in, one command per tick out, every "
                     "command inside every pose, leg-speed and leg-force limit. Ports bind to 127.0.0.1 "
                     "unless you name another address.")
-    p.add_argument("--source", required=True, metavar="SRC",
+    p.add_argument("--test", metavar="AXIS[:AMPLITUDE[:FREQUENCY]]",
+                   help="instead of --source: move one degree of freedom (by its name: roll, heave, ...) or "
+                        "one leg (leg3) by a sine about neutral through the guard to the outputs, to check "
+                        "the motors' mapping, directions and end stops before anyone rides (amplitude in m "
+                        "or rad, default 0.02 m / 0.03 rad; frequency default 0.5 Hz)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no status line each second while running (warnings and the summary stay)")
+    p.add_argument("--source", metavar="SRC",
                    help="fgnetfdm:[HOST:]PORT (FlightGear/JSBSim native FDM), xplane:[HOST:]PORT, "
                         "udp-json:[HOST:]PORT; driving games: forza:, f1:, pcars2: (also Automobilista 2), "
                         "beamng:, outsim:[HOST:]PORT (Live for Speed); replay:FLIGHT.csv or jsbsim:SCRIPT "
@@ -188,6 +196,34 @@ def _say_source(kind: str, corrections: dict) -> None:
              "games send (CHANGELOG.md): undo any sway, roll or yaw you inverted on your rig for it")
 
 
+def _rehearse(machine, args, settings, mpc) -> None:
+    """A throwaway driver through every state (engage, run, fade, park) on made-up telemetry, before
+    the telemetry port opens: numba compiles (or loads from its cache) every kernel the loop will call,
+    so nothing stalls at the first packet and no packet is lost meanwhile."""
+    import time
+
+    from ..live.driver import Driver
+
+    _say("preparing the live path: compiling its kernels (on the first run after an install up to a "
+         "minute, once; then about a second)")
+    t0 = time.perf_counter()
+    d = Driver(machine, args.rate, settings, 0.05, 0.1, 0.1, args.margin, mpc=mpc)
+    dt = 1.0 / args.rate
+    k = 0
+    g = machine.params.gravity
+    while k < 4 * args.rate and not (k > args.rate and d.state == 0):
+        now = k * dt
+        if k < 0.6 * args.rate:
+            s = math.sin(6.0 * now)
+            d.feed(now, (0.5 * s, 0.3 * s, -g + 0.2 * s), (0.05 * s, 0.05 * s, 0.05 * s), now)
+        d.tick(now)
+        k += 1
+    from ..live.sinks import Formatter
+
+    Formatter(machine, "binary").format(0, 0.0, 0, d.command)
+    _say(f"prepared in {time.perf_counter() - t0:.1f} s")
+
+
 def _heave_text(machine) -> str:
     names = machine.dof_names
     j = names.index("heave") if "heave" in names else 0
@@ -215,6 +251,12 @@ def run_live(args: argparse.Namespace) -> int | None:
     if args.rate > 5000:
         raise UsageError(f"--rate {args.rate:g} Hz is above what a Python loop can hold (5000 Hz at most)")
     log = _log_path(args.log)
+    if (args.source is None) == (args.test is None):
+        raise UsageError("give --source (a simulator's telemetry) or --test AXIS (an axis test), not both"
+                         if args.source else "give --source SRC (a simulator's telemetry) or --test AXIS "
+                         "(an axis test of the rig)")
+    if args.test and args.record:
+        raise UsageError("--record: an axis test receives no telemetry to record")
     if args.record:
         output_file(args.record, (".pcap",), "a pcap capture", "--record")
     outputs = bind_formats(args.output, getattr(args, "format_before", None))   # before anything opens
@@ -285,15 +327,27 @@ def run_live(args: argparse.Namespace) -> int | None:
             corrections = load_corrections(args.cueing, UDP_KINDS)
         except CorrectionError as exc:
             raise UsageError(str(exc)) from None
-        kind = args.source.partition(":")[0]
+        kind = (args.source or "test").partition(":")[0]
         if args.record and kind not in UDP_KINDS:
             raise UsageError(f"--record: only a UDP source can be recorded, not {kind}:")
         try:
             record = PcapRecorder(args.record) if args.record else None
         except PcapError as exc:
             raise UsageError(str(exc)) from None
+        test = None
+        if args.test:
+            from ..live.axis_test import AxisTest, TestError, TestSource
+
+            try:
+                test = AxisTest(machine, args.test)
+            except TestError as exc:
+                raise UsageError(str(exc)) from None
+        if not args.output:
+            _say("warning: no --output: nothing drives a machine (this run only shows what it would send)")
+        _rehearse(machine, args, settings, mpc)   # every kernel compiled before the port opens
         try:
-            source = open_source(args.source, allow, args.speed, record=record, corrections=corrections)
+            source = (TestSource(test, machine.params.gravity) if test is not None else
+                      open_source(args.source, allow, args.speed, record=record, corrections=corrections))
         except BaseException:
             if record is not None:   # nothing half-written: no capture of a run that never started
                 import os
@@ -325,6 +379,8 @@ def run_live(args: argparse.Namespace) -> int | None:
             opened.append(sinks[-1])
         driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
                         mpc=mpc, on_alarm=lambda m: messages.say(f"ALARM: {m}"))
+        if test is not None:
+            driver.cueing = test   # the sine takes the cueing's place; the guard and the states stay
         try:   # the thread's own policy comes back when the run ends (the outer finally)
             granted, scheduling = held.enter_context(realtime(args.realtime))
         except SchedulingError as exc:
@@ -333,7 +389,10 @@ def run_live(args: argparse.Namespace) -> int | None:
             spin = {"spin": args.spin / 1e3}
         else:   # the loop's own default (the whole period) when time-shared
             spin = {"spin": REALTIME_SPIN} if granted else {}
-        loop = LiveLoop(driver, [source], sinks, control, args.duration, log=log, **spin)
+        from ..live.status import Status
+
+        status = Status(messages.say, driver, [source], quiet=args.quiet)
+        loop = LiveLoop(driver, [source], sinks, control, args.duration, log=log, status=status, **spin)
         print(f"motionbase: live at {args.rate:g} Hz: {source.describe()} -> "
               + (", ".join(s.describe() for s in sinks) or "no output")
               + (f"; {control.describe()}" if control else "")

@@ -103,8 +103,9 @@ class LiveLoop:
     def __init__(self, driver: Driver, sources: list, sinks: list, control=None,
                  duration: float | None = None, spin: float = _SPIN,
                  clock=time.perf_counter, sleep=time.sleep, log=None, budget: int | None = None,
-                 window: int = _WINDOW) -> None:
+                 window: int = _WINDOW, status=None) -> None:
         self.driver = driver
+        self.status = status   # a motionbase.live.status.Status, told every tick
         self.sources = list(sources)
         self.sinks = list(sinks)
         self.control = control
@@ -227,6 +228,12 @@ class LiveLoop:
                 works[seq % W] = sent - now
                 last_sent = sent
                 self._record(t, cmd)
+                if self.status is not None:
+                    try:
+                        self.status.tick(now, cmd)
+                    except Exception as exc:  # noqa: BLE001 - a status line must never stop the loop
+                        self.status = None
+                        self.fault(now, "the status line", exc)
                 seq += 1
                 if self.interrupts > 1:
                     break
@@ -264,7 +271,8 @@ class LiveLoop:
         j, lat, w = s["jitter_ms"], s["latency_ms"], s["work_us"]
         lines = [
             f"{st.ticks} ticks at {d.rate:g} Hz in {st.duration:.1f} s, {st.overruns} overruns; "
-            f"output-interval jitter p50 {j['p50']:.3f} / p99 {j['p99']:.3f} / max {j['max']:.3f} ms; "
+            f"output-interval jitter p50 {j['p50']:.3f} / p99 {j['p99']:.3f} / max {j['max']:.3f} ms, "
+            f"largest interval {s['max_gap_ms']:.2f} ms; "
             f"work per tick p50 {w['p50']:.0f} / p99 {w['p99']:.0f} / max {w['max']:.0f} us",
             f"packet-to-command latency p50 {lat['p50']:.3f} / p99 {lat['p99']:.3f} / "
             f"max {lat['max']:.3f} ms",

@@ -33,7 +33,7 @@ import math
 import socket
 import struct
 import time
-from collections import Counter
+from collections import Counter, deque
 
 import numpy as np
 
@@ -65,6 +65,10 @@ def decoder_fields(decode) -> dict:
     return getattr(decode, "fields", None) or {}
 
 
+#: the drop reasons that say a datagram is not of the protocol listened for
+FORMAT_REASONS = ("wrong size", "wrong version", "malformed")
+
+
 def guess_protocol(payloads) -> tuple[str, float]:
     """The UDP protocol that decodes the largest share of ``payloads`` (bytes) without a format error
     (``wrong size``, ``wrong version``, ``malformed``), and that share."""
@@ -78,7 +82,7 @@ def guess_protocol(payloads) -> tuple[str, float]:
                 dec(data)
                 good += 1
             except PacketError as exc:
-                good += exc.reason not in ("wrong size", "wrong version", "malformed")
+                good += exc.reason not in FORMAT_REASONS
             except Exception:  # noqa: BLE001 - a decoder that chokes on another protocol's bytes
                 pass
         s = good / max(1, len(payloads))
@@ -177,6 +181,7 @@ class UdpSource:
         self.address = self.sock.getsockname()
         self.allow = allow
         self.strangers: Counter[str] = Counter()
+        self.rejected: deque[bytes] = deque(maxlen=8)   # the last datagrams refused for their format
         self._clock = _Clock()
         self._anc = socket.CMSG_SPACE(16)
 
@@ -233,9 +238,12 @@ class UdpSource:
                     f, w = self.correction.apply(f, w, decoder_fields(self.decode).get("attitude"))
             except PacketError as exc:
                 driver.drop(exc.reason)
+                if exc.reason in FORMAT_REASONS:
+                    self.rejected.append(data)
                 continue
             except Exception:  # noqa: BLE001 - a decoder must never stop the loop
                 driver.drop("malformed")
+                self.rejected.append(data)
                 continue
             driver.feed(t, f, w, min(self._arrival(anc), now))
 
