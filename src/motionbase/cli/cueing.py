@@ -27,6 +27,19 @@ def _flight(args: argparse.Namespace):
     return run_jsbsim(args.jsbsim, rate=args.rate, end=args.end)
 
 
+def _gains(args: argparse.Namespace):
+    """The cueing file's [gain] table (motionbase.cueing.gains), said when it changes anything."""
+    from ..cueing.gains import GainError, load_gains
+
+    try:
+        gains = load_gains(getattr(args, "cueing", None))
+    except GainError as exc:
+        raise UsageError(str(exc)) from None
+    if not gains.identity:
+        print(f"axis gains from {args.cueing}: {gains.describe()}")
+    return None if gains.identity else gains
+
+
 def cmd_flight(args: argparse.Namespace) -> None:
     from ..cueing.flight import SHIPPED_FLIGHTS, write_flight_csv
 
@@ -212,7 +225,7 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
         mpc = _mpc_settings(args)
         name = "mpc-oracle" if args.prediction == "oracle" else "mpc"
         how = name
-    res, info = cue_with(name, sp, flight, settings, mpc)
+    res, info = cue_with(name, sp, flight, settings, mpc, gains=_gains(args))
     if name == "classical":
         from ..guard import CODE_NAMES
 
@@ -277,7 +290,7 @@ def cmd_cue(args: argparse.Namespace) -> None:
     flight = _flight(args)
     from ..cueing.compare import cue_with
 
-    res, info = cue_with(algorithm, params, flight, settings, mpc)
+    res, info = cue_with(algorithm, params, flight, settings, mpc, gains=_gains(args))
     write_table(output, platform_columns(params, res))
     print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
           f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued ({algorithm}) in "

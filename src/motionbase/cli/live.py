@@ -377,8 +377,16 @@ def run_live(args: argparse.Namespace) -> int | None:
         if args.view:
             sinks.append(ViewSink(args.params, args.rate, machine.n_dof))
             opened.append(sinks[-1])
-        driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage, args.margin,
-                        mpc=mpc, on_alarm=lambda m: messages.say(f"ALARM: {m}"))
+        from ..cueing.gains import GainError, load_gains
+
+        try:
+            gains = load_gains(args.cueing)
+            driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage,
+                            args.margin, mpc=mpc, on_alarm=lambda m: messages.say(f"ALARM: {m}"), gains=gains)
+        except GainError as exc:
+            raise UsageError(str(exc)) from None
+        if not gains.identity:
+            _say(f"axis gains from {args.cueing}: {gains.describe()}")
         if test is not None:
             driver.cueing = test   # the sine takes the cueing's place; the guard and the states stay
         try:   # the thread's own policy comes back when the run ends (the outer finally)

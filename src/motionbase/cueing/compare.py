@@ -38,13 +38,14 @@ ALGORITHMS = ("classical", "mpc", "mpc-oracle")
 
 
 def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSettings | None = None,
-             mpc=None, limiter=None) -> tuple[CueResult, dict]:
+             mpc=None, limiter=None, gains=None) -> tuple[CueResult, dict]:
     """The flight cued by ``algorithm`` (:data:`ALGORITHMS`); ``mpc`` the
     :class:`~motionbase.cueing.mpc.MPCSettings` (``mpc-oracle`` sets its ``prediction``; ``mpc`` keeps
     a live one, ``constant`` or ``decay``). Returns the result and what it took: ``seconds``, and for
     the MPC ``solve_ms`` (p50, p99, max), ``failures``. ``limiter``: the paper's machine's washout
     limiter, fitted once for many flights (:func:`limiter_for`; it depends on the machine and
-    ``limits.*`` only)."""
+    ``limits.*`` only). ``gains``: the cueing file's axis gains (:mod:`motionbase.cueing.gains`),
+    the inputs' before the cueing, the platform's before the guard."""
     from dataclasses import replace
 
     from .mpc import MPCSettings, mpc_cue_flight
@@ -54,15 +55,22 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown cueing algorithm {algorithm!r} (known: {', '.join(ALGORITHMS)})")
     t0 = time.perf_counter()
+    k = None
+    if gains is not None:
+        flight = gains.scale_flight(flight, params.gravity)
+        if gains.platform:
+            from ..machines import machine_for
+
+            k = gains.platform_vector(machine_for(params).dof_names)
     if algorithm == "classical":
-        res = (cue_flight6(params, flight, settings) if machine_name(params) == "stewart6" else
-               cue_flight(params, flight, settings, limiter=limiter))
+        res = (cue_flight6(params, flight, settings, platform_gain=k) if machine_name(params) == "stewart6"
+               else cue_flight(params, flight, settings, limiter=limiter, platform_gain=k))
         return res, {"seconds": time.perf_counter() - t0}
     mpc = MPCSettings() if mpc is None else mpc
     # mpc: the settings' own live prediction (constant, or decay); mpc-oracle: the flight ahead known
     live = mpc.prediction if mpc.prediction != "oracle" else "constant"
     mpc = replace(mpc, prediction="oracle" if algorithm == "mpc-oracle" else live)
-    res, obj = mpc_cue_flight(params, flight, mpc, cueing=settings)
+    res, obj = mpc_cue_flight(params, flight, mpc, cueing=settings, platform_gain=k)
     st = np.asarray(obj.solve_times) * 1e3
     return res, {"seconds": time.perf_counter() - t0,
                  "solve_ms": {"p50": float(np.percentile(st, 50)), "p99": float(np.percentile(st, 99)),

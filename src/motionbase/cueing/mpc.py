@@ -794,7 +794,7 @@ class MPCCueing:
 
 
 def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = None, tail_s: float = 8.0,
-                   cueing=None) -> tuple:
+                   cueing=None, platform_gain=None) -> tuple:
     """A whole flight through :class:`MPCCueing` (the ``oracle`` is shown the flight ahead at the
     model steps), then ``tail_s`` of level flight to wash out (the input eased to level over 1 s),
     the last ``end.fade_s`` of it a quintic fade to exactly neutral and rest (as the classical
@@ -843,6 +843,10 @@ def mpc_cue_flight(params: Parameters, flight, settings: MPCSettings | None = No
     X = xn + w[:, None] * x
     DX, DDX = dw[:, None] * x + w[:, None] * DX, ddw[:, None] * x + 2.0 * dw[:, None] * DX + w[:, None] * DDX
     codes = None
+    if platform_gain is not None:   # the [gain.platform] table (motionbase.cueing.gains), before the guard
+        from .gains import scale_platform
+
+        X, DX, DDX = scale_platform(platform_gain, xn, X, DX, DDX)
     if mpc.machine is not None:   # the machine's guard, as live
         X, DX, DDX, codes = guard_motion(mpc.machine, t, X, DX, DDX)
     res = CueResult(t, X, DX, DDX, command, np.zeros(t.size), flight.t.size, F, W, codes)

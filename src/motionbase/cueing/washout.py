@@ -161,8 +161,8 @@ def load_settings(path: str | Path | None) -> CueingSettings:
         raise CueingError(str(exc)) from None
     changes = {}
     for section, table in data.items():
-        if section in ("mpc", "source"):  # the optimal cueing's table (motionbase.cueing.mpc), the live
-            continue                       # sources' corrections (motionbase.live.corrections)
+        if section in ("mpc", "source", "gain"):  # the optimal cueing's (motionbase.cueing.mpc), the live
+            continue   # sources' corrections (motionbase.live.corrections), the axis gains (.gains)
         if not isinstance(table, dict):
             raise CueingError(f"{path}: {section}: expected a [section] of keys")
         for key, value in table.items():
@@ -563,7 +563,8 @@ def fade_to_neutral(t: np.ndarray, OUT: np.ndarray, xn: np.ndarray, n0: int, dt:
 
 
 def cue_flight(params: Parameters, flight, settings: CueingSettings | None = None,
-               limiter: WorkspaceLimiter | None = None, guard: bool = True) -> CueResult:
+               limiter: WorkspaceLimiter | None = None, guard: bool = True,
+               platform_gain: np.ndarray | None = None) -> CueResult:
     """The platform motion for a whole flight (:class:`~motionbase.cueing.flight.Flight`).
 
     Starts settled for the first sample's input at neutral and at rest; after the last
@@ -596,6 +597,10 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     # acceleration and jerk limits (which always apply: their defaults when the file has none), the
     # leg speeds and forces when given, and passes the motion through untouched where it can
     codes = None
+    if platform_gain is not None:   # the [gain.platform] table (motionbase.cueing.gains), before the guard
+        from .gains import scale_platform
+
+        X, DX, DDX = scale_platform(platform_gain, xn, X, DX, DDX)
     if guard:
         from ..guard import guard_motion
         from ..machines import machine_for

@@ -305,7 +305,7 @@ class MotionCueing6:
         return self.x, self.dx, self.ddx
 
 
-def cue_flight6(sp, flight, settings: CueingSettings | None = None) -> CueResult:
+def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gain=None) -> CueResult:
     """The Stewart platform's motion for a whole flight by the classical washout: as
     :func:`~motionbase.cueing.washout.cue_flight` (settled start, level-flight tail until washed out,
     a quintic fade to neutral), then the guard on the machine's compiled kernel (every pose, leg-speed
@@ -325,5 +325,9 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None) -> CueResult
     n0 = flight.t.size
     keep, X, DX, DDX = fade_to_neutral(t, OUT, xn, n0, dt, settings)
     t, OUT, F, W = t[keep], OUT[keep], F[keep], W[keep]
+    if platform_gain is not None:   # the [gain.platform] table (motionbase.cueing.gains), before the guard
+        from .gains import scale_platform
+
+        X, DX, DDX = scale_platform(platform_gain, xn, X, DX, DDX)
     X, DX, DDX, codes = guard_motion(machine_for(sp), t, X, DX, DDX)
     return CueResult(t, X, DX, DDX, OUT, np.zeros(t.size), n0, F, W, codes)

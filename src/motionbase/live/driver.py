@@ -133,7 +133,7 @@ class Driver:
     def __init__(self, machine: Machine, rate: float = 500.0, cueing: CueingSettings | None = None,
                  timeout: float = 0.5, park_after: float = 5.0, engage: float = 3.0, margin: float = 0.02,
                  max_time_jump: float = 2.0, hold: bool = False, mpc=None, held_after: float | None = None,
-                 on_alarm=None) -> None:
+                 on_alarm=None, gains=None) -> None:
         for name, v in (("rate", rate), ("timeout", timeout), ("park_after", park_after), ("engage", engage)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {v:g}")
@@ -144,6 +144,12 @@ class Driver:
             raise ValueError(f"held_after must be > 0, got {held_after:g}")
         self.held_after = held_after
         self.on_alarm = on_alarm
+        # the cueing file's [gain] table (motionbase.cueing.gains): inputs before the cueing, the platform
+        # motion about neutral after it and before the guard
+        self._gain_in = None if gains is None or all(k == 1.0 for k in gains.inputs) else \
+            np.asarray(gains.inputs, float)
+        self._gain_out = (None if gains is None or not gains.platform
+                          else gains.platform_vector(machine.dof_names))
         self.alarms: list[tuple[float, str]] = []
         self._ramp_done = math.nan     # tick time when the current ramp reached its goal
         self._alarmed = False
@@ -241,6 +247,10 @@ class Driver:
                     self.drop("time jump")          # time must not blind the driver to the good ones
                     return False
             self._t_sim = t
+        if self._gain_in is not None:
+            k, g = self._gain_in, -self._level[2]
+            fx, fy, fz = k[0] * fx, k[1] * fy, -g + k[2] * (fz + g)
+            p, q, r = k[3] * p, k[4] * q, k[5] * r
         self._f_last[0], self._f_last[1], self._f_last[2] = fx, fy, fz
         self._w_last[0], self._w_last[1], self._w_last[2] = p, q, r
         self.last_packet = arrived
@@ -344,6 +354,9 @@ class Driver:
     def _cue(self, f: np.ndarray, w: np.ndarray) -> None:
         x, dx, ddx = self.cueing.step(f, w, self.dt)
         n = self.machine.n_dof
+        if self._gain_out is not None:
+            k, xn = self._gain_out, self.machine.neutral
+            x, dx, ddx = xn + k * (x - xn), k * dx, k * ddx
         self._target[:n], self._target[n:2 * n], self._target[2 * n:] = x, dx, ddx
         self.inputs[:3], self.inputs[3:] = f, w
 
