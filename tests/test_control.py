@@ -12,10 +12,10 @@ from motionbase import MotionBaseModel, noc
 from motionbase.cli import main
 from motionbase.control import ActuatorError, HydraulicActuator, Plant
 from motionbase.control.controllers import Reference, Sensor, make_controller
-from motionbase.control.linear import bandwidth, linearize, lqr
+from motionbase.control.linear import bandwidth, linearize, linearize_plant, lqr, lqr_plant
 from motionbase.control.simulate import track
 from motionbase.params import Parameters
-from motionbase.trajectory import manoeuvre
+from motionbase.trajectory import Trajectory, manoeuvre
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +89,7 @@ def test_blocked_cylinders_ring_at_the_oil_spring_frequency():
     Mq = A @ Jinv
     np.testing.assert_allclose(Mq, Mq.T, rtol=1e-9, atol=1e-9 * np.abs(Mq).max())  # a mass matrix
     w_hand = np.sort(np.sqrt(np.linalg.eigvals(np.linalg.solve(Mq, np.diag(k))).real))
-    sys = linearize(plant, s, u)
+    sys = linearize_plant(plant, s, u)
     ev = np.linalg.eigvals(sys.A)
     osc = np.sort(np.abs(ev.imag[(ev.imag > 1.0) & (np.abs(ev) < 300)]))  # not the valves' 448 rad/s
     # within 0.3 %: the linearised plant also has gravity's geometric stiffness (the static
@@ -130,7 +130,7 @@ def test_linearize_matches_finite_differences_and_python_control(actuator):
     plant = Plant(p, actuator)
     s, u = plant.rest_state([1.25, 0.1, -0.05])
     s[3:6] = [0.05, 0.1, -0.2]  # moving: an operating point that is not an equilibrium
-    sys = linearize(plant, s, u)
+    sys = linearize_plant(plant, s, u)
     # plain forward differences at another step
     A_fd = np.empty_like(sys.A)
     f0 = plant.derivative(s, u)
@@ -153,7 +153,7 @@ def test_linearize_matches_finite_differences_and_python_control(actuator):
         cols = np.stack([fast.leg_forces_batch(m, s[None, :3], s[None, 3:6], np.eye(3)[j][None])[0]
                          - fast.leg_forces_batch(m, s[None, :3], s[None, 3:6])[0] for j in range(3)], -1)
         np.testing.assert_allclose(sys.B[3:6], np.linalg.inv(cols), rtol=1e-6)
-    d = linearize(plant, s, u, dt=1e-3)
+    d = linearize_plant(plant, s, u, dt=1e-3)
     assert d.dt == 1e-3
 
 
@@ -162,7 +162,7 @@ def test_lqr_stabilises_the_nonlinear_plant(actuator):
     p = Parameters()
     plant = Plant(p, actuator)
     s0, u0 = plant.rest_state()
-    K = lqr(plant, s0, u0)
+    K, _, _ = lqr_plant(plant, s0, u0)
     s = s0.copy()
     s[0] += 0.03
     s[1] += math.radians(4.0)
@@ -331,3 +331,204 @@ def test_an_unstable_loop_is_said_in_the_users_terms(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "went unstable" in err and "at least 80 Hz" in err
     assert "nan" not in err.lower() and "converge" not in err and not (tmp_path / "t.csv").exists()
+
+
+# ---------------------------------------------------------------------------
+# a reference that does not start at rest
+# ---------------------------------------------------------------------------
+TEN_DEG = math.radians(10.0)
+
+
+def roll_reference(x0, kind, t, axis=1, amp=TEN_DEG, hz=1.0):
+    """The analytic reference about ``x0`` on ``axis``: ``sine``, ``amp sin(w t)`` (full rate at t = 0,
+    no acceleration), or ``1-cos``, ``amp (1 - cos w t)`` (at rest, full acceleration at t = 0), with
+    exact rates and accelerations: pose, rate, acceleration (N, n)."""
+    w = 2 * math.pi * hz
+    c, sn = np.cos(w * t), np.sin(w * t)
+    shape = {"sine": (sn, w * c, -w * w * sn), "1-cos": (1 - c, w * sn, w * w * c)}[kind]
+    n = np.size(x0)
+    out = [np.tile(np.asarray(x0, float), (t.size, 1)), np.zeros((t.size, n)), np.zeros((t.size, n))]
+    for o, v in zip(out, shape, strict=True):
+        o[:, axis] += amp * v
+    return out
+
+
+def errors_against_the_analytic_reference(plant, controller, x0, kind, settle, axis=1, duration=2.5):
+    """Run ``controller`` along :func:`roll_reference` sampled at 1 kHz; the error of the motion against
+    the analytic reference at the run's instants (not the loop's interpolation of it), from the
+    reference's first sample on: ``(peak (n,), after the first second (n,))``."""
+    t = np.arange(0.0, duration + 1e-9, 1e-3)
+    res = track(plant, controller, Trajectory(t, *roll_reference(x0, kind, t, axis)), settle=settle)
+    assert res.lead_in == round(settle * 1000) and res.t[res.given][0] == pytest.approx(0.0, abs=1e-9)
+    tt = res.t[res.given]
+    err = np.abs(roll_reference(x0, kind, tt, axis)[0] - res.x[res.given])
+    return err.max(axis=0), err[tt >= 1.0].max(axis=0)
+
+
+@pytest.mark.parametrize("settle", [0.2, 0.0])
+@pytest.mark.parametrize("kind", ["sine", "1-cos"])
+def test_computed_torque_tracks_a_reference_that_does_not_start_at_rest(kind, settle):
+    """A 1 Hz, 10 deg roll sine starting at full rate (1.1 rad/s) and a (1 - cos) starting at rest with
+    6.9 rad/s^2: ideal legs, 1 kHz, error against the analytic reference. After the first second at most
+    1e-4 m and 1e-4 rad (measured 4.6e-6 m, 4.0e-5 rad: the command held over a period); the peak over the
+    run below 2e-4 (measured 1.1e-4 rad on the sine with the 0.2 s lead-in, 4.1e-5 otherwise). It used
+    to settle at rest on the first sample's rate and acceleration and keep the offset that made (-8.6 /
+    +3.7 / +3.7 kN): 1.2e-2 m and 9.6e-3 rad after a second on the sine, 1.6 mm on the (1 - cos)."""
+    p = Parameters()
+    x0 = np.asarray(p.neutral_pose, float)
+    plant = Plant(p, "ideal")
+    ctc = make_controller("ctc", p, plant)
+    peak, late = errors_against_the_analytic_reference(plant, ctc, x0, kind, settle)
+    assert late.max() < 1e-4, late
+    assert peak.max() < 2e-4, peak
+    _, pid = errors_against_the_analytic_reference(plant, make_controller("pid", p, plant), x0, kind, settle)
+    assert pid.max() > 50 * late.max()  # PID beside it: 6e-4..1.2e-3 m, 5.8e-3..8.4e-3 rad
+
+
+@pytest.mark.parametrize("settle", [0.2, 0.0])
+@pytest.mark.parametrize("kind", ["sine", "1-cos"])
+def test_computed_torque_with_a_heavier_platform_from_a_moving_start(kind, settle):
+    """The same with the platform 30 % heavier than the controller's model: after the first second at
+    most 1e-3 m and 5e-3 rad (measured 1.9e-4..6.6e-4 m, 4.0e-3..4.1e-3 rad; the 6.6e-4 m is the (1 -
+    cos) closing at once on its 6.9 rad/s^2, whose offset keeps 30 % of that inertial force), below
+    half of PID's roll error (1.2e-2..1.5e-2 rad)."""
+    p = Parameters()
+    x0 = np.asarray(p.neutral_pose, float)
+    plant = Plant(p, "ideal", payload_error=0.3)
+    _, late = errors_against_the_analytic_reference(plant, make_controller("ctc", p, plant), x0, kind, settle)
+    assert late[0] < 1e-3 and late[1:].max() < 5e-3, late
+    _, pid = errors_against_the_analytic_reference(plant, make_controller("pid", p, plant), x0, kind, settle)
+    assert late[1] < 0.5 * pid[1], (late, pid)
+
+
+def test_the_settle_is_a_smooth_lead_in_from_rest_and_a_hold_for_a_reference_at_rest(rph):
+    """``settle > 0``: the reference the controller follows leaves the first pose at rest and joins the
+    trajectory with its rate and acceleration (pose, rate and acceleration continuous: each is the
+    derivative of the one before, to the differences' accuracy); from a trajectory at rest it is a hold
+    at the first pose, as it always was."""
+    p = Parameters()
+    x0 = np.asarray(p.neutral_pose, float)
+    plant = Plant(p, "ideal")
+    t = np.arange(0.0, 0.5 + 1e-9, 1e-3)
+    res = track(plant, make_controller("ctc", p, plant), Trajectory(t, *roll_reference(x0, "sine", t)),
+                settle=0.2)
+    n = res.lead_in
+    np.testing.assert_allclose(res.x_ref[0], x0, atol=1e-15)
+    assert not res.dx_ref[0].any() and not res.ddx_ref[0].any()
+    # central differences: h^2/6 of the jerk (1.6e-4 rad/s measured) and, where the lead-in's jerk meets
+    # the sine's (continuous to the acceleration, not beyond), h/2 of that jump (0.23 rad/s^2); a jump in
+    # the rate (1.1 rad/s) or the acceleration (6.9 rad/s^2 of the 1 - cos) would show as 0.55 or 3.4
+    h = 1e-3
+    np.testing.assert_allclose(np.gradient(res.x_ref, h, axis=0)[1:-1], res.dx_ref[1:-1], atol=3e-4)
+    np.testing.assert_allclose(np.gradient(res.dx_ref, h, axis=0)[1:-1], res.ddx_ref[1:-1], atol=0.5)
+    # it backs off by 0.198 v settle first
+    assert res.x_ref[:n, 1].min() == pytest.approx(-0.198 * TEN_DEG * 2 * math.pi * 0.2, rel=0.01)
+    held = track(plant, make_controller("ctc", p, plant), rph, settle=0.2)
+    assert held.lead_in == 200
+    assert (held.x_ref[:200] == rph.x[0]).all()
+    assert not held.dx_ref[:200].any() and not held.ddx_ref[:200].any()
+
+
+@pytest.mark.parametrize(("actuator", "payload"), [("ideal", 0.3), ("electric", 0.0), ("hydraulic", 0.0),
+                                                   ("hydraulic", 0.3)])
+def test_a_moving_start_state_accelerates_the_true_platform_as_the_reference(actuator, payload):
+    """``state_on(x, dx, ddx)``: the plant's own right-hand side there gives the rate ``dx`` and the
+    acceleration ``ddx``, the actuators' states are steady (chamber pressures, spool, motor torque), and
+    the forces applied are the NOC inverse dynamics of the (heavier) platform for that motion."""
+    p = Parameters()
+    plant = Plant(p, actuator, payload_error=payload)
+    x = np.asarray(p.neutral_pose, float)
+    dx, ddx = np.array([0.05, 1.1, -0.2]), np.array([0.5, 6.9, -1.0])
+    s, u = plant.state_on(x, dx, ddx)
+    ds = plant.derivative(s, u)
+    np.testing.assert_allclose(ds[:3], dx, rtol=0, atol=0)
+    np.testing.assert_allclose(ds[3:6], ddx, atol=1e-12)
+    if actuator == "hydraulic":
+        assert np.abs(ds[6::4]).max() == 0 and np.abs(ds[7::4]).max() < 1e-9        # the spool holds
+        assert np.abs(ds[8:]).max() < 1e-3                                       # Pa/s: the pressures too
+    elif actuator == "electric":
+        assert np.abs(ds[6:]).max() < 1e-9
+    want = noc.leg_forces(plant.true_params, x[None], dx[None], ddx[None])[0]
+    np.testing.assert_allclose(plant.forces(s, u), want, rtol=1e-9)
+    s0, u0 = plant.state_on(x)
+    r0, ur0 = plant.rest_state(x)
+    assert (s0 == r0).all() and (u0 == ur0).all()
+    if actuator == "electric":  # beyond the motor: said, not returned
+        with pytest.raises(ActuatorError, match="actuator.torque_max"):
+            plant.state_on(x, dx, 3 * ddx)
+
+
+# ---------------------------------------------------------------------------
+# python-control
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("actuator", "names", "unit"), [
+    ("ideal", ["f1_N", "f2_N", "f3_N"], "N"),
+    ("electric", ["tau1_Nm", "tau2_Nm", "tau3_Nm"], "N m"),
+    ("hydraulic", ["xv1_cmd", "xv2_cmd", "xv3_cmd"], "valve command, -1..1"),
+])
+def test_python_control_inputs_are_named_by_leg_with_their_unit(actuator, names, unit):
+    """The inputs carry the leg and the unit (python-control refuses a '.' and reads ``name[i]`` as a
+    vector's element, so the unit is a suffix), in the nonlinear, discrete and linear systems alike, and
+    no input shares a name with an output or a state (python-control's ``interconnect`` joins equal
+    names: the ideal plant's commanded ``f1_N`` is not its applied ``f1``)."""
+    plant = Plant(Parameters(), actuator)
+    s0, u0 = plant.rest_state()
+    assert plant.input_names == names and plant.input_units == [unit] * 3
+    for sys in (plant.to_control(), plant.to_control(dt=1e-3), linearize_plant(plant, s0, u0)):
+        assert list(sys.input_labels) == names
+        assert sys.find_input(names[1]) == 1 and sys.find_output("f2") == plant.output_names.index("f2")
+    assert not set(names) & (set(plant.output_names) | set(plant.state_names))
+
+
+@pytest.mark.parametrize("actuator", ["ideal", "electric", "hydraulic"])
+def test_lqr_plant_returns_what_control_lqr_returns(actuator):
+    """``lqr_plant`` is ``control.lqr`` on the plant's ``A, B``: the same ``K, S, E`` (``E`` the
+    eigenvalues of ``A - B K``); the old ``lqr`` (``K`` only) and ``linearize`` still work and warn."""
+    import control
+
+    plant = Plant(Parameters(), actuator)
+    s0, u0 = plant.rest_state()
+    n, m = plant.n_states, plant.n_legs
+    rng = np.random.default_rng(7)
+    Q = np.diag(np.r_[rng.uniform(0.5, 2.0, 3), rng.uniform(0.05, 0.2, 3), np.full(n - 6, 1e-9)])
+    R = np.eye(m) * {"ideal": 1e-8, "hydraulic": 1e-3, "electric": 1e-5}[actuator]
+    K, S, E = lqr_plant(plant, s0, u0, Q, R)
+    sys = linearize_plant(plant, s0, u0)
+    K2, S2, E2 = control.lqr(sys.A, sys.B, Q, R)
+    assert K.shape == (m, n) and S.shape == (n, n) and E.shape == (n,)
+    np.testing.assert_allclose(K, K2, rtol=1e-9, atol=1e-12 * np.abs(K2).max())
+    np.testing.assert_allclose(S, S2, rtol=1e-9, atol=1e-12 * np.abs(S2).max())
+    np.testing.assert_allclose(np.sort_complex(E), np.sort_complex(E2), rtol=1e-9)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(sys.A - sys.B @ K)), np.sort_complex(E),
+                               rtol=1e-6)
+    assert (E.real < 0).all()
+    with pytest.warns(DeprecationWarning, match="lqr_plant"):
+        K_old = lqr(plant, s0, u0, Q, R)
+    np.testing.assert_allclose(K_old, K, rtol=1e-12)
+    with pytest.warns(DeprecationWarning, match="linearize_plant"):
+        old = linearize(plant, s0, u0)
+    np.testing.assert_allclose(old.A, sys.A, rtol=1e-12)
+
+
+def test_python_control_simulations_agree_continuous_and_discrete():
+    """``to_control()`` (python-control's ``solve_ivp``) and ``to_control(dt)`` (the loop's held command
+    and RK4 substeps) give the same motion for a held force, and the continuous run is cheap (0.5 s of
+    ``input_output_response``: 0.02 s measured once the kernels are compiled; the user's 13.4 s was the
+    kernels' first compilation)."""
+    import control
+
+    plant = Plant(Parameters(), "ideal")
+    s0, u0 = plant.rest_state()
+    T = np.arange(0.0, 0.3 + 1e-9, 1e-3)
+    U = np.tile((u0 + np.array([300.0, -150.0, 80.0]))[:, None], (1, T.size))
+    cont = control.input_output_response(plant.to_control(), T, U, X0=s0,
+                                         solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-12})
+    disc = control.input_output_response(plant.to_control(dt=1e-3), T, U, X0=s0)
+    moved = np.abs(cont.states[:3, -1] - s0[:3]).max()
+    assert moved > 1e-3
+    np.testing.assert_allclose(disc.states, cont.states, atol=1e-7 * moved)
+    np.testing.assert_allclose(disc.outputs, cont.outputs, rtol=1e-6, atol=1e-6)
+    s = s0.copy()
+    for _ in range(T.size - 1):
+        plant.step(s, U[:, 0], 1e-3)
+    np.testing.assert_allclose(disc.states[:, -1], s, rtol=1e-13, atol=1e-15)

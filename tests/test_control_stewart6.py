@@ -199,3 +199,77 @@ def test_track_refuses_a_three_axis_trajectory_for_a_stewart_file(tmp_path, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "surge" in err[0]
     assert not (tmp_path / "o.csv").exists()
+
+
+# ---------------------------------------------------------------------------
+# a reference that does not start at rest
+# ---------------------------------------------------------------------------
+TEN_DEG = math.radians(10.0)
+ROLL = DOF_NAMES.index("roll")
+
+
+def roll_reference(x0, kind, t, amp=TEN_DEG, hz=1.0):
+    """The analytic roll reference about ``x0``: ``sine`` (full rate, 1.1 rad/s, at t = 0) or ``1-cos``
+    (at rest, 6.9 rad/s^2 at t = 0), exact rates and accelerations."""
+    w = 2 * math.pi * hz
+    c, sn = np.cos(w * t), np.sin(w * t)
+    shape = {"sine": (sn, w * c, -w * w * sn), "1-cos": (1 - c, w * sn, w * w * c)}[kind]
+    out = [np.tile(np.asarray(x0, float), (t.size, 1)), np.zeros((t.size, 6)), np.zeros((t.size, 6))]
+    for o, v in zip(out, shape, strict=True):
+        o[:, ROLL] += amp * v
+    return out
+
+
+def roll_errors(plant, controller, x0, kind, settle, duration=2.5):
+    """Error of the run against the analytic reference at its instants, from the reference's first sample
+    on: ``(peak (6,), after the first second (6,))``."""
+    t = np.arange(0.0, duration + 1e-9, 1e-3)
+    res = track(plant, controller, Trajectory(t, *roll_reference(x0, kind, t)), settle=settle)
+    tt = res.t[res.given]
+    assert tt[0] == pytest.approx(0.0, abs=1e-9) and res.lead_in == round(1000 * settle)
+    err = np.abs(roll_reference(x0, kind, tt)[0] - res.x[res.given])
+    return err.max(axis=0), err[tt >= 1.0].max(axis=0)
+
+
+@pytest.mark.parametrize("settle", [0.2, 0.0])
+@pytest.mark.parametrize("kind", ["sine", "1-cos"])
+def test_computed_torque_tracks_a_roll_that_does_not_start_at_rest(sp, kind, settle):
+    """The paper's machine's test on six legs: a 10 deg, 1 Hz roll starting at full rate or at full
+    acceleration, ideal legs, 1 kHz, against the analytic reference. After the first second at most 1e-4
+    m and rad (measured 5.1e-6..5.9e-6 m, 3.9e-5..4.0e-5 rad); the peak below 2e-4 (1.1e-4 rad, the sine's
+    0.2 s lead-in); PID beside it over 50x worse (3.8e-3..4.0e-3 m, 1.0e-2..1.4e-2 rad)."""
+    x0 = np.asarray(sp.neutral_pose, float)
+    plant = Plant(sp, "ideal")
+    peak, late = roll_errors(plant, make_controller("ctc", sp, plant), x0, kind, settle)
+    assert late.max() < 1e-4, late
+    assert peak.max() < 2e-4, peak
+    _, pid = roll_errors(plant, make_controller("pid", sp, plant), x0, kind, settle)
+    assert pid.max() > 50 * late.max()
+
+
+@pytest.mark.parametrize("settle", [0.2, 0.0])
+@pytest.mark.parametrize("kind", ["sine", "1-cos"])
+def test_computed_torque_with_a_heavier_platform_from_a_moving_roll(sp, kind, settle):
+    """30 % heavier platform than the model: after the first second at most 1.5e-3 m and 5e-3 rad
+    (measured 1.9e-4..8.9e-4 m, 3.5e-3..3.9e-3 rad), below half of PID's roll error (1.8e-2..2.3e-2)."""
+    x0 = np.asarray(sp.neutral_pose, float)
+    plant = Plant(sp, "ideal", payload_error=0.3)
+    _, late = roll_errors(plant, make_controller("ctc", sp, plant), x0, kind, settle)
+    assert late[:3].max() < 1.5e-3 and late[3:].max() < 5e-3, late
+    _, pid = roll_errors(plant, make_controller("pid", sp, plant), x0, kind, settle)
+    assert late[ROLL] < 0.5 * pid[ROLL], (late, pid)
+
+
+def test_a_moving_start_state_on_six_hydraulic_legs(sp):
+    """``state_on``: the plant's own right-hand side gives the reference's rate and acceleration with the
+    spools and chamber pressures steady, and the applied forces are the 13-body NumPy dynamics'."""
+    plant = Plant(sp, "hydraulic", payload_error=0.3)
+    x = np.asarray(sp.neutral_pose, float)
+    dx = np.array([0.02, -0.03, 0.05, 1.1, -0.2, 0.1])
+    ddx = np.array([0.3, 0.1, -0.5, 6.9, 1.0, -0.5])
+    s, u = plant.state_on(x, dx, ddx)
+    ds = plant.derivative(s, u)
+    np.testing.assert_allclose(ds[:6], dx, rtol=0, atol=0)
+    np.testing.assert_allclose(ds[6:12], ddx, atol=1e-11)
+    assert np.abs(ds[12::4]).max() == 0 and np.abs(ds[13::4]).max() < 1e-9 and np.abs(ds[12:]).max() < 1e-3
+    np.testing.assert_allclose(plant.forces(s, u), k6.leg_forces(plant.true_params, x, dx, ddx), rtol=1e-9)

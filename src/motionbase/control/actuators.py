@@ -69,6 +69,7 @@ class IdealActuator:
     n_states = 0
     state_names = ()
     input_unit = "N"
+    input_name = "f{i}_N"  # the commanded leg force, N (python-control's input names)
 
     def vector(self) -> np.ndarray:
         return np.zeros(1)
@@ -102,6 +103,7 @@ class HydraulicActuator:
     n_states = 4
     state_names = ("xv", "vv", "pa", "pb")
     input_unit = "valve command, -1..1"
+    input_name = "xv{i}_cmd"  # the spool position command, -1..1 (dimensionless)
 
     def __post_init__(self) -> None:
         _check(self, positive=("supply_pressure", "bore", "rod", "closed_length", "stroke", "dead_volume",
@@ -167,6 +169,7 @@ class ElectricActuator:
     n_states = 1
     state_names = ("tau",)
     input_unit = "N m"
+    input_name = "tau{i}_Nm"  # the commanded motor torque, N m
 
     def __post_init__(self) -> None:
         _check(self, positive=("lead", "efficiency", "torque_max", "current_loop_time", "friction_velocity"),

@@ -12,18 +12,28 @@ leg forces, chamber pressures). The rigid-body controllers below return leg forc
 :func:`actuator_driver` turns them into the actuator's command.
 
 Feedback gains are given once, as a natural frequency ``omega`` (rad/s) and damping
-``zeta`` of the error dynamics, ``Kp = omega^2``, ``Kd = 2 zeta omega`` (and ``Ki``):
+``zeta`` of the error dynamics, ``Kp = omega^2``, ``Kd = 2 zeta omega``, and an integral gain
+``Ki``. **Every controller here has integral action by default**, ``Ki = omega^3 / 8``
+(:func:`default_ki`; 1984 s^-3 at the default 4 Hz): with ``zeta = 1`` the error dynamics
+``s^3 + Kd s^2 + Kp s + Ki`` then has its roots at ``-0.19, -0.5, -1.31 omega`` (all real). It
+removes what a constant offset leaves (a payload the model lacks, the force loop's static error).
+``ki=0`` gives the plain PD (``make_controller(..., ki=0.0)``). The integrator stops while an
+output is beyond the actuators' force limits (conditional integration).
 
 - :class:`PID` per leg on the leg length (the industrial baseline): ``f_i = m_i (Kp e_i +
   Ki int e_i + Kd de_i + ddq_ref,i)`` with ``e = q_ref - q``; ``m_i`` the leg's diagonal
   entry of the joint-space mass matrix at the neutral pose (a constant, so the gains are
   the same as the model-based controllers'); the kinematic feed-forward is the reference's
   leg rate and acceleration from the inverse kinematics.
-- :class:`ComputedTorque` in leg space: ``f = M_q(q) (ddq_ref + Kd de + Kp e) + n_q(q, dq)``
+- :class:`ComputedTorque` in leg space: ``f = M_q(q) (ddq_ref + Kd de + Kp e + Ki int e) + n_q(q, dq)``
   with the library's inverse dynamics (:func:`motionbase.fast.leg_forces`) of the nominal
   machine as the model, at the pose from the forward kinematics of the measured legs.
 - :class:`ComputedTorqueTask`: the same with the error in task space,
-  ``ddx_cmd = ddx_ref + Kd (dx_ref - dx) + Kp (x_ref - x)``, ``f = ID(x, dx, ddx_cmd)``.
+  ``ddx_cmd = ddx_ref + Kd (dx_ref - dx) + Kp (x_ref - x) + Ki int (x_ref - x)``, ``f = ID(x, dx, ddx_cmd)``.
+
+Each adds the constant offset of its bumpless start (:meth:`_Base.start`): the forces the actuators
+apply when the loop closes minus its first output, i.e. the machine's forces minus the model's at
+that state (zero when the model is exact; a payload the model lacks, at rest: its weight).
 - :class:`ForceLoop` (hydraulic legs are not force sources): valve command
   ``u = K_f (f_cmd - f_meas) / (p_s A_a) + A q_dot / Q_max`` (force feedback from the
   chamber pressures plus the flow the motion needs, Jelali & Kroll 2003, ch. 7).
@@ -45,7 +55,7 @@ from .plant import Measurement, Plant, _leg_acceleration, _solve
 
 __all__ = ["Reference", "PID", "ComputedTorque", "ComputedTorqueTask", "ForceLoop", "TorqueMap", "Sensor",
            "CONTROLLERS", "ControllerError", "make_controller", "actuator_driver", "leg_masses",
-           "force_limits"]
+           "force_limits", "default_ki"]
 
 CONTROLLERS = ("pid", "ctc", "ctc-task")
 
@@ -61,6 +71,11 @@ class Reference:
     x: np.ndarray = field(default_factory=lambda: np.zeros(3))
     dx: np.ndarray = field(default_factory=lambda: np.zeros(3))
     ddx: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+def default_ki(omega: float) -> float:
+    """The integral gain every controller has unless told otherwise: ``omega^3 / 8`` (s^-3)."""
+    return omega**3 / 8.0
 
 
 def _gains(omega: float, zeta: float, ki: float) -> tuple[float, float, float]:
@@ -240,8 +255,11 @@ class _Base:
         self._hold = None
 
     def start(self, holding_force: np.ndarray) -> None:
-        """Bumpless start: the first update's output equals ``holding_force`` (the forces that
-        hold the machine when the loop closes); the difference is kept as a constant offset."""
+        """Bumpless start: the first update's output equals ``holding_force`` (the forces the
+        actuators apply when the loop closes); the difference from what the controller would
+        output there is kept as a constant offset. :func:`~motionbase.control.simulate.track`
+        closes the loop on the reference's first state (or at rest, on a lead-in that starts at
+        rest), so the offset is the model's error there, not a reference moving off a plant at rest."""
         self._hold = np.array(holding_force, dtype=np.float64)
 
     def set_limits(self, lower: np.ndarray, upper: np.ndarray) -> None:
@@ -264,13 +282,14 @@ class _Base:
 
 
 class PID(_Base):
-    """Per-leg PID on leg length with the reference's kinematic feed-forward (module docstring)."""
+    """Per-leg PID on leg length with the reference's kinematic feed-forward (module docstring);
+    ``ki=None``: :func:`default_ki` (``omega^3 / 8``), ``ki=0``: PD."""
 
     name = "pid"
 
     def __init__(self, params: Parameters, omega: float = 2 * math.pi * 4.0, zeta: float = 1.0,
                  ki: float | None = None, rate: float = 1000.0, masses: np.ndarray | None = None) -> None:
-        super().__init__(params, omega, zeta, omega**3 / 8.0 if ki is None else ki, rate)
+        super().__init__(params, omega, zeta, default_ki(omega) if ki is None else ki, rate)
         self.mass = np.ascontiguousarray(leg_masses(params) if masses is None else masses, dtype=np.float64)
 
     def update(self, t: float, m: Measurement, r: Reference) -> np.ndarray:
@@ -281,7 +300,7 @@ class PID(_Base):
 
 class _ModelBased(_Base):
     def __init__(self, params, omega, zeta, ki, rate, extra_leg_mass):
-        super().__init__(params, omega, zeta, omega**3 / 8.0 if ki is None else ki, rate)
+        super().__init__(params, omega, zeta, default_ki(omega) if ki is None else ki, rate)
         self.extra_leg_mass = float(extra_leg_mass)
         self.x = np.array(params.neutral_pose, dtype=np.float64)  # the estimate, FK warm start
         self.dx = np.zeros(self.n_legs)
@@ -300,7 +319,9 @@ class _ModelBased(_Base):
 
 
 class ComputedTorque(_ModelBased):
-    """Computed torque in leg space: the library's inverse dynamics as feed-forward plus PD."""
+    """Computed torque in leg space: the library's inverse dynamics as feed-forward plus PID on the leg
+    errors; ``ki=None``: :func:`default_ki` (``omega^3 / 8``), ``ki=0``: the textbook inverse dynamics +
+    PD."""
 
     name = "ctc"
 
@@ -317,7 +338,8 @@ class ComputedTorque(_ModelBased):
 
 
 class ComputedTorqueTask(_ModelBased):
-    """Computed torque in task space: error on ``(h, phi, psi)`` from the forward kinematics."""
+    """Computed torque in task space: PID on the pose error from the forward kinematics (``ki`` as
+    :class:`ComputedTorque`)."""
 
     name = "ctc-task"
 
@@ -433,18 +455,19 @@ def actuator_driver(inner, plant: Plant, force_gain: float = 1.0):
 
 def make_controller(name: str, params: Parameters, plant: Plant | None = None,
                     omega: float = 2 * math.pi * 4.0, zeta: float = 1.0, rate: float = 1000.0,
-                    force_gain: float = 1.0):
+                    force_gain: float = 1.0, ki: float | None = None):
     """A controller by name (:data:`CONTROLLERS`), wrapped for the plant's actuator. For electric
-    legs the computed-torque controllers add the rotor's reflected mass to their model."""
+    legs the computed-torque controllers add the rotor's reflected mass to their model. All three
+    have integral action, ``ki`` (default :func:`default_ki`, ``omega^3 / 8``; ``0``: none)."""
     if name not in CONTROLLERS:
         raise ControllerError(f"controller: must be one of {', '.join(CONTROLLERS)}, got {name!r}")
     extra = plant.actuator.reflected_mass if plant is not None and plant.kind == "electric" else 0.0
     if name == "pid":
-        inner = PID(params, omega, zeta, rate=rate)
+        inner = PID(params, omega, zeta, ki=ki, rate=rate)
     elif name == "ctc":
-        inner = ComputedTorque(params, omega, zeta, rate=rate, extra_leg_mass=extra)
+        inner = ComputedTorque(params, omega, zeta, ki=ki, rate=rate, extra_leg_mass=extra)
     else:
-        inner = ComputedTorqueTask(params, omega, zeta, rate=rate, extra_leg_mass=extra)
+        inner = ComputedTorqueTask(params, omega, zeta, ki=ki, rate=rate, extra_leg_mass=extra)
     if plant is None:
         return inner
     lo, hi = force_limits(plant)

@@ -1,6 +1,12 @@
 """Linear models: the plant at any operating point, the closed loop, its bandwidth, an LQR.
 
-:func:`linearize` differentiates the compiled right-hand side
+The names are not python-control's (whose ``control.linearize(sys, xeq, ueq)`` and
+``control.lqr(A, B, Q, R)`` take other arguments): :func:`linearize_plant` and :func:`lqr_plant` take a
+:class:`~motionbase.control.plant.Plant` and an operating point; :func:`lqr_plant` returns what
+``control.lqr`` returns, ``K, S, E``. The old ``linearize`` and ``lqr`` (``K`` only) still work and
+warn (``DeprecationWarning``).
+
+:func:`linearize_plant` differentiates the compiled right-hand side
 ``ds/dt = F(s, u)`` and the outputs ``y = G(s, u)`` at any ``(s, u)`` (not only an
 equilibrium: then ``A, B`` describe the deviations along the trajectory through that
 point) by central differences with one Richardson extrapolation,
@@ -19,13 +25,15 @@ sinusoid with its exact rate and acceleration) to the same axis of the pose.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
 from .controllers import Reference
 from .plant import Plant
 
-__all__ = ["linearize", "closed_loop", "ClosedLoop", "bandwidth", "lqr"]
+__all__ = ["linearize_plant", "lqr_plant", "lqr_weights", "closed_loop", "ClosedLoop", "bandwidth",
+           "linearize", "lqr"]
 
 
 def _scales(plant: Plant) -> np.ndarray:
@@ -52,10 +60,12 @@ def _jacobian(fun, z: np.ndarray, scale: np.ndarray, rel: float = 1e-4) -> np.nd
     return J
 
 
-def linearize(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | None = None):
-    """``StateSpace`` of the plant at ``(state, input)`` (continuous; ``dt``: ZOH-sampled).
+def linearize_plant(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | None = None):
+    """``control.StateSpace`` of the plant at ``(state, input)`` (continuous; ``dt``: ZOH-sampled), with
+    the plant's state, input (``f1_N ..``, ``xv1_cmd ..``, ``tau1_Nm ..``) and output names.
 
-    Its matrices describe small deviations: ``d(ds)/dt = A ds + B du``, ``dy = C ds + D du``.
+    Its matrices describe small deviations: ``d(ds)/dt = A ds + B du``, ``dy = C ds + D du``. A
+    linear model to simulate fast: ``control.forced_response`` on it needs no compiled kernel.
     """
     import control
 
@@ -158,20 +168,42 @@ def bandwidth(plant: Plant, controller, x0: np.ndarray | None = None, rate: floa
     return out
 
 
-def lqr(plant: Plant, state: np.ndarray, input: np.ndarray, Q: np.ndarray | None = None,
-        R: np.ndarray | None = None) -> np.ndarray:
-    """State-feedback gain ``K`` (m, S) of the LQR on :func:`linearize` at ``(state, input)``:
-    ``u = input - K (s - state)``. Default weights: 1 per metre / radian of pose error and
-    0.1 per unit of rate; ``R`` scaled to the input's unit."""
+def lqr_weights(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
+    """The default ``Q, R`` of :func:`lqr_plant`: 1 per metre / radian of pose error, 0.1 per unit of
+    rate, nothing on the actuators' states; ``R`` scaled to the input's unit."""
+    n = plant.n_states
+    q = np.zeros(n)
+    q[:plant.n_dof], q[plant.n_dof:2 * plant.n_dof] = 1.0, 0.1
+    R = np.eye(plant.n_legs) * {"ideal": 1e-8, "hydraulic": 1e-3, "electric": 1e-5}[plant.kind]
+    return np.diag(q), R
+
+
+def lqr_plant(plant: Plant, state: np.ndarray, input: np.ndarray, Q: np.ndarray | None = None,
+              R: np.ndarray | None = None, N: np.ndarray | None = None):
+    """The LQR of the plant linearised at ``(state, input)`` (:func:`linearize_plant`): what
+    ``control.lqr(A, B, Q, R, N)`` returns on its ``A, B``, ``K, S, E``: the gain ``K`` (m, S) of
+    ``u = input - K (s - state)``, the Riccati equation's solution ``S`` and the closed loop's
+    eigenvalues ``E``. Default weights :func:`lqr_weights`."""
     import control
 
-    sys = linearize(plant, state, input)
-    n = plant.n_states
-    if Q is None:
-        q = np.zeros(n)
-        q[:plant.n_dof], q[plant.n_dof:2 * plant.n_dof] = 1.0, 0.1
-        Q = np.diag(q)
-    if R is None:
-        R = np.eye(plant.n_legs) * {"ideal": 1e-8, "hydraulic": 1e-3, "electric": 1e-5}[plant.kind]
-    K, _, _ = control.lqr(sys.A, sys.B, Q, R)
-    return np.asarray(K)
+    sys = linearize_plant(plant, state, input)
+    Q0, R0 = lqr_weights(plant)
+    Q = Q0 if Q is None else Q
+    R = R0 if R is None else R
+    return control.lqr(sys.A, sys.B, Q, R) if N is None else control.lqr(sys.A, sys.B, Q, R, N)
+
+
+def linearize(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | None = None):
+    """Deprecated: :func:`linearize_plant` (``control.linearize`` takes other arguments)."""
+    warnings.warn("motionbase.control.linear.linearize is deprecated: use linearize_plant (the name "
+                  "control.linearize takes a system and xeq, ueq)", DeprecationWarning, stacklevel=2)
+    return linearize_plant(plant, state, input, dt)
+
+
+def lqr(plant: Plant, state: np.ndarray, input: np.ndarray, Q: np.ndarray | None = None,
+        R: np.ndarray | None = None) -> np.ndarray:
+    """Deprecated: :func:`lqr_plant`, which returns ``K, S, E`` as ``control.lqr`` does; this returns
+    ``K`` only."""
+    warnings.warn("motionbase.control.linear.lqr is deprecated: use lqr_plant, which returns K, S, E "
+                  "as control.lqr does", DeprecationWarning, stacklevel=2)
+    return np.asarray(lqr_plant(plant, state, input, Q, R)[0])

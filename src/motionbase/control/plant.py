@@ -334,7 +334,17 @@ class Plant:
 
     @property
     def input_names(self) -> list[str]:
-        return [f"u{i}" for i in self._legs]
+        """One per leg, the unit in the name (python-control 0.10 takes any name without a ``.``;
+        it reads ``name[i]`` as element ``i`` of a vector signal, so the unit is a suffix): ideal
+        ``f1_N ..`` (the commanded force, N; the applied one is the output ``f1``), electric
+        ``tau1_Nm ..`` (the motor torque command, N m), hydraulic ``xv1_cmd ..`` (the spool position
+        command, -1..1)."""
+        return [self.actuator.input_name.format(i=i) for i in self._legs]
+
+    @property
+    def input_units(self) -> list[str]:
+        """The unit of each input (:attr:`input_names`)."""
+        return [self.actuator.input_unit] * self.n_legs
 
     @property
     def output_names(self) -> list[str]:
@@ -397,6 +407,91 @@ class Plant:
             u[i] = xv
         return s, u
 
+    def state_on(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """State on a motion: at pose ``x`` with rate ``dx``, the actuators applying the forces that give
+        the true platform the acceleration ``ddx`` (its inverse dynamics), and the command that keeps
+        them applying it. At rest (``dx = ddx = 0``) it is :meth:`rest_state`.
+
+        Ideal: the force; electric: the torque that also accelerates the rotor and overcomes the
+        screw's friction at the leg rate; hydraulic: the spool opening and chamber pressures at which
+        the pressure force is the inverse dynamics plus the seal friction and the pressures are steady
+        (the orifice flows feed the piston's motion and the leakage)."""
+        n = self.n_dof
+        z = np.zeros(n)
+        dx = z if dx is None else np.asarray(dx, dtype=np.float64)
+        ddx = z if ddx is None else np.asarray(ddx, dtype=np.float64)
+        if not (dx.any() or ddx.any()):
+            return self.rest_state(x)
+        x = np.array(x, dtype=np.float64)
+        s, _ = self.rest_state(x)
+        s[n:2 * n] = dx
+        f = self.kernel.inverse_dynamics(x, dx, ddx)  # the true machine's rigid-body forces
+        if self.kind == "ideal":
+            return s, f
+        q, dq, bias, J = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, n))
+        legs(self._mid, self._th, x, dx, q, dq, bias, J, np.zeros(WORK_SIZE))
+        a = self.actuator
+        friction = a.viscous_friction * dq + a.coulomb_friction * np.tanh(dq / a.friction_velocity)
+        if self.kind == "electric":
+            tau = (f + a.reflected_mass * (J @ ddx + bias) + friction) / a.force_per_torque
+            if np.abs(tau).max() > a.torque_max:
+                i = int(np.argmax(np.abs(tau)))
+                raise ActuatorError(f"actuator.torque_max: {a.torque_max:g} N m cannot move leg {i + 1} so "
+                                    f"(it needs {tau[i]:.1f} N m)")
+            s[2 * n:3 * n] = tau
+            return s, tau
+        return self._hydraulic_on(s, f + friction)
+
+    def _hydraulic_on(self, s: np.ndarray, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The spool openings and pressures of state ``s`` (pose and rate set) at which each leg's
+        pressure force ``p_a A_a - p_b A_b`` is ``force`` and ``dp_a/dt = dp_b/dt = 0``: the orifice
+        flows feed the piston's motion and the leakage. Per leg, with ``p_b`` from the force, the flow
+        equations' ratio is one equation in ``p_a`` (bracketed, Brent), for the spool opening either way."""
+        from scipy.optimize import brentq
+
+        a, n = self.actuator, self.n_dof
+        ps, pr, aa, ab, kv, ci, dlt = (a.supply_pressure, a.return_pressure, a.area_a, a.area_b,
+                                       a.valve_flow_gain, a.leakage, a.delta_p)
+        q, dq = np.zeros(n), np.zeros(n)
+        legs(self._mid, self._th, s[:n], s[n:2 * n], q, dq, np.zeros(n), np.zeros((n, n)),
+             np.zeros(WORK_SIZE))
+        s = s.copy()
+        u = np.empty(self.n_legs)
+        for i in range(self.n_legs):
+            F, v = float(force[i]), float(dq[i])
+            lo, hi = max(pr, (F + ab * pr) / aa), min(ps, (F + ab * ps) / aa)  # p_a, p_b inside (p_r, p_s)
+            found = None
+            if lo < hi:
+                for sign in (1.0, -1.0):  # spool open towards A (supply -> A, B -> return), or towards B
+                    def flows(pa, sign=sign, F=F, v=v):
+                        pb = (aa * pa - F) / ab
+                        leak = ci * (pa - pb)
+                        ra = _sqrt_reg(ps - pa, dlt) if sign > 0 else _sqrt_reg(pa - pr, dlt)
+                        rb = _sqrt_reg(pb - pr, dlt) if sign > 0 else _sqrt_reg(ps - pb, dlt)
+                        return aa * v + leak, ab * v + leak, ra, rb
+
+                    def g(pa, flows=flows):
+                        qa, qb, ra, rb = flows(pa)
+                        return qa * rb - qb * ra
+                    e = 1e-9 * (hi - lo)
+                    if g(lo + e) * g(hi - e) > 0:
+                        continue
+                    pa = brentq(g, lo + e, hi - e, xtol=1e-9, rtol=1e-15)
+                    qa, qb, ra, rb = flows(pa)
+                    xv = qa / (kv * ra) if abs(ra) > abs(rb) else qb / (kv * rb)
+                    if sign * xv >= 0 and abs(xv) <= 1.0:
+                        found = pa, (aa * pa - F) / ab, xv
+                        break
+            if found is None:
+                raise ActuatorError(f"actuator.supply_pressure: {ps:g} Pa and this valve cannot push leg "
+                                    f"{i + 1} with {F:.0f} N at {v:.3g} m/s (the flow needs a larger valve "
+                                    "or supply)")
+            k = 2 * n + 4 * i
+            s[k:k + 4] = found[2], 0.0, found[0], found[1]
+            u[i] = found[2]
+        return s, u
+
     # -- dynamics ---------------------------------------------------------------
     def derivative(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``ds/dt`` at state ``s`` and input ``u`` (new array)."""
@@ -420,11 +515,13 @@ class Plant:
     def outputs(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Outputs (names :attr:`output_names`) at ``(s, u)``."""
         s = self._check_state(s)
-        f = self.forces(s, u)
+        return self._outputs(s, self._input(u), np.zeros(self.n_states))
+
+    def _outputs(self, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> np.ndarray:
+        # one right-hand side: it leaves the leg lengths and rates of ``s`` in its scratch
         n = self.n_dof
-        q, dq, bias = np.zeros(n), np.zeros(n), np.zeros(n)
-        legs(self._mid, self._th, s[:n], s[n:2 * n], q, dq, bias, np.zeros((n, n)), np.zeros(WORK_SIZE))
-        y = [q, dq, f, s[:n]]
+        _rhs(self._mid, n, self._th, self._kind, self._ap, s, u, ds, self.f, self._w)
+        y = [self._w[_PQ:_PQ + n], self._w[_PDQ:_PDQ + n], self.f, s[:n]]
         if self.kind == "hydraulic":
             y += [s[2 * n + 2::4], s[2 * n + 3::4]]
         return np.concatenate(y)
@@ -457,18 +554,45 @@ class Plant:
         return m
 
     # -- python-control ------------------------------------------------------------
-    def to_control(self, name: str = "motionbase"):
-        """The plant as a ``control.NonlinearIOSystem`` with named states, inputs and outputs."""
+    def to_control(self, name: str = "motionbase", dt: float | None = None):
+        """The plant as a ``control.NonlinearIOSystem`` with named states, inputs (:attr:`input_names`,
+        the unit in each name: ``f1_N``, ``tau1_Nm``, ``xv1_cmd``) and outputs.
+
+        ``dt=None``: continuous time, ``ds/dt`` from the compiled right-hand side (about 15 us a call;
+        ``control.input_output_response`` over 0.5 s takes about 0.03 s once the kernels are compiled,
+        see docs/control.md). ``dt`` (s): discrete time, one update is one period of :meth:`step`
+        with the input held (zero-order hold, the closed loop's RK4 substeps), for a stiff
+        (hydraulic) plant or a controller sampled at ``1 / dt``."""
         import control
 
-        def update(t, x, u, params):
-            return self.derivative(x, u)
+        n_s = self.n_states
+        ds = np.zeros(n_s)
+
+        def vec(v, size):
+            v = np.asarray(v, dtype=np.float64)
+            return v if v.flags.c_contiguous and v.shape == (size,) else np.ascontiguousarray(v).reshape(size)
+
+        def derivative(t, x, u, params):
+            out = np.empty(n_s)
+            _rhs(self._mid, self.n_dof, self._th, self._kind, self._ap, vec(x, n_s), vec(u, self.n_legs), out,
+                 self.f, self._w)
+            return out
+
+        def period(t, x, u, params):
+            s = np.array(x, dtype=np.float64).reshape(n_s)
+            self.step(s, vec(u, self.n_legs), h)
+            return s
 
         def output(t, x, u, params):
-            return self.outputs(x, u)
+            return self._outputs(vec(x, n_s), vec(u, self.n_legs), ds)
 
-        return control.nlsys(update, output, states=self.state_names, inputs=self.input_names,
-                             outputs=self.output_names, name=name)
+        names = dict(states=self.state_names, inputs=self.input_names, outputs=self.output_names, name=name)
+        if dt is None:
+            return control.nlsys(derivative, output, **names)
+        h = float(dt)
+        if not (math.isfinite(h) and h > 0):
+            raise ValueError(f"the sampling time must be > 0 s, got {dt!r}")
+        return control.nlsys(period, output, dt=h, **names)
 
 
 def _shared(params: Any) -> Parameters:

@@ -40,16 +40,18 @@ def track_columns(plant: Plant, res: TrackResult) -> dict[str, np.ndarray]:
 
 
 def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> dict:
-    """RMS and max tracking error per axis (m, rad), peak forces, pressures and valve openings,
+    """RMS and max tracking error per axis (m, rad) against the reference as given (from its first
+    sample on: not the settle's lead-in, ``res.given``), peak forces, pressures and valve openings,
     wall time and the real-time factor, and (given :func:`~motionbase.control.linear.bandwidth`'s
     result) the closed-loop bandwidth per axis."""
-    err = res.error
+    err = res.error[res.given]
     a0 = 2 * plant.n_dof  # the actuators' states
     out = {
         "machine": "rph3" if plant.n_dof == 3 else "stewart6",
         "actuator": plant.kind,
         "payload_error": plant.payload_error,
         "samples": int(res.t.size),
+        "lead_in_samples": int(res.lead_in),
         "duration_s": float(res.t[-1] - res.t[0]),
         "error": {
             a: {
