@@ -200,13 +200,22 @@ def _rehearse(machine, args, settings, mpc) -> None:
     """A throwaway driver through every state (engage, run, fade, park) on made-up telemetry, before
     the telemetry port opens: numba compiles (or loads from its cache) every kernel the loop will call,
     so nothing stalls at the first packet and no packet is lost meanwhile."""
+    import threading
     import time
 
     from ..live.driver import Driver
 
-    _say("preparing the live path: compiling its kernels (on the first run after an install up to a "
-         "minute, once; then about a second)")
     t0 = time.perf_counter()
+    said = threading.Event()
+
+    def slow():   # said only when it takes long (a cold compile cache): a warm start stays quiet
+        said.set()
+        _say("preparing the live path: compiling its kernels before the telemetry port opens (on the "
+             "first run after an install up to a minute, once)")
+
+    timer = threading.Timer(2.0, slow)
+    timer.daemon = True
+    timer.start()
     d = Driver(machine, args.rate, settings, 0.05, 0.1, 0.1, args.margin, mpc=mpc)
     dt = 1.0 / args.rate
     k = 0
@@ -221,7 +230,9 @@ def _rehearse(machine, args, settings, mpc) -> None:
     from ..live.sinks import Formatter
 
     Formatter(machine, "binary").format(0, 0.0, 0, d.command)
-    _say(f"prepared in {time.perf_counter() - t0:.1f} s")
+    timer.cancel()
+    if said.is_set():
+        _say(f"prepared in {time.perf_counter() - t0:.1f} s")
 
 
 def _heave_text(machine) -> str:
@@ -230,7 +241,13 @@ def _heave_text(machine) -> str:
     return f"{names[j]} = {machine.park[j]:.3f} m"
 
 
+def _early_stop(signum, frame):  # noqa: ARG001
+    raise KeyboardInterrupt   # before the loop: what is open is closed (children told to end), exit 130
+
+
 def run_live(args: argparse.Namespace) -> int | None:
+    # SIGTERM before the loop's own handlers: unwind as Ctrl-C does, so no child is left behind
+    signal.signal(signal.SIGTERM, _early_stop)
     from ..cueing import load_settings
     from ..live.control import ControlPort, read_key
     from ..live.driver import Driver
@@ -330,10 +347,18 @@ def run_live(args: argparse.Namespace) -> int | None:
         kind = (args.source or "test").partition(":")[0]
         if args.record and kind not in UDP_KINDS:
             raise UsageError(f"--record: only a UDP source can be recorded, not {kind}:")
-        try:
-            record = PcapRecorder(args.record) if args.record else None
-        except PcapError as exc:
-            raise UsageError(str(exc)) from None
+        source = None
+        if args.source is not None and kind in UDP_KINDS:   # a bad address or a busy port: said now
+            from ..live.sources import SourceError, bind_udp
+
+            host, port = parse_endpoint(args.source.partition(":")[2] or "?", f"--source {kind}")
+            try:
+                bind_udp(host, port, f"--source {kind}").close()
+            except SourceError as exc:
+                raise UsageError(str(exc)) from None
+        elif args.source is not None:   # a file or a flight: read now (no port to open late)
+            source = open_source(args.source, allow, args.speed, corrections=corrections)
+            opened.append(source)
         test = None
         if args.test:
             from ..live.axis_test import AxisTest, TestError, TestSource
@@ -342,21 +367,6 @@ def run_live(args: argparse.Namespace) -> int | None:
                 test = AxisTest(machine, args.test)
             except TestError as exc:
                 raise UsageError(str(exc)) from None
-        if not args.output:
-            _say("warning: no --output: nothing drives a machine (this run only shows what it would send)")
-        _rehearse(machine, args, settings, mpc)   # every kernel compiled before the port opens
-        try:
-            source = (TestSource(test, machine.params.gravity) if test is not None else
-                      open_source(args.source, allow, args.speed, record=record, corrections=corrections))
-        except BaseException:
-            if record is not None:   # nothing half-written: no capture of a run that never started
-                import os
-
-                record.close()
-                os.unlink(args.record)
-            raise
-        opened.append(source)
-        _say_source(getattr(source, "kind", kind), corrections)
         control = None
         if args.control:
             host, port = parse_endpoint(args.control, "--control")
@@ -381,10 +391,32 @@ def run_live(args: argparse.Namespace) -> int | None:
 
         try:
             gains = load_gains(args.cueing)
-            driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage,
-                            args.margin, mpc=mpc, on_alarm=lambda m: messages.say(f"ALARM: {m}"), gains=gains)
+            if gains.platform:
+                gains.platform_vector(machine.dof_names)
         except GainError as exc:
             raise UsageError(str(exc)) from None
+        try:
+            record = PcapRecorder(args.record) if args.record else None
+        except PcapError as exc:
+            raise UsageError(str(exc)) from None
+        if not args.output:
+            _say("warning: no --output: nothing drives a machine (this run only shows what it would send)")
+        _rehearse(machine, args, settings, mpc)   # every kernel compiled before the port opens
+        if source is None:
+            try:
+                source = (TestSource(test, machine.params.gravity) if test is not None else
+                          open_source(args.source, allow, args.speed, record=record, corrections=corrections))
+            except BaseException:
+                if record is not None:   # nothing half-written: no capture of a run that never started
+                    import os
+
+                    record.close()
+                    os.unlink(args.record)
+                raise
+            opened.append(source)
+        _say_source(getattr(source, "kind", kind), corrections)
+        driver = Driver(machine, args.rate, settings, args.timeout, args.park_after, args.engage,
+                        args.margin, mpc=mpc, on_alarm=lambda m: messages.say(f"ALARM: {m}"), gains=gains)
         if not gains.identity:
             _say(f"axis gains from {args.cueing}: {gains.describe()}")
         if test is not None:

@@ -54,7 +54,13 @@ class _ChildSink:
                                      stdout=subprocess.PIPE, text=True, start_new_session=True)
         # wait until the child has bound its port and compiled what it runs (a cold numba cache
         # takes tens of seconds): commands sent before would be lost
-        line = self.proc.stdout.readline().split()
+        try:
+            line = self.proc.stdout.readline().split()
+        except BaseException:   # interrupted while the child starts: it goes with us
+            self.proc.kill()
+            self.proc.wait()
+            self.proc.stdout.close()
+            raise
         if line != ["ready", str(self.n_dof)]:
             self.proc.kill()
             self.proc.wait()
@@ -91,6 +97,7 @@ class _ChildSink:
             self.proc.kill()
             self.proc.wait()
         self.sock.close()
+        self.proc.stdout.close()
 
 
 class SimSink(_ChildSink):
@@ -268,8 +275,11 @@ def main(argv: list[str] | None = None) -> None:
         pass
     try:
         (_run_sim if args.kind == "sim" else _run_view)(args)
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, BrokenPipeError):   # the parent gone before the run began (an early
+        try:                                       # SIGTERM): nothing to say, nobody to say it to
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except OSError:
+            pass
 
 
 if __name__ == "__main__":

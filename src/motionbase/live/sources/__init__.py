@@ -52,6 +52,7 @@ UDP_KINDS = tuple(DECODERS) + DRIVING_KINDS
 SOURCE_KINDS = UDP_KINDS + ("replay", "jsbsim", "pcap")
 #: the protocols checked against bytes their producer sent: what checked them (docs/drive.md, docs/live.md)
 CHECKED = {"fgnetfdm": "JSBSim's own FGNetFDM output (tests/test_live.py)",
+           "udp-json": "the project's own format: the sender writes its axes (docs/live.md)",
            **{m.KIND: getattr(m, "CHECKED", None) for m in (forza, f1, pcars2, beamng, outsim)}}
 
 
