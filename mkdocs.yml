@@ -1,5 +1,5 @@
 site_name: motionbase
-site_description: Kinematics, dynamics and engineering of a 3-DOF flight-simulator motion base
+site_description: Kinematics, dynamics, cueing, control and live driving of simulator motion bases
 docs_dir: docs
 strict: true
 theme:
@@ -24,8 +24,11 @@ nav:
   - Identification: identification.md
   - Design at scale: sweep.md
   - Speed: speed.md
+  - Command line: cli.md
   - Errata: errata.md
   - Robustness: robustness.md
+  - Development notes:
+      - Test-suite timings: notes/test-suite.md
   - API reference:
       - reference/index.md
       - Parameters and trajectories: reference/core.md

@@ -1,4 +1,4 @@
-"""motionbase: kinematics and dynamics of a 3-DOF (heave, roll, pitch) flight-simulator motion base.
+"""motionbase: kinematics, dynamics, cueing, control and live driving of simulator motion bases.
 
 The machine and its analysis follow the paper *Kinematics and dynamics of a parallel
 manipulator with a new architecture* (Robotica, 2000; a moving platform on three UPS legs

@@ -34,9 +34,9 @@ __all__ = ["main", "build_parser", "UsageError", "KINEMATICS_COLUMNS", "compare_
            "leg_forces_columns"]
 
 #: What ``motionbase --help`` says first.
-DESCRIPTION = ("Kinematics, dynamics and engineering of a flight-simulator motion base: leg forces, "
-               "workspace and limits, motion cueing, control, identification, design sweeps, and "
-               "driving a machine live from a flight simulator.")
+DESCRIPTION = ("Kinematics, dynamics and engineering of flight and driving simulator motion bases: leg "
+               "forces, workspace and limits, motion cueing, control, identification, design sweeps, and "
+               "driving a machine live from a simulator or a game.")
 #: The command groups, in the order ``motionbase --help`` lists them.
 GROUPS = (motion, workspace, cueing, live, telemetry, control, identification, sweep, study, view, machines)
 
