@@ -64,12 +64,21 @@ def test_build_gives_a_wheel_and_an_sdist_with_the_data(dist):
     meta = zipfile.ZipFile(wheel).read(f"motionbase-{v}.dist-info/METADATA").decode()
     for dep in ("dask[distributed]", "pyarrow", "optuna", "numba", "pin", "jsbsim", "control"):
         assert re.search(rf"^Requires-Dist: {re.escape(dep)}(?![\w-])", meta, re.M), dep
+    # the core needs the dynamics' packages only; each capability's come with its extra
+    for dep in ("numba", "pin", "scipy", "meshcat"):
+        assert re.search(rf"^Requires-Dist: {dep}[^;\n]*$", meta, re.M), dep
+    for dep, extra in (("jsbsim", "cueing"), ("pyserial", "live"), ("pyarrow", "sweep"),
+                       ("commonroad-vehicle-models", "drive"), ("control", "control")):
+        assert re.search(rf"^Requires-Dist: {dep}\b.*extra == \"{extra}\"", meta, re.M), dep
     with tarfile.open(sdist) as tar:
         members = tar.getnames()
     assert f"motionbase-{v}/pyproject.toml" in members and f"motionbase-{v}/tests/test_cli.py" in members
 
 
 def test_the_wheel_in_a_fresh_environment_runs_the_cli(dist, tmp_path):
+    """The core install (no extra): none of the capabilities' packages; the dynamics by both routes,
+    the URDF, the paper's study and the viewer's page work; a command whose extra is missing exits 2
+    naming it."""
     v = motionbase.__version__
     env_dir = tmp_path / "fresh"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True, timeout=300)
@@ -97,11 +106,25 @@ def test_the_wheel_in_a_fresh_environment_runs_the_cli(dist, tmp_path):
         assert r.returncode == 0, f"{args}: {r.stderr[-3000:]}"
         return r.stdout
 
+    listed = subprocess.run([sys.executable, "-m", "uv", "pip", "list", "--python", str(py)],
+                            capture_output=True, text=True, timeout=300).stdout.lower()
+    for heavy in ("jsbsim", "dask", "distributed", "optuna", "pyarrow", "commonroad-vehicle-models",
+                  "control"):
+        assert not re.search(rf"^{heavy}\s", listed, re.M), heavy
     where = run(str(py), "-c", "import motionbase, sys; print(motionbase.__file__); print(sys.path)")
     assert where.splitlines()[0].startswith(str(env_dir))  # the installed copy, not the source tree
     assert str(ROOT) not in where
     assert run(str(cli), "--version").strip() == f"motionbase {v}"
     assert run(str(py), "-m", "motionbase", "--version").strip() == f"motionbase {v}"
+    both = run(str(cli), "forces", "--manoeuvre", "rph", "--samples", "5", "--method", "both")
+    assert len(both.strip().splitlines()) >= 5
+    for argv, extra in ((["live", "--source", "udp-json:5999"], "live"),
+                        (["flight", "--jsbsim", "c172_takeoff_climb_turn", "--output", "f.csv"], "cueing"),
+                        (["sweep", "--space", "s.toml", "--output", "r.parquet"], "sweep")):
+        r = subprocess.run([str(cli), *argv], cwd=work, capture_output=True, text=True, timeout=300,
+                           env={"PATH": f"{env_dir / 'bin'}:/usr/bin:/bin", "HOME": str(tmp_path)})
+        assert r.returncode == 2 and f'pip install "motionbase[{extra}]"' in r.stderr, (argv, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
     run(str(cli), "urdf", "--out", "model")
     assert (work / "model" / "motionbase.urdf").stat().st_size > 1000
     run(str(cli), "paper", "--out", "paper")

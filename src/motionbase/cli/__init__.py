@@ -68,12 +68,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     return status
 
 
+#: the optional dependencies by top-level module, and the extra that installs each (pyproject.toml)
+EXTRAS = {"jsbsim": "cueing", "daqp": "cueing", "ruckig": "cueing", "control": "control", "serial": "live",
+          "dpkt": "live", "dask": "sweep", "distributed": "sweep", "pyarrow": "sweep", "optuna": "sweep",
+          "vehiclemodels": "drive", "commonroad": "drive"}
+
+
 def _run(argv: Sequence[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
         status = args.func(args)  # None for success, or an exit status (1: "found problems")
     except UsageError as exc:
         return _fail(exc)
+    except ModuleNotFoundError as exc:   # an optional dependency this install does not have
+        top = (exc.name or "").split(".")[0]
+        if top not in EXTRAS:
+            raise
+        return _fail(f"{args.command}: needs {top}, which this install of motionbase does not have: "
+                     f'pip install "motionbase[{EXTRAS[top]}]" (or "motionbase[all]")')
     except BrokenPipeError:  # the reader went away (| head): stop quietly, as other tools do
         import os
 
