@@ -23,9 +23,13 @@ and the same platform axes (``f_P = (fx, -fy, -fz)``, ``omega_P = (p, -q, -r)``)
    filter on ``e`` integrated once, with the angular accelerations as functions of the state.
 3. **Tilt coordination** (roll and pitch): as the paper's machine's.
 
-No workspace limiter: the guard (:mod:`motionbase.guard`, on the machine's compiled kernel) stands
-after the washout, offline and live, and keeps every pose, leg-speed and leg-force limit. Packed
-vectors name every offset (``_S_*`` the state, ``_C_*`` the settings).
+4. **The workspace limiter** (:mod:`motionbase.cueing.reach`): the pose pulled in along the ray from
+   neutral with a soft knee (``limits.knee``), inside every pose limit tightened by 3 % (the guard's
+   2 % and 1 % of room), so the washout keeps itself inside the workspace; the guard
+   (:mod:`motionbase.guard`, on the machine's compiled kernel) stands after it, offline and live, and
+   keeps every pose, leg-speed and leg-force limit and the ``[motion]`` limits.
+
+Packed vectors name every offset (``_S_*`` the state, ``_C_*`` the settings).
 """
 
 from __future__ import annotations
@@ -275,9 +279,15 @@ class MotionCueing6:
     (6,) each, views of one buffer that the next call overwrites (aircraft axes in, as
     :class:`~motionbase.cueing.washout.MotionCueing`); nothing is allocated per step."""
 
-    def __init__(self, sp, settings: CueingSettings | None = None) -> None:
+    def __init__(self, sp, settings: CueingSettings | None = None, reach: bool = True) -> None:
         self.params = sp
         self.settings = CueingSettings() if settings is None else settings
+        if reach:
+            from ..machines import machine_for
+
+            self._reach = reach_limiter(machine_for(sp), self.settings)
+        else:
+            self._reach = None
         self._cp = _pack6(self.settings, sp.gravity)
         self._xn = np.array(sp.neutral_pose, dtype=np.float64)
         self._state = np.zeros(NSTATE6)
@@ -302,10 +312,22 @@ class MotionCueing6:
         check_step(f, omega, dt)
         _step6(self._cp, self._xn, self._state, self._last, f, omega, float(dt), self._u, self._work,
                self._sig, self._out)
+        if self._reach is not None:
+            self.x[:], self.dx[:], self.ddx[:] = self._reach.apply(self.x, self.dx, self.ddx)
         return self.x, self.dx, self.ddx
 
 
-def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gain=None) -> CueResult:
+def reach_limiter(machine, settings: CueingSettings):
+    """The washout's workspace limiter (:class:`~motionbase.cueing.reach.ReachLimiter`) for ``machine``:
+    every pose limit tightened by the guard's 2 % margin and 1 % more of room (the guard then passes
+    the poses), the knee ``limits.knee``."""
+    from .reach import ReachLimiter
+
+    return ReachLimiter(machine, 0.02 + 0.01, settings.limits_knee)
+
+
+def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gain=None,
+                reach: bool = True) -> CueResult:
     """The Stewart platform's motion for a whole flight by the classical washout: as
     :func:`~motionbase.cueing.washout.cue_flight` (settled start, level-flight tail until washed out,
     a quintic fade to neutral), then the guard on the machine's compiled kernel (every pose, leg-speed
@@ -329,5 +351,8 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gai
         from .gains import scale_platform
 
         X, DX, DDX = scale_platform(platform_gain, xn, X, DX, DDX)
-    X, DX, DDX, codes = guard_motion(machine_for(sp), t, X, DX, DDX)
+    machine = machine_for(sp)
+    if reach:   # the workspace limiter: the washout keeps itself inside every pose limit
+        X, DX, DDX = reach_limiter(machine, settings).apply_batch(X, DX, DDX)
+    X, DX, DDX, codes = guard_motion(machine, t, X, DX, DDX)
     return CueResult(t, X, DX, DDX, OUT, np.zeros(t.size), n0, F, W, codes)
