@@ -92,8 +92,8 @@ from .machines import Machine
 from .machines.dynamics import evaluate
 from .machines.rph3.fast import _JIT
 
-__all__ = ["Guard", "guard_motion", "stop_profile", "stop_state", "PASS", "TRACK", "LIMIT", "BRAKE",
-           "OVERRIDE", "CODE_NAMES"]
+__all__ = ["guard_summary", "guard_line", "Guard", "guard_motion", "stop_profile", "stop_state", "PASS",
+           "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]
 
 #: what the guard did with a tick's target
 PASS, TRACK, LIMIT, BRAKE, OVERRIDE = 0, 1, 2, 3, 4
@@ -566,3 +566,36 @@ def guard_motion(machine: Machine, t: np.ndarray, x: np.ndarray, dx: np.ndarray,
         X[k], DX[k], DDX[k] = g.x, g.dx, g.ddx
         codes[k] = g.last_code
     return X, DX, DDX, codes
+
+
+def guard_summary(codes, dt: float) -> dict:
+    """What the guard did over a motion, the same for every machine and every report: the samples it
+    passed, tracked, limited, braked (and overrode) by ``codes`` (N,) of :data:`CODE_NAMES`, the
+    longest braked stretch (s), the share limited or braked, and ``warning``: a sentence when that
+    share is above 1 % (the cueing asks for more than the machine can do), else ``None``."""
+    codes = np.asarray(codes, dtype=np.int64)
+    counts = np.bincount(codes, minlength=len(CODE_NAMES))[:len(CODE_NAMES)] if codes.size else \
+        np.zeros(len(CODE_NAMES), dtype=np.int64)
+    braked = codes == BRAKE
+    longest = run = 0
+    for b in braked:
+        run = run + 1 if b else 0
+        longest = max(longest, run)
+    n = max(1, int(codes.size))
+    share = float((counts[LIMIT] + counts[BRAKE] + counts[len(CODE_NAMES) - 1]) / n)
+    out = {name: int(k) for name, k in zip(CODE_NAMES, counts, strict=True)}
+    out.update(samples=int(codes.size), limited_or_braked_share=share, longest_braked_s=float(longest * dt))
+    out["warning"] = (f"the cueing asks for more than this machine can do: the guard limited or braked "
+                      f"{100 * share:.1f} % of the samples (longest braked {longest * dt:.2f} s); the "
+                      "guard is a net, the cueing should keep inside the limits itself"
+                      if share > 0.01 else None)
+    return out
+
+
+def guard_line(summary: dict) -> str:
+    """One line of :func:`guard_summary`: ``guard: passed N, tracked N, limited N, braked N of M
+    samples; longest braked S s``."""
+    acted = ", ".join(f"{name} {summary[name]}" for name in CODE_NAMES
+                      if summary[name] or name != "override")
+    return (f"guard: {acted} of {summary['samples']} samples; longest braked "
+            f"{summary['longest_braked_s']:.2f} s")

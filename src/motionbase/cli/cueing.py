@@ -226,13 +226,8 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
         name = "mpc-oracle" if args.prediction == "oracle" else "mpc"
         how = name
     res, info = cue_with(name, sp, flight, settings, mpc, gains=_gains(args))
-    if name == "classical":
-        from ..guard import CODE_NAMES
-
-        counts = [int((res.guarded == k).sum()) for k in range(len(CODE_NAMES))]
-        extra = ", guard: " + ", ".join(f"{n} {c}" for n, c in zip(CODE_NAMES, counts, strict=True) if c)
-    else:
-        extra = f"; solve p99 {info['solve_ms']['p99']:.2f} ms, {info['failures']} failed"
+    extra = ("" if name == "classical" else
+             f"; solve p99 {info['solve_ms']['p99']:.2f} ms, {info['failures']} failed")
     f_sim, w_sim = simulated_cues(sp, res.x, res.dx, res.ddx)
     cols = {"t": res.t}
     for prefix, arr in (("", res.x), ("d", res.dx), ("dd", res.ddx)):
@@ -246,6 +241,7 @@ def _cue_stewart(args: argparse.Namespace, report) -> None:
     print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
           f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out, cued (stewart6, {how}) in "
           f"{info['seconds']:.1f} s{extra}; check it with motionbase check --trajectory")
+    _print_guard(res)
     if report is not None:
         from ..cueing.compare import comparison_rows, write_comparison
 
@@ -303,11 +299,7 @@ def cmd_cue(args: argparse.Namespace) -> None:
               f"max {ms['max']:.3f} ms; {info['failures']} failed (the shifted previous plan applied)"
               + (f"; {info['clipped']} samples beyond {INPUT_FORCE_MAX / 9.80665:g} g or "
                  f"{math.degrees(INPUT_RATE_MAX):.0f} deg/s clipped to them" if info.get("clipped") else ""))
-    if res.guarded is not None:
-        acted = int((res.guarded != 0).sum())
-        print(f"limits kept by the guard ([motion] acceleration and jerk, leg speed and force): {acted} of "
-              f"{len(res.t)} samples changed"
-              + (f" (the {algorithm} cueing alone would exceed them)" if acted else ""))
+    _print_guard(res)
     if report is not None:
         title = Path(flight.source).name if args.input else (flight.source or "flight")  # not the whole path
         metrics, files = write_report(params, res, report, settings, title=title)
@@ -320,6 +312,18 @@ def cmd_cue(args: argparse.Namespace) -> None:
               + f"; peak leg force {max(metrics['leg_forces']['peak_abs_N']):.0f} N")
         _print_smoothness(metrics["smoothness"])
         print(f"wrote {len(files)} files to {report}")
+
+
+def _print_guard(res) -> None:
+    """What the guard did, the same line for every machine, and the warning when it did too much."""
+    if res.guarded is None:
+        return
+    from ..guard import guard_line, guard_summary
+
+    g = guard_summary(res.guarded, float(res.t[1] - res.t[0]) if len(res.t) > 1 else 0.0)
+    print(guard_line(g))
+    if g["warning"]:
+        print(f"warning: {g['warning']}")
 
 
 def _print_smoothness(sm: dict) -> None:

@@ -178,7 +178,8 @@ def _sample_phases(datagrams, phases, cap):
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("telemetry",
                        help="a game's telemetry: decode a capture, check its signs before a ride")
-    s = p.add_subparsers(dest="telemetry_command", required=True, metavar="decode|check")
+    s = p.add_subparsers(dest="telemetry_command", required=True, metavar="decode|check",
+                         help="decode: a capture as a flight CSV; check: the signs of every channel")
     d = s.add_parser("decode", help="a capture's decoded cues as a flight CSV (cue --input, live "
                                     "--source replay:)")
     d.add_argument("--source", metavar="PROTOCOL",

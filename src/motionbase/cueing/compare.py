@@ -175,7 +175,13 @@ def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model
     from ..motion import smoothness
 
     smooth = smoothness(machine, res.t, res.x).as_dict()
-    return {"total_error": cues["total"], "channels": cues["channels"], "limit_share_used": shares,
+    from ..guard import guard_summary
+
+    guarded = getattr(res, "guarded", None)
+    guard = (guard_summary(guarded, float(res.t[1] - res.t[0])) if guarded is not None and res.t.size > 1
+             else None)
+    return {"guard": guard, "total_error": cues["total"], "channels": cues["channels"],
+            "limit_share_used": shares,
             "within_limits": bool(np.all(M >= -1e-9)), "smoothness": smooth,
             "peak_leg_force_N": float(np.abs(raw["f"]).max()),
             "peak_leg_speed_m_s": float(np.abs(raw["dq"]).max()),

@@ -116,10 +116,13 @@ def cue_metrics(params: Parameters, res: CueResult, settings: CueingSettings | N
             shares[name] = float(np.max(1.0 - M[:, k] / m0))
     f = raw["f"] if forces is None else forces
     flight = slice(0, res.tail_from)
+    from ..guard import guard_summary
     from ..machines import machine_for
     from ..motion import smoothness
 
     out = {
+        "guard": (guard_summary(res.guarded, float(res.t[1] - res.t[0])) if res.guarded is not None
+                  and res.t.size > 1 else None),
         "smoothness": smoothness(machine_for(params), res.t, res.x).as_dict(),
         "samples": int(res.t.size), "flight_samples": int(res.tail_from),
         "duration_s": float(res.t[-1] - res.t[0]),

@@ -106,6 +106,7 @@ class LiveLoop:
                  window: int = _WINDOW, status=None) -> None:
         self.driver = driver
         self.status = status   # a motionbase.live.status.Status, told every tick
+        self.longest_braked, self._braked = 0, 0   # ticks
         self.sources = list(sources)
         self.sinks = list(sinks)
         self.control = control
@@ -228,6 +229,12 @@ class LiveLoop:
                 works[seq % W] = sent - now
                 last_sent = sent
                 self._record(t, cmd)
+                if d.guard.last_code == 3:   # braked: the longest stretch for the summary
+                    self._braked += 1
+                    if self._braked > self.longest_braked:
+                        self.longest_braked = self._braked
+                else:
+                    self._braked = 0
                 if self.status is not None:
                     try:
                         self.status.tick(now, cmd)
@@ -303,7 +310,12 @@ class LiveLoop:
         g = d.guard
         acted = ", ".join(f"{name} {int(k)}" for name, k in zip(("passed", "tracked", "limited", "braked",
                                                                  "override"), g.counts, strict=True) if k)
-        lines.append(f"guard: {acted}")
+        n = max(1.0, float(np.sum(g.counts)))
+        share = float(g.counts[2] + g.counts[3] + g.counts[4]) / n
+        lines.append(f"guard: {acted} of {int(n)} ticks; longest braked {self.longest_braked * d.dt:.2f} s")
+        if share > 0.01:
+            lines.append(f"WARNING: the cueing asks for more than this machine can do: the guard limited or "
+                         f"braked {100 * share:.1f} % of the ticks")
         sm = self.logger.smoothness()
         if sm is not None:
             lines.append("motion from the commanded poses: " + ", ".join(
