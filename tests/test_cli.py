@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from motionbase.cli import KINEMATICS_COLUMNS, main
 from motionbase.kinematics import inverse_kinematics
 from motionbase.params import Parameters
 from motionbase.tables import read_csv_columns
-from motionbase.trajectory import manoeuvre
+from motionbase.trajectory import dof_manoeuvre_names, dof_manoeuvres, join, manoeuvre
 
 
 def run(capsys, *argv):
@@ -251,3 +252,129 @@ def test_compile_in_two_processes_runs_every_part_once(capsys):
     order = [tuple(line.rsplit(" (", 1)[0].split(": ", 1)) for line in ended]
     first_reuse = min(i for i, mp in enumerate(order) if mp in _REUSING)
     assert sum(mp not in _REUSING for mp in order[first_reuse:]) <= 1
+
+
+# ---------------------------------------------------------------------------- every machine's manoeuvres
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _sized(params, *args, **kwargs):
+    from motionbase.cli._common import manoeuvre_room
+
+    return dof_manoeuvres(manoeuvre_room(params), *args, **kwargs)
+
+
+def _machine_files() -> list[str]:
+    """The shipped files that describe a machine (the others are sweeps' spaces and cueing settings)."""
+    from motionbase.machines import load_machine_params
+    from motionbase.params import ParameterError
+
+    files = []
+    for f in sorted(EXAMPLES.glob("*.toml")):
+        try:
+            load_machine_params(f)
+        except ParameterError:
+            continue
+        files.append(str(f))
+    return files
+
+
+def test_the_shipped_machine_files_are_the_two_examples():
+    assert [Path(f).name for f in _machine_files()] == ["limits.toml", "stewart.toml"]
+
+
+@pytest.mark.parametrize("params", [None, *_machine_files()], ids=lambda p: Path(p).name if p else "default")
+def test_check_all_passes_on_every_shipped_machine_and_reports_each(capsys, params):
+    from motionbase.params import machine_of
+
+    code, out, err = run(capsys, "check", "--manoeuvre", "all", *(["--params", params] if params else []))
+    assert code == 0, out + err
+    names = dof_manoeuvre_names(machine_of(params))
+    for name in names:
+        assert f"\nwithin limits: 301 samples of {name} (" in "\n" + out
+        assert any(line.startswith(f"{name}: ") and "80 % of the way" in line and " T = " in line
+                   for line in out.splitlines())
+    assert out.strip().splitlines()[-1] == f"all: {len(names)} of {len(names)} DOF manoeuvres within limits"
+
+
+def test_the_papers_rph_still_breaks_the_teaching_limits_while_all_passes():
+    """README: ``check --params examples/limits.toml --manoeuvre rph`` exits 1 (platform cones of legs 1
+    and 3); the DOF manoeuvres sized to that machine pass. As the console script runs them."""
+    limits = str(EXAMPLES / "limits.toml")
+
+    def status(*argv):
+        return subprocess.run([sys.executable, "-m", "motionbase.cli", "check", *argv], capture_output=True,
+                              text=True)
+
+    rph = status("--manoeuvre", "rph", "--params", limits)
+    assert rph.returncode == 1 and "platform_cone leg 1" in rph.stdout and "platform_cone leg 3" in rph.stdout
+    every = status("--manoeuvre", "all", "--params", limits)
+    assert every.returncode == 0 and "all: 3 of 3 DOF manoeuvres within limits" in every.stdout, every.stderr
+
+
+def test_check_all_exits_1_if_one_fails_and_writes_each_result(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    code, text, _ = run(capsys, "check", "--manoeuvre", "all", "--period", "1", "--output", str(out))
+    assert code == 1
+    assert "acceleration_max phi" in text and "T = 1 s (as given)" in text
+    last = text.strip().splitlines()[-1]
+    assert last.startswith("all: ") and "violated along" in last and "phi" in last
+    data = json.loads(out.read_text())
+    assert data["motion"] == "all" and data["within_limits"] is False
+    assert [m["motion"] for m in data["manoeuvres"]] == ["h", "phi", "psi"]
+    assert all(m["sizing"]["period_s"] == 1.0 and m["sizing"]["extent"] == 0.8 for m in data["manoeuvres"])
+    assert not data["manoeuvres"][1]["within_limits"]
+    # one DOF manoeuvre: the result as for any motion, with its sizing
+    assert run(capsys, "check", "--manoeuvre", "h", "--output", str(out))[0] == 0
+    one = json.loads(out.read_text())
+    assert one["motion"] == "h" and one["within_limits"]
+    assert one["sizing"]["period_set_by"] == "the 3 s minimum"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["forces", "--manoeuvre", "rol"], "did you mean roll?"),
+    (["check", "--manoeuvre", "alll"], "did you mean all?"),
+    (["check", "--manoeuvre", "surge"], "the paper's machine (rph3) has no surge axis"),
+    (["kinematics", "--manoeuvre", "yaw"], "its manoeuvres: heave, roll, pitch, rph, h, phi, psi, all"),
+    (["size", "--manoeuvre", "phi", "--params", str(EXAMPLES / "stewart.toml")], "did you mean roll?"),
+    (["view", "--manoeuvre", "Yaw", "--params", str(EXAMPLES / "stewart.toml")], "did you mean yaw?"),
+    (["check", "--manoeuvre", "h", "--heave", "1.1"], "--heave: only for the paper's machine's"),
+    (["check", "--manoeuvre", "heave", "--heave", "1.1", "--params", str(EXAMPLES / "stewart.toml")],
+     "--heave: only for"),
+    (["check", "--manoeuvre", "rph", "--extent", "0.5"], "--extent: only for the DOF manoeuvres"),
+    (["check", "--manoeuvre", "all", "--extent", "0"], "--extent must be a fraction in (0, 1]"),
+    (["check", "--manoeuvre", "phi", "--period", "-2"], "--period must be > 0"),
+])
+def test_a_manoeuvre_the_machine_has_not_exits_2_in_one_line(capsys, argv, message):
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and message in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_every_motion_command_takes_the_dof_manoeuvres(tmp_path, capsys):
+    from motionbase.sizing import sizing_table
+
+    k = tmp_path / "k.csv"
+    assert run(capsys, "kinematics", "--manoeuvre", "all", "--samples", "11", "--output", str(k))[0] == 0
+    cols = read_csv_columns(k)
+    ref = join([m.trajectory for m in _sized(Parameters(), samples=11)])
+    assert cols["t"].size == 31 and np.all(np.diff(cols["t"]) > 0)
+    np.testing.assert_allclose(cols["t"], ref.t, rtol=1e-12)
+    np.testing.assert_allclose(cols["q1"], inverse_kinematics(Parameters(), ref.x).q[:, 0], rtol=1e-12)
+    f = tmp_path / "f.csv"
+    assert run(capsys, "forces", "--manoeuvre", "psi", "--samples", "9", "--output", str(f))[0] == 0
+    psi = _sized(Parameters(), ["psi"], samples=9)[0].trajectory
+    np.testing.assert_allclose(read_csv_columns(f)["f3"], noc.leg_forces(Parameters(), psi)[:, 2], rtol=1e-9)
+    s = tmp_path / "s.json"
+    limits = str(EXAMPLES / "limits.toml")
+    assert run(capsys, "size", "--manoeuvre", "all", "--samples", "31", "--params", limits,
+               "--output", str(s))[0] == 0
+    assert json.loads(s.read_text())["within_limits"] is True
+    from motionbase.params import load_params
+
+    p = load_params(limits)
+    table = sizing_table(p, join([m.trajectory for m in _sized(p, samples=31)]))
+    assert json.loads(s.read_text())["legs"] == json.loads(json.dumps(table["legs"]))
+    html = tmp_path / "v.html"
+    assert run(capsys, "view", "--manoeuvre", "phi", "--samples", "7", "--html", str(html))[0] == 0
+    assert html.stat().st_size > 10_000

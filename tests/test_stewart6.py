@@ -3,6 +3,7 @@ finite differences, a hand-computed static case, the power balance, the spec's l
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -471,3 +472,61 @@ def test_workspace_plots_of_a_stewart_file_agree_with_the_compiled_check(tmp_pat
     inside = fast.inside_batch(fast.build_model(sp), fast.build_limits(sp), X).reshape(kind.shape)
     assert 0.05 < inside.mean() < 0.95
     np.testing.assert_array_equal(inside, kind < 0)
+
+
+# ---------------------------------------------------------------------------- its DOF manoeuvres
+def test_check_all_checks_each_of_the_six_dof_manoeuvres_of_the_shipped_machine(tmp_path, capsys):
+    """The bug report's pre-ride check: ``check --manoeuvre rph`` was the only combined one and breaks
+    the shipped machine's strokes (it still does: it is the machine comparison's); ``all`` checks the
+    six DOF manoeuvres, each sized to the workspace, and passes."""
+    out = tmp_path / "c.json"
+    assert main(["check", "--params", "examples/stewart.toml", "--manoeuvre", "all",
+                 "--output", str(out)]) == 0
+    text = capsys.readouterr().out
+    for name in ("surge", "sway", "heave", "roll", "pitch", "yaw"):
+        assert f"within limits: 301 samples of {name} (stewart6: every pose limit per leg, speed_max, " \
+               "force_range;" in text
+    assert text.strip().splitlines()[-1] == "all: 6 of 6 DOF manoeuvres within limits"
+    data = json.loads(out.read_text())
+    assert data["machine"] == "stewart6" and data["motion"] == "all" and data["within_limits"]
+    sized = {m["motion"]: m["sizing"] for m in data["manoeuvres"]}
+    assert list(sized) == ["surge", "sway", "heave", "roll", "pitch", "yaw"]
+    from motionbase.machines.stewart6.workspace import excursions
+
+    ex = {n: v["excursion"] for n, v in excursions(_shipped()).items()}
+    for name, s in sized.items():
+        x0 = s["neutral"]
+        assert s["excursion"] == pytest.approx(ex[name])
+        assert s["high"] - x0 == pytest.approx(0.8 * (ex[name][1] - x0))
+        assert s["low"] - x0 == pytest.approx(0.8 * (ex[name][0] - x0))
+        assert s["period_s"] >= 3.0
+    assert main(["check", "--params", "examples/stewart.toml", "--manoeuvre", "rph"]) == 1
+    # one DOF manoeuvre that fails: the yaw manoeuvre squeezed into a second
+    assert main(["check", "--params", "examples/stewart.toml", "--manoeuvre", "yaw", "--period", "1"]) == 1
+    assert "acceleration_max yaw" in capsys.readouterr().out
+
+
+def test_surge_sway_and_yaw_go_through_every_motion_command(tmp_path, capsys):
+    from motionbase.cli.stewart import _manoeuvre
+    from motionbase.tables import read_csv_columns
+
+    sp = _shipped()
+    for j, name in ((0, "surge"), (1, "sway"), (5, "yaw")):
+        out = tmp_path / f"{name}.csv"
+        assert main(["kinematics", "--params", "examples/stewart.toml", "--manoeuvre", name,
+                     "--samples", "13", "--output", str(out)]) in (0, None)
+        cols = read_csv_columns(out)
+        x = np.stack([cols[n] for n in ("surge", "sway", "heave", "roll", "pitch", "yaw")], 1)
+        moving = np.flatnonzero(np.ptp(x, axis=0) > 0)
+        assert moving.tolist() == [j]
+        t, xr, _, _ = _manoeuvre(sp, name, 13)
+        np.testing.assert_allclose(x, xr, atol=1e-15)
+        np.testing.assert_allclose(cols["q2"], [inverse_kinematics(sp, p)["q"][1] for p in x], rtol=1e-12)
+    out = tmp_path / "f.csv"
+    assert main(["forces", "--params", "examples/stewart.toml", "--manoeuvre", "all", "--samples", "5",
+                 "--method", "both", "--output", str(out)]) in (0, None)
+    cols = read_csv_columns(out)
+    assert cols["t"].size == 6 * 5 - 5 and max(np.abs(cols[f"df{i}"]).max() for i in range(1, 7)) < 1e-6
+    assert main(["size", "--params", "examples/stewart.toml", "--manoeuvre", "all", "--samples", "21",
+                 "--output", str(tmp_path / "s.json")]) in (0, None)
+    assert json.loads((tmp_path / "s.json").read_text())["within_limits"] is True

@@ -493,3 +493,109 @@ def test_the_batched_animation_is_meshcats_own(params):
             assert np.abs(a - b).max() < 1e-9, (c["path"], track["name"])
             n += 1
     assert n > 50
+
+
+# -- where the viewer listens ---------------------------------------------------
+def _proc_listening(pid: int) -> set[tuple[str, int]]:
+    """The listening TCP sockets ``(address, port)`` of process ``pid`` from /proc: its socket inodes
+    (``/proc/PID/fd``) looked up in ``/proc/net/tcp`` and ``tcp6`` (addresses in hex, by 32-bit word in
+    the host's byte order)."""
+    import socket as so
+
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            link = os.readlink(fd)
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    found = set()
+    for table, family in (("/proc/net/tcp", so.AF_INET), ("/proc/net/tcp6", so.AF_INET6)):
+        try:
+            rows = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            f = row.split()
+            if f[3] != "0A" or f[9] not in inodes:   # 0A: LISTEN
+                continue
+            hexaddr, port = f[1].rsplit(":", 1)
+            raw = bytes.fromhex(hexaddr)
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4)) if sys.byteorder == "little" \
+                else raw
+            found.add((so.inet_ntop(family, raw), int(port, 16)))
+    return found
+
+
+def _listening(pid: int) -> set[tuple[str, int]]:
+    """The listening TCP sockets of ``pid``: by psutil when installed (and then /proc must agree), else
+    from /proc."""
+    try:
+        import psutil
+    except ImportError:
+        return _proc_listening(pid)
+    found = {(c.laddr.ip, c.laddr.port) for c in psutil.Process(pid).net_connections("inet")
+             if c.status == psutil.CONN_LISTEN}
+    assert found == _proc_listening(pid)
+    return found
+
+
+def test_the_viewer_server_listens_on_127_0_0_1_only(params):
+    """meshcat 0.3.2's own server listens on 0.0.0.0 and :: (its tornado ``listen(port)``); ours on
+    127.0.0.1 only, the page and the drawing commands' socket alike; and it is gone after close()."""
+    from motionbase.viz import visualizer_for
+
+    vis = visualizer_for(params)
+    server = vis.server_process
+    try:
+        assert vis.url.startswith("http://127.0.0.1:")
+        page_port = int(re.search(r":(\d+)/static/", vis.url).group(1))
+        sockets = _listening(server.pid)
+        assert page_port in {port for _, port in sockets} and len(sockets) == 2   # the page, the zmq socket
+        assert {address for address, _ in sockets} == {"127.0.0.1"}, sockets
+        page = urllib.request.urlopen(vis.url, timeout=10).read().decode()
+        assert "MeshCat.Viewer" in page
+        vis.display(np.array([1.2, 0.1, -0.1]))
+    finally:
+        vis.close()
+    assert server.poll() is not None and not _alive(server.pid)
+
+
+def test_view_listens_on_127_0_0_1_unless_told_otherwise():
+    """``motionbase view`` as a user runs it: every listening socket of its meshcat server on 127.0.0.1
+    (none on 0.0.0.0 or ::); ``--view-host localhost`` still this computer only."""
+    for extra in ((), ("--view-host", "localhost")):
+        proc = _start_view("--samples", "31", *extra)
+        servers: list[int] = []
+        try:
+            line = proc.stdout.readline()
+            m = re.search(r"(http://\S+/static/)", line)
+            assert m, f"no viewer URL in {line!r} (stderr: {proc.stderr.read() if proc.poll() else ''})"
+            servers = _children(proc.pid)
+            assert len(servers) == 1
+            sockets = _listening(servers[0])
+            assert sockets, "the server listens nowhere"
+            loopback = {"127.0.0.1", "::1"} if extra else {"127.0.0.1"}
+            assert {address for address, _ in sockets} <= loopback, sockets
+            assert not {address for address, _ in sockets} & {"0.0.0.0", "::"}
+            proc.send_signal(signal.SIGINT)
+            _ended_or_stacks(proc, 30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            for pid in servers:   # a server left behind by a failure above is ended here
+                if _alive(pid):
+                    os.kill(pid, signal.SIGKILL)
+        assert proc.returncode == 0
+        assert not any(_alive(s) for s in servers)
+
+
+def test_view_host_that_is_not_this_computers_exits_2(capsys):
+    code = main(["view", "--manoeuvre", "heave", "--samples", "5", "--view-host", "192.0.2.1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--view-host 192.0.2.1: cannot listen on 192.0.2.1" in err
+    assert len(err.strip().splitlines()) == 1
+    assert main(["view", "--manoeuvre", "heave", "--view-host", "no-such-host.invalid"]) == 2
+    assert "not an address or a known name" in capsys.readouterr().err

@@ -451,3 +451,39 @@ def test_parameter_limits_read_back():
     assert q == p and q.limits_given()["joints.platform_cone_deg"] == 55.0
     with pytest.raises(ParameterError, match="legs.diameter"):
         Parameters(diameter=-1.0)
+
+
+# ---------------------------------------------------------------------------
+# the DOF manoeuvres are sized by the excursions
+# ---------------------------------------------------------------------------
+def test_dof_manoeuvres_run_about_the_neutral_pose_inside_the_workspace(tmp_path, capsys):
+    """About ``geometry.neutral``, to the excursions from there: every pose inside the workspace even at
+    the whole excursion (the segment from neutral to each end is, by the excursions' definition), and
+    ``check --manoeuvre all`` passes; a neutral pose outside the workspace has no excursion to size by."""
+    from motionbase.cli._common import manoeuvre_room
+    from motionbase.trajectory import dof_manoeuvres
+
+    def _sized(params, *args, **kwargs):
+        return dof_manoeuvres(manoeuvre_room(params), *args, **kwargs)
+
+    p = Parameters(neutral=np.array([1.25, 0.1, -0.05]), **ALL_LIMITS)
+    model = W.build_workspace(p)
+    ex = W.excursions(model)
+    for extent in (0.8, 1.0):
+        for m, axis in zip(_sized(p, samples=401, extent=extent), W.AXES, strict=True):
+            x = m.trajectory.x
+            np.testing.assert_allclose(x[[0, -1]], [p.neutral_pose] * 2, atol=1e-15)
+            lo, hi = ex[axis]["excursion"]
+            assert m.low == pytest.approx(p.neutral_pose[m.axis] + extent * (lo - p.neutral_pose[m.axis]))
+            assert m.high == pytest.approx(p.neutral_pose[m.axis] + extent * (hi - p.neutral_pose[m.axis]))
+            assert W.check_poses(model, x).feasible.all(), (axis, extent)
+    f = tmp_path / "n.toml"
+    f.write_text("[geometry]\nneutral = [1.25, 0.1, -0.05]\n[legs]\nlength_range = [0.7, 1.7]\n"
+                 "force_range = [-12000.0, 15000.0]\nspeed_max = 0.6\ndiameter = 0.12\n"
+                 "[joints]\nbase_cone_deg = 45.0\nplatform_cone_deg = 55.0\n")
+    assert main(["check", "--manoeuvre", "all", "--params", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "\nh: " in "\n" + out and " m about 1.25 m (80 % of the way" in out
+    assert "all: 3 of 3 DOF manoeuvres within limits" in out
+    f.write_text("[geometry]\nneutral = [1.2, 0.6, 0.0]\n[joints]\nplatform_cone_deg = 55.0\n")
+    _exit_2_naming(capsys, ["check", "--manoeuvre", "all", "--params", str(f)], "geometry.neutral")

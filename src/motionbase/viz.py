@@ -26,7 +26,6 @@ Example (from a notebook or a script)::
 from __future__ import annotations
 
 import contextlib
-import io
 import math
 import signal
 import subprocess
@@ -49,7 +48,7 @@ from .workspace.limits import POSE_LIMITS as POSE_LIMITS_NAMES
 
 __all__ = ["MotionBaseVisualizer", "StewartVisualizer", "TranslationBox", "constant_orientation_workspace",
            "stewart_colours", "visualizer_for", "arrow_pose", "default_force_scale",
-           "write_html", "WorkspaceBox"]
+           "write_html", "WorkspaceBox", "check_host", "DEFAULT_HOST"]
 
 PUSH_COLOUR = 0xD62728
 PULL_COLOUR = 0x1F77B4
@@ -145,15 +144,124 @@ def _zmq_again() -> type[Exception]:
     return zmq.Again
 
 
-def _own_server(timeout: float) -> meshcat.Visualizer:
-    """A meshcat server of our own, its socket bounded: an answer that does not come within
-    ``timeout`` s raises ``zmq.Again`` (a stalled server would otherwise block the player, and a
-    Ctrl-C with it), and nothing unsent keeps the process from exiting."""
-    import zmq
+#: where the viewer's web server listens unless told otherwise: this computer only
+DEFAULT_HOST = "127.0.0.1"
 
+#: The meshcat server we start: meshcat 0.3.2's own bridge (``meshcat.servers.zmqserver``), with its web
+#: server (the page and its websocket) listening on ``argv[1]`` only: meshcat's ``main`` takes no host
+#: and its ``app.listen(port)`` listens on every interface, ``0.0.0.0`` and ``::``. Its command socket
+#: (zmq REP, which draws whatever it is sent) is bound to 127.0.0.1 whatever the host. ``argv[2]`` is
+#: the host as the printed URL shows it.
+_SERVER = """\
+import sys
+
+from meshcat.servers import zmqserver
+
+host, shown = sys.argv[1], sys.argv[2]
+
+
+class Bridge(zmqserver.ZMQWebSocketBridge):
+    def make_app(self):
+        app = super().make_app()
+        listen = app.listen
+        app.listen = lambda port, **kwargs: listen(port, address=host, **kwargs)
+        return app
+
+
+bridge = Bridge(host="127.0.0.1")
+bridge.web_url = "http://%s:%d/static/" % (shown, bridge.fileserver_port)
+print("zmq_url=" + bridge.zmq_url)
+print("web_url=" + bridge.web_url, flush=True)
+try:
+    bridge.run()
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def check_host(host: str) -> str:
+    """``host`` if the viewer's web server can listen there: an address of this computer (``127.0.0.1``,
+    ``::1``, a network interface's, or ``0.0.0.0`` / ``::`` for every interface) or a name of one; else
+    ``ValueError`` saying why."""
+    import socket
+
+    if not host or not host.strip():
+        raise ValueError("viewer host: give an address (127.0.0.1 for this computer only, 0.0.0.0 for every "
+                         "interface)")
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise ValueError(f"viewer host {host!r}: not an address or a known name ({exc.strerror})") from None
+    for family, kind, proto, _, address in infos:
+        with socket.socket(family, kind, proto) as probe:
+            try:
+                probe.bind(address)                  # port 0: any free one, only to ask
+            except OSError as exc:
+                raise ValueError(f"viewer host {host!r}: cannot listen on {address[0]} "
+                                 f"({exc.strerror})") from None
+    return host
+
+
+def _start_server(host: str, timeout: float) -> tuple[subprocess.Popen, str, str]:
+    """Start :data:`_SERVER` (its web server on ``host``); the process and its zmq and web URLs."""
+    import atexit
+    import select
+    import sys
+    import tempfile
+
+    check_host(host)
+    shown = f"[{host}]" if ":" in host else host
+    errors = tempfile.TemporaryFile()
+    # a session of its own, as meshcat's: a Ctrl-C in the terminal reaches us, and close() ends it
+    # unbuffered: what select() sees waiting is what readline() reads, nothing held in a buffer
+    proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER, host, shown], stdout=subprocess.PIPE,
+                            stderr=errors, stdin=subprocess.DEVNULL, start_new_session=True, bufsize=0)
+    atexit.register(_end_server, proc)
+    urls: dict[str, str] = {}
+    deadline = time.monotonic() + max(30.0, timeout)      # Python, tornado, zmq and meshcat to import
+    try:
+        while len(urls) < 2:
+            left = deadline - time.monotonic()
+            ready = select.select([proc.stdout], [], [], max(0.0, left))[0] if left > 0 else []
+            line = proc.stdout.readline().decode("utf-8", "replace").strip() if ready else ""
+            if not ready or (not line and proc.poll() is not None):
+                _end_server(proc)
+                errors.seek(0)
+                why = " ".join(errors.read().decode("utf-8", "replace").split()[-40:])
+                raise ViewerServerError(f"the meshcat server did not start (exit status {proc.returncode}"
+                                        f"{': ' + why if why else ''})")
+            key, _, value = line.partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+    except BaseException:
+        _end_server(proc)
+        raise
+    finally:
+        errors.close()
+    proc.stdout.close()
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
+def _end_server(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+def _own_server(timeout: float, host: str = DEFAULT_HOST) -> meshcat.Visualizer:
+    """A meshcat server of our own, its web server listening on ``host`` only (:data:`_SERVER`), its
+    socket bounded: an answer that does not come within ``timeout`` s raises ``zmq.Again`` (a stalled
+    server would otherwise block the player, and a Ctrl-C with it), and nothing unsent keeps the
+    process from exiting."""
+    import zmq
+    from meshcat.visualizer import ViewerWindow
+
+    proc, zmq_url, web_url = _start_server(host, timeout)
+    window = ViewerWindow.__new__(ViewerWindow)     # meshcat's window, without its own server
+    window.server_proc, window.zmq_url, window.web_url = proc, zmq_url, web_url
+    window.connect_zmq()
+    viewer = meshcat.Visualizer(window=window)
     timeout_ms = max(1, round(1000 * timeout))
-    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
-        viewer = meshcat.Visualizer()
     sock = viewer.window.zmq_socket
     bounded = ((zmq.LINGER, 0), (zmq.RCVTIMEO, timeout_ms), (zmq.SNDTIMEO, timeout_ms))
     for option, value in bounded:
@@ -171,8 +279,10 @@ class MotionBaseVisualizer:
     """The motion base in a meshcat viewer.
 
     ``viewer``: an existing ``meshcat.Visualizer`` to draw into; by default a local
-    meshcat server is started (it serves its own files on ``127.0.0.1``; no
-    internet) and stopped by :meth:`close` or at the end of a ``with`` block.
+    meshcat server is started (it serves its own files; no internet), its web server
+    listening on ``host`` only (default :data:`DEFAULT_HOST`, ``127.0.0.1``: this
+    computer; ``0.0.0.0`` every interface), its command socket on ``127.0.0.1``, and
+    stopped by :meth:`close` or at the end of a ``with`` block.
     ``force_scale``: metres per newton of the force arrows (default: the largest
     force of the first call with forces is drawn 0.6 m long). ``server_timeout``: how long a
     command waits for the own server's answer before :class:`ViewerServerError` [s].
@@ -180,7 +290,7 @@ class MotionBaseVisualizer:
 
     def __init__(self, params: Parameters | None = None, viewer: meshcat.Visualizer | None = None,
                  force_scale: float | None = None, root: str = "motionbase",
-                 server_timeout: float = SERVER_TIMEOUT_MS / 1000) -> None:
+                 server_timeout: float = SERVER_TIMEOUT_MS / 1000, *, host: str = DEFAULT_HOST) -> None:
         self.server_timeout = _server_timeout(server_timeout)
         self.params = Parameters() if params is None else params
         self._mb = MotionBaseModel(self.params)
@@ -189,7 +299,7 @@ class MotionBaseVisualizer:
         self._base = np.asarray(self.params.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            viewer = _own_server(self.server_timeout)
+            viewer = _own_server(self.server_timeout, host)
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
@@ -207,7 +317,7 @@ class MotionBaseVisualizer:
     # -- lifetime -----------------------------------------------------------
     @property
     def url(self) -> str:
-        """The address of the viewer page (``http://127.0.0.1:PORT/static/``)."""
+        """The address of the viewer page (``http://HOST:PORT/static/``, ``HOST`` the one listened on)."""
         return self.viewer.url()
 
     @property
@@ -510,7 +620,8 @@ class StewartVisualizer(MotionBaseVisualizer):
     pose_names = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
     def __init__(self, sp, viewer: meshcat.Visualizer | None = None, force_scale: float | None = None,
-                 root: str = "stewart6", server_timeout: float = SERVER_TIMEOUT_MS / 1000) -> None:
+                 root: str = "stewart6", server_timeout: float = SERVER_TIMEOUT_MS / 1000, *,
+                 host: str = DEFAULT_HOST) -> None:
         from .machines.stewart6.urdf import closed_chain
         from .machines.stewart6.urdf import urdf_text as stewart_urdf
 
@@ -522,7 +633,7 @@ class StewartVisualizer(MotionBaseVisualizer):
         self._base = np.asarray(sp.base_points, float)
         self._owns_server = viewer is None
         if viewer is None:
-            viewer = _own_server(self.server_timeout)
+            viewer = _own_server(self.server_timeout, host)
         self.viewer = viewer
         self.force_scale = force_scale
         self.root = root
@@ -670,13 +781,14 @@ def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: in
             np.array([a[-1] for a in axes])), "inside": inside, "axes": axes}
 
 
-def visualizer_for(params, **kwargs) -> MotionBaseVisualizer:
-    """The viewer of the machine ``params`` describes."""
+def visualizer_for(params, host: str = DEFAULT_HOST, **kwargs) -> MotionBaseVisualizer:
+    """The viewer of the machine ``params`` describes; its own server's web server listens on ``host``
+    only (default ``127.0.0.1``: this computer)."""
     from .machines import machine_name
 
     if machine_name(params) == "stewart6":
-        return StewartVisualizer(params, **kwargs)
-    return MotionBaseVisualizer(params, **kwargs)
+        return StewartVisualizer(params, host=host, **kwargs)
+    return MotionBaseVisualizer(params, host=host, **kwargs)
 
 
 def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarray,

@@ -10,13 +10,25 @@ from pathlib import Path
 import numpy as np
 
 from ..machines.rph3 import kinematics as kin
-from ..params import Parameters, load_params, machine_of  # noqa: F401 (machine_of: the CLI's name for it)
+from ..params import ParameterError, Parameters, load_params, machine_of  # noqa: F401 (machine_of: the CLI's name for it)
 from ..tables import format_table, write_table, write_text_atomic
-from ..trajectory import MANOEUVRES, SPLINES, Trajectory, load_trajectory_csv, manoeuvre
+from ..trajectory import (
+    MANOEUVRES,
+    SPLINES,
+    DofManoeuvre,
+    ManoeuvreRoom,
+    Trajectory,
+    dof_manoeuvre_names,
+    dof_manoeuvres,
+    join,
+    load_trajectory_csv,
+    manoeuvre,
+    manoeuvre_names,
+)
 
 __all__ = ["PARAMS_HELP", "UsageError", "Parser", "motion_args", "output_arg", "params_of", "trajectory_of",
            "emit", "json_output", "output_file", "table_output", "write_json", "check_folder", "positive",
-           "refuse_if_too_large", "motion_name"]
+           "refuse_if_too_large", "motion_name", "manoeuvre_choice", "dof_motions", "manoeuvre_room"]
 
 
 #: the help text of every --params option
@@ -55,21 +67,137 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(f"{command}: {message}" if command else message)
 
 
+#: what ``--manoeuvre`` takes, for the help
+MANOEUVRE_HELP = ("the paper's machine: heave, roll, pitch, rph (the paper's manoeuvres, eq. 46, 48), "
+                  "h, phi, psi (one coordinate from neutral, sized to the machine's workspace and "
+                  "limits); a stewart6 machine: surge, sway, heave, roll, pitch, yaw (sized so), rph "
+                  "(the machine comparison's +-0.1 m, +-15 deg, +-15 deg); both: all (every DOF "
+                  "manoeuvre one after another; check: each checked, exit 0 only if all pass)")
+
+
 def motion_args(p: argparse.ArgumentParser, trajectory: bool = True, required: bool = True) -> None:
-    """``--manoeuvre`` | ``--trajectory`` and the manoeuvre's options, ``--params``."""
+    """``--manoeuvre`` | ``--trajectory`` and the manoeuvre's options, ``--params``.
+
+    ``--manoeuvre`` takes the names of the machine's manoeuvres (:func:`manoeuvre_choice`, checked once
+    the machine of ``--params`` is known); ``--period`` and ``--heave`` default to ``None`` (3 s and
+    1.2 m for the paper's manoeuvres; a DOF manoeuvre's period is sized,
+    :func:`motionbase.trajectory.dof_manoeuvres`)."""
     src = p.add_mutually_exclusive_group(required=required)
-    src.add_argument("--manoeuvre", "--maneuver", choices=MANOEUVRES, help="one of the paper's manoeuvres")
+    src.add_argument("--manoeuvre", "--maneuver", metavar="NAME", help=MANOEUVRE_HELP)
     if trajectory:
         src.add_argument("--trajectory", metavar="FILE.csv",
                          help="own motion: CSV with columns t,h,phi,psi "
                               "[,dh,dphi,dpsi,ddh,ddphi,ddpsi]")
         p.add_argument("--spline", choices=SPLINES, default="quintic",
                        help="how rates are obtained from --trajectory samples (default quintic)")
-    p.add_argument("--period", type=float, default=3.0, help="manoeuvre period T in s (default 3)")
+    p.add_argument("--period", type=float, default=None,
+                   help="manoeuvre period T in s (default 3; a DOF manoeuvre's: the shortest, at least 3, "
+                        "that keeps leg speeds, leg forces and the [motion] limits within 90 %% of theirs)")
     p.add_argument("--samples", type=int, default=301, help="samples over [0, T] (default 301)")
-    p.add_argument("--heave", type=float, default=1.2,
-                   help="heave h in m held during roll and pitch (default 1.2)")
+    p.add_argument("--heave", type=float, default=None,
+                   help="heave h in m held during the paper's roll and pitch (default 1.2)")
+    p.add_argument("--extent", type=float, default=None, metavar="FRACTION",
+                   help="how far a DOF manoeuvre goes: this fraction of the machine's excursion from "
+                        "neutral, each way (default 0.8)")
     p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
+
+
+#: on a Stewart platform, the paper's machine's coordinate names mean these of its DOFs
+_SAME_AXIS = {"h": "heave", "phi": "roll", "psi": "pitch"}
+
+
+def manoeuvre_choice(args: argparse.Namespace, machine: str) -> str:
+    """``--manoeuvre``'s name if the machine (``"rph3"``, ``"stewart6"``) has it; else a :class:`UsageError`
+    (exit 2, one line) naming the machine's manoeuvres and the closest one. Options a manoeuvre does not
+    take (``--heave``, ``--extent``) are refused here too."""
+    import difflib
+
+    name = args.manoeuvre
+    names = manoeuvre_names(machine)
+    command = getattr(args, "command", None)
+    where = f"{command}: " if command else ""
+    label = "a stewart6 machine" if machine == "stewart6" else "the paper's machine (rph3)"
+    if name not in names:
+        close = _SAME_AXIS.get(name) if machine == "stewart6" else None
+        matches = difflib.get_close_matches(str(name).lower(), names, n=1, cutoff=0.5)
+        close = close or (matches[0] if matches else None)
+        other = manoeuvre_names("rph3" if machine == "stewart6" else "stewart6")
+        why = f"{label} has no {name} axis" if name in other else f"not a manoeuvre of {label}"
+        hint = f"; did you mean {close}?" if close else ""
+        raise UsageError(f"{where}argument --manoeuvre: invalid choice: {name!r} ({why}; its manoeuvres: "
+                         f"{', '.join(names)}{hint})")
+    paper = name in MANOEUVRES and machine == "rph3"
+    if getattr(args, "heave", None) is not None and not paper:
+        raise UsageError(f"--heave: only for the paper's machine's heave, roll, pitch and rph; {name} runs "
+                         "about the neutral pose (geometry.neutral)")
+    if getattr(args, "extent", None) is not None and (paper or name == "rph"):
+        dof = ", ".join(dof_manoeuvre_names(machine) + ("all",))
+        raise UsageError(f"--extent: only for the DOF manoeuvres ({dof}); {name} has amplitudes of its own")
+    extent = getattr(args, "extent", None)
+    if extent is not None and not (np.isfinite(extent) and 0 < extent <= 1):
+        raise UsageError(f"--extent must be a fraction in (0, 1], got {extent:g}")
+    return name
+
+
+def manoeuvre_room(params) -> ManoeuvreRoom:
+    """What :func:`motionbase.trajectory.dof_manoeuvres` needs of the machine ``params`` describes (the
+    paper's machine's :class:`~motionbase.params.Parameters` or a Stewart platform's parameters): its
+    DOF names, neutral pose, excursions (the ``workspace`` command's), limits, leg rates and leg forces
+    (the compiled kernels). A neutral pose outside the workspace raises (``ParameterError`` naming
+    ``geometry.neutral`` for the paper's machine, ``ValueError`` for the Stewart platform)."""
+    from ..machines import machine_name, motion_limits
+
+    if machine_name(params) == "stewart6":
+        from ..machines import stewart6 as room
+        from ..machines.stewart6 import fast
+        from ..machines.stewart6.kinematics import leg_rates_batch
+        from ..machines.stewart6.workspace import excursions
+
+        ex = excursions(params)
+        ends = tuple(tuple(ex[n]["excursion"]) for n in room.DOF_NAMES)
+        names, neutral, shared = room.DOF_NAMES, np.asarray(params.neutral_pose, float), params.shared
+        model = fast.build_model(params)
+
+        def rates(x, dx):
+            return leg_rates_batch(params, x, dx)
+    else:
+        from .. import workspace as ws
+        from ..machines import rph3 as room
+        from ..machines.rph3 import fast
+
+        wm = ws.build_workspace(params)
+        ex = ws.excursions(wm)
+        ends = tuple(tuple(ex[a]["excursion"]) for a in ws.AXES)
+        names, neutral, shared = room.DOF_NAMES, np.asarray(wm.neutral, float), params
+        model = fast.build_model(params)
+
+        def rates(x, dx):
+            return kin.inverse_kinematics(params, x, dx).dq
+
+    def forces(x, dx, ddx):
+        return fast.leg_forces_batch(model, x, dx, ddx)
+
+    force_range = None if shared.force_range is None else tuple(map(float, shared.force_range))
+    return ManoeuvreRoom(tuple(names), tuple(room.DOF_UNITS), neutral, ends,
+                         motion_limits(shared.acceleration_max, room.ACCELERATION_MAX),
+                         motion_limits(shared.jerk_max, room.JERK_MAX), shared.speed_max, force_range,
+                         rates, forces)
+
+
+def dof_motions(args: argparse.Namespace, params) -> list[DofManoeuvre]:
+    """The DOF manoeuvres ``--manoeuvre`` names (one, or every one for ``all``) of the machine ``params``,
+    with ``--samples``, ``--period`` and ``--extent``."""
+    from ..machines import machine_name
+
+    name = args.manoeuvre
+    try:
+        room = manoeuvre_room(params)
+        return dof_manoeuvres(room, None if name == "all" else [name], samples=args.samples,
+                              period=args.period, extent=getattr(args, "extent", None))
+    except ParameterError:
+        raise
+    except ValueError as exc:   # the neutral pose outside the workspace: no excursion to size it by
+        raise UsageError(f"--manoeuvre {name} on {machine_name(params)}: {exc}") from None
 
 
 def output_arg(p: argparse.ArgumentParser) -> None:
@@ -111,7 +239,8 @@ def refuse_if_too_large(samples: int, bytes_per_sample: int, what: str) -> None:
 def trajectory_of(args: argparse.Namespace, params: Parameters, check: bool = True,
                   bytes_per_sample: int = 2000) -> Trajectory:
     """The motion named by ``--manoeuvre`` or ``--trajectory``; outside the workspace is an error
-    (``check=False`` leaves that to the caller, e.g. ``motionbase check``).
+    (``check=False`` leaves that to the caller, e.g. ``motionbase check``). ``--manoeuvre all`` is every
+    DOF manoeuvre one after another.
 
     A manoeuvre whose samples would need more memory than is available (the command's
     ``bytes_per_sample``, measured with ``/usr/bin/time -v`` on 10^6 samples) is refused
@@ -121,12 +250,19 @@ def trajectory_of(args: argparse.Namespace, params: Parameters, check: bool = Tr
         if check:
             kin.check_workspace(params, traj.x, label=f"{args.trajectory}: row", first=1)
         return traj
+    name = manoeuvre_choice(args, "rph3")
     if args.samples < 2:
         raise UsageError(f"--samples must be >= 2, got {args.samples}")
-    positive(args, period=args.period)
-    refuse_if_too_large(args.samples, bytes_per_sample, f"{args.command} --manoeuvre {args.manoeuvre}")
-    traj = manoeuvre(args.manoeuvre, period=args.period, samples=args.samples, heave=args.heave,
-                     heave_range=tuple(params.heave_range))
+    if args.period is not None:
+        positive(args, period=args.period)
+    count = 3 if name == "all" else 1
+    refuse_if_too_large(count * args.samples, bytes_per_sample, f"{args.command} --manoeuvre {name}")
+    if name in MANOEUVRES:
+        traj = manoeuvre(name, period=3.0 if args.period is None else args.period, samples=args.samples,
+                         heave=1.2 if args.heave is None else args.heave,
+                         heave_range=tuple(params.heave_range))
+    else:
+        traj = join([m.trajectory for m in dof_motions(args, params)])
     if check:
         kin.check_workspace(params, traj.x)
     return traj

@@ -3,8 +3,11 @@ and ``check`` dispatch here (:mod:`motionbase.machines.stewart6`).
 
 A trajectory CSV names its pose columns by the DOF names, ``t,surge,sway,heave,roll,pitch,yaw``, the
 rates ``d<name>`` and ``dd<name>`` optional (an interpolating quintic spline gives the missing ones).
-The manoeuvres are the paper's cycloids about the Stewart platform's neutral pose with the amplitudes
-of the machine comparison: heave ±0.1 m, roll and pitch ±15 deg, and all three at once (``rph``).
+The manoeuvres are the DOF manoeuvres ``surge .. yaw``, each coordinate alone from the neutral pose to
+80 % of its excursion each way and back, with the shortest period (at least 3 s) its limits allow
+(:func:`motionbase.trajectory.dof_manoeuvres`), ``all`` (the six one after another; ``check`` checks
+each), and ``rph``: the machine comparison's cycloid of heave ±0.1 m, roll and pitch ±15 deg at once
+(:func:`motionbase.compare_machines.standard_manoeuvre`), which the shipped machine cannot fly.
 Outputs number the legs ``q1..q6``, ``f1..f6``.
 """
 
@@ -16,7 +19,7 @@ import math
 
 import numpy as np
 
-from ._common import UsageError, emit, json_output, table_output, write_json
+from ._common import UsageError, emit, manoeuvre_choice, table_output
 
 
 def _params(args):
@@ -34,14 +37,44 @@ def _params(args):
     return sp
 
 
-def _manoeuvre(sp, name: str, samples: int, period: float):
-    from ..compare_machines import MachineSpec, standard_manoeuvre
+def _sampling(samples: int, period: float | None, name: str = "") -> None:
+    from ._common import refuse_if_too_large
 
     if samples < 2:
         raise UsageError(f"--samples must be >= 2, got {samples}")
-    if not (math.isfinite(period) and period > 0):
+    if period is not None and not (math.isfinite(period) and period > 0):
         raise UsageError(f"--period must be > 0, got {period:g}")
-    return standard_manoeuvre(MachineSpec("stewart6", sp, ""), name, samples, period)
+    # twice the paper's machine's default bytes a sample: a six-axis sample is larger (not measured)
+    refuse_if_too_large((6 if name == "all" else 1) * samples, 4000,
+                        f"--manoeuvre {name}" if name else "a manoeuvre")
+
+
+def _dof(sp, name: str, samples: int, period: float | None = None, extent: float | None = None):
+    """The DOF manoeuvres ``name`` names (one of ``surge .. yaw``, or ``all``), as
+    :class:`~motionbase.trajectory.DofManoeuvre` s."""
+    from ..trajectory import dof_manoeuvres
+    from ._common import manoeuvre_room
+
+    _sampling(samples, period, name)
+    try:
+        return dof_manoeuvres(manoeuvre_room(sp), None if name == "all" else [name], samples=samples,
+                              period=period, extent=extent)
+    except ValueError as exc:   # e.g. the neutral pose outside the workspace: no excursion to size by
+        raise UsageError(f"--manoeuvre {name}: {exc}") from None
+
+
+def _manoeuvre(sp, name: str, samples: int, period: float | None = None, extent: float | None = None):
+    """``t, x, dx, ddx`` of a manoeuvre of the module docstring; ``period`` ``None``: 3 s for ``rph``,
+    the sized period for a DOF manoeuvre."""
+    from ..compare_machines import MachineSpec, standard_manoeuvre
+    from ..trajectory import join
+
+    _sampling(samples, period, name)
+    if name == "rph":
+        return standard_manoeuvre(MachineSpec("stewart6", sp, ""), name, samples,
+                                  3.0 if period is None else period)
+    tr = join([m.trajectory for m in _dof(sp, name, samples, period, extent)])
+    return tr.t, tr.x, tr.dx, tr.ddx
 
 
 def _csv(path: str):
@@ -77,8 +110,9 @@ def _motion(args, sp, check: bool = True):
         t, x, dx, ddx = _csv(args.trajectory)
         where = f"{args.trajectory}: row"
     else:
-        t, x, dx, ddx = _manoeuvre(sp, args.manoeuvre, args.samples, args.period)
-        where = f"{args.manoeuvre}: sample"
+        name = manoeuvre_choice(args, "stewart6")
+        t, x, dx, ddx = _manoeuvre(sp, name, args.samples, args.period, getattr(args, "extent", None))
+        where = f"{name}: sample"
     if check:
         ok = inside_batch(sp, x)
         if not ok.all():
@@ -160,7 +194,7 @@ def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, 
     Pinocchio's closed chain and the compiled kernel, with and without leg masses."""
     from dataclasses import replace
 
-    from ..compare_machines import _MANOEUVRES
+    from ..compare_machines import _MANOEUVRES, MachineSpec, standard_manoeuvre
     from ..machines.stewart6 import fast, leg_forces
     from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
 
@@ -168,8 +202,9 @@ def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, 
     for legs, p in (("with", sp), ("massless", replace(sp, shared=sp.shared.with_massless_legs()))):
         chain = closed_chain(p)
         model = fast.build_model(p)
-        for name in _MANOEUVRES:
-            t, x, dx, ddx = _manoeuvre(p, name, samples, period)
+        for name in _MANOEUVRES:   # the machine comparison's, as before the DOF manoeuvres
+            _sampling(samples, period)
+            t, x, dx, ddx = standard_manoeuvre(MachineSpec("stewart6", p, ""), name, samples, period)
             f_noc = np.array([leg_forces(p, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
             f_pin = np.array([pinocchio_leg_forces(p, a, b, c, chain)[0]
                               for a, b, c in zip(x, dx, ddx, strict=True)])
@@ -181,18 +216,27 @@ def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, 
     return rows
 
 
-def cmd_check(args: argparse.Namespace) -> int:
-    """Every pose limit per sample, ``speed_max`` per leg (through the Jacobian) and ``force_range``
-    per leg (virtual-power leg forces): exit 1 and one line per violated limit."""
+def check_results(args: argparse.Namespace) -> list[dict]:
+    """``check`` of a stewart6 file (``motionbase.cli.workspace.cmd_check`` ends it): every pose limit
+    per sample, ``speed_max`` per leg (through the Jacobian) and ``force_range`` per leg (virtual-power
+    leg forces), one line per violated limit; ``--manoeuvre all`` checks each DOF manoeuvre. Prints
+    the verdicts, returns each motion's result."""
+    sp = _params(args)
+    name = args.manoeuvre or args.trajectory
+    if getattr(args, "trajectory", None) or manoeuvre_choice(args, "stewart6") == "rph":
+        motions = [(name, *_motion(args, sp, check=False), None)]
+    else:
+        motions = [(m.name, m.trajectory.t, m.trajectory.x, m.trajectory.dx, m.trajectory.ddx, m)
+                   for m in _dof(sp, name, args.samples, args.period, getattr(args, "extent", None))]
+    return [_check_one(args, sp, *motion) for motion in motions]
+
+
+def _check_one(args, sp, name, t, x, dx, ddx, sizing) -> dict:
+    """One motion checked (:func:`check_results`): prints the verdict, returns the JSON's dict."""
     from ..machines.stewart6 import leg_forces_many
     from ..machines.stewart6.workspace import motion_margins
     from ._check import MotionBoxes, between_rows, motion_rows
 
-    if args.between < 0:
-        raise UsageError(f"--between must be >= 0, got {args.between}")
-    output = json_output(args)
-    sp = _params(args)
-    t, x, dx, ddx = _motion(args, sp, check=False)
     P = sp.shared
 
     def violated(t, x, dx, ddx, forces):
@@ -205,6 +249,8 @@ def cmd_check(args: argparse.Namespace) -> int:
                 for n in sorted(first, key=lambda k: first[k])]
         return rows, worst
 
+    if sizing is not None:
+        print(sizing.describe())
     rows, worst = violated(t, x, dx, ddx, lambda a, b, c: leg_forces_many(sp, a, b, c))
     from ..machines import stewart6
 
@@ -218,11 +264,10 @@ def cmd_check(args: argparse.Namespace) -> int:
         dense, _ = violated(td, xd, dxd, ddxd, lambda a, b, c: fast.leg_forces_batch(model, a, b, c))
         rows += between_rows([{**d, "first_row": d["first_row"] - 1, "worst_row": d["worst_row"] - 1}
                               for d in dense], rows, t, args.between)
-    name = args.manoeuvre or args.trajectory
-    if output:
-        write_json(output, {"machine": "stewart6", "motion": name, "samples": int(t.size),
-                            "within_limits": not rows, "violations": rows,
-                            "smallest_margin": {k: v[0] for k, v in worst.items()}})
+    result = {"machine": "stewart6", "motion": name, "samples": int(t.size), "within_limits": not rows,
+              "violations": rows, "smallest_margin": {k: v[0] for k, v in worst.items()}}
+    if sizing is not None:
+        result["sizing"] = sizing.as_dict()
     if not rows:
         extra = (", speed_max" if P.speed_max is not None else "") + (
             ", force_range" if P.force_range is not None else "")
@@ -230,11 +275,11 @@ def cmd_check(args: argparse.Namespace) -> int:
 
         print(f"within limits: {t.size} samples of {name} (stewart6: every pose limit per leg{extra}; "
               f"acceleration_max and jerk_max from the poses; {between_text(args)})")
-        return 0
+        return result
     print(f"{len(rows)} limit(s) violated along {name} ({t.size} samples):")
     for r in rows:
         worst = (f"worst margin {r['worst_margin']:.6g}" if "worst_margin" in r else
                  f"worst {r['worst_value']:.6g} {r['unit']} (allowed {r['allowed']:g} {r['unit']})")
         print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), {worst} at row "
               f"{r['worst_row']}")
-    return 1
+    return result

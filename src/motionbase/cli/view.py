@@ -61,6 +61,14 @@ def cmd_view(args: argparse.Namespace) -> None:
         raise UsageError(f"{args.html}: --html writes a web page; name the file *.html")
     if args.html and not args.fps > 0:
         raise UsageError(f"--fps must be > 0, got {args.fps:g}")
+    if not args.html:
+        from ..viz import check_host
+
+        try:
+            check_host(args.view_host)
+        except ValueError as exc:
+            reason = str(exc).split(": ", 1)[-1]
+            raise UsageError(f"--view-host {args.view_host or repr('')}: {reason}") from None
     stewart = machine_of(args.params) == "stewart6"
     if stewart:
         params, motion = _stewart_motion(args)
@@ -110,7 +118,7 @@ def cmd_view(args: argparse.Namespace) -> None:
     previous = signal.signal(signal.SIGTERM, stop)
     vis = None
     try:
-        vis = viz.visualizer_for(params)
+        vis = viz.visualizer_for(params, host=args.view_host)
         if args.workspace:
             vis.show_workspace(**(drawing if isinstance(drawing, dict) else {}))
         print(f"meshcat viewer: {vis.url}", flush=True)
@@ -139,4 +147,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="at most this many frames per second of motion in an --html page (default 30)")
     p.add_argument("--workspace", action="store_true",
                    help="also draw the workspace boundary beside the machine, with the current pose")
+    p.add_argument("--view-host", metavar="HOST", default="127.0.0.1",
+                   help="the address the viewer's web page is served on (default 127.0.0.1: this computer "
+                        "only; 0.0.0.0: every interface, for a browser on another computer; the drawing "
+                        "commands' socket stays on 127.0.0.1)")
     p.set_defaults(func=cmd_view)

@@ -8,14 +8,19 @@ import math
 import numpy as np
 
 from ..params import ParameterError
+from ..trajectory import MANOEUVRES
 from ._common import (
     UsageError,
     check_folder,
+    dof_motions,
     json_output,
     machine_of,
+    manoeuvre_choice,
     motion_args,
     motion_name,
     params_of,
+    positive,
+    refuse_if_too_large,
     trajectory_of,
     write_json,
 )
@@ -110,17 +115,52 @@ def cmd_workspace(args: argparse.Namespace) -> None:
 def cmd_check(args: argparse.Namespace) -> int:
     from .. import workspace as ws
 
-    if machine_of(args.params) == "stewart6":
-        from . import stewart
-
-        return stewart.cmd_check(args)
-
     if args.between < 0:
         raise UsageError(f"--between must be >= 0, got {args.between}")
     output = json_output(args)
+    if machine_of(args.params) == "stewart6":
+        from . import stewart
+
+        return finish_check(args, output, stewart.check_results(args), {"machine": "stewart6"})
     params = params_of(args)
-    traj = trajectory_of(args, params, check=False)
+    if getattr(args, "trajectory", None) or manoeuvre_choice(args, "rph3") in MANOEUVRES:
+        motions = [(motion_name(args), trajectory_of(args, params, check=False), None)]
+    else:
+        if args.samples < 2:
+            raise UsageError(f"--samples must be >= 2, got {args.samples}")
+        if args.period is not None:
+            positive(args, period=args.period)
+        count = 3 if args.manoeuvre == "all" else 1
+        refuse_if_too_large(count * args.samples, 2000, f"check --manoeuvre {args.manoeuvre}")
+        motions = [(m.name, m.trajectory, m) for m in dof_motions(args, params)]
     model = ws.build_workspace(params, check_neutral=False)
+    results = [_check_one(args, params, model, *motion) for motion in motions]
+    return finish_check(args, output, results, {})
+
+
+def finish_check(args: argparse.Namespace, output: str | None, results: list[dict], head: dict) -> int:
+    """``check``'s end for either machine: the JSON (one motion's dict; for ``--manoeuvre all`` every
+    DOF manoeuvre's under ``manoeuvres``), the ``all`` summary line, and the exit status (0: every
+    motion within limits)."""
+    ok = all(r["within_limits"] for r in results)
+    if args.manoeuvre == "all":
+        bad = [r["motion"] for r in results if not r["within_limits"]]
+        print(f"all: {len(results) - len(bad)} of {len(results)} DOF manoeuvres within limits"
+              + (f"; violated along {', '.join(bad)}" if bad else ""))
+        if output:
+            write_json(output, {**head, "motion": "all", "within_limits": ok, "manoeuvres": results})
+    elif output:
+        write_json(output, results[0])
+    return 0 if ok else 1
+
+
+def _check_one(args: argparse.Namespace, params, model, name: str, traj, sizing) -> dict:
+    """One motion of the paper's machine checked (:func:`cmd_check`): prints the verdict, returns the
+    JSON's dict."""
+    from .. import workspace as ws
+
+    if sizing is not None:
+        print(sizing.describe())
     violations, worst = ws.check_motion(model, traj.x, traj.dx, traj.ddx)
     offset = 1  # rows counted from 1, as in the CSV's data rows and the other commands' messages
     rows = [v.as_dict(traj.t, offset) for v in violations]
@@ -136,25 +176,26 @@ def cmd_check(args: argparse.Namespace) -> int:
         dense, _ = ws.check_motion(model, xd, dxd, ddxd)
         rows += between_rows([v.as_dict(td, 0) for v in dense], rows, traj.t, args.between)
     limits = model.limits_used()
-    if output:
-        write_json(output, {"motion": motion_name(args), "samples": len(traj), "within_limits": not rows,
-                            "violations": rows, "limits": limits,
-                            "smallest_margin": {name: (float(m) if math.isfinite(m) else None)
-                                                for name, m in zip(ws.LIMIT_NAMES, worst, strict=True)}})
+    result = {"motion": name, "samples": len(traj), "within_limits": not rows,
+              "violations": rows, "limits": limits,
+              "smallest_margin": {n: (float(m) if math.isfinite(m) else None)
+                                  for n, m in zip(ws.LIMIT_NAMES, worst, strict=True)}}
+    if sizing is not None:
+        result["sizing"] = sizing.as_dict()
     from ._check import between_text
 
     checked = ", ".join(limits["given"]) or "no optional limit given"
     if not rows:
-        print(f"within limits: {len(traj)} samples of {motion_name(args)} "
+        print(f"within limits: {len(traj)} samples of {name} "
               f"(checked heave_range, attitude_range, singular and {checked}; acceleration_max and jerk_max "
               f"from the poses; {between_text(args)})")
-        return 0
-    print(f"{len(rows)} limit(s) violated along {motion_name(args)} ({len(traj)} samples):")
+        return result
+    print(f"{len(rows)} limit(s) violated along {name} ({len(traj)} samples):")
     for r in rows:
         print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), worst "
               f"{_quantity(r['worst_value'], r['unit'])} at row {r['worst_row']} (t = {r['worst_t']:g} s); "
               f"allowed {_quantity(r['allowed'], r['unit'])}")
-    return 1
+    return result
 
 
 def _quantity(value: float | list[float], unit: str) -> str:
