@@ -15,7 +15,7 @@ import pytest
 
 from motionbase.cueing import run_jsbsim
 from motionbase.cueing.compare import compare_cueing
-from motionbase.cueing.tune import Knob, TuneError, score_flight, tune
+from motionbase.cueing.tune import GUARD_WEIGHT, Knob, TuneError, score_flight, tune
 from motionbase.cueing.washout import CueingSettings, load_settings
 from motionbase.machines import load_machine_params, machine_for
 from motionbase.machines.rph3.kinematics import inverse_kinematics
@@ -53,9 +53,16 @@ def gain_scan(flights):
     params = load_machine_params(LIMITS)
     lim = _workspace_limiter(params, CueingSettings())
     ref = score_flight(params, flights["doublet"], limiter=lim).total
-    scan = [score_flight(params, flights["doublet"], "classical", CueingSettings(specific_force_gain=g),
-                         limiter=lim).total / ref for g in np.linspace(0.1, 1.0, 31)]
+    scan = [_objective(score_flight(params, flights["doublet"], "classical",
+                                    CueingSettings(specific_force_gain=g),
+                                    limiter=lim), ref) for g in np.linspace(0.1, 1.0, 31)]
     return ref, scan
+
+
+def _objective(score, ref: float) -> float:
+    """The tuner's objective of one flight's score, written out (tune's module docstring): the ratio to
+    the default washout plus GUARD_WEIGHT times the share of samples the guard limited or braked."""
+    return score.total / ref + GUARD_WEIGHT * score.held_share
 
 
 def test_one_knob_reaches_the_minimum_an_exhaustive_scan_finds(flights, gain_scan):
@@ -66,10 +73,11 @@ def test_one_knob_reaches_the_minimum_an_exhaustive_scan_finds(flights, gain_sca
     knob = Knob("specific_force.gain", 0.1, 1.0)
     res = tune(params, fl, "classical", trials=25, knobs=(knob,), seed=1)
     ref, scan = gain_scan
-    best = res.scores["doublet"]["tuned"].total / ref
+    best = _objective(res.scores["doublet"]["tuned"], ref)
     assert best <= min(scan) * 1.005, (best, min(scan), res.best)
     assert min(scan) < 0.99   # the default is not already the best: the search had something to find
-    assert res.history[0] == pytest.approx(1.0)   # the first trial is the starting setting
+    # the first trial is the starting setting: the default washout, its ratio 1 and its own guard penalty
+    assert res.history[0] == pytest.approx(_objective(res.scores["doublet"]["start"], ref))
 
 
 def test_two_processes_reach_the_scan_minimum_and_repeat_their_trials(flights, gain_scan):
@@ -82,11 +90,12 @@ def test_two_processes_reach_the_scan_minimum_and_repeat_their_trials(flights, g
     knob = Knob("specific_force.gain", 0.1, 1.0)
     a = tune(params, fl, "classical", trials=24, knobs=(knob,), seed=1, jobs=2)
     ref, scan = gain_scan
-    assert a.scores["doublet"]["tuned"].total / ref <= min(scan) * 1.005, (a.best, min(scan))
-    assert len(a.history) == 24 and a.history[0] == pytest.approx(1.0)
+    assert _objective(a.scores["doublet"]["tuned"], ref) <= min(scan) * 1.005, (a.best, min(scan))
+    assert len(a.history) == 24
+    assert a.history[0] == pytest.approx(_objective(a.scores["doublet"]["start"], ref))
     g = a.best["specific_force.gain"]
-    own = score_flight(params, fl["doublet"], "classical", CueingSettings(specific_force_gain=g)).total
-    assert min(a.history) == pytest.approx(own / ref, rel=1e-12)
+    own = score_flight(params, fl["doublet"], "classical", CueingSettings(specific_force_gain=g))
+    assert min(a.history) == pytest.approx(_objective(own, ref), rel=1e-12)
     b = tune(params, fl, "classical", trials=24, knobs=(knob,), seed=1, jobs=2)
     assert b.history == a.history and b.best == a.best
     with pytest.raises(TuneError, match="jobs must be"):

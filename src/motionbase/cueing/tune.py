@@ -8,7 +8,11 @@ channels, over the flight itself) divided by that of the default washout on the 
 default washout, 0.8 a fifth better. Every candidate's motion is what the machine would receive: the
 cueing, then the guard with every limit of the machine (pose, ``[motion]`` acceleration and jerk, leg
 speed and force), so nothing outside a limit can score; the share of samples the guard had to change is
-kept beside the score.
+kept beside the score. A cueing the guard must correct is not a good cueing: the share of samples the
+guard **limited or braked** (the jerk-limited tracking of a join is not counted), averaged over the
+flights, is added to the objective times :data:`GUARD_WEIGHT` (10: 1 % of the samples held back costs
+as much as a tenth of the default washout's perceived error). It costs nothing to compute: the guard
+runs for every trial anyway.
 
 The search is Optuna's TPE sampler (Bergstra et al. 2011, *Algorithms for hyper-parameter
 optimization*, NeurIPS) over the knobs of :data:`CLASSICAL_KNOBS` (the washout's gains, break
@@ -99,6 +103,10 @@ ADAPTIVE_KNOBS = (
 _GROUPS = ("weight_excursion", "weight_rate", "weight_effort")
 
 
+#: the objective's weight on the share of samples the guard limited or braked (module docstring)
+GUARD_WEIGHT = 10.0
+
+
 @dataclass(frozen=True)
 class FlightScore:
     """One flight cued by one setting: summed perceived error (thresholds), per channel what
@@ -108,6 +116,7 @@ class FlightScore:
     total: float
     channels: dict
     guard_share: float
+    held_share: float = 0.0   # limited, braked or overridden: what the objective penalises
 
 
 @dataclass
@@ -149,14 +158,15 @@ def score_flight(params: Parameters, flight, algorithm: str = "classical",
     (:func:`~motionbase.cueing.compare.channel_measures`): the perceived error of what the machine gives
     the pilot (module docstring), and per channel the measures beside it. ``limiter``: the washout's
     fitted workspace limiter, reused (it depends on ``limits.*`` only)."""
-    from ..guard import PASS
+    from ..guard import LIMIT, PASS
     from .compare import channel_measures, cue_with
 
     settings = CueingSettings() if settings is None else settings
     res = cue_with(algorithm, params, flight, settings, mpc, limiter)[0]
     cues = channel_measures(params, res, settings)
     share = 0.0 if res.guarded is None else float(np.mean(res.guarded != PASS))
-    return FlightScore(cues["total"], cues["channels"], share)
+    held = 0.0 if res.guarded is None else float(np.mean(res.guarded >= LIMIT))
+    return FlightScore(cues["total"], cues["channels"], share, held)
 
 
 def _knob_value(settings: CueingSettings, mpc, knob: Knob) -> float:
@@ -230,12 +240,14 @@ class _Scorer:
             cs, mp = _apply(self.settings, self.mpc, values)
         except (CueingError, ValueError) as exc:
             return math.inf, {"refused": str(exc)}
-        ratios, shares = [], []
+        ratios, shares, held = [], [], []
         for name, fl in self.flights.items():
             sc = score_flight(self.params, fl, self.algorithm, cs, mp, self.limiter)
             ratios.append(sc.total / self.reference[name])
             shares.append(sc.guard_share)
-        return float(np.mean(ratios)), {"ratios": ratios, "guard_share": float(max(shares))}
+            held.append(sc.held_share)
+        return (float(np.mean(ratios)) + GUARD_WEIGHT * float(np.mean(held)),
+                {"ratios": ratios, "guard_share": float(max(shares)), "held_share": float(np.mean(held))})
 
     def flight(self, flight, reference: bool, algorithm: str, settings: CueingSettings, mpc) -> FlightScore:
         return score_flight(self.params, flight, algorithm, settings, mpc,
