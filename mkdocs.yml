@@ -9,6 +9,14 @@ theme:
     - content.code.copy
 nav:
   - Home: index.md
+  - Tutorials:
+      - Your first hour: tutorials/first-hour.md
+  - How-to guides:
+      - Size and check a machine: howto/size-a-machine.md
+      - Connect a driving game and a rig: howto/driving-game.md
+      - Drive a Moog 6DOF2000E: howto/moog.md
+      - Tune the cueing for a machine: howto/tune-cueing.md
+      - A controller in Python: howto/controller.md
   - Conventions: model.md
   - Kinematics: kinematics.md
   - Dynamics: dynamics.md
@@ -29,6 +37,9 @@ nav:
   - Robustness: robustness.md
   - Development notes:
       - Test-suite timings: notes/test-suite.md
+      - "Optimal cueing: earlier measurements": notes/mpc-history.md
+      - "Two machines: earlier measurements": notes/machines-history.md
+      - "Speed: earlier measurements and hosts": notes/speed-history.md
   - API reference:
       - reference/index.md
       - Parameters and trajectories: reference/core.md

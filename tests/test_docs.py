@@ -30,7 +30,9 @@ from motionbase.workspace.limits import LIMIT_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = (ROOT / "docs" / "model.md").read_text()
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+# every user page: the reference, the tutorials and the how-to guides (the development notes keep the
+# record of earlier code as it was, and are not run)
+PAGES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").rglob("*.md") if "notes" not in p.parts)]
 _FENCE = re.compile(
     r"(?:<!-- example: skip(?P<skip>[^>]*)-->\n)?```(?P<lang>python|sh|bash)\n(?P<code>.*?)\n```", re.S
 )
@@ -138,7 +140,8 @@ def test_every_page_has_runnable_examples_and_skips_say_why():
 
 
 @pytest.mark.parametrize(
-    "page", [p for p in PAGES if any(s is None for *_, s in examples(p))], ids=lambda p: p.name
+    "page", [p for p in PAGES if any(s is None for *_, s in examples(p))],
+    ids=lambda p: str(p.relative_to(ROOT))
 )
 def test_examples_of_a_page_run(page, tmp_path):
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
