@@ -71,14 +71,20 @@ def test_single_sample_by_hand_for_a_level_platform(params):
 
 
 def test_single_sample_reuses_its_workspace_and_matches_pinocchio(params):
+    """One workspace for every call; each call's result the caller's to keep (a fresh array, or the
+    caller's own ``out``), and the forces Pinocchio's."""
     model = fast.build_model(params)
     data = model.create_data()
     mb = MotionBaseModel(params)
     x, dx, ddx = _motion(np.random.default_rng(3), 50, params)
     first = fast.leg_forces(model, data, x[0], dx[0], ddx[0])
+    kept = first.copy()
+    buf = np.empty(3)
     for i in range(50):
-        out = fast.leg_forces(model, data, x[i], dx[i], ddx[i])
-        assert out is first  # no new array per call
+        out = fast.leg_forces(model, data, x[i], dx[i], ddx[i], out=buf)
+        assert out is buf  # written where the caller asked, no new array
+        assert fast.leg_forces(model, data, x[i], dx[i], ddx[i]) is not first
+        np.testing.assert_array_equal(first, kept)   # an earlier result stays put
         np.testing.assert_allclose(out, mb.inverse_dynamics(x[i], dx[i], ddx[i])[0], atol=1e-9)
         np.testing.assert_allclose(data.J, task_jacobian(params, x[i])[0], atol=1e-12)
 

@@ -38,6 +38,7 @@ Capabilities built on that core (each a package; imports run from them to the co
 - :mod:`motionbase.cli` - the ``motionbase`` command, one module per command group.
 """
 
+from .errors import InputError
 from .machines.rph3 import noc
 from .machines.rph3.kinematics import (
     KinematicsError,
@@ -83,6 +84,7 @@ __all__ = [
     "forward_kinematics_paper",
     "task_jacobian",
     "jacobian_condition",
+    "InputError",
     "KinematicsError",
     "NoAssemblyError",
     "NotConvergedError",

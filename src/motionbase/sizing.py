@@ -54,7 +54,7 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
     from .machines.rph3.closed_chain import MotionBaseModel
 
     k = inverse_kinematics(params, traj.x, traj.dx, traj.ddx)
-    f = noc.leg_forces(params, traj)
+    f = noc.leg_forces(params, traj, check=False)   # size reports every limit a motion breaks
     worst = _worst_margins(params, traj)
     leg_margins = limit_margins_per_leg(params, traj, worst)
     power = f * k.dq
@@ -74,7 +74,7 @@ def sizing_table(params: Parameters, traj: Trajectory) -> dict:
     for i, row in enumerate(legs):
         row["margins"] = leg_margins[i]
         row["within_limits"] = all(v >= 0 for v in leg_margins[i].values())
-    r = MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx, reactions=True)
+    r = MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx, reactions=True, check=False)
     sph = np.linalg.norm(r.spherical, axis=-1)
     joints = {"spherical_N": [float(v) for v in sph.max(axis=0)],
               "central_force_N": float(np.linalg.norm(r.central_force, axis=-1).max()),
@@ -98,7 +98,7 @@ def sizing_table_stewart(sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> 
     P = sp.shared
     n = x.shape[0]
     q, dq, ddq = (np.empty((n, 6)) for _ in range(3))
-    f, sph = leg_forces_many(sp, x, dx, ddx), np.empty((n, 6))
+    f, sph = leg_forces_many(sp, x, dx, ddx, check=False), np.empty((n, 6))
     chain = closed_chain(sp)
     for k in range(n):
         ik = inverse_kinematics(sp, x[k], dx[k], ddx[k])

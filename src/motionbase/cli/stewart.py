@@ -251,7 +251,8 @@ def _check_one(args, sp, name, t, x, dx, ddx, sizing) -> dict:
 
     if sizing is not None:
         print(sizing.describe())
-    rows, worst = violated(t, x, dx, ddx, lambda a, b, c: leg_forces_many(sp, a, b, c))
+    # check reports every limit a motion breaks (exit 1), a pose outside the workspace too: no refusal here
+    rows, worst = violated(t, x, dx, ddx, lambda a, b, c: leg_forces_many(sp, a, b, c, check=False))
     from ..machines import stewart6
 
     rows += motion_rows(MotionBoxes.of(sp, stewart6), t, x)
@@ -261,7 +262,8 @@ def _check_one(args, sp, name, t, x, dx, ddx, sizing) -> dict:
 
         model = fast.build_model(sp)
         td, xd, dxd, ddxd = between_samples(t, x, args.between)
-        dense, _ = violated(td, xd, dxd, ddxd, lambda a, b, c: fast.leg_forces_batch(model, a, b, c))
+        dense, _ = violated(td, xd, dxd, ddxd,
+                            lambda a, b, c: fast.leg_forces_batch(model, a, b, c, check=False))
         rows += between_rows([{**d, "first_row": d["first_row"] - 1, "worst_row": d["worst_row"] - 1}
                               for d in dense], rows, t, args.between)
     result = {"machine": "stewart6", "motion": name, "samples": int(t.size), "within_limits": not rows,

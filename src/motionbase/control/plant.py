@@ -505,10 +505,22 @@ class Plant:
         self.derivative(s, u)
         return self.f.copy()
 
-    def step(self, s: np.ndarray, u: np.ndarray, dt: float) -> int:
+    def step(self, s: np.ndarray, u: np.ndarray, dt: float, check: bool = True) -> int:
         """Advance ``s`` in place over ``dt`` with ``u`` held (RK4 substeps, see the module
         docstring). ``self.f`` and ``self.ds`` then hold the applied forces and ``ds/dt`` at the
-        start of the step (what a log of that instant records). Returns the substeps taken."""
+        start of the step (what a log of that instant records). Returns the substeps taken. NaN or
+        infinite values in ``s``, ``u`` or ``dt`` raise :class:`~motionbase.errors.InputError` naming the
+        argument, unless ``check=False`` (a hot loop that checks its own result, as
+        :func:`~motionbase.control.simulate.track` does)."""
+        if check:
+            from ..errors import require_finite
+
+            require_finite("s", s)
+            require_finite("u", u)
+            if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+                from ..errors import InputError
+
+                raise InputError(f"dt: must be a finite number > 0, got {dt!r}")
         return _step(self._mid, self.n_dof, self._th, self._kind, self._ap, self._w_base, s, self._input(u),
                      float(dt), self.f, self.ds, self._w, self._k)
 

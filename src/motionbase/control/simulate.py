@@ -174,7 +174,7 @@ def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None,
         S[k] = s
         U[k] = u
         QM[k] = m.q
-        substeps += plant.step(s, u, dt)
+        substeps += plant.step(s, u, dt, check=False)   # the run is checked whole at its end
         F[k] = plant.f
         DDX[k] = plant.ds[nd:2 * nd]
         if k % 64 == 0 and not np.isfinite(s).all():

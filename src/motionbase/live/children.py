@@ -207,7 +207,7 @@ def _run_sim(args: argparse.Namespace) -> None:
         ref.x, ref.dx, ref.ddx = x, np.array(c[_DX:_DX + n]), np.array(c[_DDX:_DDX + n])
         m = sensor.measure(plant, s, dt)
         u = ctrl.update(t, m, ref)
-        plant.step(s, u, dt)
+        plant.step(s, u, dt, check=False)
         if not np.isfinite(s).all():
             print("motionbase: sim: the virtual machine's closed loop diverged", file=sys.stderr, flush=True)
             return

@@ -100,15 +100,20 @@ class Kernel:
     dof_units: tuple[str, ...]
     params: Any
 
-    def inverse_dynamics(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
-                         ) -> np.ndarray:
-        """The leg forces (m,) at one sample (new array)."""
+    def inverse_dynamics(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None,
+                         check: bool = True) -> np.ndarray:
+        """The leg forces (m,) at one sample (new array). NaN or infinite values, or another shape than
+        (n,), raise :class:`~motionbase.errors.InputError` naming the argument (``check=False`` skips
+        the finiteness test); the workspace is not tested (the closed loop asks at any pose it is in)."""
+        from ..errors import as_sample
+
         n = self.n_dof
         z = np.zeros(n)
         f = np.zeros(self.n_legs)
-        det = forces(self.mid, self.theta, np.asarray(x, np.float64), z if dx is None else
-                     np.asarray(dx, np.float64), z if ddx is None else np.asarray(ddx, np.float64),
-                     np.zeros(WORK_SIZE), f)
+        x = as_sample("x", x, n, self.dof_names, check=check)
+        dx = z if dx is None else as_sample("dx", dx, n, self.dof_names, check=check)
+        ddx = z if ddx is None else as_sample("ddx", ddx, n, self.dof_names, check=check)
+        det = forces(self.mid, self.theta, x, dx, ddx, np.zeros(WORK_SIZE), f)
         if not abs(det) > 1e-12 or not np.isfinite(f).all():
             raise ValueError(f"the legs cannot hold the platform at pose {np.round(x, 6).tolist()} "
                              "(singular)")

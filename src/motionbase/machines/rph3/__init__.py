@@ -19,6 +19,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ...errors import InputError, OutsideWorkspaceError, SingularityError
 from ...params import Parameters, check_motion_dofs
 from ..base import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, motion_limits
 from .cockpit import simulated_cues
@@ -42,7 +43,8 @@ from .margins import (
     build_workspace,
 )
 
-__all__ = ["machine", "evaluate", "DOF_NAMES", "DOF_UNITS", "ACCELERATION_MAX", "JERK_MAX"]
+__all__ = ["machine", "evaluate", "DOF_NAMES", "DOF_UNITS", "ACCELERATION_MAX", "JERK_MAX", "InputError",
+           "OutsideWorkspaceError", "SingularityError"]
 
 DOF_NAMES = ("h", "phi", "psi")
 DOF_UNITS = ("m", "rad", "rad")

@@ -2,6 +2,11 @@
 the generic loader (:func:`motionbase.pinocchio_model.closed_chain_from_strings`), the tree motion in
 closed form from the IK, and the leg forces, the spherical-joint reactions and the wrench carried by
 the central leg by constrained inverse dynamics (``M a + h = S^T f + J^T lambda``).
+
+The leg forces are refused as on the other routes (``check=True``, the default): NaN or infinite
+inputs and transposed batches with :class:`~motionbase.errors.InputError`, poses outside the heave
+range or the attitude range and singular ones with :class:`~motionbase.errors.OutsideWorkspaceError`
+(:func:`~motionbase.machines.rph3.kinematics.check_forces_workspace`).
 """
 
 from __future__ import annotations
@@ -12,10 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ...errors import InputError, require_finite
 from ...params import Parameters
 from ...pinocchio_model import ClosureError, closed_chain_from_strings, constrained_inverse_dynamics
 from ...trajectory import Trajectory
-from .kinematics import SingularityError, inverse_kinematics, pose_text
+from .kinematics import SingularityError, _as_batch, check_forces_workspace, inverse_kinematics, pose_text
 from .urdf import closures_text, urdf_text
 
 __all__ = ["Reactions", "MotionBaseModel", "leg_forces"]
@@ -68,13 +74,16 @@ class MotionBaseModel:
         self._closure_joints = [(m.frames[a].parentJoint, m.frames[b].parentJoint)
                                 for a, b in self.chain.frames]
 
-    def tree_state(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tree ``q, v, a`` (N, nq) consistent with the loops, from platform motion (closed form)."""
-        k = inverse_kinematics(self.params, x, dx, ddx)
-        xs = np.atleast_2d(np.asarray(x, float))
-        dxs = np.zeros_like(xs) if dx is None else np.atleast_2d(dx)
-        ddxs = np.zeros_like(xs) if ddx is None else np.atleast_2d(ddx)
+    def tree_state(self, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None,
+                   check: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tree ``q, v, a`` (N, nq) consistent with the loops, from platform motion (closed form).
+
+        ``x, dx, ddx`` (N, 3) or (3,); NaN or infinite values and a transposed batch raise
+        :class:`~motionbase.errors.InputError` (``check=False`` skips the finiteness test)."""
+        xs = _as_batch(x, "x", check=check)
+        dxs = _as_batch(dx, "dx", xs, check=check)
+        ddxs = _as_batch(ddx, "ddx", xs, check=check)
+        k = inverse_kinematics(self.params, xs, dxs, ddxs, check=False)
         out = []
         for task, alpha, beta, q in ((xs, k.alpha, k.beta, k.q), (dxs, k.dalpha, k.dbeta, k.dq),
                                      (ddxs, k.ddalpha, k.ddbeta, k.ddq)):
@@ -94,7 +103,8 @@ class MotionBaseModel:
     def _fast_data(self):
         return self._fast_model.create_data()
 
-    def leg_forces_sample(self, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
+    def leg_forces_sample(self, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
+                          out: np.ndarray | None = None, check: bool = True) -> np.ndarray:
         """Leg forces (3,) at one sample, for control loops: ``f = J_x^-T N_tree^T rnea(q, v, a)``.
 
         The tree motion ``(q, v, a)`` comes from the closed-form IK
@@ -102,31 +112,60 @@ class MotionBaseModel:
         opened tree, and the closed-chain velocity map ``N_tree`` (columns
         ``d(tree)/dx``) removes the loop-closure forces (eq. 34 applied to Pinocchio's
         tree) - no constraint Jacobian or 12 x 12 solve. Buffers are preallocated; the
-        returned array is reused by the next call. ``x, dx, ddx``: float64 (3,).
+        result is a fresh array, or ``out`` (3,) when given. ``x, dx, ddx``: float64 (3,).
+
+        ``check=True`` (in the compiled kernels): NaN or infinite inputs raise
+        :class:`~motionbase.errors.InputError` naming them, a pose outside the heave range or
+        the attitude range, or singular, :class:`~motionbase.errors.OutsideWorkspaceError`.
         """
         from . import fast
 
         if not fast._three(x, dx, ddx):  # the buffers below are ours; only the inputs need a check
             raise fast._shape_error(x=x, dx=dx, ddx=ddx)
-        th = self._fast_model.theta
+        if out is None:
+            out = np.empty(3)
+        elif getattr(out, "shape", None) != fast._S3:
+            raise fast._shape_error(out=out)
+        fm = self._fast_model
+        th = fm.theta
+        d = self._fast_data
+        if check:
+            status = fast._tree_checked(th, x, dx, ddx, self._q, self._v, self._a, self._order)
+            if status:
+                fast._refuse(fm, status, fast._XDD(x, dx, ddx), x)
+            tau = pin.rnea(self.model, self._sample_data, self._q, self._v, self._a)
+            status = fast._project_checked(fm._thc, x, tau, self._order, d.J, d._work, out)
+            if status:
+                fast._refuse(fm, status, (("x", x, None), ("tau", tau, None)), x)
+            return out
         fast._tree(th, x, dx, ddx, self._q, self._v, self._a, self._order)
         tau = pin.rnea(self.model, self._sample_data, self._q, self._v, self._a)
-        d = self._fast_data
-        if not abs(fast._project(th, x, tau, self._order, d.J, d._work, d.f)) > 1e-12:
+        if not abs(fast._project(th, x, tau, self._order, d.J, d._work, out)) > 1e-12:
             raise fast.SingularityError(f"task Jacobian is singular at x = {np.asarray(x).tolist()}")
-        return d.f
+        return out
 
-    def task_of(self, q: np.ndarray) -> np.ndarray:
-        """``(h, phi, psi)`` from tree configurations (N, nq)."""
-        return np.atleast_2d(q)[:, self.iv_task]
+    def task_of(self, q: np.ndarray, check: bool = True) -> np.ndarray:
+        """``(h, phi, psi)`` from tree configurations (N, nq) (NaN or infinite:
+        :class:`~motionbase.errors.InputError`, unless ``check=False``)."""
+        q = np.atleast_2d(require_finite("q", q) if check else q)
+        if q.ndim != 2 or q.shape[1] != self.model.nq:
+            raise InputError(f"q: expected tree configurations (N, {self.model.nq}), got {np.shape(q)}")
+        return q[:, self.iv_task]
 
     def inverse_dynamics(self, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
-                         reactions: bool = False) -> np.ndarray | Reactions:
+                         reactions: bool = False, check: bool = True) -> np.ndarray | Reactions:
         """Leg forces (N, 3) along a platform motion: tree RNEA + ``S^T f + J^T lambda``.
 
         With ``reactions=True`` also the spherical-joint forces and the central-leg wrench.
+        ``x, dx, ddx`` (N, 3) (a ``(3, 3)`` array is three samples). ``check=True``: NaN or
+        infinite values and a transposed ``(3, N)`` batch raise :class:`~motionbase.errors.InputError`,
+        a pose outside the heave range or the attitude range, or singular,
+        :class:`~motionbase.errors.OutsideWorkspaceError` naming the sample, before any solve.
         """
-        Q, V, A = self.tree_state(x, dx, ddx)
+        xs = _as_batch(x, "x", check=check)
+        if check:
+            check_forces_workspace(self.params, xs, check=False)
+        Q, V, A = self.tree_state(xs, dx, ddx, check=check)
         n = Q.shape[0]
         f = np.empty((n, 3))
         sph = np.empty((n, 3, 3))
@@ -135,7 +174,7 @@ class MotionBaseModel:
             res = constrained_inverse_dynamics(self.chain, Q[i], V[i], A[i])
             if not res.relative_residual <= 1e-8:
                 raise SingularityError(
-                    f"no leg forces balance the motion at sample {i} ({pose_text(np.atleast_2d(x)[i])}; "
+                    f"no leg forces balance the motion at sample {i} ({pose_text(xs[i])}; "
                     f"relative residual {res.relative_residual:.2g}): the machine is singular there"
                 )
             f[i] = res.f
@@ -166,8 +205,10 @@ class MotionBaseModel:
         return force, oMj.rotation @ fj.angular + np.cross(oMj.translation, force)
 
 
-def leg_forces(params: Parameters, traj: Trajectory) -> np.ndarray:
-    """Leg forces (N, 3) along a trajectory by the Pinocchio route."""
+def leg_forces(params: Parameters, traj: Trajectory, check: bool = True) -> np.ndarray:
+    """Leg forces (N, 3) along a trajectory by the Pinocchio route (refused as
+    :meth:`MotionBaseModel.inverse_dynamics` refuses them, unless ``check=False``)."""
     from .kinematics import require_finite_forces
 
-    return require_finite_forces(MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx), traj.x)
+    f = MotionBaseModel(params).inverse_dynamics(traj.x, traj.dx, traj.ddx, check=check)
+    return require_finite_forces(f, traj.x)

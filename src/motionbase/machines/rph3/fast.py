@@ -28,6 +28,17 @@ rates by ``J_x dx = dq`` and ``J_x ddx = ddq - e_i . a_A0 - (|v_A|^2 - dq_i^2)/q
 (eq. 9-11 solved for the task). Forward dynamics: the forces are affine in
 ``ddx``, ``f = A(x) ddx + b(x, dx)``, so ``ddx = A^-1 (f - b)`` from four
 evaluations.
+
+Checks (``check=True``, the default of every function): NaN or infinite inputs raise
+:class:`~motionbase.errors.InputError` naming the argument and the coordinate; the leg forces
+(:func:`leg_forces`, :func:`leg_forces_batch`, :func:`forces_from_tree`) are refused with
+:class:`~motionbase.errors.OutsideWorkspaceError` outside the heave range or the attitude range
+and at singular poses (the test of
+:func:`~motionbase.machines.rph3.kinematics.check_forces_workspace`). In the one-sample calls
+the test runs inside the compiled kernel (a few scalar comparisons; the limits it needs are
+packed in :attr:`Model.checks`); ``check=False`` skips it. The one-sample calls return a fresh
+array, or write into ``out=`` when given (nothing allocated then): a result is never
+overwritten by the next call.
 """
 
 from __future__ import annotations
@@ -38,9 +49,22 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from ...errors import InputError, OutsideWorkspaceError, as_sample, as_samples, nonfinite_text
 from ...params import Parameters
 from ..ups import _JIT, _apply, _cross, _leg_joint_rates, _leg_tip_force, _sincos, _sym_moment, _tip_force
-from .kinematics import NotConvergedError, SingularityError, forward_kinematics, legs_text, pose_text
+from .kinematics import (
+    FORCES_SINGULAR_COND,
+    HEAVE_TOLERANCE,
+    LEG_COLUMNS,
+    POSE_COLUMNS,
+    NotConvergedError,
+    SingularityError,
+    branch_sign,
+    check_forces_workspace,
+    forward_kinematics,
+    legs_text,
+    pose_text,
+)
 
 __all__ = [
     "Model",
@@ -63,7 +87,11 @@ _MP, _RS, _IP = 18, 19, 22  # platform mass, r* (3), inertia in xyz (3x3)
 _M1, _L1, _M2, _L2, _I12 = 31, 32, 33, 34, 35  # link masses, com distances, I_lower + I_upper
 _G = 44  # gravity vector (3)
 _SIZE = 47
-
+# layout of the checks vector (Model.checks, the pose test of check_forces_workspace): heave range
+# (with its tolerance), the neutral pose's sign of det J_x, the largest cond(J~), 1 / L and
+# that cond times 3^(3/2) / 2 (the bound 2 T^(3/2) / (3^(3/2) |det J~|) must stay below it)
+_CK_HLO, _CK_HHI, _CK_SIGN, _CK_COND, _CK_INVL, _CK_BOUND = range(6)
+_NCK = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,11 +99,24 @@ class Model:
     """The machine as a flat float vector for the compiled kernels (immutable).
 
     ``theta`` packs the base and platform points, the inertial parameters and
-    gravity; ``params`` is kept for reference.
+    gravity; ``params`` is kept for reference. ``checks`` packs the limits of the
+    checked kernels' pose test (the heave range, the neutral pose's assembly branch,
+    :data:`~motionbase.machines.rph3.kinematics.FORCES_SINGULAR_COND`), from ``params``
+    unless given.
     """
 
     params: Parameters
     theta: np.ndarray
+    checks: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.checks is None:
+            object.__setattr__(self, "checks", _checks_of(self.params))
+        # theta and the checks in one vector for the checked one-sample kernels (an eighth array
+        # argument costs a numba call about 0.1 us, measured)
+        thc = np.concatenate([np.asarray(self.theta, np.float64)[:_SIZE], self.checks])
+        thc.flags.writeable = False
+        object.__setattr__(self, "_thc", thc)
 
     def create_data(self) -> Data:
         """A fresh workspace for the single-sample functions."""
@@ -84,11 +125,14 @@ class Model:
 
 @dataclass(eq=False)
 class Data:
-    """Mutable workspace: outputs of the last call and the FK warm start.
+    """Mutable workspace: scratch of the single-sample calls and the FK warm start.
 
-    ``f`` (3,) leg forces; ``x, dx, ddx`` (3,) the last forward-kinematics solution
-    (``x`` is also the next warm start; ``valid`` says whether it is one); ``iterations``
-    Newton steps of the last FK call; ``J`` (3, 3) the task Jacobian ``dq/dx``.
+    ``x, dx, ddx`` (3,) the last forward-kinematics solution (``x`` is also the next
+    warm start; ``valid`` says whether it is one) or, after :func:`rk4_step`, its state;
+    ``iterations`` Newton steps of the last FK call; ``J`` (3, 3) the task Jacobian
+    ``dq/dx`` of the last call. The functions return their results as arrays of the
+    caller's (fresh, or ``out=``), never these buffers; ``f`` is kept for old code and is
+    no longer written.
     """
 
     f: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -117,6 +161,20 @@ def build_model(params: Parameters) -> Model:
     th[_G:_G + 3] = params.gravity_vector
     th.flags.writeable = False
     return Model(params, th)
+
+
+def _checks_of(params: Parameters) -> np.ndarray:
+    """The pose test's limits (``check_forces_workspace``'s, for the compiled kernels)."""
+    ck = np.empty(_NCK)
+    lo, hi = params.heave_range
+    tol = HEAVE_TOLERANCE * (hi - lo)
+    ck[_CK_HLO], ck[_CK_HHI] = lo - tol, hi + tol
+    ck[_CK_SIGN] = branch_sign(params)
+    ck[_CK_COND] = FORCES_SINGULAR_COND
+    ck[_CK_INVL] = 1.0 / params.characteristic_length
+    ck[_CK_BOUND] = FORCES_SINGULAR_COND * 3.0 ** 1.5 / 2.0
+    ck.flags.writeable = False
+    return ck
 
 
 # ---------------------------------------------------------------------------
@@ -528,16 +586,238 @@ def _project(th, x, tau, order, J, work, out):
 
 
 # ---------------------------------------------------------------------------
+# the checks, compiled (status codes: 0 fine; 1-5 the pose; 100 k + i a non-finite input)
+# ---------------------------------------------------------------------------
+_S_HEAVE, _S_ATTITUDE, _S_BRANCH, _S_COND, _S_SINGULAR = 1, 2, 3, 4, 5
+
+
+@nb.njit(**_JIT)
+def _sym_eig3(a00, a01, a02, a11, a12, a22):
+    """Largest and middle eigenvalue of a symmetric 3x3 matrix (Smith 1961, trigonometric)."""
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
+    if p2 <= 0.0:
+        return q, q
+    p = math.sqrt(p2 / 6.0)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+           + a02 * (a01 * a12 - b11 * a02)) / (p * p * p)
+    r = min(1.0, max(-1.0, 0.5 * det))
+    ang = math.acos(r) / 3.0
+    e1 = q + 2.0 * p * math.cos(ang)
+    e3 = q + 2.0 * p * math.cos(ang + 2.0 * math.pi / 3.0)
+    return e1, 3.0 * q - e1 - e3
+
+
+@nb.njit(**_JIT)
+def _bad_input(a, code):
+    """``code + i`` for the first non-finite ``a[i]``, else 0."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return code + i
+    return 0
+
+
+@nb.njit(**_JIT, inline="always")
+def _pose_flags(ck, h, phi, psi, J, det):
+    """The cheap part of the pose test, branch-free (it runs in the vectorised batch loop): 0, the
+    first limit broken (heave, attitude, branch), or ``_S_COND`` where the bound
+    ``cond(J~) <= 2 T^(3/2) / (3^(3/2) |det J~|)`` does not settle ``cond(J~) <= singular_cond``
+    (then :func:`_cond_ok` decides). ``J`` is ``J_x`` row by row (a 9-tuple)."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = J
+    il2 = ck[_CK_INVL] * ck[_CK_INVL]
+    t = (a00 * a00 + a10 * a10 + a20 * a20
+         + il2 * (a01 * a01 + a11 * a11 + a21 * a21 + a02 * a02 + a12 * a12 + a22 * a22))
+    sign = ck[_CK_SIGN]
+    code = 0 if t * math.sqrt(t) <= ck[_CK_BOUND] * abs(det) * il2 else _S_COND
+    code = _S_BRANCH if not (det * sign > 0.0 if sign != 0.0 else abs(det) > 0.0) else code
+    code = _S_ATTITUDE if not (abs(phi) < 0.5 * math.pi and abs(psi) < 0.5 * math.pi) else code
+    return _S_HEAVE if not (ck[_CK_HLO] <= h <= ck[_CK_HHI]) else code
+
+
+@nb.njit(**_JIT)
+def _cond_ok(ck, J, det):
+    """``cond_2(J~) <= FORCES_SINGULAR_COND`` exactly: the closed-form eigenvalues of ``J~^T J~``
+    (``cond = e1 sqrt(e2) / |det J~|``, as :mod:`.margins`). ``J`` is ``J_x`` row by row."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = J
+    il = ck[_CK_INVL]
+    d0, d1, d2 = a01 * il, a11 * il, a21 * il
+    g0, g1, g2 = a02 * il, a12 * il, a22 * il
+    e1, e2 = _sym_eig3(a00 * a00 + a10 * a10 + a20 * a20, a00 * d0 + a10 * d1 + a20 * d2,
+                       a00 * g0 + a10 * g1 + a20 * g2, d0 * d0 + d1 * d1 + d2 * d2,
+                       d0 * g0 + d1 * g1 + d2 * g2, g0 * g0 + g1 * g1 + g2 * g2)
+    return e2 > 0.0 and e1 * math.sqrt(e2) <= ck[_CK_COND] * abs(det) * il * il
+
+
+@nb.njit(**_JIT)
+def _pose_status(ck, h, phi, psi, J, det):
+    """The pose test of ``check_forces_workspace`` at ``(h, phi, psi)`` from ``J = J_x`` (3, 3) and
+    its determinant: 0, or the first limit broken (heave, attitude, branch, cond)."""
+    Jr = (J[0, 0], J[0, 1], J[0, 2], J[1, 0], J[1, 1], J[1, 2], J[2, 0], J[2, 1], J[2, 2])
+    s = _pose_flags(ck, h, phi, psi, Jr, det)
+    if s == _S_COND and _cond_ok(ck, Jr, det):
+        return 0
+    return s
+
+
+@nb.njit(**_JIT)
+def _forces_checked(thc, x, dx, ddx, J, work, out):
+    """:func:`_forces_one` behind the checks: the status (module section), 0 when ``out`` holds the
+    forces. ``thc``: ``theta`` then ``checks`` (``Model._thc``)."""
+    s = _bad_input(x, 100)
+    if s == 0:
+        s = _bad_input(dx, 200)
+    if s == 0:
+        s = _bad_input(ddx, 300)
+    if s != 0:
+        return s
+    det = _forces(thc, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], J, work, out)
+    s = _pose_status(thc[_SIZE:], x[0], x[1], x[2], J, det)
+    if s != 0:
+        return s
+    if not (abs(det) > 1e-12 and math.isfinite(out[0] + out[1] + out[2])):
+        return _S_SINGULAR
+    return 0
+
+
+@nb.njit(**_JIT)
+def _task_acc_checked(th, x, dx, f, J, work, out):
+    """:func:`_task_acc` behind the input checks: 0, ``_S_SINGULAR`` or ``100 k + i``."""
+    s = _bad_input(x, 100)
+    if s == 0:
+        s = _bad_input(dx, 200)
+    if s == 0:
+        s = _bad_input(f, 300)
+    if s != 0:
+        return s
+    if not abs(_task_acc(th, x, dx, f, J, work, out)) > 0:
+        return _S_SINGULAR
+    return 0
+
+
+@nb.njit(**_JIT)
+def _rk4_checked(th, x, dx, f, dt, J, work, xo, dxo, xr, dxr):
+    """:func:`_rk4` behind the input checks into ``xo, dxo`` and copies ``xr, dxr``: 0,
+    ``_S_SINGULAR`` or ``100 k + i`` (``dt`` is argument 4)."""
+    s = _bad_input(x, 100)
+    if s == 0:
+        s = _bad_input(dx, 200)
+    if s == 0:
+        s = _bad_input(f, 300)
+    if s == 0 and not math.isfinite(dt):
+        s = 400
+    if s != 0:
+        return s
+    if not _rk4(th, x, dx, f, dt, J, work, xo, dxo) > 0:
+        return _S_SINGULAR
+    for i in range(3):
+        xr[i], dxr[i] = xo[i], dxo[i]
+    return 0
+
+
+@nb.njit(**_JIT)
+def _fk_checked(th, legs, dlegs, ddlegs, x, dx, ddx, J, work, tol, max_iter, rates):
+    """:func:`_fk` behind the input checks: the iterations, -1 / -2 as :func:`_fk`, or
+    ``-(100 k + i)`` for a non-finite input."""
+    s = _bad_input(legs, 100)
+    if s == 0 and rates >= 1:
+        s = _bad_input(dlegs, 200)
+    if s == 0 and rates >= 2:
+        s = _bad_input(ddlegs, 300)
+    if s != 0:
+        return -s
+    return _fk(th, legs, dlegs, ddlegs, x, dx, ddx, J, work, tol, max_iter, rates)
+
+
+@nb.njit(**_JIT)
+def _project_checked(thc, x, tau, order, J, work, out):
+    """:func:`_project` behind the input checks and the pose test: the status (``thc`` as
+    :func:`_forces_checked`'s)."""
+    s = _bad_input(x, 100)
+    if s == 0:
+        s = _bad_input(tau, 200)
+    if s != 0:
+        return s
+    det = _project(thc, x, tau, order, J, work, out)
+    s = _pose_status(thc[_SIZE:], x[0], x[1], x[2], J, det)
+    if s != 0:
+        return s
+    if not (abs(det) > 1e-12 and math.isfinite(out[0] + out[1] + out[2])):
+        return _S_SINGULAR
+    return 0
+
+
+@nb.njit(**_JIT)
+def _tree_checked(th, x, dx, ddx, q, v, a, order):
+    """:func:`_tree` behind the input checks: 0 or ``100 k + i``."""
+    s = _bad_input(x, 100)
+    if s == 0:
+        s = _bad_input(dx, 200)
+    if s == 0:
+        s = _bad_input(ddx, 300)
+    if s != 0:
+        return s
+    _tree(th, x, dx, ddx, q, v, a, order)
+    return 0
+
+
+@nb.njit(**_JIT)
+def _forces_soa_checked(th, ck, IN, OUT):
+    """:func:`_forces_soa` with the pose test: ``OUT`` (5, N) rows ``f1, f2, f3, det J_x`` and the
+    status of :func:`_pose_flags` (``_S_COND``: the bound did not settle it; the exact test runs
+    afterwards on those samples only, so that this loop stays vectorised)."""
+    U, M, Pp, P = _unpack(th)
+    for k in range(IN.shape[1]):
+        sf, cf = _sincos(IN[1, k])
+        sp, cp = _sincos(IN[2, k])
+        f0, f1, f2, det, Jr, _ = _sample(U, M, Pp, P, IN[0, k], sf, cf, sp, cp, IN[3, k], IN[4, k], IN[5, k],
+                                         IN[6, k], IN[7, k], IN[8, k])
+        OUT[0, k], OUT[1, k], OUT[2, k], OUT[3, k] = f0, f1, f2, det
+        OUT[4, k] = _pose_flags(ck, IN[0, k], IN[1, k], IN[2, k], Jr, det)
+
+
+@nb.njit(**_JIT)
+def _cond_many(th, ck, X, det, idx, ok):
+    """The exact test of :func:`_cond_ok` at the samples ``idx`` of ``X`` (N, 3) into ``ok``."""
+    J = np.empty((3, 3))
+    r = np.empty(3)
+    for n in range(idx.shape[0]):
+        k = idx[n]
+        _residual(th, X[k, 0], X[k, 1], X[k, 2], X[k], r, J)   # J_x (the residual is not used)
+        Jr = (J[0, 0], J[0, 1], J[0, 2], J[1, 0], J[1, 1], J[1, 2], J[2, 0], J[2, 1], J[2, 2])
+        ok[n] = _cond_ok(ck, Jr, det[k])
+
+
+_WHAT = {_S_HEAVE: "heave", _S_ATTITUDE: "attitude", _S_BRANCH: "branch", _S_COND: "cond"}
+
+
+def _refuse(model: Model, status: int, named: tuple, pose: np.ndarray | None = None,
+            what: str = "leg forces") -> None:
+    """Raise what ``status`` of a checked kernel says: :class:`InputError` naming the argument
+    (``named``: ``(name, array, columns)`` in the kernel's order) or, for the pose, the
+    :class:`OutsideWorkspaceError` of :func:`check_forces_workspace` (or :class:`SingularityError`)."""
+    if status >= 100:
+        name, a, columns = named[status // 100 - 1]
+        raise InputError(nonfinite_text(name, np.asarray(a, float), columns))
+    if status == _S_SINGULAR:
+        raise SingularityError(f"{what}: the task Jacobian is singular at {pose_text(pose)}")
+    check_forces_workspace(model.params, np.asarray(pose, float)[None], label="x", first=None, check=False)
+    raise OutsideWorkspaceError(f"x ({pose_text(pose)}): outside the workspace ({_WHAT[status]}); no "
+                                f"{what} there (check=False skips this test)")
+
+
+# ---------------------------------------------------------------------------
 # Python API
 # ---------------------------------------------------------------------------
 _S3, _S12 = (3,), (12,)
 
 
-def _shape_error(**arrays) -> ValueError:
+def _shape_error(**arrays) -> InputError:
     parts = [f"{k} is a {type(v).__name__}, not a numpy array" if not isinstance(v, np.ndarray)
              else f"{k} has shape {v.shape}" for k, v in arrays.items()
              if not isinstance(v, np.ndarray) or v.shape != _S3]
-    return ValueError("expected float64 arrays of shape (3,): " + ", ".join(parts))
+    return InputError("expected float64 arrays of shape (3,): " + ", ".join(parts))
 
 
 def _three(*arrays) -> bool:
@@ -552,75 +832,142 @@ def _three(*arrays) -> bool:
 
 
 def _vec3(v, name: str) -> np.ndarray:
-    a = np.asarray(v, dtype=np.float64)
-    if a.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,), got {a.shape}")
-    return a
+    return as_sample(name, v, 3, POSE_COLUMNS)
 
 
-def leg_forces(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
-    """Leg forces ``f`` (3,) at one sample, eq. (34) body by body; result in ``data.f``.
+def _XDD(x, dx, ddx) -> tuple:
+    """The named inputs of a kernel taking ``x, dx, ddx`` (for :func:`_refuse`)."""
+    return ("x", x, POSE_COLUMNS), ("dx", dx, POSE_COLUMNS), ("ddx", ddx, POSE_COLUMNS)
 
-    ``x, dx, ddx``: float64 arrays (3,) of ``(h, phi, psi)`` and rates. Nothing is
-    allocated; the arrays' shapes are checked (a few tenths of a microsecond; use
-    :func:`leg_forces_batch` for lists and batches). Also leaves the task Jacobian ``dq/dx``
-    in ``data.J``. The compiled kernel releases the GIL: threads with a ``Data`` each run
-    in parallel.
+
+def leg_forces(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
+               out: np.ndarray | None = None, check: bool = True) -> np.ndarray:
+    """Leg forces ``f`` (3,) at one sample, eq. (34) body by body: a fresh array, or ``out`` (3,)
+    when given (then nothing is allocated).
+
+    ``x, dx, ddx``: float64 arrays (3,) of ``(h, phi, psi)`` and rates; their shapes are
+    checked (use :func:`leg_forces_batch` for lists and batches). Also leaves the task Jacobian
+    ``dq/dx`` in ``data.J``. The compiled kernel releases the GIL: threads with a ``Data`` each
+    run in parallel.
+
+    Inside the kernel (``check=True``): a NaN or infinite input raises
+    :class:`~motionbase.errors.InputError` naming it (``ddx: NaN at column phi (ddx[1])``), and
+    a pose outside the heave range or the attitude range, or singular, raises
+    :class:`~motionbase.errors.OutsideWorkspaceError`. ``check=False`` skips both (a loop whose
+    poses are known to be inside); a singular task Jacobian still raises ``SingularityError``.
     """
     if not _three(x, dx, ddx):
         raise _shape_error(x=x, dx=dx, ddx=ddx)
-    det = _forces_one(model.theta, x, dx, ddx, data.J, data._work, data.f)
+    if out is None:
+        out = np.empty(3)
+    elif getattr(out, "shape", None) != _S3:
+        raise _shape_error(out=out)
+    if check:
+        status = _forces_checked(model._thc, x, dx, ddx, data.J, data._work, out)
+        if status:
+            _refuse(model, status, _XDD(x, dx, ddx), x)
+        return out
+    det = _forces_one(model.theta, x, dx, ddx, data.J, data._work, out)
     if not abs(det) > 1e-12:
         raise SingularityError(f"task Jacobian is singular at {pose_text(x)}")
-    return data.f
+    return out
+
+
+def _batch(model: Model, x, dx, ddx, check: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``X`` (N, 3) and the structure-of-arrays input ``IN`` (9, N) of samples and their rates."""
+    X = as_samples("x", x, 3, POSE_COLUMNS, check=check)
+    n = X.shape[0]
+    IN = np.zeros((9, n))
+    IN[0:3] = X.T
+    if dx is not None:
+        IN[3:6] = as_samples("dx", dx, 3, POSE_COLUMNS, rows=n, check=check).T
+    if ddx is not None:
+        IN[6:9] = as_samples("ddx", ddx, 3, POSE_COLUMNS, rows=n, check=check).T
+    return X, IN
 
 
 def leg_forces_batch(model: Model, x: np.ndarray, dx: np.ndarray | None = None,
-                     ddx: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+                     ddx: np.ndarray | None = None, out: np.ndarray | None = None,
+                     check: bool = True) -> np.ndarray:
     """Leg forces (N, 3) for N samples ``x, dx, ddx`` (N, 3); ``dx, ddx`` default to zero.
 
     The samples are laid out as structure of arrays and go through one vectorised loop
-    (:func:`_forces_soa`, about 20 M samples per second on one AVX-512 core)."""
-    X = np.atleast_2d(np.asarray(x, dtype=np.float64))
-    if X.ndim != 2 or X.shape[1] != 3:
-        raise ValueError(f"x must have shape (N, 3), got {np.shape(x)}")
-    F, det = forces_soa(model, X, dx, ddx)
+    (:func:`_forces_soa`, about 20 M samples per second on one AVX-512 core). A ``(3, N)``
+    array (``N != 3``) is refused ("transpose it"); ``(3, 3)`` is three samples.
+
+    ``check=True``: NaN or infinite values raise :class:`~motionbase.errors.InputError`
+    (``dx: NaN at row 3, column phi (dx[3, 1])``), and a pose outside the heave range or the
+    attitude range, or singular, raises :class:`~motionbase.errors.OutsideWorkspaceError` naming
+    the first such sample (the pose test runs in the same vectorised loop; its exact condition
+    number only where a bound does not settle it). A singular task Jacobian raises
+    ``SingularityError`` either way."""
+    X, IN = _batch(model, x, dx, ddx, check)
+    n = X.shape[0]
+    if check:
+        OUT = np.empty((5, n))
+        _forces_soa_checked(model.theta, model.checks, IN, OUT)
+        F, det = OUT[:3], OUT[3]
+        _refuse_samples(model, X, det, OUT[4])
+    else:
+        F, det = _forces_of(model, X, IN)
     bad = np.flatnonzero(~(np.abs(det) > 1e-12))
     if bad.size:
         raise SingularityError(f"task Jacobian is singular at sample {bad[0]} ({pose_text(X[bad[0]])})")
     if out is None:
         return np.ascontiguousarray(F.T)
     if out.shape != X.shape or out.dtype != np.float64 or not out.flags.c_contiguous:
-        raise ValueError(f"out must be a C-contiguous float64 array of shape {X.shape}")
+        raise InputError(f"out must be a C-contiguous float64 array of shape {X.shape}")
     out[:] = F.T
     return out
 
 
-def forces_soa(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Leg forces (3, N) and ``det J_x`` (N,) of samples (N, 3), without checks for singular
-    samples (their forces are not finite or meaningless): for sweeps and limit checks."""
-    X = np.atleast_2d(np.asarray(x, dtype=np.float64))
+def _refuse_samples(model: Model, X: np.ndarray, det: np.ndarray, status: np.ndarray) -> None:
+    """Raise for the first sample the pose test refuses (``status`` of :func:`_forces_soa_checked`;
+    the samples it left to the exact condition number are decided here)."""
+    flagged = np.flatnonzero(status)
+    if not flagged.size:
+        return
+    cand = flagged[status[flagged] == _S_COND]
+    if cand.size:
+        ok = np.empty(cand.size, np.bool_)
+        _cond_many(model.theta, model.checks, np.ascontiguousarray(X), det, cand, ok)
+        flagged = np.setdiff1d(flagged, cand[ok])
+        if not flagged.size:
+            return
+    i = int(flagged[0])
+    check_forces_workspace(model.params, X[i:i + 1], first=i, check=False)
+    raise OutsideWorkspaceError(f"sample {i} ({pose_text(X[i])}): outside the workspace "
+                                f"({_WHAT[int(status[i])]}); no leg forces there (check=False skips it)")
+
+
+def _forces_of(model: Model, X: np.ndarray, IN: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = X.shape[0]
-    IN = np.zeros((9, n))
-    IN[0:3] = X.T
-    if dx is not None:
-        IN[3:6] = np.asarray(dx, np.float64).reshape(n, 3).T
-    if ddx is not None:
-        IN[6:9] = np.asarray(ddx, np.float64).reshape(n, 3).T
     if n and np.abs(IN[1:3]).max() > 1e4:  # beyond the plain-arithmetic sine's range: libm, per sample
         from .kinematics import task_jacobian
 
         out = np.empty((n, 3))
         _forces_many(model.theta, np.ascontiguousarray(IN[0:3].T), np.ascontiguousarray(IN[3:6].T),
                      np.ascontiguousarray(IN[6:9].T), out)
-        return np.ascontiguousarray(out.T), np.linalg.det(task_jacobian(model.params, X))
+        return np.ascontiguousarray(out.T), np.linalg.det(task_jacobian(model.params, X, check=False))
     OUT = np.empty((4, n))
     _forces_soa(model.theta, IN, OUT)
     return OUT[:3], OUT[3]
 
 
-def _raise_fk(status: int, legs, where: str = "") -> None:
+def forces_soa(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None,
+               check: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Leg forces (3, N) and ``det J_x`` (N,) of samples (N, 3), without the workspace test and
+    without checks for singular samples (their forces are not finite or meaningless): for sweeps
+    and limit checks. NaN or infinite inputs still raise :class:`~motionbase.errors.InputError`
+    (``check=False`` skips that too)."""
+    X, IN = _batch(model, x, dx, ddx, check)
+    return _forces_of(model, X, IN)
+
+
+def _raise_fk(status: int, legs, where: str = "", named: tuple = ()) -> None:
+    if status <= -100:
+        name, a, columns = named[-status // 100 - 1]
+        raise InputError(nonfinite_text(name, np.asarray(a, float), columns))
     if status == -1:
         raise NotConvergedError(f"forward kinematics did not converge{where} for the legs "
                                 f"{legs_text(legs)} from the warm start")
@@ -629,47 +976,58 @@ def _raise_fk(status: int, legs, where: str = "") -> None:
 
 def forward_kinematics_sample(model: Model, data: Data, q: np.ndarray, dq: np.ndarray | None = None,
                               ddq: np.ndarray | None = None, tol: float = 1e-12,
-                              max_iter: int = 30) -> np.ndarray:
-    """Pose ``x`` (3,) from leg lengths ``q`` (3,), warm-started from ``data.x``.
+                              max_iter: int = 30, out: np.ndarray | None = None,
+                              check: bool = True) -> np.ndarray:
+    """Pose ``x`` (3,) from leg lengths ``q`` (3,), warm-started from ``data.x``: a fresh array, or
+    ``out`` (3,) when given.
 
     The first call (``data.valid`` false) solves from a cold start with
     :func:`motionbase.kinematics.forward_kinematics` (multi-start, ambiguity check);
-    later calls follow the branch by Newton's method from the previous pose. Rates
-    ``dq, ddq`` give ``data.dx, data.ddx``. Raises ``NotConvergedError`` or
-    ``SingularityError`` instead of returning a wrong pose; then ``data.valid`` is false.
+    later calls follow the branch by Newton's method from the previous pose (kept in
+    ``data.x``). Rates ``dq, ddq`` give ``data.dx, data.ddx``. Raises ``NotConvergedError``
+    or ``SingularityError`` instead of returning a wrong pose; then ``data.valid`` is false.
+    NaN or infinite ``q, dq, ddq`` raise :class:`~motionbase.errors.InputError` (checked in the
+    kernel; ``check=False`` skips it).
     """
     if not _three(q, *(a for a in (dq, ddq) if a is not None)):
         raise _shape_error(q=q, **{k: v for k, v in (("dq", dq), ("ddq", ddq)) if v is not None})
+    if out is not None and getattr(out, "shape", None) != _S3:
+        raise _shape_error(out=out)
     if not data.valid:
         data.x[:] = forward_kinematics(model.params, np.asarray(q, float)).x[0]
         data.valid = True
     rates = 0 if dq is None else (1 if ddq is None else 2)
     zero = data._zero
-    status = _fk(model.theta, q, zero if dq is None else dq, zero if ddq is None else ddq,
-                 data.x, data.dx, data.ddx, data.J, data._work, tol, max_iter, rates)
+    status = (_fk_checked if check else _fk)(model.theta, q, zero if dq is None else dq,
+                                             zero if ddq is None else ddq, data.x, data.dx, data.ddx,
+                                             data.J, data._work, tol, max_iter, rates)
     if status < 0:
         data.valid = False
-        _raise_fk(status, q)
+        _raise_fk(status, q, named=(("q", q, LEG_COLUMNS), ("dq", dq, LEG_COLUMNS),
+                                    ("ddq", ddq, LEG_COLUMNS)))
     data.iterations = status
-    return data.x
+    if out is None:
+        return data.x.copy()
+    out[:] = data.x
+    return out
 
 
 def forward_kinematics_batch(model: Model, q: np.ndarray, dq: np.ndarray | None = None,
                              ddq: np.ndarray | None = None, x0: np.ndarray | None = None,
-                             tol: float = 1e-12, max_iter: int = 30
+                             tol: float = 1e-12, max_iter: int = 30, check: bool = True
                              ) -> np.ndarray | tuple[np.ndarray, ...]:
     """Poses (N, 3) (and rates, when ``dq``/``ddq`` are given) along a sequence of leg lengths.
 
     Sample ``n`` starts from sample ``n - 1``'s pose; sample 0 from ``x0`` or, without
-    it, a cold multi-start solve. Returns ``x`` or ``(x, dx)`` or ``(x, dx, ddx)``.
+    it, a cold multi-start solve. Returns ``x`` or ``(x, dx)`` or ``(x, dx, ddx)``. NaN or
+    infinite values, or a transposed ``(3, N)`` batch, raise :class:`~motionbase.errors.InputError`.
     """
-    Q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, np.float64)))
-    if Q.ndim != 2 or Q.shape[1] != 3:
-        raise ValueError(f"q must have shape (N, 3), got {np.shape(q)}")
+    Q = np.ascontiguousarray(as_samples("q", q, 3, LEG_COLUMNS, check=check))
     rates = 0 if dq is None else (1 if ddq is None else 2)
-    DQ = np.zeros_like(Q) if dq is None else np.ascontiguousarray(np.asarray(dq, np.float64).reshape(Q.shape))
+    DQ = (np.zeros_like(Q) if dq is None
+          else np.ascontiguousarray(as_samples("dq", dq, 3, LEG_COLUMNS, rows=Q.shape[0], check=check)))
     DDQ = (np.zeros_like(Q) if ddq is None
-           else np.ascontiguousarray(np.asarray(ddq, np.float64).reshape(Q.shape)))
+           else np.ascontiguousarray(as_samples("ddq", ddq, 3, LEG_COLUMNS, rows=Q.shape[0], check=check)))
     start = (forward_kinematics(model.params, Q[0]).x[0] if x0 is None
              else _vec3(x0, "x0").astype(np.float64))
     X, DX, DDX = np.empty_like(Q), np.empty_like(Q), np.empty_like(Q)
@@ -680,53 +1038,97 @@ def forward_kinematics_batch(model: Model, q: np.ndarray, dq: np.ndarray | None 
     return X if rates == 0 else ((X, DX) if rates == 1 else (X, DX, DDX))
 
 
-def task_acceleration(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f: np.ndarray
-                      ) -> np.ndarray:
-    """Forward dynamics: ``ddx`` (3,) under leg forces ``f`` (3,), in ``data.ddx``."""
+def task_acceleration(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f: np.ndarray,
+                      out: np.ndarray | None = None, check: bool = True) -> np.ndarray:
+    """Forward dynamics: ``ddx`` (3,) under leg forces ``f`` (3,): a fresh array, or ``out`` (3,).
+
+    NaN or infinite ``x, dx, f`` raise :class:`~motionbase.errors.InputError` (checked in the
+    kernel; ``check=False`` skips it). The workspace is not tested (forward dynamics may leave it)."""
     if not _three(x, dx, f):
         raise _shape_error(x=x, dx=dx, f=f)
-    det = _task_acc(model.theta, x, dx, f, data.J, data._work, data.ddx)
+    if out is None:
+        out = np.empty(3)
+    elif getattr(out, "shape", None) != _S3:
+        raise _shape_error(out=out)
+    if check:
+        status = _task_acc_checked(model.theta, x, dx, f, data.J, data._work, out)
+        if status >= 100:
+            _refuse(model, status, (("x", x, POSE_COLUMNS), ("dx", dx, POSE_COLUMNS),
+                                    ("f", f, LEG_COLUMNS)), x)
+        det = 0.0 if status else 1.0
+    else:
+        det = _task_acc(model.theta, x, dx, f, data.J, data._work, out)
     if not abs(det) > 0:
         raise SingularityError(f"mass matrix singular at {pose_text(x)}")
-    return data.ddx
+    return out
 
 
-def rk4_step(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f: np.ndarray, dt: float
-             ) -> tuple[np.ndarray, np.ndarray]:
+def rk4_step(model: Model, data: Data, x: np.ndarray, dx: np.ndarray, f: np.ndarray, dt: float,
+             check: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """One classical Runge-Kutta step of the task dynamics under constant leg forces ``f``.
 
-    Returns ``(x, dx)`` after ``dt``, written to ``data.x, data.dx``.
+    Returns ``(x, dx)`` after ``dt``: fresh arrays (the same values stay in ``data.x,
+    data.dx``). NaN or infinite ``x, dx, f, dt`` raise :class:`~motionbase.errors.InputError`
+    (checked in the kernel; ``check=False`` skips it).
     """
     if not _three(x, dx, f):
         raise _shape_error(x=x, dx=dx, f=f)
-    if not _rk4(model.theta, x, dx, f, float(dt), data.J, data._work, data.x, data.dx) > 0:
+    xr, dxr = np.empty(3), np.empty(3)
+    if check:
+        status = _rk4_checked(model.theta, x, dx, f, float(dt), data.J, data._work, data.x, data.dx, xr, dxr)
+        if status >= 100:
+            _refuse(model, status, (("x", x, POSE_COLUMNS), ("dx", dx, POSE_COLUMNS), ("f", f, LEG_COLUMNS),
+                                    ("dt", np.asarray(dt, float), None)), x)
+        ok = status == 0
+    else:
+        ok = _rk4(model.theta, x, dx, f, float(dt), data.J, data._work, data.x, data.dx) > 0
+        xr[:], dxr[:] = data.x, data.dx
+    if not ok:
         raise SingularityError(f"mass matrix singular near {pose_text(x)}")
     data.valid = False  # data.x is a dynamics state now, not an FK warm start
-    return data.x, data.dx
+    return xr, dxr
 
 
-def forces_from_tree(model: Model, data: Data, x: np.ndarray, tau: np.ndarray, order: np.ndarray
-                     ) -> np.ndarray:
+def forces_from_tree(model: Model, data: Data, x: np.ndarray, tau: np.ndarray, order: np.ndarray,
+                     out: np.ndarray | None = None, check: bool = True) -> np.ndarray:
     """Leg forces (3,) from the joint forces ``tau`` a tree inverse dynamics (e.g. ``pin.rnea``)
     needs along a motion the loops allow: ``f = J_x^-T N_tree^T tau`` (eq. 34 with the tree's
     ``N``; the constraint forces drop out because ``N_tree`` spans the closed-chain
-    motions). ``order`` as in :func:`tree_state`; result in ``data.f``."""
+    motions). ``order`` as in :func:`tree_state`. A fresh array, or ``out`` (3,).
+
+    ``check=True`` (in the kernel): NaN or infinite ``x, tau`` raise
+    :class:`~motionbase.errors.InputError`, and a pose outside the heave range or the attitude
+    range, or singular, raises :class:`~motionbase.errors.OutsideWorkspaceError`."""
     if not _three(x) or getattr(tau, "shape", None) != _S12:
-        raise ValueError(f"need x of shape (3,) and tau of shape (12,), got {np.shape(x)}, {np.shape(tau)}")
-    det = _project(model.theta, x, tau, order, data.J, data._work, data.f)
-    if not abs(det) > 1e-12:
+        raise InputError(f"need x of shape (3,) and tau of shape (12,), got {np.shape(x)}, {np.shape(tau)}")
+    if out is None:
+        out = np.empty(3)
+    elif getattr(out, "shape", None) != _S3:
+        raise _shape_error(out=out)
+    if check:
+        status = _project_checked(model._thc, x, tau, order, data.J, data._work, out)
+        if status:
+            _refuse(model, status, (("x", x, POSE_COLUMNS), ("tau", tau, None)), x)
+        return out
+    if not abs(_project(model.theta, x, tau, order, data.J, data._work, out)) > 1e-12:
         raise SingularityError(f"task Jacobian is singular at {pose_text(x)}")
-    return data.f
+    return out
 
 
 def tree_state(model: Model, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, order: np.ndarray,
-               q: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
+               q: np.ndarray, v: np.ndarray, a: np.ndarray, check: bool = True) -> None:
     """Fill tree joint vectors ``q, v, a`` in place from the platform motion (closed-form IK).
 
     ``order`` (12,) int64: indices of ``h, phi, psi`` and of ``alpha_i, beta_i, q_i``
-    (legs 1-3) in the tree vectors (the URDF tree of :mod:`motionbase.urdf`).
+    (legs 1-3) in the tree vectors (the URDF tree of :mod:`motionbase.urdf`). NaN or infinite
+    ``x, dx, ddx`` raise :class:`~motionbase.errors.InputError` (``check=False`` skips it).
     """
     if not (_three(x, dx, ddx) and getattr(q, "shape", None) == _S12 and getattr(v, "shape", None) == _S12
             and getattr(a, "shape", None) == _S12 and getattr(order, "shape", None) == _S12):
-        raise ValueError("need x, dx, ddx of shape (3,) and q, v, a, order of shape (12,)")
+        raise InputError("need x, dx, ddx of shape (3,) and q, v, a, order of shape (12,)")
+    if check:
+        status = _tree_checked(model.theta, x, dx, ddx, q, v, a, order)
+        if status:
+            _refuse(model, status, _XDD(x, dx, ddx), x)
+        return
     _tree(model.theta, x, dx, ddx, q, v, a, order)

@@ -8,24 +8,44 @@ sample and no finite difference is taken.
 
 Platform pose (spec, eq. 47): ``p = [0, 0, h]``, ``R = Rx(phi) Ry(psi)``, hence the
 platform angular velocity ``omega = [dphi, dpsi cos phi, dpsi sin phi]``.
+
+Bad input is refused by name (:mod:`motionbase.errors`): NaN or infinite values in any array
+argument raise :class:`~motionbase.errors.InputError` (``x: NaN at row 3, column phi (x[3, 1])``),
+and so does a batch given transposed, ``(3, N)`` with ``N != 3`` ("transpose it"); a ``(3, 3)``
+array is read as three samples. ``check=False`` skips the finiteness test (hot loops with
+inputs known to be good). :func:`check_forces_workspace` is the pose test every leg-force
+route runs before it computes (heave range, attitude range, singular).
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import (
+    InputError,
+    KinematicsError,
+    NoAssemblyError,
+    NotConvergedError,
+    OutsideWorkspaceError,
+    SingularityError,
+    as_samples,
+    require_finite,
+)
 from ...params import Parameters
 from ..body_regressor import cross
 
 __all__ = [
+    "InputError",
     "KinematicsError",
     "NoAssemblyError",
     "OutsideWorkspaceError",
     "SingularityError",
     "NotConvergedError",
     "AmbiguousAssemblyError",
+    "InvalidLegLengthsError",
     "PlatformMotion",
     "LegKinematics",
     "PassiveAngles",
@@ -37,6 +57,10 @@ __all__ = [
     "task_jacobian",
     "jacobian_condition",
     "check_workspace",
+    "check_forces_workspace",
+    "branch_sign",
+    "FORCES_SINGULAR_COND",
+    "HEAVE_TOLERANCE",
     "leg_direction",
     "constraint_residual",
     "passive_jacobian",
@@ -46,24 +70,15 @@ __all__ = [
 ]
 
 
-class KinematicsError(ValueError):
-    """Base class of the kinematics errors."""
+#: the pose's coordinates, as messages name a column of ``x`` (and of its rates)
+POSE_COLUMNS = ("h", "phi", "psi")
+#: the legs, as messages name a column of ``q`` (and of ``dq``, ``ddq``, ``f``)
+LEG_COLUMNS = ("leg 1", "leg 2", "leg 3")
 
 
-class NoAssemblyError(KinematicsError):
-    """No platform pose has these leg lengths."""
-
-
-class OutsideWorkspaceError(KinematicsError):
-    """The pose (or its solution) lies outside the heave range, angle range or leg strokes."""
-
-
-class SingularityError(KinematicsError):
-    """The pose is (close to) a singularity: the Jacobian cannot be inverted."""
-
-
-class NotConvergedError(KinematicsError):
-    """Newton iterations did not reach the tolerance."""
+class InvalidLegLengthsError(InputError, NoAssemblyError):
+    """Leg lengths that are NaN or infinite: a bad argument (:class:`InputError`) for which no pose
+    exists either (:class:`NoAssemblyError`, what earlier versions raised)."""
 
 
 # ---------------------------------------------------------------------------
@@ -86,21 +101,29 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", a, b)
 
 
-def _as_batch(x: np.ndarray | None, name: str, like: np.ndarray | None = None) -> np.ndarray:
+def _as_batch(x: np.ndarray | None, name: str, like: np.ndarray | None = None, check: bool = True,
+              columns: tuple[str, ...] = POSE_COLUMNS) -> np.ndarray:
+    """Samples ``(N, 3)`` of ``x`` (``(3,)`` is one sample), with the shape of ``like`` when given;
+    zeros like ``like`` for ``None``. :class:`InputError` naming ``name`` for another shape (a
+    transposed batch: "transpose it") and, with ``check``, for NaN or infinite values."""
     if x is None:
         assert like is not None
         return np.zeros_like(like)
-    a = np.asarray(x, dtype=float)
-    if a.shape[-1:] != (3,) or a.ndim > 2:
-        raise ValueError(f"{name} must have shape (3,) or (N, 3), got {a.shape}")
-    a = np.atleast_2d(a)
-    if like is not None and a.shape != like.shape:
-        raise ValueError(f"{name} must have the shape of the pose {like.shape}, got {a.shape}")
-    return a
+    if like is not None:
+        return as_samples(name, x, 3, columns, rows=like.shape[0], check=check)
+    return as_samples(name, x, 3, columns, check=check)
 
 
-def rotation(phi: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """``R = Rx(phi) Ry(psi)`` (eq. 47, ``R_RPH = R_R R_P``), shape (..., 3, 3)."""
+def rotation(phi: np.ndarray, psi: np.ndarray, check: bool = True) -> np.ndarray:
+    """``R = Rx(phi) Ry(psi)`` (eq. 47, ``R_RPH = R_R R_P``), shape (..., 3, 3).
+
+    NaN or infinite angles raise :class:`InputError` (``check=False`` skips the test)."""
+    if check:
+        phi, psi = require_finite("phi", phi), require_finite("psi", psi)
+    return _rotation(phi, psi)
+
+
+def _rotation(phi: np.ndarray, psi: np.ndarray) -> np.ndarray:
     cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
     z = np.zeros_like(cf)
     return np.stack(
@@ -113,13 +136,22 @@ def rotation(phi: np.ndarray, psi: np.ndarray) -> np.ndarray:
     )
 
 
-def pose_from_rotation(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pose_from_rotation(R: np.ndarray, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Roll and pitch from ``R = Rx(phi) Ry(psi)``: ``phi = atan2(R32, R22)``, ``psi = atan2(R13, R11)``."""
+    R = require_finite("R", R) if check else R
+    if np.shape(R)[-2:] != (3, 3):
+        raise InputError(f"R: expected rotation matrices (..., 3, 3), got {np.shape(R)}")
     return np.arctan2(R[..., 2, 1], R[..., 1, 1]), np.arctan2(R[..., 0, 2], R[..., 0, 0])
 
 
-def leg_direction(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+def leg_direction(alpha: np.ndarray, beta: np.ndarray, check: bool = True) -> np.ndarray:
     """``e = [sin b cos a, sin b sin a, cos b]`` (eq. 4), the ``z`` axis of ``Rz(a) Ry(b)``."""
+    if check:
+        alpha, beta = require_finite("alpha", alpha), require_finite("beta", beta)
+    return _leg_direction(alpha, beta)
+
+
+def _leg_direction(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
     sb = np.sin(beta)
     return np.stack([sb * np.cos(alpha), sb * np.sin(alpha), np.cos(beta)], -1)
 
@@ -155,15 +187,16 @@ class PlatformMotion:
 
 
 def platform_motion(x: np.ndarray, dx: np.ndarray | None = None,
-                    ddx: np.ndarray | None = None) -> PlatformMotion:
+                    ddx: np.ndarray | None = None, check: bool = True) -> PlatformMotion:
     """Platform pose, twist and acceleration from ``x = (h, phi, psi)`` and its rates.
 
     ``omega = dphi X0 + dpsi Rx(phi) Y0 = [dphi, dpsi cos phi, dpsi sin phi]`` and
     ``domega = [ddphi, ddpsi cos phi - dpsi dphi sin phi, ddpsi sin phi + dpsi dphi cos phi]``.
+    ``x`` is ``(N, 3)`` or one sample ``(3,)``; ``dx, ddx`` of the same shape (default zero).
     """
-    x = _as_batch(x, "x")
-    dx = _as_batch(dx, "dx", x)
-    ddx = _as_batch(ddx, "ddx", x)
+    x = _as_batch(x, "x", check=check)
+    dx = _as_batch(dx, "dx", x, check=check)
+    ddx = _as_batch(ddx, "ddx", x, check=check)
     h, phi, psi = x.T
     dh, dphi, dpsi = dx.T
     ddh, ddphi, ddpsi = ddx.T
@@ -171,7 +204,7 @@ def platform_motion(x: np.ndarray, dx: np.ndarray | None = None,
     z = np.zeros_like(h)
     return PlatformMotion(
         p=np.stack([z, z, h], -1),
-        R=rotation(phi, psi),
+        R=_rotation(phi, psi),
         dp=np.stack([z, z, dh], -1),
         omega=np.stack([dphi, dpsi * cf, dpsi * sf], -1),
         ddp=np.stack([z, z, ddh], -1),
@@ -224,8 +257,13 @@ class LegKinematics:
 
 
 def inverse_kinematics(params: Parameters, x: np.ndarray, dx: np.ndarray | None = None,
-                       ddx: np.ndarray | None = None) -> LegKinematics:
+                       ddx: np.ndarray | None = None, check: bool = True) -> LegKinematics:
     """Leg lengths, directions and angles with their first two rates (eq. 1-11).
+
+    ``x`` (N, 3) poses ``(h, phi, psi)`` (or one ``(3,)``), ``dx, ddx`` the same shape (default
+    zero). NaN or infinite values, or a transposed batch, raise :class:`InputError` naming the
+    argument (``check=False`` skips the finiteness test). Any finite pose has leg lengths: the
+    workspace is not checked here (:func:`check_workspace`).
 
     - position (eq. 1-4): ``l_i = q_i e_i = -u_i + p + R Mr_i``, ``alpha_i = atan2(e_iy, e_ix)``,
       ``beta_i = acos(e_iz)``;
@@ -238,7 +276,7 @@ def inverse_kinematics(params: Parameters, x: np.ndarray, dx: np.ndarray | None 
       ``dde_i = (a_i - ddq_i e_i - 2 dq_i de_i)/q_i``.
     Angle rates follow from differentiating eq. (4) once and twice.
     """
-    m = platform_motion(x, dx, ddx)
+    m = platform_motion(x, dx, ddx, check=check)
     r = np.einsum("nij,kj->nki", m.R, params.platform_points)
     l = m.p[:, None, :] + r - params.base_points[None]
     q = np.linalg.norm(l, axis=-1)
@@ -272,14 +310,14 @@ def _angles(e: np.ndarray, de: np.ndarray, dde: np.ndarray):
     return alpha, dalpha, ddalpha, beta, dbeta, ddbeta
 
 
-def task_jacobian(params: Parameters, x: np.ndarray) -> np.ndarray:
+def task_jacobian(params: Parameters, x: np.ndarray, check: bool = True) -> np.ndarray:
     """``J_x = d q / d (h, phi, psi)`` (N, 3, 3): ``dq = J_x dx``.
 
     Row ``i`` is ``[e_iz, (r_i x e_i) . X0, (r_i x e_i) . Rx(phi) Y0]``, i.e. eq. (6)
     with ``dp = dh Z0`` and ``omega = [dphi, dpsi cos phi, dpsi sin phi]``.
     """
-    x = _as_batch(x, "x")
-    k = inverse_kinematics(params, x)
+    x = _as_batch(x, "x", check=check)
+    k = inverse_kinematics(params, x, check=False)
     return _task_jacobian(k, x[:, 1])
 
 
@@ -289,13 +327,13 @@ def _task_jacobian(k: LegKinematics, phi: np.ndarray) -> np.ndarray:
     return np.stack([k.e[..., 2], rxe[..., 0], col_psi], -1)
 
 
-def jacobian_condition(params: Parameters, x: np.ndarray) -> np.ndarray:
+def jacobian_condition(params: Parameters, x: np.ndarray, check: bool = True) -> np.ndarray:
     """Singularity measure: 2-norm condition number of :func:`task_jacobian` (N,).
 
     Heave, roll and pitch have different units, so the number depends on them
     (metres and radians here); it grows without bound at a singular pose.
     """
-    return np.linalg.cond(task_jacobian(params, x))
+    return np.linalg.cond(task_jacobian(params, x, check=check))
 
 
 def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = None,
@@ -306,8 +344,11 @@ def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = No
 
     The workspace is the heave range ``geometry.heave_range``, roll and pitch in
     ``(-90, 90)`` degrees, and the leg strokes ``legs.length_range`` when given.
+    NaN or infinite poses raise :class:`InputError` (they are in no workspace).
     """
     x = _as_batch(x, "x")
+    if q is not None:
+        q = _as_batch(q, "q", x, columns=LEG_COLUMNS)
     lo, hi = params.heave_range
     h = x[:, 0]
     bad = (h < lo - tol) | (h > hi + tol)
@@ -324,8 +365,7 @@ def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = No
         )
     if params.length_range is not None:
         if q is None:
-            q = inverse_kinematics(params, x).q
-        q = np.atleast_2d(q)
+            q = inverse_kinematics(params, x, check=False).q
         lo, hi = params.length_range
         bad = (q < lo - tol) | (q > hi + tol)
         if bad.any():
@@ -356,16 +396,18 @@ class PassiveAngles:
 
 def _points(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
     """``s_i = u_i + q_i e_i`` (eq. 14), shape (N, 3, 3)."""
-    return params.base_points[None] + q[..., None] * leg_direction(alpha, beta)
+    return params.base_points[None] + q[..., None] * _leg_direction(alpha, beta)
 
 
 def constraint_residual(params: Parameters, q: np.ndarray, alpha: np.ndarray,
-                        beta: np.ndarray) -> np.ndarray:
+                        beta: np.ndarray, check: bool = True) -> np.ndarray:
     """The six constraints (eq. 12-13) in the passive angles (N, 6).
 
     ``[|A1A2|^2 - s_p^2, |A2A3|^2 - s_p^2, |A3A1|^2 - s_p^2, p.X0, p.Y0, s_1.X0]`` with
     ``p`` from eq. (16). ``s_1`` is the point that stays in the ``Y0Z0`` plane (no swivel).
+    ``q, alpha, beta`` (N, 3) per leg (or (3,) for one sample).
     """
+    q, alpha, beta = _legs3(check, q=q, alpha=alpha, beta=beta)
     s = _points(params, q, alpha, beta)
     return _residual(params, s)
 
@@ -415,23 +457,25 @@ def _gamma(alpha: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray, tuple]:
 
 
 def passive_jacobian(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
-                     dq: np.ndarray | None = None) -> PassiveAngles:
+                     dq: np.ndarray | None = None, check: bool = True) -> PassiveAngles:
     """``J`` of eq. (19): ``dbeta = J dq`` (N, 6, 3), from the time derivative of eq. (12)-(13).
 
     With ``Phi(s(q, beta)) = 0`` and ``ds_i = e_i dq_i + q_i Gamma_i [dalpha_i, dbeta_i]``,
     ``J = -Phi_beta^-1 Phi_q``. With ``dq`` given, also
-    ``dJ = -Phi_beta^-1 (dPhi_beta J + dPhi_q)``.
+    ``dJ = -Phi_beta^-1 (dPhi_beta J + dPhi_q)``. ``q, alpha, beta, dq`` (N, 3) per leg.
     """
-    q, alpha, beta = (np.atleast_2d(np.asarray(a, float)) for a in (q, alpha, beta))
+    if dq is None:
+        q, alpha, beta = _legs3(check, q=q, alpha=alpha, beta=beta)
+    else:
+        q, alpha, beta, dq = _legs3(check, q=q, alpha=alpha, beta=beta, dq=dq)
     s = _points(params, q, alpha, beta)
-    e = leg_direction(alpha, beta)
+    e = _leg_direction(alpha, beta)
     gam, (e_a, e_b, e_aa, e_ab, e_bb) = _gamma(alpha, beta)
     phi_s = _phi_s(s)
     phi_q, phi_b = _split(phi_s, e, q, gam)
     J = -_linsolve(phi_b, phi_q)
     if dq is None:
         return PassiveAngles(J, None)
-    dq = np.atleast_2d(np.asarray(dq, float))
     db = np.einsum("nij,nj->ni", J, dq).reshape(-1, 3, 2)
     da, dbt = db[..., 0], db[..., 1]
     de = np.einsum("nlkj,nlj->nlk", gam, db)
@@ -445,6 +489,111 @@ def passive_jacobian(params: Parameters, q: np.ndarray, alpha: np.ndarray, beta:
               + np.einsum("nrlk,nlkj->nrlj", phi_s, dS2)).reshape(-1, 6, 6)
     dJ = -_linsolve(phi_b, dphi_b @ J + dphi_q)
     return PassiveAngles(J, dJ)
+
+
+def _legs3(check: bool, **arrays) -> list[np.ndarray]:
+    """Per-leg arrays (N, 3) of the same shape, by name (messages name the argument and the leg)."""
+    first = None
+    out = []
+    for name, a in arrays.items():
+        b = as_samples(name, a, 3, LEG_COLUMNS, rows=None if first is None else first.shape[0], check=check)
+        first = b if first is None else first
+        out.append(b)
+    return out
+
+
+def branch_sign(params: Parameters) -> float:
+    """The sign of ``det J_x`` at the neutral pose (1, -1; 0 when it is singular there): the assembly
+    branch of the workspace, as :func:`motionbase.workspace.limits.build_workspace` takes it. A pose
+    where ``det J_x`` has the other sign lies beyond a singularity. Computed once per parameter set."""
+    try:
+        return _BRANCH[params]
+    except (KeyError, TypeError):
+        pass
+    x0 = np.asarray(params.neutral_pose, float)[None]
+    d = float(_det3(task_jacobian(params, x0, check=False))[0])
+    sign = 1.0 if d > 0 else (-1.0 if d < 0 else 0.0)
+    try:
+        _BRANCH[params] = sign
+    except TypeError:
+        pass
+    return sign
+
+
+_BRANCH: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _det3(J: np.ndarray) -> np.ndarray:
+    """Determinants of a batch of 3 x 3 matrices (N,), written out (no LAPACK call per matrix)."""
+    return (J[:, 0, 0] * (J[:, 1, 1] * J[:, 2, 2] - J[:, 1, 2] * J[:, 2, 1])
+            - J[:, 0, 1] * (J[:, 1, 0] * J[:, 2, 2] - J[:, 1, 2] * J[:, 2, 0])
+            + J[:, 0, 2] * (J[:, 1, 0] * J[:, 2, 1] - J[:, 1, 1] * J[:, 2, 0]))
+
+
+#: The pose test of the leg forces counts a pose as singular where ``cond_2(J~)`` exceeds this (the
+#: threshold of forward kinematics' ``SingularityError``); ``geometry.singular_cond`` is a limit
+#: ``motionbase check`` reports, not an error of the leg forces.
+FORCES_SINGULAR_COND = 1e10
+#: The pose test of the leg forces lets the heave pass ``geometry.heave_range`` by this share of its
+#: width (a tracked or measured motion at the range's end overshoots it a little; 4 mm on the paper's
+#: machine's 0.4 m), so that only a pose clearly outside is refused.
+HEAVE_TOLERANCE = 0.01
+
+#: ``2 / 3^(3/2)``: with ``T = ||J~||_F^2``, ``cond_2(J~) = s1^2 s2 / |det J~|``
+#: ``<= 2 T^(3/2) / (3^(3/2) |det J~|)`` (``s1^2 + s2^2 <= T``): settles the poses well inside, no SVD.
+_BOUND3 = 2.0 / 3.0 ** 1.5
+
+
+def check_forces_workspace(params: Parameters, x: np.ndarray, J: np.ndarray | None = None,
+                           label: str = "sample", first: int | None = 0, check: bool = True) -> None:
+    """Raise :class:`OutsideWorkspaceError` naming the first pose of ``x`` (N, 3) where the leg forces
+    are refused: outside ``geometry.heave_range`` (by more than :data:`HEAVE_TOLERANCE` of its width),
+    outside the attitude range
+    ``|phi|, |psi| < 90 deg``, or ``singular``: beyond a singularity (``det J_x`` of the other sign than
+    at the neutral pose, :func:`branch_sign`, the assembly branch of :mod:`motionbase.workspace`: the
+    platform below the base, a roll or pitch near 90 deg) or at one (``cond_2(J~) >``
+    :data:`FORCES_SINGULAR_COND`, ``J~ = J_x diag(1, 1/L, 1/L)``). ``J`` is ``J_x`` (N, 3, 3) when the
+    caller has it. Samples are named ``f"{label} {index + first}"`` (``first=None``: ``label`` alone).
+
+    The limits (``geometry.singular_cond``, ``legs.length_range``, cones, ``legs.diameter``; forces
+    and speeds) are not errors here: ``motionbase check`` and ``size`` report them. NaN or infinite
+    poses raise :class:`InputError` (``check=False``: the caller has tested them)."""
+    x = _as_batch(x, "x", check=check)
+    lo, hi = params.heave_range
+    h = x[:, 0]
+    tol = HEAVE_TOLERANCE * (hi - lo)
+    bad_h = ~((h >= lo - tol) & (h <= hi + tol))
+    bad_a = ~(np.abs(x[:, 1:]) < 0.5 * np.pi).all(axis=1)
+    if J is None:
+        J = task_jacobian(params, x, check=False)
+    L = params.characteristic_length
+    Jt = J * np.array([1.0, 1.0 / L, 1.0 / L])
+    det = _det3(Jt)
+    sign = branch_sign(params)
+    beyond = ~(det * sign > 0) if sign != 0 else ~(np.abs(det) > 0)
+    T = np.einsum("nij,nij->n", Jt, Jt)
+    cmax = FORCES_SINGULAR_COND
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loose = ~(_BOUND3 * T * np.sqrt(T) <= cmax * np.abs(det)) & ~beyond
+    cond = np.full(x.shape[0], np.nan)
+    if loose.any():
+        cond[loose] = np.linalg.cond(Jt[loose])
+    ill = loose & ~(cond <= cmax)
+    bad = bad_h | bad_a | beyond | ill
+    if not bad.any():
+        return
+    i = int(np.argmax(bad))
+    where = f"{label} ({pose_text(x[i])})" if first is None else f"{label} {i + first} ({pose_text(x[i])})"
+    if bad_h[i]:
+        why = f"heave h = {h[i]:.6g} m is outside geometry.heave_range [{lo:g}, {hi:g}] m"
+    elif bad_a[i]:
+        why = "roll/pitch outside the attitude range (-90, 90) deg"
+    elif beyond[i]:
+        why = ("singular: det J_x has the other sign than at the neutral pose (the pose lies beyond a "
+               "singularity, on another assembly branch)")
+    else:
+        why = f"singular: cond(J~) = {cond[i]:.4g} > {cmax:g}"
+    raise OutsideWorkspaceError(f"{where}: {why}; no leg forces there (check=False skips this test)")
 
 
 def pose_text(x: np.ndarray) -> str:
@@ -478,13 +627,17 @@ def _linsolve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         raise SingularityError("constraint Jacobian is singular at this configuration") from None
 
 
-def three_point_angular_velocity(H: np.ndarray, dH: np.ndarray) -> np.ndarray:
+def three_point_angular_velocity(H: np.ndarray, dH: np.ndarray, check: bool = True) -> np.ndarray:
     """``omega = T^-1 vect(dH)`` (eq. 22-24) from three points relative to their centroid.
 
     ``T^-1 = 2/tr H 1 + 4/(tr H (tr^2 H - tr H^2)) H^2`` (eq. 23), the inverse of
     ``T = (tr H 1 - H)/2`` for a singular ``H`` (its columns sum to zero). Raises
-    :class:`SingularityError` where ``tr H`` or ``tr^2 H - tr H^2`` vanishes.
+    :class:`SingularityError` where ``tr H`` or ``tr^2 H - tr H^2`` vanishes. ``H, dH`` (N, 3, 3).
     """
+    if check:
+        H, dH = require_finite("H", H), require_finite("dH", dH)
+        if H.ndim != 3 or H.shape[1:] != (3, 3) or dH.shape != H.shape:
+            raise InputError(f"H, dH: expected (N, 3, 3) each, got {H.shape} and {dH.shape}")
     return np.einsum("nij,nj->ni", _t_inverse(H), _vect(dH))
 
 
@@ -528,11 +681,14 @@ def _initial_heave(params: Parameters, q: np.ndarray) -> np.ndarray:
 
 
 def _check_lengths(q: np.ndarray) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    if q.shape[-1:] != (3,) or q.ndim > 2:
-        raise ValueError(f"leg lengths must have shape (3,) or (N, 3), got {q.shape}")
-    q = np.atleast_2d(q)
-    bad = ~np.isfinite(q).all(axis=1) | (q <= 0).any(axis=1)
+    one = np.ndim(q) == 1
+    q = as_samples("q", q, 3, LEG_COLUMNS, check=False)
+    if not np.isfinite(q).all():
+        from ...errors import nonfinite_text
+
+        where = nonfinite_text("q", q[0] if one else q, LEG_COLUMNS)
+        raise InvalidLegLengthsError(f"{where} (leg lengths must be finite and > 0)")
+    bad = (q <= 0).any(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
         raise NoAssemblyError(f"sample {i}: leg lengths must be finite and > 0, got {legs_text(q[i])}")
@@ -756,23 +912,23 @@ def forward_kinematics(params: Parameters, q: np.ndarray, dq: np.ndarray | None 
         J = np.stack([ez, c0, cf[:, None] * c1 + sf[:, None] * c2], -1)
         return length - q[idx], J
 
+    dq, ddq, x0 = _fk_rates(q, dq, ddq, x0)
     if x0 is not None:
-        z0 = np.array(np.broadcast_to(np.atleast_2d(np.asarray(x0, float)), (n, 3)))
+        z0 = np.array(np.broadcast_to(x0, (n, 3)))
     elif not check_range:
         z0 = _pose_seeds(params, q)[:, 0]
     else:
         z0 = _pose_seeds(params, q)
     x, it, norm = _solve(params, fun, z0, tol, max_iter, "leg lengths", lambda z, idx: z,
                          tilt_limit)
-    J = task_jacobian(params, x)
+    J = task_jacobian(params, x, check=False)
     _check_solution(params, x, J, check_range)
     dx = ddx = None
     if dq is not None:
-        dqb = _as_batch(dq, "dq", q)
-        dx = np.linalg.solve(J, dqb[..., None])[..., 0]
+        dx = np.linalg.solve(J, dq[..., None])[..., 0]
         if ddq is not None:
-            bias = inverse_kinematics(params, x, dx).ddq
-            ddx = np.linalg.solve(J, (_as_batch(ddq, "ddq", q) - bias)[..., None])[..., 0]
+            bias = inverse_kinematics(params, x, dx, check=False).ddq
+            ddx = np.linalg.solve(J, (ddq - bias)[..., None])[..., 0]
     return ForwardResult(x, dx, ddx, it, norm)
 
 
@@ -786,7 +942,7 @@ def _pose_of_points(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ez = _unit(cross(ex, _unit(s[:, 0] - s[:, 1])))
     ey = cross(ez, ex)
     R = np.stack([ex, ey, ez], -1)
-    phi, psi = pose_from_rotation(R)
+    phi, psi = pose_from_rotation(R, check=False)
     return p, R, np.stack([p[:, 2], phi, psi], -1)
 
 
@@ -812,35 +968,35 @@ def forward_kinematics_paper(params: Parameters, q: np.ndarray, dq: np.ndarray |
         a, b = zz[:, 0::2], zz[:, 1::2]
         s = _points(params, q[idx], a, b)
         gam, _ = _gamma(a, b)
-        _, phi_b = _split(_phi_s(s), leg_direction(a, b), q[idx], gam)
+        _, phi_b = _split(_phi_s(s), _leg_direction(a, b), q[idx], gam)
         return _residual(params, s), phi_b
 
     def to_pose(zz, idx):
         return _pose_of_points(_points(params, q[idx], zz[:, 0::2], zz[:, 1::2]))[2]
 
+    dq, ddq, x0 = _fk_rates(q, dq, ddq, x0)
     if x0 is not None:
-        z0 = inverse_kinematics(params, np.broadcast_to(np.atleast_2d(x0), (n, 3))).passive
+        z0 = inverse_kinematics(params, np.broadcast_to(x0, (n, 3)), check=False).passive
     else:
         seeds = _pose_seeds(params, q)
         if not check_range:
             seeds = seeds[:, :1]
-        z0 = inverse_kinematics(params, seeds.reshape(-1, 3)).passive.reshape(n, -1, 6)
+        z0 = inverse_kinematics(params, seeds.reshape(-1, 3), check=False).passive.reshape(n, -1, 6)
         if not check_range:
             z0 = z0[:, 0]
     z, it, norm = _solve(params, fun, z0, tol, max_iter, "constraints (12)-(13)", to_pose,
                          tilt_limit)
     alpha, beta = z[:, 0::2], z[:, 1::2]
-    e = leg_direction(alpha, beta)
+    e = _leg_direction(alpha, beta)
     s = params.base_points[None] + q[..., None] * e
     p, R, x = _pose_of_points(s)
     phi = x[:, 1]
     if np.abs(p[:, :2]).max() > 1e-9:
         raise NotConvergedError("paper's forward kinematics: p left the Z0 axis")
-    _check_solution(params, x, task_jacobian(params, x), check_range)
+    _check_solution(params, x, task_jacobian(params, x, check=False), check_range)
     dx = ddx = None
     if dq is not None:
-        dq = _as_batch(dq, "dq", q)
-        pj = passive_jacobian(params, q, alpha, beta, dq)
+        pj = passive_jacobian(params, q, alpha, beta, dq, check=False)
         gam, _ = _gamma(alpha, beta)
         db = np.einsum("nij,nj->ni", pj.J, dq).reshape(n, 3, 2)
         de = np.einsum("nlkj,nlj->nlk", gam, db)
@@ -848,10 +1004,9 @@ def forward_kinematics_paper(params: Parameters, q: np.ndarray, dq: np.ndarray |
         dp = ds.mean(axis=1)
         H = np.swapaxes(s - p[:, None], 1, 2)
         dH = np.swapaxes(ds - dp[:, None], 1, 2)
-        omega = three_point_angular_velocity(H, dH)
+        omega = three_point_angular_velocity(H, dH, check=False)
         dx = np.stack([dp[:, 2], *_angle_rates(phi, omega)], -1)
         if ddq is not None:
-            ddq = _as_batch(ddq, "ddq", q)
             ddb = (np.einsum("nij,nj->ni", pj.J, ddq)
                    + np.einsum("nij,nj->ni", pj.dJ, dq)).reshape(n, 3, 2)
             _, _, e_aa, e_ab, e_bb = _leg_partials(alpha, beta)
@@ -869,6 +1024,17 @@ def forward_kinematics_paper(params: Parameters, q: np.ndarray, dq: np.ndarray |
 
 
 forward_kinematics_paper.__doc__ += _FK_DOC
+
+
+def _fk_rates(q: np.ndarray, dq, ddq, x0):
+    """The checked leg rates (N, 3) and warm start (N, 3) or (1, 3) of a forward-kinematics call."""
+    dq = None if dq is None else _as_batch(dq, "dq", q, columns=LEG_COLUMNS)
+    ddq = None if ddq is None else _as_batch(ddq, "ddq", q, columns=LEG_COLUMNS)
+    if x0 is not None:
+        x0 = _as_batch(x0, "x0")
+        if x0.shape[0] not in (1, q.shape[0]):
+            raise InputError(f"x0: expected (3,) or ({q.shape[0]}, 3), got {np.shape(x0)}")
+    return dq, ddq, x0
 
 
 def _angle_rates(phi: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

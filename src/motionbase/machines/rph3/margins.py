@@ -15,7 +15,7 @@ import numpy as np
 from ...params import ParameterError, Parameters
 from ..ups import _segment_distance
 from . import fast
-from .fast import _JIT, _apply, _leg_axis, _rotation
+from .fast import _JIT, _apply, _leg_axis, _rotation, _sym_eig3
 
 AXES = ("heave", "roll", "pitch")
 _PAIRS = ((0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3))  # leg 3 == the central leg
@@ -54,25 +54,6 @@ class WorkspaceError(ValueError):
 # ---------------------------------------------------------------------------
 # compiled kernels
 # ---------------------------------------------------------------------------
-
-
-@nb.njit(**_JIT)
-def _sym_eig3(a00, a01, a02, a11, a12, a22):
-    """Largest and middle eigenvalue of a symmetric 3x3 matrix (Smith 1961, trigonometric)."""
-    p1 = a01 * a01 + a02 * a02 + a12 * a12
-    q = (a00 + a11 + a22) / 3.0
-    b00, b11, b22 = a00 - q, a11 - q, a22 - q
-    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
-    if p2 <= 0.0:
-        return q, q
-    p = math.sqrt(p2 / 6.0)
-    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
-           + a02 * (a01 * a12 - b11 * a02)) / (p * p * p)
-    r = min(1.0, max(-1.0, 0.5 * det))
-    ang = math.acos(r) / 3.0
-    e1 = q + 2.0 * p * math.cos(ang)
-    e3 = q + 2.0 * p * math.cos(ang + 2.0 * math.pi / 3.0)
-    return e1, 3.0 * q - e1 - e3
 
 
 @nb.njit(**_JIT)

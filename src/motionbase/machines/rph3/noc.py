@@ -12,6 +12,12 @@ premultiplying by ``N^T`` removes the constraint wrenches (eq. 34):
 
 and ``tau`` is the vector of actuator forces, because the leg lengths are the
 independent coordinates. This module does not import Pinocchio.
+
+Bad input is refused by name (:mod:`motionbase.errors`): NaN or infinite values, or a batch
+given transposed, raise :class:`~motionbase.errors.InputError`; :func:`leg_forces` also refuses
+poses outside the heave range or the attitude range and singular ones with
+:class:`~motionbase.errors.OutsideWorkspaceError`
+(:func:`~motionbase.machines.rph3.kinematics.check_forces_workspace`). ``check=False`` skips both.
 """
 
 from __future__ import annotations
@@ -23,14 +29,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import InputError, as_samples, require_finite
 from ...params import Parameters
 from ...trajectory import Trajectory
 from .kinematics import (
+    LEG_COLUMNS,
     LegKinematics,
+    _as_batch,
     _leg_partials,
     _skew,
     _t_inverse,
     _task_jacobian,
+    check_forces_workspace,
     inverse_kinematics,
     passive_jacobian,
     require_finite_forces,
@@ -115,7 +125,7 @@ def natural_orthogonal_complement(params: Parameters, k: LegKinematics) -> Natur
     """
     n = k.q.shape[0]
     alpha, beta, q, dq = k.alpha, k.beta, k.q, k.dq
-    pj = passive_jacobian(params, q, alpha, beta, dq)
+    pj = passive_jacobian(params, q, alpha, beta, dq, check=False)
     e_a, e_b, e_aa, e_ab, e_bb = _leg_partials(alpha, beta)
     gam = np.stack([e_a, e_b], -1)
     da, db = k.dalpha[..., None], k.dbeta[..., None]
@@ -234,21 +244,33 @@ def body_inertias(params: Parameters, k: LegKinematics) -> tuple[np.ndarray, np.
     return masses, inertia
 
 
-def body_twists(nc: NaturalComplement, dq: np.ndarray) -> np.ndarray:
-    """Body twists ``t = N dq`` (n, 7, 6), rows ``[omega; dc]`` per body (eq. 41)."""
+def body_twists(nc: NaturalComplement, dq: np.ndarray, check: bool = True) -> np.ndarray:
+    """Body twists ``t = N dq`` (n, 7, 6), rows ``[omega; dc]`` per body (eq. 41); ``dq`` (n, 3)."""
+    if check:
+        dq = as_samples("dq", dq, 3, LEG_COLUMNS, rows=nc.N.shape[0])
     return np.einsum("nij,nj->ni", nc.N, dq).reshape(-1, 7, 6)
 
 
 def generalized_forces(masses: np.ndarray, inertias: np.ndarray, N: np.ndarray, dN: np.ndarray,
-                       dq: np.ndarray, ddq: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+                       dq: np.ndarray, ddq: np.ndarray, gravity: np.ndarray,
+                       check: bool = True) -> np.ndarray:
     """``N^T (M N ddq + (M dN + Omega M N) dq - w^G)`` (eq. 34) for any system of rigid bodies.
 
     ``masses`` (B,), ``inertias`` (n, B, 3, 3) about the centres of mass in the
     world frame, ``N, dN`` (n, 6B, m) mapping generalised speeds to twists
     ``[omega_k; dc_k]``, ``gravity`` the acceleration vector (3,). The gravity
     wrench of body ``k`` is ``[0; m_k g]``. Returns (n, m) generalised forces.
-    Nothing here is specific to the motion base.
+    Nothing here is specific to the motion base. NaN or infinite values in any argument raise
+    :class:`~motionbase.errors.InputError` naming it (``check=False`` skips the test).
     """
+    if check:
+        masses, inertias, N, dN, dq, ddq, gravity = (
+            require_finite(k, v) for k, v in (("masses", masses), ("inertias", inertias), ("N", N),
+                                              ("dN", dN), ("dq", dq), ("ddq", ddq), ("gravity", gravity)))
+        if (N.ndim != 3 or dN.shape != N.shape or dq.shape != (N.shape[0], N.shape[2])
+                or ddq.shape != dq.shape):
+            raise InputError(f"N, dN (n, 6B, m) and dq, ddq (n, m) expected, got {N.shape}, {dN.shape}, "
+                             f"{dq.shape}, {ddq.shape}")
     n, rows, m = N.shape
     B = rows // 6
     t = np.einsum("nij,nj->ni", N, dq).reshape(n, B, 6)
@@ -261,38 +283,51 @@ def generalized_forces(masses: np.ndarray, inertias: np.ndarray, N: np.ndarray, 
     return np.einsum("nij,ni->nj", N, wrench)
 
 
-def _kinematics(params: Parameters, x, dx, ddx) -> tuple[LegKinematics, bool]:
-    x = np.asarray(x, float)
-    single = x.ndim == 1
-    return inverse_kinematics(params, x, dx, ddx), single
-
-
 def leg_forces(params: Parameters, x: np.ndarray | Trajectory, dx: np.ndarray | None = None,
-               ddx: np.ndarray | None = None) -> np.ndarray:
+               ddx: np.ndarray | None = None, check: bool = True) -> np.ndarray:
     """Actuator forces ``f_i`` (N, 3) along a platform motion, eq. (34) with ``tau = N^T w^M``.
 
-    ``x, dx, ddx`` are task samples ``(h, phi, psi)`` and rates (or pass a
-    :class:`~motionbase.trajectory.Trajectory`). Positive ``f_i`` pushes the platform
-    away from the base (spec). Gravity acts along ``-Z0``.
+    ``x, dx, ddx`` are task samples ``(h, phi, psi)`` (N, 3) and rates (or pass a
+    :class:`~motionbase.trajectory.Trajectory`); one sample ``(3,)`` gives ``(3,)``. A ``(3, 3)``
+    array is three samples. Positive ``f_i`` pushes the platform away from the base (spec).
+    Gravity acts along ``-Z0``.
+
+    Refused, before anything is computed: NaN or infinite values and a transposed ``(3, N)``
+    batch (:class:`~motionbase.errors.InputError` naming the argument, row and column), and a
+    pose outside ``geometry.heave_range`` or the attitude range, or singular
+    (:class:`~motionbase.errors.OutsideWorkspaceError` naming the sample,
+    :func:`~motionbase.machines.rph3.kinematics.check_forces_workspace`). ``check=False`` skips
+    both tests (the forces of such poses are then whatever the equations give).
     """
     if isinstance(x, Trajectory):
         x, dx, ddx = x.x, x.dx, x.ddx
-    x = np.asarray(x, float)
-    if x.ndim == 2 and x.shape[0] > _BLOCK:  # blocks: the intermediates (~14 kB a sample) stay small
-        n = x.shape[0]
-        dx = np.zeros_like(x) if dx is None else np.broadcast_to(np.asarray(dx, float), x.shape)
-        ddx = np.zeros_like(x) if ddx is None else np.broadcast_to(np.asarray(ddx, float), x.shape)
-        out = np.empty((n, 3))
-        for a in range(0, n, _BLOCK):
-            b = min(n, a + _BLOCK)
-            out[a:b] = leg_forces(params, x[a:b], dx[a:b], ddx[a:b])
-        return out
-    k, single = _kinematics(params, x, dx, ddx)
+    single = np.ndim(x) == 1
+    X = _as_batch(x, "x", check=check)
+    DX = _as_batch(dx, "dx", X, check=check)
+    DDX = _as_batch(ddx, "ddx", X, check=check)
+    n = X.shape[0]
+    if n <= _BLOCK:
+        f = _leg_forces(params, X, DX, DDX, check)
+        return f[0] if single else f
+    out = np.empty((n, 3))
+    for a in range(0, n, _BLOCK):  # blocks: the intermediates (~14 kB a sample) stay small
+        b = min(n, a + _BLOCK)
+        out[a:b] = _leg_forces(params, X[a:b], DX[a:b], DDX[a:b], check, a)
+    return out
+
+
+def _leg_forces(params: Parameters, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, check: bool,
+                first: int = 0) -> np.ndarray:
+    """:func:`leg_forces` of checked samples (n, 3); the workspace test (``check``) names samples
+    from ``first``."""
+    k = inverse_kinematics(params, x, dx, ddx, check=False)
+    if check:
+        check_forces_workspace(params, x, _task_jacobian(k, x[:, 1]), first=first, check=False)
     nc = natural_orthogonal_complement(params, k)
     masses, inertia = body_inertias(params, k)
-    f = generalized_forces(masses, inertia, nc.N, nc.dN, k.dq, k.ddq, params.gravity_vector)
-    require_finite_forces(np.atleast_2d(f), np.atleast_2d(x))
-    return f[0] if single else f
+    f = generalized_forces(masses, inertia, nc.N, nc.dN, k.dq, k.ddq, params.gravity_vector, check=False)
+    require_finite_forces(f, x)
+    return f
 
 
 #: Samples per block of :func:`leg_forces` (its arrays of a block take about 60 MB).
@@ -320,28 +355,37 @@ class ReducedModel:
     task_velocity: np.ndarray
     task_gravity: np.ndarray
 
-    def leg_forces(self, ddq: np.ndarray) -> np.ndarray:
-        """``f = mass ddq + velocity + gravity``."""
+    def leg_forces(self, ddq: np.ndarray, check: bool = True) -> np.ndarray:
+        """``f = mass ddq + velocity + gravity``; ``ddq`` (n, 3) leg accelerations (NaN or infinite:
+        :class:`~motionbase.errors.InputError`, unless ``check=False``)."""
+        ddq = as_samples("ddq", ddq, 3, LEG_COLUMNS, rows=self.mass.shape[0], check=check)
         return np.einsum("nij,nj->ni", self.mass, ddq) + self.velocity + self.gravity
 
-    def task_acceleration(self, f: np.ndarray) -> np.ndarray:
-        """``ddx`` for leg forces ``f`` (n, 3): forward dynamics in task coordinates."""
+    def task_acceleration(self, f: np.ndarray, check: bool = True) -> np.ndarray:
+        """``ddx`` for leg forces ``f`` (n, 3): forward dynamics in task coordinates (NaN or infinite
+        forces: :class:`~motionbase.errors.InputError`, unless ``check=False``)."""
+        f = as_samples("f", f, 3, LEG_COLUMNS, rows=self.mass.shape[0], check=check)
         rhs = np.einsum("nji,nj->ni", self.jacobian, f) - self.task_velocity - self.task_gravity
         return np.linalg.solve(self.task_mass, rhs[..., None])[..., 0]
 
 
-def reduced_model(params: Parameters, x: np.ndarray, dx: np.ndarray | None = None) -> ReducedModel:
-    """Mass matrix, velocity and gravity terms at poses ``x`` with rates ``dx`` (eq. 34)."""
-    x = np.atleast_2d(np.asarray(x, float))
-    dx = np.zeros_like(x) if dx is None else np.atleast_2d(np.asarray(dx, float))
-    k = inverse_kinematics(params, x, dx)  # ddx = 0: k.ddq is the bias dJ_x dx
+def reduced_model(params: Parameters, x: np.ndarray, dx: np.ndarray | None = None,
+                  check: bool = True) -> ReducedModel:
+    """Mass matrix, velocity and gravity terms at poses ``x`` (N, 3) with rates ``dx`` (eq. 34).
+
+    NaN or infinite values and transposed batches raise :class:`~motionbase.errors.InputError`
+    (``check=False`` skips the finiteness test); the workspace is not checked (forward dynamics
+    may leave it)."""
+    x = _as_batch(x, "x", check=check)
+    dx = _as_batch(dx, "dx", x, check=check)
+    k = inverse_kinematics(params, x, dx, check=False)  # ddx = 0: k.ddq is the bias dJ_x dx
     nc = natural_orthogonal_complement(params, k)
     masses, inertia = body_inertias(params, k)
     n = x.shape[0]
     zero = np.zeros((n, 3))
     g = params.gravity_vector
-    velocity = generalized_forces(masses, inertia, nc.N, nc.dN, k.dq, zero, np.zeros(3))
-    gravity = generalized_forces(masses, inertia, nc.N, nc.dN, zero, zero, g)
+    velocity = generalized_forces(masses, inertia, nc.N, nc.dN, k.dq, zero, np.zeros(3), check=False)
+    gravity = generalized_forces(masses, inertia, nc.N, nc.dN, zero, zero, g, check=False)
     Nb = nc.N.reshape(n, 7, 6, 3)
     mass = (np.einsum("nbki,nbkl,nblj->nij", Nb[:, :, :3], inertia, Nb[:, :, :3])
             + np.einsum("b,nbki,nbkj->nij", masses, Nb[:, :, 3:], Nb[:, :, 3:]))
@@ -372,14 +416,25 @@ def forward_dynamics(
     ``atol``) or ``"rk4"``: classical fixed-step Runge-Kutta with step ``dt``
     (default: the spacing of ``t``, which must then be uniform or ``dt`` given
     as a divisor of every spacing).
+
+    NaN or infinite values in ``t``, ``x0``, ``dx0``, the force samples or a force the callable
+    returns raise :class:`~motionbase.errors.InputError` naming them.
     """
     from scipy import integrate, interpolate
 
-    t = np.asarray(t, float)
+    from ...errors import as_sample
+
+    t = require_finite("t", t)
     if callable(forces):
-        force_at = forces
+        def force_at(time: float) -> np.ndarray:
+            f = np.asarray(forces(time), float)
+            if f.shape != (3,) or not np.isfinite(f).all():
+                raise InputError(f"forces({time:.6g}): expected three finite leg forces, got {f.tolist()}")
+            return f
     else:
-        tf, ff = (np.asarray(a, float) for a in forces)
+        tf, ff = forces
+        tf = require_finite("forces[0] (t_f)", tf)
+        ff = as_samples("forces[1] (f)", ff, 3, LEG_COLUMNS, rows=tf.shape[0] if tf.ndim == 1 else None)
         spline = interpolate.CubicSpline(tf, ff, axis=0)
 
         def force_at(time: float) -> np.ndarray:
@@ -387,11 +442,13 @@ def forward_dynamics(
 
     def rhs(time: float, state: np.ndarray) -> np.ndarray:
         x, dx = state[:3], state[3:]
-        model = reduced_model(params, x[None], dx[None])
-        ddx = model.task_acceleration(np.asarray(force_at(time), float)[None])[0]
+        model = reduced_model(params, x[None], dx[None], check=False)
+        ddx = model.task_acceleration(force_at(time)[None], check=False)[0]
         return np.concatenate([dx, ddx])
 
-    s0 = np.concatenate([np.asarray(x0, float), np.zeros(3) if dx0 is None else np.asarray(dx0, float)])
+    x0 = as_sample("x0", x0, 3, ("h", "phi", "psi"))
+    dx0 = np.zeros(3) if dx0 is None else as_sample("dx0", dx0, 3, ("h", "phi", "psi"))
+    s0 = np.concatenate([x0, dx0])
     if method == "rk4":
         states = _rk4(rhs, t, s0, dt)
     else:

@@ -140,5 +140,6 @@ def regressor_pinocchio(
         T = np.ascontiguousarray(assemble(block("central_pitch"), [block(f"leg{i}_beta") for i in (1, 2, 3)],
                                           [block(f"leg{i}_actuator") for i in (1, 2, 3)], identical_legs))
         for c in range(P):
-            out[s, :, c] = fast.forces_from_tree(fm, fd, X[s], np.ascontiguousarray(T[:, c]), order)
+            out[s, :, c] = fast.forces_from_tree(fm, fd, X[s], np.ascontiguousarray(T[:, c]), order,
+                                                 check=False)   # a regressor column, any pose
     return out

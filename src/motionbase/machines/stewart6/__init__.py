@@ -7,6 +7,11 @@ equations with massless legs (:func:`.kinematics.leg_forces_massless`); every po
 (:mod:`.workspace`); the opened tree and closures for Pinocchio (:mod:`.urdf`) and MuJoCo
 (:mod:`.mjcf`); the compiled kernel (:mod:`.fast`) and, from it, the :class:`~motionbase.machines.Machine`
 that the guard and the live path drive (:func:`machine`).
+
+Bad input is refused by name on every route (``check=False`` skips it): NaN or infinite values and
+transposed batches raise :class:`~motionbase.errors.InputError`, leg forces at a pose outside
+``geometry.heave_range`` or the attitude range, or singular,
+:class:`~motionbase.errors.OutsideWorkspaceError` (``docs/robustness.md``).
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import math
 
 import numpy as np
 
+from ...errors import InputError, OutsideWorkspaceError, SingularityError
 from .kinematics import (
     FKError,
     body_motion,
@@ -35,7 +41,8 @@ JERK_MAX = (50.0, 50.0, 50.0, 40.0, 40.0, 40.0)
 
 __all__ = ["StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
            "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces",
-           "leg_forces_many", "body_motion", "machine", "ACCELERATION_MAX", "JERK_MAX"]
+           "leg_forces_many", "body_motion", "machine", "ACCELERATION_MAX", "JERK_MAX", "InputError",
+           "OutsideWorkspaceError", "SingularityError"]
 
 
 def _plan():

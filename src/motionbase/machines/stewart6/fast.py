@@ -24,6 +24,15 @@ attitude, per leg stroke and the two joint cones, the 15 pairs of leg axes at le
 apart, and the homogeneous Jacobian's condition number ``sqrt(lambda_max / lambda_min)`` of ``J~^T J~``
 (cyclic Jacobi on the 6 x 6 Gram matrix) below ``geometry.singular_cond``; a bound that costs one
 elimination, ``cond_2 <= ||J~||_F^6 / (5^(5/2) |det J~|)``, settles the poses well inside first.
+
+**Checks** (``check=True``, the default): NaN or infinite inputs raise
+:class:`~motionbase.errors.InputError` naming the argument and coordinate; the leg forces
+(:func:`leg_forces_sample`, :func:`leg_forces_batch`) are refused with
+:class:`~motionbase.errors.OutsideWorkspaceError` outside ``geometry.heave_range`` or the attitude
+range and at or beyond a singularity (:func:`.workspace.check_forces_workspace`, compiled: in the
+one-sample kernel, after the forces, from the ``det W`` it already has; in the batch a second
+vectorised loop, ``det W`` by Laplace; the exact condition number only where the bound does not
+settle it). The limits it needs are packed in :attr:`Model.checks`. ``check=False`` skips the checks.
 """
 
 from __future__ import annotations
@@ -34,8 +43,9 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from ...errors import InputError, OutsideWorkspaceError, SingularityError, as_samples, nonfinite_text
 from ..ups import _JIT, _apply, _cross, _leg_tip_force, _segment_distance, _sincos, _sym_moment
-from .params import StewartParameters
+from .params import DOF_NAMES, StewartParameters
 
 __all__ = ["Model", "build_model", "build_limits", "leg_forces_batch", "forces_unchecked",
            "leg_forces_sample", "inside_batch", "evaluate", "WORK_SIZE"]
@@ -50,6 +60,7 @@ _SIZE = 65
 # layout of the flat limit vector
 _HLO, _HHI, _ATT, _QLO, _QHI, _CBASE, _CPLAT, _DIAM, _COND, _L, _VMAX, _FLO, _FHI = range(13)
 _LIMSIZE = 13
+_SIGN = 13                      # Model.checks: a limit vector (the pose test's), then the branch sign
 
 # layout of the scratch vector
 _W_W = 0         # the augmented system [W | w] (6 x 7, row-major)
@@ -64,10 +75,35 @@ WORK_SIZE = 162
 
 @dataclass(frozen=True, eq=False)
 class Model:
-    """The Stewart platform as a flat float vector for the compiled kernels (immutable)."""
+    """The Stewart platform as a flat float vector for the compiled kernels (immutable); ``checks`` the
+    limits of the checked kernels' pose test (a limit vector with the heave range, the attitude range,
+    :data:`~.workspace.FORCES_SINGULAR_COND` and ``L``, the others open; then the neutral pose's
+    assembly branch), from ``params`` unless given."""
 
     params: StewartParameters
     theta: np.ndarray
+    checks: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.checks is None:
+            object.__setattr__(self, "checks", _checks_of(self.params))
+
+
+def _checks_of(sp: StewartParameters) -> np.ndarray:
+    """The pose test's limits (:func:`.workspace.check_forces_workspace`'s, for the compiled kernels)."""
+    from .workspace import FORCES_SINGULAR_COND, HEAVE_TOLERANCE, branch_sign
+
+    lim = np.empty(_LIMSIZE + 1)
+    lim[:_LIMSIZE] = build_limits(sp, 0.0)
+    lo, hi = sp.heave_range
+    tol = HEAVE_TOLERANCE * (hi - lo)
+    lim[_HLO], lim[_HHI] = lo - tol, hi + tol
+    lim[_QLO], lim[_QHI], lim[_CBASE], lim[_CPLAT], lim[_DIAM] = -np.inf, np.inf, -2.0, -2.0, -1.0
+    lim[_VMAX], lim[_FLO], lim[_FHI] = np.inf, -np.inf, np.inf
+    lim[_COND] = FORCES_SINGULAR_COND
+    lim[_SIGN] = branch_sign(sp)
+    lim.flags.writeable = False
+    return lim
 
 
 def build_model(sp: StewartParameters) -> Model:
@@ -700,57 +736,321 @@ def _inside_many(th, lim, X, work, ok):
 
 
 # ---------------------------------------------------------------------------
+# the checks, compiled (status: 0 fine; 1 heave, 2 attitude, 3 beyond a singularity, 4 at one, 5 the
+# wrenches singular, 9 an array too short; 100 k + i a non-finite input)
+# ---------------------------------------------------------------------------
+_S_HEAVE, _S_ATTITUDE, _S_BRANCH, _S_COND, _S_SINGULAR, _S_SHAPE = 1, 2, 3, 4, 5, 9
+
+
+@nb.njit(**_JIT)
+def _bad_input6(a, code):
+    """``code + i`` for the first non-finite ``a[i]`` of the six, else 0."""
+    for i in range(6):
+        if not math.isfinite(a[i]):
+            return code + i
+    return 0
+
+
+@nb.njit(**_JIT)
+def _pose_status6(lim, x, sr, cr, sy, cy, det, work):
+    """The pose test (:func:`.workspace.check_forces_workspace`) at ``x`` from the leg axes and tips
+    that :func:`_forces6` (or :func:`_geometry6`) left in ``work`` and ``det W`` (unscaled): 0 or the
+    limit broken. ``det J~ = det W cos(roll) / L^3`` (``J~ = W^T diag(1, E / L)``, ``det E = cos(roll)``),
+    so the bound of :func:`_cond_bound` costs no elimination here. ``lim``: ``Model.checks``."""
+    if not (lim[_HLO] <= x[2] <= lim[_HHI]):
+        return _S_HEAVE
+    if not (abs(x[3]) < lim[_ATT] and abs(x[4]) < lim[_ATT]):
+        return _S_ATTITUDE
+    sign = lim[_SIGN]
+    if not (det * sign > 0.0 if sign != 0.0 else abs(det) > 0.0):
+        return _S_BRANCH
+    fro = _homogeneous(lim, x, sr, cr, sy, cy, work)
+    L = lim[_L]
+    if fro * fro * fro <= _BOUND * lim[_COND] * abs(det * cr) / (L * L * L):
+        return 0
+    if _cond(lim, x, sr, cr, sy, cy, work) <= lim[_COND]:
+        return 0
+    return _S_COND
+
+
+@nb.njit(**_JIT)
+def _forces6_checked(th, ck, x, dx, ddx, work, f):
+    """:func:`_forces6` behind the checks: ``(status, det W)``."""
+    if x.shape[0] < 6 or dx.shape[0] < 6 or ddx.shape[0] < 6 or f.shape[0] < 6 or work.shape[0] < WORK_SIZE:
+        return _S_SHAPE, 0.0
+    s = _bad_input6(x, 100)
+    if s == 0:
+        s = _bad_input6(dx, 200)
+    if s == 0:
+        s = _bad_input6(ddx, 300)
+    if s != 0:
+        return s, 0.0
+    sr, cr = math.sin(x[3]), math.cos(x[3])
+    sp, cp = math.sin(x[4]), math.cos(x[4])
+    sy, cy = math.sin(x[5]), math.cos(x[5])
+    det = _forces6(th, x, dx, ddx, sr, cr, sp, cp, sy, cy, work, f)
+    s = _pose_status6(ck, x, sr, cr, sy, cy, det, work)
+    if s == 0 and not abs(det) > 1e-12:
+        s = _S_SINGULAR
+    return s, det
+
+
+@nb.njit(**_JIT, inline="always")
+def _leg_col(b0, b1, b2, m0, m1, m2, p0, p1, p2, R, sr, cr, sy, cy, il):
+    """Leg ``i``'s column of ``W~`` (``e_i``, ``r_i x e_i / L``) and its share of ``||J~||_F^2``,
+    ``1 + |(r_i x e_i)^T E|^2 / L^2``."""
+    r0, r1, r2 = _apply(R, m0, m1, m2)
+    d0, d1, d2 = p0 + r0 - b0, p1 + r1 - b1, p2 + r2 - b2
+    q = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    ex, ey, ez = d0 / q, d1 / q, d2 / q
+    z0, z1, z2 = _cross(r0, r1, r2, ex, ey, ez)
+    j3, j4, j5 = _euler_row(z0, z1, z2, sr, cr, sy, cy)
+    return (ex, ey, ez, z0 * il, z1 * il, z2 * il), 1.0 + (j3 * j3 + j4 * j4 + j5 * j5) * il * il
+
+
+@nb.njit(**_JIT, inline="always")
+def _det6(c0, c1, c2, c3, c4, c5):
+    """``det W`` of the columns ``c_j`` (6-tuples) by Laplace along rows 0-2 against rows 3-5: 20 products
+    of 3 x 3 minors, straight-line (no pivoting, no division: the loop over samples stays vectorised)."""
+    a00, a01, a02, a03, a04, a05 = c0
+    a10, a11, a12, a13, a14, a15 = c1
+    a20, a21, a22, a23, a24, a25 = c2
+    a30, a31, a32, a33, a34, a35 = c3
+    a40, a41, a42, a43, a44, a45 = c4
+    a50, a51, a52, a53, a54, a55 = c5
+    t012 = a00 * (a11 * a22 - a21 * a12) - a10 * (a01 * a22 - a21 * a02) + a20 * (a01 * a12 - a11 * a02)
+    b345 = a33 * (a44 * a55 - a54 * a45) - a43 * (a34 * a55 - a54 * a35) + a53 * (a34 * a45 - a44 * a35)
+    t013 = a00 * (a11 * a32 - a31 * a12) - a10 * (a01 * a32 - a31 * a02) + a30 * (a01 * a12 - a11 * a02)
+    b245 = a23 * (a44 * a55 - a54 * a45) - a43 * (a24 * a55 - a54 * a25) + a53 * (a24 * a45 - a44 * a25)
+    t014 = a00 * (a11 * a42 - a41 * a12) - a10 * (a01 * a42 - a41 * a02) + a40 * (a01 * a12 - a11 * a02)
+    b235 = a23 * (a34 * a55 - a54 * a35) - a33 * (a24 * a55 - a54 * a25) + a53 * (a24 * a35 - a34 * a25)
+    t015 = a00 * (a11 * a52 - a51 * a12) - a10 * (a01 * a52 - a51 * a02) + a50 * (a01 * a12 - a11 * a02)
+    b234 = a23 * (a34 * a45 - a44 * a35) - a33 * (a24 * a45 - a44 * a25) + a43 * (a24 * a35 - a34 * a25)
+    t023 = a00 * (a21 * a32 - a31 * a22) - a20 * (a01 * a32 - a31 * a02) + a30 * (a01 * a22 - a21 * a02)
+    b145 = a13 * (a44 * a55 - a54 * a45) - a43 * (a14 * a55 - a54 * a15) + a53 * (a14 * a45 - a44 * a15)
+    t024 = a00 * (a21 * a42 - a41 * a22) - a20 * (a01 * a42 - a41 * a02) + a40 * (a01 * a22 - a21 * a02)
+    b135 = a13 * (a34 * a55 - a54 * a35) - a33 * (a14 * a55 - a54 * a15) + a53 * (a14 * a35 - a34 * a15)
+    t025 = a00 * (a21 * a52 - a51 * a22) - a20 * (a01 * a52 - a51 * a02) + a50 * (a01 * a22 - a21 * a02)
+    b134 = a13 * (a34 * a45 - a44 * a35) - a33 * (a14 * a45 - a44 * a15) + a43 * (a14 * a35 - a34 * a15)
+    t034 = a00 * (a31 * a42 - a41 * a32) - a30 * (a01 * a42 - a41 * a02) + a40 * (a01 * a32 - a31 * a02)
+    b125 = a13 * (a24 * a55 - a54 * a25) - a23 * (a14 * a55 - a54 * a15) + a53 * (a14 * a25 - a24 * a15)
+    t035 = a00 * (a31 * a52 - a51 * a32) - a30 * (a01 * a52 - a51 * a02) + a50 * (a01 * a32 - a31 * a02)
+    b124 = a13 * (a24 * a45 - a44 * a25) - a23 * (a14 * a45 - a44 * a15) + a43 * (a14 * a25 - a24 * a15)
+    t045 = a00 * (a41 * a52 - a51 * a42) - a40 * (a01 * a52 - a51 * a02) + a50 * (a01 * a42 - a41 * a02)
+    b123 = a13 * (a24 * a35 - a34 * a25) - a23 * (a14 * a35 - a34 * a15) + a33 * (a14 * a25 - a24 * a15)
+    t123 = a10 * (a21 * a32 - a31 * a22) - a20 * (a11 * a32 - a31 * a12) + a30 * (a11 * a22 - a21 * a12)
+    b045 = a03 * (a44 * a55 - a54 * a45) - a43 * (a04 * a55 - a54 * a05) + a53 * (a04 * a45 - a44 * a05)
+    t124 = a10 * (a21 * a42 - a41 * a22) - a20 * (a11 * a42 - a41 * a12) + a40 * (a11 * a22 - a21 * a12)
+    b035 = a03 * (a34 * a55 - a54 * a35) - a33 * (a04 * a55 - a54 * a05) + a53 * (a04 * a35 - a34 * a05)
+    t125 = a10 * (a21 * a52 - a51 * a22) - a20 * (a11 * a52 - a51 * a12) + a50 * (a11 * a22 - a21 * a12)
+    b034 = a03 * (a34 * a45 - a44 * a35) - a33 * (a04 * a45 - a44 * a05) + a43 * (a04 * a35 - a34 * a05)
+    t134 = a10 * (a31 * a42 - a41 * a32) - a30 * (a11 * a42 - a41 * a12) + a40 * (a11 * a32 - a31 * a12)
+    b025 = a03 * (a24 * a55 - a54 * a25) - a23 * (a04 * a55 - a54 * a05) + a53 * (a04 * a25 - a24 * a05)
+    t135 = a10 * (a31 * a52 - a51 * a32) - a30 * (a11 * a52 - a51 * a12) + a50 * (a11 * a32 - a31 * a12)
+    b024 = a03 * (a24 * a45 - a44 * a25) - a23 * (a04 * a45 - a44 * a05) + a43 * (a04 * a25 - a24 * a05)
+    t145 = a10 * (a41 * a52 - a51 * a42) - a40 * (a11 * a52 - a51 * a12) + a50 * (a11 * a42 - a41 * a12)
+    b023 = a03 * (a24 * a35 - a34 * a25) - a23 * (a04 * a35 - a34 * a05) + a33 * (a04 * a25 - a24 * a05)
+    t234 = a20 * (a31 * a42 - a41 * a32) - a30 * (a21 * a42 - a41 * a22) + a40 * (a21 * a32 - a31 * a22)
+    b015 = a03 * (a14 * a55 - a54 * a15) - a13 * (a04 * a55 - a54 * a05) + a53 * (a04 * a15 - a14 * a05)
+    t235 = a20 * (a31 * a52 - a51 * a32) - a30 * (a21 * a52 - a51 * a22) + a50 * (a21 * a32 - a31 * a22)
+    b014 = a03 * (a14 * a45 - a44 * a15) - a13 * (a04 * a45 - a44 * a05) + a43 * (a04 * a15 - a14 * a05)
+    t245 = a20 * (a41 * a52 - a51 * a42) - a40 * (a21 * a52 - a51 * a22) + a50 * (a21 * a42 - a41 * a22)
+    b013 = a03 * (a14 * a35 - a34 * a15) - a13 * (a04 * a35 - a34 * a05) + a33 * (a04 * a15 - a14 * a05)
+    t345 = a30 * (a41 * a52 - a51 * a42) - a40 * (a31 * a52 - a51 * a32) + a50 * (a31 * a42 - a41 * a32)
+    b012 = a03 * (a14 * a25 - a24 * a15) - a13 * (a04 * a25 - a24 * a05) + a23 * (a04 * a15 - a14 * a05)
+    return (t012 * b345
+            - t013 * b245
+            + t014 * b235
+            - t015 * b234
+            + t023 * b145
+            - t024 * b135
+            + t025 * b134
+            + t034 * b125
+            - t035 * b124
+            + t045 * b123
+            - t123 * b045
+            + t124 * b035
+            - t125 * b034
+            - t134 * b025
+            + t135 * b024
+            - t145 * b023
+            + t234 * b015
+            - t235 * b014
+            + t245 * b013
+            - t345 * b012)
+
+
+
+@nb.njit(**_JIT)
+def _flags_soa6(th, ck, IN, status):
+    """The cheap part of the pose test of N samples ``IN`` (18, N, as :func:`_forces_soa`): 0, heave,
+    attitude, beyond a singularity (the sign of ``det W~`` by :func:`_det6` against the neutral pose's),
+    or ``_S_COND`` where the bound does not settle the condition number (then :func:`_cond_many6`
+    decides). Straight-line code over scalars (vectorised)."""
+    B, M, _, _ = _unpack(th)
+    hlo, hhi, att, sign = ck[_HLO], ck[_HHI], ck[_ATT], ck[_SIGN]
+    cbound = _BOUND * ck[_COND]
+    il = 1.0 / ck[_L]
+    for k in range(IN.shape[1]):
+        sr, cr = _sincos(IN[3, k])
+        sp, cp = _sincos(IN[4, k])
+        sy, cy = _sincos(IN[5, k])
+        R = _rotation6(sr, cr, sp, cp, sy, cy)
+        p0, p1, p2 = IN[0, k], IN[1, k], IN[2, k]
+        c0, t0 = _leg_col(B[0], B[1], B[2], M[0], M[1], M[2], p0, p1, p2, R, sr, cr, sy, cy, il)
+        c1, t1 = _leg_col(B[3], B[4], B[5], M[3], M[4], M[5], p0, p1, p2, R, sr, cr, sy, cy, il)
+        c2, t2 = _leg_col(B[6], B[7], B[8], M[6], M[7], M[8], p0, p1, p2, R, sr, cr, sy, cy, il)
+        c3, t3 = _leg_col(B[9], B[10], B[11], M[9], M[10], M[11], p0, p1, p2, R, sr, cr, sy, cy, il)
+        c4, t4 = _leg_col(B[12], B[13], B[14], M[12], M[13], M[14], p0, p1, p2, R, sr, cr, sy, cy, il)
+        c5, t5 = _leg_col(B[15], B[16], B[17], M[15], M[16], M[17], p0, p1, p2, R, sr, cr, sy, cy, il)
+        t = t0 + t1 + t2 + t3 + t4 + t5
+        det = _det6(c0, c1, c2, c3, c4, c5)
+        code = 0 if t * t * t <= cbound * abs(det * cr) else _S_COND
+        code = _S_BRANCH if not (det * sign > 0.0 if sign != 0.0 else abs(det) > 0.0) else code
+        code = _S_ATTITUDE if not (abs(IN[3, k]) < att and abs(IN[4, k]) < att) else code
+        status[k] = _S_HEAVE if not (hlo <= p2 <= hhi) else code
+
+
+@nb.njit(**_JIT)
+def _cond_many6(th, ck, X, idx, ok, work):
+    """``cond_2(J~) <=`` the pose test's largest condition number exactly (:func:`_cond`) at the samples
+    ``idx`` of ``X`` (N, 6)."""
+    lim = ck
+    z = np.zeros(6)
+    for n in range(idx.shape[0]):
+        x = X[idx[n]]
+        sr, cr = math.sin(x[3]), math.cos(x[3])
+        sp, cp = math.sin(x[4]), math.cos(x[4])
+        sy, cy = math.sin(x[5]), math.cos(x[5])
+        _geometry6(th, x, z, sr, cr, sp, cp, sy, cy, work)
+        ok[n] = _cond(lim, x, sr, cr, sy, cy, work) <= lim[_COND]
+
+
+_WHAT = {_S_HEAVE: "heave", _S_ATTITUDE: "attitude", _S_BRANCH: "beyond a singularity", _S_COND: "singular"}
+
+
+# ---------------------------------------------------------------------------
 # public functions
 # ---------------------------------------------------------------------------
-def _rows(a, n: int, name: str) -> np.ndarray:
-    a = np.atleast_2d(np.asarray(a, np.float64))
-    if a.shape != (n, 6):
-        raise ValueError(f"{name}: expected ({n}, 6) (surge, sway, heave, roll, pitch, yaw), got {a.shape}")
-    return a
+def _rows(a, n: int | None, name: str, check: bool = True) -> np.ndarray:
+    """Samples ``(N, 6)`` (``n`` of them when given), checked (:func:`motionbase.errors.as_samples`)."""
+    return as_samples(name, a, 6, DOF_NAMES, rows=n, check=check)
 
 
-def forces_unchecked(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Leg forces (N, 6) and ``|det W~|`` (N,) of samples (N, 6), without checks for singular samples
-    (their forces are not finite or meaningless): for sweeps and limit checks. Angles beyond
-    ``|1e4| rad`` lose the plain-arithmetic sine's accuracy (:func:`motionbase.machines.ups._sincos`)."""
-    X = np.atleast_2d(np.asarray(x, np.float64))
+def _refuse_samples(model: Model, X: np.ndarray, status: np.ndarray) -> None:
+    """Raise for the first sample the pose test refuses (``status`` of :func:`_flags_soa6`; the
+    samples it left to the exact condition number are decided here)."""
+    flagged = np.flatnonzero(status)
+    if not flagged.size:
+        return
+    cand = flagged[status[flagged] == _S_COND]
+    if cand.size:
+        ok = np.empty(cand.size, np.bool_)
+        _cond_many6(model.theta, model.checks, np.ascontiguousarray(X), cand, ok, np.empty(WORK_SIZE))
+        flagged = np.setdiff1d(flagged, cand[ok])
+        if not flagged.size:
+            return
+    i = int(flagged[0])
+    from .workspace import check_forces_workspace, pose_text
+
+    check_forces_workspace(model.params, X[i:i + 1], first=i, check=False)
+    raise OutsideWorkspaceError(f"sample {i} ({pose_text(X[i])}): outside the workspace "
+                                f"({_WHAT[int(status[i])]}); no leg forces there (check=False skips it)")
+
+
+def _soa(x, dx, ddx, check: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``X`` (N, 6) and the structure-of-arrays input ``IN`` (18, N) of :func:`_forces_soa`."""
+    X = _rows(x, None, "x", check)
     n = X.shape[0]
     IN = np.empty((18, n))
-    IN[0:6] = _rows(X, n, "x").T
+    IN[0:6] = X.T
     for o, a, name in ((6, dx, "dx"), (12, ddx, "ddx")):
         if a is None:
             IN[o:o + 6] = 0.0
         else:
-            IN[o:o + 6] = _rows(a, n, name).T
-    F = _forces_soa(model.theta, IN).reshape(n, 7)
+            IN[o:o + 6] = _rows(a, n, name, check).T
+    return X, IN
+
+
+def forces_unchecked(model: Model, x: np.ndarray, dx: np.ndarray | None = None, ddx: np.ndarray | None = None,
+                     check: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Leg forces (N, 6) and ``|det W~|`` (N,) of samples (N, 6), without the workspace test and without
+    checks for singular samples (their forces are not finite or meaningless): for sweeps and limit
+    checks. Angles beyond ``|1e4| rad`` lose the plain-arithmetic sine's accuracy
+    (:func:`motionbase.machines.ups._sincos`). NaN or infinite inputs and transposed batches still
+    raise :class:`~motionbase.errors.InputError` (``check=False`` skips the finiteness test)."""
+    X, IN = _soa(x, dx, ddx, check)
+    F = _forces_soa(model.theta, IN).reshape(X.shape[0], 7)
     return F[:, :6], F[:, 6]
 
 
 def leg_forces_batch(model: Model, x: np.ndarray, dx: np.ndarray | None = None,
-                     ddx: np.ndarray | None = None) -> np.ndarray:
-    """Leg forces (N, 6) (N, + push) of samples (N, 6); a singular sample raises ``ValueError``
-    naming it."""
-    f, det = forces_unchecked(model, x, dx, ddx)
+                     ddx: np.ndarray | None = None, check: bool = True) -> np.ndarray:
+    """Leg forces (N, 6) (N, + push) of samples (N, 6) (``(6, 6)`` is six samples); a singular sample
+    raises :class:`~motionbase.errors.SingularityError` (a ``ValueError``) naming it.
+
+    ``check=True``: NaN or infinite values and a transposed ``(6, N)`` batch raise
+    :class:`~motionbase.errors.InputError`, a pose outside the heave range or the attitude range, or
+    singular, :class:`~motionbase.errors.OutsideWorkspaceError` naming the first such sample (a second
+    vectorised loop; module docstring)."""
+    X, IN = _soa(x, dx, ddx, check)
+    n = X.shape[0]
+    F = _forces_soa(model.theta, IN)
+    if check:
+        status = np.empty(n, np.int64)
+        _flags_soa6(model.theta, model.checks, IN, status)
+        _refuse_samples(model, X, status)
+    F = F.reshape(n, 7)
+    f, det = F[:, :6], F[:, 6]
     bad = np.flatnonzero(~(det > 1e-12))
     if bad.size:
         k = int(bad[0])
-        raise ValueError(f"sample {k}: the legs' wrenches are singular at pose "
-                         f"{np.round(np.atleast_2d(x)[k], 6).tolist()}")
+        raise SingularityError(f"sample {k}: the legs' wrenches are singular at pose "
+                               f"{np.round(X[k], 6).tolist()}")
     return np.ascontiguousarray(f)
 
 
 def leg_forces_sample(model: Model, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray,
-                      work: np.ndarray, out: np.ndarray) -> float:
+                      work: np.ndarray, out: np.ndarray, check: bool = True) -> float:
     """Leg forces of one sample into ``out`` (6,), with a caller's scratch ``work`` (:data:`WORK_SIZE`):
-    nothing allocated; returns ``det W``."""
-    return _forces6(model.theta, x, dx, ddx, math.sin(x[3]), math.cos(x[3]), math.sin(x[4]), math.cos(x[4]),
-                    math.sin(x[5]), math.cos(x[5]), work, out)
+    nothing allocated; returns ``det W``. The result is the caller's ``out``: the next call overwrites
+    it only if given the same array.
+
+    ``check=True`` (inside the kernel): arrays too short and NaN or infinite inputs raise
+    :class:`~motionbase.errors.InputError` naming them, a pose outside the heave range or the attitude
+    range, or singular, :class:`~motionbase.errors.OutsideWorkspaceError`, singular wrenches
+    (``|det W| <= 1e-12``) :class:`~motionbase.errors.SingularityError`. ``check=False`` is the bare
+    kernel (no test at all, as the guard and the planners call it)."""
+    if not check:
+        return _forces6(model.theta, x, dx, ddx, math.sin(x[3]), math.cos(x[3]), math.sin(x[4]),
+                        math.cos(x[4]), math.sin(x[5]), math.cos(x[5]), work, out)
+    status, det = _forces6_checked(model.theta, model.checks, x, dx, ddx, work, out)
+    if status:
+        _refuse_sample(model, status, x, dx, ddx, work, out)
+    return det
 
 
-def inside_batch(model: Model, lim: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Whether each pose of ``X`` (N, 6) is inside every pose limit of ``lim`` (:func:`build_limits`)."""
-    X = np.ascontiguousarray(np.atleast_2d(np.asarray(X, np.float64)))
+def _refuse_sample(model: Model, status: int, x, dx, ddx, work, out) -> None:
+    if status >= 100:
+        name, a = (("x", x), ("dx", dx), ("ddx", ddx))[status // 100 - 1]
+        raise InputError(nonfinite_text(name, np.asarray(a, float), DOF_NAMES))
+    if status == _S_SHAPE:
+        raise InputError(f"expected x, dx, ddx, out of shape (6,) and work of ({WORK_SIZE},), got "
+                         f"{np.shape(x)}, {np.shape(dx)}, {np.shape(ddx)}, {np.shape(out)}, {np.shape(work)}")
+    from .workspace import check_forces_workspace, pose_text
+
+    if status == _S_SINGULAR:
+        raise SingularityError(f"x ({pose_text(x)}): the legs' wrenches are singular")
+    check_forces_workspace(model.params, np.asarray(x, float)[None], label="x", first=None, check=False)
+    raise OutsideWorkspaceError(f"x ({pose_text(x)}): outside the workspace ({_WHAT[status]}); no leg forces "
+                                "there (check=False skips this test)")
+
+
+def inside_batch(model: Model, lim: np.ndarray, X: np.ndarray, check: bool = True) -> np.ndarray:
+    """Whether each pose of ``X`` (N, 6) is inside every pose limit of ``lim`` (:func:`build_limits`);
+    NaN or infinite poses raise :class:`~motionbase.errors.InputError` (``check=False``: they are
+    outside)."""
+    X = np.ascontiguousarray(_rows(X, None, "X", check))
     ok = np.empty(X.shape[0], np.bool_)
     _inside_many(model.theta, lim, X, np.empty(WORK_SIZE), ok)
     return ok

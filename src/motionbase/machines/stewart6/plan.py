@@ -62,9 +62,9 @@ def plant_parts(sp, share: float, machine) -> dict:
 
     def force_map(x, v):
         f0, Af = np.empty(6), np.empty((6, 6))
-        fast.leg_forces_sample(model, x, v, z, work, f0)
+        fast.leg_forces_sample(model, x, v, z, work, f0, check=False)   # the planner's own poses
         for j in range(6):
-            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j])
+            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j], check=False)
             Af[:, j] -= f0
         return f0, Af
 

@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import as_samples
 from ..body_regressor import N_BODY, assemble, body_columns, cross, names_of_bodies, ups_parameters
 from .kinematics import jacobian_batch, legs_batch, omega_map_batch
-from .params import StewartParameters
+from .params import DOF_NAMES, StewartParameters
 
 __all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio", "leg_forces_many"]
 
@@ -119,15 +120,24 @@ def regressor(sp: StewartParameters, x, dx, ddx, identical_legs: bool = True, pl
     return np.linalg.solve(np.swapaxes(J, 1, 2), Q)
 
 
-def leg_forces_many(sp: StewartParameters, x, dx=None, ddx=None) -> np.ndarray:
+def leg_forces_many(sp: StewartParameters, x, dx=None, ddx=None, check: bool = True) -> np.ndarray:
     """Leg forces (N, 6) (N, + push) of N samples at once with the legs' masses: ``Y pi``
     (:func:`regressor` and :func:`parameters_of`), the virtual-power route of
     :func:`.kinematics.leg_forces` over the 13 bodies, vectorised over the samples; a route independent
-    of the compiled kernel (``fast``), which ``check`` judges the sample instants by."""
-    X = np.atleast_2d(np.asarray(x, float))
+    of the compiled kernel (``fast``), which ``check`` judges the sample instants by.
+
+    ``x, dx, ddx`` (N, 6) (``(6, 6)`` is six samples). ``check=True``: NaN or infinite values and a
+    transposed ``(6, N)`` batch raise :class:`~motionbase.errors.InputError`, a pose outside the heave
+    range or the attitude range, or singular, :class:`~motionbase.errors.OutsideWorkspaceError` naming
+    the first such sample (:func:`.workspace.check_forces_workspace`)."""
+    from .workspace import check_forces_workspace
+
+    X = as_samples("x", x, 6, DOF_NAMES, check=check)
     z = np.zeros_like(X)
-    DX = z if dx is None else np.atleast_2d(np.asarray(dx, float))
-    DDX = z if ddx is None else np.atleast_2d(np.asarray(ddx, float))
+    DX = z if dx is None else as_samples("dx", dx, 6, DOF_NAMES, rows=X.shape[0], check=check)
+    DDX = z if ddx is None else as_samples("ddx", ddx, 6, DOF_NAMES, rows=X.shape[0], check=check)
+    if check:
+        check_forces_workspace(sp, X, check=False)
     return regressor(sp, X, DX, DDX) @ parameters_of(sp)
 
 

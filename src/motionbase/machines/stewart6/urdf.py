@@ -102,13 +102,18 @@ def closed_chain(sp: StewartParameters):
     return closed_chain_from_strings(urdf_text(sp), closures_text())
 
 
-def tree_state(chain, sp: StewartParameters, x, dx, ddx) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tree_state(chain, sp: StewartParameters, x, dx, ddx, check: bool = True
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tree coordinates, rates and accelerations (by joint name, Pinocchio's order) for a platform
     motion: the virtual joints take the pose and its rates as they are; each leg's ``alpha, beta``
     and rates from its direction (``alpha = atan2(u_y, u_x)``, ``beta = acos(u_z)``), its actuator
-    the leg length."""
-    x, dx, ddx = (np.asarray(v, float) for v in (x, dx, ddx))
-    k = inverse_kinematics(sp, x, dx, ddx)
+    the leg length. ``x, dx, ddx`` (6,) each (NaN or infinite: :class:`~motionbase.errors.InputError`,
+    unless ``check=False``)."""
+    from ...errors import as_sample
+    from .params import DOF_NAMES
+
+    x, dx, ddx = (as_sample(n, v, 6, DOF_NAMES, check=check) for n, v in (("x", x), ("dx", dx), ("ddx", ddx)))
+    k = inverse_kinematics(sp, x, dx, ddx, check=False)
     w, dw, r = k["omega"], k["domega"], k["r"]
     u, q, dq, ddq = k["u"], k["q"], k["dq"], k["ddq"]
     aA = ddx[:3] + np.cross(dw, r) + np.cross(w, np.cross(w, r))
@@ -132,15 +137,28 @@ def tree_state(chain, sp: StewartParameters, x, dx, ddx) -> tuple[np.ndarray, np
     return Q, V, A
 
 
-def pinocchio_leg_forces(sp: StewartParameters, x, dx=None, ddx=None, chain=None) -> tuple[np.ndarray, dict]:
+def pinocchio_leg_forces(sp: StewartParameters, x, dx=None, ddx=None, chain=None, check: bool = True
+                         ) -> tuple[np.ndarray, dict]:
     """Leg forces (6,) by Pinocchio's constrained inverse dynamics on the opened tree, and how well
     the given motion closes the loops: ``position``, ``velocity``, ``acceleration`` residuals (m, m/s,
-    m/s^2) and the solve's relative residual."""
-    from ...pinocchio_model import constrained_inverse_dynamics, loop_drift, loop_jacobian, loop_residual
+    m/s^2) and the solve's relative residual.
 
-    chain = closed_chain(sp) if chain is None else chain
+    ``check=True``: NaN or infinite values or another shape than (6,) raise
+    :class:`~motionbase.errors.InputError`, a pose outside the heave range or the attitude range, or
+    singular, :class:`~motionbase.errors.OutsideWorkspaceError` (before the tree is built)."""
+    from ...errors import as_sample
+    from ...pinocchio_model import constrained_inverse_dynamics, loop_drift, loop_jacobian, loop_residual
+    from .params import DOF_NAMES
+    from .workspace import check_forces_workspace
+
     z = np.zeros(6)
-    Q, V, A = tree_state(chain, sp, x, z if dx is None else dx, z if ddx is None else ddx)
+    x = as_sample("x", x, 6, DOF_NAMES, check=check)
+    dx = z if dx is None else as_sample("dx", dx, 6, DOF_NAMES, check=check)
+    ddx = z if ddx is None else as_sample("ddx", ddx, 6, DOF_NAMES, check=check)
+    if check:
+        check_forces_workspace(sp, x[None], label="x", first=None, check=False)
+    chain = closed_chain(sp) if chain is None else chain
+    Q, V, A = tree_state(chain, sp, x, dx, ddx, check=False)
     J = loop_jacobian(chain, Q)
     check = {"position": float(np.abs(loop_residual(chain, Q)).max()),
              "velocity": float(np.abs(J @ V).max()),

@@ -18,11 +18,21 @@ import math
 
 import numpy as np
 
-from .kinematics import jacobian_batch, legs_batch
+from .kinematics import (  # noqa: F401 (the pose test lives beside the kinematics that need it)
+    _BOUND6,
+    FORCES_SINGULAR_COND,
+    HEAVE_TOLERANCE,
+    branch_sign,
+    check_forces_workspace,
+    jacobian_batch,
+    legs_batch,
+    pose_text,
+)
 from .params import DOF_NAMES, StewartParameters
 
 __all__ = ["margins_batch", "motion_margins", "pose_margins", "is_inside", "inside_batch", "binding_limit",
-           "excursions", "envelope", "twist_jacobian_batch", "nearest_singularity"]
+           "excursions", "envelope", "twist_jacobian_batch", "nearest_singularity", "check_forces_workspace",
+           "branch_sign", "pose_text", "FORCES_SINGULAR_COND", "HEAVE_TOLERANCE"]
 
 
 def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
