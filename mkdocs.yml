@@ -37,6 +37,7 @@ nav:
   - Robustness: robustness.md
   - Development notes:
       - Test-suite timings: notes/test-suite.md
+      - Tuning history: notes/cueing-history.md
       - "Optimal cueing: earlier measurements": notes/mpc-history.md
       - "Two machines: earlier measurements": notes/machines-history.md
       - "Speed: earlier measurements and hosts": notes/speed-history.md
