@@ -221,6 +221,14 @@ def test_a_recorded_source_replays_bit_for_bit(rows, tmp_path):
     rec = PcapRecorder(path)
     src = UdpSource("f1", "127.0.0.1", 0, record=rec)
     port = src.address[1]
+    stamps = []   # the kernel's receive stamp (ns) of every datagram the live source took
+    arrival = src._arrival
+
+    def stamped(anc):
+        stamps.append(src._stamp_ns(anc))
+        return arrival(anc)
+
+    src._arrival = stamped
     live = _Feeds()
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sender.bind(("127.0.0.1", 0))
@@ -250,9 +258,12 @@ def test_a_recorded_source_replays_bit_for_bit(rows, tmp_path):
     replay.poll(0.0, fed, budget=10**6)
     replay.poll(1e6, fed, budget=10**6)
     assert [x[:3] for x in fed.fed] == [x[:3] for x in live.fed]   # bit for bit
-    a = np.array([x[3] for x in live.fed])
-    b = np.array([x[3] for x in fed.fed])
-    assert np.abs(np.diff(a) - np.diff(b)).max() < 1e-6
+    # the replay's arrival times are the kernel's receive stamps the live run saw, within 1 us (the live
+    # run's own clock mapping of those stamps reads two clocks and jitters by a microsecond under load)
+    if all(ns is not None for ns in stamps):
+        a = (np.array(stamps, dtype=np.int64) - stamps[0]) * 1e-9
+        b = np.array([x[3] for x in fed.fed])
+        assert np.abs((b - b[0]) - a).max() < 1e-6
     assert fed.drops == {"not a motion packet": 600, "wrong size": 1}
     assert guess_protocol(d.payload for d in read_datagrams(path))[0] == "f1"
 

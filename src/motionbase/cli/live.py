@@ -399,8 +399,6 @@ def run_live(args: argparse.Namespace) -> int | None:
             record = PcapRecorder(args.record) if args.record else None
         except PcapError as exc:
             raise UsageError(str(exc)) from None
-        if not args.output:
-            _say("warning: no --output: nothing drives a machine (this run only shows what it would send)")
         _rehearse(machine, args, settings, mpc)   # every kernel compiled before the port opens
         if source is None:
             try:
@@ -429,6 +427,8 @@ def run_live(args: argparse.Namespace) -> int | None:
             spin = {"spin": args.spin / 1e3}
         else:   # the loop's own default (the whole period) when time-shared
             spin = {"spin": REALTIME_SPIN} if granted else {}
+        if not args.output:
+            _say("warning: no --output: nothing drives a machine (this run only shows what it would send)")
         from ..live.status import Status
 
         status = Status(messages.say, driver, [source], quiet=args.quiet)
