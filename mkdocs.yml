@@ -17,6 +17,7 @@ nav:
       - Drive a Moog 6DOF2000E: howto/moog.md
       - Tune the cueing for a machine: howto/tune-cueing.md
       - A controller in Python: howto/controller.md
+  - The machine model in Python: python-api.md
   - Conventions: model.md
   - Kinematics: kinematics.md
   - Dynamics: dynamics.md

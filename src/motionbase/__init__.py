@@ -20,6 +20,9 @@ concept each:
     ``motionbase.workspace.limits`` are the same modules;
   - :mod:`motionbase.machines.stewart6` (the 6-UPS Stewart platform): parameters, kinematics,
     dynamics, workspace, URDF/MJCF, its compiled kernel;
+- :func:`motionbase.load_machine` - either machine from its parameter file as one *machine model*
+  (:class:`~motionbase.machines.base.MachineModel`): the same methods, shapes and units for both
+  (``docs/python-api.md``);
 - :mod:`motionbase.pinocchio_model` - URDF + loop closures in Pinocchio (any mechanism);
 - :mod:`motionbase.study` / :mod:`motionbase.sizing` - the paper's study, actuator sizing;
 - :mod:`motionbase.viz` - meshcat view, live or as an HTML animation;
@@ -39,6 +42,7 @@ Capabilities built on that core (each a package; imports run from them to the co
 """
 
 from .errors import InputError
+from .machines import load_machine
 from .machines.rph3 import noc
 from .machines.rph3.kinematics import (
     KinematicsError,
@@ -91,4 +95,5 @@ __all__ = [
     "OutsideWorkspaceError",
     "SingularityError",
     "MotionBaseModel",
+    "load_machine",
 ]

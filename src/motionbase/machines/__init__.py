@@ -17,6 +17,12 @@ Stewart platform (:mod:`motionbase.machines.stewart6`, ``machine = "stewart6"``)
 its compiled kernel too (:mod:`motionbase.machines.stewart6.fast`). Both are built of the same UPS
 legs (:mod:`motionbase.machines.ups`). A third machine is one more folder: its parameters, IK/FK,
 its kernel, and a ``machine(params, margin)`` declaring it; :func:`machine_for` picks it by type.
+
+The *machine model* (:class:`~motionbase.machines.base.MachineModel`, ``docs/python-api.md``) is the
+same machine for a Python user: one set of methods, names, shapes and units for every machine
+(inverse and forward kinematics, leg forces by three routes, forward dynamics, mass matrix, Jacobian,
+the Pinocchio objects). :func:`load_machine` builds it from any parameter file; each room answers
+through its ``model.py`` adapter.
 """
 
 from __future__ import annotations
@@ -25,10 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from ..params import Parameters
-from .base import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, motion_limits
+from .base import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, MachineModel, motion_limits
 
-__all__ = ["Machine", "machine_for", "machine_name", "load_machine_params", "motion_limits", "POSE", "SPEED",
-           "FORCE", "SINGULAR", "MachineError"]
+__all__ = ["Machine", "MachineModel", "machine_for", "machine_name", "load_machine_params", "load_machine",
+           "machine_model", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
 
 def machine_name(params: Parameters | Any) -> str:
@@ -61,3 +67,22 @@ def machine_for(params: Parameters | Any, margin: float = 0.02) -> Machine:
 
         return machine(params, margin)
     return rph3.machine(params, margin)
+
+
+def machine_model(params: Parameters | Any, margin: float = 0.02) -> MachineModel:
+    """The :class:`~motionbase.machines.base.MachineModel` of a parameter set (its capability view:
+    :func:`machine_for` with ``margin``)."""
+    machine = machine_for(params, margin)
+    if machine_name(params) == "stewart6":
+        from .stewart6.model import machine_model as build
+    else:
+        from .rph3.model import machine_model as build
+    return build(params, machine)
+
+
+def load_machine(path: str | Path | None = None, margin: float = 0.02) -> MachineModel:
+    """The machine model of any parameter file, picked by its ``machine`` key (``None``: the paper's
+    machine with the default parameters). Raises :class:`motionbase.params.ParameterError` for a bad
+    file, as the rooms' loaders do; ``margin`` is the capability view's safety margin
+    (:func:`machine_for`)."""
+    return machine_model(load_machine_params(path), margin)

@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Machine", "motion_limits", "gravity_cue", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
+__all__ = ["Machine", "MachineModel", "LegMotion", "PoseMotion", "PinocchioObjects", "ROUTES",
+           "motion_limits", "gravity_cue", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
 #: bits of the evaluation kernel's answer
 POSE, SPEED, FORCE, SINGULAR = 1, 2, 4, 8
@@ -83,3 +84,273 @@ def motion_limits(given: np.ndarray | None, default: tuple[float, ...]) -> np.nd
     return out
 
 
+
+
+# ---------------------------------------------------------------------------
+# the machine model: one Python API for every machine
+# ---------------------------------------------------------------------------
+#: the leg-force routes every machine answers (:meth:`MachineModel.leg_forces`)
+ROUTES = ("analytic", "pinocchio", "compiled")
+
+
+@dataclass(frozen=True, eq=False)
+class LegMotion:
+    """Leg lengths ``q`` (m), rates ``dq`` (m/s) and accelerations ``ddq`` (m/s^2): (N, m) each, or
+    (m,) for one sample (:meth:`MachineModel.inverse_kinematics`)."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class PoseMotion:
+    """Poses ``x`` and pose rates ``dx`` in the machine's pose coordinates (``dof_names``, units
+    ``dof_units`` and per second): (N, n) each, or (n,) for one sample
+    (:meth:`MachineModel.forward_kinematics`)."""
+
+    x: np.ndarray
+    dx: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class PinocchioObjects:
+    """What the Pinocchio route of a machine is built of (:meth:`MachineModel.pinocchio`).
+
+    ``model``, ``data``: the opened tree (``pin.Model``, gravity set) and its data; ``constraint_models``,
+    ``constraint_datas``: the loop closures (``pin.RigidConstraintModel``, 3D point contacts at the
+    spherical joints) and their datas, initialised for ``pin.constraintDynamics``; ``chain``: the
+    :class:`motionbase.pinocchio_model.ClosedChain` holding them (its ``actuated_v``: the legs' actuator
+    velocity indices, in leg order); ``tree_state(x, dx, ddx) -> (q, v, a)``: tree coordinates (N, nq),
+    rates and accelerations that close the loops, from the pose motion (closed form, through the IK);
+    ``task_of(q) -> x``: the pose coordinates (N, n) read from tree coordinates (N, nq); ``room``: the
+    room's own Pinocchio object, when it has one (the paper's machine's
+    :class:`~motionbase.machines.rph3.closed_chain.MotionBaseModel`), else ``None``."""
+
+    model: Any
+    data: Any
+    constraint_models: list
+    constraint_datas: list
+    chain: Any
+    tree_state: Any
+    task_of: Any
+    room: Any = None
+
+
+def _plain(n: int, *arrays) -> bool:
+    """Whether every array is a C-contiguous float64 ndarray of shape (n,) (the one-sample kernels'
+    input, which they check for NaN and infinite values themselves)."""
+    for a in arrays:
+        if type(a) is not np.ndarray or a.shape != (n,) or a.dtype != np.float64 or not a.flags.c_contiguous:
+            return False
+    return True
+
+
+class MachineModel:
+    """One machine behind the same methods, names, shapes, units and return types for every machine.
+
+    Built by :func:`motionbase.machines.load_machine` (or :func:`motionbase.load_machine`). Pose
+    arguments are batches ``(N, n)`` or one sample ``(n,)`` (then the results drop the sample axis:
+    ``(m,)``, ``(n,)``, ``(m, n)``); ``n = n_dof`` pose coordinates named ``dof_names`` (units
+    ``dof_units``), ``m = n_legs`` legs named ``leg_names``. Rates not given are zero. A ``(n, n)``
+    array is ``n`` samples. ``check=True`` (every method): NaN or infinite values and transposed
+    batches raise :class:`~motionbase.errors.InputError` naming the argument; the leg forces also
+    refuse poses outside the heave or attitude range or singular
+    (:class:`~motionbase.errors.OutsideWorkspaceError`), as each room's routes do.
+
+    ``machine`` is the capability view (:class:`Machine`: limits, park pose, cues, the guard's
+    kernel). Each method calls the room's own functions (``room`` below, one adapter per machine in
+    ``machines/<room>/model.py``); nothing is computed here but shapes."""
+
+    def __init__(self, machine: Machine, room: Any) -> None:
+        self.machine = machine
+        self._room = room
+        self._pin: PinocchioObjects | None = None
+
+    # ----- names -------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.machine.name
+
+    @property
+    def params(self) -> Any:
+        return self.machine.params
+
+    @property
+    def dof_names(self) -> tuple[str, ...]:
+        return self.machine.dof_names
+
+    @property
+    def dof_units(self) -> tuple[str, ...]:
+        return self.machine.dof_units
+
+    @property
+    def n_dof(self) -> int:
+        return self.machine.n_dof
+
+    @property
+    def n_legs(self) -> int:
+        return self.machine.n_legs
+
+    @property
+    def leg_names(self) -> tuple[str, ...]:
+        return self.machine.leg_names
+
+    @property
+    def neutral(self) -> np.ndarray:
+        return self.machine.neutral
+
+    @property
+    def routes(self) -> tuple[str, ...]:
+        """The leg-force routes: :data:`ROUTES` (and the room's aliases, :attr:`route_aliases`)."""
+        return ROUTES
+
+    @property
+    def route_aliases(self) -> dict[str, str]:
+        """Other names of routes this machine accepts (the paper's machine: ``noc``, ``fast``)."""
+        return dict(self._room.ALIASES)
+
+    def __repr__(self) -> str:
+        dofs = ", ".join(self.dof_names)
+        return f"<MachineModel {self.name}: {self.n_dof} DOF ({dofs}), {self.n_legs} legs>"
+
+    # ----- shapes ------------------------------------------------------------
+    def _pose_columns(self) -> tuple[str, ...]:
+        return self.dof_names
+
+    def _leg_columns(self) -> tuple[str, ...]:
+        return tuple(f"leg {s}" for s in self.leg_names)
+
+    def _samples(self, name: str, a, width: int, columns, rows: int | None = None, check: bool = True,
+                 single: bool | None = None) -> np.ndarray:
+        """``a`` as ``(N, width)`` float samples (``None``: zeros of ``rows`` rows); a one-sample call
+        (``single``) takes only ``(width,)``."""
+        from ..errors import InputError, as_sample, as_samples
+
+        if a is None:
+            return np.zeros((rows, width))
+        if single:
+            return np.ascontiguousarray(as_sample(name, a, width, columns, check=check)[None])
+        if single is False and np.ndim(a) == 1:
+            raise InputError(f"{name}: expected a batch ({rows}, {width}) like the first argument, got "
+                             f"{np.shape(a)}")
+        return np.ascontiguousarray(as_samples(name, a, width, columns, rows=rows, check=check))
+
+    def _poses(self, name: str, x, check: bool) -> tuple[np.ndarray, bool]:
+        single = np.ndim(x) == 1
+        return self._samples(name, x, self.n_dof, self._pose_columns(), check=check, single=single), single
+
+    def _route(self, route: str) -> str:
+        from ..errors import InputError
+
+        r = self._room.ALIASES.get(route, route)
+        if r not in ROUTES:
+            extra = f", or {', '.join(repr(a) for a in self._room.ALIASES)}" if self._room.ALIASES else ""
+            raise InputError(f"route: expected one of {', '.join(repr(r) for r in ROUTES)}{extra} for the "
+                             f"{self.name} machine, got {route!r}")
+        return r
+
+    # ----- kinematics --------------------------------------------------------
+    def inverse_kinematics(self, x, dx=None, ddx=None, check: bool = True) -> LegMotion:
+        """Leg lengths (m), rates (m/s) and accelerations (m/s^2) of the pose motion ``x, dx, ddx``
+        (closed form): a :class:`LegMotion` with ``q, dq, ddq`` (N, m), or (m,) for one sample."""
+        X, one = self._poses("x", x, check)
+        cols, n = self._pose_columns(), X.shape[0]
+        DX = self._samples("dx", dx, self.n_dof, cols, n, check, one if dx is not None else None)
+        DDX = self._samples("ddx", ddx, self.n_dof, cols, n, check, one if ddx is not None else None)
+        Q, DQ, DDQ = self._room.inverse_kinematics(X, DX, DDX)
+        return LegMotion(*(a[0] if one else a for a in (Q, DQ, DDQ)))
+
+    def forward_kinematics(self, q, dq=None, x0=None, check: bool = True) -> PoseMotion:
+        """The pose (and its rates) with leg lengths ``q`` (m) and rates ``dq`` (m/s): a
+        :class:`PoseMotion` with ``x, dx`` (N, n), or (n,) for one sample. Newton on the closed-form
+        IK from ``x0`` ((n,) for every sample, or (N, n)); without it the room's cold start (the
+        paper's machine: a multi-start that refuses ambiguous legs; the Stewart platform: from
+        the neutral pose). ``dx = J^-1 dq``."""
+        one = np.ndim(q) == 1
+        Q = self._samples("q", q, self.n_legs, self._leg_columns(), check=check, single=one)
+        n = Q.shape[0]
+        DQ = self._samples("dq", dq, self.n_legs, self._leg_columns(), n, check,
+                           one if dq is not None else None)
+        X0 = None
+        if x0 is not None:
+            X0 = self._samples("x0", x0, self.n_dof, self._pose_columns(), check=check,
+                               single=np.ndim(x0) == 1)
+            if X0.shape[0] not in (1, n):
+                from ..errors import InputError
+
+                raise InputError(f"x0: expected ({self.n_dof},) or ({n}, {self.n_dof}), got {np.shape(x0)}")
+            X0 = np.ascontiguousarray(np.broadcast_to(X0, (n, self.n_dof)))
+        X, DX = self._room.forward_kinematics(Q, DQ, X0)
+        return PoseMotion(X[0], DX[0]) if one else PoseMotion(X, DX)
+
+    def jacobian(self, x, check: bool = True) -> np.ndarray:
+        """``J = dq/dx`` (N, m, n), or (m, n) for one sample: ``dq = J dx`` (m/m for translations,
+        m/rad for rotations; the 6-DOF machine's angles are its Euler angles)."""
+        X, one = self._poses("x", x, check)
+        J = self._room.jacobian(X)
+        return J[0] if one else J
+
+    def condition(self, x, check: bool = True) -> np.ndarray:
+        """``cond_2(J~)`` (N,), or a float for one sample, of the dimensionally homogeneous Jacobian
+        ``J~ = J diag(1 for lengths, 1/L for angles)``, ``L`` the machine's characteristic length (the
+        paper's machine: the platform's circumradius; the Stewart platform: ``platform_radius``): the
+        number ``geometry.singular_cond`` bounds (:func:`motionbase.workspace.jacobian_condition`,
+        not the raw :func:`motionbase.jacobian_condition`)."""
+        X, one = self._poses("x", x, check)
+        c = self._room.condition(X)
+        return float(c[0]) if one else c
+
+    # ----- dynamics ----------------------------------------------------------
+    def _motion(self, x, dx, ddx, check: bool, third: str = "ddx", width: int | None = None):
+        X, one = self._poses("x", x, check)
+        n, cols = X.shape[0], self._pose_columns()
+        DX = self._samples("dx", dx, self.n_dof, cols, n, check, one if dx is not None else None)
+        w, c3 = (self.n_dof, cols) if width is None else (width, self._leg_columns())
+        DDX = self._samples(third, ddx, w, c3, n, check, one if ddx is not None else None)
+        return X, DX, DDX, one
+
+    def leg_forces(self, x, dx=None, ddx=None, route: str = "analytic", check: bool = True) -> np.ndarray:
+        """Leg forces (N, m), or (m,) for one sample, in N (positive pushes the platform away from the
+        base), of the full dynamics (platform and legs' links, gravity) along ``x, dx, ddx``.
+
+        ``route``: ``"analytic"`` (the room's closed-form virtual-power / NOC equations, numpy),
+        ``"pinocchio"`` (constrained inverse dynamics on the opened tree with its loop closures) or
+        ``"compiled"`` (the room's numba kernel; one sample goes straight to the one-sample kernel).
+        The paper's machine also accepts ``"noc"`` (analytic) and ``"fast"`` (compiled)."""
+        r = self._route(route)
+        if r == "compiled" and _plain(self.n_dof, x, dx, ddx):
+            # one sample of float64 (n,) arrays: straight to the kernel, which checks them itself
+            return self._room.leg_forces_one(x, dx, ddx, check)
+        X, DX, DDX, one = self._motion(x, dx, ddx, check)
+        if one and r == "compiled":
+            return self._room.leg_forces_one(X[0], DX[0], DDX[0], check)
+        F = self._room.leg_forces(X, DX, DDX, r, check)
+        return F[0] if one else F
+
+    def forward_dynamics(self, x, dx, f, check: bool = True) -> np.ndarray:
+        """Pose accelerations ``ddx`` (N, n), or (n,) for one sample, under leg forces ``f`` (N) at the
+        state ``x, dx``: the inverse of :meth:`leg_forces` (``M ddx = J^T f - h``), by the room's
+        compiled kernels. The workspace is not tested (a simulation may leave it)."""
+        X, DX, F, one = self._motion(x, dx, f, check, "f", self.n_legs)
+        if one:
+            return self._room.forward_dynamics_one(X[0], DX[0], F[0])
+        return self._room.forward_dynamics(X, DX, F)
+
+    def mass_matrix(self, x, check: bool = True) -> np.ndarray:
+        """The task-space mass matrix ``M(x)`` (N, n, n), or (n, n) for one sample, in the pose
+        coordinates (kg, kg m, kg m^2; the 6-DOF machine's angles are Euler angles, so ``M`` is for
+        Euler-angle accelerations): ``J^T f = M ddx + h(x, dx)`` with ``f`` the :meth:`leg_forces`,
+        ``J`` the :meth:`jacobian` and ``h = J^T f(x, dx, 0)`` (velocity and gravity terms).
+        Symmetric positive definite. From the room's analytic route."""
+        X, one = self._poses("x", x, check)
+        M = self._room.mass_matrix(X)
+        return M[0] if one else M
+
+    # ----- Pinocchio ---------------------------------------------------------
+    def pinocchio(self) -> PinocchioObjects:
+        """The Pinocchio objects of the machine (:class:`PinocchioObjects`), built on first use (and
+        kept: the ``"pinocchio"`` route runs on them)."""
+        if self._pin is None:
+            self._pin = self._room.pinocchio()
+        return self._pin
