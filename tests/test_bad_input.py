@@ -317,6 +317,8 @@ CASES: dict[str, Case] = {
 EXEMPT = {
     "motionbase.params.Parameters": "parameters: ParameterError names the key",
     "motionbase.params.load_params": "parameters: ParameterError names the key",
+    "motionbase.machines.load_machine": "a parameter file: ParameterError names the key (the machine model's "
+                                        "methods refuse bad arrays: tests/test_machine_model.py)",
     "motionbase.machines.stewart6.params.StewartParameters": "parameters: ParameterError names the key",
     "motionbase.machines.stewart6.params.load_stewart": "parameters: ParameterError names the key",
     "motionbase.trajectory.Trajectory": "from_samples refuses NaN (TrajectoryError); routes check it",
