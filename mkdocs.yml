@@ -42,6 +42,8 @@ nav:
       - "Optimal cueing: earlier measurements": notes/mpc-history.md
       - "Two machines: earlier measurements": notes/machines-history.md
       - "Speed: earlier measurements and hosts": notes/speed-history.md
+      - "Run it live: earlier measurements": notes/live-history.md
+      - "Control: earlier measurements": notes/control-history.md
   - API reference:
       - reference/index.md
       - Parameters and trajectories: reference/core.md
