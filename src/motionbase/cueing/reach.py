@@ -11,9 +11,11 @@ pose passes unchanged; above it the reach is bent smoothly towards 1,
 
 and the pose, rate and acceleration become ``x_n + lam d``, ``lam dx + lam' d`` and
 ``lam ddx + 2 lam' dx``, with ``lam = u_c / u`` and ``lam'`` its rate along the motion (a difference
-over ``h`` s of the motion ahead). The boundary is found by bisection on ``t`` (the kernel is cheap: a
-few microseconds a pose): one evaluation where the pose is far inside (``x_n + d / k`` passes), about
-50 near the limits. It knows the poses only: the guard keeps the leg speeds, forces and the
+over ``h`` s of the motion ahead). The boundary is found by bisection on ``t``, compiled with the
+machine's
+kernel (reached by its ``kernel_id``, as the guard reaches it): one evaluation where the pose is far
+inside (``x_n + d / k`` passes), 27 near the limits, twice a sample there (``lam`` and ``lam'``).
+It knows the poses only: the guard keeps the leg speeds, forces and the
 ``[motion]`` limits, which a pose pulled in makes smaller, not larger.
 
 Written here rather than taken from a library: the constraint is the machine's own kernel, and the
@@ -25,14 +27,47 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
 from ..machines.base import POSE, SINGULAR
+from ..machines.dynamics import evaluate
+from ..machines.rph3.fast import _JIT
 
 __all__ = ["ReachLimiter"]
 
 _BISECT = 26      # bisection steps: the boundary to 2^-26 of the ray's length beyond the knee
 _H = 0.005        # s: the difference along the motion that gives lam'
+
+
+@nb.njit(**_JIT)
+def _scale(mid, th, lim, xn, d, knee, p, z, J, work, ev):
+    """``lam`` for the offset ``d`` (the bisection of the module docstring, compiled: one call)."""
+    n = xn.shape[0]
+    nonzero = False
+    for j in range(n):
+        if d[j] != 0.0:
+            nonzero = True
+    if not nonzero:
+        return 1.0
+    hi = 1.0 / knee
+    for j in range(n):
+        p[j] = xn[j] + hi * d[j]
+    if not (evaluate(mid, th, lim, p, z, z, J, work, ev) & (POSE | SINGULAR)):
+        return 1.0
+    lo = 0.0
+    for _ in range(_BISECT):
+        mid_t = 0.5 * (lo + hi)
+        for j in range(n):
+            p[j] = xn[j] + mid_t * d[j]
+        if evaluate(mid, th, lim, p, z, z, J, work, ev) & (POSE | SINGULAR):
+            hi = mid_t
+        else:
+            lo = mid_t
+    u = 1.0 / max(lo, 1e-300)
+    if u <= knee:
+        return 1.0
+    return (knee + (1.0 - knee) * math.tanh((u - knee) / (1.0 - knee))) / u
 
 
 class ReachLimiter:
@@ -51,31 +86,11 @@ class ReachLimiter:
         self._p = np.zeros(n)
         self.active = 0   # samples pulled in
 
-    def _outside(self, t: float, d: np.ndarray) -> bool:
-        p = self._p
-        np.multiply(d, t, out=p)
-        p += self.xn
-        m = self.machine
-        bits = m.evaluate(m.theta, self.lim, p, self._z, self._z, self._J, self._work, self._ev)
-        return bool(bits & (POSE | SINGULAR))
-
     def scale(self, d: np.ndarray) -> float:
         """``lam`` for the offset ``d`` from neutral (1 below the knee)."""
-        k = self.knee
-        if not np.any(d) or not self._outside(1.0 / k, d):
-            return 1.0
-        lo, hi = 0.0, 1.0 / k
-        for _ in range(_BISECT):
-            mid = 0.5 * (lo + hi)
-            if self._outside(mid, d):
-                hi = mid
-            else:
-                lo = mid
-        u = 1.0 / max(lo, 1e-300)
-        if u <= k:
-            return 1.0
-        uc = k + (1.0 - k) * math.tanh((u - k) / (1.0 - k))
-        return uc / u
+        m = self.machine
+        return _scale(m.kernel_id, m.theta, self.lim, self.xn, np.ascontiguousarray(d, dtype=np.float64),
+                      self.knee, self._p, self._z, self._J, self._work, self._ev)
 
     def apply(self, x, dx, ddx) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The limited ``x, dx, ddx`` of one sample (module docstring); new arrays."""
