@@ -212,3 +212,46 @@ def test_the_sign_check_passes_on_recorded_sessions_and_fails_on_each_flip():
             assert fix is not None and set(fix.invert) == set(expect), \
                 (path, what, [v.line("f1") for v in verdicts])
             assert fix.gravity == ("remove" if what == "gravity" else "as-decoded")
+
+
+@_needs_recordings
+def test_the_sign_check_names_each_rate_flipped_in_the_bytes_of_the_recorded_sessions():
+    """MotionEx's angular velocity reflected about the car's forward, right or up vector (the latest
+    Motion packet's) in the bytes of every recorded session: the check on the sessions pooled fails on
+    that rate and names its correction (a session alone has too few MotionEx samples to judge: the
+    recorder dropped most of them)."""
+    from motionbase.live.check import DecodedCapture, check_signs, correction_for
+    from motionbase.live.pcap import Datagram
+
+    sessions, decode_capture = _sessions()
+
+    def flipped(datagrams, axis):
+        out, axes = [], None
+        for d in datagrams:
+            b = bytearray(d.payload)
+            if len(b) == f1.MOTION_SIZE and b[6] == f1.MOTION:
+                car = 29 + 60 * b[_PLAYER]
+                fwd = np.array(struct.unpack_from("<3h", b, car + 24)) / 32767
+                right = np.array(struct.unpack_from("<3h", b, car + 30)) / 32767
+                axes = {"p": fwd, "q": right, "r": np.cross(right, fwd)}
+            elif b[6] == f1.MOTION_EX and axes is not None and len(b) == f1.MOTION_EX_SIZES[2024]:
+                a = axes[axis] / np.linalg.norm(axes[axis])
+                w = np.array(struct.unpack_from("<3f", b, 173))
+                struct.pack_into("<3f", b, 173, *(w - 2 * (w @ a) * a))
+            out.append(Datagram(d.t_ns, d.src, d.dst, bytes(b)))
+        return out
+
+    def pooled(caps):
+        return DecodedCapture("f1", np.concatenate([c.t_ns for c in caps]),
+                              np.concatenate([c.game_t for c in caps]), np.concatenate([c.f for c in caps]),
+                              np.concatenate([c.omega for c in caps]), sum((c.fields for c in caps), []),
+                              sum((c.dropped for c in caps), []))
+
+    base = {v.channel: v for v in check_signs(pooled([decode_capture(d, "f1") for _, d in sessions]))}
+    for axis in ("p", "q", "r"):
+        assert base[axis].passed is True, base[axis].line("f1")
+        verdicts = check_signs(pooled([decode_capture(flipped(d, axis), "f1") for _, d in sessions]))
+        by = {v.channel: v for v in verdicts}
+        assert by[axis].passed is False, by[axis].line("f1")
+        fix = correction_for(verdicts)
+        assert fix is not None and axis in fix.invert, [v.line("f1") for v in verdicts]
