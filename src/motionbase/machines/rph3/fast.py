@@ -651,6 +651,18 @@ def _cond_ok(ck, J, det):
 
 
 @nb.njit(**_JIT)
+def _result_status(thc, x, J, det, out):
+    """The checked kernels' last word on a computed result: the pose test at ``x``
+    (:func:`_pose_status`), then ``_S_SINGULAR`` for a vanishing ``det`` or a non-finite result."""
+    s = _pose_status(thc[_SIZE:], x[0], x[1], x[2], J, det)
+    if s != 0:
+        return s
+    if not (abs(det) > 1e-12 and math.isfinite(out[0] + out[1] + out[2])):
+        return _S_SINGULAR
+    return 0
+
+
+@nb.njit(**_JIT)
 def _pose_status(ck, h, phi, psi, J, det):
     """The pose test of ``check_forces_workspace`` at ``(h, phi, psi)`` from ``J = J_x`` (3, 3) and
     its determinant: 0, or the first limit broken (heave, attitude, branch, cond)."""
@@ -673,12 +685,7 @@ def _forces_checked(thc, x, dx, ddx, J, work, out):
     if s != 0:
         return s
     det = _forces(thc, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], J, work, out)
-    s = _pose_status(thc[_SIZE:], x[0], x[1], x[2], J, det)
-    if s != 0:
-        return s
-    if not (abs(det) > 1e-12 and math.isfinite(out[0] + out[1] + out[2])):
-        return _S_SINGULAR
-    return 0
+    return _result_status(thc, x, J, det, out)
 
 
 @nb.njit(**_JIT)
@@ -740,12 +747,7 @@ def _project_checked(thc, x, tau, order, J, work, out):
     if s != 0:
         return s
     det = _project(thc, x, tau, order, J, work, out)
-    s = _pose_status(thc[_SIZE:], x[0], x[1], x[2], J, det)
-    if s != 0:
-        return s
-    if not (abs(det) > 1e-12 and math.isfinite(out[0] + out[1] + out[2])):
-        return _S_SINGULAR
-    return 0
+    return _result_status(thc, x, J, det, out)
 
 
 @nb.njit(**_JIT)
