@@ -619,6 +619,17 @@ def _bad_input(a, code):
     return 0
 
 
+@nb.njit(**_JIT)
+def _bad_inputs(a, b, c):
+    """The first non-finite value of ``a``, ``b``, ``c`` as ``100 k + i`` (:func:`_bad_input`), else 0."""
+    s = _bad_input(a, 100)
+    if s == 0:
+        s = _bad_input(b, 200)
+    if s == 0:
+        s = _bad_input(c, 300)
+    return s
+
+
 @nb.njit(**_JIT, inline="always")
 def _pose_flags(ck, h, phi, psi, J, det):
     """The cheap part of the pose test, branch-free (it runs in the vectorised batch loop): 0, the
@@ -677,11 +688,7 @@ def _pose_status(ck, h, phi, psi, J, det):
 def _forces_checked(thc, x, dx, ddx, J, work, out):
     """:func:`_forces_one` behind the checks: the status (module section), 0 when ``out`` holds the
     forces. ``thc``: ``theta`` then ``checks`` (``Model._thc``)."""
-    s = _bad_input(x, 100)
-    if s == 0:
-        s = _bad_input(dx, 200)
-    if s == 0:
-        s = _bad_input(ddx, 300)
+    s = _bad_inputs(x, dx, ddx)
     if s != 0:
         return s
     det = _forces(thc, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2], J, work, out)
@@ -691,11 +698,7 @@ def _forces_checked(thc, x, dx, ddx, J, work, out):
 @nb.njit(**_JIT)
 def _task_acc_checked(th, x, dx, f, J, work, out):
     """:func:`_task_acc` behind the input checks: 0, ``_S_SINGULAR`` or ``100 k + i``."""
-    s = _bad_input(x, 100)
-    if s == 0:
-        s = _bad_input(dx, 200)
-    if s == 0:
-        s = _bad_input(f, 300)
+    s = _bad_inputs(x, dx, f)
     if s != 0:
         return s
     if not abs(_task_acc(th, x, dx, f, J, work, out)) > 0:
@@ -707,11 +710,7 @@ def _task_acc_checked(th, x, dx, f, J, work, out):
 def _rk4_checked(th, x, dx, f, dt, J, work, xo, dxo, xr, dxr):
     """:func:`_rk4` behind the input checks into ``xo, dxo`` and copies ``xr, dxr``: 0,
     ``_S_SINGULAR`` or ``100 k + i`` (``dt`` is argument 4)."""
-    s = _bad_input(x, 100)
-    if s == 0:
-        s = _bad_input(dx, 200)
-    if s == 0:
-        s = _bad_input(f, 300)
+    s = _bad_inputs(x, dx, f)
     if s == 0 and not math.isfinite(dt):
         s = 400
     if s != 0:
@@ -753,11 +752,7 @@ def _project_checked(thc, x, tau, order, J, work, out):
 @nb.njit(**_JIT)
 def _tree_checked(th, x, dx, ddx, q, v, a, order):
     """:func:`_tree` behind the input checks: 0 or ``100 k + i``."""
-    s = _bad_input(x, 100)
-    if s == 0:
-        s = _bad_input(dx, 200)
-    if s == 0:
-        s = _bad_input(ddx, 300)
+    s = _bad_inputs(x, dx, ddx)
     if s != 0:
         return s
     _tree(th, x, dx, ddx, q, v, a, order)
