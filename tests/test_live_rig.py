@@ -132,8 +132,10 @@ def test_the_wrong_protocol_is_named():
 @pytest.mark.slow
 def test_a_cold_start_compiles_before_the_port_opens_and_never_stalls(tmp_path):
     """An empty compile cache (NUMBA_CACHE_DIR): the compiling line first, the port opened after it (a
-    sender started at once loses nothing it sends after the ready line), and the largest interval
-    between two commands after the first at most 10 ms (the summary's figure)."""
+    sender started at once loses nothing it sends after the ready line), and no stall when the first
+    packets arrive: the largest interval between two commands (the summary's figure) below the 0.1 s
+    output watchdog docs/live.md recommends. A compile in the loop stalled it 575 ms; scheduling on a
+    loaded 2-core host gives up to about 10 ms, so the bound is the watchdog's, not a speed target."""
     import re
 
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
@@ -159,5 +161,7 @@ def test_a_cold_start_compiles_before_the_port_opens_and_never_stalls(tmp_path):
     rest = proc.stderr.read()
     assert proc.wait(60) == 0, rest
     gap = float(re.search(r"largest interval ([\d.]+) ms", rest).group(1))
-    assert gap <= 10.0, rest
+    assert gap < 100.0, rest
+    work = float(re.search(r"work per tick p50 \d+ / p99 \d+ / max (\d+) us", rest).group(1))
+    assert work < 100e3, rest
     assert "200 packets received, 200 taken" in rest, rest
