@@ -11,7 +11,7 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "motionbase"
 
-FOUNDATION = {"params", "tables", "trajectory", "figures", "pinocchio_model"}
+FOUNDATION = {"params", "tables", "trajectory", "figures", "pinocchio_model", "jit"}
 CAPABILITIES = {"cueing", "control", "live", "identification", "sweep", "cli", "guard", "viz",
                 "compare_machines", "study", "bench", "sizing", "workspace"}
 
@@ -178,3 +178,140 @@ def test_the_circle_finder_sees_a_circle(tmp_path):
     finally:
         PKG = saved
     assert cycles == [["motionbase.a.x", "motionbase.a.y", "motionbase.z"]]
+
+
+# ---------------------------------------------------------------------------
+# capabilities ask the machine: no machine's name, no room import, no proxy above machines/
+# ---------------------------------------------------------------------------
+ROOM_NAMES = ("rph3", "stewart6", "rotary6")
+
+#: modules that may name a machine: the top-level compatibility names of the paper's machine, the
+#: paper's own study and the per-machine benchmarks
+EXEMPT = {"motionbase", "motionbase.noc", "motionbase.fast", "motionbase.kinematics", "motionbase.urdf",
+          "motionbase.mjcf", "motionbase.study", "motionbase.cli.study", "motionbase.bench.stewart6",
+          "motionbase.bench.dynamics", "motionbase.pinocchio_model"}
+
+
+def _name_tests(path: Path) -> list[str]:
+    """What in ``path`` tells machines apart: a string constant that is a machine's name, a comparison
+    with ``n_dof`` or ``.name`` of a machine (a proxy), the name ``machine_name``, an import of a room
+    (``motionbase.machines.<room>``)."""
+    tree = ast.parse(path.read_text(), str(path))
+    out = []
+    for line, mod in _imports(path):
+        parts = mod.split(".")
+        if parts[:2] == ["motionbase", "machines"] and len(parts) > 2 and parts[2] in ROOM_NAMES:
+            out.append(f"{line}: imports {mod}")
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in ROOM_NAMES:
+            out.append(f"{node.lineno}: the literal {node.value!r}")
+        elif isinstance(node, ast.Name) and node.id == "machine_name":
+            out.append(f"{node.lineno}: machine_name")
+        elif isinstance(node, ast.alias) and node.name == "machine_name":
+            out.append(f"{getattr(node, 'lineno', 0)}: imports machine_name")
+        elif isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            if any(isinstance(s, ast.Attribute) and s.attr == "n_dof" for s in sides) and any(
+                    isinstance(s, ast.Constant) and isinstance(s.value, int) for s in sides):
+                out.append(f"{node.lineno}: n_dof compared with a number")
+    return out
+
+
+#: the modules not yet converted, with the number of name tests each still has: it may only shrink
+#: (a module converted leaves the list; a new name test anywhere fails)
+PENDING: dict[str, int] = {
+    "motionbase.bench.common": 1,
+    "motionbase.bench.control": 1,
+    "motionbase.bench.cueing": 1,
+    "motionbase.bench.identification": 1,
+    "motionbase.cli": 1,
+    "motionbase.cli._common": 17,
+    "motionbase.cli.control": 2,
+    "motionbase.cli.cueing": 3,
+    "motionbase.cli.identification": 4,
+    "motionbase.cli.live": 3,
+    "motionbase.cli.motion": 11,
+    "motionbase.cli.stewart": 17,
+    "motionbase.cli.sweep": 5,
+    "motionbase.cli.view": 5,
+    "motionbase.cli.workspace": 8,
+    "motionbase.compare_machines": 31,
+    "motionbase.compile": 12,
+    "motionbase.control.controllers": 1,
+    "motionbase.control.report": 3,
+    "motionbase.cueing.cockpit": 1,
+    "motionbase.cueing.compare": 11,
+    "motionbase.cueing.mpc": 1,
+    "motionbase.identification.base": 3,
+    "motionbase.identification.data": 1,
+    "motionbase.identification.excitation": 7,
+    "motionbase.identification.fit": 3,
+    "motionbase.identification.regressor": 5,
+    "motionbase.live.children": 3,
+    "motionbase.live.driver": 1,
+    "motionbase.live.moog": 1,
+    "motionbase.sizing": 7,
+    "motionbase.sweep.design": 1,
+    "motionbase.sweep.kernels": 2,
+    "motionbase.sweep.schema": 8,
+    "motionbase.sweep.space": 1,
+    "motionbase.viz": 11,
+    "motionbase.workspace": 1,
+    "motionbase.workspace.envelope": 1,
+    "motionbase.workspace.limits": 1,
+    "motionbase.workspace.maps": 1,
+    "motionbase.workspace.plots": 6,
+    "motionbase.workspace.report": 1,
+    "motionbase.workspace.singularity": 2,
+}
+
+
+def _above_machines() -> dict[str, Path]:
+    out = {}
+    for p in sorted(PKG.rglob("*.py")):
+        mod = ".".join(_module(p))
+        top = _top(mod)
+        if top in ("machines",) or top in FOUNDATION or mod in EXEMPT:
+            continue
+        out[mod] = p
+    return out
+
+
+def test_no_capability_tells_machines_apart():
+    """Above ``machines/`` (the CLI included) nothing names a machine, tests its name, uses a proxy such
+    as ``n_dof == 3`` or imports one machine's room: it asks the machine (its model, its limits, its
+    parts, :func:`motionbase.machines.part`). Modules still :data:`PENDING` may keep at most their
+    recorded count."""
+    bad, over = [], []
+    for mod, p in _above_machines().items():
+        found = _name_tests(p)
+        allowed = PENDING.get(mod, 0)
+        if len(found) > allowed:
+            listed = "\n    ".join(found)
+            (over if allowed else bad).append(f"{mod} ({len(found)} > {allowed}):\n    {listed}")
+    assert not bad and not over, "\n".join(bad + over)
+    stale = [m for m in PENDING if m not in _above_machines()]
+    assert not stale, f"PENDING names modules that are gone: {stale}"
+
+
+def test_the_name_rule_sees_a_name_test(tmp_path):
+    """Mutation check: each kind of name test put into a module is found."""
+    global PKG
+    (tmp_path / "motionbase").mkdir()
+    p = tmp_path / "motionbase" / "m.py"
+    saved, PKG = PKG, tmp_path / "motionbase"
+    try:
+        _mutations(p)
+    finally:
+        PKG = saved
+
+
+def _mutations(p: Path) -> None:
+    for src in ('def f(m):\n    return m.name == "stewart6"\n',
+                "def f(plant):\n    return 1 if plant.n_dof == 3 else 2\n",
+                "from motionbase.machines import machine_name\n",
+                "def f():\n    from motionbase.machines.rph3 import noc\n"):
+        p.write_text(src)
+        assert _name_tests(p), src
+    p.write_text('def f(m):\n    """Works on rph3 and stewart6 alike."""\n    return m.part("plan")\n')
+    assert not _name_tests(p)

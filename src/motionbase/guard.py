@@ -90,7 +90,7 @@ import numpy as np
 
 from .machines import Machine
 from .machines.dynamics import evaluate
-from .machines.rph3.fast import _JIT
+from .jit import JIT as _JIT
 
 __all__ = ["guard_summary", "guard_line", "Guard", "guard_motion", "stop_profile", "stop_state", "PASS",
            "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]

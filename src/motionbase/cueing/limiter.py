@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..machines.rph3.fast import _JIT
+from ..jit import JIT as _JIT
 from ..workspace import WorkspaceModel, excursions, reach_along
 
 __all__ = ["WorkspaceLimiter", "build_limiter", "limit_poses"]

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..machines.base import POSE, SINGULAR
 from ..machines.dynamics import evaluate
-from ..machines.rph3.fast import _JIT
+from ..jit import JIT as _JIT
 
 __all__ = ["ReachLimiter"]
 

@@ -52,7 +52,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from ..machines.rph3.fast import _JIT
+from ..jit import JIT as _JIT
 from ..params import Parameters, _show
 from .limiter import WorkspaceLimiter, _limit, build_limiter
 

@@ -39,7 +39,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..machines.rph3.fast import _JIT
+from ..jit import JIT as _JIT
 from .washout import (
     CueingSettings,
     CueResult,

@@ -16,7 +16,7 @@ The paper's machine (:mod:`motionbase.machines.rph3`) is the default of every pa
 Stewart platform (:mod:`motionbase.machines.stewart6`, ``machine = "stewart6"``) is declared with
 its compiled kernel too (:mod:`motionbase.machines.stewart6.fast`). Both are built of the same UPS
 legs (:mod:`motionbase.machines.ups`). A third machine is one more folder: its parameters, IK/FK,
-its kernel, and a ``machine(params, margin)`` declaring it; :func:`machine_for` picks it by type.
+its kernel, and a ``machine(params, margin)`` declaring it, and one entry in :data:`ROOMS`.
 
 The *machine model* (:class:`~motionbase.machines.base.MachineModel`, ``docs/python-api.md``) is the
 same machine for a Python user: one set of methods, names, shapes and units for every machine
@@ -31,53 +31,49 @@ from pathlib import Path
 from typing import Any
 
 from ..params import Parameters
-from .base import FORCE, POSE, SINGULAR, SPEED, Machine, MachineError, MachineModel, motion_limits
+from .base import (
+    FORCE,
+    PARTS,
+    POSE,
+    ROOMS,
+    SINGULAR,
+    SPEED,
+    Machine,
+    MachineError,
+    MachineModel,
+    machine_name,
+    motion_limits,
+    part,
+    room,
+)
 
-__all__ = ["Machine", "MachineModel", "machine_for", "machine_name", "load_machine_params", "load_machine",
+__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "part", "machine_for", "machine_name",
+           "load_machine_params", "load_machine",
            "machine_model", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
 
-def machine_name(params: Parameters | Any) -> str:
-    """The machine a parameter set describes, ``"stewart6"`` or ``"rph3"``: the one way the house tells
-    them apart (a third machine adds its type here)."""
-    from .stewart6.params import StewartParameters
-
-    return "stewart6" if isinstance(params, StewartParameters) else "rph3"
-
-
 def load_machine_params(path: str | Path | None) -> Parameters | Any:
-    """The parameters of a file of either machine, by its ``machine`` key (``None``: the paper's
+    """The parameters of a file of any machine, by its ``machine`` key (``None``: the paper's
     machine's defaults). Raises :class:`motionbase.params.ParameterError` as each room's loader does."""
-    from ..params import load_params, machine_of
+    from ..params import machine_of
 
-    if machine_of(path) == "stewart6":
-        from .stewart6 import load_stewart
-
-        return load_stewart(path)
-    return load_params(path)
+    return room(machine_of(path)).load(path)
 
 
 def machine_for(params: Parameters | Any, margin: float = 0.02) -> Machine:
     """The :class:`Machine` a parameter set describes (its park pose inside every limit
     tightened by ``margin``)."""
-    from . import rph3
-
-    if machine_name(params) == "stewart6":
-        from .stewart6 import machine
-
-        return machine(params, margin)
-    return rph3.machine(params, margin)
+    return room(machine_name(params)).machine(params, margin)
 
 
 def machine_model(params: Parameters | Any, margin: float = 0.02) -> MachineModel:
     """The :class:`~motionbase.machines.base.MachineModel` of a parameter set (its capability view:
     :func:`machine_for` with ``margin``)."""
-    machine = machine_for(params, margin)
-    if machine_name(params) == "stewart6":
-        from .stewart6.model import machine_model as build
-    else:
-        from .rph3.model import machine_model as build
-    return build(params, machine)
+    import importlib
+
+    name = machine_name(params)
+    build = importlib.import_module(ROOMS[name] + ".model").machine_model
+    return build(params, machine_for(params, margin))
 
 
 def load_machine(path: str | Path | None = None, margin: float = 0.02) -> MachineModel:

@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Machine", "MachineModel", "LegMotion", "PoseMotion", "PinocchioObjects", "ROUTES",
+__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "part", "machine_name",
+           "LegMotion", "PoseMotion", "PinocchioObjects", "ROUTES",
            "motion_limits", "gravity_cue", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
 #: bits of the evaluation kernel's answer
@@ -75,6 +76,11 @@ class Machine:
     @property
     def leg_names(self) -> tuple[str, ...]:
         return tuple(str(i + 1) for i in range(self.n_legs))
+
+    def part(self, name: str) -> Any:
+        """The room's module ``name`` (:func:`motionbase.machines.part`): its machine-specific piece for a
+        capability (``"plan"``, ``"regressor"``, ``"sweep"``, ...)."""
+        return part(self, name)
 
 
 def motion_limits(given: np.ndarray | None, default: tuple[float, ...]) -> np.ndarray:
@@ -354,3 +360,75 @@ class MachineModel:
         if self._pin is None:
             self._pin = self._room.pinocchio()
         return self._pin
+
+
+# ---------------------------------------------------------------------------
+# the rooms
+# ---------------------------------------------------------------------------
+#: the rooms, by the name a parameter file's ``machine`` key gives: the one place that lists them. Each
+#: room package defines ``NAME``, ``PARAMETERS`` (its parameter class), ``load(path)``,
+#: ``machine(params, margin)`` (the :class:`Machine`) and, in its ``model.py``,
+#: ``machine_model(params, machine)`` (the :class:`MachineModel`).
+ROOMS: dict[str, str] = {
+    "rph3": "motionbase.machines.rph3",
+    "stewart6": "motionbase.machines.stewart6",
+}
+
+
+def room(name: str) -> Any:
+    """The room package of the machine named ``name`` (a key of :data:`ROOMS`); an unknown name raises
+    :class:`motionbase.params.ParameterError` listing the known ones."""
+    import importlib
+
+    from ..params import ParameterError
+
+    if name not in ROOMS:
+        raise ParameterError(f"machine: unknown machine {name!r} (known: {', '.join(ROOMS)})")
+    return importlib.import_module(ROOMS[name])
+
+
+#: what a room's parts answer, by the module name a capability asks for (:func:`part`)
+PARTS: dict[str, str] = {
+    "plan": "the optimal cueing's plan parts (certified pose region, cues, leg speeds and forces)",
+    "cockpit": "the cues a pose motion gives the pilot",
+    "regressor": "the inertial-parameter regressor of the leg forces",
+    "design": "the flat design vector a sweep varies",
+    "sweep": "the compiled evaluation of a sweep's designs",
+    "workspace": "the pose limits' margins and the workspace's excursions",
+    "urdf": "the opened tree and its loop closures for Pinocchio",
+    "mjcf": "the MJCF model for MuJoCo",
+    "kinematics": "the closed-form inverse and the Newton forward kinematics",
+}
+
+
+def part(of: Any, name: str) -> Any:
+    """The module ``name`` (a key of :data:`PARTS`) of the room of ``of`` (a :class:`Machine`, a
+    :class:`MachineModel`, a room's name or its parameters): how a capability asks the machine for its
+    machine-specific piece without naming the machine. Each room's module of that name offers the same
+    functions. A room without it raises :class:`MachineError` naming the machine and the part."""
+    import importlib
+
+    if isinstance(of, str):
+        name_of = of
+    elif isinstance(of, (Machine, MachineModel)):
+        name_of = of.name
+    else:
+        name_of = machine_name(of)
+    room(name_of)
+    module = f"{ROOMS[name_of]}.{name}"
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name != module:
+            raise
+        what = PARTS.get(name, name)
+        raise MachineError(f"the {name_of} machine has no {name} part ({what})") from None
+
+
+def machine_name(params: Any) -> str:
+    """The name of the machine a parameter set describes (a key of :data:`ROOMS`), by the type of its
+    parameters."""
+    for name in ROOMS:
+        if isinstance(params, room(name).PARAMETERS):
+            return name
+    raise TypeError(f"not the parameters of a known machine: {type(params).__name__}")

@@ -15,7 +15,7 @@ import math
 import numba as nb
 import numpy as np
 
-_JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
+from ..jit import JIT as _JIT
 
 
 def _allow_wide_loops() -> None:

@@ -35,11 +35,16 @@ from .kinematics import (
 from .params import DOF_NAMES, DOF_UNITS, StewartParameters, load_stewart
 from .regressor import leg_forces_many
 
+#: the room's name in :data:`motionbase.machines.ROOMS`, its parameters' type and their loader
+NAME = "stewart6"
+PARAMETERS = StewartParameters
+load = load_stewart
+
 #: ``[motion]`` defaults (docs/model.md): as the paper's machine's, per translation and per rotation
 ACCELERATION_MAX = (5.0, 5.0, 5.0, 4.0, 4.0, 4.0)
 JERK_MAX = (50.0, 50.0, 50.0, 40.0, 40.0, 40.0)
 
-__all__ = ["StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
+__all__ = ["NAME", "PARAMETERS", "load", "StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
            "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces",
            "leg_forces_many", "body_motion", "machine", "ACCELERATION_MAX", "JERK_MAX", "InputError",
            "OutsideWorkspaceError", "SingularityError"]
