@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machines.rph3 import fast
+from ..machines import machine_model
 from ..params import Parameters
 from .common import Entry, time_runs
 
@@ -28,7 +28,7 @@ def section_identification(params: Parameters, repeats: int, say, add_entry, sec
             x[:, j] += amp / 2 * np.sin(w * t + ph)
             dx[:, j] += amp / 2 * w * np.cos(w * t + ph)
             ddx[:, j] -= amp / 2 * w * w * np.sin(w * t + ph)
-    f = fast.leg_forces_batch(fast.build_model(truth), x, dx, ddx)
+    f = machine_model(truth).leg_forces(x, dx, ddx, route="compiled")   # the machine's compiled kernel
     f += 0.01 * np.abs(f).max() * rng.normal(size=f.shape)
 
     def run():

@@ -6,25 +6,17 @@ import argparse
 import datetime
 import math
 
-from ..machines.rph3 import DOF_NAMES as _RPH3
-from ._common import UsageError, json_output, machine_of, output_file, params_of, write_json
+from ._common import UsageError, json_output, output_file, write_json
 
 
 def cmd_excite(args: argparse.Namespace) -> None:
     from ..identification.excitation import design_excitation
     from ..tables import write_table
-    from ..workspace import build_workspace
 
     output_file(args.output, (".csv",), "a trajectory CSV")
-    params, names = _machine(args)
-    if names == _RPH3:
-        build_workspace(params)  # a neutral pose outside the workspace is refused first
-    else:
-        from ..machines.stewart6.workspace import is_inside, pose_margins
-
-        if not is_inside(params, params.neutral_pose):
-            m = pose_margins(params, params.neutral_pose)
-            raise UsageError(f"{args.params}: the neutral pose is outside the workspace: {min(m, key=m.get)}")
+    params, machine = _machine(args)
+    names = _dof_names(params)
+    machine.check_neutral(params, args.params)  # a neutral pose outside the workspace is refused first
     try:
         e = design_excitation(
             params, duration=args.duration, harmonics=args.harmonics, seed=args.seed, rate=args.rate
@@ -62,13 +54,14 @@ def cmd_identify(args: argparse.Namespace) -> None:
     report = json_output(args, "report")
     if not 0 <= args.holdout < 0.9:
         raise UsageError(f"--holdout must be in [0, 0.9), got {args.holdout:g}")
-    prior, names = _machine(args)
+    prior, machine = _machine(args)
     try:
-        data = load_measurements(args.data, cutoff_hz=args.cutoff, dof_names=names, n_legs=len(names))
+        data = load_measurements(args.data, cutoff_hz=args.cutoff, dof_names=_dof_names(prior),
+                                 n_legs=machine.N_LEGS)
     except IdentificationError as exc:
-        if names != _RPH3:
-            raise UsageError(f"{exc} (a stewart6 file's data has columns t,{','.join(names)},f1..f6)"
-                             ) from None
+        note = machine.data_columns_note()   # the machine's columns, when they are not the spec's
+        if note:
+            raise UsageError(f"{exc}{note}") from None
         raise
     res = identify(prior, data.t, data.x, data.dx, data.ddx, data.f, known=args.known, holdout=args.holdout)
     header = (
@@ -79,7 +72,7 @@ def cmd_identify(args: argparse.Namespace) -> None:
         f"Rates: {data.rates}."
     )
     write_text_atomic(args.output, res.params.to_toml(header))
-    p = getattr(res.params, "shared", res.params)
+    p = machine.shared_parameters(res.params)
     com = ", ".join(f"{v:.4f}" for v in p.platform_com)
     rms = ", ".join(f"{v:.3g}" for v in res.residual_rms)
     print(
@@ -99,13 +92,20 @@ def cmd_identify(args: argparse.Namespace) -> None:
 
 
 def _machine(args: argparse.Namespace):
-    """The parameter file's machine and the names of its pose coordinates."""
-    if machine_of(args.params) == "stewart6":
-        from ..machines.stewart6 import DOF_NAMES
-        from .stewart import _params
+    """The parameter file's parameters (of the machine it names) and that machine's part ``regressor``
+    (its pose coordinates, legs and what the identification needs of it)."""
+    from ..identification.regressor import part_of
+    from ..machines import load_machine_params
 
-        return _params(args), DOF_NAMES
-    return params_of(args), _RPH3
+    params = load_machine_params(args.params)
+    return params, part_of(params)
+
+
+def _dof_names(params) -> tuple[str, ...]:
+    """The names of the machine's pose coordinates (its room's, without building the machine)."""
+    from ..machines import room_of
+
+    return tuple(room_of(params).DOF_NAMES)
 
 
 def _finite(obj):

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..trajectory import MANOEUVRES, SPLINES, load_trajectory_csv
-from ._common import UsageError, machine_of, output_file, params_of, refuse_if_too_large
+from ..trajectory import MANOEUVRES, SPLINES
+from ._common import UsageError, output_file, refuse_if_too_large
 
 #: Bytes per motion sample a worker holds while evaluating a design (float64 inputs and per-sample
 #: results: 9 + 25 for the paper's machine, 18 + 7 + 43 + 18 + 2 for the Stewart platform).
@@ -89,29 +89,22 @@ def _job(args: argparse.Namespace, search: bool):
 
 def _base(args: argparse.Namespace):
     """The base parameters, of the machine the file names."""
-    if machine_of(args.params) == "stewart6":
-        from ..machines.stewart6 import load_stewart
-        from ..params import ParameterError
+    from ..machines import load_machine_params
 
-        try:
-            return load_stewart(args.params)
-        except ParameterError as exc:
-            raise UsageError(str(exc)) from None
-    return params_of(args)
+    return load_machine_params(args.params)
 
 
 def _trajectory(path: str, spline: str, base):
-    """A trajectory CSV as ``(x, dx, ddx)``, its pose columns the base machine's DOF names."""
-    from ..machines import machine_name
+    """A trajectory CSV as a :class:`~motionbase.trajectory.Trajectory` or ``(x, dx, ddx)``, its pose
+    columns the base machine's DOF names (the machine's own reader, :mod:`..sweep.schema`)."""
+    from ..sweep.schema import schema_for
 
-    if machine_name(base) == "stewart6":
-        from .stewart import _csv
-
-        if spline != "quintic":
-            raise UsageError("--spline: a stewart6 trajectory's missing rates come from the quintic spline")
-        _, x, dx, ddx = _csv(path)
-        return x, dx, ddx
-    return load_trajectory_csv(path, spline=spline)
+    schema = schema_for(base)
+    if spline not in schema.trajectory_splines:
+        splines = " or ".join(schema.trajectory_splines)
+        raise UsageError(f"--spline: a {schema.machine} trajectory's missing rates come from the {splines} "
+                         "spline")
+    return schema.read_trajectory(path, spline)
 
 
 def _client(args: argparse.Namespace):

@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..machines import machine_name
 from ..params import Parameters
-from .regressor import parameter_names, regressor
+from .regressor import parameter_names, part_of, regressor
 
 __all__ = ["BaseParameters", "base_parameters", "workspace_samples", "describe"]
 
@@ -33,17 +32,11 @@ _WHY = {
 def workspace_samples(
     params: Parameters, n: int = 400, seed: int = 0, angle: float = 0.5
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Random poses within the heave range and ``+-angle`` rad, with random rates and accelerations
-    (a Stewart platform's: within its heave range, +-0.1 m of surge and sway and ``+-angle / 2`` rad
-    about its neutral pose, where no leg lines up with another)."""
-    rng = np.random.default_rng(seed)
-    lo, hi = params.heave_range
-    if machine_name(params) == "stewart6":
-        x = params.neutral_pose + rng.uniform(-1.0, 1.0, (n, 6)) * [0.1, 0.1, 0.0, *[0.5 * angle] * 3]
-        x[:, 2] = rng.uniform(lo, hi, n)
-        return x, rng.normal(0.0, 0.5, (n, 6)), rng.normal(0.0, 2.0, (n, 6))
-    x = np.column_stack([rng.uniform(lo, hi, n), rng.uniform(-angle, angle, (n, 2))])
-    return x, rng.normal(0.0, 0.5, (n, 3)), rng.normal(0.0, 2.0, (n, 3))
+    """Random poses of the machine's workspace with random rates and accelerations, ``(x, dx, ddx)``
+    (N, n) each, asked of the machine (its part ``regressor``): the paper's machine's within the heave
+    range and ``+-angle`` rad; a Stewart platform's within its heave range, +-0.1 m of surge and sway
+    and ``+-angle / 2`` rad about its neutral pose, where no leg lines up with another."""
+    return part_of(params).workspace_samples(params, n, seed, angle)
 
 
 @dataclass(frozen=True)

@@ -7,13 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..machines.rph3 import DOF_NAMES as _RPH3
 from .fit import IdentificationError, rates_from_samples
 
 __all__ = ["MeasuredData", "load_measurements", "columns_for", "DATA_COLUMNS", "RATE_COLUMNS"]
 
 DATA_COLUMNS = ("t", "h", "phi", "psi", "f1", "f2", "f3")
 RATE_COLUMNS = ("dh", "dphi", "dpsi", "ddh", "ddphi", "ddpsi")
+#: the pose columns a file has by default (the spec's machine's, :data:`DATA_COLUMNS`)
+_DEFAULT_DOFS = DATA_COLUMNS[1:4]
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,7 @@ class MeasuredData:
     rates: str
 
 
-def columns_for(dof_names: tuple[str, ...] = _RPH3, n_legs: int = 3
+def columns_for(dof_names: tuple[str, ...] = _DEFAULT_DOFS, n_legs: int = 3
                 ) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The required and the optional (rate) columns of a machine's measurement file."""
     need = ("t", *dof_names, *(f"f{i}" for i in range(1, n_legs + 1)))
@@ -37,7 +38,7 @@ def columns_for(dof_names: tuple[str, ...] = _RPH3, n_legs: int = 3
 
 
 def load_measurements(path: str | Path, cutoff_hz: float = 5.0,
-                      dof_names: tuple[str, ...] = _RPH3, n_legs: int = 3) -> MeasuredData:
+                      dof_names: tuple[str, ...] = _DEFAULT_DOFS, n_legs: int = 3) -> MeasuredData:
     """Columns ``t, h, phi, psi, f1, f2, f3`` (SI), optionally ``dh ... ddpsi`` (a Stewart platform's:
     ``dof_names`` ``surge .. yaw`` and ``n_legs`` 6); without the rates they come from
     :func:`~motionbase.identification.fit.rates_from_samples` at ``cutoff_hz``. Errors name the file

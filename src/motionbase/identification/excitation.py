@@ -22,10 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..machines import machine_name
 from ..params import Parameters
 from ..trajectory import Trajectory
-from .regressor import N_BODY, regressor
+from .regressor import N_BODY, part_of, regressor
 
 __all__ = ["Excitation", "design_excitation", "fourier_motion"]
 
@@ -112,37 +111,21 @@ def condition_number(Y: np.ndarray) -> float:
 
 def _limits_of(params) -> tuple[Callable, list[str], np.ndarray]:
     """The machine's margins along a motion ``margins(x, dx, ddx) -> (N, k)``, their names, and the
-    typical amplitude of each pose axis (m, rad) the Fourier coefficients are scaled by."""
-    if machine_name(params) == "stewart6":   # the Stewart platform: every pose limit per leg, speeds, forces
-        from ..machines.stewart6 import fast
-        from ..machines.stewart6.workspace import motion_margins as margins6
-
-        model = fast.build_model(params)
-        x0 = np.asarray(params.neutral_pose, float)[None]
-        names = margins6(params, x0, np.zeros((1, 6)), np.zeros((1, 6)))[1]
-
-        def margins(x, dx, ddx):
-            return margins6(params, x, dx, fast.forces_unchecked(model, x, dx, ddx)[0])[0]
-
-        return margins, names, np.array([0.15, 0.15, 0.1, 0.25, 0.25, 0.3])
-    from ..workspace import LIMIT_NAMES, build_workspace, motion_margins
-
-    model3 = build_workspace(params)
-    return (lambda x, dx, ddx: motion_margins(model3, x, dx, ddx)[0]), list(LIMIT_NAMES), \
-        np.array([0.2, 0.5, 0.5])
+    typical amplitude of each pose axis (m, rad) the Fourier coefficients are scaled by (asked of the
+    machine: its part ``regressor``)."""
+    margins, names, scale = part_of(params).excitation_limits(params)
+    return margins, list(names), np.asarray(scale, float)
 
 
 def _motion_boxes(params) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """The machine's ``[motion]`` limits (the file's, else its room's defaults) and its DOF names."""
-    from ..machines import motion_limits
+    """The machine's ``[motion]`` limits (the file's, else its room's defaults) and its DOF names, without
+    building the machine."""
+    from ..machines import motion_limits, room_of
 
-    if machine_name(params) == "stewart6":
-        from ..machines import stewart6 as room
-    else:
-        from ..machines import rph3 as room
-    shared = getattr(params, "shared", params)
+    room = room_of(params)
+    shared = part_of(params).shared_parameters(params)
     return (motion_limits(shared.acceleration_max, room.ACCELERATION_MAX),
-            motion_limits(shared.jerk_max, room.JERK_MAX), room.DOF_NAMES)
+            motion_limits(shared.jerk_max, room.JERK_MAX), tuple(room.DOF_NAMES))
 
 
 def design_excitation(

@@ -31,10 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from ..machines import machine_name
 from ..params import Parameters
 from .base import BaseParameters, base_parameters
-from .regressor import N_BODY, parameter_names, parameters_of, regressor
+from .regressor import N_BODY, parameter_names, parameters_of, part_of, regressor
 
 __all__ = [
     "IdentificationError",
@@ -119,12 +118,11 @@ def params_from_pi(prior: Parameters | Any, pi: np.ndarray) -> tuple[Parameters 
     (positive mass, centre of mass on the positive side of its joint, a valid inertia);
     otherwise the prior's values are kept and a note says so; first moments off the leg axis
     cannot be written to a parameter file and are noted when they are not negligible. A Stewart
-    platform's prior gets the same in its shared inertial keys."""
-    if machine_name(prior) == "stewart6":
-        import dataclasses
-
-        shared, notes = params_from_pi(prior.shared, pi)
-        return dataclasses.replace(prior, shared=shared), notes
+    platform's prior gets the same in its shared inertial keys (the machine says where its inertial keys
+    are: its part ``regressor``)."""
+    room = part_of(prior)
+    inertial = room.shared_parameters(prior)   # where the machine keeps its inertial keys
+    pi_prior = room.parameters_of(prior)
     notes: list[str] = []
 
     def body(p10):
@@ -134,10 +132,10 @@ def params_from_pi(prior: Parameters | Any, pi: np.ndarray) -> tuple[Parameters 
         return m, c, 0.5 * (I + I.T)
 
     mp, cp, Ip = body(pi[:10])
-    out = prior.replace(platform_mass=mp, platform_com=cp, platform_inertia=Ip)
+    out = inertial.replace(platform_mass=mp, platform_com=cp, platform_inertia=Ip)
     for name, k, sign, key in (("lower", 10, 1.0, "lower"), ("upper", 20, -1.0, "upper")):
         p10 = pi[k : k + 10]
-        if np.allclose(p10, parameters_of(prior)[k : k + 10], rtol=1e-12, atol=0.0):
+        if np.allclose(p10, pi_prior[k : k + 10], rtol=1e-12, atol=0.0):
             continue
         try:
             if not p10[0] > 0:
@@ -154,7 +152,7 @@ def params_from_pi(prior: Parameters | Any, pi: np.ndarray) -> tuple[Parameters 
                 f"{name} link: the identified values are not a valid link ({' '.join(str(exc).split())}); "
                 "the prior's are kept"
             )
-    return out, notes
+    return room.with_shared_parameters(prior, out), notes
 
 
 # ---------------------------------------------------------------------------
@@ -209,7 +207,7 @@ class Identification:
                     "rel_std_pct": (100 * sd / abs(est)) if est != 0 else None,
                 }
             )
-        p = getattr(self.params, "shared", self.params)
+        p = part_of(self.params).shared_parameters(self.params)
         return {
             "samples": self.samples,
             "unknown": self.unknown,

@@ -4,9 +4,9 @@ A sweep, a design space and an optimisation are the same for every machine; a :c
 machine's part: the flat design vector (``slots``, :attr:`flat_of`, :attr:`params_from_flat`), the
 compiled evaluation of designs (:attr:`evaluate`, one row of :attr:`numeric_columns` per design),
 the names of its limits and axes, its excursion steps and its standard motions. :func:`schema_for`
-picks it from the base parameters' type: the paper's machine (:mod:`motionbase.machines.rph3.design`,
-:mod:`motionbase.sweep.kernels`) or the Stewart platform (:mod:`motionbase.machines.stewart6.design`,
-:mod:`motionbase.machines.stewart6.sweep`).
+asks the base parameters' machine for it: its room's parts ``design`` (``machines/<room>/design.py``)
+and ``sweep`` (``machines/<room>/sweep.py``), which offer the same names in every room
+(:mod:`motionbase.machines.rph3.design`, :mod:`motionbase.machines.rph3.sweep`).
 """
 
 from __future__ import annotations
@@ -41,58 +41,40 @@ class Schema:
     manoeuvres: tuple[str, ...]
     #: ``(x, dx, ddx)`` (N, DOF) each of a standard manoeuvre about the base's neutral pose
     manoeuvre: Callable[[Any, str, int], tuple[np.ndarray, np.ndarray, np.ndarray]]
+    #: ``key_slots(key, slots)``: the flat slots of a design-space key, a ``ValueError`` naming an
+    #: unknown one (the room's ``design.slots_of``)
+    key_slots: Callable[[str, dict], tuple[int, ...]] | None = None
+    #: the splines a trajectory CSV's missing rates may come from (:attr:`read_trajectory`)
+    trajectory_splines: tuple[str, ...] = ()
+    #: ``read_trajectory(path, spline)``: a trajectory CSV in the machine's pose columns, as a
+    #: :class:`~motionbase.trajectory.Trajectory` or ``(x, dx, ddx)``
+    read_trajectory: Callable[[str, str], Any] | None = None
 
-
-def _rph3_neutral(flat: np.ndarray) -> np.ndarray:
-    flat = np.atleast_2d(flat)
-    given = flat[:, 48:51]
-    default = np.zeros_like(given)
-    default[:, 0] = 0.5 * (flat[:, 3] + flat[:, 4])
-    return np.where(np.isnan(given).any(axis=1)[:, None], default, given)
-
-
-def _rph3_manoeuvre(base, name: str, samples: int):
-    from ..trajectory import manoeuvre
-
-    t = manoeuvre(name, samples=samples, heave_range=tuple(base.heave_range))
-    return t.x, t.dx, t.ddx
-
-
-def _stewart_manoeuvre(base, name: str, samples: int):
-    from ..compare_machines import MachineSpec, standard_manoeuvre
-
-    _, x, dx, ddx = standard_manoeuvre(MachineSpec("stewart6", base, ""), name, samples)
-    return x, dx, ddx
+    def slots_of(self, key: str) -> tuple[int, ...]:
+        """The flat slots of a design-space key; a ``ValueError`` names an unknown one."""
+        return self.key_slots(key, self.slots)
 
 
 @cache
-def _rph3() -> Schema:
-    from ..machines.rph3 import design
-    from ..trajectory import MANOEUVRES
-    from ..workspace.envelope import EXCURSION_STEP
-    from ..workspace.limits import LIMIT_NAMES
-    from . import kernels
-
-    return Schema("rph3", design.SLOTS, design.flat_of, design.params_from_flat, kernels.evaluate,
-                  tuple(kernels.NUMERIC_COLUMNS), tuple(kernels.ID_COLUMNS), tuple(LIMIT_NAMES),
-                  tuple(kernels.AXES), tuple(EXCURSION_STEP), _rph3_neutral, tuple(MANOEUVRES),
-                  _rph3_manoeuvre)
-
-
-@cache
-def _stewart6() -> Schema:
-    from ..machines.stewart6 import design, sweep
-
-    # the combined manoeuvre ("rph": heave, roll and pitch at once) leaves the default Stewart
-    # platform's stroke; it can still be asked for
-    return Schema("stewart6", design.SLOTS, design.flat_of, design.params_from_flat, sweep.evaluate,
+def _schema(design: Any, sweep: Any) -> Schema:
+    """The schema of a room's ``design`` and ``sweep`` parts (one per machine)."""
+    return Schema(sweep.NAME, design.SLOTS, design.flat_of, design.params_from_flat, sweep.evaluate,
                   tuple(sweep.NUMERIC_COLUMNS), tuple(sweep.ID_COLUMNS), tuple(sweep.LIMIT_NAMES),
-                  tuple(sweep.AXES), tuple(sweep.EXCURSION_STEP), design.neutral_pose_of,
-                  ("heave", "roll", "pitch"), _stewart_manoeuvre)
+                  tuple(sweep.AXES), tuple(sweep.EXCURSION_STEP), sweep.neutral_of, tuple(sweep.MANOEUVRES),
+                  sweep.manoeuvre, design.slots_of, tuple(sweep.TRAJECTORY_SPLINES), sweep.read_trajectory)
 
 
-def schema_for(params: Any) -> Schema:
-    """The schema of a parameter set's machine."""
-    from ..machines import machine_name
+@cache
+def _default_params() -> Any:
+    from ..machines import load_machine_params
 
-    return _stewart6() if machine_name(params) == "stewart6" else _rph3()
+    return load_machine_params(None)
+
+
+def schema_for(params: Any = None) -> Schema:
+    """The schema of a parameter set's machine (``None``: the machine of a parameter file that names
+    none, with its defaults)."""
+    from ..machines import part
+
+    of = _default_params() if params is None else params
+    return _schema(part(of, "design"), part(of, "sweep"))

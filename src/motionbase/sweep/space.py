@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 
-from ..machines.rph3.design import SweepKeyError, slots_of
 from ..params import ParameterError, Parameters
 from .schema import Schema, schema_for
 
@@ -135,7 +134,7 @@ class DesignSpace:
 
     @property
     def slots(self) -> np.ndarray:
-        per = [slots_of(k, self.schema.slots) for k in self.keys]
+        per = [self.schema.slots_of(k) for k in self.keys]
         out = np.full((len(per), max((len(s) for s in per), default=1)), -1, dtype=np.int64)
         for i, s in enumerate(per):
             out[i, : len(s)] = s
@@ -164,7 +163,7 @@ class DesignSpace:
         """Flat parameter vectors (n, NFLAT) of swept ``values`` (n, K)."""
         values = np.atleast_2d(values)
         f = np.repeat(self.base_flat[None, :], values.shape[0], axis=0)
-        for k, slots in enumerate(slots_of(key, self.schema.slots) for key in self.keys):
+        for k, slots in enumerate(self.schema.slots_of(key) for key in self.keys):
             for s in slots:
                 f[:, s] = values[:, k]
         return f
@@ -212,10 +211,10 @@ def _plain(value: Any) -> str:
     return str(value)
 
 
-def _axis(key: str, spec: Any, method: str, slots: dict[str, tuple[int, ...]]) -> Axis:
+def _axis(key: str, spec: Any, method: str, schema: Schema) -> Axis:
     try:
-        slots_of(key, slots)
-    except SweepKeyError as exc:
+        schema.slots_of(key)
+    except ValueError as exc:  # the room's SweepKeyError, naming the key
         raise SpaceError(str(exc)) from None
     if isinstance(spec, list):
         if not spec:
@@ -309,11 +308,11 @@ def _space(data: Mapping[str, Any], base: Any, search: bool) -> DesignSpace:
     sweep = data.get("sweep")
     if not isinstance(sweep, Mapping) or not sweep:
         raise SpaceError('[sweep] needs at least one parameter key, e.g. "geometry.base_side" = [1.8, 2.0]')
-    table = schema_for(base).slots
-    axes = tuple(_axis(key, spec, method, table) for key, spec in sweep.items())
+    schema = schema_for(base)
+    axes = tuple(_axis(key, spec, method, schema) for key, spec in sweep.items())
     seen: dict[int, str] = {}
     for a in axes:
-        for s in slots_of(a.key, table):
+        for s in schema.slots_of(a.key):
             if s in seen:
                 raise SpaceError(f"{a.key}: sets the same parameter as {seen[s]}")
             seen[s] = a.key
@@ -335,7 +334,7 @@ def _check_optional(space: DesignSpace) -> None:
             continue
         name = key.split("[")[0]
         missing = [k for k in _components(name, space.schema.slots)
-                   if k not in space.keys and math.isnan(flat[slots_of(k, space.schema.slots)[0]])]
+                   if k not in space.keys and math.isnan(flat[space.schema.slots_of(k)[0]])]
         if missing:
             raise SpaceError(
                 f"{key}: the base parameters give no {name}; give it in --params or sweep "
@@ -365,7 +364,7 @@ def _check_schema(space: DesignSpace) -> None:
         for corner in itertools.product(*ends):  # the other keys at their base values
             flat = space.base_flat.copy()
             for a, v in zip(group, corner, strict=True):
-                for s in slots_of(a.key, space.schema.slots):
+                for s in space.schema.slots_of(a.key):
                     flat[s] = v
             try:
                 space.schema.params_from_flat(space.base, flat)

@@ -1,4 +1,11 @@
-"""A design as a flat vector of numbers, and its compiled model, built without ``Parameters``.
+"""The paper's machine's part ``design``: a design as a flat vector of numbers, and its compiled model,
+built without ``Parameters``.
+
+The part's interface (the same names in every room's ``design.py``, :mod:`motionbase.sweep.schema`):
+``SLOTS`` (key -> slots of the flat vector), ``NFLAT`` (its length), ``flat_of(params)``,
+``params_from_flat(base, flat)`` (validated parameters of a flat vector), ``neutral_pose_of(flat)``
+(the neutral poses (n, DOF) of flat vectors (n, NFLAT)), ``slots_of(key, slots=None)`` (a key's slots,
+:class:`SweepKeyError` naming an unknown key) and ``SweepKeyError``.
 
 Every scalar of the parameter schema has a slot in a flat vector (:data:`SLOTS`); a design
 is the base machine's vector with the swept slots replaced. :func:`_build` turns a vector
@@ -10,6 +17,7 @@ design.
 Keys are the TOML keys of the schema, a vector component by its index and a matrix entry
 by two: ``"geometry.base_side"``, ``"platform.com[2]"``, ``"legs.length_range[1]"``,
 ``"platform.inertia[0][1]"`` (an off-diagonal entry sets both symmetric ones).
+``motionbase.sweep.design`` is this module (an older name).
 """
 
 from __future__ import annotations
@@ -41,7 +49,7 @@ from .margins import (
     _VMAX,
 )
 
-__all__ = ["SLOTS", "NFLAT", "flat_of", "slots_of", "SweepKeyError"]
+__all__ = ["SLOTS", "NFLAT", "flat_of", "params_from_flat", "neutral_pose_of", "slots_of", "SweepKeyError"]
 
 
 class SweepKeyError(ValueError):
@@ -177,6 +185,16 @@ def params_from_flat(base: Parameters, flat: np.ndarray) -> Parameters:
         neutral=opt(48, 51),
         singular_cond=f[51],
     )
+
+
+def neutral_pose_of(flat: np.ndarray) -> np.ndarray:
+    """The neutral poses (n, 3) of flat vectors (n, NFLAT) (the kernels' rule: ``geometry.neutral``, else
+    mid heave, level)."""
+    flat = np.atleast_2d(flat)
+    given = flat[:, 48:51]
+    default = np.zeros_like(given)
+    default[:, 0] = 0.5 * (flat[:, 3] + flat[:, 4])
+    return np.where(np.isnan(given).any(axis=1)[:, None], default, given)
 
 
 _COS = np.cos(LEG_ANGLES)

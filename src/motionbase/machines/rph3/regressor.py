@@ -1,5 +1,18 @@
-"""The paper's machine's identification regressor: its leg forces are linear in the inertial
-parameters, ``f = Y(x, dx, ddx) pi``.
+"""The paper's machine's part ``regressor``: its leg forces are linear in the inertial parameters,
+``f = Y(x, dx, ddx) pi``, and what the identification needs of the machine besides.
+
+The part's interface (the same names in every room's ``regressor.py``,
+:mod:`motionbase.identification`): ``N_LEGS`` (the legs: the rows of ``Y``; the pose coordinates are
+the room's ``DOF_NAMES``), ``parameter_names(identical_legs)``, ``parameters_of(params,
+identical_legs)``, ``regressor(params, x, dx, ddx, identical_legs, platform_only)``,
+``regressor_pinocchio(params, x, dx, ddx, identical_legs)``, ``workspace_samples(params, n, seed,
+angle)`` (random poses, rates and accelerations to find the base parameters on),
+``excitation_limits(params)`` (every limit's margin along a motion, their names and the pose axes'
+typical amplitudes), ``shared_parameters(params)`` and ``with_shared_parameters(params, shared)`` (the
+:class:`~motionbase.params.Parameters` holding the keys every machine has: the inertial ones, the
+``[motion]`` limits; and the machine's parameters with it replaced), ``check_neutral(params, where)``
+(refuses a neutral pose outside the workspace) and ``data_columns_note()`` (what an error about a
+measurement file's missing column adds).
 
 ``pi`` stacks, per moving body, the ten inertial parameters in Pinocchio's order,
 ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``, with the first moment
@@ -34,7 +47,12 @@ from ..body_regressor import body_columns as _body_columns
 from ..body_regressor import cross as _cross
 from .kinematics import _task_jacobian, inverse_kinematics
 
-__all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio"]
+__all__ = ["N_LEGS", "parameter_names", "parameters_of", "regressor", "regressor_pinocchio",
+           "workspace_samples", "excitation_limits", "shared_parameters",
+           "with_shared_parameters", "check_neutral", "data_columns_note"]
+
+#: the number of legs (the rows of ``Y``)
+N_LEGS = 3
 
 
 def parameter_names(identical_legs: bool = True) -> list[str]:
@@ -143,3 +161,53 @@ def regressor_pinocchio(
             out[s, :, c] = fast.forces_from_tree(fm, fd, X[s], np.ascontiguousarray(T[:, c]), order,
                                                  check=False)   # a regressor column, any pose
     return out
+
+
+# ---------------------------------------------------------------------------
+# what the identification needs of the machine besides the regressor
+# ---------------------------------------------------------------------------
+def workspace_samples(params: Parameters, n: int = 400, seed: int = 0, angle: float = 0.5
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random poses within the heave range and ``+-angle`` rad of roll and pitch, with random rates and
+    accelerations (N, 3) each."""
+    rng = np.random.default_rng(seed)
+    lo, hi = params.heave_range
+    x = np.column_stack([rng.uniform(lo, hi, n), rng.uniform(-angle, angle, (n, 2))])
+    return x, rng.normal(0.0, 0.5, (n, 3)), rng.normal(0.0, 2.0, (n, 3))
+
+
+def excitation_limits(params: Parameters):
+    """``margins(x, dx, ddx) -> (N, k)``: every limit's margin along a motion
+    (:func:`.margins.motion_margins`), the names of its columns, and the typical amplitude of each pose
+    axis (m, rad) an excitation's Fourier coefficients are scaled by. A neutral pose outside the
+    workspace raises :class:`~motionbase.params.ParameterError` (:func:`.margins.build_workspace`)."""
+    from .margins import LIMIT_NAMES, build_workspace, motion_margins
+
+    model = build_workspace(params)
+    return (lambda x, dx, ddx: motion_margins(model, x, dx, ddx)[0]), list(LIMIT_NAMES), \
+        np.array([0.2, 0.5, 0.5])
+
+
+def shared_parameters(params: Parameters) -> Parameters:
+    """The parameter set that holds the keys every machine has (the inertial ones, ``platform_mass``
+    ...; the ``[motion]`` limits): ``params`` itself."""
+    return params
+
+
+def with_shared_parameters(params: Parameters, shared: Parameters) -> Parameters:
+    """``params`` with the keys of :func:`shared_parameters` those of ``shared``: ``shared`` itself."""
+    return shared
+
+
+def check_neutral(params: Parameters, where: str = "") -> None:
+    """Refuse a neutral pose outside the workspace: :class:`~motionbase.params.ParameterError` naming
+    ``geometry.neutral`` and the limit (:func:`.margins.build_workspace`; ``where`` is not needed)."""
+    from .margins import build_workspace
+
+    build_workspace(params)
+
+
+def data_columns_note() -> str:
+    """What an error about a measurement file's missing column adds: nothing (its columns are the
+    spec's, ``t,h,phi,psi,f1,f2,f3``)."""
+    return ""

@@ -1,6 +1,11 @@
-"""A Stewart design as a flat vector of numbers, and its compiled model, built without parameters.
+"""The Stewart platform's part ``design``: a design as a flat vector of numbers, and its compiled model,
+built without parameters.
 
-The layout extends the paper's machine's (:mod:`motionbase.sweep.design`): the inertial keys and the
+The part's interface is that of every room's ``design.py`` (:mod:`motionbase.machines.rph3.design`):
+``SLOTS``, ``NFLAT``, ``flat_of(sp)``, ``params_from_flat(base, flat)``, ``neutral_pose_of(flat)``,
+``slots_of(key, slots=None)`` and ``SweepKeyError``.
+
+The layout extends the paper's machine's (:mod:`motionbase.machines.rph3.design`): the inertial keys and the
 optional limits keep their slots there (they are the same keys, in ``StewartParameters.shared``),
 ``geometry.heave_range`` keeps slots 3-4, and the Stewart geometry and its six-value neutral pose take
 new slots. The paper's ``geometry.base_side``, ``platform_side`` and three-value ``neutral`` are not keys
@@ -47,7 +52,7 @@ from .fast import (
 )
 from .params import StewartParameters
 
-__all__ = ["SLOTS", "NFLAT", "flat_of", "params_from_flat"]
+__all__ = ["SLOTS", "NFLAT", "flat_of", "params_from_flat", "neutral_pose_of", "slots_of", "SweepKeyError"]
 
 # slots of the Stewart keys (after the paper's machine's 52)
 _NEUTRAL = 52       # geometry.neutral (6)
@@ -64,6 +69,16 @@ SLOTS: dict[str, tuple[int, ...]] = {
     "geometry.platform_half_angle_deg": (_GP,),
     **{f"geometry.neutral[{i}]": (_NEUTRAL + i,) for i in range(6)},
 }
+
+
+#: an unknown design-space key (the paper's machine's error: the same class for every machine)
+SweepKeyError = rph3_design.SweepKeyError
+
+
+def slots_of(key: str, slots: dict[str, tuple[int, ...]] | None = None) -> tuple[int, ...]:
+    """The flat slots of a key in ``slots`` (default this machine's :data:`SLOTS`);
+    :class:`SweepKeyError` names an unknown one."""
+    return rph3_design.slots_of(key, SLOTS if slots is None else slots)
 
 
 def flat_of(sp: StewartParameters) -> np.ndarray:

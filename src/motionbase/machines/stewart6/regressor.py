@@ -1,4 +1,11 @@
-"""The Stewart platform's leg forces are linear in its inertial parameters: ``f = Y(x, dx, ddx) pi``.
+"""The Stewart platform's part ``regressor``: its leg forces are linear in its inertial parameters,
+``f = Y(x, dx, ddx) pi``, and what the identification needs of the machine besides.
+
+The part's interface is that of every room's ``regressor.py`` (:mod:`motionbase.machines.rph3.regressor`):
+``N_LEGS``, ``parameter_names``, ``parameters_of``, ``regressor``, ``regressor_pinocchio``,
+``workspace_samples``, ``excitation_limits``, ``shared_parameters``, ``with_shared_parameters``,
+``check_neutral`` and ``data_columns_note``
+(and, of this room alone, :func:`leg_forces_many`).
 
 ``pi`` as for the paper's machine (:mod:`motionbase.identification.regressor`): ten parameters per
 body in Pinocchio's order, about the body frame's origin in its axes: the platform (frame at ``M``,
@@ -26,7 +33,12 @@ from ..body_regressor import N_BODY, assemble, body_columns, cross, names_of_bod
 from .kinematics import jacobian_batch, legs_batch, omega_map_batch
 from .params import DOF_NAMES, StewartParameters
 
-__all__ = ["parameter_names", "parameters_of", "regressor", "regressor_pinocchio", "leg_forces_many"]
+__all__ = ["N_LEGS", "parameter_names", "parameters_of", "regressor", "regressor_pinocchio",
+           "leg_forces_many", "workspace_samples", "excitation_limits", "shared_parameters",
+           "with_shared_parameters", "check_neutral", "data_columns_note"]
+
+#: the number of legs (the rows of ``Y``)
+N_LEGS = 6
 
 
 def parameter_names(identical_legs: bool = True) -> list[str]:
@@ -170,3 +182,65 @@ def regressor_pinocchio(sp: StewartParameters, x, dx, ddx, identical_legs: bool 
         sol, *_ = np.linalg.lstsq(S, T, rcond=None)
         out.append(sol[:na][order])
     return np.stack(out)
+
+
+# ---------------------------------------------------------------------------
+# what the identification needs of the machine besides the regressor
+# ---------------------------------------------------------------------------
+def workspace_samples(sp: StewartParameters, n: int = 400, seed: int = 0, angle: float = 0.5
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random poses within the heave range, +-0.1 m of surge and sway and ``+-angle / 2`` rad about the
+    neutral pose (where no leg lines up with another), with random rates and accelerations (N, 6) each."""
+    rng = np.random.default_rng(seed)
+    lo, hi = sp.heave_range
+    x = sp.neutral_pose + rng.uniform(-1.0, 1.0, (n, 6)) * [0.1, 0.1, 0.0, *[0.5 * angle] * 3]
+    x[:, 2] = rng.uniform(lo, hi, n)
+    return x, rng.normal(0.0, 0.5, (n, 6)), rng.normal(0.0, 2.0, (n, 6))
+
+
+def excitation_limits(sp: StewartParameters):
+    """``margins(x, dx, ddx) -> (N, k)``: every pose limit per leg, the leg speeds and the leg forces
+    (the compiled kernel's) along a motion (:func:`.workspace.motion_margins`), the names of its columns,
+    and the typical amplitude of each pose axis (m, rad) an excitation's Fourier coefficients are scaled
+    by."""
+    from . import fast
+    from .workspace import motion_margins
+
+    model = fast.build_model(sp)
+    x0 = np.asarray(sp.neutral_pose, float)[None]
+    names = motion_margins(sp, x0, np.zeros((1, 6)), np.zeros((1, 6)))[1]
+
+    def margins(x, dx, ddx):
+        return motion_margins(sp, x, dx, fast.forces_unchecked(model, x, dx, ddx)[0])[0]
+
+    return margins, names, np.array([0.15, 0.15, 0.1, 0.25, 0.25, 0.3])
+
+
+def shared_parameters(sp: StewartParameters):
+    """The parameter set that holds the keys every machine has (the inertial ones, ``platform_mass``
+    ...; the ``[motion]`` limits): ``sp.shared``."""
+    return sp.shared
+
+
+def with_shared_parameters(sp: StewartParameters, shared) -> StewartParameters:
+    """``sp`` with its shared keys (:func:`shared_parameters`) those of ``shared``."""
+    import dataclasses
+
+    return dataclasses.replace(sp, shared=shared)
+
+
+def check_neutral(sp: StewartParameters, where: str = "") -> None:
+    """Refuse a neutral pose outside the workspace: :class:`~motionbase.params.ParameterError` naming
+    ``where`` (the file) and the limit with the smallest margin there."""
+    from ...params import ParameterError
+    from .workspace import is_inside, pose_margins
+
+    if not is_inside(sp, sp.neutral_pose):
+        m = pose_margins(sp, sp.neutral_pose)
+        pre = f"{where}: " if where else ""
+        raise ParameterError(f"{pre}the neutral pose is outside the workspace: {min(m, key=m.get)}")
+
+
+def data_columns_note() -> str:
+    """What an error about a measurement file's missing column adds: the Stewart platform's columns."""
+    return f" (a stewart6 file's data has columns t,{','.join(DOF_NAMES)},f1..f{N_LEGS})"

@@ -1,6 +1,12 @@
-"""Compiled evaluation of Stewart designs for sweeps: one row of numbers per design.
+"""The Stewart platform's part ``sweep``: the compiled evaluation of its designs, one row of numbers per
+design.
 
-The same row as the paper's machine's (:mod:`motionbase.sweep.kernels`), with six legs and six axes:
+The part's interface is that of every room's ``sweep.py`` (:mod:`motionbase.machines.rph3.sweep`):
+``NAME``, ``AXES``, ``NUMERIC_COLUMNS``, ``ID_COLUMNS``, ``LIMIT_NAMES``, ``EXCURSION_STEP``,
+``MANOEUVRES``, ``TRAJECTORY_SPLINES``, ``evaluate(base, slots, values, motions, steps)``,
+``neutral_of(flat)``, ``manoeuvre(base, name, samples)`` and ``read_trajectory(path, spline)``.
+
+The same row as the paper's machine's (:mod:`motionbase.machines.rph3.sweep`), with six legs and six axes:
 along the motions the leg forces (:func:`.fast._forces_soa`), rates ``dq = e . (v + omega x r)``
 and powers, every pose limit's margin (:mod:`.workspace`'s definitions), the speed and force limits;
 from the neutral pose the excursions along each DOF (the scan and bisection of
@@ -22,9 +28,11 @@ import math
 import numba as nb
 import numpy as np
 
+from ...trajectory import TrajectoryError, cycloid
 from ..rows import id_columns, row_columns
 from ..ups import _JIT, _accel_bounds, _apply, _cross, _segment_distance, _sincos
-from .design import NFLAT, _build
+from . import NAME
+from .design import NFLAT, _build, neutral_pose_of
 from .fast import (
     _ATT,
     _B,
@@ -58,8 +66,8 @@ from .fast import (
 )
 from .params import DOF_NAMES
 
-__all__ = ["AXES", "POSE_LIMITS", "LIMIT_NAMES", "NUMERIC_COLUMNS", "ID_COLUMNS", "EXCURSION_STEP",
-           "evaluate"]
+__all__ = ["NAME", "AXES", "POSE_LIMITS", "LIMIT_NAMES", "NUMERIC_COLUMNS", "ID_COLUMNS", "EXCURSION_STEP",
+           "MANOEUVRES", "TRAJECTORY_SPLINES", "evaluate", "neutral_of", "manoeuvre", "read_trajectory"]
 
 AXES = DOF_NAMES
 PAIRS = tuple((i, j) for i in range(6) for j in range(i + 1, 6))
@@ -83,6 +91,18 @@ _SPAN = (2.0, 2.0, 2.0, 0.5 * math.pi, 0.5 * math.pi, math.pi)
 EXCURSION_STEP = tuple(0.01 * s for s in _SPAN)
 _NSTEPS = 100
 _TOL = 1e-12
+
+#: the standard manoeuvres a sweep flies by default: the combined one (``rph``: heave, roll and pitch at
+#: once) leaves the default Stewart platform's stroke; it can still be asked for
+MANOEUVRES = ("heave", "roll", "pitch")
+#: the standard manoeuvres' amplitudes ``A`` (heave m, roll and pitch rad): the paper's cycloid from ``-A``
+#: to ``+A`` about the neutral pose (as :func:`motionbase.compare_machines.standard_manoeuvre`)
+_AMPLITUDES = {"heave": (0.1, 0.0, 0.0), "roll": (0.0, math.radians(15), 0.0),
+               "pitch": (0.0, 0.0, math.radians(15)), "rph": (0.1, math.radians(15), math.radians(15))}
+#: a trajectory CSV's missing rates come from the quintic spline
+TRAJECTORY_SPLINES = ("quintic",)
+#: the neutral poses (n, 6) of flat vectors (n, NFLAT) (:func:`.design.neutral_pose_of`)
+neutral_of = neutral_pose_of
 
 NUMERIC_COLUMNS = row_columns(6, AXES, len(LIMIT_NAMES))
 ID_COLUMNS = id_columns(NUMERIC_COLUMNS)
@@ -559,3 +579,50 @@ def evaluate(base: np.ndarray, slots: np.ndarray, values: np.ndarray, motions: n
         out,
     )
     return out
+
+
+def manoeuvre(base, name: str, samples: int, period: float = 3.0
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``x, dx, ddx`` (N, 6) of a standard manoeuvre about the base's neutral pose: heave, roll and pitch
+    offsets on the paper's cycloid from ``-A`` to ``+A`` (:data:`_AMPLITUDES`) over ``period`` s."""
+    t = np.linspace(0.0, period, samples)
+    c, dc, ddc = cycloid(t, period)
+    a = np.array(_AMPLITUDES[name])
+    axes = [2, 3, 4]
+    x = np.tile(np.asarray(base.neutral_pose, float), (samples, 1))
+    dx, ddx = np.zeros((samples, 6)), np.zeros((samples, 6))
+    x[:, axes] += (2 * c - 1)[:, None] * a
+    dx[:, axes], ddx[:, axes] = 2 * dc[:, None] * a, 2 * ddc[:, None] * a
+    return x, dx, ddx
+
+
+def read_trajectory(path: str, spline: str = "quintic") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``x, dx, ddx`` (N, 6) of a Stewart trajectory CSV: columns ``t,surge,sway,heave,roll,pitch,yaw``
+    and, optionally, all of ``dsurge .. dyaw`` and ``ddsurge .. ddyaw``; missing rates from the quintic
+    interpolating spline (``spline``: :data:`TRAJECTORY_SPLINES`). Errors
+    (:class:`~motionbase.trajectory.TrajectoryError`) name the file."""
+    from scipy.interpolate import make_interp_spline
+
+    from ...tables import read_csv_columns
+
+    if spline not in TRAJECTORY_SPLINES:
+        raise TrajectoryError(f"a {NAME} trajectory's missing rates come from the quintic spline, not "
+                              f"{spline!r}")
+    try:
+        cols = read_csv_columns(path, required=("t",) + DOF_NAMES)
+    except ValueError as exc:
+        raise TrajectoryError(f"{exc} (a {NAME} trajectory has columns t,{','.join(DOF_NAMES)})") from None
+    t = cols["t"]
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise TrajectoryError(f"{path}: column t must increase strictly, with at least two rows")
+    x = np.stack([cols[n] for n in DOF_NAMES], 1)
+    have_d = all(f"d{n}" in cols for n in DOF_NAMES)
+    have_dd = all(f"dd{n}" in cols for n in DOF_NAMES)
+    if not (have_d and have_dd):
+        if t.size < 6:
+            raise TrajectoryError(f"{path}: the rates are missing and 6 rows are needed for the quintic "
+                                  "spline")
+        s = make_interp_spline(t, x, k=5)
+    dx = np.stack([cols[f"d{n}"] for n in DOF_NAMES], 1) if have_d else s.derivative(1)(t)
+    ddx = np.stack([cols[f"dd{n}"] for n in DOF_NAMES], 1) if have_dd else s.derivative(2)(t)
+    return x, dx, ddx
