@@ -321,6 +321,7 @@ EXEMPT = {
                                         "methods refuse bad arrays: tests/test_machine_model.py)",
     "motionbase.machines.stewart6.params.StewartParameters": "parameters: ParameterError names the key",
     "motionbase.machines.stewart6.params.load_stewart": "parameters: ParameterError names the key",
+    "motionbase.machines.rph3.load": "parameters: load_params, ParameterError names the key",
     "motionbase.trajectory.Trajectory": "from_samples refuses NaN (TrajectoryError); routes check it",
     "motionbase.trajectory.manoeuvre": "builds its own samples from checked scalars (TrajectoryError)",
     "motionbase.machines.rph3.machine": "parameters and a margin",

@@ -106,8 +106,10 @@ class Trajectory:
         ddx: np.ndarray | None = None,
         spline: str = "quintic",
         smoothing: float | None = None,
+        names: tuple[str, ...] = ("h", "phi", "psi"),
     ) -> Trajectory:
-        """A trajectory from pose samples; missing rates come from a spline.
+        """A trajectory from pose samples ``x`` (N, n) named ``names`` (default the paper's machine's
+        ``h, phi, psi``); missing rates come from a spline.
 
         ``spline`` is ``"quintic"`` (default: interpolating B-spline of degree 5,
         exact for polynomials up to degree 5, good second derivatives on a fine
@@ -120,12 +122,14 @@ class Trajectory:
         """
         t = np.asarray(t, dtype=float)
         x = np.asarray(x, dtype=float)
-        if t.ndim != 1 or x.shape != (t.size, 3):
-            raise TrajectoryError(f"need t (N,) and x (N, 3), got {t.shape} and {x.shape}")
+        names = tuple(names)
+        if t.ndim != 1 or x.shape != (t.size, len(names)):
+            raise TrajectoryError(f"need t (N,) and x (N, {len(names)}), got {t.shape} and {x.shape}")
         from .tables import first_nonfinite
 
-        groups = [(names, a) for names, a in ((("t",), t[:, None]), (("h", "phi", "psi"), x),
-                                              (("dh", "dphi", "dpsi"), dx), (("ddh", "ddphi", "ddpsi"), ddx))
+        groups = [(cols, a) for cols, a in ((("t",), t[:, None]), (names, x),
+                                            (tuple(f"d{n}" for n in names), dx),
+                                            (tuple(f"dd{n}" for n in names), ddx))
                   if a is not None]
         bad = first_nonfinite(groups)
         if bad:
@@ -167,27 +171,30 @@ TRAJECTORY_COLUMNS = ("t", "h", "phi", "psi")
 RATE_COLUMNS = ("dh", "dphi", "dpsi", "ddh", "ddphi", "ddpsi")
 
 
-def load_trajectory_csv(path: str, spline: str = "quintic",
-                        smoothing: float | None = None) -> Trajectory:
-    """A trajectory from a CSV file with columns ``t,h,phi,psi`` (SI, radians).
+def load_trajectory_csv(path: str, spline: str = "quintic", smoothing: float | None = None,
+                        names: tuple[str, ...] = TRAJECTORY_COLUMNS[1:]) -> Trajectory:
+    """A trajectory from a CSV file with columns ``t`` and the pose coordinates ``names`` (SI, radians;
+    default the paper's machine's ``h,phi,psi``, a machine model's ``dof_names`` for another machine).
 
-    If the file also has all of ``dh,dphi,dpsi,ddh,ddphi,ddpsi`` they are used;
-    otherwise the rates come from the spline (see :meth:`Trajectory.from_samples`).
-    Errors (:class:`TrajectoryError`) name the file and the data row (from 1).
+    If the file also has every ``d<name>`` and ``dd<name>`` they are used; otherwise the rates come
+    from the spline (see :meth:`Trajectory.from_samples`). Errors (:class:`TrajectoryError`) name the
+    file and the data row (from 1).
     """
     from .tables import read_csv_columns
 
+    names = tuple(names)
     try:
-        cols = read_csv_columns(path, TRAJECTORY_COLUMNS)
+        cols = read_csv_columns(path, ("t",) + names)
     except ValueError as exc:
-        raise TrajectoryError(str(exc)) from None
-    x = np.stack([cols[c] for c in TRAJECTORY_COLUMNS[1:]], -1)
+        raise TrajectoryError(f"{exc} (a trajectory has columns t,{','.join(names)})") from None
+    x = np.stack([cols[c] for c in names], -1)
     dx = ddx = None
-    if all(c in cols for c in RATE_COLUMNS):
-        dx = np.stack([cols[c] for c in RATE_COLUMNS[:3]], -1)
-        ddx = np.stack([cols[c] for c in RATE_COLUMNS[3:]], -1)
+    rates = tuple(f"d{n}" for n in names) + tuple(f"dd{n}" for n in names)
+    if all(c in cols for c in rates):
+        dx = np.stack([cols[c] for c in rates[: len(names)]], -1)
+        ddx = np.stack([cols[c] for c in rates[len(names):]], -1)
     try:
-        return Trajectory.from_samples(cols["t"], x, dx, ddx, spline=spline, smoothing=smoothing)
+        return Trajectory.from_samples(cols["t"], x, dx, ddx, spline=spline, smoothing=smoothing, names=names)
     except TrajectoryError as exc:
         raise TrajectoryError(f"{path}: {exc}") from None
 

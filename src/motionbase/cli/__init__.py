@@ -11,7 +11,6 @@ import sys
 from collections.abc import Sequence
 
 from .. import __version__
-from ..machines.rph3 import kinematics as kin
 from ..params import ParameterError
 from ..trajectory import TrajectoryError
 from . import (
@@ -91,7 +90,7 @@ def _run(argv: Sequence[str] | None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
-    except (ParameterError, TrajectoryError, kin.KinematicsError, ValueError, OSError) as exc:
+    except (ParameterError, TrajectoryError, ValueError, OSError) as exc:
         # FlightError, CueingError, WorkspaceError and the other specific errors are ValueErrors
         return _fail(exc)
     except KeyboardInterrupt:

@@ -9,26 +9,22 @@ from pathlib import Path
 
 import numpy as np
 
-from ..machines.rph3 import kinematics as kin
 from ..params import ParameterError, Parameters, load_params, machine_of  # noqa: F401 (machine_of: the CLI's name for it)
 from ..tables import format_table, write_table, write_text_atomic
 from ..trajectory import (
-    MANOEUVRES,
     SPLINES,
     DofManoeuvre,
     ManoeuvreRoom,
     Trajectory,
-    dof_manoeuvre_names,
     dof_manoeuvres,
     join,
     load_trajectory_csv,
-    manoeuvre,
-    manoeuvre_names,
 )
 
 __all__ = ["PARAMS_HELP", "UsageError", "Parser", "motion_args", "output_arg", "params_of", "trajectory_of",
            "emit", "json_output", "output_file", "table_output", "write_json", "check_folder", "positive",
-           "refuse_if_too_large", "motion_name", "manoeuvre_choice", "dof_motions", "manoeuvre_room"]
+           "refuse_if_too_large", "motion_name", "manoeuvre_choice", "manoeuvre_names_of", "dof_motions",
+           "manoeuvre_room", "machine_params"]
 
 
 #: the help text of every --params option
@@ -102,36 +98,66 @@ def motion_args(p: argparse.ArgumentParser, trajectory: bool = True, required: b
     p.add_argument("--params", metavar="FILE.toml", help=PARAMS_HELP)
 
 
-#: on a Stewart platform, the paper's machine's coordinate names mean these of its DOFs
-_SAME_AXIS = {"h": "heave", "phi": "roll", "psi": "pitch"}
+def _motion_part(machine):
+    from ..machines import part
+
+    return part(machine, "motion")
 
 
-def manoeuvre_choice(args: argparse.Namespace, machine: str) -> str:
-    """``--manoeuvre``'s name if the machine (``"rph3"``, ``"stewart6"``) has it; else a :class:`UsageError`
-    (exit 2, one line) naming the machine's manoeuvres and the closest one. Options a manoeuvre does not
-    take (``--heave``, ``--extent``) are refused here too."""
+def manoeuvre_names_of(machine) -> tuple[str, ...]:
+    """Every ``--manoeuvre`` name of ``machine`` (anything :func:`motionbase.machines.part` takes): its
+    own manoeuvres, one DOF manoeuvre per pose coordinate and ``all``, in the order help lists them."""
+    mp = _motion_part(machine)
+    dofs = _dof_names(machine)
+    own = tuple(n for n in mp.MANOEUVRES if n not in dofs)
+    if mp.HEAVE_MANOEUVRES:   # the paper's manoeuvres first, as the paper lists them
+        return own + dofs + ("all",)
+    return dofs + own + ("all",)
+
+
+def _dof_names(machine) -> tuple[str, ...]:
+    from ..machines import ROOMS, Machine, MachineModel, machine_model, room
+
+    if isinstance(machine, (Machine, MachineModel)):
+        return tuple(machine.dof_names)
+    if isinstance(machine, str) and machine in ROOMS:
+        return tuple(room(machine).DOF_NAMES)
+    return tuple(machine_model(machine).dof_names)
+
+
+def manoeuvre_choice(args: argparse.Namespace, machine) -> str:
+    """``--manoeuvre``'s name if ``machine`` (a machine model, its parameters or its room's name) has
+    it; else a :class:`UsageError` (exit 2, one line) naming the machine's manoeuvres and the closest one.
+    Options a manoeuvre does not take (``--heave``, ``--extent``) are refused here too."""
     import difflib
 
+    from ..machines import ROOMS
+
+    mp = _motion_part(machine)
     name = args.manoeuvre
-    names = manoeuvre_names(machine)
+    names = manoeuvre_names_of(machine)
     command = getattr(args, "command", None)
     where = f"{command}: " if command else ""
-    label = "a stewart6 machine" if machine == "stewart6" else "the paper's machine (rph3)"
+    label = mp.LABEL
     if name not in names:
-        close = _SAME_AXIS.get(name) if machine == "stewart6" else None
+        close = mp.SAME_AXIS.get(name)
         matches = difflib.get_close_matches(str(name).lower(), names, n=1, cutoff=0.5)
         close = close or (matches[0] if matches else None)
-        other = manoeuvre_names("rph3" if machine == "stewart6" else "stewart6")
+        here = _motion_part(machine).__name__
+        other = {n for o in ROOMS if _has_motion(o) and _motion_part(o).__name__ != here
+                 for n in manoeuvre_names_of(o)}
         why = f"{label} has no {name} axis" if name in other else f"not a manoeuvre of {label}"
         hint = f"; did you mean {close}?" if close else ""
         raise UsageError(f"{where}argument --manoeuvre: invalid choice: {name!r} ({why}; its manoeuvres: "
                          f"{', '.join(names)}{hint})")
-    paper = name in MANOEUVRES and machine == "rph3"
-    if getattr(args, "heave", None) is not None and not paper:
-        raise UsageError(f"--heave: only for the paper's machine's heave, roll, pitch and rph; {name} runs "
-                         "about the neutral pose (geometry.neutral)")
-    if getattr(args, "extent", None) is not None and (paper or name == "rph"):
-        dof = ", ".join(dof_manoeuvre_names(machine) + ("all",))
+    if getattr(args, "heave", None) is not None and name not in mp.HEAVE_MANOEUVRES:
+        if mp.HEAVE_MANOEUVRES:
+            raise UsageError(f"--heave: only for {mp.SHORT}'s {_and(mp.HEAVE_MANOEUVRES)}; {name} runs "
+                             "about the neutral pose (geometry.neutral)")
+        raise UsageError(f"--heave: only for manoeuvres that hold a heave during roll and pitch; "
+                         f"{mp.SHORT}'s run about its neutral pose (geometry.neutral)")
+    if getattr(args, "extent", None) is not None and name in mp.MANOEUVRES:
+        dof = ", ".join(_dof_names(machine) + ("all",))
         raise UsageError(f"--extent: only for the DOF manoeuvres ({dof}); {name} has amplitudes of its own")
     extent = getattr(args, "extent", None)
     if extent is not None and not (np.isfinite(extent) and 0 < extent <= 1):
@@ -139,55 +165,50 @@ def manoeuvre_choice(args: argparse.Namespace, machine: str) -> str:
     return name
 
 
+def _has_motion(name: str) -> bool:
+    from ..machines import MachineError
+
+    try:
+        _motion_part(name)
+    except MachineError:
+        return False
+    return True
+
+
+def _and(names) -> str:
+    names = list(names)
+    return ", ".join(names[:-1]) + " and " + names[-1] if len(names) > 1 else "".join(names)
+
+
 def manoeuvre_room(params) -> ManoeuvreRoom:
-    """What :func:`motionbase.trajectory.dof_manoeuvres` needs of the machine ``params`` describes (the
-    paper's machine's :class:`~motionbase.params.Parameters` or a Stewart platform's parameters): its
-    DOF names, neutral pose, excursions (the ``workspace`` command's), limits, leg rates and leg forces
-    (the compiled kernels). A neutral pose outside the workspace raises (``ParameterError`` naming
-    ``geometry.neutral`` for the paper's machine, ``ValueError`` for the Stewart platform)."""
-    from ..machines import machine_name, motion_limits
+    """What :func:`motionbase.trajectory.dof_manoeuvres` needs of the machine ``params`` describes (any
+    machine's parameters): its DOF names, neutral pose, excursions (the ``workspace`` command's),
+    limits, leg rates and leg forces (the compiled kernels), all asked of the machine. A neutral pose
+    outside the workspace raises (``ParameterError`` naming ``geometry.neutral`` for the paper's
+    machine, ``ValueError`` for the six-axis machines)."""
+    from ..machines import machine_model
 
-    if machine_name(params) == "stewart6":
-        from ..machines import stewart6 as room
-        from ..machines.stewart6 import fast
-        from ..machines.stewart6.kinematics import leg_rates_batch
-        from ..machines.stewart6.workspace import excursions
+    mp = _motion_part(params)
+    neutral, ends = mp.excursions(params)
+    model = machine_model(params)
+    machine, shared = model.machine, mp.shared(params)
 
-        ex = excursions(params)
-        ends = tuple(tuple(ex[n]["excursion"]) for n in room.DOF_NAMES)
-        names, neutral, shared = room.DOF_NAMES, np.asarray(params.neutral_pose, float), params.shared
-        model = fast.build_model(params)
-
-        def rates(x, dx):
-            return leg_rates_batch(params, x, dx)
-    else:
-        from .. import workspace as ws
-        from ..machines import rph3 as room
-        from ..machines.rph3 import fast
-
-        wm = ws.build_workspace(params)
-        ex = ws.excursions(wm)
-        ends = tuple(tuple(ex[a]["excursion"]) for a in ws.AXES)
-        names, neutral, shared = room.DOF_NAMES, np.asarray(wm.neutral, float), params
-        model = fast.build_model(params)
-
-        def rates(x, dx):
-            return kin.inverse_kinematics(params, x, dx).dq
+    def rates(x, dx):
+        return model.inverse_kinematics(x, dx, check=False).dq
 
     def forces(x, dx, ddx):
-        return fast.leg_forces_batch(model, x, dx, ddx)
+        return model.leg_forces(x, dx, ddx, route="compiled", check=False)
 
     force_range = None if shared.force_range is None else tuple(map(float, shared.force_range))
-    return ManoeuvreRoom(tuple(names), tuple(room.DOF_UNITS), neutral, ends,
-                         motion_limits(shared.acceleration_max, room.ACCELERATION_MAX),
-                         motion_limits(shared.jerk_max, room.JERK_MAX), shared.speed_max, force_range,
+    return ManoeuvreRoom(tuple(model.dof_names), tuple(model.dof_units), neutral, ends,
+                         machine.acceleration_max, machine.jerk_max, shared.speed_max, force_range,
                          rates, forces)
 
 
 def dof_motions(args: argparse.Namespace, params) -> list[DofManoeuvre]:
     """The DOF manoeuvres ``--manoeuvre`` names (one, or every one for ``all``) of the machine ``params``,
     with ``--samples``, ``--period`` and ``--extent``."""
-    from ..machines import machine_name
+    from ..machines import machine_for
 
     name = args.manoeuvre
     try:
@@ -197,7 +218,7 @@ def dof_motions(args: argparse.Namespace, params) -> list[DofManoeuvre]:
     except ParameterError:
         raise
     except ValueError as exc:   # the neutral pose outside the workspace: no excursion to size it by
-        raise UsageError(f"--manoeuvre {name} on {machine_name(params)}: {exc}") from None
+        raise UsageError(f"--manoeuvre {name} on {machine_for(params).name}: {exc}") from None
 
 
 def output_arg(p: argparse.ArgumentParser) -> None:
@@ -236,36 +257,48 @@ def refuse_if_too_large(samples: int, bytes_per_sample: int, what: str) -> None:
                          f"and {have / 1e9:.1f} GB are available; use fewer samples")
 
 
-def trajectory_of(args: argparse.Namespace, params: Parameters, check: bool = True,
+def trajectory_of(args: argparse.Namespace, params, check: bool = True,
                   bytes_per_sample: int = 2000) -> Trajectory:
-    """The motion named by ``--manoeuvre`` or ``--trajectory``; outside the workspace is an error
-    (``check=False`` leaves that to the caller, e.g. ``motionbase check``). ``--manoeuvre all`` is every
-    DOF manoeuvre one after another.
+    """The motion named by ``--manoeuvre`` or ``--trajectory`` on the machine ``params`` describes (any
+    machine's parameters); outside the workspace is an error (``check=False`` leaves that to the caller,
+    e.g. ``motionbase check``). ``--manoeuvre all`` is every DOF manoeuvre one after another. A CSV has
+    the columns ``t`` and the machine's ``dof_names`` (rates ``d<name>``, ``dd<name>`` optional).
 
     A manoeuvre whose samples would need more memory than is available (the command's
     ``bytes_per_sample``, measured with ``/usr/bin/time -v`` on 10^6 samples) is refused
     before anything is allocated."""
+    mp = _motion_part(params)
+    names = _dof_names(params)
     if getattr(args, "trajectory", None):
-        traj = load_trajectory_csv(args.trajectory, spline=args.spline)
+        traj = load_trajectory_csv(args.trajectory, spline=getattr(args, "spline", "quintic"), names=names)
         if check:
-            kin.check_workspace(params, traj.x, label=f"{args.trajectory}: row", first=1)
+            mp.check_poses(params, traj.x, label=f"{args.trajectory}: row", first=1, t=traj.t)
         return traj
-    name = manoeuvre_choice(args, "rph3")
+    name = manoeuvre_choice(args, params)
     if args.samples < 2:
         raise UsageError(f"--samples must be >= 2, got {args.samples}")
     if args.period is not None:
         positive(args, period=args.period)
-    count = 3 if name == "all" else 1
+    count = len(names) if name == "all" else 1
     refuse_if_too_large(count * args.samples, bytes_per_sample, f"{args.command} --manoeuvre {name}")
-    if name in MANOEUVRES:
-        traj = manoeuvre(name, period=3.0 if args.period is None else args.period, samples=args.samples,
-                         heave=1.2 if args.heave is None else args.heave,
-                         heave_range=tuple(params.heave_range))
+    if name in mp.MANOEUVRES:
+        traj = mp.manoeuvre(params, name, args.samples, args.period, getattr(args, "heave", None))
     else:
         traj = join([m.trajectory for m in dof_motions(args, params)])
     if check:
-        kin.check_workspace(params, traj.x)
+        mp.check_poses(params, traj.x, label=f"{name}: sample", first=1, t=traj.t)
     return traj
+
+
+def machine_params(args: argparse.Namespace):
+    """The parameters of ``--params`` for any machine (:func:`motionbase.machines.load_machine_params`),
+    with ``--massless-legs`` applied when the command has it."""
+    from ..machines import load_machine_params
+
+    params = load_machine_params(args.params)
+    if getattr(args, "massless_legs", False):
+        params = _motion_part(params).massless_legs(params)
+    return params
 
 
 def motion_name(args: argparse.Namespace) -> str:

@@ -7,18 +7,16 @@ import json
 
 import numpy as np
 
-from ..machines.rph3 import kinematics as kin
-from ..params import Parameters
-from ..trajectory import MANOEUVRES, Trajectory, manoeuvre
+from ..trajectory import Trajectory
 from ._common import (
     PARAMS_HELP,
     UsageError,
     emit,
     json_output,
-    machine_of,
+    machine_params,
     motion_args,
     output_arg,
-    params_of,
+    positive,
     table_output,
     trajectory_of,
     write_json,
@@ -30,150 +28,142 @@ KINEMATICS_COLUMNS = ("t", "h", "phi", "psi", "q1", "q2", "q3", "dq1", "dq2", "d
                       "dbeta1", "dbeta2", "dbeta3", "ddbeta1", "ddbeta2", "ddbeta3")
 
 
-def cmd_kinematics(args: argparse.Namespace) -> None:
-    if machine_of(args.params) == "stewart6":
-        from . import stewart
+#: what ``forces --method`` names each leg-force route of the machine model
+METHOD_ROUTES = {"noc": "analytic", "pinocchio": "pinocchio", "fast": "compiled"}
+_NUMBERS = {3: "three", 6: "six"}
 
-        return stewart.cmd_kinematics(args)
+
+def _model(params):
+    from ..machines import machine_model
+
+    return machine_model(params)
+
+
+def _legs_hint(n: int) -> str:
+    if n <= 3:
+        return " ".join(f"Q{i + 1}" for i in range(n)), " ".join(f"DQ{i + 1}" for i in range(n))
+    return f"Q1 .. Q{n}", f"DQ1 .. DQ{n}"
+
+
+def cmd_kinematics(args: argparse.Namespace) -> None:
+    from ..machines import part
+
     table_output(args)
-    params = params_of(args)
+    params = machine_params(args)
+    model = _model(params)
     traj = trajectory_of(args, params, bytes_per_sample=2400)  # measured: 2.1 kB a sample
-    k = kin.inverse_kinematics(params, traj.x, traj.dx, traj.ddx)
-    cols: dict[str, np.ndarray] = {"t": traj.t, "h": traj.h, "phi": traj.phi, "psi": traj.psi}
-    for name in ("q", "dq", "ddq", "alpha", "dalpha", "ddalpha", "beta", "dbeta", "ddbeta"):
-        values = getattr(k, name)
-        for leg in range(3):
-            cols[f"{name}{leg + 1}"] = values[:, leg]
+    cols: dict[str, np.ndarray] = {"t": traj.t}
+    for j, name in enumerate(model.dof_names):
+        cols[name] = traj.x[:, j]
+    cols.update(part(params, "motion").kinematics_columns(params, traj.x, traj.dx, traj.ddx))
     emit(cols, args.output)
 
 
 def cmd_fk(args: argparse.Namespace) -> None:
-    if machine_of(args.params) == "stewart6":
-        from . import stewart
+    from ..machines import part
 
-        return stewart.cmd_fk(args)
-    params = params_of(args)
-    if len(args.legs) != 3 or (args.rates is not None and len(args.rates) != 3):
-        raise UsageError("the paper's machine has three legs: give --legs Q1 Q2 Q3 (and --rates DQ1 DQ2 DQ3)")
+    params = machine_params(args)
+    model = _model(params)
+    n = model.n_legs
+    if len(args.legs) != n or (args.rates is not None and len(args.rates) != n):
+        legs, rates = _legs_hint(n)
+        label = part(params, "motion").LABEL.removesuffix(" (rph3)")
+        raise UsageError(f"{label} has {_NUMBERS.get(n, n)} legs: give --legs {legs} (and --rates {rates})")
     q = np.array(args.legs, float)
     dq = None if args.rates is None else np.array(args.rates, float)
     try:
-        res = kin.forward_kinematics(params, q, dq)
-    except kin.KinematicsError as exc:  # one pose: the library's "sample 0: " says nothing here
-        raise type(exc)(str(exc).removeprefix("sample 0: ")) from None
-    out = dict(zip(("h", "phi", "psi"), res.x[0].tolist(), strict=True))
-    if res.dx is not None:
-        out.update(zip(("dh", "dphi", "dpsi"), res.dx[0].tolist(), strict=True))
+        res = model.forward_kinematics(q, dq)
+    except ValueError as exc:  # one pose: the library's "sample 0: " says nothing here
+        raise UsageError(str(exc).removeprefix("sample 0: ")) from None
+    out = dict(zip(model.dof_names, res.x.tolist(), strict=True))
+    if dq is not None:
+        out.update(zip((f"d{n}" for n in model.dof_names), res.dx.tolist(), strict=True))
     print(json.dumps(out))
 
 
-def leg_forces_by(method: str, params: Parameters, traj: Trajectory) -> np.ndarray:
-    """Leg forces (N, 3) along a trajectory by ``noc``, ``pinocchio`` or ``fast``."""
-    if method == "noc":
-        from ..machines.rph3 import noc
-
-        return noc.leg_forces(params, traj)
-    if method == "pinocchio":
-        from ..machines.rph3.closed_chain import leg_forces
-
-        return leg_forces(params, traj)
-    if method == "fast":
-        from ..machines.rph3 import fast
-
-        return fast.leg_forces_batch(fast.build_model(params), traj.x, traj.dx, traj.ddx)
-    raise ValueError(f"unknown leg-force method {method!r}")
+def leg_forces_by(method: str, params, traj: Trajectory) -> np.ndarray:
+    """Leg forces (N, m) along a trajectory by ``noc`` (the machine's analytic route), ``pinocchio``
+    or ``fast`` (compiled) (:data:`METHOD_ROUTES`)."""
+    if method not in METHOD_ROUTES:
+        raise ValueError(f"unknown leg-force method {method!r}")
+    return _model(params).leg_forces(traj.x, traj.dx, traj.ddx, route=METHOD_ROUTES[method])
 
 
-def leg_forces_columns(method: str, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:
-    """Columns ``t,f1,f2,f3`` (or both methods and their difference) for a trajectory."""
+def leg_forces_columns(method: str, params, traj: Trajectory) -> dict[str, np.ndarray]:
+    """Columns ``t,f1..fm`` (or both methods and their difference) for a trajectory."""
     cols: dict[str, np.ndarray] = {"t": traj.t}
     results = {m: leg_forces_by(m, params, traj)
                for m in (("noc", "pinocchio") if method == "both" else (method,))}
+    m = next(iter(results.values())).shape[1]
     if method == "both":
-        for leg in range(3):
-            cols[f"f{leg + 1}_noc"] = results["noc"][:, leg]
-        for leg in range(3):
-            cols[f"f{leg + 1}_pinocchio"] = results["pinocchio"][:, leg]
-        for leg in range(3):
+        for how in ("noc", "pinocchio"):
+            for leg in range(m):
+                cols[f"f{leg + 1}_{how}"] = results[how][:, leg]
+        for leg in range(m):
             cols[f"df{leg + 1}"] = results["noc"][:, leg] - results["pinocchio"][:, leg]
     else:
-        for leg in range(3):
+        for leg in range(m):
             cols[f"f{leg + 1}"] = results[method][:, leg]
     return cols
 
 
 def cmd_forces(args: argparse.Namespace) -> None:
-    if machine_of(args.params) == "stewart6":
-        from . import stewart
-
-        return stewart.cmd_forces(args)
     table_output(args)
-    params = params_of(args)
-    if args.massless_legs:
-        params = params.with_massless_legs()
+    params = machine_params(args)
     traj = trajectory_of(args, params, bytes_per_sample=1400)  # measured: 1.2 kB a sample (--method both)
     emit(leg_forces_columns(args.method, params, traj), args.output)
 
 
-def compare_rows(params: Parameters, samples: int = 301, period: float = 3.0,
-                 heave: float = 1.2) -> list[dict[str, object]]:
-    """Largest NOC-Pinocchio leg-force difference per manoeuvre, with and without leg masses."""
-    from ..machines.rph3 import noc
-    from ..machines.rph3.closed_chain import MotionBaseModel
+def compare_rows(params, samples: int = 301, period: float = 3.0,
+                 heave: float | None = None) -> list[dict[str, object]]:
+    """Largest leg-force difference per manoeuvre of the machine's comparison set (its ``motion`` part's
+    ``compare_manoeuvres``) between the analytic route and Pinocchio's closed chain, and between the
+    compiled kernel and the analytic route, with and without leg masses."""
+    from ..machines import part
 
+    mp = part(params, "motion")
     rows = []
-    for legs, p in (("with", params), ("massless", params.with_massless_legs())):
-        model = MotionBaseModel(p)
-        for name in MANOEUVRES:
-            traj = manoeuvre(name, period=period, samples=samples, heave=heave,
-                             heave_range=tuple(p.heave_range))
-            f_noc = noc.leg_forces(p, traj)
-            f_pin = model.inverse_dynamics(traj.x, traj.dx, traj.ddx)
+    for legs, p in (("with", params), ("massless", mp.massless_legs(params))):
+        model = _model(p)
+        for name, traj in mp.compare_manoeuvres(p, samples, period, heave):
+            f_noc = model.leg_forces(traj.x, traj.dx, traj.ddx, route="analytic")
+            f_pin = model.leg_forces(traj.x, traj.dx, traj.ddx, route="pinocchio")
+            f_fast = model.leg_forces(traj.x, traj.dx, traj.ddx, route="compiled")
             diff = float(np.abs(f_noc - f_pin).max())
             peak = float(np.abs(f_noc).max())
             rows.append({"manoeuvre": name, "legs": legs, "max_diff_N": diff, "peak_N": peak,
-                         "relative": diff / peak})
+                         "relative": diff / peak, "max_diff_fast_N": float(np.abs(f_fast - f_noc).max())})
     return rows
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    output = json_output(args)
-    if machine_of(args.params) == "stewart6":
-        from . import stewart
+    from ..machines import part
 
-        if args.heave is not None:
-            raise UsageError("--heave: the Stewart platform's manoeuvres run about its neutral pose")
-        rows = stewart.compare_rows(stewart._params(args), samples=args.samples, period=args.period)
-    else:
-        rows = compare_rows(params_of(args), samples=args.samples, period=args.period,
-                            heave=1.2 if args.heave is None else args.heave)
+    output = json_output(args)
+    params = machine_params(args)
+    mp = part(params, "motion")
+    if args.heave is not None and not mp.HEAVE_MANOEUVRES:
+        raise UsageError(f"--heave: only for manoeuvres that hold a heave during roll and pitch; "
+                         f"{mp.SHORT}'s run about its neutral pose (geometry.neutral)")
+    if args.samples < 2:
+        raise UsageError(f"--samples must be >= 2, got {args.samples}")
+    positive(args, period=args.period)
+    rows = compare_rows(params, samples=args.samples, period=args.period, heave=args.heave)
     if output:
         write_json(output, rows)
         return
-    fast = "max_diff_fast_N" in rows[0]   # the Stewart platform's rows also compare its compiled kernel
     print(f"{'manoeuvre':>10} {'legs':>9} {'max_abs_NOC_minus_Pinocchio_N':>30} {'peak_N':>10} "
-          f"{'relative':>10}" + (f" {'max_abs_fast_minus_NOC_N':>25}" if fast else ""))
+          f"{'relative':>10} {'max_abs_fast_minus_NOC_N':>25}")
     for r in rows:
         print(f"{r['manoeuvre']:>10} {r['legs']:>9} {r['max_diff_N']:>30.3e} {r['peak_N']:>10.1f} "
-              f"{r['relative']:>10.2e}" + (f" {r['max_diff_fast_N']:>25.3e}" if fast else ""))
+              f"{r['relative']:>10.2e} {r['max_diff_fast_N']:>25.3e}")
 
 
 def cmd_size(args: argparse.Namespace) -> None:
-    from ..sizing import format_sizing, sizing_table, sizing_table_stewart
+    from ..sizing import format_sizing, sizing_table
 
     output = json_output(args)
-    if machine_of(args.params) == "stewart6":
-        from . import stewart
-
-        sp = stewart._params(args)
-        _, x, dx, ddx = stewart._motion(args, sp, check=False)  # beyond a limit: negative margins
-        table = sizing_table_stewart(sp, x, dx, ddx)
-        if output:
-            write_json(output, table)
-        else:
-            print(format_sizing(table))
-        return
-    params = params_of(args)
+    params = machine_params(args)
     # a motion beyond a limit is sized all the same: its margins come out negative
     table = sizing_table(params, trajectory_of(args, params, check=False))
     if output:

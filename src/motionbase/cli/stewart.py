@@ -14,12 +14,11 @@ Outputs number the legs ``q1..q6``, ``f1..f6``.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 import numpy as np
 
-from ._common import UsageError, emit, manoeuvre_choice, table_output
+from ._common import UsageError, manoeuvre_choice
 
 
 def _params(args):
@@ -121,99 +120,6 @@ def _motion(args, sp, check: bool = True):
             raise UsageError(f"{where} {i + 1} (t = {t[i]:g} s) is outside the workspace: "
                              f"{min(m, key=m.get)}")
     return t, x, dx, ddx
-
-
-def cmd_kinematics(args: argparse.Namespace) -> None:
-    from ..machines.stewart6 import DOF_NAMES, inverse_kinematics
-
-    table_output(args)
-    sp = _params(args)
-    t, x, dx, ddx = _motion(args, sp)
-    ks = [inverse_kinematics(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)]
-    cols: dict[str, np.ndarray] = {"t": t}
-    for j, n in enumerate(DOF_NAMES):
-        cols[n] = x[:, j]
-    for name in ("q", "dq", "ddq"):
-        v = np.array([k[name] for k in ks])
-        for leg in range(6):
-            cols[f"{name}{leg + 1}"] = v[:, leg]
-    emit(cols, args.output)
-
-
-def cmd_fk(args: argparse.Namespace) -> None:
-    from ..machines.stewart6 import DOF_NAMES, FKError, forward_kinematics, jacobian
-
-    sp = _params(args)
-    if len(args.legs) != 6 or (args.rates is not None and len(args.rates) != 6):
-        raise UsageError("a stewart6 machine has six legs: give --legs Q1 .. Q6 (and --rates DQ1 .. DQ6)")
-    try:
-        x = forward_kinematics(sp, np.array(args.legs, float))
-    except FKError as exc:
-        raise UsageError(str(exc)) from None
-    out = dict(zip(DOF_NAMES, x.tolist(), strict=True))
-    if args.rates is not None:
-        dx = np.linalg.solve(jacobian(sp, x), np.array(args.rates, float))
-        out.update(zip((f"d{n}" for n in DOF_NAMES), dx.tolist(), strict=True))
-    print(json.dumps(out))
-
-
-def cmd_forces(args: argparse.Namespace) -> None:
-    from ..machines.stewart6 import fast, leg_forces
-    from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
-
-    table_output(args)
-    sp = _params(args)
-    t, x, dx, ddx = _motion(args, sp)
-    res = {}
-    if args.method == "fast":
-        try:
-            res["fast"] = fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
-    if args.method in ("noc", "both"):
-        res["noc"] = np.array([leg_forces(sp, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
-    if args.method in ("pinocchio", "both"):
-        chain = closed_chain(sp)
-        res["pinocchio"] = np.array([pinocchio_leg_forces(sp, a, b, c, chain)[0]
-                                     for a, b, c in zip(x, dx, ddx, strict=True)])
-    cols: dict[str, np.ndarray] = {"t": t}
-    if args.method == "both":
-        for m in ("noc", "pinocchio"):
-            for leg in range(6):
-                cols[f"f{leg + 1}_{m}"] = res[m][:, leg]
-        for leg in range(6):
-            cols[f"df{leg + 1}"] = res["noc"][:, leg] - res["pinocchio"][:, leg]
-    else:
-        for leg in range(6):
-            cols[f"f{leg + 1}"] = res[args.method][:, leg]
-    emit(cols, args.output)
-
-
-def compare_rows(sp, samples: int = 301, period: float = 3.0) -> list[dict[str, object]]:
-    """Largest difference per standard manoeuvre between the virtual-power leg forces (NOC, 13 bodies),
-    Pinocchio's closed chain and the compiled kernel, with and without leg masses."""
-    from dataclasses import replace
-
-    from ..compare_machines import _MANOEUVRES, MachineSpec, standard_manoeuvre
-    from ..machines.stewart6 import fast, leg_forces
-    from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
-
-    rows = []
-    for legs, p in (("with", sp), ("massless", replace(sp, shared=sp.shared.with_massless_legs()))):
-        chain = closed_chain(p)
-        model = fast.build_model(p)
-        for name in _MANOEUVRES:   # the machine comparison's, as before the DOF manoeuvres
-            _sampling(samples, period)
-            t, x, dx, ddx = standard_manoeuvre(MachineSpec("stewart6", p, ""), name, samples, period)
-            f_noc = np.array([leg_forces(p, a, b, c) for a, b, c in zip(x, dx, ddx, strict=True)])
-            f_pin = np.array([pinocchio_leg_forces(p, a, b, c, chain)[0]
-                              for a, b, c in zip(x, dx, ddx, strict=True)])
-            f_fast = fast.leg_forces_batch(model, x, dx, ddx)
-            peak = float(np.abs(f_noc).max())
-            diff = float(np.abs(f_noc - f_pin).max())
-            rows.append({"manoeuvre": name, "legs": legs, "max_diff_N": diff, "peak_N": peak,
-                         "relative": diff / peak, "max_diff_fast_N": float(np.abs(f_fast - f_noc).max())})
-    return rows
 
 
 def check_results(args: argparse.Namespace) -> list[dict]:

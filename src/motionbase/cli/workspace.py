@@ -8,13 +8,13 @@ import math
 import numpy as np
 
 from ..params import ParameterError
-from ..trajectory import MANOEUVRES
 from ._common import (
     UsageError,
     check_folder,
     dof_motions,
     json_output,
     machine_of,
+    machine_params,
     manoeuvre_choice,
     motion_args,
     motion_name,
@@ -113,29 +113,31 @@ def cmd_workspace(args: argparse.Namespace) -> None:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from .. import workspace as ws
+    from ..machines import part, room_of
 
     if args.between < 0:
         raise UsageError(f"--between must be >= 0, got {args.between}")
     output = json_output(args)
-    if machine_of(args.params) == "stewart6":
-        from . import stewart
-
-        return finish_check(args, output, stewart.check_results(args), {"machine": "stewart6"})
-    params = params_of(args)
-    if getattr(args, "trajectory", None) or manoeuvre_choice(args, "rph3") in MANOEUVRES:
+    params = machine_params(args)
+    mp = part(params, "motion")
+    if getattr(args, "trajectory", None) or manoeuvre_choice(args, params) in mp.MANOEUVRES:
         motions = [(motion_name(args), trajectory_of(args, params, check=False), None)]
     else:
         if args.samples < 2:
             raise UsageError(f"--samples must be >= 2, got {args.samples}")
         if args.period is not None:
             positive(args, period=args.period)
-        count = 3 if args.manoeuvre == "all" else 1
+        count = len(room_of(params).DOF_NAMES) if args.manoeuvre == "all" else 1
         refuse_if_too_large(count * args.samples, 2000, f"check --manoeuvre {args.manoeuvre}")
         motions = [(m.name, m.trajectory, m) for m in dof_motions(args, params)]
-    model = ws.build_workspace(params, check_neutral=False)
-    results = [_check_one(args, params, model, *motion) for motion in motions]
-    return finish_check(args, output, results, {})
+    results = [_check_one(args, params, *motion) for motion in motions]
+    return finish_check(args, output, results, {"machine": _name(params)})
+
+
+def _name(params) -> str:
+    from ..machines import machine_for
+
+    return machine_for(params).name
 
 
 def finish_check(args: argparse.Namespace, output: str | None, results: list[dict], head: dict) -> int:
@@ -154,47 +156,41 @@ def finish_check(args: argparse.Namespace, output: str | None, results: list[dic
     return 0 if ok else 1
 
 
-def _check_one(args: argparse.Namespace, params, model, name: str, traj, sizing) -> dict:
-    """One motion of the paper's machine checked (:func:`cmd_check`): prints the verdict, returns the
-    JSON's dict."""
-    from .. import workspace as ws
+def _check_one(args: argparse.Namespace, params, name: str, traj, sizing) -> dict:
+    """One motion checked (:func:`cmd_check`) by the machine's own limits (its ``motion`` part's
+    ``check_rows``), the ``[motion]`` limits from the poses and the limits between the samples: prints
+    the verdict, returns the JSON's dict."""
+    from ..machines import part, room_of
+    from ._check import MotionBoxes, between_rows, between_text, motion_rows
 
+    mp = part(params, "motion")
     if sizing is not None:
         print(sizing.describe())
-    violations, worst = ws.check_motion(model, traj.x, traj.dx, traj.ddx)
-    offset = 1  # rows counted from 1, as in the CSV's data rows and the other commands' messages
-    rows = [v.as_dict(traj.t, offset) for v in violations]
-    from ..machines import rph3
-    from ._check import MotionBoxes, between_rows, motion_rows
-
-    boxes = MotionBoxes.of(params, rph3)
-    rows += motion_rows(boxes, traj.t, traj.x)
+    # rows counted from 1, as in the CSV's data rows and the other commands' messages
+    rows, smallest, info = mp.check_rows(params, traj.t, traj.x, traj.dx, traj.ddx, first=1)
+    rows += motion_rows(MotionBoxes.of(params, room_of(params)), traj.t, traj.x)
     if args.between and len(traj) >= 4:
         from ..motion import between_samples
 
         td, xd, dxd, ddxd = between_samples(traj.t, traj.x, args.between)
-        dense, _ = ws.check_motion(model, xd, dxd, ddxd)
-        rows += between_rows([v.as_dict(td, 0) for v in dense], rows, traj.t, args.between)
-    limits = model.limits_used()
-    result = {"motion": name, "samples": len(traj), "within_limits": not rows,
-              "violations": rows, "limits": limits,
-              "smallest_margin": {n: (float(m) if math.isfinite(m) else None)
-                                  for n, m in zip(ws.LIMIT_NAMES, worst, strict=True)}}
+        dense, _, _ = mp.check_rows(params, td, xd, dxd, ddxd, first=0, dense=True)
+        rows += between_rows(dense, rows, traj.t, args.between)
+    result = {"machine": _name(params), "motion": name, "samples": len(traj), "within_limits": not rows,
+              "violations": rows, **info, "smallest_margin": smallest}
     if sizing is not None:
         result["sizing"] = sizing.as_dict()
-    from ._check import between_text
-
-    checked = ", ".join(limits["given"]) or "no optional limit given"
     if not rows:
-        print(f"within limits: {len(traj)} samples of {name} "
-              f"(checked heave_range, attitude_range, singular and {checked}; acceleration_max and jerk_max "
-              f"from the poses; {between_text(args)})")
+        print(f"within limits: {len(traj)} samples of {name} ({mp.checked_text(params, info)}; "
+              f"acceleration_max and jerk_max from the poses; {between_text(args)})")
         return result
     print(f"{len(rows)} limit(s) violated along {name} ({len(traj)} samples):")
     for r in rows:
-        print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), worst "
-              f"{_quantity(r['worst_value'], r['unit'])} at row {r['worst_row']} (t = {r['worst_t']:g} s); "
-              f"allowed {_quantity(r['allowed'], r['unit'])}")
+        if "worst_margin" in r:
+            worst = f"worst margin {r['worst_margin']:.6g} at row {r['worst_row']}"
+        else:
+            worst = (f"worst {_quantity(r['worst_value'], r['unit'])} at row {r['worst_row']} "
+                     f"(t = {r['worst_t']:g} s); allowed {_quantity(r['allowed'], r['unit'])}")
+        print(f"  {r['limit']}: first at row {r['first_row']} (t = {r['first_t']:g} s), {worst}")
     return result
 
 

@@ -45,10 +45,11 @@ from .base import (
     motion_limits,
     part,
     room,
+    room_of,
 )
 
-__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "part", "machine_for", "machine_name",
-           "load_machine_params", "load_machine",
+__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "room_of", "part", "machine_for",
+           "machine_name", "load_machine_params", "load_machine",
            "machine_model", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
 
@@ -68,12 +69,12 @@ def machine_for(params: Parameters | Any, margin: float = 0.02) -> Machine:
 
 def machine_model(params: Parameters | Any, margin: float = 0.02) -> MachineModel:
     """The :class:`~motionbase.machines.base.MachineModel` of a parameter set (its capability view:
-    :func:`machine_for` with ``margin``)."""
+    :func:`machine_for` with ``margin``, built when first asked for)."""
     import importlib
 
     name = machine_name(params)
     build = importlib.import_module(ROOMS[name] + ".model").machine_model
-    return build(params, machine_for(params, margin))
+    return build(params, lambda: machine_for(params, margin))
 
 
 def load_machine(path: str | Path | None = None, margin: float = 0.02) -> MachineModel:

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "part", "machine_name",
+__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "room_of", "part", "machine_name",
            "LegMotion", "PoseMotion", "PinocchioObjects", "ROUTES",
            "motion_limits", "gravity_cue", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
@@ -168,31 +168,44 @@ class MachineModel:
     kernel). Each method calls the room's own functions (``room`` below, one adapter per machine in
     ``machines/<room>/model.py``); nothing is computed here but shapes."""
 
-    def __init__(self, machine: Machine, room: Any) -> None:
-        self.machine = machine
+    def __init__(self, machine: Machine | Any, room: Any) -> None:
+        # ``machine``: the capability view, or a function building it on first use (the kinematics and
+        # dynamics answer without it, so that a machine whose park pose breaks a limit can still be asked)
+        self._machine = machine if isinstance(machine, Machine) else None
+        self._declare = None if isinstance(machine, Machine) else machine
         self._room = room
         self._pin: PinocchioObjects | None = None
+
+    @property
+    def machine(self) -> Machine:
+        """The capability view (:class:`Machine`), built on first use."""
+        if self._machine is None:
+            self._machine = self._declare()
+        return self._machine
+
+    def _package(self) -> Any:
+        return room(machine_name(self._room.params))
 
     # ----- names -------------------------------------------------------------
     @property
     def name(self) -> str:
-        return self.machine.name
+        return self._package().NAME
 
     @property
     def params(self) -> Any:
-        return self.machine.params
+        return self._room.params
 
     @property
     def dof_names(self) -> tuple[str, ...]:
-        return self.machine.dof_names
+        return tuple(self._package().DOF_NAMES)
 
     @property
     def dof_units(self) -> tuple[str, ...]:
-        return self.machine.dof_units
+        return tuple(self._package().DOF_UNITS)
 
     @property
     def n_dof(self) -> int:
-        return self.machine.n_dof
+        return len(self.dof_names)
 
     @property
     def n_legs(self) -> int:
@@ -361,6 +374,53 @@ class MachineModel:
             self._pin = self._room.pinocchio()
         return self._pin
 
+    # ----- derivatives (issue 48) ------------------------------------------------
+    def derivatives(self):
+        """The analytical-derivative engine of the machine
+        (:class:`~motionbase.machines.derivatives.TaskDerivatives`), built on first use and kept: its
+        :meth:`~motionbase.machines.derivatives.TaskDerivatives.sample` gives every partial of one sample
+        (also the legs' accelerations and the leg Jacobian's), for linearisations."""
+        engine = self.__dict__.get("_derivatives")
+        if engine is None:
+            engine = self.__dict__["_derivatives"] = self._room.derivatives(self.pinocchio())
+        return engine
+
+    def forward_dynamics_derivatives(self, x, dx, f, check: bool = True):
+        """The partials of :meth:`forward_dynamics` ``ddx(x, dx, f)``: ``(dacc_dx, dacc_dv, dacc_df)``,
+        ``(N, n, n)``, ``(N, n, n)``, ``(N, n, m)``, or without the sample axis for one sample
+        (``dacc_dv`` is ``d ddx / d dx``).
+
+        Analytical, not differences (:mod:`motionbase.machines.derivatives`): Pinocchio's constrained
+        dynamics derivatives on the opened tree (Carpentier & Mansard 2018, *Analytical derivatives of rigid
+        body dynamics algorithms*), carried to the pose coordinates through the loop closures,
+
+        ``dacc_dx = P (da/dq Phi + da/dv dv/dx)``, ``dacc_dv = P da/dv Phi``, ``dacc_df = P da/dtau S^T``,
+
+        with ``P`` the pose joints of the tree, ``Phi = dq_tree/dx = [I; -C_o^-1 C_t]`` and ``dv/dx =
+        [0; -C_o^-1 d(C v)/dq Phi]`` from the closures' velocity Jacobian ``C``, ``S`` the actuators. The
+        pose coordinates being tree joints, this is exact, with no second derivative of the IK.
+        ``check=True``: NaN or infinite values and transposed batches raise
+        :class:`~motionbase.errors.InputError` naming the argument; the workspace is not tested (as
+        :meth:`forward_dynamics`)."""
+        X, DX, F, one = self._motion(x, dx, f, check, "f", self.n_legs)
+        ax, av, af = self.derivatives().forward(X, DX, F)
+        return (ax[0], av[0], af[0]) if one else (ax, av, af)
+
+    def leg_forces_derivatives(self, x, dx=None, ddx=None, check: bool = True):
+        """The partials of :meth:`leg_forces` ``f(x, dx, ddx)``: ``(df_dx, df_dv, df_da)``, ``(N, m, n)``
+        each, or ``(m, n)`` for one sample.
+
+        By the implicit-function theorem on ``forward_dynamics(x, dx, f(x, dx, ddx)) = ddx`` at the forces
+        of the compiled route: ``df_da = dacc_df^-1``, ``df_dx = -dacc_df^-1 dacc_dx``, ``df_dv =
+        -dacc_df^-1 dacc_dv`` (:meth:`forward_dynamics_derivatives`; ``df_da`` is the task-space
+        ``J^-T M``). ``check=True``: bad input as :meth:`leg_forces` (:class:`~motionbase.errors.InputError`
+        naming the argument; poses outside the workspace or singular:
+        :class:`~motionbase.errors.OutsideWorkspaceError`)."""
+        X, DX, DDX, one = self._motion(x, dx, ddx, check)
+        F = self._room.leg_forces(X, DX, DDX, "compiled", check)
+        dfx, dfv, dfa = self.derivatives().inverse(X, DX, F)
+        return (dfx[0], dfv[0], dfa[0]) if one else (dfx, dfv, dfa)
+
 
 # ---------------------------------------------------------------------------
 # the rooms
@@ -372,6 +432,7 @@ class MachineModel:
 ROOMS: dict[str, str] = {
     "rph3": "motionbase.machines.rph3",
     "stewart6": "motionbase.machines.stewart6",
+    "rotary6": "motionbase.machines.rotary6",
 }
 
 
@@ -398,7 +459,25 @@ PARTS: dict[str, str] = {
     "urdf": "the opened tree and its loop closures for Pinocchio",
     "mjcf": "the MJCF model for MuJoCo",
     "kinematics": "the closed-form inverse and the Newton forward kinematics",
+    "motion": "what the motion commands need: its manoeuvres, its workspace test, its table columns",
+    "sizing": "the sizing table of a motion",
 }
+
+
+def _name_of(of: Any) -> str:
+    if isinstance(of, str):
+        return of
+    if isinstance(of, (Machine, MachineModel)):
+        return of.name
+    return machine_name(of)
+
+
+def room_of(of: Any) -> Any:
+    """The room package of ``of`` (a :class:`Machine`, a :class:`MachineModel`, a room's name or its
+    parameters): its ``DOF_NAMES``, ``DOF_UNITS``, ``ACCELERATION_MAX``, ``JERK_MAX``, ``load``,
+    ``machine``, without building the machine (a file being checked need not have its neutral pose
+    inside the limits)."""
+    return room(_name_of(of))
 
 
 def part(of: Any, name: str) -> Any:
@@ -408,12 +487,7 @@ def part(of: Any, name: str) -> Any:
     functions. A room without it raises :class:`MachineError` naming the machine and the part."""
     import importlib
 
-    if isinstance(of, str):
-        name_of = of
-    elif isinstance(of, (Machine, MachineModel)):
-        name_of = of.name
-    else:
-        name_of = machine_name(of)
+    name_of = _name_of(of)
     room(name_of)
     module = f"{ROOMS[name_of]}.{name}"
     try:

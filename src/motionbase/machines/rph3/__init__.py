@@ -43,7 +43,8 @@ from .margins import (
     build_workspace,
 )
 
-__all__ = ["NAME", "PARAMETERS", "load", "machine", "evaluate", "DOF_NAMES", "DOF_UNITS", "ACCELERATION_MAX", "JERK_MAX", "InputError",
+__all__ = ["NAME", "PARAMETERS", "load",
+           "machine", "evaluate", "DOF_NAMES", "DOF_UNITS", "ACCELERATION_MAX", "JERK_MAX", "InputError",
            "OutsideWorkspaceError", "SingularityError"]
 
 #: the room's name in :data:`motionbase.machines.ROOMS`, its parameters' type and their loader
@@ -52,7 +53,8 @@ PARAMETERS = Parameters
 
 
 def load(path) -> Parameters:
-    """The paper's machine's parameters of a file (``None``: the defaults): :func:`motionbase.params.load_params`."""
+    """The paper's machine's parameters of a file (``None``: the defaults):
+    :func:`motionbase.params.load_params`."""
     from ...params import load_params
 
     return load_params(path)

@@ -44,7 +44,8 @@ load = load_stewart
 ACCELERATION_MAX = (5.0, 5.0, 5.0, 4.0, 4.0, 4.0)
 JERK_MAX = (50.0, 50.0, 50.0, 40.0, 40.0, 40.0)
 
-__all__ = ["NAME", "PARAMETERS", "load", "StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
+__all__ = ["NAME", "PARAMETERS", "load",
+           "StewartParameters", "load_stewart", "DOF_NAMES", "rotation", "omega_map", "inverse_kinematics",
            "jacobian", "forward_kinematics", "FKError", "leg_forces_massless", "leg_forces",
            "leg_forces_many", "body_motion", "machine", "ACCELERATION_MAX", "JERK_MAX", "InputError",
            "OutsideWorkspaceError", "SingularityError"]
