@@ -231,7 +231,6 @@ PENDING: dict[str, int] = {
     "motionbase.cli.identification": 4,
     "motionbase.cli.live": 3,
     "motionbase.cli.motion": 11,
-    "motionbase.cli.stewart": 17,
     "motionbase.cli.sweep": 5,
     "motionbase.cli.view": 5,
     "motionbase.cli.workspace": 8,

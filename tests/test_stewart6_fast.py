@@ -168,9 +168,10 @@ def test_cli_forces_fast_and_compare(tmp_path):
                  "--method", "fast", "--output", str(out)]) in (0, None)
     cols = read_csv_columns(out)
     sp = load_stewart(STEWART)
-    from motionbase.cli.stewart import _manoeuvre
+    from motionbase.cli._common import machine_manoeuvre as _machine_manoeuvre
 
-    t, x, dx, ddx = _manoeuvre(sp, "roll", 9, 3.0)
+    tr = _machine_manoeuvre(sp, "roll", 9, 3.0)
+    x, dx, ddx = tr.x, tr.dx, tr.ddx
     ref = np.array([leg_forces(sp, *s) for s in zip(x, dx, ddx, strict=True)])
     np.testing.assert_allclose(np.stack([cols[f"f{i}"] for i in range(1, 7)], 1), ref, atol=1e-6)
     js = tmp_path / "c.json"
@@ -299,12 +300,13 @@ def test_size_of_the_stewart_platform(tmp_path, capsys):
     import json
 
     from motionbase.cli import main
-    from motionbase.cli.stewart import _manoeuvre
+    from motionbase.cli._common import machine_manoeuvre as _machine_manoeuvre
     from motionbase.sizing import sizing_table_stewart
 
     sp = load_stewart(STEWART)
     light = dataclasses.replace(sp, shared=sp.shared.with_massless_legs())
-    t, x, dx, ddx = _manoeuvre(light, "roll", 31, 3.0)
+    tr = _machine_manoeuvre(light, "roll", 31, 3.0)
+    x, dx, ddx = tr.x, tr.dx, tr.ddx
     table = sizing_table_stewart(light, x, dx, ddx)
     f = np.array([leg_forces(light, *s) for s in zip(x, dx, ddx, strict=True)])
     np.testing.assert_allclose(table["joints"]["spherical_N"], np.abs(f).max(axis=0), rtol=1e-9)

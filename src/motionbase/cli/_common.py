@@ -24,7 +24,7 @@ from ..trajectory import (
 __all__ = ["PARAMS_HELP", "UsageError", "Parser", "motion_args", "output_arg", "params_of", "trajectory_of",
            "emit", "json_output", "output_file", "table_output", "write_json", "check_folder", "positive",
            "refuse_if_too_large", "motion_name", "manoeuvre_choice", "manoeuvre_names_of", "dof_motions",
-           "manoeuvre_room", "machine_params"]
+           "manoeuvre_room", "machine_params", "machine_manoeuvre"]
 
 
 #: the help text of every --params option
@@ -281,13 +281,22 @@ def trajectory_of(args: argparse.Namespace, params, check: bool = True,
         positive(args, period=args.period)
     count = len(names) if name == "all" else 1
     refuse_if_too_large(count * args.samples, bytes_per_sample, f"{args.command} --manoeuvre {name}")
-    if name in mp.MANOEUVRES:
-        traj = mp.manoeuvre(params, name, args.samples, args.period, getattr(args, "heave", None))
-    else:
-        traj = join([m.trajectory for m in dof_motions(args, params)])
+    traj = machine_manoeuvre(params, name, args.samples, args.period, getattr(args, "extent", None),
+                             getattr(args, "heave", None))
     if check:
         mp.check_poses(params, traj.x, label=f"{name}: sample", first=1, t=traj.t)
     return traj
+
+
+def machine_manoeuvre(params, name: str, samples: int = 301, period: float | None = None,
+                      extent: float | None = None, heave: float | None = None) -> Trajectory:
+    """The manoeuvre ``name`` of the machine ``params`` describes, as ``--manoeuvre`` builds it: one of
+    its own (its ``motion`` part's ``MANOEUVRES``) or a DOF manoeuvre (``all``: every one, joined)."""
+    mp = _motion_part(params)
+    if name in mp.MANOEUVRES:
+        return mp.manoeuvre(params, name, samples, period, heave)
+    args = argparse.Namespace(manoeuvre=name, samples=samples, period=period, extent=extent)
+    return join([m.trajectory for m in dof_motions(args, params)])
 
 
 def machine_params(args: argparse.Namespace):
