@@ -23,9 +23,10 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
 
     The sections (one module each in this package): dynamics (kinematics, leg forces, forward
     dynamics and their peers), workspace (a ``grid``-cubed pose grid), cueing (``cue_hours`` of
-    flight), control, identification, sweep, the Stewart platform and its sweep, the sweep on one
-    and two Dask workers, the live loop (``live_seconds`` per rate), the paper's study. Fewer than
-    100 ``samples`` is the short mode: every section runs, on less work.
+    flight), control, the plant's linear model (analytical derivatives against finite differences),
+    identification, sweep, the Stewart platform and its sweep, the sweep on one and two Dask workers,
+    the live loop (``live_seconds`` per rate), the paper's study. Fewer than 100 ``samples`` is the
+    short mode: every section runs, on less work.
 
     Returns a JSON-ready dict: ``entries`` (per contender), ``ratios`` (peer time / our time, > 1
     means ours is faster), ``agreement`` (max differences and tolerances), ``targets`` (value,
@@ -35,6 +36,7 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
     from .cueing import section_cueing
     from .dynamics import section_dynamics
     from .identification import section_identification
+    from .linearize import section_linearize
     from .live import section_live
     from .stewart6 import section_stewart, section_stewart_sweep
     from .sweep import section_sweep, sweep_scaling
@@ -62,6 +64,7 @@ def run_benchmark(params: Parameters | None = None, samples: int = 2000, repeats
         checked(section_workspace(params, repeats, grid, entries.append, say))
         checked(section_cueing(params, repeats, say, entries.append, cue_hours))
         checked(section_control(params, min(repeats, 3), say, entries.append, short=short))
+        checked(section_linearize(params, repeats, say, entries.append, short=short))
         checked(section_identification(params, repeats, say, entries.append, seconds=3.0 if short else 30.0))
         checked(section_sweep(params, repeats, say, entries.append, designs=100 if short else 1000))
         checked(section_stewart(repeats, say, entries.append, samples))

@@ -20,6 +20,11 @@ TARGETS = {
                                      20.0, "min"),
     "control_ctc_vs_pid": ("control: RPH, ideal legs, ctc max error >= 10x smaller than pid", 10.0, "min"),
     "control_ctc_vs_pid_payload": ("control: the same with --payload-error 0.3 >= 3x", 3.0, "min"),
+    "linearize_rph3_ideal_analytic_vs_fd": ("control: linearize_plant, ideal legs, analytical derivatives "
+                                            ">= 5x faster than finite differences", 5.0, "min"),
+    "linearize_stewart6_ideal_analytic_vs_fd": ("stewart6: linearize_plant, ideal legs, analytical "
+                                                "derivatives >= 5x faster than finite differences",
+                                                5.0, "min"),
     "identify_30s_1khz_s": ("identification: 30 s at 1 kHz (rates from the spline) < 2 s", 2.0, "max"),
     "sweep_designs_per_s": ("sweep: 4 manoeuvres x 301 samples + excursions + envelope >= 2,000 designs/s",
                             2000.0, "min"),

@@ -6,14 +6,24 @@ The names are not python-control's (whose ``control.linearize(sys, xeq, ueq)`` a
 ``control.lqr`` returns, ``K, S, E``. The old ``linearize`` and ``lqr`` (``K`` only) still work and
 warn (``DeprecationWarning``).
 
-:func:`linearize_plant` differentiates the compiled right-hand side
-``ds/dt = F(s, u)`` and the outputs ``y = G(s, u)`` at any ``(s, u)`` (not only an
-equilibrium: then ``A, B`` describe the deviations along the trajectory through that
-point) by central differences with one Richardson extrapolation,
-``D = (4 D(h/2) - D(h)) / 3`` (truncation error ``O(h^4)``), each state perturbed on its
-own scale (metres and radians, their rates, spool strokes, pascals). It returns a
-python-control ``StateSpace`` with the plant's signal names, sampled with a zero-order
-hold on request.
+:func:`linearize_plant` differentiates the right-hand side ``ds/dt = F(s, u)`` and the outputs
+``y = G(s, u)`` at any ``(s, u)`` (not only an equilibrium: then ``A, B`` describe the deviations
+along the trajectory through that point). It returns a python-control ``StateSpace`` with the plant's
+signal names, sampled with a zero-order hold on request. Two methods:
+
+- ``method="analytic"`` (the default): the rigid body by the machine's analytical derivatives
+  (:meth:`~motionbase.machines.base.MachineModel.derivatives`: Pinocchio's constrained-dynamics
+  derivatives carried to the pose coordinates; Carpentier & Mansard 2018), ``d ddx = A_x dx + A_v ddx +
+  A_f df``, with the leg Jacobian ``J`` and ``d(J dx)/dx`` for the leg rates, and the actuators' force
+  laws in closed form (``f = u``; ``f = p_a A_a - p_b A_b - F_fr(dq)``; ``f = k tau - m_r ddq -
+  F_fr(dq)``, whose ``ddq`` makes ``df`` the solution of ``(I + m_r dddq/df) df = ...``). The
+  actuators' own state equations keep central differences, taken per leg at once: leg ``i``'s
+  equations depend on its own states, command, length and rate only, so one perturbation of a state
+  (or of every leg's length, or rate) in all legs together gives every leg's column; the leg
+  perturbations are pose motions ``dx = J^-1 dq`` that move the lengths (rates) alone.
+- ``method="fd"``: central differences of the compiled right-hand side and outputs with one Richardson
+  extrapolation, ``D = (4 D(h/2) - D(h)) / 3`` (truncation error ``O(h^4)``), each state perturbed
+  on its own scale (metres and radians, their rates, spool strokes, pascals): for comparison.
 
 :func:`closed_loop` linearises one control period of a closed loop - sensor, controller
 update, held command, plant step - as a discrete map ``z+ = Phi z + Gamma r`` of the
@@ -26,13 +36,15 @@ from __future__ import annotations
 
 import math
 import warnings
+import weakref
 
 import numpy as np
 
 from .controllers import Reference
 from .plant import Plant
 
-__all__ = ["linearize_plant", "lqr_plant", "lqr_weights", "closed_loop", "ClosedLoop", "bandwidth",
+__all__ = ["linearize_plant", "plant_matrices", "plant_matrices_fd",
+           "lqr_plant", "lqr_weights", "closed_loop", "ClosedLoop", "bandwidth",
            "linearize", "lqr"]
 
 
@@ -60,23 +72,195 @@ def _jacobian(fun, z: np.ndarray, scale: np.ndarray, rel: float = 1e-4) -> np.nd
     return J
 
 
-def linearize_plant(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | None = None):
+def _input_scales(plant: Plant) -> np.ndarray:
+    return {"ideal": 1e3, "hydraulic": 1.0, "electric": 10.0}[plant.kind] * np.ones(plant.n_legs)
+
+
+def plant_matrices_fd(plant: Plant, state: np.ndarray, input: np.ndarray):
+    """``A, B, C, D`` of the plant at ``(state, input)`` by Richardson-extrapolated central differences
+    of the compiled right-hand side and outputs (``method="fd"`` of :func:`linearize_plant`)."""
+    s0 = np.array(state, dtype=float)
+    u0 = np.array(input, dtype=float)
+    sc, usc = _scales(plant), _input_scales(plant)
+    A = _jacobian(lambda s: plant.derivative(s, u0), s0, sc)
+    B = _jacobian(lambda u: plant.derivative(s0, u), u0, usc)
+    C = _jacobian(lambda s: plant.outputs(s, u0), s0, sc)
+    D = _jacobian(lambda u: plant.outputs(s0, u), u0, usc)
+    return A, B, C, D
+
+
+class _Linearizer:
+    """What :func:`plant_matrices` needs of one plant, built once (:func:`_linearizer`): its true machine's
+    derivative engine, the index sets of the actuators' states and the scratch of the compiled
+    right-hand side (called directly: the inputs are ours)."""
+
+    def __init__(self, plant: Plant) -> None:
+        from ..machines import machine_model
+        from .plant import W_SIZE
+
+        self.plant = plant
+        self.engine = machine_model(plant.true_params).derivatives()
+        n, m, na = plant.n_dof, plant.n_legs, plant.actuator.n_states
+        self.n, self.m, self.na, self.ns = n, m, na, plant.n_states
+        self.legs = np.arange(m)
+        a0 = 2 * n
+        #: leg i's actuator-state rows (m, na); its state t's column a0 + na i + t
+        self.rows = a0 + na * self.legs[:, None] + np.arange(na)
+        self.scales, self.input_scales = _scales(plant), _input_scales(plant)
+        self.args = (plant._mid, n, plant._th, plant._kind, plant._ap)
+        self.ds, self.f, self.w = np.zeros(self.ns), np.zeros(m), np.zeros(W_SIZE)
+        ny = len(plant.output_names)
+        self.ny = ny
+
+    def rhs(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``ds/dt`` (a view of the scratch: copy what you keep) and the applied forces in ``self.f``."""
+        from .plant import _rhs
+
+        _rhs(*self.args, s, u, self.ds, self.f, self.w)
+        return self.ds
+
+    def per_leg(self, s0: np.ndarray, u0: np.ndarray, cols: np.ndarray, steps: np.ndarray, on_input: bool
+                ) -> np.ndarray:
+        """``d ds[rows[i]] / d z[cols[i]]`` (m, na) for every leg ``i`` at once, ``z`` the state (or the
+        input): Richardson-extrapolated central differences, all legs perturbed together (leg ``i``'s
+        actuator equations depend on no other leg's states or command)."""
+        rows = self.rows
+
+        def central(h):
+            zp, zm = (u0 if on_input else s0).copy(), (u0 if on_input else s0).copy()
+            zp[cols] += h
+            zm[cols] -= h
+            hi = self.rhs(s0, zp)[rows] if on_input else self.rhs(zp, u0)[rows]
+            lo = self.rhs(s0, zm)[rows] if on_input else self.rhs(zm, u0)[rows]
+            return (hi - lo) / (2 * h[:, None])
+
+        return (4.0 * central(steps / 2) - central(steps)) / 3.0
+
+    def along_legs(self, s0: np.ndarray, u0: np.ndarray, Jinv: np.ndarray, dJdx: np.ndarray, q: np.ndarray,
+                   dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``d ds[rows[i]] / d q_i`` and ``/ d dq_i`` (m, na) each: central differences along pose motions
+        that move every leg's length (or rate) by its own step and nothing else to first order:
+        ``d x = J^-1 d q`` with ``d dx = -J^-1 d(J dx)/dx d x`` (the rates kept), or ``d dx = J^-1 d dq``."""
+        n, rows = self.n, self.rows
+
+        def along(step, rate: bool):
+            def central(h):
+                ds = np.zeros_like(s0)
+                if rate:
+                    ds[n:2 * n] = Jinv @ h
+                else:
+                    ds[:n] = Jinv @ h
+                    ds[n:2 * n] = -Jinv @ (dJdx @ ds[:n])
+                hi = self.rhs(s0 + ds, u0)[rows]
+                return (hi - self.rhs(s0 - ds, u0)[rows]) / (2 * h[:, None])
+
+            return (4.0 * central(step / 2) - central(step)) / 3.0
+
+        return (along(1e-4 * np.maximum(1.0, np.abs(q)), False),
+                along(1e-4 * np.maximum(1.0, np.abs(dq)), True))
+
+    def matrices(self, s0: np.ndarray, u0: np.ndarray):
+        plant, act = self.plant, self.plant.actuator
+        n, m, na, ns, legs = self.n, self.m, self.na, self.ns, self.legs
+        kind = plant.kind
+        a0 = 2 * n
+        x, dx = s0[:n], s0[n:a0]
+        if kind == "ideal":
+            f = u0
+        else:
+            self.rhs(s0, u0)
+            f = self.f.copy()       # the applied leg forces at the operating point
+        p = self.engine.sample(x, dx, f)
+        J, dJdx = p.J, p.dJdx
+        dq = J @ dx
+        # the applied forces' partials: df = Fx d x + Fv d dx + Fa d(actuator states) + Fu d u
+        Fa = np.zeros((m, ns - a0))
+        if kind == "ideal":
+            Fx, Fv, Fu = np.zeros((m, n)), np.zeros((m, n)), np.eye(m)
+        else:
+            Fu = np.zeros((m, m))
+            Fr = (act.viscous_friction + act.coulomb_friction / act.friction_velocity
+                  / np.cosh(dq / act.friction_velocity) ** 2)[:, None]     # d F_fr / d dq
+            Fx, Fv = -Fr * dJdx, -Fr * J
+            if kind == "hydraulic":
+                Fa[legs, na * legs + 2] = act.area_a
+                Fa[legs, na * legs + 3] = -act.area_b
+            else:   # electric: f = k tau - m_r ddq(x, dx, f) - F_fr(dq)
+                mr = act.reflected_mass
+                K = np.linalg.inv(np.eye(m) + mr * p.dddq_df)
+                Fx, Fv = K @ (Fx - mr * p.dddq_dx), K @ (Fv - mr * p.dddq_dv)
+                Fa = K * act.force_per_torque
+        A, B = np.zeros((ns, ns)), np.zeros((ns, m))
+        A[:n, n:a0] = np.eye(n)
+        af = p.dacc_df
+        A[n:a0, :n] = p.dacc_dx + af @ Fx
+        A[n:a0, n:a0] = p.dacc_dv + af @ Fv
+        if na:
+            A[n:a0, a0:] = af @ Fa
+            # the actuators' own equations: central differences, every leg at once
+            rows, sc = self.rows, self.scales
+            for t in range(na):
+                cols = a0 + na * legs + t
+                h = 1e-4 * np.maximum(sc[cols], np.abs(s0[cols]))
+                A[rows, cols[:, None]] = self.per_leg(s0, u0, cols, h, False)
+            usc = self.input_scales
+            B[rows, legs[:, None]] = self.per_leg(s0, u0, legs, 1e-4 * np.maximum(usc, np.abs(u0)), True)
+            q = p.q
+            Gq, Gdq = self.along_legs(s0, u0, np.linalg.inv(J), dJdx, q, dq)
+            for t in range(na):   # row (i, t): dg/dq_i J_i + dg/d dq_i d(J dx)/dx_i, and dg/d dq_i J_i
+                r = a0 + na * legs + t
+                A[r, :n] = Gq[:, t, None] * J + Gdq[:, t, None] * dJdx
+                A[r, n:a0] = Gdq[:, t, None] * J
+        else:
+            B[n:a0] = af @ Fu
+        # outputs: q, dq, f, x (and the chamber pressures)
+        C, D = np.zeros((self.ny, ns)), np.zeros((self.ny, m))
+        C[:m, :n] = J
+        C[m:2 * m, :n], C[m:2 * m, n:a0] = dJdx, J
+        C[2 * m:3 * m, :n], C[2 * m:3 * m, n:a0], C[2 * m:3 * m, a0:] = Fx, Fv, Fa
+        D[2 * m:3 * m] = Fu
+        C[3 * m:3 * m + n, :n] = np.eye(n)
+        if kind == "hydraulic":
+            base = 3 * m + n
+            C[base + legs, a0 + na * legs + 2] = 1.0
+            C[base + m + legs, a0 + na * legs + 3] = 1.0
+        return A, B, C, D
+
+
+#: each plant's :class:`_Linearizer`, built on first use
+_LINEARIZERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def plant_matrices(plant: Plant, state: np.ndarray, input: np.ndarray):
+    """``A, B, C, D`` of the plant at ``(state, input)``: the rigid body by the machine's analytical
+    derivatives, the actuators' force laws in closed form, their state equations by central differences
+    per leg (``method="analytic"`` of :func:`linearize_plant`; the module docstring)."""
+    lin = _LINEARIZERS.get(plant)
+    if lin is None:
+        lin = _LINEARIZERS[plant] = _Linearizer(plant)
+    s0 = np.array(plant._check_state(state), dtype=np.float64)
+    u0 = np.array(plant._input(input), dtype=np.float64)
+    return lin.matrices(s0, u0)
+
+
+def linearize_plant(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | None = None,
+                    method: str = "analytic"):
     """``control.StateSpace`` of the plant at ``(state, input)`` (continuous; ``dt``: ZOH-sampled), with
     the plant's state, input (``f1_N ..``, ``xv1_cmd ..``, ``tau1_Nm ..``) and output names.
 
     Its matrices describe small deviations: ``d(ds)/dt = A ds + B du``, ``dy = C ds + D du``. A
     linear model to simulate fast: ``control.forced_response`` on it needs no compiled kernel.
+    ``method``: ``"analytic"`` (the rigid body's analytical derivatives, :func:`plant_matrices`) or
+    ``"fd"`` (central differences of everything, :func:`plant_matrices_fd`), see the module docstring.
     """
     import control
 
-    s0 = np.array(state, dtype=float)
-    u0 = np.array(input, dtype=float)
-    sc = _scales(plant)
-    usc = {"ideal": 1e3, "hydraulic": 1.0, "electric": 10.0}[plant.kind] * np.ones(plant.n_legs)
-    A = _jacobian(lambda s: plant.derivative(s, u0), s0, sc)
-    B = _jacobian(lambda u: plant.derivative(s0, u), u0, usc)
-    C = _jacobian(lambda s: plant.outputs(s, u0), s0, sc)
-    D = _jacobian(lambda u: plant.outputs(s0, u), u0, usc)
+    if method == "analytic":
+        A, B, C, D = plant_matrices(plant, state, input)
+    elif method == "fd":
+        A, B, C, D = plant_matrices_fd(plant, state, input)
+    else:
+        raise ValueError(f"method: expected 'analytic' or 'fd', got {method!r}")
     sys = control.ss(A, B, C, D, states=plant.state_names, inputs=plant.input_names,
                      outputs=plant.output_names, name=f"{plant.kind} plant, linearised")
     if dt is not None:

@@ -382,7 +382,15 @@ class MachineModel:
         (also the legs' accelerations and the leg Jacobian's), for linearisations."""
         engine = self.__dict__.get("_derivatives")
         if engine is None:
-            engine = self.__dict__["_derivatives"] = self._room.derivatives(self.pinocchio())
+            build = getattr(self._room, "derivatives", None)
+            if build is None:   # a room without a compiled tree configuration: through its tree_state
+                from .derivatives import TaskDerivatives, tree_state_configuration
+
+                objects = self.pinocchio()
+                engine = TaskDerivatives(objects, tree_state_configuration(objects, self.n_dof))
+            else:
+                engine = build(self.pinocchio())
+            self.__dict__["_derivatives"] = engine
         return engine
 
     def forward_dynamics_derivatives(self, x, dx, f, check: bool = True):

@@ -15,6 +15,8 @@ leg forces             ``analytic``: :func:`.noc.leg_forces`; ``pinocchio``:
 forward dynamics       :func:`.fast.task_acceleration` (compiled, per sample)
 mass matrix            :func:`.noc.reduced_model` (``task_mass = J_x^T N^T M N J_x``)
 Pinocchio              :class:`.closed_chain.MotionBaseModel`
+derivatives            :class:`..derivatives.TaskDerivatives` on the tree's coordinates of
+                       :func:`.fast._tree` (compiled closed form)
 =====================  ============================================================================
 """
 
@@ -115,6 +117,29 @@ class Room:
         from .noc import reduced_model
 
         return reduced_model(self.params, X, check=False).task_mass
+
+    def tree_configuration(self, x):
+        """The opened tree's coordinates (nq,) at pose ``x`` (3,), float64, on the loop closures: the
+        closed form of :meth:`.closed_chain.MotionBaseModel.tree_state`, compiled (:func:`.fast._tree`).
+        The array is reused by the next call."""
+        from .fast import _tree
+
+        mb = self._closed
+        q, v, a, z = self._tree_scratch
+        _tree(mb._fast_model.theta, x, z, z, q, v, a, mb._order)
+        return q
+
+    @functools.cached_property
+    def _tree_scratch(self):
+        nq = self._closed.model.nq
+        return np.zeros(nq), np.zeros(nq), np.zeros(nq), np.zeros(3)
+
+    def derivatives(self, objects: PinocchioObjects):
+        """The analytical derivatives of the dynamics (:class:`..derivatives.TaskDerivatives`) on
+        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration`."""
+        from ..derivatives import TaskDerivatives
+
+        return TaskDerivatives(objects, self.tree_configuration)
 
     def pinocchio(self) -> PinocchioObjects:
         mb = self._closed

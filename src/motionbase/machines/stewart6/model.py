@@ -19,6 +19,8 @@ leg forces             ``analytic``: :func:`.regressor.leg_forces_many`; ``pinoc
 forward dynamics       the compiled affine form ``f = A ddx + f0`` (``fast._affine6``), per sample
 mass matrix            ``J^T A`` with ``A e_j = f(x, 0, e_j) - f(x, 0, 0)`` by the analytic route
 Pinocchio              :func:`.urdf.closed_chain` and :func:`.urdf.tree_state`
+derivatives            :class:`..derivatives.TaskDerivatives` on the tree's coordinates from
+                       :func:`.fast._geometry6` (compiled leg geometry)
 =====================  ============================================================================
 """
 
@@ -178,6 +180,46 @@ class Room:
             raise InputError(f"q: expected tree configurations (N, {m.nq}), got {np.shape(q)}")
         idx = [m.joints[m.getJointId(name)].idx_q for name in _VIRTUAL]
         return q[:, idx]
+
+    def tree_configuration(self, x):
+        """The opened tree's coordinates (nq,) at pose ``x`` (6,), float64, on the loop closures: the
+        virtual joints take the pose, each leg ``alpha = atan2(e_y, e_x)``, ``beta = acos(e_z)`` of its
+        unit axis ``e`` and its length (:func:`.urdf.tree_state`'s ``q``), from the compiled leg geometry
+        (:func:`.fast._geometry6`). The array is reused by the next call."""
+        import math
+
+        from .fast import _W_E, _W_Q, _geometry6
+
+        q, work, z, pose, alpha, beta, length = self._tree_layout
+        sr, cr, sp, cp = math.sin(x[3]), math.cos(x[3]), math.sin(x[4]), math.cos(x[4])
+        _geometry6(self._fast[0].theta, x, z, sr, cr, sp, cp, math.sin(x[5]), math.cos(x[5]), work)
+        e = work[_W_E:_W_E + 18].reshape(6, 3)
+        q[pose] = x
+        q[alpha] = np.arctan2(e[:, 1], e[:, 0])
+        q[beta] = np.arccos(np.clip(e[:, 2], -1.0, 1.0))
+        q[length] = work[_W_Q:_W_Q + 6]
+        return q
+
+    @functools.cached_property
+    def _tree_layout(self):
+        from .fast import WORK_SIZE
+
+        m = self._chain.model
+
+        def idx(names):
+            return np.array([m.joints[m.getJointId(name)].idx_q for name in names])
+
+        legs = range(1, 7)
+        return (np.zeros(m.nq), np.zeros(WORK_SIZE), np.zeros(6), idx(_VIRTUAL),
+                idx([f"leg{i}_alpha" for i in legs]), idx([f"leg{i}_beta" for i in legs]),
+                idx([f"leg{i}_actuator" for i in legs]))
+
+    def derivatives(self, objects: PinocchioObjects):
+        """The analytical derivatives of the dynamics (:class:`..derivatives.TaskDerivatives`) on
+        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration`."""
+        from ..derivatives import TaskDerivatives
+
+        return TaskDerivatives(objects, self.tree_configuration)
 
     def pinocchio(self) -> PinocchioObjects:
         ch = self._chain
