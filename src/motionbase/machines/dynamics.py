@@ -3,10 +3,10 @@
 The closed loop (:mod:`motionbase.control`) integrates ``ddx = A(x)^-1 (f - f0(x, dx))`` and its
 model-based controllers evaluate the inverse dynamics and the forward kinematics of the measured legs.
 Those four questions are the machine's; this module answers them for any machine by a kernel id
-(:data:`RPH3`, :data:`STEWART6`), so that the capability kernels above stay generic over the machine
-*and* keep numba's on-disk cache (a compiled function passed as an argument makes numba compile its
-caller anew in every process: measured, ``cache_hits`` stays empty). A third machine adds its id and
-one branch to each function here.
+(:data:`RPH3`, :data:`STEWART6`, :data:`ROTARY6`), so that the capability kernels above stay generic
+over the machine *and* keep numba's on-disk cache (a compiled function passed as an argument makes numba
+compile its caller anew in every process: measured, ``cache_hits`` stays empty). A machine adds its id and
+one branch to each function here (the third: :data:`ROTARY6`, :mod:`motionbase.machines.rotary6.fast`).
 
 ``legs(mid, th, x, dx, q, dq, bias, J, work)``
     leg lengths ``q`` (m,), rates ``dq = J dx``, ``J = dq/dx`` (m, n) and ``bias = ddq`` at ``ddx = 0``.
@@ -33,15 +33,17 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from .rotary6 import fast as fr
 from .rph3 import evaluate as _evaluate3
 from .rph3 import fast as f3
 from .stewart6 import fast as f6
 from .ups import _JIT
 
-__all__ = ["RPH3", "STEWART6", "WORK_SIZE", "Kernel", "kernel_for", "legs", "affine", "forces", "fk",
+__all__ = ["RPH3", "STEWART6", "ROTARY6", "WORK_SIZE", "Kernel", "kernel_for", "legs", "affine", "forces",
+           "fk",
            "evaluate"]
 
-RPH3, STEWART6 = 0, 1
+RPH3, STEWART6, ROTARY6 = 0, 1, 2
 WORK_SIZE = f6.WORK_SIZE + 16
 
 
@@ -49,6 +51,8 @@ WORK_SIZE = f6.WORK_SIZE + 16
 def evaluate(mid, th, lim, x, dx, ddx, J, work, out):
     if mid == RPH3:
         return _evaluate3(th, lim, x, dx, ddx, J, work, out)
+    if mid == ROTARY6:
+        return fr.evaluate(th, lim, x, dx, ddx, J, work, out)
     return f6.evaluate(th, lim, x, dx, ddx, J, work, out)
 
 
@@ -56,6 +60,8 @@ def evaluate(mid, th, lim, x, dx, ddx, J, work, out):
 def legs(mid, th, x, dx, q, dq, bias, J, work):
     if mid == RPH3:
         f3._legs(th, x, dx, q, dq, bias, J)
+    elif mid == ROTARY6:
+        fr._legs(th, x, dx, q, dq, bias, J)
     else:
         f6._legs6(th, x, dx, q, dq, bias, J)
 
@@ -64,6 +70,8 @@ def legs(mid, th, x, dx, q, dq, bias, J, work):
 def affine(mid, th, x, dx, f0, A, work):
     if mid == RPH3:
         f3._affine(th, x, dx, f0, A, work[0:9].reshape((3, 3)), work[9:12], work[12:15])
+    elif mid == ROTARY6:
+        fr._affine(th, x, dx, f0, A, work)
     else:
         f6._affine6(th, x, dx, f0, A, work)
 
@@ -73,6 +81,9 @@ def forces(mid, th, x, dx, ddx, work, f):
     if mid == RPH3:
         return f3._forces(th, x[0], x[1], x[2], dx[0], dx[1], dx[2], ddx[0], ddx[1], ddx[2],
                           work[0:9].reshape((3, 3)), work[9:12], f)
+    if mid == ROTARY6:
+        return fr._forces_r6(th, x, dx, ddx, np.sin(x[3]), np.cos(x[3]), np.sin(x[4]), np.cos(x[4]),
+                             np.sin(x[5]), np.cos(x[5]), work, f)
     return f6._forces6(th, x, dx, ddx, np.sin(x[3]), np.cos(x[3]), np.sin(x[4]), np.cos(x[4]),
                        np.sin(x[5]), np.cos(x[5]), work, f)
 
@@ -83,6 +94,8 @@ def fk(mid, th, q, dq, x, dx, J, work, tol, max_iter):
         z = work[32:35]
         z[:] = 0.0
         return f3._fk(th, q, dq, z, x, dx, work[35:38], J, work[0:16], tol, max_iter, 1)
+    if mid == ROTARY6:
+        return fr._fk(th, q, dq, x, dx, J, work, tol, max_iter)
     return f6._fk6(th, q, dq, x, dx, J, work, tol, max_iter)
 
 
@@ -124,7 +137,13 @@ def kernel_for(params: Any) -> Kernel:
     """The :class:`Kernel` of a parameter set (:class:`~motionbase.params.Parameters` or
     :class:`~motionbase.machines.stewart6.params.StewartParameters`)."""
     from . import machine_name, rph3, stewart6
+    from .rotary6.params import RotaryParameters
 
+    if isinstance(params, RotaryParameters):
+        from . import rotary6
+
+        return Kernel(ROTARY6, fr.build_model(params).theta, 6, 6, rotary6.DOF_NAMES, rotary6.DOF_UNITS,
+                      params)
     if machine_name(params) == "stewart6":
         return Kernel(STEWART6, f6.build_model(params).theta, 6, 6, stewart6.DOF_NAMES, stewart6.DOF_UNITS,
                       params)
