@@ -1,22 +1,25 @@
-"""Two machines side by side: the paper's 3-DOF machine (``rph3``) and the Stewart platform
-(``stewart6``), or any two parameter files, on the same numbers.
+"""Machines side by side: the paper's 3-DOF machine (``rph3``) and the Stewart platform
+(``stewart6``), or any parameter files, two or more, on the same numbers, each asked of its machine
+(its machine model, :func:`motionbase.machines.machine_model`, and its parts ``workspace``,
+``motion`` and ``cockpit``).
 
 Per machine: actuators, moving mass (platform and every leg link), the datasheet table (excursion of
 each axis alone from neutral, and at neutral the largest speed the leg speed limit allows along it
-and the acceleration interval the leg force range allows), the volume of the heave-roll-pitch slice
-of its workspace (both machines have those three; Monte Carlo on 200,000 poses), the homogeneous
-Jacobian's condition number at neutral and the nearest type-II singularity (its homogeneous
-distance from neutral, :func:`motionbase.workspace.singularity.singularities` and
-:func:`motionbase.machines.stewart6.workspace.nearest_singularity`); peak and RMS leg force and power
-on the same standard manoeuvres (about each machine's neutral pose: heave +-0.1 m, roll and pitch
-+-15 deg, cycloidal over 3 s as the paper's, and all three at once); and on the same flights each
-machine's optimal cueing (:mod:`motionbase.cueing.mpc`, constant prediction: the algorithm both
-machines run) with the perceived error per channel (:mod:`motionbase.cueing.compare`) and the share
+and the acceleration interval the leg force range allows: the part ``workspace``'s ``excursions`` and
+``envelope``), the volume of the heave-roll-pitch slice of its workspace (every machine here has those
+three; Monte Carlo on 200,000 poses), the homogeneous Jacobian's condition number at neutral and the
+nearest type-II singularity (its homogeneous distance from neutral, the part's
+``nearest_singularity``: :func:`motionbase.workspace.singularity.singularities` for the paper's
+machine, :func:`motionbase.machines.stewart6.workspace.nearest_singularity`); peak and RMS leg force
+and power on the same standard manoeuvres (about each machine's neutral pose: heave +-0.1 m, roll and
+pitch +-15 deg, cycloidal over 3 s as the paper's, and all three at once); and on the same flights
+each machine's optimal cueing (:mod:`motionbase.cueing.mpc`, constant prediction: the algorithm every
+machine runs) with the perceived error per channel (:mod:`motionbase.cueing.compare`) and the share
 of the workspace used.
 
-The Stewart platform's outputs are checked offline against all its limits (its poses by the
-workspace's checks, its leg speeds through the Jacobian, its leg forces on every 10th sample); the
-paper's machine's go through its guard as in ``cue``.
+The cued outputs are checked offline against all the limits, the same way for every machine: the poses
+by the part ``workspace``'s pose limits, the leg speeds through the machine model's inverse kinematics,
+the leg forces (compiled) on every sample.
 """
 
 from __future__ import annotations
@@ -30,8 +33,8 @@ import numpy as np
 
 from .cueing.perception import CHANNELS
 
-__all__ = ["MachineSpec", "load_machine", "datasheet", "standard_manoeuvre", "manoeuvre_costs",
-           "flight_fidelity", "compare", "write_comparison"]
+__all__ = ["MachineSpec", "machine_spec", "load_machine", "datasheet", "standard_manoeuvre",
+           "manoeuvre_costs", "flight_fidelity", "compare", "write_comparison"]
 
 _MANOEUVRES = {"heave": (0.1, 0.0, 0.0), "roll": (0.0, math.radians(15), 0.0),
                "pitch": (0.0, 0.0, math.radians(15)), "rph": (0.1, math.radians(15), math.radians(15))}
@@ -39,103 +42,127 @@ _MANOEUVRES = {"heave": (0.1, 0.0, 0.0), "roll": (0.0, math.radians(15), 0.0),
 
 @dataclass(frozen=True)
 class MachineSpec:
-    """A parameter file read as its machine: ``kind`` (``rph3`` or ``stewart6``), ``params`` (a
-    :class:`~motionbase.params.Parameters` or a
-    :class:`~motionbase.machines.stewart6.StewartParameters`), ``name`` (the file's)."""
+    """A parameter file read as its machine: ``kind`` (the machine's name, ``machine.name``: ``rph3``,
+    ``stewart6``, ...), ``params`` (its parameters: a :class:`~motionbase.params.Parameters`, a
+    :class:`~motionbase.machines.stewart6.StewartParameters`, ...), ``name`` (the file's). Everything
+    else is asked of the machine ``params`` describes."""
 
     kind: str
     params: Any
     name: str
 
     @property
-    def dof_names(self) -> tuple[str, ...]:
-        from .machines.stewart6 import DOF_NAMES
+    def workspace(self):
+        """The machine's part ``workspace`` (:func:`motionbase.machines.part`)."""
+        return _part(self.params, "workspace")
 
-        return DOF_NAMES if self.kind == "stewart6" else ("heave", "roll", "pitch")
+    @property
+    def model(self):
+        """The machine model (:func:`motionbase.machines.machine_model`)."""
+        return _model(self.params)
+
+    @property
+    def dof_names(self) -> tuple[str, ...]:
+        """The axes' names in the workspace's tables (``heave, roll, pitch``; ``surge .. yaw``)."""
+        return tuple(self.workspace.AXES)
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        return tuple(self.workspace.AXIS_UNITS)
 
     @property
     def shared(self):
-        return self.params.shared if self.kind == "stewart6" else self.params
+        """The :class:`~motionbase.params.Parameters` holding the legs' masses and optional limits."""
+        return _part(self.params, "motion").shared(self.params)
 
 
-def load_machine(path: str | None) -> MachineSpec:
-    """A parameter file (``None``: the paper's machine with the defaults) as a :class:`MachineSpec`."""
-    from .machines.stewart6 import load_stewart
-    from .params import load_params, machine_of
+def _part(params, name: str):
+    from .machines import part
 
-    if machine_of(path) == "stewart6":
-        return MachineSpec("stewart6", load_stewart(path), Path(path).name)
-    return MachineSpec("rph3", load_params(path), Path(path).name if path else "defaults")
+    return part(params, name)
+
+
+_MODELS: dict[int, tuple[Any, Any]] = {}
+
+
+def _model(params):
+    """The machine model of ``params``, kept for the parameter sets compared."""
+    from .machines import machine_model
+
+    hit = _MODELS.get(id(params))
+    if hit is None or hit[0] is not params:
+        if len(_MODELS) >= 8:
+            _MODELS.pop(next(iter(_MODELS)))
+        hit = _MODELS[id(params)] = (params, machine_model(params))
+    return hit[1]
+
+
+def _spec(of) -> MachineSpec:
+    """``of`` as a :class:`MachineSpec`: itself, or a machine's parameters (no file name)."""
+    if isinstance(of, MachineSpec):
+        return of
+    from .machines import machine_for
+
+    return MachineSpec(machine_for(of).name, of, "")
+
+
+def machine_spec(path: str | None) -> MachineSpec:
+    """A parameter file of any machine (``None``: the default machine with its defaults) as a
+    :class:`MachineSpec` (:func:`motionbase.machines.load_machine_params`)."""
+    from .machines import load_machine_params, machine_for
+
+    params = load_machine_params(path)
+    return MachineSpec(machine_for(params).name, params, Path(path).name if path else "defaults")
+
+
+#: the old name of :func:`machine_spec` (not :func:`motionbase.load_machine`, the machine model)
+load_machine = machine_spec
 
 
 # ---------------------------------------------------------------------------- per-machine numbers
 def _forces(spec: MachineSpec, x, dx, ddx) -> np.ndarray:
-    if spec.kind == "stewart6":
-        from .machines.stewart6 import leg_forces_many
-
-        return leg_forces_many(spec.params, x, dx, ddx)
-    from .machines.rph3 import fast
-
-    return fast.leg_forces_batch(fast.build_model(spec.params), x, dx, ddx)
+    """Leg forces (N, m) by the machine's compiled kernel (the workspace is not tested)."""
+    return spec.model.leg_forces(x, dx, ddx, route="compiled", check=False)
 
 
 def _leg_rates(spec: MachineSpec, x, dx) -> np.ndarray:
-    if spec.kind == "stewart6":
-        from .machines.stewart6 import jacobian
+    return spec.model.inverse_kinematics(x, dx, check=False).dq
 
-        return np.array([jacobian(spec.params, a) @ b for a, b in zip(x, dx, strict=True)])
-    from .machines.rph3.kinematics import inverse_kinematics
 
-    return inverse_kinematics(spec.params, x, dx).dq
+def _axis(spec: MachineSpec, names) -> list[int]:
+    """The indices of the axes ``names`` in the machine's pose."""
+    return [spec.dof_names.index(n) for n in names]
 
 
 def datasheet(spec: MachineSpec) -> dict:
     """Actuators, moving mass, per axis excursion / speed / acceleration at neutral, slice volume,
     condition number at neutral (module docstring)."""
     P = spec.shared
-    legs = 6 if spec.kind == "stewart6" else 3
+    ws = spec.workspace
+    model = spec.model
+    legs = model.n_legs
     out: dict = {"machine": spec.kind, "file": spec.name, "actuators": legs,
                  "moving_mass_kg": P.platform_mass + legs * (P.lower_mass + P.upper_mass),
                  "axes": {}}
     x0 = np.array(spec.params.neutral_pose, float)
-    if spec.kind == "stewart6":
-        from .machines.stewart6 import jacobian, leg_forces
-        from .machines.stewart6.workspace import envelope, excursions, inside_batch
+    exc = ws.excursions(spec.params)
+    env = ws.envelope(spec.params)
+    J = model.jacobian(x0)
+    f0 = ws.static_forces(spec.params, x0[None])[0]
+    L = ws.characteristic_length(spec.params)
+    hrp = _axis(spec, ("heave", "roll", "pitch"))
 
-        exc = {k: {"excursion": v["excursion"], "excursion_limited_by": v["limited_by"]}
-               for k, v in excursions(spec.params).items()}
-        env = envelope(spec.params)
-        J = jacobian(spec.params, x0)
-        f0 = leg_forces(spec.params, x0)
-        L = spec.params.platform_radius
-
-        def inside(h, r, p):
-            X = np.zeros((h.size, 6)) + x0
-            X[:, 2] += h
-            X[:, 3] += r
-            X[:, 4] += p
-            return inside_batch(spec.params, X)
-    else:
-        from .machines.rph3.kinematics import task_jacobian
-        from .workspace import build_workspace, check_poses, envelope
-        from .workspace import excursions as exc3
-
-        model = build_workspace(spec.params)
-        exc = exc3(model)
-        exc = {k: exc[k] for k in ("heave", "roll", "pitch")}
-        env = envelope(model, x0)
-        J = task_jacobian(spec.params, x0[None])[0]
-        f0 = np.asarray(env["static_forces_N"])
-        L = P.characteristic_length
-
-        def inside(h, r, p):
-            return check_poses(model, np.stack([x0[0] + h, x0[1] + r, x0[2] + p], 1)).feasible
+    def inside(h, r, p):
+        X = np.zeros((h.size, len(x0))) + x0
+        X[:, hrp[0]] += h
+        X[:, hrp[1]] += r
+        X[:, hrp[2]] += p
+        return ws.inside_batch(spec.params, X)
     for j, name in enumerate(spec.dof_names):
-        rad = spec.kind == "stewart6" and j >= 3 or spec.kind == "rph3" and j >= 1
         lo, hi = exc[name]["excursion"]
-        row = {"unit": "rad" if rad else "m", "excursion": [lo - x0[j], hi - x0[j]],
-               "limited_by": list(exc[name]["excursion_limited_by"])}
-        # each machine's own envelope at neutral (workspace.envelope, stewart6.workspace.envelope)
+        row = {"unit": spec.units[j], "excursion": [lo - x0[j], hi - x0[j]],
+               "limited_by": list(exc[name]["limited_by"])}
+        # the machine's own envelope at neutral (its part workspace)
         row["speed_max"] = env[name]["velocity_max"]
         row["acceleration"] = env[name]["acceleration"]
         out["axes"][name] = row
@@ -147,20 +174,12 @@ def datasheet(spec: MachineSpec) -> dict:
     ok = inside(s[:, 0], s[:, 1], s[:, 2])
     out["hrp_slice_volume_m_rad2"] = float(ok.mean() * np.prod(2 * box))
     Jh = J.copy()
-    Jh[:, (3 if spec.kind == "stewart6" else 1):] /= L
+    Jh[:, np.array(spec.units) == "rad"] /= L
     sv = np.linalg.svd(Jh, compute_uv=False)
     out["condition_at_neutral"] = float(sv[0] / sv[-1])
     out["static_leg_force_N"] = [float(v) for v in f0]
-    # the nearest type-II singularity in each machine's homogeneous metric (L: r_p; the paper's
-    # machine's characteristic length)
-    if spec.kind == "stewart6":
-        from .machines.stewart6.workspace import nearest_singularity
-
-        hit = nearest_singularity(spec.params)
-    else:
-        from .workspace.singularity import singularities
-
-        hit = singularities(model)["type_ii"]
+    # the nearest type-II singularity in the machine's homogeneous metric (L: its characteristic length)
+    hit = ws.nearest_singularity(spec.params)
     out["nearest_singularity"] = (None if hit is None else
                                   {"distance_m": hit["distance_m"], "pose": hit["pose"],
                                    "characteristic_length_m": float(L)})
@@ -169,13 +188,15 @@ def datasheet(spec: MachineSpec) -> dict:
 
 def standard_manoeuvre(spec: MachineSpec, name: str, samples: int = 301, period: float = 3.0):
     """``t, x, dx, ddx`` of a standard manoeuvre (module docstring) about the machine's neutral pose:
-    heave, roll and pitch offsets on the paper's cycloid from ``-A`` to ``+A``."""
+    heave, roll and pitch offsets on the paper's cycloid from ``-A`` to ``+A``. ``spec``: a
+    :class:`MachineSpec`, or the machine's parameters."""
     from .trajectory import cycloid
 
+    spec = _spec(spec)
     t = np.linspace(0.0, period, samples)
     c, dc, ddc = cycloid(t, period)
     a = np.array(_MANOEUVRES[name])
-    axes = [2, 3, 4] if spec.kind == "stewart6" else [0, 1, 2]
+    axes = _axis(spec, ("heave", "roll", "pitch"))
     n = len(spec.dof_names)
     x = np.tile(np.asarray(spec.params.neutral_pose, float), (samples, 1))
     dx, ddx = np.zeros((samples, n)), np.zeros((samples, n))
@@ -193,14 +214,7 @@ def manoeuvre_costs(spec: MachineSpec, samples: int = 301, period: float = 3.0) 
         f = _forces(spec, x, dx, ddx)
         dq = _leg_rates(spec, x, dx)
         p = (f * dq).sum(1)
-        if spec.kind == "stewart6":
-            from .machines.stewart6.workspace import inside_batch
-
-            inside = bool(inside_batch(spec.params, x).all())
-        else:
-            from .workspace import build_workspace, check_poses
-
-            inside = bool(check_poses(build_workspace(spec.params), x).feasible.all())
+        inside = bool(spec.workspace.inside_batch(spec.params, x).all())
         out[name] = {"peak_force_N": float(np.abs(f).max()), "rms_force_N": float(np.sqrt((f**2).mean())),
                      "peak_speed_m_s": float(np.abs(dq).max()), "peak_power_W": float(np.abs(p).max()),
                      "inside_workspace": inside}
@@ -212,29 +226,20 @@ def _fidelity(spec: MachineSpec, res, cs) -> dict:
     peak leg speed and force, and whether every limit held."""
     from .cueing.compare import perceived_error
 
-    if spec.kind == "stewart6":
-        from .machines.stewart6.cockpit import simulated_cues
-        from .machines.stewart6.workspace import inside_batch
-
-        f_sim, w_sim = simulated_cues(spec.params, res.x, res.dx, res.ddx)
-        poses_ok = bool(inside_batch(spec.params, res.x).all())
-    else:
-        from .cueing.cockpit import simulated_cues
-        from .workspace import build_workspace, check_motion
-
-        f_sim, w_sim = simulated_cues(spec.params, res.x, res.dx, res.ddx)
-        poses_ok = not check_motion(build_workspace(spec.params), res.x, res.dx, res.ddx)[0]
+    f_sim, w_sim = _part(spec.params, "cockpit").simulated_cues(spec.params, res.x, res.dx, res.ddx)
+    poses_ok = bool(spec.workspace.inside_batch(spec.params, res.x).all())
     err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, cs.thresholds,
                                         res.tail_from, spec.shared.gravity)
     dq = _leg_rates(spec, res.x, res.dx)
-    every = slice(None, None, 10)
-    f = _forces(spec, res.x[every], res.dx[every], res.ddx[every])
+    f_all = _forces(spec, res.x, res.dx, res.ddx)
+    f = f_all[::10]   # the peak reported: on every 10th sample, as the comparison always has
     P = spec.shared
     ok = poses_ok
     if P.speed_max is not None:
         ok &= bool(np.abs(dq).max() <= P.speed_max * (1 + 1e-9))
     if P.force_range is not None:
-        ok &= bool(f.min() >= P.force_range[0] and f.max() <= P.force_range[1])
+        ok &= bool(np.isfinite(f_all).all() and f_all.min() >= P.force_range[0]
+                   and f_all.max() <= P.force_range[1])
     x0 = np.array(spec.params.neutral_pose)
     n = res.tail_from
     return {"channels": {c: float(err[j]) for j, c in enumerate(CHANNELS)}, "total": float(err.sum()),
@@ -291,11 +296,15 @@ def compare(specs: list[MachineSpec], flights: dict) -> dict:
 
 
 def summary(result: dict) -> list[str]:
-    """What the 3-DOF machine gives up and what it saves against the other, in plain words."""
+    """What the first machine gives up and what it saves against each other one, in plain words."""
     ms = result["machines"]
-    if len(ms) != 2:
-        return []
-    a, b = ms
+    lines: list[str] = []
+    for b in ms[1:]:
+        lines += _summary_pair(ms[0], b)
+    return lines
+
+
+def _summary_pair(a: dict, b: dict) -> list[str]:
     da, db = a["datasheet"], b["datasheet"]
     lines = []
     names = f"{da['machine']} ({da['file']})", f"{db['machine']} ({db['file']})"
@@ -305,10 +314,10 @@ def summary(result: dict) -> list[str]:
     if missing:
         lines.append(f"{names[0]} has no {', '.join(missing)}: those cues come only from tilt, "
                      "or not at all.")
-    for axis in ("heave", "roll", "pitch"):
+    for axis in [n for n in da["axes"] if n in db["axes"]]:
         ea = da["axes"][axis]["excursion"]
         eb = db["axes"][axis]["excursion"]
-        unit, s = ("m", 1.0) if axis == "heave" else ("deg", 180 / math.pi)
+        unit, s = ("m", 1.0) if da["axes"][axis]["unit"] == "m" else ("deg", 180 / math.pi)
         lines.append(f"{axis}: {names[0]} {ea[0] * s:+.3g}/{ea[1] * s:+.3g} {unit}, "
                      f"{names[1]} {eb[0] * s:+.3g}/{eb[1] * s:+.3g} {unit}.")
     lines.append(f"heave-roll-pitch slice of the workspace: {da['hrp_slice_volume_m_rad2']:.4g} against "
@@ -332,9 +341,23 @@ def summary(result: dict) -> list[str]:
     return lines
 
 
+def _all_axes(result: dict) -> list[str]:
+    """Every machine's axes, in the order of the machine with the most (then the others' new ones)."""
+    sheets = sorted((m["datasheet"] for m in result["machines"]), key=lambda d: -len(d["axes"]))
+    names: list[str] = []
+    for d in sheets:
+        names += [n for n in d["axes"] if n not in names]
+    return names
+
+
+def _axis_unit(result: dict, name: str) -> str:
+    return next(m["datasheet"]["axes"][name]["unit"] for m in result["machines"]
+                if name in m["datasheet"]["axes"])
+
+
 def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path) -> tuple[dict, list[Path]]:
     """:func:`compare` into ``folder``: ``comparison.json``, ``summary.md`` and figures of the
-    excursions and of each flight's perceived motion on both machines."""
+    excursions and of each flight's perceived motion on every machine."""
     import json
 
     import matplotlib
@@ -364,18 +387,18 @@ def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path
     write_text_atomic(path, markdown(result) + "\n")
     files.append(path)
     # excursions side by side
-    from .machines.stewart6 import DOF_NAMES
-
+    axes_all = _all_axes(result)
+    lin = [n for n in axes_all if _axis_unit(result, n) == "m"]
+    ang = [n for n in axes_all if _axis_unit(result, n) != "m"]
+    count = len(result["machines"])
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
     for k, entry in enumerate(result["machines"]):
         d = entry["datasheet"]
-        lin = [n for n in DOF_NAMES[:3]]
-        ang = [n for n in DOF_NAMES[3:]]
         for axis_set, a, s, unit in ((lin, ax[0], 1.0, "m"), (ang, ax[1], 180 / math.pi, "deg")):
-            pos = np.arange(len(axis_set)) + (k - 0.5) * 0.38
+            pos = np.arange(len(axis_set)) + (k - 0.5 * (count - 1)) * 0.76 / count
             lo = [d["axes"][n]["excursion"][0] * s if n in d["axes"] else 0.0 for n in axis_set]
             hi = [d["axes"][n]["excursion"][1] * s if n in d["axes"] else 0.0 for n in axis_set]
-            a.bar(pos, np.array(hi) - np.array(lo), 0.36, bottom=lo, color=f"C{k}",
+            a.bar(pos, np.array(hi) - np.array(lo), 0.72 / count, bottom=lo, color=f"C{k}",
                   label=f"{d['machine']} ({d['file']})")
             a.set_xticks(np.arange(len(axis_set)), axis_set)
             a.set_ylabel(f"excursion from neutral [{unit}]")
@@ -420,9 +443,7 @@ def markdown(result: dict) -> str:
 
     row("actuators", [str(m["datasheet"]["actuators"]) for m in ms])
     row("moving mass", [f"{m['datasheet']['moving_mass_kg']:.0f} kg" for m in ms])
-    from .machines.stewart6 import DOF_NAMES
-
-    for axis in DOF_NAMES:
+    for axis in _all_axes(result):
         vals = []
         for m in ms:
             a = m["datasheet"]["axes"].get(axis)

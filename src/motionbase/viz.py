@@ -1,10 +1,11 @@
-"""Meshcat view of the motion base: live in the browser, or a self-contained HTML animation.
+"""Meshcat view of a machine: live in the browser, or a self-contained HTML animation.
 
-The scene is the Pinocchio tree of :mod:`motionbase.urdf` drawn by
-``pinocchio.visualize.MeshcatVisualizer`` from the URDF's own visual geometry
-(base, central leg, both links of every leg, platform, joints as spheres). The
-tree configuration comes from the closed-form inverse kinematics, so the three
-loops are closed in every frame: each leg's tip sits on its platform sphere.
+One :class:`Visualizer` draws every machine by asking it (its part ``viewer``,
+:mod:`motionbase.machines.rph3.viewer`): the scene is the machine's Pinocchio tree (the paper's
+machine: :mod:`motionbase.urdf`) drawn by ``pinocchio.visualize.MeshcatVisualizer`` from the URDF's
+own visual geometry (base, legs' links, platform, joints as spheres). The tree configuration comes
+from the closed-form inverse kinematics, so the loops are closed in every frame: each leg's tip sits
+on its platform sphere. ``MotionBaseVisualizer`` and ``StewartVisualizer`` are its old names.
 
 Leg forces are drawn as arrows beside each leg, parallel to its axis ``e_i``: the
 actuator force ``f_i e_i`` the leg exerts on the platform, red and pointing away
@@ -32,6 +33,7 @@ import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import meshcat
 import meshcat.geometry as mg
@@ -40,14 +42,11 @@ import pinocchio as pin
 from meshcat.animation import Animation, AnimationFrameVisualizer
 from pinocchio.visualize import MeshcatVisualizer
 
-from .machines.rph3.closed_chain import MotionBaseModel
-from .machines.rph3.kinematics import leg_direction
-from .machines.rph3.urdf import urdf_text
 from .params import Parameters
-from .workspace.limits import POSE_LIMITS as POSE_LIMITS_NAMES
 
-__all__ = ["MotionBaseVisualizer", "StewartVisualizer", "TranslationBox", "constant_orientation_workspace",
-           "stewart_colours", "visualizer_for", "arrow_pose", "default_force_scale",
+__all__ = ["Visualizer", "MotionBaseVisualizer", "StewartVisualizer", "TranslationBox",
+           "constant_orientation_workspace", "kind_colours", "stewart_colours", "visualizer_for",
+           "workspace_drawing", "WorkspaceDrawingError", "arrow_pose", "default_force_scale",
            "write_html", "WorkspaceBox", "check_host", "DEFAULT_HOST"]
 
 PUSH_COLOUR = 0xD62728
@@ -275,40 +274,50 @@ def _server_timeout(seconds: float) -> float:
     return float(seconds)
 
 
-class MotionBaseVisualizer:
-    """The motion base in a meshcat viewer.
+class Visualizer:
+    """A machine in a meshcat viewer, any machine: what it draws it asks the machine (its part
+    ``viewer``: the tree, its configuration of a pose, the workspace drawing).
 
-    ``viewer``: an existing ``meshcat.Visualizer`` to draw into; by default a local
-    meshcat server is started (it serves its own files; no internet), its web server
-    listening on ``host`` only (default :data:`DEFAULT_HOST`, ``127.0.0.1``: this
-    computer; ``0.0.0.0`` every interface), its command socket on ``127.0.0.1``, and
-    stopped by :meth:`close` or at the end of a ``with`` block.
+    ``params``: the machine's parameters (default: the default machine's,
+    :func:`motionbase.machines.load_machine_params`). ``viewer``: an existing ``meshcat.Visualizer``
+    to draw into; by default a local meshcat server is started (it serves its own files; no
+    internet), its web server listening on ``host`` only (default :data:`DEFAULT_HOST`,
+    ``127.0.0.1``: this computer; ``0.0.0.0`` every interface), its command socket on
+    ``127.0.0.1``, and stopped by :meth:`close` or at the end of a ``with`` block.
     ``force_scale``: metres per newton of the force arrows (default: the largest
-    force of the first call with forces is drawn 0.6 m long). ``server_timeout``: how long a
-    command waits for the own server's answer before :class:`ViewerServerError` [s].
+    force of the first call with forces is drawn 0.6 m long). ``root``: the scene's node (default the
+    machine's). ``server_timeout``: how long a command waits for the own server's answer before
+    :class:`ViewerServerError` [s].
     """
 
-    def __init__(self, params: Parameters | None = None, viewer: meshcat.Visualizer | None = None,
-                 force_scale: float | None = None, root: str = "motionbase",
+    def __init__(self, params: Any = None, viewer: meshcat.Visualizer | None = None,
+                 force_scale: float | None = None, root: str | None = None,
                  server_timeout: float = SERVER_TIMEOUT_MS / 1000, *, host: str = DEFAULT_HOST) -> None:
+        from .machines import load_machine_params, part
+
         self.server_timeout = _server_timeout(server_timeout)
-        self.params = Parameters() if params is None else params
-        self._mb = MotionBaseModel(self.params)
-        urdf = urdf_text(self.params)
-        self.visual_model = pin.buildGeomFromUrdfString(self._mb.model, urdf, pin.GeometryType.VISUAL)
-        self._base = np.asarray(self.params.base_points, float)
+        self.params = load_machine_params(None) if params is None else params
+        self._part = part(self.params, "viewer")
+        self.scene = self._part.scene(self.params)
+        self._chain = self._mb = self.scene.chain
+        self.n_legs = len(self.scene.base_points)
+        self.pose_names = tuple(self.scene.dof_names)
+        self.visual_model = pin.buildGeomFromUrdfString(self.scene.model, self.scene.urdf,
+                                                        pin.GeometryType.VISUAL)
+        self._base = self.scene.base_points
         self._owns_server = viewer is None
         if viewer is None:
             viewer = _own_server(self.server_timeout, host)
         self.viewer = viewer
         self.force_scale = force_scale
-        self.root = root
-        self.workspace_box: WorkspaceBox | None = None
+        self.root = self._part.ROOT if root is None else root
+        self.workspace_box: Any = None
         try:
-            self._viz = MeshcatVisualizer(self._mb.model, None, self.visual_model)
+            self._viz = MeshcatVisualizer(self.scene.model, None, self.visual_model)
             self._viz.initViewer(viewer=viewer)
-            self._viz.loadViewerModel(rootNodeName=root)
-            self.set_camera(target=(0.0, 0.0, 0.7), offset=(1.7, -1.5, 0.8))
+            self._viz.loadViewerModel(rootNodeName=self.root)
+            target, offset = self._part.CAMERA
+            self.set_camera(target=target, offset=offset)
             self._load_arrows()
         except BaseException:
             self.close()
@@ -340,7 +349,7 @@ class MotionBaseVisualizer:
                 proc.kill()
                 proc.wait()
 
-    def __enter__(self) -> MotionBaseVisualizer:
+    def __enter__(self) -> Visualizer:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -354,9 +363,6 @@ class MotionBaseVisualizer:
         ox, oy, oz = map(float, offset)  # meshcat's camera node is y-up: (x, z, -y)
         self.viewer["/Cameras/default/rotated/<object>"].set_property("position", [ox, oz, -oy])
 
-    n_legs = 3
-    pose_names = ("h", "phi", "psi")
-
     def _load_arrows(self) -> None:
         shaft = mg.Cylinder(1.0, _SHAFT_RADIUS)
         head = mg.Cylinder(_HEAD[0], radiusTop=0.0, radiusBottom=_HEAD[1])
@@ -369,61 +375,49 @@ class MotionBaseVisualizer:
                 node["head/geometry"].set_object(head, material)
                 node["head/geometry"].set_transform(_translation([0.0, _HEAD[0] / 2, 0.0]))
 
-    def show_workspace(self, n: int = 41, box: WorkspaceBox | None = None) -> int:
-        """Draw the workspace boundary beside the machine (see :class:`WorkspaceBox`).
+    def show_workspace(self, n: int = 41, box: Any = None, **options: Any) -> int:
+        """Draw the workspace beside the machine, as the machine's viewer part says
+        (``WORKSPACE_OUTLINE``):
 
-        The boundary cells of :func:`motionbase.workspace.workspace_grid` (``n`` per axis)
-        become a point cloud coloured by their binding limit (the colours of the workspace
-        figures), inside a grey box: the heave range x the reachable roll and pitch with a
-        fifth more on each side (or ``box``); a black sphere marks the
-        neutral pose and a red one follows the current pose in :meth:`display`, :meth:`play`
-        and :meth:`animate`. Returns the number of boundary points drawn.
-        """
-        from matplotlib.colors import to_rgb
+        - ``"task space"`` (the paper's machine): the boundary cells of
+          :func:`motionbase.workspace.workspace_grid` (``n`` per axis) become a point cloud coloured by
+          their binding limit (the colours of the workspace figures), inside a grey box
+          (:class:`WorkspaceBox`): the heave range x the reachable roll and pitch with a fifth more on
+          each side (or ``box``);
+        - ``"translations"`` (the Stewart platform): the constant-orientation workspace, to scale: the
+          boundary of the set of platform-centre positions ``(surge, sway, heave)`` inside every pose
+          limit with the orientation at neutral (:func:`constant_orientation_workspace` on an
+          ``n``-cubed grid; ``grid=``: its result when the caller has it already), shifted along world
+          ``x`` by ``box.offset`` (:class:`TranslationBox`); each boundary point coloured by the kind
+          of limit its outside neighbour breaks (:func:`kind_colours`).
 
-        from .workspace import build_workspace, workspace_grid
-        from .workspace.plots import _limit_colours
-
-        model = build_workspace(self.params)
-        g = workspace_grid(model, n, capability=False)
-        H, P, S = np.meshgrid(g.h, g.phi, g.psi, indexing="ij")
-        if box is None:  # the reachable set's angles, a fifth wider on each side, within +-90 deg
-            r = g.reachable
-            half = 0.5 * np.pi
-            spans = []
-            for values in (P[r], S[r]):
-                lo, hi = (values.min(), values.max()) if values.size else (-half, half)
-                pad = 0.2 * (hi - lo) + 0.05
-                spans.append((max(-half, lo - pad), min(half, hi + pad)))
-            box = WorkspaceBox(self.params, roll=spans[0], pitch=spans[1])
-        self.workspace_box = box
-        sel = g.boundary
-        pts = box.place(np.stack([H[sel], P[sel], S[sel]], -1))
-        names = np.array([POSE_LIMITS_NAMES[k] for k in g.binding[sel]])
-        colours = _limit_colours()
-        rgb = np.array([to_rgb(colours[k]) for k in names]) if names.size else np.zeros((0, 3))
+        A black sphere marks the neutral pose and a red one follows the current pose in
+        :meth:`display`, :meth:`play` and :meth:`animate`. Returns the number of boundary points
+        drawn."""
+        out = _OUTLINES[self._part.WORKSPACE_OUTLINE](self.params, n, box, **options)
+        self.workspace_box = out["box"]
         node = self.viewer[f"{self.root}_workspace"]
+        pts, rgb = out["points"], out["colours"]
         node["boundary"].set_object(mg.Points(
             mg.PointsGeometry(pts.T.astype(np.float32), color=rgb.T.astype(np.float32)),
-            mg.PointsMaterial(size=0.022)))  # meshcat always uses the vertex colours
-        edges = box.corners()
-        node["box"].set_object(mg.LineSegments(mg.PointsGeometry(edges.T.astype(np.float32)),
+            mg.PointsMaterial(size=out["point_size"])))  # meshcat always uses the vertex colours
+        node["box"].set_object(mg.LineSegments(mg.PointsGeometry(out["edges"].T.astype(np.float32)),
                                                mg.LineBasicMaterial(color=0x555555)))
-        node["neutral"].set_object(mg.Sphere(0.03), mg.MeshLambertMaterial(color=0x111111))
-        node["neutral"].set_transform(_translation(box.place(model.neutral)[0]))
-        node["pose"].set_object(mg.Sphere(0.07), mg.MeshLambertMaterial(color=PUSH_COLOUR))
-        node["pose"].set_transform(_translation(box.place(model.neutral)[0]))
-        self.set_camera(target=(1.3, 0.0, 0.6), offset=(0.9, -3.7, 1.6))
-        return int(sel.sum())
+        node["neutral"].set_object(mg.Sphere(out["neutral_radius"]), mg.MeshLambertMaterial(color=0x111111))
+        node["neutral"].set_transform(_translation(out["neutral"]))
+        node["pose"].set_object(mg.Sphere(out["pose_radius"]), mg.MeshLambertMaterial(color=PUSH_COLOUR))
+        node["pose"].set_transform(_translation(out["neutral"]))
+        target, offset = out["camera"]
+        self.set_camera(target=target, offset=offset)
+        return int(len(pts))
 
     def _tree_configuration(self, x: np.ndarray) -> np.ndarray:
-        q, _, _ = self._mb.tree_state(np.atleast_2d(x))
-        return q
+        return self.scene.tree_configuration(np.atleast_2d(x))
 
     def _workspace_coordinates(self, q: np.ndarray) -> np.ndarray:
-        """The coordinates the workspace drawing places (here the pose ``h, phi, psi``) of a tree
-        configuration."""
-        return q[self._mb.iv_task]
+        """The coordinates the workspace drawing places (the paper's machine: the pose ``h, phi, psi``;
+        the Stewart platform: the platform's centre) of a tree configuration."""
+        return self.scene.workspace_coordinates(q)
 
     def _draw(self, target, q: np.ndarray, forces: np.ndarray | None, set_property: Callable) -> None:
         """Place the bodies and the force arrows for tree configuration ``q`` (the legs' angles
@@ -437,7 +431,7 @@ class MotionBaseVisualizer:
         if self.workspace_box is not None:
             where = self.workspace_box.place(self._workspace_coordinates(q))[0]
             target[f"{self.root}_workspace/pose"].set_transform(_translation(where))
-        axes = leg_direction(alpha, beta)
+        axes = self.scene.leg_axes(alpha, beta)
         scale = 0.0 if self.force_scale is None else self.force_scale
         for leg in range(self.n_legs):
             f = 0.0 if forces is None else float(forces[leg])
@@ -454,7 +448,7 @@ class MotionBaseVisualizer:
                 set_property(node["head"], "scale", [1.0, 1.0, 1.0] if shown else [_TINY] * 3)
 
     def _leg_angles(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return q[self._mb.iv_alpha], q[self._mb.iv_beta], q[self._mb.iv_q]
+        return self.scene.leg_angles(q)
 
     @staticmethod
     def _live_property(node, name, value) -> None:
@@ -481,7 +475,7 @@ class MotionBaseVisualizer:
         return xs, fs
 
     def display(self, x: np.ndarray, forces: np.ndarray | None = None) -> None:
-        """Show one pose ``x = (h, phi, psi)`` and, optionally, its three leg forces [N]."""
+        """Show one pose ``x`` (the machine's pose coordinates) and, optionally, its leg forces [N]."""
         xs, fs = self._prepare(x, forces)
         q = self._tree_configuration(xs[:1])[0]
         self._draw(self.viewer, q, None if fs is None else fs[0], self._live_property)
@@ -489,7 +483,7 @@ class MotionBaseVisualizer:
     def play(self, t: np.ndarray, x: np.ndarray, forces: np.ndarray | None = None,
              speed: float = 1.0, loops: int = 1, clock: Callable[[], float] = time.monotonic,
              sleep: Callable[[float], None] = time.sleep) -> int:
-        """Play poses ``x`` (N, 3) at times ``t`` (N,) in real time (``speed`` x), ``loops`` times
+        """Play poses ``x`` (N, n) at times ``t`` (N,) in real time (``speed`` x), ``loops`` times
         (0: until interrupted). Samples are skipped when drawing falls behind the clock;
         returns the number of frames drawn."""
         xs, fs = self._prepare(x, forces)
@@ -608,118 +602,37 @@ def _send_animation(viewer, anim: Animation, play: bool, repetitions: int) -> No
     window.zmq_socket.recv()
 
 
-class StewartVisualizer(MotionBaseVisualizer):
-    """The Stewart platform (``machine = "stewart6"``) in a meshcat viewer, as
-    :class:`MotionBaseVisualizer`: the Pinocchio tree of :mod:`motionbase.machines.stewart6.urdf` drawn
-    from its URDF's visuals, the tree configuration from the closed-form IK (the six loops closed in
-    every frame), six force arrows; poses ``(surge, sway, heave, roll, pitch, yaw)``. The workspace
-    drawing (:meth:`show_workspace`) is the constant-orientation workspace: where the platform's centre
-    can go with roll, pitch and yaw held at neutral."""
-
-    n_legs = 6
-    pose_names = ("surge", "sway", "heave", "roll", "pitch", "yaw")
-
-    def __init__(self, sp, viewer: meshcat.Visualizer | None = None, force_scale: float | None = None,
-                 root: str = "stewart6", server_timeout: float = SERVER_TIMEOUT_MS / 1000, *,
-                 host: str = DEFAULT_HOST) -> None:
-        from .machines.stewart6.urdf import closed_chain
-        from .machines.stewart6.urdf import urdf_text as stewart_urdf
-
-        self.server_timeout = _server_timeout(server_timeout)
-        self.params = sp
-        self._chain = closed_chain(sp)
-        model = self._chain.model
-        self.visual_model = pin.buildGeomFromUrdfString(model, stewart_urdf(sp), pin.GeometryType.VISUAL)
-        self._base = np.asarray(sp.base_points, float)
-        self._owns_server = viewer is None
-        if viewer is None:
-            viewer = _own_server(self.server_timeout, host)
-        self.viewer = viewer
-        self.force_scale = force_scale
-        self.root = root
-        self.workspace_box = None
-        iq = [model.joints[model.getJointId(f"leg{i}_{j}")].idx_q for j in ("alpha", "beta", "actuator")
-              for i in range(1, 7)]
-        self._iq = np.array(iq).reshape(3, 6)
-        self._iq_centre = np.array([model.joints[model.getJointId(name)].idx_q
-                                    for name in ("surge", "sway", "heave")])
-        try:
-            self._viz = MeshcatVisualizer(model, None, self.visual_model)
-            self._viz.initViewer(viewer=viewer)
-            self._viz.loadViewerModel(rootNodeName=root)
-            self.set_camera(target=(0.0, 0.0, 0.6), offset=(2.2, -2.0, 1.0))
-            self._load_arrows()
-        except BaseException:
-            self.close()
-            raise
-
-    def show_workspace(self, n: int = 41, box: TranslationBox | None = None, grid: dict | None = None) -> int:
-        """Draw the constant-orientation workspace beside the machine, to scale: the boundary of the
-        set of platform-centre positions ``(surge, sway, heave)`` inside every pose limit with roll,
-        pitch and yaw at neutral (:func:`motionbase.machines.stewart6.workspace.margins_batch` on an
-        ``n``-cubed grid, :func:`constant_orientation_workspace`), shifted along world ``x`` by
-        ``box.offset`` (:class:`TranslationBox`).
-        Each boundary point is coloured by the kind of limit its outside neighbour breaks (the colours
-        of ``workspace --plots``' Stewart figures, :func:`stewart_colours`); a black sphere marks the
-        neutral pose, a red one follows the current pose's centre. ``grid``: the result of
-        :func:`constant_orientation_workspace` when the caller has it already. Returns the number of
-        boundary points drawn."""
-        sp = self.params
-        if box is None:
-            box = TranslationBox()
-        g = constant_orientation_workspace(sp, n) if grid is None else grid
-        self.workspace_box = box
-        pts = box.place(g["points"])
-        palette = np.array(stewart_colours())
-        rgb = palette[g["kinds"]] if len(g["kinds"]) else np.zeros((0, 3))
-        node = self.viewer[f"{self.root}_workspace"]
-        node["boundary"].set_object(mg.Points(
-            mg.PointsGeometry(pts.T.astype(np.float32), color=rgb.T.astype(np.float32)),
-            mg.PointsMaterial(size=0.012)))
-        node["box"].set_object(mg.LineSegments(mg.PointsGeometry(box.place(_box_edges(*g["box"])).T
-                                                                 .astype(np.float32)),
-                                               mg.LineBasicMaterial(color=0x555555)))
-        x0 = np.asarray(sp.neutral_pose, float)[:3]
-        node["neutral"].set_object(mg.Sphere(0.02), mg.MeshLambertMaterial(color=0x111111))
-        node["neutral"].set_transform(_translation(box.place(x0)[0]))
-        node["pose"].set_object(mg.Sphere(0.045), mg.MeshLambertMaterial(color=PUSH_COLOUR))
-        node["pose"].set_transform(_translation(box.place(x0)[0]))
-        self.set_camera(target=(0.5 * box.offset, 0.0, 0.8), offset=(0.3, -2.6, 1.9))
-        return int(len(g["kinds"]))
-
-    def _workspace_coordinates(self, q: np.ndarray) -> np.ndarray:
-        return q[self._iq_centre]
-
-    def _tree_configuration(self, x: np.ndarray) -> np.ndarray:
-        from .machines.stewart6.urdf import tree_state
-
-        z = np.zeros(6)
-        return np.array([tree_state(self._chain, self.params, p, z, z)[0] for p in np.atleast_2d(x)])
-
-    def _leg_angles(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return q[self._iq[0]], q[self._iq[1]], q[self._iq[2]]
+#: the old names of :class:`Visualizer` (the paper's machine's viewer, and the Stewart platform's)
+MotionBaseVisualizer = Visualizer
+StewartVisualizer = Visualizer
 
 
-#: The names of :func:`stewart_colours` (matplotlib's tab10, in order), for legends in words.
-STEWART_COLOUR_NAMES = ("blue", "orange", "green", "red", "purple", "brown", "pink")
+#: The names of :func:`kind_colours` (matplotlib's tab10, in order), for legends in words.
+KIND_COLOUR_NAMES = ("blue", "orange", "green", "red", "purple", "brown", "pink")
 
 
-def stewart_colours() -> list[tuple[float, float, float]]:
-    """The Stewart workspace drawing's colour per limit kind, by the index in
-    :data:`motionbase.workspace.plots.STEWART_KINDS` (those of ``workspace --plots``' figures)."""
+def kind_colours() -> list[tuple[float, float, float]]:
+    """The workspace drawing's colour per limit kind, by the index in
+    :data:`motionbase.workspace.plots.LIMIT_KINDS` (those of ``workspace --plots``' figures of a
+    six-axis machine)."""
     import matplotlib
     from matplotlib.colors import to_rgb
 
-    from .workspace.plots import STEWART_KINDS
+    from .workspace.plots import LIMIT_KINDS
 
     cmap = matplotlib.colormaps["tab10"]
-    return [to_rgb(cmap(k)) for k in range(len(STEWART_KINDS))]
+    return [to_rgb(cmap(k)) for k in range(len(LIMIT_KINDS))]
+
+
+#: the old names of :data:`KIND_COLOUR_NAMES` and :func:`kind_colours`
+STEWART_COLOUR_NAMES = KIND_COLOUR_NAMES
+stewart_colours = kind_colours
 
 
 class TranslationBox:
-    """Where the Stewart platform's constant-orientation workspace is drawn: centre positions
-    ``(surge, sway, heave)`` to scale, shifted along world ``x`` by ``offset`` metres, so that the red
-    sphere and the platform's centre stand at the same height."""
+    """Where a constant-orientation workspace is drawn: centre positions ``(surge, sway, heave)`` to
+    scale, shifted along world ``x`` by ``offset`` metres, so that the red sphere and the platform's
+    centre stand at the same height."""
 
     def __init__(self, offset: float = 2.2) -> None:
         self.offset = float(offset)
@@ -730,23 +643,24 @@ class TranslationBox:
 
 
 def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: int = 5) -> dict:
-    """The Stewart platform's constant-orientation workspace on an ``n``-cubed grid of centre positions
-    (roll, pitch, yaw at neutral): ``points`` (K, 3), the inside grid points with an outside
-    neighbour along an axis; ``kinds`` (K,), the limit kind
-    (:data:`motionbase.workspace.plots.STEWART_KINDS`) of the most violated limit at that outside
-    neighbour; ``box`` the grid's ``(lo, hi)``; ``inside`` (n, n, n) and the axes ``surge, sway,
-    heave``. Each axis spans ``grow`` times its single-axis excursion each way at first (heave at most
-    the heave range and a twentieth more), and all grow until no inside point lies on the grid's
-    faces."""
-    from .machines.stewart6.workspace import excursions
-    from .workspace.plots import stewart_binding_kinds
+    """A machine's constant-orientation workspace on an ``n``-cubed grid of centre positions (its first
+    three pose coordinates, the translations; the others at neutral): ``points`` (K, 3), the inside
+    grid points with an outside neighbour along an axis; ``kinds`` (K,), the limit kind
+    (:func:`motionbase.workspace.plots.binding_kinds`) of the most violated limit at that outside
+    neighbour; ``box`` the grid's ``(lo, hi)``; ``inside`` (n, n, n) and the axes (the Stewart
+    platform's ``surge, sway, heave``). Each axis spans ``grow`` times its single-axis excursion
+    (the machine's part ``workspace``) each way at first (heave at most the heave range and a
+    twentieth more), and all grow until no inside point lies on the grid's faces."""
+    from .machines import part
+    from .workspace.plots import binding_kinds
 
     if n < 3:
         raise ValueError(f"the workspace grid needs n >= 3 points per axis, got {n}")
+    ws = part(sp, "workspace")
     x0 = np.asarray(sp.neutral_pose, float)
-    ex = excursions(sp)
+    ex = ws.excursions(sp)
     reach = [grow * max(abs(v - x0[j]) for v in ex[name]["excursion"]) for j, name in
-             enumerate(("surge", "sway", "heave"))]
+             enumerate(ws.AXES[:3])]
     lo_h, hi_h = sp.heave_range
     pad = 0.05 * (hi_h - lo_h)
     for _ in range(tries):
@@ -754,8 +668,8 @@ def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: in
                 np.linspace(x0[1] - reach[1], x0[1] + reach[1], n),
                 np.linspace(max(lo_h - pad, x0[2] - reach[2]), min(hi_h + pad, x0[2] + reach[2]), n)]
         G = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        X = np.concatenate([G, np.broadcast_to(x0[3:], (G.shape[0], 3))], 1)
-        kind_of = stewart_binding_kinds(sp, X).reshape(n, n, n)
+        X = np.concatenate([G, np.broadcast_to(x0[3:], (G.shape[0], len(x0) - 3))], 1)
+        kind_of = binding_kinds(sp, X).reshape(n, n, n)
         inside = kind_of < 0
         faces = inside[[0, -1]].any() or inside[:, [0, -1]].any() or inside[:, :, [0, -1]].any()
         if not faces:
@@ -781,14 +695,96 @@ def constant_orientation_workspace(sp, n: int = 41, grow: float = 1.5, tries: in
             np.array([a[-1] for a in axes])), "inside": inside, "axes": axes}
 
 
-def visualizer_for(params, host: str = DEFAULT_HOST, **kwargs) -> MotionBaseVisualizer:
-    """The viewer of the machine ``params`` describes; its own server's web server listens on ``host``
-    only (default ``127.0.0.1``: this computer)."""
-    from .machines import machine_name
+# ---------------------------------------------------------------------------
+# the workspace drawings a machine's viewer part names (its WORKSPACE_OUTLINE)
+# ---------------------------------------------------------------------------
+class WorkspaceDrawingError(ValueError):
+    """The workspace cannot be drawn (its neutral pose is outside)."""
 
-    if machine_name(params) == "stewart6":
-        return StewartVisualizer(params, host=host, **kwargs)
-    return MotionBaseVisualizer(params, host=host, **kwargs)
+
+def _task_space_outline(params, n: int = 41, box: WorkspaceBox | None = None) -> dict:
+    """The reachable set's boundary cells on the grid, in a :class:`WorkspaceBox`."""
+    from matplotlib.colors import to_rgb
+
+    from .workspace import build_workspace, workspace_grid
+    from .workspace.plots import _limit_colours
+
+    model = build_workspace(params)
+    g = workspace_grid(model, n, capability=False)
+    H, P, S = np.meshgrid(g.h, g.phi, g.psi, indexing="ij")
+    if box is None:  # the reachable set's angles, a fifth wider on each side, within +-90 deg
+        r = g.reachable
+        half = 0.5 * np.pi
+        spans = []
+        for values in (P[r], S[r]):
+            lo, hi = (values.min(), values.max()) if values.size else (-half, half)
+            pad = 0.2 * (hi - lo) + 0.05
+            spans.append((max(-half, lo - pad), min(half, hi + pad)))
+        box = WorkspaceBox(params, roll=spans[0], pitch=spans[1])
+    sel = g.boundary
+    pts = box.place(np.stack([H[sel], P[sel], S[sel]], -1))
+    names = np.array([g.limits[k] for k in g.binding[sel]])
+    colours = _limit_colours(g.limits)
+    rgb = np.array([to_rgb(colours[k]) for k in names]) if names.size else np.zeros((0, 3))
+    return {"box": box, "points": pts, "colours": rgb, "edges": box.corners(), "point_size": 0.022,
+            "neutral": box.place(model.neutral)[0], "neutral_radius": 0.03, "pose_radius": 0.07,
+            "camera": ((1.3, 0.0, 0.6), (0.9, -3.7, 1.6))}
+
+
+def _translation_outline(params, n: int = 41, box: TranslationBox | None = None, grid: dict | None = None
+                         ) -> dict:
+    """The constant-orientation workspace's boundary, in a :class:`TranslationBox`."""
+    if box is None:
+        box = TranslationBox()
+    g = constant_orientation_workspace(params, n) if grid is None else grid
+    palette = np.array(kind_colours())
+    rgb = palette[g["kinds"]] if len(g["kinds"]) else np.zeros((0, 3))
+    x0 = np.asarray(params.neutral_pose, float)[:3]
+    return {"box": box, "points": box.place(g["points"]), "colours": rgb,
+            "edges": box.place(_box_edges(*g["box"])), "point_size": 0.012,
+            "neutral": box.place(x0)[0], "neutral_radius": 0.02, "pose_radius": 0.045,
+            "camera": ((0.5 * box.offset, 0.0, 0.8), (0.3, -2.6, 1.9))}
+
+
+def _task_space_drawing(params) -> tuple[dict, str]:
+    from .workspace import build_workspace
+
+    build_workspace(params)  # a neutral pose outside the workspace is refused before drawing
+    return {}, ("workspace boundary beside the machine (roll along x, pitch along y, heave up; "
+                "colours = binding limit, red sphere = current pose)")
+
+
+def _translation_drawing(params) -> tuple[dict, str]:
+    from .machines import part
+    from .workspace.plots import LIMIT_KINDS
+
+    if not part(params, "workspace").is_inside(params, params.neutral_pose):
+        raise WorkspaceDrawingError("the neutral pose (geometry.neutral) is outside the workspace")
+    grid = constant_orientation_workspace(params)
+    key = ", ".join(f"{LIMIT_KINDS[k]} {KIND_COLOUR_NAMES[k]}" for k in np.unique(grid["kinds"]))
+    return {"grid": grid}, ("beside the machine (2.2 m along x, to scale) the boundary of where the "
+                            "platform's centre can go with roll, pitch and yaw at neutral, coloured by the "
+                            f"limit beyond it ({key}); the red sphere follows the centre")
+
+
+_OUTLINES = {"task space": _task_space_outline, "translations": _translation_outline}
+_DRAWINGS = {"task space": _task_space_drawing, "translations": _translation_drawing}
+
+
+def workspace_drawing(params) -> tuple[dict, str]:
+    """What ``view --workspace`` draws of the machine ``params`` describes: the keyword arguments of
+    :meth:`Visualizer.show_workspace` and the legend's words. A neutral pose outside the workspace
+    raises (:class:`~motionbase.params.ParameterError` naming ``geometry.neutral`` for a machine with
+    a compiled workspace model, else :class:`WorkspaceDrawingError`)."""
+    from .machines import part
+
+    return _DRAWINGS[part(params, "viewer").WORKSPACE_OUTLINE](params)
+
+
+def visualizer_for(params, host: str = DEFAULT_HOST, **kwargs) -> Visualizer:
+    """The viewer of the machine ``params`` describes (:class:`Visualizer`); its own server's web
+    server listens on ``host`` only (default ``127.0.0.1``: this computer)."""
+    return Visualizer(params, host=host, **kwargs)
 
 
 def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarray,
@@ -796,7 +792,7 @@ def write_html(path: str | Path, params: Parameters, t: np.ndarray, x: np.ndarra
     """Write the motion as a self-contained HTML animation to ``path``; returns the page.
 
     ``workspace``: also draw the workspace boundary beside the machine
-    (:meth:`MotionBaseVisualizer.show_workspace`; a dict: its keyword arguments). A meshcat server
+    (:meth:`Visualizer.show_workspace`; a dict: its keyword arguments). A meshcat server
     runs only while the page is built and is stopped before returning.
     """
     from .tables import write_text_atomic

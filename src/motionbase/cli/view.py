@@ -1,4 +1,7 @@
-"""``motionbase view``: the machine in the browser (meshcat), live or as one HTML page."""
+"""``motionbase view``: the machine in the browser (meshcat), live or as one HTML page. Any machine:
+its parameters and motion as the motion commands read them, its leg forces by ``--method``
+(:func:`motionbase.cli.motion.leg_forces_by`), its drawing and workspace drawing as the machine's
+viewer part says (:class:`motionbase.viz.Visualizer`, :func:`motionbase.viz.workspace_drawing`)."""
 
 from __future__ import annotations
 
@@ -7,7 +10,7 @@ import argparse
 import numpy as np
 
 from ..trajectory import Trajectory
-from ._common import UsageError, machine_of, motion_args, motion_name, params_of, trajectory_of
+from ._common import UsageError, machine_params, motion_args, motion_name, trajectory_of
 from .motion import leg_forces_by
 
 
@@ -19,35 +22,6 @@ def _frames(t: np.ndarray, fps: float) -> np.ndarray:
     if keep[-1] != t.size - 1:
         keep = np.append(keep, t.size - 1)
     return keep
-
-
-def _stewart_motion(args):
-    """A stewart6 file's parameters and motion ``(t, x, dx, ddx)``."""
-    from dataclasses import replace
-
-    from . import stewart
-
-    sp = stewart._params(args)
-    if args.massless_legs:
-        sp = replace(sp, shared=sp.shared.with_massless_legs())
-    return sp, stewart._motion(args, sp)
-
-
-def _stewart_forces(method: str, sp, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray) -> np.ndarray:
-    """A Stewart platform's drawn leg forces (``--method``)."""
-    if method == "fast":
-        from ..machines.stewart6 import fast
-
-        return fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
-    if method == "pinocchio":
-        from ..machines.stewart6.urdf import closed_chain, pinocchio_leg_forces
-
-        chain = closed_chain(sp)
-        return np.array([pinocchio_leg_forces(sp, a, b, c, chain)[0]
-                         for a, b, c in zip(x, dx, ddx, strict=True)])
-    from ..machines.stewart6 import leg_forces_many
-
-    return leg_forces_many(sp, x, dx, ddx)
 
 
 def cmd_view(args: argparse.Namespace) -> None:
@@ -69,44 +43,24 @@ def cmd_view(args: argparse.Namespace) -> None:
         except ValueError as exc:
             reason = str(exc).split(": ", 1)[-1]
             raise UsageError(f"--view-host {args.view_host or repr('')}: {reason}") from None
-    stewart = machine_of(args.params) == "stewart6"
-    if stewart:
-        params, motion = _stewart_motion(args)
-    else:
-        params = params_of(args)
-        if args.massless_legs:
-            params = params.with_massless_legs()
-        tr = trajectory_of(args, params)
-        motion = (tr.t, tr.x, tr.dx, tr.ddx)
+    params = machine_params(args)
+    traj = trajectory_of(args, params)
     if args.html:  # a page shows at most --fps frames a second: the forces of those frames only
-        keep = _frames(motion[0], args.fps)
-        motion = tuple(a[keep] for a in motion)
-    t, x, dx, ddx = motion
-    traj = Trajectory(t, x, dx, ddx)
-    f = (_stewart_forces(args.method, params, x, dx, ddx) if stewart
-         else leg_forces_by(args.method, params, traj))
+        keep = _frames(traj.t, args.fps)
+        traj = Trajectory(traj.t[keep], traj.x[keep], traj.dx[keep], traj.ddx[keep])
+    t, x = traj.t, traj.x
+    f = leg_forces_by(args.method, params, traj)
     legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
     from .. import viz
 
     drawing: bool | dict = args.workspace
-    if args.workspace and stewart:
-        from ..machines.stewart6.workspace import is_inside
-        from ..workspace.plots import STEWART_KINDS
-
-        if not is_inside(params, params.neutral_pose):
-            raise UsageError("--workspace: the neutral pose (geometry.neutral) is outside the workspace")
-        drawing = {"grid": viz.constant_orientation_workspace(params)}
-        key = ", ".join(f"{STEWART_KINDS[k]} {viz.STEWART_COLOUR_NAMES[k]}"
-                        for k in np.unique(drawing["grid"]["kinds"]))
-        legend += ("; beside the machine (2.2 m along x, to scale) the boundary of where the platform's "
-                   "centre can go with roll, pitch and yaw at neutral, coloured by the limit beyond it "
-                   f"({key}); the red sphere follows the centre")
-    elif args.workspace:
-        from ..workspace import build_workspace
-
-        build_workspace(params)  # a neutral pose outside the workspace is refused before drawing
-        legend += ("; workspace boundary beside the machine (roll along x, pitch along y, heave up; "
-                   "colours = binding limit, red sphere = current pose)")
+    if args.workspace:
+        try:
+            options, words = viz.workspace_drawing(params)
+        except viz.WorkspaceDrawingError as exc:
+            raise UsageError(f"--workspace: {exc}") from None
+        drawing = options or True
+        legend += f"; {words}"
     if args.html:
         viz.write_html(args.html, params, t, x, f, workspace=drawing)
         print(f"wrote {args.html}: {t.size} frames over {t[-1] - t[0]:g} s, {legend}")

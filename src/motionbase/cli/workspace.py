@@ -135,9 +135,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def _name(params) -> str:
-    from ..machines import machine_for
+    from ..machines import room_of
 
-    return machine_for(params).name
+    return room_of(params).NAME
 
 
 def finish_check(args: argparse.Namespace, output: str | None, results: list[dict], head: dict) -> int:

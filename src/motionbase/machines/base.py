@@ -460,7 +460,8 @@ def room(name: str) -> Any:
 PARTS: dict[str, str] = {
     "plan": "the optimal cueing's plan parts (certified pose region, cues, leg speeds and forces)",
     "cockpit": "the cues a pose motion gives the pilot",
-    "regressor": "the inertial-parameter regressor of the leg forces",
+    "regressor": "what identification needs: the inertial-parameter regressor of the leg forces, sample "
+                 "poses, excitation limits, where the inertial keys live",
     "design": "the flat design vector a sweep varies",
     "sweep": "the compiled evaluation of a sweep's designs",
     "workspace": "the pose limits' margins and the workspace's excursions",
@@ -469,6 +470,10 @@ PARTS: dict[str, str] = {
     "kinematics": "the closed-form inverse and the Newton forward kinematics",
     "motion": "what the motion commands need: its manoeuvres, its workspace test, its table columns",
     "sizing": "the sizing table of a motion",
+    "viewer": "the geometry the meshcat viewer draws",
+    "margins": "the compiled workspace model and its pose and motion checks",
+    "envelope": "the compiled excursions and speed and acceleration envelope",
+    "compile": "what motionbase compile runs of the room's own kernels",
 }
 
 

@@ -1,8 +1,9 @@
-"""The paper's machine's excursions and envelope live in :mod:`motionbase.machines.rph3.envelope`; this
-name is kept for existing code (the same module object)."""
+"""The default machine's excursions and envelope (its part ``envelope``; the paper's machine's
+:mod:`motionbase.machines.rph3.envelope`): this old name is kept for existing code (the same module
+object)."""
 
 import sys
 
-from ..machines.rph3 import envelope as _module
+from ._machine import default_part
 
-sys.modules[__name__] = _module
+sys.modules[__name__] = default_part("envelope")

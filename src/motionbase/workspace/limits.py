@@ -1,8 +1,9 @@
-"""The paper's machine's compiled limit margins live in :mod:`motionbase.machines.rph3.margins`; this
-name is kept for existing code (the same module object)."""
+"""The default machine's compiled limit margins (its part ``margins``; the paper's machine's
+:mod:`motionbase.machines.rph3.margins`): this old name is kept for existing code (the same module
+object)."""
 
 import sys
 
-from ..machines.rph3 import margins as _module
+from ._machine import default_part
 
-sys.modules[__name__] = _module
+sys.modules[__name__] = default_part("margins")

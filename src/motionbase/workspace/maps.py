@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..machines.rph3.margins import AXES, POSE_LIMITS, WorkspaceModel, _check_grid, trace_h
-from .envelope import capability_arrays
+from ._machine import compiled_part
 
 
 @dataclass(frozen=True)
@@ -20,7 +20,8 @@ class WorkspaceGrid:
     (index into :data:`POSE_LIMITS`), ``cond`` of ``J~``, ``boundary`` (reachable with a
     neighbour that is not), ``static_force`` (..., 3) leg forces that hold the pose and
     ``acc_min, acc_max`` (..., 3) the acceleration available per axis at rest (NaN outside
-    the reachable set), ``trace_h`` (nphi, npsi) of eq. (23).
+    the reachable set), ``trace_h`` (nphi, npsi) of eq. (23). ``limits`` and ``axes``: the names the
+    indices of ``binding`` and the last axis of the force arrays stand for (the machine's).
     """
 
     h: np.ndarray
@@ -35,6 +36,8 @@ class WorkspaceGrid:
     acc_min: np.ndarray
     acc_max: np.ndarray
     trace_h: np.ndarray
+    limits: tuple[str, ...] = ()
+    axes: tuple[str, ...] = ()
 
     @property
     def cell_volume(self) -> float:
@@ -44,10 +47,10 @@ class WorkspaceGrid:
     def summary(self) -> dict:
         r = self.reachable
         cond = self.cond[r]
-        names = [POSE_LIMITS[k] for k in self.binding[self.boundary]]
+        names = [self.limits[k] for k in self.binding[self.boundary]]
         counts = {name: names.count(name) for name in dict.fromkeys(names)}
         cap = {}
-        for j, axis in enumerate(AXES):
+        for j, axis in enumerate(self.axes):
             lo, hi = self.acc_min[..., j][r], self.acc_max[..., j][r]
             cap[axis] = (None if not np.isfinite(lo).any() and not np.isfinite(hi).any() else
                          {"a_min_range": [_num(np.nanmin(lo)), _num(np.nanmax(lo))],
@@ -74,48 +77,22 @@ def _num(v: float) -> float | None:
     return float(v) if np.isfinite(v) else None
 
 
-def _centres(lo: float, hi: float, n: int) -> np.ndarray:
-    edges = np.linspace(lo, hi, n + 1)
-    return 0.5 * (edges[:-1] + edges[1:])
-
-
-def workspace_grid(model: WorkspaceModel, n: int | tuple[int, int, int] = 41,
+def workspace_grid(model: Any, n: int | tuple[int, int, int] = 41,
                    capability: bool = True) -> WorkspaceGrid:
     """The workspace on an ``n x n x n`` grid (see :class:`WorkspaceGrid`); ``capability=False``
     skips the force maps (four leg-force evaluations per reachable cell)."""
-    from scipy import ndimage
-
-    nh, nphi, npsi = (n, n, n) if isinstance(n, int) else n
-    if min(nh, nphi, npsi) < 2:
-        raise ValueError(f"the grid needs at least 2 points per axis, got {nh, nphi, npsi}")
-    lo, hi = model.params.heave_range
-    H = _centres(lo, hi, nh)
-    PHI = _centres(-0.5 * math.pi, 0.5 * math.pi, nphi)
-    PSI = _centres(-0.5 * math.pi, 0.5 * math.pi, npsi)
-    shape = (nh, nphi, npsi)
-    feasible, binding, cond = np.empty(shape, bool), np.empty(shape, np.int8), np.empty(shape)
-    _check_grid(model.theta, model.lim, H, PHI, PSI, feasible, binding, cond)
-    labels, _ = ndimage.label(feasible)
-    x0 = model.neutral
-    cell = (int(np.argmin(np.abs(H - x0[0]))), int(np.argmin(np.abs(PHI - x0[1]))),
-            int(np.argmin(np.abs(PSI - x0[2]))))
-    if labels[cell] == 0:  # the neutral cell's centre is outside: take the nearest feasible cell
-        idx = np.argwhere(feasible)
-        if idx.size:
-            cell = tuple(idx[np.argmin(np.abs(idx - np.array(cell)).sum(axis=1))])
-    reachable = (labels == labels[cell]) & (labels > 0)
-    inner = ndimage.binary_erosion(reachable, structure=ndimage.generate_binary_structure(3, 1),
-                                   border_value=0)
-    boundary = reachable & ~inner
+    m = compiled_part(model.params, "margins")
+    c = m.grid_cells(model, n)
+    H, PHI, PSI, reachable = c.h, c.phi, c.psi, c.reachable
+    shape = reachable.shape
     F0 = np.full(shape + (3,), np.nan)
     AMIN, AMAX = np.full(shape + (3,), np.nan), np.full(shape + (3,), np.nan)
     if capability and reachable.any():
         Hg, Pg, Sg = np.meshgrid(H, PHI, PSI, indexing="ij")
         X = np.stack([Hg[reachable], Pg[reachable], Sg[reachable]], -1)
-        f0, amin, amax = capability_arrays(model, X)
+        f0, amin, amax = compiled_part(model.params, "envelope").capability_arrays(model, X)
         F0[reachable], AMIN[reachable], AMAX[reachable] = f0, amin, amax
     P2, S2 = np.meshgrid(PHI, PSI, indexing="ij")
-    trh = trace_h(model, np.stack([np.zeros(P2.size), P2.ravel(), S2.ravel()], -1)).reshape(P2.shape)
-    return WorkspaceGrid(H, PHI, PSI, feasible, reachable, binding, cond, boundary, F0, AMIN, AMAX, trh)
-
-
+    trh = m.trace_h(model, np.stack([np.zeros(P2.size), P2.ravel(), S2.ravel()], -1)).reshape(P2.shape)
+    return WorkspaceGrid(H, PHI, PSI, c.feasible, reachable, c.binding, c.cond, c.boundary, F0, AMIN, AMAX,
+                         trh, tuple(m.POSE_LIMITS), tuple(m.AXES))

@@ -4,54 +4,55 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..machines.rph3.margins import _FHI, _FLO, POSE_LIMITS, WorkspaceModel, check_poses, trace_h
-from .envelope import capability_arrays
+from ._machine import compiled_part
 
-__all__ = ["write_plots", "write_stewart_plots", "SLICE_POINTS"]
+__all__ = ["write_plots", "write_stewart_plots", "write_kind_plots", "binding_kinds", "LIMIT_KINDS",
+           "SLICE_POINTS"]
 
 #: Points per axis of each slice.
 SLICE_POINTS = 181
 _DEG = 180.0 / math.pi
 
 
-def _slice(model: WorkspaceModel, axes: tuple[int, int], fixed: np.ndarray, ranges, n: int):
+def _slice(model: Any, axes: tuple[int, int], fixed: np.ndarray, ranges, n: int):
     """Poses (n, n, 3) on a plane of two task axes through ``fixed``, and their checks."""
+    m = compiled_part(model.params, "margins")
     a = np.linspace(*ranges[0], n)
     b = np.linspace(*ranges[1], n)
     A, B = np.meshgrid(a, b, indexing="ij")
     X = np.broadcast_to(fixed, (n, n, 3)).copy()
     X[..., axes[0]], X[..., axes[1]] = A, B
     flat = X.reshape(-1, 3)
-    c = check_poses(model, flat)
-    from ..machines.rph3.kinematics import task_jacobian
-
-    det = np.linalg.det(task_jacobian(model.params, flat)).reshape(n, n)
+    c = m.check_poses(model, flat)
+    det = m.type_ii_determinant(model, flat).reshape(n, n)
     return a, b, X, c.feasible.reshape(n, n), c.binding.reshape(n, n), c.cond.reshape(n, n), det
 
 
-def _limit_colours():
+def _limit_colours(limits) -> dict:
+    """A colour per pose limit name (matplotlib's tab20 in order, the viewer's too)."""
     import matplotlib
 
     cmap = matplotlib.colormaps["tab20"]
-    return {name: cmap(k % 20) for k, name in enumerate(POSE_LIMITS)}
+    return {name: cmap(k % 20) for k, name in enumerate(limits)}
 
 
 def _extent(a, b, sa, sb):
     return [a[0] * sa, a[-1] * sa, b[0] * sb, b[-1] * sb]
 
 
-def _binding_panel(ax, a, b, feasible, binding, det, trh, colours, sa, sb, present):
+def _binding_panel(ax, a, b, feasible, binding, det, trh, colours, sa, sb, present, limits):
     from matplotlib.colors import to_rgba
 
     img = np.empty(feasible.shape + (4,))
     for k in np.unique(binding):
-        c = np.array(to_rgba(colours[POSE_LIMITS[k]]))
+        c = np.array(to_rgba(colours[limits[k]]))
         img[binding == k] = c
     img[feasible] = to_rgba("#f4f4f4")
-    present.update(POSE_LIMITS[k] for k in np.unique(binding[~feasible]))
+    present.update(limits[k] for k in np.unique(binding[~feasible]))
     ax.imshow(np.swapaxes(img, 0, 1), origin="lower", extent=_extent(a, b, sa, sb), aspect="auto",
               interpolation="nearest")
     A, B = np.meshgrid(a * sa, b * sb, indexing="ij")
@@ -62,7 +63,7 @@ def _binding_panel(ax, a, b, feasible, binding, det, trh, colours, sa, sb, prese
         ax.contour(A, B, trh, levels=[0.0], colors="royalblue", linewidths=1.6, linestyles="--")
 
 
-def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -> list[Path]:
+def write_plots(model: Any, out: str | Path, n: int = SLICE_POINTS) -> list[Path]:
     """Write the workspace figures into folder ``out``; returns their paths.
 
     - ``roll_pitch_binding.png``: roll-pitch slices at the lowest, neutral and highest heave,
@@ -83,7 +84,9 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
-    colours = _limit_colours()
+    m = compiled_part(model.params, "margins")
+    limits = m.POSE_LIMITS
+    colours = _limit_colours(limits)
     x0 = model.neutral
     lo, hi = model.params.heave_range
     span = hi - lo
@@ -97,7 +100,7 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
         files.append(path)
 
     def legend(fig, present):
-        handles = [Patch(color=colours[k], label=k) for k in POSE_LIMITS if k in present]
+        handles = [Patch(color=colours[k], label=k) for k in limits if k in present]
         handles += [Patch(color="#f4f4f4", label="inside the workspace"),
                     plt.Line2D([], [], color="crimson", lw=1.8, label="type-II singularity (det $J_x$ = 0)"),
                     plt.Line2D([], [], color="royalblue", lw=1.6, ls="--",
@@ -109,12 +112,12 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
     slices = []
     for h in heaves:
         a, b, X, feas, bind, cond, det = _slice(model, (1, 2), np.array([h, 0.0, 0.0]), (ang, ang), n)
-        trh = trace_h(model, X.reshape(-1, 3)).reshape(n, n)
+        trh = m.trace_h(model, X.reshape(-1, 3)).reshape(n, n)
         slices.append((h, a, b, feas, bind, cond, det, trh))
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.4), sharey=True)
     present: set[str] = set()
     for ax, (h, a, b, feas, bind, _, det, trh) in zip(axes, slices, strict=True):
-        _binding_panel(ax, a, b, feas, bind, det, trh, colours, _DEG, _DEG, present)
+        _binding_panel(ax, a, b, feas, bind, det, trh, colours, _DEG, _DEG, present, limits)
         ax.plot(x0[1] * _DEG, x0[2] * _DEG, "k+", ms=12, mew=2)
         ax.set_title(f"heave h = {h:.3f} m")
         ax.set_xlabel("roll $\\phi$ [deg]")
@@ -146,8 +149,8 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
     a, b, X, feas, bind, cond, det = _slice(model, (1, 0), np.array([0.0, 0.0, x0[2]]), (ang, hr), n)
     fig, ax = plt.subplots(figsize=(8, 5.8))
     present = set()
-    trh = trace_h(model, X.reshape(-1, 3)).reshape(n, n)
-    _binding_panel(ax, a, b, feas, bind, det, trh, colours, _DEG, 1.0, present)
+    trh = m.trace_h(model, X.reshape(-1, 3)).reshape(n, n)
+    _binding_panel(ax, a, b, feas, bind, det, trh, colours, _DEG, 1.0, present, limits)
     ax.plot(x0[1] * _DEG, x0[0], "k+", ms=12, mew=2)
     ax.set_xlabel("roll $\\phi$ [deg]")
     ax.set_ylabel("heave h [m]")
@@ -160,8 +163,8 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
     h, a, b, feas, bind, cond, det, trh = slices[1]
     A, B = np.meshgrid(a, b, indexing="ij")
     X = np.stack([np.full(A.size, h), A.ravel(), B.ravel()], -1)
-    f0, amin, amax = capability_arrays(model, X[feas.ravel()])
-    has_force = np.isfinite(model.lim[_FLO]) or np.isfinite(model.lim[_FHI])
+    f0, amin, amax = compiled_part(model.params, "envelope").capability_arrays(model, X[feas.ravel()])
+    has_force = np.isfinite(model.lim[m._FLO]) or np.isfinite(model.lim[m._FHI])
     rows = 3 if has_force else 1
     fig, axes = plt.subplots(rows, 3, figsize=(15, 4.6 * rows), squeeze=False)
 
@@ -202,50 +205,62 @@ def write_plots(model: WorkspaceModel, out: str | Path, n: int = SLICE_POINTS) -
     return files
 
 
-#: The Stewart platform's pose limits by kind (one colour each: 36 per-leg names are too many to tell).
-STEWART_KINDS = ("heave_range", "attitude_range", "length_range", "base_cone", "platform_cone",
-                 "interference", "singular")
+#: The kinds of pose limit (docs/model.md: the first word of a limit's name), what the figures of a
+#: machine with many legs colour by (one colour each: its per-leg names are too many to tell)
+LIMIT_KINDS = ("heave_range", "attitude_range", "length_range", "base_cone", "platform_cone",
+               "interference", "singular")
+#: the old name of :data:`LIMIT_KINDS` (the Stewart platform's drawings were the first to use them)
+STEWART_KINDS = LIMIT_KINDS
 
 
-def stewart_binding_kinds(sp, X: np.ndarray) -> np.ndarray:
-    """Per pose of ``X`` (N, 6): the kind (index of :data:`STEWART_KINDS`) of the limit with the smallest
-    margin (:func:`motionbase.machines.stewart6.workspace.margins_batch`), -1 where every limit holds."""
-    from ..machines.stewart6.workspace import margins_batch
-
-    m = margins_batch(sp, X)
-    names = list(m)
-    M = np.stack([m[k] for k in names], 1)
-    kind = np.array([STEWART_KINDS.index(k.split(" ")[0]) for k in names])[np.argmin(M, axis=1)]
-    kind[M.min(axis=1) >= 0] = -1
-    return kind
+def binding_kinds(params: Any, X: np.ndarray) -> np.ndarray:
+    """Per pose of ``X`` (N, n): the index of the binding limit in the machine's ``LIMIT_KINDS`` (its
+    part ``workspace``), -1 where every limit holds."""
+    return compiled_part(params, "workspace").binding_kinds(params, X)
 
 
-def _stewart_slice(sp, axes: tuple[int, int], fixed: np.ndarray, ranges, n: int):
-    """Poses on a plane of two of the six DOF through ``fixed``: the binding kind (index of
-    :data:`STEWART_KINDS`, -1 inside) and ``det J_w`` (the mechanism's type-II singularity)."""
-    from ..machines.stewart6.workspace import twist_jacobian_batch
+#: the old name of :func:`binding_kinds`
+stewart_binding_kinds = binding_kinds
 
+
+def _kind_slice(params: Any, axes: tuple[int, int], fixed: np.ndarray, ranges, n: int):
+    """Poses on a plane of two of the pose coordinates through ``fixed``: the binding kind
+    (:func:`binding_kinds`, -1 inside) and the machine's singular determinant (zero at its type-II
+    singularities)."""
+    ws = compiled_part(params, "workspace")
     a, b = np.linspace(*ranges[0], n), np.linspace(*ranges[1], n)
     A, B = np.meshgrid(a, b, indexing="ij")
-    X = np.broadcast_to(fixed, (n, n, 6)).copy()
+    k = len(fixed)
+    X = np.broadcast_to(fixed, (n, n, k)).copy()
     X[..., axes[0]], X[..., axes[1]] = A, B
-    flat = X.reshape(-1, 6)
-    kind = stewart_binding_kinds(sp, flat)
-    det = np.linalg.det(twist_jacobian_batch(sp, flat))
+    flat = X.reshape(-1, k)
+    kind = ws.binding_kinds(params, flat)
+    det = ws.singular_determinant(params, flat)
     return a, b, kind.reshape(n, n), det.reshape(n, n)
 
 
-def write_stewart_plots(sp, out: str | Path, n: int = 121) -> list[Path]:
-    """The Stewart platform's workspace figures into folder ``out`` (the other DOF at neutral in each):
+#: the old name of :func:`_kind_slice`
+_stewart_slice = _kind_slice
+
+
+def write_stewart_plots(sp: Any, out: str | Path, n: int = 121) -> list[Path]:
+    """:func:`write_kind_plots` (the old name: the Stewart platform's figures were the first)."""
+    return write_kind_plots(sp, out, n)
+
+
+def write_kind_plots(sp: Any, out: str | Path, n: int = 121) -> list[Path]:
+    """The workspace figures of a six-axis machine (its axes ``surge, sway, heave, roll, pitch, yaw``, the
+    part ``workspace``'s ``AXES``) into folder ``out``, the other DOF at neutral in each:
 
     - ``roll_pitch_binding.png``: roll-pitch slices at neutral heave and 60 % of the way to either end of
       the heave excursion;
     - ``surge_sway_binding.png``: surge-sway slices at yaw -15, 0 and +15 deg;
     - ``heave_yaw_binding.png``: the heave-yaw slice;
 
-    inside the workspace light grey, outside coloured by the kind of the binding limit, the type-II
-    singularity ``det J_w = 0`` in red where the slice meets it, + the neutral pose. Each axis spans
-    2.5 times the larger excursion of that DOF alone (:func:`.workspace.excursions`) each way."""
+    inside the workspace light grey, outside coloured by the kind of the binding limit (the part's
+    ``LIMIT_KINDS``), the type-II singularity (the part's ``singular_determinant``, the Stewart
+    platform's ``det J_w``) in red where the slice meets it, + the neutral pose. Each axis spans 2.5
+    times the larger excursion of that DOF alone (the part's ``excursions``) each way."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -253,21 +268,21 @@ def write_stewart_plots(sp, out: str | Path, n: int = 121) -> list[Path]:
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
+    ws = compiled_part(sp, "workspace")
+    kinds = ws.LIMIT_KINDS
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cmap = matplotlib.colormaps["tab10"]
-    colours = ["#f4f4f4"] + [cmap(k) for k in range(len(STEWART_KINDS))]
+    colours = ["#f4f4f4"] + [cmap(k) for k in range(len(kinds))]
     x0 = sp.neutral_pose
     lo, hi = sp.heave_range
     files: list[Path] = []
-    from ..machines.stewart6.params import DOF_NAMES
-    from ..machines.stewart6.workspace import excursions
-
-    ex = excursions(sp)
+    names = ws.AXES
+    ex = ws.excursions(sp)
     top = (np.inf, np.inf, np.inf, 0.5 * math.pi * (1 - 1e-6), 0.5 * math.pi * (1 - 1e-6), math.pi)
 
     def span_of(j):
-        reach = 2.5 * max(abs(v - x0[j]) for v in ex[DOF_NAMES[j]]["excursion"])
+        reach = 2.5 * max(abs(v - x0[j]) for v in ex[names[j]]["excursion"])
         return (max(x0[j] - reach, -top[j]), min(x0[j] + reach, top[j]))
 
     def panel(ax, a, b, kind, det, sa, sb, present):
@@ -280,7 +295,7 @@ def write_stewart_plots(sp, out: str | Path, n: int = 121) -> list[Path]:
             ax.contour(A, B, det, levels=[0.0], colors="crimson", linewidths=1.8)
 
     def finish(fig, present, name):
-        handles = [Patch(color=colours[k + 1], label=STEWART_KINDS[k]) for k in sorted(present)]
+        handles = [Patch(color=colours[k + 1], label=kinds[k]) for k in sorted(present)]
         handles += [Patch(color=colours[0], label="inside the workspace"),
                     plt.Line2D([], [], color="crimson", lw=1.8, label="type-II singularity (det $J_w$ = 0)")]
         fig.tight_layout(rect=(0, 0.1, 1, 1))
@@ -299,7 +314,7 @@ def write_stewart_plots(sp, out: str | Path, n: int = 121) -> list[Path]:
                      strict=True):
         fixed = x0.copy()
         fixed[2] = h
-        a, b, kind, det = _stewart_slice(sp, (3, 4), fixed, (span_of(3), span_of(4)), n)
+        a, b, kind, det = _kind_slice(sp, (3, 4), fixed, (span_of(3), span_of(4)), n)
         panel(ax, a, b, kind, det, _DEG, _DEG, present)
         ax.plot(x0[3] * _DEG, x0[4] * _DEG, "k+", ms=12, mew=2)
         ax.set_title(f"heave z = {h:.3f} m")
@@ -313,7 +328,7 @@ def write_stewart_plots(sp, out: str | Path, n: int = 121) -> list[Path]:
     for ax, yaw in zip(axes, (-15.0, 0.0, 15.0), strict=True):
         fixed = x0.copy()
         fixed[5] = x0[5] + math.radians(yaw)
-        a, b, kind, det = _stewart_slice(sp, (0, 1), fixed, (span_of(0), span_of(1)), n)
+        a, b, kind, det = _kind_slice(sp, (0, 1), fixed, (span_of(0), span_of(1)), n)
         panel(ax, a, b, kind, det, 1.0, 1.0, present)
         ax.plot(x0[0], x0[1], "k+", ms=12, mew=2)
         ax.set_title(f"yaw {math.degrees(fixed[5]):+.0f} deg")
@@ -325,7 +340,7 @@ def write_stewart_plots(sp, out: str | Path, n: int = 121) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 5.8))
     present = set()
     heaves = (lo - 0.1 * span, hi + 0.1 * span)
-    a, b, kind, det = _stewart_slice(sp, (5, 2), x0, (span_of(5), heaves), n)
+    a, b, kind, det = _kind_slice(sp, (5, 2), x0, (span_of(5), heaves), n)
     panel(ax, a, b, kind, det, _DEG, 1.0, present)
     ax.plot(x0[5] * _DEG, x0[2], "k+", ms=12, mew=2)
     ax.set_xlabel("yaw [deg]")

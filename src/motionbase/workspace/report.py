@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from ..machines.rph3.margins import AXES, WorkspaceModel
-from .envelope import _start, envelope, excursions
+from ._machine import compiled_part
 from .maps import WorkspaceGrid, workspace_grid
 from .singularity import singularities
 
 
-def workspace_report(model: WorkspaceModel, grid: int = 41, neutral: np.ndarray | None = None,
+def workspace_report(model: Any, grid: int = 41, neutral: np.ndarray | None = None,
                      with_grid: WorkspaceGrid | None = None) -> dict:
     """Everything above as one JSON-ready dict (SI units, limit names as in the spec)::
 
@@ -21,10 +21,11 @@ def workspace_report(model: WorkspaceModel, grid: int = 41, neutral: np.ndarray 
          name | None, "acceleration": [a_min, a_max] | None, "acceleration_limited_by":
          [name, name] | None}}, "grid": {...}, "singularity": {...}}
     """
-    x0 = _start(model, neutral)
-    exc = excursions(model, x0)
-    env = envelope(model, x0)
-    axes = {a: {**exc[a], **env[a]} for a in AXES}
+    e = compiled_part(model.params, "envelope")
+    x0 = e._start(model, neutral)
+    exc = e.excursions(model, x0)
+    env = e.envelope(model, x0)
+    axes = {a: {**exc[a], **env[a]} for a in compiled_part(model.params, "margins").AXES}
     g = with_grid if with_grid is not None else workspace_grid(model, grid)
     return {"neutral": x0.tolist(), "limits": model.limits_used(), "axes": axes,
             "static_forces_at_neutral_N": env["static_forces_N"], "grid": g.summary(),
@@ -51,8 +52,7 @@ def format_report(report: dict) -> str:
     lines = [f"Motion envelope from the neutral pose {_pose_text(x0, deg)}", "",
              f"{'axis':<6} {'excursion from neutral':>24}  {'limited by':<44} {'velocity':>14}  "
              f"{'limited by':<16} {'acceleration at rest':>24}  limited by"]
-    for j, axis in enumerate(AXES):
-        a = report["axes"][axis]
+    for j, (axis, a) in enumerate(report["axes"].items()):
         unit, s, rate = ("m", 1.0, "m/s") if axis == "heave" else ("deg", deg, "deg/s")
         v = "-" if a["velocity_max"] is None else f"+-{a['velocity_max'] * s:.3g} {rate}"
         acc_by = " / ".join(str(n) for n in a["acceleration_limited_by"] or ()) or "-"

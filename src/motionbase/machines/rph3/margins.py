@@ -505,3 +505,139 @@ def _raw_value(model: WorkspaceModel, k: int, n: int, margin: float, X: np.ndarr
     return (float(f) if np.isfinite(f) else math.inf), p.force_range.tolist(), "N"
 
 
+
+
+# ---------------------------------------------------------------------------
+# on a grid, and the nearest pose where a function vanishes
+# ---------------------------------------------------------------------------
+def _centres(lo: float, hi: float, n: int) -> np.ndarray:
+    edges = np.linspace(lo, hi, n + 1)
+    return 0.5 * (edges[:-1] + edges[1:])
+
+
+@dataclass(frozen=True)
+class GridCells:
+    """The workspace at cell centres of ``heave_range x (-pi/2, pi/2)^2``: axes ``h, phi, psi``, and
+    (nh, nphi, npsi) arrays ``feasible`` (every limit holds), ``reachable`` (feasible and connected to
+    the neutral pose through feasible cells), ``binding`` (index into :data:`POSE_LIMITS`), ``cond``
+    of ``J~`` and ``boundary`` (reachable with a neighbour that is not)."""
+
+    h: np.ndarray
+    phi: np.ndarray
+    psi: np.ndarray
+    feasible: np.ndarray
+    reachable: np.ndarray
+    binding: np.ndarray
+    cond: np.ndarray
+    boundary: np.ndarray
+
+
+def grid_cells(model: WorkspaceModel, n: int | tuple[int, int, int] = 41) -> GridCells:
+    """The workspace on an ``n x n x n`` grid of cell centres (:class:`GridCells`), compiled: what
+    :func:`motionbase.workspace.workspace_grid` maps and the viewer draws the boundary of."""
+    from scipy import ndimage
+
+    nh, nphi, npsi = (n, n, n) if isinstance(n, int) else n
+    if min(nh, nphi, npsi) < 2:
+        raise ValueError(f"the grid needs at least 2 points per axis, got {nh, nphi, npsi}")
+    lo, hi = model.params.heave_range
+    H = _centres(lo, hi, nh)
+    PHI = _centres(-0.5 * math.pi, 0.5 * math.pi, nphi)
+    PSI = _centres(-0.5 * math.pi, 0.5 * math.pi, npsi)
+    shape = (nh, nphi, npsi)
+    feasible, binding, cond = np.empty(shape, bool), np.empty(shape, np.int8), np.empty(shape)
+    _check_grid(model.theta, model.lim, H, PHI, PSI, feasible, binding, cond)
+    labels, _ = ndimage.label(feasible)
+    x0 = model.neutral
+    cell = (int(np.argmin(np.abs(H - x0[0]))), int(np.argmin(np.abs(PHI - x0[1]))),
+            int(np.argmin(np.abs(PSI - x0[2]))))
+    if labels[cell] == 0:  # the neutral cell's centre is outside: take the nearest feasible cell
+        idx = np.argwhere(feasible)
+        if idx.size:
+            cell = tuple(idx[np.argmin(np.abs(idx - np.array(cell)).sum(axis=1))])
+    reachable = (labels == labels[cell]) & (labels > 0)
+    inner = ndimage.binary_erosion(reachable, structure=ndimage.generate_binary_structure(3, 1),
+                                   border_value=0)
+    return GridCells(H, PHI, PSI, feasible, reachable, binding, cond, reachable & ~inner)
+
+
+def _fibonacci_directions(n: int) -> np.ndarray:
+    k = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * k / n
+    r = np.sqrt(1.0 - z * z)
+    a = math.pi * (3.0 - math.sqrt(5.0)) * k
+    return np.stack([z, r * np.cos(a), r * np.sin(a)], -1)  # (heave, roll, pitch) in homogeneous units
+
+
+def _surface_along_rays(model: WorkspaceModel, fun, directions: int, steps: int, inside_heave: bool):
+    """First zero of ``fun(x)`` (vectorised over (N, 3) poses) along rays from neutral in the
+    homogeneous metric ``(dh, L dphi, L dpsi)``; returns candidate poses (K, 3) and distances (K,)."""
+    x0 = model.neutral
+    L = model.characteristic_length
+    D = _fibonacci_directions(directions)
+    scale = np.array([1.0, 1.0 / L, 1.0 / L])
+    lo, hi = model.params.heave_range
+    # how far each ray may go: heave range (or +-2 heave ranges) and |angle| < pi/2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lim_h = np.where(D[:, 0] > 0, (hi - x0[0]) / D[:, 0], (lo - x0[0]) / D[:, 0])
+        lim_h = np.where(D[:, 0] == 0, np.inf, lim_h)
+        if not inside_heave:
+            lim_h = 3.0 * lim_h
+        lim_a = [np.where(D[:, j] == 0, np.inf,
+                          (0.5 * math.pi - np.sign(D[:, j]) * x0[j]) * L / np.abs(D[:, j])) for j in (1, 2)]
+    smax = np.minimum(lim_h, np.minimum(*lim_a)) * (1 - 1e-9)
+    s = np.linspace(0.0, 1.0, steps)[None, :] * smax[:, None]
+    X = x0 + (s[..., None] * D[:, None, :] * scale)
+    v = fun(X.reshape(-1, 3)).reshape(s.shape)
+    sign0 = np.sign(v[:, :1])
+    change = np.sign(v) != sign0
+    hit = change.any(axis=1)
+    if not hit.any():
+        return np.empty((0, 3)), np.empty(0)
+    idx = np.argmax(change, axis=1)[hit]
+    rows = np.flatnonzero(hit)
+    a, b = s[rows, idx - 1], s[rows, idx]
+    f0 = sign0[rows, 0]
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        vm = fun(x0 + mid[:, None] * D[rows] * scale)
+        same = np.sign(vm) == f0
+        a, b = np.where(same, mid, a), np.where(same, b, mid)
+    s_hit = 0.5 * (a + b)
+    return x0 + s_hit[:, None] * D[rows] * scale, s_hit
+
+
+def closest_on_surface(model: WorkspaceModel, fun, directions: int = 600, steps: int = 240,
+                       inside_heave: bool = True) -> dict | None:
+    """The pose on ``fun = 0`` nearest to neutral in the homogeneous metric
+    ``sqrt(dh^2 + L^2 (dphi^2 + dpsi^2))``: the first sign change along ``directions`` rays (a Fibonacci
+    sphere), bisected, then polished by SLSQP; ``{"pose", "distance_m"}``, or ``None`` when no ray meets
+    one. ``fun`` maps poses (N, 3) to (N,)."""
+    from scipy.optimize import minimize
+
+    X, s = _surface_along_rays(model, fun, directions, steps, inside_heave)
+    if not s.size:
+        return None
+    best = X[int(np.argmin(s))]
+    x0 = model.neutral
+    L = model.characteristic_length
+    w = np.array([1.0, L * L, L * L])
+    lo, hi = model.params.heave_range
+    bounds = [(lo, hi) if inside_heave else (None, None), (-0.5 * math.pi, 0.5 * math.pi),
+              (-0.5 * math.pi, 0.5 * math.pi)]
+    res = minimize(lambda x: float(np.sum(w * (x - x0) ** 2)), best, method="SLSQP", bounds=bounds,
+                   constraints=[{"type": "eq", "fun": lambda x: float(fun(x[None])[0])}],
+                   options={"ftol": 1e-16, "maxiter": 200})
+    cand = res.x if res.success and abs(float(fun(res.x[None])[0])) < 1e-9 else best
+    d_best = float(np.sqrt(np.sum(w * (best - x0) ** 2)))
+    d_cand = float(np.sqrt(np.sum(w * (cand - x0) ** 2)))
+    x = cand if d_cand <= d_best else best
+    return {"pose": x.tolist(), "distance_m": float(min(d_cand, d_best))}
+
+
+def type_ii_determinant(model: WorkspaceModel, x: np.ndarray) -> np.ndarray:
+    """``det J_x`` (N,) at poses ``x`` (N, 3): zero at the type-II singularities (the platform moves
+    with the legs locked)."""
+    from .kinematics import task_jacobian
+
+    return np.linalg.det(task_jacobian(model.params, _poses(x)))

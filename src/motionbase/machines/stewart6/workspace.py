@@ -10,6 +10,12 @@ N-M``: the leg axes ``b_i -> A_i`` at least ``legs.diameter`` apart) and the hom
 **Excursions** (:func:`excursions`): from neutral along one DOF alone, each way, the first pose
 outside: stepped out by 1 % of a generous range, then bisected to ``tol`` on the closed-form
 geometry (IK and the margins above are closed form).
+
+This is the room's part ``workspace``; its interface (the same names in every room) is
+:mod:`motionbase.machines.rph3.workspace`'s. Here ``AXES`` are the DOF names ``surge .. yaw``,
+``LIMIT_KINDS`` the kinds of pose limit (the first word of each limit's name: 36 per-leg names are too
+many colours to tell), the binding limit the one of the smallest margin, and
+:func:`singular_determinant` ``det J_w`` (:func:`twist_jacobian_batch`).
 """
 
 from __future__ import annotations
@@ -28,11 +34,25 @@ from .kinematics import (  # noqa: F401 (the pose test lives beside the kinemati
     legs_batch,
     pose_text,
 )
-from .params import DOF_NAMES, StewartParameters
+from .params import DOF_NAMES, DOF_UNITS, StewartParameters
 
-__all__ = ["margins_batch", "motion_margins", "pose_margins", "is_inside", "inside_batch", "binding_limit",
-           "excursions", "envelope", "twist_jacobian_batch", "nearest_singularity", "check_forces_workspace",
-           "branch_sign", "pose_text", "FORCES_SINGULAR_COND", "HEAVE_TOLERANCE"]
+__all__ = ["AXES", "AXIS_UNITS", "LIMIT_KINDS", "characteristic_length", "binding_kinds",
+           "singular_determinant", "static_forces", "margins_batch", "motion_margins", "pose_margins",
+           "is_inside", "inside_batch", "binding_limit", "excursions", "envelope", "twist_jacobian_batch",
+           "nearest_singularity", "check_forces_workspace", "branch_sign", "pose_text",
+           "FORCES_SINGULAR_COND", "HEAVE_TOLERANCE"]
+
+
+AXES = DOF_NAMES
+AXIS_UNITS = DOF_UNITS
+#: the kinds of pose limit (docs/model.md), what the workspace drawings colour by
+LIMIT_KINDS = ("heave_range", "attitude_range", "length_range", "base_cone", "platform_cone",
+               "interference", "singular")
+
+
+def characteristic_length(sp: StewartParameters) -> float:
+    """``L = r_p`` (``geometry.platform_radius``)."""
+    return float(sp.platform_radius)
 
 
 def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
@@ -135,6 +155,29 @@ def binding_limit(sp: StewartParameters, x) -> str:
     """The name of the limit with the smallest margin at ``x``."""
     m = pose_margins(sp, x)
     return min(m, key=m.get)
+
+
+def binding_kinds(sp: StewartParameters, X: np.ndarray) -> np.ndarray:
+    """Per pose of ``X`` (N, 6): the kind (index of :data:`LIMIT_KINDS`) of the limit with the smallest
+    margin (:func:`margins_batch`), -1 where every limit holds."""
+    m = margins_batch(sp, X)
+    names = list(m)
+    M = np.stack([m[k] for k in names], 1)
+    kind = np.array([LIMIT_KINDS.index(k.split(" ")[0]) for k in names])[np.argmin(M, axis=1)]
+    kind[M.min(axis=1) >= 0] = -1
+    return kind
+
+
+def singular_determinant(sp: StewartParameters, X: np.ndarray) -> np.ndarray:
+    """``det J_w`` (N,) (:func:`twist_jacobian_batch`): zero at the mechanism's type-II singularities."""
+    return np.linalg.det(twist_jacobian_batch(sp, X))
+
+
+def static_forces(sp: StewartParameters, X: np.ndarray) -> np.ndarray:
+    """The leg forces (N, 6) that hold poses ``X`` (N, 6) at rest (:func:`.kinematics.leg_forces`)."""
+    from .kinematics import leg_forces
+
+    return np.array([leg_forces(sp, x) for x in np.atleast_2d(np.asarray(X, float))])
 
 
 def excursions(sp: StewartParameters, tol: float = 1e-12) -> dict[str, dict]:
