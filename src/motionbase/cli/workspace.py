@@ -13,7 +13,6 @@ from ._common import (
     check_folder,
     dof_motions,
     json_output,
-    machine_of,
     machine_params,
     manoeuvre_choice,
     motion_args,
@@ -26,9 +25,9 @@ from ._common import (
 )
 
 
-def workspace_params(args: argparse.Namespace):
+def workspace_params(args: argparse.Namespace, params=None):
     """The parameters with ``--neutral`` applied (checked like ``geometry.neutral``)."""
-    params = params_of(args)
+    params = params_of(args) if params is None else params
     if getattr(args, "neutral", None) is not None:
         try:
             params = params.replace(neutral=np.array(args.neutral, dtype=float))
@@ -37,35 +36,51 @@ def workspace_params(args: argparse.Namespace):
     return params
 
 
-def _stewart_workspace(args: argparse.Namespace, output) -> None:
-    from ..machines.stewart6 import DOF_NAMES, load_stewart
-    from ..machines.stewart6.params import DOF_UNITS
-    from ..machines.stewart6.workspace import envelope, excursions
-    from ..params import ParameterError
+def _compiled_model(params) -> bool:
+    """Whether the machine has a compiled workspace model (its part ``margins``: the maps, the
+    singularities and the full report), or only its part ``workspace`` (each axis alone)."""
+    from ..machines import MachineError, part
 
+    try:
+        part(params, "margins")
+    except MachineError:
+        return False
+    return True
+
+
+_WORDS = {2: "two", 5: "five"}
+
+
+def _axes_workspace(args: argparse.Namespace, params, output) -> None:
+    """``workspace`` of a machine whose part ``workspace`` answers each axis alone: the excursion of each
+    coordinate from neutral (the others held), the speed and acceleration at rest at neutral."""
+    from ..machines import part, room_of
+
+    room, wp = room_of(params), part(params, "workspace")
     if args.neutral:
-        raise UsageError("--neutral: not for the Stewart platform (give its six values as geometry.neutral "
-                         "in the file)")
+        raise UsageError(f"--neutral: not for {part(params, 'motion').SHORT} (give its "
+                         f"{len(room.DOF_NAMES)} values as geometry.neutral in the file)")
     plots = check_folder(args.plots, "--plots") if args.plots else None
     try:
-        sp = load_stewart(args.params)
-        exc = excursions(sp)
-        env = envelope(sp)
-    except (ParameterError, ValueError) as exc_:
+        exc = wp.excursions(params)
+        env = wp.envelope(params)
+    except ValueError as exc_:
         raise UsageError(str(exc_)) from None
-    x0 = sp.neutral_pose
+    names, units = room.DOF_NAMES, room.DOF_UNITS
+    x0 = params.neutral_pose
     axes = {}
-    for j, name in enumerate(DOF_NAMES):
+    for j, name in enumerate(names):
         lo, hi = exc[name]["excursion"]
-        axes[name] = {"neutral": float(x0[j]), "excursion": [lo, hi], "unit": DOF_UNITS[j],
+        axes[name] = {"neutral": float(x0[j]), "excursion": [lo, hi], "unit": units[j],
                       "excursion_limited_by": exc[name]["limited_by"], **env[name]}
-    print(f"stewart6 workspace of {args.params}: each axis alone from neutral (the other five held); "
+    others = _WORDS.get(len(names) - 1, str(len(names) - 1))
+    print(f"{room.NAME} workspace of {args.params}: each axis alone from neutral (the other {others} held); "
           "speed and acceleration at rest at neutral")
     print(f"  {'axis':>5}  {'excursion from neutral':>26}  {'limited by (low / high)':<27}  "
           f"{'max speed':>11}  {'acceleration':>23}")
-    for j, name in enumerate(DOF_NAMES):
-        s = 180.0 / math.pi if DOF_UNITS[j] == "rad" else 1.0
-        unit = "deg" if DOF_UNITS[j] == "rad" else "m"
+    for j, name in enumerate(names):
+        s = 180.0 / math.pi if units[j] == "rad" else 1.0
+        unit = "deg" if units[j] == "rad" else "m"
         row = axes[name]
         lo, hi = ((v - x0[j]) * s for v in row["excursion"])
         speed = "-" if row["velocity_max"] is None else f"{row['velocity_max'] * s:.3g} {unit}/s"
@@ -74,11 +89,11 @@ def _stewart_workspace(args: argparse.Namespace, output) -> None:
         why = _pair_text(*row["excursion_limited_by"])
         print(f"  {name:>5}  {lo:+9.4g} .. {hi:+9.4g} {unit:<3}  {why:<27}  {speed:>11}  {acc:>23}")
     if output:
-        write_json(output, {"machine": "stewart6", "neutral": x0.tolist(), "axes": axes})
+        write_json(output, {"machine": room.NAME, "neutral": x0.tolist(), "axes": axes})
     if plots is not None:
-        from ..workspace.plots import write_stewart_plots
+        from ..workspace.plots import write_kind_plots
 
-        files = write_stewart_plots(sp, plots)
+        files = write_kind_plots(params, plots)
         print(f"wrote {len(files)} figures to {plots}")
 
 
@@ -95,12 +110,13 @@ def cmd_workspace(args: argparse.Namespace) -> None:
     from .. import workspace as ws
 
     output = json_output(args)
-    if machine_of(args.params) == "stewart6":
-        return _stewart_workspace(args, output)
+    params = machine_params(args)
+    if not _compiled_model(params):
+        return _axes_workspace(args, params, output)
     plots = check_folder(args.plots, "--plots") if args.plots else None
     if not 4 <= args.grid <= 201:
         raise UsageError(f"--grid must be between 4 and 201 points per axis, got {args.grid}")
-    model = ws.build_workspace(workspace_params(args))
+    model = ws.build_workspace(workspace_params(args, params))
     report = ws.workspace_report(model, grid=args.grid)
     print(ws.format_report(report))
     if plots is not None:
