@@ -429,7 +429,7 @@ def test_motion_commands_take_a_stewart_file(tmp_path, capsys):
 def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
     """cue --algorithm mpc on a stewart6 file: the motion by the DOF names with rates and the cues at
     the head; motionbase check (the Stewart limits, independent of the MPC's own rows) accepts it;
-    --report writes the one algorithm against the platform held still."""
+    --report writes the report every machine writes (metrics.json and the four figures)."""
     from motionbase.cueing import Flight
     from motionbase.cueing.flight import level_flight, write_flight_csv
     from motionbase.tables import read_csv_columns
@@ -445,7 +445,8 @@ def test_cue_with_the_mpc_writes_a_motion_that_check_accepts(tmp_path, capsys):
     rep = tmp_path / "r"
     assert main(["cue", "--params", "examples/stewart.toml", "--algorithm", "mpc", "--input", str(src),
                  "--output", str(out), "--report", str(rep)]) in (0, None)
-    assert {"comparison.json", "perceived.png", "poses.png"} <= {p.name for p in rep.iterdir()}
+    assert {"metrics.json", "specific_force.png", "rates.png", "platform_motion.png", "leg_forces.png"} \
+        == {p.name for p in rep.iterdir()}
     assert "within limits: yes" in capsys.readouterr().out
     cols = read_csv_columns(out)
     assert {"surge", "ddyaw", "fx_sim", "r_sim"} <= set(cols)
@@ -507,7 +508,7 @@ def test_check_all_checks_each_of_the_six_dof_manoeuvres_of_the_shipped_machine(
 
 
 def test_surge_sway_and_yaw_go_through_every_motion_command(tmp_path, capsys):
-    from motionbase.cli.stewart import _manoeuvre
+    from motionbase.cli._common import machine_manoeuvre as _machine_manoeuvre
     from motionbase.tables import read_csv_columns
 
     sp = _shipped()
@@ -519,7 +520,8 @@ def test_surge_sway_and_yaw_go_through_every_motion_command(tmp_path, capsys):
         x = np.stack([cols[n] for n in ("surge", "sway", "heave", "roll", "pitch", "yaw")], 1)
         moving = np.flatnonzero(np.ptp(x, axis=0) > 0)
         assert moving.tolist() == [j]
-        t, xr, _, _ = _manoeuvre(sp, name, 13)
+        tr = _machine_manoeuvre(sp, name, 13)
+        xr = tr.x
         np.testing.assert_allclose(x, xr, atol=1e-15)
         np.testing.assert_allclose(cols["q2"], [inverse_kinematics(sp, p)["q"][1] for p in x], rtol=1e-12)
     out = tmp_path / "f.csv"

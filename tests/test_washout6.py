@@ -241,9 +241,9 @@ def test_cli_compare_classical_and_mpc_on_the_stewart_platform(sp, tmp_path, cap
             assert out[alg]["channels"][c]["error"] < out["none"]["channels"][c]["error"]
     assert out["mpc"]["total_error"] < out["none"]["total_error"]
     assert (rep / "poses.png").stat().st_size > 20_000
-    # one algorithm with --report: the classical washout against the platform held still, its metrics
-    # those of --compare (the motion is reused, not cued again), and its peak leg speed that of a finite
-    # difference of the NumPy IK's leg lengths along the written motion
+    # one algorithm with --report: the report every machine writes (metrics.json), with the classical
+    # washout's comparison metrics those of --compare and the platform held still's total beside them,
+    # and its peak leg speed that of a finite difference of the NumPy IK's leg lengths along the motion
     from motionbase.machines.stewart6 import DOF_NAMES
     from motionbase.machines.stewart6.kinematics import inverse_kinematics
     from motionbase.tables import read_csv_columns
@@ -251,12 +251,13 @@ def test_cli_compare_classical_and_mpc_on_the_stewart_platform(sp, tmp_path, cap
     one, motion = tmp_path / "one", tmp_path / "m.csv"
     assert main(["cue", "--params", str(STEWART), "--input", str(src), "--output", str(motion),
                  "--report", str(one)]) in (0, None)
-    got = json.loads((one / "comparison.json").read_text())["algorithms"]
-    assert set(got) == {"none", "classical"}
+    got = json.loads((one / "metrics.json").read_text())
     for k in ("total_error", "peak_leg_speed_m_s", "peak_leg_force_N"):
-        assert got["classical"][k] == pytest.approx(out["classical"][k], rel=1e-12)
+        assert got[k] == pytest.approx(out["classical"][k], rel=1e-12)
+    assert got["within_limits"] is out["classical"]["within_limits"] is True
+    assert got["held_still_total_error"] == pytest.approx(out["none"]["total_error"], rel=1e-12)
     cols = read_csv_columns(motion)
     q = np.array([inverse_kinematics(sp, x)["q"] for x in np.column_stack([cols[n] for n in DOF_NAMES])])
     dq = np.gradient(q, cols["t"], axis=0)
-    assert np.abs(dq).max() == pytest.approx(got["classical"]["peak_leg_speed_m_s"], rel=0.02)
+    assert np.abs(dq).max() == pytest.approx(got["peak_leg_speed_m_s"], rel=0.02)
     assert "perceived error" in capsys.readouterr().out

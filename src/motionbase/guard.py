@@ -88,9 +88,9 @@ import math
 import numba as nb
 import numpy as np
 
+from .jit import JIT as _JIT
 from .machines import Machine
 from .machines.dynamics import evaluate
-from .jit import JIT as _JIT
 
 __all__ = ["guard_summary", "guard_line", "Guard", "guard_motion", "stop_profile", "stop_state", "PASS",
            "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]

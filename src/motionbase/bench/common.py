@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BenchmarkError", "Entry", "time_runs", "one_core", "cpu_model", "SPEC_LIMITS", "shipped_stewart"]
+__all__ = ["BenchmarkError", "Entry", "time_runs", "one_core", "cpu_model", "SPEC_LIMITS", "shipped_example"]
 
 #: The spec's example limits, used by the workspace section where the parameters give none.
 SPEC_LIMITS = {"length_range": (0.7, 1.7), "force_range": (-12000.0, 15000.0), "speed_max": 0.6,
@@ -74,11 +74,10 @@ def cpu_model() -> str | None:
     return platform.processor() or None
 
 
+def shipped_example(name: str):
+    """The parameters of ``examples/NAME`` of a source checkout (any machine's, by its ``machine`` key),
+    or ``None`` when this install has no such file."""
+    from ..machines import load_machine_params
 
-
-def shipped_stewart():
-    """``examples/stewart.toml`` of a source checkout (sized to the Moog 6DOF2000E), else the defaults."""
-    from ..machines.stewart6 import StewartParameters, load_stewart
-
-    shipped = Path(__file__).resolve().parents[3] / "examples" / "stewart.toml"
-    return load_stewart(shipped) if shipped.is_file() else StewartParameters()
+    shipped = Path(__file__).resolve().parents[3] / "examples" / name
+    return load_machine_params(shipped) if shipped.is_file() else None

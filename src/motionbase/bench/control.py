@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machines.rph3 import noc
+from ..machines import machine_model
 from ..params import Parameters
 from ..trajectory import manoeuvre
 from .common import Entry
@@ -45,7 +45,7 @@ def section_control(params: Parameters, repeats: int, say, add_entry, short: boo
             e = r.error
             errs[name, payload] = float(np.abs(e[:, 0]).max() / 0.4 + np.abs(e[:, 1:]).max() / 1.05)
     res = runs["hydraulic"]
-    f_id = noc.leg_forces(params, res.x, res.dx, res.ddx)
+    f_id = machine_model(params).leg_forces(res.x, res.dx, res.ddx, route="analytic")   # the NOC equations
     diff = float(np.abs(f_id - res.f).max())
     tol = 1e-6 * float(np.abs(res.f).max())
     return {"values": {"control_step_us": 1e6 * float(np.median(rows["ideal"])),

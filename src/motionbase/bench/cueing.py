@@ -33,12 +33,14 @@ def section_cueing(params: Parameters, repeats: int, say, add_entry, hours: floa
     flight = Flight(t, sig[:, :3], sig[:, 3:])
     cue = MotionCueing(params)
     model = build_workspace(params)
-    from ..machines.rph3.kinematics import inverse_kinematics
+    from ..machines import machine_model
+
+    machine = machine_model(params)
 
     def offline():
         # the washout alone, as the streaming contender is (the guard has its own entries)
         res = cue_flight(params, flight, limiter=cue.limiter, guard=False)
-        inverse_kinematics(params, res.x, res.dx)
+        machine.inverse_kinematics(res.x, res.dx)
         return res, check_poses(model, res.x)
 
     say("cueing_offline")

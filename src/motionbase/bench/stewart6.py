@@ -4,9 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import Entry, shipped_stewart, time_runs
+from .common import Entry, shipped_example, time_runs
 
-__all__ = ["section_stewart", "section_stewart_sweep"]
+__all__ = ["section_stewart", "section_stewart_sweep", "shipped_stewart"]
+
+
+def shipped_stewart():
+    """``examples/stewart.toml`` of a source checkout (sized to the Moog 6DOF2000E), else the defaults."""
+    from ..machines.stewart6 import StewartParameters
+
+    sp = shipped_example("stewart.toml")
+    return StewartParameters() if sp is None else sp
+
 
 def section_stewart(repeats: int, say, add_entry, samples: int) -> dict:
     """The Stewart platform (``examples/stewart.toml``) beside the paper's machine: its compiled leg

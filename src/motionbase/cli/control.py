@@ -5,14 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..machines.rph3 import kinematics as kin
+from ..errors import KinematicsError
 from ._common import (
     UsageError,
     check_folder,
-    machine_of,
+    machine_params,
     motion_args,
     motion_name,
-    params_of,
     positive,
     table_output,
     trajectory_of,
@@ -34,15 +33,8 @@ def cmd_track(args: argparse.Namespace) -> None:
         raise UsageError(f"--settle must be >= 0, got {args.settle:g}")
     if not (math.isfinite(args.payload_error) and args.payload_error > -1):
         raise UsageError(f"--payload-error must be a number > -1, got {args.payload_error:g}")
-    if machine_of(args.params) == "stewart6":
-        from ..trajectory import Trajectory
-        from . import stewart
-
-        params = stewart._params(args)
-        traj = Trajectory(*stewart._motion(args, params))
-    else:
-        params = params_of(args)
-        traj = trajectory_of(args, params)
+    params = machine_params(args)   # any machine's, by the file's machine key
+    traj = trajectory_of(args, params)
     plant = Plant(params, args.actuator, payload_error=args.payload_error)
 
     def new_controller():  # the run and the linearised loop each get a fresh one (controllers keep state)
@@ -60,7 +52,7 @@ def cmd_track(args: argparse.Namespace) -> None:
     sensor = Sensor.realistic(seed=args.seed) if args.noise else Sensor()
     try:
         res = track(plant, controller, traj, sensor=sensor, settle=args.settle)
-    except (kin.KinematicsError, FloatingPointError) as exc:
+    except (KinematicsError, FloatingPointError) as exc:
         # the loop went unstable: say so in the options' terms (a discrete loop wants a rate of
         # about 20 times its bandwidth)
         need = 20.0 * args.bandwidth_hz
@@ -72,7 +64,7 @@ def cmd_track(args: argparse.Namespace) -> None:
             hint = "lower --bandwidth-hz or use --controller pid"
         # in the user's terms, not the solver's: the legs' lengths or the state itself blew up
         why = ("the simulated legs' lengths stopped describing any pose of the machine"
-               if isinstance(exc, kin.KinematicsError) else "the simulated motion overflowed")
+               if isinstance(exc, KinematicsError) else "the simulated motion overflowed")
         raise UsageError(f"the closed loop went unstable ({args.controller}, {plant.kind} legs, "
                          f"{args.rate:g} Hz, {args.bandwidth_hz:g} Hz bandwidth: {why}): {hint}") from None
     write_table(args.output, track_columns(plant, res))

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ._common import UsageError, check_folder, machine_of, output_file, params_of, positive
+from ._common import UsageError, check_folder, output_file, positive
 
 
 def _output_csv(path: str | None) -> str:
@@ -196,101 +196,43 @@ def _compare(args: argparse.Namespace, params, settings, report) -> None:
     print(f"wrote {len(files)} files to {report}")
 
 
-def _cue_stewart(args: argparse.Namespace, report) -> None:
-    """``cue`` for a stewart6 file: the six-axis classical washout (then the guard) or the optimal
-    cueing; the motion by the DOF names with rates and accelerations, and the cues at the head
-    (``fx_sim .. r_sim``). ``--report DIR``: the one algorithm against the platform held still, as
-    ``--compare`` writes it."""
-    from ..cueing.compare import cue_with
-    from ..cueing.washout import load_settings
-    from ..machines.stewart6 import DOF_NAMES, load_stewart
-    from ..machines.stewart6.cockpit import simulated_cues
-    from ..params import ParameterError
-    from ..tables import write_table
-
-    try:
-        sp = load_stewart(args.params)
-    except ParameterError as exc:
-        raise UsageError(str(exc)) from None
-    settings = load_settings(args.cueing)
-    if args.compare is not None:
-        return _compare(args, sp, settings, report)
-    output = _output_csv(args.output)
-    flight = _flight(args)
-    mpc = None
-    name = args.algorithm
-    if name == "classical":
-        how = "classical washout, six axes, then the guard"
-    else:
-        mpc = _mpc_settings(args)
-        name = "mpc-oracle" if args.prediction == "oracle" else "mpc"
-        how = name
-    res, info = cue_with(name, sp, flight, settings, mpc, gains=_gains(args))
-    extra = ("" if name == "classical" else
-             f"; solve p99 {info['solve_ms']['p99']:.2f} ms, {info['failures']} failed")
-    f_sim, w_sim = simulated_cues(sp, res.x, res.dx, res.ddx)
-    cols = {"t": res.t}
-    for prefix, arr in (("", res.x), ("d", res.dx), ("dd", res.ddx)):
-        for j, n in enumerate(DOF_NAMES):
-            cols[f"{prefix}{n}"] = arr[:, j]
-    for j, n in enumerate(("fx_sim", "fy_sim", "fz_sim")):
-        cols[n] = f_sim[:, j]
-    for j, n in enumerate(("p_sim", "q_sim", "r_sim")):
-        cols[n] = w_sim[:, j]
-    write_table(output, cols)
-    print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
-          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out, cued (stewart6, {how}) in "
-          f"{info['seconds']:.1f} s{extra}; check it with motionbase check --trajectory")
-    _print_guard(res)
-    if report is not None:
-        from ..cueing.compare import comparison_rows, write_comparison
-
-        title = Path(flight.source).name if args.input else (flight.source or "flight")
-        metrics, files = write_comparison(sp, flight, report, [name], settings, mpc, title=title,
-                                          done={name: (res, info)})
-        rows = {r["algorithm"]: r for r in comparison_rows(title, metrics)}
-        m = metrics[name]
-        top = sorted(m["limit_share_used"].items(), key=lambda kv: -kv[1])[:3]
-        print(f"perceived error (RMS over the threshold, summed over the six channels): {name} "
-              f"{rows[name]['total']:.3g}, the platform held still {rows['none']['total']:.3g}")
-        print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
-              + f"; peak leg force {m['peak_leg_force_N']:.0f} N, peak leg speed "
-              f"{m['peak_leg_speed_m_s']:.3f} m/s, within limits: {'yes' if m['within_limits'] else 'NO'}")
-        _print_smoothness(m["smoothness"])
-        print(f"wrote {len(files)} files to {report}")
-
-
 def cmd_cue(args: argparse.Namespace) -> None:
+    """``cue``, one path for every machine: the machine of ``--params`` says which classical washout
+    cues it (:func:`motionbase.cueing.classical.washout_for`, by its pose coordinates) and what the
+    report needs of it (its part ``cueing``); the motion by its DOF names with rates and accelerations,
+    the cues at the head (``fx_sim .. r_sim``); ``--report DIR`` the same files, columns and keys on every
+    machine (:func:`motionbase.cueing.report.write_report`)."""
+    from ..cueing.classical import washout_for
+    from ..cueing.compare import cue_with
     from ..cueing.report import platform_columns, write_report
     from ..cueing.washout import load_settings
+    from ..machines import load_machine_params, machine_for, part
     from ..tables import write_table
-    from ..workspace import build_workspace
 
     report = check_folder(args.report, "--report") if args.report else None
     if args.prediction is not None and args.algorithm != "mpc":
         raise UsageError("--prediction is for --algorithm mpc (the classical washout predicts nothing)")
-    if machine_of(args.params) == "stewart6":
-        return _cue_stewart(args, report)
-    params = params_of(args)
+    params = load_machine_params(args.params)
     settings = load_settings(args.cueing)
-    build_workspace(params)  # a neutral pose outside the workspace is refused before any work
+    part(params, "cueing").check_neutral(params)  # a neutral pose outside the workspace is refused first
     if args.compare is not None:
         return _compare(args, params, settings, report)
     output = _output_csv(args.output)
+    machine = machine_for(params)
     algorithm = args.algorithm
     mpc = None
     if algorithm == "mpc":
         mpc = _mpc_settings(args)
         if args.prediction == "oracle":
             algorithm = "mpc-oracle"
+    how = washout_for(machine).what if algorithm == "classical" else algorithm
     flight = _flight(args)
-    from ..cueing.compare import cue_with
-
+    what = "drive" if flight.vehicle == "car" else "flight"
     res, info = cue_with(algorithm, params, flight, settings, mpc, gains=_gains(args))
     write_table(output, platform_columns(params, res))
-    print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of flight + "
-          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued ({algorithm}) in "
-          f"{info['seconds']:.2f} s")
+    print(f"wrote {output}: {len(res.t)} samples, {flight.duration:g} s of {what} + "
+          f"{res.t[-1] - res.t[res.tail_from - 1]:.1f} s of wash-out to neutral, cued ({machine.name}, "
+          f"{how}) in {info['seconds']:.2f} s; check it with motionbase check --trajectory")
     if "solve_ms" in info:
         from ..cueing.mpc import INPUT_FORCE_MAX, INPUT_RATE_MAX
 
@@ -301,15 +243,20 @@ def cmd_cue(args: argparse.Namespace) -> None:
                  f"{math.degrees(INPUT_RATE_MAX):.0f} deg/s clipped to them" if info.get("clipped") else ""))
     _print_guard(res)
     if report is not None:
-        title = Path(flight.source).name if args.input else (flight.source or "flight")  # not the whole path
-        metrics, files = write_report(params, res, report, settings, title=title)
+        title = Path(flight.source).name if args.input else (flight.source or what)  # not the whole path
+        metrics, files = write_report(params, res, report, settings, title=title, vehicle=flight.vehicle)
         ch = metrics["channels"]
         print("perceived error RMS: " + ", ".join(
             f"{k} {v['rms_perceived_error']:.3g} {v['unit']}" for k, v in ch.items()))
+        print(f"perceived error (RMS over the threshold, summed over the six channels, over the {what}): "
+              f"{algorithm} {metrics['total_error']:.3g}, the platform held still "
+              f"{metrics['held_still_total_error']:.3g}")
         share = metrics["limit_share_used"]
         top = sorted(share.items(), key=lambda kv: -kv[1])[:3]
         print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
-              + f"; peak leg force {max(metrics['leg_forces']['peak_abs_N']):.0f} N")
+              + f"; peak leg force {metrics['peak_leg_force_N']:.0f} N, peak leg speed "
+              f"{metrics['peak_leg_speed_m_s']:.3f} m/s, within limits: "
+              f"{'yes' if metrics['within_limits'] else 'NO'}")
         _print_smoothness(metrics["smoothness"])
         print(f"wrote {len(files)} files to {report}")
 

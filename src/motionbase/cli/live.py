@@ -8,7 +8,7 @@ import math
 import signal
 import sys
 
-from ._common import UsageError, machine_of, output_file, params_of, positive
+from ._common import UsageError, output_file, positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -241,6 +241,15 @@ def _heave_text(machine) -> str:
     return f"{names[j]} = {machine.park[j]:.3f} m"
 
 
+def _plan(of):
+    """The part ``plan`` of the machine of ``of`` (parameters, or the arguments naming ``--params``): the
+    optimal cueing's, which says the rates its step holds live."""
+    from ..machines import load_machine_params, part
+
+    params = load_machine_params(of.params) if isinstance(of, argparse.Namespace) else of
+    return part(params, "plan")
+
+
 def _early_stop(signum, frame):  # noqa: ARG001
     raise KeyboardInterrupt   # before the loop: what is open is closed (children told to end), exit 130
 
@@ -255,10 +264,11 @@ def run_live(args: argparse.Namespace) -> int | None:
     from ..live.schedule import REALTIME_SPIN, SchedulingError, realtime
     from ..live.sinks import Formatter, open_sink
     from ..live.sources import open_source, parse_endpoint, resolve_hosts
-    from ..machines import machine_for
+    from ..machines import load_machine_params, machine_for
 
     if args.rate is None:
-        args.rate = 100.0 if machine_of(args.params) == "stewart6" and args.algorithm == "mpc" else 500.0
+        # the optimal cueing's step sets the rate a machine's loop holds: its part plan says
+        args.rate = _plan(args).LIVE_RATE_HZ if args.algorithm == "mpc" else 500.0
     positive(args, rate=args.rate, timeout=args.timeout, park_after=args.park_after, engage=args.engage,
              speed=args.speed)
     if args.duration is not None:
@@ -285,20 +295,12 @@ def run_live(args: argparse.Namespace) -> int | None:
         raise UsageError("--control-key needs --control [HOST:]PORT")
     if args.control_allow and not args.control:
         raise UsageError("--control-allow needs --control [HOST:]PORT")
-    if machine_of(args.params) == "stewart6":
-        from ..machines.stewart6 import load_stewart
-        from ..params import ParameterError
-
-        # its MPC step 3.1-3.2 ms p50, 5.9-6.6 ms p99 (docs/machines.md): a tick of 6.7 ms at most
-        if args.algorithm == "mpc" and args.rate > 150:
-            raise UsageError(f"--rate {args.rate:g} Hz: the Stewart platform's MPC step takes 3-7 ms, "
-                             "so 150 Hz at most")
-        try:
-            params = load_stewart(args.params)
-        except ParameterError as exc:
-            raise UsageError(str(exc)) from None
-    else:
-        params = params_of(args)
+    params = load_machine_params(args.params)
+    if args.algorithm == "mpc":
+        plan = _plan(params)
+        if args.rate > plan.LIVE_RATE_MAX_HZ:
+            raise UsageError(f"--rate {args.rate:g} Hz: {plan.LIVE_RATE_WHY}, so "
+                             f"{plan.LIVE_RATE_MAX_HZ:g} Hz at most")
     settings = load_settings(args.cueing)
     mpc = None
     if args.algorithm == "mpc":

@@ -312,7 +312,7 @@ class _ModelBased(_Base):
 
     def _check(self, status: int, m: Measurement) -> None:
         if status < 0:
-            from ..machines.rph3.kinematics import NotConvergedError
+            from ..errors import NotConvergedError
 
             raise NotConvergedError(f"{self.name}: forward kinematics of the measured legs "
                                     f"{m.q.tolist()} did not converge from the last pose")

@@ -281,6 +281,17 @@ class Measurement:
     pb: np.ndarray | None = None
 
 
+def _axis_names(params, dof_names: tuple[str, ...]) -> tuple[str, ...]:
+    """The pose coordinates spelled out (``heave``, ``roll``, ...), asked of the machine (its part
+    ``cueing``'s ``AXES``); its ``dof_names`` for a machine without that part."""
+    from ..machines import MachineError, part
+
+    try:
+        return tuple(part(params, "cueing").AXES)
+    except MachineError:
+        return tuple(dof_names)
+
+
 class Plant:
     """Rigid body + actuators of one machine (immutable model; the state is the caller's array).
 
@@ -308,7 +319,7 @@ class Plant:
         self.dof_names = self.kernel.dof_names
         self.n_dof = n = self.kernel.n_dof
         self.n_legs = self.kernel.n_legs
-        self.axis_names = ("heave", "roll", "pitch") if n == 3 else self.dof_names  # for people
+        self.axis_names = _axis_names(params, self.dof_names)  # for people
         self.dof_units = self.kernel.dof_units
         self._mid, self._th = self.kernel.mid, self.kernel.theta
         self._ap = np.ascontiguousarray(self.actuator.vector(), dtype=np.float64)

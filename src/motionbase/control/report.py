@@ -14,6 +14,7 @@ from .simulate import TrackResult
 
 __all__ = ["track_columns", "track_metrics", "write_track_report"]
 
+
 def track_columns(plant: Plant, res: TrackResult) -> dict[str, np.ndarray]:
     """``t``, the reference, the actual motion, leg lengths, applied forces, actuator states and
     commands, one row per control period."""
@@ -39,6 +40,13 @@ def track_columns(plant: Plant, res: TrackResult) -> dict[str, np.ndarray]:
     return cols
 
 
+def _machine_name(plant: Plant) -> str:
+    """The name of the plant's machine, as the machine gives it (written in the metrics)."""
+    from ..machines import machine_for
+
+    return machine_for(plant.params).name
+
+
 def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> dict:
     """RMS and max tracking error per axis (m, rad) against the reference as given (from its first
     sample on: not the settle's lead-in, ``res.given``), peak forces, pressures and valve openings,
@@ -47,7 +55,7 @@ def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> d
     err = res.error[res.given]
     a0 = 2 * plant.n_dof  # the actuators' states
     out = {
-        "machine": "rph3" if plant.n_dof == 3 else "stewart6",
+        "machine": _machine_name(plant),
         "actuator": plant.kind,
         "payload_error": plant.payload_error,
         "samples": int(res.t.size),

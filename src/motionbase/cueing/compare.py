@@ -1,6 +1,7 @@
 """One flight through several cueing algorithms, compared on what the pilot perceives and what it costs.
 
-Algorithms by name: ``classical`` (:func:`~motionbase.cueing.washout.cue_flight`), ``mpc`` (the
+Algorithms by name: ``classical`` (the machine's classical washout,
+:func:`~motionbase.cueing.classical.washout_for`), ``mpc`` (the
 optimal cueing with constant prediction, :mod:`~motionbase.cueing.mpc`) and ``mpc-oracle`` (the
 whole flight known). Every metric is taken over the flight itself (``t < t_end``), not the
 wash-out tail, whose length differs between algorithms.
@@ -24,9 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from ..figures import figure_saver
-from ..machines import machine_name
-from ..params import Parameters
-from .perception import CHANNELS, perceive
+from .perception import CHANNELS
+from .report import channel_measures, delay, held_still, motion_measures, perceived_error
 from .washout import CueingSettings, CueResult
 
 __all__ = ["ALGORITHMS", "cue_with", "limiter_for", "perceived_error", "channel_measures", "delay",
@@ -37,34 +37,35 @@ __all__ = ["ALGORITHMS", "cue_with", "limiter_for", "perceived_error", "channel_
 ALGORITHMS = ("classical", "mpc", "mpc-oracle")
 
 
-def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSettings | None = None,
+def cue_with(algorithm: str, params, flight, settings: CueingSettings | None = None,
              mpc=None, limiter=None, gains=None) -> tuple[CueResult, dict]:
-    """The flight cued by ``algorithm`` (:data:`ALGORITHMS`); ``mpc`` the
-    :class:`~motionbase.cueing.mpc.MPCSettings` (``mpc-oracle`` sets its ``prediction``; ``mpc`` keeps
-    a live one, ``constant`` or ``decay``). Returns the result and what it took: ``seconds``, and for
-    the MPC ``solve_ms`` (p50, p99, max), ``failures``. ``limiter``: the paper's machine's washout
-    limiter, fitted once for many flights (:func:`limiter_for`; it depends on the machine and
-    ``limits.*`` only). ``gains``: the cueing file's axis gains (:mod:`motionbase.cueing.gains`),
-    the inputs' before the cueing, the platform's before the guard."""
+    """The flight cued by ``algorithm`` (:data:`ALGORITHMS`) on the machine ``params`` describes:
+    ``classical`` its classical washout (:func:`~motionbase.cueing.classical.washout_for`: the one that
+    cues its pose coordinates); ``mpc`` the :class:`~motionbase.cueing.mpc.MPCSettings`
+    (``mpc-oracle`` sets its ``prediction``; ``mpc`` keeps a live one, ``constant`` or ``decay``).
+    Returns the result and what it took: ``seconds``, and for the MPC
+    ``solve_ms`` (p50, p99, max), ``failures``. ``limiter``: the washout's limiter, fitted once for many
+    flights (:func:`limiter_for`; it depends on the machine and ``limits.*`` only). ``gains``: the
+    cueing file's axis gains (:mod:`motionbase.cueing.gains`), the inputs' before the cueing, the
+    platform's before the guard."""
     from dataclasses import replace
 
+    from ..machines import machine_for
+    from .classical import washout_for
     from .mpc import MPCSettings, mpc_cue_flight
-    from .washout import cue_flight
-    from .washout6 import cue_flight6
 
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown cueing algorithm {algorithm!r} (known: {', '.join(ALGORITHMS)})")
     t0 = time.perf_counter()
     k = None
+    machine = machine_for(params)
     if gains is not None:
         flight = gains.scale_flight(flight, params.gravity)
         if gains.platform:
-            from ..machines import machine_for
-
-            k = gains.platform_vector(machine_for(params).dof_names)
+            k = gains.platform_vector(machine.dof_names)
     if algorithm == "classical":
-        res = (cue_flight6(params, flight, settings, platform_gain=k) if machine_name(params) == "stewart6"
-               else cue_flight(params, flight, settings, limiter=limiter, platform_gain=k))
+        washout = washout_for(machine)
+        res = washout.cue_flight(params, flight, settings, limiter=limiter, platform_gain=k)
         return res, {"seconds": time.perf_counter() - t0}
     mpc = MPCSettings() if mpc is None else mpc
     # mpc: the settings' own live prediction (constant, or decay); mpc-oracle: the flight ahead known
@@ -79,142 +80,57 @@ def cue_with(algorithm: str, params: Parameters, flight, settings: CueingSetting
                  "clipped": int(obj.clipped)}
 
 
-def limiter_for(params: Parameters, settings: CueingSettings | None = None):
+def limiter_for(params, settings: CueingSettings | None = None):
     """The classical washout's workspace limiter for ``params`` (about 1 s to fit), to hand to
-    :func:`cue_with` for many flights; ``None`` for a machine whose washout has none (stewart6)."""
-    if machine_name(params) == "stewart6":
-        return None
-    from .washout import _workspace_limiter
+    :func:`cue_with` for many flights; ``None`` for a washout that fits none beforehand (the six-axis
+    washout keeps itself inside the workspace by :mod:`motionbase.cueing.reach`)."""
+    from .classical import washout_for
 
-    return _workspace_limiter(params, CueingSettings() if settings is None else settings)
-
-
-def perceived_error(t: np.ndarray, f_air: np.ndarray, w_air: np.ndarray, f_sim: np.ndarray,
-                    w_sim: np.ndarray, thresholds: np.ndarray, n: int | None = None,
-                    g: float = 9.81) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per channel (6,): RMS of ``pi_sim - pi_air`` over the first ``n`` samples over the threshold;
-    and the perceived cues ``P_air, P_sim`` (N, 6) they come from."""
-    P_air = perceive(t, f_air, w_air, g)
-    P_sim = perceive(t, f_sim, w_sim, g)
-    n = t.size if n is None else n
-    err = np.sqrt(np.mean((P_sim[:n] - P_air[:n]) ** 2, axis=0)) / np.asarray(thresholds, float)
-    return err, P_air, P_sim
+    return washout_for(params).limiter(params, settings)
 
 
-def delay(a: np.ndarray, b: np.ndarray, dt: float, max_s: float = 2.0) -> float | None:
-    """The lag (s, > 0: ``b`` behind ``a``) that maximises the cross-correlation of ``a`` and ``b``
-    within ``max_s``; ``None`` when either is flat."""
-    a = a - a.mean()
-    b = b - b.mean()
-    if a.std() == 0 or b.std() == 0:
-        return None
-    m = int(max_s / dt)
-    lags = np.arange(-m, m + 1)
-    c = [np.dot(a[max(0, -k):a.size - max(0, k)], b[max(0, k):b.size - max(0, -k)]) for k in lags]
-    return float(lags[int(np.argmax(c))] * dt)
-
-
-def _stewart_margins(sp, x, dx, ddx) -> tuple[np.ndarray, list[str], dict]:
-    """The Stewart platform's margins (:func:`motionbase.machines.stewart6.workspace.motion_margins`, the
-    forces by the compiled kernel) and the legs' ``dq``, ``f``."""
-    from ..machines.stewart6 import fast
-    from ..machines.stewart6.workspace import motion_margins
-
-    f = fast.leg_forces_batch(fast.build_model(sp), x, dx, ddx)
-    M, names, dq = motion_margins(sp, x, dx, f)
-    return M, names, {"dq": dq, "f": f}
-
-
-def channel_measures(params: Parameters, res: CueResult, settings: CueingSettings, machine=None) -> dict:
-    """What the machine gives the pilot on ``res`` (its cues at the head), judged per channel over the
-    flight (``t < t_end``): ``error`` (the perceived error over the threshold, module docstring),
-    ``correlation`` and ``delay_s`` of the perceived cues, the false cues
-    (:func:`~motionbase.cueing.report.false_cues`) and the raw cue measures
-    (:func:`~motionbase.cueing.report.raw_cue_measures`). Returns ``{"total": ..., "channels": ...,
-    "_P": (P_air, P_sim, f_sim, w_sim)}``. ``machine``: the machine of ``params``, when already built."""
+def _metrics(params, res: CueResult, settings: CueingSettings) -> dict:
+    from ..guard import guard_summary
     from ..machines import machine_for
-    from .report import false_cues, raw_cue_measures
-
-    n = res.tail_from
-    machine = machine_for(params) if machine is None else machine
-    f_sim, w_sim = machine.cues(res.x, res.dx, res.ddx)
-    thr = settings.thresholds
-    err, P_air, P_sim = perceived_error(res.t, res.f_in, res.omega_in, f_sim, w_sim, thr, n, params.gravity)
-    dt = float(np.median(np.diff(res.t)))
-    channels = {}
-    raw_air = np.concatenate([res.f_in, res.omega_in], 1)[:n]
-    raw_sim = np.concatenate([f_sim, w_sim], 1)[:n]
-    for j, c in enumerate(CHANNELS):
-        a, s = P_air[:n, j], P_sim[:n, j]
-        corr = float(np.corrcoef(a, s)[0, 1]) if a.std() > 0 and s.std() > 0 else None
-        channels[c] = {"error": float(err[j]), "correlation": corr, "delay_s": delay(a, s, dt),
-                       **false_cues(res.t[:n], a, s, thr[j]),
-                       **raw_cue_measures(res.t[:n], raw_air[:, j], raw_sim[:, j])}
-    return {"total": float(err.sum()), "channels": channels, "_P": (P_air, P_sim, f_sim, w_sim)}
-
-
-def _metrics(params: Parameters, res: CueResult, settings: CueingSettings, model) -> dict:
-    from ..machines import machine_for
+    from ..motion import smoothness
 
     machine = machine_for(params)
     cues = channel_measures(params, res, settings, machine)
-    x0 = np.asarray(params.neutral_pose, float)[None]
-    if machine_name(params) == "stewart6":
-        M, names, raw = _stewart_margins(params, res.x, res.dx, res.ddx)
-        M0, _, _ = _stewart_margins(params, x0, np.zeros_like(x0), np.zeros_like(x0))
-    else:
-        from ..workspace import LIMIT_NAMES, motion_margins
-
-        names = LIMIT_NAMES
-        M, raw = motion_margins(model, res.x, res.dx, res.ddx)
-        M0, _ = motion_margins(model, x0, np.zeros_like(x0), np.zeros_like(x0))
-    shares = {}
-    for k, name in enumerate(names):
-        if np.isfinite(M0[0, k]) and M0[0, k] > 0:
-            shares[name] = float(np.max(1.0 - M[:, k] / M0[0, k]))
-    from ..motion import smoothness
-
+    mm = motion_measures(params, res)
     smooth = smoothness(machine, res.t, res.x).as_dict()
-    from ..guard import guard_summary
-
     guarded = getattr(res, "guarded", None)
     guard = (guard_summary(guarded, float(res.t[1] - res.t[0])) if guarded is not None and res.t.size > 1
              else None)
     return {"guard": guard, "total_error": cues["total"], "channels": cues["channels"],
-            "limit_share_used": shares,
-            "within_limits": bool(np.all(M >= -1e-9)), "smoothness": smooth,
-            "peak_leg_force_N": float(np.abs(raw["f"]).max()),
-            "peak_leg_speed_m_s": float(np.abs(raw["dq"]).max()),
+            "limit_share_used": mm["limit_share_used"],
+            "within_limits": mm["within_limits"], "smoothness": smooth,
+            "peak_leg_force_N": mm["peak_leg_force_N"],
+            "peak_leg_speed_m_s": mm["peak_leg_speed_m_s"],
             "_P": cues["_P"]}
 
 
-def compare_cueing(params: Parameters, flight, algorithms=ALGORITHMS,
+def compare_cueing(params, flight, algorithms=ALGORITHMS,
                    settings: CueingSettings | None = None, mpc=None, done: dict | None = None
                    ) -> tuple[dict, dict]:
     """Each algorithm on ``flight`` (module docstring): ``{name: metrics}`` (``none`` first, the platform
     held at neutral), and ``{name: CueResult}``. ``done``: algorithms already cued on this flight,
     ``{name: (CueResult, info)}`` as :func:`cue_with` returns them (not cued again)."""
-    settings = CueingSettings() if settings is None else settings
-    if machine_name(params) == "stewart6":
-        model = None
-    else:
-        from ..workspace import build_workspace
+    from ..machines import part
 
-        model = build_workspace(params)
+    settings = CueingSettings() if settings is None else settings
+    part(params, "cueing").check_neutral(params)   # a neutral pose outside the workspace: refused first
     results, out = {}, {}
     # the classical run is also the time grid of "none": cued once when it is compared
     done = dict(done or {})
     if "classical" in algorithms and "classical" not in done:
         done["classical"] = cue_with("classical", params, flight, settings)
     ref = done["classical"][0] if "classical" in done else cue_with("classical", params, flight, settings)[0]
-    still = CueResult(ref.t, np.broadcast_to(params.neutral_pose, ref.x.shape).copy(),
-                      np.zeros_like(ref.dx), np.zeros_like(ref.ddx), ref.command, ref.radius, ref.tail_from,
-                      ref.f_in, ref.omega_in)
-    out["none"] = _metrics(params, still, settings, model)
+    still = held_still(params, ref)
+    out["none"] = _metrics(params, still, settings)
     results["none"] = still
     for name in algorithms:
         res, info = done[name] if name in done else cue_with(name, params, flight, settings, mpc)
-        m = _metrics(params, res, settings, model)
+        m = _metrics(params, res, settings)
         m.update(info)
         out[name] = m
         results[name] = res
@@ -249,12 +165,16 @@ def comparison_rows(name: str, metrics: dict) -> list[dict]:
     return rows
 
 
-def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=ALGORITHMS,
+def write_comparison(params, flight, folder: str | Path, algorithms=ALGORITHMS,
                      settings: CueingSettings | None = None, mpc=None,
-                     title: str = "", done: dict | None = None) -> tuple[dict, list[Path]]:
+                     title: str = "", done: dict | None = None, vehicle: str | None = None
+                     ) -> tuple[dict, list[Path]]:
     """:func:`compare_cueing` into ``folder``: ``comparison.json``, ``comparison.csv`` (one row per
-    algorithm) and side-by-side plots of perceived ``fx, fy, fz, p, q`` (``perceived.png``) and of the
-    platform poses (``poses.png``); ``done`` as :func:`compare_cueing`'s."""
+    algorithm) and side-by-side plots of the six perceived channels (``perceived.png``; a channel the
+    machine cannot render said so) and of the platform poses (``poses.png``), each over the whole
+    output, the wash-out and the fade to neutral after the flight shaded; ``done`` as
+    :func:`compare_cueing`'s; ``vehicle`` what the flight is of (``"aircraft"``, ``"car"``; default the
+    flight's own ``vehicle``), for the labels."""
     import json
 
     import matplotlib
@@ -262,11 +182,15 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..machines import machine_for, part
     from ..tables import write_text_atomic
+    from .report import OCCUPANTS
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     settings = CueingSettings() if settings is None else settings
+    vehicle = getattr(flight, "vehicle", "aircraft") if vehicle is None else vehicle
+    occupant = OCCUPANTS.get(vehicle, "pilot")
     metrics, results = compare_cueing(params, flight, algorithms, settings, mpc, done)
     files = []
     clean = {k: {kk: vv for kk, vv in v.items() if not kk.startswith("_")} for k, v in metrics.items()}
@@ -286,36 +210,40 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
     files.append(path)
 
     save = figure_saver(folder, files, dpi=90)
-
+    cp = part(params, "cueing")
+    machine = machine_for(params)
     t = results["none"].t
-    n = results["none"].tail_from
+    t_end = t[results["none"].tail_from - 1]
+    t_last = max(float(results[a].t[-1]) for a in results)
+    what = "drive" if vehicle == "car" else "flight"
+    tail = f"grey band: after the {what}, the wash-out and the fade to neutral"
     deg = 180.0 / math.pi
-    fig, axes = plt.subplots(5, 1, figsize=(12, 12), sharex=True)
+    fig, axes = plt.subplots(6, 1, figsize=(12, 14), sharex=True)
     P_air = metrics["none"]["_P"][0]
-    for j, (c, unit, s) in enumerate((("fx", "m/s$^2$", 1), ("fy", "m/s$^2$", 1), ("fz", "m/s$^2$", 1),
-                                      ("p", "deg/s", deg), ("q", "deg/s", deg))):
+    for j, c in enumerate(CHANNELS):
+        unit, s = ("m/s$^2$", 1.0) if j < 3 else ("deg/s", deg)
         ax = axes[j]
-        ax.plot(t[:n], P_air[:n, j] * s, color="0.3", lw=1.2, label="aircraft")
+        ax.axvspan(t_end, t_last, color="0.9", zorder=0)
+        ax.plot(t, P_air[:, j] * s, color="0.3", lw=1.2, label=vehicle)
         for k, alg in enumerate(algorithms):
             P_sim = metrics[alg]["_P"][1]
-            tt = results[alg].t
-            m = results[alg].tail_from
-            ax.plot(tt[:m], P_sim[:m, j] * s, lw=0.9, color=f"C{k}",
+            ax.plot(results[alg].t, P_sim[:, j] * s, lw=0.9, color=f"C{k}",
                     label=f"{alg} (error {metrics[alg]['channels'][c]['error']:.2f})")
         ax.set_ylabel(f"perceived {c} [{unit}]" + (" (from 1 g)" if j < 3 else ""))
+        if c in cp.UNRENDERED:
+            ax.text(0.01, 0.94, f"not rendered by this machine: {cp.UNRENDERED[c]}", transform=ax.transAxes,
+                    fontsize=8, va="top", color="C3")
         ax.legend(loc="upper right", fontsize=8, ncol=2)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{title}: what the pilot perceives (error: RMS over the threshold)")
+    axes[-1].set_xlabel(f"time [s] ({tail})")
+    fig.suptitle(f"{title}: what the {occupant} perceives (error: RMS over the threshold, over the {what})",
+                 y=1.0 - 0.2 / fig.get_figheight())   # tight_layout leaves a tall figure's title no room
     save(fig, "perceived")
-    from ..machines import machine_for
 
-    machine = machine_for(params)
-    names = {"h": "heave", "phi": "roll", "psi": "pitch"}   # the paper's machine's coordinates, spelled out
-    axes_of = [(names.get(d, d), "m" if u == "m" else "deg")
-               for d, u in zip(machine.dof_names, machine.dof_units, strict=True)]
-    dofs = [d for d, _ in axes_of]
-    fig, axes = plt.subplots(len(dofs), 1, figsize=(12, 2.7 * len(dofs)), sharex=True)
+    axes_of = [(a, "m" if u == "m" else "deg") for a, u in zip(cp.AXES, machine.dof_units, strict=True)]
+    fig, axes = plt.subplots(len(axes_of), 1, figsize=(12, 2.7 * len(axes_of)), sharex=True)
     x0 = np.asarray(params.neutral_pose, float)
+    for ax in axes:
+        ax.axvspan(t_end, t_last, color="0.9", zorder=0)
     for k, alg in enumerate(algorithms):
         r = results[alg]
         for j, (d, unit) in enumerate(axes_of):
@@ -323,7 +251,7 @@ def write_comparison(params: Parameters, flight, folder: str | Path, algorithms=
             axes[j].plot(r.t, (r.x[:, j] - x0[j]) * s, lw=0.9, color=f"C{k}", label=alg)
             axes[j].set_ylabel(f"{d} [{unit}] from neutral")
     axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{title}: the platform's motion")
+    axes[-1].set_xlabel(f"time [s] ({tail})")
+    fig.suptitle(f"{title}: the platform's motion", y=1.0 - 0.2 / fig.get_figheight())
     save(fig, "poses")
     return clean, files

@@ -50,12 +50,16 @@ class FlightWarning(UserWarning):
 
 @dataclass(frozen=True)
 class Flight:
-    """Samples of the specific force ``f`` (N, 3) and body rates ``omega`` (N, 3) at times ``t``."""
+    """Samples of the specific force ``f`` (N, 3) and body rates ``omega`` (N, 3) at times ``t``;
+    ``vehicle`` what they are of, ``"aircraft"`` (a flight: the pilot's) or ``"car"`` (a drive: the
+    driver's; a CSV with the ``speed`` or ``steer`` column ``drive`` and ``telemetry decode`` write),
+    for the labels of the reports."""
 
     t: np.ndarray
     f: np.ndarray
     omega: np.ndarray
     source: str = ""
+    vehicle: str = "aircraft"
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, float)
@@ -88,7 +92,7 @@ class Flight:
         t = self.t[0] + np.arange(n) / rate
         f = np.stack([np.interp(t, self.t, self.f[:, j]) for j in range(3)], -1)
         w = np.stack([np.interp(t, self.t, self.omega[:, j]) for j in range(3)], -1)
-        return Flight(t, f, w, self.source)
+        return Flight(t, f, w, self.source, self.vehicle)
 
     def validated(self, label: str = "") -> Flight:
         """``self`` after the checks of :func:`load_flight_csv` (raises :class:`FlightError`)."""
@@ -195,7 +199,8 @@ def load_flight_csv(path: str | Path, sign_check: bool = True) -> Flight:
     w = np.stack([cols["p"], cols["q"], cols["r"]], -1)
     att = (cols["phi"], cols["theta"]) if sign_check and "phi" in cols and "theta" in cols else None
     _validate(t, f, w, str(path), sign_check, att)
-    return Flight(t, f, w, str(path))
+    vehicle = "car" if "speed" in cols or "steer" in cols else "aircraft"   # drive, telemetry decode
+    return Flight(t, f, w, str(path), vehicle)
 
 
 def write_flight_csv(path: str | Path, flight: Flight) -> None:

@@ -312,12 +312,14 @@ def plant_for(params, share: float = 0.95) -> Plant:
         raise MPCError(str(exc)) from None
 
 
-def certified_region(params: Parameters, share: float = 0.95, n: int = 13) -> PoseRegion:
-    """The paper's machine's certified pose region
-    (:func:`motionbase.machines.rph3.plan.certified_region`)."""
-    from ..machines.rph3.plan import certified_region as region
+def certified_region(params, share: float = 0.95, n: int | None = None) -> PoseRegion:
+    """The certified pose region of the machine ``params`` describes, asked of its part ``plan``
+    (:func:`motionbase.machines.rph3.plan.certified_region` on the paper's machine: ``n`` 13 by default;
+    the Stewart platform's, 5)."""
+    from ..machines import part
 
-    return region(params, share, n)
+    plan = part(params, "plan")
+    return plan.certified_region(params, share) if n is None else plan.certified_region(params, share, n)
 
 
 #: DAQP's exit flags (https://darnstrom.github.io/daqp/parameters)

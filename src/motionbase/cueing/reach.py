@@ -30,9 +30,9 @@ import math
 import numba as nb
 import numpy as np
 
+from ..jit import JIT as _JIT
 from ..machines.base import POSE, SINGULAR
 from ..machines.dynamics import evaluate
-from ..jit import JIT as _JIT
 
 __all__ = ["ReachLimiter"]
 

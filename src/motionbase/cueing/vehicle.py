@@ -75,7 +75,7 @@ class Drive:
 
     def flight(self) -> Flight:
         """The cueing inputs as a flight (the format of ``cue`` and ``live --source replay:``)."""
-        return Flight(self.t.copy(), self.f.copy(), self.omega.copy(), source=self.name)
+        return Flight(self.t.copy(), self.f.copy(), self.omega.copy(), source=self.name, vehicle="car")
 
 
 def _cosine(x: float, x0: float, x1: float) -> tuple[float, float]:

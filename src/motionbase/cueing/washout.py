@@ -57,7 +57,11 @@ from ..params import Parameters, _show
 from .limiter import WorkspaceLimiter, _limit, build_limiter
 
 __all__ = ["CueingSettings", "CueingError", "MotionCueing", "CueResult", "cue_flight", "load_settings",
-           "SETTINGS_KEYS"]
+           "SETTINGS_KEYS", "POSE_NAMES"]
+
+#: the pose coordinates this washout cues (heave, roll, pitch): a machine whose ``dof_names`` are these
+#: takes it (:func:`motionbase.cueing.classical.washout_for`)
+POSE_NAMES = ("h", "phi", "psi")
 
 
 class CueingError(ValueError):

@@ -51,7 +51,12 @@ from .washout import (
     flight_with_tail,
 )
 
-__all__ = ["MotionCueing6", "cue_flight6", "NSTATE6"]
+__all__ = ["MotionCueing6", "cue_flight6", "NSTATE6", "POSE_NAMES"]
+
+#: the pose coordinates this washout cues (surge, sway, heave, roll, pitch, yaw; the angles those of
+#: ``R = Rz(yaw) Rx(roll) Ry(pitch)``): a machine whose ``dof_names`` are these takes it
+#: (:func:`motionbase.cueing.classical.washout_for`)
+POSE_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 # the state vector
 _S_SM = 0     # input smoothing, 6 channels x (y, dy): fx, fy, fz, p, q, r in platform axes

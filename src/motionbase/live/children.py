@@ -164,16 +164,13 @@ def _receive(sock: socket.socket):
 
 
 def _machine(args: argparse.Namespace):
-    """The parameter file's machine: its parameters, pose coordinates and their names."""
-    from ..params import load_params, machine_of
+    """The parameter file's machine (any machine's, by its ``machine`` key): its parameters, the number of
+    its pose coordinates and their names."""
+    from ..machines import load_machine_params, machine_for
 
-    if machine_of(args.params) == "stewart6":
-        from ..machines.stewart6 import DOF_NAMES, load_stewart
-
-        return load_stewart(args.params), 6, DOF_NAMES
-    from ..machines.rph3 import DOF_NAMES
-
-    return load_params(args.params), 3, DOF_NAMES
+    params = load_machine_params(args.params)
+    names = tuple(machine_for(params).dof_names)
+    return params, len(names), names
 
 
 def _run_sim(args: argparse.Namespace) -> None:

@@ -2,7 +2,8 @@
 
 :class:`Driver` is what a control engineer embeds in a loop of their own: ``feed`` it each
 telemetry sample as it arrives, call ``tick`` once per period, send the command it returns.
-It composes what exists: the cueing (:class:`~motionbase.cueing.MotionCueing`, stepped at
+It composes what exists: the cueing (the machine's classical washout,
+:func:`~motionbase.cueing.classical.washout_for`, or the optimal cueing, stepped at
 the tick rate with the latest valid inputs), the supervisor's states, and the guard
 (:mod:`motionbase.guard`), which every command passes last.
 
@@ -59,7 +60,7 @@ from collections import Counter
 import numba as nb
 import numpy as np
 
-from ..cueing import CueingSettings, MotionCueing
+from ..cueing import CueingSettings
 from ..guard import CODE_NAMES, OVERRIDE, Guard
 from ..machines import Machine
 from ..machines.ups import _JIT
@@ -159,12 +160,10 @@ class Driver:
         self.dt = 1.0 / self.rate
         self.timeout, self.park_after, self.engage_s = float(timeout), float(park_after), float(engage)
         self.max_time_jump = float(max_time_jump)
-        if mpc is None and machine.name == "stewart6":   # the six-axis washout
-            from ..cueing.washout6 import MotionCueing6
+        if mpc is None:   # the classical washout that cues the machine's pose coordinates
+            from ..cueing.classical import washout_for
 
-            self.cueing = MotionCueing6(machine.params, cueing)
-        elif mpc is None:
-            self.cueing = MotionCueing(machine.params, cueing)
+            self.cueing = washout_for(machine).streaming(machine.params, cueing)
         else:  # the optimal cueing (constant prediction: what a live simulator gives), same step()
             from ..cueing.mpc import MPCCueing
 

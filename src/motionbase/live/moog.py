@@ -52,7 +52,11 @@ import time
 import numpy as np
 
 __all__ = ["MoogSink", "check_machine", "MCW", "STATES", "FAULTS", "COMMAND", "RESPONSE", "ENVELOPE",
-           "to_moog", "from_moog", "decode_response", "fault_names", "HEAVE_NEUTRAL"]
+           "to_moog", "from_moog", "decode_response", "fault_names", "HEAVE_NEUTRAL", "POSE_NAMES"]
+
+#: the pose :func:`to_moog` converts, in this order (``R = Rz(yaw) Rx(roll) Ry(pitch)``, docs/model.md): a
+#: machine whose ``dof_names`` are these is one a Moog's commands can drive
+POSE_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 COMMAND = struct.Struct(">I6fI")     # 32 bytes
 RESPONSE = struct.Struct(">III6fI")  # 40 bytes
@@ -135,8 +139,10 @@ def from_moog(d: np.ndarray, neutral: np.ndarray) -> np.ndarray:
 
 
 def check_machine(machine) -> None:
-    """A Moog is driven by a six-axis machine's commands: ``ValueError`` in the user's terms otherwise."""
-    if machine.name != "stewart6":
+    """A Moog is driven by a six-axis machine's commands, its pose coordinates those :func:`to_moog`
+    converts (:data:`POSE_NAMES`, asked of the machine's ``dof_names``): ``ValueError`` in the user's
+    terms otherwise."""
+    if tuple(machine.dof_names) != POSE_NAMES:
         raise ValueError("--output moog drives a six-axis machine: give a machine = \"stewart6\" "
                          "parameter file (examples/stewart.toml is sized to the Moog 6DOF2000E)")
 

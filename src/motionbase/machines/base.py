@@ -474,6 +474,7 @@ PARTS: dict[str, str] = {
     "margins": "the compiled workspace model and its pose and motion checks",
     "envelope": "the compiled excursions and speed and acceleration envelope",
     "compile": "what motionbase compile runs of the room's own kernels",
+    "cueing": "what the cue and its report need: the axes, the margins along a motion, the excursions",
 }
 
 
@@ -515,6 +516,9 @@ def part(of: Any, name: str) -> Any:
 def machine_name(params: Any) -> str:
     """The name of the machine a parameter set describes (a key of :data:`ROOMS`), by the type of its
     parameters."""
+    for name in ROOMS:   # the room whose parameters' type it is, before one whose type it derives from
+        if type(params) is room(name).PARAMETERS:
+            return name
     for name in ROOMS:
         if isinstance(params, room(name).PARAMETERS):
             return name

@@ -4,6 +4,12 @@ The pilot sits on the platform facing ``+x``; aircraft body axes (x forward, y r
 z down) are platform ``x, -y, -z``. So an aircraft roll to the right is ``+phi`` and a
 nose-up pitch is ``-psi``. The specific force ``f = a - g`` is evaluated at the pilot's
 head, ``cockpit.head`` in the platform frame (from ``M``).
+
+The room's part ``cockpit``; its interface (the same in every room's ``cockpit.py``):
+``simulated_cues(params, x, dx, ddx) -> (f, w)``, what the platform gives the pilot (N, 3) each, in
+aircraft body axes; ``head_motion(params, x, dx, ddx) -> (p, v, a)``, the head's position, velocity
+and acceleration (N, 3) each in the base frame. The rest (:func:`body_rates_platform`, the axis maps)
+is this machine's own.
 """
 
 from __future__ import annotations

@@ -1,5 +1,13 @@
 """What the optimal cueing (:mod:`motionbase.cueing.mpc`) needs of the paper's machine: the pose region
-its plans stay in, certified inside the workspace, and the plant's pieces (cues, leg speeds, forces)."""
+its plans stay in, certified inside the workspace, and the plant's pieces (cues, leg speeds, forces).
+
+The room's part ``plan``; its interface (the same in every room's ``plan.py``):
+``certified_region(params, share=0.95, n=...)`` the :class:`~motionbase.machines.region.PoseRegion` the
+plans stay in (``n`` the grid per axis it is certified on, the room's default when not given);
+``plant_parts(params, share, machine)`` the fields of :class:`motionbase.cueing.mpc.Plant`;
+``LIVE_RATE_HZ`` the ``live`` loop's default rate with the optimal cueing, and ``LIVE_RATE_MAX_HZ`` the
+highest rate its step holds (``inf``: no bound known), ``LIVE_RATE_WHY`` why (empty when unbounded).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +17,13 @@ from ...params import Parameters
 from ..base import gravity_cue
 from ..region import PoseRegion, RegionCache
 
-__all__ = ["certified_region", "plant_parts"]
+__all__ = ["certified_region", "plant_parts", "LIVE_RATE_HZ", "LIVE_RATE_MAX_HZ", "LIVE_RATE_WHY"]
+
+#: the live loop with the optimal cueing: its default rate, no bound known on it (its step is about 0.5 ms
+#: p50, 1 ms p99: docs/mpc.md)
+LIVE_RATE_HZ = 500.0
+LIVE_RATE_MAX_HZ = float("inf")
+LIVE_RATE_WHY = ""
 
 
 #: the regions certified in this process, by the machine's parameter file, share, grid, limits and

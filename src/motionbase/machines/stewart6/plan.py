@@ -1,6 +1,7 @@
 """What the optimal cueing (:mod:`motionbase.cueing.mpc`) needs of the Stewart platform: the pose region
 its plans stay in, certified inside the workspace (every pose limit but the stroke, which linearised rows
-keep), and the plant's pieces (cues, leg speeds, forces, strokes)."""
+keep), and the plant's pieces (cues, leg speeds, forces, strokes). The room's part ``plan`` (the
+interface: :mod:`motionbase.machines.rph3.plan`)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,13 @@ import numpy as np
 from ..base import gravity_cue
 from ..region import PoseRegion, RegionCache, largest_region, unit_points
 
-__all__ = ["certified_region", "plant_parts"]
+__all__ = ["certified_region", "plant_parts", "LIVE_RATE_HZ", "LIVE_RATE_MAX_HZ", "LIVE_RATE_WHY"]
+
+#: the live loop with the optimal cueing: its step takes 3.1-3.2 ms p50 and 5.9-6.6 ms p99
+#: (docs/machines.md), so 100 Hz by default and a tick of 6.7 ms (150 Hz) at most
+LIVE_RATE_HZ = 100.0
+LIVE_RATE_MAX_HZ = 150.0
+LIVE_RATE_WHY = "the Stewart platform's MPC step takes 3-7 ms"
 
 #: the regions certified in this process, by the machine's parameter file, share and grid (a few
 #: seconds each: an optimal cueing and its oracle on the same machine certify once)
