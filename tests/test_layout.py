@@ -217,52 +217,9 @@ def _name_tests(path: Path) -> list[str]:
     return out
 
 
-#: the modules not yet converted, with the number of name tests each still has: it may only shrink
-#: (a module converted leaves the list; a new name test anywhere fails)
-PENDING: dict[str, int] = {
-    "motionbase.bench.common": 1,
-    "motionbase.bench.control": 1,
-    "motionbase.bench.cueing": 1,
-    "motionbase.bench.identification": 1,
-    "motionbase.cli": 1,
-    "motionbase.cli._common": 17,
-    "motionbase.cli.control": 2,
-    "motionbase.cli.cueing": 3,
-    "motionbase.cli.identification": 4,
-    "motionbase.cli.live": 3,
-    "motionbase.cli.motion": 11,
-    "motionbase.cli.sweep": 5,
-    "motionbase.cli.view": 5,
-    "motionbase.cli.workspace": 8,
-    "motionbase.compare_machines": 31,
-    "motionbase.compile": 12,
-    "motionbase.control.controllers": 1,
-    "motionbase.control.report": 3,
-    "motionbase.cueing.cockpit": 1,
-    "motionbase.cueing.compare": 11,
-    "motionbase.cueing.mpc": 1,
-    "motionbase.identification.base": 3,
-    "motionbase.identification.data": 1,
-    "motionbase.identification.excitation": 7,
-    "motionbase.identification.fit": 3,
-    "motionbase.identification.regressor": 5,
-    "motionbase.live.children": 3,
-    "motionbase.live.driver": 1,
-    "motionbase.live.moog": 1,
-    "motionbase.sizing": 7,
-    "motionbase.sweep.design": 1,
-    "motionbase.sweep.kernels": 2,
-    "motionbase.sweep.schema": 8,
-    "motionbase.sweep.space": 1,
-    "motionbase.viz": 11,
-    "motionbase.workspace": 1,
-    "motionbase.workspace.envelope": 1,
-    "motionbase.workspace.limits": 1,
-    "motionbase.workspace.maps": 1,
-    "motionbase.workspace.plots": 6,
-    "motionbase.workspace.report": 1,
-    "motionbase.workspace.singularity": 2,
-}
+#: modules not yet converted, with the number of name tests each may still have (none today: every
+#: capability asks the machine; a module that must wait for a conversion is listed here with its count)
+PENDING: dict[str, int] = {}
 
 
 def _above_machines() -> dict[str, Path]:

@@ -24,7 +24,7 @@ def format_benchmark(result: dict) -> str:
               if k.endswith(("_diff_N", "_diff", "_mismatches"))]
     if result.get("measures"):
         lines += ["", "other measures:"]
-        lines += [f"  {k:<36} {v:.4g}" for k, v in result["measures"].items() if v is not None]
+        lines += [f"  {k:<36} {_measure(v)}" for k, v in result["measures"].items() if v is not None]
     load = result["machine"].get("load_avg_1min")
     load_note = load is not None and load > 1.5  # the bench itself keeps one core busy
     lines += ["", "targets:"]
@@ -38,3 +38,10 @@ def format_benchmark(result: dict) -> str:
         lines.append(f"  {t['target']:<66} {value:>12}  {state}")
     lines += [f"note: {n}" for n in result["notes"]]
     return "\n".join(lines)
+
+
+def _measure(v) -> str:
+    """A measure: a number, or a range ``[min, max]``."""
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+    return f"{v:.4g}"
