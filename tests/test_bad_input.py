@@ -175,8 +175,8 @@ CASES: dict[str, Case] = {
         ("x", "dx", "ddx")),
     "motionbase.machines.rph3.kinematics.task_jacobian": Case(
         lambda a: K.task_jacobian(P, a["x"]), lambda: dict(x=X3), ("x",)),
-    "motionbase.machines.rph3.kinematics.jacobian_condition": Case(
-        lambda a: K.jacobian_condition(P, a["x"]), lambda: dict(x=X3), ("x",)),
+    "motionbase.machines.rph3.kinematics.raw_jacobian_condition": Case(
+        lambda a: K.raw_jacobian_condition(P, a["x"]), lambda: dict(x=X3), ("x",)),
     "motionbase.machines.rph3.kinematics.check_workspace": Case(
         lambda a: K.check_workspace(P, a["x"], a["q"]), lambda: dict(x=X3, q=K3.q), ("x", "q")),
     "motionbase.machines.rph3.kinematics.check_forces_workspace": Case(
@@ -430,7 +430,7 @@ def test_nan_no_longer_reaches_lapack(capfd):
     X = X3.copy()
     X[0, 2] = math.nan
     for call in (lambda: noc.leg_forces(P, X), lambda: mbm().inverse_dynamics(X, DX3, DDX3),
-                 lambda: K.jacobian_condition(P, X)):
+                 lambda: K.raw_jacobian_condition(P, X)):
         with pytest.raises(InputError):
             call()
     assert "DLASCL" not in capfd.readouterr().err

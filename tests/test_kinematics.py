@@ -31,7 +31,7 @@ def test_warm_started_fk_follows_the_branch_of_a_trajectory(route):
     rng = np.random.default_rng(17)
     x = np.column_stack([rng.uniform(1.0, 1.4, 2000), rng.uniform(-0.65, 0.65, (2000, 2))])
     # near a singularity two assemblies come arbitrarily close: keep well-conditioned poses
-    x = x[K.jacobian_condition(P, x) < 200]
+    x = x[K.raw_jacobian_condition(P, x) < 200]
     assert len(x) > 1900
     q = K.inverse_kinematics(P, x).q
     guess = x + rng.uniform(-5e-3, 5e-3, x.shape)
@@ -99,7 +99,7 @@ def test_task_jacobian_is_the_derivative_of_q():
         dx[c] = d
         fd = (K.inverse_kinematics(P, x + dx).q - K.inverse_kinematics(P, x - dx).q) / (2 * d)
         np.testing.assert_allclose(J[:, :, c], fd, atol=1e-9)
-    cond = K.jacobian_condition(P, x)
+    cond = K.raw_jacobian_condition(P, x)
     assert np.all(cond >= 1) and np.all(np.isfinite(cond))
 
 
@@ -162,3 +162,18 @@ def test_workspace_check_names_the_sample():
         K.check_workspace(p, x)
     with pytest.raises(K.OutsideWorkspaceError, match="row 2: roll/pitch"):
         K.check_workspace(P, np.array([[1.2, 0, 0], [1.2, 2.0, 0]]), label="row", first=1)
+
+
+def test_the_old_name_of_the_raw_condition_number_warns_and_forwards():
+    """One name per quantity: ``jacobian_condition`` was the raw ``cond(J_x)`` here and the homogeneous
+    ``cond(J~)`` in the workspace; the raw one is ``raw_jacobian_condition`` now, the old name warns."""
+    import motionbase
+    from motionbase import workspace
+
+    x = np.array([[1.2, 0.0, 0.0]])
+    with pytest.warns(DeprecationWarning, match="raw_jacobian_condition"):
+        old = motionbase.jacobian_condition
+    assert old is motionbase.raw_jacobian_condition
+    raw = float(motionbase.raw_jacobian_condition(P, x)[0])
+    homogeneous = float(workspace.jacobian_condition(workspace.build_workspace(P), x)[0])
+    assert raw == pytest.approx(np.sqrt(6), rel=1e-9) and homogeneous == pytest.approx(np.sqrt(2), rel=1e-6)

@@ -263,7 +263,7 @@ def test_condition_is_the_homogeneous_one(model):
         from motionbase.workspace import build_workspace, homogeneous_jacobian
 
         ref = np.linalg.cond(homogeneous_jacobian(build_workspace(model.params), x))
-        assert not np.allclose(c, motionbase.jacobian_condition(model.params, x))   # not the raw one
+        assert not np.allclose(c, motionbase.raw_jacobian_condition(model.params, x))   # not the raw one
     else:
         from motionbase.machines.stewart6.workspace import margins_batch
 

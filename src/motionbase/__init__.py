@@ -53,7 +53,7 @@ from .machines.rph3.kinematics import (
     forward_kinematics,
     forward_kinematics_paper,
     inverse_kinematics,
-    jacobian_condition,
+    raw_jacobian_condition,
     task_jacobian,
 )
 from .params import ParameterError, Parameters, load_params
@@ -69,6 +69,10 @@ def __getattr__(name: str):
         import importlib
 
         return importlib.import_module(f".{name}", __name__)
+    if name == "jacobian_condition":   # renamed: it was the raw number, beside the homogeneous one's name
+        from .machines.rph3 import kinematics
+
+        return kinematics.__getattr__(name)
     if name == "MotionBaseModel":   # the paper's machine's closed chain in Pinocchio, from its room
         from .machines.rph3.closed_chain import MotionBaseModel
 
@@ -87,7 +91,7 @@ __all__ = [
     "forward_kinematics",
     "forward_kinematics_paper",
     "task_jacobian",
-    "jacobian_condition",
+    "raw_jacobian_condition",
     "InputError",
     "KinematicsError",
     "NoAssemblyError",

@@ -315,7 +315,7 @@ class MachineModel:
         ``J~ = J diag(1 for lengths, 1/L for angles)``, ``L`` the machine's characteristic length (the
         paper's machine: the platform's circumradius; the Stewart platform: ``platform_radius``): the
         number ``geometry.singular_cond`` bounds (:func:`motionbase.workspace.jacobian_condition`,
-        not the raw :func:`motionbase.jacobian_condition`)."""
+        not the raw :func:`motionbase.raw_jacobian_condition`)."""
         X, one = self._poses("x", x, check)
         c = self._room.condition(X)
         return float(c[0]) if one else c

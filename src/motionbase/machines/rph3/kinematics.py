@@ -55,7 +55,7 @@ __all__ = [
     "platform_motion",
     "inverse_kinematics",
     "task_jacobian",
-    "jacobian_condition",
+    "raw_jacobian_condition",
     "check_workspace",
     "check_forces_workspace",
     "branch_sign",
@@ -327,13 +327,29 @@ def _task_jacobian(k: LegKinematics, phi: np.ndarray) -> np.ndarray:
     return np.stack([k.e[..., 2], rxe[..., 0], col_psi], -1)
 
 
-def jacobian_condition(params: Parameters, x: np.ndarray, check: bool = True) -> np.ndarray:
-    """Singularity measure: 2-norm condition number of :func:`task_jacobian` (N,).
+def raw_jacobian_condition(params: Parameters, x: np.ndarray, check: bool = True) -> np.ndarray:
+    """The 2-norm condition number of the raw :func:`task_jacobian` ``J_x`` (N,), in mixed units.
 
-    Heave, roll and pitch have different units, so the number depends on them
-    (metres and radians here); it grows without bound at a singular pose.
+    Heave, roll and pitch have different units, so the number depends on them (metres and radians
+    here: 2.449 at the default neutral pose); it grows without bound at a singular pose. The number
+    ``geometry.singular_cond`` bounds is that of the dimensionally homogeneous Jacobian
+    (:func:`motionbase.workspace.jacobian_condition`, :meth:`MachineModel.condition
+    <motionbase.machines.base.MachineModel.condition>`: 1.414 there). Until 2026-12 this was named
+    ``jacobian_condition``, the homogeneous one's name too: that name now warns and forwards here.
     """
     return np.linalg.cond(task_jacobian(params, x, check=check))
+
+
+def __getattr__(name: str):
+    if name == "jacobian_condition":
+        import warnings
+
+        warnings.warn("motionbase.kinematics.jacobian_condition is the raw Jacobian's condition number, "
+                      "renamed raw_jacobian_condition; the homogeneous one (what geometry.singular_cond "
+                      "bounds) is motionbase.workspace.jacobian_condition or MachineModel.condition",
+                      DeprecationWarning, stacklevel=2)
+        return raw_jacobian_condition
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def check_workspace(params: Parameters, x: np.ndarray, q: np.ndarray | None = None,
