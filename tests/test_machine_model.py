@@ -307,3 +307,22 @@ def test_load_machine_reads_either_file_from_the_package():
     assert motionbase.load_machine is load_machine
     assert motionbase.load_machine(str(STEWART)).name == "stewart6"
     assert motionbase.load_machine(None).name == "rph3"
+
+
+@pytest.mark.parametrize("path", [None, "examples/stewart.toml", "examples/rotary.toml"])
+def test_the_model_is_the_one_object_a_capability_takes(path):
+    """The capability view's attributes are the model's: the guard takes a model as it takes a Machine,
+    and keeps the same limits (its first command from park equals the Machine's)."""
+    from motionbase.guard import Guard
+    from motionbase.machines import machine_for
+
+    model = motionbase.load_machine(path)
+    machine = machine_for(model.params)
+    assert np.array_equal(model.park, machine.park) and model.kernel_id == machine.kernel_id
+    n = model.n_dof
+    target = np.zeros(3 * n)
+    target[:n] = model.neutral
+    a, b = Guard(model, 0.002).step(target.copy()), Guard(machine, 0.002).step(target.copy())
+    assert np.array_equal(a, b)
+    with pytest.raises(AttributeError, match="has no attribute 'nonsense'"):
+        model.nonsense  # noqa: B018

@@ -165,8 +165,10 @@ class MachineModel:
     (:class:`~motionbase.errors.OutsideWorkspaceError`), as each room's routes do.
 
     ``machine`` is the capability view (:class:`Machine`: limits, park pose, cues, the guard's
-    kernel). Each method calls the room's own functions (``room`` below, one adapter per machine in
-    ``machines/<room>/model.py``); nothing is computed here but shapes."""
+    kernel); its attributes are the model's too (``model.park``, ``model.limits(margin)``,
+    ``model.kernel_id``), so the model is the one object to hand to any capability. Each method calls
+    the room's own functions (``room`` below, one adapter per machine in ``machines/<room>/model.py``);
+    nothing is computed here but shapes."""
 
     def __init__(self, machine: Machine | Any, room: Any) -> None:
         # ``machine``: the capability view, or a function building it on first use (the kinematics and
@@ -228,6 +230,16 @@ class MachineModel:
     def route_aliases(self) -> dict[str, str]:
         """Other names of routes this machine accepts (the paper's machine: ``noc``, ``fast``)."""
         return dict(self._room.ALIASES)
+
+    def __getattr__(self, name: str) -> Any:
+        # what the capability view declares (limits, park, stroke, cues, the guard's kernel, ...) is the
+        # model's too: one object for a user to hold and to hand to any capability
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            return getattr(self.machine, name)
+        except AttributeError:
+            raise AttributeError(f"{type(self).__name__} {self.name!r} has no attribute {name!r}") from None
 
     def __repr__(self) -> str:
         dofs = ", ".join(self.dof_names)
