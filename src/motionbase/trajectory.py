@@ -71,7 +71,7 @@ class Trajectory:
         if t.ndim != 1:
             raise TrajectoryError(f"t must be one-dimensional, got shape {t.shape}")
         x = np.asarray(self.x, dtype=float)
-        n = x.shape[1] if x.ndim == 2 and x.shape[1] == 6 else 3
+        n = x.shape[1] if x.ndim == 2 and x.shape[1] > 0 else 3   # the pose coordinates of any machine
         for name in ("x", "dx", "ddx"):
             a = np.asarray(getattr(self, name), dtype=float)
             if a.shape != (t.size, n):
