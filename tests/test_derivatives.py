@@ -1,4 +1,4 @@
-"""Analytical derivatives of the closed-chain dynamics (issue 48): on both machines, at seeded random
+"""Analytical derivatives of the closed-chain dynamics (issue 48): on the three machines, at seeded random
 states inside the workspace, every derivative agrees with central differences of routes that are not
 Pinocchio's (the forward dynamics of the compiled kernels, the leg forces of the analytic NumPy route);
 the two derivative sets satisfy the implicit-function identity; shapes of one sample and of batches;
@@ -11,8 +11,11 @@ import pytest
 from motionbase import load_machine
 from motionbase.errors import InputError
 
-PATHS = {"rph3": None, "stewart6": "examples/stewart.toml"}
+PATHS = {"rph3": None, "stewart6": "examples/stewart.toml", "rotary6": "examples/rotary.toml"}
 TOL = 1e-6   # relative to the matrix's largest entry
+#: the sampled poses' spread per machine: the rotary hexapod reaches less (heave +-0.06 m, about 11 deg
+#: of roll and yaw from neutral: examples/rotary.toml), half the others' keeps every leg assembled
+SPREAD = {"rph3": 1.0, "stewart6": 1.0, "rotary6": 0.5}
 
 
 @pytest.fixture(scope="module", params=list(PATHS))
@@ -23,7 +26,7 @@ def machine(request):
 def _states(model, count: int, seed: int = 48):
     """Poses well inside the workspace, rates and accelerations of a brisk motion."""
     rng = np.random.default_rng(seed)
-    amp = np.array([0.05 if unit == "m" else 0.1 for unit in model.dof_units])
+    amp = SPREAD[model.name] * np.array([0.05 if unit == "m" else 0.1 for unit in model.dof_units])
     x = model.neutral + amp * rng.uniform(-1, 1, (count, model.n_dof))
     dx = 4 * amp * rng.uniform(-1, 1, x.shape)
     ddx = 40 * amp * rng.uniform(-1, 1, x.shape)
@@ -90,6 +93,37 @@ def test_the_two_derivative_sets_satisfy_the_implicit_function_identity(machine)
     np.testing.assert_allclose(machine.forward_dynamics(X, DX, F), DDX, atol=1e-9 * np.abs(DDX).max())
 
 
+def test_the_compiled_tree_partials_agree_with_the_closures_route(machine):
+    """Each room's compiled ``Phi`` and ``dv/dx`` (the polarisation of its tree states) against those of the
+    closures' Jacobians (the route of a room without them): the same partials, to rounding."""
+    from motionbase.machines.derivatives import TaskDerivatives
+
+    engine = machine.derivatives()
+    assert engine.partials is not None
+    closures = TaskDerivatives(machine.pinocchio(), engine.configuration)
+    X, DX, DDX = _states(machine, 3, seed=13)
+    F = machine.leg_forces(X, DX, DDX)
+    for i in range(X.shape[0]):
+        a, b = engine.sample(X[i], DX[i], F[i]), closures.sample(X[i], DX[i], F[i])
+        for name in ("dacc_dx", "dacc_dv", "dacc_df", "dddq_dx", "dddq_dv", "dddq_df", "J", "dJdx", "q"):
+            ref = getattr(b, name)
+            np.testing.assert_allclose(getattr(a, name), ref, rtol=0, atol=1e-12 * np.abs(ref).max(),
+                                       err_msg=name)
+        np.testing.assert_allclose(a.ddx, DDX[i], atol=1e-9 * np.abs(DDX[i]).max())
+        np.testing.assert_allclose(b.ddx, DDX[i], atol=1e-9 * np.abs(DDX[i]).max())
+
+
+def test_a_pose_where_a_leg_cannot_assemble_is_refused_as_singular():
+    """The rotary hexapod's rods cannot reach a platform far above its heave range: no tree state, and the
+    derivatives say so (the workspace itself is not tested, as in ``forward_dynamics``)."""
+    from motionbase.errors import SingularityError
+
+    model = load_machine(PATHS["rotary6"])
+    x = model.neutral + np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    with pytest.raises(SingularityError, match="singular"):
+        model.forward_dynamics_derivatives(x, np.zeros(6), np.zeros(6))
+
+
 def test_shapes_of_one_sample_and_of_batches(machine):
     n, m = machine.n_dof, machine.n_legs
     X, DX, DDX = _states(machine, 2, seed=11)
@@ -148,3 +182,30 @@ def test_analytic_linearisation_agrees_with_finite_differences(machine, actuator
     assert list(sys.state_labels) == plant.state_names and list(sys.output_labels) == plant.output_names
     with pytest.raises(ValueError, match="method"):
         linearize_plant(plant, s, u, method="spline")
+
+
+def test_linearize_plant_builds_what_control_ss_builds(machine):
+    """Both methods' ``StateSpace`` (made from a template of the plant's signal names) is what
+    ``control.ss`` makes of the same matrices, and every call's is its own."""
+    import control
+
+    from motionbase.control import Plant
+    from motionbase.control.linear import linearize_plant
+
+    plant = Plant(machine.params, "ideal")
+    s, u = plant.rest_state()
+    sys, other = linearize_plant(plant, s, u), linearize_plant(plant, s, u, method="fd")
+    ref = control.ss(sys.A, sys.B, sys.C, sys.D, states=plant.state_names, inputs=plant.input_names,
+                     outputs=plant.output_names, name=sys.name)
+    assert type(sys) is type(ref) and vars(sys).keys() == vars(ref).keys()
+    assert (sys.name, sys.dt, sys.nstates, sys.ninputs, sys.noutputs) == \
+        (ref.name, ref.dt, ref.nstates, ref.ninputs, ref.noutputs)
+    for labels in ("state_labels", "input_labels", "output_labels"):
+        assert list(getattr(sys, labels)) == list(getattr(ref, labels))
+    z, w = np.linspace(-1, 1, plant.n_states), np.linspace(1, 2, plant.n_legs)
+    for fn in ("dynamics", "output"):
+        np.testing.assert_array_equal(getattr(sys, fn)(0.0, z, w), getattr(ref, fn)(0.0, z, w))
+    np.testing.assert_allclose(other.A, sys.A, atol=1e-6 * np.abs(sys.A).max())
+    sys.set_inputs([f"w{i}" for i in range(plant.n_legs)])
+    assert list(other.input_labels) == plant.input_names
+    assert list(linearize_plant(plant, s, u).input_labels) == plant.input_names

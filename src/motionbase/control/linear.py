@@ -111,6 +111,19 @@ class _Linearizer:
         self.ds, self.f, self.w = np.zeros(self.ns), np.zeros(m), np.zeros(W_SIZE)
         ny = len(plant.output_names)
         self.ny = ny
+        # the constant entries of A, B, C, D, copied per call: dx/dt = dx; the outputs x (and the
+        # chamber pressures); for ideal legs f = u
+        A, B = np.zeros((self.ns, self.ns)), np.zeros((self.ns, m))
+        A[:n, n:a0] = np.eye(n)
+        C, D = np.zeros((ny, self.ns)), np.zeros((ny, m))
+        C[3 * m:3 * m + n, :n] = np.eye(n)
+        if plant.kind == "ideal":
+            D[2 * m:3 * m] = np.eye(m)
+        if plant.kind == "hydraulic":
+            base = 3 * m + n
+            C[base + self.legs, a0 + na * self.legs + 2] = 1.0
+            C[base + m + self.legs, a0 + na * self.legs + 3] = 1.0
+        self.constant = (A, B, C, D)
 
     def rhs(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``ds/dt`` (a view of the scratch: copy what you keep) and the applied forces in ``self.f``."""
@@ -160,8 +173,8 @@ class _Linearizer:
                 along(1e-4 * np.maximum(1.0, np.abs(dq)), True))
 
     def matrices(self, s0: np.ndarray, u0: np.ndarray):
-        plant, act = self.plant, self.plant.actuator
-        n, m, na, ns, legs = self.n, self.m, self.na, self.ns, self.legs
+        plant = self.plant
+        n, m, na = self.n, self.m, self.na
         kind = plant.kind
         a0 = 2 * n
         x, dx = s0[:n], s0[n:a0]
@@ -171,59 +184,46 @@ class _Linearizer:
             self.rhs(s0, u0)
             f = self.f.copy()       # the applied leg forces at the operating point
         p = self.engine.sample(x, dx, f)
-        J, dJdx = p.J, p.dJdx
-        dq = J @ dx
-        # the applied forces' partials: df = Fx d x + Fv d dx + Fa d(actuator states) + Fu d u
-        Fa = np.zeros((m, ns - a0))
-        if kind == "ideal":
-            Fx, Fv, Fu = np.zeros((m, n)), np.zeros((m, n)), np.eye(m)
-        else:
-            Fu = np.zeros((m, m))
-            Fr = (act.viscous_friction + act.coulomb_friction / act.friction_velocity
-                  / np.cosh(dq / act.friction_velocity) ** 2)[:, None]     # d F_fr / d dq
-            Fx, Fv = -Fr * dJdx, -Fr * J
-            if kind == "hydraulic":
-                Fa[legs, na * legs + 2] = act.area_a
-                Fa[legs, na * legs + 3] = -act.area_b
-            else:   # electric: f = k tau - m_r ddq(x, dx, f) - F_fr(dq)
-                mr = act.reflected_mass
-                K = np.linalg.inv(np.eye(m) + mr * p.dddq_df)
-                Fx, Fv = K @ (Fx - mr * p.dddq_dx), K @ (Fv - mr * p.dddq_dv)
-                Fa = K * act.force_per_torque
-        A, B = np.zeros((ns, ns)), np.zeros((ns, m))
-        A[:n, n:a0] = np.eye(n)
-        af = p.dacc_df
-        A[n:a0, :n] = p.dacc_dx + af @ Fx
-        A[n:a0, n:a0] = p.dacc_dv + af @ Fv
-        if na:
-            A[n:a0, a0:] = af @ Fa
-            # the actuators' own equations: central differences, every leg at once
-            rows, sc = self.rows, self.scales
-            for t in range(na):
-                cols = a0 + na * legs + t
-                h = 1e-4 * np.maximum(sc[cols], np.abs(s0[cols]))
-                A[rows, cols[:, None]] = self.per_leg(s0, u0, cols, h, False)
-            usc = self.input_scales
-            B[rows, legs[:, None]] = self.per_leg(s0, u0, legs, 1e-4 * np.maximum(usc, np.abs(u0)), True)
-            q = p.q
-            Gq, Gdq = self.along_legs(s0, u0, np.linalg.inv(J), dJdx, q, dq)
-            for t in range(na):   # row (i, t): dg/dq_i J_i + dg/d dq_i d(J dx)/dx_i, and dg/d dq_i J_i
-                r = a0 + na * legs + t
-                A[r, :n] = Gq[:, t, None] * J + Gdq[:, t, None] * dJdx
-                A[r, n:a0] = Gdq[:, t, None] * J
-        else:
-            B[n:a0] = af @ Fu
+        J, dJdx, af = p.J, p.dJdx, p.dacc_df
+        A, B, C, D = (M.copy() for M in self.constant)
         # outputs: q, dq, f, x (and the chamber pressures)
-        C, D = np.zeros((self.ny, ns)), np.zeros((self.ny, m))
         C[:m, :n] = J
         C[m:2 * m, :n], C[m:2 * m, n:a0] = dJdx, J
-        C[2 * m:3 * m, :n], C[2 * m:3 * m, n:a0], C[2 * m:3 * m, a0:] = Fx, Fv, Fa
-        D[2 * m:3 * m] = Fu
-        C[3 * m:3 * m + n, :n] = np.eye(n)
+        if kind == "ideal":     # f = u: df = du
+            A[n:a0, :n], A[n:a0, n:a0], B[n:a0] = p.dacc_dx, p.dacc_dv, af
+            return A, B, C, D
+        # the applied forces' partials: df = Fx d x + Fv d dx + Fa d(actuator states) + Fu d u
+        act, ns, legs = plant.actuator, self.ns, self.legs
+        dq = J @ dx
+        Fa = np.zeros((m, ns - a0))
+        Fr = (act.viscous_friction + act.coulomb_friction / act.friction_velocity
+              / np.cosh(dq / act.friction_velocity) ** 2)[:, None]     # d F_fr / d dq
+        Fx, Fv = -Fr * dJdx, -Fr * J
         if kind == "hydraulic":
-            base = 3 * m + n
-            C[base + legs, a0 + na * legs + 2] = 1.0
-            C[base + m + legs, a0 + na * legs + 3] = 1.0
+            Fa[legs, na * legs + 2] = act.area_a
+            Fa[legs, na * legs + 3] = -act.area_b
+        else:   # electric: f = k tau - m_r ddq(x, dx, f) - F_fr(dq)
+            mr = act.reflected_mass
+            K = np.linalg.inv(np.eye(m) + mr * p.dddq_df)
+            Fx, Fv = K @ (Fx - mr * p.dddq_dx), K @ (Fv - mr * p.dddq_dv)
+            Fa = K * act.force_per_torque
+        A[n:a0, :n] = p.dacc_dx + af @ Fx
+        A[n:a0, n:a0] = p.dacc_dv + af @ Fv
+        A[n:a0, a0:] = af @ Fa
+        # the actuators' own equations: central differences, every leg at once
+        rows, sc = self.rows, self.scales
+        for t in range(na):
+            cols = a0 + na * legs + t
+            h = 1e-4 * np.maximum(sc[cols], np.abs(s0[cols]))
+            A[rows, cols[:, None]] = self.per_leg(s0, u0, cols, h, False)
+        usc = self.input_scales
+        B[rows, legs[:, None]] = self.per_leg(s0, u0, legs, 1e-4 * np.maximum(usc, np.abs(u0)), True)
+        Gq, Gdq = self.along_legs(s0, u0, np.linalg.inv(J), dJdx, p.q, dq)
+        for t in range(na):   # row (i, t): dg/dq_i J_i + dg/d dq_i d(J dx)/dx_i, and dg/d dq_i J_i
+            r = a0 + na * legs + t
+            A[r, :n] = Gq[:, t, None] * J + Gdq[:, t, None] * dJdx
+            A[r, n:a0] = Gdq[:, t, None] * J
+        C[2 * m:3 * m, :n], C[2 * m:3 * m, n:a0], C[2 * m:3 * m, a0:] = Fx, Fv, Fa
         return A, B, C, D
 
 
@@ -243,6 +243,89 @@ def plant_matrices(plant: Plant, state: np.ndarray, input: np.ndarray):
     return lin.matrices(s0, u0)
 
 
+class _Systems:
+    """python-control ``StateSpace`` objects of one plant's layout (its signal names), built fast for
+    both methods of :func:`linearize_plant` (the same fixed cost in the comparison).
+
+    ``control.ss`` spends some 25 µs a call on checking and indexing the signal names, the same ones
+    at every call. The systems are made instead from one built by ``control.ss`` (the template): its
+    attributes as they are, fresh copies of its name indexes and parameter dictionaries, the matrices
+    given and the update and output functions that ``StateSpace`` itself defines (about 1 µs). That
+    is used only when, at build time, systems made so equal ``control.ss``'s on random matrices
+    attribute by attribute, in their dynamics and their outputs, and while python-control's defaults
+    that its constructor reads (``control.default_dt``, ``statesp.remove_useless_states``) are those it
+    was built with; otherwise every call is ``control.ss``."""
+
+    #: the attributes copied per system (mutable: a system's own)
+    OWN = ("input_index", "output_index", "state_index", "params", "_current_params")
+    #: the attributes set per system
+    SET = ("A", "B", "C", "D", "updfcn", "outfcn")
+
+    def __init__(self, plant: Plant) -> None:
+        import control
+
+        self.names = {"states": plant.state_names, "inputs": plant.input_names,
+                      "outputs": plant.output_names, "name": f"{plant.kind} plant, linearised"}
+        ns, m, ny = plant.n_states, plant.n_legs, len(self.names["outputs"])
+        self.defaults = self._defaults()
+        self.template = control.ss(np.zeros((ns, ns)), np.zeros((ns, m)), np.zeros((ny, ns)),
+                                   np.zeros((ny, m)), **self.names)
+        rng = np.random.default_rng(0)
+        mats = [rng.standard_normal(shape) for shape in ((ns, ns), (ns, m), (ny, ns), (ny, m))]
+        if not self._same(control.ss(*[M.copy() for M in mats], **self.names), self.make(*mats), ns, m):
+            self.template = None
+
+    @staticmethod
+    def _defaults() -> tuple:
+        from control import config
+
+        return config.defaults["control.default_dt"], config.defaults["statesp.remove_useless_states"]
+
+    def make(self, A, B, C, D):
+        """A ``StateSpace`` of ``A, B, C, D`` (float64 arrays of the plant's shapes, kept as they are)."""
+        t = self.template
+        SS = type(t)
+        sys = SS.__new__(SS)
+        own = sys.__dict__
+        own.update(t.__dict__)
+        for k in self.OWN:
+            own[k] = dict(own[k])
+        own["A"], own["B"], own["C"], own["D"] = A, B, C, D
+        # StateSpace's own update and output functions
+        own["updfcn"] = lambda t, x, u, params: sys.A @ np.atleast_1d(x) + sys.B @ np.atleast_1d(u)
+        own["outfcn"] = lambda t, x, u, params: sys.C @ np.atleast_1d(x) + sys.D @ np.atleast_1d(u)
+        return sys
+
+    def _same(self, ref, sys, ns: int, m: int) -> bool:
+        """Whether ``sys`` (:meth:`make`) is what ``control.ss`` made, ``ref``, on the same matrices."""
+        a, b = vars(ref), vars(sys)
+        if type(ref) is not type(sys) or a.keys() != b.keys() or not set(self.OWN + self.SET) <= a.keys():
+            return False
+        for k, v in a.items():
+            if k in self.SET[:4]:
+                if not np.array_equal(v, b[k]):
+                    return False
+            elif k not in self.SET:
+                if callable(v) or isinstance(v, (list, set, np.ndarray)) or not (v == b[k]) \
+                        or (k in self.OWN) != (isinstance(v, dict)):
+                    return False
+        x, u = np.linspace(-1.0, 1.0, ns), np.linspace(0.5, 2.0, m)
+        return all(np.array_equal(f(ref), f(sys)) for f in (
+            lambda s: s.dynamics(0.0, x, u), lambda s: s.output(0.0, x, u), lambda s: s._rhs(0.0, x, u),
+            lambda s: s._out(0.0, x, u)))
+
+    def __call__(self, A, B, C, D):
+        if self.template is None or self._defaults() != self.defaults:
+            import control
+
+            return control.ss(A, B, C, D, **self.names)
+        return self.make(A, B, C, D)
+
+
+#: each plant's :class:`_Systems`, built on first use
+_SYSTEMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def linearize_plant(plant: Plant, state: np.ndarray, input: np.ndarray, dt: float | None = None,
                     method: str = "analytic"):
     """``control.StateSpace`` of the plant at ``(state, input)`` (continuous; ``dt``: ZOH-sampled), with
@@ -253,17 +336,19 @@ def linearize_plant(plant: Plant, state: np.ndarray, input: np.ndarray, dt: floa
     ``method``: ``"analytic"`` (the rigid body's analytical derivatives, :func:`plant_matrices`) or
     ``"fd"`` (central differences of everything, :func:`plant_matrices_fd`), see the module docstring.
     """
-    import control
-
     if method == "analytic":
         A, B, C, D = plant_matrices(plant, state, input)
     elif method == "fd":
         A, B, C, D = plant_matrices_fd(plant, state, input)
     else:
         raise ValueError(f"method: expected 'analytic' or 'fd', got {method!r}")
-    sys = control.ss(A, B, C, D, states=plant.state_names, inputs=plant.input_names,
-                     outputs=plant.output_names, name=f"{plant.kind} plant, linearised")
+    systems = _SYSTEMS.get(plant)
+    if systems is None:
+        systems = _SYSTEMS[plant] = _Systems(plant)
+    sys = systems(A, B, C, D)
     if dt is not None:
+        import control
+
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"the sampling time must be > 0 s, got {dt:g}")
         sys = control.c2d(sys, float(dt), method="zoh")

@@ -563,6 +563,36 @@ def _tree(th, x, dx, ddx, q, v, a, order):
         a[ia], a[ib], a[iq] = rates[17], rates[18], rates[19]
 
 
+
+@nb.njit(**_JIT)
+def _tree_partials(th, x, dx, order, q, v, Phi, dvdx, work):
+    """The tree's coordinates ``q`` (12,) and rates ``v`` at pose ``x`` moving at ``dx``, ``Phi =
+    dq_tree/dx`` and ``dv_tree/dx`` at fixed ``dx`` (12, 3) each, for the analytical derivatives
+    (:mod:`motionbase.machines.derivatives`, *the compiled route*): from the ``2 n`` tree states of
+    :func:`_tree` at ``w = dx +- s e_j``, ``ddx = 0`` (``v`` linear in ``w``, ``a`` quadratic: polarisation,
+    exact but for rounding). ``work``: 4 x 12 + 6 floats. Returns whether every value is finite."""
+    nt = q.shape[0]
+    vp, ap, vm, am = work[0:nt], work[nt:2 * nt], work[2 * nt:3 * nt], work[3 * nt:4 * nt]
+    w, z = work[4 * nt:4 * nt + 3], work[4 * nt + 3:4 * nt + 6]
+    s = 1.0
+    for j in range(3):
+        s = max(s, abs(dx[j]))
+        w[j], z[j] = dx[j], 0.0
+    ok = True
+    for j in range(3):
+        w[j] = dx[j] + s
+        _tree(th, x, w, z, q, vp, ap, order)
+        w[j] = dx[j] - s
+        _tree(th, x, w, z, q, vm, am, order)
+        w[j] = dx[j]
+        for i in range(nt):
+            Phi[i, j] = (vp[i] - vm[i]) / (2.0 * s)
+            dvdx[i, j] = (ap[i] - am[i]) / (4.0 * s)
+            ok = ok and math.isfinite(Phi[i, j]) and math.isfinite(dvdx[i, j])
+    _tree(th, x, dx, z, q, v, ap, order)
+    return ok
+
+
 @nb.njit(**_JIT)
 def _project(th, x, tau, order, J, work, out):
     """Leg forces from tree joint forces: ``f = J_x^-T N_tree^T tau`` (``N_tree = d(tree)/dx``).

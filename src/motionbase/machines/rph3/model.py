@@ -15,8 +15,9 @@ leg forces             ``analytic``: :func:`.noc.leg_forces`; ``pinocchio``:
 forward dynamics       :func:`.fast.task_acceleration` (compiled, per sample)
 mass matrix            :func:`.noc.reduced_model` (``task_mass = J_x^T N^T M N J_x``)
 Pinocchio              :class:`.closed_chain.MotionBaseModel`
-derivatives            :class:`..derivatives.TaskDerivatives` on the tree's coordinates of
-                       :func:`.fast._tree` (compiled closed form)
+derivatives            :class:`..derivatives.TaskDerivatives` on the tree's coordinates, rates and
+                       their partials from :func:`.fast._tree` (compiled closed form,
+                       :func:`.fast._tree_partials`)
 =====================  ============================================================================
 """
 
@@ -134,12 +135,27 @@ class Room:
         nq = self._closed.model.nq
         return np.zeros(nq), np.zeros(nq), np.zeros(nq), np.zeros(3)
 
+    def tree_partials(self):
+        """``partials(x, dx, q, v, Phi, dvdx) -> ok``: the tree's coordinates, rates, ``Phi = dq_tree/dx``
+        and ``dv_tree/dx`` at one sample into the arrays given, compiled (:func:`.fast._tree_partials`,
+        the ``partials`` of :class:`..derivatives.TaskDerivatives`). Its scratch is its own."""
+        from .fast import _tree_partials
+
+        mb = self._closed
+        th, order, work = mb._fast_model.theta, mb._order, np.zeros(4 * mb.model.nv + 6)
+
+        def partials(x, dx, q, v, Phi, dvdx):
+            return _tree_partials(th, x, dx, order, q, v, Phi, dvdx, work)
+
+        return partials
+
     def derivatives(self, objects: PinocchioObjects):
         """The analytical derivatives of the dynamics (:class:`..derivatives.TaskDerivatives`) on
-        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration`."""
+        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration` and the compiled
+        :meth:`tree_partials`."""
         from ..derivatives import TaskDerivatives
 
-        return TaskDerivatives(objects, self.tree_configuration)
+        return TaskDerivatives(objects, self.tree_configuration, self.tree_partials())
 
     def pinocchio(self) -> PinocchioObjects:
         mb = self._closed

@@ -44,7 +44,16 @@ import numba as nb
 import numpy as np
 
 from ...errors import InputError, OutsideWorkspaceError, SingularityError, as_samples, nonfinite_text
-from ..ups import _JIT, _apply, _cross, _leg_tip_force, _segment_distance, _sincos, _sym_moment
+from ..ups import (
+    _JIT,
+    _apply,
+    _cross,
+    _leg_joint_rates,
+    _leg_tip_force,
+    _segment_distance,
+    _sincos,
+    _sym_moment,
+)
 from .params import DOF_NAMES, StewartParameters
 
 __all__ = ["Model", "build_model", "build_limits", "leg_forces_batch", "forces_unchecked",
@@ -507,6 +516,67 @@ def _legs6(th, x, dx, q, dq, bias, J):
         m0, m1, m2 = _cross(r0, r1, r2, ex, ey, ez)
         J[i, 0], J[i, 1], J[i, 2] = ex, ey, ez
         J[i, 3], J[i, 4], J[i, 5] = _euler_row(m0, m1, m2, sr, cr, sy, cy)
+
+
+
+@nb.njit(**_JIT)
+def _tree6(th, x, dx, ddx, q, v, a, order):
+    """The opened tree's coordinates, rates and accelerations (:func:`.urdf.tree_state`) at one pose
+    motion, into ``q, v, a`` (24,) at the indexes ``order`` (the pose's six joints in the pose's order,
+    then each leg's ``alpha, beta``, actuator): the pose joints take the motion as it is, each leg
+    ``alpha = atan2(e_y, e_x)``, ``beta = acos(e_z)`` of its axis and its length, with their rates from
+    its tip's velocity and acceleration (:func:`motionbase.machines.ups._leg_joint_rates`)."""
+    sr, cr = math.sin(x[3]), math.cos(x[3])
+    sp, cp = math.sin(x[4]), math.cos(x[4])
+    sy, cy = math.sin(x[5]), math.cos(x[5])
+    R = _rotation6(sr, cr, sp, cp, sy, cy)
+    dr, dp, dy = dx[3], dx[4], dx[5]
+    e10, e11, e12 = -sy * cr, cy * cr, sr
+    w0, w1, w2 = dr * cy + dp * e10, dr * sy + dp * e11, dp * e12 + dy
+    c0, c1, c2 = _cross(dr * cy, dr * sy, dy, e10, e11, e12)
+    b0 = ddx[3] * cy + ddx[4] * e10 - dr * dy * sy + dp * c0      # domega = E ddtheta + dE dtheta
+    b1 = ddx[3] * sy + ddx[4] * e11 + dr * dy * cy + dp * c1
+    b2 = ddx[4] * e12 + ddx[5] + dp * c2
+    for j in range(6):
+        q[order[j]], v[order[j]], a[order[j]] = x[j], dx[j], ddx[j]
+    for i in range(6):
+        r0, r1, r2, _, _, _, ql, ex, ey, ez = _leg6(th, i, R, x)
+        va0, va1, va2, k0, k1, k2 = _tip6(w0, w1, w2, b0, b1, b2, r0, r1, r2, dx)
+        rates = _leg_joint_rates(ql, ex, ey, ez, va0, va1, va2, ddx[0] + k0, ddx[1] + k1, ddx[2] + k2)
+        ia, ib, iq = order[6 + 3 * i], order[7 + 3 * i], order[8 + 3 * i]
+        q[ia], q[ib], q[iq] = math.atan2(ey, ex), math.acos(min(1.0, max(-1.0, ez))), ql
+        v[ia], v[ib], v[iq] = rates[6], rates[7], rates[8]
+        a[ia], a[ib], a[iq] = rates[17], rates[18], rates[19]
+
+
+@nb.njit(**_JIT)
+def _tree_partials6(th, x, dx, order, q, v, Phi, dvdx, work):
+    """The tree's coordinates ``q`` (24,) and rates ``v`` at pose ``x`` moving at ``dx``, ``Phi =
+    dq_tree/dx`` and ``dv_tree/dx`` at fixed ``dx`` (24, 6) each, for the analytical derivatives
+    (:mod:`motionbase.machines.derivatives`, *the compiled route*): from the ``2 n`` tree states of
+    :func:`_tree6` at ``w = dx +- s e_j``, ``ddx = 0`` (``v`` linear in ``w``, ``a`` quadratic:
+    polarisation, exact but for rounding). ``work``: 4 x 24 + 12 floats. Returns whether every value is
+    finite."""
+    nt = q.shape[0]
+    vp, ap, vm, am = work[0:nt], work[nt:2 * nt], work[2 * nt:3 * nt], work[3 * nt:4 * nt]
+    w, z = work[4 * nt:4 * nt + 6], work[4 * nt + 6:4 * nt + 12]
+    s = 1.0
+    for j in range(6):
+        s = max(s, abs(dx[j]))
+        w[j], z[j] = dx[j], 0.0
+    ok = True
+    for j in range(6):
+        w[j] = dx[j] + s
+        _tree6(th, x, w, z, q, vp, ap, order)
+        w[j] = dx[j] - s
+        _tree6(th, x, w, z, q, vm, am, order)
+        w[j] = dx[j]
+        for i in range(nt):
+            Phi[i, j] = (vp[i] - vm[i]) / (2.0 * s)
+            dvdx[i, j] = (ap[i] - am[i]) / (4.0 * s)
+            ok = ok and math.isfinite(Phi[i, j]) and math.isfinite(dvdx[i, j])
+    _tree6(th, x, dx, z, q, v, ap, order)
+    return ok
 
 
 @nb.njit(**_JIT)

@@ -19,8 +19,8 @@ leg forces             ``analytic``: :func:`.regressor.leg_forces_many`; ``pinoc
 forward dynamics       the compiled affine form ``f = A ddx + f0`` (``fast._affine6``), per sample
 mass matrix            ``J^T A`` with ``A e_j = f(x, 0, e_j) - f(x, 0, 0)`` by the analytic route
 Pinocchio              :func:`.urdf.closed_chain` and :func:`.urdf.tree_state`
-derivatives            :class:`..derivatives.TaskDerivatives` on the tree's coordinates from
-                       :func:`.fast._geometry6` (compiled leg geometry)
+derivatives            :class:`..derivatives.TaskDerivatives` on the tree's coordinates, rates and
+                       their partials from :func:`.fast._tree6` (compiled, :func:`.fast._tree_partials6`)
 =====================  ============================================================================
 """
 
@@ -214,12 +214,29 @@ class Room:
                 idx([f"leg{i}_alpha" for i in legs]), idx([f"leg{i}_beta" for i in legs]),
                 idx([f"leg{i}_actuator" for i in legs]))
 
+    def tree_partials(self):
+        """``partials(x, dx, q, v, Phi, dvdx) -> ok``: the tree's coordinates, rates, ``Phi = dq_tree/dx``
+        and ``dv_tree/dx`` at one sample into the arrays given, compiled (:func:`.fast._tree_partials6` on
+        :func:`.fast._tree6`, the ``partials`` of :class:`..derivatives.TaskDerivatives`). Its scratch is
+        its own."""
+        from .fast import _tree_partials6
+
+        _, _, _, pose, alpha, beta, length = self._tree_layout
+        order = np.concatenate([pose, np.stack([alpha, beta, length], 1).ravel()]).astype(np.int64)
+        th, work = self._fast[0].theta, np.zeros(4 * self._chain.model.nv + 12)
+
+        def partials(x, dx, q, v, Phi, dvdx):
+            return _tree_partials6(th, x, dx, order, q, v, Phi, dvdx, work)
+
+        return partials
+
     def derivatives(self, objects: PinocchioObjects):
         """The analytical derivatives of the dynamics (:class:`..derivatives.TaskDerivatives`) on
-        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration`."""
+        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration` and the compiled
+        :meth:`tree_partials`."""
         from ..derivatives import TaskDerivatives
 
-        return TaskDerivatives(objects, self.tree_configuration)
+        return TaskDerivatives(objects, self.tree_configuration, self.tree_partials())
 
     def pinocchio(self) -> PinocchioObjects:
         ch = self._chain
