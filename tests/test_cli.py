@@ -11,7 +11,7 @@ from motionbase.cli import KINEMATICS_COLUMNS, main
 from motionbase.kinematics import inverse_kinematics
 from motionbase.params import Parameters
 from motionbase.tables import read_csv_columns
-from motionbase.trajectory import dof_manoeuvre_names, dof_manoeuvres, join, manoeuvre
+from motionbase.trajectory import dof_manoeuvres, join, manoeuvre
 
 
 def run(capsys, *argv):
@@ -279,17 +279,17 @@ def _machine_files() -> list[str]:
     return files
 
 
-def test_the_shipped_machine_files_are_the_two_examples():
-    assert [Path(f).name for f in _machine_files()] == ["limits.toml", "stewart.toml"]
+def test_the_shipped_machine_files_are_the_three_examples():
+    assert [Path(f).name for f in _machine_files()] == ["limits.toml", "rotary.toml", "stewart.toml"]
 
 
 @pytest.mark.parametrize("params", [None, *_machine_files()], ids=lambda p: Path(p).name if p else "default")
 def test_check_all_passes_on_every_shipped_machine_and_reports_each(capsys, params):
-    from motionbase.params import machine_of
+    from motionbase.machines import load_machine_params, room_of
 
     code, out, err = run(capsys, "check", "--manoeuvre", "all", *(["--params", params] if params else []))
     assert code == 0, out + err
-    names = dof_manoeuvre_names(machine_of(params))
+    names = room_of(load_machine_params(params)).DOF_NAMES
     for name in names:
         assert f"\nwithin limits: 301 samples of {name} (" in "\n" + out
         assert any(line.startswith(f"{name}: ") and "80 % of the way" in line and " T = " in line

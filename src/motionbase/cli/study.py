@@ -179,7 +179,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="compile every kernel now (numba caches them on disk), not at first use",
                        description="Run a few samples through every compiled capability, so that the first "
                                    "motionbase live, cue or track after an installation starts at once.")
-    p.add_argument("--machine", choices=("rph3", "stewart6", "all"), default="all",
+    from ..machines import ROOMS
+
+    p.add_argument("--machine", choices=(*ROOMS, "all"), default="all",
                    help="the machine whose kernels to compile (default all)")
     p.add_argument("--jobs", type=int, default=1,
                    help="processes compiling at once, the longest parts first (default 1: this process)")

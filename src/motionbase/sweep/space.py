@@ -57,6 +57,9 @@ _GROUPS = (
     ("legs.upper_mass", "legs.upper_inertia"),
     ("legs.length_range",),
     ("legs.force_range",),
+    ("cranks.mass", "cranks.com", "cranks.inertia"),
+    ("cranks.angle_range",),
+    ("cranks.torque_range",),
 )
 #: A corner check of at most this many keys at once (2**12 = 4096 parameter sets).
 _MAX_GROUP = 12

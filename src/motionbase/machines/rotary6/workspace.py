@@ -10,7 +10,9 @@ motion also ``speed_max leg N`` (``|dtheta_i|``, rad/s) and ``torque_range leg N
 positive inside, in each limit's unit; a limit a leg that does not assemble cannot have is ``-inf``.
 
 **Excursions** (:func:`excursions`): from neutral along one DOF alone, each way, the first pose outside:
-stepped out by 1 % of a generous range, then bisected to ``tol`` on the closed-form geometry.
+stepped out by 1 % of a generous range, then bisected to ``tol`` on the closed-form geometry. **Envelope**
+(:func:`envelope`): at rest at neutral, each DOF's rate that first brings a crank to ``speed_max`` and the
+acceleration interval that keeps every motor torque in ``torque_range``.
 """
 
 from __future__ import annotations
@@ -29,11 +31,17 @@ from .kinematics import (  # noqa: F401 (the pose test lives beside the kinemati
     pose_text,
     wrench_matrix,
 )
-from .params import DOF_NAMES, RotaryParameters
+from .params import DOF_NAMES, DOF_UNITS, RotaryParameters
 
-__all__ = ["margins_batch", "motion_margins", "pose_margins", "is_inside", "inside_batch", "binding_limit",
-           "excursions", "check_forces_workspace", "branch_sign", "pose_text", "FORCES_SINGULAR_COND",
-           "HEAVE_TOLERANCE"]
+#: the axes of the excursion and envelope tables, and their units
+AXES = DOF_NAMES
+AXIS_UNITS = DOF_UNITS
+
+__all__ = ["AXES", "AXIS_UNITS", "envelope", "margins_batch", "motion_margins", "pose_margins", "is_inside",
+           "inside_batch", "binding_limit", "excursions", "check_forces_workspace", "branch_sign",
+           "pose_text", "FORCES_SINGULAR_COND", "HEAVE_TOLERANCE",
+           "LIMIT_KINDS", "characteristic_length", "binding_kinds", "singular_determinant", "static_forces",
+           "nearest_singularity"]
 
 
 def margins_batch(rp: RotaryParameters, X: np.ndarray) -> dict[str, np.ndarray]:
@@ -143,3 +151,196 @@ def excursions(rp: RotaryParameters, tol: float = 1e-12) -> dict[str, dict]:
             why.append(binding_limit(rp, x))
         out[name] = {"excursion": ends, "limited_by": why}
     return out
+
+
+def envelope(rp: RotaryParameters) -> dict[str, dict]:
+    """Per DOF at rest at the neutral pose: ``velocity_max`` (``cranks.speed_max / max_i |J_ia|``, ``J =
+    dtheta/dx``: the rate of that coordinate alone that first brings a crank to its speed limit) with the
+    crank that limits it, and ``acceleration`` [min, max] (that coordinate's acceleration alone that keeps
+    every motor torque of ``tau = tau0 + A_a s`` in ``cranks.torque_range``; ``tau0`` the static torques,
+    ``A_a`` the torques of a unit acceleration less ``tau0``, both by the Newton-Euler route of
+    :func:`.dynamics.motor_torques`) with the motors that limit each end. ``None`` where the file gives no
+    such limit. The names and shapes of :func:`motionbase.machines.stewart6.workspace.envelope`."""
+    from .dynamics import motor_torques
+    from .kinematics import jacobian
+
+    x0 = rp.neutral_pose
+    J = jacobian(rp, x0)
+    X = np.tile(x0, (7, 1))
+    DDX = np.zeros((7, 6))
+    DDX[1:] = np.eye(6)
+    tau = motor_torques(rp, X, np.zeros((7, 6)), DDX)
+    f0, A = tau[0], (tau[1:] - tau[0]).T
+    out = {}
+    for a, name in enumerate(DOF_NAMES):
+        row: dict = {"velocity_max": None, "velocity_limited_by": None, "acceleration": None,
+                     "acceleration_limited_by": None}
+        if rp.speed_max is not None:
+            col = np.abs(J[:, a])
+            leg = int(np.argmax(col))
+            row["velocity_max"] = float(rp.speed_max / col[leg]) if col[leg] > 0 else math.inf
+            row["velocity_limited_by"] = f"speed_max leg {leg + 1}"
+        if rp.torque_range is not None:
+            lo_f, hi_f = rp.torque_range
+            lo, hi, why = -math.inf, math.inf, [None, None]
+            for i in range(6):
+                if A[i, a] == 0.0:
+                    continue
+                b1, b2 = (lo_f - f0[i]) / A[i, a], (hi_f - f0[i]) / A[i, a]
+                if min(b1, b2) > lo:
+                    lo, why[0] = min(b1, b2), f"torque_range leg {i + 1}"
+                if max(b1, b2) < hi:
+                    hi, why[1] = max(b1, b2), f"torque_range leg {i + 1}"
+            row["acceleration"], row["acceleration_limited_by"] = [float(lo), float(hi)], why
+        out[name] = row
+    return out
+
+
+# ---------------------------------------------------------------------------
+# what the workspace drawings, the viewer and the machine comparison ask (the interface of
+# :mod:`motionbase.machines.rph3.workspace`)
+# ---------------------------------------------------------------------------
+#: the kinds of pose limit (the first word of each limit's name, docs/model.md), what the workspace
+#: drawings colour by (36 per-leg names are too many colours to tell)
+LIMIT_KINDS = ("heave_range", "attitude_range", "assembly", "angle_range", "transmission", "singular")
+
+
+def characteristic_length(rp: RotaryParameters) -> float:
+    """``L = platform_radius`` of the homogeneous Jacobian (:func:`.kinematics.homogeneous_condition`)."""
+    return float(rp.characteristic_length)
+
+
+def binding_kinds(rp: RotaryParameters, X: np.ndarray) -> np.ndarray:
+    """Per pose of ``X`` (N, 6): the kind (index of :data:`LIMIT_KINDS`) of the limit with the smallest
+    margin (:func:`margins_batch`), -1 where every limit holds. Where a leg does not assemble its crank
+    angle and transmission have no margin (``-inf``): the smallest finite margin binds there (the
+    assembly, or a limit broken further), and a ``-inf`` alone (beyond a type-II singularity, on another
+    branch) binds where every finite margin holds."""
+    m = margins_batch(rp, X)
+    names = list(m)
+    M = np.stack([m[k] for k in names], 1)
+    finite = np.where(np.isfinite(M), M, np.inf)
+    pick = np.where(finite.min(axis=1) < 0, np.argmin(finite, axis=1), np.argmin(M, axis=1))
+    kind = np.array([LIMIT_KINDS.index(k.split(" ")[0]) for k in names])[pick]
+    kind[M.min(axis=1) >= 0] = -1
+    return kind
+
+
+def singular_determinant(rp: RotaryParameters, X: np.ndarray) -> np.ndarray:
+    """``det J_w`` (N,) of the rods' unit wrenches (:func:`.kinematics.wrench_matrix`, rows ``[n_i^T, (r_i
+    x n_i)^T]``): zero at the mechanism's type-II singularities (the platform moves with the cranks
+    locked); NaN where a leg does not assemble."""
+    X = np.atleast_2d(np.asarray(X, float))
+    k = legs_batch(rp, X, check=False)
+    Jw = wrench_matrix(k)
+    good = np.isfinite(Jw).all(axis=(1, 2))
+    det = np.full(X.shape[0], np.nan)
+    if good.any():
+        det[good] = np.linalg.det(Jw[good])
+    return det
+
+
+def static_forces(rp: RotaryParameters, X: np.ndarray) -> np.ndarray:
+    """The motor torques (N, 6) (N m) that hold poses ``X`` (N, 6) at rest
+    (:func:`.dynamics.motor_torques`, the Newton-Euler route; NaN where a leg does not assemble or the
+    rods' wrenches are singular)."""
+    from .dynamics import motor_torques
+
+    X = np.atleast_2d(np.asarray(X, float))
+    with np.errstate(invalid="ignore"):
+        return motor_torques(rp, X, check=False)
+
+
+def nearest_singularity(rp: RotaryParameters, directions: int = 1500, steps: int = 120, seed: int = 0
+                        ) -> dict | None:
+    """The type-II singularity (``det J_w = 0``, :func:`singular_determinant`) nearest to the neutral pose
+    in the homogeneous metric ``sqrt(|dp|^2 + L^2 |dtheta|^2)`` (``L = platform_radius``), searched as the
+    Stewart platform's (:func:`motionbase.machines.stewart6.workspace.nearest_singularity`): inside the
+    heave range with ``|roll|, |pitch| < 90 deg``, ``|yaw| <= 180 deg`` and at most 3 m (homogeneous)
+    away, along ``directions`` rays (the twelve axis directions and random ones, seeded), each up to the
+    first pose where a leg no longer assembles; the first sign change of ``det J_w`` bisected, then the
+    nearest such pose polished by SLSQP on ``det J_w = 0`` (kept when every leg assembles there and it is
+    nearer). ``None`` when no ray meets one. Returns the ``pose``, ``distance_m`` and ``sigma_min`` and
+    ``sigma_max`` of ``J_w diag(1, 1, 1, 1/L, 1/L, 1/L)`` there, and how many rays met one."""
+    from scipy.optimize import minimize
+
+    x0 = rp.neutral_pose
+    L = float(rp.platform_radius)
+    rng = np.random.default_rng(seed)
+    D = rng.standard_normal((max(0, directions - 12), 6))
+    D = np.vstack([np.eye(6), -np.eye(6), D])
+    D /= np.linalg.norm(D, axis=1)[:, None]
+    scale = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
+    lo, hi = rp.heave_range
+    reach = np.full(D.shape[0], 3.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up, down = D[:, 2] > 0, D[:, 2] < 0
+        reach[up] = np.minimum(reach[up], (hi - x0[2]) / D[up, 2])
+        reach[down] = np.minimum(reach[down], (lo - x0[2]) / D[down, 2])
+        for j, top in ((3, 0.5 * math.pi), (4, 0.5 * math.pi), (5, math.pi)):
+            m = D[:, j] != 0
+            reach[m] = np.minimum(reach[m], (top - np.sign(D[m, j]) * x0[j]) * L / np.abs(D[m, j]))
+    smax = reach * (1 - 1e-9)
+
+    def det(X):
+        return singular_determinant(rp, X)
+
+    s = np.linspace(0.0, 1.0, steps)[None, :] * smax[:, None]
+    X = x0 + s[..., None] * D[:, None, :] * scale
+    v = det(X.reshape(-1, 6)).reshape(s.shape)
+    sign0 = np.sign(v[:, :1])
+    # each ray up to the first pose where a leg does not assemble (no determinant there)
+    assembled = np.cumprod(np.isfinite(v), axis=1).astype(bool)
+    change = assembled & (np.sign(v) == -sign0)
+    hit = change.any(axis=1)
+    idx = np.argmax(change, axis=1)
+    a, b = s[np.arange(s.shape[0]), np.maximum(idx - 1, 0)], s[np.arange(s.shape[0]), idx]
+    # a ray that stops assembling between two samples of one sign: its last assembled pose, bisected, may
+    # lie beyond a sign change (det J_w turns close to where a crank and its rod align)
+    last = assembled.sum(axis=1) - 1
+    edge = ~hit & (last < steps - 1)
+    if edge.any():
+        rr = np.flatnonzero(edge)
+        inner, outer = s[rr, last[rr]], s[rr, last[rr] + 1]
+        for _ in range(50):
+            mid = 0.5 * (inner + outer)
+            fine = np.isfinite(det(x0 + mid[:, None] * D[rr] * scale))
+            inner, outer = np.where(fine, mid, inner), np.where(fine, outer, mid)
+        turned = np.sign(det(x0 + inner[:, None] * D[rr] * scale)) == -sign0[rr, 0]
+        rr = rr[turned]
+        hit[rr] = True
+        a[rr], b[rr] = s[rr, last[rr]], inner[turned]
+    if not hit.any():
+        return None
+    rows = np.flatnonzero(hit)
+    a, b = a[rows], b[rows]
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        same = np.sign(det(x0 + mid[:, None] * D[rows] * scale)) == sign0[rows, 0]
+        a, b = np.where(same, mid, a), np.where(same, b, mid)
+    dist = 0.5 * (a + b)
+    k = int(np.argmin(dist))
+    best = x0 + dist[k] * D[rows[k]] * scale
+    w = np.array([1.0, 1.0, 1.0, L * L, L * L, L * L])
+    d0 = abs(float(det(x0[None])[0]))
+    bounds = [(None, None), (None, None), (lo, hi), (-0.5 * math.pi, 0.5 * math.pi),
+              (-0.5 * math.pi, 0.5 * math.pi), (-math.pi, math.pi)]
+
+    def on_surface(x):
+        value = float(det(x[None])[0])
+        return value / d0 if math.isfinite(value) else 1.0
+
+    res = minimize(lambda x: float(np.sum(w * (x - x0) ** 2)), best, method="SLSQP", bounds=bounds,
+                   constraints=[{"type": "eq", "fun": on_surface}], options={"ftol": 1e-14, "maxiter": 300})
+    cand = res.x
+    d_best = float(np.sqrt(np.sum(w * (best - x0) ** 2)))
+    d_cand = float(np.sqrt(np.sum(w * (cand - x0) ** 2)))
+    at = float(det(cand[None])[0])
+    ok = res.success and math.isfinite(at) and abs(at) < 1e-9 * d0 and d_cand <= d_best
+    x = cand if ok else best
+    Jh = wrench_matrix(legs_batch(rp, x[None], check=False))[0]
+    Jh[:, 3:] /= L
+    sv = np.linalg.svd(Jh, compute_uv=False)
+    return {"pose": x.tolist(), "distance_m": float(np.sqrt(np.sum(w * (x - x0) ** 2))),
+            "sigma_min": float(sv[-1]), "sigma_max": float(sv[0]), "rays_that_met_one": int(rows.size),
+            "rays": int(D.shape[0])}
