@@ -32,12 +32,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "beamng:, outsim:[HOST:]PORT (Live for Speed); replay:FLIGHT.csv or jsbsim:SCRIPT "
                         "(HOST defaults to 127.0.0.1)")
     p.add_argument("--output", action=_OutputAction, default=[], metavar="SINK",
-                   help="udp:HOST:PORT, serial:DEVICE[:BAUD], odrive:DEVICE[:BAUD]?turns_per_m=K[&legs=I,J] "
-                        "(an ODrive board's ASCII p commands), moog:HOST:PORT (a Moog 6DOF2000E: its "
+                   help="udp:HOST:PORT, serial:DEVICE[:BAUD], "
+                        "odrive:DEVICE[:BAUD]?turns_per_unit=K[&legs=I,J] (an ODrive board's ASCII p "
+                        "commands, K motor turns per unit of the actuator coordinate: per m of a leg, per "
+                        "rad of a crank; turns_per_m still taken), moog:HOST:PORT (a Moog 6DOF2000E: its "
                         "own Ethernet protocol, 60 Hz, engage/park handshake, faults), or sim (a virtual "
                         "machine: the closed-loop plant with hydraulic legs in a process of its own) "
                         "(repeatable; udp: and serial: take a format: SINK,format=FMT or a --format "
-                        "after it)")
+                        "after it; every output but moog: and sim takes the legs' wiring, applied after "
+                        "the guard: SINK,invert=I[,J...] legs whose motor turns the other way, "
+                        "SINK,offset=I:V[,J:W...] leg I's zero V off the model's, in m or rad)")
     p.add_argument("--sim-actuator", choices=("hydraulic", "electric", "ideal"), default="hydraulic",
                    help="the legs of --output sim (default hydraulic)")
     p.add_argument("--sim-log", metavar="FILE.csv",
@@ -110,12 +114,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 class _OutputAction(argparse.Action):
-    """``--output SINK``: one ``[sink, format]`` entry each; ``SINK,format=FMT`` gives its format."""
+    """``--output SINK``: one ``[sink, format]`` entry each; ``SINK,format=FMT`` gives its format, and
+    ``,invert=`` and ``,offset=`` (the legs' wiring, :func:`motionbase.live.sinks.split_output`) stay
+    with the sink, for :func:`motionbase.live.sinks.open_sink`."""
 
     def __call__(self, parser, namespace, value, option_string=None):  # noqa: ARG002
+        from ..live.sinks import SinkError, join_output, split_output
+
         outputs = list(getattr(namespace, self.dest) or [])
-        spec, sep, fmt = value.rpartition(",format=")
-        outputs.append([spec, fmt] if sep else [value, None])
+        try:
+            sink, opts = split_output(value)
+        except SinkError as exc:
+            raise UsageError(str(exc)) from None
+        outputs.append([join_output(sink, opts), opts.get("format")])
         setattr(namespace, self.dest, outputs)
 
 
@@ -262,7 +273,7 @@ def run_live(args: argparse.Namespace) -> int | None:
     from ..live.driver import Driver
     from ..live.loop import LiveLoop
     from ..live.schedule import REALTIME_SPIN, SchedulingError, realtime
-    from ..live.sinks import Formatter, open_sink
+    from ..live.sinks import check_output, open_sink
     from ..live.sources import open_source, parse_endpoint, resolve_hosts
     from ..machines import load_machine_params, machine_for
 
@@ -327,8 +338,8 @@ def run_live(args: argparse.Namespace) -> int | None:
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         machine = dataclasses.replace(machine, park=machine.neutral)
-    for fmt in [f for _, f in args.output if f] + [getattr(args, "format_before", None) or "json"]:
-        Formatter(machine, fmt)  # a bad template is refused before anything opens
+    for spec, fmt in outputs:   # a bad template, wiring or address, a stroke missing: before anything opens
+        check_output(spec, machine, fmt)
     allow = resolve_hosts(args.allow)
     control_allow = resolve_hosts(args.control_allow, "--control-allow")
     key = read_key(args.control_key) if args.control_key else None

@@ -22,7 +22,7 @@ from ..machines import Machine
 
 __all__ = ["AxisTest", "TestSource", "parse_test", "TestError"]
 
-#: the defaults: amplitude (m, rad, or m of a leg) and frequency (Hz)
+#: the defaults: amplitude (m or rad: a degree of freedom's, a leg's actuator coordinate's) and frequency (Hz)
 AMPLITUDE = {"m": 0.02, "rad": 0.03}
 FREQUENCY = 0.5
 _F_MAX = 5.0
@@ -34,7 +34,8 @@ class TestError(ValueError):
 
 def parse_test(text: str, machine: Machine) -> tuple[str, int, float, float]:
     """``AXIS[:AMPLITUDE[:FREQUENCY]]`` -> ``(kind, index, amplitude, frequency)``, ``kind`` ``"dof"``
-    or ``"leg"``; amplitudes in m or rad (legs: m), frequency in Hz."""
+    or ``"leg"``; amplitudes in m or rad (legs: the actuator coordinate's unit, m or rad), frequency in
+    Hz."""
     parts = text.split(":")
     if len(parts) > 3 or not parts[0]:
         raise TestError(f"--test {text}: expected AXIS[:AMPLITUDE[:FREQUENCY]], e.g. roll:0.05:0.5 or leg3")
@@ -44,7 +45,7 @@ def parse_test(text: str, machine: Machine) -> tuple[str, int, float, float]:
         kind, index = "dof", names.index(axis)
         unit = machine.dof_units[index]
     elif axis.startswith("leg") and axis[3:].isdigit() and 1 <= int(axis[3:]) <= machine.n_legs:
-        kind, index, unit = "leg", int(axis[3:]) - 1, "m"
+        kind, index, unit = "leg", int(axis[3:]) - 1, machine.actuator_unit   # m of a leg, rad of a crank
     else:
         import difflib
 
@@ -95,7 +96,7 @@ class AxisTest:
         self._check_reach()
 
     def describe(self) -> str:
-        unit = "m" if self.kind == "leg" else self.machine.dof_units[self.index]
+        unit = self.machine.actuator_unit if self.kind == "leg" else self.machine.dof_units[self.index]
         name = f"leg {self.index + 1}" if self.kind == "leg" else self.machine.dof_names[self.index]
         return f"axis test: {name} {self.amplitude:g} {unit} at {self.frequency:g} Hz about neutral"
 

@@ -35,8 +35,13 @@ class Machine:
     """A machine as the capabilities see it (immutable).
 
     ``dof_names`` (n,) name the pose coordinates in order (their units in ``dof_units``);
-    ``n_legs`` actuators; ``neutral`` and ``park`` poses (n,); ``stroke`` the actuator
-    length range ``[q_min, q_max]`` (m) that integer output formats scale over;
+    ``n_legs`` actuators; ``neutral`` and ``park`` poses (n,); ``stroke`` the range ``[q_min, q_max]``
+    of the actuator coordinate (in :attr:`actuator_unit`: a leg's length in m, a crank's angle in rad)
+    that integer output formats scale over; ``stroke_missing`` the parameter key that declares it
+    (``"cranks.angle_range"``) when the file leaves it out and ``stroke`` is then only the room's
+    estimate, no range to scale a motor controller over: the outputs that scale over the stroke
+    (templates, ``smc3``, ``odrive:``) refuse to start and name the key; ``None`` (the default):
+    ``stroke`` serves them, given or estimated;
     ``theta`` the packed model and ``evaluate`` the compiled kernel (module docstring);
     ``limits(margin)`` packs the limits tightened by ``margin`` (a share of each range);
     ``work_size`` the length of the scratch vector the kernel needs; ``acceleration_max`` and
@@ -68,10 +73,22 @@ class Machine:
     leg_speed_max: float = float("inf")
     kernel_id: int = -1
     plant_parts: Any = None
+    stroke_missing: str | None = None
 
     @property
     def n_dof(self) -> int:
         return len(self.dof_names)
+
+    @property
+    def actuator_unit(self) -> str:
+        """The unit of the actuator coordinate ``q`` and of :attr:`stroke`: ``"m"`` for legs, ``"rad"``
+        for cranks. Asked of the room's part ``sizing`` (the unit of its ``stroke_m`` column, its
+        ``UNITS``); ``"m"`` where the room names none (a UPS leg)."""
+        try:
+            units = getattr(part(self, "sizing"), "UNITS", None) or {}
+        except (ValueError, ImportError, TypeError):   # not a room's machine (a test's own): legs
+            units = {}
+        return str(units.get("stroke_m", "m"))
 
     @property
     def leg_names(self) -> tuple[str, ...]:

@@ -175,7 +175,10 @@ def machine(params: Parameters, margin: float = 0.02) -> Machine:
                    jerk_max=motion_limits(params.jerk_max, JERK_MAX),
                    cues=lambda x, dx, ddx: simulated_cues(params, x, dx, ddx),
                    leg_speed_max=math.inf if params.speed_max is None else float(params.speed_max),
-                   kernel_id=0)
+                   kernel_id=0,
+                   # without legs.length_range the legs' sweep over the heave range and +-45 deg is the
+                   # stroke the integer output formats scale over (docs/live.md): nothing missing
+                   stroke_missing=None)
     # what the optimal cueing needs of it, given the machine itself (its room's plan.py, imported on use)
     object.__setattr__(m, "plant_parts", lambda share=0.95: _plan().plant_parts(params, share, m))
     return m

@@ -99,6 +99,9 @@ def machine(sp: StewartParameters, margin: float = 0.02):
                    jerk_max=motion_limits(sp.shared.jerk_max, JERK_MAX),
                    cues=lambda x, dx, ddx: simulated_cues(sp, x, dx, ddx),
                    leg_speed_max=math.inf if sp.shared.speed_max is None else float(sp.shared.speed_max),
-                   kernel_id=1)
+                   kernel_id=1,
+                   # without legs.length_range the legs' range over the heave range is the stroke the
+                   # integer output formats scale over (docs/live.md): nothing missing
+                   stroke_missing=None)
     object.__setattr__(m, "plant_parts", lambda share=0.95: _plan().plant_parts(sp, share, m))
     return m
