@@ -9,6 +9,13 @@ Pinocchio (:mod:`.urdf`) and MuJoCo (:mod:`.mjcf`); the compiled kernel (:mod:`.
 :class:`~motionbase.machines.Machine` that the guard and the live path drive (:func:`machine`). The
 actuator coordinate of leg ``i`` is the crank angle ``theta_i`` (rad) and its force the motor torque
 ``tau_i`` (N m, positive raising the tip).
+
+What the capabilities ask of it (:func:`motionbase.machines.part`) are its parts, each with the interface of
+every room's module of that name: ``motion`` (the motion commands' manoeuvres, workspace test, table columns
+and limit rows), ``sizing`` (the sizing table, in the actuator's units), ``compile`` (what ``motionbase
+compile`` runs), ``design`` and ``sweep`` (a design as a flat vector, and the compiled evaluation of a
+sweep's designs), ``regressor`` (the inertial-parameter regressor of the torques, for the identification),
+``workspace``, ``cockpit``, ``urdf`` and ``mjcf``.
 """
 
 from __future__ import annotations
@@ -82,10 +89,19 @@ def machine(rp: RotaryParameters, margin: float = 0.02):
         a.flags.writeable = False
     if not math.isfinite(float(stroke[1] - stroke[0])):
         raise MachineError("the cranks' stroke is not finite")
-    return Machine("rotary6", rp, DOF_NAMES, DOF_UNITS, 6, neutral, park, stroke, th, fast.evaluate,
-                   lambda m: fast.build_limits(rp, m), work_size=fast.WORK_SIZE + 12,
-                   acceleration_max=motion_limits(rp.shared.acceleration_max, ACCELERATION_MAX),
-                   jerk_max=motion_limits(rp.shared.jerk_max, JERK_MAX),
-                   cues=lambda x, dx, ddx: simulated_cues(rp, x, dx, ddx),
-                   leg_speed_max=math.inf if rp.speed_max is None else float(rp.speed_max),
-                   kernel_id=2)
+    m = Machine("rotary6", rp, DOF_NAMES, DOF_UNITS, 6, neutral, park, stroke, th, fast.evaluate,
+                lambda m: fast.build_limits(rp, m), work_size=fast.WORK_SIZE + 12,
+                acceleration_max=motion_limits(rp.shared.acceleration_max, ACCELERATION_MAX),
+                jerk_max=motion_limits(rp.shared.jerk_max, JERK_MAX),
+                cues=lambda x, dx, ddx: simulated_cues(rp, x, dx, ddx),
+                leg_speed_max=math.inf if rp.speed_max is None else float(rp.speed_max),
+                kernel_id=2, stroke_missing=None if rp.angle_range is not None else "cranks.angle_range")
+    # what the optimal cueing needs of it: its part plan (the region certified on first use)
+    object.__setattr__(m, "plant_parts", lambda share=0.95: _plan().plant_parts(rp, share, m))
+    return m
+
+
+def _plan():
+    from . import plan
+
+    return plan
