@@ -39,7 +39,7 @@ def section_linearize(params: Parameters, repeats: int, say, add_entry, short: b
     stewart = shipped_example("stewart.toml")
     machines = {room_of(p).NAME: p for p in (params, stewart) if p is not None}
     values: dict = {} if stewart is not None else {"linearize_stewart6_ideal_analytic_vs_fd": None}
-    calls, rounds = (5, max(repeats, 5)) if short else (40, max(repeats, 7))
+    calls, rounds = (5, repeats) if short else (40, max(repeats, 7))   # short: the asked repeats
     agreement, failures = {}, []
     for name, p in machines.items():
         for act in ("ideal", "hydraulic"):

@@ -412,6 +412,14 @@ def run_live(args: argparse.Namespace) -> int | None:
             record = PcapRecorder(args.record) if args.record else None
         except PcapError as exc:
             raise UsageError(str(exc)) from None
+        if args.realtime == "on":   # a priority that will be refused is refused before the rehearsal
+            from ..live.schedule import SchedulingError, realtime
+
+            try:
+                with realtime("on"):
+                    pass
+            except SchedulingError as exc:
+                raise UsageError(str(exc)) from None
         _rehearse(machine, args, settings, mpc)   # every kernel compiled before the port opens
         if source is None:
             try:
