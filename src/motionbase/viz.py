@@ -10,7 +10,10 @@ on its platform sphere. ``MotionBaseVisualizer`` and ``StewartVisualizer`` are i
 Leg forces are drawn as arrows beside each leg, parallel to its axis ``e_i``: the
 actuator force ``f_i e_i`` the leg exerts on the platform, red and pointing away
 from the base when the leg pushes (``f_i > 0``), blue and pointing to the base
-when it pulls; ``force_scale`` metres per newton.
+when it pulls; ``force_scale`` metres per newton (per unit of the machine's actuator force: a
+crank machine's motor torque in N m, along the line its viewer part gives as the leg's). The
+arrows' size is the machine's viewer part's ``SIZE`` times the default (so is the workspace
+drawing's offset beside the machine and its camera).
 
 Example (from a notebook or a script)::
 
@@ -54,6 +57,8 @@ PULL_COLOUR = 0x1F77B4
 _SHAFT_RADIUS = 0.03
 _HEAD = (0.14, 0.07)  # cone height, radius
 _ARROW_OFFSET = 0.15  # arrows run beside their leg, this far off its axis [m]
+#: how long the largest force of a motion is drawn by default [m], times the machine's ``SIZE``
+ARROW_LENGTH = 0.6
 _TINY = 1e-6  # a zero scale would make three.js matrices singular
 
 
@@ -285,7 +290,8 @@ class Visualizer:
     ``127.0.0.1``: this computer; ``0.0.0.0`` every interface), its command socket on
     ``127.0.0.1``, and stopped by :meth:`close` or at the end of a ``with`` block.
     ``force_scale``: metres per newton of the force arrows (default: the largest
-    force of the first call with forces is drawn 0.6 m long). ``root``: the scene's node (default the
+    force of the first call with forces is drawn :data:`ARROW_LENGTH` (0.6 m) times the machine's
+    ``SIZE`` long). ``root``: the scene's node (default the
     machine's). ``server_timeout``: how long a command waits for the own server's answer before
     :class:`ViewerServerError` [s].
     """
@@ -310,6 +316,8 @@ class Visualizer:
             viewer = _own_server(self.server_timeout, host)
         self.viewer = viewer
         self.force_scale = force_scale
+        #: the force arrows' size, a share of the default (the machine's viewer part's ``SIZE``)
+        self.arrow_size = float(self._part.SIZE)
         self.root = self._part.ROOT if root is None else root
         self.workspace_box: Any = None
         try:
@@ -364,8 +372,9 @@ class Visualizer:
         self.viewer["/Cameras/default/rotated/<object>"].set_property("position", [ox, oz, -oy])
 
     def _load_arrows(self) -> None:
-        shaft = mg.Cylinder(1.0, _SHAFT_RADIUS)
-        head = mg.Cylinder(_HEAD[0], radiusTop=0.0, radiusBottom=_HEAD[1])
+        k = self.arrow_size
+        shaft = mg.Cylinder(1.0, k * _SHAFT_RADIUS)
+        head = mg.Cylinder(k * _HEAD[0], radiusTop=0.0, radiusBottom=k * _HEAD[1])
         for leg in range(1, self.n_legs + 1):
             for kind, colour in (("push", PUSH_COLOUR), ("pull", PULL_COLOUR)):
                 node = self.viewer[f"{self.root}/forces/leg{leg}/{kind}"]
@@ -373,7 +382,7 @@ class Visualizer:
                 node["shaft/geometry"].set_object(shaft, material)
                 node["shaft/geometry"].set_transform(_translation([0.0, 0.5, 0.0]))
                 node["head/geometry"].set_object(head, material)
-                node["head/geometry"].set_transform(_translation([0.0, _HEAD[0] / 2, 0.0]))
+                node["head/geometry"].set_transform(_translation([0.0, k * _HEAD[0] / 2, 0.0]))
 
     def show_workspace(self, n: int = 41, box: Any = None, **options: Any) -> int:
         """Draw the workspace beside the machine, as the machine's viewer part says
@@ -437,7 +446,7 @@ class Visualizer:
             f = 0.0 if forces is None else float(forces[leg])
             e, a = axes[leg], alpha[leg]
             side = np.array([-np.sin(a), np.cos(a), 0.0])  # horizontal, normal to the leg's plane
-            start = self._base[leg] + 0.35 * length[leg] * e + _ARROW_OFFSET * side
+            start = self._base[leg] + 0.35 * length[leg] * e + self.arrow_size * _ARROW_OFFSET * side
             for kind, sign in (("push", 1.0), ("pull", -1.0)):
                 node = target[f"{self.root}/forces/leg{leg + 1}/{kind}"]
                 drawn = max(sign * f, 0.0) * scale
@@ -471,7 +480,7 @@ class Visualizer:
                 raise ValueError(f"forces must have the shape ({xs.shape[0]}, {self.n_legs}), one per leg "
                                  f"and pose, got shape {fs.shape}")
             if self.force_scale is None:
-                self.force_scale = default_force_scale(fs)
+                self.force_scale = default_force_scale(fs, ARROW_LENGTH * self.arrow_size)
         return xs, fs
 
     def display(self, x: np.ndarray, forces: np.ndarray | None = None) -> None:
@@ -733,17 +742,21 @@ def _task_space_outline(params, n: int = 41, box: WorkspaceBox | None = None) ->
 
 def _translation_outline(params, n: int = 41, box: TranslationBox | None = None, grid: dict | None = None
                          ) -> dict:
-    """The constant-orientation workspace's boundary, in a :class:`TranslationBox`."""
+    """The constant-orientation workspace's boundary, in a :class:`TranslationBox` (by default 2.2 m along
+    ``x`` times the machine's viewer ``SIZE``, as its camera)."""
+    from .machines import part
+
+    k = float(part(params, "viewer").SIZE)
     if box is None:
-        box = TranslationBox()
+        box = TranslationBox(2.2 * k)
     g = constant_orientation_workspace(params, n) if grid is None else grid
     palette = np.array(kind_colours())
     rgb = palette[g["kinds"]] if len(g["kinds"]) else np.zeros((0, 3))
     x0 = np.asarray(params.neutral_pose, float)[:3]
     return {"box": box, "points": box.place(g["points"]), "colours": rgb,
-            "edges": box.place(_box_edges(*g["box"])), "point_size": 0.012,
-            "neutral": box.place(x0)[0], "neutral_radius": 0.02, "pose_radius": 0.045,
-            "camera": ((0.5 * box.offset, 0.0, 0.8), (0.3, -2.6, 1.9))}
+            "edges": box.place(_box_edges(*g["box"])), "point_size": 0.012 * k,
+            "neutral": box.place(x0)[0], "neutral_radius": 0.02 * k, "pose_radius": 0.045 * k,
+            "camera": ((0.5 * box.offset, 0.0, 0.8 * k), (0.3 * k, -2.6 * k, 1.9 * k))}
 
 
 def _task_space_drawing(params) -> tuple[dict, str]:
@@ -756,13 +769,14 @@ def _task_space_drawing(params) -> tuple[dict, str]:
 
 def _translation_drawing(params) -> tuple[dict, str]:
     from .machines import part
-    from .workspace.plots import LIMIT_KINDS
 
-    if not part(params, "workspace").is_inside(params, params.neutral_pose):
+    ws = part(params, "workspace")   # the machine's own kinds of limit, by the colours' index
+    if not ws.is_inside(params, params.neutral_pose):
         raise WorkspaceDrawingError("the neutral pose (geometry.neutral) is outside the workspace")
     grid = constant_orientation_workspace(params)
-    key = ", ".join(f"{LIMIT_KINDS[k]} {KIND_COLOUR_NAMES[k]}" for k in np.unique(grid["kinds"]))
-    return {"grid": grid}, ("beside the machine (2.2 m along x, to scale) the boundary of where the "
+    key = ", ".join(f"{ws.LIMIT_KINDS[k]} {KIND_COLOUR_NAMES[k]}" for k in np.unique(grid["kinds"]))
+    offset = 2.2 * float(part(params, "viewer").SIZE)   # the TranslationBox of _translation_outline
+    return {"grid": grid}, (f"beside the machine ({offset:g} m along x, to scale) the boundary of where the "
                             "platform's centre can go with roll, pitch and yaw at neutral, coloured by the "
                             f"limit beyond it ({key}); the red sphere follows the centre")
 

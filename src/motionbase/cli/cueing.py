@@ -165,7 +165,7 @@ def _mpc_settings(args: argparse.Namespace):
 
 
 def _compare(args: argparse.Namespace, params, settings, report) -> None:
-    from ..cueing.compare import ALGORITHMS, comparison_rows, write_comparison
+    from ..cueing.compare import ALGORITHMS, actuator_columns, comparison_rows, write_comparison
     from ..tables import format_table
 
     names = [n.strip() for n in args.compare.split(",") if n.strip()]
@@ -181,10 +181,10 @@ def _compare(args: argparse.Namespace, params, settings, report) -> None:
     flight = _flight(args)
     title = Path(flight.source).name if args.input else (flight.source or "flight")
     metrics, files = write_comparison(params, flight, report, names, settings, mpc, title=title)
-    rows = comparison_rows(title, metrics)
-    cols = ["algorithm", "total", "fx", "fy", "fz", "p", "q", "r", "vs classical", "peak force kN",
-            "peak leg speed m/s", "within limits", "jerk p99 / limit", "flips %", "buzz m/s2", "smooth",
-            "solve p99 ms"]
+    rows = comparison_rows(title, metrics, params)
+    force_col, speed_col, _ = actuator_columns(params)   # in the machine's units
+    cols = ["algorithm", "total", "fx", "fy", "fz", "p", "q", "r", "vs classical", force_col, speed_col,
+            "within limits", "jerk p99 / limit", "flips %", "buzz m/s2", "smooth", "solve p99 ms"]
     print(f"{title}: RMS perceived error in thresholds per channel over the {flight.duration:g} s of "
           "flight (total: their sum; none: the platform held still); smoothness from the commanded poses: "
           "the jerk's p99 over jerk_max on the worst axis, the share of samples whose acceleration change "
@@ -253,9 +253,10 @@ def cmd_cue(args: argparse.Namespace) -> None:
               f"{metrics['held_still_total_error']:.3g}")
         share = metrics["limit_share_used"]
         top = sorted(share.items(), key=lambda kv: -kv[1])[:3]
+        act = part(params, "actuator")   # what the legs' force and speed are, in their units
         print("largest share of a limit used: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
-              + f"; peak leg force {metrics['peak_leg_force_N']:.0f} N, peak leg speed "
-              f"{metrics['peak_leg_speed_m_s']:.3f} m/s, within limits: "
+              + f"; peak {act.FORCE} {metrics['peak_leg_force_N']:.0f} {act.FORCE_UNIT}, peak {act.RATE} "
+              f"{metrics['peak_leg_speed_m_s']:.3f} {act.RATE_UNIT}, within limits: "
               f"{'yes' if metrics['within_limits'] else 'NO'}")
         _print_smoothness(metrics["smoothness"])
         print(f"wrote {len(files)} files to {report}")

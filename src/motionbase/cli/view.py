@@ -50,7 +50,13 @@ def cmd_view(args: argparse.Namespace) -> None:
         traj = Trajectory(traj.t[keep], traj.x[keep], traj.dx[keep], traj.ddx[keep])
     t, x = traj.t, traj.x
     f = leg_forces_by(args.method, params, traj)
-    legend = f"forces by {args.method}: red push, blue pull, peak {np.abs(f).max():.0f} N = 0.6 m"
+    from ..machines import part
+    from ..viz import ARROW_LENGTH
+
+    act = part(params, "actuator")   # what a leg's force is: its unit, what each sign does
+    drawn = ARROW_LENGTH * part(params, "viewer").SIZE
+    legend = (f"forces by {args.method}: red {act.FORCE_SIGNS[0]}, blue {act.FORCE_SIGNS[1]}, peak "
+              f"{np.abs(f).max():.0f} {act.FORCE_UNIT} = {drawn:g} m")
     from .. import viz
 
     drawing: bool | dict = args.workspace

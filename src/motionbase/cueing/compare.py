@@ -30,7 +30,7 @@ from .report import channel_measures, delay, held_still, motion_measures, percei
 from .washout import CueingSettings, CueResult
 
 __all__ = ["ALGORITHMS", "cue_with", "limiter_for", "perceived_error", "channel_measures", "delay",
-           "compare_cueing", "comparison_rows",
+           "compare_cueing", "comparison_rows", "actuator_columns",
            "write_comparison"]
 
 #: The algorithms ``--compare`` and ``--algorithm`` know.
@@ -141,8 +141,24 @@ def _pct(a: float, b: float) -> str:
     return f"{100.0 * (a - b) / b:+.0f} %"
 
 
-def comparison_rows(name: str, metrics: dict) -> list[dict]:
-    """One table row per algorithm: the total and per-channel error, limits and time."""
+def actuator_columns(params=None) -> tuple[str, str, float]:
+    """The comparison table's columns of the legs' peak force and speed, named in the machine's units
+    (its part ``actuator``: ``peak force kN`` and ``peak leg speed m/s`` for legs, ``peak torque N m`` and
+    ``peak crank speed rad/s`` for a rotary machine's cranks), and the factor from the metrics' SI value
+    to the force column's unit. ``params`` ``None``: the legs' names."""
+    if params is None:
+        return "peak force kN", "peak leg speed m/s", 1e-3
+    from ..machines import part
+
+    act = part(params, "actuator")
+    unit, scale = act.FORCE_SHOWN
+    return f"peak {act.FORCE.split()[-1]} {unit}", f"peak {act.RATE} {act.RATE_UNIT}", float(scale)
+
+
+def comparison_rows(name: str, metrics: dict, params=None) -> list[dict]:
+    """One table row per algorithm: the total and per-channel error, limits and time (the legs' peak
+    force and speed in the columns of :func:`actuator_columns` of the machine ``params``)."""
+    force_col, speed_col, scale = actuator_columns(params)
     rows = []
     base = metrics.get("classical", {}).get("total_error")
     for alg, m in metrics.items():
@@ -152,8 +168,8 @@ def comparison_rows(name: str, metrics: dict) -> list[dict]:
         row["vs classical"] = _pct(m["total_error"], base) if base else ""
         row["false cues"] = sum(m["channels"][c]["false_cues"] for c in CHANNELS)
         row["false cue s"] = sum(m["channels"][c]["false_cue_seconds"] for c in CHANNELS)
-        row["peak force kN"] = m["peak_leg_force_N"] / 1e3
-        row["peak leg speed m/s"] = m["peak_leg_speed_m_s"]
+        row[force_col] = m["peak_leg_force_N"] * scale
+        row[speed_col] = m["peak_leg_speed_m_s"]
         row["within limits"] = "yes" if m["within_limits"] else "NO"
         sm = m["smoothness"]
         row["jerk p99 / limit"] = max(d["jerk_p99"] / d["limit_jerk"] for d in sm["per_dof"].values())
@@ -199,7 +215,7 @@ def write_comparison(params, flight, folder: str | Path, algorithms=ALGORITHMS,
                                         "per channel, over the flight; total = sum of the six",
                                         "algorithms": clean}, indent=2) + "\n")
     files.append(path)
-    rows = comparison_rows(title, metrics)
+    rows = comparison_rows(title, metrics, params)
     path = folder / "comparison.csv"
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")

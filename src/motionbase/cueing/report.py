@@ -33,6 +33,14 @@ def _cueing_part(params):
     return part(params, "cueing")
 
 
+def _actuator_part(params):
+    """The machine's part ``actuator``: what its actuators' coordinate and force are called and measured
+    in (the leg figure's labels, the metrics' ``actuator``)."""
+    from ..machines import part
+
+    return part(params, "actuator")
+
+
 def platform_columns(params, res: CueResult) -> dict[str, np.ndarray]:
     """The ``--trajectory`` columns of the cued motion (``t``, the machine's ``dof_names``, their rates
     ``d<name>`` and accelerations ``dd<name>``) plus what the pilot gets (``fx_sim ... r_sim``: aircraft
@@ -193,8 +201,10 @@ def cue_metrics(params, res: CueResult, settings: CueingSettings | None = None,
     neutral's); per limit the peak share used (``1 - margin/margin at neutral``); ``within_workspace``
     (the pose limits), ``within_limits`` (every limit); the peak tilt rate; the peak excursion per axis
     (``<axis>_m`` or ``<axis>_deg``, ``axes``: the machine's axes and units); the limiter's activity;
-    the leg forces; what the guard did; the smoothness. Returns the metrics and ``(P_air, P_sim, f_sim,
-    w_sim, f, q)`` for the figures."""
+    the leg forces; what the guard did; the smoothness; ``actuator``: what the legs' entries hold (the
+    machine's actuator coordinate and force and their units, its part ``actuator``: the keys named
+    ``_N`` and ``_m_s`` hold a rotary machine's motor torques in N m and crank speeds in rad/s). Returns
+    the metrics and ``(P_air, P_sim, f_sim, w_sim, f, q)`` for the figures."""
     from ..guard import guard_summary
     from ..machines import machine_for
     from ..motion import smoothness
@@ -235,10 +245,13 @@ def cue_metrics(params, res: CueResult, settings: CueingSettings | None = None,
     excursion = {f"{a}_{units[a][0]}": float(np.abs(res.x[:, j] - x0[j]).max()) * units[a][1]
                  for j, a in enumerate(axes)}
     legs = cp.leg_limits(params)
+    act = _actuator_part(params)
     dt = float(res.t[1] - res.t[0]) if res.t.size > 1 else 0.0
     out = {
         "machine": machine.name,
         "axes": {a: units[a][0] for a in axes},
+        "actuator": {"coordinate": act.COORDINATE, "coordinate_unit": act.COORDINATE_UNIT,
+                     "rate_unit": act.RATE_UNIT, "force": act.FORCE, "force_unit": act.FORCE_UNIT},
         "guard": guard_summary(res.guarded, dt) if res.guarded is not None and res.t.size > 1 else None,
         "smoothness": smoothness(machine, res.t, res.x).as_dict(),
         "samples": int(res.t.size), "flight_samples": int(res.tail_from),
@@ -268,7 +281,9 @@ def write_report(params, res: CueResult, folder: str | Path, settings: CueingSet
     ``specific_force.png`` and ``rates.png`` (every channel, raw and perceived; a channel the machine
     cannot render said so in its panel), ``platform_motion.png`` (every pose coordinate against its
     excursions, and the limiter's or the guard's activity) and ``leg_forces.png`` (every leg's force
-    against ``legs.force_range`` and length against ``legs.length_range``). Every figure covers the
+    against ``legs.force_range`` and length against ``legs.length_range``: the actuators' force and
+    coordinate against their ranges, named and in the units of the machine's part ``actuator``). Every
+    figure covers the
     whole output, the wash-out and the fade to neutral after the flight shaded. ``vehicle``: what the
     input is of (``"aircraft"``, ``"car"``: :data:`OCCUPANTS`), for the labels."""
     import json
@@ -381,24 +396,26 @@ def write_report(params, res: CueResult, folder: str | Path, settings: CueingSet
     save(fig, "platform_motion")
 
     legs = cp.leg_limits(params)
+    act = _actuator_part(params)
+    (f_unit, f_s), (q_unit, q_s) = act.FORCE_SHOWN, act.COORDINATE_SHOWN
     fig, axes = plt.subplots(2, 1, figsize=(12, 7), sharex=True)
     for i, leg in enumerate(machine.leg_names):
-        axes[0].plot(t, f[:, i] / 1e3, lw=0.9, label=f"leg {leg}")
-        axes[1].plot(t, q[:, i], lw=0.9, label=f"leg {leg}")
+        axes[0].plot(t, f[:, i] * f_s, lw=0.9, label=f"leg {leg}")
+        axes[1].plot(t, q[:, i] * q_s, lw=0.9, label=f"leg {leg}")
     for k, key in enumerate(("force_range", "length_range")):
         if legs[key] is not None:
-            s = 1e-3 if key == "force_range" else 1.0
+            s = f_s if key == "force_range" else q_s
             for v in legs[key]:
                 axes[k].axhline(v * s, color="C3", ls="--", lw=1.0)
-            axes[k].text(t[0], legs[key][1] * s, f" {key}", color="C3", va="top", fontsize=8)
-    axes[0].set_ylabel("leg force [kN] (+ push)")
-    axes[1].set_ylabel("leg length [m]")
+            axes[k].text(t[0], legs[key][1] * s, f" {act.LIMITS[key]}", color="C3", va="top", fontsize=8)
+    axes[0].set_ylabel(f"{act.FORCE} [{f_unit}] (+ {act.FORCE_SIGNS[0]})")
+    axes[1].set_ylabel(f"{act.COORDINATE} [{q_unit}]")
     axes[1].set_xlabel(f"time [s] ({tail})")
     for ax in axes:
         ax.legend(loc="upper right", fontsize=8, ncol=2 if machine.n_legs > 3 else 1)
         mark_tail(ax)
-    fig.suptitle(f"{title}: what the cueing costs the legs" + ("" if legs["force_range"] is not None
-                                                              else " (no legs.force_range given)"))
+    fig.suptitle(f"{title}: what the cueing costs the legs" + (
+        "" if legs["force_range"] is not None else f" (no {act.TABLE}.{act.LIMITS['force_range']} given)"))
     save(fig, "leg_forces")
     path = folder / "metrics.json"
     write_text_atomic(path, json.dumps(metrics, indent=2, allow_nan=False) + "\n")

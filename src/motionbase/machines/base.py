@@ -504,6 +504,7 @@ PARTS: dict[str, str] = {
     "envelope": "the compiled excursions and speed and acceleration envelope",
     "compile": "what motionbase compile runs of the room's own kernels",
     "cueing": "what the cue and its report need: the axes, the margins along a motion, the excursions",
+    "actuator": "what the actuator is: its coordinate, rate and force with their units, its limits' names",
 }
 
 

@@ -254,7 +254,8 @@ def write_kind_plots(sp: Any, out: str | Path, n: int = 121) -> list[Path]:
 
     - ``roll_pitch_binding.png``: roll-pitch slices at neutral heave and 60 % of the way to either end of
       the heave excursion;
-    - ``surge_sway_binding.png``: surge-sway slices at yaw -15, 0 and +15 deg;
+    - ``surge_sway_binding.png``: surge-sway slices at yaw -15, 0 and +15 deg (or at 60 % of the way to
+      either end of the yaw excursion, where that is nearer);
     - ``heave_yaw_binding.png``: the heave-yaw slice;
 
     inside the workspace light grey, outside coloured by the kind of the binding limit (the part's
@@ -270,6 +271,7 @@ def write_kind_plots(sp: Any, out: str | Path, n: int = 121) -> list[Path]:
 
     ws = compiled_part(sp, "workspace")
     kinds = ws.LIMIT_KINDS
+    who = compiled_part(sp, "motion").SHORT   # the machine, as its messages name it
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cmap = matplotlib.colormaps["tab10"]
@@ -320,12 +322,15 @@ def write_kind_plots(sp: Any, out: str | Path, n: int = 121) -> list[Path]:
         ax.set_title(f"heave z = {h:.3f} m")
         ax.set_xlabel("roll [deg]")
     axes[0].set_ylabel("pitch [deg]")
-    fig.suptitle("Stewart workspace, roll-pitch: binding limit outside (surge, sway, yaw at neutral)", y=1.0)
+    fig.suptitle(f"Workspace of {who}, roll-pitch: binding limit outside (surge, sway, yaw at neutral)",
+                 y=1.0)
     finish(fig, present, "roll_pitch_binding")
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.4), sharey=True)
     present = set()
-    for ax, yaw in zip(axes, (-15.0, 0.0, 15.0), strict=True):
+    y_lo, y_hi = ex[names[5]]["excursion"]   # 15 deg, or 60 % of a smaller yaw excursion: inside it
+    step = min(15.0, 0.6 * math.degrees(min(x0[5] - y_lo, y_hi - x0[5])))
+    for ax, yaw in zip(axes, (-step, 0.0, step), strict=True):
         fixed = x0.copy()
         fixed[5] = x0[5] + math.radians(yaw)
         a, b, kind, det = _kind_slice(sp, (0, 1), fixed, (span_of(0), span_of(1)), n)
@@ -334,7 +339,7 @@ def write_kind_plots(sp: Any, out: str | Path, n: int = 121) -> list[Path]:
         ax.set_title(f"yaw {math.degrees(fixed[5]):+.0f} deg")
         ax.set_xlabel("surge [m]")
     axes[0].set_ylabel("sway [m]")
-    fig.suptitle("Stewart workspace, surge-sway at neutral heave: binding limit outside", y=1.0)
+    fig.suptitle(f"Workspace of {who}, surge-sway at neutral heave: binding limit outside", y=1.0)
     finish(fig, present, "surge_sway_binding")
 
     fig, ax = plt.subplots(figsize=(8, 5.8))
@@ -345,6 +350,6 @@ def write_kind_plots(sp: Any, out: str | Path, n: int = 121) -> list[Path]:
     ax.plot(x0[5] * _DEG, x0[2], "k+", ms=12, mew=2)
     ax.set_xlabel("yaw [deg]")
     ax.set_ylabel("heave z [m]")
-    ax.set_title("Stewart workspace, heave-yaw (surge, sway, roll, pitch at neutral)")
+    ax.set_title(f"Workspace of {who}, heave-yaw (surge, sway, roll, pitch at neutral)")
     finish(fig, present, "heave_yaw_binding")
     return files

@@ -15,7 +15,9 @@ atan2(n . e_z, n . u_i)`` (a universal joint: the rod's spin about itself carrie
 two-angle joint that points it is the dumbbell). The six ball joints at ``A_i`` are cut: ``rod{i}_end`` and
 ``platform_A{i}`` are glued by 3D point closures
 (:func:`motionbase.pinocchio_model.closed_chain_from_strings`).
-24 tree coordinates, 18 closure rows, 6 degrees of freedom.
+24 tree coordinates, 18 closure rows, 6 degrees of freedom. Its visuals (what the viewer draws, nothing
+of the dynamics): the base disc below the cranks' reach with a motor on a pedestal at each pivot, each
+crank's arm and each rod as a cylinder, the joints as spheres, the platform disc.
 
 :func:`pinocchio_leg_forces` runs the generic constrained inverse dynamics on it (tree RNEA, then
 ``tau = S^T tau_motor + J^T lambda``): a route that shares nothing with :mod:`.dynamics` but the joint
@@ -46,6 +48,38 @@ def _sphere(xyz, material: str, radius: float = _SPHERE) -> str:
     return _both(xyz, f'<sphere radius="{_f(radius)}"/>', material)
 
 
+#: the drawn radii of a crank's arm, of a rod, of a motor and its pedestal (visual only: the viewer draws the
+#: URDF's visuals)
+_ARM_RADIUS, _ROD_RADIUS, _MOTOR_RADIUS, _PEDESTAL_RADIUS = 0.022, 0.012, 0.045, 0.03
+
+
+def _bar(start, d, length: float, radius: float, material: str) -> str:
+    """A visual cylinder from ``start`` ``length`` along the unit vector ``d`` (in the link's frame, which
+    is world-aligned at zero joint values: the crank's arm and the rod point along ``u_i`` there); URDF's
+    cylinder axis is ``z``, turned onto ``d`` by ``Rz(atan2(d_y, d_x)) Ry(acos(d_z))``."""
+    d = np.asarray(d, float)
+    yaw, pitch = math.atan2(float(d[1]), float(d[0])), math.acos(max(-1.0, min(1.0, float(d[2]))))
+    mid = np.asarray(start, float) + 0.5 * length * d
+    return (f'    <visual>\n      <origin xyz="{_f(mid[0])} {_f(mid[1])} {_f(mid[2])}" '
+            f'rpy="0 {_f(pitch)} {_f(yaw)}"/>\n'
+            f'      <geometry><cylinder radius="{_f(radius)}" length="{_f(length)}"/></geometry>\n'
+            f'      <material name="{material}"/>\n    </visual>\n')
+
+
+def _base_visuals(rp: RotaryParameters) -> str:
+    """The base drawn: a disc below the cranks' reach (the crank pivots stand on the base plane ``z = 0``:
+    a crank turned down would sink into a disc at that plane), and at each pivot its motor (a cylinder on
+    the crank's axis, behind the arm) on a pedestal."""
+    a = rp.crank_length
+    top = -(a + 0.01)
+    disc = f'<cylinder radius="{_f(1.1 * rp.base_radius)}" length="0.04"/>'
+    out = _both((0, 0, top - 0.02), disc, "base_grey")
+    for b, k in zip(rp.base_points, rp.crank_axes, strict=True):
+        out += _bar(b - 0.03 * k, -k, 0.1, _MOTOR_RADIUS, "motor_dark")
+        out += _bar(b - 0.08 * k + (0, 0, top), (0.0, 0.0, 1.0), -top, _PEDESTAL_RADIUS, "base_grey")
+    return out
+
+
 def _inertia(mass: float, com, inertia) -> str:
     """The ``<inertial>`` of a body, also of a massless one with a moment (a rotor on the crank)."""
     if mass > 0 or not np.any(inertia):
@@ -65,9 +99,9 @@ def urdf_text(rp: RotaryParameters) -> str:
            '  <material name="crank_blue"><color rgba="0.2 0.4 0.8 1"/></material>\n',
            '  <material name="rod_silver"><color rgba="0.8 0.8 0.85 1"/></material>\n',
            '  <material name="joint_red"><color rgba="0.85 0.15 0.15 1"/></material>\n',
-           '  <material name="platform_orange"><color rgba="0.95 0.55 0.15 0.8"/></material>\n']
-    base_disc = f'<cylinder radius="{_f(1.1 * rp.base_radius)}" length="0.04"/>'
-    out.append(_link("base", _both((0, 0, -0.02), base_disc, "base_grey")))
+           '  <material name="platform_orange"><color rgba="0.95 0.55 0.15 0.8"/></material>\n',
+           '  <material name="motor_dark"><color rgba="0.2 0.2 0.22 1"/></material>\n']
+    out.append(_link("base", _base_visuals(rp)))
     parent = "base"
     for name, kind, axis in _VIRTUAL:
         child = "platform" if name == "pitch" else f"virtual_{name}"
@@ -88,13 +122,13 @@ def urdf_text(rp: RotaryParameters) -> str:
         lim = (-2 * np.pi, 2 * np.pi, 1e5, 20.0)
         out.append(_joint(f"crank{i}", "revolute", "base", f"crank{i}", b, k, lim))
         out.append(_link(f"crank{i}", _inertia(rp.crank_mass, rp.crank_com * u, Ic)
-                         + _sphere(a * u, "crank_blue")))
+                         + _sphere(a * u, "crank_blue") + _bar((0, 0, 0), u, a, _ARM_RADIUS, "crank_blue")))
         out.append(_joint(f"rod{i}_a", "revolute", f"crank{i}", f"rod{i}_yoke", a * u, k, lim))
         out.append(_link(f"rod{i}_yoke", _sphere((0, 0, 0), "joint_red")))
         out.append(_joint(f"rod{i}_b", "revolute", f"rod{i}_yoke", f"rod{i}", (0, 0, 0), (0, 0, 1), lim))
         I_rod = rp.rod_mass * s * s / 4 * (np.eye(3) - np.outer(u, u))
         out.append(_link(f"rod{i}", _inertial(rp.rod_mass, 0.5 * s * u, I_rod)
-                         + _sphere(s * u, "rod_silver")))
+                         + _sphere(s * u, "rod_silver") + _bar((0, 0, 0), u, s, _ROD_RADIUS, "rod_silver")))
         out.append(_joint(f"rod{i}_end_fixed", "fixed", f"rod{i}", f"rod{i}_end", s * u))
         out.append(_link(f"rod{i}_end"))
     out.append("</robot>\n")

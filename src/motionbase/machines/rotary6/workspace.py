@@ -13,6 +13,13 @@ positive inside, in each limit's unit; a limit a leg that does not assemble cann
 stepped out by 1 % of a generous range, then bisected to ``tol`` on the closed-form geometry. **Envelope**
 (:func:`envelope`): at rest at neutral, each DOF's rate that first brings a crank to ``speed_max`` and the
 acceleration interval that keeps every motor torque in ``torque_range``.
+
+This is the room's part ``workspace``; its interface (the same names in every room) is
+:mod:`motionbase.machines.rph3.workspace`'s. Here ``AXES`` are the DOF names ``surge .. yaw``,
+``LIMIT_KINDS`` the kinds of pose limit (the first word of each limit's name), the binding limit the one
+of the smallest margin, :func:`singular_determinant` ``det J_w`` of the rods' unit wrenches,
+:func:`static_forces` the motor torques at rest (N m) and :func:`nearest_singularity` the nearest ``det
+J_w = 0`` (``None`` for the example's geometry: its legs stop assembling before one).
 """
 
 from __future__ import annotations

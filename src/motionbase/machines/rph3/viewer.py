@@ -14,6 +14,11 @@ Every room's ``viewer`` module offers the same names:
     :class:`motionbase.viz.WorkspaceBox`; a machine with a compiled workspace model of three
     coordinates) or ``"translations"`` (the constant-orientation workspace of the first three
     coordinates, to scale: :func:`motionbase.viz.constant_orientation_workspace`).
+``SIZE``
+    the machine's size as a share of the viewer's defaults, 1 for a machine about 2 m across: the force
+    arrows' (shaft, head, offset from the leg, the largest force's length
+    :data:`motionbase.viz.ARROW_LENGTH`), and the ``"translations"`` workspace drawing's offset beside
+    the machine and its camera scale with it.
 ``scene(params) -> Scene``
     the tree drawn and how a pose becomes its configuration: ``model`` (the Pinocchio tree), ``urdf``
     (its URDF text, whose visuals are drawn), ``chain`` (the room's Pinocchio object), ``dof_names``,
@@ -34,11 +39,13 @@ import numpy as np
 
 from ...params import Parameters
 
-__all__ = ["ROOT", "CAMERA", "WORKSPACE_OUTLINE", "Scene", "scene"]
+__all__ = ["ROOT", "CAMERA", "WORKSPACE_OUTLINE", "SIZE", "Scene", "scene"]
 
 ROOT = "motionbase"
 CAMERA = ((0.0, 0.0, 0.7), (1.7, -1.5, 0.8))
 WORKSPACE_OUTLINE = "task space"
+#: the viewer's default size (the force arrows, the workspace drawing's offset and camera)
+SIZE = 1.0
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,11 +13,13 @@ import numpy as np
 from ..rph3.viewer import Scene
 from .params import DOF_NAMES, StewartParameters
 
-__all__ = ["ROOT", "CAMERA", "WORKSPACE_OUTLINE", "Scene", "scene"]
+__all__ = ["ROOT", "CAMERA", "WORKSPACE_OUTLINE", "SIZE", "Scene", "scene"]
 
 ROOT = "stewart6"
 CAMERA = ((0.0, 0.0, 0.6), (2.2, -2.0, 1.0))
 WORKSPACE_OUTLINE = "translations"
+#: the viewer's default size (the force arrows, the workspace drawing's offset and camera)
+SIZE = 1.0
 
 
 def _leg_axes(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:

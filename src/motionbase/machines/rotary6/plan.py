@@ -1,0 +1,134 @@
+"""What the optimal cueing (:mod:`motionbase.cueing.mpc`) needs of the rotary hexapod: the pose region its
+plans stay in, certified inside the workspace (every pose limit but the cranks' angle range, which
+linearised rows keep, as the Stewart platform's stroke), and the plant's pieces (cues, crank speeds, motor
+torques, crank angles). The room's part ``plan`` (the interface: :mod:`motionbase.machines.rph3.plan`).
+
+The actuators' coordinate is the crank angle: the plant's ``lengths`` are the crank angles ``theta`` (rad),
+its ``stroke`` ``cranks.angle_range``, its ``speed_jacobian`` ``J = dtheta/dx`` against ``cranks.speed_max``
+(rad/s) and its ``force_map`` the motor torques (N m) against ``cranks.torque_range``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..base import gravity_cue
+from ..region import PoseRegion, RegionCache, largest_region, unit_points
+
+__all__ = ["certified_region", "plant_parts", "LIVE_RATE_HZ", "LIVE_RATE_MAX_HZ", "LIVE_RATE_WHY"]
+
+#: the live loop with the optimal cueing: its step is the Stewart platform's problem (six axes, six
+#: actuators, the affine torques by seven compiled evaluations): 1.4-3.1 ms p50 and 3.5-6.1 ms p99 measured
+#: (``cue --algorithm mpc`` on a shared machine), so 100 Hz by default and a tick of 6.7 ms (150 Hz) at most
+LIVE_RATE_HZ = 100.0
+LIVE_RATE_MAX_HZ = 150.0
+LIVE_RATE_WHY = "the rotary hexapod's MPC step takes 1.5-6 ms"
+
+#: the regions certified in this process, by the machine's parameter file, share and grid
+_REGIONS = RegionCache()
+
+
+def _free_limits(rp, margin: float) -> np.ndarray:
+    """The packed limits (:func:`.fast.build_limits`) tightened by ``margin``, the crank angles' range
+    open (the plant's stroke rows keep it)."""
+    from . import fast
+
+    lim = fast.build_limits(rp, margin).copy()
+    lim[fast._TLO], lim[fast._THI] = -np.inf, np.inf
+    return lim
+
+
+def certified_region(rp, share: float = 0.95, n: int = 5) -> PoseRegion:
+    """The largest (by volume) box cut by a cross-polytope about the rotary hexapod's neutral pose found
+    inside its workspace (as :func:`motionbase.machines.stewart6.plan.certified_region`): each candidate
+    certified on the points of an ``n^6`` grid of its box (faces and corners included), 8192 Sobol'
+    points of it that lie in the region and its axis ends, by the compiled pose test
+    (:func:`.fast.inside_batch`) against every pose limit tightened by the guard's 2 % but the crank
+    angles' range; the box scaled from the excursions of that limit set (:func:`.workspace.excursions`)."""
+    return _REGIONS.get((rp.to_toml(), float(share), int(n)), lambda: _certify(rp, share, n))
+
+
+def _certify(rp, share: float, n: int) -> PoseRegion:
+    from . import fast
+    from .params import DOF_NAMES
+    from .workspace import excursions
+
+    free = rp.replace(angle_range=None)
+    exc = excursions(free, tol=1e-9)
+    x0 = rp.neutral_pose
+    lo0 = (np.array([exc[a]["excursion"][0] for a in DOF_NAMES]) - x0) * share
+    hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
+    model, lim = fast.build_model(rp), _free_limits(rp, 0.02)
+
+    def feasible(pts):
+        return fast.inside_batch(model, lim, np.ascontiguousarray(pts, dtype=np.float64), check=False)
+
+    corners = (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0)
+    u = np.concatenate([unit_points(6, n, 8192), _surface_points(lo0, hi0, corners)])
+    return largest_region(x0, lo0, hi0, u, feasible, np.linspace(1.0, 0.2, 9), corners)
+
+
+def _surface_points(lo0, hi0, corners, count: int = 2000, seed: int = 0) -> np.ndarray:
+    """Points on the surface of each candidate region and a shell at 3/4 of it, in unit-box coordinates
+    (:func:`~motionbase.machines.region.unit_points`' frame, the same for every box scale): per corner
+    ``c``, ``count`` rays (seeded) to the surface of ``|y|_inf <= 1, |y|_1 <= c``, ``y_j`` the pose's
+    offset from neutral over the box's bound on that side. The crank-rod transmission binds on most
+    axes and couples them (a surge and a yaw that each pass alone fail together): an octahedron cut
+    holds under 1 % of its box, where the grid and the box's Sobol' points leave its faces unseen."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for c in corners:
+        d = rng.standard_normal((count, lo0.size))
+        y = d / np.maximum(np.abs(d).max(axis=1), np.abs(d).sum(axis=1) / c)[:, None]
+        for shell in (1.0, 0.75):
+            off = shell * y * np.where(y > 0, hi0, -lo0)
+            out.append((off - lo0) / (hi0 - lo0))
+    return np.concatenate(out)
+
+
+def plant_parts(rp, share: float, machine) -> dict:
+    """The rotary hexapod: its cues, a region certified inside its workspace for every pose limit but the
+    crank angles' range, that range as linearised rows 3 % inside each end (the guard keeps 2 %: the plan
+    stays clear of the guard's limit by the linearisation's error), crank speeds through its Jacobian
+    ``dtheta/dx`` and motor torques through its compiled kernel (both limits tightened by 2 %), and its
+    guard after it offline; the weights of heave, roll, pitch serve surge/sway/heave, roll/yaw and
+    pitch."""
+    from . import fast
+    from .cockpit import simulated_cues
+    from .kinematics import inverse_kinematics, jacobian
+
+    def cues(x, v, a):
+        f, w = simulated_cues(rp, x, v, a)
+        return f[0], w[0]
+
+    model = fast.build_model(rp)
+    lim = fast.build_limits(rp, 0.02)
+    work, z, eye = np.zeros(fast.WORK_SIZE), np.zeros(6), np.eye(6)
+
+    def force_map(x, v):
+        f0, Af = np.empty(6), np.empty((6, 6))
+        fast.leg_forces_sample(model, x, v, z, work, f0, check=False)   # the planner's own poses
+        for j in range(6):
+            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j], check=False)
+            Af[:, j] -= f0
+        return f0, Af
+
+    g = float(rp.gravity)
+
+    def static_cues(x):   # the cue at rest: R = Rz(yaw) Rx(roll) Ry(pitch)
+        return gravity_cue(g, x[3], x[4])
+
+    stroke = None
+    if rp.angle_range is not None:
+        lo, hi = rp.angle_range
+        stroke = (lo + 0.03 * (hi - lo), hi - 0.03 * (hi - lo))
+    has_force = rp.torque_range is not None
+    return dict(n=6, neutral=rp.neutral_pose, cues=cues, static_cues=static_cues,
+                region=certified_region(rp, share), legs=6,
+                speed_jacobian=lambda x: jacobian(rp, x, check=False),
+                vmax=math.inf if rp.speed_max is None else 0.98 * rp.speed_max,
+                force_map=force_map if has_force else None,
+                force_range=(float(lim[fast._FLO]), float(lim[fast._FHI])) if has_force else None,
+                guard=machine, weights_of=lambda w: np.array([w[0], w[0], w[0], w[1], w[2], w[1]], float),
+                lengths=lambda x: inverse_kinematics(rp, x, check=False)["theta"], stroke=stroke)
