@@ -101,12 +101,19 @@ def column_unit(name: str) -> str:
     return unit + ("" if k == 0 else ("/s" if k == 1 else "/s^2"))
 
 
-def format_table(columns: Mapping[str, np.ndarray], digits: int = 6, units: bool = True) -> str:
+def format_table(columns: Mapping[str, np.ndarray], digits: int = 6,
+                 units: bool | Mapping[str, str] = True) -> str:
     """A text table with a header row: columns right-aligned, at least two spaces apart, the unit
-    in brackets after each name (:func:`column_unit`), so every row splits by white space into
-    as many fields as the header (text cells, e.g. names, are written as they are)."""
+    in brackets after each name (:func:`column_unit`, or ``units[name]`` where ``units`` is a mapping:
+    the machine's own, e.g. a crank's rad and N m), so every row splits by white space into as many
+    fields as the header (text cells, e.g. names, are written as they are)."""
     names = list(columns)
-    heads = [f"{n}[{column_unit(n)}]" if units and column_unit(n) else n for n in names]
+    given = units if isinstance(units, Mapping) else {}
+
+    def unit(n: str) -> str:
+        return given[n] if n in given else column_unit(n)
+
+    heads = [f"{n}[{unit(n)}]" if units and unit(n) else n for n in names]
 
     def cell(v) -> str:
         number = isinstance(v, (int, float, np.number)) and not isinstance(v, bool)

@@ -24,7 +24,7 @@ from ..trajectory import (
 __all__ = ["PARAMS_HELP", "UsageError", "Parser", "motion_args", "output_arg", "params_of", "trajectory_of",
            "emit", "json_output", "output_file", "table_output", "write_json", "check_folder", "positive",
            "refuse_if_too_large", "motion_name", "manoeuvre_choice", "manoeuvre_names_of", "dof_motions",
-           "manoeuvre_room", "machine_params", "machine_manoeuvre"]
+           "manoeuvre_room", "machine_params", "machine_manoeuvre", "actuator_units"]
 
 
 #: the help text of every --params option
@@ -319,14 +319,31 @@ def table_output(args: argparse.Namespace) -> str | None:
     return output_file(args.output, (".csv", ".json"), "a table (CSV or JSON)")
 
 
-def emit(columns: dict[str, np.ndarray], output: str | None) -> None:
+def actuator_units(params, columns) -> dict[str, str]:
+    """The units of the actuator columns (``q1``, ``dq1``, ``ddq1``, ``f1``, ``f1_noc``, ``df1``, ...)
+    of a table, as the machine's part ``actuator`` names them (a leg: m and N; a crank: rad and N m)."""
+    from ..machines import part
+
+    a = part(params, "actuator")
+    per = {"q": a.COORDINATE_UNIT, "dq": a.RATE_UNIT, "ddq": a.RATE_UNIT + "/s", "f": a.FORCE_UNIT,
+           "df": a.FORCE_UNIT}
+    out = {}
+    for name in columns:
+        stem = name.split("_")[0].rstrip("0123456789")
+        if stem in per and name.split("_")[0][len(stem):].isdigit():
+            out[name] = per[stem].replace("/s/s", "/s^2").replace(" ", "·")   # one field per header cell
+    return out
+
+
+def emit(columns: dict[str, np.ndarray], output: str | None, units: dict[str, str] | None = None) -> None:
+    """A table to ``output`` (CSV or JSON) or stdout (with each column's unit, ``units`` first)."""
     if output:
         try:
             write_table(output, columns)
         except (ValueError, OSError) as exc:
             raise UsageError(f"{exc}") from None
     else:
-        print(format_table(columns))
+        print(format_table(columns, units=units or True))
 
 
 def output_file(path: str | None, suffixes: tuple[str, ...], what: str,

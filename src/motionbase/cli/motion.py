@@ -11,6 +11,7 @@ from ..trajectory import Trajectory
 from ._common import (
     PARAMS_HELP,
     UsageError,
+    actuator_units,
     emit,
     json_output,
     machine_params,
@@ -56,7 +57,7 @@ def cmd_kinematics(args: argparse.Namespace) -> None:
     for j, name in enumerate(model.dof_names):
         cols[name] = traj.x[:, j]
     cols.update(part(params, "motion").kinematics_columns(params, traj.x, traj.dx, traj.ddx))
-    emit(cols, args.output)
+    emit(cols, args.output, actuator_units(params, cols))
 
 
 def cmd_fk(args: argparse.Namespace) -> None:
@@ -111,7 +112,8 @@ def cmd_forces(args: argparse.Namespace) -> None:
     table_output(args)
     params = machine_params(args)
     traj = trajectory_of(args, params, bytes_per_sample=1400)  # measured: 1.2 kB a sample (--method both)
-    emit(leg_forces_columns(args.method, params, traj), args.output)
+    cols = leg_forces_columns(args.method, params, traj)
+    emit(cols, args.output, actuator_units(params, cols))
 
 
 def compare_rows(params, samples: int = 301, period: float = 3.0,
