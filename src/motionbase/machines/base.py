@@ -82,13 +82,11 @@ class Machine:
     @property
     def actuator_unit(self) -> str:
         """The unit of the actuator coordinate ``q`` and of :attr:`stroke`: ``"m"`` for legs, ``"rad"``
-        for cranks. Asked of the room's part ``sizing`` (the unit of its ``stroke_m`` column, its
-        ``UNITS``); ``"m"`` where the room names none (a UPS leg)."""
+        for cranks (the room's part ``actuator``; ``"m"`` for a machine without one, a UPS leg)."""
         try:
-            units = getattr(part(self, "sizing"), "UNITS", None) or {}
-        except (ValueError, ImportError, TypeError):   # not a room's machine (a test's own): legs
-            units = {}
-        return str(units.get("stroke_m", "m"))
+            return str(part(self, "actuator").COORDINATE_UNIT)
+        except (ValueError, ImportError, TypeError, AttributeError):   # not a room's machine: legs
+            return "m"
 
     @property
     def leg_names(self) -> tuple[str, ...]:
