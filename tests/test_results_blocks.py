@@ -21,7 +21,7 @@ FIX = "python scripts/results_blocks.py --write"
 # keep the record of earlier code as it was
 PAGES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").rglob("*.md") if "notes" not in p.parts)]
 # pages whose dated captions another change of issue 49 moves: listed here, they may still carry one
-PENDING = {"docs/cueing.md"}
+PENDING: set[str] = set()
 _DATE = re.compile(r"\b(?:19|20)\d\d-[01]\d-[0-3]\d\b")
 _BLOCK = re.compile(r"<!-- results: (?P<name>[\w-]+) begin -->.*?<!-- results: (?P=name) end -->", re.S)
 _SPEED_TABLE = re.compile(r"<!-- speed-table: begin -->.*?<!-- speed-table: end -->", re.S)

@@ -18,6 +18,17 @@ inside (``x_n + d / k`` passes), 27 near the limits, twice a sample there (``lam
 It knows the poses only: the guard keeps the leg speeds, forces and the
 ``[motion]`` limits, which a pose pulled in makes smaller, not larger.
 
+**The held tilt first.** Pulling the whole pose in along one ray couples every axis: a sway or surge
+onset that reaches the knee scales the tilt beside it too, and the tilt then moves as fast as the onset
+comes and goes (after braking the pitch fell at 36 deg/s, after a circle the roll flipped at 63 deg/s,
+against a tilt-rate limit of 8). Given the tilt's part ``T`` of the pose (the washout's tilt
+coordination: its offset, rate and acceleration), the limiter pulls ``T`` in on its own first, along
+its own ray from neutral, passing it up to ``tilt_share`` of that reach (three quarters of the way from
+the knee to the boundary) and bending it beyond towards halfway from there to the boundary; the rest of
+the pose, ``D = x - x_n - T``, is then pulled in along the ray from the tilted pose ``x_n + lam_T T``.
+The tilt so moves only as its own channel moves it (at most at the tilt-rate limit: the bent reach is
+a contraction), and the onsets take the room that is left.
+
 Written here rather than taken from a library: the constraint is the machine's own kernel, and the
 limiter is one bisection on it (the paper's machine's washout has a fitted polynomial limiter of its
 own, :mod:`motionbase.cueing.limiter`).
@@ -41,9 +52,31 @@ _H = 0.005        # s: the difference along the motion that gives lam'
 
 
 @nb.njit(**_JIT)
-def _scale(mid, th, lim, xn, d, knee, p, z, J, work, ev):
-    """``lam`` for the offset ``d`` (the bisection of the module docstring, compiled: one call)."""
-    n = xn.shape[0]
+def _exit(mid, th, lim, base, d, hi, p, z, J, work, ev):
+    """Where the ray ``base + t d`` first leaves the pose limits, ``t*`` in ``(0, hi]`` (``hi`` when
+    ``base + hi d`` is still inside), by bisection on the machine's kernel."""
+    n = base.shape[0]
+    for j in range(n):
+        p[j] = base[j] + hi * d[j]
+    if not (evaluate(mid, th, lim, p, z, z, J, work, ev) & (POSE | SINGULAR)):
+        return hi
+    lo = 0.0
+    for _ in range(_BISECT):
+        mid_t = 0.5 * (lo + hi)
+        for j in range(n):
+            p[j] = base[j] + mid_t * d[j]
+        if evaluate(mid, th, lim, p, z, z, J, work, ev) & (POSE | SINGULAR):
+            hi = mid_t
+        else:
+            lo = mid_t
+    return lo
+
+
+@nb.njit(**_JIT)
+def _scale(mid, th, lim, base, d, knee, ceil, p, z, J, work, ev):
+    """``lam`` for the offset ``d`` from ``base`` (the bisection of the module docstring, compiled: one
+    call): 1 below ``knee`` of the reach, above it the reach bent towards ``ceil``."""
+    n = base.shape[0]
     nonzero = False
     for j in range(n):
         if d[j] != 0.0:
@@ -51,23 +84,13 @@ def _scale(mid, th, lim, xn, d, knee, p, z, J, work, ev):
     if not nonzero:
         return 1.0
     hi = 1.0 / knee
-    for j in range(n):
-        p[j] = xn[j] + hi * d[j]
-    if not (evaluate(mid, th, lim, p, z, z, J, work, ev) & (POSE | SINGULAR)):
+    t = _exit(mid, th, lim, base, d, hi, p, z, J, work, ev)
+    if t >= hi:
         return 1.0
-    lo = 0.0
-    for _ in range(_BISECT):
-        mid_t = 0.5 * (lo + hi)
-        for j in range(n):
-            p[j] = xn[j] + mid_t * d[j]
-        if evaluate(mid, th, lim, p, z, z, J, work, ev) & (POSE | SINGULAR):
-            hi = mid_t
-        else:
-            lo = mid_t
-    u = 1.0 / max(lo, 1e-300)
+    u = 1.0 / max(t, 1e-300)
     if u <= knee:
         return 1.0
-    return (knee + (1.0 - knee) * math.tanh((u - knee) / (1.0 - knee))) / u
+    return (knee + (ceil - knee) * math.tanh((u - knee) / (ceil - knee))) / u
 
 
 class ReachLimiter:
@@ -84,30 +107,71 @@ class ReachLimiter:
         self._z = np.zeros(n)
         self._J, self._work, self._ev = np.zeros((m, n)), np.zeros(machine.work_size), np.zeros(3 * m)
         self._p = np.zeros(n)
+        #: the share of the reach along its own direction a held tilt may take: three quarters of the way
+        #: from the knee to the boundary (the washout's tilt budget, washout6.tilt_budget); a tilt beyond it
+        #: (roll and pitch together) is bent towards halfway from there to the boundary, so that the rest
+        #: of the motion always has room about it
+        self.tilt_share = self.knee + 0.75 * (1.0 - self.knee)
+        self.tilt_ceiling = 0.5 * (1.0 + self.tilt_share)
         self.active = 0   # samples pulled in
+
+    def _lam(self, base: np.ndarray, d: np.ndarray, knee: float, ceil: float) -> float:
+        m = self.machine
+        return _scale(m.kernel_id, m.theta, self.lim, np.ascontiguousarray(base, dtype=np.float64),
+                      np.ascontiguousarray(d, dtype=np.float64), knee, ceil, self._p, self._z, self._J,
+                      self._work, self._ev)
 
     def scale(self, d: np.ndarray) -> float:
         """``lam`` for the offset ``d`` from neutral (1 below the knee)."""
+        return self._lam(self.xn, d, self.knee, 1.0)
+
+    def reach(self, d: np.ndarray, longest: float = 1e3) -> float:
+        """``t*``: how far along ``d`` from neutral the tightened pose limits reach (at most ``longest``)."""
         m = self.machine
-        return _scale(m.kernel_id, m.theta, self.lim, self.xn, np.ascontiguousarray(d, dtype=np.float64),
-                      self.knee, self._p, self._z, self._J, self._work, self._ev)
+        return float(_exit(m.kernel_id, m.theta, self.lim, self.xn, np.ascontiguousarray(d, dtype=np.float64),
+                           float(longest), self._p, self._z, self._J, self._work, self._ev))
 
-    def apply(self, x, dx, ddx) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The limited ``x, dx, ddx`` of one sample (module docstring); new arrays."""
+    def _ray(self, base, dbase, d, dd, ddd, knee, ceil):
+        """``lam d, (lam d)', (lam d)''`` along the ray from ``base`` (moving at ``dbase``); ``None`` when
+        nothing is pulled in now or ``_H`` s ahead."""
+        lam = self._lam(base, d, knee, ceil)
+        ahead = self._lam(base + _H * dbase, d + _H * dd, knee, ceil)
+        if lam == 1.0 and ahead == 1.0:
+            return None
+        dlam = (ahead - lam) / _H
+        return lam * d, lam * dd + dlam * d, lam * ddd + 2.0 * dlam * dd
+
+    def apply(self, x, dx, ddx, tilt=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The limited ``x, dx, ddx`` of one sample (module docstring); new arrays. ``tilt``: the held
+        tilt's part of the pose (its offset from neutral, rate and acceleration, three (n,) arrays), limited
+        first on its own, to at most :attr:`tilt_ceiling` of the reach along it, and never bent by the
+        rest of the motion (module docstring)."""
         x, dx, ddx = (np.asarray(a, float) for a in (x, dx, ddx))
-        d = x - self.xn
-        lam = self.scale(d)
-        if lam == 1.0:
-            ahead = self.scale(d + _H * dx)
-            if ahead == 1.0:
-                return x.copy(), dx.copy(), ddx.copy()
+        zero = np.zeros_like(x)
+        pulled = False
+        if tilt is None:
+            T = dT = ddT = zero
+            base, dbase, ddbase = self.xn, zero, zero
+        else:
+            T, dT, ddT = (np.asarray(a, float) for a in tilt)
+            got = self._ray(self.xn, zero, T, dT, ddT, self.tilt_share, self.tilt_ceiling)
+            pulled = got is not None
+            got = (T, dT, ddT) if got is None else got
+            base, dbase, ddbase = self.xn + got[0], got[1], got[2]
+        D, dD, ddD = x - self.xn - T, dx - dT, ddx - ddT
+        got = self._ray(base, dbase, D, dD, ddD, self.knee, 1.0)
+        if got is None and not pulled:
+            return x.copy(), dx.copy(), ddx.copy()
         self.active += 1
-        dlam = (self.scale(d + _H * dx) - lam) / _H
-        return self.xn + lam * d, lam * dx + dlam * d, lam * ddx + 2.0 * dlam * dx
+        got = (D, dD, ddD) if got is None else got
+        return base + got[0], dbase + got[1], ddbase + got[2]
 
-    def apply_batch(self, X: np.ndarray, DX: np.ndarray, DDX: np.ndarray):
-        """:meth:`apply` on every sample of (N, n) arrays."""
+    def apply_batch(self, X: np.ndarray, DX: np.ndarray, DDX: np.ndarray, TILT=None):
+        """:meth:`apply` on every sample of (N, n) arrays (``TILT`` (N, 3 n): the tilt's offset, rate and
+        acceleration per sample)."""
         out = [np.empty_like(np.asarray(A, float)) for A in (X, DX, DDX)]
+        n = np.asarray(X).shape[1]
         for k in range(len(X)):
-            out[0][k], out[1][k], out[2][k] = self.apply(X[k], DX[k], DDX[k])
+            tilt = None if TILT is None else (TILT[k, :n], TILT[k, n:2 * n], TILT[k, 2 * n:])
+            out[0][k], out[1][k], out[2][k] = self.apply(X[k], DX[k], DDX[k], tilt)
         return tuple(out)

@@ -18,7 +18,7 @@ The search is Optuna's TPE sampler (Bergstra et al. 2011, *Algorithms for hyper-
 optimization*, NeurIPS) over the knobs of :data:`CLASSICAL_KNOBS` (the washout's gains, break
 frequencies and tilt coordination) or :data:`MPC_KNOBS` (the optimal cueing's weights, each group
 scaled as a whole, and its tilt-rate threshold; with the adaptive prediction, :data:`ADAPTIVE_KNOBS`
-too); the first trial is the setting it starts from, so the
+too); the first trial is the setting it starts from (a knob's range widened to take it in), so the
 result is never worse than that on the tuning flights. With a study journal (``study``) every finished
 trial is kept on disk and a run killed or stopped is resumed with the same inputs.
 
@@ -348,8 +348,9 @@ def tune(params: Parameters, flights: Mapping[str, Any], algorithm: str = "class
         if k.key not in SETTINGS_KEYS and k.key not in mpc_keys:
             raise TuneError(f"knob {k.key}: not a cueing setting")
     start = {k.key: _knob_value(settings, mpc, k) for k in knobs}
-    for k in knobs:   # the starting point is the first trial: it must lie in the knob's range
-        start[k.key] = min(max(start[k.key], k.low), k.high)
+    # the starting point is the first trial: a knob's range is widened to take it in (a driving preset's
+    # tilt-rate limit of 8 deg/s lies above the washout's 6), so the result is never worse than the start
+    knobs = tuple(replace(k, low=min(k.low, start[k.key]), high=max(k.high, start[k.key])) for k in knobs)
     default = CueingSettings()
     t_start = time.perf_counter()
     ctx = _Scorer(params, flights, algorithm, settings, mpc, {})

@@ -21,13 +21,16 @@ Channels (aircraft inputs turned into platform axes first: ``f_P = (fx, -fy, -fz
    (``dphi = w_x cos psi + w_z sin psi``, ``dpsi = w_y``; yaw has no degree of freedom),
    second-order high-pass ``s^2/(s^2 + 2 zeta w s + w^2)`` (``rotation.*``), integrated.
 3. **Tilt coordination**: ``f_x, f_y`` times ``tilt.gain`` through the second-order
-   low-pass (``tilt.omega``, ``tilt.zeta``); the tilt that renders them with gravity,
+   low-pass (``tilt.omega``, ``tilt.zeta``), turning with the demand now (:func:`_turning`: the
+   low-pass delays a tilt's build-up, never its return); the tilt that renders them with gravity,
    ``phi_t = asin(F_y/g)``, ``psi_t = -asin(F_x/g)`` (``F`` soft-limited to
-   ``g sin(tilt.max_deg)``), approached at a rate smoothly limited to
-   ``tilt.rate_limit_deg``: ``d beta/dt = r tanh(k (beta_t - beta)/r)``. At steady state the
-   head then feels exactly the sustained ``f_x, f_y`` (unit gain by default).
+   ``g sin(tilt.max_deg)``, or to the machine's tilt budget when smaller: :func:`tilt_budget`),
+   approached at a rate smoothly limited to ``tilt.rate_limit_deg``, ``r tanh(k (beta_t - beta)/r)``
+   (``k`` ``tilt.tracking``), its angular acceleration and jerk smoothly limited to half the machine's
+   ``[motion]`` limits (:func:`_tilt_jerk`, :func:`tilt_motion`). At steady state the head then feels
+   exactly the sustained ``f_x, f_y`` (unit gain by default).
 4. The sum about the neutral pose goes through the workspace limiter
-   (:mod:`motionbase.cueing.limiter`).
+   (:mod:`motionbase.cueing.limiter`); a held tilt within the budget, below its knee, is never bent.
 
 Soft limits are the identity up to 70 % of the limit and ``C^2`` saturations beyond.
 The ODE is integrated by classical RK4 with the input held over each step (substeps
@@ -54,7 +57,7 @@ import numpy as np
 
 from ..jit import JIT as _JIT
 from ..params import Parameters, _show
-from .limiter import WorkspaceLimiter, _limit, build_limiter
+from .limiter import WorkspaceLimiter, _limit, build_limiter, limit_poses
 
 __all__ = ["CueingSettings", "CueingError", "MotionCueing", "CueResult", "cue_flight", "load_settings",
            "SETTINGS_KEYS", "POSE_NAMES"]
@@ -192,7 +195,9 @@ _S_HR = 17    # roll and pitch onset high-pass, 2 x 2
 _S_AR = 21    # onset angles, roll and pitch (2)
 _S_LT = 23    # tilt low-pass of f_x, f_y: (F_x, dF_x, F_y, dF_y)
 _S_BT = 27    # tilt angles, roll and pitch (2)
-NSTATE = 29
+_S_VB = 29    # their rates (2)
+_S_AB = 31    # their accelerations (2)
+NSTATE = 33
 
 # the settings vector
 _C_WS, _C_ZS = 0, 1                       # input smoothing: omega, zeta
@@ -202,10 +207,16 @@ _C_WR, _C_ZR = 9, 10                      # rotation high-pass: omega, zeta
 _C_TG, _C_TW, _C_TZ = 11, 12, 13          # tilt: gain, low-pass omega, zeta
 _C_TR, _C_TM, _C_TK = 14, 15, 16          # tilt: rate limit (rad/s), max (rad), tracking gain
 _C_G, _C_KNEE, _C_FAST = 17, 18, 19       # gravity, knee of the soft limits, fastest mode (RK4 substeps)
-_CPSIZE = 20
+_C_TMP, _C_TA, _C_TJ = 20, 21, 22         # tilt: pitch max (rad; _C_TM the roll's), largest accel., jerk
+_CPSIZE = 23
+_TILT_AXES = (1, 2)                       # the pose coordinates the tilt moves: roll, pitch
 
 
-def _pack(s: CueingSettings, g: float) -> np.ndarray:
+def _pack(s: CueingSettings, g: float, tilt_max: tuple[float, float] | None = None,
+          tilt_motion: tuple[float, float] | None = None) -> np.ndarray:
+    """The settings vector; ``tilt_max``: the largest roll and pitch (rad) the machine gives a held tilt
+    (:func:`tilt_budget`; ``tilt.max_deg`` when smaller or ``None``); ``tilt_motion``: the tilt's largest
+    angular acceleration and jerk (:func:`tilt_motion`; ``None``: :data:`TILT_MOTION`)."""
     cp = np.empty(_CPSIZE)
     cp[_C_WS], cp[_C_ZS] = 2.0 * math.pi * s.input_smoothing_hz, math.sqrt(0.5)
     cp[_C_FG], cp[_C_FL] = s.specific_force_gain, s.specific_force_limit
@@ -215,11 +226,15 @@ def _pack(s: CueingSettings, g: float) -> np.ndarray:
     cp[_C_TG], cp[_C_TW], cp[_C_TZ] = s.tilt_gain, s.tilt_omega, s.tilt_zeta
     cp[_C_TR], cp[_C_TM] = math.radians(s.tilt_rate_limit_deg), math.radians(s.tilt_max_deg)
     cp[_C_TK] = s.tilt_tracking
+    cp[_C_TMP] = cp[_C_TM]
+    if tilt_max is not None:
+        cp[_C_TM], cp[_C_TMP] = min(cp[_C_TM], tilt_max[0]), min(cp[_C_TM], tilt_max[1])
+    cp[_C_TA], cp[_C_TJ] = TILT_MOTION if tilt_motion is None else tilt_motion
     cp[_C_G] = g
     cp[_C_KNEE] = 0.7  # knee of the soft limits
     # the fastest mode sets the RK4 substeps
     cp[_C_FAST] = max(cp[_C_WS], s.heave_omega * (1 + s.heave_zeta), s.heave_omega_b, s.rotation_omega * 2,
-                 s.tilt_omega * 2, s.tilt_tracking)
+                      s.tilt_omega * 2, _TILT_LOOPS ** 2 * s.tilt_tracking)
     cp.flags.writeable = False
     return cp
 
@@ -235,6 +250,64 @@ def _soft(v, L, k):
     d = 1.0 - t * t
     sg = 1.0 if v >= 0 else -1.0
     return sg * (k * L + w * t), d, -sg * 2.0 * t * d / w
+
+
+#: the tilt's largest angular acceleration (rad/s^2) and jerk (rad/s^3) when the machine gives none: half
+#: the rooms' default ``[motion]`` limits (:func:`tilt_motion`)
+TILT_MOTION = (2.0, 20.0)
+_TURN = 0.1         # the width of _turning's rounded corners, as a share of the low-passed demand
+_TILT_LOOPS = 4.0   # each of the tilt's inner loops (rate, acceleration) this much faster than the outer
+
+
+def tilt_motion(machine, axes) -> tuple[float, float]:
+    """The tilt's largest angular acceleration and jerk on ``machine``: half its ``[motion]`` limits on
+    the pose coordinates ``axes`` (the tilt's roll and pitch), the smaller of the two; the onsets and
+    the rest of the motion keep the other half, so the guard need not track a tilt's turn."""
+    acc, jerk = machine.acceleration_max, machine.jerk_max
+    if acc is None or jerk is None:
+        return TILT_MOTION
+    return 0.5 * float(min(acc[j] for j in axes)), 0.5 * float(min(jerk[j] for j in axes))
+
+
+@nb.njit(**_JIT)
+def _relu(x, d):
+    """``max(x, 0)`` with its corner rounded over ``|x| < d`` (a parabola: ``C^1``), and its slope."""
+    if x <= -d:
+        return 0.0, 0.0
+    if x >= d:
+        return x, 1.0
+    return (x + d) * (x + d) / (4.0 * d), (x + d) / (2.0 * d)
+
+
+@nb.njit(**_JIT)
+def _turning(a, da, b, db, d):
+    """What the tilt renders of a demand: the low-passed demand ``a`` while the demand now, ``b``, is as
+    large or larger (a rise), ``b`` where it is smaller (a fall), nothing where it has turned to the other
+    sign: ``a sigma(b / a)``, ``sigma`` the ramp from 0 at ``b = 0`` to 1 at ``b = a`` and on to at most
+    ``1 + d``, its corners rounded over ``d`` (exact at ``b = a``: a held demand is rendered whole; 0 for
+    ``a = 0``: the washout starts settled). With its rate from ``da``, ``db``. The low-pass's lag then
+    delays a tilt's build-up but never its return: after a reversal the tilt turns back at once instead
+    of leaning on into the old demand, the false cue that made a lane change feel worse than none."""
+    if a == 0.0:
+        return 0.0, 0.0
+    z = b / a
+    r0, s0 = _relu(z, d)
+    r1, s1 = _relu(z - 1.0 - d, d)
+    sg, dsg = r0 - r1, s0 - s1
+    return a * sg, da * sg + dsg * (db - z * da)
+
+
+@nb.njit(**_JIT)
+def _tilt_jerk(r, k, A, J, target, beta, v, a):
+    """The jerk of a tilt ``beta`` (rate ``v``, acceleration ``a``) towards ``target``: three nested smooth
+    saturations, the rate asked ``r tanh(k e / r)`` (``e`` the tilt still to go: at most the tilt-rate
+    limit ``r``), the acceleration asked to reach it (at most ``A``) and the jerk to reach that (at most
+    ``J``), each loop ``_TILT_LOOPS`` times faster than the one outside it (critically damped where none
+    saturates). Rate, acceleration and jerk are then functions of the state, bounded by ``r``, ``A`` and
+    ``J`` up to the inner loops' small overshoot, also where the target jumps."""
+    vc = r * math.tanh(k * (target - beta) / r)
+    ac = A * math.tanh(_TILT_LOOPS * k * (vc - v) / A)
+    return J * math.tanh(_TILT_LOOPS * _TILT_LOOPS * k * (ac - a) / J)
 
 
 @nb.njit(**_JIT)
@@ -261,21 +334,15 @@ def _channels(cp, s):
     fx, fy, fz = cp[_C_FG] * fx, cp[_C_FG] * fy, cp[_C_FG] * fz + g
     cf, sf, cpsi, spsi = math.cos(phi), math.sin(phi), math.cos(psi), math.sin(psi)
     a_z = -cf * spsi * fx + sf * fy + cf * cpsi * fz - g
-    # tilt targets from the low-passed f_x, f_y
-    L = g * math.sin(cp[_C_TM])
-    Fy, dFy1, _ = _soft(s[_S_LT + 2], L, k)
-    Fx, dFx1, _ = _soft(s[_S_LT], L, k)
+    # tilt targets from the low-passed f_x, f_y turning with the demand now (_turning)
+    G = cp[_C_TG]
+    ax, _ = _turning(s[_S_LT], s[_S_LT + 1], G * s[_S_SM], G * s[_S_SM + 1], _TURN)
+    ay, _ = _turning(s[_S_LT + 2], s[_S_LT + 3], G * s[_S_SM + 2], G * s[_S_SM + 3], _TURN)
+    Fy, _, _ = _soft(ay, g * math.sin(cp[_C_TM]), k)
+    Fx, _, _ = _soft(ax, g * math.sin(cp[_C_TMP]), k)
     phi_t = math.asin(Fy / g)
     psi_t = -math.asin(Fx / g)
-    dphi_t = dFy1 * s[_S_LT + 3] / (g * math.sqrt(1.0 - (Fy / g) ** 2))
-    dpsi_t = -dFx1 * s[_S_LT + 1] / (g * math.sqrt(1.0 - (Fx / g) ** 2))
-    return e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, phi_t, psi_t, dphi_t, dpsi_t
-
-
-@nb.njit(**_JIT)
-def _tilt_rate(cp, target, beta):
-    r = cp[_C_TR]
-    return r * math.tanh(cp[_C_TK] * (target - beta) / r)
+    return e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, phi_t, psi_t
 
 
 @nb.njit(**_JIT)
@@ -286,7 +353,7 @@ def _rhs(cp, s, u, ds):
         y, dy = s[_S_SM + 2 * c], s[_S_SM + 2 * c + 1]
         ds[_S_SM + 2 * c] = dy
         ds[_S_SM + 2 * c + 1] = wp * wp * (u[c] - y) - 2.0 * zp * wp * dy
-    e_phi, e_psi, _, _, _, _, _, _, a_z, phi_t, psi_t, _, _ = _channels(cp, s)
+    e_phi, e_psi, _, _, _, _, _, _, a_z, phi_t, psi_t = _channels(cp, s)
     # heave: s^3 / ((s^2 + 2 z w s + w^2)(s + wb)), controllable canonical form
     w, z, wb = cp[_C_WH], cp[_C_ZH], cp[_C_BH]
     a1, a0 = 2.0 * z * w, w * w
@@ -307,14 +374,17 @@ def _rhs(cp, s, u, ds):
     for j in range(2):   # platform f_x (channel 0) and f_y (channel 1)
         o = _S_LT + 2 * j
         ds[o], ds[o + 1] = s[o + 1], w * w * (cp[_C_TG] * s[_S_SM + 2 * j] - s[o]) - 2.0 * z * w * s[o + 1]
-    ds[_S_BT] = _tilt_rate(cp, phi_t, s[_S_BT])
-    ds[_S_BT + 1] = _tilt_rate(cp, psi_t, s[_S_BT + 1])
+    # the tilt: at most at the tilt-rate limit, its acceleration and jerk bounded (_tilt_jerk)
+    for j in range(2):
+        ds[_S_BT + j], ds[_S_VB + j] = s[_S_VB + j], s[_S_AB + j]
+        ds[_S_AB + j] = _tilt_jerk(cp[_C_TR], cp[_C_TK], cp[_C_TA], cp[_C_TJ], phi_t if j == 0 else psi_t,
+                                   s[_S_BT + j], s[_S_VB + j], s[_S_AB + j])
 
 
 @nb.njit(**_JIT)
 def _command(cp, xn, s, out):
     """Commanded ``x, dx, ddx`` (9,) about the neutral pose ``xn``, from the state only."""
-    e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, phi_t, psi_t, dphi_t, dpsi_t = _channels(cp, s)
+    e_phi, e_psi, dwx, dwy, dwz, wx, wz, psi, a_z, _, _ = _channels(cp, s)
     w, z, wb = cp[_C_WH], cp[_C_ZH], cp[_C_BH]
     a1, a0 = 2.0 * z * w, w * w
     c2, c1, c0 = a1 + wb, a0 + a1 * wb, a0 * wb
@@ -323,10 +393,7 @@ def _command(cp, xn, s, out):
     b1, b0 = 2.0 * z * w, w * w
     y_phi = e_phi - (b0 * s[_S_HR] + b1 * s[_S_HR + 1])
     y_psi = e_psi - (b0 * s[_S_HR + 2] + b1 * s[_S_HR + 3])
-    r, kt = cp[_C_TR], cp[_C_TK]
-    t_phi = math.tanh(kt * (phi_t - s[_S_BT]) / r)
-    t_psi = math.tanh(kt * (psi_t - s[_S_BT + 1]) / r)
-    dphi_tc, dpsi_tc = r * t_phi, r * t_psi
+    dphi_tc, dpsi_tc = s[_S_VB], s[_S_VB + 1]
     dpsi = y_psi + dpsi_tc
     # derivatives of the high-pass outputs: y' = e' - (b0 z2 + b1 z2'), z2' = -b0 z1 - b1 z2 + e
     de_phi = (dwx * math.cos(psi) - wx * math.sin(psi) * dpsi + dwz * math.sin(psi)
@@ -334,8 +401,7 @@ def _command(cp, xn, s, out):
     de_psi = dwy
     dy_phi = de_phi - (b0 * s[_S_HR + 1] + b1 * (-b0 * s[_S_HR] - b1 * s[_S_HR + 1] + e_phi))
     dy_psi = de_psi - (b0 * s[_S_HR + 3] + b1 * (-b0 * s[_S_HR + 2] - b1 * s[_S_HR + 3] + e_psi))
-    ddphi_tc = kt * (1.0 - t_phi * t_phi) * (dphi_t - dphi_tc)
-    ddpsi_tc = kt * (1.0 - t_psi * t_psi) * (dpsi_t - dpsi_tc)
+    ddphi_tc, ddpsi_tc = s[_S_AB], s[_S_AB + 1]
     out[0] = xn[0] + s[_S_ZH]
     out[1], out[2] = xn[1] + s[_S_AR] + s[_S_BT], xn[2] + s[_S_AR + 1] + s[_S_BT + 1]
     out[3], out[4], out[5] = s[_S_VH], y_phi + dphi_tc, dpsi
@@ -393,7 +459,7 @@ def _init(cp, s, u):
         s[i] = 0.0
     for c in range(6):
         s[_S_SM + 2 * c] = u[c]
-    e_phi, e_psi, _, _, _, _, _, _, a_z, _, _, _, _ = _channels(cp, s)
+    e_phi, e_psi, _, _, _, _, _, _, a_z, _, _ = _channels(cp, s)
     w, wb = cp[_C_WH], cp[_C_BH]
     s[_S_HH] = a_z / (w * w * wb)
     b0 = cp[_C_WR] * cp[_C_WR]
@@ -441,6 +507,30 @@ def _workspace_limiter(params: Parameters, settings: CueingSettings) -> Workspac
                          degree=int(settings.limiter_degree))
 
 
+def tilt_budget(limiter: WorkspaceLimiter) -> tuple[float, float]:
+    """The largest held roll and pitch (rad) on the machine of ``limiter``: its knee of the fitted reach
+    along each axis alone (the smaller of the two ends). The limiter bends the whole pose about neutral,
+    so a held tilt kept below its knee is never bent, nor moved by the heave beside it, and never winds
+    up beyond what it can render."""
+    x0 = limiter.lp[0:3]
+    out = []
+    for j in _TILT_AXES:
+        n = []
+        for sign in (1.0, -1.0):
+            x = x0.copy()
+            x[j] += sign * 0.1
+            n.append(float(limit_poses(limiter, x, np.zeros(3), np.zeros(3))[3][0]))
+        out.append(limiter.lp[6] * 0.1 / max(n))
+    return out[0], out[1]
+
+
+def _pack_for(params: Parameters, settings: CueingSettings, limiter: WorkspaceLimiter) -> np.ndarray:
+    """:func:`_pack` with the tilt's budget on ``limiter`` and its motion limits on the machine."""
+    from ..machines import machine_for
+
+    return _pack(settings, params.gravity, tilt_budget(limiter), tilt_motion(machine_for(params), _TILT_AXES))
+
+
 def check_step(f, omega, dt) -> None:
     """A streaming step's inputs: ``f`` and ``omega`` float arrays of shape (3,), ``dt > 0``, else
     :class:`CueingError`."""
@@ -467,7 +557,7 @@ class MotionCueing:
         self.params = Parameters() if params is None else params
         self.settings = CueingSettings() if settings is None else settings
         self.limiter = limiter if limiter is not None else _workspace_limiter(self.params, self.settings)
-        self._cp = _pack(self.settings, self.params.gravity)
+        self._cp = _pack_for(self.params, self.settings, self.limiter)
         self._xn = np.array(self.params.neutral_pose, dtype=np.float64)
         self._state = np.zeros(NSTATE)
         self._u = np.zeros(6)
@@ -504,7 +594,9 @@ class CueResult:
     acts above the knee); ``tail_from`` the first sample after the flight (wash-out tail);
     ``f_in``, ``omega_in`` (N, 3) the input held at each sample (level flight in the tail);
     ``guarded`` (N,) what :mod:`motionbase.guard` did per sample (0 passed, 1 tracked, 2 limited,
-    3 braked, 4 override) when the parameters give leg speed or force limits, else ``None``."""
+    3 braked, 4 override) when the parameters give leg speed or force limits, else ``None``;
+    ``asked`` (N, 3 n) the motion the cueing asked of the guard (pose, rate, acceleration: after its
+    workspace limiter and the platform gains), where the cueing hands the guard one."""
 
     t: np.ndarray
     x: np.ndarray
@@ -516,6 +608,7 @@ class CueResult:
     f_in: np.ndarray
     omega_in: np.ndarray
     guarded: np.ndarray | None = None
+    asked: np.ndarray | None = None
 
 
 def _smoothstep(t: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -584,7 +677,7 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     """
     settings = CueingSettings() if settings is None else settings
     limiter = limiter if limiter is not None else _workspace_limiter(params, settings)
-    cp = _pack(settings, params.gravity)
+    cp = _pack_for(params, settings, limiter)
     xn = np.array(params.neutral_pose, dtype=np.float64)
     t, F, W, dt = flight_with_tail(flight, settings, params.gravity)
     s = np.zeros(NSTATE)
@@ -605,9 +698,10 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
         from .gains import scale_platform
 
         X, DX, DDX = scale_platform(platform_gain, xn, X, DX, DDX)
+    asked = np.concatenate([X, DX, DDX], 1)
     if guard:
         from ..guard import guard_motion
         from ..machines import machine_for
 
         X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
-    return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W, codes)
+    return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W, codes, asked)

@@ -21,11 +21,13 @@ and the same platform axes (``f_P = (fx, -fy, -fz)``, ``omega_P = (p, -q, -r)``)
    ``s^2/(s^2 + 2 zeta w s + w^2)`` (``rotation.*``) acts on ``de/dt`` (exact, from the smoothed
    rates' derivatives and the platform's own Euler rates), integrated twice: the same onset as the
    filter on ``e`` integrated once, with the angular accelerations as functions of the state.
-3. **Tilt coordination** (roll and pitch): as the paper's machine's.
-
-4. **The workspace limiter** (:mod:`motionbase.cueing.reach`): the pose pulled in along the ray from
-   neutral with a soft knee (``limits.knee``), inside every pose limit tightened by 3 % (the guard's
-   2 % and 1 % of room), so the washout keeps itself inside the workspace; the guard
+3. **Tilt coordination** (roll and pitch): as the paper's machine's (the targets turning with the demand,
+   the tilt's rate, acceleration and jerk bounded: :mod:`motionbase.cueing.washout`), the largest held
+   tilt the machine's budget (:func:`tilt_budget`).
+4. **The workspace limiter** (:mod:`motionbase.cueing.reach`): the held tilt pulled in on its own, then
+   the rest of the pose along the ray from it, each with a soft knee (``limits.knee``), inside every pose
+   limit tightened by 3 % (the guard's 2 % and 1 % of room), so the washout keeps itself inside the
+   workspace and the tilt is never moved by the onsets beside it; the guard
    (:mod:`motionbase.guard`, on the machine's compiled kernel) stands after it, offline and live, and
    keeps every pose, leg-speed and leg-force limit and the ``[motion]`` limits.
 
@@ -41,14 +43,20 @@ import numpy as np
 
 from ..jit import JIT as _JIT
 from .washout import (
+    _TILT_LOOPS,
+    _TURN,
+    TILT_MOTION,
     CueingSettings,
     CueResult,
     _mean_with_last,
     _soft,
+    _tilt_jerk,
     _to_platform,
+    _turning,
     check_step,
     fade_to_neutral,
     flight_with_tail,
+    tilt_motion,
 )
 
 __all__ = ["MotionCueing6", "cue_flight6", "NSTATE6", "POSE_NAMES"]
@@ -68,7 +76,9 @@ _S_AR = 33    # onset angle (3: roll, pitch, yaw)
 _S_WR = 36    # onset Euler rate (3)
 _S_LT = 39    # tilt low-pass of f_x, f_y: (F_x, dF_x, F_y, dF_y)
 _S_BT = 43    # tilt angles roll, pitch (2)
-NSTATE6 = 45
+_S_VB = 45    # their rates (2)
+_S_AB = 47    # their accelerations (2)
+NSTATE6 = 49
 
 # the settings vector
 _C_WS, _C_ZS = 0, 1                       # input smoothing: omega, zeta
@@ -78,7 +88,10 @@ _C_WR, _C_ZR = 15, 16                     # rotation high-pass: omega, zeta
 _C_TG, _C_TW, _C_TZ = 17, 18, 19          # tilt: gain, low-pass omega, zeta
 _C_TR, _C_TM, _C_TK = 20, 21, 22          # tilt: rate limit (rad/s), max (rad), tracking gain
 _C_G, _C_KNEE, _C_FAST = 23, 24, 25       # gravity, knee of the soft limits, fastest mode (RK4 substeps)
-_CPSIZE6 = 26
+_C_TMP = 26                               # tilt: pitch max (rad; _C_TM the roll's)
+_C_TA, _C_TJ = 27, 28                     # tilt: largest acceleration (rad/s^2) and jerk (rad/s^3)
+_CPSIZE6 = 29
+_TILT_AXES = (3, 4)                       # the pose coordinates the tilt moves: roll, pitch
 
 # the intermediate signals (:func:`_signals`)
 _G_A = 0      # translational inputs a = R f_s - g Z0 (3)
@@ -86,10 +99,15 @@ _G_DE = 3     # Euler-acceleration inputs de/dt of the onsets (3)
 _G_DB = 6     # tilt rates, roll and pitch (2)
 _G_DDB = 8    # their rates (2)
 _G_TGT = 10   # tilt targets (2)
-_NSIG = 12
+_G_JB = 12    # the tilts' jerks (2)
+_NSIG = 14
 
 
-def _pack6(s: CueingSettings, g: float) -> np.ndarray:
+def _pack6(s: CueingSettings, g: float, tilt_max: tuple[float, float] | None = None,
+           tilt_motion: tuple[float, float] = TILT_MOTION) -> np.ndarray:
+    """The settings vector; ``tilt_max``: the largest roll and pitch (rad) the machine gives a held tilt
+    (:func:`tilt_budget`; ``tilt.max_deg`` when smaller or ``None``); ``tilt_motion``: the tilt's largest
+    angular acceleration and jerk (:func:`tilt_motion`)."""
     cp = np.empty(_CPSIZE6)
     cp[_C_WS], cp[_C_ZS] = 2.0 * math.pi * s.input_smoothing_hz, math.sqrt(0.5)
     cp[_C_FG], cp[_C_FL], cp[_C_RG], cp[_C_RL] = (s.specific_force_gain, s.specific_force_limit, s.rate_gain,
@@ -100,10 +118,14 @@ def _pack6(s: CueingSettings, g: float) -> np.ndarray:
     cp[_C_TG], cp[_C_TW], cp[_C_TZ] = s.tilt_gain, s.tilt_omega, s.tilt_zeta
     cp[_C_TR], cp[_C_TM], cp[_C_TK] = math.radians(s.tilt_rate_limit_deg), math.radians(s.tilt_max_deg), \
         s.tilt_tracking
+    cp[_C_TMP] = cp[_C_TM]
+    if tilt_max is not None:
+        cp[_C_TM], cp[_C_TMP] = min(cp[_C_TM], tilt_max[0]), min(cp[_C_TM], tilt_max[1])
+    cp[_C_TA], cp[_C_TJ] = tilt_motion
     cp[_C_G], cp[_C_KNEE] = g, 0.7
     cp[_C_FAST] = max(cp[_C_WS], s.heave_omega * (1 + s.heave_zeta), s.heave_omega_b,
                       s.translation_omega * (1 + s.translation_zeta), s.translation_omega_b,
-                      s.rotation_omega * 2, s.tilt_omega * 2, s.tilt_tracking)
+                      s.rotation_omega * 2, s.tilt_omega * 2, _TILT_LOOPS ** 2 * s.tilt_tracking)
     cp.flags.writeable = False
     return cp
 
@@ -123,19 +145,18 @@ def _signals(cp, s, sig):
     """The intermediate signals from the state into ``sig`` (``_G_*``): translational inputs, the
     onsets' Euler-acceleration inputs, tilt rates, their rates and the tilt targets."""
     g, k = cp[_C_G], cp[_C_KNEE]
-    # the tilt: rate-limited approach to the targets from the low-passed f_x, f_y
-    L = g * math.sin(cp[_C_TM])
-    Fx, dFx1, _ = _soft(s[_S_LT], L, k)
-    Fy, dFy1, _ = _soft(s[_S_LT + 2], L, k)
+    # the tilt: the targets from the low-passed f_x, f_y turning with the demand now (_turning), each
+    # approached at most at the tilt-rate limit, its acceleration and jerk bounded (_tilt_jerk)
+    G = cp[_C_TG]
+    ax, _ = _turning(s[_S_LT], s[_S_LT + 1], G * s[_S_SM], G * s[_S_SM + 1], _TURN)
+    ay, _ = _turning(s[_S_LT + 2], s[_S_LT + 3], G * s[_S_SM + 2], G * s[_S_SM + 3], _TURN)
+    Fx, _, _ = _soft(ax, g * math.sin(cp[_C_TMP]), k)
+    Fy, _, _ = _soft(ay, g * math.sin(cp[_C_TM]), k)
     phi_t, psi_t = math.asin(Fy / g), -math.asin(Fx / g)
-    dphi_t = dFy1 * s[_S_LT + 3] / (g * math.sqrt(1.0 - (Fy / g) ** 2))
-    dpsi_t = -dFx1 * s[_S_LT + 1] / (g * math.sqrt(1.0 - (Fx / g) ** 2))
-    r, kt = cp[_C_TR], cp[_C_TK]
-    t_phi = math.tanh(kt * (phi_t - s[_S_BT]) / r)
-    t_psi = math.tanh(kt * (psi_t - s[_S_BT + 1]) / r)
-    db_r, db_p = r * t_phi, r * t_psi
-    ddb_r = kt * (1.0 - t_phi * t_phi) * (dphi_t - db_r)
-    ddb_p = kt * (1.0 - t_psi * t_psi) * (dpsi_t - db_p)
+    db_r, db_p = s[_S_VB], s[_S_VB + 1]
+    ddb_r, ddb_p = s[_S_AB], s[_S_AB + 1]
+    sig[_G_JB] = _tilt_jerk(cp[_C_TR], cp[_C_TK], cp[_C_TA], cp[_C_TJ], phi_t, s[_S_BT], db_r, ddb_r)
+    sig[_G_JB + 1] = _tilt_jerk(cp[_C_TR], cp[_C_TK], cp[_C_TA], cp[_C_TJ], psi_t, s[_S_BT + 1], db_p, ddb_p)
     # the platform's attitude and Euler rates (onset + tilt)
     a = s[_S_AR] + s[_S_BT]
     b = s[_S_AR + 1] + s[_S_BT + 1]
@@ -196,6 +217,8 @@ def _rhs6(cp, s, u, ds, sig):
         o = _S_LT + 2 * j
         ds[o], ds[o + 1] = s[o + 1], w * w * (cp[_C_TG] * s[_S_SM + 2 * j] - s[o]) - 2.0 * z * w * s[o + 1]
     ds[_S_BT], ds[_S_BT + 1] = sig[_G_DB], sig[_G_DB + 1]
+    ds[_S_VB], ds[_S_VB + 1] = sig[_G_DDB], sig[_G_DDB + 1]
+    ds[_S_AB], ds[_S_AB + 1] = sig[_G_JB], sig[_G_JB + 1]
 
 
 @nb.njit(**_JIT)
@@ -255,16 +278,30 @@ def _init6(cp, s, u, sig):
 
 
 @nb.njit(**_JIT)
-def _run6(cp, xn, s, last, T, F, W, OUT):
-    """Offline: sample ``n`` is the output at ``T[n]``; the mean of the inputs of samples ``n`` and
-    ``n - 1`` (``last`` before the first) is held to ``T[n+1]``."""
+def _tilt6(s, sig, out):
+    """The held tilt's part of the command (18,): its roll and pitch, their rates and accelerations, in
+    the pose's columns (zero elsewhere); ``sig`` from the same state (:func:`_signals`)."""
+    for i in range(18):
+        out[i] = 0.0
+    out[3], out[4] = s[_S_BT], s[_S_BT + 1]
+    out[9], out[10] = sig[_G_DB], sig[_G_DB + 1]
+    out[15], out[16] = sig[_G_DDB], sig[_G_DDB + 1]
+
+
+@nb.njit(**_JIT)
+def _run6(cp, xn, s, last, T, F, W, OUT, TILT):
+    """Offline: sample ``n`` is the output at ``T[n]`` (its held tilt's part in ``TILT``); the mean of the
+    inputs of samples ``n`` and ``n - 1`` (``last`` before the first) is held to ``T[n+1]``."""
     u = np.empty(6)
     work = np.empty((5, s.shape[0]))
     sig = np.empty(_NSIG)
     out = np.empty(18)
+    tilt = np.empty(18)
     for n in range(T.shape[0]):
         _command6(cp, xn, s, out, sig)
+        _tilt6(s, sig, tilt)
         OUT[n, :] = out
+        TILT[n, :] = tilt
         if n + 1 < T.shape[0]:
             _to_platform(F[n], W[n], u)
             _mean_with_last(u, last)
@@ -287,13 +324,13 @@ class MotionCueing6:
     def __init__(self, sp, settings: CueingSettings | None = None, reach: bool = True) -> None:
         self.params = sp
         self.settings = CueingSettings() if settings is None else settings
-        if reach:
-            from ..machines import machine_for
+        from ..machines import machine_for
 
-            self._reach = reach_limiter(machine_for(sp), self.settings)
-        else:
-            self._reach = None
-        self._cp = _pack6(self.settings, sp.gravity)
+        machine = machine_for(sp)
+        self._reach = reach_limiter(machine, self.settings) if reach else None
+        self._cp = _pack6(self.settings, sp.gravity, tilt_budget(self._reach) if reach else None,
+                          tilt_motion(machine, _TILT_AXES))
+        self._tilt = np.empty(18)   # the held tilt's part of the command (_tilt6)
         self._xn = np.array(sp.neutral_pose, dtype=np.float64)
         self._state = np.zeros(NSTATE6)
         self._u = np.zeros(6)
@@ -318,7 +355,9 @@ class MotionCueing6:
         _step6(self._cp, self._xn, self._state, self._last, f, omega, float(dt), self._u, self._work,
                self._sig, self._out)
         if self._reach is not None:
-            self.x[:], self.dx[:], self.ddx[:] = self._reach.apply(self.x, self.dx, self.ddx)
+            _tilt6(self._state, self._sig, self._tilt)
+            tilt = (self._tilt[0:6], self._tilt[6:12], self._tilt[12:18])
+            self.x[:], self.dx[:], self.ddx[:] = self._reach.apply(self.x, self.dx, self.ddx, tilt)
         return self.x, self.dx, self.ddx
 
 
@@ -331,6 +370,19 @@ def reach_limiter(machine, settings: CueingSettings):
     return ReachLimiter(machine, 0.02 + 0.01, settings.limits_knee)
 
 
+def tilt_budget(limiter) -> tuple[float, float]:
+    """The largest held roll and pitch (rad) on ``limiter``'s machine: the share of the reach along each
+    axis alone (the smaller of its two ends) that the limiter passes a held tilt unbent
+    (:attr:`~motionbase.cueing.reach.ReachLimiter.tilt_share`), so that the tilt never winds up beyond
+    what the machine can render and then stands there while it returns."""
+    out = []
+    for j in _TILT_AXES:
+        e = np.zeros(limiter.xn.size)
+        e[j] = 1.0
+        out.append(limiter.tilt_share * min(limiter.reach(e, 2.0), limiter.reach(-e, 2.0)))
+    return out[0], out[1]
+
+
 def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gain=None,
                 reach: bool = True) -> CueResult:
     """The Stewart platform's motion for a whole flight by the classical washout: as
@@ -341,23 +393,34 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gai
     from ..machines import machine_for
 
     settings = CueingSettings() if settings is None else settings
-    cp = _pack6(settings, sp.gravity)
+    machine = machine_for(sp)
+    limiter = reach_limiter(machine, settings) if reach else None
+    cp = _pack6(settings, sp.gravity, tilt_budget(limiter) if reach else None,
+                tilt_motion(machine, _TILT_AXES))
     xn = np.array(sp.neutral_pose, dtype=np.float64)
     t, F, W, dt = flight_with_tail(flight, settings, sp.gravity)
     s, u, sig = np.zeros(NSTATE6), np.empty(6), np.empty(_NSIG)
     _to_platform(np.ascontiguousarray(F[0]), np.ascontiguousarray(W[0]), u)
     _init6(cp, s, u, sig)
-    OUT = np.empty((t.size, 18))
-    _run6(cp, xn, s, u.copy(), np.ascontiguousarray(t), np.ascontiguousarray(F), np.ascontiguousarray(W), OUT)
+    OUT, TILT = np.empty((t.size, 18)), np.empty((t.size, 18))
+    _run6(cp, xn, s, u.copy(), np.ascontiguousarray(t), np.ascontiguousarray(F), np.ascontiguousarray(W), OUT,
+          TILT)
     n0 = flight.t.size
-    keep, X, DX, DDX = fade_to_neutral(t, OUT, xn, n0, dt, settings)
+    # the motion and its held tilt faded together (the columns side by side: one fade, one cut)
+    both = np.concatenate([OUT[:, :6], TILT[:, :6], OUT[:, 6:12], TILT[:, 6:12], OUT[:, 12:], TILT[:, 12:]],
+                          1)
+    keep, X2, DX2, DDX2 = fade_to_neutral(t, both, np.concatenate([xn, np.zeros(6)]), n0, dt, settings)
+    X, DX, DDX = X2[:, :6], DX2[:, :6], DDX2[:, :6]
+    TL = np.concatenate([X2[:, 6:], DX2[:, 6:], DDX2[:, 6:]], 1)
     t, OUT, F, W = t[keep], OUT[keep], F[keep], W[keep]
     if platform_gain is not None:   # the [gain.platform] table (motionbase.cueing.gains), before the guard
         from .gains import scale_platform
 
         X, DX, DDX = scale_platform(platform_gain, xn, X, DX, DDX)
-    machine = machine_for(sp)
+        k = np.asarray(platform_gain, float)
+        TL = TL * np.tile(k, 3)
     if reach:   # the workspace limiter: the washout keeps itself inside every pose limit
-        X, DX, DDX = reach_limiter(machine, settings).apply_batch(X, DX, DDX)
+        X, DX, DDX = limiter.apply_batch(X, DX, DDX, TL)
+    asked = np.concatenate([X, DX, DDX], 1)
     X, DX, DDX, codes = guard_motion(machine, t, X, DX, DDX)
-    return CueResult(t, X, DX, DDX, OUT, np.zeros(t.size), n0, F, W, codes)
+    return CueResult(t, X, DX, DDX, OUT, np.zeros(t.size), n0, F, W, codes, asked)
