@@ -146,3 +146,25 @@ def test_stewart_nearest_singularity_is_singular_by_an_independent_jacobian(stew
     det = np.linalg.det(twist_jacobian_batch(sp, X.reshape(-1, 6))).reshape(300, 50)
     assert (np.sign(det) == np.sign(det[:, :1])).all()
     assert datasheet(stewart)["nearest_singularity"]["distance_m"] == pytest.approx(hit["distance_m"])
+
+
+def test_machines_compare_of_three_machines(tmp_path, capsys):
+    """Three machines side by side: each column its own machine; a standard manoeuvre a machine cannot
+    hold is said so, not computed beyond its workspace; the excursions (from neutral) those of its
+    workspace part."""
+    from motionbase.machines import load_machine_params, part
+
+    out = tmp_path / "cmp"
+    files = ["examples/limits.toml", "examples/stewart.toml", "examples/rotary.toml"]
+    assert main(["machines", "compare", *[a for f in files for a in ("--params", f)],
+                 "--output", str(out)]) in (0, None)
+    data = json.loads((out / "comparison.json").read_text())
+    assert [m["datasheet"]["machine"] for m in data["machines"]] == ["rph3", "stewart6", "rotary6"]
+    rotary = data["machines"][2]
+    assert all(c["peak_force_N"] is None and not c["inside_workspace"] for c in rotary["manoeuvres"].values())
+    assert "beyond the poses it can hold" in (out / "summary.md").read_text()
+    rp = load_machine_params("examples/rotary.toml")
+    ex = part(rp, "workspace").excursions(rp)   # absolute; the datasheet's are from neutral
+    for j, (axis, row) in enumerate(rotary["datasheet"]["axes"].items()):
+        np.testing.assert_allclose(row["excursion"], np.array(ex[axis]["excursion"]) - rp.neutral_pose[j],
+                                   atol=1e-12)

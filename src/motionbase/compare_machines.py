@@ -207,17 +207,25 @@ def standard_manoeuvre(spec: MachineSpec, name: str, samples: int = 301, period:
 
 def manoeuvre_costs(spec: MachineSpec, samples: int = 301, period: float = 3.0) -> dict:
     """Per standard manoeuvre: peak and RMS leg force (N), peak leg speed (m/s) and peak total power
-    (W, sum of f_i dq_i, positive out of the actuators)."""
+    (W, sum of f_i dq_i, positive out of the actuators); ``None`` where the manoeuvre leaves the poses
+    the machine can hold (``inside_workspace`` then false)."""
     out = {}
     for name in _MANOEUVRES:
         _, x, dx, ddx = standard_manoeuvre(spec, name, samples, period)
-        f = _forces(spec, x, dx, ddx)
-        dq = _leg_rates(spec, x, dx)
-        p = (f * dq).sum(1)
         inside = bool(spec.workspace.inside_batch(spec.params, x).all())
+        try:
+            f = _forces(spec, x, dx, ddx)
+            dq = _leg_rates(spec, x, dx)
+        except ValueError:   # beyond where the machine assembles or holds: no costs to compare
+            f = dq = np.full((len(x), 1), np.nan)
+        if not (np.isfinite(f).all() and np.isfinite(dq).all()):
+            out[name] = {"peak_force_N": None, "rms_force_N": None, "peak_speed_m_s": None,
+                         "peak_power_W": None, "inside_workspace": False}
+            continue
+        p = (f * dq).sum(1)
         out[name] = {"peak_force_N": float(np.abs(f).max()), "rms_force_N": float(np.sqrt((f**2).mean())),
                      "peak_speed_m_s": float(np.abs(dq).max()), "peak_power_W": float(np.abs(p).max()),
-                     "inside_workspace": inside}
+                     "inside_workspace": inside, "force_unit": _part(spec.params, "actuator").FORCE_UNIT}
     return out
 
 
@@ -432,6 +440,19 @@ def write_comparison(specs: list[MachineSpec], flights: dict, folder: str | Path
     return clean(result), files
 
 
+def _costs_text(c: dict) -> str:
+    """One machine's costs of a standard manoeuvre (:func:`manoeuvre_costs`) for the table."""
+    if c["peak_force_N"] is None:
+        return "beyond the poses it can hold"
+    unit = c.get("force_unit", "N")
+    if unit == "N":
+        forces = f"{c['peak_force_N'] / 1e3:.2f} / {c['rms_force_N'] / 1e3:.2f} kN"
+    else:
+        forces = f"{c['peak_force_N']:.3g} / {c['rms_force_N']:.3g} {unit}"
+    return (f"{forces}, {c['peak_power_W'] / 1e3:.2f} kW"
+            + ("" if c["inside_workspace"] else " (leaves the workspace)"))
+
+
 def markdown(result: dict) -> str:
     """The comparison as Markdown tables and the summary."""
     ms = result["machines"]
@@ -466,11 +487,7 @@ def markdown(result: dict) -> str:
          f"{m['datasheet']['nearest_singularity']['distance_m']:.3g} m "
          f"(L = {m['datasheet']['nearest_singularity']['characteristic_length_m']:.3g} m)" for m in ms])
     for man in _MANOEUVRES:
-        row(f"{man} manoeuvre: peak / RMS force, peak power",
-            [f"{m['manoeuvres'][man]['peak_force_N'] / 1e3:.2f} / "
-             f"{m['manoeuvres'][man]['rms_force_N'] / 1e3:.2f} kN, "
-             f"{m['manoeuvres'][man]['peak_power_W'] / 1e3:.2f} kW"
-             + ("" if m["manoeuvres"][man]["inside_workspace"] else " (leaves the workspace)") for m in ms])
+        row(f"{man} manoeuvre: peak / RMS force, peak power", [_costs_text(m["manoeuvres"][man]) for m in ms])
     for name in ms[0]["flights"]:
         row(f"{name}: perceived error (total), by the machine's best cueing",
             [f"{m['flights'][name]['total']:.2f} ({m['flights'][name]['algorithm']}; "
