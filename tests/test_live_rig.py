@@ -132,10 +132,12 @@ def test_the_wrong_protocol_is_named():
 @pytest.mark.slow
 def test_a_cold_start_compiles_before_the_port_opens_and_never_stalls(tmp_path):
     """An empty compile cache (NUMBA_CACHE_DIR): the compiling line first, the port opened after it (a
-    sender started at once loses nothing it sends after the ready line), and no stall when the first
-    packets arrive: the largest interval between two commands (the summary's figure) below the 0.1 s
-    output watchdog docs/live.md recommends. A compile in the loop stalled it 575 ms; scheduling on a
-    loaded 2-core host gives up to about 10 ms, so the bound is the watchdog's, not a speed target."""
+    sender started at once loses nothing it sends after the ready line), and nothing compiled in the
+    loop when the first packets arrive: the loop's own work per tick (the summary's figure, timed inside
+    each tick) stays below the 0.1 s output watchdog docs/live.md recommends. A compile in the loop took
+    575 ms there. The interval between two commands is not asserted: on a loaded 2-core host the
+    scheduler alone has given 10 ms and once 101 ms (CI) with every tick's work under 0.4 ms, a fact of
+    the host, not of the code under test."""
     import re
 
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
@@ -160,8 +162,7 @@ def test_a_cold_start_compiles_before_the_port_opens_and_never_stalls(tmp_path):
     s.close()
     rest = proc.stderr.read()
     assert proc.wait(60) == 0, rest
-    gap = float(re.search(r"largest interval ([\d.]+) ms", rest).group(1))
-    assert gap < 100.0, rest
+    assert re.search(r"largest interval ([\d.]+) ms", rest), rest   # the summary gives it
     work = float(re.search(r"work per tick p50 \d+ / p99 \d+ / max (\d+) us", rest).group(1))
     assert work < 100e3, rest
     assert "200 packets received, 200 taken" in rest, rest
