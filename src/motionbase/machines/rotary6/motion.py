@@ -19,7 +19,8 @@ import weakref
 
 import numpy as np
 
-from ...trajectory import Trajectory, cycloid
+from ...trajectory import Trajectory
+from ..stewart6.motion import about_neutral
 from .params import DOF_NAMES, RotaryParameters
 
 __all__ = ["LABEL", "SHORT", "MANOEUVRES", "HEAVE_MANOEUVRES", "SAME_AXIS", "manoeuvre", "compare_manoeuvres",
@@ -61,28 +62,17 @@ def amplitudes(rp: RotaryParameters) -> dict[str, tuple[float, float, float]]:
     return out
 
 
-def _about_neutral(rp: RotaryParameters, amplitude, samples: int, period: float) -> Trajectory:
-    t = np.linspace(0.0, period, samples)
-    c, dc, ddc = cycloid(t, period)
-    a = np.asarray(amplitude, float)
-    x = np.tile(np.asarray(rp.neutral_pose, float), (samples, 1))
-    dx, ddx = np.zeros((samples, 6)), np.zeros((samples, 6))
-    x[:, 2:5] += (2 * c - 1)[:, None] * a
-    dx[:, 2:5], ddx[:, 2:5] = 2 * dc[:, None] * a, 2 * ddc[:, None] * a
-    return Trajectory(t, x, dx, ddx)
-
-
 def manoeuvre(rp: RotaryParameters, name: str, samples: int, period: float | None = None,
               heave: float | None = None) -> Trajectory:
     """``rph`` about the neutral pose (module docstring), period 3 s unless given (``heave`` is not
     taken)."""
-    return _about_neutral(rp, amplitudes(rp)[name], samples, 3.0 if period is None else period)
+    return about_neutral(rp, amplitudes(rp)[name], samples, 3.0 if period is None else period)
 
 
 def compare_manoeuvres(rp: RotaryParameters, samples: int, period: float = 3.0,
                        heave: float | None = None) -> list[tuple[str, Trajectory]]:
     """``heave``, ``roll``, ``pitch`` and ``rph`` about the neutral pose (module docstring)."""
-    return [(name, _about_neutral(rp, a, samples, period)) for name, a in amplitudes(rp).items()]
+    return [(name, about_neutral(rp, a, samples, period)) for name, a in amplitudes(rp).items()]
 
 
 def check_poses(rp: RotaryParameters, x: np.ndarray, label: str = "sample", first: int = 0,

@@ -28,7 +28,9 @@ _COMPARE = {"heave": (0.1, 0.0, 0.0), "roll": (0.0, math.radians(15), 0.0),
             "pitch": (0.0, 0.0, math.radians(15)), "rph": (0.1, math.radians(15), math.radians(15))}
 
 
-def _about_neutral(sp: StewartParameters, amplitude, samples: int, period: float) -> Trajectory:
+def about_neutral(sp, amplitude, samples: int, period: float) -> Trajectory:
+    """The paper's cycloid from ``-A`` to ``+A`` on heave, roll and pitch (``amplitude`` ``A``: m, rad,
+    rad) about a six-axis machine's neutral pose, over ``period`` s (the rotary hexapod's too)."""
     t = np.linspace(0.0, period, samples)
     c, dc, ddc = cycloid(t, period)
     a = np.asarray(amplitude, float)
@@ -42,12 +44,12 @@ def _about_neutral(sp: StewartParameters, amplitude, samples: int, period: float
 def manoeuvre(sp: StewartParameters, name: str, samples: int, period: float | None = None,
               heave: float | None = None) -> Trajectory:
     """``rph`` about the neutral pose, period 3 s unless given (``heave`` is not taken)."""
-    return _about_neutral(sp, _COMPARE[name], samples, 3.0 if period is None else period)
+    return about_neutral(sp, _COMPARE[name], samples, 3.0 if period is None else period)
 
 
 def compare_manoeuvres(sp: StewartParameters, samples: int, period: float = 3.0,
                        heave: float | None = None) -> list[tuple[str, Trajectory]]:
-    return [(name, _about_neutral(sp, a, samples, period)) for name, a in _COMPARE.items()]
+    return [(name, about_neutral(sp, a, samples, period)) for name, a in _COMPARE.items()]
 
 
 def check_poses(sp: StewartParameters, x: np.ndarray, label: str = "sample", first: int = 0,

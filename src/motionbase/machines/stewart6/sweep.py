@@ -28,7 +28,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ...trajectory import TrajectoryError, cycloid
+from ...trajectory import TrajectoryError
 from ..rows import id_columns, row_columns
 from ..ups import _JIT, _accel_bounds, _apply, _cross, _segment_distance, _sincos
 from . import NAME
@@ -95,10 +95,6 @@ _TOL = 1e-12
 #: the standard manoeuvres a sweep flies by default: the combined one (``rph``: heave, roll and pitch at
 #: once) leaves the default Stewart platform's stroke; it can still be asked for
 MANOEUVRES = ("heave", "roll", "pitch")
-#: the standard manoeuvres' amplitudes ``A`` (heave m, roll and pitch rad): the paper's cycloid from ``-A``
-#: to ``+A`` about the neutral pose (as :func:`motionbase.compare_machines.standard_manoeuvre`)
-_AMPLITUDES = {"heave": (0.1, 0.0, 0.0), "roll": (0.0, math.radians(15), 0.0),
-               "pitch": (0.0, 0.0, math.radians(15)), "rph": (0.1, math.radians(15), math.radians(15))}
 #: a trajectory CSV's missing rates come from the quintic spline
 TRAJECTORY_SPLINES = ("quintic",)
 #: the neutral poses (n, 6) of flat vectors (n, NFLAT) (:func:`.design.neutral_pose_of`)
@@ -584,16 +580,12 @@ def evaluate(base: np.ndarray, slots: np.ndarray, values: np.ndarray, motions: n
 def manoeuvre(base, name: str, samples: int, period: float = 3.0
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``x, dx, ddx`` (N, 6) of a standard manoeuvre about the base's neutral pose: heave, roll and pitch
-    offsets on the paper's cycloid from ``-A`` to ``+A`` (:data:`_AMPLITUDES`) over ``period`` s."""
-    t = np.linspace(0.0, period, samples)
-    c, dc, ddc = cycloid(t, period)
-    a = np.array(_AMPLITUDES[name])
-    axes = [2, 3, 4]
-    x = np.tile(np.asarray(base.neutral_pose, float), (samples, 1))
-    dx, ddx = np.zeros((samples, 6)), np.zeros((samples, 6))
-    x[:, axes] += (2 * c - 1)[:, None] * a
-    dx[:, axes], ddx[:, axes] = 2 * dc[:, None] * a, 2 * ddc[:, None] * a
-    return x, dx, ddx
+    offsets on the paper's cycloid from ``-A`` to ``+A`` over ``period`` s (the part ``motion``'s
+    comparison amplitudes, :func:`.motion.about_neutral`)."""
+    from .motion import _COMPARE, about_neutral
+
+    tr = about_neutral(base, _COMPARE[name], samples, period)
+    return tr.x, tr.dx, tr.ddx
 
 
 def read_trajectory(path: str, spline: str = "quintic") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
