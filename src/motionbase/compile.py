@@ -30,16 +30,9 @@ import numpy as np
 __all__ = ["compile_machine", "compile_machines", "compile_part", "part_names", "MACHINES"]
 
 def _machines() -> tuple[str, ...]:
-    from .machines import ROOMS, MachineError, part
+    from .machines import ROOMS, has_part
 
-    out = []
-    for name in ROOMS:
-        try:
-            part(name, "compile")
-        except MachineError:
-            continue
-        out.append(name)
-    return tuple(out)
+    return tuple(name for name in ROOMS if has_part(name, "compile"))
 
 
 #: the machines with compiled kernels (a room with a ``compile`` part), in the registry's order

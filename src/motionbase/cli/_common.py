@@ -116,13 +116,9 @@ def manoeuvre_names_of(machine) -> tuple[str, ...]:
 
 
 def _dof_names(machine) -> tuple[str, ...]:
-    from ..machines import ROOMS, Machine, MachineModel, machine_model, room
+    from ..machines import room_of
 
-    if isinstance(machine, (Machine, MachineModel)):
-        return tuple(machine.dof_names)
-    if isinstance(machine, str) and machine in ROOMS:
-        return tuple(room(machine).DOF_NAMES)
-    return tuple(machine_model(machine).dof_names)
+    return tuple(room_of(machine).DOF_NAMES)
 
 
 def manoeuvre_choice(args: argparse.Namespace, machine) -> str:
@@ -131,7 +127,7 @@ def manoeuvre_choice(args: argparse.Namespace, machine) -> str:
     Options a manoeuvre does not take (``--heave``, ``--extent``) are refused here too."""
     import difflib
 
-    from ..machines import ROOMS
+    from ..machines import ROOMS, has_part
 
     mp = _motion_part(machine)
     name = args.manoeuvre
@@ -143,8 +139,7 @@ def manoeuvre_choice(args: argparse.Namespace, machine) -> str:
         close = mp.SAME_AXIS.get(name)
         matches = difflib.get_close_matches(str(name).lower(), names, n=1, cutoff=0.5)
         close = close or (matches[0] if matches else None)
-        here = _motion_part(machine).__name__
-        other = {n for o in ROOMS if _has_motion(o) and _motion_part(o).__name__ != here
+        other = {n for o in ROOMS if has_part(o, "motion") and _motion_part(o) is not mp
                  for n in manoeuvre_names_of(o)}
         why = f"{label} has no {name} axis" if name in other else f"not a manoeuvre of {label}"
         hint = f"; did you mean {close}?" if close else ""
@@ -163,16 +158,6 @@ def manoeuvre_choice(args: argparse.Namespace, machine) -> str:
     if extent is not None and not (np.isfinite(extent) and 0 < extent <= 1):
         raise UsageError(f"--extent must be a fraction in (0, 1], got {extent:g}")
     return name
-
-
-def _has_motion(name: str) -> bool:
-    from ..machines import MachineError
-
-    try:
-        _motion_part(name)
-    except MachineError:
-        return False
-    return True
 
 
 def _and(names) -> str:

@@ -39,13 +39,9 @@ def workspace_params(args: argparse.Namespace, params=None):
 def _compiled_model(params) -> bool:
     """Whether the machine has a compiled workspace model (its part ``margins``: the maps, the
     singularities and the full report), or only its part ``workspace`` (each axis alone)."""
-    from ..machines import MachineError, part
+    from ..machines import has_part
 
-    try:
-        part(params, "margins")
-    except MachineError:
-        return False
-    return True
+    return has_part(params, "margins")
 
 
 _WORDS = {2: "two", 5: "five"}

@@ -41,6 +41,7 @@ from .base import (
     Machine,
     MachineError,
     MachineModel,
+    has_part,
     machine_name,
     motion_limits,
     part,
@@ -48,7 +49,7 @@ from .base import (
     room_of,
 )
 
-__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "room_of", "part", "machine_for",
+__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "room_of", "part", "has_part", "machine_for",
            "machine_name", "load_machine_params", "load_machine",
            "machine_model", "motion_limits", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 

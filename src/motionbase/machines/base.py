@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "room_of", "part", "machine_name",
+__all__ = ["Machine", "MachineModel", "ROOMS", "PARTS", "room", "room_of", "part", "has_part",
+           "machine_name",
            "LegMotion", "PoseMotion", "PinocchioObjects", "ROUTES",
            "motion_limits", "gravity_cue", "POSE", "SPEED", "FORCE", "SINGULAR", "MachineError"]
 
@@ -539,6 +540,15 @@ def part(of: Any, name: str) -> Any:
             raise
         what = PARTS.get(name, name)
         raise MachineError(f"the {name_of} machine has no {name} part ({what})") from None
+
+
+def has_part(of: Any, name: str) -> bool:
+    """Whether the room of ``of`` (as :func:`part` takes it) has the part ``name``."""
+    try:
+        part(of, name)
+    except MachineError:
+        return False
+    return True
 
 
 def machine_name(params: Any) -> str:
