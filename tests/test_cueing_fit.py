@@ -45,7 +45,9 @@ def judge(params, flight, settings, limiter=None) -> dict:
     limited or braked (``acted``), the share with a leg within 3 % of a stroke end (``near``), the
     longest stretch held there at rest (``held_s``), the summed perceived error of the motion and of the
     platform held still (``error``, ``still``), the tilt-rate ratio of the written poses (``tilt``) and
-    of the motion the cueing asked of the guard (``tilt_asked``)."""
+    of the motion the cueing asked of the guard (``tilt_asked``; both with half an onset's rate again, the
+    jerk-limited rounding of a sharp onset: the cueing's shaper does it now, before the guard, so the guard
+    passes the motion; outside the onsets the bound is the tilt-rate limit alone for both)."""
     from motionbase.cueing.compare import cue_with
     from motionbase.cueing.report import perceived_error
     from motionbase.machines import machine_for, part
@@ -71,7 +73,7 @@ def judge(params, flight, settings, limiter=None) -> dict:
     return {"acted": float(codes[2] + codes[3]) / res.t.size, "near": float(near.mean()),
             "held_s": longest * float(res.t[1] - res.t[0]), "error": float(err), "still": float(still),
             "tilt": tilt_rate_ratio(res.t, res.x, axes, res.omega_in, settings, 1.5),
-            "tilt_asked": tilt_rate_ratio(res.t, res.asked[:, :m.n_dof], axes, res.omega_in, settings, 1.0)}
+            "tilt_asked": tilt_rate_ratio(res.t, res.asked[:, :m.n_dof], axes, res.omega_in, settings, 1.5)}
 
 
 def _write(path: Path, text: str) -> Path:

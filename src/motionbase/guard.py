@@ -92,8 +92,8 @@ from .jit import JIT as _JIT
 from .machines import Machine
 from .machines.dynamics import evaluate
 
-__all__ = ["guard_summary", "guard_line", "Guard", "guard_motion", "stop_profile", "stop_state", "PASS",
-           "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]
+__all__ = ["motion_boxes", "guard_summary", "guard_line", "Guard", "guard_motion", "stop_profile",
+           "stop_state", "PASS", "TRACK", "LIMIT", "BRAKE", "OVERRIDE", "CODE_NAMES"]
 
 #: what the guard did with a tick's target
 PASS, TRACK, LIMIT, BRAKE, OVERRIDE = 0, 1, 2, 3, 4
@@ -449,6 +449,28 @@ def _kernel_for(evaluate):
     return k
 
 
+#: the [motion] boxes of a machine whose file gives none (per pose coordinate: m/s^2 or rad/s^2, and
+#: m/s^3 or rad/s^3)
+DEFAULT_ACCELERATION_MAX, DEFAULT_JERK_MAX = 5.0, 50.0
+
+
+def motion_boxes(machine, accel_max=None, jerk_max=None) -> tuple[np.ndarray, np.ndarray]:
+    """The acceleration and jerk boxes (n,) each the guard keeps on ``machine``: ``accel_max`` and
+    ``jerk_max`` when given, else the machine's ``[motion]`` limits, else
+    :data:`DEFAULT_ACCELERATION_MAX` and :data:`DEFAULT_JERK_MAX` on every coordinate."""
+    n = machine.n_dof
+    boxes = []
+    for name, given, own, default in (("acceleration_max", accel_max, machine.acceleration_max,
+                                       DEFAULT_ACCELERATION_MAX),
+                                      ("jerk_max", jerk_max, machine.jerk_max, DEFAULT_JERK_MAX)):
+        v = np.asarray(given if given is not None else (own if own is not None else np.full(n, default)),
+                       np.float64)
+        if v.shape != (n,) or not np.all(v > 0) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} needs {n} finite values > 0, got {v}")
+        boxes.append(v)
+    return boxes[0], boxes[1]
+
+
 class Guard:
     """The guard of one machine at a fixed tick ``dt`` (see the module docstring).
 
@@ -474,15 +496,7 @@ class Guard:
         self.lim = machine.limits(margin)
         self.lim_fallback = machine.limits(0.5 * margin)
         self.lim_true = machine.limits(0.0)
-        boxes = []
-        for name, given, own in (("acceleration_max", accel_max, machine.acceleration_max),
-                                 ("jerk_max", jerk_max, machine.jerk_max)):
-            v = np.asarray(given if given is not None else (own if own is not None else np.full(n, 5.0 if
-                           name == "acceleration_max" else 50.0)), np.float64)
-            if v.shape != (n,) or not np.all(v > 0) or not np.all(np.isfinite(v)):
-                raise ValueError(f"{name} needs {n} finite values > 0, got {v}")
-            boxes.append(v)
-        amax, jmax = boxes
+        amax, jmax = motion_boxes(machine, accel_max, jerk_max)
         w = 2.0 * math.pi * bandwidth_hz
         self.gp = np.concatenate([[dt, w * w, 2.0 * w, braking, 1e-2, 0.25, 2e-3, 2e-2, 0.1], amax, jmax])
         self.accel_max, self.jerk_max = amax, jmax

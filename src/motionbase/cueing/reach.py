@@ -10,13 +10,14 @@ pose passes unchanged; above it the reach is bent smoothly towards 1,
 ``u_c = k + (1 - k) tanh((u - k) / (1 - k))``  (``C^1`` at the knee, always below 1),
 
 and the pose, rate and acceleration become ``x_n + lam d``, ``lam dx + lam' d`` and
-``lam ddx + 2 lam' dx``, with ``lam = u_c / u`` and ``lam'`` its rate along the motion (a difference
-over ``h`` s of the motion ahead). The boundary is found by bisection on ``t``, compiled with the
+``lam ddx + 2 lam' dx + lam'' d``, with ``lam = u_c / u`` and ``lam'``, ``lam''`` its rate and
+acceleration along the motion (central differences over ``h`` s either side on the motion's
+second-order expansion). The boundary is found by bisection on ``t``, compiled with the
 machine's
 kernel (reached by its ``kernel_id``, as the guard reaches it): one evaluation where the pose is far
-inside (``x_n + d / k`` passes), 27 near the limits, twice a sample there (``lam`` and ``lam'``).
-It knows the poses only: the guard keeps the leg speeds, forces and the
-``[motion]`` limits, which a pose pulled in makes smaller, not larger.
+inside (``x_n + d / k`` passes), 27 near the limits, three times a sample there (``lam`` and ``h`` s
+either side). It knows the poses, and of the ``[motion]`` limits the deceleration its look-ahead assumes
+(:meth:`ReachLimiter._lam_stop`): the guard keeps the leg speeds, forces and the ``[motion]`` limits.
 
 **The held tilt first.** Pulling the whole pose in along one ray couples every axis: a sway or surge
 onset that reaches the knee scales the tilt beside it too, and the tilt then moves as fast as the onset
@@ -96,9 +97,16 @@ def _scale(mid, th, lim, base, d, knee, ceil, p, z, J, work, ev):
 class ReachLimiter:
     """The limiter of the module docstring for ``machine`` (a :class:`~motionbase.machines.Machine`)."""
 
-    def __init__(self, machine, margin: float, knee: float) -> None:
+    def __init__(self, machine, margin: float, knee: float, braking: float | None = 0.5) -> None:
         if not 0 < knee < 1:
             raise ValueError(f"knee must be between 0 and 1, got {knee:g}")
+        if braking is None:
+            self.braking = None
+        else:
+            from ..guard import motion_boxes
+
+            #: the deceleration (n,) the stopping look-ahead assumes: ``braking`` of the [motion] box
+            self.braking = float(braking) * motion_boxes(machine)[0]
         self.machine = machine
         self.knee = float(knee)
         self.lim = machine.limits(float(margin))
@@ -121,6 +129,28 @@ class ReachLimiter:
                       np.ascontiguousarray(d, dtype=np.float64), knee, ceil, self._p, self._z, self._J,
                       self._work, self._ev)
 
+    def _lam_stop(self, base, d, dd, knee, ceil) -> float:
+        """``lam`` of the pose's stopping point on its own ray: ``d (1 + s / |d|)`` with ``s`` the
+        distance it takes to stop its rate along the ray, ``v_r = max(0, dd . e)`` (``e = d / |d|``),
+        at :attr:`braking` (``s = v_r^2 / (2 a_r)``, ``a_r = min_j a_b_j / |e_j|``, the most the box
+        gives along ``e``). The pose is scaled as its stopping point is, so a pose coming fast into the
+        knee is pulled in early enough to slow down inside the ``[motion]`` boxes (without it the
+        limiter's own deceleration at the boundary had 140 m/s^3 of jerk, and the guard braked); moving
+        in or at rest, ``s = 0`` and this is the pose's own ``lam``. The same ray, so ``lam`` stays as
+        continuous as the reach."""
+        if self.braking is None:
+            return self._lam(base, d, knee, ceil)
+        norm = float(np.sqrt(np.dot(d, d)))
+        if norm == 0.0:
+            return 1.0
+        e = d / norm
+        vr = max(0.0, float(np.dot(dd, e)))
+        if vr == 0.0:
+            return self._lam(base, d, knee, ceil)
+        with np.errstate(divide="ignore"):
+            ar = float(np.min(self.braking / np.abs(e)))
+        return self._lam(base, d * (1.0 + vr * vr / (2.0 * ar) / norm), knee, ceil)
+
     def scale(self, d: np.ndarray) -> float:
         """``lam`` for the offset ``d`` from neutral (1 below the knee)."""
         return self._lam(self.xn, d, self.knee, 1.0)
@@ -131,15 +161,24 @@ class ReachLimiter:
         return float(_exit(m.kernel_id, m.theta, self.lim, self.xn, np.ascontiguousarray(d, dtype=np.float64),
                            float(longest), self._p, self._z, self._J, self._work, self._ev))
 
-    def _ray(self, base, dbase, d, dd, ddd, knee, ceil):
-        """``lam d, (lam d)', (lam d)''`` along the ray from ``base`` (moving at ``dbase``); ``None`` when
-        nothing is pulled in now or ``_H`` s ahead."""
-        lam = self._lam(base, d, knee, ceil)
-        ahead = self._lam(base + _H * dbase, d + _H * dd, knee, ceil)
-        if lam == 1.0 and ahead == 1.0:
+    def _ray(self, base, dbase, ddbase, d, dd, ddd, knee, ceil):
+        """``lam d, (lam d)', (lam d)''`` along the ray from ``base`` (moving at ``dbase``, accelerating at
+        ``ddbase``); ``None`` when nothing is pulled in now nor ``_H`` s before or after. ``lam'`` and
+        ``lam''`` are central differences of ``lam`` on the motion's second-order Taylor expansion
+        ``_H`` s either side, so the acceleration ``lam d'' + 2 lam' d' + lam'' d`` is the rate's own
+        derivative (without ``lam''``, a pose coming into the knee fast had an acceleration 3 to 4 m/s^2
+        off its rate's change)."""
+        h = _H
+        lam = self._lam_stop(base, d, dd, knee, ceil)
+        ahead = self._lam_stop(base + h * dbase + 0.5 * h * h * ddbase, d + h * dd + 0.5 * h * h * ddd,
+                               dd + h * ddd, knee, ceil)
+        behind = self._lam_stop(base - h * dbase + 0.5 * h * h * ddbase, d - h * dd + 0.5 * h * h * ddd,
+                                dd - h * ddd, knee, ceil)
+        if lam == 1.0 and ahead == 1.0 and behind == 1.0:
             return None
-        dlam = (ahead - lam) / _H
-        return lam * d, lam * dd + dlam * d, lam * ddd + 2.0 * dlam * dd
+        dlam = (ahead - behind) / (2.0 * h)
+        ddlam = (ahead - 2.0 * lam + behind) / (h * h)
+        return lam * d, lam * dd + dlam * d, lam * ddd + 2.0 * dlam * dd + ddlam * d
 
     def apply(self, x, dx, ddx, tilt=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The limited ``x, dx, ddx`` of one sample (module docstring); new arrays. ``tilt``: the held
@@ -154,12 +193,12 @@ class ReachLimiter:
             base, dbase, ddbase = self.xn, zero, zero
         else:
             T, dT, ddT = (np.asarray(a, float) for a in tilt)
-            got = self._ray(self.xn, zero, T, dT, ddT, self.tilt_share, self.tilt_ceiling)
+            got = self._ray(self.xn, zero, zero, T, dT, ddT, self.tilt_share, self.tilt_ceiling)
             pulled = got is not None
             got = (T, dT, ddT) if got is None else got
             base, dbase, ddbase = self.xn + got[0], got[1], got[2]
         D, dD, ddD = x - self.xn - T, dx - dT, ddx - ddT
-        got = self._ray(base, dbase, D, dD, ddD, self.knee, 1.0)
+        got = self._ray(base, dbase, ddbase, D, dD, ddD, self.knee, 1.0)
         if got is None and not pulled:
             return x.copy(), dx.copy(), ddx.copy()
         self.active += 1

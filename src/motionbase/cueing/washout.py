@@ -67,6 +67,11 @@ __all__ = ["CueingSettings", "CueingError", "MotionCueing", "CueResult", "cue_fl
 POSE_NAMES = ("h", "phi", "psi")
 
 
+#: the shaper's share of the [motion] boxes after this washout (and its limiter): the washout's onsets rounded
+#: off inside 95 % of them (at 100 Hz the braking with the driving cueing asked 2.9 times the pitch jerk box)
+FINAL_SHARE = 0.95
+
+
 class CueingError(ValueError):
     """Cueing settings or inputs are unusable (the message names the key)."""
 
@@ -552,6 +557,9 @@ class MotionCueing:
     limiter is fitted once at construction (about 0.5 s); nothing is allocated per step.
     """
 
+    #: the share of the [motion] boxes of the shaper a live loop puts after it (as :func:`cue_flight`)
+    final_share = FINAL_SHARE
+
     def __init__(self, params: Parameters | None = None, settings: CueingSettings | None = None,
                  limiter: WorkspaceLimiter | None = None) -> None:
         self.params = Parameters() if params is None else params
@@ -702,6 +710,12 @@ def cue_flight(params: Parameters, flight, settings: CueingSettings | None = Non
     if guard:
         from ..guard import guard_motion
         from ..machines import machine_for
+        from .shaper import shape_motion
 
-        X, DX, DDX, codes = guard_motion(machine_for(params), t, X, DX, DDX)
+        machine = machine_for(params)
+        # the shaper (motionbase.cueing.shaper): the motion as the machine follows it, inside the
+        # [motion] boxes; then the guard
+        X, DX, DDX, _ = shape_motion(machine, t, X, DX, DDX, share=FINAL_SHARE)
+        asked = np.concatenate([X, DX, DDX], 1)
+        X, DX, DDX, codes = guard_motion(machine, t, X, DX, DDX)
     return CueResult(t, X, DX, DDX, CMD, NRM, n0, F, W, codes, asked)

@@ -42,6 +42,7 @@ import numba as nb
 import numpy as np
 
 from ..jit import JIT as _JIT
+from .shaper import PRE_SHARE, MotionShaper
 from .washout import (
     _TILT_LOOPS,
     _TURN,
@@ -58,6 +59,11 @@ from .washout import (
     flight_with_tail,
     tilt_motion,
 )
+
+#: the last shaper's share of the [motion] boxes (after the limiter): none, it only makes the motion one
+#: constant-jerk segment a tick (the limiter's output keeps the pose inside the workspace, and a shaper
+#: rounding it off there would carry the pose out: 16 cm beyond a heave limit on the elevator doublet)
+FINAL_SHARE = None
 
 __all__ = ["MotionCueing6", "cue_flight6", "NSTATE6", "POSE_NAMES"]
 
@@ -319,7 +325,10 @@ def _step6(cp, xn, s, last, f, w, dt, u, work, sig, out):
 class MotionCueing6:
     """Streaming classical washout of the Stewart platform: ``step(f, omega, dt)`` -> ``(x, dx, ddx)``
     (6,) each, views of one buffer that the next call overwrites (aircraft axes in, as
-    :class:`~motionbase.cueing.washout.MotionCueing`); nothing is allocated per step."""
+    :class:`~motionbase.cueing.washout.MotionCueing`); nothing is allocated per step. ``final_share``:
+    the share of the [motion] boxes of the shaper a live loop puts after it (:data:`FINAL_SHARE`)."""
+
+    final_share = FINAL_SHARE
 
     def __init__(self, sp, settings: CueingSettings | None = None, reach: bool = True) -> None:
         self.params = sp
@@ -328,6 +337,8 @@ class MotionCueing6:
 
         machine = machine_for(sp)
         self._reach = reach_limiter(machine, self.settings) if reach else None
+        # the limiter's input inside PRE_SHARE of the [motion] boxes (as cue_flight6's)
+        self._shaper = MotionShaper(machine, 0.01, share=PRE_SHARE) if reach else None
         self._cp = _pack6(self.settings, sp.gravity, tilt_budget(self._reach) if reach else None,
                           tilt_motion(machine, _TILT_AXES))
         self._tilt = np.empty(18)   # the held tilt's part of the command (_tilt6)
@@ -349,25 +360,33 @@ class MotionCueing6:
         _init6(self._cp, self._state, self._u, self._sig)
         self._last[:] = self._u
         _command6(self._cp, self._xn, self._state, self._out, self._sig)
+        if self._shaper is not None:
+            self._shaper.reset(self.x, self.dx, self.ddx)
 
     def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         check_step(f, omega, dt)
         _step6(self._cp, self._xn, self._state, self._last, f, omega, float(dt), self._u, self._work,
                self._sig, self._out)
         if self._reach is not None:
+            self.x[:], self.dx[:], self.ddx[:] = self._shaper.step(self.x, self.dx, self.ddx, float(dt))
             _tilt6(self._state, self._sig, self._tilt)
             tilt = (self._tilt[0:6], self._tilt[6:12], self._tilt[12:18])
             self.x[:], self.dx[:], self.ddx[:] = self._reach.apply(self.x, self.dx, self.ddx, tilt)
         return self.x, self.dx, self.ddx
 
 
+#: the reach limiter's margin: the guard's 2 % and 1.5 % of room (a bent reach comes close to its
+#: ceiling: with 1 %, a leg stood within 3 % of its stroke's end on 4.7 % of the circle's samples)
+REACH_MARGIN = 0.02 + 0.015
+
+
 def reach_limiter(machine, settings: CueingSettings):
     """The washout's workspace limiter (:class:`~motionbase.cueing.reach.ReachLimiter`) for ``machine``:
-    every pose limit tightened by the guard's 2 % margin and 1 % more of room (the guard then passes
-    the poses), the knee ``limits.knee``."""
+    every pose limit tightened by :data:`REACH_MARGIN` (the guard's 2 % margin and 1.5 % more of room:
+    the guard then passes the poses), the knee ``limits.knee``."""
     from .reach import ReachLimiter
 
-    return ReachLimiter(machine, 0.02 + 0.01, settings.limits_knee)
+    return ReachLimiter(machine, REACH_MARGIN, settings.limits_knee)
 
 
 def tilt_budget(limiter) -> tuple[float, float]:
@@ -391,6 +410,7 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gai
     and leg-force limit with a 2 % margin). ``command`` holds the washout's own motion (N, 18)."""
     from ..guard import guard_motion
     from ..machines import machine_for
+    from .shaper import shape_motion
 
     settings = CueingSettings() if settings is None else settings
     machine = machine_for(sp)
@@ -420,7 +440,12 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gai
         k = np.asarray(platform_gain, float)
         TL = TL * np.tile(k, 3)
     if reach:   # the workspace limiter: the washout keeps itself inside every pose limit
+        # its input inside PRE_SHARE of the [motion] boxes first (motionbase.cueing.shaper): an onset
+        # rounded off after the limiter would leave the workspace the limiter kept it in
+        X, DX, DDX, _ = shape_motion(machine, t, X, DX, DDX, share=PRE_SHARE)
         X, DX, DDX = limiter.apply_batch(X, DX, DDX, TL)
+    # the shaper (motionbase.cueing.shaper): the motion as the machine follows it, inside the [motion] boxes
+    X, DX, DDX, _ = shape_motion(machine, t, X, DX, DDX, share=FINAL_SHARE)
     asked = np.concatenate([X, DX, DDX], 1)
     X, DX, DDX, codes = guard_motion(machine, t, X, DX, DDX)
     return CueResult(t, X, DX, DDX, OUT, np.zeros(t.size), n0, F, W, codes, asked)

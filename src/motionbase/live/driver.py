@@ -169,6 +169,11 @@ class Driver:
 
             self.cueing = MPCCueing(machine.params, mpc, dt=self.dt, cueing=cueing)
         self.guard = Guard(machine, self.dt, margin)
+        # the cueing's last stage, as offline (motionbase.cueing.shaper): its motion one constant-jerk
+        # segment a tick, inside the share of the [motion] boxes its washout keeps there (none: the MPC's)
+        from ..cueing.shaper import MotionShaper
+
+        self.shaper = MotionShaper(machine, self.dt, share=getattr(self.cueing, "final_share", None))
         n = machine.n_dof
         self._target = np.zeros(3 * n)
         self._level = np.array([0.0, 0.0, -machine.params.gravity])
@@ -289,6 +294,7 @@ class Driver:
             self.guard.unsync()
         elif state == RUNNING:
             self.cueing.reset(self._f_last, self._w_last)
+            self.shaper.reset(self.guard.x, self.guard.dx, self.guard.ddx)
             self.guard.unsync()
         elif state == FADING:
             self._f_fade[:] = self._f_last
@@ -356,6 +362,7 @@ class Driver:
         if self._gain_out is not None:
             k, xn = self._gain_out, self.machine.neutral
             x, dx, ddx = xn + k * (x - xn), k * dx, k * ddx
+        x, dx, ddx = self.shaper.step(x, dx, ddx)
         self._target[:n], self._target[n:2 * n], self._target[2 * n:] = x, dx, ddx
         self.inputs[:3], self.inputs[3:] = f, w
 

@@ -1,0 +1,123 @@
+"""The cueing's shaper (motionbase.cueing.shaper) hands the guard a motion it passes: a motion that is one
+constant-jerk segment a tick inside the boxes comes out bit for bit (a piecewise cubic written by hand
+here), any motion comes out inside the boxes by its own finite differences, and the guard passes what the
+shaper gives; the reach limiter's acceleration is its rate's derivative (central differences)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from motionbase.cueing.shaper import MotionShaper, shape_motion
+from motionbase.guard import PASS, guard_motion, motion_boxes
+from motionbase.machines import load_machine_params, machine_for
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _stewart():
+    return machine_for(load_machine_params(ROOT / "examples" / "stewart.toml"))
+
+
+def _cubic_spline(dt: float, jerks: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Samples of a motion whose jerk is ``jerks[k]`` on tick ``k`` (N - 1, n), integrated in closed form."""
+    N, n = jerks.shape[0] + 1, x0.size
+    X, V, A = np.zeros((N, n)), np.zeros((N, n)), np.zeros((N, n))
+    X[0] = x0
+    for k in range(N - 1):
+        j = jerks[k]
+        X[k + 1] = X[k] + V[k] * dt + A[k] * dt ** 2 / 2 + j * dt ** 3 / 6
+        V[k + 1] = V[k] + A[k] * dt + j * dt ** 2 / 2
+        A[k + 1] = A[k] + j * dt
+    return X, V, A
+
+
+def test_a_constant_jerk_motion_inside_the_boxes_passes_unchanged():
+    m = _stewart()
+    amax, jmax = motion_boxes(m)
+    dt = 0.01
+    rng = np.random.default_rng(3)
+    # a jerk that changes every tick, inside half its box, and an acceleration kept small by sign changes
+    jerks = 0.5 * jmax * np.sign(np.sin(np.arange(600)[:, None] * 0.21 + rng.uniform(0, 6, 6))) * 0.4
+    X, V, A = _cubic_spline(dt, jerks, np.asarray(m.neutral, float))
+    assert np.abs(A).max(0).max() < 0.9 * amax.min()
+    t = dt * np.arange(X.shape[0])
+    Xs, Vs, As, clip = shape_motion(m, t, X, V, A)
+    assert not clip.any()
+    np.testing.assert_allclose(Xs, X, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(Vs, V, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(As, A, rtol=0, atol=1e-8)
+
+
+def test_any_motion_comes_out_inside_the_boxes_and_the_guard_passes_it():
+    """A sampled motion that is not one segment a tick (a sine and a step in acceleration, sampled at
+    100 Hz from its continuous formula): the shaper's poses have second and third differences inside
+    95 % of the boxes, and the guard passes every sample (none tracked)."""
+    m = _stewart()
+    amax, jmax = motion_boxes(m)
+    dt = 0.01
+    t = dt * np.arange(1000)
+    n = m.n_dof
+    w = 2 * np.pi * 0.7
+    amp = np.array([0.02, 0.02, 0.02, 0.02, 0.02, 0.02])
+    X = np.asarray(m.neutral, float) + amp * np.sin(w * t)[:, None] * (1 - np.exp(-t))[:, None]
+    V = np.gradient(X, t, axis=0)
+    A = np.gradient(V, t, axis=0)
+    A[400:420] += 3.0          # an acceleration step the jerk box cannot give in one tick
+    V[0] = A[0] = 0.0          # at rest at its start, where the guard starts
+    Xs, Vs, As, clip = shape_motion(m, t, X, V, A)
+    assert clip.any()
+    d2 = np.abs(np.diff(Xs, 2, axis=0)) / dt ** 2
+    d3 = np.abs(np.diff(Xs, 3, axis=0)) / dt ** 3
+    assert np.all(d2 <= 0.95 * amax + 1e-9)
+    assert np.all(d3 <= 0.95 * jmax + 1e-6)
+    *_, codes = guard_motion(m, t, Xs, Vs, As)
+    assert np.all(codes == PASS)
+    # the sampled formula itself, handed to the guard directly, is tracked
+    *_, raw = guard_motion(m, t, X, V, A)
+    assert np.mean(raw != PASS) > 0.01
+    assert n == 6
+
+
+def test_the_streaming_shaper_is_the_batch_one():
+    m = _stewart()
+    dt = 0.01
+    t = dt * np.arange(300)
+    X = np.asarray(m.neutral, float) + 0.03 * np.sin(3 * t)[:, None]
+    V = 0.09 * np.cos(3 * t)[:, None] * np.ones((1, 6))
+    A = -0.27 * np.sin(3 * t)[:, None] * np.ones((1, 6))
+    Xs, Vs, As, _ = shape_motion(m, t, X, V, A)
+    s = MotionShaper(m, dt)
+    s.reset(X[0], V[0], A[0])
+    for k in range(1, t.size):
+        x, v, a = s.step(X[k], V[k], A[k], t[k] - t[k - 1])
+        assert np.array_equal(x, Xs[k]) and np.array_equal(v, Vs[k]) and np.array_equal(a, As[k])
+
+
+def test_the_reach_limiters_acceleration_is_its_rates_derivative():
+    """A pose driven into the knee and back (surge and heave, a 0.3 Hz sine of 0.3 m): where the limiter
+    bends the motion, its rate and acceleration agree with central differences of its own poses and rates.
+    The pose's own bend within 2 % of the acceleration's peak (without ``lam''`` it was off by 3 to 4 m/s^2
+    on a drive); with the stopping look-ahead within 5 % (its ``lam`` depends on the rate, whose expansion
+    misses the jerk the limiter is not given)."""
+    from motionbase.cueing.reach import ReachLimiter
+    from motionbase.cueing.washout6 import REACH_MARGIN
+
+    m = _stewart()
+    dt = 0.002
+    t = dt * np.arange(2500)
+    d = np.zeros((t.size, 6))
+    d[:, 0] = 0.3 * np.sin(2 * np.pi * 0.3 * t)
+    d[:, 2] = 0.1 * np.sin(2 * np.pi * 0.3 * t)
+    X = np.asarray(m.neutral, float) + d
+    V = np.gradient(X, t, axis=0)
+    A = np.gradient(V, t, axis=0)
+    for braking, bound in ((None, 0.02), (0.5, 0.05)):
+        lim = ReachLimiter(m, REACH_MARGIN, 0.7, braking)
+        Xl, Vl, Al = lim.apply_batch(X, V, A)
+        assert lim.active > 100
+        gv = np.gradient(Xl, t, axis=0)[2:-2]
+        ga = np.gradient(Vl, t, axis=0)[2:-2]
+        assert np.abs(gv - Vl[2:-2]).max() < 0.02 * np.abs(Vl).max()
+        assert np.abs(ga - Al[2:-2]).max() < bound * np.abs(Al).max(), braking
