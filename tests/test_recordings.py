@@ -89,6 +89,37 @@ def test_f1_angles_and_axes_agree_with_the_cars_own_vectors(year):
     assert seen >= {2023: 20, 2024: 20, 2025: 7}[year]   # the cars on track in each capture
 
 
+def _pitsngiggles_motion_2024() -> bytes:
+    """pits-n-giggles' F1 23/24/25 Motion body (a game packet without its header, README) behind an
+    F1 24 header of our own: player car 0, session time 1 s, frame 1."""
+    for line in (FIXTURES / "f1" / "pitsngiggles_actual_payloads.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        if r["packet_id"] == f1.MOTION and 2024 in r["game_formats"]:
+            return struct.pack("<HBBBBBQfIIBB", 2024, 24, 1, 0, 1, f1.MOTION, 1, 1.0, 1, 1, 0, 255) \
+                + bytes.fromhex(r["payload_hex"])
+    raise AssertionError("no F1 24 Motion body in pitsngiggles_actual_payloads.jsonl")
+
+
+def test_f1_parked_cars_feel_one_g():
+    """Every car standing still (world speed below 0.5 m/s) in the captured Motion packets of two
+    projects (z0mt3c's F1 24 session, pits-n-giggles' F1 23/24/25 body): |f| within 0.5 m/s^2 of g
+    (the old decoder gave 0.000-0.001: the game's g-forces exclude gravity), and the force that gravity
+    alone gives, with its vertical part below: -g times the car's up vector's vertical component, the
+    vector the game sends (not the decoded angles)."""
+    packets = [bytes.fromhex(m["bytes_hex"]) for m in _mocks(2024, f1.MOTION)] + [_pitsngiggles_motion_2024()]
+    parked = []
+    for data in packets:
+        for k in range(22):
+            dec = f1.Decoder()
+            _, f, _ = dec(_as_car(data, k))
+            if np.linalg.norm(dec.fields["forward"]) > 0.9 and dec.fields["speed"] < 0.5:
+                parked.append((np.linalg.norm(f), f[2], dec.fields["up"][1]))
+    parked = np.array(parked)
+    assert len(parked) >= 15   # 8 cars in z0mt3c's packet, 10 in pits-n-giggles'
+    assert np.abs(parked[:, 0] - G).max() < 0.5
+    assert (parked[:, 1] < -0.95 * G).all() and (parked[:, 2] > 0.99).all()
+
+
 def test_f1_lateral_force_points_the_way_the_driver_steers():
     """F1 25's captured Motion and CarTelemetry packets of one session, two frames apart: every car
     cornering (above 15 m/s, |steer| > 0.1) has ``f_y`` with the sign of its steering (the game's
