@@ -79,15 +79,18 @@ def start_live(*args: str, wait: bool = True) -> subprocess.Popen:
     return proc
 
 
-def wait_ready(proc: subprocess.Popen, what: str = "") -> None:
-    """Until the live driver ``proc`` (of :func:`start_live`) has said its ready line (60 s at most)."""
-    line = ""
+def wait_ready(proc: subprocess.Popen, what: str = "") -> str:
+    """Until the live driver ``proc`` (of :func:`start_live`) has said its ready line (60 s at most);
+    what it said until then, the ready line included."""
+    line, said = "", []
     t0 = time.time()
     while time.time() - t0 < 60:
         line = proc.stderr.readline()
+        said.append(line)
         if "live at" in line or not line:
             break
     assert "live at" in line, what + line + proc.stderr.read()
+    return "".join(said)
 
 
 @pytest.fixture(autouse=True)

@@ -141,14 +141,19 @@ class _LiveDrive:
         src, out = free_port(), free_port()
         self.rx = Receiver(out)
         self.log = tmp_path / f"live-{kind}.csv"
+        self.port = src
+        self.record = tmp_path / f"live-{kind}.pcap" if kind == "f1" else None   # live --record, one protocol
+        extra = ("--record", str(self.record)) if self.record else ()
         self.proc = start_live("--source", f"{kind}:127.0.0.1:{src}", "--output", f"udp:127.0.0.1:{out}",
-                               "--rate", "100", "--park-after", "1", "--log", str(self.log), wait=False)
+                               "--rate", "100", "--park-after", "1", "--log", str(self.log), *extra,
+                               wait=False)
+        self.said = ""
         self.stop = threading.Event()
         self.sender = threading.Thread(target=send, args=(iter(self.stream), "127.0.0.1", src),
                                        kwargs={"stop": self.stop})
 
     def wait_ready(self) -> None:
-        wait_ready(self.proc, f"{self.kind}: ")
+        self.said = wait_ready(self.proc, f"{self.kind}: ")
         self.rx.wait_for("parked")
         self.sender.start()
 
@@ -196,6 +201,24 @@ def _judge_drive(run: _LiveDrive, manoeuvre: str, err: str) -> None:
     assert not violations, [v.name for v in violations]
     if kind != "beamng":   # BeamNG paused sends nothing: lost telemetry, no drop
         assert "paused" in err, err   # the drop counted by name in the summary
+    # what live says at start: a protocol never checked against a recording, F1's senses changed
+    never = f"the {kind} decoder has never been checked against a recording"
+    if kind == "f1":
+        assert never not in run.said and "undo any sway, roll or yaw you inverted" in run.said, run.said
+    else:
+        assert never in run.said and "undo any sway" not in run.said, run.said
+    if run.record is not None:   # live --record: scapy (not dpkt, the recorder's) reads every datagram
+        from scapy.layers.inet import IP
+        from scapy.utils import RawPcapReader
+
+        with RawPcapReader(str(run.record)) as reader:
+            assert reader.nano and reader.linktype == 101   # nanosecond pcap, raw IPv4
+            got = [(meta.sec * 10**9 + meta.usec, IP(raw)["UDP"]) for raw, meta in reader]
+        sent = [data for _, data in run.stream]
+        assert len(got) > 0.5 * len(sent) and [bytes(u.payload) for _, u in got] == sent[:len(got)]
+        assert {u.dport for _, u in got} == {run.port}
+        gaps = np.diff([t for t, _ in got]) * 1e-9
+        assert (gaps >= 0).all() and np.median(gaps) < 0.05   # arrival-timed: the 60 Hz stream's pace
 
 
 def test_every_driving_protocol_drives_live(tmp_path, drives):
