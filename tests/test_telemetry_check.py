@@ -303,3 +303,34 @@ def test_the_live_check_listens_through_its_four_phases(rows, tmp_path):
     assert "PASS gravity" in p.stdout and "PASS fy cornering" in p.stdout, p.stdout + p.stderr
     assert p.returncode == 0, p.stdout + p.stderr
     assert len(read_datagrams(keep)) > 1000
+
+
+@pytest.mark.parametrize("speed", [0.5, 1.0, 4.0])
+def test_a_capture_replays_at_its_own_timing_times_speed(rows, tmp_path, speed):
+    """--source pcap:FILE with --speed: polled on a simulated clock every 1 ms, each datagram is fed at
+    the first poll at or after its arrival time (as scapy reads it from the file) divided by ``speed``,
+    never before, and handed that time; nothing is fed early or skipped."""
+    scapy_utils = pytest.importorskip("scapy.utils")
+    path = tmp_path / "rec.pcap"
+    with PcapRecorder(path) as rec:
+        for d in _capture(rows[:240]):
+            rec.write(d.payload, d.t_ns, d.src, d.dst)
+    stamps = [m.sec * 10**9 + m.usec for _, m in scapy_utils.RawPcapReader(str(path))]
+    motion = [s for s, d in zip(stamps, _capture(rows[:240]), strict=True) if d.payload[6] == f1.MOTION]
+    due = (np.array(motion) - stamps[0]) * 1e-9 / speed
+
+    class Clocked(_Feeds):
+        def feed(self, t, f, w, arrival):
+            super().feed(t, f, w, (arrival, self.now))
+
+    src, fed = PcapSource(str(path), "f1", speed), Clocked()
+    now = 100.0
+    while not src.finished:
+        fed.now = now
+        src.poll(now, fed, budget=10**6)
+        now += 1e-3
+    arrival = np.array([x[3][0] for x in fed.fed]) - 100.0
+    polled = np.array([x[3][1] for x in fed.fed]) - 100.0
+    assert len(fed.fed) == len(motion) == 240
+    np.testing.assert_allclose(arrival, due, atol=1e-9)
+    assert (polled >= due - 1e-9).all() and (polled - due).max() < 1e-3 + 1e-9
