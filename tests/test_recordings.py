@@ -184,11 +184,12 @@ def test_recorded_f1_sessions_meet_every_measure():
     """The issue's measures on every recorded session pooled: parked |f| within 0.5 of g; on straights
     the median fz within 1.5 of -g and 75 % within 2.5; in corners (> 15 m/s, |steer| > 0.1, the
     game's CarTelemetry at most two frames old) fy and r with the steering's sign on 95 %; the two rate
-    paths with one sign on 95 % where both exceed 0.05 rad/s; |fy| / (v |r|) median within 15 % of 1."""
+    paths with one sign on 95 % where both exceed 0.05 rad/s; |fy| / (v |r|) median within 15 % of 1;
+    pitch with the sign of the climb."""
     sessions, decode_capture = _sessions()
     f, w, v, steer, lag, ex, ang = [], [], [], [], [], [], []
-    for _, datagrams in sessions:
-        cap = decode_capture(datagrams, "f1")
+    caps = [decode_capture(datagrams, "f1") for _, datagrams in sessions]
+    for cap in caps:
         f.append(cap.f)
         w.append(cap.omega)
         v.append(cap.column("speed"))
@@ -210,6 +211,14 @@ def test_recorded_f1_sessions_meet_every_measure():
     assert big.sum() >= 30 and np.mean(np.sign(ex[big]) == np.sign(ang[big])) >= 0.95
     rated = corner & (np.abs(w[:, 2]) > 0.02)
     assert abs(np.median(np.abs(f[rated, 1]) / (v[rated] * np.abs(w[rated, 2]))) - 1) < 0.15
+    # pitch against the climb of the game's own world velocity (Y up): the same sign where the road
+    # climbs or falls by more than 0.01 rad (99 % of 124 samples measured)
+    vel = np.concatenate([cap.column("velocity", 3) for cap in caps])
+    theta = np.concatenate([cap.column("attitude", 3)[:, 1] for cap in caps])
+    moving = v > 10
+    climb = np.arcsin(vel[moving, 1] / v[moving])
+    steep = np.abs(climb) > 0.01
+    assert steep.sum() >= 50 and np.mean(np.sign(theta[moving][steep]) == np.sign(climb[steep])) >= 0.95
 
 
 @_needs_recordings
