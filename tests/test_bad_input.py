@@ -318,7 +318,7 @@ EXEMPT = {
     "motionbase.params.Parameters": "parameters: ParameterError names the key",
     "motionbase.params.load_params": "parameters: ParameterError names the key",
     "motionbase.machines.load_machine": "a parameter file: ParameterError names the key (the machine model's "
-                                        "methods refuse bad arrays: tests/test_machine_model.py)",
+                                        "methods refuse bad arrays: the machine model test below)",
     "motionbase.machines.stewart6.params.StewartParameters": "parameters: ParameterError names the key",
     "motionbase.machines.stewart6.params.load_stewart": "parameters: ParameterError names the key",
     "motionbase.machines.rph3.load": "parameters: load_params, ParameterError names the key",
@@ -715,3 +715,108 @@ def test_the_compiled_pose_test_decides_as_the_numpy_one(machine):
                     call()
             else:
                 call()
+
+
+# ---------------------------------------------------------------------------------------------------
+# the machine model (motionbase.load_machine) and the closed loop's plant, all three machines
+# ---------------------------------------------------------------------------------------------------
+MACHINE_FILES = {"rph3": None, "stewart6": "examples/stewart.toml", "rotary6": "examples/rotary.toml"}
+
+
+def _machine_file(name):
+    from pathlib import Path
+
+    f = MACHINE_FILES[name]
+    return None if f is None else Path(__file__).resolve().parents[1] / f
+
+
+def _model_cases(m):
+    """Each public method of the machine model that takes poses, legs or forces, its good arguments at
+    neutral, by name."""
+    n = m.n_dof
+    x, z = np.asarray(m.neutral, float), np.zeros(n)
+    q = np.asarray(m.inverse_kinematics(x).q, float)
+    f = np.asarray(m.leg_forces(x), float)
+    cases = {
+        "inverse_kinematics": (lambda a: m.inverse_kinematics(a["x"], a["dx"], a["ddx"]),
+                               dict(x=x, dx=z, ddx=z)),
+        "forward_kinematics": (lambda a: m.forward_kinematics(a["q"], a["dq"], a["x0"]),
+                               dict(q=q, dq=np.zeros_like(q), x0=x)),
+        "jacobian": (lambda a: m.jacobian(a["x"]), dict(x=x)),
+        "condition": (lambda a: m.condition(a["x"]), dict(x=x)),
+        "forward_dynamics": (lambda a: m.forward_dynamics(a["x"], a["dx"], a["f"]), dict(x=x, dx=z, f=f)),
+        "mass_matrix": (lambda a: m.mass_matrix(a["x"]), dict(x=x)),
+        "forward_dynamics_derivatives": (lambda a: m.forward_dynamics_derivatives(a["x"], a["dx"], a["f"]),
+                                         dict(x=x, dx=z, f=f)),
+        "leg_forces_derivatives": (lambda a: m.leg_forces_derivatives(a["x"], a["dx"], a["ddx"]),
+                                   dict(x=x, dx=z, ddx=z)),
+    }
+    for r in m.routes:
+        cases[f"leg_forces[{r}]"] = (lambda a, r=r: m.leg_forces(a["x"], a["dx"], a["ddx"], route=r),
+                                     dict(x=x, dx=z, ddx=z))
+    return cases
+
+
+@pytest.mark.parametrize("machine", list(MACHINE_FILES))
+def test_the_machine_model_refuses_nan_and_inf_by_name_on_every_machine(machine):
+    """``motionbase.load_machine``'s methods on the paper's machine, the Stewart platform and the rotary
+    hexapod: NaN, inf and -inf in each argument raise InputError starting with the argument's name;
+    the leg forces at h = 5 m and h = -1.2 m raise OutsideWorkspaceError naming heave_range on each
+    route."""
+    m = motionbase.load_machine(_machine_file(machine))
+    for key, (call, good) in _model_cases(m).items():
+        call(dict(good))
+        for arg in good:
+            for value in (math.nan, math.inf, -math.inf):
+                bad = dict(good)
+                bad[arg] = _poisoned(good[arg], value)
+                with pytest.raises(InputError) as err:
+                    call(bad)
+                assert str(err.value).startswith(f"{arg}: "), f"{machine}.{key}({arg}={value}): {err.value}"
+    heave = m.dof_names.index("heave" if "heave" in m.dof_names else "h")
+    for h in (5.0, -1.2):
+        x = np.asarray(m.neutral, float).copy()
+        x[heave] = h
+        for r in m.routes:
+            with pytest.raises(OutsideWorkspaceError, match="heave_range"):
+                m.leg_forces(x, route=r)
+
+
+@pytest.mark.parametrize("machine", list(MACHINE_FILES))
+@pytest.mark.parametrize("actuator", ["ideal", "hydraulic", "electric"])
+def test_the_plant_refuses_nan_and_inf_by_name(machine, actuator):
+    """The closed loop's plant: ``step``, ``derivative``, ``forces``, ``outputs``, ``measure`` (the state
+    ``s``, the input ``u``), ``leg_lengths``, ``rest_state`` and ``state_on`` (the pose ``x``) raise
+    InputError naming the argument (the issue: NaN in Plant.step's input came back as NaN, and
+    ``forces`` at a NaN state of ideal legs gave finite forces); ``check=False`` skips it."""
+    from motionbase.control import Plant
+    from motionbase.machines import load_machine_params
+
+    plant = Plant(load_machine_params(_machine_file(machine)), actuator)
+    s, u = plant.rest_state()
+    x = np.asarray(s[:plant.n_dof], float)
+    z = np.zeros(plant.n_dof)
+    calls = {   # the call, the arguments it takes
+        "step": (lambda a: plant.step(a["s"].copy(), a["u"], 1e-3), "su"),
+        "derivative": (lambda a: plant.derivative(a["s"], a["u"]), "su"),
+        "forces": (lambda a: plant.forces(a["s"], a["u"]), "su"),
+        "outputs": (lambda a: plant.outputs(a["s"], a["u"]), "su"),
+        "measure": (lambda a: plant.measure(a["s"]), "s"),
+        "leg_lengths": (lambda a: plant.leg_lengths(a["x"]), "x"),
+        "rest_state": (lambda a: plant.rest_state(a["x"]), "x"),
+        "state_on": (lambda a: plant.state_on(a["x"], z, z), "x"),
+    }
+    good = {"s": s, "u": u, "x": x}
+    for name, (call, args) in calls.items():
+        call(dict(good))
+        for arg in args:
+            for value in (math.nan, math.inf, -math.inf):
+                bad = dict(good)
+                bad[arg] = _poisoned(good[arg], value)
+                with pytest.raises(InputError) as err:
+                    call(bad)
+                assert str(err.value).startswith(f"{arg}: "), f"{name}({arg}={value}): {err.value}"
+    bad = s.copy()
+    bad[1] = math.nan
+    plant.derivative(bad, u, check=False)      # check=False: no test
+    plant.measure(bad, check=False)

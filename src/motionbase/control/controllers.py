@@ -518,12 +518,13 @@ class Sensor:
     def reset(self) -> None:
         self._last_q = None
 
-    def measure(self, plant: Plant, s: np.ndarray, dt: float) -> Measurement:
-        """The measurement at state ``s`` (one object, refilled at every call)."""
+    def measure(self, plant: Plant, s: np.ndarray, dt: float, check: bool = True) -> Measurement:
+        """The measurement at state ``s`` (one object, refilled at every call; ``check`` as in
+        :meth:`Plant.measure <motionbase.control.plant.Plant.measure>`)."""
         if self._plant is not plant:
             self._plant, self._m = plant, plant.new_measurement()
             self._dq = np.zeros(self._m.q.size)
-        m = plant.measure(s, self._m)
+        m = plant.measure(s, self._m, check)
         if self.exact:
             return m
         n = m.q.size

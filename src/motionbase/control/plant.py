@@ -33,6 +33,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from ..errors import require_finite
 from ..machines.dynamics import WORK_SIZE, affine, kernel_for, legs
 from ..machines.ups import _JIT
 from ..params import Parameters
@@ -367,17 +368,21 @@ class Plant:
         return names
 
     # -- states and the operating point -----------------------------------------
-    def _check_state(self, s: np.ndarray) -> np.ndarray:
+    def _check_state(self, s: np.ndarray, check: bool = False) -> np.ndarray:
         s = np.asarray(s, dtype=np.float64)
         if s.shape != (self.n_states,):
             raise ValueError(f"the {self.kind} plant's state has {self.n_states} entries, "
                              f"got shape {s.shape}")
+        if check:
+            require_finite("s", s, self.state_names)
         return s
 
-    def _input(self, u: np.ndarray) -> np.ndarray:
+    def _input(self, u: np.ndarray, check: bool = False) -> np.ndarray:
         u = np.asarray(u, dtype=np.float64)
         if u.shape != (self.n_legs,):
             raise ValueError(f"the plant takes {self.n_legs} actuator commands, got shape {u.shape}")
+        if check:
+            require_finite("u", u, self.input_names)
         return u
 
     def static_forces(self, x: np.ndarray) -> np.ndarray:
@@ -504,16 +509,20 @@ class Plant:
         return s, u
 
     # -- dynamics ---------------------------------------------------------------
-    def derivative(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``ds/dt`` at state ``s`` and input ``u`` (new array)."""
-        s = self._check_state(s)
+    def derivative(self, s: np.ndarray, u: np.ndarray, check: bool = True) -> np.ndarray:
+        """``ds/dt`` at state ``s`` and input ``u`` (new array). NaN or infinite values in ``s`` or
+        ``u`` raise :class:`~motionbase.errors.InputError` naming the argument, unless
+        ``check=False``."""
+        s = self._check_state(s, check)
         ds = np.zeros(self.n_states)
-        _rhs(self._mid, self.n_dof, self._th, self._kind, self._ap, s, self._input(u), ds, self.f, self._w)
+        _rhs(self._mid, self.n_dof, self._th, self._kind, self._ap, s, self._input(u, check), ds, self.f,
+             self._w)
         return ds
 
-    def forces(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """The forces the actuators apply to the legs at ``(s, u)`` (new array)."""
-        self.derivative(s, u)
+    def forces(self, s: np.ndarray, u: np.ndarray, check: bool = True) -> np.ndarray:
+        """The forces the actuators apply to the legs at ``(s, u)`` (new array; ``check`` as in
+        :meth:`derivative`)."""
+        self.derivative(s, u, check)
         return self.f.copy()
 
     def step(self, s: np.ndarray, u: np.ndarray, dt: float, check: bool = True) -> int:
@@ -524,10 +533,8 @@ class Plant:
         argument, unless ``check=False`` (a hot loop that checks its own result, as
         :func:`~motionbase.control.simulate.track` does)."""
         if check:
-            from ..errors import require_finite
-
-            require_finite("s", s)
-            require_finite("u", u)
+            require_finite("s", s, self.state_names)
+            require_finite("u", u, self.input_names)
             if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
                 from ..errors import InputError
 
@@ -535,10 +542,10 @@ class Plant:
         return _step(self._mid, self.n_dof, self._th, self._kind, self._ap, self._w_base, s, self._input(u),
                      float(dt), self.f, self.ds, self._w, self._k)
 
-    def outputs(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Outputs (names :attr:`output_names`) at ``(s, u)``."""
-        s = self._check_state(s)
-        return self._outputs(s, self._input(u), np.zeros(self.n_states))
+    def outputs(self, s: np.ndarray, u: np.ndarray, check: bool = True) -> np.ndarray:
+        """Outputs (names :attr:`output_names`) at ``(s, u)`` (``check`` as in :meth:`derivative`)."""
+        s = self._check_state(s, check)
+        return self._outputs(s, self._input(u, check), np.zeros(self.n_states))
 
     def _outputs(self, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> np.ndarray:
         # one right-hand side: it leaves the leg lengths and rates of ``s`` in its scratch
@@ -549,11 +556,14 @@ class Plant:
             y += [s[2 * n + 2::4], s[2 * n + 3::4]]
         return np.concatenate(y)
 
-    def leg_lengths(self, x: np.ndarray) -> np.ndarray:
-        """Leg lengths (N, m) of the true machine at poses ``x`` (N, n)."""
+    def leg_lengths(self, x: np.ndarray, check: bool = True) -> np.ndarray:
+        """Leg lengths (N, m) of the true machine at poses ``x`` (N, n). NaN or infinite poses raise
+        :class:`~motionbase.errors.InputError` naming ``x``, unless ``check=False``."""
         X = np.ascontiguousarray(np.atleast_2d(np.asarray(x, np.float64)))
         if X.shape[1] != self.n_dof:
             raise ValueError(f"poses of {self.n_dof} coordinates expected, got shape {X.shape}")
+        if check:
+            require_finite("x", X, self.dof_names)
         Q = np.empty((X.shape[0], self.n_legs))
         _lengths_many(self._mid, self.n_dof, self._th, X, Q, np.zeros(W_SIZE))
         return Q
@@ -565,10 +575,13 @@ class Plant:
         return Measurement(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n) if hyd else None,
                            np.zeros(n) if hyd else None)
 
-    def measure(self, s: np.ndarray, out: Measurement | None = None) -> Measurement:
+    def measure(self, s: np.ndarray, out: Measurement | None = None, check: bool = True) -> Measurement:
         """Exact measurement at state ``s``, into ``out`` when given (add sensor effects with
         :class:`~motionbase.control.controllers.Sensor`). Ideal legs report the force of the
-        last step."""
+        last step. A NaN or infinite state raises :class:`~motionbase.errors.InputError` naming ``s``,
+        unless ``check=False`` (a loop whose states come from :meth:`step`)."""
+        if check:
+            self._check_state(s, True)
         m = self.new_measurement() if out is None else out
         pa = m.pa if m.pa is not None else self._scratch
         pb = m.pb if m.pb is not None else self._scratch

@@ -202,7 +202,7 @@ def _run_sim(args: argparse.Namespace) -> None:
             continue
         t_prev = t
         ref.x, ref.dx, ref.ddx = x, np.array(c[_DX:_DX + n]), np.array(c[_DDX:_DDX + n])
-        m = sensor.measure(plant, s, dt)
+        m = sensor.measure(plant, s, dt, check=False)
         u = ctrl.update(t, m, ref)
         plant.step(s, u, dt, check=False)
         if not np.isfinite(s).all():
