@@ -80,3 +80,26 @@ def test_jsbsim_live_script_streams_fgnetfdm_at_real_time():
     rx.close()
     assert proc.returncode == 0 and set(sizes) == {408}
     assert 2.5 < times[-1] - times[0] < 3.5 and 150 < len(sizes) < 200  # 60 Hz, paced at real time
+
+
+def test_it52_to_pcap_writes_what_a_pcap_reader_reads(tmp_path):
+    """A .bin in the IT52-NHLSF1 format (made here: two payloads) becomes a pcap that scapy reads back,
+    payloads and port as written; a truncated file is refused."""
+    import struct
+
+    from scapy.all import UDP, rdpcap
+
+    src, dst = tmp_path / "bin", tmp_path / "pcap"
+    src.mkdir()
+    payloads = [b"\x01\x02\x03", bytes(range(40))]
+    body = struct.pack("<I", len(payloads)) + b"".join(struct.pack("<fI", 0.5 * k, len(p)) + p
+                                                         for k, p in enumerate(payloads))
+    (src / "lap.bin").write_bytes(body)
+    run("it52_to_pcap.py", src, dst)
+    got = rdpcap(str(dst / "lap.pcap"))
+    assert [bytes(pkt[UDP].payload) for pkt in got] == payloads
+    assert all(pkt[UDP].dport == 20777 for pkt in got)
+    (src / "lap.bin").write_bytes(body[:-3])
+    res = subprocess.run([sys.executable, str(SCRIPTS / "it52_to_pcap.py"), str(src), str(dst)],
+                         capture_output=True, text=True)
+    assert res.returncode != 0
