@@ -142,16 +142,22 @@ def test_sustained_surge_is_felt_through_tilt(sp):
 
 
 def test_streaming_is_the_offline_washout(sp):
+    """The streaming washout alone is the offline one bit for bit (to 1e-12); with its shaper and limiter
+    (what live runs) it is what the offline cueing hands the guard, within 1 um and 1 urad in pose (the
+    offline motion's last shaper only makes it one constant-jerk segment a tick)."""
     t = np.arange(0.0, 6.0, 0.01)
     fl = _flight(t, fx=1.0 * np.sin(t), r=0.2 * np.sin(2 * t), p=0.1 * np.cos(t))
-    off = cue_flight6(sp, fl).command
-    cue = MotionCueing6(sp)
-    cue.reset(fl.f[0], fl.omega[0])
-    worst = 0.0
-    for n in range(1, t.size):
-        x, dx, ddx = cue.step(np.ascontiguousarray(fl.f[n - 1]), np.ascontiguousarray(fl.omega[n - 1]), 0.01)
-        worst = max(worst, float(np.abs(np.concatenate([x, dx, ddx]) - off[n]).max()))
-    assert worst < 1e-12
+    res = cue_flight6(sp, fl)
+    for reach, ref, cols, tol in ((False, res.command, slice(0, 18), 1e-12),
+                                  (True, res.asked, slice(0, 6), 1e-6)):
+        cue = MotionCueing6(sp, reach=reach)
+        cue.reset(fl.f[0], fl.omega[0])
+        worst = 0.0
+        for n in range(1, t.size):
+            f, w = np.ascontiguousarray(fl.f[n - 1]), np.ascontiguousarray(fl.omega[n - 1])
+            x, dx, ddx = cue.step(f, w, 0.01)
+            worst = max(worst, float(np.abs(np.concatenate([x, dx, ddx])[cols] - ref[n, cols]).max()))
+        assert worst < tol, (reach, worst)
 
 
 def test_a_hard_flight_stays_inside_every_limit(sp):
