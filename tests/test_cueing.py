@@ -408,7 +408,8 @@ def test_cue_keeps_the_motion_limits_without_leg_limits():
     m = machine_for(params)
     assert (np.abs(jerk).max(0) <= 1.001 * m.jerk_max).all(), np.abs(jerk).max(0)
     assert (np.abs(acc).max(0) <= 1.001 * m.acceleration_max).all()
-    assert (res.guarded != 0).any()
+    # the guard ran (without a leg limit too), and passed every sample: the cueing kept the boxes itself
+    assert res.guarded is not None and (res.guarded == 0).all()
 
 
 def test_lag_correlation_finds_a_known_delay():

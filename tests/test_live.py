@@ -450,10 +450,16 @@ def test_jsbsim_drives_live_end_to_end(tmp_path):
     st = L["state"]
     k0 = int(np.argmax(st == "running"))
     k1 = k0 + int(np.argmax(st[k0:] != "running"))
+    from motionbase.cueing.shaper import MotionShaper
+    from motionbase.machines import machine_for
+
     mc = MotionCueing(params)
     F, W = np.stack([L["fx"], L["fy"], L["fz"]], -1), np.stack([L["p"], L["q"], L["r"]], -1)
     mc.reset(F[k0], W[k0])
-    ref = np.array([mc.step(F[k], W[k], 1 / 500)[0].copy() for k in range(k0, k1)])
+    # and the cueing's shaper after it, started where the guard was when the run began (as the driver)
+    sh = MotionShaper(machine_for(params), 1 / 500, share=mc.final_share)
+    sh.reset(X[k0 - 1], DX[k0 - 1], DDX[k0 - 1])
+    ref = np.array([sh.step(*mc.step(F[k], W[k], 1 / 500))[0].copy() for k in range(k0, k1)])
     passed = L["guard"][k0:k1] == "passed"
     passed[:250] = False  # the 0.25 s join
     assert passed.sum() > 1000

@@ -110,13 +110,14 @@ def _boxes(machine, share: float | None) -> np.ndarray:
 class MotionShaper:
     """The shaper of one machine at a tick ``dt`` (module docstring): ``step(x, dx, ddx)`` ->
     ``(x, dx, ddx)``, views of one buffer the next call overwrites; ``clipped`` counts the ticks the
-    boxes rounded the motion off. ``machine`` a :class:`~motionbase.machines.Machine` or machine model
+    boxes rounded the motion off (``share=None``: no box, one constant-jerk segment a tick only). ``machine`` a :class:`~motionbase.machines.Machine` or machine model
     (its ``[motion]`` limits, or the guard's defaults)."""
 
-    def __init__(self, machine, dt: float, share: float = SHARE, bandwidth_hz: float = BANDWIDTH_HZ) -> None:
+    def __init__(self, machine, dt: float, share: float | None = SHARE,
+                 bandwidth_hz: float = BANDWIDTH_HZ) -> None:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"the shaper's tick dt must be > 0 s, got {dt:g}")
-        if not 0.0 < share <= 1.0:
+        if share is not None and not 0.0 < share <= 1.0:
             raise ValueError(f"share must be a share of the [motion] boxes in (0, 1], got {share:g}")
         w = 2.0 * math.pi * float(bandwidth_hz)
         self.n = int(machine.n_dof)
