@@ -351,6 +351,21 @@ def test_a_manoeuvre_the_machine_has_not_exits_2_in_one_line(capsys, argv, messa
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["live", "--source", "Forza:5300"], "(did you mean forza:5300?)"),
+    (["live", "--source", "pcars:5606"], "(did you mean pcars2:5606?)"),
+    (["drive", "lane-change", "--send", "Forza:5300"], "(did you mean forza:5300?)"),
+    (["drive", "lane-change", "--send", "F1:20777"], "(did you mean f1:20777?)"),
+    (["telemetry", "check", "--source", "Forza:5300"], "(did you mean forza?)"),
+])
+def test_a_protocol_name_misspelt_gets_did_you_mean(capsys, argv, message):
+    """A protocol's name as a player writes it (capitalised, cut short): exit 2, one line naming the
+    protocol meant, before anything opens."""
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and message in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
 def test_every_motion_command_takes_the_dof_manoeuvres(tmp_path, capsys):
     from motionbase.sizing import sizing_table
 

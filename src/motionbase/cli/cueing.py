@@ -68,8 +68,12 @@ def cmd_drive(args: argparse.Namespace) -> None:
     if args.send:
         kind, sep, rest = args.send.partition(":")
         if kind not in DRIVING_KINDS or not sep:
+            import difflib
+
+            close = difflib.get_close_matches(kind.lower(), DRIVING_KINDS, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]}:{rest or 'PORT'}?)" if close and kind else ""
             raise UsageError(f"--send {args.send!r}: expected PROTOCOL:[HOST:]PORT with PROTOCOL one of "
-                             + ", ".join(DRIVING_KINDS))
+                             + ", ".join(DRIVING_KINDS) + hint)
         send = (kind, *parse_endpoint(rest, f"--send {kind}"))
     if not output and not send:
         raise UsageError("drive needs --output FILE.csv, --send PROTOCOL:[HOST:]PORT or both")
