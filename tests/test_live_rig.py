@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -166,3 +167,39 @@ def test_a_cold_start_compiles_before_the_port_opens_and_never_stalls(tmp_path):
     work = float(re.search(r"work per tick p50 \d+ / p99 \d+ / max (\d+) us", rest).group(1))
     assert work < 100e3, rest
     assert "200 packets received, 200 taken" in rest, rest
+
+
+def test_a_sigterm_before_the_loop_ends_the_run_and_its_children_without_a_traceback():
+    """SIGTERM while the virtual machine's process starts (the parent waiting for its ready line, before
+    the loop): exit 130 as Ctrl-C, one line at most, no traceback from either process, the child gone.
+    (Before, the child's BrokenPipeError traceback came out.)"""
+    proc = subprocess.Popen([sys.executable, "-m", "motionbase", "live", "--test", "roll", "--params",
+                             str(STEWART), "--output", "sim", "--duration", "30"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    child = None
+    t0 = time.time()
+    try:
+        while child is None and time.time() - t0 < 120 and proc.poll() is None:
+            for pid in os.listdir("/proc"):
+                if not pid.isdigit():
+                    continue
+                try:
+                    cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+                    ppid = int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+                except (OSError, ValueError, IndexError):
+                    continue
+                if ppid == proc.pid and b"motionbase.live.children" in cmd:
+                    child = int(pid)
+            time.sleep(0.005)
+        assert child is not None, "the sim process never started"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert "live at" not in err, err                     # the loop had not started
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    time.sleep(1.0)
+    assert not Path(f"/proc/{child}").exists() or "Z" in Path(f"/proc/{child}/stat").read_text().split()[2]
