@@ -203,3 +203,37 @@ def test_a_sigterm_before_the_loop_ends_the_run_and_its_children_without_a_trace
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
     time.sleep(1.0)
     assert not Path(f"/proc/{child}").exists() or "Z" in Path(f"/proc/{child}/stat").read_text().split()[2]
+
+
+@pytest.mark.parametrize("params, speed, force", [
+    (STEWART, 0.3, -9000.0),                           # speed_max 0.6 m/s; force_range -12 / 15 kN
+    (ROOT / "examples" / "rotary.toml", 3.0, 150.0)])  # speed_max 6 rad/s; torque_range -200 / 200 N m
+def test_the_status_line_gives_the_speed_and_force_limits_used(params, speed, force):
+    """Besides the stroke, each status line gives the largest share of the leg-speed and force (a crank's
+    torque) limits over its second, by hand: half the file's speed_max on one leg, three quarters of
+    its pull or push on another, then nothing."""
+    from collections import Counter
+    from types import SimpleNamespace
+
+    from motionbase.guard import CODE_NAMES
+    from motionbase.live.status import Status
+    from motionbase.machines import load_machine_params, machine_for
+
+    m = machine_for(load_machine_params(params))
+    lines = []
+    driver = SimpleNamespace(machine=m, accepted=0, drops=Counter(), state=2,
+                             guard=SimpleNamespace(counts=np.zeros(len(CODE_NAMES))))
+    status = Status(lines.append, driver, [])
+    n, legs = m.n_dof, m.n_legs
+    cmd = np.zeros(3 * n + 3 * legs)
+    cmd[3 * n:3 * n + legs] = 0.5 * (m.stroke[0] + m.stroke[1])
+    cmd[3 * n + legs + 1] = -speed
+    cmd[3 * n + 2 * legs + 3] = force
+    for k in range(11):
+        status.tick(k * 0.1, cmd)
+    cmd[3 * n + legs:] = 0.0
+    for k in range(11, 21):
+        status.tick(k * 0.1, cmd)
+    assert len(lines) == 2, lines
+    assert lines[0].endswith("speed 50% of speed_max, force 75% of its range"), lines[0]
+    assert lines[1].endswith("speed 0% of speed_max, force 0% of its range"), lines[1]

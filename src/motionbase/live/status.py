@@ -5,7 +5,8 @@ builder needs while it runs (no telemetry, telemetry of another protocol).
 microseconds there: it keeps the largest share of the actuators' stroke used since the last line, and
 once every ``every`` s it hands one line to ``say`` (:class:`~motionbase.live.messages.Messages`, which
 never blocks the loop): the state, the packets a second taken and dropped with the main reason, what
-the guard did since the last line, the stroke used. Warnings, each once until things change: no
+the guard did since the last line, the stroke used and the largest share of the speed and force
+limits (the leg's, a crank's torque). Warnings, each once until things change: no
 packet taken for ``silence`` s from a telemetry source; datagrams arriving but refused for their
 format that another protocol decodes (its name and the ``--source`` to give).
 """
@@ -33,6 +34,13 @@ class Status:
         self._mid, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         self._q0 = 3 * m.n_dof
         self._m = m.n_legs
+        p = m.params
+        s = getattr(p, "shared", p)   # a Stewart platform's leg limits
+        self._vmax = float(m.leg_speed_max)
+        frange = getattr(s, "force_range", None)
+        frange = getattr(p, "torque_range", None) if frange is None else frange   # a crank's motor
+        self._f = None if frange is None else (float(frange[0]), float(frange[1]))
+        self._speed = self._force = 0.0
         self._t0 = self._next = math.nan
         self._accepted = 0
         self._drops: Counter = Counter()
@@ -52,6 +60,17 @@ class Status:
         k = int(np.argmax(use))
         if use[k] > self._stroke:
             self._stroke, self._stroke_leg = float(use[k]), k
+        m = self._m
+        if math.isfinite(self._vmax):
+            v = float(np.max(np.abs(cmd[self._q0 + m:self._q0 + 2 * m]))) / self._vmax
+            if v > self._speed:
+                self._speed = v
+        if self._f is not None:
+            f = cmd[self._q0 + 2 * m:self._q0 + 3 * m]
+            a, b = self._f
+            u = max(float(np.max(f)) / b if b > 0 else 0.0, float(np.min(f)) / a if a < 0 else 0.0)
+            if u > self._force:
+                self._force = u
         if now >= self._next:
             self._next += self.every * max(1.0, math.floor((now - self._next) / self.every) + 1.0)
             self._report(now)
@@ -94,7 +113,10 @@ class Status:
                    f"{reason}; ")
         guard = ", ".join(f"{name} {int(k)}" for name, k in zip(CODE_NAMES, acted, strict=True) if k)
         share = self._stroke / self._half if self._half > 0 else math.nan
+        limits = (f", speed {self._speed:.0%} of speed_max" if math.isfinite(self._vmax) else "") + \
+            (f", force {self._force:.0%} of its range" if self._f is not None else "")
         self.say(f"status {now - self._t0:.0f} s: {STATES[d.state]}; {packets}guard {guard or 'idle'}; legs "
-                 f"up to {share:.0%} of their half stroke from its middle (leg {self._stroke_leg + 1})")
-        self._stroke = 0.0
+                 f"up to {share:.0%} of their half stroke from its middle (leg {self._stroke_leg + 1})"
+                 + limits)
+        self._stroke = self._speed = self._force = 0.0
         self.lines += 1
