@@ -110,8 +110,9 @@ def _boxes(machine, share: float | None) -> np.ndarray:
 class MotionShaper:
     """The shaper of one machine at a tick ``dt`` (module docstring): ``step(x, dx, ddx)`` ->
     ``(x, dx, ddx)``, views of one buffer the next call overwrites; ``clipped`` counts the ticks the
-    boxes rounded the motion off (``share=None``: no box, one constant-jerk segment a tick only). ``machine`` a :class:`~motionbase.machines.Machine` or machine model
-    (its ``[motion]`` limits, or the guard's defaults)."""
+    boxes rounded the motion off (``share=None``: no box, one constant-jerk segment a tick only).
+    ``machine`` a :class:`~motionbase.machines.Machine` or machine model (its ``[motion]`` limits, or the
+    guard's defaults)."""
 
     def __init__(self, machine, dt: float, share: float | None = SHARE,
                  bandwidth_hz: float = BANDWIDTH_HZ) -> None:
