@@ -212,10 +212,10 @@ class _Writer:
         self._j = names.index("heave") if "heave" in names else names.index("h")
         lo, hi = p.heave_range
         self._mid, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        s = getattr(p, "shared", p)   # a Stewart platform's leg limits
-        self._stroke = None if s.length_range is None else tuple(float(v) for v in s.length_range)
-        self._vmax = s.speed_max
-        self._frange = None if s.force_range is None else tuple(float(v) for v in s.force_range)
+        from ..machines import part
+
+        legs = part(p, "cueing").leg_limits(p)   # the actuators' limits, whatever they are (legs, cranks)
+        self._stroke, self._vmax, self._frange = legs["length_range"], legs["speed_max"], legs["force_range"]
         self._fh = self._ipc = None
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)

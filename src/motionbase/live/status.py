@@ -34,12 +34,11 @@ class Status:
         self._mid, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         self._q0 = 3 * m.n_dof
         self._m = m.n_legs
-        p = m.params
-        s = getattr(p, "shared", p)   # a Stewart platform's leg limits
+        from ..machines import part
+
         self._vmax = float(m.leg_speed_max)
-        frange = getattr(s, "force_range", None)
-        frange = getattr(p, "torque_range", None) if frange is None else frange   # a crank's motor
-        self._f = None if frange is None else (float(frange[0]), float(frange[1]))
+        # the actuators' force limits, whatever they are (a leg's force, a crank's motor torque)
+        self._f = part(m.params, "cueing").leg_limits(m.params)["force_range"]
         self._speed = self._force = 0.0
         self._t0 = self._next = math.nan
         self._accepted = 0
