@@ -393,3 +393,31 @@ def test_every_motion_command_takes_the_dof_manoeuvres(tmp_path, capsys):
     html = tmp_path / "v.html"
     assert run(capsys, "view", "--manoeuvre", "phi", "--samples", "7", "--html", str(html))[0] == 0
     assert html.stat().st_size > 10_000
+
+
+def test_a_command_that_compiles_on_first_use_says_so_once(capsys):
+    """numba's own compile events drive the notice: a function compiled inside it (a fresh one, so numba
+    compiles it) makes one line on stderr when the compile time passes the threshold, none below it."""
+    import time
+
+    import numba as nb
+
+    from motionbase.cli import _CompileNotice
+
+    def fresh():
+        @nb.njit(cache=False)
+        def f(x):
+            return x * 2.0 + 1.0
+
+        return f
+
+    with _CompileNotice("cue", after=0.0) as notice:
+        fresh()(1.0)
+        time.sleep(0.6)   # the watcher looks every 0.25 s
+    err = capsys.readouterr().err
+    assert notice.said and err.count("compiling its kernels on first use") == 1 and err.startswith(
+        "motionbase: cue: ")
+    with _CompileNotice("cue", after=100.0) as notice:
+        fresh()(1.0)
+        time.sleep(0.6)
+    assert not notice.said and capsys.readouterr().err == ""

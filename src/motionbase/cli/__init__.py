@@ -73,10 +73,81 @@ EXTRAS = {"jsbsim": "cueing", "daqp": "cueing", "ruckig": "cueing", "control": "
           "vehiclemodels": "drive", "commonroad": "drive"}
 
 
+class _CompileNotice:
+    """Says once, on stderr, that a command is compiling its kernels when numba has spent more than
+    ``after`` seconds compiling in it (the first run after an install: a cold cache), so that a long
+    silence is explained; a warm start (kernels loaded from numba's cache in milliseconds) stays quiet.
+    Listens to numba's ``numba:compile`` events."""
+
+    def __init__(self, command: str, after: float = 2.0) -> None:
+        import threading
+        import time
+
+        self.command, self.after, self._clock = command, float(after), time.perf_counter
+        self._depth, self._since, self._spent = 0, 0.0, 0.0
+        self._lock, self._done = threading.Lock(), threading.Event()
+        self.said = False
+
+    def on_start(self, event) -> None:
+        with self._lock:
+            if self._depth == 0:
+                self._since = self._clock()
+            self._depth += 1
+
+    def on_end(self, event) -> None:
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0:
+                self._spent += self._clock() - self._since
+
+    def _spent_now(self) -> float:
+        with self._lock:
+            return self._spent + (self._clock() - self._since if self._depth else 0.0)
+
+    def _watch(self) -> None:
+        while not self._done.wait(0.25):
+            if self._spent_now() > self.after:
+                self.said = True
+                print(f"motionbase: {self.command}: compiling its kernels on first use (once: later runs "
+                      "load them from numba's cache; `motionbase compile` prepares every command's at once)",
+                      file=sys.stderr, flush=True)
+                return
+
+    def __enter__(self):
+        import threading
+
+        import numba.core.event as ev
+
+        listener = self
+
+        class _Listener(ev.Listener):
+            def on_start(self, event) -> None:
+                listener.on_start(event)
+
+            def on_end(self, event) -> None:
+                listener.on_end(event)
+
+        self._listener = _Listener()
+        ev.register("numba:compile", self._listener)
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import numba.core.event as ev
+
+        self._done.set()
+        ev.unregister("numba:compile", self._listener)
+
+
 def _run(argv: Sequence[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        status = args.func(args)  # None for success, or an exit status (1: "found problems")
+        if args.command in ("live", "compile"):   # live says so itself, before its port opens; compile is it
+            status = args.func(args)  # None for success, or an exit status (1: "found problems")
+        else:
+            with _CompileNotice(args.command):
+                status = args.func(args)
     except UsageError as exc:
         return _fail(exc)
     except ModuleNotFoundError as exc:   # an optional dependency this install does not have
