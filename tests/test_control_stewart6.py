@@ -273,3 +273,37 @@ def test_a_moving_start_state_on_six_hydraulic_legs(sp):
     np.testing.assert_allclose(ds[6:12], ddx, atol=1e-11)
     assert np.abs(ds[12::4]).max() == 0 and np.abs(ds[13::4]).max() < 1e-9 and np.abs(ds[12:]).max() < 1e-3
     np.testing.assert_allclose(plant.forces(s, u), k6.leg_forces(plant.true_params, x, dx, ddx), rtol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["sine", "1-cos"])
+def test_computed_torque_tracks_a_roll_on_the_rotary_hexapod(kind):
+    """The same on the rotary hexapod (examples/rotary.toml), at 5 deg (its reach is +-11.6 deg and the
+    (1 - cos) doubles the amplitude): after the first second at most 1e-4 m and rad against the analytic
+    reference (measured 4.3e-6..4.6e-6 m, 3.4e-5..3.7e-5 rad)."""
+    from motionbase.machines import load_machine_params
+
+    rp = load_machine_params(EXAMPLES / "rotary.toml")
+    x0 = np.asarray(rp.neutral_pose, float)
+    plant = Plant(rp, "ideal")
+    t = np.arange(0.0, 2.5 + 1e-9, 1e-3)
+    ref = roll_reference(x0, kind, t, amp=math.radians(5.0))
+    res = track(plant, make_controller("ctc", rp, plant), Trajectory(t, *ref), settle=0.2)
+    tt = res.t[res.given]
+    err = np.abs(roll_reference(x0, kind, tt, amp=math.radians(5.0))[0] - res.x[res.given])
+    assert err[tt >= 1.0].max() < 1e-4, err[tt >= 1.0].max(0)
+
+
+def test_a_reference_the_machine_cannot_hold_is_refused_before_the_run():
+    """A 10 deg (1 - cos) roll (20 deg at its top) on the rotary hexapod, whose reach is +-11.6 deg: track
+    raises OutsideWorkspaceError naming the reference's time, before any step (it failed in the
+    controller's forward kinematics of legs that did not assemble)."""
+    from motionbase.errors import OutsideWorkspaceError
+    from motionbase.machines import load_machine_params
+
+    rp = load_machine_params(EXAMPLES / "rotary.toml")
+    plant = Plant(rp, "ideal")
+    t = np.arange(0.0, 2.0 + 1e-9, 1e-3)
+    where = r"the reference leaves the workspace at t = 0\.\d+ s: .*leg"
+    with pytest.raises(OutsideWorkspaceError, match=where):
+        track(plant, make_controller("ctc", rp, plant), Trajectory(t, *roll_reference(
+            np.asarray(rp.neutral_pose, float), "1-cos", t)), settle=0.2)

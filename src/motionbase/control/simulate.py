@@ -104,6 +104,26 @@ def lead_in(x_start: np.ndarray, x0: np.ndarray, dx0: np.ndarray, ddx0: np.ndarr
     return x, np.einsum("kij,kj->ij", D, c) / T, np.einsum("kij,kj->ij", A, c) / (T * T)
 
 
+def _check_reference(plant: Plant, t: np.ndarray, xr: np.ndarray, dxr: np.ndarray, ddxr: np.ndarray) -> None:
+    """The reference (lead-in included) inside the machine's workspace before the run: the machine
+    model's leg forces along it, which refuse a pose outside the heave or attitude range, one a leg
+    cannot reach, or a singular one (:class:`~motionbase.errors.OutsideWorkspaceError`, here naming the
+    reference's time); a reference the machine cannot hold is said so, not found by a controller whose
+    measured legs did not assemble."""
+    from ..errors import OutsideWorkspaceError
+    from ..machines import machine_model
+
+    try:
+        machine_model(plant.params).leg_forces(xr, dxr, ddxr)
+    except OutsideWorkspaceError as exc:
+        import re
+
+        msg = str(exc)
+        k = re.search(r"(?:sample|x) (\d+)", msg)
+        at = f" at t = {t[int(k.group(1))]:.4g} s" if k and int(k.group(1)) < t.size else ""
+        raise type(exc)(f"the reference leaves the workspace{at}: {msg}") from None
+
+
 def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None, sensor: Sensor | None = None,
           settle: float = 0.0, start: np.ndarray | None = None) -> TrackResult:
     """Run ``controller`` on ``plant`` along ``traj``.
@@ -147,6 +167,7 @@ def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None,
     if n_lead:  # the settle: from rest at the first pose (or ``start``) onto the first sample's state
         xr[:n_lead], dxr[:n_lead], ddxr[:n_lead] = lead_in(x_first, traj.x[0], traj.dx[0], traj.ddx[0],
                                                            settle, t[:n_lead] - t[0])
+    _check_reference(plant, t, xr, dxr, ddxr)
     if settle > 0 or start is not None:
         s, u0 = plant.rest_state(x_first)
     else:  # on the trajectory's first state, moving if it moves
