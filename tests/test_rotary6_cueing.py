@@ -349,3 +349,44 @@ def test_the_rotary_hexapod_in_headless_chromium(tmp_path):
     for img in (start, quarter):
         assert orange(img).sum() > 5000 and crank_blue(img).sum() > 100
     assert (np.abs(start - quarter).max(-1) > 0.1).mean() > 0.01   # the roll moved the platform
+
+
+# ------------------------------------------------------------------------------ live, from JSBSim
+def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, rp, model):
+    """``live --source jsbsim:`` on the rotary hexapod (15 s of the take-off, the virtual clock): engages,
+    runs and parks; judged from its log alone, the commanded poses' crank angles (the closed-form IK, every
+    leg assembled), crank rates and motor torques (Newton-Euler) inside the file's limits, the logged
+    crank angles the IK's of the logged poses, no override, and the platform pitched nose up as the
+    aircraft accelerates down the runway (the cue's sign)."""
+    import subprocess
+    import sys
+
+    from motionbase.machines.rotary6.kinematics import transmission_angles
+
+    log = tmp_path / "live.csv"
+    argv = ["live", "--source", "jsbsim:c172_takeoff_climb_turn", "--params", ROTARY, "--duration", "15",
+            "--engage", "1", "--log", str(log), "--quiet", "--realtime", "off"]
+    p = subprocess.run([sys.executable, "-m", "motionbase", *argv], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    import csv
+
+    with open(log, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    cols = {k: [r[k] for r in rows] for k in rows[0]}
+    names = model.dof_names
+    x, dx, ddx = (np.column_stack([np.asarray(cols[f"{pre}{n}"], float) for n in names])
+                  for pre in ("", "d", "dd"))
+    states = list(dict.fromkeys(cols["state"]))
+    assert states[:2] == ["engaging", "running"] and cols["state"][-1] == "parked"
+    assert "override" not in set(cols["guard"])
+    ik = model.inverse_kinematics(x, dx, ddx)
+    np.testing.assert_allclose(np.column_stack([np.asarray(cols[f"q{i}"], float) for i in range(1, 7)]), ik.q,
+                               atol=1e-9)
+    lo, hi = rp.angle_range
+    assert lo < ik.q.min() and ik.q.max() < hi and np.abs(ik.dq).max() < rp.speed_max
+    tau = model.leg_forces(x, dx, ddx, route="analytic")
+    assert rp.torque_range[0] < tau.min() and tau.max() < rp.torque_range[1]
+    assert np.degrees(transmission_angles(rp, x)).max() < rp.transmission_max_deg
+    running = np.asarray(cols["state"]) == "running"
+    assert running.sum() > 500 * 8
+    assert x[running, 4].min() < -0.005   # nose up (pitch < 0 in the platform's axes) on the take-off run
