@@ -366,7 +366,8 @@ def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, rp, model):
     log = tmp_path / "live.csv"
     argv = ["live", "--source", "jsbsim:c172_takeoff_climb_turn", "--params", ROTARY, "--duration", "15",
             "--engage", "1", "--log", str(log), "--quiet", "--realtime", "off"]
-    p = subprocess.run([sys.executable, "-m", "motionbase", *argv], capture_output=True, text=True, timeout=300)
+    p = subprocess.run([sys.executable, "-m", "motionbase", *argv], capture_output=True, text=True,
+                       timeout=300)
     assert p.returncode == 0, p.stderr
     import csv
 
