@@ -532,3 +532,19 @@ def test_python_control_simulations_agree_continuous_and_discrete():
     for _ in range(T.size - 1):
         plant.step(s, U[:, 0], 1e-3)
     np.testing.assert_allclose(disc.states[:, -1], s, rtol=1e-13, atol=1e-15)
+
+
+def test_the_ideal_plant_of_cranks_is_commanded_in_motor_torques():
+    """On the rotary hexapod the ideal plant's inputs are the cranks' motor torques, named and in the unit
+    its actuator part gives (``tau1_Nm``, N m), in python-control's systems too; its applied torques are
+    the outputs ``f1 ..`` as on every machine."""
+    from pathlib import Path
+
+    from motionbase.machines import load_machine_params
+
+    plant = Plant(load_machine_params(Path(__file__).resolve().parents[1] / "examples" / "rotary.toml"), "ideal")
+    names = [f"tau{i}_Nm" for i in range(1, 7)]
+    assert plant.input_names == names and plant.input_units == ["N m"] * 6
+    sys = plant.to_control()
+    assert list(sys.input_labels) == names and sys.find_output("f3") == plant.output_names.index("f3")
+    assert not set(names) & (set(plant.output_names) | set(plant.state_names))

@@ -348,14 +348,24 @@ class Plant:
     def input_names(self) -> list[str]:
         """One per leg, the unit in the name (python-control 0.10 takes any name without a ``.``;
         it reads ``name[i]`` as element ``i`` of a vector signal, so the unit is a suffix): ideal
-        ``f1_N ..`` (the commanded force, N; the applied one is the output ``f1``), electric
+        ``f1_N ..`` (the commanded force, N; the applied one is the output ``f1``; on cranks ``tau1_Nm ..``,
+        the commanded motor torque, N m: the machine's ``actuator`` part names it), electric
         ``tau1_Nm ..`` (the motor torque command, N m), hydraulic ``xv1_cmd ..`` (the spool position
         command, -1..1)."""
+        if self.kind == "ideal":   # the commanded actuator force, named and in the unit the machine gives it
+            from ..machines import part
+
+            a = part(self.params, "actuator")
+            return [f"{a.FORCE_SYMBOL}{i}_{a.FORCE_UNIT.replace(' ', '')}" for i in self._legs]
         return [self.actuator.input_name.format(i=i) for i in self._legs]
 
     @property
     def input_units(self) -> list[str]:
         """The unit of each input (:attr:`input_names`)."""
+        if self.kind == "ideal":
+            from ..machines import part
+
+            return [part(self.params, "actuator").FORCE_UNIT] * self.n_legs
         return [self.actuator.input_unit] * self.n_legs
 
     @property

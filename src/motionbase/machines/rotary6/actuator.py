@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SIGNS",
-           "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
+__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SYMBOL",
+           "FORCE_SIGNS", "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
 
 COORDINATE, COORDINATE_UNIT = "crank angle", "rad"
 RATE, RATE_UNIT = "crank speed", "rad/s"
 FORCE, FORCE_UNIT = "motor torque", "N m"
+FORCE_SYMBOL = "tau"
 FORCE_SIGNS = ("raising the tip", "lowering the tip")
 COORDINATE_SHOWN = ("deg", 180.0 / math.pi)
 FORCE_SHOWN = ("N m", 1.0)

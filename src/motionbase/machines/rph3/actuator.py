@@ -9,6 +9,8 @@ Every room's ``actuator`` module offers the same names:
     what its rate ``dq`` is called in a summary (``"leg speed"``) and its unit (``"m/s"``);
 ``FORCE``, ``FORCE_UNIT``
     what the actuator's force is (``"leg force"``) and its unit (``"N"``);
+``FORCE_SYMBOL``
+    its symbol in signal names (``"f"``: the ideal plant's commanded forces ``f1_N ..``);
 ``FORCE_SIGNS``
     what a positive and a negative force do (``("push", "pull")``);
 ``COORDINATE_SHOWN``, ``FORCE_SHOWN``
@@ -22,12 +24,13 @@ Here three prismatic legs: lengths in m, forces in N, positive pushing the platf
 
 from __future__ import annotations
 
-__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SIGNS",
-           "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
+__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SYMBOL",
+           "FORCE_SIGNS", "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
 
 COORDINATE, COORDINATE_UNIT = "leg length", "m"
 RATE, RATE_UNIT = "leg speed", "m/s"
 FORCE, FORCE_UNIT = "leg force", "N"
+FORCE_SYMBOL = "f"
 FORCE_SIGNS = ("push", "pull")
 COORDINATE_SHOWN = ("m", 1.0)
 FORCE_SHOWN = ("kN", 1e-3)

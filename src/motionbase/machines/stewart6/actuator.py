@@ -4,12 +4,13 @@ limits in the file's ``[legs]`` table."""
 
 from __future__ import annotations
 
-__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SIGNS",
-           "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
+__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SYMBOL",
+           "FORCE_SIGNS", "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
 
 COORDINATE, COORDINATE_UNIT = "leg length", "m"
 RATE, RATE_UNIT = "leg speed", "m/s"
 FORCE, FORCE_UNIT = "leg force", "N"
+FORCE_SYMBOL = "f"
 FORCE_SIGNS = ("push", "pull")
 COORDINATE_SHOWN = ("m", 1.0)
 FORCE_SHOWN = ("kN", 1e-3)
