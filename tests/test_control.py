@@ -542,7 +542,8 @@ def test_the_ideal_plant_of_cranks_is_commanded_in_motor_torques():
 
     from motionbase.machines import load_machine_params
 
-    plant = Plant(load_machine_params(Path(__file__).resolve().parents[1] / "examples" / "rotary.toml"), "ideal")
+    rotary = Path(__file__).resolve().parents[1] / "examples" / "rotary.toml"
+    plant = Plant(load_machine_params(rotary), "ideal")
     names = [f"tau{i}_Nm" for i in range(1, 7)]
     assert plant.input_names == names and plant.input_units == ["N m"] * 6
     sys = plant.to_control()
