@@ -213,6 +213,9 @@ class Driver:
         self._target[:n] = machine.park
         self.cueing.step(self._f, self._w, self.dt)  # load the compiled step now, not at the first tick
         self.cueing.reset()
+        rest = np.zeros(machine.n_dof)
+        self.shaper.step(np.asarray(machine.neutral, float), rest, rest)   # and the shaper's
+        self.shaper.reset(machine.neutral)
         self._ramp_to[:] = machine.neutral            # and plan a ramp once (Ruckig's import: ~1 s)
         self._plan_ramp()
         self._ramp_to[:] = machine.park
