@@ -237,3 +237,14 @@ def test_the_status_line_gives_the_speed_and_force_limits_used(params, speed, fo
     assert len(lines) == 2, lines
     assert lines[0].endswith("speed 50% of speed_max, force 75% of its range"), lines[0]
     assert lines[1].endswith("speed 0% of speed_max, force 0% of its range"), lines[1]
+
+
+def test_the_live_viewer_listens_where_view_host_says():
+    """``live --view --view-host 127.0.0.2`` (another loopback address): the viewer's server is there, as
+    ``view --view-host``; without ``--view`` the option is refused in one line, exit 2."""
+    p = _live("--test", "roll", "--params", str(STEWART), "--view", "--view-host", "127.0.0.2",
+              "--duration", "3", "--engage", "1", "--quiet")
+    assert p.returncode == 0, p.stderr
+    assert "viewer at http://127.0.0.2:" in p.stderr
+    p = _live("--test", "roll", "--view-host", "0.0.0.0", "--duration", "1")
+    assert p.returncode == 2 and p.stderr.strip() == "motionbase: error: --view-host needs --view"

@@ -49,6 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--view", action="store_true",
                    help="follow the machine in the browser (meshcat, about 30 frames/s, in a process of "
                         "its own)")
+    p.add_argument("--view-host", metavar="HOST", default="127.0.0.1",
+                   help="the address --view's server listens on (default 127.0.0.1: this computer only; "
+                        "0.0.0.0 for every network, as `view --view-host`)")
     p.add_argument("--format", action=_FormatAction, metavar="json|binary|smc3|TEMPLATE",
                    help="the format of the --output before it: json, binary (little-endian struct), smc3 "
                         "(the SMC3 controller's [A..][B..][C..] 10-bit frames) or a byte template such as "
@@ -302,6 +305,16 @@ def run_live(args: argparse.Namespace) -> int | None:
         if "sim" not in [spec for spec, _ in args.output]:
             raise UsageError("--sim-log needs --output sim")
         output_file(args.sim_log, (".csv",), "a CSV table", "--sim-log")
+    if args.view_host != "127.0.0.1":
+        if not args.view:
+            raise UsageError("--view-host needs --view")
+        from ..viz import check_host
+
+        try:
+            check_host(args.view_host)
+        except ValueError as exc:
+            reason = str(exc).split(": ", 1)[-1]
+            raise UsageError(f"--view-host {args.view_host or repr('')}: {reason}") from None
     if args.control_key and not args.control:
         raise UsageError("--control-key needs --control [HOST:]PORT")
     if args.control_allow and not args.control:
@@ -398,7 +411,7 @@ def run_live(args: argparse.Namespace) -> int | None:
                 sinks.append(open_sink(spec, machine, fmt or "json"))
             opened.append(sinks[-1])
         if args.view:
-            sinks.append(ViewSink(args.params, args.rate, machine.n_dof))
+            sinks.append(ViewSink(args.params, args.rate, machine.n_dof, args.view_host))
             opened.append(sinks[-1])
         from ..cueing.gains import GainError, load_gains
 

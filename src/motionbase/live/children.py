@@ -121,9 +121,9 @@ class ViewSink(_ChildSink):
 
     module = "view"
 
-    def __init__(self, params_path: str | None, rate: float, n_dof: int = 3) -> None:
-        super().__init__(["--params", params_path] if params_path else [], every=int(round(rate / 30.0)),
-                         n_dof=n_dof)
+    def __init__(self, params_path: str | None, rate: float, n_dof: int = 3, host: str = "127.0.0.1") -> None:
+        super().__init__((["--params", params_path] if params_path else []) + ["--view-host", host],
+                         every=int(round(rate / 30.0)), n_dof=n_dof)
 
     def describe(self) -> str:
         return "viewer (meshcat, 30 frames/s)"
@@ -246,7 +246,7 @@ def _run_view(args: argparse.Namespace) -> None:
 
     sock = _bind(args.port)
     params, n, _ = _machine(args)
-    with visualizer_for(params) as viz:
+    with visualizer_for(params, host=args.view_host) as viz:
         print(f"motionbase: viewer at {viz.url}", file=sys.stderr, flush=True)
         _ready(n)
         last = 0.0
@@ -265,6 +265,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--params")
     p.add_argument("--actuator", default="hydraulic")
     p.add_argument("--log")
+    p.add_argument("--view-host", default="127.0.0.1")
     args = p.parse_args(argv)
     try:
         os.nice(10)  # the loop's process comes first when both cores are busy
