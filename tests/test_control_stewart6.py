@@ -307,3 +307,36 @@ def test_a_reference_the_machine_cannot_hold_is_refused_before_the_run():
     with pytest.raises(OutsideWorkspaceError, match=where):
         track(plant, make_controller("ctc", rp, plant), Trajectory(t, *roll_reference(
             np.asarray(rp.neutral_pose, float), "1-cos", t)), settle=0.2)
+
+
+def test_an_electric_motor_with_a_gearbox_turns_the_rotary_hexapods_cranks(tmp_path):
+    """``[actuator] model = "electric", gear_ratio = 50`` in a rotary6 file: a motor turning the crank
+    through a 50:1 gearbox, by hand 0.9 * 50 = 45 N m at the crank per N m of the motor and
+    J_r 50^2 = 0.5 kg m^2 of rotor seen at the crank. Computed torque tracks a 5 deg, 1 Hz roll within
+    1e-4 rad after the first second (measured 8.7e-5), and no crank torque goes past what the motor's
+    4 N m give through the gearbox (180 N m)."""
+    from motionbase.control.actuators import ActuatorError, actuator_from_table
+    from motionbase.machines import load_machine_params
+
+    path = tmp_path / "rotary_electric.toml"
+    table = ('\n[actuator]\nmodel = "electric"\ngear_ratio = 50\ntorque_max = 4.0\nrotor_inertia = 2e-4\n'
+             'viscous_friction = 0.5\ncoulomb_friction = 0.2\n')
+    path.write_text((EXAMPLES / "rotary.toml").read_text() + table)
+    rp = load_machine_params(path)
+    plant = Plant(rp)
+    assert plant.kind == "electric" and plant.input_names[0] == "tau1_Nm"
+    assert plant.actuator.force_per_torque == pytest.approx(45.0, rel=1e-12)
+    assert plant.actuator.reflected_mass == pytest.approx(0.5, rel=1e-12)
+    x0 = np.asarray(rp.neutral_pose, float)
+    t = np.arange(0.0, 2.5 + 1e-9, 1e-3)
+    amp = math.radians(5.0)
+    ref = Trajectory(t, *roll_reference(x0, "sine", t, amp=amp))
+    res = track(plant, make_controller("ctc", rp, plant), ref, settle=0.2)
+    tt = res.t[res.given]
+    err = np.abs(roll_reference(x0, "sine", tt, amp=amp)[0] - res.x[res.given])
+    assert err[tt >= 1.0, ROLL].max() < 1e-4
+    assert np.abs(res.f).max() <= 45.0 * 4.0 + 1e-9
+    with pytest.raises(ActuatorError, match="gear_ratio.*or lead"):
+        actuator_from_table({"model": "electric", "gear_ratio": 50, "lead": 0.1})
+    with pytest.raises(ActuatorError, match="only an electric actuator"):
+        actuator_from_table({"model": "hydraulic", "gear_ratio": 50})

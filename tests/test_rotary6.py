@@ -394,7 +394,7 @@ def _write(tmp_path, text: str) -> Path:
 
 BAD = [
     ("[legs]\nspeed_max = 1.0", r"legs: unknown table"),
-    ("[actuator]\nmodel = 'servo'", r"actuator: unknown table"),
+    ("[motors]\nmodel = 'servo'", r"motors: unknown table"),
     ("colour = 3", r"colour: unknown key"),
     ("[geometry]\nbase_side = 2.0", r"geometry\.base_side: unknown key"),
     ("[cranks]\nlength = 0.2", r"cranks\.length: unknown key"),
@@ -512,3 +512,16 @@ def test_model_page_carries_the_spec_rotary_section_and_its_defaults(tmp_path):
     spec_rp = load_rotary(p)
     assert spec_rp.angle_range == (-1.2, 1.2) and spec_rp.torque_range == (-150.0, 150.0)
     assert machine(spec_rp).park[2] < spec_rp.neutral_pose[2]
+
+
+def test_the_actuator_table_is_controls_and_is_checked_there(tmp_path):
+    """``[actuator]`` is motionbase.control's table on every machine: a rotary6 file keeps it as given (and
+    writes it back), and the plant refuses a model it does not know, naming the key."""
+    from motionbase.control import Plant
+    from motionbase.control.actuators import ActuatorError
+
+    rp = load_rotary(_write(tmp_path, "[actuator]\nmodel = 'electric'\ngear_ratio = 40\n"))
+    assert dict(rp.shared.actuator) == {"model": "electric", "gear_ratio": 40}
+    assert rp.to_dict()["actuator"] == {"model": "electric", "gear_ratio": 40}
+    with pytest.raises(ActuatorError, match=r"actuator\.model: must be one of"):
+        Plant(load_rotary(_write(tmp_path, "[actuator]\nmodel = 'servo'\n")))

@@ -200,10 +200,23 @@ _CLASSES = {"ideal": IdealActuator, "hydraulic": HydraulicActuator, "electric": 
 
 def actuator_from_table(table: Mapping, kind: str | None = None):
     """The actuator of a parameter file's ``[actuator]`` table (``model`` = kind, the rest its
-    parameters); ``kind`` overrides ``model``."""
+    parameters); ``kind`` overrides ``model``. An electric motor turning a crank through a gearbox gives
+    ``gear_ratio`` (motor turns per crank turn) instead of ``lead``: the crank's angle per motor turn is
+    then ``lead = 2 pi / gear_ratio`` rad, and ``force_per_torque = eta * gear_ratio`` (N m at the crank
+    per N m of the motor), ``reflected_mass = J_r gear_ratio^2`` (kg m^2 at the crank)."""
     table = dict(table)
     name = kind if kind is not None else table.get("model", "ideal")
     table.pop("model", None)
+    if "gear_ratio" in table:
+        ratio = table.pop("gear_ratio")
+        if name != "electric":
+            raise ActuatorError(f"actuator.gear_ratio: only an electric actuator has a gearbox, not {name!r}")
+        if "lead" in table:
+            raise ActuatorError("actuator.gear_ratio: give gear_ratio (a crank's gearbox) or lead (a ball "
+                                "screw), not both")
+        if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
+            raise ActuatorError(f"actuator.gear_ratio: must be a number > 0, got {ratio!r}")
+        table["lead"] = 2.0 * math.pi / float(ratio)
     if name not in _CLASSES:
         raise ActuatorError(f"actuator.model: must be one of {', '.join(ACTUATORS)}, got {name!r}")
     cls = _CLASSES[name]

@@ -30,7 +30,7 @@ from ..stewart6.params import DOF_NAMES, DOF_UNITS
 __all__ = ["RotaryParameters", "load_rotary", "DOF_NAMES", "DOF_UNITS", "default_shared", "TABLES"]
 
 #: the tables a rotary6 file may have (``docs/model.md``)
-TABLES = ("geometry", "platform", "cranks", "motion", "cockpit")
+TABLES = ("geometry", "platform", "cranks", "motion", "cockpit", "actuator")
 
 _GEOMETRY = ("base_radius", "platform_radius", "base_half_angle_deg", "platform_half_angle_deg",
              "crank_length", "rod_length")
@@ -275,6 +275,8 @@ class RotaryParameters:
                                "platform": data["platform"], "cranks": cranks, "cockpit": data["cockpit"]}
         if "motion" in data:
             out["motion"] = data["motion"]
+        if "actuator" in data:
+            out["actuator"] = data["actuator"]
         return out
 
     def to_toml(self, header: str = "") -> str:
@@ -318,7 +320,7 @@ def rotary_from_dict(data: Mapping[str, Any]) -> RotaryParameters:
                 if isinstance(v, Mapping):
                     raise ParameterError(f"cranks.{k}: expected a value, got a table")
                 fields[_CRANKS[k]] = v
-        else:    # platform, motion, cockpit: the shared schema's keys
+        else:    # platform, motion, cockpit, actuator: the shared schema's keys (actuator: control's table)
             shared[key] = value
     for k in ("heave_range", "angle_range", "torque_range", "neutral"):
         if k in fields and not isinstance(fields[k], (list, tuple)):
