@@ -532,3 +532,21 @@ def test_surge_sway_and_yaw_go_through_every_motion_command(tmp_path, capsys):
     assert main(["size", "--params", "examples/stewart.toml", "--manoeuvre", "all", "--samples", "21",
                  "--output", str(tmp_path / "s.json")]) in (0, None)
     assert json.loads((tmp_path / "s.json").read_text())["within_limits"] is True
+
+
+def test_the_plan_region_holds_on_its_surface_too():
+    """The Stewart platform's certified region (what the optimal cueing keeps its plans in), judged by
+    50,000 points its certification never looked at (seeded, on its surface and inside it): all inside
+    the workspace by the NumPy pose test (150 of the surface's were outside before the surface points)."""
+    from motionbase.machines import load_machine_params, part
+    from motionbase.machines.stewart6.workspace import inside_batch
+
+    sp = load_machine_params("examples/stewart.toml")
+    reg = part(sp, "plan").certified_region(sp)
+    x0 = sp.neutral_pose
+    rng = np.random.default_rng(7)
+    y = rng.standard_normal((50000, 6))
+    y /= np.maximum(np.abs(y).max(axis=1), np.abs(y).sum(axis=1) / reg.corner)[:, None]
+    for scale in (np.ones((y.shape[0], 1)), rng.uniform(0.3, 1.0, (y.shape[0], 1)) ** (1 / 6)):
+        X = x0 + (y * scale) * np.where(y > 0, reg.box_hi - x0, x0 - reg.box_lo)
+        assert reg.contains(X, x0, 1e-9).all() and inside_batch(sp, X).all()

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["PoseRegion", "RegionCache", "region_of", "largest_region", "best_centred_region",
-           "unit_points"]
+           "unit_points", "surface_points"]
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,25 @@ def unit_points(dim: int, n: int, sobol: int) -> np.ndarray:
 
     grid = np.stack(np.meshgrid(*[np.linspace(0.0, 1.0, n)] * dim, indexing="ij"), -1).reshape(-1, dim)
     return np.concatenate([grid, qmc.Sobol(dim, seed=1).random(sobol)])
+
+
+def surface_points(lo0: np.ndarray, hi0: np.ndarray, corners, count: int = 2000, seed: int = 0) -> np.ndarray:
+    """Points on the surface of each candidate region and a shell at 3/4 of it, in unit-box coordinates
+    (:func:`unit_points`' frame, the same for every box scale): per corner ``c``, ``count`` rays (seeded)
+    to the surface of ``|y|_inf <= 1, |y|_1 <= c``, ``y_j`` the pose's offset from neutral over the box's
+    bound on that side. Where limits couple the axes (a surge and a yaw that each pass alone fail
+    together), a cut region's faces hold a small share of its box, which the grid and the box's Sobol'
+    points leave unseen (on the Stewart platform 150 of 50,000 points of its region's surface were
+    outside the workspace without them)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for c in corners:
+        d = rng.standard_normal((count, lo0.size))
+        y = d / np.maximum(np.abs(d).max(axis=1), np.abs(d).sum(axis=1) / c)[:, None]
+        for shell in (1.0, 0.75):
+            off = shell * y * np.where(y > 0, hi0, -lo0)
+            out.append((off - lo0) / (hi0 - lo0))
+    return np.concatenate(out)
 
 
 def largest_region(x0, lo0, hi0, u, feasible, scales, corners) -> PoseRegion:

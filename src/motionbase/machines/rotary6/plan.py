@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from ..base import gravity_cue
-from ..region import PoseRegion, RegionCache, largest_region, unit_points
+from ..region import PoseRegion, RegionCache, largest_region, surface_points, unit_points
 
 __all__ = ["certified_region", "plant_parts", "LIVE_RATE_HZ", "LIVE_RATE_MAX_HZ", "LIVE_RATE_WHY"]
 
@@ -65,26 +65,8 @@ def _certify(rp, share: float, n: int) -> PoseRegion:
         return fast.inside_batch(model, lim, np.ascontiguousarray(pts, dtype=np.float64), check=False)
 
     corners = (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0)
-    u = np.concatenate([unit_points(6, n, 8192), _surface_points(lo0, hi0, corners)])
+    u = np.concatenate([unit_points(6, n, 8192), surface_points(lo0, hi0, corners)])
     return largest_region(x0, lo0, hi0, u, feasible, np.linspace(1.0, 0.2, 9), corners)
-
-
-def _surface_points(lo0, hi0, corners, count: int = 2000, seed: int = 0) -> np.ndarray:
-    """Points on the surface of each candidate region and a shell at 3/4 of it, in unit-box coordinates
-    (:func:`~motionbase.machines.region.unit_points`' frame, the same for every box scale): per corner
-    ``c``, ``count`` rays (seeded) to the surface of ``|y|_inf <= 1, |y|_1 <= c``, ``y_j`` the pose's
-    offset from neutral over the box's bound on that side. The crank-rod transmission binds on most
-    axes and couples them (a surge and a yaw that each pass alone fail together): an octahedron cut
-    holds under 1 % of its box, where the grid and the box's Sobol' points leave its faces unseen."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for c in corners:
-        d = rng.standard_normal((count, lo0.size))
-        y = d / np.maximum(np.abs(d).max(axis=1), np.abs(d).sum(axis=1) / c)[:, None]
-        for shell in (1.0, 0.75):
-            off = shell * y * np.where(y > 0, hi0, -lo0)
-            out.append((off - lo0) / (hi0 - lo0))
-    return np.concatenate(out)
 
 
 def plant_parts(rp, share: float, machine) -> dict:

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from ..base import gravity_cue
-from ..region import PoseRegion, RegionCache, largest_region, unit_points
+from ..region import PoseRegion, RegionCache, largest_region, surface_points, unit_points
 
 __all__ = ["certified_region", "plant_parts", "LIVE_RATE_HZ", "LIVE_RATE_MAX_HZ", "LIVE_RATE_WHY"]
 
@@ -29,9 +29,9 @@ def certified_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
     """The largest (by volume) box cut by a cross-polytope about the Stewart platform's neutral pose
     found inside its workspace (as :func:`motionbase.machines.rph3.plan.certified_region`, in six
     dimensions): each candidate
-    certified on the points of an ``n^6`` grid of its box (faces and corners included) and 8192
-    Sobol' points of it that lie in the region
-    (:func:`.workspace.inside_batch`)."""
+    certified on the points of an ``n^6`` grid of its box (faces and corners included), 8192
+    Sobol' points of it that lie in the region and points on its surface and a shell inside it
+    (:func:`~motionbase.machines.region.surface_points`), by :func:`.workspace.inside_batch`."""
     return _REGIONS.get((sp.to_toml(), float(share), int(n)), lambda: _certify(sp, share, n))
 
 
@@ -43,8 +43,10 @@ def _certify(sp, share: float, n: int) -> PoseRegion:
     x0 = sp.neutral_pose
     lo0 = (np.array([exc[a]["excursion"][0] for a in DOF_NAMES]) - x0) * share
     hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
-    return largest_region(x0, lo0, hi0, unit_points(6, n, 8192), lambda pts: inside_batch(sp, pts),
-                          np.linspace(1.0, 0.2, 9), (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0))
+    corners = (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0)
+    u = np.concatenate([unit_points(6, n, 8192), surface_points(lo0, hi0, corners)])
+    return largest_region(x0, lo0, hi0, u, lambda pts: inside_batch(sp, pts), np.linspace(1.0, 0.2, 9),
+                          corners)
 
 
 def plant_parts(sp, share: float, machine) -> dict:
