@@ -121,3 +121,49 @@ def test_the_reach_limiters_acceleration_is_its_rates_derivative():
         ga = np.gradient(Vl, t, axis=0)[2:-2]
         assert np.abs(gv - Vl[2:-2]).max() < 0.02 * np.abs(Vl).max()
         assert np.abs(ga - Al[2:-2]).max() < bound * np.abs(Al).max(), braking
+
+
+def test_a_non_finite_target_still_makes_the_guard_brake():
+    """The guard brakes on a non-finite target (motionbase.guard); with the shaper before it, too: a surge
+    at 0.1 m/s whose target turns NaN stops within the hand bound of a jerk-limited stop,
+    ``v t_j + v^2 / (2 a_b)`` with ``a_b`` half the acceleration box and ``t_j = a_max / j_max``, and comes
+    to rest (the shaper's old finite coast was followed by the guard at 0.1 m/s to the workspace's edge)."""
+    from motionbase.guard import BRAKE, Guard
+
+    m = _stewart()
+    n, dt, xn = m.n_dof, 0.002, np.asarray(m.neutral, float)
+    amax, jmax = motion_boxes(m)
+    g = Guard(m, dt, 0.02)
+    g.reset(xn)
+    s = MotionShaper(m, dt, share=None)
+    s.reset(xn)
+    codes, at_nan = [], None
+    for k in range(1500):
+        t = k * dt
+        x, v, a = xn.copy(), np.zeros(n), np.zeros(n)
+        x[0] += 0.1 * (t - 0.25) if t > 0.5 else 0.1 * t * t   # 0.2 m/s^2 for 0.5 s, then 0.1 m/s
+        v[0], a[0] = (0.1, 0.0) if t > 0.5 else (0.2 * t, 0.2)
+        if t > 1.0:
+            x[:] = np.nan
+            if at_nan is None:
+                at_nan = float(g.x[0])
+        g.step(np.concatenate(s.step(x, v, a)))
+        codes.append(g.last_code)
+    assert all(c == BRAKE for c in codes[-500:])
+    assert g.dx[0] == 0.0
+    bound = 0.1 * amax[0] / jmax[0] + 0.1 ** 2 / (2 * 0.5 * amax[0])
+    assert 0.0 < g.x[0] - at_nan < bound, (g.x[0] - at_nan, bound)
+
+
+def test_a_coarsely_sampled_motion_is_followed_stably():
+    """A 0.1 Hz sine of 5 cm sampled at 2 Hz (its rate and acceleration from the formula, so not one
+    segment a tick): the shaper without boxes stays within 5 mm of it over 100 s (``w dt`` = 6.3 at the
+    2 Hz bandwidth: its error grew 1.7 times a tick, to 1e8 m)."""
+    m = _stewart()
+    t = 0.5 * np.arange(200)
+    w = 2 * np.pi * 0.1
+    X = np.asarray(m.neutral, float) + 0.05 * np.sin(w * t)[:, None]
+    V = 0.05 * w * np.cos(w * t)[:, None] * np.ones((1, 6))
+    A = -0.05 * w * w * np.sin(w * t)[:, None] * np.ones((1, 6))
+    Xs, *_ = shape_motion(m, t, X, V, A, share=None)
+    assert np.abs(Xs - X).max() < 5e-3, np.abs(Xs - X).max()

@@ -24,6 +24,10 @@ unchanged; a washout's output is followed within micrometres (the errors are its
 within a tick), and an onset that asks for more jerk or acceleration than ``share`` of the box is
 rounded off by the shaper, inside the box, before the guard sees it. ``share`` (default 0.95) leaves
 the guard's own boxes 5 % of room.
+
+A target with a non-finite value gives a non-finite output (the guard then brakes, as on any such
+target) while the shaper's own state slows to rest; on a tick longer than ``1.25 / w`` the bandwidth is
+lowered to ``1.25 / dt`` (above ``w dt`` of about 3.5 the law's error would grow every tick).
 """
 
 from __future__ import annotations
@@ -45,6 +49,10 @@ PRE_SHARE = 0.9
 #: the bandwidth of the shaper's return to the cueing's motion after it rounded an onset off (Hz)
 BANDWIDTH_HZ = 2.0
 
+#: the largest ``w dt`` the law runs at: above about 3.5 its error grows a tick (1.7 times at
+#: ``w dt = 6.3``: a 2 Hz bandwidth at 2 Hz sampling); at 1.25 it shrinks fastest (0.37 a tick)
+_WDT_MAX = 1.25
+
 # parameters: dt, k_p, k_d, then the acceleration box (n) and the jerk box (n), already times SHARE
 _P_DT, _P_KP, _P_KD, _P_BOX = 0, 1, 2, 3
 
@@ -54,14 +62,21 @@ def _shape_step(p, n, S, T, out):
     """One tick: ``S`` (3n,) the last output ``x, v, a`` (updated), ``T`` (3n,) the target; the output
     into ``out`` (3n,). Returns whether the jerk or acceleration box clipped a coordinate."""
     dt, kp, kd = p[_P_DT], p[_P_KP], p[_P_KD]
+    if 0.5 * kd * dt > _WDT_MAX:   # a long tick: the bandwidth lowered to keep the law stable
+        w = _WDT_MAX / dt
+        kp, kd = w * w, 2.0 * w
     den = dt + kp * dt * dt * dt / 6.0 + kd * dt * dt / 2.0
     clipped = False
+    bad = False
     for j in range(n):
         x, v, a = S[j], S[n + j], S[2 * n + j]
         amax, jm = p[_P_BOX + j], p[_P_BOX + n + j]
         xd, vd, ad = T[j], T[n + j], T[2 * n + j]
         if not (math.isfinite(xd) and math.isfinite(vd) and math.isfinite(ad)):
-            xd, vd, ad = x + v * dt + 0.5 * a * dt * dt, v + a * dt, 0.0   # nothing to follow: coast
+            # nothing to follow: the state slows to rest, and the output is not finite, so the guard
+            # brakes as it does on a non-finite target (a finite coast would be followed)
+            bad = True
+            xd, vd, ad = x + v * dt + 0.5 * a * dt * dt, 0.0, 0.0
         ex = xd - (x + v * dt + 0.5 * a * dt * dt)
         ev = vd - (v + a * dt)
         jj = (ad - a + kp * ex + kd * ev) / den
@@ -76,6 +91,9 @@ def _shape_step(p, n, S, T, out):
         out[2 * n + j] = a + jj * dt
     for i in range(3 * n):
         S[i] = out[i]
+    if bad:
+        for i in range(3 * n):
+            out[i] = math.nan
     return clipped
 
 
