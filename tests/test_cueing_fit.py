@@ -47,7 +47,8 @@ def judge(params, flight, settings, limiter=None) -> dict:
     platform held still (``error``, ``still``), the tilt-rate ratio of the written poses (``tilt``) and
     of the motion the cueing asked of the guard (``tilt_asked``; both with half an onset's rate again, the
     jerk-limited rounding of a sharp onset: the cueing's shaper does it now, before the guard, so the guard
-    passes the motion; outside the onsets the bound is the tilt-rate limit alone for both)."""
+    passes the motion; outside the onsets the bound is the tilt-rate limit alone for both), and of the
+    washout's own motion before its limiter and shapers (``tilt_washout``, with the onset's rate alone)."""
     from motionbase.cueing.compare import cue_with
     from motionbase.cueing.report import perceived_error
     from motionbase.machines import machine_for, part
@@ -73,7 +74,9 @@ def judge(params, flight, settings, limiter=None) -> dict:
     return {"acted": float(codes[2] + codes[3]) / res.t.size, "near": float(near.mean()),
             "held_s": longest * float(res.t[1] - res.t[0]), "error": float(err), "still": float(still),
             "tilt": tilt_rate_ratio(res.t, res.x, axes, res.omega_in, settings, 1.5),
-            "tilt_asked": tilt_rate_ratio(res.t, res.asked[:, :m.n_dof], axes, res.omega_in, settings, 1.5)}
+            "tilt_asked": tilt_rate_ratio(res.t, res.asked[:, :m.n_dof], axes, res.omega_in, settings, 1.5),
+            "tilt_washout": tilt_rate_ratio(res.t, res.command[:, :m.n_dof], axes, res.omega_in, settings,
+                                            1.0)}
 
 
 def _write(path: Path, text: str) -> Path:
@@ -146,8 +149,9 @@ def _failures(judged: dict) -> list[str]:
         bad.append(f"held near an end {judged['held_s']:.2f} s")
     if not judged["error"] < judged["still"]:
         bad.append(f"perceived error {judged['error']:.2f} against {judged['still']:.2f} held still")
-    if max(judged["tilt"], judged["tilt_asked"]) > TILT_RATE_MAX:
-        bad.append(f"tilt-rate ratio {judged['tilt']:.2f} (asked {judged['tilt_asked']:.2f})")
+    if max(judged["tilt"], judged["tilt_asked"], judged["tilt_washout"]) > TILT_RATE_MAX:
+        bad.append(f"tilt-rate ratio {judged['tilt']:.2f} (asked {judged['tilt_asked']:.2f}, the washout's "
+                   f"own {judged['tilt_washout']:.2f})")
     return bad
 
 

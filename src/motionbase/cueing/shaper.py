@@ -43,8 +43,9 @@ __all__ = ["MotionShaper", "shape_motion", "SHARE", "PRE_SHARE", "BANDWIDTH_HZ"]
 
 #: the share of the [motion] boxes the shaper keeps inside (the guard's are the whole boxes)
 SHARE = 0.95
-#: the share a washout's motion keeps before its workspace limiter (the limiter's knee can add a little
-#: jerk; the last shaper, after it, keeps SHARE)
+#: the share a six-axis washout's motion keeps before its workspace limiter (its last shaper, after the
+#: limiter, keeps no box: it only makes the limited motion one constant-jerk segment a tick,
+#: :data:`motionbase.cueing.washout6.FINAL_SHARE`)
 PRE_SHARE = 0.9
 #: the bandwidth of the shaper's return to the cueing's motion after it rounded an onset off (Hz)
 BANDWIDTH_HZ = 2.0
