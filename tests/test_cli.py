@@ -421,3 +421,14 @@ def test_a_command_that_compiles_on_first_use_says_so_once(capsys):
         fresh()(1.0)
         time.sleep(0.6)
     assert not notice.said and capsys.readouterr().err == ""
+
+
+def test_a_command_rate_too_low_for_a_machine_is_refused(capsys):
+    """``cue`` and ``live`` below 10 Hz: one line naming --rate and the least rate, exit 2, before any
+    work (the shaper's and the guard's tracking law lowers its bandwidth on long ticks, but a machine is
+    not driven at 3 Hz)."""
+    for argv in (["cue", "--jsbsim", "c172_takeoff_climb_turn", "--rate", "3", "--output", "x.csv"],
+                 ["live", "--test", "roll", "--rate", "5"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "--rate" in err and "at least 10 Hz" in err

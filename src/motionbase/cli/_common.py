@@ -215,6 +215,11 @@ def params_of(args: argparse.Namespace) -> Parameters:
     return load_params(args.params)
 
 
+#: the lowest command rate ``cue`` and ``live`` take: the cueing's shaper and the guard take one jerk-limited
+#: step a tick, and their tracking law is made for ticks short against its 2 Hz bandwidth
+MIN_MOTION_RATE_HZ = 10.0
+
+
 def positive(args: argparse.Namespace, **names: float) -> None:
     """Refuse options that must be > 0 (given as ``option=value``), naming the option."""
     for name, value in names.items():

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ._common import UsageError, check_folder, output_file, positive
+from ._common import MIN_MOTION_RATE_HZ, UsageError, check_folder, output_file, positive
 
 
 def _output_csv(path: str | None) -> str:
@@ -19,6 +19,10 @@ def _flight(args: argparse.Namespace):
     from ..cueing.flight import load_flight_csv, run_jsbsim
 
     positive(args, rate=args.rate)
+    if args.command == "cue" and args.rate < MIN_MOTION_RATE_HZ:
+        raise UsageError(f"--rate {args.rate:g} Hz: a machine's motion needs at least "
+                         f"{MIN_MOTION_RATE_HZ:g} Hz (the cueing's shaper and the guard take one "
+                         "jerk-limited step a tick)")
     if getattr(args, "input", None):
         flight = load_flight_csv(args.input, sign_check=not args.no_sign_check)
         return flight.resampled(args.rate) if args.command == "cue" else flight

@@ -8,7 +8,7 @@ import math
 import signal
 import sys
 
-from ._common import UsageError, output_file, positive
+from ._common import MIN_MOTION_RATE_HZ, UsageError, output_file, positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -291,6 +291,10 @@ def run_live(args: argparse.Namespace) -> int | None:
         raise UsageError(f"--spin must be >= 0 ms, got {args.spin:g}")
     if args.rate > 5000:
         raise UsageError(f"--rate {args.rate:g} Hz is above what a Python loop can hold (5000 Hz at most)")
+    if args.rate < MIN_MOTION_RATE_HZ:
+        raise UsageError(f"--rate {args.rate:g} Hz: a machine's commands need at least "
+                         f"{MIN_MOTION_RATE_HZ:g} Hz (the cueing's shaper and the guard take one "
+                         "jerk-limited step a tick)")
     log = _log_path(args.log)
     if (args.source is None) == (args.test is None):
         raise UsageError("give --source (a simulator's telemetry) or --test AXIS (an axis test), not both"
