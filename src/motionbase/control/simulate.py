@@ -113,15 +113,24 @@ def _check_reference(plant: Plant, t: np.ndarray, xr: np.ndarray, dxr: np.ndarra
     from ..errors import OutsideWorkspaceError
     from ..machines import machine_model
 
+    model = machine_model(plant.params)
     try:
-        machine_model(plant.params).leg_forces(xr, dxr, ddxr)
+        model.leg_forces(xr, dxr, ddxr)
     except OutsideWorkspaceError as exc:
-        import re
+        # the first sample it refuses, found sample by sample (the error path only): its time
+        k = next((i for i in range(t.size) if not _holds(model, xr[i], dxr[i], ddxr[i])), None)
+        at = f" at t = {t[k]:.4g} s" if k is not None else ""
+        raise type(exc)(f"the reference leaves the workspace{at}: {exc}") from None
 
-        msg = str(exc)
-        k = re.search(r"(?:sample|x) (\d+)", msg)
-        at = f" at t = {t[int(k.group(1))]:.4g} s" if k and int(k.group(1)) < t.size else ""
-        raise type(exc)(f"the reference leaves the workspace{at}: {msg}") from None
+
+def _holds(model, x, dx, ddx) -> bool:
+    from ..errors import OutsideWorkspaceError
+
+    try:
+        model.leg_forces(x[None], dx[None], ddx[None])
+    except OutsideWorkspaceError:
+        return False
+    return True
 
 
 def track(plant: Plant, controller, traj: Trajectory, rate: float | None = None, sensor: Sensor | None = None,
