@@ -351,25 +351,15 @@ def test_the_rotary_hexapod_in_headless_chromium(tmp_path):
     assert (np.abs(start - quarter).max(-1) > 0.1).mean() > 0.01   # the roll moved the platform
 
 
-# ------------------------------------------------------------------------------ live, from JSBSim
-def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, rp, model):
-    """``live --source jsbsim:`` on the rotary hexapod (15 s of the take-off, the virtual clock): engages,
-    runs and parks; judged from its log alone, the commanded poses' crank angles (the closed-form IK, every
-    leg assembled), crank rates and motor torques (Newton-Euler) inside the file's limits, the logged
-    crank angles the IK's of the logged poses, no override, and the platform pitched nose up as the
-    aircraft accelerates down the runway (the cue's sign)."""
-    import subprocess
-    import sys
+# ------------------------------------------------------------------------------ live, from JSBSim and a game
+def _judge_live_log(log, rp, model):
+    """A rotary hexapod's ``live --log`` judged from the log alone: engaged, ran and parked, no override, the
+    logged crank angles the closed-form IK's of the logged poses (every leg assembled), crank rates and
+    Newton-Euler motor torques inside the file's limits, the transmission angles under theirs. Returns the
+    log's columns, the poses and which rows ran."""
+    import csv
 
     from motionbase.machines.rotary6.kinematics import transmission_angles
-
-    log = tmp_path / "live.csv"
-    argv = ["live", "--source", "jsbsim:c172_takeoff_climb_turn", "--params", ROTARY, "--duration", "15",
-            "--engage", "1", "--log", str(log), "--quiet", "--realtime", "off"]
-    p = subprocess.run([sys.executable, "-m", "motionbase", *argv], capture_output=True, text=True,
-                       timeout=300)
-    assert p.returncode == 0, p.stderr
-    import csv
 
     with open(log, newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -377,17 +367,74 @@ def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, rp, model):
     names = model.dof_names
     x, dx, ddx = (np.column_stack([np.asarray(cols[f"{pre}{n}"], float) for n in names])
                   for pre in ("", "d", "dd"))
-    states = list(dict.fromkeys(cols["state"]))
-    assert states[:2] == ["engaging", "running"] and cols["state"][-1] == "parked"
+    states = list(dict.fromkeys(s for s in cols["state"] if s != "parked"))   # parked while it waits
+    assert states[:2] == ["engaging", "running"] and cols["state"][-1] == "parked", states
     assert "override" not in set(cols["guard"])
     ik = model.inverse_kinematics(x, dx, ddx)
-    np.testing.assert_allclose(np.column_stack([np.asarray(cols[f"q{i}"], float) for i in range(1, 7)]), ik.q,
-                               atol=1e-9)
+    logged = np.column_stack([np.asarray(cols[f"q{i}"], float) for i in range(1, 7)])
+    np.testing.assert_allclose(logged, ik.q, atol=1e-9)
     lo, hi = rp.angle_range
     assert lo < ik.q.min() and ik.q.max() < hi and np.abs(ik.dq).max() < rp.speed_max
     tau = model.leg_forces(x, dx, ddx, route="analytic")
     assert rp.torque_range[0] < tau.min() and tau.max() < rp.torque_range[1]
     assert np.degrees(transmission_angles(rp, x)).max() < rp.transmission_max_deg
-    running = np.asarray(cols["state"]) == "running"
+    return cols, x, np.asarray(cols["state"]) == "running"
+
+
+def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, rp, model):
+    """``live --source jsbsim:`` on the rotary hexapod (15 s of the take-off, the virtual clock), judged from
+    its log alone (:func:`_judge_live_log`), and the platform pitched nose up as the aircraft accelerates
+    down the runway (the cue's sign)."""
+    import subprocess
+    import sys
+
+    log = tmp_path / "live.csv"
+    argv = ["live", "--source", "jsbsim:c172_takeoff_climb_turn", "--params", ROTARY, "--duration", "15",
+            "--engage", "1", "--log", str(log), "--quiet", "--realtime", "off"]
+    p = subprocess.run([sys.executable, "-m", "motionbase", *argv], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    _, x, running = _judge_live_log(log, rp, model)
     assert running.sum() > 500 * 8
     assert x[running, 4].min() < -0.005   # nose up (pitch < 0 in the platform's axes) on the take-off run
+
+
+def test_a_game_drives_the_rotary_hexapod_live(tmp_path, rp, model):
+    """A car as a game sends it: ``motionbase drive circle --send forza:`` (the right-hand 40 m circle at
+    12 m/s, Forza's Data Out at 60 Hz, wall-clock paced) into ``live --source forza:`` on the rotary
+    hexapod. Judged from the log alone (:func:`_judge_live_log`); every datagram taken; through the
+    circle's last 5 s the platform rolled left side down (roll < 0, the driver pressed outward as the spec's
+    cockpit axes say)."""
+    import subprocess
+    import sys
+
+    from livetools import free_port
+
+    port = free_port()
+    log = tmp_path / "forza.csv"
+    argv = ["live", "--source", f"forza:127.0.0.1:{port}", "--params", ROTARY, "--engage", "1", "--park-after",
+            "1", "--log", str(log), "--quiet", "--realtime", "off"]
+    live = subprocess.Popen([sys.executable, "-m", "motionbase", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        said = ""
+        while "live at " not in said:
+            line = live.stderr.readline()
+            assert line, f"live ended before it listened: {said}"
+            said += line
+        d = subprocess.run([sys.executable, "-m", "motionbase", "drive", "circle", "--send",
+                            f"forza:127.0.0.1:{port}"], capture_output=True, text=True, timeout=120)
+        assert d.returncode == 0, d.stderr
+        import time
+
+        time.sleep(4.0)   # the fade and the park after the stream stops
+    finally:
+        live.send_signal(2)
+        _, err = live.communicate(timeout=60)
+    assert live.returncode == 0, err
+    assert "840 packets received, 840 taken, 0 dropped" in err, err
+    cols, x, running = _judge_live_log(log, rp, model)
+    t = np.asarray(cols["t"], float)
+    k = np.flatnonzero(running)
+    last = k[t[k] > t[k[-1]] - 5.0]
+    assert x[last, 3].max() < -0.02, x[last, 3].max()
