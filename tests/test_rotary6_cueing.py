@@ -412,8 +412,8 @@ def test_a_game_drives_the_rotary_hexapod_live(tmp_path, rp, model):
 
     port = free_port()
     log = tmp_path / "forza.csv"
-    argv = ["live", "--source", f"forza:127.0.0.1:{port}", "--params", ROTARY, "--engage", "1", "--park-after",
-            "1", "--log", str(log), "--quiet", "--realtime", "off"]
+    argv = ["live", "--source", f"forza:127.0.0.1:{port}", "--params", ROTARY, "--engage", "1",
+            "--park-after", "1", "--log", str(log), "--quiet", "--realtime", "off"]
     live = subprocess.Popen([sys.executable, "-m", "motionbase", *argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
