@@ -1,5 +1,5 @@
-"""The cueing fits the machine it runs on (issue 51): on both machines, the shipped files and a seeded
-family of machine files drawn over stated ranges (strokes 0.3 to 0.6 m, radii and heights within 20 % of
+"""The cueing fits the machine it runs on (issue 51): on the shipped files of the three machines and a
+seeded family of the paper's machine's and the Stewart platform's files drawn over stated ranges (strokes 0.3 to 0.6 m, radii and heights within 20 % of
 the shipped files', not tuned by hand), the classical washout with the default and the driving cueing
 keeps itself inside the workspace so that the guard is a net, never feels worse than the platform held
 still, and turns no faster than its own tilt-rate limit outside the cues' onsets. Judged from the
@@ -186,9 +186,10 @@ def _check(path: Path, cases: dict) -> list[str]:
     return bad
 
 
-@pytest.mark.parametrize("machine", ["limits.toml", "stewart.toml"])
+@pytest.mark.parametrize("machine", ["limits.toml", "stewart.toml", "rotary.toml"])
 def test_the_cueing_fits_the_shipped_machines(machine, drive_cases):
-    """The shipped files, the three drives with both cueings and a minute of the JSBSim take-off."""
+    """The shipped files (the rotary hexapod's too), the three drives with both cueings and a minute of the
+    JSBSim take-off."""
     from motionbase.cueing.flight import run_jsbsim
     from motionbase.cueing.washout import load_settings
 

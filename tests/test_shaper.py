@@ -167,3 +167,30 @@ def test_a_coarsely_sampled_motion_is_followed_stably():
     A = -0.05 * w * w * np.sin(w * t)[:, None] * np.ones((1, 6))
     Xs, *_ = shape_motion(m, t, X, V, A, share=None)
     assert np.abs(Xs - X).max() < 5e-3, np.abs(Xs - X).max()
+
+
+def test_the_reach_limiter_lets_a_pulled_in_pose_go_as_a_first_order_lag():
+    """A surge held far beyond the reach (pulled in to ``lam0``), then at once well inside the knee, at
+    rest: with the samples' times given, the limited surge rises back as ``lam(t) = 1 + (lam0 - 1)
+    exp(-t / release)`` times the pose (the hand formula of a first-order lag), at the rate and
+    acceleration of that formula; a pull-in is never slowed (the pose far out is pulled in at once)."""
+    from motionbase.cueing.reach import RELEASE_S, ReachLimiter
+    from motionbase.cueing.washout6 import REACH_MARGIN
+
+    m = _stewart()
+    lim = ReachLimiter(m, REACH_MARGIN, 0.7)
+    reach = lim.reach(np.eye(6)[0])
+    dt = 0.01
+    t = dt * np.arange(200)
+    X = np.tile(np.asarray(m.neutral, float), (t.size, 1))
+    X[:100, 0] += 2.0 * reach         # far out: pulled in
+    X[100:, 0] += 0.3 * reach         # well inside the knee
+    Z = np.zeros_like(X)
+    Xl, Vl, Al = lim.apply_batch(X, Z, Z, None, t)
+    assert Xl[0, 0] - m.neutral[0] < reach            # pulled in at once, from the first sample
+    lam0 = (Xl[99, 0] - m.neutral[0]) / (2.0 * reach)
+    s = t[100:] - t[99]
+    lam = 1.0 + (lam0 - 1.0) * np.exp(-s / RELEASE_S)
+    np.testing.assert_allclose(Xl[100:, 0] - m.neutral[0], lam * 0.3 * reach, rtol=1e-12)
+    np.testing.assert_allclose(Vl[100:, 0], (1.0 - lam) / RELEASE_S * 0.3 * reach, rtol=1e-9)
+    assert lam[0] < 0.7 and lam[-1] > 0.99

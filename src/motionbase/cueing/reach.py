@@ -50,6 +50,7 @@ __all__ = ["ReachLimiter"]
 
 _BISECT = 26      # bisection steps: the boundary to 2^-26 of the ray's length beyond the knee
 _H = 0.005        # s: the difference along the motion that gives lam'
+RELEASE_S = 0.25  # s: the time constant of a pulled-in pose's lam rising back (ReachLimiter.release)
 
 
 @nb.njit(**_JIT)
@@ -97,7 +98,8 @@ def _scale(mid, th, lim, base, d, knee, ceil, p, z, J, work, ev):
 class ReachLimiter:
     """The limiter of the module docstring for ``machine`` (a :class:`~motionbase.machines.Machine`)."""
 
-    def __init__(self, machine, margin: float, knee: float, braking: float | None = 0.5) -> None:
+    def __init__(self, machine, margin: float, knee: float, braking: float | None = 0.5,
+                 release: float | None = RELEASE_S) -> None:
         if not 0 < knee < 1:
             raise ValueError(f"knee must be between 0 and 1, got {knee:g}")
         if braking is None:
@@ -122,6 +124,13 @@ class ReachLimiter:
         self.tilt_share = self.knee + 0.75 * (1.0 - self.knee)
         self.tilt_ceiling = 0.5 * (1.0 + self.tilt_share)
         self.active = 0   # samples pulled in
+        #: the time constant (s) of the rest of the motion's ``lam`` rising back towards 1 (:meth:`apply`,
+        #: a first-order rise; a pull-in follows at once): a pose let go at once when the motion beside it
+        #: came back inside moved as fast as that came (after braking the rotary hexapod's pitch fell at
+        #: 38 deg/s against an 8 deg/s tilt-rate limit). Starting where ``lam`` turns (its rate zero), the
+        #: rise keeps the rate and the acceleration continuous
+        self.release = None if release is None else float(release)
+        self._held = 1.0
 
     def _lam(self, base: np.ndarray, d: np.ndarray, knee: float, ceil: float) -> float:
         m = self.machine
@@ -161,8 +170,8 @@ class ReachLimiter:
         return float(_exit(m.kernel_id, m.theta, self.lim, self.xn, np.ascontiguousarray(d, dtype=np.float64),
                            float(longest), self._p, self._z, self._J, self._work, self._ev))
 
-    def _ray(self, base, dbase, ddbase, d, dd, ddd, knee, ceil):
-        """``lam d, (lam d)', (lam d)''`` along the ray from ``base`` (moving at ``dbase``, accelerating at
+    def _ray_lam(self, base, dbase, ddbase, d, dd, ddd, knee, ceil):
+        """``lam, lam', lam''`` along the ray from ``base`` (moving at ``dbase``, accelerating at
         ``ddbase``); ``None`` when nothing is pulled in now nor ``_H`` s before or after. ``lam'`` and
         ``lam''`` are central differences of ``lam`` on the motion's second-order Taylor expansion
         ``_H`` s either side, so the acceleration ``lam d'' + 2 lam' d' + lam'' d`` is the rate's own
@@ -176,15 +185,28 @@ class ReachLimiter:
                                 dd - h * ddd, knee, ceil)
         if lam == 1.0 and ahead == 1.0 and behind == 1.0:
             return None
-        dlam = (ahead - behind) / (2.0 * h)
-        ddlam = (ahead - 2.0 * lam + behind) / (h * h)
+        return lam, (ahead - behind) / (2.0 * h), (ahead - 2.0 * lam + behind) / (h * h)
+
+    def _ray(self, base, dbase, ddbase, d, dd, ddd, knee, ceil):
+        """``lam d, (lam d)', (lam d)''`` (:meth:`_ray_lam`); ``None`` when nothing is pulled in."""
+        got = self._ray_lam(base, dbase, ddbase, d, dd, ddd, knee, ceil)
+        if got is None:
+            return None
+        lam, dlam, ddlam = got
         return lam * d, lam * dd + dlam * d, lam * ddd + 2.0 * dlam * dd + ddlam * d
 
-    def apply(self, x, dx, ddx, tilt=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def reset(self) -> None:
+        """Nothing held in: the next sample's reach is its own (:attr:`release`)."""
+        self._held = 1.0
+
+    def apply(self, x, dx, ddx, tilt=None, dt: float | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The limited ``x, dx, ddx`` of one sample (module docstring); new arrays. ``tilt``: the held
         tilt's part of the pose (its offset from neutral, rate and acceleration, three (n,) arrays), limited
         first on its own, to at most :attr:`tilt_ceiling` of the reach along it, and never bent by the
-        rest of the motion (module docstring)."""
+        rest of the motion (module docstring). ``dt``: the time since the last sample; with it the rest of
+        the motion's ``lam`` rises back towards 1 as a first-order lag of time constant :attr:`release` (a
+        pull-in is never slowed: a smaller ``lam`` is further inside)."""
         x, dx, ddx = (np.asarray(a, float) for a in (x, dx, ddx))
         zero = np.zeros_like(x)
         pulled = False
@@ -198,19 +220,31 @@ class ReachLimiter:
             got = (T, dT, ddT) if got is None else got
             base, dbase, ddbase = self.xn + got[0], got[1], got[2]
         D, dD, ddD = x - self.xn - T, dx - dT, ddx - ddT
-        got = self._ray(base, dbase, ddbase, D, dD, ddD, self.knee, 1.0)
-        if got is None and not pulled:
+        got = self._ray_lam(base, dbase, ddbase, D, dD, ddD, self.knee, 1.0)
+        lam, dlam, ddlam = (1.0, 0.0, 0.0) if got is None else got
+        if dt is not None and self.release is not None:
+            held = self._held
+            if lam > held:   # letting go: a first-order rise towards lam, time constant ``release``
+                k = math.exp(-float(dt) / self.release)
+                held = lam + (held - lam) * k
+                rate = (lam - held) / self.release
+                lam, dlam, ddlam = held, rate, (dlam - rate) / self.release
+            self._held = lam
+        if lam == 1.0 and dlam == 0.0 and ddlam == 0.0 and not pulled:
             return x.copy(), dx.copy(), ddx.copy()
         self.active += 1
-        got = (D, dD, ddD) if got is None else got
-        return base + got[0], dbase + got[1], ddbase + got[2]
+        return (base + lam * D, dbase + lam * dD + dlam * D,
+                ddbase + lam * ddD + 2.0 * dlam * dD + ddlam * D)
 
-    def apply_batch(self, X: np.ndarray, DX: np.ndarray, DDX: np.ndarray, TILT=None):
+    def apply_batch(self, X: np.ndarray, DX: np.ndarray, DDX: np.ndarray, TILT=None, t=None):
         """:meth:`apply` on every sample of (N, n) arrays (``TILT`` (N, 3 n): the tilt's offset, rate and
-        acceleration per sample)."""
+        acceleration per sample; ``t`` (N,): the samples' times, for the release rate), from nothing
+        held in."""
         out = [np.empty_like(np.asarray(A, float)) for A in (X, DX, DDX)]
         n = np.asarray(X).shape[1]
+        self.reset()
         for k in range(len(X)):
             tilt = None if TILT is None else (TILT[k, :n], TILT[k, n:2 * n], TILT[k, 2 * n:])
-            out[0][k], out[1][k], out[2][k] = self.apply(X[k], DX[k], DDX[k], tilt)
+            dt = None if t is None or k == 0 else float(t[k] - t[k - 1])
+            out[0][k], out[1][k], out[2][k] = self.apply(X[k], DX[k], DDX[k], tilt, dt)
         return tuple(out)

@@ -362,6 +362,8 @@ class MotionCueing6:
         _command6(self._cp, self._xn, self._state, self._out, self._sig)
         if self._shaper is not None:
             self._shaper.reset(self.x, self.dx, self.ddx)
+        if self._reach is not None:
+            self._reach.reset()
 
     def step(self, f: np.ndarray, omega: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         check_step(f, omega, dt)
@@ -371,7 +373,8 @@ class MotionCueing6:
             self.x[:], self.dx[:], self.ddx[:] = self._shaper.step(self.x, self.dx, self.ddx, float(dt))
             _tilt6(self._state, self._sig, self._tilt)
             tilt = (self._tilt[0:6], self._tilt[6:12], self._tilt[12:18])
-            self.x[:], self.dx[:], self.ddx[:] = self._reach.apply(self.x, self.dx, self.ddx, tilt)
+            limited = self._reach.apply(self.x, self.dx, self.ddx, tilt, float(dt))
+            self.x[:], self.dx[:], self.ddx[:] = limited
         return self.x, self.dx, self.ddx
 
 
@@ -443,7 +446,7 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gai
         # its input inside PRE_SHARE of the [motion] boxes first (motionbase.cueing.shaper): an onset
         # rounded off after the limiter would leave the workspace the limiter kept it in
         X, DX, DDX, _ = shape_motion(machine, t, X, DX, DDX, share=PRE_SHARE)
-        X, DX, DDX = limiter.apply_batch(X, DX, DDX, TL)
+        X, DX, DDX = limiter.apply_batch(X, DX, DDX, TL, t)
     # the shaper (motionbase.cueing.shaper): the motion as the machine follows it, inside the [motion] boxes
     X, DX, DDX, _ = shape_motion(machine, t, X, DX, DDX, share=FINAL_SHARE)
     asked = np.concatenate([X, DX, DDX], 1)
