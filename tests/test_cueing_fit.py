@@ -1,9 +1,10 @@
 """The cueing fits the machine it runs on (issue 51): on the shipped files of the three machines and a
-seeded family of the paper's machine's and the Stewart platform's files drawn over stated ranges (strokes 0.3 to 0.6 m, radii and heights within 20 % of
-the shipped files', not tuned by hand), the classical washout with the default and the driving cueing
-keeps itself inside the workspace so that the guard is a net, never feels worse than the platform held
-still, and turns no faster than its own tilt-rate limit outside the cues' onsets. Judged from the
-written (guarded) poses alone, the legs by the machine's own inverse kinematics."""
+seeded family of the paper's machine's and the Stewart platform's files drawn over stated ranges
+(strokes 0.3 to 0.6 m, radii and heights within 20 % of the shipped files', not tuned by hand), the
+classical washout with the default and the driving cueing keeps itself inside the workspace so that the
+guard is a net, never feels worse than the platform held still, and turns no faster than its own
+tilt-rate limit outside the cues' onsets. Judged from the written (guarded) poses alone, the legs by the
+machine's own inverse kinematics."""
 
 from __future__ import annotations
 
