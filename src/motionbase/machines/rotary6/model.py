@@ -37,7 +37,8 @@ import numpy as np
 
 from ...errors import SingularityError
 from ...jit import JIT as _JIT
-from ..base import Machine, MachineModel, PinocchioObjects
+from ..base import Machine, MachineModel
+from ..hexapod import HexapodRoom
 from ..stewart6.fast import _rotation6
 from ..ups import _cross
 from .fast import _A, _S, _U, _leg, _omega
@@ -130,13 +131,16 @@ def _tree_partials_r6(th, K, x, dx, order, q, v, Phi, dvdx, work):
     return ok
 
 
-class Room:
+class Room(HexapodRoom):
     """The rotary hexapod's answers to the machine model's questions, on batches (N, 6)."""
 
-    ALIASES: dict[str, str] = {}
+    PACKAGE = __package__
 
-    def __init__(self, rp: RotaryParameters) -> None:
-        self.params = rp
+    def _leg_forces_batch(self, X, DX, DDX):
+        """The leg forces of a batch by the room's own route (the mass matrix's linear part)."""
+        from .dynamics import motor_torques
+
+        return motor_torques(self.params, X, DX, DDX, check=False)
 
     @functools.cached_property
     def _fast(self):
@@ -221,50 +225,6 @@ class Room:
             raise SingularityError(f"the rods' wrenches are singular at pose {np.round(x, 6).tolist()}")
         return np.linalg.solve(A, f - f0)
 
-    def forward_dynamics(self, X, DX, F):
-        out = np.empty_like(X)
-        for i in range(X.shape[0]):
-            out[i] = self.forward_dynamics_one(X[i], DX[i], F[i])
-        return out
-
-    def mass_matrix(self, X):
-        from .dynamics import motor_torques
-        from .kinematics import jacobian_batch
-
-        n = X.shape[0]
-        XX = np.tile(X, (7, 1))
-        DDX = np.zeros_like(XX)
-        for j in range(6):
-            DDX[(j + 1) * n:(j + 2) * n, j] = 1.0
-        F = motor_torques(self.params, XX, np.zeros_like(XX), DDX, check=False).reshape(7, n, 6)
-        A = np.moveaxis(F[1:] - F[0], 0, -1)                     # (N, 6 legs, 6 pose coordinates)
-        return np.swapaxes(jacobian_batch(self.params, X, check=False), 1, 2) @ A
-
-    def _tree_state(self, x, dx=None, ddx=None, check: bool = True):
-        from ...errors import as_samples
-        from .urdf import tree_state
-
-        X = as_samples("x", x, 6, DOF_NAMES, check=check)
-        n = X.shape[0]
-        DX = np.zeros_like(X) if dx is None else as_samples("dx", dx, 6, DOF_NAMES, rows=n, check=check)
-        DDX = np.zeros_like(X) if ddx is None else as_samples("ddx", ddx, 6, DOF_NAMES, rows=n, check=check)
-        nq = self._chain.model.nq
-        out = [np.empty((n, nq)) for _ in range(3)]
-        for i in range(n):
-            out[0][i], out[1][i], out[2][i] = tree_state(self._chain, self.params, X[i], DX[i], DDX[i],
-                                                         check=False)
-        return tuple(out)
-
-    def _task_of(self, q, check: bool = True):
-        from ...errors import InputError, require_finite
-
-        m = self._chain.model
-        q = np.atleast_2d(require_finite("q", q) if check else q)
-        if q.ndim != 2 or q.shape[1] != m.nq:
-            raise InputError(f"q: expected tree configurations (N, {m.nq}), got {np.shape(q)}")
-        idx = [m.joints[m.getJointId(name)].idx_q for name in _VIRTUAL]
-        return q[:, idx]
-
     @functools.cached_property
     def _tree_layout(self):
         """The tree's scratch ``q, v, a`` (nq,) and zero rates (6,), the indexes ``order`` of
@@ -300,20 +260,6 @@ class Room:
             return _tree_partials_r6(th, K, x, dx, order, q, v, Phi, dvdx, work)
 
         return partials
-
-    def derivatives(self, objects: PinocchioObjects):
-        """The analytical derivatives of the dynamics (:class:`..derivatives.TaskDerivatives`) on
-        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration` and the compiled
-        :meth:`tree_partials`."""
-        from ..derivatives import TaskDerivatives
-
-        return TaskDerivatives(objects, self.tree_configuration, self.tree_partials())
-
-    def pinocchio(self) -> PinocchioObjects:
-        ch = self._chain
-        return PinocchioObjects(model=ch.model, data=ch.data, constraint_models=ch.constraint_models,
-                                constraint_datas=ch.constraint_datas, chain=ch, tree_state=self._tree_state,
-                                task_of=self._task_of, room=None)
 
 
 def machine_model(rp: RotaryParameters, machine: Machine | None = None) -> MachineModel:

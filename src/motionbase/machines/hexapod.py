@@ -1,0 +1,96 @@
+"""What the two six-axis rooms' machine-model adapters share (the Stewart platform, the rotary hexapod): both
+answer the machine model's questions on batches ``(N, 6)`` of the same pose coordinates (surge .. yaw) and
+open their closed chain into a tree whose first six joints are those coordinates (``urdf.closed_chain``).
+
+:class:`HexapodRoom` holds the answers that do not depend on the legs: forward dynamics sample by sample,
+the mass matrix as the linear part of the leg forces, the tree's state and its task coordinates, the
+analytical derivatives and the Pinocchio objects. A room gives its parameters (``params``), its compiled
+model (``_fast``: the compiled model and its scratch), its closed chain (``_chain``), its ``urdf`` module,
+:meth:`forward_dynamics_one`, :meth:`tree_configuration`, :meth:`tree_partials` and
+:meth:`_leg_forces_batch`, the leg forces of a batch by its own route (the one the mass matrix is the
+linear part of)."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+
+from .base import PinocchioObjects
+
+__all__ = ["HexapodRoom", "POSE_JOINTS"]
+
+#: the opened tree's first six joints, the pose coordinates
+POSE_JOINTS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+
+class HexapodRoom:
+    """The six-axis rooms' shared answers (module docstring)."""
+
+    ALIASES: dict[str, str] = {}
+    #: the room's package (``motionbase.machines.<room>``): its ``urdf`` module's ``tree_state``
+    PACKAGE: str = ""
+
+    def __init__(self, params) -> None:
+        self.params = params
+
+    def _leg_forces_batch(self, X, DX, DDX):   # pragma: no cover - each room's own
+        raise NotImplementedError
+
+    def forward_dynamics(self, X, DX, F):
+        out = np.empty_like(X)
+        for i in range(X.shape[0]):
+            out[i] = self.forward_dynamics_one(X[i], DX[i], F[i])
+        return out
+
+    def mass_matrix(self, X):
+        """``J^T (f(x, 0, e_j) - f(x, 0, 0))`` for each pose coordinate ``j``: the leg forces' linear part
+        in the task acceleration, mapped to task forces."""
+        n = X.shape[0]
+        XX = np.tile(X, (7, 1))
+        DDX = np.zeros_like(XX)
+        for j in range(6):
+            DDX[(j + 1) * n:(j + 2) * n, j] = 1.0
+        F = self._leg_forces_batch(XX, np.zeros_like(XX), DDX).reshape(7, n, 6)
+        A = np.moveaxis(F[1:] - F[0], 0, -1)                     # (N, 6 legs, 6 pose coordinates)
+        jacobian_batch = importlib.import_module(f"{self.PACKAGE}.kinematics").jacobian_batch
+        return np.swapaxes(jacobian_batch(self.params, X, check=False), 1, 2) @ A
+
+    def _tree_state(self, x, dx=None, ddx=None, check: bool = True):
+        from ..errors import as_samples
+
+        tree_state = importlib.import_module(f"{self.PACKAGE}.urdf").tree_state
+        X = as_samples("x", x, 6, POSE_JOINTS, check=check)
+        n = X.shape[0]
+        DX = np.zeros_like(X) if dx is None else as_samples("dx", dx, 6, POSE_JOINTS, rows=n, check=check)
+        DDX = np.zeros_like(X) if ddx is None else as_samples("ddx", ddx, 6, POSE_JOINTS, rows=n, check=check)
+        nq = self._chain.model.nq
+        out = [np.empty((n, nq)) for _ in range(3)]
+        for i in range(n):
+            out[0][i], out[1][i], out[2][i] = tree_state(self._chain, self.params, X[i], DX[i], DDX[i],
+                                                         check=False)
+        return tuple(out)
+
+    def _task_of(self, q, check: bool = True):
+        from ..errors import InputError, require_finite
+
+        m = self._chain.model
+        q = np.atleast_2d(require_finite("q", q) if check else q)
+        if q.ndim != 2 or q.shape[1] != m.nq:
+            raise InputError(f"q: expected tree configurations (N, {m.nq}), got {np.shape(q)}")
+        idx = [m.joints[m.getJointId(name)].idx_q for name in POSE_JOINTS]
+        return q[:, idx]
+
+    def derivatives(self, objects: PinocchioObjects):
+        """The analytical derivatives of the dynamics (:class:`.derivatives.TaskDerivatives`) on
+        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration` and the compiled
+        :meth:`tree_partials`."""
+        from .derivatives import TaskDerivatives
+
+        return TaskDerivatives(objects, self.tree_configuration, self.tree_partials())
+
+    def pinocchio(self) -> PinocchioObjects:
+        ch = self._chain
+        return PinocchioObjects(model=ch.model, data=ch.data, constraint_models=ch.constraint_models,
+                                constraint_datas=ch.constraint_datas, chain=ch, tree_state=self._tree_state,
+                                task_of=self._task_of, room=None)
