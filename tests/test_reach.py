@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cueing_fit import stewart_family
 
 from motionbase.cueing.compare import perceived_error
 from motionbase.cueing.flight import Flight
@@ -69,39 +70,11 @@ def test_the_guard_is_a_net_on_the_shipped_stewart_platform(cases):
         assert err <= 1.05 * before, (name, err, before)
 
 
-def _family(rng: np.random.Generator, tmp_path: Path, k: int) -> Path:
-    """A 6-UPS file drawn over stated ranges: base and platform radii and the neutral height within
-    +-20 % of examples/stewart.toml's, a stroke of 0.3 to 0.6 m centred on the neutral leg length."""
-    from motionbase.machines.stewart6 import StewartParameters
-
-    rb, rp, z = 1.0 * rng.uniform(0.8, 1.2), 0.52 * rng.uniform(0.8, 1.2), 1.0 * rng.uniform(0.8, 1.2)
-    stroke = rng.uniform(0.3, 0.6)
-    sp = StewartParameters(base_radius=rb, platform_radius=rp, base_half_angle_deg=7.0,
-                           platform_half_angle_deg=12.0, heave_range=(0.6 * z, 1.4 * z))
-    q0 = float(legs_batch(sp, np.array([[0.0, 0.0, z, 0.0, 0.0, 0.0]]))[3].mean())
-    path = tmp_path / f"family_{k}.toml"
-    path.write_text(f'''machine = "stewart6"
-[geometry]
-base_radius = {rb}
-platform_radius = {rp}
-base_half_angle_deg = 7.0
-platform_half_angle_deg = 12.0
-heave_range = [{0.6 * z}, {1.4 * z}]
-neutral = [0.0, 0.0, {z}, 0.0, 0.0, 0.0]
-[legs]
-length_range = [{q0 - stroke / 2}, {q0 + stroke / 2}]
-force_range = [-12000.0, 15000.0]
-speed_max = 0.6
-diameter = 0.12
-''')
-    return path
-
-
 @pytest.mark.slow
 def test_the_guard_is_a_net_on_a_seeded_family_of_machines(cases, tmp_path):
     rng = np.random.default_rng(51)
     for k in range(3):
-        sp = load_machine_params(_family(rng, tmp_path, k))
+        sp = load_machine_params(stewart_family(rng, tmp_path, k))
         for name in ("take-off", "circle, driving"):
             flight, cfg = cases[name]
             acted, near, held, err, before = _judge(sp, flight, load_settings(cfg))

@@ -18,10 +18,44 @@ import numpy as np
 
 from .base import PinocchioObjects
 
-__all__ = ["HexapodRoom", "POSE_JOINTS"]
+__all__ = ["HexapodRoom", "POSE_JOINTS", "certify_region", "affine_force_map"]
 
 #: the opened tree's first six joints, the pose coordinates
 POSE_JOINTS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+
+#: the octahedron cuts a six-axis region is certified with (``corner``: 6 leaves the box whole)
+_CORNERS = (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0)
+
+
+def certify_region(x0: np.ndarray, excursions: dict, share: float, n: int, feasible):
+    """The six-axis machine's plan region (:func:`.region.largest_region`): the box ``share`` of each axis'
+    ``excursions`` (a room's :func:`workspace.excursions`, by pose coordinate) about ``x0``, the largest
+    candidate whose points pass ``feasible`` on an ``n^6`` grid, 8192 Sobol' points and the points on its
+    surface and on a shell inside it (:func:`.region.surface_points`)."""
+    from .region import largest_region, surface_points, unit_points
+
+    lo0 = (np.array([excursions[a]["excursion"][0] for a in POSE_JOINTS]) - x0) * share
+    hi0 = (np.array([excursions[a]["excursion"][1] for a in POSE_JOINTS]) - x0) * share
+    u = np.concatenate([unit_points(6, n, 8192), surface_points(lo0, hi0, _CORNERS)])
+    return largest_region(x0, lo0, hi0, u, feasible, np.linspace(1.0, 0.2, 9), _CORNERS)
+
+
+def affine_force_map(fast, model):
+    """``force_map(x, v) -> (f0, A)``: the actuator forces ``f0 + A ddx`` at pose ``x`` and rate ``v``, from
+    the room's compiled ``fast.leg_forces_sample`` at ``ddx = 0`` and at each unit acceleration (the forces
+    are affine in the acceleration)."""
+    work, z, eye = np.zeros(fast.WORK_SIZE), np.zeros(6), np.eye(6)
+
+    def force_map(x, v):
+        f0, Af = np.empty(6), np.empty((6, 6))
+        fast.leg_forces_sample(model, x, v, z, work, f0, check=False)   # the planner's own poses
+        for j in range(6):
+            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j], check=False)
+            Af[:, j] -= f0
+        return f0, Af
+
+    return force_map
 
 
 class HexapodRoom:

@@ -10,7 +10,8 @@ import math
 import numpy as np
 
 from ..base import gravity_cue
-from ..region import PoseRegion, RegionCache, largest_region, surface_points, unit_points
+from ..hexapod import affine_force_map
+from ..region import PoseRegion, RegionCache
 
 __all__ = ["certified_region", "plant_parts", "LIVE_RATE_HZ", "LIVE_RATE_MAX_HZ", "LIVE_RATE_WHY"]
 
@@ -36,17 +37,11 @@ def certified_region(sp, share: float = 0.95, n: int = 5) -> PoseRegion:
 
 
 def _certify(sp, share: float, n: int) -> PoseRegion:
-    from .params import DOF_NAMES
+    from ..hexapod import certify_region
     from .workspace import excursions, inside_batch
 
-    exc = excursions(sp, tol=1e-9)
-    x0 = sp.neutral_pose
-    lo0 = (np.array([exc[a]["excursion"][0] for a in DOF_NAMES]) - x0) * share
-    hi0 = (np.array([exc[a]["excursion"][1] for a in DOF_NAMES]) - x0) * share
-    corners = (6.0, 4.0, 3.0, 2.5, 2.0, 1.75, 1.5, 1.25, 1.0)
-    u = np.concatenate([unit_points(6, n, 8192), surface_points(lo0, hi0, corners)])
-    return largest_region(x0, lo0, hi0, u, lambda pts: inside_batch(sp, pts), np.linspace(1.0, 0.2, 9),
-                          corners)
+    return certify_region(sp.neutral_pose, excursions(sp, tol=1e-9), share, n,
+                          lambda pts: inside_batch(sp, pts))
 
 
 def plant_parts(sp, share: float, machine) -> dict:
@@ -65,17 +60,8 @@ def plant_parts(sp, share: float, machine) -> dict:
         f, w = simulated_cues(sp, x, v, a)
         return f[0], w[0]
 
-    model = fast.build_model(sp)
     lim = fast.build_limits(sp, 0.02)
-    work, z, eye = np.zeros(fast.WORK_SIZE), np.zeros(6), np.eye(6)
-
-    def force_map(x, v):
-        f0, Af = np.empty(6), np.empty((6, 6))
-        fast.leg_forces_sample(model, x, v, z, work, f0, check=False)   # the planner's own poses
-        for j in range(6):
-            fast.leg_forces_sample(model, x, v, eye[j], work, Af[:, j], check=False)
-            Af[:, j] -= f0
-        return f0, Af
+    force_map = affine_force_map(fast, fast.build_model(sp))
 
     g = float(sp.shared.gravity)
 
