@@ -156,9 +156,9 @@ class ReachLimiter:
         vr = max(0.0, float(np.dot(dd, e)))
         if vr == 0.0:
             return self._lam(base, d, knee, ceil)
-        with np.errstate(divide="ignore"):
-            ar = float(np.min(self.braking / np.abs(e)))
-        return self._lam(base, d * (1.0 + vr * vr / (2.0 * ar) / norm), knee, ceil)
+        # s = vr^2 / (2 a_r), 1 / a_r = max_j |e_j| / a_b_j (no division by a zero component of e)
+        s = 0.5 * vr * vr * float(np.max(np.abs(e) / self.braking))
+        return self._lam(base, d * (1.0 + s / norm), knee, ceil)
 
     def scale(self, d: np.ndarray) -> float:
         """``lam`` for the offset ``d`` from neutral (1 below the knee)."""

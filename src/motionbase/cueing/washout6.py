@@ -42,7 +42,7 @@ import numba as nb
 import numpy as np
 
 from ..jit import JIT as _JIT
-from .shaper import PRE_SHARE, MotionShaper
+from .shaper import PRE_SHARE, MotionShaper, shape_motion
 from .washout import (
     _TILT_LOOPS,
     _TURN,
@@ -413,7 +413,6 @@ def cue_flight6(sp, flight, settings: CueingSettings | None = None, platform_gai
     and leg-force limit with a 2 % margin). ``command`` holds the washout's own motion (N, 18)."""
     from ..guard import guard_motion
     from ..machines import machine_for
-    from .shaper import shape_motion
 
     settings = CueingSettings() if settings is None else settings
     machine = machine_for(sp)
