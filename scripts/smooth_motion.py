@@ -31,15 +31,12 @@ def load(path):
 
 
 def spline_forces(params, machine, t, x):
-    """Leg forces along the not-a-knot cubic spline through the poses (8 points a sample interval)."""
+    """Actuator forces (a leg's force, a crank's motor torque) along the not-a-knot cubic spline through the
+    poses (8 points a sample interval), by the machine model's compiled route."""
+    from motionbase.machines import machine_model
+
     _, xd, dxd, ddxd = between_samples(t, x, 8)
-    if machine.name == "stewart6":
-        from motionbase.machines.stewart6 import fast
-
-        return fast.leg_forces_batch(fast.build_model(params), xd, dxd, ddxd)
-    from motionbase.machines.rph3 import fast
-
-    return fast.leg_forces_batch(fast.build_model(params), xd, dxd, ddxd)
+    return machine_model(params).leg_forces(xd, dxd, ddxd, route="compiled", check=False)
 
 
 def judge(params, machine, t, x):
@@ -47,7 +44,9 @@ def judge(params, machine, t, x):
     a = float(np.max(np.abs(acc).max(0) / machine.acceleration_max))
     j = float(np.max(np.abs(jerk).max(0) / machine.jerk_max))
     flips = float(sign_flip_share(t, x, machine.jerk_max).max())
-    fr = getattr(params, "shared", params).force_range
+    from motionbase.machines import part
+
+    fr = part(params, "cueing").leg_limits(params)["force_range"]
     over = float("nan")
     if fr is not None:
         f = spline_forces(params, machine, t, x)
