@@ -340,3 +340,6 @@ def test_an_electric_motor_with_a_gearbox_turns_the_rotary_hexapods_cranks(tmp_p
         actuator_from_table({"model": "electric", "gear_ratio": 50, "lead": 0.1})
     with pytest.raises(ActuatorError, match="only an electric actuator"):
         actuator_from_table({"model": "hydraulic", "gear_ratio": 50})
+    # the ball screw's defaults (friction in N, a 55 N m motor) are not a gearbox's: each is asked for
+    with pytest.raises(ActuatorError, match=r"no default .*viscous_friction, coulomb_friction"):
+        actuator_from_table({"model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4})

@@ -198,6 +198,11 @@ class ElectricActuator:
 _CLASSES = {"ideal": IdealActuator, "hydraulic": HydraulicActuator, "electric": ElectricActuator}
 
 
+#: what a geared motor turning a crank must give (``gear_ratio``): the keys and their units at the crank
+_GEARED_KEYS = {"torque_max": "N m at the motor", "rotor_inertia": "kg m^2 at the motor",
+                "viscous_friction": "N m s/rad at the crank", "coulomb_friction": "N m at the crank"}
+
+
 def actuator_from_table(table: Mapping, kind: str | None = None):
     """The actuator of a parameter file's ``[actuator]`` table (``model`` = kind, the rest its
     parameters); ``kind`` overrides ``model``. An electric motor turning a crank through a gearbox gives
@@ -216,6 +221,13 @@ def actuator_from_table(table: Mapping, kind: str | None = None):
                                 "screw), not both")
         if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
             raise ActuatorError(f"actuator.gear_ratio: must be a number > 0, got {ratio!r}")
+        # the defaults are a ball screw's (its friction in N and N s/m, a 55 N m motor): on a crank's
+        # gearbox they would be N m of friction and thousands of N m of torque: a geared drive gives its own
+        missing = [k for k in _GEARED_KEYS if k not in table]
+        if missing:
+            raise ActuatorError(f"actuator.gear_ratio: a geared motor has no default {', '.join(missing)} "
+                                "(the defaults are a ball screw's): give " + ", ".join(
+                                    f"{k} ({_GEARED_KEYS[k]})" for k in missing))
         table["lead"] = 2.0 * math.pi / float(ratio)
     if name not in _CLASSES:
         raise ActuatorError(f"actuator.model: must be one of {', '.join(ACTUATORS)}, got {name!r}")
