@@ -1,6 +1,6 @@
 """The cueing fits the machine it runs on (issue 51): on the shipped files of the three machines and a
-seeded family of the paper's machine's and the Stewart platform's files drawn over stated ranges
-(strokes 0.3 to 0.6 m, radii and heights within 20 % of the shipped files', not tuned by hand), the
+seeded family of each machine's files drawn over stated ranges (strokes 0.3 to 0.6 m, radii, heights,
+crank and rod lengths within 20 % of the shipped files', not tuned by hand), the
 classical washout with the default and the driving cueing keeps itself inside the workspace so that the
 guard is a net, never feels worse than the platform held still, and turns no faster than its own
 tilt-rate limit outside the cues' onsets. Judged from the written (guarded) poses alone, the legs by the
@@ -139,6 +139,28 @@ platform_cone_deg = 70.0
 ''')
 
 
+def rotary_family(rng: np.random.Generator, folder: Path, k: int) -> Path:
+    """A rotary6 file: examples/rotary.toml with its pivot and joint radii and its crank and rod lengths
+    each times U(0.8, 1.2), the heave range +-0.4 crank lengths about the height where the cranks are
+    level (as the shipped file's), its masses and limits."""
+    import tomllib
+
+    from motionbase.params import dict_to_toml
+
+    data = tomllib.loads((ROOT / "examples" / "rotary.toml").read_text())
+    g = data["geometry"]
+    for key in ("base_radius", "platform_radius", "crank_length", "rod_length"):
+        g[key] = g[key] * rng.uniform(0.8, 1.2)
+    a, s = g["crank_length"], g["rod_length"]
+    gb, gp = math.radians(g["base_half_angle_deg"]), math.radians(g["platform_half_angle_deg"])
+    pivot = g["base_radius"] * np.array([math.cos(-gb), math.sin(-gb)])
+    arm = a * np.array([math.cos(-gb - math.pi / 2), math.sin(-gb - math.pi / 2)])   # the crank level
+    joint = g["platform_radius"] * np.array([math.cos(gp - math.pi / 3), math.sin(gp - math.pi / 3)])
+    h0 = math.sqrt(s * s - float(np.sum((joint - pivot - arm) ** 2)))    # |A - c| = s, the cranks level
+    g["heave_range"] = [h0 - 0.4 * a, h0 + 0.4 * a]
+    return _write(folder / f"rotary_{k}.toml", dict_to_toml(data, f"the cueing fit's rotary family ({k})"))
+
+
 def _failures(judged: dict) -> list[str]:
     """The criteria a judged case breaks (``judge``'s keys), by name."""
     bad = []
@@ -199,11 +221,12 @@ def test_the_cueing_fits_the_shipped_machines(machine, drive_cases):
     assert _check(ROOT / "examples" / machine, cases) == []
 
 
-@pytest.mark.parametrize("kind", ["paper", "stewart"])
+@pytest.mark.parametrize("kind", ["paper", "stewart", "rotary"])
 def test_the_cueing_fits_a_seeded_family_of_machines(kind, drive_cases, tmp_path):
     """Three machine files of each kind drawn by a seeded generator over the ranges of
-    :func:`paper_family` and :func:`stewart_family`, the three drives with both cueings."""
-    draw = {"paper": paper_family, "stewart": stewart_family}[kind]
+    :func:`paper_family`, :func:`stewart_family` and :func:`rotary_family`, the three drives with both
+    cueings."""
+    draw = {"paper": paper_family, "stewart": stewart_family, "rotary": rotary_family}[kind]
     rng = np.random.default_rng(51)
     bad = []
     for k in range(3):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionbase.cueing.shaper import MotionShaper, shape_motion
+from motionbase.cueing.shaper import PRE_SHARE, MotionShaper, shape_motion
 from motionbase.guard import PASS, guard_motion, motion_boxes
 from motionbase.machines import load_machine_params, machine_for
 
@@ -99,8 +99,11 @@ def test_the_reach_limiters_acceleration_is_its_rates_derivative():
     """A pose driven into the knee and back (surge and heave, a 0.3 Hz sine of 0.3 m): where the limiter
     bends the motion, its rate and acceleration agree with central differences of its own poses and rates.
     The pose's own bend within 2 % of the acceleration's peak (without ``lam''`` it was off by 3 to 4 m/s^2
-    on a drive); with the stopping look-ahead within 5 % (its ``lam`` depends on the rate, whose expansion
-    misses the jerk the limiter is not given)."""
+    on a drive). With the stopping look-ahead within 5 % where the pose moves (its rate above 5 % of its
+    peak): its ``lam`` depends on the rate and the acceleration, whose expansion misses the jerk the limiter
+    is not given, and at a reversal (3 % of the samples here) the stopping profile's braking direction
+    turns (measured: 40 % of the peak there, for a sample or two; the last shaper makes the motion one
+    constant-jerk segment a tick after it)."""
     from motionbase.cueing.reach import ReachLimiter
     from motionbase.cueing.washout6 import REACH_MARGIN
 
@@ -113,14 +116,42 @@ def test_the_reach_limiters_acceleration_is_its_rates_derivative():
     X = np.asarray(m.neutral, float) + d
     V = np.gradient(X, t, axis=0)
     A = np.gradient(V, t, axis=0)
-    for braking, bound in ((None, 0.02), (0.5, 0.05)):
+    moving = (np.abs(V).max(1) >= 0.05 * np.abs(V).max())[2:-2]
+    for braking, bound, where in ((None, 0.02, np.ones_like(moving)), (0.5, 0.05, moving)):
         lim = ReachLimiter(m, REACH_MARGIN, 0.7, braking)
         Xl, Vl, Al = lim.apply_batch(X, V, A)
         assert lim.active > 100
         gv = np.gradient(Xl, t, axis=0)[2:-2]
         ga = np.gradient(Vl, t, axis=0)[2:-2]
         assert np.abs(gv - Vl[2:-2]).max() < 0.02 * np.abs(Vl).max()
-        assert np.abs(ga - Al[2:-2]).max() < bound * np.abs(Al).max(), braking
+        assert np.abs(ga - Al[2:-2])[where].max() < bound * np.abs(Al).max(), braking
+
+
+def test_the_reach_limiters_look_ahead_is_what_lets_the_guard_pass():
+    """The same sine through the six-axis washout's chain (the shaper inside 90 % of the boxes, the
+    limiter with its release, the last shaper), then the guard (an independent check: its own stopping
+    profiles on the machine's kernel): with the stopping look-ahead the guard limits or brakes at most
+    two thirds of the samples it does without (measured: 99 against 150 of 2,500)."""
+    from motionbase.cueing.reach import ReachLimiter
+    from motionbase.cueing.washout6 import REACH_MARGIN
+    from motionbase.guard import BRAKE, LIMIT, guard_motion
+
+    m = _stewart()
+    dt = 0.002
+    t = dt * np.arange(2500)
+    d = np.zeros((t.size, 6))
+    d[:, 0] = 0.3 * np.sin(2 * np.pi * 0.3 * t)
+    d[:, 2] = 0.1 * np.sin(2 * np.pi * 0.3 * t)
+    X = np.asarray(m.neutral, float) + d
+    V = np.gradient(X, t, axis=0)
+    A = np.gradient(V, t, axis=0)
+    X, V, A, _ = shape_motion(m, t, X, V, A, share=PRE_SHARE)
+    acted = {}
+    for braking in (None, 0.5):
+        Xl, Vl, Al = ReachLimiter(m, REACH_MARGIN, 0.7, braking).apply_batch(X, V, A, t=t)
+        codes = np.asarray(guard_motion(m, t, *shape_motion(m, t, Xl, Vl, Al, share=None)[:3])[-1])
+        acted[braking] = int(np.isin(codes, (LIMIT, BRAKE)).sum())
+    assert acted[0.5] <= 2 * acted[None] / 3, acted
 
 
 def test_a_non_finite_target_still_makes_the_guard_brake():

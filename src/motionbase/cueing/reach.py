@@ -13,22 +13,35 @@ and the pose, rate and acceleration become ``x_n + lam d``, ``lam dx + lam' d`` 
 ``lam ddx + 2 lam' dx + lam'' d``, with ``lam = u_c / u`` and ``lam'``, ``lam''`` its rate and
 acceleration along the motion (central differences over ``h`` s either side on the motion's
 second-order expansion). The boundary is found by bisection on ``t``, compiled with the
-machine's
-kernel (reached by its ``kernel_id``, as the guard reaches it): one evaluation where the pose is far
-inside (``x_n + d / k`` passes), 27 near the limits, three times a sample there (``lam`` and ``h`` s
-either side). It knows the poses, and of the ``[motion]`` limits the deceleration its look-ahead assumes
+machine's kernel (reached by its ``kernel_id``, as the guard reaches it): one evaluation where the pose
+is far inside (``x_n + d / k`` passes), 27 near the limits, a few times a sample there (``lam`` and
+``h`` s either side, for the pose and for its stopping point). It knows the poses, and of the
+``[motion]`` limits the deceleration and the jerk its look-ahead assumes
 (:meth:`ReachLimiter._lam_stop`): the guard keeps the leg speeds, forces and the ``[motion]`` limits.
 
-**The held tilt first.** Pulling the whole pose in along one ray couples every axis: a sway or surge
-onset that reaches the knee scales the tilt beside it too, and the tilt then moves as fast as the onset
-comes and goes (after braking the pitch fell at 36 deg/s, after a circle the roll flipped at 63 deg/s,
-against a tilt-rate limit of 8). Given the tilt's part ``T`` of the pose (the washout's tilt
-coordination: its offset, rate and acceleration), the limiter pulls ``T`` in on its own first, along
-its own ray from neutral, passing it up to ``tilt_share`` of that reach (three quarters of the way from
-the knee to the boundary) and bending it beyond towards halfway from there to the boundary; the rest of
-the pose, ``D = x - x_n - T``, is then pulled in along the ray from the tilted pose ``x_n + lam_T T``.
-The tilt so moves only as its own channel moves it (at most at the tilt-rate limit: the bent reach is
-a contraction), and the onsets take the room that is left.
+**The stopping look-ahead.** ``lam`` is the smaller of the pose's own and that of its *stopping point*:
+where each coordinate would come to rest braking as the guard brakes (its jerk-limited profile,
+:func:`motionbase.guard.stop_profile`, at half the ``[motion]`` acceleration box and the whole jerk box),
+the whole pose's motion counted (the part already placed as well as the part being pulled in). A pose
+coming fast into the knee is so pulled in early enough to slow down inside the boxes, and the guard,
+which checks that same stopping point, passes it (on the rotary hexapods of the cueing fit's family,
+held at their roll reach in a circle while the yaw swung through, a look-ahead along the pose's own ray
+missed the yaw's crossing, and the guard braked on 38 % of the drive).
+
+**The held tilt first, then the rotation onsets, then the rest.** Pulling the whole pose in along one
+ray couples every axis: a sway or surge onset that reaches the knee scales the tilt beside it too, and
+the tilt then moves as fast as the onset comes and goes (after braking the pitch fell at 36 deg/s,
+after a circle the roll flipped at 63 deg/s, against a tilt-rate limit of 8). Given the tilt's part
+``T`` of the pose (the washout's tilt coordination: its offset, rate and acceleration), the limiter
+pulls ``T`` in on its own first, along its own ray from neutral, passing it up to ``tilt_share`` of
+that reach (three quarters of the way from the knee to the boundary) and bending it beyond towards
+halfway from there to the boundary. On a machine with rotations and translations, the rotation
+onsets (the roll, pitch and yaw of ``D = x - x_n - T``) come next, along their own ray from the tilted
+pose, with the soft knee; the translations last, along their ray from there. The tilt so moves only as
+its own channel moves it (at most at the tilt-rate limit: the bent reach is a contraction), a rotation
+onset is not scaled down with a translation that meets a limit (pulled in along one ray with the sway,
+a lane change on a small rotary hexapod was felt worse than the platform held still), and the
+translations take the room that is left.
 
 Written here rather than taken from a library: the constraint is the machine's own kernel, and the
 limiter is one bisection on it (the paper's machine's washout has a fitted polynomial limiter of its
@@ -42,6 +55,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..guard import stop_profile, stop_state
 from ..jit import JIT as _JIT
 from ..machines.base import POSE, SINGULAR
 from ..machines.dynamics import evaluate
@@ -72,6 +86,18 @@ def _exit(mid, th, lim, base, d, hi, p, z, J, work, ev):
         else:
             lo = mid_t
     return lo
+
+
+@nb.njit(**_JIT)
+def _stop_distances(v, a, ab, jm, out):
+    """Each coordinate's distance to rest from rate ``v`` and acceleration ``a`` by the guard's braking
+    profile (:func:`motionbase.guard.stop_profile`, deceleration ``ab``, jerk ``jm``) into ``out``."""
+    for k in range(v.shape[0]):
+        if v[k] == 0.0 and a[k] == 0.0:
+            out[k] = 0.0
+        else:
+            sgn, t1, t2, t3 = stop_profile(v[k], a[k], ab[k], jm[k])
+            out[k] = stop_state(v[k], a[k], sgn, t1, t2, t3, jm[k], math.inf)[0]
 
 
 @nb.njit(**_JIT)
@@ -107,8 +133,10 @@ class ReachLimiter:
         else:
             from ..guard import motion_boxes
 
-            #: the deceleration (n,) the stopping look-ahead assumes: ``braking`` of the [motion] box
-            self.braking = float(braking) * motion_boxes(machine)[0]
+            amax, jmax = motion_boxes(machine)
+            #: the deceleration (n,) the stopping look-ahead assumes: ``braking`` of the [motion] box, and
+            #: the jerk (n,) it brakes with: the whole box (the guard's braking profile)
+            self.braking, self.braking_jerk = float(braking) * amax, jmax
         self.machine = machine
         self.knee = float(knee)
         self.lim = machine.limits(float(margin))
@@ -130,7 +158,10 @@ class ReachLimiter:
         #: 38 deg/s against an 8 deg/s tilt-rate limit). Starting where ``lam`` turns (its rate zero), the
         #: rise keeps the rate and the acceleration continuous
         self.release = None if release is None else float(release)
-        self._held = 1.0
+        self._held = [1.0, 1.0]
+        names = tuple(getattr(machine, "dof_names", ()))
+        rot = np.array([a in ("roll", "pitch", "yaw") for a in names], bool)
+        self.rotations = rot if rot.any() and not rot.all() and rot.size == n else None
 
     def _lam(self, base: np.ndarray, d: np.ndarray, knee: float, ceil: float) -> float:
         m = self.machine
@@ -138,27 +169,28 @@ class ReachLimiter:
                       np.ascontiguousarray(d, dtype=np.float64), knee, ceil, self._p, self._z, self._J,
                       self._work, self._ev)
 
-    def _lam_stop(self, base, d, dd, knee, ceil) -> float:
-        """``lam`` of the pose's stopping point on its own ray: ``d (1 + s / |d|)`` with ``s`` the
-        distance it takes to stop its rate along the ray, ``v_r = max(0, dd . e)`` (``e = d / |d|``),
-        at :attr:`braking` (``s = v_r^2 / (2 a_r)``, ``a_r = min_j a_b_j / |e_j|``, the most the box
-        gives along ``e``). The pose is scaled as its stopping point is, so a pose coming fast into the
-        knee is pulled in early enough to slow down inside the ``[motion]`` boxes (without it the
-        limiter's own deceleration at the boundary had 140 m/s^3 of jerk, and the guard braked); moving
-        in or at rest, ``s = 0`` and this is the pose's own ``lam``. The same ray, so ``lam`` stays as
-        continuous as the reach."""
+    def _lam_stop(self, base, d, dd, ddd, knee, ceil, dbase=None, ddbase=None) -> float:
+        """The smaller of ``lam`` of the offset ``d`` from ``base`` and ``lam`` of its stopping point
+        (module docstring): each coordinate of the whole motion (``base`` moving at ``dbase``,
+        accelerating at ``ddbase``, ``d`` at ``dd``, ``ddd``) braked to rest as the guard brakes it
+        (:func:`motionbase.guard.stop_profile`, at :attr:`braking` with :attr:`braking_jerk`), ``base``'s
+        own stopping point the origin of the ray. At rest this is the pose's own ``lam``; both are as
+        continuous as the reach, so their smaller is too."""
+        lam = self._lam(base, d, knee, ceil)
         if self.braking is None:
-            return self._lam(base, d, knee, ceil)
-        norm = float(np.sqrt(np.dot(d, d)))
-        if norm == 0.0:
-            return 1.0
-        e = d / norm
-        vr = max(0.0, float(np.dot(dd, e)))
-        if vr == 0.0:
-            return self._lam(base, d, knee, ceil)
-        # s = vr^2 / (2 a_r), 1 / a_r = max_j |e_j| / a_b_j (no division by a zero component of e)
-        s = 0.5 * vr * vr * float(np.max(np.abs(e) / self.braking))
-        return self._lam(base, d * (1.0 + s / norm), knee, ceil)
+            return lam
+        dbase = np.zeros_like(d) if dbase is None else dbase
+        ddbase = np.zeros_like(d) if ddbase is None else ddbase
+        # the whole pose's stopping point (the guard's, per coordinate) less the base's own
+        sb, sw = self._stop(dbase, ddbase), self._stop(dbase + dd, ddbase + ddd)
+        return min(lam, self._lam(base + sb, d + sw - sb, knee, ceil))
+
+    def _stop(self, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Each coordinate's distance to rest from rate ``v`` and acceleration ``a``, braking as the guard
+        does (:func:`motionbase.guard.stop_profile`)."""
+        out = np.empty(v.shape[0])
+        _stop_distances(v, a, self.braking, self.braking_jerk, out)
+        return out
 
     def scale(self, d: np.ndarray) -> float:
         """``lam`` for the offset ``d`` from neutral (1 below the knee)."""
@@ -178,11 +210,11 @@ class ReachLimiter:
         derivative (without ``lam''``, a pose coming into the knee fast had an acceleration 3 to 4 m/s^2
         off its rate's change)."""
         h = _H
-        lam = self._lam_stop(base, d, dd, knee, ceil)
+        lam = self._lam_stop(base, d, dd, ddd, knee, ceil, dbase, ddbase)
         ahead = self._lam_stop(base + h * dbase + 0.5 * h * h * ddbase, d + h * dd + 0.5 * h * h * ddd,
-                               dd + h * ddd, knee, ceil)
+                               dd + h * ddd, ddd, knee, ceil, dbase + h * ddbase, ddbase)
         behind = self._lam_stop(base - h * dbase + 0.5 * h * h * ddbase, d - h * dd + 0.5 * h * h * ddd,
-                                dd - h * ddd, knee, ceil)
+                                dd - h * ddd, ddd, knee, ceil, dbase - h * ddbase, ddbase)
         if lam == 1.0 and ahead == 1.0 and behind == 1.0:
             return None
         return lam, (ahead - behind) / (2.0 * h), (ahead - 2.0 * lam + behind) / (h * h)
@@ -197,7 +229,7 @@ class ReachLimiter:
 
     def reset(self) -> None:
         """Nothing held in: the next sample's reach is its own (:attr:`release`)."""
-        self._held = 1.0
+        self._held = [1.0, 1.0]
 
     def apply(self, x, dx, ddx, tilt=None, dt: float | None = None
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -220,21 +252,37 @@ class ReachLimiter:
             got = (T, dT, ddT) if got is None else got
             base, dbase, ddbase = self.xn + got[0], got[1], got[2]
         D, dD, ddD = x - self.xn - T, dx - dT, ddx - ddT
-        got = self._ray_lam(base, dbase, ddbase, D, dD, ddD, self.knee, 1.0)
+        if self.rotations is not None:   # the rotation onsets next, along their own ray from the tilt
+            O, dO, ddO = (np.where(self.rotations, a, 0.0) for a in (D, dD, ddD))
+            got = self._stage(0, base, dbase, ddbase, O, dO, ddO, self.knee, 1.0, dt)
+            pulled = pulled or got is not None
+            got = (O, dO, ddO) if got is None else got
+            base, dbase, ddbase = base + got[0], dbase + got[1], ddbase + got[2]
+            D, dD, ddD = D - O, dD - dO, ddD - ddO
+        got = self._stage(1, base, dbase, ddbase, D, dD, ddD, self.knee, 1.0, dt)
+        if got is None and not pulled:
+            return x.copy(), dx.copy(), ddx.copy()
+        self.active += 1
+        got = (D, dD, ddD) if got is None else got
+        return base + got[0], dbase + got[1], ddbase + got[2]
+
+    def _stage(self, key, base, dbase, ddbase, D, dD, ddD, knee, ceil, dt):
+        """``lam D`` and its rate and acceleration for the part ``D`` of the motion along its ray from
+        ``base`` (:meth:`_ray_lam`), its ``lam`` rising back as :meth:`apply` says (``key``: which
+        part's held ``lam``); ``None`` when nothing is pulled in."""
+        got = self._ray_lam(base, dbase, ddbase, D, dD, ddD, knee, ceil)
         lam, dlam, ddlam = (1.0, 0.0, 0.0) if got is None else got
         if dt is not None and self.release is not None:
-            held = self._held
+            held = self._held[key]
             if lam > held:   # letting go: a first-order rise towards lam, time constant ``release``
                 k = math.exp(-float(dt) / self.release)
                 held = lam + (held - lam) * k
                 rate = (lam - held) / self.release
                 lam, dlam, ddlam = held, rate, (dlam - rate) / self.release
-            self._held = lam
-        if lam == 1.0 and dlam == 0.0 and ddlam == 0.0 and not pulled:
-            return x.copy(), dx.copy(), ddx.copy()
-        self.active += 1
-        return (base + lam * D, dbase + lam * dD + dlam * D,
-                ddbase + lam * ddD + 2.0 * dlam * dD + ddlam * D)
+            self._held[key] = lam
+        if lam == 1.0 and dlam == 0.0 and ddlam == 0.0:
+            return None
+        return lam * D, lam * dD + dlam * D, lam * ddD + 2.0 * dlam * dD + ddlam * D
 
     def apply_batch(self, X: np.ndarray, DX: np.ndarray, DDX: np.ndarray, TILT=None, t=None):
         """:meth:`apply` on every sample of (N, n) arrays (``TILT`` (N, 3 n): the tilt's offset, rate and

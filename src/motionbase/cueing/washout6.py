@@ -25,9 +25,10 @@ and the same platform axes (``f_P = (fx, -fy, -fz)``, ``omega_P = (p, -q, -r)``)
    the tilt's rate, acceleration and jerk bounded: :mod:`motionbase.cueing.washout`), the largest held
    tilt the machine's budget (:func:`tilt_budget`).
 4. **The workspace limiter** (:mod:`motionbase.cueing.reach`): the held tilt pulled in on its own, then
-   the rest of the pose along the ray from it, each with a soft knee (``limits.knee``), inside every pose
-   limit tightened by 3 % (the guard's 2 % and 1 % of room), so the washout keeps itself inside the
-   workspace and the tilt is never moved by the onsets beside it; the guard
+   the rotation onsets along their ray from it, then the translations along theirs, each with a soft
+   knee (``limits.knee``) and as far as its stopping point needs, inside every pose limit tightened by
+   3.5 % (the guard's 2 % and 1.5 % of room), so the washout keeps itself inside the workspace and the
+   tilt is never moved by the onsets beside it; the guard
    (:mod:`motionbase.guard`, on the machine's compiled kernel) stands after it, offline and live, and
    keeps every pose, leg-speed and leg-force limit and the ``[motion]`` limits.
 
