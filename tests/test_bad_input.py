@@ -790,9 +790,20 @@ def test_the_plant_refuses_nan_and_inf_by_name(machine, actuator):
     InputError naming the argument (the issue: NaN in Plant.step's input came back as NaN, and
     ``forces`` at a NaN state of ideal legs gave finite forces); ``check=False`` skips it."""
     from motionbase.control import Plant
-    from motionbase.machines import load_machine_params
+    from motionbase.control.actuators import ActuatorError
+    from motionbase.machines import load_machine_params, part
 
-    plant = Plant(load_machine_params(_machine_file(machine)), actuator)
+    params = load_machine_params(_machine_file(machine))
+    if part(params, "actuator").COORDINATE_UNIT == "rad" and actuator != "ideal":
+        # a machine whose actuators turn cranks: no cylinder, and a motor only with its gearbox
+        with pytest.raises(ActuatorError):
+            Plant(params, actuator)
+        if actuator == "hydraulic":
+            return
+        params = params.replace(shared=params.shared.replace(actuator={
+            "model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
+            "viscous_friction": 0.5, "coulomb_friction": 0.2}))
+    plant = Plant(params, actuator)
     s, u = plant.rest_state()
     x = np.asarray(s[:plant.n_dof], float)
     z = np.zeros(plant.n_dof)

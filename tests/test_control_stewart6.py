@@ -4,6 +4,7 @@ conserves energy computed body by body, the compiled kinematics of the loop (leg
 forward kinematics) agree with the NumPy inverse kinematics, computed torque tracks a six-axis motion,
 and ``motionbase track`` takes a Stewart file with its DOF names."""
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -343,3 +344,28 @@ def test_an_electric_motor_with_a_gearbox_turns_the_rotary_hexapods_cranks(tmp_p
     # the ball screw's defaults (friction in N, a 55 N m motor) are not a gearbox's: each is asked for
     with pytest.raises(ActuatorError, match=r"no default .*viscous_friction, coulomb_friction"):
         actuator_from_table({"model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4})
+
+
+def test_the_plant_asks_the_machine_whether_its_actuators_turn(sp, tmp_path, capsys):
+    """The machine answers whether its actuator coordinate is an angle (its actuator part's unit): on the
+    rotary hexapod a hydraulic cylinder is refused, and an electric motor without its gearbox (a ball
+    screw's lead and defaults read at a crank: 100 N m of Coulomb friction); on the Stewart platform a
+    gearbox. The CLI says so in one line with exit status 2."""
+    from motionbase.control.actuators import ActuatorError
+    from motionbase.machines import load_machine_params
+
+    rp = load_machine_params(EXAMPLES / "rotary.toml")
+    assert Plant(rp, "ideal").kind == "ideal"
+    with pytest.raises(ActuatorError, match="^actuator.model: .*turn cranks.*hydraulic"):
+        Plant(rp, "hydraulic")
+    with pytest.raises(ActuatorError, match="^actuator.gear_ratio: .*turn cranks.*torque_max"):
+        Plant(rp, "electric")
+    geared = dataclasses.replace(sp, shared=sp.shared.replace(actuator={"model": "electric", "gear_ratio": 50}))
+    with pytest.raises(ActuatorError, match="^actuator.gear_ratio: .*change length.*lead"):
+        Plant(geared)
+    assert Plant(sp, "electric").kind == "electric" and Plant(sp, "hydraulic").kind == "hydraulic"
+    out = tmp_path / "track.csv"
+    assert main(["track", "--params", str(EXAMPLES / "rotary.toml"), "--actuator", "hydraulic", "--manoeuvre",
+                 "roll", "--samples", "61", "--output", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "hydraulic cylinder cannot drive" in err[0] and not out.exists()

@@ -203,15 +203,32 @@ _GEARED_KEYS = {"torque_max": "N m at the motor", "rotor_inertia": "kg m^2 at th
                 "viscous_friction": "N m s/rad at the crank", "coulomb_friction": "N m at the crank"}
 
 
-def actuator_from_table(table: Mapping, kind: str | None = None):
+def actuator_from_table(table: Mapping, kind: str | None = None, turning: bool | None = None):
     """The actuator of a parameter file's ``[actuator]`` table (``model`` = kind, the rest its
     parameters); ``kind`` overrides ``model``. An electric motor turning a crank through a gearbox gives
     ``gear_ratio`` (motor turns per crank turn) instead of ``lead``: the crank's angle per motor turn is
     then ``lead = 2 pi / gear_ratio`` rad, and ``force_per_torque = eta * gear_ratio`` (N m at the crank
-    per N m of the motor), ``reflected_mass = J_r gear_ratio^2`` (kg m^2 at the crank)."""
+    per N m of the motor), ``reflected_mass = J_r gear_ratio^2`` (kg m^2 at the crank).
+
+    ``turning``: whether the machine's actuator coordinate is an angle (a crank's; its actuator part's
+    ``COORDINATE_UNIT`` is ``rad``) or a length (``False``); ``None`` checks neither. On a turning
+    machine an electric actuator needs its gearbox (``gear_ratio``; a ball screw's lead and defaults,
+    read at a crank, would be wrong by orders of magnitude) and a hydraulic cylinder has nothing to
+    push; on a linear one a gearbox has no place (a ball screw gives ``lead``)."""
     table = dict(table)
     name = kind if kind is not None else table.get("model", "ideal")
     table.pop("model", None)
+    if turning and name == "hydraulic":
+        raise ActuatorError("actuator.model: this machine's actuators turn cranks (their coordinate is an "
+                            "angle): a hydraulic cylinder cannot drive them; use electric (a motor with a "
+                            "gearbox, gear_ratio) or ideal")
+    if turning and name == "electric" and "gear_ratio" not in table:
+        raise ActuatorError("actuator.gear_ratio: this machine's actuators turn cranks: an electric motor "
+                            "turns one through a gearbox; give [actuator] gear_ratio, " + ", ".join(
+                                f"{k} ({u})" for k, u in _GEARED_KEYS.items()))
+    if turning is False and "gear_ratio" in table:
+        raise ActuatorError("actuator.gear_ratio: this machine's legs change length (no crank to turn): "
+                            "an electric motor drives one through a ball screw; give lead (m per turn)")
     if "gear_ratio" in table:
         ratio = table.pop("gear_ratio")
         if name != "electric":
@@ -240,6 +257,7 @@ def actuator_from_table(table: Mapping, kind: str | None = None):
     return cls(**table)
 
 
-def make_actuator(params, kind: str | None = None):
-    """The actuator described by ``params.actuator`` (kind from ``kind`` or its ``model``)."""
-    return actuator_from_table(params.actuator, kind)
+def make_actuator(params, kind: str | None = None, turning: bool | None = None):
+    """The actuator described by ``params.actuator`` (kind from ``kind`` or its ``model``; ``turning``
+    as :func:`actuator_from_table`'s)."""
+    return actuator_from_table(params.actuator, kind, turning)

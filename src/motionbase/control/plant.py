@@ -313,7 +313,10 @@ class Plant:
         self.payload_error = float(payload_error)
         self.true_params = _with_payload(params, payload_error)
         shared = _shared(params)
-        self.actuator = make_actuator(shared, actuator)
+        from ..machines import part
+
+        turning = part(params, "actuator").COORDINATE_UNIT == "rad"   # the machine's answer: a crank's angle
+        self.actuator = make_actuator(shared, actuator, turning)
         self.kind = self.actuator.kind
         self._kind = _KIND[self.kind]
         self.kernel = kernel_for(self.true_params)
