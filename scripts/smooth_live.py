@@ -94,7 +94,8 @@ def run(path: str, rate: float, alg: str, flight, folder: Path, cueing: str | No
     out = judge(params, machine, t, x)
     states = [s for i, s in enumerate(state[k0:k1]) if i == 0 or s != state[k0 + i - 1]]
     out.update({"params": path, "rate": rate, "algorithm": alg, "ticks": int(k1 - k0), "states": states,
-                "dropped": [ln for ln in err.splitlines() if "packets received" in ln]})
+                "dropped": [ln for ln in err.splitlines() if "packets received" in ln],
+                "timing": [ln for ln in err.splitlines() if "work per tick" in ln]})
     return out
 
 
@@ -120,6 +121,8 @@ def main() -> int:
                           f"spline force beyond the range {100 * r['force_excess_share']:.2f} % of it; "
                           f"{r['ticks']} ticks, {' -> '.join(r['states'])}; "
                           f"{r['dropped'][0].split(': ', 1)[-1]}", flush=True)
+                    for ln in r["timing"]:   # the live run's own timing line
+                        print(f"{'':>24}   {ln.split(': ', 1)[-1]}", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
     bad = [r for r in rows if outside_criteria(r)]
