@@ -369,3 +369,20 @@ def test_the_plant_asks_the_machine_whether_its_actuators_turn(sp, tmp_path, cap
                  "roll", "--samples", "61", "--output", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "hydraulic cylinder cannot drive" in err[0] and not out.exists()
+
+
+def test_track_names_the_rotary_hexapods_actuators_as_cranks(tmp_path, capsys):
+    """``track`` on the rotary hexapod says what drives it in the machine's own terms (its actuator part):
+    cranks, not legs, in its summary; the report's actuator figure in the torque's unit (N m)."""
+    from motionbase.control.report import track_metrics  # noqa: F401  (the report's module loads)
+    from motionbase.machines import load_machine_params, part
+
+    out = tmp_path / "track.csv"
+    assert main(["track", "--params", str(EXAMPLES / "rotary.toml"), "--actuator", "ideal", "--controller",
+                 "ctc", "--manoeuvre", "roll", "--samples", "61", "--output", str(out), "--report",
+                 str(tmp_path / "report")]) == 0
+    said = capsys.readouterr().out
+    assert "ctc on ideal cranks" in said and " legs" not in said
+    act = part(load_machine_params(EXAMPLES / "rotary.toml"), "actuator")
+    assert (act.ELEMENT, act.FORCE_SHOWN) == ("crank", ("N m", 1.0))
+    assert (tmp_path / "report" / "actuators.png").stat().st_size > 0

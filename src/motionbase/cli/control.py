@@ -24,6 +24,7 @@ def cmd_track(args: argparse.Namespace) -> None:
     from ..control.linear import bandwidth
     from ..control.report import track_columns, write_track_report
     from ..control.simulate import track
+    from ..machines import part
     from ..tables import write_table
 
     table_output(args)
@@ -36,6 +37,7 @@ def cmd_track(args: argparse.Namespace) -> None:
     params = machine_params(args)   # any machine's, by the file's machine key
     traj = trajectory_of(args, params)
     plant = Plant(params, args.actuator, payload_error=args.payload_error)
+    act = part(params, "actuator")   # what the machine's actuators are called, for the messages
 
     def new_controller():  # the run and the linearised loop each get a fresh one (controllers keep state)
         return make_controller(
@@ -62,24 +64,25 @@ def cmd_track(args: argparse.Namespace) -> None:
                     f"of at least {need:g} Hz or a bandwidth of at most {args.rate / 20:g} Hz")
         else:
             hint = "lower --bandwidth-hz or use --controller pid"
-        # in the user's terms, not the solver's: the legs' lengths or the state itself blew up
-        why = ("the simulated legs' lengths stopped describing any pose of the machine"
+        # in the user's terms, not the solver's: the actuators' coordinates or the state itself blew up
+        why = (f"the simulated {act.COORDINATE}s stopped describing any pose of the machine"
                if isinstance(exc, KinematicsError) else "the simulated motion overflowed")
-        raise UsageError(f"the closed loop went unstable ({args.controller}, {plant.kind} legs, "
+        raise UsageError(f"the closed loop went unstable ({args.controller}, {plant.kind} {act.ELEMENT}s, "
                          f"{args.rate:g} Hz, {args.bandwidth_hz:g} Hz bandwidth: {why}): {hint}") from None
     write_table(args.output, track_columns(plant, res))
     err = abs(res.error).max(axis=0)
     shown = ", ".join(f"{a} {1e3 * e:.4g} mm" if u == "m" else f"{a} {math.degrees(e):.4g} deg"
                       for a, u, e in zip(plant.axis_names, plant.dof_units, err, strict=True))
     print(
-        f"{args.controller} on {plant.kind} legs (payload error {args.payload_error:+g}) along "
+        f"{args.controller} on {plant.kind} {act.ELEMENT}s (payload error {args.payload_error:+g}) along "
         f"{motion_name(args)}: max error {shown}; {res.t.size} steps at {args.rate:g} Hz in "
         f"{res.wall_s:.2f} s ({(res.t[-1] - res.t[0]) / res.wall_s:.0f}x real time); wrote {args.output}"
     )
     if report is not None:
         bode = bandwidth(plant, new_controller())
         metrics, files = write_track_report(
-            plant, res, report, bode, title=f"{args.controller}, {plant.kind} legs, {motion_name(args)}"
+            plant, res, report, bode,
+            title=f"{args.controller}, {plant.kind} {act.ELEMENT}s, {motion_name(args)}"
         )
         bw = ", ".join(
             f"{k} {'> Nyquist' if v is None else f'{v:.3g} Hz'}" for k, v in bode["bandwidth_hz"].items()

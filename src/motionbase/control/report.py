@@ -133,19 +133,23 @@ def write_track_report(
     fig.suptitle(f"{title}: tracking (error = reference - actual)")
     save(fig, "tracking")
 
+    from ..machines import part
+
+    act = part(plant.params, "actuator")   # what the machine's actuators are, and their units
+    el, (f_unit, f_scale) = act.ELEMENT, act.FORCE_SHOWN
     rows = 2 if plant.kind != "ideal" else 1
     fig, axes = plt.subplots(rows, 1, figsize=(12, 3.8 * rows), sharex=True, squeeze=False)
     for i in range(m):
-        axes[0, 0].plot(res.t, res.f[:, i] / 1e3, lw=1.0, label=f"leg {i + 1}")
-    axes[0, 0].set_ylabel("applied leg force [kN]")
+        axes[0, 0].plot(res.t, res.f[:, i] * f_scale, lw=1.0, label=f"{el} {i + 1}")
+    axes[0, 0].set_ylabel(f"applied {act.FORCE} [{f_unit}]")
     axes[0, 0].legend(loc="best", fontsize=8)
     if plant.kind == "hydraulic":
         ax = axes[1, 0]
         for i in range(m):
             ax.plot(res.t, res.state[:, a0 + 2 + 4 * i] / 1e5, lw=1.0, color=f"C{i}",
-                    label=f"p_a leg {i + 1}")
+                    label=f"p_a {el} {i + 1}")
             ax.plot(res.t, res.state[:, a0 + 3 + 4 * i] / 1e5, lw=1.0, color=f"C{i}", ls="--",
-                    label=f"p_b leg {i + 1}")
+                    label=f"p_b {el} {i + 1}")
         ax.set_ylabel("chamber pressure [bar]")
         ax2 = ax.twinx()
         for i in range(m):
@@ -154,7 +158,7 @@ def write_track_report(
         ax.legend(loc="best", fontsize=7, ncol=3)
     elif plant.kind == "electric":
         for i in range(m):
-            axes[1, 0].plot(res.t, res.state[:, a0 + i], lw=1.0, label=f"leg {i + 1}")
+            axes[1, 0].plot(res.t, res.state[:, a0 + i], lw=1.0, label=f"{el} {i + 1}")
         axes[1, 0].set_ylabel("motor torque [N m]")
         axes[1, 0].legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SYMBOL",
+__all__ = ["ELEMENT", "COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT",
+           "FORCE_SYMBOL",
            "FORCE_SIGNS", "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
 
+ELEMENT = "crank"
 COORDINATE, COORDINATE_UNIT = "crank angle", "rad"
 RATE, RATE_UNIT = "crank speed", "rad/s"
 FORCE, FORCE_UNIT = "motor torque", "N m"

@@ -3,6 +3,8 @@ figures, messages and tables (the units of the machine model's ``q``, ``dq`` and
 
 Every room's ``actuator`` module offers the same names:
 
+``ELEMENT``
+    what one actuator is called in a figure's legend or a summary (``"leg"``: ``leg 1``, ``ideal legs``);
 ``COORDINATE``, ``COORDINATE_UNIT``
     what the actuator coordinate ``q`` is (``"leg length"``) and its unit (SI, ``"m"``);
 ``RATE``, ``RATE_UNIT``
@@ -24,9 +26,11 @@ Here three prismatic legs: lengths in m, forces in N, positive pushing the platf
 
 from __future__ import annotations
 
-__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SYMBOL",
+__all__ = ["ELEMENT", "COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT",
+           "FORCE_SYMBOL",
            "FORCE_SIGNS", "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
 
+ELEMENT = "leg"
 COORDINATE, COORDINATE_UNIT = "leg length", "m"
 RATE, RATE_UNIT = "leg speed", "m/s"
 FORCE, FORCE_UNIT = "leg force", "N"

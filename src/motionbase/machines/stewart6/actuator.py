@@ -8,6 +8,7 @@ from ..rph3.actuator import (
     COORDINATE,
     COORDINATE_SHOWN,
     COORDINATE_UNIT,
+    ELEMENT,
     FORCE,
     FORCE_SHOWN,
     FORCE_SIGNS,
@@ -19,5 +20,6 @@ from ..rph3.actuator import (
     TABLE,
 )
 
-__all__ = ["COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT", "FORCE_SYMBOL",
+__all__ = ["ELEMENT", "COORDINATE", "COORDINATE_UNIT", "RATE", "RATE_UNIT", "FORCE", "FORCE_UNIT",
+           "FORCE_SYMBOL",
            "FORCE_SIGNS", "COORDINATE_SHOWN", "FORCE_SHOWN", "TABLE", "LIMITS"]
