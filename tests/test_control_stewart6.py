@@ -360,7 +360,8 @@ def test_the_plant_asks_the_machine_whether_its_actuators_turn(sp, tmp_path, cap
         Plant(rp, "hydraulic")
     with pytest.raises(ActuatorError, match="^actuator.gear_ratio: .*turn cranks.*torque_max"):
         Plant(rp, "electric")
-    geared = dataclasses.replace(sp, shared=sp.shared.replace(actuator={"model": "electric", "gear_ratio": 50}))
+    geared = dataclasses.replace(sp, shared=sp.shared.replace(actuator={"model": "electric",
+                                                                        "gear_ratio": 50}))
     with pytest.raises(ActuatorError, match="^actuator.gear_ratio: .*change length.*lead"):
         Plant(geared)
     assert Plant(sp, "electric").kind == "electric" and Plant(sp, "hydraulic").kind == "hydraulic"

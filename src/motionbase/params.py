@@ -445,13 +445,15 @@ def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None,
     changes: dict[str, Any] = {}
     data = dict(data)
     machine = data.pop("machine", "rph3")
-    if machine == "stewart6":
-        raise ParameterError('machine = "stewart6": this command runs the paper\'s machine (rph3) only '
-                             "(a stewart6 file goes to kinematics, fk, forces, compare, size, check, "
+    if machine != "rph3":
+        from .machines.base import ROOMS  # the machines' registry knows their names (only on this error)
+
+        if machine not in ROOMS:
+            raise ParameterError(f"machine: unknown machine {machine!r} (known: {', '.join(ROOMS)})")
+        raise ParameterError(f'machine = "{machine}": this command runs the paper\'s machine (rph3) only '
+                             "(another machine's file goes to kinematics, fk, forces, compare, size, check, "
                              "workspace, urdf, cue, live, track, excite, identify, view, sweep, optimize, "
                              "machines compare)")
-    if machine != "rph3":
-        raise ParameterError(f"machine: unknown machine {machine!r} (known: rph3, stewart6)")
 
     def walk(node: Mapping[str, Any], prefix: str) -> None:
         for key, value in node.items():
