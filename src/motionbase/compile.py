@@ -66,13 +66,17 @@ def _washout(params) -> None:
 
 def _loops(params) -> None:
     from .control import Plant
+    from .control.actuators import ACTUATORS, ActuatorError
     from .control.controllers import CONTROLLERS, make_controller
     from .control.simulate import track
     from .machines import part
 
     _, traj = part(params, "motion").compare_manoeuvres(params, 5, 0.02)[0]   # a heave cycloid in 20 ms
-    for act in ("ideal", "hydraulic", "electric"):
-        plant = Plant(params, act)
+    for act in ACTUATORS:
+        try:
+            plant = Plant(params, act)
+        except ActuatorError:   # not this machine's (a cylinder on a crank, a motor without its gearbox)
+            continue
         for name in CONTROLLERS:
             track(plant, make_controller(name, params, plant), traj, settle=0.0)
 
