@@ -494,3 +494,72 @@ def test_a_motion_that_leaves_the_assembly_is_checked_and_sized_alike(tmp_path, 
     for row in table["legs"]:
         for name, v in row["margins"].items():
             assert v == pytest.approx(got["smallest_margin"][name], rel=1e-12)
+
+
+# ------------------------------------------------------------------------------ a seeded family of machines
+@pytest.mark.parametrize("k", [0, 1])
+def test_every_command_runs_on_a_member_of_the_seeded_family(tmp_path, capsys, k):
+    """Machines drawn by the cueing fit's generator (test_cueing_fit.rotary_family: radii, crank and rod
+    lengths within 20 % of examples/rotary.toml's, seeded): kinematics (the IK's crank angles and every
+    rod closed to 1e-12 m), forces (the two routes within 1e-6 of the peak), size (the peaks are the
+    forces' and the kinematics' maxima), check (every axis's manoeuvre within limits, the margins the
+    forces'), workspace (neutral inside each axis's excursion), view (the scene closes every loop)."""
+    from test_cueing_fit import rotary_family
+
+    rng = np.random.default_rng(50)
+    for j in range(k + 1):
+        path = rotary_family(rng, tmp_path, j)
+    params = load_machine_params(path)
+    model = machine_model(params)
+    f = str(path)
+    # kinematics: the crank angles are the IK's, and every rod keeps its length
+    kin = tmp_path / "k.csv"
+    assert run(capsys, "kinematics", "--params", f, "--manoeuvre", "rph", "--samples", "31", "--output",
+               str(kin))[0] == 0
+    cols = read_csv_columns(kin)
+    x = np.stack([cols[n] for n in model.dof_names], 1)
+    q = _columns(cols, "q")
+    np.testing.assert_allclose(q, model.inverse_kinematics(x).q, rtol=0, atol=1e-12)
+    c = params.base_points + params.crank_length * (np.cos(q)[..., None] * params.crank_directions
+                                                    + np.sin(q)[..., None] * np.array([0.0, 0.0, 1.0]))
+    A = np.asarray(part(params, "kinematics").inverse_kinematics(params, x)["A"])   # the rods' platform ends
+    assert np.abs(np.linalg.norm(A - c, axis=-1) - params.rod_length).max() < 1e-12
+    # forces by both routes
+    both = tmp_path / "both.csv"
+    assert run(capsys, "forces", "--params", f, "--manoeuvre", "rph", "--samples", "31", "--method", "both",
+               "--output", str(both))[0] == 0
+    fc = read_csv_columns(both)
+    noc = np.stack([fc[f"f{i}_noc"] for i in LEGS], 1)
+    assert np.abs(_columns(fc, "df")).max() < 1e-6 * np.abs(noc).max()
+    # size: its peaks are the forces' and the kinematics' maxima
+    size = tmp_path / "s.json"
+    assert run(capsys, "size", "--params", f, "--manoeuvre", "rph", "--samples", "31", "--output",
+               str(size))[0] == 0
+    for row in json.loads(size.read_text())["legs"]:
+        i = row["leg"]
+        assert row["push_N"] == pytest.approx(max(noc[:, i - 1].max(), 0.0), rel=1e-9)
+        assert row["speed_m_s"] == pytest.approx(np.abs(cols[f"dq{i}"]).max(), rel=1e-12)
+    # check: every axis's own manoeuvre within limits, and the torque margins are the forces'
+    code, out, _ = run(capsys, "check", "--params", f, "--manoeuvre", "all", "--samples", "31")
+    assert code == 0 and out.strip().splitlines()[-1] == "all: 6 of 6 DOF manoeuvres within limits"
+    result = tmp_path / "c.json"
+    assert run(capsys, "check", "--params", f, "--manoeuvre", "rph", "--samples", "31", "--between", "0",
+               "--output", str(result))[0] == 0
+    lo, hi = params.torque_range
+    got = json.loads(result.read_text())["smallest_margin"]
+    for i in LEGS:
+        assert got[f"torque_range leg {i}"] == pytest.approx(
+            min(noc[:, i - 1].min() - lo, hi - noc[:, i - 1].max()), rel=1e-9)
+    # workspace: neutral lies inside every axis's excursion
+    ws = tmp_path / "w.json"
+    assert run(capsys, "workspace", "--params", f, "--output", str(ws))[0] in (0, None)
+    neutral = dict(zip(model.dof_names, params.neutral_pose, strict=True))
+    for axis, row in json.loads(ws.read_text())["axes"].items():
+        lo_x, hi_x = row["excursion"]
+        assert lo_x < 0.0 < hi_x if axis != "heave" else lo_x < neutral["heave"] < hi_x, axis
+    # view: the scene's tree closes every loop at the motion's poses
+    from motionbase.pinocchio_model import loop_residual
+
+    sc = part(params, "viewer").scene(params)
+    frames = sc.tree_configuration(x[::5])
+    assert max(float(np.abs(loop_residual(sc.chain, qt)).max()) for qt in frames) < 1e-9

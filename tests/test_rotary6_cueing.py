@@ -378,18 +378,40 @@ def _judge_live_log(log, rp, model):
     tau = model.leg_forces(x, dx, ddx, route="analytic")
     assert rp.torque_range[0] < tau.min() and tau.max() < rp.torque_range[1]
     assert np.degrees(transmission_angles(rp, x)).max() < rp.transmission_max_deg
-    return cols, x, np.asarray(cols["state"]) == "running"
+    running = np.asarray(cols["state"]) == "running"
+    # the cueing fit's criterion (tests/test_cueing_fit.py): the guard a net, limiting or braking at most
+    # 1 % of the running ticks
+    acted = np.isin(np.asarray(cols["guard"])[running], ("limited", "braked")).mean()
+    print(f"guard limited or braked {acted:.2%} of {running.sum()} running ticks")
+    assert acted <= 0.01, acted
+    return cols, x, running
 
 
-def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, rp, model):
+@pytest.fixture(scope="module", params=["example", "family"])
+def live_machine(request, tmp_path_factory, rp, model):
+    """The machine a live test drives: examples/rotary.toml, and a member of the cueing fit's seeded
+    family (test_cueing_fit.rotary_family: radii, crank and rod lengths within 20 % of the example's)."""
+    if request.param == "example":
+        return ROTARY, rp, model
+    from test_cueing_fit import rotary_family
+
+    from motionbase.machines import load_machine_params, machine_model
+
+    path = rotary_family(np.random.default_rng(52), tmp_path_factory.mktemp("family"), 0)
+    params = load_machine_params(path)
+    return str(path), params, machine_model(params)
+
+
+def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, live_machine):
     """``live --source jsbsim:`` on the rotary hexapod (15 s of the take-off, the virtual clock), judged from
     its log alone (:func:`_judge_live_log`), and the platform pitched nose up as the aircraft accelerates
     down the runway (the cue's sign)."""
     import subprocess
     import sys
 
+    path, rp, model = live_machine
     log = tmp_path / "live.csv"
-    argv = ["live", "--source", "jsbsim:c172_takeoff_climb_turn", "--params", ROTARY, "--duration", "15",
+    argv = ["live", "--source", "jsbsim:c172_takeoff_climb_turn", "--params", path, "--duration", "15",
             "--engage", "1", "--log", str(log), "--quiet", "--realtime", "off"]
     p = subprocess.run([sys.executable, "-m", "motionbase", *argv], capture_output=True, text=True,
                        timeout=300)
@@ -399,7 +421,7 @@ def test_a_jsbsim_flight_drives_the_rotary_hexapod_live(tmp_path, rp, model):
     assert x[running, 4].min() < -0.005   # nose up (pitch < 0 in the platform's axes) on the take-off run
 
 
-def test_a_game_drives_the_rotary_hexapod_live(tmp_path, rp, model):
+def test_a_game_drives_the_rotary_hexapod_live(tmp_path, live_machine):
     """A car as a game sends it: ``motionbase drive circle --send forza:`` (the right-hand 40 m circle at
     12 m/s, Forza's Data Out at 60 Hz, wall-clock paced) into ``live --source forza:`` on the rotary
     hexapod. Judged from the log alone (:func:`_judge_live_log`); every datagram taken; through the
@@ -410,9 +432,10 @@ def test_a_game_drives_the_rotary_hexapod_live(tmp_path, rp, model):
 
     from livetools import free_port
 
+    path, rp, model = live_machine
     port = free_port()
     log = tmp_path / "forza.csv"
-    argv = ["live", "--source", f"forza:127.0.0.1:{port}", "--params", ROTARY, "--engage", "1",
+    argv = ["live", "--source", f"forza:127.0.0.1:{port}", "--params", path, "--engage", "1",
             "--park-after", "1", "--log", str(log), "--quiet", "--realtime", "off"]
     live = subprocess.Popen([sys.executable, "-m", "motionbase", *argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
