@@ -168,10 +168,22 @@ def test_analytic_linearisation_agrees_with_finite_differences(machine, actuator
     """The plant's ``A, B, C, D`` by the analytical rigid body (and the actuators' equations per leg)
     equal the central differences of the whole compiled right-hand side, row by row."""
     from motionbase.control import Plant
+    from motionbase.control.actuators import ActuatorError
     from motionbase.control.linear import linearize_plant, plant_matrices, plant_matrices_fd
+    from motionbase.machines import part
 
     n = machine.n_dof
-    plant = Plant(machine.params, actuator, payload_error=0.2)
+    params = machine.params
+    if part(params, "actuator").COORDINATE_UNIT == "rad" and actuator != "ideal":
+        # cranks: no cylinder turns one, and a motor turns one through its gearbox
+        with pytest.raises(ActuatorError):
+            Plant(params, actuator)
+        if actuator == "hydraulic":
+            return
+        params = params.replace(shared=params.shared.replace(actuator={
+            "model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
+            "viscous_friction": 0.5, "coulomb_friction": 0.2}))
+    plant = Plant(params, actuator, payload_error=0.2)
     x, dx, _ = _states(machine, 1, seed=5)
     s, u = plant.rest_state(x[0])
     s[n:2 * n] = dx[0] / 4          # moving: not an equilibrium

@@ -163,8 +163,12 @@ def test_stewart_files_load_and_the_rph3_commands_refuse_them_in_one_line(tmp_pa
     assert len(err) == 1 and "stewart6" in err[0]
     other = tmp_path / "o.toml"
     other.write_text('machine = "hexapod9"\n')
-    with pytest.raises(ParameterError, match=r"unknown machine 'hexapod9' \(known: rph3, stewart6, rotary6"):
+    with pytest.raises(ParameterError, match='machine = "hexapod9": this command runs the paper'):
         load_params(other)
+    from motionbase.machines import load_machine_params
+
+    with pytest.raises(ParameterError, match=r"unknown machine 'hexapod9' \(known: rph3, stewart6, rotary6"):
+        load_machine_params(other)   # the machines' registry: any machine's commands
     rotary = "examples/rotary.toml"   # the third machine too (the tests run from the checkout)
     assert main(["paper", "--params", str(rotary), "--out", str(tmp_path / "study2")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -445,11 +445,7 @@ def params_from_dict(data: Mapping[str, Any], base: Parameters | None = None,
     changes: dict[str, Any] = {}
     data = dict(data)
     machine = data.pop("machine", "rph3")
-    if machine != "rph3":
-        from .machines.base import ROOMS  # the machines' registry knows their names (only on this error)
-
-        if machine not in ROOMS:
-            raise ParameterError(f"machine: unknown machine {machine!r} (known: {', '.join(ROOMS)})")
+    if machine != "rph3":   # another machine's file, or an unknown name (the machines' registry lists them)
         raise ParameterError(f'machine = "{machine}": this command runs the paper\'s machine (rph3) only '
                              "(another machine's file goes to kinematics, fk, forces, compare, size, check, "
                              "workspace, urdf, cue, live, track, excite, identify, view, sweep, optimize, "
