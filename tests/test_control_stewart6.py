@@ -387,3 +387,45 @@ def test_track_names_the_rotary_hexapods_actuators_as_cranks(tmp_path, capsys):
     act = part(load_machine_params(EXAMPLES / "rotary.toml"), "actuator")
     assert (act.ELEMENT, act.FORCE_SHOWN) == ("crank", ("N m", 1.0))
     assert (tmp_path / "report" / "actuators.png").stat().st_size > 0
+
+
+def test_the_geared_motors_speed_limit_holds_the_cranks_back(tmp_path):
+    """``speed_max`` of a motor turning a crank through a 50:1 gearbox: an 8 deg, 1 Hz roll asks its
+    motors for 126 rad/s. Below it (314 rad/s, 3000 rpm) tracking is as without a limit; at 100 rad/s the
+    motors turn at most 110 % of it (the crank rates of the plant's poses by the machine's IK, times the
+    ratio by hand), the torque-speed curve by hand at its corners, and the roll lags as a slower motor
+    must."""
+    from motionbase.control.actuators import ActuatorError, actuator_from_table
+    from motionbase.control.report import track_metrics
+    from motionbase.machines import load_machine_params, machine_model
+
+    table = ('\n[actuator]\nmodel = "electric"\ngear_ratio = 50\ntorque_max = 4.0\nrotor_inertia = 2e-4\n'
+             'viscous_friction = 0.5\ncoulomb_friction = 0.2\n')
+    amp = math.radians(8.0)
+    got = {}
+    for limit in (None, 314.0, 100.0):
+        path = tmp_path / f"rotary_{limit}.toml"
+        path.write_text((EXAMPLES / "rotary.toml").read_text() + table
+                        + ("" if limit is None else f"speed_max = {limit}\n"))
+        rp = load_machine_params(path)
+        plant = Plant(rp)
+        x0 = np.asarray(rp.neutral_pose, float)
+        t = np.arange(0.0, 2.5 + 1e-9, 1e-3)
+        ref = Trajectory(t, *roll_reference(x0, "sine", t, amp=amp))
+        res = track(plant, make_controller("ctc", rp, plant), ref, settle=0.2)
+        tt = res.t[res.given]
+        err = np.abs(roll_reference(x0, "sine", tt, amp=amp)[0] - res.x[res.given])[tt >= 1.0, ROLL].max()
+        n = plant.n_dof
+        dtheta = machine_model(rp).inverse_kinematics(res.state[:, :n], res.state[:, n:2 * n]).dq
+        speed = 50.0 * np.abs(dtheta).max()
+        assert max(track_metrics(plant, res)["peak_motor_speed_rad_s"]) == pytest.approx(speed, rel=1e-9)
+        got[limit] = (err, speed)
+    assert got[None][1] > 120.0                       # what the roll asks of the motors
+    assert got[314.0][0] == pytest.approx(got[None][0], rel=1e-6)
+    assert got[100.0][1] <= 110.0 and got[100.0][0] > 10 * got[None][0]
+    a = actuator_from_table({"model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
+                             "viscous_friction": 0.5, "coulomb_friction": 0.2, "speed_max": 100.0})
+    assert [a.torque_cap(w) for w in (0.0, 90.0, 95.0, 100.0, 110.0, 200.0)] == pytest.approx(
+        [4.0, 4.0, 2.0, 0.0, -4.0, -4.0], abs=1e-12)
+    with pytest.raises(ActuatorError, match="actuator.speed_max: must be > 0"):
+        actuator_from_table({"model": "electric", "speed_max": -1.0})

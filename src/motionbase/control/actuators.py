@@ -24,7 +24,11 @@ Each leg has one actuator along its axis; ``f_i`` is the force it applies to its
   rotor's inertia is reflected onto the leg; the motor torque follows the command through
   the current loop, ``tau' = (sat(u) - tau)/T_e``, ``|u| <= tau_max``. Defaults: a 55 N m
   servo motor with a 1.2e-3 kg m^2 rotor on a 20 mm-lead screw (15.6 kN, the spec's push
-  limit; 1 m/s at 3000 rpm), a 1 ms current loop.
+  limit; 1 m/s at 3000 rpm), a 1 ms current loop. ``speed_max`` (rad/s at the motor, default none): the
+  most torque in the motor's direction of turning is ``torque_max`` up to 90 % of it and falls linearly to
+  zero at it (the drive's voltage limit, a servo's torque-speed curve reduced to its corner); the motor
+  speed is ``(2 pi / lead) q'``; back-driven past ``speed_max`` it brakes, down to ``-torque_max`` at
+  110 % of it.
 
 Parameters come from the ``[actuator]`` table of the parameter file, ``model`` choosing
 the kind; a bad key or value raises :class:`ActuatorError` naming ``actuator.<key>``.
@@ -48,9 +52,11 @@ class ActuatorError(ValueError):
     """An actuator name or parameter is invalid (the message names ``actuator.<key>``)."""
 
 
-def _check(obj, positive=(), nonneg=()) -> None:
+def _check(obj, positive=(), nonneg=(), may_be_inf=()) -> None:
     for f in fields(obj):
         v = getattr(obj, f.name)
+        if f.name in may_be_inf and isinstance(v, (int, float)) and v == math.inf:
+            continue
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ActuatorError(f"actuator.{f.name}: expected a finite number, got {v!r}")
     for name in positive:
@@ -164,6 +170,7 @@ class ElectricActuator:
     viscous_friction: float = 200.0
     coulomb_friction: float = 100.0
     friction_velocity: float = 0.01
+    speed_max: float = math.inf
 
     kind = "electric"
     n_states = 1
@@ -172,8 +179,9 @@ class ElectricActuator:
     input_name = "tau{i}_Nm"  # the commanded motor torque, N m
 
     def __post_init__(self) -> None:
-        _check(self, positive=("lead", "efficiency", "torque_max", "current_loop_time", "friction_velocity"),
-               nonneg=("rotor_inertia", "viscous_friction", "coulomb_friction"))
+        _check(self, positive=("lead", "efficiency", "torque_max", "current_loop_time", "friction_velocity",
+                               "speed_max"),
+               nonneg=("rotor_inertia", "viscous_friction", "coulomb_friction"), may_be_inf=("speed_max",))
         if not self.efficiency <= 1:
             raise ActuatorError(f"actuator.efficiency: must be at most 1, got {self.efficiency:g}")
 
@@ -187,9 +195,26 @@ class ElectricActuator:
         """``J_r (2 pi / lead)^2`` (kg): the rotor's inertia seen along the leg."""
         return self.rotor_inertia * (2 * math.pi / self.lead) ** 2
 
+    @property
+    def motor_speed_per_rate(self) -> float:
+        """``2 pi / lead``: the motor's speed (rad/s) per unit of the actuator's rate (m/s of a leg; rad/s of
+        a crank through a gearbox, where it is the gear ratio)."""
+        return 2 * math.pi / self.lead
+
+    def torque_cap(self, motor_speed: float) -> float:
+        """The most torque the motor gives in its direction of turning at ``motor_speed`` (rad/s):
+        ``torque_max`` up to 90 % of ``speed_max``, falling linearly to zero at ``speed_max`` (the drive's
+        voltage limit) and on to ``-torque_max`` (braking: back-driven past its speed, the motor
+        generates) at 110 %; against its turning it gives ``torque_max``."""
+        if math.isinf(self.speed_max):
+            return self.torque_max
+        w = abs(motor_speed)
+        return self.torque_max * min(1.0, max(-1.0, (self.speed_max - w) / (0.1 * self.speed_max)))
+
     def vector(self) -> np.ndarray:
         return np.array([self.force_per_torque, self.reflected_mass, self.torque_max, self.current_loop_time,
-                         self.viscous_friction, self.coulomb_friction, self.friction_velocity])
+                         self.viscous_friction, self.coulomb_friction, self.friction_velocity,
+                         self.speed_max, self.motor_speed_per_rate])
 
     def stiffest_mode(self, params) -> float:
         return 1.0 / self.current_loop_time

@@ -188,7 +188,13 @@ def _rhs(mid, n, th, kind, ap, s, u, ds, f, w):
         _solve(M, rhs, ddx, aug)
         for i in range(n):
             f[i] = kt * s[a0 + i] - mr * _leg_acceleration(J, bias, ddx, i) - _friction(ap, 4, dq[i])
-            ds[a0 + i] = (min(tmax, max(-tmax, u[i])) - s[a0 + i]) / te
+            uc = min(tmax, max(-tmax, u[i]))
+            wm = ap[8] * dq[i]                   # the motor's speed
+            if wm != 0.0 and ap[7] < math.inf:   # the torque-speed curve, in the direction of turning
+                sg = 1.0 if wm > 0.0 else -1.0
+                cap = tmax * min(1.0, max(-1.0, (ap[7] - abs(wm)) / (0.1 * ap[7])))
+                uc = sg * min(sg * uc, cap)
+            ds[a0 + i] = (uc - s[a0 + i]) / te
     for j in range(n):
         ds[j] = dx[j]
         ds[n + j] = ddx[j]

@@ -84,6 +84,16 @@ def track_metrics(plant: Plant, res: TrackResult, bode: dict | None = None) -> d
         out["peak_valve_opening"] = [float(v) for v in np.abs(res.state[:, a0::4]).max(axis=0)]
     if plant.kind == "electric":
         out["peak_torque_Nm"] = [float(v) for v in np.abs(res.state[:, a0:a0 + plant.n_legs]).max(axis=0)]
+        # the motors' speeds from the actuators' rates (the legs' or the cranks', by the machine's IK)
+        from ..machines import machine_model
+
+        n = plant.n_dof
+        ik = machine_model(plant.params).inverse_kinematics(res.state[:, :n], res.state[:, n:a0])
+        dq = np.asarray(ik.dq)
+        out["peak_motor_speed_rad_s"] = [float(v) for v in
+                                         np.abs(plant.actuator.motor_speed_per_rate * dq).max(axis=0)]
+        out["motor_speed_max_rad_s"] = (None if math.isinf(plant.actuator.speed_max)
+                                        else float(plant.actuator.speed_max))
     if bode is not None:
         out["closed_loop"] = {
             "stable": bool(bode["stable"]),
