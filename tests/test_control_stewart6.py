@@ -429,3 +429,25 @@ def test_the_geared_motors_speed_limit_holds_the_cranks_back(tmp_path):
         [4.0, 4.0, 2.0, 0.0, -4.0, -4.0], abs=1e-12)
     with pytest.raises(ActuatorError, match="actuator.speed_max: must be > 0"):
         actuator_from_table({"model": "electric", "speed_max": -1.0})
+
+
+def test_a_low_motor_speed_limit_holds_at_a_slow_control_rate():
+    """The torque-speed curve's slope is a feedback through the current loop (``tau_max / (0.1 speed_max)``
+    per rad/s): at a 10 rad/s limit through 50:1 it is stiffer than the current loop itself, and the
+    substeps must resolve it. The curve brakes with the whole torque past 110 % of ``speed_max``, so a
+    resolved motor turns little faster than that, at any control rate; at 500 Hz with one 2 ms substep
+    (the current loop's own rule) the torque chattered and the motors ran at 18.4 rad/s."""
+    from motionbase.control.report import track_metrics
+    from motionbase.machines import load_machine_params
+
+    rp = load_machine_params(EXAMPLES / "rotary.toml")
+    rp = rp.replace(shared=rp.shared.replace(actuator={
+        "model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
+        "viscous_friction": 0.5, "coulomb_friction": 0.2, "speed_max": 10.0}))
+    plant = Plant(rp)
+    x0 = np.asarray(rp.neutral_pose, float)
+    t = np.arange(0.0, 1.5 + 1e-9, 1e-3)
+    ref = Trajectory(t, *roll_reference(x0, "sine", t, amp=math.radians(8.0)))
+    for rate in (1000.0, 500.0):
+        res = track(plant, make_controller("ctc", rp, plant), ref, rate=rate, settle=0.2)
+        assert max(track_metrics(plant, res)["peak_motor_speed_rad_s"]) <= 1.1 * 10.0, rate

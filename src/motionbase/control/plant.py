@@ -16,8 +16,9 @@ It is integrated by classical RK4 with the command held over each control period
 to resolve the stiffest actuator mode: ``h <= 2 / w_max`` (inside RK4's stability region,
 which reaches 2.78 on the negative real axis), ``w_max`` the larger of the servo-valve's
 mode and the chamber-pressure build-up through the orifice at the current chamber
-volumes (hydraulic), or ``1/T_e`` (electric current loop). Halving the substeps changes
-the RPH closed-loop poses by less than 1e-8 (measured).
+volumes (hydraulic), or ``1/T_e`` (electric current loop; with ``speed_max``, the larger of it and
+the torque-speed curve's slope through the machine's inertia, :func:`_stiffness`). Halving the
+substeps changes the RPH closed-loop poses by less than 1e-8 (measured).
 
 A payload the controller does not know is modelled by ``payload_error``: the plant's
 platform mass and inertia are ``(1 + e)`` times those of the parameters.
@@ -203,6 +204,33 @@ def _rhs(mid, n, th, kind, ap, s, u, ds, f, w):
 @nb.njit(**_JIT)
 def _stiffness(mid, n, th, kind, ap, s, w_base, w):
     """The fastest mode at state ``s`` (rad/s) for the substeps."""
+    if kind == 2 and ap[7] < math.inf:
+        # an electric motor's torque-speed curve: between 90 % and 110 % of speed_max its torque falls by
+        # k = tau_max / (0.1 speed_max) per rad/s, fed back through the current loop and the machine's
+        # inertia: s^2 + s / T_e + mu / T_e = 0 with mu the largest of k_t r k J (A + m_r J)^-1 (bounded by
+        # its row sums), so the pair's |s| is sqrt(mu / T_e) (without it, a 10 rad/s limit stepped at 2 ms
+        # chattered the torque and let the motors run at 184 % of it)
+        Jm, A, M = w[_PJ:_PJ + n * n].reshape((n, n)), w[_PA:_PA + n * n].reshape((n, n)), \
+            w[_PM:_PM + n * n].reshape((n, n))
+        b, y, aug, work = w[_PF0:_PF0 + n], w[_PR:_PR + n], w[_PAUG:_PAUG + n * (n + 1)], w[_PW:]
+        legs(mid, th, s[0:n], s[n:2 * n], w[_PQ:_PQ + n], w[_PDQ:_PDQ + n], w[_PB:_PB + n], Jm, work)
+        affine(mid, th, s[0:n], s[n:2 * n], b, A, work)
+        for i in range(n):
+            for j in range(n):
+                M[j, i] = A[i, j] + ap[1] * Jm[i, j]   # transposed: row i of J M^-1 is M^-T J_i
+        g = 0.0
+        for i in range(n):
+            for j in range(n):
+                b[j] = Jm[i, j]
+            _solve(M, b, y, aug)
+            r = 0.0
+            for j in range(n):
+                r += abs(y[j])
+            g = max(g, r)
+        mu = ap[0] * ap[8] * ap[2] / (0.1 * ap[7]) * g
+        if not mu < math.inf:   # a singular pose: the right-hand side says so
+            return w_base
+        return max(w_base, math.sqrt(mu / ap[3]))
     if kind != 1:
         return w_base
     aa, ab, qc, stroke, v0, beta = ap[2], ap[3], ap[4], ap[5], ap[6], ap[7]
