@@ -451,3 +451,27 @@ def test_a_low_motor_speed_limit_holds_at_a_slow_control_rate():
     for rate in (1000.0, 500.0):
         res = track(plant, make_controller("ctc", rp, plant), ref, rate=rate, settle=0.2)
         assert max(track_metrics(plant, res)["peak_motor_speed_rad_s"]) <= 1.1 * 10.0, rate
+
+
+def test_the_actuator_option_runs_a_file_that_describes_another_actuator(tmp_path, capsys):
+    """``track --actuator K`` overrides the file's ``actuator.model``: a rotary file describing its geared
+    motor runs ``--actuator ideal`` (it was refused: 'only an electric actuator has a gearbox, not
+    ideal'), a Stewart file describing its cylinders runs ``--actuator electric`` on the ball screw's
+    defaults; without the option each runs its own table."""
+    from motionbase.control.actuators import actuator_from_table
+
+    geared = {"model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
+              "viscous_friction": 0.5, "coulomb_friction": 0.2, "speed_max": 100.0}
+    assert actuator_from_table(geared, "ideal", turning=True).kind == "ideal"
+    assert actuator_from_table(geared, turning=True).speed_max == 100.0
+    hyd = actuator_from_table({"model": "hydraulic", "supply_pressure": 15e6}, "electric", turning=False)
+    assert hyd.kind == "electric" and hyd.lead == actuator_from_table({"model": "electric"}).lead
+    # a table without a model keeps its keys for the kind asked (nothing to say they are another's)
+    assert actuator_from_table({"supply_pressure": 15e6}, "hydraulic").supply_pressure == 15e6
+    path = tmp_path / "rotary.toml"
+    path.write_text((EXAMPLES / "rotary.toml").read_text() + "\n[actuator]\n"
+                    + "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in geared.items()))
+    out = tmp_path / "track.csv"
+    assert main(["track", "--params", str(path), "--actuator", "ideal", "--manoeuvre", "roll",
+                 "--samples", "61", "--output", str(out)]) == 0
+    assert "on ideal cranks" in capsys.readouterr().out and out.exists()

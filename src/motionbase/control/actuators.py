@@ -230,8 +230,10 @@ _GEARED_KEYS = {"torque_max": "N m at the motor", "rotor_inertia": "kg m^2 at th
 
 def actuator_from_table(table: Mapping, kind: str | None = None, turning: bool | None = None):
     """The actuator of a parameter file's ``[actuator]`` table (``model`` = kind, the rest its
-    parameters); ``kind`` overrides ``model``. An electric motor turning a crank through a gearbox gives
-    ``gear_ratio`` (motor turns per crank turn) instead of ``lead``: the crank's angle per motor turn is
+    parameters); ``kind`` overrides ``model`` (a table naming another model is that model's: ``kind`` then
+    takes its defaults, so ``track --actuator ideal`` runs a file that describes its geared motor). An
+    electric motor turning a crank through a gearbox gives ``gear_ratio`` (motor turns per crank turn)
+    instead of ``lead``: the crank's angle per motor turn is
     then ``lead = 2 pi / gear_ratio`` rad, and ``force_per_torque = eta * gear_ratio`` (N m at the crank
     per N m of the motor), ``reflected_mass = J_r gear_ratio^2`` (kg m^2 at the crank).
 
@@ -241,8 +243,10 @@ def actuator_from_table(table: Mapping, kind: str | None = None, turning: bool |
     read at a crank, would be wrong by orders of magnitude) and a hydraulic cylinder has nothing to
     push; on a linear one a gearbox has no place (a ball screw gives ``lead``)."""
     table = dict(table)
-    name = kind if kind is not None else table.get("model", "ideal")
-    table.pop("model", None)
+    named = table.pop("model", None)
+    if kind is not None and named is not None and kind != named:
+        table = {}   # the table's parameters are its own model's: ``kind`` takes its own defaults
+    name = kind if kind is not None else (named if named is not None else "ideal")
     if turning and name == "hydraulic":
         raise ActuatorError("actuator.model: this machine's actuators turn cranks (their coordinate is an "
                             "angle): a hydraulic cylinder cannot drive them; use electric (a motor with a "
