@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -169,7 +170,7 @@ def test_stewart_files_load_and_the_rph3_commands_refuse_them_in_one_line(tmp_pa
 
     with pytest.raises(ParameterError, match=r"unknown machine 'hexapod9' \(known: rph3, stewart6, rotary6"):
         load_machine_params(other)   # the machines' registry: any machine's commands
-    rotary = "examples/rotary.toml"   # the third machine too (the tests run from the checkout)
+    rotary = Path(__file__).resolve().parents[1] / "examples" / "rotary.toml"   # the third machine too
     assert main(["paper", "--params", str(rotary), "--out", str(tmp_path / "study2")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'machine = "rotary6": this command runs the paper' in err[0]
