@@ -475,3 +475,43 @@ def test_the_actuator_option_runs_a_file_that_describes_another_actuator(tmp_pat
     assert main(["track", "--params", str(path), "--actuator", "ideal", "--manoeuvre", "roll",
                  "--samples", "61", "--output", str(out)]) == 0
     assert "on ideal cranks" in capsys.readouterr().out and out.exists()
+
+
+def test_the_plants_torque_speed_curve_is_the_documented_one():
+    """The compiled plant's current loop at chosen motor speeds (the cranks' rates by the machine's IK,
+    times the 50:1 ratio): its torque rises towards the command clipped by docs/control.md's curve,
+    written out here from the doc's words for a 100 rad/s, 4 N m motor: the most torque in the direction
+    of turning is 4 N m to 90 rad/s, linearly to 0 at 100, to -4 (braking) at 110 and beyond; against its
+    turning down to -4 N m. (``ElectricActuator.torque_cap`` is a Python copy; this checks the kernel.)"""
+    from motionbase.machines import load_machine_params, machine_model
+
+    rp = load_machine_params(EXAMPLES / "rotary.toml")
+    rp = rp.replace(shared=rp.shared.replace(actuator={
+        "model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
+        "viscous_friction": 0.5, "coulomb_friction": 0.2, "speed_max": 100.0}))
+    plant = Plant(rp)
+    n, te = plant.n_dof, plant.actuator.current_loop_time
+    s0, _ = plant.rest_state()
+
+    def most(w):   # the doc's curve, in the direction of turning, at |w| rad/s
+        if w <= 90.0:
+            return 4.0
+        if w <= 100.0:
+            return 4.0 * (100.0 - w) / 10.0
+        return max(-4.0, -4.0 * (w - 100.0) / 10.0)
+
+    seen = []
+    for scale in np.linspace(-0.6, 0.6, 25):
+        s = s0.copy()
+        s[n:2 * n] = scale * np.array([0.2, 0.3, 0.1, 1.0, 0.7, 0.4])   # a mix of rates, m/s and rad/s
+        s[2 * n:] = 0.0
+        w = 50.0 * np.asarray(machine_model(rp).inverse_kinematics(s[None, :n], s[None, n:2 * n]).dq)[0]
+        for u in (4.0, -4.0, 1.5):
+            ds = plant.derivative(s, np.full(n, u))[2 * n:]
+            # the torque along the turning is at most the curve's (below zero past 100 %: braking even
+            # against a smaller command, the drive's voltage short of the motor's); at rest the command
+            want = [u if wi == 0.0 else np.sign(wi) * min(np.sign(wi) * u, most(abs(wi))) for wi in w]
+            np.testing.assert_allclose(ds * te, want, rtol=0, atol=1e-9)
+        seen += list(np.abs(w))
+    assert min(seen) < 90.0 and any(90 < v < 100 for v in seen) and any(100 < v < 110 for v in seen) \
+        and max(seen) > 110.0   # every piece of the curve visited
