@@ -113,8 +113,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--actuator",
         choices=ACTUATORS,
-        help="ideal force sources, hydraulic (servo-valve + cylinder, with the force loop) or "
-        "electric (ball screw); default: the parameter file's actuator.model, else ideal",
+        help="ideal force sources, hydraulic (servo-valve + cylinder, with the force loop; legs only) or "
+        "electric (a ball screw on a leg, a motor with a gearbox on a crank: [actuator] gear_ratio); "
+        "default: the parameter file's actuator.model, else ideal",
     )
     p.add_argument(
         "--payload-error",
