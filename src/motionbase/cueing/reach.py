@@ -17,7 +17,7 @@ machine's kernel (reached by its ``kernel_id``, as the guard reaches it): one ev
 is far inside (``x_n + d / k`` passes), 27 near the limits, a few times a sample there (``lam`` and
 ``h`` s either side, for the pose and for its stopping point). It knows the poses, and of the
 ``[motion]`` limits the deceleration and the jerk its look-ahead assumes
-(:meth:`ReachLimiter._lam_stop`): the guard keeps the leg speeds, forces and the ``[motion]`` limits.
+(:func:`_lam_stop_at`): the guard keeps the leg speeds, forces and the ``[motion]`` limits.
 
 **The stopping look-ahead.** ``lam`` is the smaller of the pose's own and that of its *stopping point*:
 where each coordinate would come to rest braking as the guard brakes (its jerk-limited profile,
@@ -121,6 +121,57 @@ def _scale(mid, th, lim, base, d, knee, ceil, p, z, J, work, ev):
     return (knee + (ceil - knee) * math.tanh((u - knee) / (ceil - knee))) / u
 
 
+
+@nb.njit(**_JIT)
+def _lam_stop_at(mid, th, lim, base, d, dd, ddd, dbase, ddbase, knee, ceil, brake, ab, jm, sc, p, z, J,
+                 work, ev):
+    """The smaller of ``lam`` of the offset ``d`` from ``base`` and ``lam`` of its stopping point (module
+    docstring): each coordinate of the whole motion (``base`` moving at ``dbase``, accelerating at
+    ``ddbase``, ``d`` at ``dd``, ``ddd``) braked to rest as the guard brakes it
+    (:func:`motionbase.guard.stop_profile`, deceleration ``ab``, jerk ``jm``), ``base``'s own stopping
+    point the origin of the ray; ``brake`` False: the pose's own ``lam`` alone. At rest this is the
+    pose's own ``lam``; both are as continuous as the reach, so their smaller is too. ``sc`` scratch of
+    (4, n)."""
+    lam = _scale(mid, th, lim, base, d, knee, ceil, p, z, J, work, ev)
+    if not brake:
+        return lam
+    n = d.shape[0]
+    sb, sw, b2, d2 = sc[0], sc[1], sc[2], sc[3]
+    _stop_distances(dbase, ddbase, ab, jm, sb)
+    for k in range(n):
+        b2[k] = dbase[k] + dd[k]
+        d2[k] = ddbase[k] + ddd[k]
+    _stop_distances(b2, d2, ab, jm, sw)
+    for k in range(n):
+        b2[k] = base[k] + sb[k]
+        d2[k] = d[k] + sw[k] - sb[k]
+    return min(lam, _scale(mid, th, lim, b2, d2, knee, ceil, p, z, J, work, ev))
+
+
+@nb.njit(**_JIT)
+def _ray_lams(mid, th, lim, base, dbase, ddbase, d, dd, ddd, h, knee, ceil, brake, ab, jm, sc, p, z, J,
+              work, ev):
+    """``lam`` now and on the motion's second-order expansion ``h`` s ahead and behind
+    (:meth:`ReachLimiter._ray_lam`), compiled: ``(lam, ahead, behind)``; ``sc`` scratch of (8, n)."""
+    n = d.shape[0]
+    lam = _lam_stop_at(mid, th, lim, base, d, dd, ddd, dbase, ddbase, knee, ceil, brake, ab, jm, sc[0:4],
+                       p, z, J, work, ev)
+    out0, out1 = lam, lam
+    for e in (1.0, -1.0):
+        b, dv, ddv, db = sc[4], sc[5], sc[6], sc[7]
+        for k in range(n):
+            b[k] = base[k] + e * h * dbase[k] + 0.5 * h * h * ddbase[k]
+            dv[k] = d[k] + e * h * dd[k] + 0.5 * h * h * ddd[k]
+            ddv[k] = dd[k] + e * h * ddd[k]
+            db[k] = dbase[k] + e * h * ddbase[k]
+        got = _lam_stop_at(mid, th, lim, b, dv, ddv, ddd, db, ddbase, knee, ceil, brake, ab, jm, sc[0:4],
+                           p, z, J, work, ev)
+        if e > 0.0:
+            out0 = got
+        else:
+            out1 = got
+    return lam, out0, out1
+
 class ReachLimiter:
     """The limiter of the module docstring for ``machine`` (a :class:`~motionbase.machines.Machine`)."""
 
@@ -145,6 +196,7 @@ class ReachLimiter:
         self._z = np.zeros(n)
         self._J, self._work, self._ev = np.zeros((m, n)), np.zeros(machine.work_size), np.zeros(3 * m)
         self._p = np.zeros(n)
+        self._sc = np.zeros((8, n))   # the compiled look-ahead's scratch
         #: the share of the reach along its own direction a held tilt may take: three quarters of the way
         #: from the knee to the boundary (the washout's tilt budget, washout6.tilt_budget); a tilt beyond it
         #: (roll and pitch together) is bent towards halfway from there to the boundary, so that the rest
@@ -169,29 +221,6 @@ class ReachLimiter:
                       np.ascontiguousarray(d, dtype=np.float64), knee, ceil, self._p, self._z, self._J,
                       self._work, self._ev)
 
-    def _lam_stop(self, base, d, dd, ddd, knee, ceil, dbase=None, ddbase=None) -> float:
-        """The smaller of ``lam`` of the offset ``d`` from ``base`` and ``lam`` of its stopping point
-        (module docstring): each coordinate of the whole motion (``base`` moving at ``dbase``,
-        accelerating at ``ddbase``, ``d`` at ``dd``, ``ddd``) braked to rest as the guard brakes it
-        (:func:`motionbase.guard.stop_profile`, at :attr:`braking` with :attr:`braking_jerk`), ``base``'s
-        own stopping point the origin of the ray. At rest this is the pose's own ``lam``; both are as
-        continuous as the reach, so their smaller is too."""
-        lam = self._lam(base, d, knee, ceil)
-        if self.braking is None:
-            return lam
-        dbase = np.zeros_like(d) if dbase is None else dbase
-        ddbase = np.zeros_like(d) if ddbase is None else ddbase
-        # the whole pose's stopping point (the guard's, per coordinate) less the base's own
-        sb, sw = self._stop(dbase, ddbase), self._stop(dbase + dd, ddbase + ddd)
-        return min(lam, self._lam(base + sb, d + sw - sb, knee, ceil))
-
-    def _stop(self, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Each coordinate's distance to rest from rate ``v`` and acceleration ``a``, braking as the guard
-        does (:func:`motionbase.guard.stop_profile`)."""
-        out = np.empty(v.shape[0])
-        _stop_distances(v, a, self.braking, self.braking_jerk, out)
-        return out
-
     def scale(self, d: np.ndarray) -> float:
         """``lam`` for the offset ``d`` from neutral (1 below the knee)."""
         return self._lam(self.xn, d, self.knee, 1.0)
@@ -210,11 +239,13 @@ class ReachLimiter:
         derivative (without ``lam''``, a pose coming into the knee fast had an acceleration 3 to 4 m/s^2
         off its rate's change)."""
         h = _H
-        lam = self._lam_stop(base, d, dd, ddd, knee, ceil, dbase, ddbase)
-        ahead = self._lam_stop(base + h * dbase + 0.5 * h * h * ddbase, d + h * dd + 0.5 * h * h * ddd,
-                               dd + h * ddd, ddd, knee, ceil, dbase + h * ddbase, ddbase)
-        behind = self._lam_stop(base - h * dbase + 0.5 * h * h * ddbase, d - h * dd + 0.5 * h * h * ddd,
-                                dd - h * ddd, ddd, knee, ceil, dbase - h * ddbase, ddbase)
+        m = self.machine
+        brake = self.braking is not None
+        ab = self.braking if brake else self._z
+        jm = self.braking_jerk if brake else self._z
+        a = [np.ascontiguousarray(v, dtype=np.float64) for v in (base, dbase, ddbase, d, dd, ddd)]
+        lam, ahead, behind = _ray_lams(m.kernel_id, m.theta, self.lim, *a, h, knee, ceil, brake, ab, jm,
+                                       self._sc, self._p, self._z, self._J, self._work, self._ev)
         if lam == 1.0 and ahead == 1.0 and behind == 1.0:
             return None
         return lam, (ahead - behind) / (2.0 * h), (ahead - 2.0 * lam + behind) / (h * h)
