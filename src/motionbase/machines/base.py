@@ -410,14 +410,13 @@ class MachineModel:
         (also the legs' accelerations and the leg Jacobian's), for linearisations."""
         engine = self.__dict__.get("_derivatives")
         if engine is None:
-            build = getattr(self._room, "derivatives", None)
-            if build is None:   # a room without a compiled tree configuration: through its tree_state
-                from .derivatives import TaskDerivatives, tree_state_configuration
+            from .derivatives import TaskDerivatives, tree_state_configuration
 
-                objects = self.pinocchio()
+            objects, room = self.pinocchio(), self._room
+            if hasattr(room, "tree_partials"):   # the room's compiled tree configuration and its partials
+                engine = TaskDerivatives(objects, room.tree_configuration, room.tree_partials())
+            else:   # a room without them: through its tree_state
                 engine = TaskDerivatives(objects, tree_state_configuration(objects, self.n_dof))
-            else:
-                engine = build(self.pinocchio())
             self.__dict__["_derivatives"] = engine
         return engine
 

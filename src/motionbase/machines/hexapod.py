@@ -3,8 +3,9 @@ answer the machine model's questions on batches ``(N, 6)`` of the same pose coor
 open their closed chain into a tree whose first six joints are those coordinates (``urdf.closed_chain``).
 
 :class:`HexapodRoom` holds the answers that do not depend on the legs: forward dynamics sample by sample,
-the mass matrix as the linear part of the leg forces, the tree's state and its task coordinates, the
-analytical derivatives and the Pinocchio objects. A room gives its parameters (``params``), its compiled
+the mass matrix as the linear part of the leg forces, the tree's state and its task coordinates and the
+Pinocchio objects (the analytical derivatives the machine model builds from :meth:`tree_configuration`
+and :meth:`tree_partials`). A room gives its parameters (``params``), its compiled
 model (``_fast``: the compiled model and its scratch), its closed chain (``_chain``), its ``urdf`` module,
 :meth:`forward_dynamics_one`, :meth:`tree_configuration`, :meth:`tree_partials` and
 :meth:`_leg_forces_batch`, the leg forces of a batch by its own route (the one the mass matrix is the
@@ -114,14 +115,6 @@ class HexapodRoom:
             raise InputError(f"q: expected tree configurations (N, {m.nq}), got {np.shape(q)}")
         idx = [m.joints[m.getJointId(name)].idx_q for name in POSE_JOINTS]
         return q[:, idx]
-
-    def derivatives(self, objects: PinocchioObjects):
-        """The analytical derivatives of the dynamics (:class:`.derivatives.TaskDerivatives`) on
-        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration` and the compiled
-        :meth:`tree_partials`."""
-        from .derivatives import TaskDerivatives
-
-        return TaskDerivatives(objects, self.tree_configuration, self.tree_partials())
 
     def pinocchio(self) -> PinocchioObjects:
         ch = self._chain

@@ -149,14 +149,6 @@ class Room:
 
         return partials
 
-    def derivatives(self, objects: PinocchioObjects):
-        """The analytical derivatives of the dynamics (:class:`..derivatives.TaskDerivatives`) on
-        ``objects`` (this room's :meth:`pinocchio`), with :meth:`tree_configuration` and the compiled
-        :meth:`tree_partials`."""
-        from ..derivatives import TaskDerivatives
-
-        return TaskDerivatives(objects, self.tree_configuration, self.tree_partials())
-
     def pinocchio(self) -> PinocchioObjects:
         mb = self._closed
         ch = mb.chain
