@@ -789,20 +789,14 @@ def test_the_plant_refuses_nan_and_inf_by_name(machine, actuator):
     ``s``, the input ``u``), ``leg_lengths``, ``rest_state`` and ``state_on`` (the pose ``x``) raise
     InputError naming the argument (the issue: NaN in Plant.step's input came back as NaN, and
     ``forces`` at a NaN state of ideal legs gave finite forces); ``check=False`` skips it."""
-    from motionbase.control import Plant
-    from motionbase.control.actuators import ActuatorError
-    from motionbase.machines import load_machine_params, part
+    from plants import params_for
 
-    params = load_machine_params(_machine_file(machine))
-    if part(params, "actuator").COORDINATE_UNIT == "rad" and actuator != "ideal":
-        # a machine whose actuators turn cranks: no cylinder, and a motor only with its gearbox
-        with pytest.raises(ActuatorError):
-            Plant(params, actuator)
-        if actuator == "hydraulic":
-            return
-        params = params.replace(shared=params.shared.replace(actuator={
-            "model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
-            "viscous_friction": 0.5, "coulomb_friction": 0.2}))
+    from motionbase.control import Plant
+    from motionbase.machines import load_machine_params
+
+    params = params_for(load_machine_params(_machine_file(machine)), actuator)
+    if params is None:   # not an actuator of this machine (refused, as params_for asserts)
+        return
     plant = Plant(params, actuator)
     s, u = plant.rest_state()
     x = np.asarray(s[:plant.n_dof], float)

@@ -167,22 +167,15 @@ def test_leg_forces_derivatives_refuse_nan_naming_the_argument(machine, which):
 def test_analytic_linearisation_agrees_with_finite_differences(machine, actuator):
     """The plant's ``A, B, C, D`` by the analytical rigid body (and the actuators' equations per leg)
     equal the central differences of the whole compiled right-hand side, row by row."""
+    from plants import params_for
+
     from motionbase.control import Plant
-    from motionbase.control.actuators import ActuatorError
     from motionbase.control.linear import linearize_plant, plant_matrices, plant_matrices_fd
-    from motionbase.machines import part
 
     n = machine.n_dof
-    params = machine.params
-    if part(params, "actuator").COORDINATE_UNIT == "rad" and actuator != "ideal":
-        # cranks: no cylinder turns one, and a motor turns one through its gearbox
-        with pytest.raises(ActuatorError):
-            Plant(params, actuator)
-        if actuator == "hydraulic":
-            return
-        params = params.replace(shared=params.shared.replace(actuator={
-            "model": "electric", "gear_ratio": 50, "torque_max": 4.0, "rotor_inertia": 2e-4,
-            "viscous_friction": 0.5, "coulomb_friction": 0.2}))
+    params = params_for(machine.params, actuator)
+    if params is None:   # not an actuator of this machine (refused, as params_for asserts)
+        return
     plant = Plant(params, actuator, payload_error=0.2)
     x, dx, _ = _states(machine, 1, seed=5)
     s, u = plant.rest_state(x[0])

@@ -95,6 +95,19 @@ def test_the_streaming_shaper_is_the_batch_one():
         assert np.array_equal(x, Xs[k]) and np.array_equal(v, Vs[k]) and np.array_equal(a, As[k])
 
 
+def _into_the_knee(m):
+    """A pose driven into the limiter's knee and back on the Stewart platform ``m``: surge and heave, a
+    0.3 Hz sine of 0.3 m and 0.1 m at 500 Hz for 5 s; ``t`` and the poses, rates and accelerations (their
+    differences)."""
+    t = 0.002 * np.arange(2500)
+    d = np.zeros((t.size, 6))
+    d[:, 0] = 0.3 * np.sin(2 * np.pi * 0.3 * t)
+    d[:, 2] = 0.1 * np.sin(2 * np.pi * 0.3 * t)
+    X = np.asarray(m.neutral, float) + d
+    V = np.gradient(X, t, axis=0)
+    return t, X, V, np.gradient(V, t, axis=0)
+
+
 def test_the_reach_limiters_acceleration_is_its_rates_derivative():
     """A pose driven into the knee and back (surge and heave, a 0.3 Hz sine of 0.3 m): where the limiter
     bends the motion, its rate and acceleration agree with central differences of its own poses and rates.
@@ -108,14 +121,7 @@ def test_the_reach_limiters_acceleration_is_its_rates_derivative():
     from motionbase.cueing.washout6 import REACH_MARGIN
 
     m = _stewart()
-    dt = 0.002
-    t = dt * np.arange(2500)
-    d = np.zeros((t.size, 6))
-    d[:, 0] = 0.3 * np.sin(2 * np.pi * 0.3 * t)
-    d[:, 2] = 0.1 * np.sin(2 * np.pi * 0.3 * t)
-    X = np.asarray(m.neutral, float) + d
-    V = np.gradient(X, t, axis=0)
-    A = np.gradient(V, t, axis=0)
+    t, X, V, A = _into_the_knee(m)
     moving = (np.abs(V).max(1) >= 0.05 * np.abs(V).max())[2:-2]
     for braking, bound, where in ((None, 0.02, np.ones_like(moving)), (0.5, 0.05, moving)):
         lim = ReachLimiter(m, REACH_MARGIN, 0.7, braking)
@@ -137,14 +143,7 @@ def test_the_reach_limiters_look_ahead_is_what_lets_the_guard_pass():
     from motionbase.guard import BRAKE, LIMIT, guard_motion
 
     m = _stewart()
-    dt = 0.002
-    t = dt * np.arange(2500)
-    d = np.zeros((t.size, 6))
-    d[:, 0] = 0.3 * np.sin(2 * np.pi * 0.3 * t)
-    d[:, 2] = 0.1 * np.sin(2 * np.pi * 0.3 * t)
-    X = np.asarray(m.neutral, float) + d
-    V = np.gradient(X, t, axis=0)
-    A = np.gradient(V, t, axis=0)
+    t, X, V, A = _into_the_knee(m)
     X, V, A, _ = shape_motion(m, t, X, V, A, share=PRE_SHARE)
     acted = {}
     for braking in (None, 0.5):
