@@ -121,7 +121,6 @@ def _scale(mid, th, lim, base, d, knee, ceil, p, z, J, work, ev):
     return (knee + (ceil - knee) * math.tanh((u - knee) / (ceil - knee))) / u
 
 
-
 @nb.njit(**_JIT)
 def _lam_stop_at(mid, th, lim, base, d, dd, ddd, dbase, ddbase, knee, ceil, brake, ab, jm, sc, p, z, J,
                  work, ev):
@@ -171,6 +170,7 @@ def _ray_lams(mid, th, lim, base, dbase, ddbase, d, dd, ddd, h, knee, ceil, brak
         else:
             out1 = got
     return lam, out0, out1
+
 
 class ReachLimiter:
     """The limiter of the module docstring for ``machine`` (a :class:`~motionbase.machines.Machine`)."""
@@ -250,14 +250,6 @@ class ReachLimiter:
             return None
         return lam, (ahead - behind) / (2.0 * h), (ahead - 2.0 * lam + behind) / (h * h)
 
-    def _ray(self, base, dbase, ddbase, d, dd, ddd, knee, ceil):
-        """``lam d, (lam d)', (lam d)''`` (:meth:`_ray_lam`); ``None`` when nothing is pulled in."""
-        got = self._ray_lam(base, dbase, ddbase, d, dd, ddd, knee, ceil)
-        if got is None:
-            return None
-        lam, dlam, ddlam = got
-        return lam * d, lam * dd + dlam * d, lam * ddd + 2.0 * dlam * dd + ddlam * d
-
     def reset(self) -> None:
         """Nothing held in: the next sample's reach is its own (:attr:`release`)."""
         self._held = [1.0, 1.0]
@@ -278,7 +270,8 @@ class ReachLimiter:
             base, dbase, ddbase = self.xn, zero, zero
         else:
             T, dT, ddT = (np.asarray(a, float) for a in tilt)
-            got = self._ray(self.xn, zero, zero, T, dT, ddT, self.tilt_share, self.tilt_ceiling)
+            got = self._stage(None, self.xn, zero, zero, T, dT, ddT, self.tilt_share, self.tilt_ceiling,
+                              None)
             pulled = got is not None
             got = (T, dT, ddT) if got is None else got
             base, dbase, ddbase = self.xn + got[0], got[1], got[2]
@@ -300,10 +293,11 @@ class ReachLimiter:
     def _stage(self, key, base, dbase, ddbase, D, dD, ddD, knee, ceil, dt):
         """``lam D`` and its rate and acceleration for the part ``D`` of the motion along its ray from
         ``base`` (:meth:`_ray_lam`), its ``lam`` rising back as :meth:`apply` says (``key``: which
-        part's held ``lam``); ``None`` when nothing is pulled in."""
+        part's held ``lam``; ``None``, or no ``dt``: no rise, the held tilt's case); ``None`` when nothing
+        is pulled in."""
         got = self._ray_lam(base, dbase, ddbase, D, dD, ddD, knee, ceil)
         lam, dlam, ddlam = (1.0, 0.0, 0.0) if got is None else got
-        if dt is not None and self.release is not None:
+        if key is not None and dt is not None and self.release is not None:
             held = self._held[key]
             if lam > held:   # letting go: a first-order rise towards lam, time constant ``release``
                 k = math.exp(-float(dt) / self.release)
