@@ -40,12 +40,33 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
+import numba as nb
 import numpy as np
+
+from ..jit import JIT as _JIT
 
 __all__ = ["ActuatorError", "ACTUATORS", "IdealActuator", "HydraulicActuator", "ElectricActuator",
            "actuator_from_table", "make_actuator"]
 
 ACTUATORS = ("ideal", "hydraulic", "electric")
+
+
+#: the share of ``speed_max`` either side of it over which an electric motor's torque runs from
+#: ``torque_max`` (at 90 %) through zero (at 100 %) to braking at ``-torque_max`` (at 110 %)
+SPEED_BAND = 0.1
+
+
+@nb.njit(**_JIT)
+def motor_torque_cap(torque_max: float, speed_max: float, motor_speed: float) -> float:
+    """The most torque an electric motor gives in its direction of turning at ``motor_speed`` (rad/s):
+    ``torque_max`` up to ``(1 - SPEED_BAND) speed_max``, falling linearly to zero at ``speed_max`` (the
+    drive's voltage limit) and on to ``-torque_max`` (braking: back-driven past its speed, the motor
+    generates) at ``(1 + SPEED_BAND) speed_max``; ``torque_max`` without a limit (``inf``). The plant's
+    kernel and :meth:`ElectricActuator.torque_cap` both use it."""
+    if not speed_max < math.inf:
+        return torque_max
+    w = abs(motor_speed)
+    return torque_max * min(1.0, max(-1.0, (speed_max - w) / (SPEED_BAND * speed_max)))
 
 
 class ActuatorError(ValueError):
@@ -202,14 +223,9 @@ class ElectricActuator:
         return 2 * math.pi / self.lead
 
     def torque_cap(self, motor_speed: float) -> float:
-        """The most torque the motor gives in its direction of turning at ``motor_speed`` (rad/s):
-        ``torque_max`` up to 90 % of ``speed_max``, falling linearly to zero at ``speed_max`` (the drive's
-        voltage limit) and on to ``-torque_max`` (braking: back-driven past its speed, the motor
-        generates) at 110 %; against its turning it gives ``torque_max``."""
-        if math.isinf(self.speed_max):
-            return self.torque_max
-        w = abs(motor_speed)
-        return self.torque_max * min(1.0, max(-1.0, (self.speed_max - w) / (0.1 * self.speed_max)))
+        """The most torque the motor gives in its direction of turning at ``motor_speed`` (rad/s)
+        (:func:`motor_torque_cap`); against its turning it gives ``torque_max``."""
+        return float(motor_torque_cap(self.torque_max, self.speed_max, motor_speed))
 
     def vector(self) -> np.ndarray:
         return np.array([self.force_per_torque, self.reflected_mass, self.torque_max, self.current_loop_time,

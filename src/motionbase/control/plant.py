@@ -38,7 +38,7 @@ from ..errors import require_finite
 from ..machines.dynamics import WORK_SIZE, affine, kernel_for, legs
 from ..machines.ups import _JIT
 from ..params import Parameters
-from .actuators import ACTUATORS, ActuatorError, make_actuator
+from .actuators import ACTUATORS, SPEED_BAND, ActuatorError, make_actuator, motor_torque_cap
 
 __all__ = ["Plant", "build_plant", "Measurement"]
 
@@ -193,7 +193,7 @@ def _rhs(mid, n, th, kind, ap, s, u, ds, f, w):
             wm = ap[8] * dq[i]                   # the motor's speed
             if wm != 0.0 and ap[7] < math.inf:   # the torque-speed curve, in the direction of turning
                 sg = 1.0 if wm > 0.0 else -1.0
-                cap = tmax * min(1.0, max(-1.0, (ap[7] - abs(wm)) / (0.1 * ap[7])))
+                cap = motor_torque_cap(tmax, ap[7], wm)
                 uc = sg * min(sg * uc, cap)
             ds[a0 + i] = (uc - s[a0 + i]) / te
     for j in range(n):
@@ -227,7 +227,7 @@ def _stiffness(mid, n, th, kind, ap, s, w_base, w):
             for j in range(n):
                 r += abs(y[j])
             g = max(g, r)
-        mu = ap[0] * ap[8] * ap[2] / (0.1 * ap[7]) * g
+        mu = ap[0] * ap[8] * ap[2] / (SPEED_BAND * ap[7]) * g
         if not mu < math.inf:   # a singular pose: the right-hand side says so
             return w_base
         return max(w_base, math.sqrt(mu / ap[3]))
