@@ -24,3 +24,11 @@ def params_for(params, actuator: str):
     if actuator == "hydraulic":
         return None
     return params.replace(shared=params.shared.replace(actuator=dict(GEARED_MOTOR)))
+
+
+def geared_motor_table(**more) -> str:
+    """:data:`GEARED_MOTOR` (and ``more`` keys) as a parameter file's ``[actuator]`` table, to append to a
+    rotary6 file's text."""
+    from motionbase.params import dict_to_toml
+
+    return "\n" + dict_to_toml({"actuator": {**GEARED_MOTOR, **more}})

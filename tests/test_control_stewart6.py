@@ -316,13 +316,13 @@ def test_an_electric_motor_with_a_gearbox_turns_the_rotary_hexapods_cranks(tmp_p
     J_r 50^2 = 0.5 kg m^2 of rotor seen at the crank. Computed torque tracks a 5 deg, 1 Hz roll within
     1e-4 rad after the first second (measured 8.7e-5), and no crank torque goes past what the motor's
     4 N m give through the gearbox (180 N m)."""
+    from plants import geared_motor_table
+
     from motionbase.control.actuators import ActuatorError, actuator_from_table
     from motionbase.machines import load_machine_params
 
     path = tmp_path / "rotary_electric.toml"
-    table = ('\n[actuator]\nmodel = "electric"\ngear_ratio = 50\ntorque_max = 4.0\nrotor_inertia = 2e-4\n'
-             'viscous_friction = 0.5\ncoulomb_friction = 0.2\n')
-    path.write_text((EXAMPLES / "rotary.toml").read_text() + table)
+    path.write_text((EXAMPLES / "rotary.toml").read_text() + geared_motor_table())
     rp = load_machine_params(path)
     plant = Plant(rp)
     assert plant.kind == "electric" and plant.input_names[0] == "tau1_Nm"
@@ -395,18 +395,18 @@ def test_the_geared_motors_speed_limit_holds_the_cranks_back(tmp_path):
     motors turn at most 110 % of it (the crank rates of the plant's poses by the machine's IK, times the
     ratio by hand), the torque-speed curve by hand at its corners, and the roll lags as a slower motor
     must."""
+    from plants import geared_motor_table
+
     from motionbase.control.actuators import ActuatorError, actuator_from_table
     from motionbase.control.report import track_metrics
     from motionbase.machines import load_machine_params, machine_model
 
-    table = ('\n[actuator]\nmodel = "electric"\ngear_ratio = 50\ntorque_max = 4.0\nrotor_inertia = 2e-4\n'
-             'viscous_friction = 0.5\ncoulomb_friction = 0.2\n')
     amp = math.radians(8.0)
     got = {}
     for limit in (None, 314.0, 100.0):
         path = tmp_path / f"rotary_{limit}.toml"
-        path.write_text((EXAMPLES / "rotary.toml").read_text() + table
-                        + ("" if limit is None else f"speed_max = {limit}\n"))
+        more = {} if limit is None else {"speed_max": limit}
+        path.write_text((EXAMPLES / "rotary.toml").read_text() + geared_motor_table(**more))
         rp = load_machine_params(path)
         plant = Plant(rp)
         x0 = np.asarray(rp.neutral_pose, float)
